@@ -1,0 +1,150 @@
+//! All analyses of one frame on one neighbour layer: g(r), contacts, Steinhardt order.
+
+use super::contacts::{ContactSettings, ContactSummary, Contacts};
+use super::rdf::{Rdf, RdfMetrics, RdfSettings};
+use super::steinhardt::{NeighbourRule, OrderSummary, Steinhardt, SteinhardtSettings};
+use crate::frame::Frame;
+use crate::neighbours::{NeighbourList, Neighbours};
+use serde::Serialize;
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct AnalysisSettings {
+    pub rdf: RdfSettings,
+    pub contacts: ContactSettings,
+    pub steinhardt: SteinhardtSettings,
+}
+
+/// What a frame is, with the derived quantities every metric depends on.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameInfo {
+    pub file: String,
+    pub frame_in_file: usize,
+    pub timestep: u64,
+    pub n: usize,
+    pub boundary: String,
+    pub box_lo: [f64; 3],
+    pub box_hi: [f64; 3],
+    pub volume: f64,
+    /// N / V (file length units⁻³).
+    pub number_density: f64,
+    /// d = 2 <r> (file length units).
+    pub mean_diameter: f64,
+    /// Σ (4/3) π r³ / V; overlaps are counted twice, so a compressed packing reads high.
+    pub phi_nominal: f64,
+    /// Pairs at distance 0 (their bonds are left out of the bond order).
+    pub coincident_pairs: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SteinhardtReport {
+    /// The neighbour rule as given, e.g. `cutoff:1.2d`.
+    pub neighbours: String,
+    /// The cutoff it resolved to in file units and in d, for distance rules.
+    pub cutoff: Option<f64>,
+    pub cutoff_over_d: Option<f64>,
+    pub normalisation: &'static str,
+    pub mean_neighbours: f64,
+    pub bonds: usize,
+    pub zero_length_bonds: usize,
+    pub orders: Vec<OrderSummary>,
+}
+
+/// One row per particle, in the frame's (file) order.
+#[derive(Clone, Debug, Default)]
+pub struct ParticleTable {
+    pub ids: Vec<u64>,
+    pub types: Option<Vec<i64>>,
+    pub radii: Vec<f64>,
+    pub contacts: Vec<u32>,
+    pub neighbours: Vec<u32>,
+    /// (l, q_l, q̄_l, ŵ_l) per l; NaN where undefined.
+    pub orders: Vec<(usize, Vec<f64>, Vec<f64>, Option<Vec<f64>>)>,
+}
+
+pub struct FrameAnalysis {
+    pub info: FrameInfo,
+    pub rdf: Rdf,
+    pub rdf_metrics: RdfMetrics,
+    pub contacts: ContactSummary,
+    pub steinhardt: SteinhardtReport,
+    pub particles: ParticleTable,
+}
+
+impl FrameAnalysis {
+    pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
+        let d = frame.mean_diameter();
+        let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
+        let max_r = frame.max_radius();
+        let contact_reach = 2.0 * max_r * (1.0 + settings.contacts.tolerance) * (1.0 + 1e-9);
+        let rule_cutoff = match settings.steinhardt.rule {
+            NeighbourRule::Cutoff(l) => l.resolve(d),
+            _ => 0.0,
+        };
+        let mut margin = r_max.max(contact_reach).max(rule_cutoff);
+        let mut nb = Neighbours::build(frame, margin).map_err(|e| e.to_string())?;
+        // knn has no range of its own: grow the margin until every k-th neighbour is inside it.
+        let knn_list = match settings.steinhardt.rule {
+            NeighbourRule::Nearest(k) => Some(loop {
+                match NeighbourList::nearest(&nb, k) {
+                    Ok(l) => break l,
+                    Err(e) => {
+                        margin *= 2.0;
+                        nb = Neighbours::build(frame, margin).map_err(|m| format!("{e}; {m}"))?;
+                    }
+                }
+            }),
+            _ => None,
+        };
+        let rdf = Rdf::compute(frame, &nb, &settings.rdf)?;
+        let rdf_metrics = rdf.metrics();
+        let contacts = Contacts::compute(&nb, max_r, &settings.contacts);
+        let (bond_list, cutoff) = match settings.steinhardt.rule {
+            NeighbourRule::Cutoff(_) => (NeighbourList::within(&nb, rule_cutoff), Some(rule_cutoff)),
+            NeighbourRule::FirstMin => (NeighbourList::within(&nb, rdf_metrics.cn_cutoff_r), Some(rdf_metrics.cn_cutoff_r)),
+            NeighbourRule::Contacts => (contacts.list.clone(), None),
+            NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
+        };
+        let stein = Steinhardt::compute(&nb, &bond_list, &settings.steinhardt);
+
+        let n = frame.len();
+        let rank = |i: usize| nb.rank_of_particle(i);
+        let mut particles = ParticleTable {
+            ids: frame.ids.clone(),
+            types: frame.types.clone(),
+            radii: frame.radii.clone(),
+            contacts: (0..n).map(|i| contacts.count(rank(i)) as u32).collect(),
+            neighbours: (0..n).map(|i| stein.neighbour_count[rank(i)]).collect(),
+            orders: Vec::new(),
+        };
+        for o in &stein.per_l {
+            let by_particle = |v: &Vec<f64>| (0..n).map(|i| v[rank(i)]).collect::<Vec<f64>>();
+            particles.orders.push((o.l, by_particle(&o.q), by_particle(&o.q_avg), o.w.as_ref().map(by_particle)));
+        }
+        let b = &frame.simbox;
+        let info = FrameInfo {
+            file: frame.source.clone(),
+            frame_in_file: frame.index_in_file,
+            timestep: frame.timestep,
+            n,
+            boundary: b.flags_string(),
+            box_lo: b.lo,
+            box_hi: b.hi,
+            volume: b.volume(),
+            number_density: frame.number_density(),
+            mean_diameter: d,
+            phi_nominal: frame.phi_nominal(),
+            coincident_pairs: contacts.list.coincident,
+        };
+        let steinhardt = SteinhardtReport {
+            neighbours: settings.steinhardt.rule.to_string(),
+            cutoff,
+            cutoff_over_d: cutoff.map(|c| c / d),
+            normalisation: "q_l = sqrt(4π/(2l+1) Σ_m |q_lm|²), q_lm averaged over the N_b neighbours; averaged = Lechner–Dellago over the particle and the same neighbours (divisor N_b+1); global = q_lm summed over all bonds of the frame",
+            mean_neighbours: stein.bonds as f64 / n as f64,
+            bonds: stein.bonds,
+            zero_length_bonds: stein.zero_length_bonds,
+            orders: stein.per_l.iter().map(|o| o.summary.clone()).collect(),
+        };
+        Ok(FrameAnalysis { info, rdf, rdf_metrics, contacts: contacts.summary, steinhardt, particles })
+    }
+}

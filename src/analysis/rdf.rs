@@ -1,0 +1,257 @@
+//! Radial distribution function g(r) and what is read off it.
+//!
+//! g(r_k) = H_k / (N_c · ρ_nb · V_k), where H_k counts ordered (centre, neighbour) pairs with
+//! distance in bin k, V_k = (4π/3)(r_hi³ − r_lo³) is the exact shell volume, N_c the number of
+//! centres and ρ_nb = (N_c / V_c)·(N − 1)/N the density of *other* particles seen from a centre
+//! (V_c the region holding the centres). In a periodic box N_c = N and V_c = V, so
+//! N_c·ρ_nb = N(N−1)/V: the normalisation of MDAnalysis' `InterRDF` with `exclusion_block=(1,1)`,
+//! under which an ideal gas gives g = 1 for any N (no N/(N−1) bias, NOTES.md §6).
+//!
+//! Along non-periodic axes only particles at least r_max inside both faces are centres (their
+//! neighbours come from all particles), and V_c is that inner box, so walls do not bias g(r).
+//!
+//! Coordination number: CN = 4πρ_nb ∫₀^{r_c} r² g(r) dr = (Σ_{k ≤ k_min} H_k)/N_c
+//! (NOTES.md §1.2: ρ belongs in it), with r_c the upper edge of the first-minimum bin. It is
+//! computed from the raw counts, so it equals the mean number of neighbours closer than r_c.
+
+use super::Length;
+use crate::frame::Frame;
+use crate::neighbours::Neighbours;
+use serde::Serialize;
+
+/// How the bins are set.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Bins {
+    Width(Length),
+    Count(usize),
+}
+
+/// g(r) settings; lengths may be in mean diameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RdfSettings {
+    pub r_max: Length,
+    pub bins: Bins,
+}
+
+impl Default for RdfSettings {
+    fn default() -> Self {
+        RdfSettings { r_max: Length::Diameters(3.0), bins: Bins::Width(Length::Diameters(0.01)) }
+    }
+}
+
+/// The region whose particles served as centres.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CentreRegion {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub volume: f64,
+    pub description: String,
+}
+
+/// Binned pair counts and their ideal-gas normalisation; sums over frames by [`Rdf::add`].
+#[derive(Clone, Debug, Serialize)]
+pub struct Rdf {
+    /// Upper end of the range (file units); the range is [0, r_max).
+    pub r_max: f64,
+    pub dr: f64,
+    /// Mean diameter used for r/d (averaged over frames when frames are added).
+    pub mean_diameter: f64,
+    /// Ordered (centre, neighbour) pair counts per bin.
+    pub counts: Vec<u64>,
+    /// Ideal-gas expectation of `counts` per bin: N_c · ρ_nb · V_k (summed over frames).
+    pub ideal: Vec<f64>,
+    /// Number of centres (summed over frames).
+    pub centres: u64,
+    pub frames: usize,
+    pub region: CentreRegion,
+}
+
+/// Numbers read off g(r). The peak is the highest bin; the first minimum is the lowest bin
+/// between the peak and the first later bin where g climbs back above 1 after having dropped
+/// below 1 (or r_max); a run of equal lowest values reports its middle bin.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct RdfMetrics {
+    pub peak_g: f64,
+    pub peak_r: f64,
+    pub peak_r_over_d: f64,
+    pub first_min_g: f64,
+    pub first_min_r: f64,
+    pub first_min_r_over_d: f64,
+    /// CN by ∫g to the upper edge of the first-minimum bin.
+    pub cn_first_min: f64,
+    /// That upper edge, r_c (file units) and r_c/d.
+    pub cn_cutoff_r: f64,
+    pub cn_cutoff_r_over_d: f64,
+}
+
+impl Rdf {
+    /// Resolves bins for a frame of mean diameter `d`; errors if the range is unusable.
+    pub fn bins_for(settings: &RdfSettings, d: f64) -> Result<(f64, f64, usize), String> {
+        let r_max = settings.r_max.resolve(d);
+        let (dr, nbins) = match settings.bins {
+            Bins::Count(n) if n > 0 => (r_max / n as f64, n),
+            Bins::Count(_) => return Err("--bins must be at least 1".into()),
+            Bins::Width(w) => {
+                let w = w.resolve(d);
+                let n = (r_max / w).round().max(1.0) as usize;
+                (r_max / n as f64, n)
+            }
+        };
+        if nbins > 10_000_000 {
+            return Err(format!("{nbins} bins is too many"));
+        }
+        Ok((r_max, dr, nbins))
+    }
+
+    /// Counts pairs of one frame on its neighbour layer (built with margin >= r_max).
+    pub fn compute(frame: &Frame, nb: &Neighbours, settings: &RdfSettings) -> Result<Rdf, String> {
+        let d = frame.mean_diameter();
+        let (r_max, dr, nbins) = Self::bins_for(settings, d)?;
+        if nb.margin() < r_max {
+            return Err(format!("neighbour layer margin {} below r_max {r_max}", nb.margin()));
+        }
+        let b = &frame.simbox;
+        let mut lo = b.lo;
+        let mut hi = b.hi;
+        let mut walls = Vec::new();
+        for a in 0..3 {
+            if !b.periodic[a] {
+                lo[a] += r_max;
+                hi[a] -= r_max;
+                walls.push(["x", "y", "z"][a]);
+                if hi[a] <= lo[a] {
+                    return Err(format!(
+                        "box is {:.6e} long along non-periodic {}: no particle lies r_max = {r_max:.6e} inside both faces; lower --rmax",
+                        b.hi[a] - b.lo[a],
+                        ["x", "y", "z"][a]
+                    ));
+                }
+            }
+        }
+        let volume = (0..3).map(|a| hi[a] - lo[a]).product::<f64>();
+        let description = if walls.is_empty() {
+            "whole periodic box".to_string()
+        } else {
+            format!("centres at least r_max inside the non-periodic faces ({})", walls.join(", "))
+        };
+        let inside = |p: &[f64; 3]| (0..3).all(|a| b.periodic[a] || (p[a] >= lo[a] && p[a] <= hi[a]));
+        let weight: Vec<u8> = (0..nb.point_count())
+            .map(|p| (nb.is_real(p) && inside(&nb.points()[p])) as u8)
+            .collect();
+        let centres = weight.iter().map(|&w| w as u64).sum::<u64>();
+        if centres == 0 {
+            return Err(format!("no particle lies in the centre region ({description})"));
+        }
+        let counts = nb.grid().pair_histogram(nb.points(), &weight, 0.0, r_max, nbins);
+        let n = frame.len() as f64;
+        let rho_nb = centres as f64 / volume * (n - 1.0) / n;
+        let ideal = (0..nbins)
+            .map(|k| {
+                let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
+                centres as f64 * rho_nb * 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3))
+            })
+            .collect();
+        Ok(Rdf {
+            r_max,
+            dr,
+            mean_diameter: d,
+            counts,
+            ideal,
+            centres,
+            frames: 1,
+            region: CentreRegion { lo, hi, volume, description },
+        })
+    }
+
+    pub fn bins(&self) -> usize {
+        self.counts.len()
+    }
+
+    /// Adds another frame's counts bin by bin (bins must match in number).
+    pub fn add(&mut self, other: &Rdf) -> Result<(), String> {
+        if other.bins() != self.bins() {
+            return Err(format!("cannot add g(r) with {} bins to one with {}", other.bins(), self.bins()));
+        }
+        let f = self.frames as f64;
+        self.mean_diameter = (self.mean_diameter * f + other.mean_diameter) / (f + 1.0);
+        for k in 0..self.bins() {
+            self.counts[k] += other.counts[k];
+            self.ideal[k] += other.ideal[k];
+        }
+        self.centres += other.centres;
+        self.frames += 1;
+        Ok(())
+    }
+
+    pub fn g(&self) -> Vec<f64> {
+        self.counts.iter().zip(&self.ideal).map(|(&c, &i)| c as f64 / i).collect()
+    }
+
+    pub fn r_lo(&self, k: usize) -> f64 {
+        k as f64 * self.dr
+    }
+
+    pub fn r_hi(&self, k: usize) -> f64 {
+        (k + 1) as f64 * self.dr
+    }
+
+    pub fn r_mid(&self, k: usize) -> f64 {
+        (k as f64 + 0.5) * self.dr
+    }
+
+    /// Running coordination n(r_hi of bin k) = (pairs closer than r_hi) / N_c.
+    pub fn running_coordination(&self) -> Vec<f64> {
+        let mut acc = 0u64;
+        self.counts
+            .iter()
+            .map(|&c| {
+                acc += c;
+                acc as f64 / self.centres as f64
+            })
+            .collect()
+    }
+
+    pub fn metrics(&self) -> RdfMetrics {
+        let g = self.g();
+        let d = self.mean_diameter;
+        let mut peak = 0;
+        for k in 0..g.len() {
+            if g[k] > g[peak] {
+                peak = k;
+            }
+        }
+        let mut end = g.len();
+        let mut below = false;
+        for k in peak + 1..g.len() {
+            if g[k] < 1.0 {
+                below = true;
+            } else if below {
+                end = k;
+                break;
+            }
+        }
+        let (min_bin, min_g) = if peak + 1 < end {
+            let min_g = g[peak + 1..end].iter().cloned().fold(f64::INFINITY, f64::min);
+            let first = (peak + 1..end).find(|&k| g[k] == min_g).unwrap();
+            let mut last = first;
+            while last + 1 < end && g[last + 1] == min_g {
+                last += 1;
+            }
+            ((first + last) / 2, min_g)
+        } else {
+            (peak, g[peak])
+        };
+        let cn = self.running_coordination()[min_bin];
+        RdfMetrics {
+            peak_g: g[peak],
+            peak_r: self.r_mid(peak),
+            peak_r_over_d: self.r_mid(peak) / d,
+            first_min_g: min_g,
+            first_min_r: self.r_mid(min_bin),
+            first_min_r_over_d: self.r_mid(min_bin) / d,
+            cn_first_min: cn,
+            cn_cutoff_r: self.r_hi(min_bin),
+            cn_cutoff_r_over_d: self.r_hi(min_bin) / d,
+        }
+    }
+}

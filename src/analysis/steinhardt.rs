@@ -1,0 +1,288 @@
+//! Steinhardt bond-orientational order (Steinhardt, Nelson & Ronchetti, PRB 28, 784 (1983)) and
+//! its neighbour-averaged form (Lechner & Dellago, J. Chem. Phys. 129, 114707 (2008)).
+//!
+//! For particle i with neighbours N(i) (N_b of them) and unit bond vectors u_ij:
+//! - q_lm(i) = (1/N_b) Σ_j Y_lm(u_ij);  q_l(i) = sqrt(4π/(2l+1) Σ_m |q_lm(i)|²)
+//!   (prefactor 4π/(2l+1), not the report's 4π/3: NOTES.md §1.1; a single bond gives 1);
+//! - q̄_lm(i) = (1/(N_b+1)) Σ_{k ∈ {i} ∪ N(i)} q_lm(k), the same neighbours N(i) as for q_lm;
+//!   q̄_l(i) from q̄_lm(i) as above;
+//! - global Q_l: Q_lm = (Σ over all bonds of the frame Y_lm)/N_bonds, then the same norm;
+//! - ŵ_l(i) = Σ_{m1+m2+m3=0} (l l l; m1 m2 m3) q_lm1 q_lm2 q_lm3 / (Σ_m |q_lm|²)^{3/2}.
+//!
+//! A particle with no neighbour has no value (NaN), is left out of the means and counted as
+//! `undefined`. Bonds of zero length (coincident particles) have no direction: they are left
+//! out and counted.
+
+use super::wigner::w_coefficients;
+use super::ylm::{index, YlmTable};
+use super::Length;
+use crate::neighbours::{NeighbourList, Neighbours};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f64::consts::PI;
+use std::fmt;
+
+/// Which particles count as neighbours for the bond order.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum NeighbourRule {
+    /// Every particle with centre within the distance (inclusive).
+    Cutoff(Length),
+    /// The k nearest.
+    Nearest(usize),
+    /// Particles in contact (see `contacts`).
+    Contacts,
+    /// Cutoff at this frame's first minimum of g(r) (upper edge of that bin).
+    FirstMin,
+}
+
+impl Default for NeighbourRule {
+    fn default() -> Self {
+        NeighbourRule::Cutoff(Length::Diameters(1.2))
+    }
+}
+
+impl fmt::Display for NeighbourRule {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            NeighbourRule::Cutoff(l) => write!(f, "cutoff:{l}"),
+            NeighbourRule::Nearest(k) => write!(f, "knn:{k}"),
+            NeighbourRule::Contacts => write!(f, "contacts"),
+            NeighbourRule::FirstMin => write!(f, "first-min"),
+        }
+    }
+}
+
+impl std::str::FromStr for NeighbourRule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let t = s.trim();
+        if t == "contacts" {
+            return Ok(NeighbourRule::Contacts);
+        }
+        if t == "first-min" {
+            return Ok(NeighbourRule::FirstMin);
+        }
+        if let Some(v) = t.strip_prefix("cutoff:") {
+            return Ok(NeighbourRule::Cutoff(v.parse()?));
+        }
+        if let Some(v) = t.strip_prefix("knn:") {
+            let k: usize = v.parse().map_err(|_| format!("'{v}' in '{s}' is not a whole number"))?;
+            if k == 0 {
+                return Err("knn:K needs K >= 1".into());
+            }
+            return Ok(NeighbourRule::Nearest(k));
+        }
+        Err(format!("'{s}' is not a neighbour rule: expected cutoff:<LEN> (e.g. cutoff:1.2d), knn:<K>, contacts or first-min"))
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SteinhardtSettings {
+    pub ls: Vec<usize>,
+    pub wigner: bool,
+    pub rule: NeighbourRule,
+}
+
+impl Default for SteinhardtSettings {
+    fn default() -> Self {
+        SteinhardtSettings { ls: vec![4, 6], wigner: false, rule: NeighbourRule::default() }
+    }
+}
+
+/// Results for one l. Per-particle vectors are indexed by rank (see `Neighbours`).
+#[derive(Clone, Debug)]
+pub struct OrderL {
+    pub l: usize,
+    pub q: Vec<f64>,
+    pub q_avg: Vec<f64>,
+    pub w: Option<Vec<f64>>,
+    pub summary: OrderSummary,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct OrderSummary {
+    pub l: usize,
+    /// Mean of q_l(i) over particles with neighbours.
+    pub mean: Option<f64>,
+    /// Mean of the Lechner–Dellago q̄_l(i).
+    pub averaged_mean: Option<f64>,
+    /// Q_l from q_lm summed over all bonds of the frame.
+    pub global: Option<f64>,
+    /// Mean of ŵ_l(i), when asked for.
+    pub w_mean: Option<f64>,
+    /// Particles with no neighbour (no value).
+    pub undefined: usize,
+}
+
+pub struct Steinhardt {
+    pub per_l: Vec<OrderL>,
+    /// Neighbours per particle (by rank), after dropping zero-length bonds.
+    pub neighbour_count: Vec<u32>,
+    pub bonds: usize,
+    pub zero_length_bonds: usize,
+}
+
+fn norm_l(l: usize, q: &[Complex64]) -> f64 {
+    let mut s = q[0].norm_sqr();
+    for m in 1..=l {
+        s += 2.0 * q[m].norm_sqr();
+    }
+    (4.0 * PI / (2 * l + 1) as f64 * s).sqrt()
+}
+
+/// q_l,m for any sign of m from the stored m >= 0 values.
+#[inline]
+fn q_signed(q: &[Complex64], m: i64) -> Complex64 {
+    let v = q[m.unsigned_abs() as usize];
+    if m >= 0 {
+        v
+    } else if m % 2 == 0 {
+        v.conj()
+    } else {
+        -v.conj()
+    }
+}
+
+fn w_hat(coeffs: &[(i64, i64, i64, f64)], l: usize, q: &[Complex64]) -> f64 {
+    let mut s = Complex64::new(0.0, 0.0);
+    for &(m1, m2, m3, c) in coeffs {
+        s += c * q_signed(q, m1) * q_signed(q, m2) * q_signed(q, m3);
+    }
+    let mut n2 = q[0].norm_sqr();
+    for m in 1..=l {
+        n2 += 2.0 * q[m].norm_sqr();
+    }
+    s.re / n2.powf(1.5)
+}
+
+fn mean_defined(v: &[f64]) -> Option<f64> {
+    let (s, n) = v.iter().filter(|x| !x.is_nan()).fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+impl Steinhardt {
+    pub fn compute(nb: &Neighbours, list: &NeighbourList, settings: &SteinhardtSettings) -> Steinhardt {
+        let l_max = settings.ls.iter().copied().max().unwrap_or(0);
+        let table = YlmTable::new(l_max);
+        let n = nb.len();
+        // Per rank, all needed (l, m >= 0) packed: stride = Σ (l + 1).
+        let offs: Vec<usize> = settings.ls.iter().scan(0, |acc, &l| { let o = *acc; *acc += l + 1; Some(o) }).collect();
+        let stride: usize = settings.ls.iter().map(|l| l + 1).sum();
+        let mut qlm = vec![Complex64::new(0.0, 0.0); n * stride];
+        let mut counts = vec![0u32; n];
+        qlm.par_chunks_mut(stride.max(1))
+            .zip(counts.par_iter_mut())
+            .enumerate()
+            .for_each_init(
+                || vec![Complex64::new(0.0, 0.0); index(l_max, l_max) + 1],
+                |y, (rank, (out, count))| {
+                    let p = nb.point_of_rank(rank);
+                    let xp = nb.points()[p];
+                    let mut used = 0u32;
+                    for &q in list.of(rank) {
+                        let xq = nb.points()[q as usize];
+                        let d = [xq[0] - xp[0], xq[1] - xp[1], xq[2] - xp[2]];
+                        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                        if r == 0.0 {
+                            continue;
+                        }
+                        table.eval_unit([d[0] / r, d[1] / r, d[2] / r], y);
+                        for (li, &l) in settings.ls.iter().enumerate() {
+                            for m in 0..=l {
+                                out[offs[li] + m] += y[index(l, m)];
+                            }
+                        }
+                        used += 1;
+                    }
+                    *count = used;
+                },
+            );
+        let bonds: usize = counts.iter().map(|&c| c as usize).sum();
+        let zero_length_bonds = list.bond_count() - bonds;
+        // Global Q_lm: the sum over all bonds, in rank order so the result is deterministic.
+        let mut global = vec![Complex64::new(0.0, 0.0); stride];
+        for rank in 0..n {
+            for k in 0..stride {
+                global[k] += qlm[rank * stride + k];
+            }
+        }
+        // From bond sums to per-particle means.
+        qlm.par_chunks_mut(stride.max(1)).zip(counts.par_iter()).for_each(|(q, &c)| {
+            if c > 0 {
+                let inv = 1.0 / c as f64;
+                q.iter_mut().for_each(|v| *v *= inv);
+            }
+        });
+        let mut per_l = Vec::new();
+        for (li, &l) in settings.ls.iter().enumerate() {
+            let o = offs[li];
+            let q: Vec<f64> = (0..n)
+                .into_par_iter()
+                .map(|r| if counts[r] == 0 { f64::NAN } else { norm_l(l, &qlm[r * stride + o..r * stride + o + l + 1]) })
+                .collect();
+            let q_avg: Vec<f64> = (0..n)
+                .into_par_iter()
+                .map_init(
+                    || vec![Complex64::new(0.0, 0.0); l + 1],
+                    |acc, r| {
+                        if counts[r] == 0 {
+                            return f64::NAN;
+                        }
+                        acc.copy_from_slice(&qlm[r * stride + o..r * stride + o + l + 1]);
+                        let mut members = 1usize;
+                        for &pt in list.of(r) {
+                            let k = nb.rank_of_point(pt as usize);
+                            if counts[k] == 0 {
+                                continue;
+                            }
+                            for m in 0..=l {
+                                acc[m] += qlm[k * stride + o + m];
+                            }
+                            members += 1;
+                        }
+                        let inv = 1.0 / members as f64;
+                        acc.iter_mut().for_each(|v| *v *= inv);
+                        norm_l(l, acc)
+                    },
+                )
+                .collect();
+            let w = settings.wigner.then(|| {
+                let coeffs = w_coefficients(l);
+                (0..n)
+                    .into_par_iter()
+                    .map(|r| if counts[r] == 0 { f64::NAN } else { w_hat(&coeffs, l, &qlm[r * stride + o..r * stride + o + l + 1]) })
+                    .collect::<Vec<f64>>()
+            });
+            let global_q = (bonds > 0).then(|| {
+                let g: Vec<Complex64> = global[o..o + l + 1].iter().map(|v| v / bonds as f64).collect();
+                norm_l(l, &g)
+            });
+            let summary = OrderSummary {
+                l,
+                mean: mean_defined(&q),
+                averaged_mean: mean_defined(&q_avg),
+                global: global_q,
+                w_mean: w.as_deref().and_then(mean_defined),
+                undefined: counts.iter().filter(|&&c| c == 0).count(),
+            };
+            per_l.push(OrderL { l, q, q_avg, w, summary });
+        }
+        Steinhardt { per_l, neighbour_count: counts, bonds, zero_length_bonds }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rules_parse_and_print() {
+        for s in ["cutoff:1.2d", "knn:12", "contacts", "first-min", "cutoff:3e-05"] {
+            let r: NeighbourRule = s.parse().unwrap();
+            assert_eq!(r.to_string().parse::<NeighbourRule>().unwrap(), r);
+        }
+        assert!("knn:0".parse::<NeighbourRule>().is_err());
+        assert!("near:3".parse::<NeighbourRule>().is_err());
+    }
+}

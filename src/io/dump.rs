@@ -1,0 +1,623 @@
+//! Streaming reader for LAMMPS / LIGGGHTS text dumps (`dump custom`, `dump atom`), plain or gzip.
+//!
+//! Format (LAMMPS `dump` doc, NOTES.md §3): repeated frames of
+//! `ITEM: TIMESTEP`, `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS <flags>`, `ITEM: ATOMS <columns>`
+//! followed by one line per atom. Other `ITEM:` sections (`UNITS`, `TIME`, `LABEL`, …) are skipped.
+//! Columns are found by name, numbers may be `%g`, lines may end in spaces.
+//!
+//! One frame is held in memory at a time; atom lines of a frame are parsed in parallel.
+
+use crate::frame::{Frame, SimBox};
+use rayon::prelude::*;
+use std::fmt;
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+
+/// A problem with an input file, located by file and line (1-based; 0 when no line applies).
+#[derive(Debug, Clone)]
+pub struct DumpError {
+    pub file: String,
+    pub line: usize,
+    pub message: String,
+    /// The file ended inside a frame: earlier frames were complete and can be kept.
+    pub truncated: bool,
+}
+
+impl fmt::Display for DumpError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.line > 0 {
+            write!(f, "{}:{}: {}", self.file, self.line, self.message)
+        } else {
+            write!(f, "{}: {}", self.file, self.message)
+        }
+    }
+}
+
+impl std::error::Error for DumpError {}
+
+/// How to read files whose dumps lack something.
+#[derive(Clone, Debug, Default)]
+pub struct ReadOptions {
+    /// Radius (file length units) for every atom when the dump has neither `radius` nor
+    /// `diameter` (e.g. `dump atom`). Ignored when the dump has a size column.
+    pub radius_override: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum PositionKind {
+    /// `x y z`: box coordinates, possibly slightly outside the box.
+    Plain,
+    /// `xu yu zu`: unwrapped box coordinates.
+    Unwrapped,
+    /// `xs ys zs`: fractions of the box edge.
+    Scaled,
+    /// `xsu ysu zsu`: unwrapped fractions.
+    ScaledUnwrapped,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum SizeKind {
+    Radius(usize),
+    Diameter(usize),
+    Fixed(f64),
+}
+
+/// Where the needed values sit in an atom line.
+#[derive(Clone, Debug)]
+struct Columns {
+    count: usize,
+    id: Option<usize>,
+    kind: Option<usize>,
+    pos: [usize; 3],
+    pos_kind: PositionKind,
+    size: SizeKind,
+}
+
+struct Atom {
+    id: u64,
+    kind: i64,
+    pos: [f64; 3],
+    radius: f64,
+}
+
+/// Reads frames one at a time from one dump file.
+pub struct DumpReader {
+    path: String,
+    input: Box<dyn BufRead + Send>,
+    options: ReadOptions,
+    /// Number of the last line read (1-based).
+    line_no: usize,
+    frames_read: usize,
+    line: Vec<u8>,
+    /// A line read ahead while looking for the end of a skipped section.
+    pending: Option<Vec<u8>>,
+    block: Vec<u8>,
+    starts: Vec<usize>,
+    skipped_last: bool,
+    /// Non-fatal findings (duplicated column names, old-style box header), printed by the caller.
+    pub warnings: Vec<String>,
+}
+
+fn trim_line(b: &[u8]) -> &[u8] {
+    let mut end = b.len();
+    while end > 0 && b[end - 1].is_ascii_whitespace() {
+        end -= 1;
+    }
+    let mut start = 0;
+    while start < end && b[start].is_ascii_whitespace() {
+        start += 1;
+    }
+    &b[start..end]
+}
+
+fn fields(b: &[u8]) -> impl Iterator<Item = &[u8]> {
+    b.split(|c| c.is_ascii_whitespace()).filter(|f| !f.is_empty())
+}
+
+fn show(b: &[u8]) -> String {
+    let s = String::from_utf8_lossy(trim_line(b));
+    if s.chars().count() > 60 {
+        format!("{}…", s.chars().take(60).collect::<String>())
+    } else {
+        s.into_owned()
+    }
+}
+
+fn parse_f64(f: &[u8]) -> Option<f64> {
+    fast_float2::parse::<f64, _>(f).ok().filter(|v: &f64| v.is_finite())
+}
+
+fn parse_u64(f: &[u8]) -> Option<u64> {
+    if f.is_empty() || f.len() > 19 {
+        return std::str::from_utf8(f).ok()?.parse().ok();
+    }
+    let mut v: u64 = 0;
+    for &c in f {
+        if !c.is_ascii_digit() {
+            return None;
+        }
+        v = v * 10 + (c - b'0') as u64;
+    }
+    Some(v)
+}
+
+fn parse_i64(f: &[u8]) -> Option<i64> {
+    match f.first() {
+        Some(b'-') => parse_u64(&f[1..]).and_then(|v| i64::try_from(v).ok()).map(|v| -v),
+        _ => parse_u64(f).and_then(|v| i64::try_from(v).ok()),
+    }
+}
+
+impl DumpReader {
+    /// Opens a dump; gzip is detected by its magic bytes, so `.gz` needs no flag.
+    pub fn open(path: impl AsRef<Path>, options: ReadOptions) -> Result<Self, DumpError> {
+        let p = path.as_ref();
+        let name = p.display().to_string();
+        let err = |m: String| DumpError { file: name.clone(), line: 0, message: m, truncated: false };
+        let mut file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
+        let mut magic = [0u8; 2];
+        let got = file.read(&mut magic).map_err(|e| err(format!("cannot read: {e}")))?;
+        drop(file);
+        let file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
+        let input: Box<dyn BufRead + Send> = if got == 2 && magic == [0x1f, 0x8b] {
+            Box::new(BufReader::with_capacity(1 << 20, flate2::read::MultiGzDecoder::new(file)))
+        } else {
+            Box::new(BufReader::with_capacity(1 << 20, file))
+        };
+        Ok(Self::from_reader(name, input, options))
+    }
+
+    /// Reads a dump from any buffered source; `name` is used in error messages.
+    pub fn from_reader(name: impl Into<String>, input: Box<dyn BufRead + Send>, options: ReadOptions) -> Self {
+        DumpReader {
+            path: name.into(),
+            input,
+            options,
+            line_no: 0,
+            frames_read: 0,
+            line: Vec::new(),
+            pending: None,
+            block: Vec::new(),
+            starts: Vec::new(),
+            skipped_last: false,
+            warnings: Vec::new(),
+        }
+    }
+
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    fn error(&self, line: usize, message: impl Into<String>) -> DumpError {
+        DumpError { file: self.path.clone(), line, message: message.into(), truncated: false }
+    }
+
+    fn truncated(&self, message: impl Into<String>) -> DumpError {
+        DumpError { file: self.path.clone(), line: self.line_no, message: message.into(), truncated: true }
+    }
+
+    /// Reads the next line into `self.line`; `false` at end of file.
+    fn next_line(&mut self) -> Result<bool, DumpError> {
+        if let Some(p) = self.pending.take() {
+            self.line = p;
+            return Ok(true);
+        }
+        self.line.clear();
+        let n = self.input.read_until(b'\n', &mut self.line).map_err(|e| {
+            self.error(self.line_no + 1, format!("read error: {e}"))
+        })?;
+        if n == 0 {
+            return Ok(false);
+        }
+        self.line_no += 1;
+        Ok(true)
+    }
+
+    /// The next non-blank line, or `None` at end of file.
+    fn next_nonblank(&mut self) -> Result<Option<Vec<u8>>, DumpError> {
+        loop {
+            if !self.next_line()? {
+                return Ok(None);
+            }
+            if !trim_line(&self.line).is_empty() {
+                return Ok(Some(trim_line(&self.line).to_vec()));
+            }
+        }
+    }
+
+    /// The value line that must follow an `ITEM:` header.
+    fn value_line(&mut self, item: &str) -> Result<Vec<u8>, DumpError> {
+        match self.next_nonblank()? {
+            Some(l) if l.starts_with(b"ITEM:") => Err(self.error(
+                self.line_no,
+                format!("expected the value of 'ITEM: {item}', found '{}'", show(&l)),
+            )),
+            Some(l) => Ok(l),
+            None => Err(self.truncated(format!(
+                "file ends after 'ITEM: {item}' in frame {} (truncated frame)",
+                self.frames_read
+            ))),
+        }
+    }
+
+    /// Reads the next frame. `Ok(None)` at a clean end of file.
+    pub fn next_frame(&mut self) -> Result<Option<Frame>, DumpError> {
+        self.read_frame(true)
+    }
+
+    /// Reads past the next frame without parsing its atoms; `Ok(false)` at end of file.
+    pub fn skip_frame(&mut self) -> Result<bool, DumpError> {
+        Ok(self.read_frame(false)?.is_some() || self.skipped_last)
+    }
+
+    fn read_frame(&mut self, parse: bool) -> Result<Option<Frame>, DumpError> {
+        self.skipped_last = false;
+        let frame_index = self.frames_read;
+        let mut timestep: Option<u64> = None;
+        let mut natoms: Option<(usize, usize)> = None;
+        let mut simbox: Option<SimBox> = None;
+        let first_line;
+        // Header sections until ITEM: ATOMS.
+        let columns_line = loop {
+            let Some(l) = self.next_nonblank()? else {
+                if timestep.is_none() && natoms.is_none() && simbox.is_none() {
+                    if self.frames_read == 0 {
+                        return Err(self.error(0, "empty file: expected a LAMMPS/LIGGGHTS dump starting with 'ITEM: TIMESTEP'"));
+                    }
+                    return Ok(None);
+                }
+                return Err(self.truncated(format!(
+                    "file ends in the header of frame {frame_index} (truncated frame): expected 'ITEM: ATOMS'"
+                )));
+            };
+            let lno = self.line_no;
+            if !l.starts_with(b"ITEM:") {
+                if self.frames_read == 0 && timestep.is_none() {
+                    return Err(self.error(lno, format!(
+                        "not a LAMMPS/LIGGGHTS dump: expected 'ITEM: TIMESTEP', found '{}'", show(&l)
+                    )));
+                }
+                return Err(self.error(lno, format!(
+                    "expected an 'ITEM:' line in the header of frame {frame_index}, found '{}'{}",
+                    show(&l),
+                    if timestep.is_none() { " (more atom lines than NUMBER OF ATOMS says?)" } else { "" }
+                )));
+            }
+            let item = String::from_utf8_lossy(trim_line(&l[5..])).into_owned();
+            if item == "TIMESTEP" {
+                let v = self.value_line("TIMESTEP")?;
+                let t = parse_u64(&v).ok_or_else(|| {
+                    self.error(self.line_no, format!("expected a non-negative integer timestep, found '{}'", show(&v)))
+                })?;
+                timestep = Some(t);
+            } else if item == "NUMBER OF ATOMS" {
+                let v = self.value_line("NUMBER OF ATOMS")?;
+                let n = parse_u64(&v).ok_or_else(|| {
+                    self.error(self.line_no, format!("expected a non-negative integer atom count, found '{}'", show(&v)))
+                })? as usize;
+                if n == 0 {
+                    return Err(self.error(self.line_no, format!("empty frame: NUMBER OF ATOMS is 0 in frame {frame_index}")));
+                }
+                natoms = Some((n, self.line_no));
+            } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
+                simbox = Some(self.read_box(rest.trim(), lno)?);
+            } else if let Some(rest) = item.strip_prefix("ATOMS") {
+                first_line = lno;
+                break rest.trim().to_string();
+            } else {
+                // UNITS, TIME, LABEL, ... : skip to the next ITEM line.
+                loop {
+                    if !self.next_line()? {
+                        break;
+                    }
+                    if trim_line(&self.line).starts_with(b"ITEM:") {
+                        self.pending = Some(std::mem::take(&mut self.line));
+                        break;
+                    }
+                }
+            }
+        };
+        let Some(timestep) = timestep else {
+            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: TIMESTEP' before 'ITEM: ATOMS'")));
+        };
+        let Some((n, n_line)) = natoms else {
+            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: NUMBER OF ATOMS' before 'ITEM: ATOMS'")));
+        };
+        let Some(simbox) = simbox else {
+            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: BOX BOUNDS' before 'ITEM: ATOMS'")));
+        };
+        let columns = self.columns(&columns_line, first_line)?;
+
+        // The atom lines, gathered into one block so they can be parsed in parallel.
+        self.block.clear();
+        self.starts.clear();
+        let first_atom_line = self.line_no + 1;
+        for k in 0..n {
+            let start = self.block.len();
+            let got = self.input.read_until(b'\n', &mut self.block).map_err(|e| {
+                self.error(self.line_no + 1, format!("read error: {e}"))
+            })?;
+            if got == 0 {
+                return Err(self.truncated(format!(
+                    "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {k} atom lines (truncated frame)"
+                )));
+            }
+            self.line_no += 1;
+            if trim_line(&self.block[start..]).starts_with(b"ITEM:") {
+                return Err(self.error(self.line_no, format!(
+                    "NUMBER OF ATOMS (line {n_line}) says {n}, but frame {frame_index} has only {k} atom lines before '{}'",
+                    show(&self.block[start..])
+                )));
+            }
+            self.starts.push(start);
+        }
+        self.starts.push(self.block.len());
+        self.frames_read += 1;
+        if !parse {
+            self.skipped_last = true;
+            return Ok(None);
+        }
+
+        let atoms: Result<Vec<Atom>, (usize, String)> = (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|k| {
+                parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns).map_err(|m| (k, m))
+            })
+            .collect();
+        let atoms = match atoms {
+            Ok(a) => a,
+            Err(_) => {
+                // Report the first bad line, whichever thread found one.
+                let (k, m) = (0..n)
+                    .find_map(|k| {
+                        parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns).err().map(|m| (k, m))
+                    })
+                    .expect("a parse error must reappear");
+                return Err(self.error(first_atom_line + k, m));
+            }
+        };
+        self.check_ids(&atoms, first_atom_line)?;
+
+        let l = simbox.lengths();
+        let mut positions = Vec::with_capacity(n);
+        let mut radii = Vec::with_capacity(n);
+        let mut ids = Vec::with_capacity(n);
+        let mut types = columns.kind.map(|_| Vec::with_capacity(n));
+        for a in &atoms {
+            let p = match columns.pos_kind {
+                PositionKind::Plain | PositionKind::Unwrapped => a.pos,
+                PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
+                    [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
+                }
+            };
+            positions.push(simbox.wrap(p));
+            radii.push(a.radius);
+            ids.push(a.id);
+            if let Some(t) = types.as_mut() {
+                t.push(a.kind);
+            }
+        }
+        if columns.id.is_none() {
+            ids = (1..=n as u64).collect();
+        }
+        Ok(Some(Frame {
+            source: self.path.clone(),
+            index_in_file: frame_index,
+            timestep,
+            simbox,
+            ids,
+            types,
+            positions,
+            radii,
+        }))
+    }
+
+    fn read_box(&mut self, spec: &str, header_line: usize) -> Result<SimBox, DumpError> {
+        let mut toks: Vec<&str> = spec.split_whitespace().collect();
+        let triclinic = toks.len() >= 3 && toks[..3] == ["xy", "xz", "yz"];
+        if triclinic {
+            toks.drain(..3);
+        }
+        let periodic = if toks.is_empty() {
+            self.warnings.push(format!(
+                "{}:{header_line}: 'ITEM: BOX BOUNDS' without boundary flags (old LAMMPS); assuming pp pp pp",
+                self.path
+            ));
+            [true; 3]
+        } else {
+            if toks.len() != 3 {
+                return Err(self.error(header_line, format!(
+                    "expected three boundary flags after 'BOX BOUNDS' (e.g. 'pp pp ff'), found '{spec}'"
+                )));
+            }
+            let mut p = [false; 3];
+            for (a, t) in toks.iter().enumerate() {
+                let ok = t.len() == 2 && t.chars().all(|c| "pfsm".contains(c));
+                if !ok || (t.contains('p') && *t != "pp") {
+                    return Err(self.error(header_line, format!(
+                        "boundary flag '{t}' is not one of pp ff fs fm ss sm mm (and mixtures of f/s/m)"
+                    )));
+                }
+                p[a] = *t == "pp";
+            }
+            p
+        };
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        let mut tilt = [0.0; 3];
+        for a in 0..3 {
+            let v = self.value_line("BOX BOUNDS")?;
+            let nums: Vec<Option<f64>> = fields(&v).map(parse_f64).collect();
+            let want = if triclinic { 3 } else { 2 };
+            if nums.len() != want || nums.iter().any(|x| x.is_none()) {
+                return Err(self.error(self.line_no, format!(
+                    "expected {want} finite numbers ({}) for box axis {}, found '{}'",
+                    if triclinic { "lo_bound hi_bound tilt" } else { "lo hi" },
+                    ["x", "y", "z"][a],
+                    show(&v)
+                )));
+            }
+            lo[a] = nums[0].unwrap();
+            hi[a] = nums[1].unwrap();
+            if triclinic {
+                tilt[a] = nums[2].unwrap();
+            }
+        }
+        if triclinic {
+            // LAMMPS "Howto triclinic": the lines hold bounding-box values.
+            let (xy, xz, yz) = (tilt[0], tilt[1], tilt[2]);
+            lo[0] -= 0f64.min(xy).min(xz).min(xy + xz);
+            hi[0] -= 0f64.max(xy).max(xz).max(xy + xz);
+            lo[1] -= 0f64.min(yz);
+            hi[1] -= 0f64.max(yz);
+            if tilt.iter().any(|&t| t != 0.0) {
+                return Err(self.error(header_line, format!(
+                    "triclinic box (tilt xy={xy} xz={xz} yz={yz}) is not supported: granpack analyses orthogonal boxes only and will not treat a tilted box as orthogonal; re-dump with an orthogonal box or convert the coordinates first"
+                )));
+            }
+        }
+        for a in 0..3 {
+            if !(hi[a] > lo[a]) {
+                return Err(self.error(self.line_no - 2 + a, format!(
+                    "box length along {} is {} (lo {} hi {}): expected hi > lo",
+                    ["x", "y", "z"][a], hi[a] - lo[a], lo[a], hi[a]
+                )));
+            }
+        }
+        Ok(SimBox::new(lo, hi, periodic))
+    }
+
+    fn columns(&mut self, spec: &str, line: usize) -> Result<Columns, DumpError> {
+        let names: Vec<&str> = spec.split_whitespace().collect();
+        let mut find = |name: &str| -> Option<usize> {
+            let hits: Vec<usize> = names.iter().enumerate().filter(|(_, n)| **n == name).map(|(i, _)| i).collect();
+            if hits.len() > 1 {
+                let w = format!("{}:{line}: column '{name}' appears {} times; using the first", self.path, hits.len());
+                if !self.warnings.contains(&w) {
+                    self.warnings.push(w);
+                }
+            }
+            hits.first().copied()
+        };
+        let kinds = [
+            (["x", "y", "z"], PositionKind::Plain),
+            (["xu", "yu", "zu"], PositionKind::Unwrapped),
+            (["xs", "ys", "zs"], PositionKind::Scaled),
+            (["xsu", "ysu", "zsu"], PositionKind::ScaledUnwrapped),
+        ];
+        let mut pos = None;
+        for (cols, kind) in kinds {
+            let idx = cols.map(&mut find);
+            if let [Some(a), Some(b), Some(c)] = idx {
+                pos = Some(([a, b, c], kind));
+                break;
+            }
+        }
+        let id = find("id");
+        let kind = find("type");
+        let radius = find("radius");
+        let diameter = find("diameter");
+        let Some((pos, pos_kind)) = pos else {
+            return Err(self.error(line, format!(
+                "no position columns: expected 'x y z', 'xu yu zu', 'xs ys zs' or 'xsu ysu zsu' in 'ITEM: ATOMS {spec}'"
+            )));
+        };
+        let size = match (radius, diameter, self.options.radius_override) {
+            (Some(r), _, _) => SizeKind::Radius(r),
+            (None, Some(d), _) => SizeKind::Diameter(d),
+            (None, None, Some(r)) => SizeKind::Fixed(r),
+            (None, None, None) => {
+                return Err(self.error(line, format!(
+                    "no size column: expected 'radius' or 'diameter' in 'ITEM: ATOMS {spec}' (or give --radius for dumps without one)"
+                )))
+            }
+        };
+        Ok(Columns { count: names.len(), id, kind, pos, pos_kind, size })
+    }
+
+    fn check_ids(&self, atoms: &[Atom], first_line: usize) -> Result<(), DumpError> {
+        let n = atoms.len();
+        let max = atoms.iter().map(|a| a.id).max().unwrap_or(0);
+        let dup = if max < 8 * n as u64 + 64 {
+            let mut seen = vec![u32::MAX; max as usize + 1];
+            let mut dup = None;
+            for (k, a) in atoms.iter().enumerate() {
+                let s = &mut seen[a.id as usize];
+                if *s != u32::MAX {
+                    dup = Some((*s as usize, k));
+                    break;
+                }
+                *s = k as u32;
+            }
+            dup
+        } else {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_unstable_by_key(|&k| (atoms[k].id, k));
+            order.windows(2).find(|w| atoms[w[0]].id == atoms[w[1]].id).map(|w| (w[0], w[1]))
+        };
+        if let Some((a, b)) = dup {
+            return Err(self.error(first_line + b.max(a), format!(
+                "duplicate atom id {} (also on line {})", atoms[b].id, first_line + a.min(b)
+            )));
+        }
+        Ok(())
+    }
+}
+
+fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
+    let mut vals: [&[u8]; 64] = [&[]; 64];
+    let mut count = 0usize;
+    for f in fields(line) {
+        if count < 64 {
+            vals[count] = f;
+        }
+        count += 1;
+    }
+    if count != c.count {
+        if count == 0 {
+            return Err(format!("expected an atom line with {} values, found a blank line", c.count));
+        }
+        return Err(format!("expected {} values as named by 'ITEM: ATOMS', found {count}: '{}'", c.count, show(line)));
+    }
+    let get = |i: usize| -> &[u8] { if i < 64 { vals[i] } else { fields(line).nth(i).unwrap_or(&[]) } };
+    let num = |i: usize, what: &str| -> Result<f64, String> {
+        let f = get(i);
+        parse_f64(f).ok_or_else(|| format!("expected a finite number for '{what}', found '{}'", String::from_utf8_lossy(f)))
+    };
+    let pos = [num(c.pos[0], "x")?, num(c.pos[1], "y")?, num(c.pos[2], "z")?];
+    let radius = match c.size {
+        SizeKind::Radius(i) => num(i, "radius")?,
+        SizeKind::Diameter(i) => 0.5 * num(i, "diameter")?,
+        SizeKind::Fixed(r) => r,
+    };
+    if !(radius > 0.0) {
+        return Err(format!("non-positive particle size: radius {radius}; expected > 0"));
+    }
+    let id = match c.id {
+        Some(i) => parse_u64(get(i)).ok_or_else(|| {
+            format!("expected a non-negative integer atom id, found '{}'", String::from_utf8_lossy(get(i)))
+        })?,
+        None => 0,
+    };
+    let kind = match c.kind {
+        Some(i) => parse_i64(get(i)).ok_or_else(|| {
+            format!("expected an integer atom type, found '{}'", String::from_utf8_lossy(get(i)))
+        })?,
+        None => 0,
+    };
+    Ok(Atom { id, kind, pos, radius })
+}
+
+/// Counts the frames of a file by its `ITEM: TIMESTEP` lines (for negative `--frames` indices).
+pub fn count_frames(path: impl AsRef<Path>) -> Result<usize, DumpError> {
+    let mut r = DumpReader::open(path, ReadOptions::default())?;
+    let mut n = 0;
+    while r.next_line()? {
+        if trim_line(&r.line) == b"ITEM: TIMESTEP" {
+            n += 1;
+        }
+    }
+    Ok(n)
+}

@@ -1,0 +1,113 @@
+//! Writing frames as LAMMPS/LIGGGHTS `dump custom` text.
+
+use crate::frame::Frame;
+use std::io::{self, Write};
+
+/// How numbers are printed in a written dump.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NumberStyle {
+    /// Shortest representation that reads back to the same f64 (lossless).
+    Full,
+    /// C `%g` with 6 significant digits and a trailing space on every line, exactly as
+    /// LIGGGHTS writes by default (NOTES.md §3).
+    LiggghtsG,
+}
+
+/// Formats `x` as C's `printf("%g", x)`: 6 significant digits, trailing zeros removed,
+/// exponent form when the decimal exponent is < -4 or >= 6, with at least two exponent digits.
+pub fn format_g(x: f64) -> String {
+    if x == 0.0 {
+        return if x.is_sign_negative() { "-0".into() } else { "0".into() };
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let sci = format!("{:.5e}", x);
+    let (mant, exp) = sci.split_once('e').expect("exponent");
+    let exp: i32 = exp.parse().expect("exponent digits");
+    let trim = |s: &str| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s.to_string()
+        }
+    };
+    if !(-4..6).contains(&exp) {
+        let sign = if exp < 0 { '-' } else { '+' };
+        format!("{}e{}{:02}", trim(mant), sign, exp.abs())
+    } else {
+        let decimals = (5 - exp).max(0) as usize;
+        trim(&format!("{:.*}", decimals, x))
+    }
+}
+
+/// Writes one frame as `ITEM: ATOMS id type x y z vx vy vz radius`.
+///
+/// `velocities` are optional (zeros are written when absent) so that the file has the
+/// LIGGGHTS column set that MDAnalysis and OVITO expect.
+pub fn write_dump_frame<W: Write>(
+    w: &mut W,
+    frame: &Frame,
+    velocities: Option<&[[f64; 3]]>,
+    style: NumberStyle,
+) -> io::Result<()> {
+    let num = |x: f64| match style {
+        NumberStyle::Full => format!("{x:?}"),
+        NumberStyle::LiggghtsG => format_g(x),
+    };
+    let tail = if style == NumberStyle::LiggghtsG { " " } else { "" };
+    let b = &frame.simbox;
+    let flags = b.flags_string();
+    writeln!(w, "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}", frame.timestep, frame.len())?;
+    writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
+    for a in 0..3 {
+        writeln!(w, "{} {}", num(b.lo[a]), num(b.hi[a]))?;
+    }
+    writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius {tail}")?;
+    for i in 0..frame.len() {
+        let p = frame.positions[i];
+        let v = velocities.map(|v| v[i]).unwrap_or([0.0; 3]);
+        let t = frame.types.as_ref().map(|t| t[i]).unwrap_or(1);
+        writeln!(
+            w,
+            "{} {} {} {} {} {} {} {} {}{tail}",
+            frame.ids[i],
+            t,
+            num(p[0]),
+            num(p[1]),
+            num(p[2]),
+            num(v[0]),
+            num(v[1]),
+            num(v[2]),
+            num(frame.radii[i])
+        )?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn format_g_matches_c_printf() {
+        // Values checked against glibc printf("%g").
+        let cases = [
+            (4e-5, "4e-05"),
+            (0.000694586, "0.000694586"),
+            (0.0006945864, "0.000694586"),
+            (1.18503e-05, "1.18503e-05"),
+            (0.104724, "0.104724"),
+            (123456.0, "123456"),
+            (1234567.0, "1.23457e+06"),
+            (-0.5, "-0.5"),
+            (100.0, "100"),
+            (0.0001, "0.0001"),
+            (0.00001, "1e-05"),
+            (999999.5, "1e+06"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(format_g(x), want, "format_g({x})");
+        }
+    }
+}

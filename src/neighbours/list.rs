@@ -1,0 +1,108 @@
+//! Neighbour lists in compressed-row form, built from the neighbour layer by a rule.
+
+use super::{NeighbourError, Neighbours};
+use rayon::prelude::*;
+
+/// For each particle rank, the points (real or image) that are its neighbours.
+///
+/// Ranks follow the spatial sort of [`Neighbours`]; map a rank to the frame's particle with
+/// `Neighbours::origin(Neighbours::point_of_rank(rank))`.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourList {
+    pub offsets: Vec<usize>,
+    pub points: Vec<u32>,
+    /// Pairs of distinct particles (or a particle and its own image) at distance 0.
+    pub coincident: usize,
+}
+
+impl NeighbourList {
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    #[inline]
+    pub fn of(&self, rank: usize) -> &[u32] {
+        &self.points[self.offsets[rank]..self.offsets[rank + 1]]
+    }
+
+    pub fn bond_count(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Builds the list in parallel: `pick(rank, point, out)` pushes the neighbours of one particle.
+    fn collect(nb: &Neighbours, pick: impl Fn(usize, usize, &mut Vec<u32>) + Sync) -> Self {
+        let chunks: Vec<(Vec<usize>, Vec<u32>)> = (0..nb.len())
+            .into_par_iter()
+            .chunks(4096)
+            .map(|ranks| {
+                let mut counts = Vec::with_capacity(ranks.len());
+                let mut pts = Vec::new();
+                for r in ranks {
+                    let before = pts.len();
+                    pick(r, nb.point_of_rank(r), &mut pts);
+                    counts.push(pts.len() - before);
+                }
+                (counts, pts)
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(nb.len() + 1);
+        offsets.push(0);
+        let mut points = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
+        for (counts, pts) in chunks {
+            for c in counts {
+                offsets.push(offsets.last().unwrap() + c);
+            }
+            points.extend(pts);
+        }
+        let mut list = NeighbourList { offsets, points, coincident: 0 };
+        list.coincident = (0..list.len())
+            .into_par_iter()
+            .map(|r| {
+                let p = nb.points()[nb.point_of_rank(r)];
+                list.of(r).iter().filter(|&&q| nb.points()[q as usize] == p).count()
+            })
+            .sum::<usize>()
+            / 2;
+        list
+    }
+
+    /// Every point within `cutoff` (inclusive) of each particle.
+    pub fn within(nb: &Neighbours, cutoff: f64) -> Self {
+        Self::collect(nb, |_, p, out| nb.for_each_within(p, cutoff, |q, _| out.push(q as u32)))
+    }
+
+    /// Every point in contact: `|r_ij| <= (r_i + r_j)(1 + tolerance)`.
+    pub fn contacts(nb: &Neighbours, tolerance: f64, max_radius: f64) -> Self {
+        let f = 1.0 + tolerance;
+        Self::collect(nb, |_, p, out| {
+            let ri = nb.radius(p);
+            nb.for_each_within(p, (ri + max_radius) * f, |q, d2| {
+                let reach = (ri + nb.radius(q)) * f;
+                if d2 <= reach * reach {
+                    out.push(q as u32);
+                }
+            })
+        })
+    }
+
+    /// The `k` nearest points of each particle; an error if some k-th neighbour lies beyond the
+    /// layer's margin (rebuild it with a larger one).
+    pub fn nearest(nb: &Neighbours, k: usize) -> Result<Self, NeighbourError> {
+        let missing = std::sync::atomic::AtomicBool::new(false);
+        let list = Self::collect(nb, |_, p, out| match nb.nearest(p, k) {
+            Some(v) => out.extend(v.iter().map(|&(q, _)| q as u32)),
+            None => missing.store(true, std::sync::atomic::Ordering::Relaxed),
+        });
+        if missing.into_inner() {
+            return Err(NeighbourError(format!(
+                "k-nearest neighbours (k = {k}) reach beyond the neighbour margin {:.6e}",
+                nb.margin()
+            )));
+        }
+        Ok(list)
+    }
+}

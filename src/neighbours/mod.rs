@@ -1,0 +1,235 @@
+//! The one neighbour layer every analysis uses: a frame's particles sorted spatially into cells,
+//! explicit periodic images ("ghosts") within a margin of the periodic faces, and a kiddo k-d tree
+//! over both.
+//!
+//! Two kinds of query run on it:
+//! - short-range queries from one particle (all within `r`, `k` nearest, contacts) on the
+//!   k-d tree, visited without allocation;
+//! - the all-pairs histogram of g(r), as a sweep over the cells in which each unordered pair of
+//!   points is seen once — for radii of several diameters this beats per-particle tree queries
+//!   by far (NOTES.md §7).
+//!
+//! Sorting first matters: dumps come in arbitrary order, and queries issued in file order
+//! thrash the cache (OVITO: 58 s unsorted against 2.2 s sorted for 10⁶ spheres).
+//!
+//! Ghosts make every distance a plain Euclidean one, so the same code serves periodic, walled and
+//! mixed boxes, and a margin larger than half the box simply produces more images — every image
+//! within the margin is present, which is the correct periodic answer at any range.
+
+mod grid;
+mod list;
+
+pub use grid::CellGrid;
+pub use list::NeighbourList;
+
+use crate::frame::Frame;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use std::num::NonZeroUsize;
+
+/// Refuse margins that would need more than this many images per particle.
+const MAX_IMAGES_PER_PARTICLE: usize = 64;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeighbourError(pub String);
+
+impl std::fmt::Display for NeighbourError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for NeighbourError {}
+
+/// Sorted particles plus periodic images of one frame, with a k-d tree and a cell grid.
+pub struct Neighbours {
+    /// Every point (real and image), sorted by cell.
+    points: Vec<[f64; 3]>,
+    /// For each point, the index in the frame of the particle it is a copy of.
+    origin: Vec<u32>,
+    /// For each point, whether it is the particle itself (not an image).
+    real: Vec<bool>,
+    /// Real points in sorted order: `real_points[rank]` is a point index.
+    real_points: Vec<u32>,
+    /// For each frame index, its rank in `real_points`.
+    rank_of_particle: Vec<u32>,
+    radii: Vec<f64>,
+    margin: f64,
+    tree: ImmutableKdTree<f64, 3>,
+    grid: CellGrid,
+}
+
+impl Neighbours {
+    /// Builds the layer for queries up to `margin` (file length units) from any particle.
+    ///
+    /// Errors if the margin would need more than 64 periodic images per particle.
+    pub fn build(frame: &Frame, margin: f64) -> Result<Self, NeighbourError> {
+        assert!(margin > 0.0 && margin.is_finite(), "margin must be positive");
+        let b = &frame.simbox;
+        let l = b.lengths();
+        let n = frame.len();
+        if n >= u32::MAX as usize / 2 {
+            return Err(NeighbourError(format!("{n} particles: at most 2^31 are supported")));
+        }
+        // Images needed along each axis, as integer shifts of the box edge.
+        let mut images = 1usize;
+        for a in 0..3 {
+            if b.periodic[a] {
+                images *= 2 * (margin / l[a]).ceil() as usize + 1;
+            }
+        }
+        if images > MAX_IMAGES_PER_PARTICLE {
+            return Err(NeighbourError(format!(
+                "the query range {margin:.6e} needs up to {images} periodic images of every particle (box {:.6e} x {:.6e} x {:.6e}); reduce --rmax or the neighbour cutoff",
+                l[0], l[1], l[2]
+            )));
+        }
+        let mut points = Vec::with_capacity(n + n / 4);
+        let mut origin = Vec::with_capacity(n + n / 4);
+        let mut real = Vec::with_capacity(n + n / 4);
+        for (i, p) in frame.positions.iter().enumerate() {
+            points.push(*p);
+            origin.push(i as u32);
+            real.push(true);
+        }
+        let mut shifts: [Vec<f64>; 3] = Default::default();
+        for (i, p) in frame.positions.iter().enumerate() {
+            for a in 0..3 {
+                shifts[a].clear();
+                shifts[a].push(0.0);
+                if b.periodic[a] {
+                    let k = (margin / l[a]).ceil() as i64;
+                    for s in (-k..=k).filter(|&s| s != 0) {
+                        let x = p[a] + s as f64 * l[a];
+                        if x >= b.lo[a] - margin && x < b.hi[a] + margin {
+                            shifts[a].push(s as f64 * l[a]);
+                        }
+                    }
+                }
+            }
+            for &sx in &shifts[0] {
+                for &sy in &shifts[1] {
+                    for &sz in &shifts[2] {
+                        if sx == 0.0 && sy == 0.0 && sz == 0.0 {
+                            continue;
+                        }
+                        points.push([p[0] + sx, p[1] + sy, p[2] + sz]);
+                        origin.push(i as u32);
+                        real.push(false);
+                    }
+                }
+            }
+        }
+        // Sort every point into cells of about margin/2 (the g(r) sweep's cell size).
+        let grid = CellGrid::new(&points, margin);
+        let order = grid.sort_order(&points);
+        let points: Vec<[f64; 3]> = order.iter().map(|&k| points[k as usize]).collect();
+        let origin: Vec<u32> = order.iter().map(|&k| origin[k as usize]).collect();
+        let real: Vec<bool> = order.iter().map(|&k| real[k as usize]).collect();
+        let grid = grid.with_sorted(&points);
+        let mut real_points = Vec::with_capacity(n);
+        let mut rank_of_particle = vec![0u32; n];
+        for (p, &r) in real.iter().enumerate() {
+            if r {
+                rank_of_particle[origin[p] as usize] = real_points.len() as u32;
+                real_points.push(p as u32);
+            }
+        }
+        let radii = origin.iter().map(|&i| frame.radii[i as usize]).collect();
+        let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&points)
+            .map_err(|e| NeighbourError(format!("k-d tree construction failed: {e:?}")))?;
+        Ok(Neighbours { points, origin, real, real_points, rank_of_particle, radii, margin, tree, grid })
+    }
+
+    /// Number of real particles.
+    pub fn len(&self) -> usize {
+        self.real_points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.real_points.is_empty()
+    }
+
+    /// Number of points including periodic images.
+    pub fn point_count(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    pub fn points(&self) -> &[[f64; 3]] {
+        &self.points
+    }
+
+    /// Frame index of the particle that point `p` is (an image of).
+    #[inline]
+    pub fn origin(&self, p: usize) -> usize {
+        self.origin[p] as usize
+    }
+
+    #[inline]
+    pub fn is_real(&self, p: usize) -> bool {
+        self.real[p]
+    }
+
+    #[inline]
+    pub fn radius(&self, p: usize) -> f64 {
+        self.radii[p]
+    }
+
+    /// Point index of the particle of rank `rank` (ranks follow the spatial sort).
+    #[inline]
+    pub fn point_of_rank(&self, rank: usize) -> usize {
+        self.real_points[rank] as usize
+    }
+
+    /// Rank of the point or image `p`'s particle.
+    #[inline]
+    pub fn rank_of_point(&self, p: usize) -> usize {
+        self.rank_of_particle[self.origin[p] as usize] as usize
+    }
+
+    /// Rank of frame particle `i`.
+    #[inline]
+    pub fn rank_of_particle(&self, i: usize) -> usize {
+        self.rank_of_particle[i] as usize
+    }
+
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
+    }
+
+    /// Calls `visit(q, distance²)` for every point `q != p` with `|x_q - x_p| <= r`.
+    ///
+    /// Panics if `r` exceeds the margin the layer was built for (a programming error: the
+    /// answer would silently miss images).
+    #[inline]
+    pub fn for_each_within(&self, p: usize, r: f64, mut visit: impl FnMut(usize, f64)) {
+        assert!(r <= self.margin * (1.0 + 1e-12), "query radius {r} beyond the built margin {}", self.margin);
+        let x = self.points[p];
+        self.tree.query(&x).within::<SquaredEuclidean<f64>>(r * r).unsorted().visit(|res| {
+            let q = res.item as usize;
+            if q != p {
+                visit(q, res.distance);
+            }
+        });
+    }
+
+    /// The `k` nearest points to point `p` (excluding `p` itself), nearest first, as
+    /// `(q, distance²)`; `None` if the k-th lies beyond the margin, where an image could be missing.
+    pub fn nearest(&self, p: usize, k: usize) -> Option<Vec<(usize, f64)>> {
+        let x = self.points[p];
+        let want = NonZeroUsize::new(k + 1).expect("k + 1 > 0");
+        let found = self.tree.query(&x).nearest_n::<SquaredEuclidean<f64>>(want).execute();
+        let mut out: Vec<(usize, f64)> =
+            found.iter().map(|r| (r.item as usize, r.distance)).filter(|&(q, _)| q != p).collect();
+        out.truncate(k);
+        if out.len() < k || out.last().is_some_and(|&(_, d2)| d2 > self.margin * self.margin) {
+            return None;
+        }
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests;
