@@ -6,6 +6,7 @@
 //! - [`steinhardt`]: bond-orientational order q_l, Lechner–Dellago q̄_l, global Q_l and ŵ_l;
 //! - [`frame`]: runs all three on a frame with one neighbour layer.
 
+pub mod batch;
 pub mod contacts;
 pub mod frame;
 pub mod rdf;

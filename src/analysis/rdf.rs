@@ -66,7 +66,8 @@ pub struct Rdf {
     pub region: CentreRegion,
 }
 
-/// Numbers read off g(r). The peak is the highest bin; the first minimum is the lowest bin
+/// Numbers read off g(r). The peak is the highest bin of the first run of bins with g > 1
+/// (the contact peak; the global maximum if g never exceeds 1); the first minimum is the lowest bin
 /// between the peak and the first later bin where g climbs back above 1 after having dropped
 /// below 1 (or r_max); a run of equal lowest values reports its middle bin.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -214,10 +215,27 @@ impl Rdf {
     pub fn metrics(&self) -> RdfMetrics {
         let g = self.g();
         let d = self.mean_diameter;
+        // First peak: the highest bin of the first run of bins above 1 (the global maximum if
+        // g never exceeds 1) — so a lattice's dense outer shells do not outrank its first.
         let mut peak = 0;
-        for k in 0..g.len() {
-            if g[k] > g[peak] {
-                peak = k;
+        match g.iter().position(|&v| v > 1.0) {
+            Some(start) => {
+                peak = start;
+                for k in start..g.len() {
+                    if g[k] <= 1.0 {
+                        break;
+                    }
+                    if g[k] > g[peak] {
+                        peak = k;
+                    }
+                }
+            }
+            None => {
+                for k in 0..g.len() {
+                    if g[k] > g[peak] {
+                        peak = k;
+                    }
+                }
             }
         }
         let mut end = g.len();

@@ -1,1 +1,51 @@
-pub fn run() -> std::process::ExitCode { std::process::ExitCode::SUCCESS }
+//! The command line: a thin layer of clap over the library.
+
+mod analyse;
+mod synth;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(name = "granpack", version, about = "Structure of sphere packings: g(r), coordination and Steinhardt order of LAMMPS/LIGGGHTS dumps", long_about = None)]
+pub struct Cli {
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Analyse LAMMPS/LIGGGHTS dumps: g(r), coordination number, contacts, Steinhardt q_l.
+    Analyse(analyse::AnalyseArgs),
+    /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
+    Synth(synth::SynthArgs),
+}
+
+/// Exit codes: 0 success, 1 bad input or failed analysis (results so far are written), 2 usage.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: cannot start {n} threads: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let result = match cli.command {
+        Command::Analyse(a) => analyse::run(a),
+        Command::Synth(s) => synth::run(s),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

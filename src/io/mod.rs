@@ -3,6 +3,7 @@
 pub mod atomic;
 pub mod dump;
 pub mod frames;
+pub mod results;
 pub mod write;
 
 pub use atomic::AtomicFile;

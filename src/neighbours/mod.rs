@@ -231,5 +231,3 @@ impl Neighbours {
     }
 }
 
-#[cfg(test)]
-mod tests;

@@ -1,0 +1,140 @@
+//! Many frames from many files: stream, select, analyse, and sum g(r) over frames.
+
+use super::frame::{AnalysisSettings, FrameAnalysis};
+use super::rdf::Rdf;
+use crate::io::dump::count_frames;
+use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
+use std::path::PathBuf;
+
+#[derive(Clone, Debug, Default)]
+pub struct BatchOptions {
+    pub settings: AnalysisSettings,
+    pub frames: FrameSelection,
+    pub read: ReadOptions,
+}
+
+/// What went wrong part-way; frames analysed before it are kept.
+#[derive(Debug, Clone)]
+pub enum BatchError {
+    Input(DumpError),
+    /// An analysis refused a frame (e.g. r_max beyond a walled box).
+    Analysis { file: String, frame_in_file: usize, message: String },
+}
+
+impl std::fmt::Display for BatchError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BatchError::Input(e) => write!(f, "{e}"),
+            BatchError::Analysis { file, frame_in_file, message } => {
+                write!(f, "{file}: frame {frame_in_file}: {message}")
+            }
+        }
+    }
+}
+
+/// Per-frame callback's view: the analysis and the frame's global index.
+pub struct AnalysedFrame<'a> {
+    pub index: usize,
+    pub analysis: &'a FrameAnalysis,
+}
+
+pub struct BatchResult {
+    /// g(r) summed over all analysed frames (counts and normalisations bin by bin).
+    pub combined_rdf: Option<Rdf>,
+    pub frames_analysed: usize,
+    pub warnings: Vec<String>,
+    pub error: Option<BatchError>,
+}
+
+/// Streams every selected frame of `files` (in order) through the analyses, calling `on_frame`
+/// for each as soon as it is done. Stops at the first error, which is returned with the results
+/// of every frame before it.
+pub fn analyse_files(
+    files: &[PathBuf],
+    options: &BatchOptions,
+    total_hint: &mut dyn FnMut(Option<usize>),
+    on_frame: &mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
+) -> BatchResult {
+    let mut result = BatchResult { combined_rdf: None, frames_analysed: 0, warnings: Vec::new(), error: None };
+    let total = if options.frames.needs_total() {
+        let mut t = 0;
+        for f in files {
+            match count_frames(f) {
+                Ok(n) => t += n,
+                Err(e) => {
+                    result.error = Some(BatchError::Input(e));
+                    return result;
+                }
+            }
+        }
+        Some(t)
+    } else {
+        None
+    };
+    total_hint(total.map(|t| (0..t).filter(|&i| options.frames.contains(i, total)).count()));
+    let last = options.frames.last_possible(total);
+    let mut index = 0usize;
+    'files: for path in files {
+        let mut reader = match DumpReader::open(path, options.read.clone()) {
+            Ok(r) => r,
+            Err(e) => {
+                result.error = Some(BatchError::Input(e));
+                break;
+            }
+        };
+        loop {
+            if last.is_some_and(|l| index > l) {
+                break 'files;
+            }
+            let wanted = options.frames.contains(index, total);
+            let step = if wanted { reader.next_frame().map(|f| f.map(Some)) } else {
+                reader.skip_frame().map(|more| more.then_some(None))
+            };
+            let frame = match step {
+                Ok(None) => break,
+                Ok(Some(None)) => {
+                    index += 1;
+                    continue;
+                }
+                Ok(Some(Some(f))) => f,
+                Err(e) => {
+                    result.warnings.append(&mut reader.warnings);
+                    result.error = Some(BatchError::Input(e));
+                    break 'files;
+                }
+            };
+            let analysis = match FrameAnalysis::compute(&frame, &options.settings) {
+                Ok(a) => a,
+                Err(message) => {
+                    result.error = Some(BatchError::Analysis { file: frame.source.clone(), frame_in_file: frame.index_in_file, message });
+                    break 'files;
+                }
+            };
+            match result.combined_rdf.as_mut() {
+                None => result.combined_rdf = Some(analysis.rdf.clone()),
+                Some(c) => {
+                    if let Err(message) = c.add(&analysis.rdf) {
+                        result.error = Some(BatchError::Analysis {
+                            file: frame.source.clone(),
+                            frame_in_file: frame.index_in_file,
+                            message: format!("{message}: give --rmax and --dr in d (the default) or use the same box for every frame"),
+                        });
+                        break 'files;
+                    }
+                }
+            }
+            if let Err(e) = on_frame(AnalysedFrame { index, analysis: &analysis }) {
+                result.error = Some(BatchError::Analysis {
+                    file: frame.source.clone(),
+                    frame_in_file: frame.index_in_file,
+                    message: format!("writing results failed: {e}"),
+                });
+                break 'files;
+            }
+            result.frames_analysed += 1;
+            index += 1;
+        }
+        result.warnings.append(&mut reader.warnings);
+    }
+    result
+}

@@ -1,0 +1,196 @@
+use anyhow::{Context, Result};
+use clap::Args;
+use crate::analysis::batch::{analyse_files, BatchOptions};
+use crate::analysis::contacts::ContactSettings;
+use crate::analysis::frame::AnalysisSettings;
+use crate::analysis::rdf::{Bins, RdfSettings};
+use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
+use crate::analysis::Length;
+use crate::io::results::{
+    frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows, write_rdf_rows, RDF_CSV_HEADER,
+};
+use crate::io::{AtomicFile, FrameSelection, ReadOptions};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct AnalyseArgs {
+    /// Dump files (LAMMPS/LIGGGHTS `dump custom` or `dump atom`, plain or .gz), read in order.
+    #[arg(required = true, value_name = "FILE")]
+    files: Vec<PathBuf>,
+    /// Write summary.json, metrics.csv, rdf.csv and particles.csv into DIR.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Frames to analyse, counted from 0 over all files: Python slice `start:stop:step`
+    /// (e.g. `0:-1:10`; negative counts from the end) or a list `0,4,9`. Default: all.
+    #[arg(long, value_name = "SEL", default_value = "::1")]
+    frames: FrameSelection,
+    /// Upper end of g(r): a length in file units, or in mean diameters with a `d` suffix.
+    #[arg(long, value_name = "LEN", default_value = "3d")]
+    rmax: Length,
+    /// g(r) bin width (file units or `…d`); rounded so that a whole number of bins fits r_max.
+    #[arg(long, value_name = "LEN", default_value = "0.01d", conflicts_with = "bins")]
+    dr: Length,
+    /// Number of g(r) bins (instead of --dr).
+    #[arg(long, value_name = "N")]
+    bins: Option<usize>,
+    /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
+    #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
+    contact_tolerance: f64,
+    /// Steinhardt orders l, comma separated.
+    #[arg(long = "l", value_name = "L,…", value_delimiter = ',', default_value = "4,6")]
+    ls: Vec<usize>,
+    /// Also compute the normalised third-order invariants ŵ_l (Wigner 3j).
+    #[arg(long)]
+    w: bool,
+    /// Neighbours for the bond order: `cutoff:<LEN>` (e.g. cutoff:1.2d), `knn:<K>`,
+    /// `contacts`, or `first-min` (cutoff at the frame's first g(r) minimum).
+    #[arg(long, value_name = "RULE", default_value = "cutoff:1.2d")]
+    neighbours: NeighbourRule,
+    /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
+    #[arg(long, value_name = "R")]
+    radius: Option<f64>,
+    /// No progress bar and no per-frame text.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
+    if a.ls.is_empty() || a.ls.iter().any(|&l| l > 32) {
+        anyhow::bail!("--l takes orders between 0 and 32");
+    }
+    if !(a.contact_tolerance >= 0.0 && a.contact_tolerance < 1.0) {
+        anyhow::bail!("--contact-tolerance must be in [0, 1)");
+    }
+    if let Some(r) = a.radius {
+        if !(r > 0.0 && r.is_finite()) {
+            anyhow::bail!("--radius must be positive");
+        }
+    }
+    let options = BatchOptions {
+        settings: AnalysisSettings {
+            rdf: RdfSettings { r_max: a.rmax, bins: a.bins.map(Bins::Count).unwrap_or(Bins::Width(a.dr)) },
+            contacts: ContactSettings { tolerance: a.contact_tolerance },
+            steinhardt: SteinhardtSettings { ls: a.ls.clone(), wigner: a.w, rule: a.neighbours },
+        },
+        frames: a.frames.clone(),
+        read: ReadOptions { radius_override: a.radius },
+    };
+    let mut rdf_file = None;
+    let mut particles_file = None;
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
+        writeln!(r, "{RDF_CSV_HEADER}")?;
+        let mut p = AtomicFile::create(dir.join("particles.csv"))?;
+        writeln!(p, "{}", particles_header(&a.ls, a.w))?;
+        rdf_file = Some(r);
+        particles_file = Some(p);
+    }
+    let show_progress = !a.quiet && std::io::stderr().is_terminal();
+    let bar = ProgressBar::hidden();
+    let mut records = Vec::new();
+    let mut text = String::new();
+    let result = analyse_files(
+        &a.files,
+        &options,
+        &mut |total| {
+            if show_progress {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                match total {
+                    Some(t) => {
+                        bar.set_length(t as u64);
+                        bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames {elapsed} (eta {eta})").unwrap());
+                    }
+                    None => bar.set_style(ProgressStyle::with_template("{spinner} {pos} frames {elapsed} {per_sec}").unwrap()),
+                }
+            }
+        },
+        &mut |f| {
+            bar.inc(1);
+            if let Some(w) = rdf_file.as_mut() {
+                write_rdf_rows(w, &f.index.to_string(), &f.analysis.rdf)?;
+            }
+            if let Some(w) = particles_file.as_mut() {
+                write_particle_rows(w, f.index, f.analysis)?;
+            }
+            records.push(frame_json(f.index, f.analysis));
+            text += &frame_text(f.index, f.analysis);
+            Ok(())
+        },
+    );
+    bar.finish_and_clear();
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    let combined = result.combined_rdf.as_ref();
+    let summary = json!({
+        "granpack": env!("CARGO_PKG_VERSION"),
+        "files": a.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "settings": {
+            "frames": a.frames.to_string(),
+            "rmax": a.rmax.to_string(),
+            "dr": a.bins.map(|b| format!("{b} bins")).unwrap_or(a.dr.to_string()),
+            "contact_tolerance": a.contact_tolerance,
+            "l": a.ls,
+            "w": a.w,
+            "neighbours": a.neighbours.to_string(),
+        },
+        "frames": records,
+        "combined_rdf": combined.map(rdf_json),
+        "complete": result.error.is_none(),
+        "error": result.error.as_ref().map(|e| e.to_string()),
+    });
+    if let Some(dir) = &a.out {
+        let mut r = rdf_file.take().unwrap();
+        if let Some(c) = combined.filter(|c| c.frames > 1) {
+            write_rdf_rows(&mut r, "all", c)?;
+        }
+        r.commit()?;
+        particles_file.take().unwrap().commit()?;
+        let mut m = AtomicFile::create(dir.join("metrics.csv"))?;
+        m.write_all(metrics_csv(summary["frames"].as_array().unwrap(), &a.ls).as_bytes())?;
+        m.commit()?;
+        let mut s = AtomicFile::create(dir.join("summary.json"))?;
+        serde_json::to_writer_pretty(&mut s, &summary)?;
+        s.commit()?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else if !a.quiet {
+        print!("{text}");
+        if let Some(c) = combined.filter(|c| c.frames > 1) {
+            let m = c.metrics();
+            println!(
+                "all {} frames: g(r) peak {:.4} at r/d = {:.4}; first min {:.4} at r/d = {:.4}; CN = {:.4}",
+                c.frames, m.peak_g, m.peak_r_over_d, m.first_min_g, m.first_min_r_over_d, m.cn_first_min
+            );
+        }
+    }
+    match result.error {
+        None => {
+            if result.frames_analysed == 0 {
+                eprintln!("error: no frame selected by --frames {}", a.frames);
+                return Ok(ExitCode::from(1));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(e) => {
+            eprintln!("error: {e}");
+            if result.frames_analysed > 0 {
+                eprintln!(
+                    "note: the {} frame(s) before it were analysed{}",
+                    result.frames_analysed,
+                    if a.out.is_some() { " and their results written" } else { "" }
+                );
+            }
+            Ok(ExitCode::from(1))
+        }
+    }
+}

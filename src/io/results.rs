@@ -1,0 +1,267 @@
+//! Result files of `granpack analyse`: summary.json, metrics.csv, rdf.csv, particles.csv.
+//!
+//! Every number is written next to its definition (bin width, range, neighbour rule,
+//! normalisation, tolerance), because the same packing gives different numbers under
+//! different definitions (NOTES.md §5).
+
+use crate::analysis::frame::FrameAnalysis;
+use crate::analysis::rdf::Rdf;
+use serde_json::{json, Value};
+use std::io::{self, Write};
+
+pub const RDF_NORMALISATION: &str = "g = H/(N_c * rho_nb * V_shell), H = ordered (centre, neighbour) pairs in the bin, V_shell = 4/3 pi (r_hi^3 - r_lo^3), rho_nb = (N_c/V_c)(N-1)/N (periodic box: N_c rho_nb = N(N-1)/V, as MDAnalysis InterRDF exclusion_block=(1,1))";
+pub const CN_DEFINITION: &str = "cn_first_min = 4 pi rho_nb * integral_0^r_c r^2 g(r) dr = (pairs closer than r_c)/N_c, r_c = upper edge of the first-minimum bin";
+
+fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn opt(v: Option<f64>) -> Value {
+    v.map(num).unwrap_or(Value::Null)
+}
+
+/// The JSON record of one frame.
+pub fn frame_json(index: usize, a: &FrameAnalysis) -> Value {
+    let i = &a.info;
+    let d = i.mean_diameter;
+    let mut st = serde_json::Map::new();
+    st.insert("neighbours".into(), json!(a.steinhardt.neighbours));
+    st.insert("cutoff".into(), opt(a.steinhardt.cutoff));
+    st.insert("cutoff_over_d".into(), opt(a.steinhardt.cutoff_over_d));
+    st.insert("mean_neighbours".into(), num(a.steinhardt.mean_neighbours));
+    st.insert("bonds".into(), json!(a.steinhardt.bonds));
+    st.insert("zero_length_bonds".into(), json!(a.steinhardt.zero_length_bonds));
+    st.insert("normalisation".into(), json!(a.steinhardt.normalisation));
+    for o in &a.steinhardt.orders {
+        st.insert(
+            format!("q{}", o.l),
+            json!({
+                "mean": opt(o.mean),
+                "averaged_mean": opt(o.averaged_mean),
+                "global": opt(o.global),
+                "w_mean": opt(o.w_mean),
+                "undefined": o.undefined,
+            }),
+        );
+    }
+    json!({
+        "frame": index,
+        "file": i.file,
+        "frame_in_file": i.frame_in_file,
+        "timestep": i.timestep,
+        "n": i.n,
+        "boundary": i.boundary,
+        "box_lo": i.box_lo,
+        "box_hi": i.box_hi,
+        "volume": num(i.volume),
+        "number_density": num(i.number_density),
+        "mean_diameter": num(d),
+        "phi_nominal": num(i.phi_nominal),
+        "phi_definition": "sum(4/3 pi r^3)/V, overlaps counted twice",
+        "coincident_pairs": i.coincident_pairs,
+        "rdf": rdf_json(&a.rdf),
+        "contacts": {
+            "tolerance": a.contacts.tolerance,
+            "definition": "contact when |r_ij| <= (r_i + r_j)(1 + tolerance); overlap over d = (r_i + r_j - |r_ij|)/(r_i + r_j)",
+            "z_mean": num(a.contacts.z_mean),
+            "pairs": a.contacts.pairs,
+            "no_contact": a.contacts.no_contact,
+            "mean_overlap_over_d": opt(a.contacts.mean_overlap_over_d),
+            "max_overlap_over_d": opt(a.contacts.max_overlap_over_d),
+        },
+        "steinhardt": Value::Object(st),
+    })
+}
+
+/// g(r) metrics with their definitions.
+pub fn rdf_json(r: &Rdf) -> Value {
+    let m = r.metrics();
+    let d = r.mean_diameter;
+    json!({
+        "r_max": num(r.r_max),
+        "r_max_over_d": num(r.r_max / d),
+        "dr": num(r.dr),
+        "dr_over_d": num(r.dr / d),
+        "bins": r.bins(),
+        "frames": r.frames,
+        "centres": r.centres,
+        "region": r.region.description,
+        "region_volume": num(r.region.volume),
+        "normalisation": RDF_NORMALISATION,
+        "peak_g": num(m.peak_g),
+        "peak_r": num(m.peak_r),
+        "peak_r_over_d": num(m.peak_r_over_d),
+        "first_min_g": num(m.first_min_g),
+        "first_min_r": num(m.first_min_r),
+        "first_min_r_over_d": num(m.first_min_r_over_d),
+        "cn_first_min": num(m.cn_first_min),
+        "cn_cutoff_r": num(m.cn_cutoff_r),
+        "cn_cutoff_r_over_d": num(m.cn_cutoff_r_over_d),
+        "cn_definition": CN_DEFINITION,
+        "peak_definition": "peak = highest bin of the first run of bins with g > 1; first minimum = lowest bin between the peak and where g next rises above 1 after falling below 1 (middle of a flat run)",
+    })
+}
+
+fn f(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+fn fo(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.6}")).unwrap_or_else(|| "-".into())
+}
+
+pub const RDF_CSV_HEADER: &str = "frame,r_lo,r_hi,r_mid,r_over_d,pairs_ordered,ideal_pairs,g,n_r";
+
+/// Rows of rdf.csv for one g(r); `frame` is the frame index or `all`.
+pub fn write_rdf_rows<W: Write>(w: &mut W, frame: &str, r: &Rdf) -> io::Result<()> {
+    let g = r.g();
+    let n = r.running_coordination();
+    for k in 0..r.bins() {
+        writeln!(
+            w,
+            "{frame},{},{},{},{},{},{},{},{}",
+            f(r.r_lo(k)),
+            f(r.r_hi(k)),
+            f(r.r_mid(k)),
+            f(r.r_mid(k) / r.mean_diameter),
+            r.counts[k],
+            f(r.ideal[k]),
+            f(g[k]),
+            f(n[k])
+        )?;
+    }
+    Ok(())
+}
+
+/// particles.csv header for the orders `ls`.
+pub fn particles_header(ls: &[usize], wigner: bool) -> String {
+    let mut h = String::from("frame,id,type,radius,contacts,neighbours");
+    for l in ls {
+        h.push_str(&format!(",q{l}"));
+    }
+    for l in ls {
+        h.push_str(&format!(",avg_q{l}"));
+    }
+    if wigner {
+        for l in ls {
+            h.push_str(&format!(",w{l}"));
+        }
+    }
+    h
+}
+
+pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis) -> io::Result<()> {
+    let p = &a.particles;
+    let mut line = String::with_capacity(160);
+    for i in 0..p.ids.len() {
+        line.clear();
+        let t = p.types.as_ref().map(|t| t[i].to_string()).unwrap_or_default();
+        line.push_str(&format!("{index},{},{t},{},{},{}", p.ids[i], p.radii[i], p.contacts[i], p.neighbours[i]));
+        for o in &p.orders {
+            line.push(',');
+            line.push_str(&f(o.1[i]));
+        }
+        for o in &p.orders {
+            line.push(',');
+            line.push_str(&f(o.2[i]));
+        }
+        for o in &p.orders {
+            if let Some(wv) = &o.3 {
+                line.push(',');
+                line.push_str(&f(wv[i]));
+            }
+        }
+        line.push('\n');
+        w.write_all(line.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// metrics.csv: one row per frame with every metric and its definition columns.
+pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
+    let mut head = vec![
+        "frame", "file", "frame_in_file", "timestep", "n", "boundary", "volume", "number_density", "mean_diameter",
+        "phi_nominal", "rdf_r_max_over_d", "rdf_dr_over_d", "rdf_region", "peak_g", "peak_r_over_d", "first_min_g",
+        "first_min_r_over_d", "cn_first_min", "cn_cutoff_r_over_d", "contact_tolerance", "z_mean", "no_contact",
+        "mean_overlap_over_d", "max_overlap_over_d", "q_neighbours", "q_cutoff_over_d", "mean_neighbours",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
+    for l in ls {
+        for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
+            head.push(format!("q{l}_{s}"));
+        }
+    }
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(&head).expect("in-memory csv");
+    let cell = |v: &Value| match v {
+        Value::Null => String::new(),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    };
+    for r in records {
+        let mut row: Vec<String> = [
+            &r["frame"], &r["file"], &r["frame_in_file"], &r["timestep"], &r["n"], &r["boundary"], &r["volume"],
+            &r["number_density"], &r["mean_diameter"], &r["phi_nominal"], &r["rdf"]["r_max_over_d"],
+            &r["rdf"]["dr_over_d"], &r["rdf"]["region"], &r["rdf"]["peak_g"], &r["rdf"]["peak_r_over_d"],
+            &r["rdf"]["first_min_g"], &r["rdf"]["first_min_r_over_d"], &r["rdf"]["cn_first_min"],
+            &r["rdf"]["cn_cutoff_r_over_d"], &r["contacts"]["tolerance"], &r["contacts"]["z_mean"],
+            &r["contacts"]["no_contact"], &r["contacts"]["mean_overlap_over_d"], &r["contacts"]["max_overlap_over_d"],
+            &r["steinhardt"]["neighbours"], &r["steinhardt"]["cutoff_over_d"], &r["steinhardt"]["mean_neighbours"],
+        ]
+        .iter()
+        .map(|v| cell(v))
+        .collect();
+        for l in ls {
+            let q = &r["steinhardt"][format!("q{l}")];
+            for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
+                row.push(cell(&q[s]));
+            }
+        }
+        out.write_record(&row).expect("in-memory csv");
+    }
+    String::from_utf8(out.into_inner().expect("in-memory csv")).expect("utf8")
+}
+
+/// A short human-readable summary of one frame.
+pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
+    let i = &a.info;
+    let m = &a.rdf_metrics;
+    let d = i.mean_diameter;
+    let mut s = format!(
+        "frame {index} ({} #{} timestep {}): N = {}, box {}, d = {:.6e}, phi_nominal = {:.5}\n",
+        i.file, i.frame_in_file, i.timestep, i.n, i.boundary, d, i.phi_nominal
+    );
+    s += &format!(
+        "  g(r) [dr = {:.4} d, r_max = {:.3} d, {}]: peak {:.4} at r/d = {:.4}; first min {:.4} at r/d = {:.4}; CN(r < {:.4} d) = {:.4}\n",
+        a.rdf.dr / d, a.rdf.r_max / d, a.rdf.region.description, m.peak_g, m.peak_r_over_d, m.first_min_g,
+        m.first_min_r_over_d, m.cn_cutoff_r_over_d, m.cn_first_min
+    );
+    s += &format!(
+        "  contacts [tol {:e}]: Z = {:.4}, no contact {}, overlap/d mean {} max {}\n",
+        a.contacts.tolerance, a.contacts.z_mean, a.contacts.no_contact,
+        fo(a.contacts.mean_overlap_over_d), fo(a.contacts.max_overlap_over_d)
+    );
+    s += &format!("  Steinhardt [{}; {:.3} neighbours/particle]:", a.steinhardt.neighbours, a.steinhardt.mean_neighbours);
+    for o in &a.steinhardt.orders {
+        s += &format!(
+            " q{l} mean {} avg {} global {}{} (undefined {});",
+            fo(o.mean), fo(o.averaged_mean), fo(o.global),
+            o.w_mean.map(|w| format!(" w{} {w:.6}", o.l)).unwrap_or_default(), o.undefined, l = o.l
+        );
+    }
+    if i.coincident_pairs > 0 {
+        s += &format!("\n  WARNING: {} coincident pairs (distance 0); their bonds are left out of the bond order", i.coincident_pairs);
+    }
+    s.push('\n');
+    s
+}
