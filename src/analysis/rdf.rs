@@ -66,10 +66,12 @@ pub struct Rdf {
     pub region: CentreRegion,
 }
 
-/// Numbers read off g(r). The peak is the highest bin of the first run of bins with g > 1
-/// (the contact peak; the global maximum if g never exceeds 1); the first minimum is the lowest bin
-/// between the peak and the first later bin where g climbs back above 1 after having dropped
-/// below 1 (or r_max); a run of equal lowest values reports its middle bin.
+/// Numbers read off g(r), located on g smoothed over 0.05 d ([`Rdf::smoothed_g`]) so that
+/// bin noise cannot fake a minimum. The peak is the highest *raw* bin within the first run of
+/// smoothed g above 1 (the contact peak; the global maximum if g never exceeds 1). The first
+/// minimum is the lowest smoothed bin between the peak and the first later bin where smoothed g
+/// climbs back above 1 after having dropped below 1 (or r_max); a run of equal lowest values
+/// reports its middle bin; `first_min_g` is the smoothed value there.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct RdfMetrics {
     pub peak_g: f64,
@@ -212,19 +214,40 @@ impl Rdf {
             .collect()
     }
 
+    /// g smoothed by a centred running mean over 0.05 d (±0.025 d; none when dr >= 0.05 d),
+    /// used only to *locate* the first peak's extent and the first minimum against bin noise.
+    pub fn smoothed_g(&self) -> Vec<f64> {
+        let g = self.g();
+        let half = (0.025 * self.mean_diameter / self.dr).round() as usize;
+        (0..g.len())
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(half), (k + half).min(g.len() - 1));
+                g[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
+            })
+            .collect()
+    }
+
     pub fn metrics(&self) -> RdfMetrics {
         let g = self.g();
+        let sm = self.smoothed_g();
         let d = self.mean_diameter;
-        // First peak: the highest bin of the first run of bins above 1 (the global maximum if
-        // g never exceeds 1) — so a lattice's dense outer shells do not outrank its first.
+        // First peak: the highest raw bin within the first run of smoothed g above 1 (the
+        // global maximum if it never exceeds 1), so a lattice's denser outer shells do not
+        // outrank its first shell.
         let mut peak = 0;
-        match g.iter().position(|&v| v > 1.0) {
+        match sm.iter().position(|&v| v > 1.0) {
             Some(start) => {
-                peak = start;
-                for k in start..g.len() {
-                    if g[k] <= 1.0 {
+                let mut stop = sm.len();
+                for k in start..sm.len() {
+                    if sm[k] <= 1.0 {
+                        stop = k;
                         break;
                     }
+                }
+                let half = (0.025 * d / self.dr).round() as usize;
+                let (a, b) = (start.saturating_sub(half), (stop + half).min(g.len()));
+                peak = a;
+                for k in a..b {
                     if g[k] > g[peak] {
                         peak = k;
                     }
@@ -238,10 +261,12 @@ impl Rdf {
                 }
             }
         }
-        let mut end = g.len();
+        // First minimum: lowest smoothed g after the peak, before smoothed g climbs back
+        // above 1 having fallen below it.
+        let mut end = sm.len();
         let mut below = false;
-        for k in peak + 1..g.len() {
-            if g[k] < 1.0 {
+        for k in peak + 1..sm.len() {
+            if sm[k] < 1.0 {
                 below = true;
             } else if below {
                 end = k;
@@ -249,15 +274,15 @@ impl Rdf {
             }
         }
         let (min_bin, min_g) = if peak + 1 < end {
-            let min_g = g[peak + 1..end].iter().cloned().fold(f64::INFINITY, f64::min);
-            let first = (peak + 1..end).find(|&k| g[k] == min_g).unwrap();
+            let min_g = sm[peak + 1..end].iter().cloned().fold(f64::INFINITY, f64::min);
+            let first = (peak + 1..end).find(|&k| sm[k] == min_g).unwrap();
             let mut last = first;
-            while last + 1 < end && g[last + 1] == min_g {
+            while last + 1 < end && sm[last + 1] == min_g {
                 last += 1;
             }
             ((first + last) / 2, min_g)
         } else {
-            (peak, g[peak])
+            (peak, sm[peak])
         };
         let cn = self.running_coordination()[min_bin];
         RdfMetrics {

@@ -102,7 +102,7 @@ pub fn rdf_json(r: &Rdf) -> Value {
         "cn_cutoff_r": num(m.cn_cutoff_r),
         "cn_cutoff_r_over_d": num(m.cn_cutoff_r_over_d),
         "cn_definition": CN_DEFINITION,
-        "peak_definition": "peak = highest bin of the first run of bins with g > 1; first minimum = lowest bin between the peak and where g next rises above 1 after falling below 1 (middle of a flat run)",
+        "peak_definition": "located on g smoothed by a running mean over 0.05 d: peak = highest raw bin in the first run of smoothed g > 1; first minimum = lowest smoothed bin between the peak and where smoothed g next rises above 1 after falling below 1 (middle of a flat run); first_min_g is the smoothed value",
     })
 }
 
