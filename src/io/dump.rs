@@ -375,6 +375,12 @@ impl DumpReader {
                         parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns).err().map(|m| (k, m))
                     })
                     .expect("a parse error must reappear");
+                let unterminated = self.block.last() != Some(&b'\n');
+                if k + 1 == n && unterminated {
+                    return Err(self.truncated(format!(
+                        "file ends in the middle of the last atom line of frame {frame_index} (timestep {timestep}) (truncated frame): {m}"
+                    )));
+                }
                 return Err(self.error(first_atom_line + k, m));
             }
         };
