@@ -35,6 +35,8 @@ impl std::fmt::Display for BatchError {
 /// Per-frame callback's view: the analysis and the frame's global index.
 pub struct AnalysedFrame<'a> {
     pub index: usize,
+    /// Time spent reading and parsing this frame (seconds).
+    pub read_seconds: f64,
     pub analysis: &'a FrameAnalysis,
 }
 
@@ -87,6 +89,7 @@ pub fn analyse_files(
                 break 'files;
             }
             let wanted = options.frames.contains(index, total);
+            let t_read = std::time::Instant::now();
             let step = if wanted { reader.next_frame().map(|f| f.map(Some)) } else {
                 reader.skip_frame().map(|more| more.then_some(None))
             };
@@ -103,6 +106,7 @@ pub fn analyse_files(
                     break 'files;
                 }
             };
+            let read_seconds = t_read.elapsed().as_secs_f64();
             let analysis = match FrameAnalysis::compute(&frame, &options.settings) {
                 Ok(a) => a,
                 Err(message) => {
@@ -123,7 +127,7 @@ pub fn analyse_files(
                     }
                 }
             }
-            if let Err(e) = on_frame(AnalysedFrame { index, analysis: &analysis }) {
+            if let Err(e) = on_frame(AnalysedFrame { index, read_seconds, analysis: &analysis }) {
                 result.error = Some(BatchError::Analysis {
                     file: frame.source.clone(),
                     frame_in_file: frame.index_in_file,

@@ -39,8 +39,19 @@ pub struct Contacts {
 }
 
 impl Contacts {
+    /// Contacts found by a query of their own on the neighbour layer.
     pub fn compute(nb: &Neighbours, max_radius: f64, settings: &ContactSettings) -> Contacts {
-        let list = NeighbourList::contacts(nb, settings.tolerance, max_radius);
+        Self::summarise(nb, NeighbourList::contacts(nb, settings.tolerance, max_radius), settings)
+    }
+
+    /// Contacts picked out of a list that holds every contact and maybe more (e.g. the bond
+    /// order's cutoff list, when its cutoff exceeds the contact distance): saves a tree query.
+    pub fn from_candidates(nb: &Neighbours, candidates: &NeighbourList, settings: &ContactSettings) -> Contacts {
+        let tol = settings.tolerance;
+        Self::summarise(nb, candidates.filtered(nb, |p, q| NeighbourList::touching(nb, p, q, tol)), settings)
+    }
+
+    fn summarise(nb: &Neighbours, list: NeighbourList, settings: &ContactSettings) -> Contacts {
         let n = nb.len();
         let mut sum = 0.0;
         let mut max = f64::NEG_INFINITY;

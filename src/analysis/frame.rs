@@ -61,7 +61,19 @@ pub struct ParticleTable {
     pub orders: Vec<(usize, Vec<f64>, Vec<f64>, Option<Vec<f64>>)>,
 }
 
+/// Wall time of each stage of one frame's analysis (seconds), for `--timings`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StageTimes {
+    pub neighbours: f64,
+    pub rdf: f64,
+    pub contacts: f64,
+    pub bond_list: f64,
+    pub steinhardt: f64,
+    pub gather: f64,
+}
+
 pub struct FrameAnalysis {
+    pub times: StageTimes,
     pub info: FrameInfo,
     pub rdf: Rdf,
     pub rdf_metrics: RdfMetrics,
@@ -80,6 +92,12 @@ impl FrameAnalysis {
             NeighbourRule::Cutoff(l) => l.resolve(d),
             _ => 0.0,
         };
+        let mut times = StageTimes::default();
+        let mut clock = std::time::Instant::now();
+        let mut lap = |slot: &mut f64| {
+            *slot += clock.elapsed().as_secs_f64();
+            clock = std::time::Instant::now();
+        };
         let mut margin = r_max.max(contact_reach).max(rule_cutoff);
         let mut nb = Neighbours::build(frame, margin).map_err(|e| e.to_string())?;
         // knn has no range of its own: grow the margin until every k-th neighbour is inside it.
@@ -95,16 +113,30 @@ impl FrameAnalysis {
             }),
             _ => None,
         };
+        lap(&mut times.neighbours);
         let rdf = Rdf::compute(frame, &nb, &settings.rdf)?;
         let rdf_metrics = rdf.metrics();
-        let contacts = Contacts::compute(&nb, max_r, &settings.contacts);
+        lap(&mut times.rdf);
+        // One tree query serves both the contacts and a cutoff rule that reaches past them.
+        let list_range = match settings.steinhardt.rule {
+            NeighbourRule::Cutoff(_) => Some(rule_cutoff),
+            NeighbourRule::FirstMin => Some(rdf_metrics.cn_cutoff_r),
+            _ => None,
+        };
+        let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
+        let contacts = match (&cutoff_list, list_range) {
+            (Some(list), Some(r)) if r >= contact_reach => Contacts::from_candidates(&nb, list, &settings.contacts),
+            _ => Contacts::compute(&nb, max_r, &settings.contacts),
+        };
+        lap(&mut times.contacts);
         let (bond_list, cutoff) = match settings.steinhardt.rule {
-            NeighbourRule::Cutoff(_) => (NeighbourList::within(&nb, rule_cutoff), Some(rule_cutoff)),
-            NeighbourRule::FirstMin => (NeighbourList::within(&nb, rdf_metrics.cn_cutoff_r), Some(rdf_metrics.cn_cutoff_r)),
+            NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => (cutoff_list.expect("cutoff list"), list_range),
             NeighbourRule::Contacts => (contacts.list.clone(), None),
             NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
         };
+        lap(&mut times.bond_list);
         let stein = Steinhardt::compute(&nb, &bond_list, &settings.steinhardt);
+        lap(&mut times.steinhardt);
 
         let n = frame.len();
         let rank = |i: usize| nb.rank_of_particle(i);
@@ -145,6 +177,7 @@ impl FrameAnalysis {
             zero_length_bonds: stein.zero_length_bonds,
             orders: stein.per_l.iter().map(|o| o.summary.clone()).collect(),
         };
-        Ok(FrameAnalysis { info, rdf, rdf_metrics, contacts: contacts.summary, steinhardt, particles })
+        lap(&mut times.gather);
+        Ok(FrameAnalysis { times, info, rdf, rdf_metrics, contacts: contacts.summary, steinhardt, particles })
     }
 }

@@ -145,7 +145,7 @@ impl Rdf {
         if centres == 0 {
             return Err(format!("no particle lies in the centre region ({description})"));
         }
-        let counts = nb.grid().pair_histogram(nb.points(), &weight, 0.0, r_max, nbins);
+        let counts = nb.pair_histogram(&weight, 0.0, r_max, nbins);
         let n = frame.len() as f64;
         let rho_nb = centres as f64 / volume * (n - 1.0) / n;
         let ideal = (0..nbins)

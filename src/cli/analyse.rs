@@ -56,6 +56,9 @@ pub struct AnalyseArgs {
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
     #[arg(long, value_name = "R")]
     radius: Option<f64>,
+    /// Print the wall time of each stage (read, neighbours, g(r), contacts, bonds, Steinhardt, output) on stderr.
+    #[arg(long)]
+    timings: bool,
     /// No progress bar and no per-frame text.
     #[arg(long, short)]
     quiet: bool,
@@ -114,6 +117,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         },
         &mut |f| {
             bar.inc(1);
+            let t_write = std::time::Instant::now();
             if let Some(w) = rdf_file.as_mut() {
                 write_rdf_rows(w, &f.index.to_string(), &f.analysis.rdf)?;
             }
@@ -122,6 +126,14 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             records.push(frame_json(f.index, f.analysis));
             text += &frame_text(f.index, f.analysis);
+            if a.timings {
+                let t = &f.analysis.times;
+                eprintln!(
+                    "timings frame {}: read {:.3} s, neighbours {:.3} s, g(r) {:.3} s, contacts {:.3} s, bond list {:.3} s, steinhardt {:.3} s, gather {:.3} s, write {:.3} s",
+                    f.index, f.read_seconds, t.neighbours, t.rdf, t.contacts, t.bond_list, t.steinhardt, t.gather,
+                    t_write.elapsed().as_secs_f64()
+                );
+            }
             Ok(())
         },
     );

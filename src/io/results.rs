@@ -158,29 +158,52 @@ pub fn particles_header(ls: &[usize], wigner: bool) -> String {
     h
 }
 
+/// Appends `v` to `out` as the shortest round-trip decimal (empty for NaN: no value).
+fn push_f64(out: &mut String, v: f64) {
+    if v.is_finite() {
+        out.push_str(ryu::Buffer::new().format_finite(v));
+    }
+}
+
+/// particles.csv rows of one frame, formatted in parallel blocks and written in order.
 pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis) -> io::Result<()> {
+    use rayon::prelude::*;
+    use std::fmt::Write as _;
     let p = &a.particles;
-    let mut line = String::with_capacity(160);
-    for i in 0..p.ids.len() {
-        line.clear();
-        let t = p.types.as_ref().map(|t| t[i].to_string()).unwrap_or_default();
-        line.push_str(&format!("{index},{},{t},{},{},{}", p.ids[i], p.radii[i], p.contacts[i], p.neighbours[i]));
-        for o in &p.orders {
-            line.push(',');
-            line.push_str(&f(o.1[i]));
-        }
-        for o in &p.orders {
-            line.push(',');
-            line.push_str(&f(o.2[i]));
-        }
-        for o in &p.orders {
-            if let Some(wv) = &o.3 {
+    let n = p.ids.len();
+    let blocks: Vec<String> = (0..n.div_ceil(16384))
+        .into_par_iter()
+        .map(|b| {
+            let mut line = String::with_capacity(16384 * 120);
+            for i in b * 16384..((b + 1) * 16384).min(n) {
+                let _ = write!(line, "{index},{},", p.ids[i]);
+                if let Some(t) = &p.types {
+                    let _ = write!(line, "{}", t[i]);
+                }
                 line.push(',');
-                line.push_str(&f(wv[i]));
+                push_f64(&mut line, p.radii[i]);
+                let _ = write!(line, ",{},{}", p.contacts[i], p.neighbours[i]);
+                for o in &p.orders {
+                    line.push(',');
+                    push_f64(&mut line, o.1[i]);
+                }
+                for o in &p.orders {
+                    line.push(',');
+                    push_f64(&mut line, o.2[i]);
+                }
+                for o in &p.orders {
+                    if let Some(wv) = &o.3 {
+                        line.push(',');
+                        push_f64(&mut line, wv[i]);
+                    }
+                }
+                line.push('\n');
             }
-        }
-        line.push('\n');
-        w.write_all(line.as_bytes())?;
+            line
+        })
+        .collect();
+    for b in blocks {
+        w.write_all(b.as_bytes())?;
     }
     Ok(())
 }

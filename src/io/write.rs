@@ -63,7 +63,7 @@ pub fn write_dump_frame<W: Write>(
     for a in 0..3 {
         writeln!(w, "{} {}", num(b.lo[a]), num(b.hi[a]))?;
     }
-    writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius {tail}")?;
+    writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius{tail}")?;
     for i in 0..frame.len() {
         let p = frame.positions[i];
         let v = velocities.map(|v| v[i]).unwrap_or([0.0; 3]);

@@ -75,6 +75,20 @@ impl NeighbourList {
         Self::collect(nb, |_, p, out| nb.for_each_within(p, cutoff, |q, _| out.push(q as u32)))
     }
 
+    /// The entries of `self` for which `keep(particle point, neighbour point)` holds.
+    pub fn filtered(&self, nb: &Neighbours, keep: impl Fn(usize, usize) -> bool + Sync) -> Self {
+        Self::collect(nb, |rank, p, out| out.extend(self.of(rank).iter().filter(|&&q| keep(p, q as usize))))
+    }
+
+    /// Whether points p and q touch: `|x_p - x_q| <= (r_p + r_q)(1 + tolerance)`.
+    #[inline]
+    pub fn touching(nb: &Neighbours, p: usize, q: usize, tolerance: f64) -> bool {
+        let (a, b) = (nb.points()[p], nb.points()[q]);
+        let d2 = (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2);
+        let reach = (nb.radius(p) + nb.radius(q)) * (1.0 + tolerance);
+        d2 <= reach * reach
+    }
+
     /// Every point in contact: `|r_ij| <= (r_i + r_j)(1 + tolerance)`.
     pub fn contacts(nb: &Neighbours, tolerance: f64, max_radius: f64) -> Self {
         let f = 1.0 + tolerance;

@@ -19,7 +19,7 @@
 mod grid;
 mod list;
 
-pub use grid::CellGrid;
+pub use grid::{morton_order, pair_histogram};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;
@@ -51,10 +51,11 @@ pub struct Neighbours {
     real_points: Vec<u32>,
     /// For each frame index, its rank in `real_points`.
     rank_of_particle: Vec<u32>,
+    /// For each point, the rank of its particle (kept in point order for locality).
+    point_rank: Vec<u32>,
     radii: Vec<f64>,
     margin: f64,
     tree: ImmutableKdTree<f64, 3>,
-    grid: CellGrid,
 }
 
 impl Neighbours {
@@ -118,13 +119,12 @@ impl Neighbours {
                 }
             }
         }
-        // Sort every point into cells of about margin/2 (the g(r) sweep's cell size).
-        let grid = CellGrid::new(&points, margin);
-        let order = grid.sort_order(&points);
+        // Morton order over cells of about one particle spacing.
+        let spacing = (b.volume() / n.max(1) as f64).cbrt();
+        let order = morton_order(&points, spacing);
         let points: Vec<[f64; 3]> = order.iter().map(|&k| points[k as usize]).collect();
         let origin: Vec<u32> = order.iter().map(|&k| origin[k as usize]).collect();
         let real: Vec<bool> = order.iter().map(|&k| real[k as usize]).collect();
-        let grid = grid.with_sorted(&points);
         let mut real_points = Vec::with_capacity(n);
         let mut rank_of_particle = vec![0u32; n];
         for (p, &r) in real.iter().enumerate() {
@@ -133,10 +133,11 @@ impl Neighbours {
                 real_points.push(p as u32);
             }
         }
+        let point_rank = origin.iter().map(|&i| rank_of_particle[i as usize]).collect();
         let radii = origin.iter().map(|&i| frame.radii[i as usize]).collect();
         let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&points)
             .map_err(|e| NeighbourError(format!("k-d tree construction failed: {e:?}")))?;
-        Ok(Neighbours { points, origin, real, real_points, rank_of_particle, radii, margin, tree, grid })
+        Ok(Neighbours { points, origin, real, real_points, rank_of_particle, point_rank, radii, margin, tree })
     }
 
     /// Number of real particles.
@@ -186,7 +187,7 @@ impl Neighbours {
     /// Rank of the point or image `p`'s particle.
     #[inline]
     pub fn rank_of_point(&self, p: usize) -> usize {
-        self.rank_of_particle[self.origin[p] as usize] as usize
+        self.point_rank[p] as usize
     }
 
     /// Rank of frame particle `i`.
@@ -195,8 +196,11 @@ impl Neighbours {
         self.rank_of_particle[i] as usize
     }
 
-    pub fn grid(&self) -> &CellGrid {
-        &self.grid
+    /// Histogram of pair distances over all points (see [`pair_histogram`]); `r_hi` must not
+    /// exceed the margin.
+    pub fn pair_histogram(&self, weight: &[u8], r_lo: f64, r_hi: f64, bins: usize) -> Vec<u64> {
+        assert!(r_hi <= self.margin * (1.0 + 1e-12), "histogram range {r_hi} beyond the built margin {}", self.margin);
+        pair_histogram(&self.points, weight, r_lo, r_hi, bins)
     }
 
     /// Calls `visit(q, distance²)` for every point `q != p` with `|x_q - x_p| <= r`.

@@ -57,12 +57,15 @@ pub fn dense_random_packing(n: usize, phi: f64, seed: u64, max_sweeps: usize) ->
             start[c + 1] += start[c];
         }
         let mut fill = start.clone();
-        let mut items = vec![0usize; n];
+        let mut order = vec![0usize; n];
         for (i, p) in pos.iter().enumerate() {
             let c = cid(p);
-            items[fill[c]] = i;
+            order[fill[c]] = i;
             fill[c] += 1;
         }
+        // Work in cell order so that neighbours are neighbours in memory too.
+        pos = order.iter().map(|&i| pos[i]).collect();
+        let items: Vec<usize> = (0..n).collect();
         let moves: Vec<([f64; 3], f64)> = pos
             .par_iter()
             .enumerate()
