@@ -53,6 +53,10 @@ pub struct SynthArgs {
     sweeps: usize,
     #[arg(long, value_enum, default_value = "full")]
     style: Style,
+    /// Boundary flags written to the dump, e.g. "pp pp ff" for a box walled along z
+    /// (the positions are not changed).
+    #[arg(long, default_value = "pp pp pp")]
+    boundary: String,
 }
 
 pub fn run(a: SynthArgs) -> Result<ExitCode> {
@@ -70,6 +74,11 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
         }
         Kind::Dense => dense_random_packing(a.n, a.phi, a.seed, a.sweeps),
     };
+    let flags: Vec<&str> = a.boundary.split_whitespace().collect();
+    if flags.len() != 3 || flags.iter().any(|f| !["pp", "ff"].contains(f)) {
+        bail!("--boundary takes three flags, each pp or ff, e.g. \"pp pp ff\"");
+    }
+    frame.simbox.periodic = [0, 1, 2].map(|k| flags[k] == "pp");
     let s = a.scale;
     frame.simbox.lo = frame.simbox.lo.map(|x| x * s);
     frame.simbox.hi = frame.simbox.hi.map(|x| x * s);

@@ -36,6 +36,12 @@ impl AtomicFile {
         let w = self.writer.take().expect("AtomicFile committed twice");
         let tmp = w.into_inner().map_err(|e| e.into_error())?;
         tmp.as_file().sync_all()?;
+        // tempfile creates 0600; results are ordinary files.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            tmp.as_file().set_permissions(fs::Permissions::from_mode(0o644))?;
+        }
         tmp.persist(&self.path).map_err(|e| e.error)?;
         Ok(())
     }
