@@ -55,6 +55,8 @@ pub struct ParticleTable {
     pub ids: Vec<u64>,
     pub types: Option<Vec<i64>>,
     pub radii: Vec<f64>,
+    /// Centres as analysed (wrapped into the box along periodic axes).
+    pub positions: Vec<[f64; 3]>,
     pub contacts: Vec<u32>,
     pub neighbours: Vec<u32>,
     /// (l, q_l, q̄_l, ŵ_l) per l; NaN where undefined.
@@ -144,6 +146,7 @@ impl FrameAnalysis {
             ids: frame.ids.clone(),
             types: frame.types.clone(),
             radii: frame.radii.clone(),
+            positions: frame.positions.clone(),
             contacts: (0..n).map(|i| contacts.count(rank(i)) as u32).collect(),
             neighbours: (0..n).map(|i| stein.neighbour_count[rank(i)]).collect(),
             orders: Vec::new(),

@@ -143,7 +143,7 @@ pub fn write_rdf_rows<W: Write>(w: &mut W, frame: &str, r: &Rdf) -> io::Result<(
 
 /// particles.csv header for the orders `ls`.
 pub fn particles_header(ls: &[usize], wigner: bool) -> String {
-    let mut h = String::from("frame,id,type,radius,contacts,neighbours");
+    let mut h = String::from("frame,id,type,x,y,z,radius,contacts,neighbours");
     for l in ls {
         h.push_str(&format!(",q{l}"));
     }
@@ -179,6 +179,10 @@ pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis)
                 let _ = write!(line, "{index},{},", p.ids[i]);
                 if let Some(t) = &p.types {
                     let _ = write!(line, "{}", t[i]);
+                }
+                for x in p.positions[i] {
+                    line.push(',');
+                    push_f64(&mut line, x);
                 }
                 line.push(',');
                 push_f64(&mut line, p.radii[i]);

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Every test of granpack: the Rust suites (release mode: the numerics are heavy) and the
+# cross-check against MDAnalysis, in a Python venv this script creates (.venv, or $GRANPACK_VENV).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo test --release
+venv="${GRANPACK_VENV:-.venv}"
+if ! "$venv/bin/python" -c "import MDAnalysis" 2>/dev/null; then
+  echo "setting up $venv with MDAnalysis (tests/mdanalysis/requirements.txt)"
+  python3 -m venv "$venv"
+  "$venv/bin/pip" install --quiet --upgrade pip
+  "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt
+fi
+"$venv/bin/python" -W ignore::UserWarning tests/mdanalysis/compare_rdf.py target/release/granpack
