@@ -51,7 +51,10 @@ fn naive_read(path: &PathBuf) -> usize {
     let text = std::fs::read_to_string(path).unwrap();
     let mut n = 0;
     for line in text.lines().skip(9) {
-        let v: Vec<f64> = line.split_whitespace().map(|t| t.parse::<f64>().unwrap()).collect();
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|t| t.parse::<f64>().unwrap())
+            .collect();
         n += v.len();
     }
     n
@@ -63,7 +66,12 @@ fn naive_rdf(f: &Frame, r_max: f64, bins: usize) -> Vec<u64> {
     let mut hist = vec![0u64; bins];
     let dr = r_max / bins as f64;
     for (i, p) in f.positions.iter().enumerate() {
-        let found = tree.query(p).periodic_boundary_condition(&l).within::<SquaredEuclidean<f64>>(r_max * r_max).unsorted().execute();
+        let found = tree
+            .query(p)
+            .periodic_boundary_condition(&l)
+            .within::<SquaredEuclidean<f64>>(r_max * r_max)
+            .unsorted()
+            .execute();
         for r in found {
             if r.item as usize != i {
                 hist[((r.distance.sqrt() / dr) as usize).min(bins - 1)] += 1;
@@ -101,10 +109,21 @@ fn benches(c: &mut Criterion) {
         let mut g = c.benchmark_group(format!("n={n}"));
         g.sample_size(10);
         g.bench_function(BenchmarkId::new("read", "granpack"), |b| {
-            b.iter(|| DumpReader::open(&path, ReadOptions::default()).unwrap().next_frame().unwrap().unwrap().len())
+            b.iter(|| {
+                DumpReader::open(&path, ReadOptions::default())
+                    .unwrap()
+                    .next_frame()
+                    .unwrap()
+                    .unwrap()
+                    .len()
+            })
         });
         g.bench_function(BenchmarkId::new("neighbours", "granpack"), |b| {
-            b.iter(|| Neighbours::build(black_box(&frame), 3.0 * d).unwrap().point_count())
+            b.iter(|| {
+                Neighbours::build(black_box(&frame), 3.0 * d)
+                    .unwrap()
+                    .point_count()
+            })
         });
         let nb = Neighbours::build(&frame, 3.0 * d).unwrap();
         let settings = RdfSettings::default();
@@ -113,16 +132,23 @@ fn benches(c: &mut Criterion) {
         });
         let list = NeighbourList::within(&nb, 1.2 * d);
         let st = SteinhardtSettings::default();
-        g.bench_function(BenchmarkId::new("bond_list", "granpack"), |b| b.iter(|| NeighbourList::within(&nb, 1.2 * d).bond_count()));
+        g.bench_function(BenchmarkId::new("bond_list", "granpack"), |b| {
+            b.iter(|| NeighbourList::within(&nb, 1.2 * d).bond_count())
+        });
         g.bench_function(BenchmarkId::new("steinhardt", "granpack"), |b| {
             b.iter(|| Steinhardt::compute(&nb, &list, &st).bonds)
         });
         if n <= BASELINE_MAX {
-            g.bench_function(BenchmarkId::new("read", "naive-parse"), |b| b.iter(|| naive_read(&path)));
-            g.bench_function(BenchmarkId::new("rdf", "kiddo-per-particle-periodic"), |b| {
-                b.iter(|| naive_rdf(&frame, 3.0 * d, 300)[100])
+            g.bench_function(BenchmarkId::new("read", "naive-parse"), |b| {
+                b.iter(|| naive_read(&path))
             });
-            g.bench_function(BenchmarkId::new("steinhardt", "trig-ylm-per-bond"), |b| b.iter(|| naive_q6(&nb, &list)));
+            g.bench_function(
+                BenchmarkId::new("rdf", "kiddo-per-particle-periodic"),
+                |b| b.iter(|| naive_rdf(&frame, 3.0 * d, 300)[100]),
+            );
+            g.bench_function(BenchmarkId::new("steinhardt", "trig-ylm-per-bond"), |b| {
+                b.iter(|| naive_q6(&nb, &list))
+            });
         }
         g.finish();
     }

@@ -41,7 +41,10 @@ impl SimBox {
     /// The shortest width of the box along a periodic axis, or `None` if no axis is periodic.
     pub fn shortest_periodic_width(&self) -> Option<f64> {
         let l = self.lengths();
-        (0..3).filter(|&a| self.periodic[a]).map(|a| l[a]).reduce(f64::min)
+        (0..3)
+            .filter(|&a| self.periodic[a])
+            .map(|a| l[a])
+            .reduce(f64::min)
     }
 
     /// Maps a position into the primary cell along periodic axes; other axes are left alone.
@@ -105,7 +108,10 @@ pub struct Frame {
 impl Frame {
     /// A frame with ids 1..=N and no types, positions wrapped into the box.
     pub fn new(simbox: SimBox, positions: Vec<[f64; 3]>, radii: Vec<f64>) -> Self {
-        let positions = positions.into_iter().map(|p| simbox.wrap(p)).collect::<Vec<_>>();
+        let positions = positions
+            .into_iter()
+            .map(|p| simbox.wrap(p))
+            .collect::<Vec<_>>();
         let n = positions.len() as u64;
         Frame {
             source: "synthetic".into(),
@@ -146,7 +152,8 @@ impl Frame {
     /// Overlapping spheres count their lens volumes twice, so for compressed packings this
     /// exceeds the truly filled fraction (NOTES.md §2).
     pub fn phi_nominal(&self) -> f64 {
-        let vs: f64 = self.radii.iter().map(|r| r * r * r).sum::<f64>() * 4.0 / 3.0 * std::f64::consts::PI;
+        let vs: f64 =
+            self.radii.iter().map(|r| r * r * r).sum::<f64>() * 4.0 / 3.0 * std::f64::consts::PI;
         vs / self.simbox.volume()
     }
 }

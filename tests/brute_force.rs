@@ -14,7 +14,13 @@ use rand_chacha::ChaCha8Rng;
 fn brute_distances(f: &Frame, r_max: f64, centre: &dyn Fn(usize) -> bool) -> Vec<(usize, f64)> {
     let b = &f.simbox;
     let l = b.lengths();
-    let k: [i64; 3] = [0, 1, 2].map(|a| if b.periodic[a] { (r_max / l[a]).ceil() as i64 + 1 } else { 0 });
+    let k: [i64; 3] = [0, 1, 2].map(|a| {
+        if b.periodic[a] {
+            (r_max / l[a]).ceil() as i64 + 1
+        } else {
+            0
+        }
+    });
     let mut out = Vec::new();
     for i in 0..f.len() {
         if !centre(i) {
@@ -44,25 +50,38 @@ fn brute_distances(f: &Frame, r_max: f64, centre: &dyn Fn(usize) -> bool) -> Vec
 
 fn random_frame(n: usize, lengths: [f64; 3], periodic: [bool; 3], seed: u64) -> Frame {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let pos = (0..n).map(|_| [0, 1, 2].map(|a| rng.random::<f64>() * lengths[a])).collect();
+    let pos = (0..n)
+        .map(|_| [0, 1, 2].map(|a| rng.random::<f64>() * lengths[a]))
+        .collect();
     let radii = (0..n).map(|_| 0.03 + 0.02 * rng.random::<f64>()).collect();
     Frame::new(SimBox::new([0.0; 3], lengths, periodic), pos, radii)
 }
 
 fn check_rdf(f: &Frame, r_max: f64, bins: usize) {
-    let settings = RdfSettings { r_max: Length::Absolute(r_max), bins: Bins::Count(bins) };
+    let settings = RdfSettings {
+        r_max: Length::Absolute(r_max),
+        bins: Bins::Count(bins),
+    };
     let nb = Neighbours::build(f, r_max).unwrap();
     let rdf = Rdf::compute(f, &nb, &settings).unwrap();
     let b = &f.simbox;
     let centre = |i: usize| {
-        (0..3).all(|a| b.periodic[a] || (f.positions[i][a] >= b.lo[a] + r_max && f.positions[i][a] <= b.hi[a] - r_max))
+        (0..3).all(|a| {
+            b.periodic[a]
+                || (f.positions[i][a] >= b.lo[a] + r_max && f.positions[i][a] <= b.hi[a] - r_max)
+        })
     };
     let mut hist = vec![0u64; bins];
     let dr = r_max / bins as f64;
     for (_, r) in brute_distances(f, r_max, &centre) {
         hist[((r / dr) as usize).min(bins - 1)] += 1;
     }
-    assert_eq!(rdf.counts, hist, "pair histogram differs from brute force ({}, r_max {r_max})", b.flags_string());
+    assert_eq!(
+        rdf.counts,
+        hist,
+        "pair histogram differs from brute force ({}, r_max {r_max})",
+        b.flags_string()
+    );
     let nc = (0..f.len()).filter(|&i| centre(i)).count() as u64;
     assert_eq!(rdf.centres, nc);
 }
@@ -86,7 +105,10 @@ fn rdf_matches_brute_force_in_periodic_mixed_and_walled_boxes() {
 
 #[test]
 fn neighbour_queries_match_brute_force() {
-    for (seed, periodic) in [[true; 3], [true, false, true], [false; 3]].iter().enumerate() {
+    for (seed, periodic) in [[true; 3], [true, false, true], [false; 3]]
+        .iter()
+        .enumerate()
+    {
         let mut f = random_frame(300, [1.0, 0.8, 1.1], *periodic, 100 + seed as u64);
         shuffle_frame(&mut f, 5);
         let cutoff = 0.17;
@@ -99,11 +121,18 @@ fn neighbour_queries_match_brute_force() {
                 .of(nb.rank_of_particle(i))
                 .iter()
                 .map(|&q| {
-                    let (a, b) = (nb.points()[nb.point_of_rank(nb.rank_of_particle(i))], nb.points()[q as usize]);
+                    let (a, b) = (
+                        nb.points()[nb.point_of_rank(nb.rank_of_particle(i))],
+                        nb.points()[q as usize],
+                    );
                     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
                 })
                 .collect();
-            let mut want: Vec<f64> = all.iter().filter(|(c, r)| *c == i && *r <= cutoff).map(|x| x.1).collect();
+            let mut want: Vec<f64> = all
+                .iter()
+                .filter(|(c, r)| *c == i && *r <= cutoff)
+                .map(|x| x.1)
+                .collect();
             got.sort_by(f64::total_cmp);
             want.sort_by(f64::total_cmp);
             assert_eq!(got.len(), want.len(), "neighbour count of particle {i}");
@@ -128,7 +157,10 @@ fn neighbour_queries_match_brute_force() {
                     ((p[0] - b[0]).powi(2) + (p[1] - b[1]).powi(2) + (p[2] - b[2]).powi(2)).sqrt()
                 })
                 .fold(0.0, f64::max);
-            assert!((kth - want[k - 1]).abs() < 1e-12, "k-th neighbour distance of {i}");
+            assert!(
+                (kth - want[k - 1]).abs() < 1e-12,
+                "k-th neighbour distance of {i}"
+            );
         }
         // contacts: |r_ij| <= (r_i + r_j)(1 + tol)
         let tol = 1e-6;
@@ -142,7 +174,11 @@ fn neighbour_queries_match_brute_force() {
                     r <= (f.radii[i] + f.radii[j]) * (1.0 + tol)
                 })
                 .count();
-            assert_eq!(contacts.of(nb.rank_of_particle(i)).len(), want, "contacts of {i}");
+            assert_eq!(
+                contacts.of(nb.rank_of_particle(i)).len(),
+                want,
+                "contacts of {i}"
+            );
         }
     }
 }
@@ -154,13 +190,21 @@ fn coordination_number_equals_direct_count_below_first_minimum() {
     let rc = a.rdf_metrics.cn_cutoff_r;
     assert!(a.rdf_metrics.cn_cutoff_r_over_d > 1.2 && a.rdf_metrics.cn_cutoff_r_over_d < 1.6);
     let direct = brute_distances(&f, rc, &|_| true).len() as f64 / f.len() as f64;
-    assert!((a.rdf_metrics.cn_first_min - direct).abs() < 1e-12, "CN {} vs direct {direct}", a.rdf_metrics.cn_first_min);
+    assert!(
+        (a.rdf_metrics.cn_first_min - direct).abs() < 1e-12,
+        "CN {} vs direct {direct}",
+        a.rdf_metrics.cn_first_min
+    );
     // And the integral form 4πρ∫r²g dr with ρ = (N-1)/V over whole bins gives the same number.
     let rho = (f.len() as f64 - 1.0) / f.simbox.volume();
     let g = a.rdf.g();
     let kmax = (rc / a.rdf.dr).round() as usize;
     let integral: f64 = (0..kmax)
-        .map(|k| g[k] * 4.0 / 3.0 * std::f64::consts::PI * (a.rdf.r_hi(k).powi(3) - a.rdf.r_lo(k).powi(3)))
+        .map(|k| {
+            g[k] * 4.0 / 3.0
+                * std::f64::consts::PI
+                * (a.rdf.r_hi(k).powi(3) - a.rdf.r_lo(k).powi(3))
+        })
         .sum::<f64>()
         * rho;
     assert!((integral - direct).abs() < 1e-9);
@@ -171,7 +215,10 @@ fn ideal_gas_gives_g_of_one_for_small_n() {
     // N = 12: the N/(N-1) factor would show as a 9% bias.
     let n = 12;
     let mut total: Option<Rdf> = None;
-    let settings = RdfSettings { r_max: Length::Absolute(0.45), bins: Bins::Count(9) };
+    let settings = RdfSettings {
+        r_max: Length::Absolute(0.45),
+        bins: Bins::Count(9),
+    };
     for seed in 0..3000 {
         let f = ideal_gas(n, SimBox::periodic_cube(1.0), 0.01, seed);
         let nb = Neighbours::build(&f, 0.45).unwrap();
@@ -186,7 +233,10 @@ fn ideal_gas_gives_g_of_one_for_small_n() {
     let ideal: f64 = t.ideal.iter().sum();
     let g_all = counts as f64 / ideal;
     let sigma = 1.0 / (counts as f64).sqrt();
-    assert!((g_all - 1.0).abs() < 4.0 * sigma, "overall g = {g_all} ± {sigma}");
+    assert!(
+        (g_all - 1.0).abs() < 4.0 * sigma,
+        "overall g = {g_all} ± {sigma}"
+    );
     // Bin by bin, within 5 sigma (Poisson).
     for k in 2..t.bins() {
         let g = t.counts[k] as f64 / t.ideal[k];
@@ -209,7 +259,11 @@ fn coincident_particles_are_flagged_not_nan() {
         }
     }
     assert!(a.rdf.g().iter().all(|g| g.is_finite()));
-    assert!(a.steinhardt.orders.iter().all(|o| o.mean.unwrap().is_finite()));
+    assert!(a
+        .steinhardt
+        .orders
+        .iter()
+        .all(|o| o.mean.unwrap().is_finite()));
 }
 
 #[test]
@@ -218,7 +272,10 @@ fn result_does_not_depend_on_particle_order() {
     let mut g = f.clone();
     shuffle_frame(&mut g, 77);
     let s = AnalysisSettings::default();
-    let (a, b) = (FrameAnalysis::compute(&f, &s).unwrap(), FrameAnalysis::compute(&g, &s).unwrap());
+    let (a, b) = (
+        FrameAnalysis::compute(&f, &s).unwrap(),
+        FrameAnalysis::compute(&g, &s).unwrap(),
+    );
     assert_eq!(a.rdf.counts, b.rdf.counts);
     assert_eq!(a.contacts.pairs, b.contacts.pairs);
     let q = |x: &FrameAnalysis| x.steinhardt.orders[1].mean.unwrap();

@@ -14,23 +14,61 @@ fn fixture(name: &str) -> String {
 
 #[test]
 fn analyse_prints_json_summary_with_definitions() {
-    let out = granpack().args(["analyse", &fixture("liggghts_dense_1000.dump"), "--json", "--w"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = granpack()
+        .args([
+            "analyse",
+            &fixture("liggghts_dense_1000.dump"),
+            "--json",
+            "--w",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let f = &v["frames"][0];
-    for key in ["file", "timestep", "n", "volume", "number_density", "mean_diameter", "phi_nominal"] {
+    for key in [
+        "file",
+        "timestep",
+        "n",
+        "volume",
+        "number_density",
+        "mean_diameter",
+        "phi_nominal",
+    ] {
         assert!(!f[key].is_null(), "missing {key}");
     }
-    for key in ["r_max", "dr", "normalisation", "peak_g", "peak_r_over_d", "first_min_g", "first_min_r_over_d", "cn_first_min"] {
+    for key in [
+        "r_max",
+        "dr",
+        "normalisation",
+        "peak_g",
+        "peak_r_over_d",
+        "first_min_g",
+        "first_min_r_over_d",
+        "cn_first_min",
+    ] {
         assert!(!f["rdf"][key].is_null(), "missing rdf.{key}");
     }
-    for key in ["tolerance", "z_mean", "no_contact", "mean_overlap_over_d", "max_overlap_over_d"] {
+    for key in [
+        "tolerance",
+        "z_mean",
+        "no_contact",
+        "mean_overlap_over_d",
+        "max_overlap_over_d",
+    ] {
         assert!(!f["contacts"][key].is_null(), "missing contacts.{key}");
     }
     assert_eq!(f["steinhardt"]["neighbours"], "cutoff:1.2d");
     for l in ["q4", "q6"] {
         for key in ["mean", "averaged_mean", "global", "undefined", "w_mean"] {
-            assert!(!f["steinhardt"][l][key].is_null(), "missing steinhardt.{l}.{key}");
+            assert!(
+                !f["steinhardt"][l][key].is_null(),
+                "missing steinhardt.{l}.{key}"
+            );
         }
     }
     assert_eq!(f["n"], 1000);
@@ -54,22 +92,35 @@ fn out_dir_holds_every_file_and_no_temporaries() {
         .args(["--frames", "0,2", "-q"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let names: Vec<String> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
     let mut sorted = names.clone();
     sorted.sort();
-    assert_eq!(sorted, vec!["metrics.csv", "particles.csv", "rdf.csv", "summary.json"]);
+    assert_eq!(
+        sorted,
+        vec!["metrics.csv", "particles.csv", "rdf.csv", "summary.json"]
+    );
     let metrics = std::fs::read_to_string(dir.path().join("metrics.csv")).unwrap();
     assert_eq!(metrics.lines().count(), 3, "header + 2 selected frames");
     assert!(metrics.lines().nth(2).unwrap().starts_with("2,"));
     let particles = std::fs::read_to_string(dir.path().join("particles.csv")).unwrap();
-    assert!(particles.starts_with("frame,id,type,x,y,z,radius,contacts,neighbours,q4,q6,avg_q4,avg_q6\n"));
+    assert!(particles
+        .starts_with("frame,id,type,x,y,z,radius,contacts,neighbours,q4,q6,avg_q4,avg_q6\n"));
     assert_eq!(particles.lines().count(), 1 + 2 * 500);
     let rdf = std::fs::read_to_string(dir.path().join("rdf.csv")).unwrap();
     // 300 bins per frame plus the combined 'all' rows
     assert_eq!(rdf.lines().count(), 1 + 3 * 300);
     assert!(rdf.lines().last().unwrap().starts_with("all,"));
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(s["combined_rdf"]["frames"], 2);
     assert_eq!(s["complete"], true);
 }
@@ -78,15 +129,34 @@ fn out_dir_holds_every_file_and_no_temporaries() {
 fn truncated_file_keeps_earlier_frames_and_fails() {
     let dir = tempfile::tempdir().unwrap();
     let out = granpack()
-        .args(["analyse", &fixture("bad/truncated_last_frame.dump"), "-q", "--rmax", "0.4", "--dr", "0.01", "--out"])
+        .args([
+            "analyse",
+            &fixture("bad/truncated_last_frame.dump"),
+            "-q",
+            "--rmax",
+            "0.4",
+            "--dr",
+            "0.01",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("truncated_last_frame.dump:23") && err.contains("frame 1") && err.contains("truncated"), "{err}");
-    assert!(err.contains("1 frame(s) before it were analysed and their results written"), "{err}");
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert!(
+        err.contains("truncated_last_frame.dump:23")
+            && err.contains("frame 1")
+            && err.contains("truncated"),
+        "{err}"
+    );
+    assert!(
+        err.contains("1 frame(s) before it were analysed and their results written"),
+        "{err}"
+    );
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
     assert_eq!(s["complete"], false);
     assert_eq!(s["frames"].as_array().unwrap().len(), 1);
     assert_eq!(s["frames"][0]["timestep"], 100);
@@ -95,43 +165,90 @@ fn truncated_file_keeps_earlier_frames_and_fails() {
 #[test]
 fn every_bad_fixture_fails_with_a_located_message() {
     let cases = [
-        ("bad/duplicate_id.dump", "duplicate_id.dump:12: duplicate atom id 2"),
+        (
+            "bad/duplicate_id.dump",
+            "duplicate_id.dump:12: duplicate atom id 2",
+        ),
         ("bad/empty.dump", "empty file"),
-        ("bad/missing_radius.dump", "missing_radius.dump:9: no size column"),
-        ("bad/nan_coordinate.dump", "nan_coordinate.dump:11: expected a finite number for 'y'"),
-        ("bad/not_a_dump.csv", "not_a_dump.csv:1: not a LAMMPS/LIGGGHTS dump"),
-        ("bad/triclinic_tilted.dump", "triclinic_tilted.dump:5: triclinic box"),
-        ("bad/wrong_atom_count.dump", "NUMBER OF ATOMS (line 4) says 4, found 3 atom lines"),
-        ("bad/zero_radius.dump", "zero_radius.dump:11: non-positive particle size"),
+        (
+            "bad/missing_radius.dump",
+            "missing_radius.dump:9: no size column",
+        ),
+        (
+            "bad/nan_coordinate.dump",
+            "nan_coordinate.dump:11: expected a finite number for 'y'",
+        ),
+        (
+            "bad/not_a_dump.csv",
+            "not_a_dump.csv:1: not a LAMMPS/LIGGGHTS dump",
+        ),
+        (
+            "bad/triclinic_tilted.dump",
+            "triclinic_tilted.dump:5: triclinic box",
+        ),
+        (
+            "bad/wrong_atom_count.dump",
+            "NUMBER OF ATOMS (line 4) says 4, found 3 atom lines",
+        ),
+        (
+            "bad/zero_radius.dump",
+            "zero_radius.dump:11: non-positive particle size",
+        ),
     ];
     for (file, needle) in cases {
-        let out = granpack().args(["analyse", &fixture(file), "-q"]).output().unwrap();
+        let out = granpack()
+            .args(["analyse", &fixture(file), "-q"])
+            .output()
+            .unwrap();
         assert_eq!(out.status.code(), Some(1), "{file}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle), "{file}: {err}");
         assert!(!err.contains("panicked"), "{file}: {err}");
     }
-    let missing = granpack().args(["analyse", "/nonexistent/x.dump", "-q"]).output().unwrap();
+    let missing = granpack()
+        .args(["analyse", "/nonexistent/x.dump", "-q"])
+        .output()
+        .unwrap();
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("cannot open"));
-    let usage = granpack().args(["analyse", &fixture("fcc_4.dump"), "--neighbours", "near:3"]).output().unwrap();
+    let usage = granpack()
+        .args(["analyse", &fixture("fcc_4.dump"), "--neighbours", "near:3"])
+        .output()
+        .unwrap();
     assert_eq!(usage.status.code(), Some(2));
 }
 
 #[test]
 fn walled_box_uses_inner_region_and_says_so() {
-    let out = granpack().args(["analyse", &fixture("walled_1500.dump"), "--json"]).output().unwrap();
+    let out = granpack()
+        .args(["analyse", &fixture("walled_1500.dump"), "--json"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["frames"][0]["rdf"];
-    assert!(r["region"].as_str().unwrap().contains("non-periodic faces (z)"));
+    assert!(r["region"]
+        .as_str()
+        .unwrap()
+        .contains("non-periodic faces (z)"));
     assert!(r["centres"].as_u64().unwrap() < 1500);
     assert_eq!(v["frames"][0]["boundary"], "pp pp ff");
 }
 
 #[test]
 fn lattice_fixture_reads_exact_q6_and_bins_agree_in_absolute_units() {
-    let out = granpack().args(["analyse", &fixture("fcc_4.dump"), "--json", "--rmax", "2", "--dr", "0.005"]).output().unwrap();
+    let out = granpack()
+        .args([
+            "analyse",
+            &fixture("fcc_4.dump"),
+            "--json",
+            "--rmax",
+            "2",
+            "--dr",
+            "0.005",
+        ])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let q6 = v["frames"][0]["steinhardt"]["q6"]["mean"].as_f64().unwrap();
@@ -144,12 +261,18 @@ fn fixtures_are_reproducible() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("l.dump");
     let out = granpack()
-        .args(["synth", "dense", "-n", "1000", "--phi", "0.58", "--seed", "1", "--scale", "8e-5", "--style", "liggghts", "-o"])
+        .args([
+            "synth", "dense", "-n", "1000", "--phi", "0.58", "--seed", "1", "--scale", "8e-5",
+            "--style", "liggghts", "-o",
+        ])
         .arg(&p)
         .output()
         .unwrap();
     assert!(out.status.success());
-    assert_eq!(std::fs::read(&p).unwrap(), std::fs::read(Path::new(&fixture("liggghts_dense_1000.dump"))).unwrap());
+    assert_eq!(
+        std::fs::read(&p).unwrap(),
+        std::fs::read(Path::new(&fixture("liggghts_dense_1000.dump"))).unwrap()
+    );
 }
 
 #[test]
@@ -157,12 +280,21 @@ fn same_input_gives_same_bytes_with_one_and_two_threads() {
     let run = |threads: &str| {
         let dir = tempfile::tempdir().unwrap();
         let out = granpack()
-            .args(["--threads", threads, "analyse", &fixture("dense_2000.dump"), "-q", "--w", "--out"])
+            .args([
+                "--threads",
+                threads,
+                "analyse",
+                &fixture("dense_2000.dump"),
+                "-q",
+                "--w",
+                "--out",
+            ])
             .arg(dir.path())
             .output()
             .unwrap();
         assert!(out.status.success());
-        ["rdf.csv", "particles.csv", "metrics.csv"].map(|f| std::fs::read(dir.path().join(f)).unwrap())
+        ["rdf.csv", "particles.csv", "metrics.csv"]
+            .map(|f| std::fs::read(dir.path().join(f)).unwrap())
     };
     assert_eq!(run("1"), run("2"));
 }

@@ -17,7 +17,10 @@ struct Expect {
 
 fn settings(cutoff: f64) -> AnalysisSettings {
     AnalysisSettings {
-        rdf: RdfSettings { r_max: Length::Diameters(2.0), bins: Bins::Width(Length::Diameters(0.01)) },
+        rdf: RdfSettings {
+            r_max: Length::Diameters(2.0),
+            bins: Bins::Width(Length::Diameters(0.01)),
+        },
         steinhardt: SteinhardtSettings {
             ls: vec![4, 6],
             wigner: true,
@@ -40,12 +43,57 @@ fn orders_of(frame: &Frame, cutoff: f64, particle: usize) -> (f64, f64, f64, u32
 fn cases() -> Vec<(Lattice, f64, usize, Expect)> {
     // (structure, cutoff in nearest-neighbour distances, neighbours, exact values)
     vec![
-        (Lattice::Fcc, 1.2, 12, Expect { q4: 0.19094, q6: 0.57452, w6: -0.013161 }),
-        (Lattice::Hcp, 1.2, 12, Expect { q4: 0.09722, q6: 0.48476, w6: -0.012442 }),
-        (Lattice::Bcc, 1.05, 8, Expect { q4: 0.50918, q6: 0.62854, w6: 0.013161 }),
+        (
+            Lattice::Fcc,
+            1.2,
+            12,
+            Expect {
+                q4: 0.19094,
+                q6: 0.57452,
+                w6: -0.013161,
+            },
+        ),
+        (
+            Lattice::Hcp,
+            1.2,
+            12,
+            Expect {
+                q4: 0.09722,
+                q6: 0.48476,
+                w6: -0.012442,
+            },
+        ),
+        (
+            Lattice::Bcc,
+            1.05,
+            8,
+            Expect {
+                q4: 0.50918,
+                q6: 0.62854,
+                w6: 0.013161,
+            },
+        ),
         // BCC second shell at 2/sqrt(3) = 1.1547 nn distances; third at 1.633.
-        (Lattice::Bcc, 1.4, 14, Expect { q4: 0.03637, q6: 0.51069, w6: 0.013161 }),
-        (Lattice::Sc, 1.2, 6, Expect { q4: 0.76376, q6: 0.35355, w6: 0.013161 }),
+        (
+            Lattice::Bcc,
+            1.4,
+            14,
+            Expect {
+                q4: 0.03637,
+                q6: 0.51069,
+                w6: 0.013161,
+            },
+        ),
+        (
+            Lattice::Sc,
+            1.2,
+            6,
+            Expect {
+                q4: 0.76376,
+                q6: 0.35355,
+                w6: 0.013161,
+            },
+        ),
     ]
 }
 
@@ -57,16 +105,28 @@ fn close(a: f64, b: f64, what: &str) {
 fn periodic_lattices_give_exact_values_for_every_particle() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for (kind, cutoff, nb, e) in cases() {
-        let offset = [rng.random::<f64>() * 3.0, rng.random::<f64>() * 3.0, -rng.random::<f64>()];
+        let offset = [
+            rng.random::<f64>() * 3.0,
+            rng.random::<f64>() * 3.0,
+            -rng.random::<f64>(),
+        ];
         let f = lattice(kind, [4, 4, 4], offset);
         let a = FrameAnalysis::compute(&f, &settings(cutoff)).unwrap();
         for i in 0..f.len() {
             assert_eq!(a.particles.neighbours[i], nb as u32, "{kind:?} neighbours");
             close(a.particles.orders[0].1[i], e.q4, &format!("{kind:?} q4"));
             close(a.particles.orders[1].1[i], e.q6, &format!("{kind:?} q6"));
-            close(a.particles.orders[1].3.as_ref().unwrap()[i], e.w6, &format!("{kind:?} w6"));
+            close(
+                a.particles.orders[1].3.as_ref().unwrap()[i],
+                e.w6,
+                &format!("{kind:?} w6"),
+            );
             // Every particle has the same environment, so the average and global values agree.
-            close(a.particles.orders[1].2[i], e.q6, &format!("{kind:?} avg q6"));
+            close(
+                a.particles.orders[1].2[i],
+                e.q6,
+                &format!("{kind:?} avg q6"),
+            );
         }
         let s6 = &a.steinhardt.orders[1];
         close(s6.mean.unwrap(), e.q6, "mean q6");
@@ -81,7 +141,11 @@ fn rotated_clusters_give_exact_values_for_the_centre() {
     for (kind, cutoff, nb, e) in cases() {
         for _ in 0..5 {
             let rot = random_rotation(&mut rng);
-            let off = [rng.random::<f64>() * 4.0 - 2.0, rng.random::<f64>() * 4.0 - 2.0, rng.random::<f64>() * 4.0 - 2.0];
+            let off = [
+                rng.random::<f64>() * 4.0 - 2.0,
+                rng.random::<f64>() * 4.0 - 2.0,
+                rng.random::<f64>() * 4.0 - 2.0,
+            ];
             let f = cluster(kind, cutoff, &rot, off);
             assert_eq!(f.len(), nb + 1);
             let (q4, q6, w6, n) = orders_of(&f, cutoff, 0);
@@ -97,7 +161,10 @@ fn rotated_clusters_give_exact_values_for_the_centre() {
 fn icosahedron_gives_exact_values() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for _ in 0..5 {
-        let f = icosahedron(&random_rotation(&mut rng), [rng.random(), rng.random(), rng.random()]);
+        let f = icosahedron(
+            &random_rotation(&mut rng),
+            [rng.random(), rng.random(), rng.random()],
+        );
         // Centre to vertex 1, vertex to vertex 1.0515: the cutoff takes the centre's 12 only
         // for the centre; its own value is what NOTES.md tabulates.
         let (q4, q6, w6, n) = orders_of(&f, 1.02, 0);
@@ -112,11 +179,23 @@ fn icosahedron_gives_exact_values() {
 fn single_bond_gives_one_for_every_l() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for _ in 0..10 {
-        let dir: [f64; 3] = [rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5];
+        let dir: [f64; 3] = [
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+        ];
         let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
         let p1 = [5.0, 5.0, 5.0];
-        let p2 = [5.0 + dir[0] / norm, 5.0 + dir[1] / norm, 5.0 + dir[2] / norm];
-        let f = Frame::new(SimBox::new([0.0; 3], [10.0; 3], [false; 3]), vec![p1, p2], vec![0.5, 0.5]);
+        let p2 = [
+            5.0 + dir[0] / norm,
+            5.0 + dir[1] / norm,
+            5.0 + dir[2] / norm,
+        ];
+        let f = Frame::new(
+            SimBox::new([0.0; 3], [10.0; 3], [false; 3]),
+            vec![p1, p2],
+            vec![0.5, 0.5],
+        );
         let mut s = settings(1.5);
         s.steinhardt.ls = vec![1, 2, 3, 4, 5, 6, 8, 12];
         s.rdf.r_max = Length::Absolute(2.0);
@@ -126,7 +205,11 @@ fn single_bond_gives_one_for_every_l() {
         }
     }
     // Along the pole exactly (polar angle 0): still 1, no NaN.
-    let f = Frame::new(SimBox::new([0.0; 3], [10.0; 3], [false; 3]), vec![[5.0; 3], [5.0, 5.0, 6.0]], vec![0.5, 0.5]);
+    let f = Frame::new(
+        SimBox::new([0.0; 3], [10.0; 3], [false; 3]),
+        vec![[5.0; 3], [5.0, 5.0, 6.0]],
+        vec![0.5, 0.5],
+    );
     let a = FrameAnalysis::compute(&f, &settings(1.5)).unwrap();
     close(a.particles.orders[1].1[0], 1.0, "polar bond q6");
 }
@@ -147,7 +230,11 @@ fn random_bonds_have_expected_q_squared() {
             let s = (1.0 - z * z).sqrt();
             pos.push([20.0 + s * phi.cos(), 20.0 + s * phi.sin(), 20.0 + z]);
         }
-        let f = Frame::new(SimBox::new([0.0; 3], [40.0; 3], [false; 3]), pos, vec![0.05; nb + 1]);
+        let f = Frame::new(
+            SimBox::new([0.0; 3], [40.0; 3], [false; 3]),
+            pos,
+            vec![0.05; nb + 1],
+        );
         let mut s = settings(1.0 + 1e-9);
         s.rdf.r_max = Length::Absolute(2.5);
         let a = FrameAnalysis::compute(&f, &s).unwrap();
@@ -156,5 +243,8 @@ fn random_bonds_have_expected_q_squared() {
     }
     let mean = sum / trials as f64;
     // Standard error of q6² for 10 bonds is about 0.1/sqrt(400) * ~1 = 0.005.
-    assert!((mean - 0.1).abs() < 0.02, "E[q6^2] = {mean}, expected 1/N_b = 0.1");
+    assert!(
+        (mean - 0.1).abs() < 0.02,
+        "E[q6^2] = {mean}, expected 1/N_b = 0.1"
+    );
 }

@@ -18,14 +18,22 @@ pub struct BatchOptions {
 pub enum BatchError {
     Input(DumpError),
     /// An analysis refused a frame (e.g. r_max beyond a walled box).
-    Analysis { file: String, frame_in_file: usize, message: String },
+    Analysis {
+        file: String,
+        frame_in_file: usize,
+        message: String,
+    },
 }
 
 impl std::fmt::Display for BatchError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             BatchError::Input(e) => write!(f, "{e}"),
-            BatchError::Analysis { file, frame_in_file, message } => {
+            BatchError::Analysis {
+                file,
+                frame_in_file,
+                message,
+            } => {
                 write!(f, "{file}: frame {frame_in_file}: {message}")
             }
         }
@@ -57,7 +65,12 @@ pub fn analyse_files(
     total_hint: &mut dyn FnMut(Option<usize>),
     on_frame: &mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
 ) -> BatchResult {
-    let mut result = BatchResult { combined_rdf: None, frames_analysed: 0, warnings: Vec::new(), error: None };
+    let mut result = BatchResult {
+        combined_rdf: None,
+        frames_analysed: 0,
+        warnings: Vec::new(),
+        error: None,
+    };
     let total = if options.frames.needs_total() {
         let mut t = 0;
         for f in files {
@@ -73,7 +86,11 @@ pub fn analyse_files(
     } else {
         None
     };
-    total_hint(total.map(|t| (0..t).filter(|&i| options.frames.contains(i, total)).count()));
+    total_hint(total.map(|t| {
+        (0..t)
+            .filter(|&i| options.frames.contains(i, total))
+            .count()
+    }));
     let last = options.frames.last_possible(total);
     let mut index = 0usize;
     'files: for path in files {
@@ -90,7 +107,9 @@ pub fn analyse_files(
             }
             let wanted = options.frames.contains(index, total);
             let t_read = std::time::Instant::now();
-            let step = if wanted { reader.next_frame().map(|f| f.map(Some)) } else {
+            let step = if wanted {
+                reader.next_frame().map(|f| f.map(Some))
+            } else {
                 reader.skip_frame().map(|more| more.then_some(None))
             };
             let frame = match step {
@@ -110,7 +129,11 @@ pub fn analyse_files(
             let analysis = match FrameAnalysis::compute(&frame, &options.settings) {
                 Ok(a) => a,
                 Err(message) => {
-                    result.error = Some(BatchError::Analysis { file: frame.source.clone(), frame_in_file: frame.index_in_file, message });
+                    result.error = Some(BatchError::Analysis {
+                        file: frame.source.clone(),
+                        frame_in_file: frame.index_in_file,
+                        message,
+                    });
                     break 'files;
                 }
             };
@@ -127,7 +150,11 @@ pub fn analyse_files(
                     }
                 }
             }
-            if let Err(e) = on_frame(AnalysedFrame { index, read_seconds, analysis: &analysis }) {
+            if let Err(e) = on_frame(AnalysedFrame {
+                index,
+                read_seconds,
+                analysis: &analysis,
+            }) {
                 result.error = Some(BatchError::Analysis {
                     file: frame.source.clone(),
                     frame_in_file: frame.index_in_file,

@@ -41,14 +41,26 @@ pub struct Contacts {
 impl Contacts {
     /// Contacts found by a query of their own on the neighbour layer.
     pub fn compute(nb: &Neighbours, max_radius: f64, settings: &ContactSettings) -> Contacts {
-        Self::summarise(nb, NeighbourList::contacts(nb, settings.tolerance, max_radius), settings)
+        Self::summarise(
+            nb,
+            NeighbourList::contacts(nb, settings.tolerance, max_radius),
+            settings,
+        )
     }
 
     /// Contacts picked out of a list that holds every contact and maybe more (e.g. the bond
     /// order's cutoff list, when its cutoff exceeds the contact distance): saves a tree query.
-    pub fn from_candidates(nb: &Neighbours, candidates: &NeighbourList, settings: &ContactSettings) -> Contacts {
+    pub fn from_candidates(
+        nb: &Neighbours,
+        candidates: &NeighbourList,
+        settings: &ContactSettings,
+    ) -> Contacts {
         let tol = settings.tolerance;
-        Self::summarise(nb, candidates.filtered(nb, |p, q| NeighbourList::touching(nb, p, q, tol)), settings)
+        Self::summarise(
+            nb,
+            candidates.filtered(nb, |p, q| NeighbourList::touching(nb, p, q, tol)),
+            settings,
+        )
     }
 
     fn summarise(nb: &Neighbours, list: NeighbourList, settings: &ContactSettings) -> Contacts {
@@ -66,7 +78,9 @@ impl Contacts {
             let (xp, rp) = (nb.points()[p], nb.radius(p));
             for &q in neighbours {
                 let xq = nb.points()[q as usize];
-                let dist = ((xq[0] - xp[0]).powi(2) + (xq[1] - xp[1]).powi(2) + (xq[2] - xp[2]).powi(2)).sqrt();
+                let dist =
+                    ((xq[0] - xp[0]).powi(2) + (xq[1] - xp[1]).powi(2) + (xq[2] - xp[2]).powi(2))
+                        .sqrt();
                 let sigma = rp + nb.radius(q as usize);
                 let o = (sigma - dist) / sigma;
                 sum += o;

@@ -127,12 +127,16 @@ impl FrameAnalysis {
         };
         let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
         let contacts = match (&cutoff_list, list_range) {
-            (Some(list), Some(r)) if r >= contact_reach => Contacts::from_candidates(&nb, list, &settings.contacts),
+            (Some(list), Some(r)) if r >= contact_reach => {
+                Contacts::from_candidates(&nb, list, &settings.contacts)
+            }
             _ => Contacts::compute(&nb, max_r, &settings.contacts),
         };
         lap(&mut times.contacts);
         let (bond_list, cutoff) = match settings.steinhardt.rule {
-            NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => (cutoff_list.expect("cutoff list"), list_range),
+            NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => {
+                (cutoff_list.expect("cutoff list"), list_range)
+            }
             NeighbourRule::Contacts => (contacts.list.clone(), None),
             NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
         };
@@ -153,7 +157,12 @@ impl FrameAnalysis {
         };
         for o in &stein.per_l {
             let by_particle = |v: &Vec<f64>| (0..n).map(|i| v[rank(i)]).collect::<Vec<f64>>();
-            particles.orders.push((o.l, by_particle(&o.q), by_particle(&o.q_avg), o.w.as_ref().map(by_particle)));
+            particles.orders.push((
+                o.l,
+                by_particle(&o.q),
+                by_particle(&o.q_avg),
+                o.w.as_ref().map(by_particle),
+            ));
         }
         let b = &frame.simbox;
         let info = FrameInfo {
@@ -181,6 +190,14 @@ impl FrameAnalysis {
             orders: stein.per_l.iter().map(|o| o.summary.clone()).collect(),
         };
         lap(&mut times.gather);
-        Ok(FrameAnalysis { times, info, rdf, rdf_metrics, contacts: contacts.summary, steinhardt, particles })
+        Ok(FrameAnalysis {
+            times,
+            info,
+            rdf,
+            rdf_metrics,
+            contacts: contacts.summary,
+            steinhardt,
+            particles,
+        })
     }
 }

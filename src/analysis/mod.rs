@@ -59,7 +59,11 @@ impl std::str::FromStr for Length {
         if !(v > 0.0 && v.is_finite()) {
             return Err(format!("length '{s}' must be positive and finite"));
         }
-        Ok(if diam { Length::Diameters(v) } else { Length::Absolute(v) })
+        Ok(if diam {
+            Length::Diameters(v)
+        } else {
+            Length::Absolute(v)
+        })
     }
 }
 

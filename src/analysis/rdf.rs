@@ -35,7 +35,10 @@ pub struct RdfSettings {
 
 impl Default for RdfSettings {
     fn default() -> Self {
-        RdfSettings { r_max: Length::Diameters(3.0), bins: Bins::Width(Length::Diameters(0.01)) }
+        RdfSettings {
+            r_max: Length::Diameters(3.0),
+            bins: Bins::Width(Length::Diameters(0.01)),
+        }
     }
 }
 
@@ -111,7 +114,10 @@ impl Rdf {
         let d = frame.mean_diameter();
         let (r_max, dr, nbins) = Self::bins_for(settings, d)?;
         if nb.margin() < r_max {
-            return Err(format!("neighbour layer margin {} below r_max {r_max}", nb.margin()));
+            return Err(format!(
+                "neighbour layer margin {} below r_max {r_max}",
+                nb.margin()
+            ));
         }
         let b = &frame.simbox;
         let mut lo = b.lo;
@@ -135,15 +141,21 @@ impl Rdf {
         let description = if walls.is_empty() {
             "whole periodic box".to_string()
         } else {
-            format!("centres at least r_max inside the non-periodic faces ({})", walls.join(", "))
+            format!(
+                "centres at least r_max inside the non-periodic faces ({})",
+                walls.join(", ")
+            )
         };
-        let inside = |p: &[f64; 3]| (0..3).all(|a| b.periodic[a] || (p[a] >= lo[a] && p[a] <= hi[a]));
+        let inside =
+            |p: &[f64; 3]| (0..3).all(|a| b.periodic[a] || (p[a] >= lo[a] && p[a] <= hi[a]));
         let weight: Vec<u8> = (0..nb.point_count())
             .map(|p| (nb.is_real(p) && inside(&nb.points()[p])) as u8)
             .collect();
         let centres = weight.iter().map(|&w| w as u64).sum::<u64>();
         if centres == 0 {
-            return Err(format!("no particle lies in the centre region ({description})"));
+            return Err(format!(
+                "no particle lies in the centre region ({description})"
+            ));
         }
         let counts = nb.pair_histogram(&weight, 0.0, r_max, nbins);
         let n = frame.len() as f64;
@@ -151,7 +163,9 @@ impl Rdf {
         let ideal = (0..nbins)
             .map(|k| {
                 let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
-                centres as f64 * rho_nb * 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3))
+                centres as f64 * rho_nb * 4.0 / 3.0
+                    * std::f64::consts::PI
+                    * (r1.powi(3) - r0.powi(3))
             })
             .collect();
         Ok(Rdf {
@@ -162,7 +176,12 @@ impl Rdf {
             ideal,
             centres,
             frames: 1,
-            region: CentreRegion { lo, hi, volume, description },
+            region: CentreRegion {
+                lo,
+                hi,
+                volume,
+                description,
+            },
         })
     }
 
@@ -173,7 +192,11 @@ impl Rdf {
     /// Adds another frame's counts bin by bin (bins must match in number).
     pub fn add(&mut self, other: &Rdf) -> Result<(), String> {
         if other.bins() != self.bins() {
-            return Err(format!("cannot add g(r) with {} bins to one with {}", other.bins(), self.bins()));
+            return Err(format!(
+                "cannot add g(r) with {} bins to one with {}",
+                other.bins(),
+                self.bins()
+            ));
         }
         let f = self.frames as f64;
         self.mean_diameter = (self.mean_diameter * f + other.mean_diameter) / (f + 1.0);
@@ -187,7 +210,11 @@ impl Rdf {
     }
 
     pub fn g(&self) -> Vec<f64> {
-        self.counts.iter().zip(&self.ideal).map(|(&c, &i)| c as f64 / i).collect()
+        self.counts
+            .iter()
+            .zip(&self.ideal)
+            .map(|(&c, &i)| c as f64 / i)
+            .collect()
     }
 
     pub fn r_lo(&self, k: usize) -> f64 {
@@ -274,7 +301,10 @@ impl Rdf {
             }
         }
         let (min_bin, min_g) = if peak + 1 < end {
-            let min_g = sm[peak + 1..end].iter().cloned().fold(f64::INFINITY, f64::min);
+            let min_g = sm[peak + 1..end]
+                .iter()
+                .cloned()
+                .fold(f64::INFINITY, f64::min);
             let first = (peak + 1..end).find(|&k| sm[k] == min_g).unwrap();
             let mut last = first;
             while last + 1 < end && sm[last + 1] == min_g {

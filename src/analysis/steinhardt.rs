@@ -67,7 +67,9 @@ impl std::str::FromStr for NeighbourRule {
             return Ok(NeighbourRule::Cutoff(v.parse()?));
         }
         if let Some(v) = t.strip_prefix("knn:") {
-            let k: usize = v.parse().map_err(|_| format!("'{v}' in '{s}' is not a whole number"))?;
+            let k: usize = v
+                .parse()
+                .map_err(|_| format!("'{v}' in '{s}' is not a whole number"))?;
             if k == 0 {
                 return Err("knn:K needs K >= 1".into());
             }
@@ -86,7 +88,11 @@ pub struct SteinhardtSettings {
 
 impl Default for SteinhardtSettings {
     fn default() -> Self {
-        SteinhardtSettings { ls: vec![4, 6], wigner: false, rule: NeighbourRule::default() }
+        SteinhardtSettings {
+            ls: vec![4, 6],
+            wigner: false,
+            rule: NeighbourRule::default(),
+        }
     }
 }
 
@@ -157,47 +163,81 @@ fn w_hat(coeffs: &[(i64, i64, i64, f64)], l: usize, q: &[Complex64]) -> f64 {
 }
 
 fn mean_defined(v: &[f64]) -> Option<f64> {
-    let (s, n) = v.iter().filter(|x| !x.is_nan()).fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    let (s, n) = v
+        .iter()
+        .filter(|x| !x.is_nan())
+        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     (n > 0).then(|| s / n as f64)
 }
 
 impl Steinhardt {
-    pub fn compute(nb: &Neighbours, list: &NeighbourList, settings: &SteinhardtSettings) -> Steinhardt {
+    pub fn compute(
+        nb: &Neighbours,
+        list: &NeighbourList,
+        settings: &SteinhardtSettings,
+    ) -> Steinhardt {
         let l_max = settings.ls.iter().copied().max().unwrap_or(0);
         let table = YlmTable::new(l_max);
         let n = nb.len();
         // Per rank, all needed (l, m >= 0) packed: stride = Σ (l + 1).
-        let offs: Vec<usize> = settings.ls.iter().scan(0, |acc, &l| { let o = *acc; *acc += l + 1; Some(o) }).collect();
+        let offs: Vec<usize> = settings
+            .ls
+            .iter()
+            .scan(0, |acc, &l| {
+                let o = *acc;
+                *acc += l + 1;
+                Some(o)
+            })
+            .collect();
         let stride: usize = settings.ls.iter().map(|l| l + 1).sum();
         let mut qlm = vec![Complex64::new(0.0, 0.0); n * stride];
         let mut counts = vec![0u32; n];
-        qlm.par_chunks_mut(stride.max(1))
-            .zip(counts.par_iter_mut())
+        // Rule-symmetric lists (cutoff, contacts, first-min) hold every bond twice, i→j and
+        // j→i, and Y_lm(−u) = (−1)^l Y_lm(u): within a block of ranks each bond is evaluated
+        // once and added to both ends. Blocks have a fixed size, so the result does not depend
+        // on the number of threads. k-nearest lists are not symmetric and take every bond.
+        let symmetric = !matches!(settings.rule, NeighbourRule::Nearest(_));
+        const BLOCK: usize = 4096;
+        qlm.par_chunks_mut(BLOCK * stride.max(1))
+            .zip(counts.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each_init(
-                || vec![Complex64::new(0.0, 0.0); index(l_max, l_max) + 1],
-                |y, (rank, (out, count))| {
-                    let p = nb.point_of_rank(rank);
-                    let xp = nb.points()[p];
-                    let mut used = 0u32;
-                    for &q in list.of(rank) {
+            .for_each(|(b, (rows, cnt))| {
+                let mut y = vec![Complex64::new(0.0, 0.0); index(l_max, l_max) + 1];
+                let b0 = b * BLOCK;
+                let b1 = b0 + cnt.len();
+                for i in b0..b1 {
+                    let xp = nb.points()[nb.point_of_rank(i)];
+                    for &q in list.of(i) {
+                        let k = nb.rank_of_point(q as usize);
+                        let both = symmetric && k != i && k >= b0 && k < b1;
+                        if both && k < i {
+                            continue;
+                        }
                         let xq = nb.points()[q as usize];
                         let d = [xq[0] - xp[0], xq[1] - xp[1], xq[2] - xp[2]];
                         let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                         if r == 0.0 {
                             continue;
                         }
-                        table.eval_unit([d[0] / r, d[1] / r, d[2] / r], y);
+                        table.eval_unit([d[0] / r, d[1] / r, d[2] / r], &mut y);
+                        let (li_row, lk_row) = ((i - b0) * stride, (k.wrapping_sub(b0)) * stride);
                         for (li, &l) in settings.ls.iter().enumerate() {
+                            let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
                             for m in 0..=l {
-                                out[offs[li] + m] += y[index(l, m)];
+                                let v = y[index(l, m)];
+                                rows[li_row + offs[li] + m] += v;
+                                if both {
+                                    rows[lk_row + offs[li] + m] += v * sign;
+                                }
                             }
                         }
-                        used += 1;
+                        cnt[i - b0] += 1;
+                        if both {
+                            cnt[k - b0] += 1;
+                        }
                     }
-                    *count = used;
-                },
-            );
+                }
+            });
         let bonds: usize = counts.iter().map(|&c| c as usize).sum();
         let zero_length_bonds = list.bond_count() - bonds;
         // Global Q_lm: the sum over all bonds, in rank order so the result is deterministic.
@@ -208,54 +248,74 @@ impl Steinhardt {
             }
         }
         // From bond sums to per-particle means.
-        qlm.par_chunks_mut(stride.max(1)).zip(counts.par_iter()).for_each(|(q, &c)| {
-            if c > 0 {
-                let inv = 1.0 / c as f64;
-                q.iter_mut().for_each(|v| *v *= inv);
-            }
-        });
+        qlm.par_chunks_mut(stride.max(1))
+            .zip(counts.par_iter())
+            .for_each(|(q, &c)| {
+                if c > 0 {
+                    let inv = 1.0 / c as f64;
+                    q.iter_mut().for_each(|v| *v *= inv);
+                }
+            });
+        // Lechner–Dellago averages for every l in one pass over the neighbours.
+        let nls = settings.ls.len();
+        let q_avg_all: Vec<f64> = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|r| {
+                let mut out = vec![f64::NAN; nls];
+                if counts[r] > 0 {
+                    let mut acc = qlm[r * stride..(r + 1) * stride].to_vec();
+                    let mut members = 1usize;
+                    for &pt in list.of(r) {
+                        let k = nb.rank_of_point(pt as usize);
+                        if counts[k] == 0 {
+                            continue;
+                        }
+                        for (a, v) in acc.iter_mut().zip(&qlm[k * stride..(k + 1) * stride]) {
+                            *a += v;
+                        }
+                        members += 1;
+                    }
+                    let inv = 1.0 / members as f64;
+                    acc.iter_mut().for_each(|v| *v *= inv);
+                    for (li, &l) in settings.ls.iter().enumerate() {
+                        out[li] = norm_l(l, &acc[offs[li]..offs[li] + l + 1]);
+                    }
+                }
+                out
+            })
+            .collect();
         let mut per_l = Vec::new();
         for (li, &l) in settings.ls.iter().enumerate() {
             let o = offs[li];
             let q: Vec<f64> = (0..n)
                 .into_par_iter()
-                .map(|r| if counts[r] == 0 { f64::NAN } else { norm_l(l, &qlm[r * stride + o..r * stride + o + l + 1]) })
+                .map(|r| {
+                    if counts[r] == 0 {
+                        f64::NAN
+                    } else {
+                        norm_l(l, &qlm[r * stride + o..r * stride + o + l + 1])
+                    }
+                })
                 .collect();
-            let q_avg: Vec<f64> = (0..n)
-                .into_par_iter()
-                .map_init(
-                    || vec![Complex64::new(0.0, 0.0); l + 1],
-                    |acc, r| {
-                        if counts[r] == 0 {
-                            return f64::NAN;
-                        }
-                        acc.copy_from_slice(&qlm[r * stride + o..r * stride + o + l + 1]);
-                        let mut members = 1usize;
-                        for &pt in list.of(r) {
-                            let k = nb.rank_of_point(pt as usize);
-                            if counts[k] == 0 {
-                                continue;
-                            }
-                            for m in 0..=l {
-                                acc[m] += qlm[k * stride + o + m];
-                            }
-                            members += 1;
-                        }
-                        let inv = 1.0 / members as f64;
-                        acc.iter_mut().for_each(|v| *v *= inv);
-                        norm_l(l, acc)
-                    },
-                )
-                .collect();
+            let q_avg: Vec<f64> = (0..n).map(|r| q_avg_all[r * nls + li]).collect();
             let w = settings.wigner.then(|| {
                 let coeffs = w_coefficients(l);
                 (0..n)
                     .into_par_iter()
-                    .map(|r| if counts[r] == 0 { f64::NAN } else { w_hat(&coeffs, l, &qlm[r * stride + o..r * stride + o + l + 1]) })
+                    .map(|r| {
+                        if counts[r] == 0 {
+                            f64::NAN
+                        } else {
+                            w_hat(&coeffs, l, &qlm[r * stride + o..r * stride + o + l + 1])
+                        }
+                    })
                     .collect::<Vec<f64>>()
             });
             let global_q = (bonds > 0).then(|| {
-                let g: Vec<Complex64> = global[o..o + l + 1].iter().map(|v| v / bonds as f64).collect();
+                let g: Vec<Complex64> = global[o..o + l + 1]
+                    .iter()
+                    .map(|v| v / bonds as f64)
+                    .collect();
                 norm_l(l, &g)
             });
             let summary = OrderSummary {
@@ -266,9 +326,20 @@ impl Steinhardt {
                 w_mean: w.as_deref().and_then(mean_defined),
                 undefined: counts.iter().filter(|&&c| c == 0).count(),
             };
-            per_l.push(OrderL { l, q, q_avg, w, summary });
+            per_l.push(OrderL {
+                l,
+                q,
+                q_avg,
+                w,
+                summary,
+            });
         }
-        Steinhardt { per_l, neighbour_count: counts, bonds, zero_length_bonds }
+        Steinhardt {
+            per_l,
+            neighbour_count: counts,
+            bonds,
+            zero_length_bonds,
+        }
     }
 }
 
@@ -278,7 +349,13 @@ mod tests {
 
     #[test]
     fn rules_parse_and_print() {
-        for s in ["cutoff:1.2d", "knn:12", "contacts", "first-min", "cutoff:3e-05"] {
+        for s in [
+            "cutoff:1.2d",
+            "knn:12",
+            "contacts",
+            "first-min",
+            "cutoff:3e-05",
+        ] {
             let r: NeighbourRule = s.parse().unwrap();
             assert_eq!(r.to_string().parse::<NeighbourRule>().unwrap(), r);
         }

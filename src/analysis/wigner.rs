@@ -15,7 +15,8 @@ pub fn wigner_3j(j1: i64, j2: i64, j3: i64, m1: i64, m2: i64, m3: i64) -> f64 {
     if j3 < (j1 - j2).abs() || j3 > j1 + j2 {
         return 0.0;
     }
-    let tri = ln_fact(j1 + j2 - j3) + ln_fact(j1 - j2 + j3) + ln_fact(-j1 + j2 + j3) - ln_fact(j1 + j2 + j3 + 1);
+    let tri = ln_fact(j1 + j2 - j3) + ln_fact(j1 - j2 + j3) + ln_fact(-j1 + j2 + j3)
+        - ln_fact(j1 + j2 + j3 + 1);
     let pre = 0.5
         * (tri
             + ln_fact(j1 + m1)
@@ -37,7 +38,11 @@ pub fn wigner_3j(j1: i64, j2: i64, j3: i64, m1: i64, m2: i64, m3: i64) -> f64 {
         let term = (pre - den).exp();
         sum += if k % 2 == 0 { term } else { -term };
     }
-    let phase = if (j1 - j2 - m3).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+    let phase = if (j1 - j2 - m3).rem_euclid(2) == 0 {
+        1.0
+    } else {
+        -1.0
+    };
     phase * sum
 }
 
@@ -67,9 +72,21 @@ mod tests {
     #[test]
     fn known_values() {
         // (2 2 2; 0 0 0) = -sqrt(2/35); (1 1 0; 1 -1 0) = 1/sqrt(3); (1 1 1; 1 -1 0) = 1/sqrt(6)
-        assert_relative_eq!(wigner_3j(2, 2, 2, 0, 0, 0), -(2.0f64 / 35.0).sqrt(), epsilon = 1e-14);
-        assert_relative_eq!(wigner_3j(1, 1, 0, 1, -1, 0), 1.0 / 3f64.sqrt(), epsilon = 1e-14);
-        assert_relative_eq!(wigner_3j(1, 1, 1, 1, -1, 0), 1.0 / 6f64.sqrt(), epsilon = 1e-14);
+        assert_relative_eq!(
+            wigner_3j(2, 2, 2, 0, 0, 0),
+            -(2.0f64 / 35.0).sqrt(),
+            epsilon = 1e-14
+        );
+        assert_relative_eq!(
+            wigner_3j(1, 1, 0, 1, -1, 0),
+            1.0 / 3f64.sqrt(),
+            epsilon = 1e-14
+        );
+        assert_relative_eq!(
+            wigner_3j(1, 1, 1, 1, -1, 0),
+            1.0 / 6f64.sqrt(),
+            epsilon = 1e-14
+        );
         assert_eq!(wigner_3j(1, 1, 1, 0, 0, 0), 0.0);
     }
 

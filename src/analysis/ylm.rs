@@ -28,7 +28,15 @@ pub fn index(l: usize, m: usize) -> usize {
 
 impl YlmTable {
     pub fn new(l_max: usize) -> Self {
-        let diag = (0..=l_max).map(|m| if m == 0 { 1.0 } else { -((2 * m + 1) as f64 / (2 * m) as f64).sqrt() }).collect();
+        let diag = (0..=l_max)
+            .map(|m| {
+                if m == 0 {
+                    1.0
+                } else {
+                    -((2 * m + 1) as f64 / (2 * m) as f64).sqrt()
+                }
+            })
+            .collect();
         let mut a = vec![0.0; index(l_max, l_max) + 1];
         for l in 1..=l_max {
             for m in 0..l {
@@ -79,7 +87,10 @@ pub fn spherical_harmonic(l: usize, m: i64, polar: f64, azimuth: f64) -> Complex
     let table = YlmTable::new(l);
     let mut out = vec![Complex64::new(0.0, 0.0); index(l, l) + 1];
     let s = polar.sin();
-    table.eval_unit([s * azimuth.cos(), s * azimuth.sin(), polar.cos()], &mut out);
+    table.eval_unit(
+        [s * azimuth.cos(), s * azimuth.sin(), polar.cos()],
+        &mut out,
+    );
     let am = m.unsigned_abs() as usize;
     let y = out[index(l, am)];
     if m >= 0 {
@@ -105,10 +116,18 @@ mod tests {
         assert_relative_eq!(spherical_harmonic(2, 0, t, p).re, y20, epsilon = 1e-14);
         // Y_2^1 = -sqrt(15/8π) sin cos e^{iφ}
         let y21 = Complex64::from_polar(-(15.0 / (8.0 * PI)).sqrt() * s * c, p);
-        assert_relative_eq!((spherical_harmonic(2, 1, t, p) - y21).norm(), 0.0, epsilon = 1e-14);
+        assert_relative_eq!(
+            (spherical_harmonic(2, 1, t, p) - y21).norm(),
+            0.0,
+            epsilon = 1e-14
+        );
         // Y_6^6 = (1/64) sqrt(3003/π) sin^6 e^{6iφ}
         let y66 = Complex64::from_polar((3003.0 / PI).sqrt() / 64.0 * s.powi(6), 6.0 * p);
-        assert_relative_eq!((spherical_harmonic(6, 6, t, p) - y66).norm(), 0.0, epsilon = 1e-14);
+        assert_relative_eq!(
+            (spherical_harmonic(6, 6, t, p) - y66).norm(),
+            0.0,
+            epsilon = 1e-14
+        );
         // Y_4^0 = 3/(16 sqrt π) (35 c^4 - 30 c^2 + 3)
         let y40 = 3.0 / (16.0 * PI.sqrt()) * (35.0 * c.powi(4) - 30.0 * c * c + 3.0);
         assert_relative_eq!(spherical_harmonic(4, 0, t, p).re, y40, epsilon = 1e-14);
@@ -123,7 +142,14 @@ mod tests {
         // sum_m |Y_lm|^2 = (2l+1)/(4π) for every direction.
         let table = YlmTable::new(12);
         let mut out = vec![Complex64::new(0.0, 0.0); index(12, 12) + 1];
-        for &(t, p) in &[(0.0, 0.0), (PI, 1.0), (1e-300, 2.0), (0.3, 0.2), (1.5707963, 4.0), (2.9, -1.0)] {
+        for &(t, p) in &[
+            (0.0, 0.0),
+            (PI, 1.0),
+            (1e-300, 2.0),
+            (0.3, 0.2),
+            (1.5707963, 4.0),
+            (2.9, -1.0),
+        ] {
             let s: f64 = t.sin();
             table.eval_unit([s * f64::cos(p), s * f64::sin(p), f64::cos(t)], &mut out);
             for l in 0..=12usize {

@@ -1,5 +1,3 @@
-use anyhow::{Context, Result};
-use clap::Args;
 use crate::analysis::batch::{analyse_files, BatchOptions};
 use crate::analysis::contacts::ContactSettings;
 use crate::analysis::frame::AnalysisSettings;
@@ -7,9 +5,12 @@ use crate::analysis::rdf::{Bins, RdfSettings};
 use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::Length;
 use crate::io::results::{
-    frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows, write_rdf_rows, RDF_CSV_HEADER,
+    frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows,
+    write_rdf_rows, RDF_CSV_HEADER,
 };
 use crate::io::{AtomicFile, FrameSelection, ReadOptions};
+use anyhow::{Context, Result};
+use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::io::{IsTerminal, Write};
@@ -35,7 +36,12 @@ pub struct AnalyseArgs {
     #[arg(long, value_name = "LEN", default_value = "3d")]
     rmax: Length,
     /// g(r) bin width (file units or `…d`); rounded so that a whole number of bins fits r_max.
-    #[arg(long, value_name = "LEN", default_value = "0.01d", conflicts_with = "bins")]
+    #[arg(
+        long,
+        value_name = "LEN",
+        default_value = "0.01d",
+        conflicts_with = "bins"
+    )]
     dr: Length,
     /// Number of g(r) bins (instead of --dr).
     #[arg(long, value_name = "N")]
@@ -44,7 +50,12 @@ pub struct AnalyseArgs {
     #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
     contact_tolerance: f64,
     /// Steinhardt orders l, comma separated.
-    #[arg(long = "l", value_name = "L,…", value_delimiter = ',', default_value = "4,6")]
+    #[arg(
+        long = "l",
+        value_name = "L,…",
+        value_delimiter = ',',
+        default_value = "4,6"
+    )]
     ls: Vec<usize>,
     /// Also compute the normalised third-order invariants ŵ_l (Wigner 3j).
     #[arg(long)]
@@ -78,12 +89,23 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     }
     let options = BatchOptions {
         settings: AnalysisSettings {
-            rdf: RdfSettings { r_max: a.rmax, bins: a.bins.map(Bins::Count).unwrap_or(Bins::Width(a.dr)) },
-            contacts: ContactSettings { tolerance: a.contact_tolerance },
-            steinhardt: SteinhardtSettings { ls: a.ls.clone(), wigner: a.w, rule: a.neighbours },
+            rdf: RdfSettings {
+                r_max: a.rmax,
+                bins: a.bins.map(Bins::Count).unwrap_or(Bins::Width(a.dr)),
+            },
+            contacts: ContactSettings {
+                tolerance: a.contact_tolerance,
+            },
+            steinhardt: SteinhardtSettings {
+                ls: a.ls.clone(),
+                wigner: a.w,
+                rule: a.neighbours,
+            },
         },
         frames: a.frames.clone(),
-        read: ReadOptions { radius_override: a.radius },
+        read: ReadOptions {
+            radius_override: a.radius,
+        },
     };
     let mut rdf_file = None;
     let mut particles_file = None;
@@ -109,9 +131,17 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 match total {
                     Some(t) => {
                         bar.set_length(t as u64);
-                        bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames {elapsed} (eta {eta})").unwrap());
+                        bar.set_style(
+                            ProgressStyle::with_template(
+                                "{bar:40} {pos}/{len} frames {elapsed} (eta {eta})",
+                            )
+                            .unwrap(),
+                        );
                     }
-                    None => bar.set_style(ProgressStyle::with_template("{spinner} {pos} frames {elapsed} {per_sec}").unwrap()),
+                    None => bar.set_style(
+                        ProgressStyle::with_template("{spinner} {pos} frames {elapsed} {per_sec}")
+                            .unwrap(),
+                    ),
                 }
             }
         },
@@ -199,7 +229,11 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 eprintln!(
                     "note: the {} frame(s) before it were analysed{}",
                     result.frames_analysed,
-                    if a.out.is_some() { " and their results written" } else { "" }
+                    if a.out.is_some() {
+                        " and their results written"
+                    } else {
+                        ""
+                    }
                 );
             }
             Ok(ExitCode::from(1))

@@ -1,8 +1,8 @@
-use anyhow::{bail, Result};
-use clap::{Args, ValueEnum};
 use crate::io::{write_dump_frame, AtomicFile, NumberStyle};
 use crate::synth::{dense_random_packing, ideal_gas, lattice, Lattice};
 use crate::SimBox;
+use anyhow::{bail, Result};
+use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -82,7 +82,10 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
     let s = a.scale;
     frame.simbox.lo = frame.simbox.lo.map(|x| x * s);
     frame.simbox.hi = frame.simbox.hi.map(|x| x * s);
-    frame.positions.iter_mut().for_each(|p| *p = p.map(|x| x * s));
+    frame
+        .positions
+        .iter_mut()
+        .for_each(|p| *p = p.map(|x| x * s));
     frame.radii.iter_mut().for_each(|r| *r *= s);
     let style = match a.style {
         Style::Full => NumberStyle::Full,
@@ -91,6 +94,11 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
     let mut f = AtomicFile::create(&a.out)?;
     write_dump_frame(&mut f, &frame, None, style)?;
     f.commit()?;
-    eprintln!("wrote {} particles ({}) to {}", frame.len(), frame.source, a.out.display());
+    eprintln!(
+        "wrote {} particles ({}) to {}",
+        frame.len(),
+        frame.source,
+        a.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -22,9 +22,18 @@ impl AtomicFile {
             _ => PathBuf::from("."),
         };
         fs::create_dir_all(&dir)?;
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(&dir)?;
-        Ok(AtomicFile { path, writer: Some(BufWriter::with_capacity(1 << 20, tmp)) })
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = tempfile::Builder::new()
+            .prefix(&format!(".{name}."))
+            .suffix(".tmp")
+            .tempfile_in(&dir)?;
+        Ok(AtomicFile {
+            path,
+            writer: Some(BufWriter::with_capacity(1 << 20, tmp)),
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -40,7 +49,8 @@ impl AtomicFile {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            tmp.as_file().set_permissions(fs::Permissions::from_mode(0o644))?;
+            tmp.as_file()
+                .set_permissions(fs::Permissions::from_mode(0o644))?;
         }
         tmp.persist(&self.path).map_err(|e| e.error)?;
         Ok(())

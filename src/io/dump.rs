@@ -112,7 +112,8 @@ fn trim_line(b: &[u8]) -> &[u8] {
 }
 
 fn fields(b: &[u8]) -> impl Iterator<Item = &[u8]> {
-    b.split(|c| c.is_ascii_whitespace()).filter(|f| !f.is_empty())
+    b.split(|c| c.is_ascii_whitespace())
+        .filter(|f| !f.is_empty())
 }
 
 fn show(b: &[u8]) -> String {
@@ -125,7 +126,9 @@ fn show(b: &[u8]) -> String {
 }
 
 fn parse_f64(f: &[u8]) -> Option<f64> {
-    fast_float2::parse::<f64, _>(f).ok().filter(|v: &f64| v.is_finite())
+    fast_float2::parse::<f64, _>(f)
+        .ok()
+        .filter(|v: &f64| v.is_finite())
 }
 
 fn parse_u64(f: &[u8]) -> Option<u64> {
@@ -144,7 +147,9 @@ fn parse_u64(f: &[u8]) -> Option<u64> {
 
 fn parse_i64(f: &[u8]) -> Option<i64> {
     match f.first() {
-        Some(b'-') => parse_u64(&f[1..]).and_then(|v| i64::try_from(v).ok()).map(|v| -v),
+        Some(b'-') => parse_u64(&f[1..])
+            .and_then(|v| i64::try_from(v).ok())
+            .map(|v| -v),
         _ => parse_u64(f).and_then(|v| i64::try_from(v).ok()),
     }
 }
@@ -154,14 +159,24 @@ impl DumpReader {
     pub fn open(path: impl AsRef<Path>, options: ReadOptions) -> Result<Self, DumpError> {
         let p = path.as_ref();
         let name = p.display().to_string();
-        let err = |m: String| DumpError { file: name.clone(), line: 0, message: m, truncated: false };
+        let err = |m: String| DumpError {
+            file: name.clone(),
+            line: 0,
+            message: m,
+            truncated: false,
+        };
         let mut file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
         let mut magic = [0u8; 2];
-        let got = file.read(&mut magic).map_err(|e| err(format!("cannot read: {e}")))?;
+        let got = file
+            .read(&mut magic)
+            .map_err(|e| err(format!("cannot read: {e}")))?;
         drop(file);
         let file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
         let input: Box<dyn BufRead + Send> = if got == 2 && magic == [0x1f, 0x8b] {
-            Box::new(BufReader::with_capacity(1 << 20, flate2::read::MultiGzDecoder::new(file)))
+            Box::new(BufReader::with_capacity(
+                1 << 20,
+                flate2::read::MultiGzDecoder::new(file),
+            ))
         } else {
             Box::new(BufReader::with_capacity(1 << 20, file))
         };
@@ -169,7 +184,11 @@ impl DumpReader {
     }
 
     /// Reads a dump from any buffered source; `name` is used in error messages.
-    pub fn from_reader(name: impl Into<String>, input: Box<dyn BufRead + Send>, options: ReadOptions) -> Self {
+    pub fn from_reader(
+        name: impl Into<String>,
+        input: Box<dyn BufRead + Send>,
+        options: ReadOptions,
+    ) -> Self {
         DumpReader {
             path: name.into(),
             input,
@@ -190,11 +209,21 @@ impl DumpReader {
     }
 
     fn error(&self, line: usize, message: impl Into<String>) -> DumpError {
-        DumpError { file: self.path.clone(), line, message: message.into(), truncated: false }
+        DumpError {
+            file: self.path.clone(),
+            line,
+            message: message.into(),
+            truncated: false,
+        }
     }
 
     fn truncated(&self, message: impl Into<String>) -> DumpError {
-        DumpError { file: self.path.clone(), line: self.line_no, message: message.into(), truncated: true }
+        DumpError {
+            file: self.path.clone(),
+            line: self.line_no,
+            message: message.into(),
+            truncated: true,
+        }
     }
 
     /// Reads the next line into `self.line`; `false` at end of file.
@@ -204,9 +233,10 @@ impl DumpReader {
             return Ok(true);
         }
         self.line.clear();
-        let n = self.input.read_until(b'\n', &mut self.line).map_err(|e| {
-            self.error(self.line_no + 1, format!("read error: {e}"))
-        })?;
+        let n = self
+            .input
+            .read_until(b'\n', &mut self.line)
+            .map_err(|e| self.error(self.line_no + 1, format!("read error: {e}")))?;
         if n == 0 {
             return Ok(false);
         }
@@ -274,9 +304,13 @@ impl DumpReader {
             let lno = self.line_no;
             if !l.starts_with(b"ITEM:") {
                 if self.frames_read == 0 && timestep.is_none() {
-                    return Err(self.error(lno, format!(
-                        "not a LAMMPS/LIGGGHTS dump: expected 'ITEM: TIMESTEP', found '{}'", show(&l)
-                    )));
+                    return Err(self.error(
+                        lno,
+                        format!(
+                            "not a LAMMPS/LIGGGHTS dump: expected 'ITEM: TIMESTEP', found '{}'",
+                            show(&l)
+                        ),
+                    ));
                 }
                 return Err(self.error(lno, format!(
                     "expected an 'ITEM:' line in the header of frame {frame_index}, found '{}'{}",
@@ -288,16 +322,31 @@ impl DumpReader {
             if item == "TIMESTEP" {
                 let v = self.value_line("TIMESTEP")?;
                 let t = parse_u64(&v).ok_or_else(|| {
-                    self.error(self.line_no, format!("expected a non-negative integer timestep, found '{}'", show(&v)))
+                    self.error(
+                        self.line_no,
+                        format!(
+                            "expected a non-negative integer timestep, found '{}'",
+                            show(&v)
+                        ),
+                    )
                 })?;
                 timestep = Some(t);
             } else if item == "NUMBER OF ATOMS" {
                 let v = self.value_line("NUMBER OF ATOMS")?;
                 let n = parse_u64(&v).ok_or_else(|| {
-                    self.error(self.line_no, format!("expected a non-negative integer atom count, found '{}'", show(&v)))
+                    self.error(
+                        self.line_no,
+                        format!(
+                            "expected a non-negative integer atom count, found '{}'",
+                            show(&v)
+                        ),
+                    )
                 })? as usize;
                 if n == 0 {
-                    return Err(self.error(self.line_no, format!("empty frame: NUMBER OF ATOMS is 0 in frame {frame_index}")));
+                    return Err(self.error(
+                        self.line_no,
+                        format!("empty frame: NUMBER OF ATOMS is 0 in frame {frame_index}"),
+                    ));
                 }
                 natoms = Some((n, self.line_no));
             } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
@@ -319,13 +368,22 @@ impl DumpReader {
             }
         };
         let Some(timestep) = timestep else {
-            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: TIMESTEP' before 'ITEM: ATOMS'")));
+            return Err(self.error(
+                first_line,
+                format!("frame {frame_index} has no 'ITEM: TIMESTEP' before 'ITEM: ATOMS'"),
+            ));
         };
         let Some((n, n_line)) = natoms else {
-            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: NUMBER OF ATOMS' before 'ITEM: ATOMS'")));
+            return Err(self.error(
+                first_line,
+                format!("frame {frame_index} has no 'ITEM: NUMBER OF ATOMS' before 'ITEM: ATOMS'"),
+            ));
         };
         let Some(simbox) = simbox else {
-            return Err(self.error(first_line, format!("frame {frame_index} has no 'ITEM: BOX BOUNDS' before 'ITEM: ATOMS'")));
+            return Err(self.error(
+                first_line,
+                format!("frame {frame_index} has no 'ITEM: BOX BOUNDS' before 'ITEM: ATOMS'"),
+            ));
         };
         let columns = self.columns(&columns_line, first_line)?;
 
@@ -335,9 +393,10 @@ impl DumpReader {
         let first_atom_line = self.line_no + 1;
         for k in 0..n {
             let start = self.block.len();
-            let got = self.input.read_until(b'\n', &mut self.block).map_err(|e| {
-                self.error(self.line_no + 1, format!("read error: {e}"))
-            })?;
+            let got = self
+                .input
+                .read_until(b'\n', &mut self.block)
+                .map_err(|e| self.error(self.line_no + 1, format!("read error: {e}")))?;
             if got == 0 {
                 return Err(self.truncated(format!(
                     "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {k} atom lines (truncated frame)"
@@ -363,7 +422,8 @@ impl DumpReader {
             .into_par_iter()
             .with_min_len(4096)
             .map(|k| {
-                parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns).map_err(|m| (k, m))
+                parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns)
+                    .map_err(|m| (k, m))
             })
             .collect();
         let atoms = match atoms {
@@ -372,7 +432,9 @@ impl DumpReader {
                 // Report the first bad line, whichever thread found one.
                 let (k, m) = (0..n)
                     .find_map(|k| {
-                        parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns).err().map(|m| (k, m))
+                        parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns)
+                            .err()
+                            .map(|m| (k, m))
                     })
                     .expect("a parse error must reappear");
                 let unterminated = self.block.last() != Some(&b'\n');
@@ -458,12 +520,19 @@ impl DumpReader {
             let nums: Vec<Option<f64>> = fields(&v).map(parse_f64).collect();
             let want = if triclinic { 3 } else { 2 };
             if nums.len() != want || nums.iter().any(|x| x.is_none()) {
-                return Err(self.error(self.line_no, format!(
-                    "expected {want} finite numbers ({}) for box axis {}, found '{}'",
-                    if triclinic { "lo_bound hi_bound tilt" } else { "lo hi" },
-                    ["x", "y", "z"][a],
-                    show(&v)
-                )));
+                return Err(self.error(
+                    self.line_no,
+                    format!(
+                        "expected {want} finite numbers ({}) for box axis {}, found '{}'",
+                        if triclinic {
+                            "lo_bound hi_bound tilt"
+                        } else {
+                            "lo hi"
+                        },
+                        ["x", "y", "z"][a],
+                        show(&v)
+                    ),
+                ));
             }
             lo[a] = nums[0].unwrap();
             hi[a] = nums[1].unwrap();
@@ -486,10 +555,16 @@ impl DumpReader {
         }
         for a in 0..3 {
             if !(hi[a] > lo[a]) {
-                return Err(self.error(self.line_no - 2 + a, format!(
-                    "box length along {} is {} (lo {} hi {}): expected hi > lo",
-                    ["x", "y", "z"][a], hi[a] - lo[a], lo[a], hi[a]
-                )));
+                return Err(self.error(
+                    self.line_no - 2 + a,
+                    format!(
+                        "box length along {} is {} (lo {} hi {}): expected hi > lo",
+                        ["x", "y", "z"][a],
+                        hi[a] - lo[a],
+                        lo[a],
+                        hi[a]
+                    ),
+                ));
             }
         }
         Ok(SimBox::new(lo, hi, periodic))
@@ -498,9 +573,18 @@ impl DumpReader {
     fn columns(&mut self, spec: &str, line: usize) -> Result<Columns, DumpError> {
         let names: Vec<&str> = spec.split_whitespace().collect();
         let mut find = |name: &str| -> Option<usize> {
-            let hits: Vec<usize> = names.iter().enumerate().filter(|(_, n)| **n == name).map(|(i, _)| i).collect();
+            let hits: Vec<usize> = names
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| **n == name)
+                .map(|(i, _)| i)
+                .collect();
             if hits.len() > 1 {
-                let w = format!("{}:{line}: column '{name}' appears {} times; using the first", self.path, hits.len());
+                let w = format!(
+                    "{}:{line}: column '{name}' appears {} times; using the first",
+                    self.path,
+                    hits.len()
+                );
                 if !self.warnings.contains(&w) {
                     self.warnings.push(w);
                 }
@@ -540,7 +624,14 @@ impl DumpReader {
                 )))
             }
         };
-        Ok(Columns { count: names.len(), id, kind, pos, pos_kind, size })
+        Ok(Columns {
+            count: names.len(),
+            id,
+            kind,
+            pos,
+            pos_kind,
+            size,
+        })
     }
 
     fn check_ids(&self, atoms: &[Atom], first_line: usize) -> Result<(), DumpError> {
@@ -561,12 +652,20 @@ impl DumpReader {
         } else {
             let mut order: Vec<usize> = (0..n).collect();
             order.sort_unstable_by_key(|&k| (atoms[k].id, k));
-            order.windows(2).find(|w| atoms[w[0]].id == atoms[w[1]].id).map(|w| (w[0], w[1]))
+            order
+                .windows(2)
+                .find(|w| atoms[w[0]].id == atoms[w[1]].id)
+                .map(|w| (w[0], w[1]))
         };
         if let Some((a, b)) = dup {
-            return Err(self.error(first_line + b.max(a), format!(
-                "duplicate atom id {} (also on line {})", atoms[b].id, first_line + a.min(b)
-            )));
+            return Err(self.error(
+                first_line + b.max(a),
+                format!(
+                    "duplicate atom id {} (also on line {})",
+                    atoms[b].id,
+                    first_line + a.min(b)
+                ),
+            ));
         }
         Ok(())
     }
@@ -583,37 +682,72 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
     }
     if count != c.count {
         if count == 0 {
-            return Err(format!("expected an atom line with {} values, found a blank line", c.count));
+            return Err(format!(
+                "expected an atom line with {} values, found a blank line",
+                c.count
+            ));
         }
-        return Err(format!("expected {} values as named by 'ITEM: ATOMS', found {count}: '{}'", c.count, show(line)));
+        return Err(format!(
+            "expected {} values as named by 'ITEM: ATOMS', found {count}: '{}'",
+            c.count,
+            show(line)
+        ));
     }
-    let get = |i: usize| -> &[u8] { if i < 64 { vals[i] } else { fields(line).nth(i).unwrap_or(&[]) } };
+    let get = |i: usize| -> &[u8] {
+        if i < 64 {
+            vals[i]
+        } else {
+            fields(line).nth(i).unwrap_or(&[])
+        }
+    };
     let num = |i: usize, what: &str| -> Result<f64, String> {
         let f = get(i);
-        parse_f64(f).ok_or_else(|| format!("expected a finite number for '{what}', found '{}'", String::from_utf8_lossy(f)))
+        parse_f64(f).ok_or_else(|| {
+            format!(
+                "expected a finite number for '{what}', found '{}'",
+                String::from_utf8_lossy(f)
+            )
+        })
     };
-    let pos = [num(c.pos[0], "x")?, num(c.pos[1], "y")?, num(c.pos[2], "z")?];
+    let pos = [
+        num(c.pos[0], "x")?,
+        num(c.pos[1], "y")?,
+        num(c.pos[2], "z")?,
+    ];
     let radius = match c.size {
         SizeKind::Radius(i) => num(i, "radius")?,
         SizeKind::Diameter(i) => 0.5 * num(i, "diameter")?,
         SizeKind::Fixed(r) => r,
     };
     if !(radius > 0.0) {
-        return Err(format!("non-positive particle size: radius {radius}; expected > 0"));
+        return Err(format!(
+            "non-positive particle size: radius {radius}; expected > 0"
+        ));
     }
     let id = match c.id {
         Some(i) => parse_u64(get(i)).ok_or_else(|| {
-            format!("expected a non-negative integer atom id, found '{}'", String::from_utf8_lossy(get(i)))
+            format!(
+                "expected a non-negative integer atom id, found '{}'",
+                String::from_utf8_lossy(get(i))
+            )
         })?,
         None => 0,
     };
     let kind = match c.kind {
         Some(i) => parse_i64(get(i)).ok_or_else(|| {
-            format!("expected an integer atom type, found '{}'", String::from_utf8_lossy(get(i)))
+            format!(
+                "expected an integer atom type, found '{}'",
+                String::from_utf8_lossy(get(i))
+            )
         })?,
         None => 0,
     };
-    Ok(Atom { id, kind, pos, radius })
+    Ok(Atom {
+        id,
+        kind,
+        pos,
+        radius,
+    })
 }
 
 /// Counts the frames of a file by its `ITEM: TIMESTEP` lines (for negative `--frames` indices).

@@ -7,13 +7,21 @@ use std::fmt;
 /// (so `0:-1` leaves out the last frame, `-1` alone is the last frame).
 #[derive(Clone, Debug, PartialEq)]
 pub enum FrameSelection {
-    Slice { start: Option<i64>, stop: Option<i64>, step: i64 },
+    Slice {
+        start: Option<i64>,
+        stop: Option<i64>,
+        step: i64,
+    },
     List(Vec<i64>),
 }
 
 impl Default for FrameSelection {
     fn default() -> Self {
-        FrameSelection::Slice { start: None, stop: None, step: 1 }
+        FrameSelection::Slice {
+            start: None,
+            stop: None,
+            step: 1,
+        }
     }
 }
 
@@ -25,7 +33,14 @@ impl fmt::Display for FrameSelection {
                 write!(f, "{}:{}:{}", s(start), s(stop), step)
             }
             FrameSelection::List(v) => {
-                write!(f, "{}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","))
+                write!(
+                    f,
+                    "{}",
+                    v.iter()
+                        .map(|x| x.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                )
             }
         }
     }
@@ -48,7 +63,9 @@ impl std::str::FromStr for FrameSelection {
                 if p.is_empty() {
                     Ok(None)
                 } else {
-                    p.parse::<i64>().map(Some).map_err(|_| bad(&format!("'{p}' is not an integer")))
+                    p.parse::<i64>()
+                        .map(Some)
+                        .map_err(|_| bad(&format!("'{p}' is not an integer")))
                 }
             };
             let start = num(parts[0])?;
@@ -61,7 +78,11 @@ impl std::str::FromStr for FrameSelection {
         } else {
             let v = s
                 .split(',')
-                .map(|p| p.trim().parse::<i64>().map_err(|_| bad(&format!("'{}' is not an integer", p.trim()))))
+                .map(|p| {
+                    p.trim()
+                        .parse::<i64>()
+                        .map_err(|_| bad(&format!("'{}' is not an integer", p.trim())))
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(FrameSelection::List(v))
         }
@@ -108,11 +129,22 @@ impl FrameSelection {
 
     /// The largest index that can still be selected, so reading can stop early.
     pub fn last_possible(&self, total: Option<usize>) -> Option<usize> {
-        let resolve = |v: i64| if v < 0 { v + total.unwrap_or(0) as i64 } else { v };
+        let resolve = |v: i64| {
+            if v < 0 {
+                v + total.unwrap_or(0) as i64
+            } else {
+                v
+            }
+        };
         match self {
             FrameSelection::Slice { stop: Some(s), .. } => Some((resolve(*s) - 1).max(0) as usize),
             FrameSelection::Slice { stop: None, .. } => None,
-            FrameSelection::List(v) => v.iter().map(|&x| resolve(x)).max().filter(|&m| m >= 0).map(|m| m as usize),
+            FrameSelection::List(v) => v
+                .iter()
+                .map(|&x| resolve(x))
+                .max()
+                .filter(|&m| m >= 0)
+                .map(|m| m as usize),
         }
     }
 }

@@ -34,7 +34,10 @@ pub fn frame_json(index: usize, a: &FrameAnalysis) -> Value {
     st.insert("cutoff_over_d".into(), opt(a.steinhardt.cutoff_over_d));
     st.insert("mean_neighbours".into(), num(a.steinhardt.mean_neighbours));
     st.insert("bonds".into(), json!(a.steinhardt.bonds));
-    st.insert("zero_length_bonds".into(), json!(a.steinhardt.zero_length_bonds));
+    st.insert(
+        "zero_length_bonds".into(),
+        json!(a.steinhardt.zero_length_bonds),
+    );
     st.insert("normalisation".into(), json!(a.steinhardt.normalisation));
     for o in &a.steinhardt.orders {
         st.insert(
@@ -215,10 +218,33 @@ pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis)
 /// metrics.csv: one row per frame with every metric and its definition columns.
 pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
     let mut head = vec![
-        "frame", "file", "frame_in_file", "timestep", "n", "boundary", "volume", "number_density", "mean_diameter",
-        "phi_nominal", "rdf_r_max_over_d", "rdf_dr_over_d", "rdf_region", "peak_g", "peak_r_over_d", "first_min_g",
-        "first_min_r_over_d", "cn_first_min", "cn_cutoff_r_over_d", "contact_tolerance", "z_mean", "no_contact",
-        "mean_overlap_over_d", "max_overlap_over_d", "q_neighbours", "q_cutoff_over_d", "mean_neighbours",
+        "frame",
+        "file",
+        "frame_in_file",
+        "timestep",
+        "n",
+        "boundary",
+        "volume",
+        "number_density",
+        "mean_diameter",
+        "phi_nominal",
+        "rdf_r_max_over_d",
+        "rdf_dr_over_d",
+        "rdf_region",
+        "peak_g",
+        "peak_r_over_d",
+        "first_min_g",
+        "first_min_r_over_d",
+        "cn_first_min",
+        "cn_cutoff_r_over_d",
+        "contact_tolerance",
+        "z_mean",
+        "no_contact",
+        "mean_overlap_over_d",
+        "max_overlap_over_d",
+        "q_neighbours",
+        "q_cutoff_over_d",
+        "mean_neighbours",
     ]
     .into_iter()
     .map(String::from)
@@ -237,13 +263,33 @@ pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
     };
     for r in records {
         let mut row: Vec<String> = [
-            &r["frame"], &r["file"], &r["frame_in_file"], &r["timestep"], &r["n"], &r["boundary"], &r["volume"],
-            &r["number_density"], &r["mean_diameter"], &r["phi_nominal"], &r["rdf"]["r_max_over_d"],
-            &r["rdf"]["dr_over_d"], &r["rdf"]["region"], &r["rdf"]["peak_g"], &r["rdf"]["peak_r_over_d"],
-            &r["rdf"]["first_min_g"], &r["rdf"]["first_min_r_over_d"], &r["rdf"]["cn_first_min"],
-            &r["rdf"]["cn_cutoff_r_over_d"], &r["contacts"]["tolerance"], &r["contacts"]["z_mean"],
-            &r["contacts"]["no_contact"], &r["contacts"]["mean_overlap_over_d"], &r["contacts"]["max_overlap_over_d"],
-            &r["steinhardt"]["neighbours"], &r["steinhardt"]["cutoff_over_d"], &r["steinhardt"]["mean_neighbours"],
+            &r["frame"],
+            &r["file"],
+            &r["frame_in_file"],
+            &r["timestep"],
+            &r["n"],
+            &r["boundary"],
+            &r["volume"],
+            &r["number_density"],
+            &r["mean_diameter"],
+            &r["phi_nominal"],
+            &r["rdf"]["r_max_over_d"],
+            &r["rdf"]["dr_over_d"],
+            &r["rdf"]["region"],
+            &r["rdf"]["peak_g"],
+            &r["rdf"]["peak_r_over_d"],
+            &r["rdf"]["first_min_g"],
+            &r["rdf"]["first_min_r_over_d"],
+            &r["rdf"]["cn_first_min"],
+            &r["rdf"]["cn_cutoff_r_over_d"],
+            &r["contacts"]["tolerance"],
+            &r["contacts"]["z_mean"],
+            &r["contacts"]["no_contact"],
+            &r["contacts"]["mean_overlap_over_d"],
+            &r["contacts"]["max_overlap_over_d"],
+            &r["steinhardt"]["neighbours"],
+            &r["steinhardt"]["cutoff_over_d"],
+            &r["steinhardt"]["mean_neighbours"],
         ]
         .iter()
         .map(|v| cell(v))
@@ -275,15 +321,27 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     );
     s += &format!(
         "  contacts [tol {:e}]: Z = {:.4}, no contact {}, overlap/d mean {} max {}\n",
-        a.contacts.tolerance, a.contacts.z_mean, a.contacts.no_contact,
-        fo(a.contacts.mean_overlap_over_d), fo(a.contacts.max_overlap_over_d)
+        a.contacts.tolerance,
+        a.contacts.z_mean,
+        a.contacts.no_contact,
+        fo(a.contacts.mean_overlap_over_d),
+        fo(a.contacts.max_overlap_over_d)
     );
-    s += &format!("  Steinhardt [{}; {:.3} neighbours/particle]:", a.steinhardt.neighbours, a.steinhardt.mean_neighbours);
+    s += &format!(
+        "  Steinhardt [{}; {:.3} neighbours/particle]:",
+        a.steinhardt.neighbours, a.steinhardt.mean_neighbours
+    );
     for o in &a.steinhardt.orders {
         s += &format!(
             " q{l} mean {} avg {} global {}{} (undefined {});",
-            fo(o.mean), fo(o.averaged_mean), fo(o.global),
-            o.w_mean.map(|w| format!(" w{} {w:.6}", o.l)).unwrap_or_default(), o.undefined, l = o.l
+            fo(o.mean),
+            fo(o.averaged_mean),
+            fo(o.global),
+            o.w_mean
+                .map(|w| format!(" w{} {w:.6}", o.l))
+                .unwrap_or_default(),
+            o.undefined,
+            l = o.l
         );
     }
     if i.coincident_pairs > 0 {

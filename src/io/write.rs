@@ -17,7 +17,11 @@ pub enum NumberStyle {
 /// exponent form when the decimal exponent is < -4 or >= 6, with at least two exponent digits.
 pub fn format_g(x: f64) -> String {
     if x == 0.0 {
-        return if x.is_sign_negative() { "-0".into() } else { "0".into() };
+        return if x.is_sign_negative() {
+            "-0".into()
+        } else {
+            "0".into()
+        };
     }
     if !x.is_finite() {
         return format!("{x}");
@@ -55,10 +59,19 @@ pub fn write_dump_frame<W: Write>(
         NumberStyle::Full => format!("{x:?}"),
         NumberStyle::LiggghtsG => format_g(x),
     };
-    let tail = if style == NumberStyle::LiggghtsG { " " } else { "" };
+    let tail = if style == NumberStyle::LiggghtsG {
+        " "
+    } else {
+        ""
+    };
     let b = &frame.simbox;
     let flags = b.flags_string();
-    writeln!(w, "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}", frame.timestep, frame.len())?;
+    writeln!(
+        w,
+        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}",
+        frame.timestep,
+        frame.len()
+    )?;
     writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
     for a in 0..3 {
         writeln!(w, "{} {}", num(b.lo[a]), num(b.hi[a]))?;

@@ -43,7 +43,10 @@ pub fn morton_order(points: &[[f64; 3]], cell: f64) -> Vec<u32> {
         .enumerate()
         .map(|(i, p)| {
             let c = [0, 1, 2].map(|a| ((p[a] - lo[a]) / cell) as u64);
-            (spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i as u32)
+            (
+                spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2,
+                i as u32,
+            )
         })
         .collect();
     keyed.par_sort_unstable();
@@ -58,7 +61,13 @@ pub fn morton_order(points: &[[f64; 3]], cell: f64) -> Vec<u32> {
 /// The points are counting-sorted into row-major cells of at least `r_hi / 2` and copied into
 /// coordinate arrays; then for each cell the candidate partners form 13 contiguous runs (one
 /// per row of the half stencil), so the inner loop streams through memory.
-pub fn pair_histogram(points: &[[f64; 3]], weight: &[u8], r_lo: f64, r_hi: f64, bins: usize) -> Vec<u64> {
+pub fn pair_histogram(
+    points: &[[f64; 3]],
+    weight: &[u8],
+    r_lo: f64,
+    r_hi: f64,
+    bins: usize,
+) -> Vec<u64> {
     assert_eq!(points.len(), weight.len());
     assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0);
     let n = points.len();
@@ -102,43 +111,36 @@ pub fn pair_histogram(points: &[[f64; 3]], weight: &[u8], r_lo: f64, r_hi: f64, 
         wcum[k + 1] = wcum[k] + (ws[k] > 0) as u32;
     }
     let k = (r_hi / cell).ceil() as i64;
-    let rows: Vec<(i64, i64)> =
-        (-k..=k).flat_map(|dz| (-k..=k).map(move |dy| (dy, dz))).filter(|&(dy, dz)| (dz, dy) > (0, 0)).collect();
+    let rows: Vec<(i64, i64)> = (-k..=k)
+        .flat_map(|dz| (-k..=k).map(move |dy| (dy, dz)))
+        .filter(|&(dy, dz)| (dz, dy) > (0, 0))
+        .collect();
     let (lo2, hi2) = (r_lo * r_lo, r_hi * r_hi);
     let inv_dr = bins as f64 / (r_hi - r_lo);
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
 
-    // Distances first in blocks (vectorisable), then a branch-free compaction of the pairs in
-    // range, then binning: the in-range test is a coin toss that a branch would mispredict.
-    const BLOCK: usize = 128;
+    let ctx = Sweep {
+        xs: &xs,
+        ys: &ys,
+        zs: &zs,
+        ws: &ws,
+        wcum: &wcum,
+        lo2,
+        hi2,
+        r_lo,
+        inv_dr,
+        bins,
+    };
+    let avx2 = avx2_available();
     let run = |hist: &mut [u64], a: usize, from: usize, to: usize| {
-        let wa = ws[a];
-        if wa == 0 && wcum[to] == wcum[from] {
-            return;
-        }
-        let (xa, ya, za) = (xs[a], ys[a], zs[a]);
-        let mut d2s = [0.0f64; BLOCK];
-        let mut keep = [0u16; BLOCK];
-        let mut start = from;
-        while start < to {
-            let len = (to - start).min(BLOCK);
-            let (xb, yb, zb) = (&xs[start..start + len], &ys[start..start + len], &zs[start..start + len]);
-            for j in 0..len {
-                let (dx, dy, dz) = (xb[j] - xa, yb[j] - ya, zb[j] - za);
-                d2s[j] = dx * dx + dy * dy + dz * dz;
+        if avx2 {
+            // SAFETY: the CPU supports AVX2 (checked at run time above).
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                ctx.run_avx2(hist, a, from, to)
             }
-            let mut kept = 0usize;
-            for j in 0..len {
-                keep[kept] = j as u16;
-                kept += (d2s[j] < hi2 && d2s[j] >= lo2) as usize;
-            }
-            for &j in &keep[..kept] {
-                let j = j as usize;
-                let w = wa + ws[start + j];
-                let bin = (((d2s[j].sqrt() - r_lo) * inv_dr) as usize).min(bins - 1);
-                hist[bin] += w as u64;
-            }
-            start += len;
+        } else {
+            ctx.run(hist, a, from, to)
         }
     };
 
@@ -187,4 +189,82 @@ pub fn pair_histogram(points: &[[f64; 3]], weight: &[u8], r_lo: f64, r_hi: f64, 
                 x
             },
         )
+}
+
+fn avx2_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The sorted coordinate arrays and binning constants of one histogram sweep.
+struct Sweep<'a> {
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+    ws: &'a [u8],
+    wcum: &'a [u32],
+    lo2: f64,
+    hi2: f64,
+    r_lo: f64,
+    inv_dr: f64,
+    bins: usize,
+}
+
+impl Sweep<'_> {
+    /// Adds the pairs (a, b) for b in `from..to`. Distances are computed in blocks (so they
+    /// vectorise), the pairs in range compacted without branches (the in-range test is a coin
+    /// toss a branch would mispredict), and only those binned. Same arithmetic on every path,
+    /// so the AVX2 build gives identical counts.
+    #[inline(always)]
+    fn run_body(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
+        const BLOCK: usize = 128;
+        let wa = self.ws[a];
+        if wa == 0 && self.wcum[to] == self.wcum[from] {
+            return;
+        }
+        let (xa, ya, za) = (self.xs[a], self.ys[a], self.zs[a]);
+        let mut d2s = [0.0f64; BLOCK];
+        let mut keep = [0u16; BLOCK];
+        let mut start = from;
+        while start < to {
+            let len = (to - start).min(BLOCK);
+            let (xb, yb, zb) = (
+                &self.xs[start..start + len],
+                &self.ys[start..start + len],
+                &self.zs[start..start + len],
+            );
+            for j in 0..len {
+                let (dx, dy, dz) = (xb[j] - xa, yb[j] - ya, zb[j] - za);
+                d2s[j] = dx * dx + dy * dy + dz * dz;
+            }
+            let mut kept = 0usize;
+            for j in 0..len {
+                keep[kept] = j as u16;
+                kept += (d2s[j] < self.hi2 && d2s[j] >= self.lo2) as usize;
+            }
+            for &j in &keep[..kept] {
+                let j = j as usize;
+                let w = wa + self.ws[start + j];
+                let bin = (((d2s[j].sqrt() - self.r_lo) * self.inv_dr) as usize).min(self.bins - 1);
+                hist[bin] += w as u64;
+            }
+            start += len;
+        }
+    }
+
+    fn run(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
+        self.run_body(hist, a, from, to)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
+        self.run_body(hist, a, from, to)
+    }
 }

@@ -58,12 +58,19 @@ impl NeighbourList {
             }
             points.extend(pts);
         }
-        let mut list = NeighbourList { offsets, points, coincident: 0 };
+        let mut list = NeighbourList {
+            offsets,
+            points,
+            coincident: 0,
+        };
         list.coincident = (0..list.len())
             .into_par_iter()
             .map(|r| {
                 let p = nb.points()[nb.point_of_rank(r)];
-                list.of(r).iter().filter(|&&q| nb.points()[q as usize] == p).count()
+                list.of(r)
+                    .iter()
+                    .filter(|&&q| nb.points()[q as usize] == p)
+                    .count()
             })
             .sum::<usize>()
             / 2;
@@ -72,12 +79,16 @@ impl NeighbourList {
 
     /// Every point within `cutoff` (inclusive) of each particle.
     pub fn within(nb: &Neighbours, cutoff: f64) -> Self {
-        Self::collect(nb, |_, p, out| nb.for_each_within(p, cutoff, |q, _| out.push(q as u32)))
+        Self::collect(nb, |_, p, out| {
+            nb.for_each_within(p, cutoff, |q, _| out.push(q as u32))
+        })
     }
 
     /// The entries of `self` for which `keep(particle point, neighbour point)` holds.
     pub fn filtered(&self, nb: &Neighbours, keep: impl Fn(usize, usize) -> bool + Sync) -> Self {
-        Self::collect(nb, |rank, p, out| out.extend(self.of(rank).iter().filter(|&&q| keep(p, q as usize))))
+        Self::collect(nb, |rank, p, out| {
+            out.extend(self.of(rank).iter().filter(|&&q| keep(p, q as usize)))
+        })
     }
 
     /// Whether points p and q touch: `|x_p - x_q| <= (r_p + r_q)(1 + tolerance)`.

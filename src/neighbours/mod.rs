@@ -63,12 +63,17 @@ impl Neighbours {
     ///
     /// Errors if the margin would need more than 64 periodic images per particle.
     pub fn build(frame: &Frame, margin: f64) -> Result<Self, NeighbourError> {
-        assert!(margin > 0.0 && margin.is_finite(), "margin must be positive");
+        assert!(
+            margin > 0.0 && margin.is_finite(),
+            "margin must be positive"
+        );
         let b = &frame.simbox;
         let l = b.lengths();
         let n = frame.len();
         if n >= u32::MAX as usize / 2 {
-            return Err(NeighbourError(format!("{n} particles: at most 2^31 are supported")));
+            return Err(NeighbourError(format!(
+                "{n} particles: at most 2^31 are supported"
+            )));
         }
         // Images needed along each axis, as integer shifts of the box edge.
         let mut images = 1usize;
@@ -133,11 +138,24 @@ impl Neighbours {
                 real_points.push(p as u32);
             }
         }
-        let point_rank = origin.iter().map(|&i| rank_of_particle[i as usize]).collect();
+        let point_rank = origin
+            .iter()
+            .map(|&i| rank_of_particle[i as usize])
+            .collect();
         let radii = origin.iter().map(|&i| frame.radii[i as usize]).collect();
-        let tree = ImmutableKdTree::<f64, 3>::new_from_slice(&points)
+        let tree = ImmutableKdTree::<f64, 3>::new_from_slice_parallel(&points)
             .map_err(|e| NeighbourError(format!("k-d tree construction failed: {e:?}")))?;
-        Ok(Neighbours { points, origin, real, real_points, rank_of_particle, point_rank, radii, margin, tree })
+        Ok(Neighbours {
+            points,
+            origin,
+            real,
+            real_points,
+            rank_of_particle,
+            point_rank,
+            radii,
+            margin,
+            tree,
+        })
     }
 
     /// Number of real particles.
@@ -199,7 +217,11 @@ impl Neighbours {
     /// Histogram of pair distances over all points (see [`pair_histogram`]); `r_hi` must not
     /// exceed the margin.
     pub fn pair_histogram(&self, weight: &[u8], r_lo: f64, r_hi: f64, bins: usize) -> Vec<u64> {
-        assert!(r_hi <= self.margin * (1.0 + 1e-12), "histogram range {r_hi} beyond the built margin {}", self.margin);
+        assert!(
+            r_hi <= self.margin * (1.0 + 1e-12),
+            "histogram range {r_hi} beyond the built margin {}",
+            self.margin
+        );
         pair_histogram(&self.points, weight, r_lo, r_hi, bins)
     }
 
@@ -209,14 +231,22 @@ impl Neighbours {
     /// answer would silently miss images).
     #[inline]
     pub fn for_each_within(&self, p: usize, r: f64, mut visit: impl FnMut(usize, f64)) {
-        assert!(r <= self.margin * (1.0 + 1e-12), "query radius {r} beyond the built margin {}", self.margin);
+        assert!(
+            r <= self.margin * (1.0 + 1e-12),
+            "query radius {r} beyond the built margin {}",
+            self.margin
+        );
         let x = self.points[p];
-        self.tree.query(&x).within::<SquaredEuclidean<f64>>(r * r).unsorted().visit(|res| {
-            let q = res.item as usize;
-            if q != p {
-                visit(q, res.distance);
-            }
-        });
+        self.tree
+            .query(&x)
+            .within::<SquaredEuclidean<f64>>(r * r)
+            .unsorted()
+            .visit(|res| {
+                let q = res.item as usize;
+                if q != p {
+                    visit(q, res.distance);
+                }
+            });
     }
 
     /// The `k` nearest points to point `p` (excluding `p` itself), nearest first, as
@@ -224,14 +254,24 @@ impl Neighbours {
     pub fn nearest(&self, p: usize, k: usize) -> Option<Vec<(usize, f64)>> {
         let x = self.points[p];
         let want = NonZeroUsize::new(k + 1).expect("k + 1 > 0");
-        let found = self.tree.query(&x).nearest_n::<SquaredEuclidean<f64>>(want).execute();
-        let mut out: Vec<(usize, f64)> =
-            found.iter().map(|r| (r.item as usize, r.distance)).filter(|&(q, _)| q != p).collect();
+        let found = self
+            .tree
+            .query(&x)
+            .nearest_n::<SquaredEuclidean<f64>>(want)
+            .execute();
+        let mut out: Vec<(usize, f64)> = found
+            .iter()
+            .map(|r| (r.item as usize, r.distance))
+            .filter(|&(q, _)| q != p)
+            .collect();
         out.truncate(k);
-        if out.len() < k || out.last().is_some_and(|&(_, d2)| d2 > self.margin * self.margin) {
+        if out.len() < k
+            || out
+                .last()
+                .is_some_and(|&(_, d2)| d2 > self.margin * self.margin)
+        {
             return None;
         }
         Some(out)
     }
 }
-

@@ -22,17 +22,27 @@ impl Lattice {
                 let a = 2f64.sqrt();
                 (
                     [a; 3],
-                    vec![[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]]
-                        .into_iter()
-                        .map(|p: [f64; 3]| p.map(|x| x * a))
-                        .collect(),
+                    vec![
+                        [0.0, 0.0, 0.0],
+                        [0.5, 0.5, 0.0],
+                        [0.5, 0.0, 0.5],
+                        [0.0, 0.5, 0.5],
+                    ]
+                    .into_iter()
+                    .map(|p: [f64; 3]| p.map(|x| x * a))
+                    .collect(),
                 )
             }
             Lattice::Hcp => {
                 let (a, b, c) = (1.0, 3f64.sqrt(), (8.0f64 / 3.0).sqrt());
                 (
                     [a, b, c],
-                    vec![[0.0, 0.0, 0.0], [a / 2.0, b / 2.0, 0.0], [a / 2.0, b / 6.0, c / 2.0], [0.0, 2.0 * b / 3.0, c / 2.0]],
+                    vec![
+                        [0.0, 0.0, 0.0],
+                        [a / 2.0, b / 2.0, 0.0],
+                        [a / 2.0, b / 6.0, c / 2.0],
+                        [0.0, 2.0 * b / 3.0, c / 2.0],
+                    ],
                 )
             }
             Lattice::Bcc => {
@@ -61,7 +71,11 @@ pub fn lattice(kind: Lattice, reps: [usize; 3], offset: [f64; 3]) -> Frame {
             }
         }
     }
-    let simbox = SimBox::new([0.0; 3], [0, 1, 2].map(|a| edge[a] * reps[a] as f64), [true; 3]);
+    let simbox = SimBox::new(
+        [0.0; 3],
+        [0, 1, 2].map(|a| edge[a] * reps[a] as f64),
+        [true; 3],
+    );
     let n = pos.len();
     let mut f = Frame::new(simbox, pos, vec![0.5; n]);
     f.source = format!("{kind:?} lattice {}x{}x{}", reps[0], reps[1], reps[2]);
@@ -73,11 +87,28 @@ pub fn random_rotation(rng: &mut impl Rng) -> [[f64; 3]; 3] {
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
     let tau = std::f64::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    let (w, x, y, z) = (a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos());
+    let (w, x, y, z) = (
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    );
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 
@@ -92,8 +123,14 @@ pub fn cluster(kind: Lattice, radius: f64, rotation: &[[f64; 3]; 3], offset: [f6
     let l = big.simbox.lengths();
     // The site nearest the middle of the block, so the shell is complete.
     let mid = l.map(|x| x / 2.0);
-    let dist = |p: &[f64; 3], q: &[f64; 3]| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
-    let centre = *big.positions.iter().min_by(|a, b| dist(a, &mid).total_cmp(&dist(b, &mid))).unwrap();
+    let dist = |p: &[f64; 3], q: &[f64; 3]| {
+        ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+    };
+    let centre = *big
+        .positions
+        .iter()
+        .min_by(|a, b| dist(a, &mid).total_cmp(&dist(b, &mid)))
+        .unwrap();
     let mut rel: Vec<[f64; 3]> = big
         .positions
         .iter()
@@ -113,7 +150,11 @@ pub fn icosahedron(rotation: &[[f64; 3]; 3], offset: [f64; 3]) -> Frame {
         for s2 in [-1.0, 1.0] {
             let v = [0.0, s1, s2 * g];
             for k in 0..3 {
-                rel.push([v[k % 3] / norm, v[(k + 1) % 3] / norm, v[(k + 2) % 3] / norm]);
+                rel.push([
+                    v[k % 3] / norm,
+                    v[(k + 1) % 3] / norm,
+                    v[(k + 2) % 3] / norm,
+                ]);
             }
         }
     }
@@ -126,11 +167,19 @@ fn placed_cluster(rel: Vec<[f64; 3]>, rotation: &[[f64; 3]; 3], offset: [f64; 3]
         .iter()
         .map(|p| {
             let r = rotate(rotation, *p);
-            [r[0] + offset[0] + half, r[1] + offset[1] + half, r[2] + offset[2] + half]
+            [
+                r[0] + offset[0] + half,
+                r[1] + offset[1] + half,
+                r[2] + offset[2] + half,
+            ]
         })
         .collect();
     let n = pos.len();
-    let mut f = Frame::new(SimBox::new([0.0; 3], [2.0 * half; 3], [false; 3]), pos, vec![0.5; n]);
+    let mut f = Frame::new(
+        SimBox::new([0.0; 3], [2.0 * half; 3], [false; 3]),
+        pos,
+        vec![0.5; n],
+    );
     f.source = "cluster".into();
     f
 }

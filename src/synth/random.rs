@@ -77,7 +77,8 @@ pub fn dense_random_packing(n: usize, phi: f64, seed: u64, max_sweeps: usize) ->
                 for oz in -span..=span {
                     for oy in -span..=span {
                         for ox in -span..=span {
-                            let cc = wrapc(c[0] + ox) + ncell * (wrapc(c[1] + oy) + ncell * wrapc(c[2] + oz));
+                            let cc = wrapc(c[0] + ox)
+                                + ncell * (wrapc(c[1] + oy) + ncell * wrapc(c[2] + oz));
                             for &j in &items[start[cc]..start[cc + 1]] {
                                 if j == i {
                                     continue;
