@@ -259,34 +259,37 @@ impl Steinhardt {
         // Lechner–Dellago averages for every l in one pass over the neighbours.
         let nls = settings.ls.len();
         let mut q_avg_all = vec![f64::NAN; n * nls];
-        q_avg_all.par_chunks_mut(nls.max(1)).enumerate().for_each_init(
-            || vec![Complex64::new(0.0, 0.0); stride],
-            |acc, (r, out)| {
-                if counts[r] == 0 {
-                    return;
-                }
-                acc.copy_from_slice(&qlm[r * stride..(r + 1) * stride]);
-                let mut members = 1usize;
-                for &pt in list.of(r) {
-                    let k = nb.rank_of_point(pt as usize);
-                    if counts[k] == 0 {
-                        continue;
+        q_avg_all
+            .par_chunks_mut(nls.max(1))
+            .enumerate()
+            .for_each_init(
+                || vec![Complex64::new(0.0, 0.0); stride],
+                |acc, (r, out)| {
+                    if counts[r] == 0 {
+                        return;
                     }
-                    for (a, v) in acc.iter_mut().zip(&qlm[k * stride..(k + 1) * stride]) {
-                        *a += v;
+                    acc.copy_from_slice(&qlm[r * stride..(r + 1) * stride]);
+                    let mut members = 1usize;
+                    for &pt in list.of(r) {
+                        let k = nb.rank_of_point(pt as usize);
+                        if counts[k] == 0 {
+                            continue;
+                        }
+                        for (a, v) in acc.iter_mut().zip(&qlm[k * stride..(k + 1) * stride]) {
+                            *a += v;
+                        }
+                        members += 1;
                     }
-                    members += 1;
-                }
-                let inv = 1.0 / members as f64;
-                for (li, &l) in settings.ls.iter().enumerate() {
-                    let mut s = acc[offs[li]].norm_sqr();
-                    for m in 1..=l {
-                        s += 2.0 * acc[offs[li] + m].norm_sqr();
+                    let inv = 1.0 / members as f64;
+                    for (li, &l) in settings.ls.iter().enumerate() {
+                        let mut s = acc[offs[li]].norm_sqr();
+                        for m in 1..=l {
+                            s += 2.0 * acc[offs[li] + m].norm_sqr();
+                        }
+                        out[li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
                     }
-                    out[li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
-                }
-            },
-        );
+                },
+            );
         let mut per_l = Vec::new();
         for (li, &l) in settings.ls.iter().enumerate() {
             let o = offs[li];
