@@ -111,8 +111,7 @@ fn out_dir_holds_every_file_and_no_temporaries() {
     assert_eq!(metrics.lines().count(), 3, "header + 2 selected frames");
     assert!(metrics.lines().nth(2).unwrap().starts_with("2,"));
     let particles = std::fs::read_to_string(dir.path().join("particles.csv")).unwrap();
-    assert!(particles
-        .starts_with("frame,id,type,x,y,z,radius,contacts,neighbours,q4,q6,avg_q4,avg_q6\n"));
+    assert!(particles.starts_with("frame,id,type,radius,contacts,neighbours,q4,q6,avg_q4,avg_q6\n"));
     assert_eq!(particles.lines().count(), 1 + 2 * 500);
     let rdf = std::fs::read_to_string(dir.path().join("rdf.csv")).unwrap();
     // 300 bins per frame plus the combined 'all' rows

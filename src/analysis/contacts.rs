@@ -4,6 +4,7 @@
 //! pair's mean diameter (the frame's diameter d for monodisperse packings).
 
 use crate::neighbours::{NeighbourList, Neighbours};
+use rayon::prelude::*;
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -34,18 +35,22 @@ pub struct ContactSummary {
 
 /// Per-particle contact counts (by rank) and the frame's summary.
 pub struct Contacts {
-    pub list: NeighbourList,
+    pub counts: Vec<u32>,
+    /// The contact list itself, when it was built by a query of its own (the `contacts`
+    /// neighbour rule needs it); `None` when the counts were read off a wider list.
+    pub list: Option<NeighbourList>,
+    /// Pairs at distance 0.
+    pub coincident: usize,
     pub summary: ContactSummary,
 }
 
 impl Contacts {
     /// Contacts found by a query of their own on the neighbour layer.
     pub fn compute(nb: &Neighbours, max_radius: f64, settings: &ContactSettings) -> Contacts {
-        Self::summarise(
-            nb,
-            NeighbourList::contacts(nb, settings.tolerance, max_radius),
-            settings,
-        )
+        let list = NeighbourList::contacts(nb, settings.tolerance, max_radius);
+        let mut c = Self::summarise(nb, &list, |_, _| true, settings);
+        c.list = Some(list);
+        c
     }
 
     /// Contacts picked out of a list that holds every contact and maybe more (e.g. the bond
@@ -58,35 +63,52 @@ impl Contacts {
         let tol = settings.tolerance;
         Self::summarise(
             nb,
-            candidates.filtered(nb, |p, q| NeighbourList::touching(nb, p, q, tol)),
+            candidates,
+            |p, q| NeighbourList::touching(nb, p, q, tol),
             settings,
         )
     }
 
-    fn summarise(nb: &Neighbours, list: NeighbourList, settings: &ContactSettings) -> Contacts {
+    fn summarise(
+        nb: &Neighbours,
+        list: &NeighbourList,
+        keep: impl Fn(usize, usize) -> bool + Sync,
+        settings: &ContactSettings,
+    ) -> Contacts {
         let n = nb.len();
-        let mut sum = 0.0;
-        let mut max = f64::NEG_INFINITY;
-        let mut ordered = 0usize;
-        let mut no_contact = 0;
-        for r in 0..n {
-            let p = nb.point_of_rank(r);
-            let neighbours = list.of(r);
-            if neighbours.is_empty() {
-                no_contact += 1;
-            }
-            let (xp, rp) = (nb.points()[p], nb.radius(p));
-            for &q in neighbours {
-                let xq = nb.points()[q as usize];
-                let dist =
-                    ((xq[0] - xp[0]).powi(2) + (xq[1] - xp[1]).powi(2) + (xq[2] - xp[2]).powi(2))
-                        .sqrt();
-                let sigma = rp + nb.radius(q as usize);
-                let o = (sigma - dist) / sigma;
-                sum += o;
-                max = max.max(o);
-                ordered += 1;
-            }
+        // Per particle in parallel, then summed in rank order: the same bytes at any thread count.
+        let per: Vec<(u32, f64, f64)> = (0..n)
+            .into_par_iter()
+            .map(|r| {
+                let p = nb.point_of_rank(r);
+                let (xp, rp) = (nb.points()[p], nb.radius(p));
+                let (mut count, mut sum, mut max) = (0u32, 0.0, f64::NEG_INFINITY);
+                for &q in list.of(r) {
+                    let q = q as usize;
+                    if !keep(p, q) {
+                        continue;
+                    }
+                    let xq = nb.points()[q];
+                    let dist = ((xq[0] - xp[0]).powi(2)
+                        + (xq[1] - xp[1]).powi(2)
+                        + (xq[2] - xp[2]).powi(2))
+                    .sqrt();
+                    let sigma = rp + nb.radius(q);
+                    let o = (sigma - dist) / sigma;
+                    sum += o;
+                    max = max.max(o);
+                    count += 1;
+                }
+                (count, sum, max)
+            })
+            .collect();
+        let (mut sum, mut max, mut ordered, mut no_contact) =
+            (0.0, f64::NEG_INFINITY, 0usize, 0usize);
+        for &(c, s, m) in &per {
+            sum += s;
+            max = max.max(m);
+            ordered += c as usize;
+            no_contact += (c == 0) as usize;
         }
         let summary = ContactSummary {
             tolerance: settings.tolerance,
@@ -96,10 +118,15 @@ impl Contacts {
             mean_overlap_over_d: (ordered > 0).then(|| sum / ordered as f64),
             max_overlap_over_d: (ordered > 0).then_some(max),
         };
-        Contacts { list, summary }
+        Contacts {
+            counts: per.iter().map(|p| p.0).collect(),
+            list: None,
+            coincident: list.coincident,
+            summary,
+        }
     }
 
     pub fn count(&self, rank: usize) -> usize {
-        self.list.of(rank).len()
+        self.counts[rank] as usize
     }
 }

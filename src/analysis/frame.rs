@@ -137,7 +137,13 @@ impl FrameAnalysis {
             NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => {
                 (cutoff_list.expect("cutoff list"), list_range)
             }
-            NeighbourRule::Contacts => (contacts.list.clone(), None),
+            NeighbourRule::Contacts => (
+                contacts
+                    .list
+                    .clone()
+                    .expect("contacts rule builds its list"),
+                None,
+            ),
             NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
         };
         lap(&mut times.bond_list);
@@ -177,7 +183,7 @@ impl FrameAnalysis {
             number_density: frame.number_density(),
             mean_diameter: d,
             phi_nominal: frame.phi_nominal(),
-            coincident_pairs: contacts.list.coincident,
+            coincident_pairs: contacts.coincident,
         };
         let steinhardt = SteinhardtReport {
             neighbours: settings.steinhardt.rule.to_string(),

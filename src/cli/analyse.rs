@@ -67,6 +67,9 @@ pub struct AnalyseArgs {
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
     #[arg(long, value_name = "R")]
     radius: Option<f64>,
+    /// Add the analysed (wrapped) centres x, y, z to particles.csv.
+    #[arg(long)]
+    positions: bool,
     /// Print the wall time of each stage (read, neighbours, g(r), contacts, bonds, Steinhardt, output) on stderr.
     #[arg(long)]
     timings: bool,
@@ -114,7 +117,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
         writeln!(r, "{RDF_CSV_HEADER}")?;
         let mut p = AtomicFile::create(dir.join("particles.csv"))?;
-        writeln!(p, "{}", particles_header(&a.ls, a.w))?;
+        writeln!(p, "{}", particles_header(&a.ls, a.w, a.positions))?;
         rdf_file = Some(r);
         particles_file = Some(p);
     }
@@ -152,7 +155,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 write_rdf_rows(w, &f.index.to_string(), &f.analysis.rdf)?;
             }
             if let Some(w) = particles_file.as_mut() {
-                write_particle_rows(w, f.index, f.analysis)?;
+                write_particle_rows(w, f.index, f.analysis, a.positions)?;
             }
             records.push(frame_json(f.index, f.analysis));
             text += &frame_text(f.index, f.analysis);

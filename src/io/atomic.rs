@@ -40,11 +40,13 @@ impl AtomicFile {
         &self.path
     }
 
-    /// Flushes, syncs and renames the temporary file onto the final path.
+    /// Flushes and renames the temporary file onto the final path (atomic against an
+    /// interrupted or failed run; not a durability guarantee against power loss).
     pub fn commit(mut self) -> io::Result<()> {
         let w = self.writer.take().expect("AtomicFile committed twice");
         let tmp = w.into_inner().map_err(|e| e.into_error())?;
-        tmp.as_file().sync_all()?;
+        // No fsync: the rename is what makes the file appear whole to anyone who looks, and an
+        // fsync of a 100 MB particle table would cost more than the analysis that made it.
         // tempfile creates 0600; results are ordinary files.
         #[cfg(unix)]
         {

@@ -387,29 +387,53 @@ impl DumpReader {
         };
         let columns = self.columns(&columns_line, first_line)?;
 
-        // The atom lines, gathered into one block so they can be parsed in parallel.
+        // The atom lines, read in bulk into one block so they can be parsed in parallel.
         self.block.clear();
         self.starts.clear();
         let first_atom_line = self.line_no + 1;
-        for k in 0..n {
-            let start = self.block.len();
-            let got = self
-                .input
-                .read_until(b'\n', &mut self.block)
-                .map_err(|e| self.error(self.line_no + 1, format!("read error: {e}")))?;
-            if got == 0 {
-                return Err(self.truncated(format!(
-                    "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {k} atom lines (truncated frame)"
-                )));
+        let mut newlines = 0usize;
+        while newlines < n {
+            let (file, line) = (&self.path, self.line_no + 1);
+            let buf = self.input.fill_buf().map_err(|e| DumpError {
+                file: file.clone(),
+                line,
+                message: format!("read error: {e}"),
+                truncated: false,
+            })?;
+            if buf.is_empty() {
+                break;
             }
-            self.line_no += 1;
-            if trim_line(&self.block[start..]).starts_with(b"ITEM:") {
-                return Err(self.error(self.line_no, format!(
+            let mut take = buf.len();
+            for pos in memchr::memchr_iter(b'\n', buf) {
+                newlines += 1;
+                if newlines == n {
+                    take = pos + 1;
+                    break;
+                }
+            }
+            self.block.extend_from_slice(&buf[..take]);
+            self.input.consume(take);
+        }
+        // A last line without its newline still counts as a line.
+        let lines = newlines + (self.block.last().is_some_and(|&c| c != b'\n')) as usize;
+        let mut start = 0usize;
+        for k in 0..lines {
+            if self.block[start..].starts_with(b"ITEM:") {
+                return Err(self.error(first_atom_line + k, format!(
                     "NUMBER OF ATOMS (line {n_line}) says {n}, but frame {frame_index} has only {k} atom lines before '{}'",
-                    show(&self.block[start..])
+                    show(&self.block[start..(start + 60).min(self.block.len())])
                 )));
             }
             self.starts.push(start);
+            start = memchr::memchr(b'\n', &self.block[start..])
+                .map(|p| start + p + 1)
+                .unwrap_or(self.block.len());
+        }
+        self.line_no += lines;
+        if lines < n {
+            return Err(self.truncated(format!(
+                "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {lines} atom lines (truncated frame)"
+            )));
         }
         self.starts.push(self.block.len());
         self.frames_read += 1;

@@ -145,8 +145,12 @@ pub fn write_rdf_rows<W: Write>(w: &mut W, frame: &str, r: &Rdf) -> io::Result<(
 }
 
 /// particles.csv header for the orders `ls`.
-pub fn particles_header(ls: &[usize], wigner: bool) -> String {
-    let mut h = String::from("frame,id,type,x,y,z,radius,contacts,neighbours");
+pub fn particles_header(ls: &[usize], wigner: bool, positions: bool) -> String {
+    let mut h = String::from(if positions {
+        "frame,id,type,x,y,z,radius,contacts,neighbours"
+    } else {
+        "frame,id,type,radius,contacts,neighbours"
+    });
     for l in ls {
         h.push_str(&format!(",q{l}"));
     }
@@ -169,7 +173,12 @@ fn push_f64(out: &mut String, v: f64) {
 }
 
 /// particles.csv rows of one frame, formatted in parallel blocks and written in order.
-pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis) -> io::Result<()> {
+pub fn write_particle_rows<W: Write>(
+    w: &mut W,
+    index: usize,
+    a: &FrameAnalysis,
+    positions: bool,
+) -> io::Result<()> {
     use rayon::prelude::*;
     use std::fmt::Write as _;
     let p = &a.particles;
@@ -183,9 +192,11 @@ pub fn write_particle_rows<W: Write>(w: &mut W, index: usize, a: &FrameAnalysis)
                 if let Some(t) = &p.types {
                     let _ = write!(line, "{}", t[i]);
                 }
-                for x in p.positions[i] {
-                    line.push(',');
-                    push_f64(&mut line, x);
+                if positions {
+                    for x in p.positions[i] {
+                        line.push(',');
+                        push_f64(&mut line, x);
+                    }
                 }
                 line.push(',');
                 push_f64(&mut line, p.radii[i]);

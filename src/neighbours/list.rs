@@ -35,46 +35,44 @@ impl NeighbourList {
 
     /// Builds the list in parallel: `pick(rank, point, out)` pushes the neighbours of one particle.
     fn collect(nb: &Neighbours, pick: impl Fn(usize, usize, &mut Vec<u32>) + Sync) -> Self {
-        let chunks: Vec<(Vec<usize>, Vec<u32>)> = (0..nb.len())
+        let chunks: Vec<(Vec<usize>, Vec<u32>, usize)> = (0..nb.len())
             .into_par_iter()
             .chunks(4096)
             .map(|ranks| {
                 let mut counts = Vec::with_capacity(ranks.len());
                 let mut pts = Vec::new();
+                let mut coincident = 0;
                 for r in ranks {
                     let before = pts.len();
-                    pick(r, nb.point_of_rank(r), &mut pts);
+                    let p = nb.point_of_rank(r);
+                    pick(r, p, &mut pts);
+                    let x = nb.points()[p];
+                    coincident += pts[before..]
+                        .iter()
+                        .filter(|&&q| nb.points()[q as usize] == x)
+                        .count();
                     counts.push(pts.len() - before);
                 }
-                (counts, pts)
+                (counts, pts, coincident)
             })
             .collect();
         let mut offsets = Vec::with_capacity(nb.len() + 1);
         offsets.push(0);
         let mut points = Vec::with_capacity(chunks.iter().map(|c| c.1.len()).sum());
-        for (counts, pts) in chunks {
-            for c in counts {
-                offsets.push(offsets.last().unwrap() + c);
+        let mut coincident = 0;
+        for (counts, pts, c) in chunks {
+            for n in counts {
+                offsets.push(offsets.last().unwrap() + n);
             }
             points.extend(pts);
+            coincident += c;
         }
-        let mut list = NeighbourList {
+        // Each coincident pair was seen from both ends.
+        NeighbourList {
             offsets,
             points,
-            coincident: 0,
-        };
-        list.coincident = (0..list.len())
-            .into_par_iter()
-            .map(|r| {
-                let p = nb.points()[nb.point_of_rank(r)];
-                list.of(r)
-                    .iter()
-                    .filter(|&&q| nb.points()[q as usize] == p)
-                    .count()
-            })
-            .sum::<usize>()
-            / 2;
-        list
+            coincident: coincident / 2,
+        }
     }
 
     /// Every point within `cutoff` (inclusive) of each particle.

@@ -24,6 +24,7 @@ pub use list::NeighbourList;
 
 use crate::frame::Frame;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::num::NonZeroUsize;
 
 /// Refuse margins that would need more than this many images per particle.
@@ -88,41 +89,59 @@ impl Neighbours {
                 l[0], l[1], l[2]
             )));
         }
-        let mut points = Vec::with_capacity(n + n / 4);
-        let mut origin = Vec::with_capacity(n + n / 4);
-        let mut real = Vec::with_capacity(n + n / 4);
-        for (i, p) in frame.positions.iter().enumerate() {
-            points.push(*p);
-            origin.push(i as u32);
-            real.push(true);
-        }
-        let mut shifts: [Vec<f64>; 3] = Default::default();
-        for (i, p) in frame.positions.iter().enumerate() {
-            for a in 0..3 {
-                shifts[a].clear();
-                shifts[a].push(0.0);
-                if b.periodic[a] {
-                    let k = (margin / l[a]).ceil() as i64;
-                    for s in (-k..=k).filter(|&s| s != 0) {
-                        let x = p[a] + s as f64 * l[a];
-                        if x >= b.lo[a] - margin && x < b.hi[a] + margin {
-                            shifts[a].push(s as f64 * l[a]);
+        // Each particle, then its images within the margin of the box, in particle order
+        // (chunks are built in parallel and joined in order, so the layout is deterministic).
+        let chunks: Vec<(Vec<[f64; 3]>, Vec<u32>, Vec<bool>)> = frame
+            .positions
+            .par_chunks(8192)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut pts = Vec::with_capacity(chunk.len() * 5 / 4);
+                let mut org = Vec::with_capacity(chunk.len() * 5 / 4);
+                let mut rl = Vec::with_capacity(chunk.len() * 5 / 4);
+                let mut shifts: [Vec<f64>; 3] = Default::default();
+                for (k, p) in chunk.iter().enumerate() {
+                    let i = (c * 8192 + k) as u32;
+                    pts.push(*p);
+                    org.push(i);
+                    rl.push(true);
+                    for a in 0..3 {
+                        shifts[a].clear();
+                        shifts[a].push(0.0);
+                        if b.periodic[a] {
+                            let k = (margin / l[a]).ceil() as i64;
+                            for s in (-k..=k).filter(|&s| s != 0) {
+                                let x = p[a] + s as f64 * l[a];
+                                if x >= b.lo[a] - margin && x < b.hi[a] + margin {
+                                    shifts[a].push(s as f64 * l[a]);
+                                }
+                            }
+                        }
+                    }
+                    for &sx in &shifts[0] {
+                        for &sy in &shifts[1] {
+                            for &sz in &shifts[2] {
+                                if sx == 0.0 && sy == 0.0 && sz == 0.0 {
+                                    continue;
+                                }
+                                pts.push([p[0] + sx, p[1] + sy, p[2] + sz]);
+                                org.push(i);
+                                rl.push(false);
+                            }
                         }
                     }
                 }
-            }
-            for &sx in &shifts[0] {
-                for &sy in &shifts[1] {
-                    for &sz in &shifts[2] {
-                        if sx == 0.0 && sy == 0.0 && sz == 0.0 {
-                            continue;
-                        }
-                        points.push([p[0] + sx, p[1] + sy, p[2] + sz]);
-                        origin.push(i as u32);
-                        real.push(false);
-                    }
-                }
-            }
+                (pts, org, rl)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|c| c.0.len()).sum();
+        let mut points = Vec::with_capacity(total);
+        let mut origin = Vec::with_capacity(total);
+        let mut real = Vec::with_capacity(total);
+        for (p, o, r) in chunks {
+            points.extend(p);
+            origin.extend(o);
+            real.extend(r);
         }
         // Morton order over cells of about one particle spacing.
         let spacing = (b.volume() / n.max(1) as f64).cbrt();

@@ -43,7 +43,7 @@ CASES = [
 
 def granpack_rdf(binary, path, r_max_d, bins, outdir):
     subprocess.run(
-        [binary, "analyse", path, "--rmax", f"{r_max_d}d", "--bins", str(bins), "--out", outdir, "-q"],
+        [binary, "analyse", path, "--rmax", f"{r_max_d}d", "--bins", str(bins), "--out", outdir, "-q", "--positions"],
         check=True,
     )
     with open(os.path.join(outdir, "rdf.csv")) as f:
