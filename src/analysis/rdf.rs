@@ -17,6 +17,7 @@
 use super::Length;
 use crate::frame::Frame;
 use crate::neighbours::Neighbours;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// How the bins are set.
@@ -149,6 +150,7 @@ impl Rdf {
         let inside =
             |p: &[f64; 3]| (0..3).all(|a| b.periodic[a] || (p[a] >= lo[a] && p[a] <= hi[a]));
         let weight: Vec<u8> = (0..nb.point_count())
+            .into_par_iter()
             .map(|p| (nb.is_real(p) && inside(&nb.points()[p])) as u8)
             .collect();
         let centres = weight.iter().map(|&w| w as u64).sum::<u64>();

@@ -67,6 +67,8 @@ enum SizeKind {
 #[derive(Clone, Debug)]
 struct Columns {
     count: usize,
+    /// For each column, which of (x, y, z, size, id, type) it holds, or u8::MAX.
+    roles: Vec<u8>,
     id: Option<usize>,
     kind: Option<usize>,
     pos: [usize; 3],
@@ -648,7 +650,21 @@ impl DumpReader {
                 )))
             }
         };
+        let mut roles = vec![u8::MAX; names.len()];
+        let size_col = match size {
+            SizeKind::Radius(i) | SizeKind::Diameter(i) => Some(i),
+            SizeKind::Fixed(_) => None,
+        };
+        for (slot, col) in [Some(pos[0]), Some(pos[1]), Some(pos[2]), size_col, id, kind]
+            .into_iter()
+            .enumerate()
+        {
+            if let Some(col) = col {
+                roles[col] = slot as u8;
+            }
+        }
         Ok(Columns {
+            roles,
             count: names.len(),
             id,
             kind,
@@ -696,11 +712,25 @@ impl DumpReader {
 }
 
 fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
-    let mut vals: [&[u8]; 64] = [&[]; 64];
+    // Keep only the fields that matter (most dumps carry velocities, forces, … as well).
+    let wanted: [Option<usize>; 6] = [
+        Some(c.pos[0]),
+        Some(c.pos[1]),
+        Some(c.pos[2]),
+        match c.size {
+            SizeKind::Radius(i) | SizeKind::Diameter(i) => Some(i),
+            SizeKind::Fixed(_) => None,
+        },
+        c.id,
+        c.kind,
+    ];
+    let mut vals: [&[u8]; 6] = [&[]; 6];
     let mut count = 0usize;
     for f in fields(line) {
-        if count < 64 {
-            vals[count] = f;
+        if let Some(&slot) = c.roles.get(count) {
+            if slot != u8::MAX {
+                vals[slot as usize] = f;
+            }
         }
         count += 1;
     }
@@ -718,11 +748,11 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
         ));
     }
     let get = |i: usize| -> &[u8] {
-        if i < 64 {
-            vals[i]
-        } else {
-            fields(line).nth(i).unwrap_or(&[])
-        }
+        wanted
+            .iter()
+            .position(|w| *w == Some(i))
+            .map(|k| vals[k])
+            .unwrap_or(&[])
     };
     let num = |i: usize, what: &str| -> Result<f64, String> {
         let f = get(i);

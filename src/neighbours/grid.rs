@@ -100,10 +100,10 @@ pub fn pair_histogram(
         fill[c as usize] += 1;
     }
     drop(cells);
-    let xs: Vec<f64> = order.iter().map(|&k| points[k as usize][0]).collect();
-    let ys: Vec<f64> = order.iter().map(|&k| points[k as usize][1]).collect();
-    let zs: Vec<f64> = order.iter().map(|&k| points[k as usize][2]).collect();
-    let ws: Vec<u8> = order.iter().map(|&k| weight[k as usize]).collect();
+    let xs: Vec<f64> = order.par_iter().map(|&k| points[k as usize][0]).collect();
+    let ys: Vec<f64> = order.par_iter().map(|&k| points[k as usize][1]).collect();
+    let zs: Vec<f64> = order.par_iter().map(|&k| points[k as usize][2]).collect();
+    let ws: Vec<u8> = order.par_iter().map(|&k| weight[k as usize]).collect();
     drop(order);
     // Weighted points before each sorted index, to skip runs that cannot contribute.
     let mut wcum = vec![0u32; n + 1];

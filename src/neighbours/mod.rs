@@ -146,9 +146,9 @@ impl Neighbours {
         // Morton order over cells of about one particle spacing.
         let spacing = (b.volume() / n.max(1) as f64).cbrt();
         let order = morton_order(&points, spacing);
-        let points: Vec<[f64; 3]> = order.iter().map(|&k| points[k as usize]).collect();
-        let origin: Vec<u32> = order.iter().map(|&k| origin[k as usize]).collect();
-        let real: Vec<bool> = order.iter().map(|&k| real[k as usize]).collect();
+        let points: Vec<[f64; 3]> = order.par_iter().map(|&k| points[k as usize]).collect();
+        let origin: Vec<u32> = order.par_iter().map(|&k| origin[k as usize]).collect();
+        let real: Vec<bool> = order.par_iter().map(|&k| real[k as usize]).collect();
         let mut real_points = Vec::with_capacity(n);
         let mut rank_of_particle = vec![0u32; n];
         for (p, &r) in real.iter().enumerate() {
