@@ -248,3 +248,34 @@ fn random_bonds_have_expected_q_squared() {
         "E[q6^2] = {mean}, expected 1/N_b = 0.1"
     );
 }
+
+#[test]
+fn every_neighbour_rule_finds_the_fcc_shell() {
+    // knn:12, contacts (touching spheres of diameter 1) and first-min all pick the 12 nearest.
+    let f = lattice(Lattice::Fcc, [4, 4, 4], [0.3, 0.1, 0.7]);
+    for rule in ["knn:12", "contacts", "first-min", "cutoff:1.2d"] {
+        let mut s = settings(1.2);
+        s.steinhardt.rule = rule.parse().unwrap();
+        let a = FrameAnalysis::compute(&f, &s).unwrap();
+        assert!(a.particles.neighbours.iter().all(|&n| n == 12), "{rule}");
+        close(a.steinhardt.orders[1].mean.unwrap(), 0.57452, rule);
+        close(a.steinhardt.orders[1].averaged_mean.unwrap(), 0.57452, rule);
+    }
+}
+
+#[test]
+fn particle_without_neighbours_has_no_value_and_is_counted() {
+    // An FCC cluster plus one far-away particle.
+    let mut f = cluster(Lattice::Fcc, 1.2, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]);
+    f.positions.push([2.0, 2.0, 2.0]);
+    f.radii.push(0.5);
+    f.ids.push(99);
+    let a = FrameAnalysis::compute(&f, &settings(1.2)).unwrap();
+    let last = f.len() - 1;
+    assert_eq!(a.particles.neighbours[last], 0);
+    assert!(a.particles.orders[1].1[last].is_nan() && a.particles.orders[1].2[last].is_nan());
+    assert_eq!(a.steinhardt.orders[1].undefined, 1);
+    let defined: Vec<f64> = a.particles.orders[1].1.iter().copied().filter(|v| !v.is_nan()).collect();
+    let mean = defined.iter().sum::<f64>() / defined.len() as f64;
+    assert!((a.steinhardt.orders[1].mean.unwrap() - mean).abs() < 1e-15);
+}
