@@ -266,7 +266,12 @@ fn every_neighbour_rule_finds_the_fcc_shell() {
 #[test]
 fn particle_without_neighbours_has_no_value_and_is_counted() {
     // An FCC cluster plus one far-away particle.
-    let mut f = cluster(Lattice::Fcc, 1.2, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0; 3]);
+    let mut f = cluster(
+        Lattice::Fcc,
+        1.2,
+        &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        [0.0; 3],
+    );
     f.positions.push([2.0, 2.0, 2.0]);
     f.radii.push(0.5);
     f.ids.push(99);
@@ -275,7 +280,12 @@ fn particle_without_neighbours_has_no_value_and_is_counted() {
     assert_eq!(a.particles.neighbours[last], 0);
     assert!(a.particles.orders[1].1[last].is_nan() && a.particles.orders[1].2[last].is_nan());
     assert_eq!(a.steinhardt.orders[1].undefined, 1);
-    let defined: Vec<f64> = a.particles.orders[1].1.iter().copied().filter(|v| !v.is_nan()).collect();
+    let defined: Vec<f64> = a.particles.orders[1]
+        .1
+        .iter()
+        .copied()
+        .filter(|v| !v.is_nan())
+        .collect();
     let mean = defined.iter().sum::<f64>() / defined.len() as f64;
     assert!((a.steinhardt.orders[1].mean.unwrap() - mean).abs() < 1e-15);
 }

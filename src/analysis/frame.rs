@@ -69,6 +69,7 @@ pub struct StageTimes {
     pub neighbours: f64,
     pub rdf: f64,
     pub contacts: f64,
+    /// The radius query for the bond-order neighbours (also the contact candidates).
     pub bond_list: f64,
     pub steinhardt: f64,
     pub gather: f64,
@@ -126,6 +127,7 @@ impl FrameAnalysis {
             _ => None,
         };
         let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
+        lap(&mut times.bond_list);
         let contacts = match (&cutoff_list, list_range) {
             (Some(list), Some(r)) if r >= contact_reach => {
                 Contacts::from_candidates(&nb, list, &settings.contacts)
@@ -146,7 +148,6 @@ impl FrameAnalysis {
             ),
             NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
         };
-        lap(&mut times.bond_list);
         let stein = Steinhardt::compute(&nb, &bond_list, &settings.steinhardt);
         lap(&mut times.steinhardt);
 
