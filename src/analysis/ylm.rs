@@ -18,6 +18,10 @@ pub struct YlmTable {
     diag: Vec<f64>,
     /// a_lm = sqrt((4l² - 1)/(l² - m²)), indexed by [`index`].
     a: Vec<f64>,
+    /// 1 / a_{l-1,m} at [`index`](l, m): the recurrence's divisor, inverted once here.
+    inv_a_prev: Vec<f64>,
+    /// sqrt(2m + 3), the first step off the diagonal.
+    first: Vec<f64>,
 }
 
 /// Position of (l, m >= 0) in a packed triangular array.
@@ -44,7 +48,20 @@ impl YlmTable {
                 a[index(l, m)] = ((4.0 * lf * lf - 1.0) / (lf * lf - mf * mf)).sqrt();
             }
         }
-        YlmTable { l_max, diag, a }
+        let mut inv_a_prev = vec![0.0; a.len()];
+        for l in 2..=l_max {
+            for m in 0..l - 1 {
+                inv_a_prev[index(l, m)] = 1.0 / a[index(l - 1, m)];
+            }
+        }
+        let first = (0..=l_max).map(|m| ((2 * m + 3) as f64).sqrt()).collect();
+        YlmTable {
+            l_max,
+            diag,
+            a,
+            inv_a_prev,
+            first,
+        }
     }
 
     pub fn l_max(&self) -> usize {
@@ -68,10 +85,11 @@ impl YlmTable {
                 break;
             }
             let mut p_prev = pmm;
-            let mut p = x * ((2 * m + 3) as f64).sqrt() * pmm;
+            let mut p = x * self.first[m] * pmm;
             out[index(m + 1, m)] = em * p;
             for l in m + 2..=self.l_max {
-                let next = self.a[index(l, m)] * (x * p - p_prev / self.a[index(l - 1, m)]);
+                let k = index(l, m);
+                let next = self.a[k] * (x * p - p_prev * self.inv_a_prev[k]);
                 p_prev = p;
                 p = next;
                 out[index(l, m)] = em * p;
