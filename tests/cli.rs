@@ -297,3 +297,55 @@ fn same_input_gives_same_bytes_with_one_and_two_threads() {
     };
     assert_eq!(run("1"), run("2"));
 }
+
+#[test]
+fn one_and_two_particle_frames_give_defined_or_empty_values_without_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let head = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id x y z radius\n";
+    let one = dir.path().join("one.dump");
+    std::fs::write(&one, format!("{}1 5 5 5 0.5\n", head.replace("{n}", "1"))).unwrap();
+    let two = dir.path().join("two.dump");
+    std::fs::write(
+        &two,
+        format!("{}1 5 5 5 0.5\n2 5 5 5.9 0.5\n", head.replace("{n}", "2")),
+    )
+    .unwrap();
+    let out = granpack()
+        .args(["analyse", "--json"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["frames"][0]["rdf"]["peak_g"].is_null());
+    assert_eq!(v["frames"][0]["steinhardt"]["q6"]["undefined"], 1);
+    assert!(v["frames"][0]["steinhardt"]["q6"]["mean"].is_null());
+    let out = granpack()
+        .args(["analyse", "--json"])
+        .arg(&two)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // one bond: q_l = 1; one contact each with overlap 0.1 d
+    assert!((v["frames"][0]["steinhardt"]["q6"]["mean"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!(
+        (v["frames"][0]["contacts"]["mean_overlap_over_d"]
+            .as_f64()
+            .unwrap()
+            - 0.1)
+            .abs()
+            < 1e-12
+    );
+    let out = granpack()
+        .args(["analyse", "--neighbours", "first-min"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("too few particles"));
+}

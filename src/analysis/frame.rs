@@ -126,6 +126,9 @@ impl FrameAnalysis {
             NeighbourRule::FirstMin => Some(rdf_metrics.cn_cutoff_r),
             _ => None,
         };
+        if list_range.is_some_and(|r| !r.is_finite()) {
+            return Err("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into());
+        }
         let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
         lap(&mut times.bond_list);
         let contacts = match (&cutoff_list, list_range) {

@@ -257,6 +257,21 @@ impl Rdf {
     }
 
     pub fn metrics(&self) -> RdfMetrics {
+        // A single particle has no pairs: g(r) and everything read off it are undefined.
+        if self.ideal.iter().all(|&i| i == 0.0) {
+            let nan = f64::NAN;
+            return RdfMetrics {
+                peak_g: nan,
+                peak_r: nan,
+                peak_r_over_d: nan,
+                first_min_g: nan,
+                first_min_r: nan,
+                first_min_r_over_d: nan,
+                cn_first_min: 0.0,
+                cn_cutoff_r: nan,
+                cn_cutoff_r_over_d: nan,
+            };
+        }
         let g = self.g();
         let sm = self.smoothed_g();
         let d = self.mean_diameter;
@@ -307,7 +322,9 @@ impl Rdf {
                 .iter()
                 .cloned()
                 .fold(f64::INFINITY, f64::min);
-            let first = (peak + 1..end).find(|&k| sm[k] == min_g).unwrap();
+            let first = (peak + 1..end)
+                .find(|&k| sm[k] == min_g)
+                .unwrap_or(peak + 1);
             let mut last = first;
             while last + 1 < end && sm[last + 1] == min_g {
                 last += 1;
