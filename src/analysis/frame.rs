@@ -131,7 +131,7 @@ impl FrameAnalysis {
         }
         let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
         lap(&mut times.bond_list);
-        let contacts = match (&cutoff_list, list_range) {
+        let mut contacts = match (&cutoff_list, list_range) {
             (Some(list), Some(r)) if r >= contact_reach => {
                 Contacts::from_candidates(&nb, list, &settings.contacts)
             }
@@ -143,10 +143,7 @@ impl FrameAnalysis {
                 (cutoff_list.expect("cutoff list"), list_range)
             }
             NeighbourRule::Contacts => (
-                contacts
-                    .list
-                    .clone()
-                    .expect("contacts rule builds its list"),
+                contacts.list.take().expect("contacts rule builds its list"),
                 None,
             ),
             NeighbourRule::Nearest(_) => (knn_list.expect("knn list built above"), None),
