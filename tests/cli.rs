@@ -8,19 +8,16 @@ fn granpack() -> Command {
     Command::cargo_bin("granpack").unwrap()
 }
 
-fn fixture(name: &str) -> String {
-    format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
-}
-
-#[test]
-fn analyse_prints_json_summary_with_definitions() {
+/// Runs `granpack analyse ARGS --json`, asserts success and returns the parsed summary.
+fn analyse_json<I, S>(args: I) -> Value
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
     let out = granpack()
-        .args([
-            "analyse",
-            &fixture("liggghts_dense_1000.dump"),
-            "--json",
-            "--w",
-        ])
+        .arg("analyse")
+        .args(args)
+        .arg("--json")
         .output()
         .unwrap();
     assert!(
@@ -28,7 +25,16 @@ fn analyse_prints_json_summary_with_definitions() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn fixture(name: &str) -> String {
+    format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn analyse_prints_json_summary_with_definitions() {
+    let v = analyse_json([fixture("liggghts_dense_1000.dump"), "--w".into()]);
     let f = &v["frames"][0];
     for key in [
         "file",
@@ -219,12 +225,7 @@ fn every_bad_fixture_fails_with_a_located_message() {
 
 #[test]
 fn walled_box_uses_inner_region_and_says_so() {
-    let out = granpack()
-        .args(["analyse", &fixture("walled_1500.dump"), "--json"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = analyse_json([fixture("walled_1500.dump")]);
     let r = &v["frames"][0]["rdf"];
     assert!(r["region"]
         .as_str()
@@ -236,20 +237,13 @@ fn walled_box_uses_inner_region_and_says_so() {
 
 #[test]
 fn lattice_fixture_reads_exact_q6_and_bins_agree_in_absolute_units() {
-    let out = granpack()
-        .args([
-            "analyse",
-            &fixture("fcc_4.dump"),
-            "--json",
-            "--rmax",
-            "2",
-            "--dr",
-            "0.005",
-        ])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = analyse_json([
+        fixture("fcc_4.dump"),
+        "--rmax".into(),
+        "2".into(),
+        "--dr".into(),
+        "0.005".into(),
+    ]);
     let q6 = v["frames"][0]["steinhardt"]["q6"]["mean"].as_f64().unwrap();
     assert!((q6 - 0.57452).abs() < 1e-5);
     assert_eq!(v["frames"][0]["rdf"]["bins"], 400);
@@ -310,27 +304,11 @@ fn one_and_two_particle_frames_give_defined_or_empty_values_without_panic() {
         format!("{}1 5 5 5 0.5\n2 5 5 5.9 0.5\n", head.replace("{n}", "2")),
     )
     .unwrap();
-    let out = granpack()
-        .args(["analyse", "--json"])
-        .arg(&one)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = analyse_json([&one]);
     assert!(v["frames"][0]["rdf"]["peak_g"].is_null());
     assert_eq!(v["frames"][0]["steinhardt"]["q6"]["undefined"], 1);
     assert!(v["frames"][0]["steinhardt"]["q6"]["mean"].is_null());
-    let out = granpack()
-        .args(["analyse", "--json"])
-        .arg(&two)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = analyse_json([&two]);
     // one bond: q_l = 1; one contact each with overlap 0.1 d
     assert!((v["frames"][0]["steinhardt"]["q6"]["mean"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!(
