@@ -327,3 +327,17 @@ fn one_and_two_particle_frames_give_defined_or_empty_values_without_panic() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("too few particles"));
 }
+
+#[test]
+fn coincident_particles_are_warned_about_on_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("same.dump");
+    std::fs::write(
+        &p,
+        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n3\nITEM: BOX BOUNDS pp pp pp\n0 10\n0 10\n0 10\nITEM: ATOMS id x y z radius\n1 5 5 5 0.5\n2 5 5 5 0.5\n3 2 2 2 0.5\n",
+    )
+    .unwrap();
+    let out = granpack().args(["analyse", "-q"]).arg(&p).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1 pairs of particles at distance 0"));
+}

@@ -159,6 +159,15 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             records.push(frame_json(f.index, f.analysis));
             text += &frame_text(f.index, f.analysis);
+            let info = &f.analysis.info;
+            if info.coincident_pairs > 0 {
+                bar.suspend(|| {
+                    eprintln!(
+                        "warning: {} frame {}: {} pairs of particles at distance 0 (their bonds are left out of the bond order)",
+                        info.file, info.frame_in_file, info.coincident_pairs
+                    )
+                });
+            }
             if a.timings {
                 let t = &f.analysis.times;
                 eprintln!(
