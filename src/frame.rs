@@ -38,15 +38,6 @@ impl SimBox {
         self.periodic.iter().all(|&p| p)
     }
 
-    /// The shortest width of the box along a periodic axis, or `None` if no axis is periodic.
-    pub fn shortest_periodic_width(&self) -> Option<f64> {
-        let l = self.lengths();
-        (0..3)
-            .filter(|&a| self.periodic[a])
-            .map(|a| l[a])
-            .reduce(f64::min)
-    }
-
     /// Maps a position into the primary cell along periodic axes; other axes are left alone.
     ///
     /// Dumps hold coordinates slightly outside the box between neighbour rebuilds, and

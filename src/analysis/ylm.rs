@@ -64,10 +64,6 @@ impl YlmTable {
         }
     }
 
-    pub fn l_max(&self) -> usize {
-        self.l_max
-    }
-
     /// Fills `out[index(l, m)]` with Y_lm(u) for 0 <= m <= l <= l_max, `u` a unit vector.
     /// Negative m follow from Y_l,-m = (-1)^m conj(Y_lm).
     pub fn eval_unit(&self, u: [f64; 3], out: &mut [Complex64]) {

@@ -82,13 +82,6 @@ impl NeighbourList {
         })
     }
 
-    /// The entries of `self` for which `keep(particle point, neighbour point)` holds.
-    pub fn filtered(&self, nb: &Neighbours, keep: impl Fn(usize, usize) -> bool + Sync) -> Self {
-        Self::collect(nb, |rank, p, out| {
-            out.extend(self.of(rank).iter().filter(|&&q| keep(p, q as usize)))
-        })
-    }
-
     /// Whether points p and q touch: `|x_p - x_q| <= (r_p + r_q)(1 + tolerance)`.
     #[inline]
     pub fn touching(nb: &Neighbours, p: usize, q: usize, tolerance: f64) -> bool {
