@@ -1,13 +1,15 @@
 //! granpack: the structure of sphere packings.
 //!
 //! `Frame` → [`neighbours::Neighbours`] → [`analysis`] (g(r), contacts, Steinhardt order),
-//! with LAMMPS/LIGGGHTS dump reading and writing in [`io`] and a thin command line in [`cli`].
+//! with LAMMPS/LIGGGHTS dump reading and writing in [`io`], the growth simulator that makes
+//! packings in [`sim`], and a thin command line in [`cli`].
 
 pub mod analysis;
 pub mod cli;
 pub mod frame;
 pub mod io;
 pub mod neighbours;
+pub mod sim;
 pub mod synth;
 
 pub use frame::{Frame, SimBox};

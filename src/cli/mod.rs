@@ -1,13 +1,14 @@
 //! The command line: a thin layer of clap over the library.
 
 mod analyse;
+mod generate;
 mod synth;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(name = "granpack", version, about = "Structure of sphere packings: g(r), coordination and Steinhardt order of LAMMPS/LIGGGHTS dumps", long_about = None)]
+#[command(name = "granpack", version, about = "Structure of sphere packings: grow Hertz/sJKR packings, and analyse LAMMPS/LIGGGHTS dumps (g(r), coordination, Steinhardt order)", long_about = None)]
 pub struct Cli {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, global = true, value_name = "N")]
@@ -20,6 +21,10 @@ pub struct Cli {
 enum Command {
     /// Analyse LAMMPS/LIGGGHTS dumps: g(r), coordination number, contacts, Steinhardt q_l.
     Analyse(analyse::AnalyseArgs),
+    /// Grow a packing: Hertz/sJKR spheres in a periodic box, snapshots at volume-fraction milestones.
+    Generate(generate::GenerateArgs),
+    /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
+    Schedule(generate::ScheduleArgs),
     /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
     Synth(synth::SynthArgs),
 }
@@ -43,6 +48,8 @@ pub fn run() -> ExitCode {
     let result = match cli.command {
         Command::Analyse(a) => analyse::run(a),
         Command::Synth(s) => synth::run(s),
+        Command::Generate(g) => generate::run(g),
+        Command::Schedule(s) => generate::schedule(s),
     };
     match result {
         Ok(code) => code,

@@ -68,6 +68,15 @@ impl Write for AtomicFile {
     }
 }
 
+/// Writes a whole text file atomically, naming the file in any error.
+pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut f = AtomicFile::create(path).with_context(|| format!("creating {}", path.display()))?;
+    f.write_all(text.as_bytes())
+        .and_then(|_| f.commit())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

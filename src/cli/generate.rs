@@ -1,0 +1,113 @@
+use crate::sim::output::{summary_table, write_run_report, SnapshotWriter};
+use crate::sim::{self, EngineOptions, GrowthSchedule, Scene};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Scene selection shared by `generate`, `schedule` (and later `run`).
+#[derive(Args, Debug, Clone)]
+pub struct SceneArgs {
+    /// Scene file (TOML, every key optional; see README). Without one: the reference study
+    /// (1000 spheres of 2e-6 m grown from φ 1e-4 to 0.8 in 50000 steps of 1e-7 s, Hertz, e 0.5).
+    #[arg(value_name = "SCENE.toml")]
+    pub scene: Option<PathBuf>,
+    /// Override a scene key, e.g. --set contact.model=hertz+sjkr --set material.restitution=1
+    /// (repeatable; applied after the file).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Random seed of placement and initial velocity directions (same as --set seed=N).
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+impl SceneArgs {
+    pub fn load(&self) -> Result<Scene> {
+        let mut overrides = self.set.clone();
+        if let Some(s) = self.seed {
+            overrides.push(format!("seed={s}"));
+        }
+        Ok(Scene::load(self.scene.as_deref(), &overrides)?)
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct GenerateArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Output folder: one <phi_X>.dump + .json per milestone, scene.toml and run.json.
+    #[arg(long, short, value_name = "DIR", default_value = "granpack-generate")]
+    out: PathBuf,
+    /// No progress bar and no summary table.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(a: GenerateArgs) -> Result<ExitCode> {
+    let scene = a.scene.load()?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
+    let mut sim = sim::build(&scene, EngineOptions::default())?;
+    let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);
+    let result = sim::run(sim.as_mut(), &mut writer);
+    writer.finish();
+    let report = result?;
+    write_run_report(&a.out, &scene, &report, rayon::current_num_threads())?;
+    if !a.quiet {
+        eprint!("{}", summary_table(&report));
+        eprintln!(
+            "{} snapshot(s) in {} ({:.1} ns per particle-step)",
+            writer.written.len(),
+            a.out.display(),
+            1e9 * report.wall_s
+                / (report.counters.steps.max(1) as f64 * scene.particles.count as f64)
+        );
+    }
+    if let Some(reason) = &report.blow_up {
+        eprintln!(
+            "error: {reason}\n{} snapshot(s) written before it are kept in {}",
+            writer.written.len(),
+            a.out.display()
+        );
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Args, Debug)]
+pub struct ScheduleArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+}
+
+pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
+    let scene = a.scene.load()?;
+    print!("{}", schedule_text(&scene));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The growth schedule as text: events, Rgrowrate, % per event, each milestone's step and φ.
+pub fn schedule_text(scene: &Scene) -> String {
+    let s = GrowthSchedule::new(scene);
+    let g = &scene.growth;
+    let mut out = String::new();
+    out.push_str(&format!(
+        "{} spheres, box edge {:e} m, radius {:e} m → {:e} m, alpha {} → {}\n",
+        s.count, s.box_edge_m, s.radius_start_m, s.radius_target_m, g.alpha_start, g.alpha_target
+    ));
+    out.push_str(&format!(
+        "grow_every {}  growth events {}  Rgrowrate {:.12}  growth per event {:.10} %\n",
+        g.grow_every,
+        s.events,
+        s.rate,
+        s.percent_per_event()
+    ));
+    out.push_str(" milestone  event    step  volume fraction\n");
+    for m in &s.milestones {
+        out.push_str(&format!(
+            " {:<9} {:>6} {:>7}  {:.15}\n",
+            m.target, m.event, m.step, m.phi
+        ));
+    }
+    out
+}

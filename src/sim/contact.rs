@@ -1,0 +1,329 @@
+//! Normal contact forces as LIGGGHTS codes them (`pair_style gran model hertz tangential off
+//! [cohesion sjkr|sjkr2]`; `normal_model_hertz.h`, `cohesion_model_sjkr.h`,
+//! `cohesion_model_sjkr2.h`; NOTES.md §2).
+//!
+//! The damping and the cohesion are separate policies ([`Damping`], [`Cohesion`]) composed at
+//! compile time into a [`ContactLaw`], LIGGGHTS-template style: each of the six combinations
+//! is its own monomorphised kernel, so an elastic, cohesionless scene executes no damping or
+//! cohesion instruction at all (`ACTIVE` is a constant the optimiser folds away).
+//!
+//! Pair i, j: d = |x_i − x_j| (minimum image), n = (x_i − x_j)/d, δ = r_i + r_j − d > 0,
+//! v_n = (v_i − v_j)·n. Effective values 1/Y* = (1−ν_i²)/Y_i + (1−ν_j²)/Y_j,
+//! R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j).
+//! Hertz: k_n = (4/3)Y*√(R*δ), S_n = 2Y*√(R*δ), β = ln e/√(ln²e + π²),
+//! γ_n = −2√(5/6)β√(S_n m*); F_n = k_n δ − γ_n v_n (not clipped at 0, as LIGGGHTS by default).
+//! sJKR: F_coh = −k·A, A = −(π/4)(d−r_i−r_j)(d+r_i−r_j)(d−r_i+r_j)(d+r_i+r_j)/d² = π a²;
+//! sJKR2: A = 2π(2R*)δ. Cohesion acts only while δ > 0.
+
+use std::f64::consts::PI;
+
+/// Effective modulus of two identical spheres, Y* = Y/(2(1−ν²)), Pa (3.1348e6 Pa for the
+/// reference Y = 5e6 Pa, ν = 0.45).
+pub fn effective_modulus_pa(youngs_modulus_pa: f64, poisson_ratio: f64) -> f64 {
+    youngs_modulus_pa / (2.0 * (1.0 - poisson_ratio * poisson_ratio))
+}
+
+/// β = ln e/√(ln²e + π²), written as −1/√(1 + (π/ln e)²) so that it is continuous on [0, 1]
+/// without special cases: e = 1 gives −0 (no damping), e → 0 gives −1 (ln e = −∞).
+pub fn damping_beta(restitution: f64) -> f64 {
+    let q = PI / restitution.ln();
+    -1.0 / (1.0 + q * q).sqrt()
+}
+
+/// Rayleigh time T_R = πr√(ρ/G)/(0.1631ν + 0.8766), G = Y/(2(1+ν)), s
+/// (LIGGGHTS `fix check/timestep/gran`; 2.52e-7 s for the reference spheres at r = 2e-6 m).
+pub fn rayleigh_time_s(radius_m: f64, density_kg_m3: f64, youngs_pa: f64, poisson: f64) -> f64 {
+    let shear = youngs_pa / (2.0 * (1.0 + poisson));
+    PI * radius_m * (density_kg_m3 / shear).sqrt() / (0.1631 * poisson + 0.8766)
+}
+
+/// Hertz contact duration t_c = 2.868·(m*²/(R*·Y*²·v))^(1/5) for an elastic impact at relative
+/// normal speed v (Johnson, Contact Mechanics, §11.4), s. Infinite for v = 0.
+pub fn hertz_time_s(
+    reduced_mass_kg: f64,
+    reduced_radius_m: f64,
+    y_eff_pa: f64,
+    speed_m_s: f64,
+) -> f64 {
+    2.868
+        * (reduced_mass_kg * reduced_mass_kg / (reduced_radius_m * y_eff_pa * y_eff_pa * speed_m_s))
+            .powf(0.2)
+}
+
+/// sJKR contact-circle area A = π a² for spheres r_i, r_j at centre distance d (general radii,
+/// LIGGGHTS `cohesion_model_sjkr.h` with the leading minus that the report dropped).
+pub fn sjkr_area_m2(ri: f64, rj: f64, d: f64) -> f64 {
+    -(PI / 4.0) * ((d - ri - rj) * (d + ri - rj) * (d - ri + rj) * (d + ri + rj)) / (d * d)
+}
+
+/// Normal damping policy.
+pub trait Damping: Copy + Send + Sync + 'static {
+    const ACTIVE: bool;
+    const NAME: &'static str;
+    /// −2√(5/6)β (≥ 0); γ_n = this·√(S_n m*).
+    fn factor(&self) -> f64;
+}
+
+/// e = 1: no damping.
+#[derive(Clone, Copy, Debug)]
+pub struct Elastic;
+
+/// 0 ≤ e < 1: γ_n = −2√(5/6)β√(S_n m*).
+#[derive(Clone, Copy, Debug)]
+pub struct Viscoelastic {
+    factor: f64,
+}
+
+impl Viscoelastic {
+    pub fn new(restitution: f64) -> Self {
+        Viscoelastic {
+            factor: -2.0 * (5.0f64 / 6.0).sqrt() * damping_beta(restitution),
+        }
+    }
+}
+
+impl Damping for Elastic {
+    const ACTIVE: bool = false;
+    const NAME: &'static str = "elastic";
+    fn factor(&self) -> f64 {
+        0.0
+    }
+}
+
+impl Damping for Viscoelastic {
+    const ACTIVE: bool = true;
+    const NAME: &'static str = "damped";
+    fn factor(&self) -> f64 {
+        self.factor
+    }
+}
+
+/// Cohesion policy: the attractive force magnitude k·A while δ > 0.
+pub trait Cohesion: Copy + Send + Sync + 'static {
+    const ACTIVE: bool;
+    const NAME: &'static str;
+    /// Attraction (N, ≥ 0) between identical spheres of radius r at distance d, overlap δ.
+    fn attraction(&self, radius_m: f64, d: f64, delta: f64) -> f64;
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct NoCohesion;
+
+/// sJKR with cohesion energy density k (J/m³).
+#[derive(Clone, Copy, Debug)]
+pub struct Sjkr {
+    pub k_j_m3: f64,
+}
+
+/// sJKR2 with cohesion energy density k (J/m³).
+#[derive(Clone, Copy, Debug)]
+pub struct Sjkr2 {
+    pub k_j_m3: f64,
+}
+
+impl Cohesion for NoCohesion {
+    const ACTIVE: bool = false;
+    const NAME: &'static str = "none";
+    #[inline(always)]
+    fn attraction(&self, _: f64, _: f64, _: f64) -> f64 {
+        0.0
+    }
+}
+
+impl Cohesion for Sjkr {
+    const ACTIVE: bool = true;
+    const NAME: &'static str = "sjkr";
+    /// For r_i = r_j = r the area reduces to (π/4)(2r − d)(2r + d) = (π/4)δ(4r − δ): no division
+    /// by d, so it stays finite (π r²) even for coincident centres.
+    #[inline(always)]
+    fn attraction(&self, radius_m: f64, _d: f64, delta: f64) -> f64 {
+        self.k_j_m3 * (PI / 4.0) * delta * (4.0 * radius_m - delta)
+    }
+}
+
+impl Cohesion for Sjkr2 {
+    const ACTIVE: bool = true;
+    const NAME: &'static str = "sjkr2";
+    /// A = 2π(2R*)δ with R* = r/2 for identical spheres.
+    #[inline(always)]
+    fn attraction(&self, radius_m: f64, _d: f64, delta: f64) -> f64 {
+        self.k_j_m3 * 2.0 * PI * radius_m * delta
+    }
+}
+
+/// The contact law between identical spheres of the current radius, with the
+/// radius-dependent factors precomputed once per growth event.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactLaw<D: Damping, C: Cohesion> {
+    pub y_eff_pa: f64,
+    pub damping: D,
+    pub cohesion: C,
+    radius_m: f64,
+    mass_kg: f64,
+    contact_distance_m: f64,
+    contact_distance_sq: f64,
+    /// (4/3)Y*√R*: F_hertz = this·δ^(3/2).
+    hertz_factor: f64,
+    /// −2√(5/6)β√(2Y*√R* m*): γ_n = this·δ^(1/4).
+    damping_factor: f64,
+}
+
+/// The normal force of one contact and its overlap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairForce {
+    /// Force on i (−this on j), N.
+    pub force: [f64; 3],
+    /// δ = 2r − d, m.
+    pub overlap: f64,
+}
+
+impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
+    pub fn new(y_eff_pa: f64, damping: D, cohesion: C, radius_m: f64, mass_kg: f64) -> Self {
+        let mut law = ContactLaw {
+            y_eff_pa,
+            damping,
+            cohesion,
+            radius_m: 0.0,
+            mass_kg: 0.0,
+            contact_distance_m: 0.0,
+            contact_distance_sq: 0.0,
+            hertz_factor: 0.0,
+            damping_factor: 0.0,
+        };
+        law.set_size(radius_m, mass_kg);
+        law
+    }
+
+    /// Updates the radius-dependent factors after a growth event.
+    pub fn set_size(&mut self, radius_m: f64, mass_kg: f64) {
+        let rstar = radius_m / 2.0;
+        let mstar = mass_kg / 2.0;
+        self.radius_m = radius_m;
+        self.mass_kg = mass_kg;
+        self.contact_distance_m = 2.0 * radius_m;
+        self.contact_distance_sq = self.contact_distance_m * self.contact_distance_m;
+        self.hertz_factor = 4.0 / 3.0 * self.y_eff_pa * rstar.sqrt();
+        self.damping_factor =
+            self.damping.factor() * (2.0 * self.y_eff_pa * rstar.sqrt() * mstar).sqrt();
+    }
+
+    pub fn radius_m(&self) -> f64 {
+        self.radius_m
+    }
+
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+
+    pub fn contact_distance_m(&self) -> f64 {
+        self.contact_distance_m
+    }
+
+    /// Elastic energy stored in a Hertz contact, ∫k_n δ dδ = (2/5)(4/3)Y*√R*·δ^(5/2), J.
+    pub fn elastic_energy_j(&self, overlap_m: f64) -> f64 {
+        0.4 * self.hertz_factor * overlap_m * overlap_m * overlap_m.sqrt()
+    }
+
+    /// Force on i from j for separation `dx` = x_i − x_j (minimum image) and relative velocity
+    /// `dv` = v_i − v_j; `None` when not touching (δ ≤ 0). Coincident centres have no normal:
+    /// they get no force and the full overlap 2r, which the engine's overlap check reports.
+    #[inline(always)]
+    pub fn pair_force(&self, dx: [f64; 3], dv: [f64; 3]) -> Option<PairForce> {
+        let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+        // `!(<)` also rejects NaN.
+        if !(r2 < self.contact_distance_sq) {
+            return None;
+        }
+        if r2 == 0.0 {
+            return Some(PairForce {
+                force: [0.0; 3],
+                overlap: self.contact_distance_m,
+            });
+        }
+        let d = r2.sqrt();
+        let delta = self.contact_distance_m - d;
+        let inv_d = 1.0 / d;
+        let n = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
+        let sqrt_delta = delta.sqrt();
+        let mut f = self.hertz_factor * delta * sqrt_delta;
+        if D::ACTIVE {
+            let vn = dv[0] * n[0] + dv[1] * n[1] + dv[2] * n[2];
+            f -= self.damping_factor * sqrt_delta.sqrt() * vn;
+        }
+        if C::ACTIVE {
+            f -= self.cohesion.attraction(self.radius_m, d, delta);
+        }
+        Some(PairForce {
+            force: [f * n[0], f * n[1], f * n[2]],
+            overlap: delta,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn effective_modulus_matches_notes() {
+        assert!((effective_modulus_pa(5e6, 0.45) - 3.1348e6).abs() < 50.0);
+    }
+
+    #[test]
+    fn beta_is_continuous_on_the_closed_interval() {
+        assert_eq!(damping_beta(1.0), 0.0);
+        assert_eq!(damping_beta(0.0), -1.0);
+        let e: f64 = 0.5;
+        let direct = e.ln() / (e.ln().powi(2) + PI * PI).sqrt();
+        assert!((damping_beta(e) - direct).abs() < 1e-15);
+        assert!((damping_beta(1e-12) + 1.0).abs() < 0.01);
+        assert!(damping_beta(1e-300) > -1.0 && damping_beta(1e-300).is_finite());
+    }
+
+    #[test]
+    fn rayleigh_time_of_the_reference() {
+        // NOTES.md §2: dt = 1e-7 s is 0.4 T_R at r = 2e-6 m and 0.02 T_R at 20× that.
+        let t = rayleigh_time_s(2e-6, 2500.0, 5e6, 0.45);
+        assert!((1e-7 / t - 0.397).abs() < 0.002, "{}", 1e-7 / t);
+        let t = rayleigh_time_s(4e-5, 2500.0, 5e6, 0.45);
+        assert!((1e-7 / t - 0.0199).abs() < 0.0005);
+    }
+
+    #[test]
+    fn equal_sphere_areas_reduce_the_general_formulas() {
+        let r = 3e-6;
+        for &delta in &[1e-9, 1e-7, 0.5e-6, r, 1.9 * r] {
+            let d = 2.0 * r - delta;
+            let general = sjkr_area_m2(r, r, d);
+            let equal = Sjkr { k_j_m3: 1.0 }.attraction(r, d, delta);
+            assert!((general / equal - 1.0).abs() < 1e-9, "{delta}");
+            let a2 = Sjkr2 { k_j_m3: 1.0 }.attraction(r, d, delta);
+            assert!((a2 - 2.0 * PI * (2.0 * r / 2.0) * delta).abs() < 1e-24);
+        }
+        // Coincident centres: the full cross-section, finite.
+        assert!((Sjkr { k_j_m3: 1.0 }.attraction(r, 0.0, 2.0 * r) - PI * r * r).abs() < 1e-20);
+    }
+
+    #[test]
+    fn hertz_force_matches_the_general_expression() {
+        let (y, r, m) = (effective_modulus_pa(5e6, 0.45), 2e-6, 1e-13);
+        let e = 0.3;
+        let law = ContactLaw::new(y, Viscoelastic::new(e), Sjkr { k_j_m3: 3e5 }, r, m);
+        let d = 1.9e-6 * 2.0;
+        let delta = 2.0 * r - d;
+        let dv = [0.0, 0.0, -0.05];
+        let f = law.pair_force([0.0, 0.0, d], dv).unwrap();
+        let (rs, ms) = (r / 2.0, m / 2.0);
+        let kn = 4.0 / 3.0 * y * (rs * delta).sqrt();
+        let sn = 2.0 * y * (rs * delta).sqrt();
+        let gamma = -2.0 * (5.0f64 / 6.0).sqrt() * damping_beta(e) * (sn * ms).sqrt();
+        let expect = kn * delta - gamma * (-0.05) - 3e5 * sjkr_area_m2(r, r, d);
+        assert!((f.force[2] / expect - 1.0).abs() < 1e-12);
+        assert_eq!(f.force[0], 0.0);
+        assert!((f.overlap - delta).abs() < 1e-20);
+        // No force at a gap, cohesive or not; coincident centres: no force, full overlap.
+        assert!(law.pair_force([0.0, 0.0, 2.0 * r * 1.000001], dv).is_none());
+        let c = law.pair_force([0.0; 3], dv).unwrap();
+        assert_eq!((c.force, c.overlap), ([0.0; 3], 2.0 * r));
+    }
+}

@@ -1,0 +1,645 @@
+//! The time step as a pipeline of named stages (rapier-style), each with a counter:
+//!
+//! 1. **integrate** — fix nve/sphere velocity Verlet, with the second half kick of one step
+//!    and the first of the next fused into one pass: v += F·dt/m, x += v·dt;
+//! 2. **grow** — every `grow_every` steps, r ← R_k and m ← ρ(4/3)πr³ (fix adapt, applied in
+//!    pre_force as LIGGGHTS does; velocities kept);
+//! 3. **broad phase** — rebuild the Verlet list when motion plus growth may have used the skin;
+//! 4. **contacts** — normal forces of all touching pairs (the compile-time [`ContactLaw`]).
+//!
+//! The damping force sees v(t − dt/2), as in LIGGGHTS (forces are computed between the two
+//! half kicks); snapshots and diagnostics get the full-step v(t).
+//!
+//! Determinism: each pair force is a pure function of the pair, and each particle's force is
+//! the sum of its pair forces in one fixed order (rows before it, then its own row), whether
+//! the sum is formed by the serial kernel (Newton's third law, one pass) or by the parallel one
+//! (pair forces, then a per-particle gather). So snapshots are byte-identical for any number
+//! of threads.
+
+use super::contact::{hertz_time_s, rayleigh_time_s, Cohesion, ContactLaw, Damping};
+use super::scene::Scene;
+use super::schedule::{sphere_volume, GrowthSchedule};
+use super::verlet::{minimum_image, Builder, VerletList};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// Seconds spent and work done per stage.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StageCounters {
+    pub integrate_s: f64,
+    pub grow_s: f64,
+    pub broad_phase_s: f64,
+    pub contacts_s: f64,
+    pub diagnostics_s: f64,
+    pub steps: u64,
+    pub growth_events: u64,
+    pub list_builds: u64,
+    /// Σ over steps of the pairs in the Verlet list (pairs examined by the contact stage).
+    pub pair_checks: u64,
+    /// Σ over steps of the touching pairs.
+    pub contact_evaluations: u64,
+}
+
+/// The state at one moment and the quantities that say whether the run is healthy.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Diagnostics {
+    pub step: u64,
+    pub time_s: f64,
+    pub growth_event: u64,
+    /// Nominal Σ(4/3)πr³/V (overlaps counted twice; NOTES.md §2).
+    pub volume_fraction: f64,
+    pub radius_m: f64,
+    pub kinetic_energy_j: f64,
+    /// Σ over contacts of (8/15)Y*√R*δ^(5/2).
+    pub elastic_energy_j: f64,
+    pub contacts: u64,
+    /// 2·contacts/N.
+    pub contacts_per_particle: f64,
+    /// Mean and maximum δ/d over contacts (0 when there are none).
+    pub mean_overlap_over_diameter: f64,
+    pub max_overlap_over_diameter: f64,
+    pub max_speed_m_s: f64,
+    /// Σ m v, kg·m/s (conserved by the pair forces).
+    pub momentum_kg_m_s: [f64; 3],
+    pub dt_over_rayleigh_time: f64,
+    /// dt / t_c with t_c the Hertz duration of an impact at twice the fastest speed (the largest
+    /// possible relative speed); 0 when nothing moves.
+    pub dt_over_hertz_time: f64,
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlowUp {
+    pub step: u64,
+    pub volume_fraction: f64,
+    pub reason: String,
+}
+
+impl std::fmt::Display for BlowUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the run became unstable at step {} (volume fraction {:.4}): {}",
+            self.step, self.volume_fraction, self.reason
+        )
+    }
+}
+
+impl std::error::Error for BlowUp {}
+
+/// Timestep warning thresholds, checked at growth events once contacts exist. The reference
+/// run reaches dt/T_R = 0.29 at the first contact and is stable (NOTES.md §2).
+pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.35;
+/// Fewer than 10 steps per Hertz collision resolves it poorly.
+pub const WARN_DT_OVER_HERTZ: f64 = 0.1;
+
+/// Tuning that does not change results.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineOptions {
+    /// Below this many particles the step runs on one thread: a rayon fork/join costs a few
+    /// microseconds, more than a whole step of 1000 dilute spheres.
+    pub parallel_min_particles: usize,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        EngineOptions {
+            parallel_min_particles: 4000,
+        }
+    }
+}
+
+/// Identical growing spheres in a periodic cube, with the contact law compiled in.
+pub struct Simulation<D: Damping, C: Cohesion> {
+    pub law: ContactLaw<D, C>,
+    pub schedule: GrowthSchedule,
+    pub timestep_s: f64,
+    pub density_kg_m3: f64,
+    youngs_pa: f64,
+    poisson: f64,
+    skin_diameters: f64,
+    /// Particle ids (1-based) in the current, spatially sorted, storage order.
+    pub ids: Vec<u32>,
+    pub positions: Vec<[f64; 3]>,
+    /// v(t − dt/2) once stepping has started (see [`Simulation::velocities_full_step`]).
+    velocities: Vec<[f64; 3]>,
+    pub forces: Vec<[f64; 3]>,
+    at_half_step: bool,
+    pub step: u64,
+    pub event: u64,
+    pub total_steps: u64,
+    pub counters: StageCounters,
+    list: VerletList,
+    builder: Builder,
+    pair_forces: Vec<[f64; 3]>,
+    displacement_bound_m: f64,
+    parallel: bool,
+    last_contacts: u64,
+    last_max_overlap: f64,
+    last_max_speed: f64,
+}
+
+impl<D: Damping, C: Cohesion> Simulation<D, C> {
+    /// A simulation of `scene` from the given initial state (ids 1…N in this order).
+    pub fn new(
+        scene: &Scene,
+        law: ContactLaw<D, C>,
+        positions: Vec<[f64; 3]>,
+        velocities: Vec<[f64; 3]>,
+        options: EngineOptions,
+    ) -> Self {
+        let schedule = GrowthSchedule::new(scene);
+        let n = positions.len();
+        assert_eq!(velocities.len(), n);
+        let parallel = rayon::current_num_threads() > 1 && n >= options.parallel_min_particles;
+        let mut sim = Simulation {
+            law,
+            schedule,
+            timestep_s: scene.growth.timestep_s,
+            density_kg_m3: scene.particles.density_kg_m3,
+            youngs_pa: scene.material.youngs_modulus_pa,
+            poisson: scene.material.poisson_ratio,
+            skin_diameters: scene.neighbours.skin_diameters,
+            ids: (1..=n as u32).collect(),
+            positions,
+            velocities,
+            forces: vec![[0.0; 3]; n],
+            at_half_step: false,
+            step: 0,
+            event: 0,
+            total_steps: scene.growth.grow_steps + scene.growth.relax_steps,
+            counters: StageCounters::default(),
+            list: VerletList::default(),
+            builder: Builder::new(),
+            pair_forces: Vec::new(),
+            displacement_bound_m: 0.0,
+            parallel,
+            last_contacts: 0,
+            last_max_overlap: 0.0,
+            last_max_speed: 0.0,
+        };
+        let r = sim.schedule.radius_at(0);
+        sim.law.set_size(r, sim.density_kg_m3 * sphere_volume(r));
+        sim.rebuild();
+        sim.compute_forces();
+        sim
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    pub fn box_edge_m(&self) -> f64 {
+        self.schedule.box_edge_m
+    }
+
+    pub fn volume_fraction(&self) -> f64 {
+        self.schedule.phi_at(self.event)
+    }
+
+    pub fn verlet_list(&self) -> &VerletList {
+        &self.list
+    }
+
+    /// Whether the forces are summed by the parallel kernel.
+    pub fn is_parallel(&self) -> bool {
+        self.parallel
+    }
+
+    /// Forces the serial or the parallel kernel (both give identical bits).
+    pub fn set_parallel(&mut self, parallel: bool) {
+        self.parallel = parallel;
+        self.rebuild();
+        self.compute_forces();
+    }
+
+    /// Touching pairs and the largest overlap found by the last force evaluation.
+    pub fn last_contacts(&self) -> (u64, f64) {
+        (self.last_contacts, self.last_max_overlap)
+    }
+
+    pub fn finished(&self) -> bool {
+        self.step >= self.total_steps
+    }
+
+    /// Advances one step. Returns whether a growth event happened.
+    pub fn step(&mut self) -> Result<bool, BlowUp> {
+        let dt = self.timestep_s;
+        let t0 = Instant::now();
+        let max_speed = self.kick_and_drift();
+        self.step += 1;
+        self.last_max_speed = max_speed;
+        // `!(<=)` is also true for NaN and infinity.
+        if !(max_speed * dt <= self.law.radius_m()) {
+            return Err(self.blow_up(format!(
+                "a sphere moves {:.3e} m per step (speed {:.3e} m/s), more than its radius {:.3e} m — energy is exploding; reduce growth.timestep_s or slow the growth",
+                max_speed * dt,
+                max_speed,
+                self.law.radius_m()
+            )));
+        }
+        self.displacement_bound_m += max_speed * dt;
+        let t1 = Instant::now();
+        let grew = self.step <= self.schedule.events * self.schedule.grow_every
+            && self.step % self.schedule.grow_every == 0;
+        if grew {
+            self.event += 1;
+            let r = self.schedule.radius_at(self.event);
+            self.law.set_size(r, self.density_kg_m3 * sphere_volume(r));
+            self.counters.growth_events += 1;
+        }
+        let t2 = Instant::now();
+        if self
+            .list
+            .needs_rebuild(self.displacement_bound_m, self.law.radius_m())
+        {
+            self.rebuild();
+        }
+        let t3 = Instant::now();
+        self.compute_forces();
+        let t4 = Instant::now();
+        let c = &mut self.counters;
+        c.steps += 1;
+        c.integrate_s += secs(t1 - t0);
+        c.grow_s += secs(t2 - t1);
+        c.broad_phase_s += secs(t3 - t2);
+        c.contacts_s += secs(t4 - t3);
+        if !(self.last_max_overlap <= self.law.radius_m()) {
+            return Err(self.blow_up(format!(
+                "two spheres overlap by {:.3} diameters, more than a radius (coincident centres, or growth faster than the contacts can push apart: raise growth.grow_steps)",
+                self.last_max_overlap / (2.0 * self.law.radius_m())
+            )));
+        }
+        Ok(grew)
+    }
+
+    /// The timestep warnings that apply now (empty when none), for growth events with contacts.
+    pub fn timestep_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.last_contacts == 0 {
+            return w;
+        }
+        let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
+        if rayleigh > WARN_DT_OVER_RAYLEIGH {
+            w.push(format!(
+                "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
+                self.step,
+                self.volume_fraction()
+            ));
+        }
+        if hertz > WARN_DT_OVER_HERTZ {
+            w.push(format!(
+                "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
+                self.step,
+                self.volume_fraction()
+            ));
+        }
+        w
+    }
+
+    fn timestep_ratios(&self, max_speed: f64) -> (f64, f64) {
+        let r = self.law.radius_m();
+        let dt = self.timestep_s;
+        let rayleigh = dt / rayleigh_time_s(r, self.density_kg_m3, self.youngs_pa, self.poisson);
+        let hertz = if max_speed > 0.0 {
+            dt / hertz_time_s(
+                self.law.mass_kg() / 2.0,
+                r / 2.0,
+                self.law.y_eff_pa,
+                2.0 * max_speed,
+            )
+        } else {
+            0.0
+        };
+        (rayleigh, hertz)
+    }
+
+    fn blow_up(&self, reason: String) -> BlowUp {
+        BlowUp {
+            step: self.step,
+            volume_fraction: self.volume_fraction(),
+            reason,
+        }
+    }
+
+    /// The second half kick of the previous step fused with the first half kick of this one
+    /// (v += F·dt/m, exactly velocity Verlet's two half kicks with the same mass, in one pass
+    /// over memory), then the drift x += v·dt. Returns the fastest drift speed.
+    fn kick_and_drift(&mut self) -> f64 {
+        let dt = self.timestep_s;
+        let kick = if self.at_half_step { 1.0 } else { 0.5 } * dt / self.law.mass_kg();
+        self.at_half_step = true;
+        let step = |x: &mut [f64; 3], v: &mut [f64; 3], f: &[f64; 3]| -> f64 {
+            for c in 0..3 {
+                v[c] += f[c] * kick;
+                x[c] += v[c] * dt;
+            }
+            v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        };
+        let max_sq = if self.parallel {
+            self.positions
+                .par_iter_mut()
+                .zip(self.velocities.par_iter_mut())
+                .zip(self.forces.par_iter())
+                .with_min_len(1024)
+                .map(|((x, v), f)| step(x, v, f))
+                .reduce(|| 0.0, nan_max)
+        } else {
+            let mut m = 0.0;
+            for ((x, v), f) in self
+                .positions
+                .iter_mut()
+                .zip(self.velocities.iter_mut())
+                .zip(self.forces.iter())
+            {
+                m = nan_max(m, step(x, v, f));
+            }
+            m
+        };
+        max_sq.sqrt()
+    }
+
+    /// Velocities at the current step, v(t) = v(t − dt/2) + F(t)·dt/(2m) (velocity Verlet's
+    /// second half kick, which the stored half-step velocities have not had yet).
+    pub fn velocities_full_step(&self) -> Vec<[f64; 3]> {
+        if !self.at_half_step {
+            return self.velocities.clone();
+        }
+        let half = 0.5 * self.timestep_s / self.law.mass_kg();
+        self.velocities
+            .iter()
+            .zip(&self.forces)
+            .map(|(v, f)| [v[0] + f[0] * half, v[1] + f[1] * half, v[2] + f[2] * half])
+            .collect()
+    }
+
+    fn rebuild(&mut self) {
+        let t = Instant::now();
+        let r = self.law.radius_m();
+        let skin = self.skin_diameters * 2.0 * r;
+        self.builder.build(
+            &mut self.list,
+            self.schedule.box_edge_m,
+            r,
+            skin,
+            &mut self.positions,
+            &mut self.velocities,
+            &mut self.forces,
+            &mut self.ids,
+            self.parallel,
+        );
+        self.displacement_bound_m = 0.0;
+        self.counters.list_builds += 1;
+        // Counted in the broad phase by the caller during steps; this covers the initial build.
+        if self.step == 0 {
+            self.counters.broad_phase_s += secs(t.elapsed());
+        }
+    }
+
+    /// Forces of all listed pairs; records the contact count and the largest overlap.
+    pub fn compute_forces(&mut self) {
+        let edge = self.schedule.box_edge_m;
+        let (contacts, max_overlap) = if self.parallel {
+            self.forces_parallel(edge)
+        } else {
+            self.forces_serial(edge)
+        };
+        self.counters.pair_checks += self.list.pairs() as u64;
+        self.counters.contact_evaluations += contacts;
+        self.last_contacts = contacts;
+        self.last_max_overlap = max_overlap;
+    }
+
+    fn forces_serial(&mut self, edge: f64) -> (u64, f64) {
+        let half = 0.5 * edge;
+        let law = &self.law;
+        let (x, v, f) = (&self.positions, &self.velocities, &mut self.forces);
+        let (starts, partners) = (&self.list.starts, &self.list.partners);
+        f.iter_mut().for_each(|fi| *fi = [0.0; 3]);
+        let mut contacts = 0u64;
+        let mut max_overlap = 0.0f64;
+        for i in 0..x.len() {
+            let (xi, vi) = (x[i], v[i]);
+            let mut own = [0.0; 3];
+            for &j in &partners[starts[i] as usize..starts[i + 1] as usize] {
+                let j = j as usize;
+                let Some(pf) = pair(law, &xi, &x[j], &vi, &v[j], edge, half) else {
+                    continue;
+                };
+                contacts += 1;
+                max_overlap = nan_max(max_overlap, pf.overlap);
+                for c in 0..3 {
+                    own[c] += pf.force[c];
+                    f[j][c] -= pf.force[c];
+                }
+            }
+            for c in 0..3 {
+                f[i][c] += own[c];
+            }
+        }
+        (contacts, max_overlap)
+    }
+
+    fn forces_parallel(&mut self, edge: f64) -> (u64, f64) {
+        const ROWS: usize = 512;
+        let half = 0.5 * edge;
+        let law = &self.law;
+        let n = self.positions.len();
+        let (x, v) = (&self.positions, &self.velocities);
+        let list = &self.list;
+        self.pair_forces.resize(list.pairs(), [0.0; 3]);
+        // Split the pair-force array at row-block boundaries so each block writes its own part.
+        let mut chunks = Vec::with_capacity(n.div_ceil(ROWS));
+        let mut rest: &mut [[f64; 3]] = &mut self.pair_forces;
+        for b in 0..n.div_ceil(ROWS) {
+            let lo = list.starts[b * ROWS] as usize;
+            let hi = list.starts[((b + 1) * ROWS).min(n)] as usize;
+            let (head, tail) = rest.split_at_mut(hi - lo);
+            chunks.push((b, head));
+            rest = tail;
+        }
+        let (contacts, max_overlap) = chunks
+            .into_par_iter()
+            .map(|(b, out)| {
+                let base = list.starts[b * ROWS] as usize;
+                let mut contacts = 0u64;
+                let mut max_overlap = 0.0f64;
+                for i in b * ROWS..((b + 1) * ROWS).min(n) {
+                    let (xi, vi) = (x[i], v[i]);
+                    for k in list.starts[i] as usize..list.starts[i + 1] as usize {
+                        let j = list.partners[k] as usize;
+                        out[k - base] = match pair(law, &xi, &x[j], &vi, &v[j], edge, half) {
+                            Some(pf) => {
+                                contacts += 1;
+                                max_overlap = nan_max(max_overlap, pf.overlap);
+                                pf.force
+                            }
+                            None => [0.0; 3],
+                        };
+                    }
+                }
+                (contacts, max_overlap)
+            })
+            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, nan_max(a.1, b.1)));
+        let pf = &self.pair_forces;
+        self.forces
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(p, fp)| {
+                let mut before = [0.0; 3];
+                for &k in &list.reverse_pairs
+                    [list.reverse_starts[p] as usize..list.reverse_starts[p + 1] as usize]
+                {
+                    for c in 0..3 {
+                        before[c] -= pf[k as usize][c];
+                    }
+                }
+                let mut own = [0.0; 3];
+                for k in list.starts[p] as usize..list.starts[p + 1] as usize {
+                    for c in 0..3 {
+                        own[c] += pf[k][c];
+                    }
+                }
+                *fp = [before[0] + own[0], before[1] + own[1], before[2] + own[2]];
+            });
+        (contacts, max_overlap)
+    }
+
+    /// Energies, contacts, overlaps, speeds and timestep ratios now.
+    pub fn diagnostics(&mut self) -> Diagnostics {
+        let t = Instant::now();
+        let edge = self.schedule.box_edge_m;
+        let half = 0.5 * edge;
+        let r = self.law.radius_m();
+        let m = self.law.mass_kg();
+        let (mut contacts, mut sum_overlap, mut max_overlap, mut elastic) =
+            (0u64, 0.0, 0.0f64, 0.0);
+        for i in 0..self.len() {
+            for &j in
+                &self.list.partners[self.list.starts[i] as usize..self.list.starts[i + 1] as usize]
+            {
+                let j = j as usize;
+                let Some(pf) = pair(
+                    &self.law,
+                    &self.positions[i],
+                    &self.positions[j],
+                    &self.velocities[i],
+                    &self.velocities[j],
+                    edge,
+                    half,
+                ) else {
+                    continue;
+                };
+                contacts += 1;
+                sum_overlap += pf.overlap;
+                max_overlap = max_overlap.max(pf.overlap);
+                elastic += self.law.elastic_energy_j(pf.overlap);
+            }
+        }
+        let mut kinetic = 0.0;
+        let mut max_speed_sq = 0.0f64;
+        let mut momentum = [0.0; 3];
+        for v in &self.velocities_full_step() {
+            let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            kinetic += 0.5 * m * s;
+            max_speed_sq = max_speed_sq.max(s);
+            for c in 0..3 {
+                momentum[c] += m * v[c];
+            }
+        }
+        let max_speed = max_speed_sq.sqrt();
+        let (rayleigh, hertz) = self.timestep_ratios(max_speed);
+        let d = 2.0 * r;
+        self.counters.diagnostics_s += secs(t.elapsed());
+        Diagnostics {
+            step: self.step,
+            time_s: self.step as f64 * self.timestep_s,
+            growth_event: self.event,
+            volume_fraction: self.volume_fraction(),
+            radius_m: r,
+            kinetic_energy_j: kinetic,
+            elastic_energy_j: elastic,
+            contacts,
+            contacts_per_particle: if self.is_empty() {
+                0.0
+            } else {
+                2.0 * contacts as f64 / self.len() as f64
+            },
+            mean_overlap_over_diameter: if contacts > 0 {
+                sum_overlap / contacts as f64 / d
+            } else {
+                0.0
+            },
+            max_overlap_over_diameter: max_overlap / d,
+            max_speed_m_s: max_speed,
+            momentum_kg_m_s: momentum,
+            dt_over_rayleigh_time: rayleigh,
+            dt_over_hertz_time: hertz,
+        }
+    }
+
+    /// Positions (wrapped into [0, L)), velocities and ids, sorted by id.
+    pub fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let edge = self.schedule.box_edge_m;
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_unstable_by_key(|&i| self.ids[i]);
+        let wrap = |x: f64| {
+            let y = x - edge * (x / edge).floor();
+            if y >= edge {
+                0.0
+            } else {
+                y
+            }
+        };
+        let ids = order.iter().map(|&i| self.ids[i]).collect();
+        let x = order.iter().map(|&i| self.positions[i].map(wrap)).collect();
+        let full = self.velocities_full_step();
+        let v = order.iter().map(|&i| full[i]).collect();
+        (ids, x, v)
+    }
+}
+
+#[inline(always)]
+fn pair<D: Damping, C: Cohesion>(
+    law: &ContactLaw<D, C>,
+    xi: &[f64; 3],
+    xj: &[f64; 3],
+    vi: &[f64; 3],
+    vj: &[f64; 3],
+    edge: f64,
+    half: f64,
+) -> Option<super::contact::PairForce> {
+    let dx = [
+        minimum_image(xi[0] - xj[0], edge, half),
+        minimum_image(xi[1] - xj[1], edge, half),
+        minimum_image(xi[2] - xj[2], edge, half),
+    ];
+    let dv = if D::ACTIVE {
+        [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]]
+    } else {
+        [0.0; 3]
+    };
+    law.pair_force(dx, dv)
+}
+
+/// max that lets NaN win, so that a NaN anywhere reaches the stability checks.
+#[inline(always)]
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a >= b {
+        a
+    } else if b >= a || b.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
+fn secs(d: Duration) -> f64 {
+    d.as_secs_f64()
+}

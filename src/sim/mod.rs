@@ -1,0 +1,229 @@
+//! The growth simulator: identical Hertz (± damping, ± sJKR/sJKR2 cohesion) spheres in a
+//! periodic cube, growing from `alpha_start` to `alpha_target` (LIGGGHTS `pair_style gran model
+//! hertz tangential off [cohesion sjkr]` with `fix adapt`, NOTES.md §2).
+//!
+//! [`Scene`] → [`GrowthSchedule`] → [`Simulation`] (stages in [`engine`], contact law in
+//! [`contact`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).
+
+pub mod contact;
+pub mod engine;
+pub mod output;
+pub mod placement;
+pub mod scene;
+pub mod schedule;
+pub mod verlet;
+
+pub use engine::{BlowUp, Diagnostics, EngineOptions, Simulation, StageCounters};
+pub use scene::{ContactModel, Scene, SceneError};
+pub use schedule::{GrowthSchedule, Milestone};
+
+use contact::{
+    effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, NoCohesion, Sjkr, Sjkr2,
+    Viscoelastic,
+};
+use std::time::Instant;
+
+/// What a driver needs from a simulation, whatever contact law it was compiled with.
+pub trait Stepper: Send {
+    fn step(&mut self) -> Result<bool, BlowUp>;
+    fn diagnostics(&mut self) -> Diagnostics;
+    fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+    fn timestep_warnings(&self) -> Vec<String>;
+    fn counters(&self) -> &StageCounters;
+    fn schedule(&self) -> &GrowthSchedule;
+    fn step_index(&self) -> u64;
+    fn event(&self) -> u64;
+    fn total_steps(&self) -> u64;
+    fn radius_m(&self) -> f64;
+    /// Name of the compiled kernel, e.g. "hertz/damped/sjkr".
+    fn kernel(&self) -> String;
+}
+
+impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
+    fn step(&mut self) -> Result<bool, BlowUp> {
+        Simulation::step(self)
+    }
+    fn diagnostics(&mut self) -> Diagnostics {
+        Simulation::diagnostics(self)
+    }
+    fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        Simulation::state_by_id(self)
+    }
+    fn timestep_warnings(&self) -> Vec<String> {
+        Simulation::timestep_warnings(self)
+    }
+    fn counters(&self) -> &StageCounters {
+        &self.counters
+    }
+    fn schedule(&self) -> &GrowthSchedule {
+        &self.schedule
+    }
+    fn step_index(&self) -> u64 {
+        self.step
+    }
+    fn event(&self) -> u64 {
+        self.event
+    }
+    fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+    fn radius_m(&self) -> f64 {
+        self.law.radius_m()
+    }
+    fn kernel(&self) -> String {
+        format!("hertz/{}/{}", D::NAME, C::NAME)
+    }
+}
+
+/// Builds the simulation of `scene` with the kernel its contact model, damping and cohesion
+/// need, from the scene's random initial state.
+pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, SceneError> {
+    let schedule = GrowthSchedule::new(scene);
+    let (x, v) = placement::random_state(scene, &schedule).map_err(|p| SceneError {
+        source: "scene".into(),
+        problems: vec![p],
+    })?;
+    Ok(build_from_state(scene, x, v, options))
+}
+
+/// Builds the simulation of `scene` from given positions and velocities (ids 1…N).
+pub fn build_from_state(
+    scene: &Scene,
+    positions: Vec<[f64; 3]>,
+    velocities: Vec<[f64; 3]>,
+    options: EngineOptions,
+) -> Box<dyn Stepper> {
+    let y = effective_modulus_pa(
+        scene.material.youngs_modulus_pa,
+        scene.material.poisson_ratio,
+    );
+    let k = scene.contact.cohesion_energy_density_j_m3;
+    let elastic = scene.material.restitution >= 1.0;
+    fn make<D: Damping, C: Cohesion>(
+        scene: &Scene,
+        y: f64,
+        d: D,
+        c: C,
+        x: Vec<[f64; 3]>,
+        v: Vec<[f64; 3]>,
+        o: EngineOptions,
+    ) -> Box<dyn Stepper> {
+        // Sized properly by Simulation::new from the schedule.
+        let law = ContactLaw::new(y, d, c, scene.particles.radius_m, 1.0);
+        Box::new(Simulation::new(scene, law, x, v, o))
+    }
+    let e = scene.material.restitution;
+    let (x, v, o) = (positions, velocities, options);
+    match (scene.contact.model, elastic) {
+        (ContactModel::Hertz, true) => make(scene, y, Elastic, NoCohesion, x, v, o),
+        (ContactModel::Hertz, false) => make(scene, y, Viscoelastic::new(e), NoCohesion, x, v, o),
+        (ContactModel::HertzSjkr, true) => make(scene, y, Elastic, Sjkr { k_j_m3: k }, x, v, o),
+        (ContactModel::HertzSjkr, false) => {
+            make(scene, y, Viscoelastic::new(e), Sjkr { k_j_m3: k }, x, v, o)
+        }
+        (ContactModel::HertzSjkr2, true) => make(scene, y, Elastic, Sjkr2 { k_j_m3: k }, x, v, o),
+        (ContactModel::HertzSjkr2, false) => {
+            make(scene, y, Viscoelastic::new(e), Sjkr2 { k_j_m3: k }, x, v, o)
+        }
+    }
+}
+
+/// Receives what a run produces, as it produces it.
+pub trait Observer {
+    /// A milestone was reached (several milestones may share one growth event).
+    fn milestone(
+        &mut self,
+        milestone: &Milestone,
+        sim: &dyn Stepper,
+        diagnostics: &Diagnostics,
+    ) -> anyhow::Result<()>;
+    /// The state after the relaxation steps (only when `relax_steps` > 0).
+    fn relaxed(&mut self, _sim: &dyn Stepper, _diagnostics: &Diagnostics) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// A warning, reported once per kind.
+    fn warning(&mut self, _message: &str) {}
+    /// Called every few hundred steps.
+    fn progress(&mut self, _step: u64, _total: u64, _volume_fraction: f64) {}
+}
+
+/// What a finished (or stopped) run measured.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunReport {
+    pub kernel: String,
+    pub milestones: Vec<(f64, Diagnostics)>,
+    pub relaxed: Option<Diagnostics>,
+    pub counters: StageCounters,
+    pub wall_s: f64,
+    pub warnings: Vec<String>,
+    /// The reason the run stopped early, if it did.
+    pub blow_up: Option<String>,
+}
+
+/// Runs a built simulation to the end, reporting milestones to `observer`. A blow-up stops the
+/// run with everything reached so far reported (`blow_up` set); observer errors (e.g. a full
+/// disk) are returned as errors.
+pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result<RunReport> {
+    let start = Instant::now();
+    let milestones = sim.schedule().milestones.clone();
+    let mut report = RunReport {
+        kernel: sim.kernel(),
+        milestones: Vec::new(),
+        relaxed: None,
+        counters: StageCounters::default(),
+        wall_s: 0.0,
+        warnings: Vec::new(),
+        blow_up: None,
+    };
+    let mut next = 0;
+    let emit = |sim: &mut dyn Stepper,
+                next: &mut usize,
+                report: &mut RunReport,
+                observer: &mut dyn Observer|
+     -> anyhow::Result<()> {
+        while *next < milestones.len() && milestones[*next].event <= sim.event() {
+            let d = sim.diagnostics();
+            observer.milestone(&milestones[*next], sim, &d)?;
+            report.milestones.push((milestones[*next].target, d));
+            *next += 1;
+        }
+        Ok(())
+    };
+    emit(sim, &mut next, &mut report, observer)?;
+    let total = sim.total_steps();
+    let mut warned = [false; 2];
+    while sim.step_index() < total {
+        match sim.step() {
+            Ok(grew) => {
+                if grew {
+                    for w in sim.timestep_warnings() {
+                        let kind = if w.starts_with("dt/T_Rayleigh") { 0 } else { 1 };
+                        if !warned[kind] {
+                            warned[kind] = true;
+                            observer.warning(&w);
+                            report.warnings.push(w);
+                        }
+                    }
+                    emit(sim, &mut next, &mut report, observer)?;
+                }
+            }
+            Err(b) => {
+                report.blow_up = Some(b.to_string());
+                break;
+            }
+        }
+        if sim.step_index() % 500 == 0 {
+            observer.progress(sim.step_index(), total, sim.schedule().phi_at(sim.event()));
+        }
+    }
+    if report.blow_up.is_none()
+        && sim.step_index() > sim.schedule().events * sim.schedule().grow_every
+    {
+        let d = sim.diagnostics();
+        observer.relaxed(sim, &d)?;
+        report.relaxed = Some(d);
+    }
+    report.counters = sim.counters().clone();
+    report.wall_s = start.elapsed().as_secs_f64();
+    Ok(report)
+}

@@ -1,0 +1,218 @@
+//! Snapshots on disk: a LIGGGHTS-style dump (`id type x y z vx vy vz radius`, `pp pp pp`,
+//! positions wrapped, shortest round-trip numbers) beside a JSON with the scene, the step, the
+//! exact volume fraction and the diagnostics. Both are written to temporary names and renamed,
+//! so an interrupted run leaves whole snapshots or none.
+
+use super::engine::Diagnostics;
+use super::scene::Scene;
+use super::schedule::Milestone;
+use super::{Observer, RunReport, Stepper};
+use crate::frame::{Frame, SimBox};
+use crate::io::atomic::AtomicFile;
+use crate::io::write::{write_dump_frame, NumberStyle};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+/// File stem of a milestone's snapshot: `phi_0.1`, `phi_0.65`.
+pub fn snapshot_stem(target: f64) -> String {
+    format!("phi_{target}")
+}
+
+/// The frame of the simulation now, particles in id order.
+pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
+    let (ids, x, v) = sim.state_by_id();
+    let n = ids.len();
+    let simbox = SimBox::periodic_cube(sim.schedule().box_edge_m);
+    let frame = Frame {
+        source: "granpack generate".into(),
+        index_in_file: 0,
+        timestep: sim.step_index(),
+        simbox,
+        ids: ids.into_iter().map(u64::from).collect(),
+        types: None,
+        positions: x,
+        radii: vec![sim.radius_m(); n],
+    };
+    (frame, v)
+}
+
+/// Writes `<dir>/<stem>.dump` and `<dir>/<stem>.json`.
+pub fn write_snapshot(
+    dir: &Path,
+    stem: &str,
+    scene: &Scene,
+    sim: &dyn Stepper,
+    milestone: Option<&Milestone>,
+    diagnostics: &Diagnostics,
+) -> anyhow::Result<PathBuf> {
+    let (frame, v) = snapshot_frame(sim);
+    let dump = dir.join(format!("{stem}.dump"));
+    let mut f =
+        AtomicFile::create(&dump).with_context(|| format!("creating {}", dump.display()))?;
+    write_dump_frame(&mut f, &frame, Some(&v), NumberStyle::Full)
+        .and_then(|_| f.commit())
+        .with_context(|| format!("writing {}", dump.display()))?;
+    let meta = json!({
+        "dump": format!("{stem}.dump"),
+        "kernel": sim.kernel(),
+        "milestone": milestone.map(|m| m.target),
+        "step": sim.step_index(),
+        "growth_event": sim.event(),
+        "volume_fraction": diagnostics.volume_fraction,
+        "volume_fraction_note": "nominal N(4/3)πr³/V; overlapping lens volumes are counted twice",
+        "box_edge_m": sim.schedule().box_edge_m,
+        "radius_m": sim.radius_m(),
+        "diagnostics": diagnostics,
+        "scene": scene,
+    });
+    write_json(&dir.join(format!("{stem}.json")), &meta)?;
+    Ok(dump)
+}
+
+pub fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
+    let mut f = AtomicFile::create(path).with_context(|| format!("creating {}", path.display()))?;
+    serde_json::to_writer_pretty(&mut f, value)
+        .map_err(std::io::Error::from)
+        .and_then(|_| writeln!(f))
+        .and_then(|_| f.commit())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// The observer of `granpack generate`: snapshots, warnings on stderr, a progress bar when
+/// stderr is a terminal.
+pub struct SnapshotWriter<'a> {
+    pub dir: PathBuf,
+    pub scene: &'a Scene,
+    pub written: Vec<PathBuf>,
+    pub quiet: bool,
+    bar: ProgressBar,
+}
+
+impl<'a> SnapshotWriter<'a> {
+    pub fn new(dir: PathBuf, scene: &'a Scene, total_steps: u64, quiet: bool) -> Self {
+        let bar = if quiet || !std::io::stderr().is_terminal() {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::new(total_steps);
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{bar:30} step {pos}/{len}  φ {msg}  {per_sec}  left {eta}",
+                )
+                .expect("valid template"),
+            );
+            b
+        };
+        SnapshotWriter {
+            dir,
+            scene,
+            written: Vec::new(),
+            quiet,
+            bar,
+        }
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Observer for SnapshotWriter<'_> {
+    fn milestone(
+        &mut self,
+        milestone: &Milestone,
+        sim: &dyn Stepper,
+        diagnostics: &Diagnostics,
+    ) -> anyhow::Result<()> {
+        let stem = snapshot_stem(milestone.target);
+        let path = write_snapshot(
+            &self.dir,
+            &stem,
+            self.scene,
+            sim,
+            Some(milestone),
+            diagnostics,
+        )?;
+        self.written.push(path);
+        Ok(())
+    }
+
+    fn relaxed(&mut self, sim: &dyn Stepper, diagnostics: &Diagnostics) -> anyhow::Result<()> {
+        let path = write_snapshot(&self.dir, "relaxed", self.scene, sim, None, diagnostics)?;
+        self.written.push(path);
+        Ok(())
+    }
+
+    fn warning(&mut self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
+    }
+
+    fn progress(&mut self, step: u64, _total: u64, volume_fraction: f64) {
+        self.bar.set_position(step);
+        self.bar.set_message(format!("{volume_fraction:.4}"));
+    }
+}
+
+/// `run.json`: the scene, the schedule, every milestone's diagnostics, where time went.
+pub fn write_run_report(
+    dir: &Path,
+    scene: &Scene,
+    report: &RunReport,
+    threads: usize,
+) -> anyhow::Result<()> {
+    let value = json!({
+        "scene": scene,
+        "threads": threads,
+        "report": report,
+        "ns_per_particle_step": 1e9 * report.wall_s
+            / (report.counters.steps.max(1) as f64 * scene.particles.count as f64),
+    });
+    write_json(&dir.join("run.json"), &value)
+}
+
+/// The end-of-run table, one row per milestone.
+pub fn summary_table(report: &RunReport) -> String {
+    let mut s = String::new();
+    s.push_str(" milestone      step        φ  contacts/particle  mean δ/d   max δ/d   max speed m/s   KE J        elastic J   dt/T_R  dt/T_H\n");
+    let rows = report
+        .milestones
+        .iter()
+        .map(|(t, d)| (format!("{t}"), d))
+        .chain(report.relaxed.iter().map(|d| ("relaxed".to_string(), d)));
+    for (name, d) in rows {
+        s.push_str(&format!(
+            " {:<9} {:>9} {:>8.5} {:>18.3} {:>9.5} {:>9.5} {:>15.4e} {:>11.4e} {:>11.4e} {:>7.3} {:>7.3}\n",
+            name,
+            d.step,
+            d.volume_fraction,
+            d.contacts_per_particle,
+            d.mean_overlap_over_diameter,
+            d.max_overlap_over_diameter,
+            d.max_speed_m_s,
+            d.kinetic_energy_j,
+            d.elastic_energy_j,
+            d.dt_over_rayleigh_time,
+            d.dt_over_hertz_time,
+        ));
+    }
+    let c = &report.counters;
+    let total = c.integrate_s + c.grow_s + c.broad_phase_s + c.contacts_s + c.diagnostics_s;
+    s.push_str(&format!(
+        " {} steps in {:.3} s ({}): integrate {:.3} s, grow {:.3} s, broad phase {:.3} s ({} list builds), contacts {:.3} s ({:.3e} contact evaluations of {:.3e} pair checks), diagnostics {:.3} s; {:.3} s outside the stages\n",
+        c.steps,
+        report.wall_s,
+        report.kernel,
+        c.integrate_s,
+        c.grow_s,
+        c.broad_phase_s,
+        c.list_builds,
+        c.contacts_s,
+        c.contact_evaluations as f64,
+        c.pair_checks as f64,
+        c.diagnostics_s,
+        (report.wall_s - total).max(0.0),
+    ));
+    s
+}

@@ -1,0 +1,497 @@
+//! The scene: everything a growth run depends on, as a TOML file.
+//!
+//! Every field carries its SI unit in its name (or is dimensionless and says what it is counted
+//! in), and every field left out takes the value of the reference study
+//! (`../shared/reference/internship-report.txt`, NOTES.md §2), so an empty scene *is* the
+//! reference study.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    /// Seed of the random placement and initial velocity directions.
+    pub seed: u64,
+    pub particles: Particles,
+    pub material: Material,
+    pub contact: Contact,
+    pub growth: Growth,
+    pub neighbours: NeighbourSettings,
+    pub output: Output,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Particles {
+    /// Number of spheres (all identical).
+    pub count: usize,
+    /// Initial radius, m.
+    pub radius_m: f64,
+    /// Solid density, kg/m³ (mass follows the radius at this density).
+    pub density_kg_m3: f64,
+    /// Initial speed, m/s: 0 starts at rest as in the study; > 0 gives every sphere this speed
+    /// in a random direction.
+    pub initial_speed_m_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Material {
+    /// Young's modulus Y, Pa.
+    pub youngs_modulus_pa: f64,
+    /// Poisson ratio ν (dimensionless, in (−1, 0.5)).
+    pub poisson_ratio: f64,
+    /// Coefficient of restitution e in [0, 1]: 1 = no damping, 0 = the limit β = −1.
+    pub restitution: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ContactModel {
+    /// `pair_style gran model hertz tangential off`
+    #[serde(rename = "hertz")]
+    Hertz,
+    /// `… cohesion sjkr`: F_coh = −k·π a² (contact circle area).
+    #[serde(rename = "hertz+sjkr")]
+    HertzSjkr,
+    /// `… cohesion sjkr2`: F_coh = −k·2π(2R*)δ.
+    #[serde(rename = "hertz+sjkr2")]
+    HertzSjkr2,
+}
+
+impl ContactModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactModel::Hertz => "hertz",
+            ContactModel::HertzSjkr => "hertz+sjkr",
+            ContactModel::HertzSjkr2 => "hertz+sjkr2",
+        }
+    }
+}
+
+impl fmt::Display for ContactModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Contact {
+    /// "hertz" | "hertz+sjkr" | "hertz+sjkr2"
+    pub model: ContactModel,
+    /// Cohesion energy density k, J/m³ (used by the sJKR models only).
+    pub cohesion_energy_density_j_m3: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Growth {
+    /// Initial nominal volume fraction; fixes the periodic cube's edge from count and radius.
+    pub alpha_start: f64,
+    /// Final nominal volume fraction, reached exactly at the last growth event.
+    pub alpha_target: f64,
+    /// Steps over which the radius grows (the report's `growts`).
+    pub grow_steps: u64,
+    /// Steps between growth events (the report's `growevery`); must divide grow_steps.
+    pub grow_every: u64,
+    /// Integration timestep, s.
+    pub timestep_s: f64,
+    /// Steps run after the last growth event at fixed radius (a final snapshot is written).
+    pub relax_steps: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighbourSettings {
+    /// Verlet skin, in diameters at the time the list is built. Larger skins rebuild less
+    /// often and check more pairs per step; results do not depend on it.
+    pub skin_diameters: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// Nominal volume fractions at which a snapshot is written (at the first growth event whose
+    /// volume fraction reaches each one).
+    pub milestones: Vec<f64>,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            seed: 1,
+            particles: Particles::default(),
+            material: Material::default(),
+            contact: Contact::default(),
+            growth: Growth::default(),
+            neighbours: NeighbourSettings::default(),
+            output: Output::default(),
+        }
+    }
+}
+
+impl Default for Particles {
+    fn default() -> Self {
+        Particles {
+            count: 1000,
+            radius_m: 2e-6,
+            density_kg_m3: 2500.0,
+            initial_speed_m_s: 0.0,
+        }
+    }
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            youngs_modulus_pa: 5e6,
+            poisson_ratio: 0.45,
+            restitution: 0.5,
+        }
+    }
+}
+
+impl Default for Contact {
+    fn default() -> Self {
+        Contact {
+            model: ContactModel::Hertz,
+            cohesion_energy_density_j_m3: 3e5,
+        }
+    }
+}
+
+impl Default for Growth {
+    fn default() -> Self {
+        Growth {
+            alpha_start: 1e-4,
+            alpha_target: 0.8,
+            grow_steps: 50_000,
+            grow_every: 50,
+            timestep_s: 1e-7,
+            relax_steps: 0,
+        }
+    }
+}
+
+impl Default for NeighbourSettings {
+    fn default() -> Self {
+        NeighbourSettings {
+            skin_diameters: 0.1,
+        }
+    }
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            milestones: (1..=8).map(|i| i as f64 / 10.0).collect(),
+        }
+    }
+}
+
+/// A scene that cannot be run, with every problem found (each naming its key).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    pub source: String,
+    pub problems: Vec<String>,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: ", self.source)?;
+        if self.problems.len() == 1 {
+            f.write_str(&self.problems[0])
+        } else {
+            writeln!(f, "{} problems:", self.problems.len())?;
+            for p in &self.problems {
+                writeln!(f, "  - {p}")?;
+            }
+            Ok(())
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// The highest target accepted. Affine growth from random close packing (φ ≈ 0.64) to φ gives a
+/// mean overlap δ/d ≈ 1 − (0.64/φ)^(1/3); 1.5 is δ/d ≈ 0.25, beyond which "volume fraction"
+/// no longer describes a packing of spheres.
+pub const MAX_ALPHA_TARGET: f64 = 1.5;
+
+/// Random sequential addition jams at φ ≈ 0.38; placement far below it is quick.
+pub const MAX_ALPHA_START: f64 = 0.3;
+
+impl Scene {
+    /// Reads a scene file, applies `--set key=value` overrides, and validates.
+    pub fn load(path: Option<&Path>, overrides: &[String]) -> Result<Scene, SceneError> {
+        let (source, text) = match path {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| SceneError {
+                    source: p.display().to_string(),
+                    problems: vec![format!("cannot read: {e}")],
+                })?;
+                (p.display().to_string(), text)
+            }
+            None => ("reference scene".to_string(), String::new()),
+        };
+        Scene::from_toml(&source, &text, overrides)
+    }
+
+    /// Parses TOML text (an empty text is the reference scene) with overrides, then validates.
+    pub fn from_toml(source: &str, text: &str, overrides: &[String]) -> Result<Scene, SceneError> {
+        let err = |problems: Vec<String>| SceneError {
+            source: source.to_string(),
+            problems,
+        };
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| err(vec![e.to_string()]))?;
+        for o in overrides {
+            apply_override(&mut table, o).map_err(|p| err(vec![p]))?;
+        }
+        let scene: Scene = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| err(vec![e.message().to_string()]))?;
+        let problems = scene.problems();
+        if problems.is_empty() {
+            Ok(scene)
+        } else {
+            Err(err(problems))
+        }
+    }
+
+    /// The scene as TOML text, every field written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Every reason this scene cannot be run (empty when it can).
+    pub fn problems(&self) -> Vec<String> {
+        let mut p = Vec::new();
+        let positive = |p: &mut Vec<String>, key: &str, v: f64| {
+            if !(v.is_finite() && v > 0.0) {
+                p.push(format!("{key} = {v}: expected a finite value > 0"));
+            }
+        };
+        let pt = &self.particles;
+        if pt.count == 0 {
+            p.push("particles.count = 0: expected at least 1 particle".into());
+        }
+        if pt.count > u32::MAX as usize / 2 {
+            p.push(format!(
+                "particles.count = {}: at most {} supported",
+                pt.count,
+                u32::MAX / 2
+            ));
+        }
+        positive(&mut p, "particles.radius_m", pt.radius_m);
+        positive(&mut p, "particles.density_kg_m3", pt.density_kg_m3);
+        if !(pt.initial_speed_m_s.is_finite() && pt.initial_speed_m_s >= 0.0) {
+            p.push(format!(
+                "particles.initial_speed_m_s = {}: expected a finite value ≥ 0",
+                pt.initial_speed_m_s
+            ));
+        }
+        let m = &self.material;
+        positive(&mut p, "material.youngs_modulus_pa", m.youngs_modulus_pa);
+        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+            p.push(format!(
+                "material.poisson_ratio = {}: expected a value in (-1, 0.5)",
+                m.poisson_ratio
+            ));
+        }
+        if !(0.0..=1.0).contains(&m.restitution) {
+            p.push(format!(
+                "material.restitution = {}: expected a value in [0, 1] (1 = elastic)",
+                m.restitution
+            ));
+        }
+        let c = &self.contact;
+        if c.model != ContactModel::Hertz
+            && !(c.cohesion_energy_density_j_m3.is_finite()
+                && c.cohesion_energy_density_j_m3 >= 0.0)
+        {
+            p.push(format!(
+                "contact.cohesion_energy_density_j_m3 = {}: expected a finite value ≥ 0",
+                c.cohesion_energy_density_j_m3
+            ));
+        }
+        let g = &self.growth;
+        positive(&mut p, "growth.alpha_start", g.alpha_start);
+        positive(&mut p, "growth.alpha_target", g.alpha_target);
+        positive(&mut p, "growth.timestep_s", g.timestep_s);
+        if g.alpha_start > MAX_ALPHA_START {
+            p.push(format!(
+                "growth.alpha_start = {}: random non-overlapping placement needs alpha_start ≤ {MAX_ALPHA_START}",
+                g.alpha_start
+            ));
+        }
+        if g.alpha_target > MAX_ALPHA_TARGET {
+            p.push(format!(
+                "growth.alpha_target = {}: above {MAX_ALPHA_TARGET} the spheres would overlap by more than a quarter diameter on average",
+                g.alpha_target
+            ));
+        }
+        if g.alpha_target < g.alpha_start {
+            p.push(format!(
+                "growth.alpha_target = {} is below growth.alpha_start = {}: the simulator only grows particles",
+                g.alpha_target, g.alpha_start
+            ));
+        }
+        if g.grow_every == 0 {
+            p.push("growth.grow_every = 0: expected at least 1 step between growth events".into());
+        } else if g.grow_steps == 0 || g.grow_steps % g.grow_every != 0 {
+            p.push(format!(
+                "growth.grow_steps = {} must be a positive multiple of growth.grow_every = {}",
+                g.grow_steps, g.grow_every
+            ));
+        }
+        if !(self.neighbours.skin_diameters.is_finite() && self.neighbours.skin_diameters > 0.0)
+            || self.neighbours.skin_diameters > 1.0
+        {
+            p.push(format!(
+                "neighbours.skin_diameters = {}: expected a value in (0, 1]",
+                self.neighbours.skin_diameters
+            ));
+        }
+        for &ms in &self.output.milestones {
+            if !(ms.is_finite() && ms > 0.0) || ms > g.alpha_target * (1.0 + 1e-12) {
+                p.push(format!(
+                    "output.milestones: {ms} is not in (0, alpha_target = {}]",
+                    g.alpha_target
+                ));
+            }
+        }
+        if !p.is_empty() {
+            return p;
+        }
+        // Checks that need the derived quantities.
+        let sched = super::schedule::GrowthSchedule::new(self);
+        let d_final = 2.0 * sched.radius_target_m;
+        let cutoff = d_final * (1.0 + self.neighbours.skin_diameters);
+        if pt.count >= 2 && sched.box_edge_m < 2.0 * cutoff {
+            p.push(format!(
+                "particles.count = {} is too few for alpha_target = {}: the box edge ({:.3} final diameters) must exceed {:.3} diameters so that each pair has one nearest periodic image",
+                pt.count,
+                g.alpha_target,
+                sched.box_edge_m / d_final,
+                2.0 * cutoff / d_final
+            ));
+        }
+        if pt.count == 1 && sched.box_edge_m < d_final {
+            p.push(format!(
+                "particles.count = 1 with alpha_target = {}: the sphere would overlap its own periodic image",
+                g.alpha_target
+            ));
+        }
+        let t_r = super::contact::rayleigh_time_s(
+            pt.radius_m,
+            pt.density_kg_m3,
+            m.youngs_modulus_pa,
+            m.poisson_ratio,
+        );
+        if g.timestep_s > t_r {
+            p.push(format!(
+                "growth.timestep_s = {:e} exceeds the Rayleigh time of the initial spheres ({:e} s): the contact stiffness cannot be integrated (the reference uses dt/T_Rayleigh = 0.4)",
+                g.timestep_s, t_r
+            ));
+        }
+        if pt.initial_speed_m_s * g.timestep_s > pt.radius_m {
+            p.push(format!(
+                "particles.initial_speed_m_s = {}: a sphere would move more than its radius per step",
+                pt.initial_speed_m_s
+            ));
+        }
+        p
+    }
+}
+
+/// Sets `a.b.c = value` in a TOML table. The value is read as TOML (numbers, booleans,
+/// quoted strings, arrays) and taken as a bare string otherwise, so `contact.model=hertz+sjkr`
+/// works without quotes.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+    let (key, value) = assignment.split_once('=').ok_or_else(|| {
+        format!("--set {assignment}: expected key=value, e.g. material.restitution=1")
+    })?;
+    let key = key.trim();
+    let value = value.trim();
+    if key.is_empty() {
+        return Err(format!("--set {assignment}: empty key"));
+    }
+    let parsed = match format!("v = {value}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("key v"),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("--set {assignment}: `{part}` is a value, not a section"))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), parsed);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_scene_is_the_reference_study() {
+        let s = Scene::from_toml("t", "", &[]).unwrap();
+        assert_eq!(s, Scene::default());
+        assert_eq!(s.particles.count, 1000);
+        assert_eq!(s.growth.grow_every, 50);
+        assert_eq!(s.output.milestones.len(), 8);
+    }
+
+    #[test]
+    fn round_trips_through_toml() {
+        let s = Scene::default();
+        let back = Scene::from_toml("t", &s.to_toml(), &[]).unwrap();
+        assert_eq!(s, back);
+    }
+
+    #[test]
+    fn overrides_accept_bare_strings_and_integers_for_floats() {
+        let s = Scene::from_toml(
+            "t",
+            "",
+            &[
+                "contact.model=hertz+sjkr".into(),
+                "material.restitution=1".into(),
+                "seed = 7".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(s.contact.model, ContactModel::HertzSjkr);
+        assert_eq!(s.material.restitution, 1.0);
+        assert_eq!(s.seed, 7);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_named() {
+        let e = Scene::from_toml("t", "[particles]\ncuont = 3\n", &[]).unwrap_err();
+        assert!(e.to_string().contains("cuont"), "{e}");
+        let e = Scene::from_toml("t", "", &["material.restitution=1.5".into()]).unwrap_err();
+        assert!(e.to_string().contains("material.restitution"), "{e}");
+        let e = Scene::from_toml("t", "", &["contact.model=jkr".into()]).unwrap_err();
+        assert!(e.to_string().contains("jkr"), "{e}");
+        let e = Scene::from_toml("t", "", &["growth.grow_every=30".into()]).unwrap_err();
+        assert!(e.to_string().contains("multiple"), "{e}");
+        let e = Scene::from_toml("t", "", &["growth.timestep_s=1e-5".into()]).unwrap_err();
+        assert!(e.to_string().contains("Rayleigh"), "{e}");
+        let e = Scene::from_toml("t", "", &["particles.count=2".into()]).unwrap_err();
+        assert!(e.to_string().contains("too few"), "{e}");
+        let e = Scene::from_toml("t", "", &["particles.radius_m=-1".into()]).unwrap_err();
+        assert!(e.to_string().contains("particles.radius_m"), "{e}");
+        let e = Scene::from_toml("t", "", &["growth.alpha_target=3".into()]).unwrap_err();
+        assert!(e.to_string().contains("quarter diameter"), "{e}");
+    }
+}

@@ -1,0 +1,397 @@
+//! The broad phase: a Verlet list (each pair once, j > i) built from a cell list that is
+//! re-sized at every build, because the radii grow 20-fold during a run and cells sized for the
+//! first radius would hold the whole box by the end (the LIGGGHTS crash of NOTES.md §2).
+//!
+//! A pair absent from the list was at least `cutoff = 2r_b + skin` apart at the build (radius
+//! r_b). Each centre has since moved at most D (a bound accumulated from the fastest speed of
+//! every step) and the radius has grown to r, so the pair can touch only if
+//! 2r_b + skin − 2D < 2r. The list therefore stays complete while skin ≥ 2D + 2(r − r_b), and
+//! [`VerletList::needs_rebuild`] asks for a rebuild just before that can fail.
+
+use rayon::prelude::*;
+
+#[derive(Clone, Debug, Default)]
+pub struct VerletList {
+    /// Row i holds `partners[starts[i]..starts[i+1]]`, all > i.
+    pub starts: Vec<u32>,
+    pub partners: Vec<u32>,
+    /// For the parallel force gather: for particle p, the pair indices k (into `partners`)
+    /// whose partner is p, in increasing row order.
+    pub reverse_starts: Vec<u32>,
+    pub reverse_pairs: Vec<u32>,
+    /// Centre distance below which pairs were listed, m.
+    pub cutoff_m: f64,
+    pub skin_m: f64,
+    pub radius_at_build_m: f64,
+    /// Cells per axis used for the build (1 = all pairs, for tiny boxes).
+    pub cells_per_axis: usize,
+}
+
+impl VerletList {
+    pub fn pairs(&self) -> usize {
+        self.partners.len()
+    }
+
+    /// True when the list may miss a contact after the centres moved by up to
+    /// `displacement_bound_m` and the radius grew to `radius_m`.
+    pub fn needs_rebuild(&self, displacement_bound_m: f64, radius_m: f64) -> bool {
+        let used = 2.0 * displacement_bound_m + 2.0 * (radius_m - self.radius_at_build_m);
+        // A hair of margin against round-off in the bound itself.
+        used >= self.skin_m * (1.0 - 1e-9)
+    }
+}
+
+/// Minimum image of one coordinate difference, for |dx| < 1.5 L (centres wrapped at the last
+/// build and moved less than a skin since).
+#[inline(always)]
+pub fn minimum_image(mut dx: f64, edge: f64, half_edge: f64) -> f64 {
+    if dx > half_edge {
+        dx -= edge;
+    } else if dx < -half_edge {
+        dx += edge;
+    }
+    dx
+}
+
+/// Wraps `x` into [0, L). Done only at builds, so that a pair's separation changes smoothly
+/// between them.
+fn wrap(x: f64, edge: f64) -> f64 {
+    let mut y = x - edge * (x / edge).floor();
+    if y >= edge {
+        y = 0.0;
+    }
+    y
+}
+
+/// Spatial order, wrapping and the new list. Positions, velocities, forces and ids are
+/// permuted into cell order (so neighbours sit close in memory, as they must for a file of
+/// unsorted particles), then the list is built on the new indices.
+pub struct Builder {
+    cell_of: Vec<u32>,
+    order: Vec<u32>,
+    cell_starts: Vec<u32>,
+    scratch3: Vec<[f64; 3]>,
+    scratch_ids: Vec<u32>,
+}
+
+impl Builder {
+    pub fn new() -> Self {
+        Builder {
+            cell_of: Vec::new(),
+            order: Vec::new(),
+            cell_starts: Vec::new(),
+            scratch3: Vec::new(),
+            scratch_ids: Vec::new(),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub fn build(
+        &mut self,
+        list: &mut VerletList,
+        edge: f64,
+        radius_m: f64,
+        skin_m: f64,
+        positions: &mut [[f64; 3]],
+        velocities: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+        ids: &mut [u32],
+        parallel: bool,
+    ) {
+        let n = positions.len();
+        for p in positions.iter_mut() {
+            for c in p.iter_mut() {
+                *c = wrap(*c, edge);
+            }
+        }
+        let cutoff = 2.0 * radius_m + skin_m;
+        // Cells at least one cutoff wide, and not many more cells than particles (at φ = 1e-4
+        // the cutoff is 1/150 of the box: 3·10⁶ cells for 1000 spheres would cost more than
+        // they save).
+        let by_size = (edge / cutoff).floor().max(1.0) as usize;
+        let by_count = ((n as f64).cbrt().ceil() as usize).max(1);
+        let nc = by_size.min(by_count);
+        list.cutoff_m = cutoff;
+        list.skin_m = skin_m;
+        list.radius_at_build_m = radius_m;
+        list.cells_per_axis = nc;
+        if nc < 3 {
+            build_all_pairs(list, edge, positions);
+        } else {
+            self.sort_into_cells(nc, edge, positions, velocities, forces, ids);
+            build_from_cells(
+                list,
+                nc,
+                edge,
+                &self.cell_starts,
+                &self.cell_of,
+                positions,
+                parallel,
+            );
+        }
+        if parallel {
+            build_reverse(list, n);
+        } else {
+            list.reverse_starts.clear();
+            list.reverse_pairs.clear();
+        }
+    }
+
+    fn sort_into_cells(
+        &mut self,
+        nc: usize,
+        edge: f64,
+        positions: &mut [[f64; 3]],
+        velocities: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+        ids: &mut [u32],
+    ) {
+        let n = positions.len();
+        let scale = nc as f64 / edge;
+        let cell_index = |p: &[f64; 3]| -> usize {
+            let c = |x: f64| ((x * scale) as usize).min(nc - 1);
+            (c(p[0]) * nc + c(p[1])) * nc + c(p[2])
+        };
+        let ncell = nc * nc * nc;
+        self.cell_starts.clear();
+        self.cell_starts.resize(ncell + 1, 0);
+        self.cell_of.clear();
+        self.cell_of
+            .extend(positions.iter().map(|p| cell_index(p) as u32));
+        for &c in &self.cell_of {
+            self.cell_starts[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_starts[c + 1] += self.cell_starts[c];
+        }
+        // Counting sort, stable: equal cells keep their previous relative order.
+        self.order.clear();
+        self.order.resize(n, 0);
+        let mut next = self.cell_starts.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.order[next[c as usize] as usize] = i as u32;
+            next[c as usize] += 1;
+        }
+        permute(&self.order, positions, &mut self.scratch3);
+        permute(&self.order, velocities, &mut self.scratch3);
+        permute(&self.order, forces, &mut self.scratch3);
+        permute(&self.order, ids, &mut self.scratch_ids);
+        let order = &self.order;
+        let old = std::mem::take(&mut self.cell_of);
+        self.cell_of = order.iter().map(|&o| old[o as usize]).collect();
+    }
+}
+
+impl Default for Builder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn permute<T: Copy>(order: &[u32], data: &mut [T], scratch: &mut Vec<T>) {
+    scratch.clear();
+    scratch.extend(order.iter().map(|&o| data[o as usize]));
+    data.copy_from_slice(scratch);
+}
+
+#[inline(always)]
+fn within(a: &[f64; 3], b: &[f64; 3], edge: f64, cutoff_sq: f64) -> bool {
+    let h = 0.5 * edge;
+    let dx = minimum_image(a[0] - b[0], edge, h);
+    let dy = minimum_image(a[1] - b[1], edge, h);
+    let dz = minimum_image(a[2] - b[2], edge, h);
+    dx * dx + dy * dy + dz * dz < cutoff_sq
+}
+
+fn build_all_pairs(list: &mut VerletList, edge: f64, positions: &[[f64; 3]]) {
+    let n = positions.len();
+    let cutoff_sq = list.cutoff_m * list.cutoff_m;
+    list.starts.clear();
+    list.partners.clear();
+    list.starts.push(0);
+    for i in 0..n {
+        for j in i + 1..n {
+            if within(&positions[i], &positions[j], edge, cutoff_sq) {
+                list.partners.push(j as u32);
+            }
+        }
+        list.starts.push(list.partners.len() as u32);
+    }
+}
+
+/// Rows from the 27 cells around each particle's cell (distinct, since nc ≥ 3), in a fixed
+/// order, so the list — and with it every force sum — is the same for any thread count.
+fn build_from_cells(
+    list: &mut VerletList,
+    nc: usize,
+    edge: f64,
+    cell_starts: &[u32],
+    cell_of: &[u32],
+    positions: &[[f64; 3]],
+    parallel: bool,
+) {
+    let n = positions.len();
+    let cutoff_sq = list.cutoff_m * list.cutoff_m;
+    let row = |i: usize, out: &mut Vec<u32>| {
+        let c = cell_of[i] as usize;
+        let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
+        let p = &positions[i];
+        for ox in [nc - 1, 0, 1] {
+            let x = (cx + ox) % nc;
+            for oy in [nc - 1, 0, 1] {
+                let y = (cy + oy) % nc;
+                for oz in [nc - 1, 0, 1] {
+                    let z = (cz + oz) % nc;
+                    let cell = (x * nc + y) * nc + z;
+                    let (lo, hi) = (cell_starts[cell] as usize, cell_starts[cell + 1] as usize);
+                    for j in lo.max(i + 1)..hi.max(i + 1) {
+                        if within(p, &positions[j], edge, cutoff_sq) {
+                            out.push(j as u32);
+                        }
+                    }
+                }
+            }
+        }
+    };
+    list.starts.clear();
+    list.partners.clear();
+    list.starts.push(0);
+    if parallel {
+        const ROWS: usize = 1024;
+        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(ROWS))
+            .into_par_iter()
+            .map(|b| {
+                let mut partners = Vec::new();
+                let mut ends = Vec::with_capacity(ROWS);
+                for i in b * ROWS..((b + 1) * ROWS).min(n) {
+                    row(i, &mut partners);
+                    ends.push(partners.len() as u32);
+                }
+                (ends, partners)
+            })
+            .collect();
+        for (ends, partners) in blocks {
+            let base = list.partners.len() as u32;
+            list.starts.extend(ends.iter().map(|e| e + base));
+            list.partners.extend_from_slice(&partners);
+        }
+    } else {
+        let mut partners = std::mem::take(&mut list.partners);
+        for i in 0..n {
+            row(i, &mut partners);
+            list.starts.push(partners.len() as u32);
+        }
+        list.partners = partners;
+    }
+}
+
+fn build_reverse(list: &mut VerletList, n: usize) {
+    list.reverse_starts.clear();
+    list.reverse_starts.resize(n + 1, 0);
+    for &j in &list.partners {
+        list.reverse_starts[j as usize + 1] += 1;
+    }
+    for p in 0..n {
+        list.reverse_starts[p + 1] += list.reverse_starts[p];
+    }
+    let mut next = list.reverse_starts.clone();
+    list.reverse_pairs.clear();
+    list.reverse_pairs.resize(list.partners.len(), 0);
+    // Rows in increasing order, so each particle's entries come out sorted by row: the order
+    // in which the serial kernel subtracts them.
+    for (k, &j) in list.partners.iter().enumerate() {
+        list.reverse_pairs[next[j as usize] as usize] = k as u32;
+        next[j as usize] += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn brute(positions: &[[f64; 3]], edge: f64, cutoff: f64) -> Vec<(u32, u32)> {
+        let mut v = Vec::new();
+        for i in 0..positions.len() {
+            for j in i + 1..positions.len() {
+                if within(&positions[i], &positions[j], edge, cutoff * cutoff) {
+                    v.push((i as u32, j as u32));
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn cell_list_equals_all_pairs_and_permutes_consistently() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for &(n, r) in &[(10usize, 0.2), (500, 0.05), (2000, 0.03), (300, 0.001)] {
+            let edge = 1.0;
+            let mut x: Vec<[f64; 3]> = (0..n)
+                .map(|_| {
+                    [
+                        rng.random::<f64>() * 1.02 - 0.01,
+                        rng.random(),
+                        rng.random(),
+                    ]
+                })
+                .collect();
+            let mut v: Vec<[f64; 3]> = (0..n).map(|i| [i as f64, 0.0, 0.0]).collect();
+            let mut f = v.clone();
+            let mut ids: Vec<u32> = (1..=n as u32).collect();
+            for parallel in [false, true] {
+                let mut list = VerletList::default();
+                Builder::new().build(
+                    &mut list,
+                    edge,
+                    r,
+                    0.3 * r,
+                    &mut x,
+                    &mut v,
+                    &mut f,
+                    &mut ids,
+                    parallel,
+                );
+                for i in 0..n {
+                    assert_eq!(v[i][0] as u32 + 1, ids[i], "velocity follows its particle");
+                    assert!(x[i].iter().all(|&c| (0.0..edge).contains(&c)));
+                }
+                let mut got: Vec<(u32, u32)> = Vec::new();
+                for i in 0..n {
+                    for k in list.starts[i]..list.starts[i + 1] {
+                        got.push((i as u32, list.partners[k as usize]));
+                    }
+                }
+                got.sort();
+                assert_eq!(got, brute(&x, edge, 2.0 * r + 0.3 * r), "n {n} r {r}");
+                if parallel {
+                    let mut seen = 0;
+                    for p in 0..n {
+                        let rows: Vec<u32> = (list.reverse_starts[p]..list.reverse_starts[p + 1])
+                            .map(|e| list.reverse_pairs[e as usize])
+                            .collect();
+                        assert!(rows.windows(2).all(|w| w[0] < w[1]));
+                        for &k in &rows {
+                            assert_eq!(list.partners[k as usize], p as u32);
+                        }
+                        seen += rows.len();
+                    }
+                    assert_eq!(seen, list.pairs());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rebuild_criterion_counts_growth_and_motion() {
+        let list = VerletList {
+            skin_m: 0.1,
+            radius_at_build_m: 1.0,
+            ..Default::default()
+        };
+        assert!(!list.needs_rebuild(0.02, 1.02));
+        assert!(list.needs_rebuild(0.0, 1.05));
+        assert!(list.needs_rebuild(0.05, 1.0));
+        assert!(list.needs_rebuild(0.03, 1.02));
+    }
+}
