@@ -234,14 +234,20 @@ impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
         if !(r2 < self.contact_distance_sq) {
             return None;
         }
-        if r2 == 0.0 {
-            return Some(PairForce {
-                force: [0.0; 3],
-                overlap: self.contact_distance_m,
-            });
-        }
-        let d = r2.sqrt();
-        let delta = self.contact_distance_m - d;
+        Some(self.pair_force_or_zero(dx, dv))
+    }
+
+    /// [`ContactLaw::pair_force`] without a branch: a pair that does not touch gets δ = 0 and
+    /// therefore exactly zero force (every term carries a factor δ), with the same bits as the
+    /// branching form for pairs that do. The hot loop uses this form because whether a listed
+    /// pair touches is a coin flip in a dense packing, and mispredicted branches would stop the
+    /// processor from overlapping the square roots of consecutive pairs.
+    #[inline(always)]
+    pub fn pair_force_or_zero(&self, dx: [f64; 3], dv: [f64; 3]) -> PairForce {
+        let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+        // Coincident centres: d = the smallest positive number keeps n = dx/d = 0 finite.
+        let d = r2.sqrt().max(f64::MIN_POSITIVE);
+        let delta = (self.contact_distance_m - d).max(0.0);
         let inv_d = 1.0 / d;
         let n = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
         let sqrt_delta = delta.sqrt();
@@ -253,10 +259,91 @@ impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
         if C::ACTIVE {
             f -= self.cohesion.attraction(self.radius_m, d, delta);
         }
-        Some(PairForce {
+        PairForce {
             force: [f * n[0], f * n[1], f * n[2]],
             overlap: delta,
-        })
+        }
+    }
+}
+
+/// A batch of touching pairs in structure-of-arrays form, so that the force arithmetic runs
+/// as a vectorisable loop over plain arrays ([`ContactLaw::batch_forces`]); gathering the
+/// inputs and scattering the forces stay with the caller.
+#[derive(Clone, Debug, Default)]
+pub struct ContactBatch {
+    /// The caller's pair index of each entry.
+    pub pair: Vec<u32>,
+    /// x_i − x_j (minimum image), m.
+    pub dx: [Vec<f64>; 3],
+    /// v_i − v_j, m/s (left at zero by elastic kernels).
+    pub dv: [Vec<f64>; 3],
+    /// Force on i, N.
+    pub force: [Vec<f64>; 3],
+    /// δ, m.
+    pub overlap: Vec<f64>,
+    /// Entries in use.
+    pub len: usize,
+}
+
+impl ContactBatch {
+    /// Makes room for `n` entries (never shrinks; contents are scratch).
+    pub fn reserve_entries(&mut self, n: usize) {
+        if self.pair.len() < n {
+            self.pair.resize(n, 0);
+            for c in 0..3 {
+                self.dx[c].resize(n, 0.0);
+                self.dv[c].resize(n, 0.0);
+                self.force[c].resize(n, 0.0);
+            }
+            self.overlap.resize(n, 0.0);
+        }
+    }
+}
+
+impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
+    /// [`ContactLaw::pair_force_or_zero`] for every entry of the batch: the same expression,
+    /// so the same bits, but in a loop the compiler vectorises (AVX2 when the processor has
+    /// it, chosen at run time; no FMA, which would change the rounding).
+    pub fn batch_forces(&self, batch: &mut ContactBatch) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the processor supports AVX2 (checked just above).
+                unsafe { self.batch_forces_avx2(batch) };
+                return;
+            }
+        }
+        self.batch_forces_portable(batch);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn batch_forces_avx2(&self, batch: &mut ContactBatch) {
+        self.batch_forces_portable(batch);
+    }
+
+    #[inline(always)]
+    fn batch_forces_portable(&self, batch: &mut ContactBatch) {
+        let n = batch.len;
+        let [dx, dy, dz] = &batch.dx;
+        let [vx, vy, vz] = &batch.dv;
+        let (dx, dy, dz) = (&dx[..n], &dy[..n], &dz[..n]);
+        let (vx, vy, vz) = (&vx[..n], &vy[..n], &vz[..n]);
+        let [fx, fy, fz] = &mut batch.force;
+        let (fx, fy, fz) = (&mut fx[..n], &mut fy[..n], &mut fz[..n]);
+        let overlap = &mut batch.overlap[..n];
+        for t in 0..n {
+            let dv = if D::ACTIVE {
+                [vx[t], vy[t], vz[t]]
+            } else {
+                [0.0; 3]
+            };
+            let pf = self.pair_force_or_zero([dx[t], dy[t], dz[t]], dv);
+            fx[t] = pf.force[0];
+            fy[t] = pf.force[1];
+            fz[t] = pf.force[2];
+            overlap[t] = pf.overlap;
+        }
     }
 }
 
@@ -325,5 +412,10 @@ mod tests {
         assert!(law.pair_force([0.0, 0.0, 2.0 * r * 1.000001], dv).is_none());
         let c = law.pair_force([0.0; 3], dv).unwrap();
         assert_eq!((c.force, c.overlap), ([0.0; 3], 2.0 * r));
+        // The branch-free form: identical bits in contact, exact zero outside.
+        let dx = [0.3e-6, -0.2e-6, 3.7e-6];
+        assert_eq!(law.pair_force(dx, dv), Some(law.pair_force_or_zero(dx, dv)));
+        let gap = law.pair_force_or_zero([0.0, 4.1e-6, 0.0], dv);
+        assert_eq!((gap.force.map(f64::abs), gap.overlap), ([0.0; 3], 0.0));
     }
 }

@@ -11,12 +11,12 @@
 //! half kicks); snapshots and diagnostics get the full-step v(t).
 //!
 //! Determinism: each pair force is a pure function of the pair, and each particle's force is
-//! the sum of its pair forces in one fixed order (rows before it, then its own row), whether
+//! the sum of its pair forces in one fixed order (pair order: rows before it, then its own), whether
 //! the sum is formed by the serial kernel (Newton's third law, one pass) or by the parallel one
 //! (pair forces, then a per-particle gather). So snapshots are byte-identical for any number
 //! of threads.
 
-use super::contact::{hertz_time_s, rayleigh_time_s, Cohesion, ContactLaw, Damping};
+use super::contact::{hertz_time_s, rayleigh_time_s, Cohesion, ContactBatch, ContactLaw, Damping};
 use super::scene::Scene;
 use super::schedule::{sphere_volume, GrowthSchedule};
 use super::verlet::{minimum_image, Builder, VerletList};
@@ -133,6 +133,7 @@ pub struct Simulation<D: Damping, C: Cohesion> {
     list: VerletList,
     builder: Builder,
     pair_forces: Vec<[f64; 3]>,
+    batch: ContactBatch,
     displacement_bound_m: f64,
     parallel: bool,
     last_contacts: u64,
@@ -173,6 +174,7 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             list: VerletList::default(),
             builder: Builder::new(),
             pair_forces: Vec::new(),
+            batch: ContactBatch::default(),
             displacement_bound_m: 0.0,
             parallel,
             last_contacts: 0,
@@ -334,32 +336,18 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         let dt = self.timestep_s;
         let kick = if self.at_half_step { 1.0 } else { 0.5 } * dt / self.law.mass_kg();
         self.at_half_step = true;
-        let step = |x: &mut [f64; 3], v: &mut [f64; 3], f: &[f64; 3]| -> f64 {
-            for c in 0..3 {
-                v[c] += f[c] * kick;
-                x[c] += v[c] * dt;
-            }
-            v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-        };
+        let chunk =
+            |x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]]| kick_drift(x, v, f, kick, dt);
         let max_sq = if self.parallel {
+            const PARTICLES: usize = 4096;
             self.positions
-                .par_iter_mut()
-                .zip(self.velocities.par_iter_mut())
-                .zip(self.forces.par_iter())
-                .with_min_len(1024)
-                .map(|((x, v), f)| step(x, v, f))
+                .par_chunks_mut(PARTICLES)
+                .zip(self.velocities.par_chunks_mut(PARTICLES))
+                .zip(self.forces.par_chunks(PARTICLES))
+                .map(|((x, v), f)| chunk(x, v, f))
                 .reduce(|| 0.0, nan_max)
         } else {
-            let mut m = 0.0;
-            for ((x, v), f) in self
-                .positions
-                .iter_mut()
-                .zip(self.velocities.iter_mut())
-                .zip(self.forces.iter())
-            {
-                m = nan_max(m, step(x, v, f));
-            }
-            m
+            chunk(&mut self.positions, &mut self.velocities, &self.forces)
         };
         max_sq.sqrt()
     }
@@ -415,75 +403,68 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         self.last_max_overlap = max_overlap;
     }
 
+    /// Newton's third law in one pass over the touching pairs, in pair order.
     fn forces_serial(&mut self, edge: f64) -> (u64, f64) {
-        let half = 0.5 * edge;
         let law = &self.law;
+        let list = &self.list;
         let (x, v, f) = (&self.positions, &self.velocities, &mut self.forces);
-        let (starts, partners) = (&self.list.starts, &self.list.partners);
         f.iter_mut().for_each(|fi| *fi = [0.0; 3]);
-        let mut contacts = 0u64;
-        let mut max_overlap = 0.0f64;
-        for i in 0..x.len() {
-            let (xi, vi) = (x[i], v[i]);
-            let mut own = [0.0; 3];
-            for &j in &partners[starts[i] as usize..starts[i + 1] as usize] {
-                let j = j as usize;
-                let Some(pf) = pair(law, &xi, &x[j], &vi, &v[j], edge, half) else {
-                    continue;
-                };
-                contacts += 1;
-                max_overlap = nan_max(max_overlap, pf.overlap);
-                for c in 0..3 {
-                    own[c] += pf.force[c];
-                    f[j][c] -= pf.force[c];
-                }
-            }
+        let batch = &mut self.batch;
+        collect_touching::<D>(
+            list,
+            0..list.pairs(),
+            x,
+            v,
+            edge,
+            law.contact_distance_m(),
+            batch,
+        );
+        law.batch_forces(batch);
+        let n = batch.len;
+        let max_overlap = batch.overlap[..n].iter().fold(0.0f64, |m, &o| m.max(o));
+        let [f0, f1, f2] = &batch.force;
+        let (f0, f1, f2) = (&f0[..n], &f1[..n], &f2[..n]);
+        for (t, &k) in batch.pair[..n].iter().enumerate() {
+            let (i, j) = (
+                list.owners[k as usize] as usize,
+                list.partners[k as usize] as usize,
+            );
+            let force = [f0[t], f1[t], f2[t]];
             for c in 0..3 {
-                f[i][c] += own[c];
+                f[i][c] += force[c];
+                f[j][c] -= force[c];
             }
         }
-        (contacts, max_overlap)
+        (n as u64, max_overlap)
     }
 
+    /// Pair forces in parallel chunks, then each particle gathers its own in the serial
+    /// kernel's order (its earlier rows' pairs subtracted, then its own row's added, one
+    /// accumulator from +0), so the bits are the serial kernel's.
     fn forces_parallel(&mut self, edge: f64) -> (u64, f64) {
-        const ROWS: usize = 512;
-        let half = 0.5 * edge;
+        const PAIRS: usize = 8192;
         let law = &self.law;
-        let n = self.positions.len();
         let (x, v) = (&self.positions, &self.velocities);
         let list = &self.list;
-        self.pair_forces.resize(list.pairs(), [0.0; 3]);
-        // Split the pair-force array at row-block boundaries so each block writes its own part.
-        let mut chunks = Vec::with_capacity(n.div_ceil(ROWS));
-        let mut rest: &mut [[f64; 3]] = &mut self.pair_forces;
-        for b in 0..n.div_ceil(ROWS) {
-            let lo = list.starts[b * ROWS] as usize;
-            let hi = list.starts[((b + 1) * ROWS).min(n)] as usize;
-            let (head, tail) = rest.split_at_mut(hi - lo);
-            chunks.push((b, head));
-            rest = tail;
-        }
-        let (contacts, max_overlap) = chunks
-            .into_par_iter()
-            .map(|(b, out)| {
-                let base = list.starts[b * ROWS] as usize;
-                let mut contacts = 0u64;
+        let pairs = list.pairs();
+        self.pair_forces.resize(pairs, [0.0; 3]);
+        let (contacts, max_overlap) = self
+            .pair_forces
+            .par_chunks_mut(PAIRS)
+            .enumerate()
+            .map_init(ContactBatch::default, |batch, (b, out)| {
+                let base = b * PAIRS;
+                out.iter_mut().for_each(|o| *o = [0.0; 3]);
+                let range = base..base + out.len();
+                collect_touching::<D>(list, range, x, v, edge, law.contact_distance_m(), batch);
+                law.batch_forces(batch);
                 let mut max_overlap = 0.0f64;
-                for i in b * ROWS..((b + 1) * ROWS).min(n) {
-                    let (xi, vi) = (x[i], v[i]);
-                    for k in list.starts[i] as usize..list.starts[i + 1] as usize {
-                        let j = list.partners[k] as usize;
-                        out[k - base] = match pair(law, &xi, &x[j], &vi, &v[j], edge, half) {
-                            Some(pf) => {
-                                contacts += 1;
-                                max_overlap = nan_max(max_overlap, pf.overlap);
-                                pf.force
-                            }
-                            None => [0.0; 3],
-                        };
-                    }
+                for t in 0..batch.len {
+                    max_overlap = max_overlap.max(batch.overlap[t]);
+                    out[batch.pair[t] as usize - base] =
+                        [batch.force[0][t], batch.force[1][t], batch.force[2][t]];
                 }
-                (contacts, max_overlap)
+                (batch.len as u64, max_overlap)
             })
             .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, nan_max(a.1, b.1)));
         let pf = &self.pair_forces;
@@ -492,21 +473,20 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             .enumerate()
             .with_min_len(1024)
             .for_each(|(p, fp)| {
-                let mut before = [0.0; 3];
+                let mut acc = [0.0; 3];
                 for &k in &list.reverse_pairs
                     [list.reverse_starts[p] as usize..list.reverse_starts[p + 1] as usize]
                 {
                     for c in 0..3 {
-                        before[c] -= pf[k as usize][c];
+                        acc[c] -= pf[k as usize][c];
                     }
                 }
-                let mut own = [0.0; 3];
                 for k in list.starts[p] as usize..list.starts[p + 1] as usize {
                     for c in 0..3 {
-                        own[c] += pf[k][c];
+                        acc[c] += pf[k][c];
                     }
                 }
-                *fp = [before[0] + own[0], before[1] + own[1], before[2] + own[2]];
+                *fp = acc;
             });
         (contacts, max_overlap)
     }
@@ -525,15 +505,9 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
                 &self.list.partners[self.list.starts[i] as usize..self.list.starts[i + 1] as usize]
             {
                 let j = j as usize;
-                let Some(pf) = pair(
-                    &self.law,
-                    &self.positions[i],
-                    &self.positions[j],
-                    &self.velocities[i],
-                    &self.velocities[j],
-                    edge,
-                    half,
-                ) else {
+                let (xi, xj) = (self.positions[i], self.positions[j]);
+                let dx = [0, 1, 2].map(|c| minimum_image(xi[c] - xj[c], edge, half));
+                let Some(pf) = self.law.pair_force(dx, [0.0; 3]) else {
                     continue;
                 };
                 contacts += 1;
@@ -605,27 +579,104 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     }
 }
 
+/// The listed pairs in `range` that touch now, with their minimum-image separation (and
+/// relative velocity when damped), compacted into `batch` without a branch on the outcome: in
+/// a dense packing whether a listed pair touches is a coin flip, and mispredicted branches
+/// would stall the force arithmetic, while in a dilute one this cheap pass is all there is.
 #[inline(always)]
-fn pair<D: Damping, C: Cohesion>(
-    law: &ContactLaw<D, C>,
-    xi: &[f64; 3],
-    xj: &[f64; 3],
-    vi: &[f64; 3],
-    vj: &[f64; 3],
+fn collect_touching<D: Damping>(
+    list: &VerletList,
+    range: std::ops::Range<usize>,
+    x: &[[f64; 3]],
+    v: &[[f64; 3]],
     edge: f64,
-    half: f64,
-) -> Option<super::contact::PairForce> {
-    let dx = [
-        minimum_image(xi[0] - xj[0], edge, half),
-        minimum_image(xi[1] - xj[1], edge, half),
-        minimum_image(xi[2] - xj[2], edge, half),
-    ];
-    let dv = if D::ACTIVE {
-        [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]]
-    } else {
-        [0.0; 3]
-    };
-    law.pair_force(dx, dv)
+    contact_distance: f64,
+    batch: &mut ContactBatch,
+) {
+    let half = 0.5 * edge;
+    let cd2 = contact_distance * contact_distance;
+    let len = range.len();
+    batch.reserve_entries(len);
+    let owners = &list.owners[range.clone()];
+    let partners = &list.partners[range.clone()];
+    let base = range.start;
+    // Local slices: writes through the batch's Vecs would otherwise force the compiler to
+    // reload every Vec pointer on every pair.
+    let pair = &mut batch.pair[..len];
+    let [dx0, dx1, dx2] = &mut batch.dx;
+    let (dx0, dx1, dx2) = (&mut dx0[..len], &mut dx1[..len], &mut dx2[..len]);
+    let [dv0, dv1, dv2] = &mut batch.dv;
+    let (dv0, dv1, dv2) = (&mut dv0[..len], &mut dv1[..len], &mut dv2[..len]);
+    let mut count = 0;
+    for (t, (&i, &j)) in owners.iter().zip(partners).enumerate() {
+        let (xi, xj) = (&x[i as usize], &x[j as usize]);
+        let a = minimum_image_branchless(xi[0] - xj[0], edge, half);
+        let b = minimum_image_branchless(xi[1] - xj[1], edge, half);
+        let c = minimum_image_branchless(xi[2] - xj[2], edge, half);
+        // `count` ≤ t < len: the slots exist.
+        dx0[count] = a;
+        dx1[count] = b;
+        dx2[count] = c;
+        if D::ACTIVE {
+            let (vi, vj) = (&v[i as usize], &v[j as usize]);
+            dv0[count] = vi[0] - vj[0];
+            dv1[count] = vi[1] - vj[1];
+            dv2[count] = vi[2] - vj[2];
+        }
+        pair[count] = (base + t) as u32;
+        count += usize::from(a * a + b * b + c * c < cd2);
+    }
+    batch.len = count;
+}
+
+/// [`minimum_image`] as arithmetic: the same result (up to the sign of a zero), no branch.
+#[inline(always)]
+fn minimum_image_branchless(dx: f64, edge: f64, half_edge: f64) -> f64 {
+    let shift = f64::from(u8::from(dx > half_edge)) - f64::from(u8::from(dx < -half_edge));
+    dx - shift * edge
+}
+
+/// v += f·kick, x += v·dt as one element-wise loop over the flattened coordinates, which the
+/// compiler vectorises (AVX2 when present; no FMA, so the bits do not depend on it). Returns
+/// the largest v² — taken over the bit patterns, which for non-negative doubles order like the
+/// values and make a NaN win, so that the reduction vectorises too.
+fn kick_drift(x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]], kick: f64, dt: f64) -> f64 {
+    #[inline(always)]
+    fn body(x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]], kick: f64, dt: f64) -> f64 {
+        {
+            let (x, v, f) = (x.as_flattened_mut(), v.as_flattened_mut(), f.as_flattened());
+            let n = x.len();
+            let (v, f) = (&mut v[..n], &f[..n]);
+            for k in 0..n {
+                v[k] += f[k] * kick;
+                x[k] += v[k] * dt;
+            }
+        }
+        let max_bits = v
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).to_bits())
+            .max()
+            .unwrap_or(0);
+        f64::from_bits(max_bits)
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2(
+            x: &mut [[f64; 3]],
+            v: &mut [[f64; 3]],
+            f: &[[f64; 3]],
+            kick: f64,
+            dt: f64,
+        ) -> f64 {
+            body(x, v, f, kick, dt)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { avx2(x, v, f, kick, dt) };
+        }
+    }
+    body(x, v, f, kick, dt)
 }
 
 /// max that lets NaN win, so that a NaN anywhere reaches the stability checks.

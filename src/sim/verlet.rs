@@ -15,6 +15,9 @@ pub struct VerletList {
     /// Row i holds `partners[starts[i]..starts[i+1]]`, all > i.
     pub starts: Vec<u32>,
     pub partners: Vec<u32>,
+    /// The row (particle i) of each pair, so that loops run over pairs, not particles: most
+    /// rows are empty while the packing is dilute.
+    pub owners: Vec<u32>,
     /// For the parallel force gather: for particle p, the pair indices k (into `partners`)
     /// whose partner is p, in increasing row order.
     pub reverse_starts: Vec<u32>,
@@ -128,6 +131,11 @@ impl Builder {
                 positions,
                 parallel,
             );
+        }
+        list.owners.clear();
+        for i in 0..n {
+            let len = (list.starts[i + 1] - list.starts[i]) as usize;
+            list.owners.extend(std::iter::repeat_n(i as u32, len));
         }
         if parallel {
             build_reverse(list, n);

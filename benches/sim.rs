@@ -1,0 +1,132 @@
+//! Contact kernel cost per contact for each compiled combination, against baselines in the
+//! same run.
+//!
+//! State: 4000 spheres of a dense random packing (φ 0.62 at contact), radius raised by 6 % so
+//! that every sphere touches ~7 others (nominal φ ≈ 0.74, δ/d up to a few per cent, as in the
+//! dense end of a growth run), random velocities of 0.05 m/s so that damping does work.
+//!
+//! - `kernel/<law>`: one full contact stage (all listed pairs, serial Newton kernel);
+//!   reported per contact by dividing by the contacts found (printed once).
+//! - baseline `hertz/damped-with-e=1/none`: the damped kernel run with e = 1 — the same
+//!   forces as `hertz/elastic/none`, paying for the damping term it does not need, i.e. what a
+//!   kernel with run-time switches would cost.
+//! - `kernel/parallel-gather`: the parallel kernel (pair forces then per-particle gather), run
+//!   on however many threads rayon has.
+//!
+//! Whole runs (the reference scene, 10³–10⁵ spheres, 1 and 2 threads) are timed by
+//! `scripts/bench_sim.sh`, too long for criterion's repetitions.
+//! Run: `cargo bench --bench sim`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use granpack::sim::contact::{
+    effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, NoCohesion, Sjkr, Sjkr2,
+    Viscoelastic,
+};
+use granpack::sim::{EngineOptions, Scene, Simulation};
+use granpack::synth::dense_random_packing;
+use rand::{Rng, SeedableRng};
+
+const N: usize = 4000;
+const DIAMETER_M: f64 = 8e-5;
+
+fn state() -> (Scene, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let frame = dense_random_packing(N, 0.62, 5, 400);
+    let edge = frame.simbox.lengths()[0] * DIAMETER_M;
+    let radius = 0.5 * 1.06 * DIAMETER_M;
+    let mut scene = Scene::default();
+    scene.particles.count = N;
+    scene.particles.radius_m = radius;
+    // The box edge follows from count, radius and alpha_start.
+    scene.growth.alpha_start =
+        N as f64 * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3) / edge.powi(3);
+    scene.growth.alpha_target = scene.growth.alpha_start;
+    scene.output.milestones.clear();
+    let x = frame
+        .positions
+        .iter()
+        .map(|p| p.map(|c| c * DIAMETER_M))
+        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let v = (0..N)
+        .map(|_| [0, 1, 2].map(|_| 0.05 * (2.0 * rng.random::<f64>() - 1.0)))
+        .collect();
+    (scene, x, v)
+}
+
+fn bench_law<D: Damping, C: Cohesion>(c: &mut Criterion, name: &str, d: D, co: C, parallel: bool) {
+    let (scene, x, v) = state();
+    let y = effective_modulus_pa(5e6, 0.45);
+    let law = ContactLaw::new(y, d, co, scene.particles.radius_m, 1.0);
+    let options = EngineOptions {
+        parallel_min_particles: usize::MAX,
+    };
+    let mut sim = Simulation::new(&scene, law, x, v, options);
+    if parallel {
+        sim.set_parallel(true);
+    }
+    sim.compute_forces();
+    let (contacts, _) = sim.last_contacts();
+    eprintln!(
+        "{name}: {contacts} contacts, {} listed pairs",
+        sim.verlet_list().pairs()
+    );
+    c.bench_function(&format!("kernel/{name}"), |b| {
+        b.iter(|| sim.compute_forces())
+    });
+}
+
+fn kernels(c: &mut Criterion) {
+    let e = 0.5;
+    let k = 3e5;
+    bench_law(c, "hertz/elastic/none", Elastic, NoCohesion, false);
+    bench_law(
+        c,
+        "hertz/damped/none",
+        Viscoelastic::new(e),
+        NoCohesion,
+        false,
+    );
+    bench_law(c, "hertz/elastic/sjkr", Elastic, Sjkr { k_j_m3: k }, false);
+    bench_law(
+        c,
+        "hertz/damped/sjkr",
+        Viscoelastic::new(e),
+        Sjkr { k_j_m3: k },
+        false,
+    );
+    bench_law(
+        c,
+        "hertz/elastic/sjkr2",
+        Elastic,
+        Sjkr2 { k_j_m3: k },
+        false,
+    );
+    bench_law(
+        c,
+        "hertz/damped/sjkr2",
+        Viscoelastic::new(e),
+        Sjkr2 { k_j_m3: k },
+        false,
+    );
+    bench_law(
+        c,
+        "baseline hertz/damped-with-e=1/none",
+        Viscoelastic::new(1.0),
+        NoCohesion,
+        false,
+    );
+    bench_law(
+        c,
+        "parallel-gather hertz/damped/none",
+        Viscoelastic::new(e),
+        NoCohesion,
+        true,
+    );
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = kernels
+}
+criterion_main!(benches);
