@@ -352,6 +352,12 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         max_sq.sqrt()
     }
 
+    /// The velocities the last force evaluation saw: v(t − dt/2) once stepping has started
+    /// (as LIGGGHTS' damping sees them), v(0) before.
+    pub fn velocities_seen_by_forces(&self) -> &[[f64; 3]] {
+        &self.velocities
+    }
+
     /// Velocities at the current step, v(t) = v(t − dt/2) + F(t)·dt/(2m) (velocity Verlet's
     /// second half kick, which the stored half-step velocities have not had yet).
     pub fn velocities_full_step(&self) -> Vec<[f64; 3]> {
