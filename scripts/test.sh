@@ -11,4 +11,10 @@ if ! "$venv/bin/python" -c "import MDAnalysis" 2>/dev/null; then
   "$venv/bin/pip" install --quiet --upgrade pip
   "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt
 fi
-"$venv/bin/python" -W ignore::UserWarning tests/mdanalysis/compare_rdf.py target/release/granpack
+# A packing grown by granpack itself (300 spheres to φ 0.6), read back by MDAnalysis.
+snapshots=target/mdanalysis-snapshots
+target/release/granpack generate -q --out "$snapshots" --set particles.count=300 \
+  --set growth.grow_steps=20000 --set growth.grow_every=20 --set growth.alpha_target=0.6 \
+  --set "output.milestones=[0.3, 0.6]"
+"$venv/bin/python" -W ignore::UserWarning tests/mdanalysis/compare_rdf.py target/release/granpack \
+  "$snapshots/phi_0.3.dump" "$snapshots/phi_0.6.dump"

@@ -13,7 +13,9 @@ float32 rounding (~1e-7 relative) can land in the neighbouring bin. Two measures
   edge; there the *cumulative* pair counts are compared: they may differ by at most a few pairs
   (MAX_EDGE_PAIRS), and every bin whose count agrees must agree in g to 1e-4 relative.
 
-Usage: python compare_rdf.py GRANPACK_BINARY
+Usage: python compare_rdf.py GRANPACK_BINARY [EXTRA_DUMP ...]
+Extra dumps (e.g. snapshots written by `granpack generate`) are checked like the fixtures, with
+r_max = 2.5 d in 247 bins.
 Exit status 0 only if every check passes; prints one line per check.
 """
 import csv
@@ -61,8 +63,10 @@ def granpack_rdf(binary, path, r_max_d, bins, outdir):
 def main():
     binary = sys.argv[1]
     failures = 0
-    for name, r_max_d, bins in CASES:
-        path = os.path.join(FIXTURES, name)
+    cases = [(os.path.join(FIXTURES, name), r, b) for name, r, b in CASES]
+    cases += [(os.path.abspath(p), 2.5, 247) for p in sys.argv[2:]]
+    for path, r_max_d, bins in cases:
+        name = os.path.basename(path)
         with tempfile.TemporaryDirectory() as out:
             r_max, g_ours, counts_ours, pos_ours, radius = granpack_rdf(binary, path, r_max_d, bins, out)
         u = mda.Universe(path, topology_format="LAMMPSDUMP", format="LAMMPSDUMP")
@@ -96,7 +100,7 @@ def main():
             f"bins with a float32 edge crossing: {moved}, "
             f"max cumulative count difference: {cum_diff}, max position difference / box: {pos_err:.1e}"
         )
-    print(f"{len(CASES) - failures} passed, {failures} failed")
+    print(f"{len(cases) - failures} passed, {failures} failed")
     sys.exit(1 if failures else 0)
 
 
