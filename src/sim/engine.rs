@@ -397,11 +397,10 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
 
     /// Forces of all listed pairs; records the contact count and the largest overlap.
     pub fn compute_forces(&mut self) {
-        let edge = self.schedule.box_edge_m;
         let (contacts, max_overlap) = if self.parallel {
-            self.forces_parallel(edge)
+            self.forces_parallel()
         } else {
-            self.forces_serial(edge)
+            self.forces_serial()
         };
         self.counters.pair_checks += self.list.pairs() as u64;
         self.counters.contact_evaluations += contacts;
@@ -410,21 +409,13 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     }
 
     /// Newton's third law in one pass over the touching pairs, in pair order.
-    fn forces_serial(&mut self, edge: f64) -> (u64, f64) {
+    fn forces_serial(&mut self) -> (u64, f64) {
         let law = &self.law;
         let list = &self.list;
         let (x, v, f) = (&self.positions, &self.velocities, &mut self.forces);
         f.iter_mut().for_each(|fi| *fi = [0.0; 3]);
         let batch = &mut self.batch;
-        collect_touching::<D>(
-            list,
-            0..list.pairs(),
-            x,
-            v,
-            edge,
-            law.contact_distance_m(),
-            batch,
-        );
+        collect_touching::<D>(list, 0..list.pairs(), x, v, law.contact_distance_m(), batch);
         law.batch_forces(batch);
         let n = batch.len;
         let max_overlap = batch.overlap[..n].iter().fold(0.0f64, |m, &o| m.max(o));
@@ -447,7 +438,7 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     /// Pair forces in parallel chunks, then each particle gathers its own in the serial
     /// kernel's order (its earlier rows' pairs subtracted, then its own row's added, one
     /// accumulator from +0), so the bits are the serial kernel's.
-    fn forces_parallel(&mut self, edge: f64) -> (u64, f64) {
+    fn forces_parallel(&mut self) -> (u64, f64) {
         const PAIRS: usize = 8192;
         let law = &self.law;
         let (x, v) = (&self.positions, &self.velocities);
@@ -462,7 +453,7 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
                 let base = b * PAIRS;
                 out.iter_mut().for_each(|o| *o = [0.0; 3]);
                 let range = base..base + out.len();
-                collect_touching::<D>(list, range, x, v, edge, law.contact_distance_m(), batch);
+                collect_touching::<D>(list, range, x, v, law.contact_distance_m(), batch);
                 law.batch_forces(batch);
                 let mut max_overlap = 0.0f64;
                 for t in 0..batch.len {
@@ -595,51 +586,51 @@ fn collect_touching<D: Damping>(
     range: std::ops::Range<usize>,
     x: &[[f64; 3]],
     v: &[[f64; 3]],
-    edge: f64,
     contact_distance: f64,
     batch: &mut ContactBatch,
 ) {
-    let half = 0.5 * edge;
     let cd2 = contact_distance * contact_distance;
     let len = range.len();
     batch.reserve_entries(len);
     let owners = &list.owners[range.clone()];
     let partners = &list.partners[range.clone()];
+    let shifts = &list.shifts[range.clone()];
+    let table = &list.shift_table;
     let base = range.start;
     // Local slices: writes through the batch's Vecs would otherwise force the compiler to
     // reload every Vec pointer on every pair.
     let pair = &mut batch.pair[..len];
     let [dx0, dx1, dx2] = &mut batch.dx;
     let (dx0, dx1, dx2) = (&mut dx0[..len], &mut dx1[..len], &mut dx2[..len]);
-    let [dv0, dv1, dv2] = &mut batch.dv;
-    let (dv0, dv1, dv2) = (&mut dv0[..len], &mut dv1[..len], &mut dv2[..len]);
     let mut count = 0;
-    for (t, (&i, &j)) in owners.iter().zip(partners).enumerate() {
-        let (xi, xj) = (&x[i as usize], &x[j as usize]);
-        let a = minimum_image_branchless(xi[0] - xj[0], edge, half);
-        let b = minimum_image_branchless(xi[1] - xj[1], edge, half);
-        let c = minimum_image_branchless(xi[2] - xj[2], edge, half);
+    for (t, ((&i, &j), &code)) in owners.iter().zip(partners).zip(shifts).enumerate() {
+        let (xi, xj, s) = (&x[i as usize], &x[j as usize], &table[code as usize]);
+        let a = (xi[0] - xj[0]) - s[0];
+        let b = (xi[1] - xj[1]) - s[1];
+        let c = (xi[2] - xj[2]) - s[2];
         // `count` ≤ t < len: the slots exist.
         dx0[count] = a;
         dx1[count] = b;
         dx2[count] = c;
-        if D::ACTIVE {
-            let (vi, vj) = (&v[i as usize], &v[j as usize]);
-            dv0[count] = vi[0] - vj[0];
-            dv1[count] = vi[1] - vj[1];
-            dv2[count] = vi[2] - vj[2];
-        }
         pair[count] = (base + t) as u32;
         count += usize::from(a * a + b * b + c * c < cd2);
     }
     batch.len = count;
-}
-
-/// [`minimum_image`] as arithmetic: the same result (up to the sign of a zero), no branch.
-#[inline(always)]
-fn minimum_image_branchless(dx: f64, edge: f64, half_edge: f64) -> f64 {
-    let shift = f64::from(u8::from(dx > half_edge)) - f64::from(u8::from(dx < -half_edge));
-    dx - shift * edge
+    if D::ACTIVE {
+        // Velocities only for the pairs that touch.
+        let [dv0, dv1, dv2] = &mut batch.dv;
+        let (dv0, dv1, dv2) = (&mut dv0[..count], &mut dv1[..count], &mut dv2[..count]);
+        for (t, &k) in batch.pair[..count].iter().enumerate() {
+            let (i, j) = (
+                list.owners[k as usize] as usize,
+                list.partners[k as usize] as usize,
+            );
+            let (vi, vj) = (&v[i], &v[j]);
+            dv0[t] = vi[0] - vj[0];
+            dv1[t] = vi[1] - vj[1];
+            dv2[t] = vi[2] - vj[2];
+        }
+    }
 }
 
 /// v += f·kick, x += v·dt as one element-wise loop over the flattened coordinates, which the

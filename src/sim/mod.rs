@@ -152,6 +152,8 @@ pub trait Observer {
 pub struct RunReport {
     pub kernel: String,
     pub milestones: Vec<(f64, Diagnostics)>,
+    /// Wall time from the start of the run to each milestone, s.
+    pub milestone_wall_s: Vec<f64>,
     pub relaxed: Option<Diagnostics>,
     pub counters: StageCounters,
     pub wall_s: f64,
@@ -169,6 +171,7 @@ pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result
     let mut report = RunReport {
         kernel: sim.kernel(),
         milestones: Vec::new(),
+        milestone_wall_s: Vec::new(),
         relaxed: None,
         counters: StageCounters::default(),
         wall_s: 0.0,
@@ -185,6 +188,7 @@ pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result
             let d = sim.diagnostics();
             observer.milestone(&milestones[*next], sim, &d)?;
             report.milestones.push((milestones[*next].target, d));
+            report.milestone_wall_s.push(start.elapsed().as_secs_f64());
             *next += 1;
         }
         Ok(())

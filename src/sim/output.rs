@@ -175,15 +175,21 @@ pub fn write_run_report(
 /// The end-of-run table, one row per milestone.
 pub fn summary_table(report: &RunReport) -> String {
     let mut s = String::new();
-    s.push_str(" milestone      step        φ  contacts/particle  mean δ/d   max δ/d   max speed m/s   KE J        elastic J   dt/T_R  dt/T_H\n");
+    s.push_str(" milestone      step        φ  contacts/particle  mean δ/d   max δ/d   max speed m/s   KE J        elastic J   dt/T_R  dt/T_H  wall s\n");
     let rows = report
         .milestones
         .iter()
-        .map(|(t, d)| (format!("{t}"), d))
-        .chain(report.relaxed.iter().map(|d| ("relaxed".to_string(), d)));
-    for (name, d) in rows {
+        .zip(&report.milestone_wall_s)
+        .map(|((t, d), w)| (format!("{t}"), d, format!("{w:.3}")))
+        .chain(
+            report
+                .relaxed
+                .iter()
+                .map(|d| ("relaxed".to_string(), d, format!("{:.3}", report.wall_s))),
+        );
+    for (name, d, wall) in rows {
         s.push_str(&format!(
-            " {:<9} {:>9} {:>8.5} {:>18.3} {:>9.5} {:>9.5} {:>15.4e} {:>11.4e} {:>11.4e} {:>7.3} {:>7.3}\n",
+            " {:<9} {:>9} {:>8.5} {:>18.3} {:>9.5} {:>9.5} {:>15.4e} {:>11.4e} {:>11.4e} {:>7.3} {:>7.3} {:>7}\n",
             name,
             d.step,
             d.volume_fraction,
@@ -195,6 +201,7 @@ pub fn summary_table(report: &RunReport) -> String {
             d.elastic_energy_j,
             d.dt_over_rayleigh_time,
             d.dt_over_hertz_time,
+            wall,
         ));
     }
     let c = &report.counters;

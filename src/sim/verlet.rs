@@ -18,6 +18,11 @@ pub struct VerletList {
     /// The row (particle i) of each pair, so that loops run over pairs, not particles: most
     /// rows are empty while the packing is dilute.
     pub owners: Vec<u32>,
+    /// Periodic image of each pair, fixed for the life of the list (a listed pair is far
+    /// closer than half the box, and centres are wrapped only at builds): x_i − x_j minus
+    /// `shift_table[shifts[k]]` is the minimum-image separation, with no per-step test.
+    pub shifts: Vec<u8>,
+    pub shift_table: [[f64; 3]; 27],
     /// For the parallel force gather: for particle p, the pair indices k (into `partners`)
     /// whose partner is p, in increasing row order.
     pub reverse_starts: Vec<u32>,
@@ -137,6 +142,21 @@ impl Builder {
             let len = (list.starts[i + 1] - list.starts[i]) as usize;
             list.owners.extend(std::iter::repeat_n(i as u32, len));
         }
+        let half = 0.5 * edge;
+        for (code, shift) in list.shift_table.iter_mut().enumerate() {
+            let axis = |a: usize| ((code / 3usize.pow(2 - a as u32)) % 3) as f64 - 1.0;
+            *shift = [axis(0) * edge, axis(1) * edge, axis(2) * edge];
+        }
+        list.shifts.clear();
+        list.shifts
+            .extend(list.owners.iter().zip(&list.partners).map(|(&i, &j)| {
+                let (a, b) = (&positions[i as usize], &positions[j as usize]);
+                let trit = |c: usize| {
+                    let d = a[c] - b[c];
+                    1 + u8::from(d > half) - u8::from(d < -half)
+                };
+                trit(0) * 9 + trit(1) * 3 + trit(2)
+            }));
         if parallel {
             build_reverse(list, n);
         } else {
@@ -372,6 +392,14 @@ mod tests {
                 }
                 got.sort();
                 assert_eq!(got, brute(&x, edge, 2.0 * r + 0.3 * r), "n {n} r {r}");
+                for k in 0..list.pairs() {
+                    let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+                    let s = list.shift_table[list.shifts[k] as usize];
+                    for c in 0..3 {
+                        let d = x[i][c] - x[j][c] - s[c];
+                        assert_eq!(d, minimum_image(x[i][c] - x[j][c], edge, 0.5 * edge));
+                    }
+                }
                 if parallel {
                     let mut seen = 0;
                     for p in 0..n {
