@@ -88,7 +88,7 @@ fn small_parallel_scene(dir: &Path) -> std::path::PathBuf {
     let scene = dir.join("scene.toml");
     std::fs::write(
         &scene,
-        "seed = 3\n[particles]\ncount = 4500\ninitial_speed_m_s = 0.02\n[growth]\ngrow_steps = 3000\ngrow_every = 10\nalpha_target = 0.55\n[output]\nmilestones = [0.3, 0.55]\n",
+        "seed = 3\n[particles]\ncount = 4500\ninitial_speed_m_s = 0.02\n[growth]\ngrow_steps = 3000\ngrow_every = 10\nalpha_target = 0.55\n[output]\nmilestones = [0.3, 0.55]\n[engine]\nparallel_min_particles = 1000\nparallel_min_pairs = 0\n",
     )
     .unwrap();
     scene

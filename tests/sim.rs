@@ -18,6 +18,7 @@ const RHO: f64 = 2500.0;
 fn serial() -> EngineOptions {
     EngineOptions {
         parallel_min_particles: usize::MAX,
+        parallel_min_pairs: 0,
     }
 }
 

@@ -1,5 +1,5 @@
 use crate::sim::output::{summary_table, write_run_report, SnapshotWriter};
-use crate::sim::{self, EngineOptions, GrowthSchedule, Scene};
+use crate::sim::{self, GrowthSchedule, Scene};
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
@@ -47,7 +47,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     let scene = a.scene.load()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
-    let mut sim = sim::build(&scene, EngineOptions::default())?;
+    let mut sim = sim::build(&scene, scene.engine.options())?;
     let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);
     let result = sim::run(sim.as_mut(), &mut writer);
     writer.finish();

@@ -11,10 +11,9 @@
 //! half kicks); snapshots and diagnostics get the full-step v(t).
 //!
 //! Determinism: each pair force is a pure function of the pair, and each particle's force is
-//! the sum of its pair forces in one fixed order (pair order: rows before it, then its own), whether
-//! the sum is formed by the serial kernel (Newton's third law, one pass) or by the parallel one
-//! (pair forces, then a per-particle gather). So snapshots are byte-identical for any number
-//! of threads.
+//! the sum of its pair forces in one fixed order (the segments of [`VerletList`], each in pair
+//! order), whether the two half-box segments run one after the other or on two threads. So
+//! snapshots are byte-identical for any number of threads.
 
 use super::contact::{hertz_time_s, rayleigh_time_s, Cohesion, ContactBatch, ContactLaw, Damping};
 use super::scene::Scene;
@@ -94,18 +93,27 @@ pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.35;
 /// Fewer than 10 steps per Hertz collision resolves it poorly.
 pub const WARN_DT_OVER_HERTZ: f64 = 0.1;
 
+/// Particles below which integration runs serially even in a parallel run: waking rayon's
+/// workers costs tens of microseconds on a virtual machine, more than such a stage.
+/// Integration is element-wise, so the choice never shows in the results.
+pub const PARALLEL_MIN_WORK: usize = 32_768;
+
 /// Tuning that does not change results.
 #[derive(Clone, Copy, Debug)]
 pub struct EngineOptions {
     /// Below this many particles the step runs on one thread: a rayon fork/join costs a few
     /// microseconds, more than a whole step of 1000 dilute spheres.
     pub parallel_min_particles: usize,
+    /// Listed pairs below which the contact stage of a parallel run stays on one thread
+    /// (waking a worker costs more than such a stage).
+    pub parallel_min_pairs: usize,
 }
 
 impl Default for EngineOptions {
     fn default() -> Self {
         EngineOptions {
-            parallel_min_particles: 4000,
+            parallel_min_particles: 2000,
+            parallel_min_pairs: 4096,
         }
     }
 }
@@ -132,8 +140,8 @@ pub struct Simulation<D: Damping, C: Cohesion> {
     pub counters: StageCounters,
     list: VerletList,
     builder: Builder,
-    pair_forces: Vec<[f64; 3]>,
-    batch: ContactBatch,
+    batches: [ContactBatch; 2],
+    parallel_min_pairs: usize,
     displacement_bound_m: f64,
     parallel: bool,
     last_contacts: u64,
@@ -173,8 +181,8 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             counters: StageCounters::default(),
             list: VerletList::default(),
             builder: Builder::new(),
-            pair_forces: Vec::new(),
-            batch: ContactBatch::default(),
+            batches: Default::default(),
+            parallel_min_pairs: options.parallel_min_pairs,
             displacement_bound_m: 0.0,
             parallel,
             last_contacts: 0,
@@ -338,7 +346,7 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         self.at_half_step = true;
         let chunk =
             |x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]]| kick_drift(x, v, f, kick, dt);
-        let max_sq = if self.parallel {
+        let max_sq = if self.parallel && self.positions.len() >= PARALLEL_MIN_WORK {
             const PARTICLES: usize = 4096;
             self.positions
                 .par_chunks_mut(PARTICLES)
@@ -396,96 +404,37 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     }
 
     /// Forces of all listed pairs; records the contact count and the largest overlap.
+    ///
+    /// Newton's third law over the touching pairs, segment by segment (within the first half
+    /// of the particles, within the second, across; see [`VerletList`]): the two halves run
+    /// concurrently when the run is parallel and the list long enough, then the pairs across.
+    /// Each particle's force is the same sum in the same order either way.
     pub fn compute_forces(&mut self) {
-        let (contacts, max_overlap) = if self.parallel {
-            self.forces_parallel()
+        self.forces.iter_mut().for_each(|f| *f = [0.0; 3]);
+        let law = &self.law;
+        let list = &self.list;
+        let (x, v) = (&self.positions, &self.velocities);
+        let [first, second, across] = list.segments.clone();
+        let (lo, hi) = self.forces.split_at_mut(list.split);
+        let [b0, b1] = &mut self.batches;
+        let (a, b) = if self.parallel && list.pairs() >= self.parallel_min_pairs {
+            rayon::join(
+                || contact_segment(law, list, first, x, v, lo, 0, b0),
+                || contact_segment(law, list, second, x, v, hi, list.split, b1),
+            )
         } else {
-            self.forces_serial()
+            (
+                contact_segment(law, list, first, x, v, lo, 0, b0),
+                contact_segment(law, list, second, x, v, hi, list.split, b1),
+            )
         };
+        let c = contact_segment(law, list, across, x, v, &mut self.forces, 0, b0);
+        let contacts = a.0 + b.0 + c.0;
+        let max_overlap = a.1.max(b.1).max(c.1);
         self.counters.pair_checks += self.list.pairs() as u64;
         self.counters.contact_evaluations += contacts;
         self.last_contacts = contacts;
         self.last_max_overlap = max_overlap;
-    }
-
-    /// Newton's third law in one pass over the touching pairs, in pair order.
-    fn forces_serial(&mut self) -> (u64, f64) {
-        let law = &self.law;
-        let list = &self.list;
-        let (x, v, f) = (&self.positions, &self.velocities, &mut self.forces);
-        f.iter_mut().for_each(|fi| *fi = [0.0; 3]);
-        let batch = &mut self.batch;
-        collect_touching::<D>(list, 0..list.pairs(), x, v, law.contact_distance_m(), batch);
-        law.batch_forces(batch);
-        let n = batch.len;
-        let max_overlap = batch.overlap[..n].iter().fold(0.0f64, |m, &o| m.max(o));
-        let [f0, f1, f2] = &batch.force;
-        let (f0, f1, f2) = (&f0[..n], &f1[..n], &f2[..n]);
-        for (t, &k) in batch.pair[..n].iter().enumerate() {
-            let (i, j) = (
-                list.owners[k as usize] as usize,
-                list.partners[k as usize] as usize,
-            );
-            let force = [f0[t], f1[t], f2[t]];
-            for c in 0..3 {
-                f[i][c] += force[c];
-                f[j][c] -= force[c];
-            }
-        }
-        (n as u64, max_overlap)
-    }
-
-    /// Pair forces in parallel chunks, then each particle gathers its own in the serial
-    /// kernel's order (its earlier rows' pairs subtracted, then its own row's added, one
-    /// accumulator from +0), so the bits are the serial kernel's.
-    fn forces_parallel(&mut self) -> (u64, f64) {
-        const PAIRS: usize = 8192;
-        let law = &self.law;
-        let (x, v) = (&self.positions, &self.velocities);
-        let list = &self.list;
-        let pairs = list.pairs();
-        self.pair_forces.resize(pairs, [0.0; 3]);
-        let (contacts, max_overlap) = self
-            .pair_forces
-            .par_chunks_mut(PAIRS)
-            .enumerate()
-            .map_init(ContactBatch::default, |batch, (b, out)| {
-                let base = b * PAIRS;
-                out.iter_mut().for_each(|o| *o = [0.0; 3]);
-                let range = base..base + out.len();
-                collect_touching::<D>(list, range, x, v, law.contact_distance_m(), batch);
-                law.batch_forces(batch);
-                let mut max_overlap = 0.0f64;
-                for t in 0..batch.len {
-                    max_overlap = max_overlap.max(batch.overlap[t]);
-                    out[batch.pair[t] as usize - base] =
-                        [batch.force[0][t], batch.force[1][t], batch.force[2][t]];
-                }
-                (batch.len as u64, max_overlap)
-            })
-            .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, nan_max(a.1, b.1)));
-        let pf = &self.pair_forces;
-        self.forces
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(1024)
-            .for_each(|(p, fp)| {
-                let mut acc = [0.0; 3];
-                for &k in &list.reverse_pairs
-                    [list.reverse_starts[p] as usize..list.reverse_starts[p + 1] as usize]
-                {
-                    for c in 0..3 {
-                        acc[c] -= pf[k as usize][c];
-                    }
-                }
-                for k in list.starts[p] as usize..list.starts[p + 1] as usize {
-                    for c in 0..3 {
-                        acc[c] += pf[k][c];
-                    }
-                }
-                *fp = acc;
-            });
-        (contacts, max_overlap)
     }
 
     /// Energies, contacts, overlaps, speeds and timestep ratios now.
@@ -497,11 +446,9 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         let m = self.law.mass_kg();
         let (mut contacts, mut sum_overlap, mut max_overlap, mut elastic) =
             (0u64, 0.0, 0.0f64, 0.0);
-        for i in 0..self.len() {
-            for &j in
-                &self.list.partners[self.list.starts[i] as usize..self.list.starts[i + 1] as usize]
+        for (&i, &j) in self.list.owners.iter().zip(&self.list.partners) {
             {
-                let j = j as usize;
+                let (i, j) = (i as usize, j as usize);
                 let (xi, xj) = (self.positions[i], self.positions[j]);
                 let dx = [0, 1, 2].map(|c| minimum_image(xi[c] - xj[c], edge, half));
                 let Some(pf) = self.law.pair_force(dx, [0.0; 3]) else {
@@ -580,6 +527,37 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
 /// relative velocity when damped), compacted into `batch` without a branch on the outcome: in
 /// a dense packing whether a listed pair touches is a coin flip, and mispredicted branches
 /// would stall the force arithmetic, while in a dilute one this cheap pass is all there is.
+/// The forces of the touching pairs in `range`, added to `f` (which holds particles from
+/// `offset` on), in pair order. Returns the touching pairs and the largest overlap.
+#[allow(clippy::too_many_arguments)]
+fn contact_segment<D: Damping, C: Cohesion>(
+    law: &ContactLaw<D, C>,
+    list: &VerletList,
+    range: std::ops::Range<usize>,
+    x: &[[f64; 3]],
+    v: &[[f64; 3]],
+    f: &mut [[f64; 3]],
+    offset: usize,
+    batch: &mut ContactBatch,
+) -> (u64, f64) {
+    collect_touching::<D>(list, range, x, v, law.contact_distance_m(), batch);
+    law.batch_forces(batch);
+    let n = batch.len;
+    let max_overlap = batch.overlap[..n].iter().fold(0.0f64, |m, &o| m.max(o));
+    let [f0, f1, f2] = &batch.force;
+    let (f0, f1, f2) = (&f0[..n], &f1[..n], &f2[..n]);
+    for (t, &k) in batch.pair[..n].iter().enumerate() {
+        let i = list.owners[k as usize] as usize - offset;
+        let j = list.partners[k as usize] as usize - offset;
+        let force = [f0[t], f1[t], f2[t]];
+        for c in 0..3 {
+            f[i][c] += force[c];
+            f[j][c] -= force[c];
+        }
+    }
+    (n as u64, max_overlap)
+}
+
 #[inline(always)]
 fn collect_touching<D: Damping>(
     list: &VerletList,

@@ -20,6 +20,7 @@ pub struct Scene {
     pub growth: Growth,
     pub neighbours: NeighbourSettings,
     pub output: Output,
+    pub engine: EngineSettings,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -110,6 +111,38 @@ pub struct NeighbourSettings {
     pub skin_diameters: f64,
 }
 
+/// Threading thresholds. They change speed only: the snapshots are byte-identical for any
+/// values (tested).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EngineSettings {
+    /// Spheres from which a run uses several threads. On this 2-core machine one run of 10⁴
+    /// spheres is slower on two threads than on one (waking the second worker every step costs
+    /// more than it saves) and 10⁵ is 1.3× faster; sweeps use the cores by running scenes side
+    /// by side instead.
+    pub parallel_min_particles: usize,
+    /// Listed pairs from which the contact stage of a parallel run splits over two threads.
+    pub parallel_min_pairs: usize,
+}
+
+impl Default for EngineSettings {
+    fn default() -> Self {
+        EngineSettings {
+            parallel_min_particles: 50_000,
+            parallel_min_pairs: 4096,
+        }
+    }
+}
+
+impl EngineSettings {
+    pub fn options(&self) -> super::engine::EngineOptions {
+        super::engine::EngineOptions {
+            parallel_min_particles: self.parallel_min_particles,
+            parallel_min_pairs: self.parallel_min_pairs,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Output {
@@ -128,6 +161,7 @@ impl Default for Scene {
             growth: Growth::default(),
             neighbours: NeighbourSettings::default(),
             output: Output::default(),
+            engine: EngineSettings::default(),
         }
     }
 }

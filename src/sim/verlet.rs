@@ -10,23 +10,29 @@
 
 use rayon::prelude::*;
 
+/// Pairs (owner i < partner j) stored in three segments, in this order: pairs within the
+/// first half of the (spatially sorted) particles, pairs within the second half, and pairs
+/// across. The force stage sums the segments in this order whatever the thread count — the two
+/// halves concurrently on two threads, since they touch disjoint particles — so a particle's
+/// force is the same sum in the same order on any number of threads.
 #[derive(Clone, Debug, Default)]
 pub struct VerletList {
-    /// Row i holds `partners[starts[i]..starts[i+1]]`, all > i.
-    pub starts: Vec<u32>,
+    /// Partner j of each pair.
     pub partners: Vec<u32>,
-    /// The row (particle i) of each pair, so that loops run over pairs, not particles: most
-    /// rows are empty while the packing is dilute.
+    /// Owner i of each pair, so that loops run over pairs, not particles: most particles have
+    /// no listed pair while the packing is dilute.
     pub owners: Vec<u32>,
+    /// Pair ranges [within first half, within second half, across].
+    pub segments: [std::ops::Range<usize>; 3],
+    /// First particle index of the second half.
+    pub split: usize,
+    /// Row starts of the build (scratch).
+    starts: Vec<u32>,
     /// Periodic image of each pair, fixed for the life of the list (a listed pair is far
     /// closer than half the box, and centres are wrapped only at builds): x_i − x_j minus
     /// `shift_table[shifts[k]]` is the minimum-image separation, with no per-step test.
     pub shifts: Vec<u8>,
     pub shift_table: [[f64; 3]; 27],
-    /// For the parallel force gather: for particle p, the pair indices k (into `partners`)
-    /// whose partner is p, in increasing row order.
-    pub reverse_starts: Vec<u32>,
-    pub reverse_pairs: Vec<u32>,
     /// Centre distance below which pairs were listed, m.
     pub cutoff_m: f64,
     pub skin_m: f64,
@@ -142,6 +148,7 @@ impl Builder {
             let len = (list.starts[i + 1] - list.starts[i]) as usize;
             list.owners.extend(std::iter::repeat_n(i as u32, len));
         }
+        partition_halves(list, n);
         let half = 0.5 * edge;
         for (code, shift) in list.shift_table.iter_mut().enumerate() {
             let axis = |a: usize| ((code / 3usize.pow(2 - a as u32)) % 3) as f64 - 1.0;
@@ -157,12 +164,6 @@ impl Builder {
                 };
                 trit(0) * 9 + trit(1) * 3 + trit(2)
             }));
-        if parallel {
-            build_reverse(list, n);
-        } else {
-            list.reverse_starts.clear();
-            list.reverse_pairs.clear();
-        }
     }
 
     fn sort_into_cells(
@@ -313,24 +314,34 @@ fn build_from_cells(
     }
 }
 
-fn build_reverse(list: &mut VerletList, n: usize) {
-    list.reverse_starts.clear();
-    list.reverse_starts.resize(n + 1, 0);
-    for &j in &list.partners {
-        list.reverse_starts[j as usize + 1] += 1;
+/// Stable partition of the row-ordered pairs into [within first half | within second half |
+/// across]. Rows of the second half only hold second-half partners (partner > owner).
+fn partition_halves(list: &mut VerletList, n: usize) {
+    let split = n / 2;
+    list.split = split;
+    let rows_end_first = list.starts[split] as usize;
+    let mut owners = Vec::with_capacity(list.owners.len());
+    let mut partners = Vec::with_capacity(list.partners.len());
+    let mut across_o = Vec::new();
+    let mut across_p = Vec::new();
+    for k in 0..rows_end_first {
+        if (list.partners[k] as usize) < split {
+            owners.push(list.owners[k]);
+            partners.push(list.partners[k]);
+        } else {
+            across_o.push(list.owners[k]);
+            across_p.push(list.partners[k]);
+        }
     }
-    for p in 0..n {
-        list.reverse_starts[p + 1] += list.reverse_starts[p];
-    }
-    let mut next = list.reverse_starts.clone();
-    list.reverse_pairs.clear();
-    list.reverse_pairs.resize(list.partners.len(), 0);
-    // Rows in increasing order, so each particle's entries come out sorted by row: the order
-    // in which the serial kernel subtracts them.
-    for (k, &j) in list.partners.iter().enumerate() {
-        list.reverse_pairs[next[j as usize] as usize] = k as u32;
-        next[j as usize] += 1;
-    }
+    let first = owners.len();
+    owners.extend_from_slice(&list.owners[rows_end_first..]);
+    partners.extend_from_slice(&list.partners[rows_end_first..]);
+    let second = owners.len();
+    owners.extend_from_slice(&across_o);
+    partners.extend_from_slice(&across_p);
+    list.segments = [0..first, first..second, second..owners.len()];
+    list.owners = owners;
+    list.partners = partners;
 }
 
 #[cfg(test)]
@@ -384,11 +395,28 @@ mod tests {
                     assert_eq!(v[i][0] as u32 + 1, ids[i], "velocity follows its particle");
                     assert!(x[i].iter().all(|&c| (0.0..edge).contains(&c)));
                 }
-                let mut got: Vec<(u32, u32)> = Vec::new();
-                for i in 0..n {
-                    for k in list.starts[i]..list.starts[i + 1] {
-                        got.push((i as u32, list.partners[k as usize]));
-                    }
+                let mut got: Vec<(u32, u32)> = list
+                    .owners
+                    .iter()
+                    .copied()
+                    .zip(list.partners.iter().copied())
+                    .collect();
+                let [a, b, c] = list.segments.clone();
+                assert_eq!(
+                    (a.start, a.end, b.end, c.end),
+                    (0, b.start, c.start, list.pairs())
+                );
+                for (k, &(i, j)) in got.iter().enumerate() {
+                    assert!(i < j);
+                    let half = |p: u32| (p as usize) >= list.split;
+                    let expect = if k < a.end {
+                        (false, false)
+                    } else if k < b.end {
+                        (true, true)
+                    } else {
+                        (false, true)
+                    };
+                    assert_eq!((half(i), half(j)), expect, "pair {k} in the wrong segment");
                 }
                 got.sort();
                 assert_eq!(got, brute(&x, edge, 2.0 * r + 0.3 * r), "n {n} r {r}");
@@ -399,20 +427,6 @@ mod tests {
                         let d = x[i][c] - x[j][c] - s[c];
                         assert_eq!(d, minimum_image(x[i][c] - x[j][c], edge, 0.5 * edge));
                     }
-                }
-                if parallel {
-                    let mut seen = 0;
-                    for p in 0..n {
-                        let rows: Vec<u32> = (list.reverse_starts[p]..list.reverse_starts[p + 1])
-                            .map(|e| list.reverse_pairs[e as usize])
-                            .collect();
-                        assert!(rows.windows(2).all(|w| w[0] < w[1]));
-                        for &k in &rows {
-                            assert_eq!(list.partners[k as usize], p as u32);
-                        }
-                        seen += rows.len();
-                    }
-                    assert_eq!(seen, list.pairs());
                 }
             }
         }
