@@ -10,8 +10,8 @@
 //! - baseline `hertz/damped-with-e=1/none`: the damped kernel run with e = 1 — the same
 //!   forces as `hertz/elastic/none`, paying for the damping term it does not need, i.e. what a
 //!   kernel with run-time switches would cost.
-//! - `kernel/parallel-gather`: the parallel kernel (pair forces then per-particle gather), run
-//!   on however many threads rayon has.
+//! - `kernel/parallel hertz/damped/none`: the two half-box pair segments on two threads (the
+//!   pairs across the halves after), on however many threads rayon has.
 //!
 //! Whole runs (the reference scene, 10³–10⁵ spheres, 1 and 2 threads) are timed by
 //! `scripts/bench_sim.sh`, too long for criterion's repetitions.
@@ -118,7 +118,7 @@ fn kernels(c: &mut Criterion) {
     );
     bench_law(
         c,
-        "parallel-gather hertz/damped/none",
+        "parallel hertz/damped/none",
         Viscoelastic::new(e),
         NoCohesion,
         true,

@@ -88,8 +88,9 @@ impl std::fmt::Display for BlowUp {
 impl std::error::Error for BlowUp {}
 
 /// Timestep warning thresholds, checked at growth events once contacts exist. The reference
-/// run reaches dt/T_R = 0.29 at the first contact and is stable (NOTES.md §2).
-pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.35;
+/// run starts at dt/T_R = 0.4 and is stable (NOTES.md §2); large packings have contacts from
+/// the first steps, so the Rayleigh warning starts above the reference value.
+pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.5;
 /// Fewer than 10 steps per Hertz collision resolves it poorly.
 pub const WARN_DT_OVER_HERTZ: f64 = 0.1;
 
