@@ -9,7 +9,9 @@ pub mod cli;
 pub mod frame;
 pub mod io;
 pub mod neighbours;
+pub mod plot;
 pub mod sim;
+pub mod study;
 pub mod synth;
 
 pub use frame::{Frame, SimBox};

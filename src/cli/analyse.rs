@@ -17,21 +17,9 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Args, Debug)]
-pub struct AnalyseArgs {
-    /// Dump files (LAMMPS/LIGGGHTS `dump custom` or `dump atom`, plain or .gz), read in order.
-    #[arg(required = true, value_name = "FILE")]
-    files: Vec<PathBuf>,
-    /// Write summary.json, metrics.csv, rdf.csv and particles.csv into DIR.
-    #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
-    /// Print the summary as JSON on stdout instead of text.
-    #[arg(long)]
-    json: bool,
-    /// Frames to analyse, counted from 0 over all files: Python slice `start:stop:step`
-    /// (e.g. `0:-1:10`; negative counts from the end) or a list `0,4,9`. Default: all.
-    #[arg(long, value_name = "SEL", default_value = "::1")]
-    frames: FrameSelection,
+/// The analysis flags shared by `analyse` and `run`.
+#[derive(Args, Debug, Clone)]
+pub struct AnalysisOptions {
     /// Upper end of g(r): a length in file units, or in mean diameters with a `d` suffix.
     #[arg(long, value_name = "LEN", default_value = "3d")]
     rmax: Length,
@@ -64,6 +52,51 @@ pub struct AnalyseArgs {
     /// `contacts`, or `first-min` (cutoff at the frame's first g(r) minimum).
     #[arg(long, value_name = "RULE", default_value = "cutoff:1.2d")]
     neighbours: NeighbourRule,
+}
+
+impl AnalysisOptions {
+    /// The settings these flags ask for, or the reason they are invalid.
+    pub fn settings(&self) -> Result<AnalysisSettings> {
+        if self.ls.is_empty() || self.ls.iter().any(|&l| l > 32) {
+            anyhow::bail!("--l takes orders between 0 and 32");
+        }
+        if !(self.contact_tolerance >= 0.0 && self.contact_tolerance < 1.0) {
+            anyhow::bail!("--contact-tolerance must be in [0, 1)");
+        }
+        Ok(AnalysisSettings {
+            rdf: RdfSettings {
+                r_max: self.rmax,
+                bins: self.bins.map(Bins::Count).unwrap_or(Bins::Width(self.dr)),
+            },
+            contacts: ContactSettings {
+                tolerance: self.contact_tolerance,
+            },
+            steinhardt: SteinhardtSettings {
+                ls: self.ls.clone(),
+                wigner: self.w,
+                rule: self.neighbours,
+            },
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct AnalyseArgs {
+    /// Dump files (LAMMPS/LIGGGHTS `dump custom` or `dump atom`, plain or .gz), read in order.
+    #[arg(required = true, value_name = "FILE")]
+    files: Vec<PathBuf>,
+    /// Write summary.json, metrics.csv, rdf.csv and particles.csv into DIR.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Frames to analyse, counted from 0 over all files: Python slice `start:stop:step`
+    /// (e.g. `0:-1:10`; negative counts from the end) or a list `0,4,9`. Default: all.
+    #[arg(long, value_name = "SEL", default_value = "::1")]
+    frames: FrameSelection,
+    #[command(flatten)]
+    analysis: AnalysisOptions,
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
     #[arg(long, value_name = "R")]
     radius: Option<f64>,
@@ -79,32 +112,14 @@ pub struct AnalyseArgs {
 }
 
 pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
-    if a.ls.is_empty() || a.ls.iter().any(|&l| l > 32) {
-        anyhow::bail!("--l takes orders between 0 and 32");
-    }
-    if !(a.contact_tolerance >= 0.0 && a.contact_tolerance < 1.0) {
-        anyhow::bail!("--contact-tolerance must be in [0, 1)");
-    }
+    let settings = a.analysis.settings()?;
     if let Some(r) = a.radius {
         if !(r > 0.0 && r.is_finite()) {
             anyhow::bail!("--radius must be positive");
         }
     }
     let options = BatchOptions {
-        settings: AnalysisSettings {
-            rdf: RdfSettings {
-                r_max: a.rmax,
-                bins: a.bins.map(Bins::Count).unwrap_or(Bins::Width(a.dr)),
-            },
-            contacts: ContactSettings {
-                tolerance: a.contact_tolerance,
-            },
-            steinhardt: SteinhardtSettings {
-                ls: a.ls.clone(),
-                wigner: a.w,
-                rule: a.neighbours,
-            },
-        },
+        settings,
         frames: a.frames.clone(),
         read: ReadOptions {
             radius_override: a.radius,
@@ -117,7 +132,11 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
         writeln!(r, "{RDF_CSV_HEADER}")?;
         let mut p = AtomicFile::create(dir.join("particles.csv"))?;
-        writeln!(p, "{}", particles_header(&a.ls, a.w, a.positions))?;
+        writeln!(
+            p,
+            "{}",
+            particles_header(&a.analysis.ls, a.analysis.w, a.positions)
+        )?;
         rdf_file = Some(r);
         particles_file = Some(p);
     }
@@ -189,12 +208,12 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         "files": a.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "settings": {
             "frames": a.frames.to_string(),
-            "rmax": a.rmax.to_string(),
-            "dr": a.bins.map(|b| format!("{b} bins")).unwrap_or(a.dr.to_string()),
-            "contact_tolerance": a.contact_tolerance,
-            "l": a.ls,
-            "w": a.w,
-            "neighbours": a.neighbours.to_string(),
+            "rmax": a.analysis.rmax.to_string(),
+            "dr": a.analysis.bins.map(|b| format!("{b} bins")).unwrap_or(a.analysis.dr.to_string()),
+            "contact_tolerance": a.analysis.contact_tolerance,
+            "l": a.analysis.ls,
+            "w": a.analysis.w,
+            "neighbours": a.analysis.neighbours.to_string(),
         },
         "frames": records,
         "combined_rdf": combined.map(rdf_json),
@@ -209,7 +228,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         r.commit()?;
         particles_file.take().unwrap().commit()?;
         let mut m = AtomicFile::create(dir.join("metrics.csv"))?;
-        m.write_all(metrics_csv(summary["frames"].as_array().unwrap(), &a.ls).as_bytes())?;
+        m.write_all(metrics_csv(summary["frames"].as_array().unwrap(), &a.analysis.ls).as_bytes())?;
         m.commit()?;
         let mut s = AtomicFile::create(dir.join("summary.json"))?;
         serde_json::to_writer_pretty(&mut s, &summary)?;

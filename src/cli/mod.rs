@@ -2,6 +2,7 @@
 
 mod analyse;
 mod generate;
+mod run;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,10 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
     Schedule(generate::ScheduleArgs),
+    /// Generate and analyse a sweep (models × restitutions × growth rates × seeds) and chart it.
+    Run(run::RunArgs),
+    /// Chart metric-versus-volume-fraction from metrics.csv files (re-plot without rerunning).
+    Plot(run::PlotArgs),
     /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
     Synth(synth::SynthArgs),
 }
@@ -50,6 +55,8 @@ pub fn run() -> ExitCode {
         Command::Synth(s) => synth::run(s),
         Command::Generate(g) => generate::run(g),
         Command::Schedule(s) => generate::schedule(s),
+        Command::Run(r) => run::run(r),
+        Command::Plot(p) => run::plot(p),
     };
     match result {
         Ok(code) => code,

@@ -226,8 +226,8 @@ pub fn write_particle_rows<W: Write>(
     Ok(())
 }
 
-/// metrics.csv: one row per frame with every metric and its definition columns.
-pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
+/// The metric columns of metrics.csv (after any leading columns a caller adds).
+pub fn metrics_header(ls: &[usize]) -> Vec<String> {
     let mut head = vec![
         "frame",
         "file",
@@ -265,53 +265,63 @@ pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
             head.push(format!("q{l}_{s}"));
         }
     }
-    let mut out = csv::Writer::from_writer(Vec::new());
-    out.write_record(&head).expect("in-memory csv");
+    head
+}
+
+/// One frame's metric cells, matching [`metrics_header`]; `r` is a [`frame_json`] record.
+pub fn metrics_row(r: &Value, ls: &[usize]) -> Vec<String> {
     let cell = |v: &Value| match v {
         Value::Null => String::new(),
         Value::String(s) => s.clone(),
         other => other.to_string(),
     };
-    for r in records {
-        let mut row: Vec<String> = [
-            &r["frame"],
-            &r["file"],
-            &r["frame_in_file"],
-            &r["timestep"],
-            &r["n"],
-            &r["boundary"],
-            &r["volume"],
-            &r["number_density"],
-            &r["mean_diameter"],
-            &r["phi_nominal"],
-            &r["rdf"]["r_max_over_d"],
-            &r["rdf"]["dr_over_d"],
-            &r["rdf"]["region"],
-            &r["rdf"]["peak_g"],
-            &r["rdf"]["peak_r_over_d"],
-            &r["rdf"]["first_min_g"],
-            &r["rdf"]["first_min_r_over_d"],
-            &r["rdf"]["cn_first_min"],
-            &r["rdf"]["cn_cutoff_r_over_d"],
-            &r["contacts"]["tolerance"],
-            &r["contacts"]["z_mean"],
-            &r["contacts"]["no_contact"],
-            &r["contacts"]["mean_overlap_over_d"],
-            &r["contacts"]["max_overlap_over_d"],
-            &r["steinhardt"]["neighbours"],
-            &r["steinhardt"]["cutoff_over_d"],
-            &r["steinhardt"]["mean_neighbours"],
-        ]
-        .iter()
-        .map(|v| cell(v))
-        .collect();
-        for l in ls {
-            let q = &r["steinhardt"][format!("q{l}")];
-            for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
-                row.push(cell(&q[s]));
-            }
+    let mut row: Vec<String> = [
+        &r["frame"],
+        &r["file"],
+        &r["frame_in_file"],
+        &r["timestep"],
+        &r["n"],
+        &r["boundary"],
+        &r["volume"],
+        &r["number_density"],
+        &r["mean_diameter"],
+        &r["phi_nominal"],
+        &r["rdf"]["r_max_over_d"],
+        &r["rdf"]["dr_over_d"],
+        &r["rdf"]["region"],
+        &r["rdf"]["peak_g"],
+        &r["rdf"]["peak_r_over_d"],
+        &r["rdf"]["first_min_g"],
+        &r["rdf"]["first_min_r_over_d"],
+        &r["rdf"]["cn_first_min"],
+        &r["rdf"]["cn_cutoff_r_over_d"],
+        &r["contacts"]["tolerance"],
+        &r["contacts"]["z_mean"],
+        &r["contacts"]["no_contact"],
+        &r["contacts"]["mean_overlap_over_d"],
+        &r["contacts"]["max_overlap_over_d"],
+        &r["steinhardt"]["neighbours"],
+        &r["steinhardt"]["cutoff_over_d"],
+        &r["steinhardt"]["mean_neighbours"],
+    ]
+    .iter()
+    .map(|v| cell(v))
+    .collect();
+    for l in ls {
+        let q = &r["steinhardt"][format!("q{l}")];
+        for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
+            row.push(cell(&q[s]));
         }
-        out.write_record(&row).expect("in-memory csv");
+    }
+    row
+}
+
+/// metrics.csv: one row per frame with every metric and its definition columns.
+pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(metrics_header(ls)).expect("in-memory csv");
+    for r in records {
+        out.write_record(metrics_row(r, ls)).expect("in-memory csv");
     }
     String::from_utf8(out.into_inner().expect("in-memory csv")).expect("utf8")
 }

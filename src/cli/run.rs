@@ -1,0 +1,170 @@
+use super::analyse::AnalysisOptions;
+use super::generate::SceneArgs;
+use crate::plot::{metric_charts, rdf_chart, render, Table};
+use crate::sim::ContactModel;
+use crate::study::Sweep;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Contact models to sweep (comma separated): hertz, hertz+sjkr, hertz+sjkr2.
+    #[arg(long, value_delimiter = ',', default_value = "hertz,hertz+sjkr")]
+    model: Vec<String>,
+    /// Coefficients of restitution to sweep (comma separated, each in [0, 1]).
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.3,0.5,0.7,1")]
+    restitution: Vec<f64>,
+    /// Growth intervals (steps between growth events) to sweep, comma separated.
+    #[arg(long = "grow-every", value_delimiter = ',', default_value = "50")]
+    grow_every: Vec<u64>,
+    /// Seeds per point (seed, seed + 1, …); charts show mean ± standard deviation.
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// Output folder: metrics.csv, runs/<run>/ (snapshots, rdf.csv, metrics.csv), charts/.
+    #[arg(long, short, value_name = "DIR", default_value = "granpack-run")]
+    out: PathBuf,
+    /// Run whose g(r) curves are charted (folder name under runs/; default: the first).
+    #[arg(long, value_name = "RUN")]
+    rdf_run: Option<String>,
+    #[command(flatten)]
+    analysis: AnalysisOptions,
+    /// No progress lines.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn parse_model(s: &str) -> Result<ContactModel> {
+    Ok(match s.trim() {
+        "hertz" => ContactModel::Hertz,
+        "hertz+sjkr" => ContactModel::HertzSjkr,
+        "hertz+sjkr2" => ContactModel::HertzSjkr2,
+        other => {
+            bail!("unknown contact model `{other}`: expected hertz, hertz+sjkr or hertz+sjkr2")
+        }
+    })
+}
+
+/// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.
+pub const DEFAULT_Y: [&str; 4] = ["peak_g", "cn_first_min", "q6_mean", "z_mean"];
+
+pub fn run(a: RunArgs) -> Result<ExitCode> {
+    let base = a.scene.load()?;
+    let analysis = a.analysis.settings()?;
+    if !analysis.steinhardt.ls.contains(&6) {
+        bail!("granpack run charts mean Q6: keep 6 in --l");
+    }
+    let sweep = Sweep {
+        base,
+        models: a
+            .model
+            .iter()
+            .map(|m| parse_model(m))
+            .collect::<Result<_>>()?,
+        restitutions: a.restitution.clone(),
+        grow_every: a.grow_every.clone(),
+        seeds: a.seeds,
+        analysis,
+    };
+    let total = sweep.points()?.len();
+    let done = AtomicUsize::new(0);
+    let quiet = a.quiet;
+    let started = std::time::Instant::now();
+    let result = sweep.execute(&a.out, &|p, skipped| {
+        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+        if !quiet {
+            eprintln!(
+                "[{k}/{total}] {} {} ({:.1} s)",
+                p.name(),
+                if skipped {
+                    "already complete, skipped"
+                } else {
+                    "done"
+                },
+                started.elapsed().as_secs_f64()
+            );
+        }
+    })?;
+    let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name())?;
+    if !quiet {
+        eprintln!(
+            "{} runs ({} skipped as complete), {} rows in {}, {} charts in {} ({:.1} s)",
+            result.runs,
+            result.skipped,
+            result.rows,
+            a.out.join("metrics.csv").display(),
+            charts.len(),
+            a.out.join("charts").display(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+    if !result.errors.is_empty() {
+        for e in &result.errors {
+            eprintln!("error: {e}");
+        }
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_default_charts(out: &Path, rdf_run: Option<&str>, first: &str) -> Result<Vec<PathBuf>> {
+    let table = Table::read(&out.join("metrics.csv"))?;
+    let ys: Vec<String> = DEFAULT_Y.iter().map(|s| s.to_string()).collect();
+    let dir = out.join("charts");
+    let mut files = Vec::new();
+    for c in metric_charts(&[table], "phi", &ys, "restitution", "model")? {
+        files.extend(render(&c, &dir)?);
+    }
+    let run = rdf_run.unwrap_or(first);
+    let rdf = out.join("runs").join(run).join("rdf.csv");
+    if rdf.is_file() {
+        files.extend(render(&rdf_chart(&rdf, run)?, &dir)?);
+    } else if rdf_run.is_some() {
+        bail!("--rdf-run {run}: no {}", rdf.display());
+    }
+    Ok(files)
+}
+
+#[derive(Args, Debug)]
+pub struct PlotArgs {
+    /// metrics.csv files (from `granpack run` or `granpack analyse --out`), overlaid.
+    #[arg(required = true, value_name = "FILE")]
+    files: Vec<PathBuf>,
+    /// Column on the x axis.
+    #[arg(long, default_value = "phi")]
+    x: String,
+    /// Columns to chart, one chart each (per facet), comma separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "peak_g,cn_first_min,q6_mean,z_mean"
+    )]
+    y: Vec<String>,
+    /// Column whose values are the lines of a chart (a file without it is one line).
+    #[arg(long, default_value = "restitution")]
+    by: String,
+    /// Column whose values get a chart each.
+    #[arg(long, default_value = "model")]
+    facet: String,
+    /// Folder for the PNG and SVG files.
+    #[arg(long, short, value_name = "DIR", default_value = "charts")]
+    out: PathBuf,
+}
+
+pub fn plot(a: PlotArgs) -> Result<ExitCode> {
+    let tables = a
+        .files
+        .iter()
+        .map(|f| Table::read(f))
+        .collect::<Result<Vec<_>>>()?;
+    let charts = metric_charts(&tables, &a.x, &a.y, &a.by, &a.facet)?;
+    for c in &charts {
+        let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
+        eprintln!("{} {}", png.display(), svg.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,464 @@
+//! Metric-versus-volume-fraction charts from metrics tables (granpack's own `metrics.csv` of a
+//! study, or the `metrics.csv` of `granpack analyse` on a LIGGGHTS study), as PNG and SVG.
+//!
+//! The data a chart shows is built first ([`metric_charts`], [`rdf_chart`]) and rendered
+//! afterwards ([`render`]), so tests check the points and error bars, not pixels.
+
+use anyhow::{bail, Context, Result};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A CSV table with named columns.
+#[derive(Clone, Debug)]
+pub struct Table {
+    pub source: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    pub fn read(path: &Path) -> Result<Table> {
+        let mut r =
+            csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+        let header = r.headers()?.iter().map(String::from).collect();
+        let rows = r
+            .records()
+            .enumerate()
+            .map(|(k, rec)| {
+                rec.map(|x| x.iter().map(String::from).collect())
+                    .with_context(|| format!("{}: row {}", path.display(), k + 2))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Table {
+            source: path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            header,
+            rows,
+        })
+    }
+
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    fn first_value(&self, name: &str) -> Option<&str> {
+        let c = self.column(name)?;
+        self.rows.first().map(|r| r[c].as_str())
+    }
+}
+
+/// One point: the mean over seeds with its sample standard deviation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    pub x: f64,
+    pub mean: f64,
+    pub sd: f64,
+    pub n: usize,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<Point>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chart {
+    /// File name without extension.
+    pub stem: String,
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// Axis label of a column, with the definition it depends on taken from the table.
+pub fn axis_label(table: &Table, column: &str) -> String {
+    let v = |c: &str| {
+        let raw = table.first_value(c).unwrap_or("?");
+        // 0.010000000000000002 → 0.01: labels show what was asked for, not round-off.
+        raw.parse::<f64>()
+            .map(|x| format!("{}", (x * 1e9).round() / 1e9))
+            .unwrap_or_else(|_| raw.to_string())
+    };
+    match column {
+        "phi" | "phi_nominal" => "volume fraction φ (nominal, overlaps counted twice)".into(),
+        "peak_g" => format!("peak g(r), dr = {} d", v("rdf_dr_over_d")),
+        "peak_r_over_d" => format!("r/d at the g(r) peak, dr = {} d", v("rdf_dr_over_d")),
+        "first_min_r_over_d" => "r/d at the first minimum of g(r)".into(),
+        "cn_first_min" => "CN = 4πρ∫ r²g(r) dr to the first minimum".into(),
+        "z_mean" => format!(
+            "contacts per sphere Z, |r_ij| ≤ d(1 + {})",
+            v("contact_tolerance")
+        ),
+        "mean_overlap_over_d" => "mean overlap δ/d of contacts".into(),
+        c if c.starts_with('q') && c.ends_with("_mean") && !c.contains("averaged") => {
+            let l = &c[1..c.len() - 5];
+            format!("mean per-particle Q{l}, neighbours {}", v("q_neighbours"))
+        }
+        c if c.ends_with("_averaged_mean") => {
+            let l = &c[1..c.len() - 14];
+            format!(
+                "mean Lechner–Dellago Q̄{l}, neighbours {}",
+                v("q_neighbours")
+            )
+        }
+        c if c.ends_with("_global") => {
+            let l = &c[1..c.len() - 7];
+            format!("global Q{l}, neighbours {}", v("q_neighbours"))
+        }
+        other => other.to_string(),
+    }
+}
+
+fn parse(cell: &str) -> Option<f64> {
+    cell.trim().parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
+/// One chart per (facet value, y column): x against y, one series per `by` value, each point
+/// the mean ± standard deviation over the rows that share facet, series and x (the seeds).
+/// With `x = phi` rows are grouped by their milestone column when the table has one, so runs
+/// whose exact φ differs in the last digits still share a point. A table without the `by` or
+/// `facet` column is one series (or facet) named after its file, so an analysed LIGGGHTS study
+/// overlays granpack's runs.
+pub fn metric_charts(
+    tables: &[Table],
+    x: &str,
+    ys: &[String],
+    by: &str,
+    facet: &str,
+) -> Result<Vec<Chart>> {
+    type Key = (String, String, String); // facet, series, x group
+    let mut charts = Vec::new();
+    for y in ys {
+        let mut groups: BTreeMap<Key, Vec<(f64, f64)>> = BTreeMap::new();
+        let mut seen_y = false;
+        for t in tables {
+            let (Some(xc), Some(yc)) = (
+                t.column(x)
+                    .or_else(|| (x == "phi").then(|| t.column("phi_nominal")).flatten()),
+                t.column(y),
+            ) else {
+                continue;
+            };
+            seen_y = true;
+            let group_col = if x == "phi" {
+                t.column("milestone")
+            } else {
+                None
+            };
+            for row in &t.rows {
+                let (Some(xv), Some(yv)) = (parse(&row[xc]), parse(&row[yc])) else {
+                    continue;
+                };
+                let f = t.column(facet).map(|c| row[c].clone()).unwrap_or_default();
+                let s = t
+                    .column(by)
+                    .map(|c| format!("{by} = {}", row[c]))
+                    .unwrap_or_else(|| t.source.clone());
+                let g = group_col
+                    .map(|c| row[c].clone())
+                    .unwrap_or_else(|| format!("{xv:.6e}"));
+                groups.entry((f, s, g)).or_default().push((xv, yv));
+            }
+        }
+        if !seen_y {
+            bail!("no table has a column `{y}` (and `{x}`)");
+        }
+        let mut by_facet: BTreeMap<String, BTreeMap<String, Vec<Point>>> = BTreeMap::new();
+        for ((f, s, _), values) in groups {
+            let n = values.len();
+            let xm = values.iter().map(|v| v.0).sum::<f64>() / n as f64;
+            let mean = values.iter().map(|v| v.1).sum::<f64>() / n as f64;
+            let sd = if n > 1 {
+                (values.iter().map(|v| (v.1 - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+            } else {
+                0.0
+            };
+            by_facet
+                .entry(f)
+                .or_default()
+                .entry(s)
+                .or_default()
+                .push(Point { x: xm, mean, sd, n });
+        }
+        let label_table = tables
+            .iter()
+            .find(|t| t.column(y).is_some())
+            .expect("seen_y");
+        for (f, series) in by_facet {
+            let mut series: Vec<Series> = series
+                .into_iter()
+                .map(|(label, mut points)| {
+                    points.sort_by(|a, b| a.x.total_cmp(&b.x));
+                    Series { label, points }
+                })
+                .collect();
+            series.sort_by(|a, b| {
+                let (ka, kb) = (natural(&a.label), natural(&b.label));
+                ka.0.cmp(&kb.0)
+                    .then(ka.1.total_cmp(&kb.1))
+                    .then(a.label.cmp(&b.label))
+            });
+            let facet_text = if f.is_empty() {
+                String::new()
+            } else {
+                format!("{facet} = {f}")
+            };
+            let seeds = series
+                .iter()
+                .flat_map(|s| &s.points)
+                .map(|p| p.n)
+                .max()
+                .unwrap_or(0);
+            charts.push(Chart {
+                stem: sanitize(&if f.is_empty() {
+                    y.clone()
+                } else {
+                    format!("{y}_{f}")
+                }),
+                title: format!(
+                    "{}{}{}",
+                    short_name(y),
+                    if facet_text.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", {facet_text}")
+                    },
+                    if seeds > 1 {
+                        format!(" (mean ± sd of {seeds} seeds)")
+                    } else {
+                        String::new()
+                    }
+                ),
+                x_label: axis_label(label_table, x),
+                y_label: axis_label(label_table, y),
+                series,
+            });
+        }
+    }
+    Ok(charts)
+}
+
+/// Sort key that orders "restitution = 0.1" < "= 0.5" < "= 1" numerically.
+fn natural(label: &str) -> (String, f64) {
+    let num = label
+        .rsplit(' ')
+        .next()
+        .and_then(|s| s.parse::<f64>().ok())
+        .unwrap_or(f64::NAN);
+    (
+        label
+            .rsplit_once(' ')
+            .map(|p| p.0.to_string())
+            .unwrap_or_default(),
+        num,
+    )
+}
+
+fn short_name(column: &str) -> String {
+    match column {
+        "peak_g" => "Peak of g(r)".into(),
+        "cn_first_min" => "Coordination number".into(),
+        "z_mean" => "Contact number Z".into(),
+        c if c.starts_with('q') && c.ends_with("_mean") => format!("Mean Q{}", &c[1..c.len() - 5]),
+        other => other.to_string(),
+    }
+}
+
+fn sanitize(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '_' || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+/// g(r) against r/d of every milestone of one run, from its `rdf.csv`.
+pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
+    let t = Table::read(rdf_csv)?;
+    let (Some(mc), Some(xc), Some(gc)) =
+        (t.column("milestone"), t.column("r_over_d"), t.column("g"))
+    else {
+        bail!(
+            "{}: expected columns milestone, r_over_d, g",
+            rdf_csv.display()
+        );
+    };
+    let mut series: BTreeMap<String, Vec<Point>> = BTreeMap::new();
+    for row in &t.rows {
+        if let (Some(x), Some(g)) = (parse(&row[xc]), parse(&row[gc])) {
+            series.entry(row[mc].clone()).or_default().push(Point {
+                x,
+                mean: g,
+                sd: 0.0,
+                n: 1,
+            });
+        }
+    }
+    let mut series: Vec<Series> = series
+        .into_iter()
+        .map(|(m, points)| Series {
+            label: format!("φ = {m}"),
+            points,
+        })
+        .collect();
+    series.sort_by(|a, b| natural(&a.label).1.total_cmp(&natural(&b.label).1));
+    Ok(Chart {
+        stem: "rdf_curves".into(),
+        title: format!("g(r) at each milestone, {run_name}"),
+        x_label: "r/d".into(),
+        y_label: "g(r)".into(),
+        series,
+    })
+}
+
+/// Okabe–Ito (distinguishable with the common colour-vision deficiencies), with grey in place
+/// of its yellow, which is too faint on white.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 0, 0),
+    RGBColor(120, 120, 120),
+];
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("the bundled DejaVu Sans font is valid"));
+    });
+}
+
+/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns both paths.
+pub fn render(chart: &Chart, dir: &Path) -> Result<[PathBuf; 2]> {
+    register_font();
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let png = dir.join(format!("{}.png", chart.stem));
+    let svg = dir.join(format!("{}.svg", chart.stem));
+    // Drawn to temporary names and renamed, as every output.
+    let tmp_png = dir.join(format!(".{}.tmp.png", chart.stem));
+    let tmp_svg = dir.join(format!(".{}.tmp.svg", chart.stem));
+    {
+        let root = BitMapBackend::new(&tmp_png, (1040, 640)).into_drawing_area();
+        draw(chart, root).with_context(|| format!("drawing {}", png.display()))?;
+    }
+    {
+        let root = SVGBackend::new(&tmp_svg, (1040, 640)).into_drawing_area();
+        draw(chart, root).with_context(|| format!("drawing {}", svg.display()))?;
+    }
+    std::fs::rename(&tmp_png, &png)?;
+    std::fs::rename(&tmp_svg, &svg)?;
+    Ok([png, svg])
+}
+
+fn draw<DB: DrawingBackend>(
+    chart: &Chart,
+    root: DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    // The legend gets its own column right of the plot, so it never covers data.
+    let (width, _) = root.dim_in_pixel();
+    let legend_width = 230u32;
+    let (plot_area, legend_area) = root.split_horizontally(width.saturating_sub(legend_width));
+    let pts = chart.series.iter().flat_map(|s| &s.points);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in pts {
+        x0 = x0.min(p.x);
+        x1 = x1.max(p.x);
+        y0 = y0.min(p.mean - p.sd);
+        y1 = y1.max(p.mean + p.sd);
+    }
+    if !x0.is_finite() {
+        bail!("chart `{}` has no data", chart.stem);
+    }
+    let pad = |a: f64, b: f64| {
+        let w = if b > a { b - a } else { a.abs().max(1.0) };
+        (a - 0.05 * w, b + 0.05 * w)
+    };
+    let (x0, x1) = pad(x0, x1);
+    let (y0, y1) = pad(y0.min(if y0 > 0.0 { 0.0 } else { y0 }), y1);
+    let mut c = ChartBuilder::on(&plot_area)
+        .caption(&chart.title, ("sans-serif", 26))
+        .margin(16)
+        .x_label_area_size(64)
+        .y_label_area_size(84)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    c.configure_mesh()
+        .x_desc(&chart.x_label)
+        .y_desc(&chart.y_label)
+        .label_style(("sans-serif", 20))
+        .axis_desc_style(("sans-serif", 21))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(TRANSPARENT)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    for (k, s) in chart.series.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        let style = ShapeStyle::from(&colour).stroke_width(3);
+        c.draw_series(LineSeries::new(
+            s.points.iter().map(|p| (p.x, p.mean)),
+            style,
+        ))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let y = 70 + 30 * k as i32;
+        legend_area
+            .draw(&PathElement::new(
+                vec![(8, y), (38, y)],
+                ShapeStyle::from(&colour).stroke_width(3),
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        legend_area
+            .draw(&Text::new(
+                s.label.clone(),
+                (46, y - 10),
+                ("sans-serif", 18),
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        if s.points.iter().any(|p| p.sd > 0.0) {
+            c.draw_series(s.points.iter().map(|p| {
+                ErrorBar::new_vertical(
+                    p.x,
+                    p.mean - p.sd,
+                    p.mean,
+                    p.mean + p.sd,
+                    ShapeStyle::from(&colour).stroke_width(2),
+                    10,
+                )
+            }))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+        if s.points.len() < 40 {
+            c.draw_series(
+                s.points
+                    .iter()
+                    .map(|p| Circle::new((p.x, p.mean), 4, colour.filled())),
+            )
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+    }
+    root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    Ok(())
+}

@@ -1,0 +1,280 @@
+//! A study: the cartesian product of contact models × restitutions × growth intervals × seeds
+//! over one base scene, each run generated and its milestones analysed, gathered into one
+//! metrics table (one row per run × milestone) that the charts of [`crate::plot`] read.
+//!
+//! Runs are independent, so they execute side by side on the available cores (each run's own
+//! step stays serial below the scene's threading threshold, so results are those of a lone run).
+//! A run is complete when its folder holds a `metrics.csv` with one row per milestone and every
+//! snapshot it names; a rerun with the same arguments skips complete runs and redoes the rest.
+
+use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use crate::io::atomic::write_text;
+use crate::io::results::{frame_json, metrics_header, metrics_row, write_rdf_rows, RDF_CSV_HEADER};
+use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
+use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
+use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// What to sweep over one base scene.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    pub base: Scene,
+    pub models: Vec<ContactModel>,
+    pub restitutions: Vec<f64>,
+    pub grow_every: Vec<u64>,
+    /// Seeds base.seed, base.seed + 1, …
+    pub seeds: u64,
+    pub analysis: AnalysisSettings,
+}
+
+/// One member of the sweep.
+#[derive(Clone, Debug)]
+pub struct RunPoint {
+    pub model: ContactModel,
+    pub restitution: f64,
+    pub grow_every: u64,
+    pub seed: u64,
+    pub scene: Scene,
+}
+
+impl RunPoint {
+    /// Folder name, e.g. `hertz+sjkr_e0.5_every50_seed2`.
+    pub fn name(&self) -> String {
+        format!(
+            "{}_e{}_every{}_seed{}",
+            self.model.name(),
+            self.restitution,
+            self.grow_every,
+            self.seed
+        )
+    }
+}
+
+/// The columns that identify a run, before the analyser's metric columns.
+pub const RUN_COLUMNS: [&str; 13] = [
+    "run",
+    "model",
+    "restitution",
+    "grow_every",
+    "seed",
+    "milestone",
+    "step",
+    "phi",
+    "sim_contacts_per_particle",
+    "sim_mean_overlap_over_d",
+    "sim_max_overlap_over_d",
+    "kinetic_energy_j",
+    "elastic_energy_j",
+];
+
+pub fn table_header(ls: &[usize]) -> Vec<String> {
+    RUN_COLUMNS
+        .iter()
+        .map(|s| s.to_string())
+        .chain(metrics_header(ls))
+        .collect()
+}
+
+impl Sweep {
+    /// Every run of the sweep, each scene validated.
+    pub fn points(&self) -> Result<Vec<RunPoint>> {
+        if self.models.is_empty() || self.restitutions.is_empty() || self.grow_every.is_empty() {
+            bail!("a sweep needs at least one model, one restitution and one grow_every");
+        }
+        if self.seeds == 0 {
+            bail!("--seeds must be at least 1");
+        }
+        let mut points = Vec::new();
+        for &model in &self.models {
+            for &restitution in &self.restitutions {
+                for &grow_every in &self.grow_every {
+                    for k in 0..self.seeds {
+                        let mut scene = self.base.clone();
+                        scene.contact.model = model;
+                        scene.material.restitution = restitution;
+                        scene.growth.grow_every = grow_every;
+                        scene.seed = self.base.seed + k;
+                        let problems = scene.problems();
+                        if !problems.is_empty() {
+                            bail!(
+                                "run {model} e = {restitution} grow_every = {grow_every}: {}",
+                                problems.join("; ")
+                            );
+                        }
+                        points.push(RunPoint {
+                            model,
+                            restitution,
+                            grow_every,
+                            seed: scene.seed,
+                            scene,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(points)
+    }
+
+    /// Runs (or resumes) the sweep into `dir`: `runs/<name>/…` and `metrics.csv`. Returns the
+    /// table rows (header first) and how many runs were skipped as already complete.
+    pub fn execute(
+        &self,
+        dir: &Path,
+        on_done: &(dyn Fn(&RunPoint, bool) + Sync),
+    ) -> Result<SweepResult> {
+        let points = self.points()?;
+        let ls = self.analysis.steinhardt.ls.clone();
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let outcomes: Vec<Result<(Vec<Vec<String>>, bool)>> = points
+            .par_iter()
+            .map(|p| {
+                let run_dir = dir.join("runs").join(p.name());
+                let out = match complete_rows(&run_dir, &p.scene, &ls) {
+                    Some(rows) => (rows, true),
+                    None => (run_one(p, &run_dir, &self.analysis)?, false),
+                };
+                on_done(p, out.1);
+                Ok(out)
+            })
+            .collect();
+        let mut rows = Vec::new();
+        let mut skipped = 0;
+        let mut errors = Vec::new();
+        for (p, o) in points.iter().zip(outcomes) {
+            match o {
+                Ok((r, s)) => {
+                    rows.extend(r);
+                    skipped += usize::from(s);
+                }
+                Err(e) => errors.push(format!("{}: {e:#}", p.name())),
+            }
+        }
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(table_header(&ls))?;
+        for r in &rows {
+            w.write_record(r)?;
+        }
+        write_text(
+            &dir.join("metrics.csv"),
+            &String::from_utf8(w.into_inner()?)?,
+        )?;
+        Ok(SweepResult {
+            runs: points.len(),
+            skipped,
+            rows: rows.len(),
+            errors,
+            points,
+        })
+    }
+}
+
+#[derive(Debug)]
+pub struct SweepResult {
+    pub runs: usize,
+    pub skipped: usize,
+    pub rows: usize,
+    /// Runs that failed (blow-up, disk), each with its reason; their rows are missing.
+    pub errors: Vec<String>,
+    pub points: Vec<RunPoint>,
+}
+
+/// The rows of a complete run folder, or None when anything is missing or unreadable.
+fn complete_rows(run_dir: &Path, scene: &Scene, ls: &[usize]) -> Option<Vec<Vec<String>>> {
+    let text = std::fs::read_to_string(run_dir.join("metrics.csv")).ok()?;
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
+    if header != table_header(ls) {
+        return None;
+    }
+    let rows: Vec<Vec<String>> = r
+        .records()
+        .map(|rec| rec.map(|x| x.iter().map(String::from).collect()))
+        .collect::<Result<_, _>>()
+        .ok()?;
+    let expected = sim::GrowthSchedule::new(scene).milestones.len();
+    if rows.len() != expected || rows.iter().any(|row| row.len() != header.len()) {
+        return None;
+    }
+    for m in &sim::GrowthSchedule::new(scene).milestones {
+        let stem = snapshot_stem(m.target);
+        for ext in ["dump", "json"] {
+            if !run_dir.join(format!("{stem}.{ext}")).is_file() {
+                return None;
+            }
+        }
+    }
+    Some(rows)
+}
+
+struct StudyObserver<'a> {
+    point: &'a RunPoint,
+    dir: PathBuf,
+    analysis: &'a AnalysisSettings,
+    rows: Vec<Vec<String>>,
+    rdf: Vec<u8>,
+}
+
+impl Observer for StudyObserver<'_> {
+    fn milestone(&mut self, m: &Milestone, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        let stem = snapshot_stem(m.target);
+        write_snapshot(&self.dir, &stem, &self.point.scene, sim, Some(m), d)?;
+        let (mut frame, _) = snapshot_frame(sim);
+        frame.source = format!("{stem}.dump");
+        let a = FrameAnalysis::compute(&frame, self.analysis)
+            .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
+        let record = frame_json(self.rows.len(), &a);
+        let p = self.point;
+        let mut row = vec![
+            p.name(),
+            p.model.name().to_string(),
+            p.restitution.to_string(),
+            p.grow_every.to_string(),
+            p.seed.to_string(),
+            m.target.to_string(),
+            m.step.to_string(),
+            d.volume_fraction.to_string(),
+            d.contacts_per_particle.to_string(),
+            d.mean_overlap_over_diameter.to_string(),
+            d.max_overlap_over_diameter.to_string(),
+            d.kinetic_energy_j.to_string(),
+            d.elastic_energy_j.to_string(),
+        ];
+        row.extend(metrics_row(&record, &self.analysis.steinhardt.ls));
+        self.rows.push(row);
+        write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
+        Ok(())
+    }
+}
+
+/// Generates and analyses one run; its metrics.csv is written last, so that it marks the run
+/// complete only when everything else is on disk.
+fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<Vec<String>>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
+    let mut s = sim::build(&p.scene, p.scene.engine.options())?;
+    let mut obs = StudyObserver {
+        point: p,
+        dir: dir.to_path_buf(),
+        analysis,
+        rows: Vec::new(),
+        rdf: format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes(),
+    };
+    let report = sim::run(s.as_mut(), &mut obs)?;
+    crate::sim::output::write_run_report(dir, &p.scene, &report, 1)?;
+    if let Some(why) = report.blow_up {
+        bail!("{why}");
+    }
+    write_text(&dir.join("rdf.csv"), &String::from_utf8(obs.rdf)?)?;
+    let ls = &analysis.steinhardt.ls;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(table_header(ls))?;
+    for r in &obs.rows {
+        w.write_record(r)?;
+    }
+    write_text(
+        &dir.join("metrics.csv"),
+        &String::from_utf8(w.into_inner()?)?,
+    )?;
+    Ok(obs.rows)
+}
