@@ -462,3 +462,135 @@ where
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(source: &str, header: &str, rows: &[&str]) -> Table {
+        Table {
+            source: source.into(),
+            header: header.split(',').map(String::from).collect(),
+            rows: rows
+                .iter()
+                .map(|r| r.split(',').map(String::from).collect())
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn points_are_means_and_sample_deviations_over_seeds() {
+        let t = table(
+            "metrics",
+            "model,restitution,seed,milestone,phi,peak_g,rdf_dr_over_d",
+            &[
+                "hertz,0.5,1,0.1,0.1003,2.0,0.010000000000000002",
+                "hertz,0.5,2,0.1,0.1003,4.0,0.01",
+                "hertz,0.5,1,0.2,0.2004,6.0,0.01",
+                "hertz,0.5,2,0.2,0.2004,10.0,0.01",
+                "hertz,1,1,0.1,0.1003,1.0,0.01",
+                "hertz+sjkr,0.5,1,0.1,0.1003,7.0,0.01",
+            ],
+        );
+        let charts =
+            metric_charts(&[t], "phi", &["peak_g".into()], "restitution", "model").unwrap();
+        assert_eq!(charts.len(), 2, "one chart per model");
+        let hertz = &charts[0];
+        assert_eq!(hertz.stem, "peak_g_hertz");
+        assert_eq!(hertz.y_label, "peak g(r), dr = 0.01 d");
+        assert!(hertz.title.contains("model = hertz") && hertz.title.contains("2 seeds"));
+        let labels: Vec<&str> = hertz.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["restitution = 0.5", "restitution = 1"]);
+        let p = &hertz.series[0].points;
+        assert_eq!(p.len(), 2);
+        assert_eq!((p[0].x, p[0].mean, p[0].n), (0.1003, 3.0, 2));
+        assert!((p[0].sd - 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!((p[1].mean, p[1].sd), (8.0, 8f64.sqrt()));
+        assert_eq!(hertz.series[1].points[0].sd, 0.0);
+        assert_eq!(charts[1].stem, "peak_g_hertz-sjkr");
+        assert_eq!(charts[1].series[0].points[0].mean, 7.0);
+    }
+
+    #[test]
+    fn an_analysed_study_without_sweep_columns_is_one_line_named_after_its_file() {
+        let ours = table(
+            "metrics",
+            "model,restitution,milestone,phi,z_mean",
+            &["hertz,1,0.5,0.5,3"],
+        );
+        let liggghts = table(
+            "liggghts",
+            "frame,phi_nominal,z_mean,contact_tolerance",
+            &["0,0.5,4", "1,0.6,5"],
+        );
+        let charts = metric_charts(
+            &[ours, liggghts],
+            "phi",
+            &["z_mean".into()],
+            "restitution",
+            "model",
+        )
+        .unwrap();
+        // The LIGGGHTS table has no model column: its facet is empty and it gets its own chart.
+        let all: Vec<(&str, usize)> = charts
+            .iter()
+            .flat_map(|c| c.series.iter().map(|s| (s.label.as_str(), s.points.len())))
+            .collect();
+        assert!(all.contains(&("liggghts", 2)), "{all:?}");
+        assert!(all.contains(&("restitution = 1", 1)), "{all:?}");
+        assert!(metric_charts(
+            &[table("x", "a", &["1"])],
+            "phi",
+            &["peak_g".into()],
+            "r",
+            "m"
+        )
+        .is_err());
+    }
+
+    #[test]
+    fn rendered_files_are_png_and_svg_with_title_axes_and_series() {
+        let dir = tempfile::tempdir().unwrap();
+        let chart = Chart {
+            stem: "c".into(),
+            title: "Mean Q6, model = hertz".into(),
+            x_label: "volume fraction φ".into(),
+            y_label: "mean Q6".into(),
+            series: vec![Series {
+                label: "restitution = 0.5".into(),
+                points: vec![
+                    Point {
+                        x: 0.1,
+                        mean: 0.5,
+                        sd: 0.01,
+                        n: 3,
+                    },
+                    Point {
+                        x: 0.2,
+                        mean: 0.45,
+                        sd: 0.02,
+                        n: 3,
+                    },
+                ],
+            }],
+        };
+        let [png, svg] = render(&chart, dir.path()).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        let text = std::fs::read_to_string(&svg).unwrap();
+        for needle in [
+            "<svg",
+            "Mean Q6, model = hertz",
+            "volume fraction φ",
+            "mean Q6",
+            "restitution = 0.5",
+        ] {
+            assert!(text.contains(needle), "{needle}");
+        }
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "no temporaries: {names:?}");
+    }
+}

@@ -1,0 +1,169 @@
+//! `granpack run` end to end on a reduced sweep, and resuming it.
+
+use assert_cmd::Command;
+use std::path::Path;
+
+fn run_sweep(out: &Path) -> String {
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .args([
+            "run",
+            "--model",
+            "hertz,hertz+sjkr",
+            "--restitution",
+            "0.5,1",
+            "--grow-every",
+            "20",
+            "--seeds",
+            "2",
+            "--set",
+            "particles.count=150",
+            "--set",
+            "growth.grow_steps=4000",
+            "--set",
+            "growth.alpha_target=0.4",
+            "--set",
+            "output.milestones=[0.2, 0.4]",
+            "--out",
+        ])
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    err
+}
+
+#[test]
+fn reduced_sweep_writes_table_charts_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    let log = run_sweep(out);
+    assert_eq!(log.matches(" done (").count(), 8, "{log}");
+    // metrics.csv: 2 models × 2 e × 2 seeds × 2 milestones, with run and metric columns.
+    let mut r = csv::Reader::from_path(out.join("metrics.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    for c in [
+        "model",
+        "restitution",
+        "grow_every",
+        "seed",
+        "milestone",
+        "step",
+        "phi",
+        "peak_g",
+        "cn_first_min",
+        "z_mean",
+        "q6_mean",
+        "q6_averaged_mean",
+        "q6_global",
+        "rdf_dr_over_d",
+        "q_neighbours",
+    ] {
+        assert!(header.iter().any(|h| h == c), "missing column {c}");
+    }
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 16);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let mut keys: Vec<String> = rows
+        .iter()
+        .map(|x| {
+            format!(
+                "{}|{}|{}|{}",
+                &x[col("model")],
+                &x[col("restitution")],
+                &x[col("seed")],
+                &x[col("milestone")]
+            )
+        })
+        .collect();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), 16, "every run × milestone once");
+    for x in &rows {
+        let phi: f64 = x[col("phi")].parse().unwrap();
+        let m: f64 = x[col("milestone")].parse().unwrap();
+        assert!(phi >= m * (1.0 - 1e-12) && phi < m + 0.02);
+        assert_eq!(&x[col("n")], "150");
+        assert!(x[col("peak_g")].parse::<f64>().unwrap() > 1.0);
+    }
+    // Charts: 4 metrics × 2 models + g(r) curves, each as PNG and SVG.
+    let charts = out.join("charts");
+    for stem in [
+        "peak_g_hertz",
+        "cn_first_min_hertz-sjkr",
+        "q6_mean_hertz",
+        "z_mean_hertz-sjkr",
+        "rdf_curves",
+    ] {
+        let png = std::fs::read(charts.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..4], b"\x89PNG");
+        let svg = std::fs::read_to_string(charts.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") || svg.contains("<svg"));
+    }
+    let svg = std::fs::read_to_string(charts.join("peak_g_hertz.svg")).unwrap();
+    for needle in [
+        "Peak of g(r), model = hertz",
+        "mean ± sd of 2 seeds",
+        "restitution = 0.5",
+        "restitution = 1",
+        "peak g(r), dr = 0.01 d",
+        "volume fraction φ",
+    ] {
+        assert!(svg.contains(needle), "{needle}");
+    }
+    assert_eq!(std::fs::read_dir(&charts).unwrap().count(), 18);
+    let table = std::fs::read(out.join("metrics.csv")).unwrap();
+
+    // Resume: everything complete → nothing rerun, same table.
+    let log = run_sweep(out);
+    assert_eq!(log.matches("already complete, skipped").count(), 8, "{log}");
+    assert_eq!(std::fs::read(out.join("metrics.csv")).unwrap(), table);
+
+    // A run with a damaged or missing file is redone, and only that run.
+    let runs = out.join("runs");
+    let first = runs.join("hertz_e0.5_every20_seed1");
+    let text = std::fs::read_to_string(first.join("metrics.csv")).unwrap();
+    std::fs::write(first.join("metrics.csv"), &text[..text.len() / 2]).unwrap();
+    std::fs::remove_file(
+        runs.join("hertz+sjkr_e1_every20_seed2")
+            .join("phi_0.4.dump"),
+    )
+    .unwrap();
+    let log = run_sweep(out);
+    assert_eq!(log.matches("already complete, skipped").count(), 6, "{log}");
+    assert_eq!(log.matches(" done (").count(), 2, "{log}");
+    assert_eq!(
+        std::fs::read(out.join("metrics.csv")).unwrap(),
+        table,
+        "deterministic rerun"
+    );
+}
+
+#[test]
+fn plot_replots_a_saved_table_and_rejects_unknown_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("m.csv");
+    std::fs::write(&csv, "model,restitution,milestone,phi,peak_g,rdf_dr_over_d\nhertz,0.5,0.1,0.1,3,0.01\nhertz,0.5,0.2,0.2,5,0.01\n").unwrap();
+    let out = dir.path().join("c");
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .args(["plot"])
+        .arg(&csv)
+        .args(["--y", "peak_g", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("peak_g_hertz.png").is_file() && out.join("peak_g_hertz.svg").is_file());
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .args(["plot"])
+        .arg(&csv)
+        .args(["--y", "nonsense", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nonsense"));
+}
