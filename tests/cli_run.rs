@@ -167,3 +167,83 @@ fn plot_replots_a_saved_table_and_rejects_unknown_columns() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nonsense"));
 }
+
+#[test]
+fn tradeoff_measures_every_knob_against_its_most_accurate_setting() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .args([
+            "tradeoff",
+            "-q",
+            "--seeds",
+            "2",
+            "--set",
+            "particles.count=120",
+            "--set",
+            "growth.grow_steps=2000",
+            "--set",
+            "growth.grow_every=20",
+            "--set",
+            "growth.alpha_target=0.4",
+            "--set",
+            "output.milestones=[0.2, 0.4]",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = csv::Reader::from_path(out.join("tradeoff.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let knobs = [
+        "timestep_s",
+        "grow_every",
+        "skin_diameters",
+        "rdf_dr_over_d",
+        "rdf_r_max_over_d",
+        "q_neighbours",
+    ];
+    for k in knobs {
+        let of: Vec<&csv::StringRecord> = rows.iter().filter(|x| &x[col("knob")] == k).collect();
+        assert!(of.len() >= 3, "{k}: {} settings", of.len());
+        assert_eq!(
+            &of[0][col("reference")],
+            "true",
+            "{k}: the first is the reference"
+        );
+        for m in [
+            "peak_g",
+            "cn_first_min",
+            "q6_mean",
+            "z_mean",
+            "mean_overlap_over_d",
+        ] {
+            assert_eq!(
+                of[0][col(&format!("error_{m}"))].parse::<f64>().unwrap(),
+                0.0
+            );
+            for x in &of {
+                assert!(x[col(&format!("seed_sd_{m}"))].parse::<f64>().unwrap() >= 0.0);
+            }
+        }
+        assert!(of
+            .iter()
+            .all(|x| x[col("seconds")].parse::<f64>().unwrap() > 0.0));
+        assert!(out
+            .join("charts")
+            .join(format!("tradeoff_{k}.png"))
+            .is_file());
+    }
+    // A coarser bin lowers the contact peak: a non-zero error, as it must be.
+    let coarse = rows
+        .iter()
+        .find(|x| &x[col("knob")] == "rdf_dr_over_d" && &x[col("setting")] == "0.05")
+        .unwrap();
+    assert!(coarse[col("error_peak_g")].parse::<f64>().unwrap() > 0.0);
+    let md = std::fs::read_to_string(out.join("tradeoff.md")).unwrap();
+    assert!(md.contains("| knob | setting | time s |"));
+}

@@ -30,6 +30,8 @@ enum Command {
     Run(run::RunArgs),
     /// Chart metric-versus-volume-fraction from metrics.csv files (re-plot without rerunning).
     Plot(run::PlotArgs),
+    /// Measure the speed–accuracy trade of every knob (timestep, growth interval, skin, bin width, r_max, neighbour rule).
+    Tradeoff(run::TradeoffArgs),
     /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
     Synth(synth::SynthArgs),
 }
@@ -57,6 +59,7 @@ pub fn run() -> ExitCode {
         Command::Schedule(s) => generate::schedule(s),
         Command::Run(r) => run::run(r),
         Command::Plot(p) => run::plot(p),
+        Command::Tradeoff(t) => run::tradeoff(t),
     };
     match result {
         Ok(code) => code,

@@ -168,3 +168,39 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+#[derive(Args, Debug)]
+pub struct TradeoffArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Seeds per setting (the seed-to-seed spread is reported beside each error).
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// Output folder: tradeoff.csv, tradeoff.md, charts/, and the runs.
+    #[arg(long, short, value_name = "DIR", default_value = "granpack-tradeoff")]
+    out: PathBuf,
+    #[command(flatten)]
+    analysis: AnalysisOptions,
+    /// No progress lines.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
+    let base = a.scene.load()?;
+    let analysis = a.analysis.settings()?;
+    let opts = crate::study::tradeoff::TradeoffOptions {
+        seeds: a.seeds,
+        analysis,
+    };
+    let quiet = a.quiet;
+    crate::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
+        if !quiet {
+            eprintln!("{m}");
+        }
+    })?;
+    if !quiet {
+        eprint!("{}", std::fs::read_to_string(a.out.join("tradeoff.md"))?);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -14,6 +14,8 @@ use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
 use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
+
+pub mod tradeoff;
 use std::path::{Path, PathBuf};
 
 /// What to sweep over one base scene.

@@ -1,0 +1,406 @@
+//! The speed–accuracy trade, measured: for each knob that buys speed, the cost (wall time) and
+//! the error of what users report — peak g(r), CN, mean Q6, Z, mean overlap, averaged over the
+//! milestones — against the most accurate setting, beside the seed-to-seed spread of that
+//! setting, so that an error below the noise shows as such.
+//!
+//! Simulator knobs (timestep at fixed physical growth time, growth interval, Verlet skin) run
+//! the scene for several seeds each; their cost is the simulation time per run (run.json).
+//! Analyser knobs (bin width, r_max, neighbour rule) re-analyse the snapshots of the scene's
+//! own reference runs; their cost is the analysis time per snapshot.
+
+use super::Sweep;
+use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use crate::analysis::rdf::Bins;
+use crate::analysis::steinhardt::NeighbourRule;
+use crate::analysis::Length;
+use crate::io::atomic::write_text;
+use crate::io::{DumpReader, ReadOptions};
+use crate::plot::{render, Chart, Point, Series, Table};
+use crate::sim::output::snapshot_stem;
+use crate::sim::{GrowthSchedule, Scene};
+use anyhow::{Context, Result};
+use std::path::Path;
+use std::time::Instant;
+
+/// The reported quantities, as metrics.csv columns.
+pub const METRICS: [&str; 5] = [
+    "peak_g",
+    "cn_first_min",
+    "q6_mean",
+    "z_mean",
+    "mean_overlap_over_d",
+];
+
+#[derive(Clone, Debug)]
+pub struct TradeoffRow {
+    pub knob: String,
+    pub setting: String,
+    pub is_reference: bool,
+    /// Seconds per run (simulator knobs) or per snapshot (analyser knobs).
+    pub seconds: f64,
+    /// Mean over milestones of |seed-mean(setting) − seed-mean(reference)|, per metric.
+    pub error: [f64; 5],
+    /// Mean over milestones of the seed-to-seed standard deviation of this setting.
+    pub spread: [f64; 5],
+}
+
+/// Per milestone, per metric: (mean, sd) over seeds.
+type Summary = Vec<[(f64, f64); 5]>;
+
+fn summarise(values: &[Vec<[f64; 5]>]) -> Summary {
+    // values[seed][milestone][metric]
+    let milestones = values.first().map(|v| v.len()).unwrap_or(0);
+    (0..milestones)
+        .map(|m| {
+            let mut out = [(0.0, 0.0); 5];
+            for (k, o) in out.iter_mut().enumerate() {
+                let xs: Vec<f64> = values
+                    .iter()
+                    .map(|s| s[m][k])
+                    .filter(|x| x.is_finite())
+                    .collect();
+                let n = xs.len().max(1) as f64;
+                let mean = xs.iter().sum::<f64>() / n;
+                let sd = if xs.len() > 1 {
+                    (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+                } else {
+                    0.0
+                };
+                *o = (mean, sd);
+            }
+            out
+        })
+        .collect()
+}
+
+fn compare(s: &Summary, reference: &Summary) -> ([f64; 5], [f64; 5]) {
+    let mut err = [0.0; 5];
+    let mut spread = [0.0; 5];
+    let n = s.len().min(reference.len()).max(1) as f64;
+    for (a, r) in s.iter().zip(reference) {
+        for k in 0..5 {
+            err[k] += (a[k].0 - r[k].0).abs() / n;
+            spread[k] += a[k].1 / n;
+        }
+    }
+    (err, spread)
+}
+
+fn metrics_of(a: &FrameAnalysis) -> [f64; 5] {
+    let q6 = a
+        .steinhardt
+        .orders
+        .iter()
+        .find(|o| o.l == 6)
+        .and_then(|o| o.mean)
+        .unwrap_or(f64::NAN);
+    [
+        a.rdf_metrics.peak_g,
+        a.rdf_metrics.cn_first_min,
+        q6,
+        a.contacts.z_mean,
+        a.contacts.mean_overlap_over_d.unwrap_or(0.0),
+    ]
+}
+
+/// Runs one simulator setting (all seeds) and returns [seed][milestone][metric] and the mean
+/// simulation seconds per run.
+fn simulate(
+    scene: &Scene,
+    seeds: u64,
+    analysis: &AnalysisSettings,
+    dir: &Path,
+) -> Result<(Vec<Vec<[f64; 5]>>, f64)> {
+    let sweep = Sweep {
+        base: scene.clone(),
+        models: vec![scene.contact.model],
+        restitutions: vec![scene.material.restitution],
+        grow_every: vec![scene.growth.grow_every],
+        seeds,
+        analysis: analysis.clone(),
+    };
+    let result = sweep.execute(dir, &|_, _| {})?;
+    if let Some(e) = result.errors.first() {
+        anyhow::bail!("{e}");
+    }
+    let table = Table::read(&dir.join("metrics.csv"))?;
+    let cols: Vec<usize> = METRICS
+        .iter()
+        .map(|m| table.column(m).expect("metric column"))
+        .collect();
+    let seed_col = table.column("seed").expect("seed column");
+    let mut per_seed: Vec<Vec<[f64; 5]>> = Vec::new();
+    let mut seconds = 0.0;
+    for p in &result.points {
+        let rows: Vec<[f64; 5]> = table
+            .rows
+            .iter()
+            .filter(|r| r[seed_col] == p.seed.to_string())
+            .map(|r| {
+                let mut v = [f64::NAN; 5];
+                for (k, &c) in cols.iter().enumerate() {
+                    v[k] = r[c].parse().unwrap_or(f64::NAN);
+                }
+                v
+            })
+            .collect();
+        per_seed.push(rows);
+        let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(
+            dir.join("runs").join(p.name()).join("run.json"),
+        )?)?;
+        seconds += run["report"]["wall_s"].as_f64().unwrap_or(f64::NAN);
+    }
+    Ok((per_seed, seconds / result.points.len().max(1) as f64))
+}
+
+pub struct TradeoffOptions {
+    pub seeds: u64,
+    pub analysis: AnalysisSettings,
+}
+
+/// Measures every knob and writes tradeoff.csv, tradeoff.md and one chart per knob into `dir`.
+pub fn measure(
+    base: &Scene,
+    opts: &TradeoffOptions,
+    dir: &Path,
+    log: &dyn Fn(&str),
+) -> Result<Vec<TradeoffRow>> {
+    let mut rows = Vec::new();
+    let g = &base.growth;
+    // Simulator: (knob, label, scene); the first of each knob is the most accurate.
+    let mut sim_knobs: Vec<(&str, String, Scene)> = Vec::new();
+    for factor in [0.5, 1.0, 2.0] {
+        // Same physical growth time: steps and growth interval scale with 1/dt.
+        let mut s = base.clone();
+        s.growth.timestep_s = g.timestep_s * factor;
+        s.growth.grow_steps = (g.grow_steps as f64 / factor).round() as u64;
+        s.growth.grow_every = ((g.grow_every as f64 / factor).round() as u64).max(1);
+        sim_knobs.push(("timestep_s", format!("{:e}", s.growth.timestep_s), s));
+    }
+    for every in [10u64, 25, 50, 100] {
+        if g.grow_steps % every == 0 {
+            let mut s = base.clone();
+            s.growth.grow_every = every;
+            sim_knobs.push(("grow_every", every.to_string(), s));
+        }
+    }
+    for skin in [0.05, 0.1, 0.2, 0.4] {
+        let mut s = base.clone();
+        s.neighbours.skin_diameters = skin;
+        sim_knobs.push(("skin_diameters", skin.to_string(), s));
+    }
+    let mut reference: Option<(String, Summary)> = None;
+    let mut baseline_dir = None;
+    for (knob, label, scene) in &sim_knobs {
+        let problems = scene.problems();
+        if !problems.is_empty() {
+            log(&format!(
+                "skipping {knob} = {label}: {}",
+                problems.join("; ")
+            ));
+            continue;
+        }
+        let run_dir = dir.join("runs").join(format!("{knob}_{label}"));
+        let (values, seconds) = simulate(scene, opts.seeds, &opts.analysis, &run_dir)?;
+        let summary = summarise(&values);
+        let is_reference = reference.as_ref().is_none_or(|r| r.0 != *knob);
+        if is_reference {
+            reference = Some((knob.to_string(), summary.clone()));
+        }
+        if *scene == *base {
+            baseline_dir = Some(run_dir.clone());
+        }
+        let (error, spread) = compare(&summary, &reference.as_ref().expect("set").1);
+        log(&format!("{knob} = {label}: {seconds:.3} s per run"));
+        rows.push(TradeoffRow {
+            knob: knob.to_string(),
+            setting: label.clone(),
+            is_reference,
+            seconds,
+            error,
+            spread,
+        });
+    }
+    // Analyser knobs, on the snapshots of the base scene's runs.
+    let base_dir = baseline_dir.context("the base scene itself must be among the settings")?;
+    let schedule = GrowthSchedule::new(base);
+    let mut frames = Vec::new();
+    for k in 0..opts.seeds {
+        let mut p = base.clone();
+        p.seed = base.seed + k;
+        let run = super::RunPoint {
+            model: base.contact.model,
+            restitution: base.material.restitution,
+            grow_every: base.growth.grow_every,
+            seed: p.seed,
+            scene: p,
+        };
+        let mut seed_frames = Vec::new();
+        for m in &schedule.milestones {
+            let path = base_dir
+                .join("runs")
+                .join(run.name())
+                .join(format!("{}.dump", snapshot_stem(m.target)));
+            let mut r = DumpReader::open(&path, ReadOptions::default())?;
+            seed_frames.push(
+                r.next_frame()?
+                    .with_context(|| format!("{}: no frame", path.display()))?,
+            );
+        }
+        frames.push(seed_frames);
+    }
+    let mut ana_knobs: Vec<(&str, String, AnalysisSettings)> = Vec::new();
+    for dr in [0.0025, 0.005, 0.01, 0.02, 0.05] {
+        let mut a = opts.analysis.clone();
+        a.rdf.bins = Bins::Width(Length::Diameters(dr));
+        ana_knobs.push(("rdf_dr_over_d", dr.to_string(), a));
+    }
+    for r_max in [5.0, 3.0, 2.0, 1.5] {
+        let mut a = opts.analysis.clone();
+        a.rdf.r_max = Length::Diameters(r_max);
+        ana_knobs.push(("rdf_r_max_over_d", r_max.to_string(), a));
+    }
+    for (label, rule) in [
+        ("cutoff:1.2d", NeighbourRule::Cutoff(Length::Diameters(1.2))),
+        ("knn:12", NeighbourRule::Nearest(12)),
+        ("first-min", NeighbourRule::FirstMin),
+        ("contacts", NeighbourRule::Contacts),
+    ] {
+        let mut a = opts.analysis.clone();
+        a.steinhardt.rule = rule;
+        ana_knobs.push(("q_neighbours", label.to_string(), a));
+    }
+    let mut reference: Option<(String, Summary)> = None;
+    for (knob, label, settings) in &ana_knobs {
+        let start = Instant::now();
+        let mut values = Vec::new();
+        for seed_frames in &frames {
+            let mut v = Vec::new();
+            for f in seed_frames {
+                let a = FrameAnalysis::compute(f, settings)
+                    .map_err(|e| anyhow::anyhow!("{knob} = {label}: {e}"))?;
+                v.push(metrics_of(&a));
+            }
+            values.push(v);
+        }
+        let seconds = start.elapsed().as_secs_f64()
+            / (frames.len() * schedule.milestones.len()).max(1) as f64;
+        let summary = summarise(&values);
+        let is_reference = reference.as_ref().is_none_or(|r| r.0 != *knob);
+        if is_reference {
+            reference = Some((knob.to_string(), summary.clone()));
+        }
+        let (error, spread) = compare(&summary, &reference.as_ref().expect("set").1);
+        rows.push(TradeoffRow {
+            knob: knob.to_string(),
+            setting: label.clone(),
+            is_reference,
+            seconds,
+            error,
+            spread,
+        });
+    }
+    write_outputs(&rows, base, opts, dir)?;
+    Ok(rows)
+}
+
+fn write_outputs(
+    rows: &[TradeoffRow],
+    base: &Scene,
+    opts: &TradeoffOptions,
+    dir: &Path,
+) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec![
+        "knob".to_string(),
+        "setting".into(),
+        "reference".into(),
+        "seconds".into(),
+    ];
+    head.extend(METRICS.iter().map(|m| format!("error_{m}")));
+    head.extend(METRICS.iter().map(|m| format!("seed_sd_{m}")));
+    w.write_record(&head)?;
+    for r in rows {
+        let mut rec = vec![
+            r.knob.clone(),
+            r.setting.clone(),
+            r.is_reference.to_string(),
+            format!("{:.6}", r.seconds),
+        ];
+        rec.extend(r.error.iter().map(|e| format!("{e:.6}")));
+        rec.extend(r.spread.iter().map(|e| format!("{e:.6}")));
+        w.write_record(&rec)?;
+    }
+    write_text(
+        &dir.join("tradeoff.csv"),
+        &String::from_utf8(w.into_inner()?)?,
+    )?;
+    let mut md = format!(
+        "Scene: {} spheres, {}, e = {}, {} seeds; errors are |mean over seeds − reference| averaged over the milestones (seed sd in brackets); time is per run (simulator) or per snapshot (analyser).\n\n",
+        base.particles.count, base.contact.model, base.material.restitution, opts.seeds
+    );
+    md.push_str("| knob | setting | time s | peak g(r) | CN | mean Q6 | Z | mean δ/d |\n|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let cells: Vec<String> = (0..5)
+            .map(|k| {
+                if r.is_reference {
+                    format!("reference ({:.3})", r.spread[k])
+                } else {
+                    format!("{:.3} ({:.3})", r.error[k], r.spread[k])
+                }
+            })
+            .collect();
+        md.push_str(&format!(
+            "| {} | {} | {:.4} | {} |\n",
+            r.knob,
+            r.setting,
+            r.seconds,
+            cells.join(" | ")
+        ));
+    }
+    write_text(&dir.join("tradeoff.md"), &md)?;
+    // Error against time, one chart per knob, relative to the reference's spread so that the
+    // five metrics share an axis: below 1 means below the seed-to-seed noise.
+    let mut knobs: Vec<&str> = rows.iter().map(|r| r.knob.as_str()).collect();
+    knobs.dedup();
+    for knob in knobs {
+        let group: Vec<&TradeoffRow> = rows.iter().filter(|r| r.knob == knob).collect();
+        let reference = group
+            .iter()
+            .find(|r| r.is_reference)
+            .expect("each knob has a reference");
+        let series = METRICS
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let mut points: Vec<Point> = group
+                    .iter()
+                    .map(|r| Point {
+                        x: r.seconds,
+                        mean: r.error[k] / reference.spread[k].max(1e-12),
+                        sd: 0.0,
+                        n: 1,
+                    })
+                    .collect();
+                points.sort_by(|a, b| a.x.total_cmp(&b.x));
+                Series {
+                    label: m.to_string(),
+                    points,
+                }
+            })
+            .collect();
+        let chart = Chart {
+            stem: format!("tradeoff_{knob}"),
+            title: format!("Speed against accuracy: {knob}"),
+            x_label: if knob.starts_with("rdf") || knob.starts_with('q') {
+                "analysis time per snapshot, s".into()
+            } else {
+                "simulation time per run, s".into()
+            },
+            y_label: "error / seed-to-seed sd of the reference".into(),
+            series,
+        };
+        render(&chart, &dir.join("charts"))?;
+    }
+    Ok(())
+}
