@@ -415,8 +415,13 @@ where
         .light_line_style(TRANSPARENT)
         .draw()
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    // Error bars of series that share x values are spread apart by a fraction of the axis
+    // (the lines keep the true x) so that no bar hides another.
+    let dodge_step = 0.006 * (x1 - x0);
+    let n_series = chart.series.len() as f64;
     for (k, s) in chart.series.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
+        let dodge = (k as f64 - (n_series - 1.0) / 2.0) * dodge_step;
         let style = ShapeStyle::from(&colour).stroke_width(3);
         c.draw_series(LineSeries::new(
             s.points.iter().map(|p| (p.x, p.mean)),
@@ -440,7 +445,7 @@ where
         if s.points.iter().any(|p| p.sd > 0.0) {
             c.draw_series(s.points.iter().map(|p| {
                 ErrorBar::new_vertical(
-                    p.x,
+                    p.x + dodge,
                     p.mean - p.sd,
                     p.mean,
                     p.mean + p.sd,

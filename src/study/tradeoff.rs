@@ -340,13 +340,23 @@ fn write_outputs(
         base.particles.count, base.contact.model, base.material.restitution, opts.seeds
     );
     md.push_str("| knob | setting | time s | peak g(r) | CN | mean Q6 | Z | mean δ/d |\n|---|---|---|---|---|---|---|---|\n");
+    // Three significant digits whatever the scale (mean δ/d errors are ~1e-4).
+    let num = |x: f64| {
+        if x == 0.0 {
+            "0".to_string()
+        } else if x.abs() >= 0.01 {
+            format!("{x:.3}")
+        } else {
+            format!("{x:.2e}")
+        }
+    };
     for r in rows {
         let cells: Vec<String> = (0..5)
             .map(|k| {
                 if r.is_reference {
-                    format!("reference ({:.3})", r.spread[k])
+                    format!("reference ({})", num(r.spread[k]))
                 } else {
-                    format!("{:.3} ({:.3})", r.error[k], r.spread[k])
+                    format!("{} ({})", num(r.error[k]), num(r.spread[k]))
                 }
             })
             .collect();
