@@ -41,6 +41,16 @@ fn mass(radius: f64) -> f64 {
     RHO * sphere_volume(radius)
 }
 
+/// Hertz duration of a head-on impact of two spheres each moving at v0.
+fn contact_time(radius: f64, v0: f64) -> f64 {
+    hertz_time_s(
+        mass(radius) / 2.0,
+        radius / 2.0,
+        effective_modulus_pa(Y, NU),
+        2.0 * v0,
+    )
+}
+
 /// Head-on collision at closing speed 2·v0 (each sphere at v0), starting just apart. Returns
 /// the simulation after the spheres separated again, or after 20 Hertz times (for e → 0 the
 /// spheres come to rest in contact and the overlap only tends to zero).
@@ -56,12 +66,7 @@ fn collide<D: Damping, C: Cohesion>(d: D, c: C, radius: f64, v0: f64, dt: f64) -
     let v = vec![[v0, 0.0, 0.0], [-v0, 0.0, 0.0]];
     let mut sim = Simulation::new(&scene, law, x, v, serial());
     let mut touched = false;
-    let t_c = hertz_time_s(
-        mass(radius) / 2.0,
-        radius / 2.0,
-        effective_modulus_pa(Y, NU),
-        2.0 * v0,
-    );
+    let t_c = contact_time(radius, v0);
     let max_steps = (20.0 * t_c / dt) as usize;
     for _ in 0..max_steps {
         sim.step().unwrap();
@@ -137,12 +142,7 @@ fn reference_restitution(e: f64, radius: f64, closing_speed: f64) -> f64 {
 #[test]
 fn elastic_collision_conserves_energy_to_second_order_in_dt() {
     let (r, v0) = (2e-6, 0.5);
-    let t_c = hertz_time_s(
-        mass(r) / 2.0,
-        r / 2.0,
-        effective_modulus_pa(Y, NU),
-        2.0 * v0,
-    );
+    let t_c = contact_time(r, v0);
     let e0 = 2.0 * 0.5 * mass(r) * v0 * v0;
     let mut errors = Vec::new();
     for steps_per_collision in [50.0, 100.0, 200.0] {
@@ -178,12 +178,7 @@ fn elastic_collision_conserves_energy_to_second_order_in_dt() {
 #[test]
 fn damped_collision_matches_an_independent_integration_for_all_restitutions() {
     let (r, v0) = (2e-6, 0.5);
-    let t_c = hertz_time_s(
-        mass(r) / 2.0,
-        r / 2.0,
-        effective_modulus_pa(Y, NU),
-        2.0 * v0,
-    );
+    let t_c = contact_time(r, v0);
     let mut table = String::from("| e (input) | measured | independent RK4 |\n|---|---|---|\n");
     let mut previous = f64::NEG_INFINITY;
     for e in [0.01, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0] {
@@ -213,12 +208,7 @@ fn damped_collision_matches_an_independent_integration_for_all_restitutions() {
 #[test]
 fn restitution_zero_is_finite_and_the_limit_of_tiny_restitutions() {
     let (r, v0) = (2e-6, 0.5);
-    let t_c = hertz_time_s(
-        mass(r) / 2.0,
-        r / 2.0,
-        effective_modulus_pa(Y, NU),
-        2.0 * v0,
-    );
+    let t_c = contact_time(r, v0);
     let at = |e: f64| {
         let sim = collide(Viscoelastic::new(e), NoCohesion, r, v0, t_c / 1000.0);
         let m = measured_restitution(&sim, v0);

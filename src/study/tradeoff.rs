@@ -86,6 +86,29 @@ fn compare(s: &Summary, reference: &Summary) -> ([f64; 5], [f64; 5]) {
     (err, spread)
 }
 
+/// The row of one setting; the first setting of each knob becomes that knob's reference.
+fn row(
+    reference: &mut Option<(String, Summary)>,
+    knob: &str,
+    setting: &str,
+    seconds: f64,
+    summary: Summary,
+) -> TradeoffRow {
+    let is_reference = reference.as_ref().is_none_or(|r| r.0 != knob);
+    if is_reference {
+        *reference = Some((knob.to_string(), summary.clone()));
+    }
+    let (error, spread) = compare(&summary, &reference.as_ref().expect("set just above").1);
+    TradeoffRow {
+        knob: knob.to_string(),
+        setting: setting.to_string(),
+        is_reference,
+        seconds,
+        error,
+        spread,
+    }
+}
+
 fn metrics_of(a: &FrameAnalysis) -> [f64; 5] {
     let q6 = a
         .steinhardt
@@ -202,24 +225,17 @@ pub fn measure(
         }
         let run_dir = dir.join("runs").join(format!("{knob}_{label}"));
         let (values, seconds) = simulate(scene, opts.seeds, &opts.analysis, &run_dir)?;
-        let summary = summarise(&values);
-        let is_reference = reference.as_ref().is_none_or(|r| r.0 != *knob);
-        if is_reference {
-            reference = Some((knob.to_string(), summary.clone()));
-        }
         if *scene == *base {
             baseline_dir = Some(run_dir.clone());
         }
-        let (error, spread) = compare(&summary, &reference.as_ref().expect("set").1);
         log(&format!("{knob} = {label}: {seconds:.3} s per run"));
-        rows.push(TradeoffRow {
-            knob: knob.to_string(),
-            setting: label.clone(),
-            is_reference,
+        rows.push(row(
+            &mut reference,
+            knob,
+            label,
             seconds,
-            error,
-            spread,
-        });
+            summarise(&values),
+        ));
     }
     // Analyser knobs, on the snapshots of the base scene's runs.
     let base_dir = baseline_dir.context("the base scene itself must be among the settings")?;
@@ -285,20 +301,13 @@ pub fn measure(
         }
         let seconds = start.elapsed().as_secs_f64()
             / (frames.len() * schedule.milestones.len()).max(1) as f64;
-        let summary = summarise(&values);
-        let is_reference = reference.as_ref().is_none_or(|r| r.0 != *knob);
-        if is_reference {
-            reference = Some((knob.to_string(), summary.clone()));
-        }
-        let (error, spread) = compare(&summary, &reference.as_ref().expect("set").1);
-        rows.push(TradeoffRow {
-            knob: knob.to_string(),
-            setting: label.clone(),
-            is_reference,
+        rows.push(row(
+            &mut reference,
+            knob,
+            label,
             seconds,
-            error,
-            spread,
-        });
+            summarise(&values),
+        ));
     }
     write_outputs(&rows, base, opts, dir)?;
     Ok(rows)
