@@ -73,6 +73,10 @@ pub struct Chart {
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    /// Join each series' points with a line (false for scatter charts such as the tradeoff).
+    pub connect: bool,
+    /// Text beside each point of the first series (e.g. the setting it was measured at).
+    pub point_labels: Vec<String>,
 }
 
 /// Axis label of a column, with the definition it depends on taken from the table.
@@ -237,6 +241,8 @@ pub fn metric_charts(
                 x_label: axis_label(label_table, x),
                 y_label: axis_label(label_table, y),
                 series,
+                connect: true,
+                point_labels: Vec::new(),
             });
         }
     }
@@ -317,6 +323,8 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         x_label: "r/d".into(),
         y_label: "g(r)".into(),
         series,
+        connect: true,
+        point_labels: Vec::new(),
     })
 }
 
@@ -406,7 +414,23 @@ where
         .y_label_area_size(84)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    // Few ticks with short labels, so that no label runs into the next.
+    let tick = |v: &f64| {
+        let a = v.abs();
+        if a == 0.0 {
+            "0".to_string()
+        } else if (1e-3..1e4).contains(&a) {
+            let digits = (2 - a.log10().floor() as i32).max(0) as usize;
+            format!("{v:.digits$}")
+        } else {
+            format!("{v:.1e}")
+        }
+    };
     c.configure_mesh()
+        .x_labels(7)
+        .y_labels(8)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .x_desc(&chart.x_label)
         .y_desc(&chart.y_label)
         .label_style(("sans-serif", 20))
@@ -423,11 +447,23 @@ where
         let colour = PALETTE[k % PALETTE.len()];
         let dodge = (k as f64 - (n_series - 1.0) / 2.0) * dodge_step;
         let style = ShapeStyle::from(&colour).stroke_width(3);
-        c.draw_series(LineSeries::new(
-            s.points.iter().map(|p| (p.x, p.mean)),
-            style,
-        ))
-        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        if chart.connect {
+            c.draw_series(LineSeries::new(
+                s.points.iter().map(|p| (p.x, p.mean)),
+                style,
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
+        if k == 0 {
+            for (p, text) in s.points.iter().zip(&chart.point_labels) {
+                c.draw_series(std::iter::once(Text::new(
+                    text.clone(),
+                    (p.x, p.mean),
+                    ("sans-serif", 17).into_font().color(&RGBColor(60, 60, 60)),
+                )))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            }
+        }
         let y = 70 + 30 * k as i32;
         legend_area
             .draw(&PathElement::new(
@@ -459,7 +495,7 @@ where
             c.draw_series(
                 s.points
                     .iter()
-                    .map(|p| Circle::new((p.x, p.mean), 4, colour.filled())),
+                    .map(|p| Circle::new((p.x, p.mean), 6, colour.filled())),
             )
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }

@@ -418,6 +418,12 @@ fn write_outputs(
             },
             y_label: "error / seed-to-seed sd of the reference".into(),
             series,
+            connect: false,
+            point_labels: {
+                let mut g: Vec<&&TradeoffRow> = group.iter().collect();
+                g.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+                g.iter().map(|r| format!(" {}", r.setting)).collect()
+            },
         };
         render(&chart, &dir.join("charts"))?;
     }
