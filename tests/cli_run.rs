@@ -247,3 +247,45 @@ fn tradeoff_measures_every_knob_against_its_most_accurate_setting() {
     let md = std::fs::read_to_string(out.join("tradeoff.md")).unwrap();
     assert!(md.contains("| knob | setting | time s |"));
 }
+
+#[test]
+fn plot_overlays_an_analysed_study_from_its_summary_json() {
+    let dir = tempfile::tempdir().unwrap();
+    // "A LIGGGHTS study": the bundled LIGGGHTS-format dump, analysed with granpack analyse.
+    let analysed = dir.path().join("liggghts");
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .arg("analyse")
+        .arg(format!(
+            "{}/fixtures/liggghts_dense_1000.dump",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .args(["-q", "--out"])
+        .arg(&analysed)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ours = dir.path().join("m.csv");
+    std::fs::write(&ours, "model,restitution,milestone,phi,z_mean,contact_tolerance\nhertz,0.5,0.5,0.5,3,1e-6\nhertz,0.5,0.6,0.6,5,1e-6\n").unwrap();
+    let out = dir.path().join("c");
+    let o = Command::cargo_bin("granpack")
+        .unwrap()
+        .arg("plot")
+        .arg(&ours)
+        .arg(analysed.join("summary.json"))
+        .args(["--y", "z_mean", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(out.join("z_mean_hertz.svg")).unwrap();
+    assert!(
+        svg.contains("restitution = 0.5") && svg.contains("liggghts"),
+        "both on one chart"
+    );
+    assert_eq!(
+        std::fs::read_dir(&out).unwrap().count(),
+        2,
+        "one chart, PNG + SVG"
+    );
+}

@@ -18,7 +18,12 @@ pub struct Table {
 }
 
 impl Table {
+    /// A metrics table: a CSV with a header, or the `summary.json` of `granpack analyse`
+    /// (its frames become rows with the columns of the analyser's metrics.csv).
     pub fn read(path: &Path) -> Result<Table> {
+        if path.extension().is_some_and(|e| e == "json") {
+            return Table::from_summary_json(path);
+        }
         let mut r =
             csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
         let header = r.headers()?.iter().map(String::from).collect();
@@ -37,6 +42,40 @@ impl Table {
                 .unwrap_or_default(),
             header,
             rows,
+        })
+    }
+
+    fn from_summary_json(path: &Path) -> Result<Table> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+        let frames = v["frames"].as_array().with_context(|| {
+            format!(
+                "{}: no `frames` array (expected a summary.json of granpack analyse)",
+                path.display()
+            )
+        })?;
+        let ls: Vec<usize> = v["settings"]["l"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_u64().map(|l| l as usize))
+                    .collect()
+            })
+            .unwrap_or_else(|| vec![4, 6]);
+        Ok(Table {
+            source: path
+                .parent()
+                .and_then(|p| p.file_name())
+                .or(path.file_stem())
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            header: crate::io::results::metrics_header(&ls),
+            rows: frames
+                .iter()
+                .map(|f| crate::io::results::metrics_row(f, &ls))
+                .collect(),
         })
     }
 
@@ -154,10 +193,44 @@ pub fn metric_charts(
             } else {
                 None
             };
+            // A table without the facet column (an analysed LIGGGHTS study) is drawn in every
+            // facet's chart, so that it overlays each of granpack's models.
+            let facets: Vec<String> = if t.column(facet).is_some() {
+                Vec::new()
+            } else {
+                let mut all: Vec<String> = tables
+                    .iter()
+                    .filter_map(|o| o.column(facet).map(|c| (o, c)))
+                    .flat_map(|(o, c)| o.rows.iter().map(move |r| r[c].clone()))
+                    .collect();
+                all.sort();
+                all.dedup();
+                if all.is_empty() {
+                    vec![String::new()]
+                } else {
+                    all
+                }
+            };
             for row in &t.rows {
                 let (Some(xv), Some(yv)) = (parse(&row[xc]), parse(&row[yc])) else {
                     continue;
                 };
+                let s = t
+                    .column(by)
+                    .map(|c| format!("{by} = {}", row[c]))
+                    .unwrap_or_else(|| t.source.clone());
+                let g = group_col
+                    .map(|c| row[c].clone())
+                    .unwrap_or_else(|| format!("{xv:.6e}"));
+                if t.column(facet).is_none() {
+                    for f in &facets {
+                        groups
+                            .entry((f.clone(), s.clone(), g.clone()))
+                            .or_default()
+                            .push((xv, yv));
+                    }
+                    continue;
+                }
                 let f = t.column(facet).map(|c| row[c].clone()).unwrap_or_default();
                 let s = t
                     .column(by)
@@ -572,10 +645,12 @@ mod tests {
             "model",
         )
         .unwrap();
-        // The LIGGGHTS table has no model column: its facet is empty and it gets its own chart.
-        let all: Vec<(&str, usize)> = charts
+        // The LIGGGHTS table has no model column: it is overlaid on the model's chart.
+        assert_eq!(charts.len(), 1);
+        let all: Vec<(&str, usize)> = charts[0]
+            .series
             .iter()
-            .flat_map(|c| c.series.iter().map(|s| (s.label.as_str(), s.points.len())))
+            .map(|s| (s.label.as_str(), s.points.len()))
             .collect();
         assert!(all.contains(&("liggghts", 2)), "{all:?}");
         assert!(all.contains(&("restitution = 1", 1)), "{all:?}");
@@ -614,6 +689,8 @@ mod tests {
                     },
                 ],
             }],
+            connect: true,
+            point_labels: vec!["first".into(), "second".into()],
         };
         let [png, svg] = render(&chart, dir.path()).unwrap();
         let bytes = std::fs::read(&png).unwrap();
@@ -625,6 +702,8 @@ mod tests {
             "volume fraction φ",
             "mean Q6",
             "restitution = 0.5",
+            "first",
+            "second",
         ] {
             assert!(text.contains(needle), "{needle}");
         }
