@@ -206,6 +206,7 @@ fn tradeoff_measures_every_knob_against_its_most_accurate_setting() {
         "rdf_dr_over_d",
         "rdf_r_max_over_d",
         "q_neighbours",
+        "frames",
     ];
     for k in knobs {
         let of: Vec<&csv::StringRecord> = rows.iter().filter(|x| &x[col("knob")] == k).collect();

@@ -49,7 +49,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
     let mut sim = sim::build(&scene, scene.engine.options())?;
     let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);
-    let result = sim::run(sim.as_mut(), &mut writer);
+    let result = sim::run_with_frames(sim.as_mut(), &mut writer, scene.output.relax_snapshot_every);
     writer.finish();
     let report = result?;
     write_run_report(&a.out, &scene, &report, rayon::current_num_threads())?;

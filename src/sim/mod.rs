@@ -141,6 +141,15 @@ pub trait Observer {
     fn relaxed(&mut self, _sim: &dyn Stepper, _diagnostics: &Diagnostics) -> anyhow::Result<()> {
         Ok(())
     }
+    /// Frame `index` (1, 2, …) of the relaxation, every `output.relax_snapshot_every` steps.
+    fn relaxation_frame(
+        &mut self,
+        _index: u64,
+        _sim: &dyn Stepper,
+        _diagnostics: &Diagnostics,
+    ) -> anyhow::Result<()> {
+        Ok(())
+    }
     /// A warning, reported once per kind.
     fn warning(&mut self, _message: &str) {}
     /// Called every few hundred steps.
@@ -166,6 +175,15 @@ pub struct RunReport {
 /// run with everything reached so far reported (`blow_up` set); observer errors (e.g. a full
 /// disk) are returned as errors.
 pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result<RunReport> {
+    run_with_frames(sim, observer, 0)
+}
+
+/// [`run`], with a relaxation frame every `relax_snapshot_every` steps after the growth.
+pub fn run_with_frames(
+    sim: &mut dyn Stepper,
+    observer: &mut dyn Observer,
+    relax_snapshot_every: u64,
+) -> anyhow::Result<RunReport> {
     let start = Instant::now();
     let milestones = sim.schedule().milestones.clone();
     let mut report = RunReport {
@@ -215,6 +233,16 @@ pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result
                 report.blow_up = Some(b.to_string());
                 break;
             }
+        }
+        let grow_end = sim.schedule().events * sim.schedule().grow_every;
+        if relax_snapshot_every > 0
+            && report.blow_up.is_none()
+            && sim.step_index() > grow_end
+            && (sim.step_index() - grow_end) % relax_snapshot_every == 0
+        {
+            let d = sim.diagnostics();
+            let index = (sim.step_index() - grow_end) / relax_snapshot_every;
+            observer.relaxation_frame(index, sim, &d)?;
         }
         if sim.step_index() % 500 == 0 {
             observer.progress(sim.step_index(), total, sim.schedule().phi_at(sim.event()));

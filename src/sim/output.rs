@@ -145,6 +145,18 @@ impl Observer for SnapshotWriter<'_> {
         Ok(())
     }
 
+    fn relaxation_frame(
+        &mut self,
+        index: u64,
+        sim: &dyn Stepper,
+        diagnostics: &Diagnostics,
+    ) -> anyhow::Result<()> {
+        let stem = format!("relaxed_{index}");
+        let path = write_snapshot(&self.dir, &stem, self.scene, sim, None, diagnostics)?;
+        self.written.push(path);
+        Ok(())
+    }
+
     fn warning(&mut self, message: &str) {
         self.bar.suspend(|| eprintln!("warning: {message}"));
     }

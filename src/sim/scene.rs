@@ -149,6 +149,9 @@ pub struct Output {
     /// Nominal volume fractions at which a snapshot is written (at the first growth event whose
     /// volume fraction reaches each one).
     pub milestones: Vec<f64>,
+    /// During the relaxation steps, also write a snapshot every this many steps
+    /// (`relaxed_1`, `relaxed_2`, …: frames of one packing, e.g. to average g(r) over); 0 = none.
+    pub relax_snapshot_every: u64,
 }
 
 impl Default for Scene {
@@ -221,6 +224,7 @@ impl Default for Output {
     fn default() -> Self {
         Output {
             milestones: (1..=8).map(|i| i as f64 / 10.0).collect(),
+            relax_snapshot_every: 0,
         }
     }
 }
@@ -398,6 +402,9 @@ impl Scene {
                 ));
             }
         }
+        if self.output.relax_snapshot_every > 0 && g.relax_steps == 0 {
+            p.push("output.relax_snapshot_every > 0 needs growth.relax_steps > 0".into());
+        }
         if !p.is_empty() {
             return p;
         }
@@ -525,6 +532,8 @@ mod tests {
         assert!(e.to_string().contains("too few"), "{e}");
         let e = Scene::from_toml("t", "", &["particles.radius_m=-1".into()]).unwrap_err();
         assert!(e.to_string().contains("particles.radius_m"), "{e}");
+        let e = Scene::from_toml("t", "", &["output.relax_snapshot_every=100".into()]).unwrap_err();
+        assert!(e.to_string().contains("relax_steps"), "{e}");
         let e = Scene::from_toml("t", "", &["growth.alpha_target=3".into()]).unwrap_err();
         assert!(e.to_string().contains("quarter diameter"), "{e}");
     }

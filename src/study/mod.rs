@@ -198,8 +198,13 @@ fn complete_rows(run_dir: &Path, scene: &Scene, ls: &[usize]) -> Option<Vec<Vec<
     if rows.len() != expected || rows.iter().any(|row| row.len() != header.len()) {
         return None;
     }
-    for m in &sim::GrowthSchedule::new(scene).milestones {
-        let stem = snapshot_stem(m.target);
+    let mut stems: Vec<String> = sim::GrowthSchedule::new(scene)
+        .milestones
+        .iter()
+        .map(|m| snapshot_stem(m.target))
+        .collect();
+    stems.extend((1..=relaxation_frames(scene)).map(|i| format!("relaxed_{i}")));
+    for stem in stems {
         for ext in ["dump", "json"] {
             if !run_dir.join(format!("{stem}.{ext}")).is_file() {
                 return None;
@@ -207,6 +212,14 @@ fn complete_rows(run_dir: &Path, scene: &Scene, ls: &[usize]) -> Option<Vec<Vec<
         }
     }
     Some(rows)
+}
+
+/// Number of relaxation frames a scene writes.
+pub fn relaxation_frames(scene: &Scene) -> u64 {
+    match scene.output.relax_snapshot_every {
+        0 => 0,
+        every => scene.growth.relax_steps / every,
+    }
 }
 
 struct StudyObserver<'a> {
@@ -247,6 +260,18 @@ impl Observer for StudyObserver<'_> {
         write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
         Ok(())
     }
+
+    fn relaxation_frame(&mut self, index: u64, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        write_snapshot(
+            &self.dir,
+            &format!("relaxed_{index}"),
+            &self.point.scene,
+            sim,
+            None,
+            d,
+        )?;
+        Ok(())
+    }
 }
 
 /// Generates and analyses one run; its metrics.csv is written last, so that it marks the run
@@ -262,7 +287,7 @@ fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<
         rows: Vec::new(),
         rdf: format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes(),
     };
-    let report = sim::run(s.as_mut(), &mut obs)?;
+    let report = sim::run_with_frames(s.as_mut(), &mut obs, p.scene.output.relax_snapshot_every)?;
     crate::sim::output::write_run_report(dir, &p.scene, &report, 1)?;
     if let Some(why) = report.blow_up {
         bail!("{why}");

@@ -6,7 +6,8 @@
 //! Simulator knobs (timestep at fixed physical growth time, growth interval, Verlet skin) run
 //! the scene for several seeds each; their cost is the simulation time per run (run.json).
 //! Analyser knobs (bin width, r_max, neighbour rule) re-analyse the snapshots of the scene's
-//! own reference runs; their cost is the analysis time per snapshot.
+//! own reference runs; their cost is the analysis time per snapshot. The frames knob averages
+//! 1–8 frames of the relaxed final packing; its cost is the analysis time of those frames.
 
 use super::Sweep;
 use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
@@ -309,6 +310,74 @@ pub fn measure(
             summarise(&values),
         ));
     }
+    // Frames: g(r) summed and the other metrics averaged over the first K of 8 frames of the
+    // relaxed final packing (2000 steps at the final radius, a frame every 250), K = 8 the
+    // reference.
+    let mut scene = base.clone();
+    scene.growth.relax_steps = 2000;
+    scene.output.relax_snapshot_every = 250;
+    let frames_dir = dir.join("runs").join("frames");
+    simulate(&scene, opts.seeds, &opts.analysis, &frames_dir)?;
+    let mut relaxed = Vec::new();
+    for k in 0..opts.seeds {
+        let mut p = scene.clone();
+        p.seed = base.seed + k;
+        let run = super::RunPoint {
+            model: base.contact.model,
+            restitution: base.material.restitution,
+            grow_every: base.growth.grow_every,
+            seed: p.seed,
+            scene: p,
+        };
+        let mut seed_frames = Vec::new();
+        for i in 1..=super::relaxation_frames(&scene) {
+            let path = frames_dir
+                .join("runs")
+                .join(run.name())
+                .join(format!("relaxed_{i}.dump"));
+            let mut r = DumpReader::open(&path, ReadOptions::default())?;
+            seed_frames.push(
+                r.next_frame()?
+                    .with_context(|| format!("{}: no frame", path.display()))?,
+            );
+        }
+        relaxed.push(seed_frames);
+    }
+    let mut reference = None;
+    for count in [8usize, 4, 2, 1] {
+        let start = Instant::now();
+        let mut values = Vec::new();
+        for seed_frames in &relaxed {
+            let analyses = seed_frames[..count.min(seed_frames.len())]
+                .iter()
+                .map(|f| {
+                    FrameAnalysis::compute(f, &opts.analysis)
+                        .map_err(|e| anyhow::anyhow!("frames: {e}"))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let mut rdf = analyses[0].rdf.clone();
+            for a in &analyses[1..] {
+                rdf.add(&a.rdf).map_err(|e| anyhow::anyhow!(e))?;
+            }
+            let m = rdf.metrics();
+            let mut v = [m.peak_g, m.cn_first_min, 0.0, 0.0, 0.0];
+            for a in &analyses {
+                let one = metrics_of(a);
+                for k in 2..5 {
+                    v[k] += one[k] / analyses.len() as f64;
+                }
+            }
+            values.push(vec![v]);
+        }
+        let seconds = start.elapsed().as_secs_f64() / relaxed.len().max(1) as f64;
+        rows.push(row(
+            &mut reference,
+            "frames",
+            &count.to_string(),
+            seconds,
+            summarise(&values),
+        ));
+    }
     write_outputs(&rows, base, opts, dir)?;
     Ok(rows)
 }
@@ -411,10 +480,12 @@ fn write_outputs(
         let chart = Chart {
             stem: format!("tradeoff_{knob}"),
             title: format!("Speed against accuracy: {knob}"),
-            x_label: if knob.starts_with("rdf") || knob.starts_with('q') {
-                "analysis time per snapshot, s".into()
-            } else {
-                "simulation time per run, s".into()
+            x_label: match knob {
+                k if k.starts_with("rdf") || k.starts_with('q') => {
+                    "analysis time per snapshot, s".into()
+                }
+                "frames" => "analysis time of the frames, s".into(),
+                _ => "simulation time per run, s".into(),
             },
             y_label: "error / seed-to-seed sd of the reference".into(),
             series,
