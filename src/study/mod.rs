@@ -4,8 +4,9 @@
 //!
 //! Runs are independent, so they execute side by side on the available cores (each run's own
 //! step stays serial below the scene's threading threshold, so results are those of a lone run).
-//! A run is complete when its folder holds a `metrics.csv` with one row per milestone and every
-//! snapshot it names; a rerun with the same arguments skips complete runs and redoes the rest.
+//! A run is complete when its folder holds a `metrics.csv` with one row per milestone, every
+//! snapshot it names, and a provenance file matching the current scene and analysis settings;
+//! a rerun skips complete runs and redoes the rest.
 
 use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
 use crate::io::atomic::write_text;
@@ -132,7 +133,7 @@ impl Sweep {
             .par_iter()
             .map(|p| {
                 let run_dir = dir.join("runs").join(p.name());
-                let out = match complete_rows(&run_dir, &p.scene, &ls) {
+                let out = match complete_rows(&run_dir, &p.scene, &self.analysis, &ls) {
                     Some(rows) => (rows, true),
                     None => (run_one(p, &run_dir, &self.analysis)?, false),
                 };
@@ -181,8 +182,28 @@ pub struct SweepResult {
     pub points: Vec<RunPoint>,
 }
 
-/// The rows of a complete run folder, or None when anything is missing or unreadable.
-fn complete_rows(run_dir: &Path, scene: &Scene, ls: &[usize]) -> Option<Vec<Vec<String>>> {
+/// What a run folder was made with: its scene and analysis settings, compared on resume so
+/// that a rerun with other settings redoes the run instead of reusing stale rows.
+fn provenance(scene: &Scene, analysis: &AnalysisSettings) -> String {
+    format!(
+        "{}\n# analysis: {}\n",
+        scene.to_toml(),
+        serde_json::to_string(analysis).expect("settings serialise")
+    )
+}
+
+/// The rows of a complete run folder made with these settings, or None when anything is
+/// missing, unreadable or made otherwise.
+fn complete_rows(
+    run_dir: &Path,
+    scene: &Scene,
+    analysis: &AnalysisSettings,
+    ls: &[usize],
+) -> Option<Vec<Vec<String>>> {
+    if std::fs::read_to_string(run_dir.join("provenance.txt")).ok()? != provenance(scene, analysis)
+    {
+        return None;
+    }
     let text = std::fs::read_to_string(run_dir.join("metrics.csv")).ok()?;
     let mut r = csv::Reader::from_reader(text.as_bytes());
     let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
@@ -279,6 +300,7 @@ impl Observer for StudyObserver<'_> {
 fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<Vec<String>>> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
+    write_text(&dir.join("provenance.txt"), &provenance(&p.scene, analysis))?;
     let mut s = sim::build(&p.scene, p.scene.engine.options())?;
     let mut obs = StudyObserver {
         point: p,
