@@ -434,11 +434,11 @@ pub fn render(chart: &Chart, dir: &Path) -> Result<[PathBuf; 2]> {
     let tmp_png = dir.join(format!(".{}.tmp.png", chart.stem));
     let tmp_svg = dir.join(format!(".{}.tmp.svg", chart.stem));
     {
-        let root = BitMapBackend::new(&tmp_png, (1040, 640)).into_drawing_area();
+        let root = BitMapBackend::new(&tmp_png, (1400, 900)).into_drawing_area();
         draw(chart, root).with_context(|| format!("drawing {}", png.display()))?;
     }
     {
-        let root = SVGBackend::new(&tmp_svg, (1040, 640)).into_drawing_area();
+        let root = SVGBackend::new(&tmp_svg, (1400, 900)).into_drawing_area();
         draw(chart, root).with_context(|| format!("drawing {}", svg.display()))?;
     }
     std::fs::rename(&tmp_png, &png)?;
@@ -456,7 +456,7 @@ where
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e:?}"))?;
     // The legend gets its own column right of the plot, so it never covers data.
     let (width, _) = root.dim_in_pixel();
-    let legend_width = 230u32;
+    let legend_width = 360u32;
     let (plot_area, legend_area) = root.split_horizontally(width.saturating_sub(legend_width));
     let pts = chart.series.iter().flat_map(|s| &s.points);
     let (mut x0, mut x1, mut y0, mut y1) = (
@@ -479,12 +479,12 @@ where
         (a - 0.05 * w, b + 0.05 * w)
     };
     let (x0, x1) = pad(x0, x1);
-    let (y0, y1) = pad(y0.min(if y0 > 0.0 { 0.0 } else { y0 }), y1);
+    let (y0, y1) = pad(y0, y1);
     let mut c = ChartBuilder::on(&plot_area)
-        .caption(&chart.title, ("sans-serif", 26))
-        .margin(16)
-        .x_label_area_size(64)
-        .y_label_area_size(84)
+        .caption(&chart.title, ("sans-serif", 36))
+        .margin(24)
+        .x_label_area_size(90)
+        .y_label_area_size(120)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     // Few ticks with short labels, so that no label runs into the next.
@@ -494,7 +494,12 @@ where
             "0".to_string()
         } else if (1e-3..1e4).contains(&a) {
             let digits = (2 - a.log10().floor() as i32).max(0) as usize;
-            format!("{v:.digits$}")
+            let t = format!("{v:.digits$}");
+            if t.contains('.') {
+                t.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                t
+            }
         } else {
             format!("{v:.1e}")
         }
@@ -506,8 +511,8 @@ where
         .y_label_formatter(&tick)
         .x_desc(&chart.x_label)
         .y_desc(&chart.y_label)
-        .label_style(("sans-serif", 20))
-        .axis_desc_style(("sans-serif", 21))
+        .label_style(("sans-serif", 30))
+        .axis_desc_style(("sans-serif", 31))
         .bold_line_style(RGBColor(225, 225, 225))
         .light_line_style(TRANSPARENT)
         .draw()
@@ -519,7 +524,7 @@ where
     for (k, s) in chart.series.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
         let dodge = (k as f64 - (n_series - 1.0) / 2.0) * dodge_step;
-        let style = ShapeStyle::from(&colour).stroke_width(3);
+        let style = ShapeStyle::from(&colour).stroke_width(4);
         if chart.connect {
             c.draw_series(LineSeries::new(
                 s.points.iter().map(|p| (p.x, p.mean)),
@@ -532,23 +537,23 @@ where
                 c.draw_series(std::iter::once(Text::new(
                     text.clone(),
                     (p.x, p.mean),
-                    ("sans-serif", 17).into_font().color(&RGBColor(60, 60, 60)),
+                    ("sans-serif", 24).into_font().color(&RGBColor(60, 60, 60)),
                 )))
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             }
         }
-        let y = 70 + 30 * k as i32;
+        let y = 90 + 40 * k as i32;
         legend_area
             .draw(&PathElement::new(
-                vec![(8, y), (38, y)],
-                ShapeStyle::from(&colour).stroke_width(3),
+                vec![(8, y), (48, y)],
+                ShapeStyle::from(&colour).stroke_width(4),
             ))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         legend_area
             .draw(&Text::new(
                 s.label.clone(),
-                (46, y - 10),
-                ("sans-serif", 18),
+                (58, y - 14),
+                ("sans-serif", 27),
             ))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         if s.points.iter().any(|p| p.sd > 0.0) {
@@ -558,7 +563,7 @@ where
                     p.mean - p.sd,
                     p.mean,
                     p.mean + p.sd,
-                    ShapeStyle::from(&colour).stroke_width(2),
+                    ShapeStyle::from(&colour).stroke_width(3),
                     10,
                 )
             }))
@@ -568,7 +573,7 @@ where
             c.draw_series(
                 s.points
                     .iter()
-                    .map(|p| Circle::new((p.x, p.mean), 6, colour.filled())),
+                    .map(|p| Circle::new((p.x, p.mean), 8, colour.filled())),
             )
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
