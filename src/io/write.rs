@@ -55,14 +55,18 @@ pub fn write_dump_frame<W: Write>(
     velocities: Option<&[[f64; 3]]>,
     style: NumberStyle,
 ) -> io::Result<()> {
-    let num = |x: f64| match style {
-        NumberStyle::Full => format!("{x:?}"),
-        NumberStyle::LiggghtsG => format_g(x),
-    };
     let tail = if style == NumberStyle::LiggghtsG {
         " "
     } else {
         ""
+    };
+    // Numbers go straight into the writer: a String per number (9 per line) would cost more
+    // than the formatting itself on large snapshots.
+    let num = |w: &mut W, x: f64| -> io::Result<()> {
+        match style {
+            NumberStyle::Full => write!(w, "{x:?}"),
+            NumberStyle::LiggghtsG => w.write_all(format_g(x).as_bytes()),
+        }
     };
     let b = &frame.simbox;
     let flags = b.flags_string();
@@ -74,26 +78,22 @@ pub fn write_dump_frame<W: Write>(
     )?;
     writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
     for a in 0..3 {
-        writeln!(w, "{} {}", num(b.lo[a]), num(b.hi[a]))?;
+        num(w, b.lo[a])?;
+        w.write_all(b" ")?;
+        num(w, b.hi[a])?;
+        w.write_all(b"\n")?;
     }
     writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius{tail}")?;
     for i in 0..frame.len() {
         let p = frame.positions[i];
         let v = velocities.map(|v| v[i]).unwrap_or([0.0; 3]);
         let t = frame.types.as_ref().map(|t| t[i]).unwrap_or(1);
-        writeln!(
-            w,
-            "{} {} {} {} {} {} {} {} {}{tail}",
-            frame.ids[i],
-            t,
-            num(p[0]),
-            num(p[1]),
-            num(p[2]),
-            num(v[0]),
-            num(v[1]),
-            num(v[2]),
-            num(frame.radii[i])
-        )?;
+        write!(w, "{} {}", frame.ids[i], t)?;
+        for x in [p[0], p[1], p[2], v[0], v[1], v[2], frame.radii[i]] {
+            w.write_all(b" ")?;
+            num(w, x)?;
+        }
+        writeln!(w, "{tail}")?;
     }
     Ok(())
 }
