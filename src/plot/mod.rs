@@ -232,13 +232,6 @@ pub fn metric_charts(
                     continue;
                 }
                 let f = t.column(facet).map(|c| row[c].clone()).unwrap_or_default();
-                let s = t
-                    .column(by)
-                    .map(|c| format!("{by} = {}", row[c]))
-                    .unwrap_or_else(|| t.source.clone());
-                let g = group_col
-                    .map(|c| row[c].clone())
-                    .unwrap_or_else(|| format!("{xv:.6e}"));
                 groups.entry((f, s, g)).or_default().push((xv, yv));
             }
         }

@@ -177,6 +177,41 @@ fn simulate(
     Ok((per_seed, seconds / result.points.len().max(1) as f64))
 }
 
+/// The snapshots `stems` of every seed's run of `scene` under `dir` (as `Sweep` lays them out):
+/// [seed][stem].
+fn read_snapshots(
+    scene: &Scene,
+    seeds: u64,
+    dir: &Path,
+    stems: &[String],
+) -> Result<Vec<Vec<crate::Frame>>> {
+    (0..seeds)
+        .map(|k| {
+            let mut s = scene.clone();
+            s.seed = scene.seed + k;
+            let run = super::RunPoint {
+                model: scene.contact.model,
+                restitution: scene.material.restitution,
+                grow_every: scene.growth.grow_every,
+                seed: s.seed,
+                scene: s,
+            };
+            stems
+                .iter()
+                .map(|stem| {
+                    let path = dir
+                        .join("runs")
+                        .join(run.name())
+                        .join(format!("{stem}.dump"));
+                    let mut r = DumpReader::open(&path, ReadOptions::default())?;
+                    r.next_frame()?
+                        .with_context(|| format!("{}: no frame", path.display()))
+                })
+                .collect()
+        })
+        .collect()
+}
+
 pub struct TradeoffOptions {
     pub seeds: u64,
     pub analysis: AnalysisSettings,
@@ -241,31 +276,12 @@ pub fn measure(
     // Analyser knobs, on the snapshots of the base scene's runs.
     let base_dir = baseline_dir.context("the base scene itself must be among the settings")?;
     let schedule = GrowthSchedule::new(base);
-    let mut frames = Vec::new();
-    for k in 0..opts.seeds {
-        let mut p = base.clone();
-        p.seed = base.seed + k;
-        let run = super::RunPoint {
-            model: base.contact.model,
-            restitution: base.material.restitution,
-            grow_every: base.growth.grow_every,
-            seed: p.seed,
-            scene: p,
-        };
-        let mut seed_frames = Vec::new();
-        for m in &schedule.milestones {
-            let path = base_dir
-                .join("runs")
-                .join(run.name())
-                .join(format!("{}.dump", snapshot_stem(m.target)));
-            let mut r = DumpReader::open(&path, ReadOptions::default())?;
-            seed_frames.push(
-                r.next_frame()?
-                    .with_context(|| format!("{}: no frame", path.display()))?,
-            );
-        }
-        frames.push(seed_frames);
-    }
+    let stems: Vec<String> = schedule
+        .milestones
+        .iter()
+        .map(|m| snapshot_stem(m.target))
+        .collect();
+    let frames = read_snapshots(base, opts.seeds, &base_dir, &stems)?;
     let mut ana_knobs: Vec<(&str, String, AnalysisSettings)> = Vec::new();
     for dr in [0.0025, 0.005, 0.01, 0.02, 0.05] {
         let mut a = opts.analysis.clone();
@@ -318,31 +334,10 @@ pub fn measure(
     scene.output.relax_snapshot_every = 250;
     let frames_dir = dir.join("runs").join("frames");
     simulate(&scene, opts.seeds, &opts.analysis, &frames_dir)?;
-    let mut relaxed = Vec::new();
-    for k in 0..opts.seeds {
-        let mut p = scene.clone();
-        p.seed = base.seed + k;
-        let run = super::RunPoint {
-            model: base.contact.model,
-            restitution: base.material.restitution,
-            grow_every: base.growth.grow_every,
-            seed: p.seed,
-            scene: p,
-        };
-        let mut seed_frames = Vec::new();
-        for i in 1..=super::relaxation_frames(&scene) {
-            let path = frames_dir
-                .join("runs")
-                .join(run.name())
-                .join(format!("relaxed_{i}.dump"));
-            let mut r = DumpReader::open(&path, ReadOptions::default())?;
-            seed_frames.push(
-                r.next_frame()?
-                    .with_context(|| format!("{}: no frame", path.display()))?,
-            );
-        }
-        relaxed.push(seed_frames);
-    }
+    let stems: Vec<String> = (1..=super::relaxation_frames(&scene))
+        .map(|i| format!("relaxed_{i}"))
+        .collect();
+    let relaxed = read_snapshots(&scene, opts.seeds, &frames_dir, &stems)?;
     let mut reference = None;
     for count in [8usize, 4, 2, 1] {
         let start = Instant::now();
