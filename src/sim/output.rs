@@ -98,10 +98,8 @@ impl<'a> SnapshotWriter<'a> {
         } else {
             let b = ProgressBar::new(total_steps);
             b.set_style(
-                ProgressStyle::with_template(
-                    "{bar:30} step {pos}/{len}  φ {msg}  {per_sec}  left {eta}",
-                )
-                .expect("valid template"),
+                ProgressStyle::with_template("{bar:30} step {pos}/{len}  {msg}  left {eta}")
+                    .expect("valid template"),
             );
             b
         };
@@ -163,7 +161,9 @@ impl Observer for SnapshotWriter<'_> {
 
     fn progress(&mut self, step: u64, _total: u64, volume_fraction: f64) {
         self.bar.set_position(step);
-        self.bar.set_message(format!("{volume_fraction:.4}"));
+        let rate = step as f64 / self.bar.elapsed().as_secs_f64().max(1e-9);
+        self.bar
+            .set_message(format!("φ {volume_fraction:.4}  {rate:.0} steps/s"));
     }
 }
 
