@@ -147,6 +147,7 @@ pub struct Simulation<D: Damping, C: Cohesion> {
     parallel: bool,
     last_contacts: u64,
     last_max_overlap: f64,
+    /// Fastest drift speed of the last step, m/s.
     last_max_speed: f64,
 }
 
@@ -188,7 +189,8 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             parallel,
             last_contacts: 0,
             last_max_overlap: 0.0,
-            last_max_speed: 0.0,
+            // Unknown until the first drift (the initial velocities may be anything).
+            last_max_speed: f64::INFINITY,
         };
         let r = sim.schedule.radius_at(0);
         sim.law.set_size(r, sim.density_kg_m3 * sphere_volume(r));
@@ -242,7 +244,15 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     pub fn step(&mut self) -> Result<bool, BlowUp> {
         let dt = self.timestep_s;
         let t0 = Instant::now();
-        let max_speed = self.kick_and_drift();
+        // Nothing moves and nothing touches (the first thousands of steps of a run from rest):
+        // the kick and the drift would add exact zeros, so they are skipped.
+        let at_rest = self.last_max_speed == 0.0 && self.last_contacts == 0;
+        let max_speed = if at_rest {
+            self.at_half_step = true;
+            0.0
+        } else {
+            self.kick_and_drift()
+        };
         self.step += 1;
         self.last_max_speed = max_speed;
         // `!(<=)` is also true for NaN and infinity.
