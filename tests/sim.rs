@@ -22,6 +22,22 @@ fn serial() -> EngineOptions {
     }
 }
 
+/// A growth scene of `count` spheres starting at `speed_m_s` in random directions.
+fn growth_scene(count: usize, speed_m_s: f64, steps: u64, every: u64, target: f64) -> Scene {
+    let mut s = Scene::default();
+    s.particles.count = count;
+    s.particles.initial_speed_m_s = speed_m_s;
+    s.growth.grow_steps = steps;
+    s.growth.grow_every = every;
+    s.growth.alpha_target = target;
+    s
+}
+
+/// The scene's seeded random placement and velocities.
+fn initial_state(scene: &Scene) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    random_state(scene, &GrowthSchedule::new(scene)).unwrap()
+}
+
 /// A two-sphere scene without growth in a box large enough that nothing else matters.
 fn pair_scene(radius: f64, dt: f64, steps: u64, e: f64) -> Scene {
     let mut s = Scene::default();
@@ -332,15 +348,10 @@ fn brute_force(sim: &Simulation<Viscoelastic, Sjkr>, e: f64, k: f64) -> (Vec<[f6
 #[test]
 fn no_contact_is_ever_missed_while_radii_grow_20_fold() {
     let (e, k) = (0.5, 3e5);
-    let mut scene = Scene::default();
-    scene.particles.count = 300;
-    scene.growth.grow_steps = 20_000;
-    scene.growth.grow_every = 20;
-    scene.growth.alpha_target = 0.75;
+    let mut scene = growth_scene(300, 0.0, 20_000, 20, 0.75);
     scene.material.restitution = e;
     scene.contact.model = granpack::sim::ContactModel::HertzSjkr;
-    let schedule = GrowthSchedule::new(&scene);
-    let (x, v) = random_state(&scene, &schedule).unwrap();
+    let (x, v) = initial_state(&scene);
     let law = ContactLaw::new(
         effective_modulus_pa(Y, NU),
         Viscoelastic::new(e),
@@ -391,14 +402,8 @@ fn run_to_end(sim: &mut Simulation<Viscoelastic, NoCohesion>) {
 
 #[test]
 fn serial_and_parallel_kernels_give_identical_bits() {
-    let mut scene = Scene::default();
-    scene.particles.count = 600;
-    scene.particles.initial_speed_m_s = 0.05;
-    scene.growth.grow_steps = 6000;
-    scene.growth.grow_every = 10;
-    scene.growth.alpha_target = 0.7;
-    let schedule = GrowthSchedule::new(&scene);
-    let (x, v) = random_state(&scene, &schedule).unwrap();
+    let scene = growth_scene(600, 0.05, 6000, 10, 0.7);
+    let (x, v) = initial_state(&scene);
     let law = || {
         ContactLaw::new(
             effective_modulus_pa(Y, NU),
@@ -428,15 +433,10 @@ fn serial_and_parallel_kernels_give_identical_bits() {
 
 #[test]
 fn momentum_is_conserved_and_mass_follows_the_radius_over_thousands_of_events() {
-    let mut scene = Scene::default();
-    scene.particles.count = 200;
-    scene.particles.initial_speed_m_s = 0.2;
-    scene.growth.grow_steps = 8000;
-    scene.growth.grow_every = 1;
-    scene.growth.alpha_target = 0.6;
+    let mut scene = growth_scene(200, 0.2, 8000, 1, 0.6);
     scene.contact.model = granpack::sim::ContactModel::HertzSjkr;
     let schedule = GrowthSchedule::new(&scene);
-    let (x, v) = random_state(&scene, &schedule).unwrap();
+    let (x, v) = initial_state(&scene);
     let law = ContactLaw::new(
         effective_modulus_pa(Y, NU),
         Viscoelastic::new(0.3),
