@@ -130,10 +130,19 @@ fn benches(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("rdf", "granpack"), |b| {
             b.iter(|| Rdf::compute(&frame, &nb, &settings).unwrap().counts[100])
         });
-        let list = NeighbourList::within(&nb, 1.2 * d);
+        // The bond-order list two ways: collected by the g(r) sweep (its cost is this minus
+        // "rdf/granpack"), and one kiddo tree query per particle.
+        g.bench_function(BenchmarkId::new("rdf+bond_list", "granpack-swept"), |b| {
+            b.iter(|| {
+                let (_, pairs) =
+                    Rdf::compute_with_pairs(&frame, &nb, &settings, Some(1.2 * d)).unwrap();
+                NeighbourList::from_pairs(&nb, &pairs).bond_count()
+            })
+        });
+        let list = NeighbourList::within(&nb, 1.2 * d).unwrap();
         let st = SteinhardtSettings::default();
-        g.bench_function(BenchmarkId::new("bond_list", "granpack"), |b| {
-            b.iter(|| NeighbourList::within(&nb, 1.2 * d).bond_count())
+        g.bench_function(BenchmarkId::new("bond_list", "kiddo-per-particle"), |b| {
+            b.iter(|| NeighbourList::within(&nb, 1.2 * d).unwrap().bond_count())
         });
         g.bench_function(BenchmarkId::new("steinhardt", "granpack"), |b| {
             b.iter(|| Steinhardt::compute(&nb, &list, &st).bonds)

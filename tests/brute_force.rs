@@ -114,30 +114,46 @@ fn neighbour_queries_match_brute_force() {
         let cutoff = 0.17;
         let nb = Neighbours::build(&f, 0.4).unwrap();
         let all = brute_distances(&f, 0.4, &|_| true);
-        // all within cutoff, per particle
-        let list = NeighbourList::within(&nb, cutoff);
-        for i in 0..f.len() {
-            let mut got: Vec<f64> = list
-                .of(nb.rank_of_particle(i))
-                .iter()
-                .map(|&q| {
-                    let (a, b) = (
-                        nb.points()[nb.point_of_rank(nb.rank_of_particle(i))],
-                        nb.points()[q as usize],
-                    );
-                    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-                })
-                .collect();
-            let mut want: Vec<f64> = all
-                .iter()
-                .filter(|(c, r)| *c == i && *r <= cutoff)
-                .map(|x| x.1)
-                .collect();
-            got.sort_by(f64::total_cmp);
-            want.sort_by(f64::total_cmp);
-            assert_eq!(got.len(), want.len(), "neighbour count of particle {i}");
-            for (g, w) in got.iter().zip(&want) {
-                assert!((g - w).abs() < 1e-12);
+        // all within cutoff, per particle: from one tree query each, and from the g(r) sweep
+        let tree_list = NeighbourList::within(&nb, cutoff).unwrap();
+        let rdf_settings = RdfSettings {
+            // Walls leave few centres at this range: the bonds of every particle must still come.
+            r_max: Length::Absolute(0.3),
+            bins: Bins::Count(40),
+        };
+        let (swept_rdf, pairs) =
+            Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff)).unwrap();
+        let plain_rdf = Rdf::compute(&f, &nb, &rdf_settings).unwrap();
+        assert_eq!(
+            swept_rdf.counts, plain_rdf.counts,
+            "collecting pairs changed g(r)"
+        );
+        let swept_list = NeighbourList::from_pairs(&nb, &pairs);
+        for list in [&tree_list, &swept_list] {
+            for i in 0..f.len() {
+                let mut got: Vec<f64> = list
+                    .of(nb.rank_of_particle(i))
+                    .iter()
+                    .map(|&q| {
+                        let (a, b) = (
+                            nb.points()[nb.point_of_rank(nb.rank_of_particle(i))],
+                            nb.points()[q as usize],
+                        );
+                        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+                            .sqrt()
+                    })
+                    .collect();
+                let mut want: Vec<f64> = all
+                    .iter()
+                    .filter(|(c, r)| *c == i && *r <= cutoff)
+                    .map(|x| x.1)
+                    .collect();
+                got.sort_by(f64::total_cmp);
+                want.sort_by(f64::total_cmp);
+                assert_eq!(got.len(), want.len(), "neighbour count of particle {i}");
+                for (g, w) in got.iter().zip(&want) {
+                    assert!((g - w).abs() < 1e-12);
+                }
             }
         }
         // k nearest: the k-th distance
@@ -164,7 +180,7 @@ fn neighbour_queries_match_brute_force() {
         }
         // contacts: |r_ij| <= (r_i + r_j)(1 + tol)
         let tol = 1e-6;
-        let contacts = NeighbourList::contacts(&nb, tol, f.max_radius());
+        let contacts = NeighbourList::contacts(&nb, tol, f.max_radius()).unwrap();
         for i in 0..f.len() {
             let want = (0..f.len())
                 .filter(|&j| j != i)

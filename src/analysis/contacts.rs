@@ -3,7 +3,7 @@
 //! Overlap δ = r_i + r_j − |r_ij| (NOTES.md §2), reported as δ/(r_i + r_j), i.e. over the
 //! pair's mean diameter (the frame's diameter d for monodisperse packings).
 
-use crate::neighbours::{NeighbourList, Neighbours};
+use crate::neighbours::{NeighbourError, NeighbourList, Neighbours};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -46,11 +46,15 @@ pub struct Contacts {
 
 impl Contacts {
     /// Contacts found by a query of their own on the neighbour layer.
-    pub fn compute(nb: &Neighbours, max_radius: f64, settings: &ContactSettings) -> Contacts {
-        let list = NeighbourList::contacts(nb, settings.tolerance, max_radius);
+    pub fn compute(
+        nb: &Neighbours,
+        max_radius: f64,
+        settings: &ContactSettings,
+    ) -> Result<Contacts, NeighbourError> {
+        let list = NeighbourList::contacts(nb, settings.tolerance, max_radius)?;
         let mut c = Self::summarise(nb, &list, |_, _| true, settings);
         c.list = Some(list);
-        c
+        Ok(c)
     }
 
     /// Contacts picked out of a list that holds every contact and maybe more (e.g. the bond

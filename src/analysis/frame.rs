@@ -117,10 +117,15 @@ impl FrameAnalysis {
             _ => None,
         };
         lap(&mut times.neighbours);
-        let rdf = Rdf::compute(frame, &nb, &settings.rdf)?;
+        // A cutoff rule inside the g(r) range takes its bonds from the g(r) sweep itself.
+        let swept_cutoff = match settings.steinhardt.rule {
+            NeighbourRule::Cutoff(_) if rule_cutoff <= r_max => Some(rule_cutoff),
+            _ => None,
+        };
+        let (rdf, swept_pairs) = Rdf::compute_with_pairs(frame, &nb, &settings.rdf, swept_cutoff)?;
         let rdf_metrics = rdf.metrics();
         lap(&mut times.rdf);
-        // One tree query serves both the contacts and a cutoff rule that reaches past them.
+        // One list serves both the contacts and a cutoff rule that reaches past them.
         let list_range = match settings.steinhardt.rule {
             NeighbourRule::Cutoff(_) => Some(rule_cutoff),
             NeighbourRule::FirstMin => Some(rdf_metrics.cn_cutoff_r),
@@ -129,13 +134,18 @@ impl FrameAnalysis {
         if list_range.is_some_and(|r| !r.is_finite()) {
             return Err("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into());
         }
-        let cutoff_list = list_range.map(|r| NeighbourList::within(&nb, r));
+        let cutoff_list = match (swept_cutoff, list_range) {
+            (Some(_), _) => Some(NeighbourList::from_pairs(&nb, &swept_pairs)),
+            (None, Some(r)) => Some(NeighbourList::within(&nb, r).map_err(|e| e.to_string())?),
+            (None, None) => None,
+        };
+        drop(swept_pairs);
         lap(&mut times.bond_list);
         let mut contacts = match (&cutoff_list, list_range) {
             (Some(list), Some(r)) if r >= contact_reach => {
                 Contacts::from_candidates(&nb, list, &settings.contacts)
             }
-            _ => Contacts::compute(&nb, max_r, &settings.contacts),
+            _ => Contacts::compute(&nb, max_r, &settings.contacts).map_err(|e| e.to_string())?,
         };
         lap(&mut times.contacts);
         let (bond_list, cutoff) = match settings.steinhardt.rule {

@@ -112,6 +112,18 @@ impl Rdf {
 
     /// Counts pairs of one frame on its neighbour layer (built with margin >= r_max).
     pub fn compute(frame: &Frame, nb: &Neighbours, settings: &RdfSettings) -> Result<Rdf, String> {
+        Self::compute_with_pairs(frame, nb, settings, None).map(|(rdf, _)| rdf)
+    }
+
+    /// As [`Rdf::compute`], and in the same sweep over the pairs collects every pair of points
+    /// closer than `short_cutoff` (inclusive; at most r_max) with a real particle at one end,
+    /// as point indices for [`crate::neighbours::NeighbourList::from_pairs`].
+    pub fn compute_with_pairs(
+        frame: &Frame,
+        nb: &Neighbours,
+        settings: &RdfSettings,
+        short_cutoff: Option<f64>,
+    ) -> Result<(Rdf, Vec<[u32; 2]>), String> {
         let d = frame.mean_diameter();
         let (r_max, dr, nbins) = Self::bins_for(settings, d)?;
         if nb.margin() < r_max {
@@ -159,7 +171,7 @@ impl Rdf {
                 "no particle lies in the centre region ({description})"
             ));
         }
-        let counts = nb.pair_histogram(&weight, 0.0, r_max, nbins);
+        let (counts, pairs) = nb.pair_sweep(&weight, short_cutoff, 0.0, r_max, nbins);
         let n = frame.len() as f64;
         let rho_nb = centres as f64 / volume * (n - 1.0) / n;
         let ideal = (0..nbins)
@@ -170,21 +182,24 @@ impl Rdf {
                     * (r1.powi(3) - r0.powi(3))
             })
             .collect();
-        Ok(Rdf {
-            r_max,
-            dr,
-            mean_diameter: d,
-            counts,
-            ideal,
-            centres,
-            frames: 1,
-            region: CentreRegion {
-                lo,
-                hi,
-                volume,
-                description,
+        Ok((
+            Rdf {
+                r_max,
+                dr,
+                mean_diameter: d,
+                counts,
+                ideal,
+                centres,
+                frames: 1,
+                region: CentreRegion {
+                    lo,
+                    hi,
+                    volume,
+                    description,
+                },
             },
-        })
+            pairs,
+        ))
     }
 
     pub fn bins(&self) -> usize {

@@ -53,14 +53,71 @@ pub fn morton_order(points: &[[f64; 3]], cell: f64) -> Vec<u32> {
     keyed.into_iter().map(|(_, i)| i).collect()
 }
 
+/// Points counting-sorted into row-major cells of a uniform grid and copied into coordinate
+/// arrays in cell order, so that the points of a row of cells form one contiguous run.
+struct CellGrid {
+    cell: f64,
+    dims: [usize; 3],
+    /// Sorted points of cell c are `starts[c]..starts[c + 1]`.
+    starts: Vec<usize>,
+    /// Sorted position → index of the point in the input slice (input order within a cell).
+    order: Vec<u32>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+}
+
+impl CellGrid {
+    /// Cells of at least `min_cell`, coarsened if they would outnumber the points many times
+    /// over (a long thin box, or very few points).
+    fn new(points: &[[f64; 3]], min_cell: f64) -> Self {
+        let n = points.len();
+        let (lo, hi) = bounds(points);
+        let ext = [0, 1, 2].map(|a| (hi[a] - lo[a]).max(0.0));
+        let mut cell = min_cell;
+        let count = |c: f64| ext.iter().map(|e| (e / c).floor() + 1.0).product::<f64>();
+        while count(cell) > 2.0 * n as f64 + 64.0 {
+            cell *= 1.25;
+        }
+        let dims = ext.map(|e| (e / cell).floor() as usize + 1);
+        let cell_of = |p: &[f64; 3]| {
+            let c = [0, 1, 2].map(|a| (((p[a] - lo[a]) / cell) as usize).min(dims[a] - 1));
+            c[0] + dims[0] * (c[1] + dims[1] * c[2])
+        };
+        let ncell = dims[0] * dims[1] * dims[2];
+        let cells: Vec<u32> = points.par_iter().map(|p| cell_of(p) as u32).collect();
+        let mut starts = vec![0usize; ncell + 1];
+        for &c in &cells {
+            starts[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut order = vec![0u32; n];
+        for (k, &c) in cells.iter().enumerate() {
+            order[fill[c as usize]] = k as u32;
+            fill[c as usize] += 1;
+        }
+        let xs = order.par_iter().map(|&k| points[k as usize][0]).collect();
+        let ys = order.par_iter().map(|&k| points[k as usize][1]).collect();
+        let zs = order.par_iter().map(|&k| points[k as usize][2]).collect();
+        CellGrid {
+            cell,
+            dims,
+            starts,
+            order,
+            xs,
+            ys,
+            zs,
+        }
+    }
+}
+
 /// Histogram of pair distances in `[r_lo, r_hi)` in `bins` equal bins, over every unordered
 /// pair of points once. A pair adds `weight[a] + weight[b]` to its bin, so with weight 1 on the
 /// centres to count and 0 elsewhere the result counts ordered (centre, neighbour) pairs: a
 /// periodic image pair appears twice, once from each side, and so is counted once per centre.
-///
-/// The points are counting-sorted into row-major cells of at least `r_hi / 2` and copied into
-/// coordinate arrays; then for each cell the candidate partners form 13 contiguous runs (one
-/// per row of the half stencil), so the inner loop streams through memory.
 pub fn pair_histogram(
     points: &[[f64; 3]],
     weight: &[u8],
@@ -68,127 +125,165 @@ pub fn pair_histogram(
     r_hi: f64,
     bins: usize,
 ) -> Vec<u64> {
+    pair_sweep(points, weight, None, r_lo, r_hi, bins).0
+}
+
+/// Which short pairs a [`pair_sweep`] also collects: every unordered pair at distance
+/// `<= cutoff` (inclusive, `cutoff <= r_hi`) with at least one point flagged in `flags`.
+#[derive(Clone, Copy)]
+pub struct ShortPairs<'a> {
+    pub flags: &'a [u8],
+    pub cutoff: f64,
+}
+
+/// The g(r) histogram of [`pair_histogram`] and, in the same pass over the pairs, the short
+/// pairs asked for (as point indices, in a fixed order that does not depend on the number of
+/// threads): the bond-order neighbours then cost no query of their own.
+///
+/// The points are counting-sorted into row-major cells of at least `r_hi / 2` and copied into
+/// coordinate arrays. For each cell, the candidate partners of its points (the rest of its own
+/// row up to `r_hi`, then the 12 rows of the half stencil) are gathered once into one
+/// contiguous scratch array, and each point of the cell sweeps the part of it after itself in
+/// one long branch-free loop: per point, one loop instead of 13 short ones whose exits the
+/// branch predictor would miss.
+pub fn pair_sweep(
+    points: &[[f64; 3]],
+    weight: &[u8],
+    short: Option<ShortPairs>,
+    r_lo: f64,
+    r_hi: f64,
+    bins: usize,
+) -> (Vec<u64>, Vec<[u32; 2]>) {
     assert_eq!(points.len(), weight.len());
     assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0);
+    if let Some(sp) = short {
+        assert_eq!(sp.flags.len(), points.len());
+        assert!(
+            sp.cutoff <= r_hi,
+            "short-pair cutoff beyond the sweep range"
+        );
+    }
     let n = points.len();
-    let (lo, hi) = bounds(points);
-    let ext = [0, 1, 2].map(|a| (hi[a] - lo[a]).max(0.0));
-    // Cells of r_hi/2, coarsened if they would outnumber the points many times over.
-    let mut cell = r_hi / 2.0;
-    let count = |c: f64| ext.iter().map(|e| (e / c).floor() + 1.0).product::<f64>();
-    while count(cell) > 2.0 * n as f64 + 64.0 {
-        cell *= 1.25;
-    }
-    let dims = ext.map(|e| (e / cell).floor() as usize + 1);
-    let cell_of = |p: &[f64; 3]| {
-        let c = [0, 1, 2].map(|a| (((p[a] - lo[a]) / cell) as usize).min(dims[a] - 1));
-        c[0] + dims[0] * (c[1] + dims[1] * c[2])
+    let grid = CellGrid::new(points, r_hi / 2.0);
+    let (cell, dims, starts) = (grid.cell, grid.dims, &grid.starts);
+    let ws: Vec<u8> = grid.order.par_iter().map(|&k| weight[k as usize]).collect();
+    let fs: Vec<u8> = match short {
+        Some(sp) => grid
+            .order
+            .par_iter()
+            .map(|&k| sp.flags[k as usize])
+            .collect(),
+        None => vec![0; n],
     };
-    let ncell = dims[0] * dims[1] * dims[2];
-    let cells: Vec<u32> = points.par_iter().map(|p| cell_of(p) as u32).collect();
-    let mut starts = vec![0usize; ncell + 1];
-    for &c in &cells {
-        starts[c as usize + 1] += 1;
-    }
-    for c in 0..ncell {
-        starts[c + 1] += starts[c];
-    }
-    let mut fill = starts.clone();
-    let mut order = vec![0u32; n];
-    for (k, &c) in cells.iter().enumerate() {
-        order[fill[c as usize]] = k as u32;
-        fill[c as usize] += 1;
-    }
-    drop(cells);
-    let xs: Vec<f64> = order.par_iter().map(|&k| points[k as usize][0]).collect();
-    let ys: Vec<f64> = order.par_iter().map(|&k| points[k as usize][1]).collect();
-    let zs: Vec<f64> = order.par_iter().map(|&k| points[k as usize][2]).collect();
-    let ws: Vec<u8> = order.par_iter().map(|&k| weight[k as usize]).collect();
-    drop(order);
-    // Weighted points before each sorted index, to skip runs that cannot contribute.
-    let mut wcum = vec![0u32; n + 1];
-    for k in 0..n {
-        wcum[k + 1] = wcum[k] + (ws[k] > 0) as u32;
-    }
-    let k = (r_hi / cell).ceil() as i64;
-    let rows: Vec<(i64, i64)> = (-k..=k)
-        .flat_map(|dz| (-k..=k).map(move |dy| (dy, dz)))
+    let k = (r_hi / cell).ceil() as usize;
+    // The half stencil: rows (dy, dz) after (0, 0), each spanning x - k ..= x + k.
+    let rows: Vec<(i64, i64)> = (-(k as i64)..=k as i64)
+        .flat_map(|dz| (-(k as i64)..=k as i64).map(move |dy| (dy, dz)))
         .filter(|&(dy, dz)| (dz, dy) > (0, 0))
         .collect();
-    let (lo2, hi2) = (r_lo * r_lo, r_hi * r_hi);
-    let inv_dr = bins as f64 / (r_hi - r_lo);
-    let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
-
     let ctx = Sweep {
-        xs: &xs,
-        ys: &ys,
-        zs: &zs,
-        ws: &ws,
-        wcum: &wcum,
-        lo2,
-        hi2,
+        lo2: r_lo * r_lo,
+        hi2: r_hi * r_hi,
+        cut2: short.map_or(-1.0, |sp| sp.cutoff * sp.cutoff),
         r_lo,
-        inv_dr,
+        inv_dr: bins as f64 / (r_hi - r_lo),
         bins,
     };
+    let collect = short.is_some();
     let avx2 = avx2_available();
-    let run = |hist: &mut [u64], a: usize, from: usize, to: usize| {
-        if avx2 {
-            // SAFETY: the CPU supports AVX2 (checked at run time above).
-            #[cfg(target_arch = "x86_64")]
-            unsafe {
-                ctx.run_avx2(hist, a, from, to)
-            }
-        } else {
-            ctx.run(hist, a, from, to)
-        }
-    };
+    let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
 
-    (0..dims[1] * dims[2])
+    struct State {
+        hist: Vec<u64>,
+        /// (row of cells y + dims_y z, its short pairs as sorted indices)
+        pairs: Vec<(usize, Vec<[u32; 2]>)>,
+        scratch: Candidates,
+    }
+    let (hist, mut pairs) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
-            || vec![0u64; bins],
-            |mut hist, yz| {
+            || State {
+                hist: vec![0u64; bins],
+                pairs: Vec::new(),
+                scratch: Candidates::default(),
+            },
+            |mut st, yz| {
                 let (y, z) = (yz % dims[1], yz / dims[1]);
+                let mut row_pairs = Vec::new();
                 for x in 0..dims[0] {
                     let c = idx(x, y, z);
                     let (s, e) = (starts[c], starts[c + 1]);
                     if s == e {
                         continue;
                     }
-                    // Same row: this cell's later points, then the next k cells.
-                    let row_end = starts[idx((x + k as usize).min(dims[0] - 1), y, z) + 1];
-                    for a in s..e {
-                        run(&mut hist, a, a + 1, row_end);
-                    }
+                    // Own cell first (its points are candidates of the ones before them), then
+                    // the rest of the row and the other rows.
+                    let cand = &mut st.scratch;
+                    cand.clear();
+                    let row_end = starts[idx((x + k).min(dims[0] - 1), y, z) + 1];
+                    cand.push_run(&grid, &ws, &fs, s, row_end);
                     for &(dy, dz) in &rows {
                         let (yy, zz) = (y as i64 + dy, z as i64 + dz);
                         if yy < 0 || zz < 0 || yy >= dims[1] as i64 || zz >= dims[2] as i64 {
                             continue;
                         }
                         let (yy, zz) = (yy as usize, zz as usize);
-                        let from = starts[idx(x.saturating_sub(k as usize), yy, zz)];
-                        let to = starts[idx((x + k as usize).min(dims[0] - 1), yy, zz) + 1];
-                        if from == to {
+                        let from = starts[idx(x.saturating_sub(k), yy, zz)];
+                        let to = starts[idx((x + k).min(dims[0] - 1), yy, zz) + 1];
+                        cand.push_run(&grid, &ws, &fs, from, to);
+                    }
+                    for (i, a) in (s..e).enumerate() {
+                        let (wa, fa) = (ws[a], fs[a]);
+                        cand.weighted -= (wa > 0) as usize;
+                        cand.flagged -= (fa > 0) as usize;
+                        if wa == 0 && cand.weighted == 0 && (fa == 0 && cand.flagged == 0) {
                             continue;
                         }
-                        for a in s..e {
-                            run(&mut hist, a, from, to);
+                        let at = Point {
+                            x: [grid.xs[a], grid.ys[a], grid.zs[a]],
+                            w: wa,
+                            f: fa,
+                            sorted: a as u32,
+                        };
+                        if avx2 {
+                            // SAFETY: the CPU supports AVX2 (checked at run time above).
+                            #[cfg(target_arch = "x86_64")]
+                            unsafe {
+                                ctx.run_avx2(&mut st.hist, &mut row_pairs, collect, at, cand, i + 1)
+                            }
+                        } else {
+                            ctx.run(&mut st.hist, &mut row_pairs, collect, at, cand, i + 1)
                         }
                     }
                 }
-                hist
+                if !row_pairs.is_empty() {
+                    st.pairs.push((yz, row_pairs));
+                }
+                st
             },
         )
+        .map(|st| (st.hist, st.pairs))
         .reduce(
-            || vec![0u64; bins],
-            |mut x, y| {
-                for (a, b) in x.iter_mut().zip(y) {
+            || (vec![0u64; bins], Vec::new()),
+            |(mut h, mut p), (h2, p2)| {
+                for (a, b) in h.iter_mut().zip(h2) {
                     *a += b;
                 }
-                x
+                p.extend(p2);
+                (h, p)
             },
-        )
+        );
+    // Rows of cells in order, then sorted indices back to point indices.
+    pairs.sort_unstable_by_key(|(yz, _)| *yz);
+    let order = &grid.order;
+    let pairs: Vec<[u32; 2]> = pairs
+        .par_iter()
+        .flat_map_iter(|(_, v)| {
+            v.iter()
+                .map(|&[a, b]| [order[a as usize], order[b as usize]])
+        })
+        .collect();
+    (hist, pairs)
 }
 
 fn avx2_available() -> bool {
@@ -202,62 +297,130 @@ fn avx2_available() -> bool {
     }
 }
 
-/// The sorted coordinate arrays and binning constants of one histogram sweep.
-struct Sweep<'a> {
-    xs: &'a [f64],
-    ys: &'a [f64],
-    zs: &'a [f64],
-    ws: &'a [u8],
-    wcum: &'a [u32],
+/// The candidate partners of one cell's points, gathered contiguously.
+#[derive(Default)]
+struct Candidates {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    ws: Vec<u8>,
+    fs: Vec<u8>,
+    sorted: Vec<u32>,
+    /// Candidates with a weight / a flag, from the current point on.
+    weighted: usize,
+    flagged: usize,
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        self.xs.clear();
+        self.ys.clear();
+        self.zs.clear();
+        self.ws.clear();
+        self.fs.clear();
+        self.sorted.clear();
+        self.weighted = 0;
+        self.flagged = 0;
+    }
+
+    fn push_run(&mut self, g: &CellGrid, ws: &[u8], fs: &[u8], from: usize, to: usize) {
+        if from == to {
+            return;
+        }
+        self.xs.extend_from_slice(&g.xs[from..to]);
+        self.ys.extend_from_slice(&g.ys[from..to]);
+        self.zs.extend_from_slice(&g.zs[from..to]);
+        self.ws.extend_from_slice(&ws[from..to]);
+        self.fs.extend_from_slice(&fs[from..to]);
+        self.sorted.extend(from as u32..to as u32);
+        self.weighted += ws[from..to].iter().filter(|&&w| w > 0).count();
+        self.flagged += fs[from..to].iter().filter(|&&f| f > 0).count();
+    }
+}
+
+/// The point whose pairs a kernel call adds.
+#[derive(Clone, Copy)]
+struct Point {
+    x: [f64; 3],
+    w: u8,
+    f: u8,
+    sorted: u32,
+}
+
+/// The binning constants of one sweep.
+struct Sweep {
     lo2: f64,
     hi2: f64,
+    /// Squared short-pair cutoff; negative when no short pairs are collected.
+    cut2: f64,
     r_lo: f64,
     inv_dr: f64,
     bins: usize,
 }
 
-impl Sweep<'_> {
-    /// Adds the pairs (a, b) for b in `from..to`. Distances are computed in blocks (so they
-    /// vectorise), the pairs in range compacted without branches (the in-range test is a coin
-    /// toss a branch would mispredict), and only those binned. Same arithmetic on every path,
-    /// so the AVX2 build gives identical counts.
+impl Sweep {
+    /// Adds the pairs of `a` with the candidates `from..`. Distances are computed in blocks (so
+    /// they vectorise), the pairs in range compacted without branches (the in-range test is a
+    /// coin toss a branch would mispredict), and only those binned. Same arithmetic on every
+    /// path, so the AVX2 build gives identical counts.
     #[inline(always)]
-    fn run_body(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
+    fn run_body(
+        &self,
+        hist: &mut [u64],
+        pairs: &mut Vec<[u32; 2]>,
+        collect: bool,
+        a: Point,
+        cand: &Candidates,
+        from: usize,
+    ) {
         const BLOCK: usize = 128;
-        let wa = self.ws[a];
-        if wa == 0 && self.wcum[to] == self.wcum[from] {
-            return;
-        }
-        let (xa, ya, za) = (self.xs[a], self.ys[a], self.zs[a]);
+        let to = cand.xs.len();
+        let [xa, ya, za] = a.x;
         // Stack scratch left uninitialised (zeroing it per run cost 4 % of the sweep): every
         // slot is written before it is read.
         use std::mem::MaybeUninit;
         let mut d2s = [const { MaybeUninit::<f64>::uninit() }; BLOCK];
         let mut keep = [const { MaybeUninit::<u16>::uninit() }; BLOCK];
+        let mut short = [const { MaybeUninit::<u16>::uninit() }; BLOCK];
         let top = (self.bins - 1) as f64;
         let mut start = from;
         while start < to {
             let len = (to - start).min(BLOCK);
             let (xb, yb, zb) = (
-                &self.xs[start..start + len],
-                &self.ys[start..start + len],
-                &self.zs[start..start + len],
+                &cand.xs[start..start + len],
+                &cand.ys[start..start + len],
+                &cand.zs[start..start + len],
             );
             for j in 0..len {
                 let (dx, dy, dz) = (xb[j] - xa, yb[j] - ya, zb[j] - za);
                 d2s[j].write(dx * dx + dy * dy + dz * dz);
             }
             // SAFETY (all assume_init below): slots 0..len of d2s were written just above, and
-            // slots 0..kept of keep are written before kept moves past them.
+            // slots 0..kept of keep (0..n_short of short) are written before the count moves
+            // past them.
             let mut kept = 0usize;
             for j in 0..len {
                 keep[kept].write(j as u16);
                 let d2 = unsafe { d2s[j].assume_init() };
                 kept += (d2 < self.hi2 && d2 >= self.lo2) as usize;
             }
+            if collect {
+                let mut n_short = 0usize;
+                for j in 0..len {
+                    short[n_short].write(j as u16);
+                    let d2 = unsafe { d2s[j].assume_init() };
+                    n_short += (d2 <= self.cut2) as usize;
+                }
+                for slot in &short[..n_short] {
+                    let j = unsafe { slot.assume_init() } as usize;
+                    if a.f | cand.fs[start + j] != 0 {
+                        pairs.push([a.sorted, cand.sorted[start + j]]);
+                    }
+                }
+            }
             for slot in &keep[..kept] {
                 let j = unsafe { slot.assume_init() } as usize;
-                let w = wa + self.ws[start + j];
+                let w = a.w + cand.ws[start + j];
                 let d2 = unsafe { d2s[j].assume_init() };
                 // Clamped in floating point, so the unchecked conversion is in range (and a
                 // distance a rounding below r_lo lands in bin 0).
@@ -270,13 +433,29 @@ impl Sweep<'_> {
         }
     }
 
-    fn run(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
-        self.run_body(hist, a, from, to)
+    fn run(
+        &self,
+        hist: &mut [u64],
+        pairs: &mut Vec<[u32; 2]>,
+        collect: bool,
+        a: Point,
+        cand: &Candidates,
+        from: usize,
+    ) {
+        self.run_body(hist, pairs, collect, a, cand, from)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(&self, hist: &mut [u64], a: usize, from: usize, to: usize) {
-        self.run_body(hist, a, from, to)
+    unsafe fn run_avx2(
+        &self,
+        hist: &mut [u64],
+        pairs: &mut Vec<[u32; 2]>,
+        collect: bool,
+        a: Point,
+        cand: &Candidates,
+        from: usize,
+    ) {
+        self.run_body(hist, pairs, collect, a, cand, from)
     }
 }

@@ -75,11 +75,50 @@ impl NeighbourList {
         }
     }
 
-    /// Every point within `cutoff` (inclusive) of each particle.
-    pub fn within(nb: &Neighbours, cutoff: f64) -> Self {
-        Self::collect(nb, |_, p, out| {
+    /// The list of the pairs found by a sweep ([`Neighbours::pair_sweep`]): each pair gives a
+    /// bond at each end that is a real particle, and the bonds of a particle keep the pairs'
+    /// order (so the list, and every sum over it, is the same at any thread count).
+    pub fn from_pairs(nb: &Neighbours, pairs: &[[u32; 2]]) -> Self {
+        let n = nb.len();
+        let mut offsets = vec![0usize; n + 1];
+        for &[p, q] in pairs {
+            for e in [p, q] {
+                if nb.is_real(e as usize) {
+                    offsets[nb.rank_of_point(e as usize) + 1] += 1;
+                }
+            }
+        }
+        for r in 0..n {
+            offsets[r + 1] += offsets[r];
+        }
+        let mut fill = offsets.clone();
+        let mut points = vec![0u32; offsets[n]];
+        let mut coincident = 0;
+        for &[p, q] in pairs {
+            let same = nb.points()[p as usize] == nb.points()[q as usize];
+            for (e, other) in [(p, q), (q, p)] {
+                if nb.is_real(e as usize) {
+                    let r = nb.rank_of_point(e as usize);
+                    points[fill[r]] = other;
+                    fill[r] += 1;
+                    coincident += same as usize;
+                }
+            }
+        }
+        NeighbourList {
+            offsets,
+            points,
+            coincident: coincident / 2,
+        }
+    }
+
+    /// Every point within `cutoff` (inclusive) of each particle, one kiddo tree query each.
+    pub fn within(nb: &Neighbours, cutoff: f64) -> Result<Self, NeighbourError> {
+        nb.tree()?;
+        Ok(Self::collect(nb, |_, p, out| {
             nb.for_each_within(p, cutoff, |q, _| out.push(q as u32))
-        })
+                .expect("tree built above")
+        }))
     }
 
     /// Whether points p and q touch: `|x_p - x_q| <= (r_p + r_q)(1 + tolerance)`.
@@ -92,9 +131,14 @@ impl NeighbourList {
     }
 
     /// Every point in contact: `|r_ij| <= (r_i + r_j)(1 + tolerance)`.
-    pub fn contacts(nb: &Neighbours, tolerance: f64, max_radius: f64) -> Self {
+    pub fn contacts(
+        nb: &Neighbours,
+        tolerance: f64,
+        max_radius: f64,
+    ) -> Result<Self, NeighbourError> {
         let f = 1.0 + tolerance;
-        Self::collect(nb, |_, p, out| {
+        nb.tree()?;
+        Ok(Self::collect(nb, |_, p, out| {
             let ri = nb.radius(p);
             nb.for_each_within(p, (ri + max_radius) * f, |q, d2| {
                 let reach = (ri + nb.radius(q)) * f;
@@ -102,16 +146,20 @@ impl NeighbourList {
                     out.push(q as u32);
                 }
             })
-        })
+            .expect("tree built above")
+        }))
     }
 
     /// The `k` nearest points of each particle; an error if some k-th neighbour lies beyond the
     /// layer's margin (rebuild it with a larger one).
     pub fn nearest(nb: &Neighbours, k: usize) -> Result<Self, NeighbourError> {
+        nb.tree()?;
         let missing = std::sync::atomic::AtomicBool::new(false);
-        let list = Self::collect(nb, |_, p, out| match nb.nearest(p, k) {
-            Some(v) => out.extend(v.iter().map(|&(q, _)| q as u32)),
-            None => missing.store(true, std::sync::atomic::Ordering::Relaxed),
+        let list = Self::collect(nb, |_, p, out| {
+            match nb.nearest(p, k).expect("tree built above") {
+                Some(v) => out.extend(v.iter().map(|&(q, _)| q as u32)),
+                None => missing.store(true, std::sync::atomic::Ordering::Relaxed),
+            }
         });
         if missing.into_inner() {
             return Err(NeighbourError(format!(

@@ -1,13 +1,15 @@
 //! The one neighbour layer every analysis uses: a frame's particles sorted spatially into cells,
 //! explicit periodic images ("ghosts") within a margin of the periodic faces, and a kiddo k-d tree
-//! over both.
+//! over both (built on first use).
 //!
 //! Two kinds of query run on it:
-//! - short-range queries from one particle (all within `r`, `k` nearest, contacts) on the
-//!   k-d tree, visited without allocation;
-//! - the all-pairs histogram of g(r), as a sweep over the cells in which each unordered pair of
-//!   points is seen once — for radii of several diameters this beats per-particle tree queries
-//!   by far (NOTES.md §7).
+//! - the all-pairs sweep of g(r) over a cell grid, in which each unordered pair of points is
+//!   seen once — for radii of several diameters this beats per-particle tree queries by far
+//!   (NOTES.md §7). It can collect the short pairs (the bond-order cutoff) on the way, so the
+//!   default analysis needs no other pair search;
+//! - queries from one particle on the k-d tree (all within `r`, `k` nearest, contacts),
+//!   visited without allocation: the k-nearest rule, the first-minimum rule (whose cutoff is
+//!   known only after g(r)) and a cutoff beyond the g(r) range use these.
 //!
 //! Sorting first matters: dumps come in arbitrary order, and queries issued in file order
 //! thrash the cache (OVITO: 58 s unsorted against 2.2 s sorted for 10⁶ spheres).
@@ -19,13 +21,14 @@
 mod grid;
 mod list;
 
-pub use grid::{morton_order, pair_histogram};
+pub use grid::{morton_order, pair_histogram, pair_sweep, ShortPairs};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use std::num::NonZeroUsize;
+use std::sync::OnceLock;
 
 /// Refuse margins that would need more than this many images per particle.
 const MAX_IMAGES_PER_PARTICLE: usize = 64;
@@ -56,7 +59,8 @@ pub struct Neighbours {
     point_rank: Vec<u32>,
     radii: Vec<f64>,
     margin: f64,
-    tree: ImmutableKdTree<f64, 3>,
+    /// Built on first use: only the k-nearest rule (and the reference queries) need it.
+    tree: OnceLock<Result<ImmutableKdTree<f64, 3>, NeighbourError>>,
 }
 
 impl Neighbours {
@@ -162,8 +166,6 @@ impl Neighbours {
             .map(|&i| rank_of_particle[i as usize])
             .collect();
         let radii = origin.iter().map(|&i| frame.radii[i as usize]).collect();
-        let tree = ImmutableKdTree::<f64, 3>::new_from_slice_parallel(&points)
-            .map_err(|e| NeighbourError(format!("k-d tree construction failed: {e:?}")))?;
         Ok(Neighbours {
             points,
             origin,
@@ -173,7 +175,7 @@ impl Neighbours {
             point_rank,
             radii,
             margin,
-            tree,
+            tree: OnceLock::new(),
         })
     }
 
@@ -233,30 +235,63 @@ impl Neighbours {
         self.rank_of_particle[i] as usize
     }
 
-    /// Histogram of pair distances over all points (see [`pair_histogram`]); `r_hi` must not
-    /// exceed the margin.
-    pub fn pair_histogram(&self, weight: &[u8], r_lo: f64, r_hi: f64, bins: usize) -> Vec<u64> {
-        assert!(
-            r_hi <= self.margin * (1.0 + 1e-12),
-            "histogram range {r_hi} beyond the built margin {}",
-            self.margin
-        );
-        pair_histogram(&self.points, weight, r_lo, r_hi, bins)
+    /// Histogram of pair distances over all points (see [`pair_histogram`]) and, when
+    /// `short_cutoff` is given, every pair within it that has a real particle at one end
+    /// (see [`pair_sweep`]); `r_hi` must not exceed the margin.
+    pub fn pair_sweep(
+        &self,
+        weight: &[u8],
+        short_cutoff: Option<f64>,
+        r_lo: f64,
+        r_hi: f64,
+        bins: usize,
+    ) -> (Vec<u64>, Vec<[u32; 2]>) {
+        self.check_range(r_hi);
+        let flags: Vec<u8> = match short_cutoff {
+            Some(_) => self.real.iter().map(|&r| r as u8).collect(),
+            None => Vec::new(),
+        };
+        let short = short_cutoff.map(|cutoff| ShortPairs {
+            flags: &flags,
+            cutoff,
+        });
+        pair_sweep(&self.points, weight, short, r_lo, r_hi, bins)
     }
 
-    /// Calls `visit(q, distance²)` for every point `q != p` with `|x_q - x_p| <= r`.
-    ///
     /// Panics if `r` exceeds the margin the layer was built for (a programming error: the
     /// answer would silently miss images).
     #[inline]
-    pub fn for_each_within(&self, p: usize, r: f64, mut visit: impl FnMut(usize, f64)) {
+    pub fn check_range(&self, r: f64) {
         assert!(
             r <= self.margin * (1.0 + 1e-12),
             "query radius {r} beyond the built margin {}",
             self.margin
         );
-        let x = self.points[p];
+    }
+
+    /// The kiddo k-d tree over every point, built on first call.
+    pub fn tree(&self) -> Result<&ImmutableKdTree<f64, 3>, NeighbourError> {
         self.tree
+            .get_or_init(|| {
+                ImmutableKdTree::<f64, 3>::new_from_slice_parallel(&self.points)
+                    .map_err(|e| NeighbourError(format!("k-d tree construction failed: {e:?}")))
+            })
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// Calls `visit(q, distance²)` for every point `q != p` with `|x_q - x_p| <= r`, on the
+    /// k-d tree (see [`Neighbours::check_range`] for `r`).
+    #[inline]
+    pub fn for_each_within(
+        &self,
+        p: usize,
+        r: f64,
+        mut visit: impl FnMut(usize, f64),
+    ) -> Result<(), NeighbourError> {
+        self.check_range(r);
+        let x = self.points[p];
+        self.tree()?
             .query(&x)
             .within::<SquaredEuclidean<f64>>(r * r)
             .unsorted()
@@ -266,15 +301,16 @@ impl Neighbours {
                     visit(q, res.distance);
                 }
             });
+        Ok(())
     }
 
     /// The `k` nearest points to point `p` (excluding `p` itself), nearest first, as
     /// `(q, distance²)`; `None` if the k-th lies beyond the margin, where an image could be missing.
-    pub fn nearest(&self, p: usize, k: usize) -> Option<Vec<(usize, f64)>> {
+    pub fn nearest(&self, p: usize, k: usize) -> Result<Option<Vec<(usize, f64)>>, NeighbourError> {
         let x = self.points[p];
         let want = NonZeroUsize::new(k + 1).expect("k + 1 > 0");
         let found = self
-            .tree
+            .tree()?
             .query(&x)
             .nearest_n::<SquaredEuclidean<f64>>(want)
             .execute();
@@ -289,8 +325,8 @@ impl Neighbours {
                 .last()
                 .is_some_and(|&(_, d2)| d2 > self.margin * self.margin)
         {
-            return None;
+            return Ok(None);
         }
-        Some(out)
+        Ok(Some(out))
     }
 }
