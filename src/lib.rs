@@ -11,6 +11,7 @@ pub mod io;
 pub mod neighbours;
 pub mod plot;
 pub mod sim;
+pub mod simd;
 pub mod study;
 pub mod synth;
 

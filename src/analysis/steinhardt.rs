@@ -14,9 +14,10 @@
 //! out and counted.
 
 use super::wigner::w_coefficients;
-use super::ylm::{index, YlmTable};
+use super::ylm::{index, Lanes, YlmTable, LANES};
 use super::Length;
 use crate::neighbours::{NeighbourList, Neighbours};
+use crate::simd::avx2_available;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -170,6 +171,130 @@ fn mean_defined(v: &[f64]) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
+/// Ranks per block of the bond sums (fixed, so that sums do not depend on the thread count).
+const BLOCK: usize = 4096;
+
+/// The bond sums Σ_j Y_lm(u_ij) of one block of ranks, four bonds at a time.
+struct Accumulate<'a> {
+    nb: &'a Neighbours,
+    list: &'a NeighbourList,
+    table: &'a YlmTable,
+    ls: &'a [usize],
+    offs: &'a [usize],
+    stride: usize,
+    symmetric: bool,
+}
+
+impl Accumulate<'_> {
+    /// Adds into `rows` (`stride` values per rank, ranks `b0..`) the Y_lm of every bond of
+    /// those ranks, and counts the bonds into `cnt`. Bonds are queued in list order and
+    /// evaluated four at a time by [`YlmTable::eval_lanes`]; their values are then added lane by
+    /// lane in the same order, so every sum is bit-identical to one bond at a time.
+    #[inline(always)]
+    fn block_body(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
+        let (nb, stride) = (self.nb, self.stride);
+        let b1 = b0 + cnt.len();
+        let terms = index(self.table.l_max(), self.table.l_max()) + 1;
+        let mut re = vec![[0.0; LANES]; terms];
+        let mut im = vec![[0.0; LANES]; terms];
+        // Queued bonds: unit vector, row of the particle, row of the partner if in the block.
+        let (mut ux, mut uy, mut uz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut row_i = [0usize; LANES];
+        let mut row_k = [usize::MAX; LANES];
+        let mut queued = 0usize;
+        for i in b0..b1 {
+            let xp = nb.points()[nb.point_of_rank(i)];
+            for &q in self.list.of(i) {
+                let k = nb.rank_of_point(q as usize);
+                let both = self.symmetric && k != i && k >= b0 && k < b1;
+                if both && k < i {
+                    continue;
+                }
+                let xq = nb.points()[q as usize];
+                let d = [xq[0] - xp[0], xq[1] - xp[1], xq[2] - xp[2]];
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if r == 0.0 {
+                    continue;
+                }
+                (ux[queued], uy[queued], uz[queued]) = (d[0] / r, d[1] / r, d[2] / r);
+                row_i[queued] = (i - b0) * stride;
+                row_k[queued] = if both { (k - b0) * stride } else { usize::MAX };
+                queued += 1;
+                if queued == LANES {
+                    self.flush(
+                        queued,
+                        [&mut ux, &mut uy, &mut uz],
+                        &row_i,
+                        &row_k,
+                        rows,
+                        [&mut re, &mut im],
+                    );
+                    queued = 0;
+                }
+                cnt[i - b0] += 1;
+                if both {
+                    cnt[k - b0] += 1;
+                }
+            }
+        }
+        if queued > 0 {
+            self.flush(
+                queued,
+                [&mut ux, &mut uy, &mut uz],
+                &row_i,
+                &row_k,
+                rows,
+                [&mut re, &mut im],
+            );
+        }
+    }
+
+    /// Evaluates the `queued` bonds and adds them to their rows, lane by lane. (A method, not a
+    /// closure: closures do not inherit the caller's AVX2 target feature.)
+    #[inline(always)]
+    fn flush(
+        &self,
+        queued: usize,
+        u: [&mut Lanes; 3],
+        row_i: &[usize; LANES],
+        row_k: &[usize; LANES],
+        rows: &mut [Complex64],
+        y: [&mut Vec<Lanes>; 2],
+    ) {
+        let [ux, uy, uz] = u;
+        let [re, im] = y;
+        // Idle lanes evaluate a harmless direction; their values are not used.
+        for k in queued..LANES {
+            (ux[k], uy[k], uz[k]) = (0.0, 0.0, 1.0);
+        }
+        self.table.eval_lanes(ux, uy, uz, re, im);
+        for lane in 0..queued {
+            for (li, &l) in self.ls.iter().enumerate() {
+                let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
+                let oi = row_i[lane] + self.offs[li];
+                for m in 0..=l {
+                    let t = index(l, m);
+                    let v = Complex64::new(re[t][lane], im[t][lane]);
+                    rows[oi + m] += v;
+                    if row_k[lane] != usize::MAX {
+                        rows[row_k[lane] + self.offs[li] + m] += v * sign;
+                    }
+                }
+            }
+        }
+    }
+
+    fn block(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
+        self.block_body(b0, rows, cnt)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn block_avx2(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
+        self.block_body(b0, rows, cnt)
+    }
+}
+
 impl Steinhardt {
     pub fn compute(
         nb: &Neighbours,
@@ -196,46 +321,28 @@ impl Steinhardt {
         // j→i, and Y_lm(−u) = (−1)^l Y_lm(u): within a block of ranks each bond is evaluated
         // once and added to both ends. Blocks have a fixed size, so the result does not depend
         // on the number of threads. k-nearest lists are not symmetric and take every bond.
-        let symmetric = !matches!(settings.rule, NeighbourRule::Nearest(_));
-        const BLOCK: usize = 4096;
+        let acc = Accumulate {
+            nb,
+            list,
+            table: &table,
+            ls: &settings.ls,
+            offs: &offs,
+            stride,
+            symmetric: !matches!(settings.rule, NeighbourRule::Nearest(_)),
+        };
+        let avx2 = avx2_available();
         qlm.par_chunks_mut(BLOCK * stride.max(1))
             .zip(counts.par_chunks_mut(BLOCK))
             .enumerate()
             .for_each(|(b, (rows, cnt))| {
-                let mut y = vec![Complex64::new(0.0, 0.0); index(l_max, l_max) + 1];
-                let b0 = b * BLOCK;
-                let b1 = b0 + cnt.len();
-                for i in b0..b1 {
-                    let xp = nb.points()[nb.point_of_rank(i)];
-                    for &q in list.of(i) {
-                        let k = nb.rank_of_point(q as usize);
-                        let both = symmetric && k != i && k >= b0 && k < b1;
-                        if both && k < i {
-                            continue;
-                        }
-                        let xq = nb.points()[q as usize];
-                        let d = [xq[0] - xp[0], xq[1] - xp[1], xq[2] - xp[2]];
-                        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                        if r == 0.0 {
-                            continue;
-                        }
-                        table.eval_unit([d[0] / r, d[1] / r, d[2] / r], &mut y);
-                        let (li_row, lk_row) = ((i - b0) * stride, (k.wrapping_sub(b0)) * stride);
-                        for (li, &l) in settings.ls.iter().enumerate() {
-                            let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
-                            for m in 0..=l {
-                                let v = y[index(l, m)];
-                                rows[li_row + offs[li] + m] += v;
-                                if both {
-                                    rows[lk_row + offs[li] + m] += v * sign;
-                                }
-                            }
-                        }
-                        cnt[i - b0] += 1;
-                        if both {
-                            cnt[k - b0] += 1;
-                        }
+                if avx2 {
+                    // SAFETY: the CPU supports AVX2 (checked at run time above).
+                    #[cfg(target_arch = "x86_64")]
+                    unsafe {
+                        acc.block_avx2(b * BLOCK, rows, cnt)
                     }
+                } else {
+                    acc.block(b * BLOCK, rows, cnt)
                 }
             });
         let bonds: usize = counts.iter().map(|&c| c as usize).sum();

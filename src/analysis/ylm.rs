@@ -64,6 +64,10 @@ impl YlmTable {
         }
     }
 
+    pub fn l_max(&self) -> usize {
+        self.l_max
+    }
+
     /// Fills `out[index(l, m)]` with Y_lm(u) for 0 <= m <= l <= l_max, `u` a unit vector.
     /// Negative m follow from Y_l,-m = (-1)^m conj(Y_lm).
     pub fn eval_unit(&self, u: [f64; 3], out: &mut [Complex64]) {
@@ -89,6 +93,65 @@ impl YlmTable {
                 p_prev = p;
                 p = next;
                 out[index(l, m)] = em * p;
+            }
+        }
+    }
+}
+
+/// Bonds evaluated together by [`YlmTable::eval_lanes`].
+pub const LANES: usize = 4;
+pub type Lanes = [f64; LANES];
+
+impl YlmTable {
+    /// [`YlmTable::eval_unit`] for four unit vectors at once (`x`, `y`, `z` hold one component
+    /// of each), filling `re[index(l, m)]` and `im[index(l, m)]` lane by lane.
+    ///
+    /// Each lane performs exactly the operations of `eval_unit` in the same order, so the
+    /// values are bit-identical to it; the lanes are plain arrays so that the compiler maps
+    /// them onto one SIMD register (AVX2 when the caller enables it).
+    #[inline(always)]
+    pub fn eval_lanes(&self, x: &Lanes, y: &Lanes, z: &Lanes, re: &mut [Lanes], im: &mut [Lanes]) {
+        let mut pmm = [(0.25 / PI).sqrt(); LANES];
+        let mut em_re = [1.0; LANES];
+        let mut em_im = [0.0; LANES];
+        for m in 0..=self.l_max {
+            if m > 0 {
+                let diag = self.diag[m];
+                for k in 0..LANES {
+                    pmm[k] *= diag;
+                    // em *= e with e = x + i y, as num-complex multiplies.
+                    let (a, b) = (em_re[k], em_im[k]);
+                    em_re[k] = a * x[k] - b * y[k];
+                    em_im[k] = a * y[k] + b * x[k];
+                }
+            }
+            let d = index(m, m);
+            for k in 0..LANES {
+                re[d][k] = em_re[k] * pmm[k];
+                im[d][k] = em_im[k] * pmm[k];
+            }
+            if m == self.l_max {
+                break;
+            }
+            let first = self.first[m];
+            let mut p_prev = pmm;
+            let mut p = [0.0; LANES];
+            let o = index(m + 1, m);
+            for k in 0..LANES {
+                p[k] = z[k] * first * pmm[k];
+                re[o][k] = em_re[k] * p[k];
+                im[o][k] = em_im[k] * p[k];
+            }
+            for l in m + 2..=self.l_max {
+                let i = index(l, m);
+                let (a, inv) = (self.a[i], self.inv_a_prev[i]);
+                for k in 0..LANES {
+                    let next = a * (z[k] * p[k] - p_prev[k] * inv);
+                    p_prev[k] = p[k];
+                    p[k] = next;
+                    re[i][k] = em_re[k] * p[k];
+                    im[i][k] = em_im[k] * p[k];
+                }
             }
         }
     }
@@ -173,6 +236,26 @@ mod tests {
                 }
                 assert_relative_eq!(sum, (2 * l + 1) as f64 / (4.0 * PI), max_relative = 1e-12);
                 assert!(out[index(l, 0)].re.is_finite());
+            }
+        }
+        // The four-lane evaluator gives the same bits as the scalar one, lane by lane.
+        let dirs: Vec<[f64; 3]> = [(0.0, 0.0), (PI, 1.0), (0.3, 0.2), (2.9, -1.0), (1.1, 2.2)]
+            .iter()
+            .map(|&(t, p): &(f64, f64)| [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()])
+            .collect();
+        let mut re = vec![[0.0; LANES]; out.len()];
+        let mut im = vec![[0.0; LANES]; out.len()];
+        for w in dirs.windows(LANES) {
+            let lane = |a: usize| [0, 1, 2, 3].map(|k| w[k][a]);
+            table.eval_lanes(&lane(0), &lane(1), &lane(2), &mut re, &mut im);
+            for (k, u) in w.iter().enumerate() {
+                table.eval_unit(*u, &mut out);
+                for (i, v) in out.iter().enumerate() {
+                    assert_eq!(
+                        (v.re.to_bits(), v.im.to_bits()),
+                        (re[i][k].to_bits(), im[i][k].to_bits())
+                    );
+                }
             }
         }
         // At the north pole only m = 0 survives.

@@ -2,6 +2,7 @@
 //! its memory locality, and the all-pairs distance histogram of g(r), swept over cells so that
 //! every unordered pair is seen once.
 
+use crate::simd::avx2_available;
 use rayon::prelude::*;
 
 /// Bounding box of a point set.
@@ -284,17 +285,6 @@ pub fn pair_sweep(
         })
         .collect();
     (hist, pairs)
-}
-
-fn avx2_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 /// The candidate partners of one cell's points, gathered contiguously.
