@@ -2,7 +2,7 @@
 //! its memory locality, and the all-pairs distance histogram of g(r), swept over cells so that
 //! every unordered pair is seen once.
 
-use crate::simd::avx2_available;
+use crate::simd::Kernel;
 use rayon::prelude::*;
 
 /// Bounding box of a point set.
@@ -155,6 +155,24 @@ pub fn pair_sweep(
     r_hi: f64,
     bins: usize,
 ) -> (Vec<u64>, Vec<[u32; 2]>) {
+    pair_sweep_with(points, weight, short, r_lo, r_hi, bins, Kernel::best())
+}
+
+/// [`pair_sweep`] with a chosen build of the kernel (which must run on this CPU: see
+/// [`Kernel::available`]); every build gives the same result.
+pub fn pair_sweep_with(
+    points: &[[f64; 3]],
+    weight: &[u8],
+    short: Option<ShortPairs>,
+    r_lo: f64,
+    r_hi: f64,
+    bins: usize,
+    kernel: Kernel,
+) -> (Vec<u64>, Vec<[u32; 2]>) {
+    assert!(
+        Kernel::available().contains(&kernel),
+        "{kernel:?} does not run on this CPU"
+    );
     assert_eq!(points.len(), weight.len());
     assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0);
     if let Some(sp) = short {
@@ -191,7 +209,6 @@ pub fn pair_sweep(
         bins,
     };
     let collect = short.is_some();
-    let avx2 = avx2_available();
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
 
     struct State {
@@ -246,14 +263,18 @@ pub fn pair_sweep(
                             f: fa,
                             sorted: a as u32,
                         };
-                        if avx2 {
-                            // SAFETY: the CPU supports AVX2 (checked at run time above).
+                        let (hist, out) = (&mut st.hist, &mut row_pairs);
+                        match kernel {
+                            // SAFETY: the CPU runs the chosen build (asserted above).
                             #[cfg(target_arch = "x86_64")]
-                            unsafe {
-                                ctx.run_avx2(&mut st.hist, &mut row_pairs, collect, at, cand, i + 1)
-                            }
-                        } else {
-                            ctx.run(&mut st.hist, &mut row_pairs, collect, at, cand, i + 1)
+                            Kernel::Avx512 => unsafe {
+                                ctx.run_avx512(hist, out, collect, at, cand, i + 1)
+                            },
+                            #[cfg(target_arch = "x86_64")]
+                            Kernel::Avx2 => unsafe {
+                                ctx.run_avx2(hist, out, collect, at, cand, i + 1)
+                            },
+                            _ => ctx.run(hist, out, collect, at, cand, i + 1),
                         }
                     }
                 }
@@ -447,5 +468,145 @@ impl Sweep {
         from: usize,
     ) {
         self.run_body(hist, pairs, collect, a, cand, from)
+    }
+
+    /// [`Sweep::run_body`] with AVX-512: eight distances per vector, the in-range ones
+    /// compress-stored (no per-candidate scalar step), their square roots and bins computed
+    /// eight at a time. The operations per distance are those of `run_body`, so the bins are
+    /// the same; short pairs are taken in candidate order, as there.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn run_avx512(
+        &self,
+        hist: &mut [u64],
+        pairs: &mut Vec<[u32; 2]>,
+        collect: bool,
+        a: Point,
+        cand: &Candidates,
+        from: usize,
+    ) {
+        use std::arch::x86_64::*;
+        const BLOCK: usize = 128;
+        let to = cand.xs.len();
+        let (xa, ya, za) = (
+            _mm512_set1_pd(a.x[0]),
+            _mm512_set1_pd(a.x[1]),
+            _mm512_set1_pd(a.x[2]),
+        );
+        let (lo2, hi2, cut2) = (
+            _mm512_set1_pd(self.lo2),
+            _mm512_set1_pd(self.hi2),
+            _mm512_set1_pd(self.cut2),
+        );
+        let (r_lo, inv_dr) = (_mm512_set1_pd(self.r_lo), _mm512_set1_pd(self.inv_dr));
+        let (zero, top) = (_mm512_setzero_pd(), _mm512_set1_pd((self.bins - 1) as f64));
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        // Compacted squared distances and candidate offsets; 8 spare slots for the last store.
+        let mut kd2 = [0.0f64; BLOCK + 8];
+        let mut kj = [0i32; BLOCK + 8];
+        let mut bins = [0u32; BLOCK + 8];
+        let mut start = from;
+        while start < to {
+            let len = (to - start).min(BLOCK);
+            let mut kept = 0usize;
+            let mut j = 0usize;
+            while j < len {
+                let tail: __mmask8 = if len - j >= 8 {
+                    0xff
+                } else {
+                    (1u8 << (len - j)) - 1
+                };
+                let at = start + j;
+                // SAFETY: lanes outside `tail` are neither read nor stored.
+                let xb = _mm512_maskz_loadu_pd(tail, cand.xs.as_ptr().add(at));
+                let yb = _mm512_maskz_loadu_pd(tail, cand.ys.as_ptr().add(at));
+                let zb = _mm512_maskz_loadu_pd(tail, cand.zs.as_ptr().add(at));
+                let (dx, dy, dz) = (
+                    _mm512_sub_pd(xb, xa),
+                    _mm512_sub_pd(yb, ya),
+                    _mm512_sub_pd(zb, za),
+                );
+                let d2 = _mm512_add_pd(
+                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                    _mm512_mul_pd(dz, dz),
+                );
+                let in_range = tail
+                    & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d2, hi2)
+                    & _mm512_cmp_pd_mask::<_CMP_GE_OQ>(d2, lo2);
+                _mm512_mask_compressstoreu_pd(kd2.as_mut_ptr().add(kept), in_range, d2);
+                let offs = _mm256_add_epi32(lane, _mm256_set1_epi32(j as i32));
+                _mm256_mask_compressstoreu_epi32(kj.as_mut_ptr().add(kept), in_range, offs);
+                kept += in_range.count_ones() as usize;
+                if collect {
+                    let mut short = tail & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(d2, cut2);
+                    while short != 0 {
+                        let b = at + short.trailing_zeros() as usize;
+                        if a.f | cand.fs[b] != 0 {
+                            pairs.push([a.sorted, cand.sorted[b]]);
+                        }
+                        short &= short - 1;
+                    }
+                }
+                j += 8;
+            }
+            let mut t = 0usize;
+            while t < kept {
+                let x = _mm512_mul_pd(
+                    _mm512_sub_pd(_mm512_sqrt_pd(_mm512_loadu_pd(kd2.as_ptr().add(t))), r_lo),
+                    inv_dr,
+                );
+                let x = _mm512_min_pd(_mm512_max_pd(x, zero), top);
+                _mm256_storeu_si256(
+                    bins.as_mut_ptr().add(t) as *mut __m256i,
+                    _mm512_cvttpd_epu32(x),
+                );
+                t += 8;
+            }
+            for t in 0..kept {
+                let w = a.w + cand.ws[start + kj[t] as usize];
+                hist[bins[t] as usize] += w as u64;
+            }
+            start += len;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Every build of the sweep kernel this CPU runs gives the portable build's histogram and
+    /// short pairs, bit for bit, at sizes that leave every kind of partial vector.
+    #[test]
+    fn every_kernel_build_gives_the_same_counts_and_pairs() {
+        let kernels = Kernel::available();
+        for (seed, n) in [(1u64, 3usize), (2, 37), (3, 500), (4, 2000)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let points: Vec<[f64; 3]> = (0..n)
+                .map(|_| {
+                    [
+                        rng.random::<f64>(),
+                        rng.random::<f64>() * 0.7,
+                        rng.random::<f64>(),
+                    ]
+                })
+                .collect();
+            let weight: Vec<u8> = (0..n).map(|_| rng.random_range(0..2)).collect();
+            let flags: Vec<u8> = (0..n).map(|_| rng.random_range(0..2)).collect();
+            let short = Some(ShortPairs {
+                flags: &flags,
+                cutoff: 0.08,
+            });
+            let want = pair_sweep_with(&points, &weight, short, 0.01, 0.3, 53, Kernel::Portable);
+            if n >= 500 {
+                assert!(want.0.iter().sum::<u64>() > 0 && !want.1.is_empty());
+            }
+            for &k in &kernels {
+                let got = pair_sweep_with(&points, &weight, short, 0.01, 0.3, 53, k);
+                assert_eq!(got, want, "{k:?} at n = {n}");
+            }
+        }
     }
 }
