@@ -5,6 +5,7 @@ use super::rdf::{Rdf, RdfMetrics, RdfSettings};
 use super::steinhardt::{NeighbourRule, OrderSummary, Steinhardt, SteinhardtSettings};
 use crate::frame::Frame;
 use crate::neighbours::{NeighbourList, Neighbours};
+use rayon::prelude::*;
 use serde::Serialize;
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -168,12 +169,20 @@ impl FrameAnalysis {
             types: frame.types.clone(),
             radii: frame.radii.clone(),
             positions: frame.positions.clone(),
-            contacts: (0..n).map(|i| contacts.count(rank(i)) as u32).collect(),
-            neighbours: (0..n).map(|i| stein.neighbour_count[rank(i)]).collect(),
+            contacts: (0..n)
+                .into_par_iter()
+                .map(|i| contacts.count(rank(i)) as u32)
+                .collect(),
+            neighbours: (0..n)
+                .into_par_iter()
+                .map(|i| stein.neighbour_count[rank(i)])
+                .collect(),
             orders: Vec::new(),
         };
         for o in &stein.per_l {
-            let by_particle = |v: &Vec<f64>| (0..n).map(|i| v[rank(i)]).collect::<Vec<f64>>();
+            // Rank order to file order: random reads, so both cores share them.
+            let by_particle =
+                |v: &Vec<f64>| (0..n).into_par_iter().map(|i| v[rank(i)]).collect::<Vec<f64>>();
             particles.orders.push((
                 o.l,
                 by_particle(&o.q),
