@@ -181,8 +181,12 @@ impl FrameAnalysis {
         };
         for o in &stein.per_l {
             // Rank order to file order: random reads, so both cores share them.
-            let by_particle =
-                |v: &Vec<f64>| (0..n).into_par_iter().map(|i| v[rank(i)]).collect::<Vec<f64>>();
+            let by_particle = |v: &Vec<f64>| {
+                (0..n)
+                    .into_par_iter()
+                    .map(|i| v[rank(i)])
+                    .collect::<Vec<f64>>()
+            };
             particles.orders.push((
                 o.l,
                 by_particle(&o.q),

@@ -406,6 +406,7 @@ impl DumpReader {
                 break;
             }
             let mut take = buf.len();
+            let before = newlines;
             for pos in memchr::memchr_iter(b'\n', buf) {
                 newlines += 1;
                 if newlines == n {
@@ -413,11 +414,18 @@ impl DumpReader {
                     break;
                 }
             }
+            if self.block.is_empty() && newlines > before {
+                // Room for the whole block at the first buffer's bytes per line (+10 %), so a
+                // block of hundreds of MB is not copied over and over as it grows.
+                let per_line = take as f64 / (newlines - before) as f64;
+                self.block.reserve((per_line * 1.1 * n as f64) as usize);
+            }
             self.block.extend_from_slice(&buf[..take]);
             self.input.consume(take);
         }
         // A last line without its newline still counts as a line.
         let lines = newlines + (self.block.last().is_some_and(|&c| c != b'\n')) as usize;
+        self.starts.reserve(lines);
         let mut start = 0usize;
         for k in 0..lines {
             if self.block[start..].starts_with(b"ITEM:") {

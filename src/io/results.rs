@@ -183,45 +183,52 @@ pub fn write_particle_rows<W: Write>(
     use std::fmt::Write as _;
     let p = &a.particles;
     let n = p.ids.len();
-    let blocks: Vec<String> = (0..n.div_ceil(16384))
-        .into_par_iter()
-        .map(|b| {
-            let mut line = String::with_capacity(16384 * 120);
-            for i in b * 16384..((b + 1) * 16384).min(n) {
-                let _ = write!(line, "{index},{},", p.ids[i]);
-                if let Some(t) = &p.types {
-                    let _ = write!(line, "{}", t[i]);
-                }
-                if positions {
-                    for x in p.positions[i] {
-                        line.push(',');
-                        push_f64(&mut line, x);
+    // Blocks of rows formatted in parallel, a window of them at a time, so the text held in
+    // memory stays bounded (~64 MB) however many particles there are.
+    const ROWS: usize = 16384;
+    const WINDOW: usize = 32;
+    let n_blocks = n.div_ceil(ROWS);
+    for window in (0..n_blocks).step_by(WINDOW) {
+        let blocks: Vec<String> = (window..(window + WINDOW).min(n_blocks))
+            .into_par_iter()
+            .map(|b| {
+                let mut line = String::with_capacity(ROWS * 120);
+                for i in b * ROWS..((b + 1) * ROWS).min(n) {
+                    let _ = write!(line, "{index},{},", p.ids[i]);
+                    if let Some(t) = &p.types {
+                        let _ = write!(line, "{}", t[i]);
                     }
-                }
-                line.push(',');
-                push_f64(&mut line, p.radii[i]);
-                let _ = write!(line, ",{},{}", p.contacts[i], p.neighbours[i]);
-                for o in &p.orders {
-                    line.push(',');
-                    push_f64(&mut line, o.1[i]);
-                }
-                for o in &p.orders {
-                    line.push(',');
-                    push_f64(&mut line, o.2[i]);
-                }
-                for o in &p.orders {
-                    if let Some(wv) = &o.3 {
-                        line.push(',');
-                        push_f64(&mut line, wv[i]);
+                    if positions {
+                        for x in p.positions[i] {
+                            line.push(',');
+                            push_f64(&mut line, x);
+                        }
                     }
+                    line.push(',');
+                    push_f64(&mut line, p.radii[i]);
+                    let _ = write!(line, ",{},{}", p.contacts[i], p.neighbours[i]);
+                    for o in &p.orders {
+                        line.push(',');
+                        push_f64(&mut line, o.1[i]);
+                    }
+                    for o in &p.orders {
+                        line.push(',');
+                        push_f64(&mut line, o.2[i]);
+                    }
+                    for o in &p.orders {
+                        if let Some(wv) = &o.3 {
+                            line.push(',');
+                            push_f64(&mut line, wv[i]);
+                        }
+                    }
+                    line.push('\n');
                 }
-                line.push('\n');
-            }
-            line
-        })
-        .collect();
-    for b in blocks {
-        w.write_all(b.as_bytes())?;
+                line
+            })
+            .collect();
+        for b in blocks {
+            w.write_all(b.as_bytes())?;
+        }
     }
     Ok(())
 }
