@@ -416,16 +416,19 @@ impl DumpReader {
             }
             if self.block.is_empty() && newlines > before {
                 // Room for the whole block at the first buffer's bytes per line (+10 %), so a
-                // block of hundreds of MB is not copied over and over as it grows.
+                // block of hundreds of MB is not copied over and over as it grows. The count
+                // is not checked yet (a corrupt header may claim anything): the room is capped
+                // and only asked for, never required.
                 let per_line = take as f64 / (newlines - before) as f64;
-                self.block.reserve((per_line * 1.1 * n as f64) as usize);
+                let want = (per_line * 1.1 * n as f64).min(8e9) as usize;
+                let _ = self.block.try_reserve(want);
             }
             self.block.extend_from_slice(&buf[..take]);
             self.input.consume(take);
         }
         // A last line without its newline still counts as a line.
         let lines = newlines + (self.block.last().is_some_and(|&c| c != b'\n')) as usize;
-        self.starts.reserve(lines);
+        self.starts.reserve(lines.min(self.block.len() / 2 + 1));
         let mut start = 0usize;
         for k in 0..lines {
             if self.block[start..].starts_with(b"ITEM:") {
