@@ -218,6 +218,12 @@ fn bad_inputs_name_file_line_and_expectation() {
         13,
         "NUMBER OF ATOMS (line 4) says 4, but frame 0 has only 3 atom lines",
     );
+    // 2b. absurdly larger (a corrupt header): the same message, no attempt to hold 10¹² atoms.
+    assert_err(
+        &GOOD.replace("ATOMS\n3", "ATOMS\n1000000000000"),
+        12,
+        "says 1000000000000, found 3 atom lines (truncated frame)",
+    );
     // 3. a truncated last frame keeps the frames before it.
     let cut = format!("{GOOD}{}", &GOOD[..GOOD.len() - 30]);
     let (_d, p) = write_tmp("case.dump", &cut);
