@@ -331,10 +331,13 @@ impl Steinhardt {
             symmetric: !matches!(settings.rule, NeighbourRule::Nearest(_)),
         };
         let avx2 = avx2_available();
-        qlm.par_chunks_mut(BLOCK * stride.max(1))
+        // Per block: the bond sums, then (the block's rows being final) its share of the global
+        // sum in rank order, then the rows turned from sums into means.
+        let partial_sums: Vec<Vec<Complex64>> = qlm
+            .par_chunks_mut(BLOCK * stride.max(1))
             .zip(counts.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, (rows, cnt))| {
+            .map(|(b, (rows, cnt))| {
                 if avx2 {
                     // SAFETY: the CPU supports AVX2 (checked at run time above).
                     #[cfg(target_arch = "x86_64")]
@@ -344,30 +347,33 @@ impl Steinhardt {
                 } else {
                     acc.block(b * BLOCK, rows, cnt)
                 }
-            });
+                let mut sum = vec![Complex64::new(0.0, 0.0); stride];
+                for (row, &c) in rows.chunks_mut(stride.max(1)).zip(cnt.iter()) {
+                    for (s, v) in sum.iter_mut().zip(row.iter()) {
+                        *s += v;
+                    }
+                    if c > 0 {
+                        let inv = 1.0 / c as f64;
+                        row.iter_mut().for_each(|v| *v *= inv);
+                    }
+                }
+                sum
+            })
+            .collect();
         let bonds: usize = counts.iter().map(|&c| c as usize).sum();
         let zero_length_bonds = list.bond_count() - bonds;
-        // Global Q_lm: the sum over all bonds, in rank order so the result is deterministic.
+        // Global Q_lm: the sum over all bonds, block by block in rank order (deterministic).
         let mut global = vec![Complex64::new(0.0, 0.0); stride];
-        for rank in 0..n {
-            for k in 0..stride {
-                global[k] += qlm[rank * stride + k];
+        for part in &partial_sums {
+            for (g, v) in global.iter_mut().zip(part) {
+                *g += v;
             }
         }
-        // From bond sums to per-particle means.
-        qlm.par_chunks_mut(stride.max(1))
-            .zip(counts.par_iter())
-            .for_each(|(q, &c)| {
-                if c > 0 {
-                    let inv = 1.0 / c as f64;
-                    q.iter_mut().for_each(|v| *v *= inv);
-                }
-            });
-        // Lechner–Dellago averages for every l in one pass over the neighbours.
+        // q_l and the Lechner–Dellago q̄_l for every l in one pass over the particles:
+        // `both[r * 2 * nls + li]` = q_l, `[.. + nls + li]` = q̄_l.
         let nls = settings.ls.len();
-        let mut q_avg_all = vec![f64::NAN; n * nls];
-        q_avg_all
-            .par_chunks_mut(nls.max(1))
+        let mut both = vec![f64::NAN; n * 2 * nls];
+        both.par_chunks_mut((2 * nls).max(1))
             .enumerate()
             .for_each_init(
                 || vec![Complex64::new(0.0, 0.0); stride],
@@ -375,7 +381,11 @@ impl Steinhardt {
                     if counts[r] == 0 {
                         return;
                     }
-                    acc.copy_from_slice(&qlm[r * stride..(r + 1) * stride]);
+                    let own = &qlm[r * stride..(r + 1) * stride];
+                    for (li, &l) in settings.ls.iter().enumerate() {
+                        out[li] = norm_l(l, &own[offs[li]..offs[li] + l + 1]);
+                    }
+                    acc.copy_from_slice(own);
                     let mut members = 1usize;
                     for &pt in list.of(r) {
                         let k = nb.rank_of_point(pt as usize);
@@ -393,24 +403,16 @@ impl Steinhardt {
                         for m in 1..=l {
                             s += 2.0 * acc[offs[li] + m].norm_sqr();
                         }
-                        out[li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
+                        out[nls + li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
                     }
                 },
             );
         let mut per_l = Vec::new();
         for (li, &l) in settings.ls.iter().enumerate() {
             let o = offs[li];
-            let q: Vec<f64> = (0..n)
-                .into_par_iter()
-                .map(|r| {
-                    if counts[r] == 0 {
-                        f64::NAN
-                    } else {
-                        norm_l(l, &qlm[r * stride + o..r * stride + o + l + 1])
-                    }
-                })
-                .collect();
-            let q_avg: Vec<f64> = (0..n).map(|r| q_avg_all[r * nls + li]).collect();
+            let column =
+                |c: usize| -> Vec<f64> { both.par_chunks(2 * nls).map(|row| row[c]).collect() };
+            let (q, q_avg) = (column(li), column(nls + li));
             let w = settings.wigner.then(|| {
                 let coeffs = w_coefficients(l);
                 (0..n)

@@ -162,10 +162,13 @@ impl Neighbours {
             }
         }
         let point_rank = origin
-            .iter()
+            .par_iter()
             .map(|&i| rank_of_particle[i as usize])
             .collect();
-        let radii = origin.iter().map(|&i| frame.radii[i as usize]).collect();
+        let radii = origin
+            .par_iter()
+            .map(|&i| frame.radii[i as usize])
+            .collect();
         Ok(Neighbours {
             points,
             origin,
