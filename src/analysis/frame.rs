@@ -68,9 +68,11 @@ pub struct ParticleTable {
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct StageTimes {
     pub neighbours: f64,
+    /// The g(r) sweep, including the collection of the bond-order pairs.
     pub rdf: f64,
     pub contacts: f64,
-    /// The radius query for the bond-order neighbours (also the contact candidates).
+    /// Assembling the bond-order list (also the contact candidates): from the pairs the g(r)
+    /// sweep collected, or by k-d tree queries for rules it cannot serve.
     pub bond_list: f64,
     pub steinhardt: f64,
     pub gather: f64,

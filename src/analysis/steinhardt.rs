@@ -185,6 +185,46 @@ struct Accumulate<'a> {
     symmetric: bool,
 }
 
+/// Up to four bonds waiting for their Y_lm: unit vector, row of the particle, row of the
+/// partner when it is in the same block (`usize::MAX` when not), and the evaluation scratch.
+struct BondQueue {
+    ux: Lanes,
+    uy: Lanes,
+    uz: Lanes,
+    row_i: [usize; LANES],
+    row_k: [usize; LANES],
+    len: usize,
+    re: Vec<Lanes>,
+    im: Vec<Lanes>,
+}
+
+impl BondQueue {
+    fn new(l_max: usize) -> Self {
+        let terms = index(l_max, l_max) + 1;
+        BondQueue {
+            ux: [0.0; LANES],
+            uy: [0.0; LANES],
+            uz: [0.0; LANES],
+            row_i: [0; LANES],
+            row_k: [usize::MAX; LANES],
+            len: 0,
+            re: vec![[0.0; LANES]; terms],
+            im: vec![[0.0; LANES]; terms],
+        }
+    }
+
+    /// Queues a bond; true when the queue is full.
+    #[inline(always)]
+    fn push(&mut self, u: [f64; 3], row_i: usize, row_k: Option<usize>) -> bool {
+        let k = self.len;
+        (self.ux[k], self.uy[k], self.uz[k]) = (u[0], u[1], u[2]);
+        self.row_i[k] = row_i;
+        self.row_k[k] = row_k.unwrap_or(usize::MAX);
+        self.len += 1;
+        self.len == LANES
+    }
+}
+
 impl Accumulate<'_> {
     /// Adds into `rows` (`stride` values per rank, ranks `b0..`) the Y_lm of every bond of
     /// those ranks, and counts the bonds into `cnt`. Bonds are queued in list order and
@@ -194,14 +234,7 @@ impl Accumulate<'_> {
     fn block_body(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
         let (nb, stride) = (self.nb, self.stride);
         let b1 = b0 + cnt.len();
-        let terms = index(self.table.l_max(), self.table.l_max()) + 1;
-        let mut re = vec![[0.0; LANES]; terms];
-        let mut im = vec![[0.0; LANES]; terms];
-        // Queued bonds: unit vector, row of the particle, row of the partner if in the block.
-        let (mut ux, mut uy, mut uz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        let mut row_i = [0usize; LANES];
-        let mut row_k = [usize::MAX; LANES];
-        let mut queued = 0usize;
+        let mut queue = BondQueue::new(self.table.l_max());
         for i in b0..b1 {
             let xp = nb.points()[nb.point_of_rank(i)];
             for &q in self.list.of(i) {
@@ -216,20 +249,9 @@ impl Accumulate<'_> {
                 if r == 0.0 {
                     continue;
                 }
-                (ux[queued], uy[queued], uz[queued]) = (d[0] / r, d[1] / r, d[2] / r);
-                row_i[queued] = (i - b0) * stride;
-                row_k[queued] = if both { (k - b0) * stride } else { usize::MAX };
-                queued += 1;
-                if queued == LANES {
-                    self.flush(
-                        queued,
-                        [&mut ux, &mut uy, &mut uz],
-                        &row_i,
-                        &row_k,
-                        rows,
-                        [&mut re, &mut im],
-                    );
-                    queued = 0;
+                let row_k = both.then(|| (k - b0) * stride);
+                if queue.push([d[0] / r, d[1] / r, d[2] / r], (i - b0) * stride, row_k) {
+                    self.flush(&mut queue, rows);
                 }
                 cnt[i - b0] += 1;
                 if both {
@@ -237,51 +259,37 @@ impl Accumulate<'_> {
                 }
             }
         }
-        if queued > 0 {
-            self.flush(
-                queued,
-                [&mut ux, &mut uy, &mut uz],
-                &row_i,
-                &row_k,
-                rows,
-                [&mut re, &mut im],
-            );
-        }
+        self.flush(&mut queue, rows);
     }
 
-    /// Evaluates the `queued` bonds and adds them to their rows, lane by lane. (A method, not a
-    /// closure: closures do not inherit the caller's AVX2 target feature.)
+    /// Evaluates the queued bonds and adds them to their rows, lane by lane, then empties the
+    /// queue. (A method, not a closure: closures do not inherit the caller's AVX2 feature.)
     #[inline(always)]
-    fn flush(
-        &self,
-        queued: usize,
-        u: [&mut Lanes; 3],
-        row_i: &[usize; LANES],
-        row_k: &[usize; LANES],
-        rows: &mut [Complex64],
-        y: [&mut Vec<Lanes>; 2],
-    ) {
-        let [ux, uy, uz] = u;
-        let [re, im] = y;
-        // Idle lanes evaluate a harmless direction; their values are not used.
-        for k in queued..LANES {
-            (ux[k], uy[k], uz[k]) = (0.0, 0.0, 1.0);
+    fn flush(&self, q: &mut BondQueue, rows: &mut [Complex64]) {
+        if q.len == 0 {
+            return;
         }
-        self.table.eval_lanes(ux, uy, uz, re, im);
-        for lane in 0..queued {
+        // Idle lanes evaluate a harmless direction; their values are not used.
+        for k in q.len..LANES {
+            (q.ux[k], q.uy[k], q.uz[k]) = (0.0, 0.0, 1.0);
+        }
+        self.table
+            .eval_lanes(&q.ux, &q.uy, &q.uz, &mut q.re, &mut q.im);
+        for lane in 0..q.len {
             for (li, &l) in self.ls.iter().enumerate() {
                 let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
-                let oi = row_i[lane] + self.offs[li];
+                let oi = q.row_i[lane] + self.offs[li];
                 for m in 0..=l {
                     let t = index(l, m);
-                    let v = Complex64::new(re[t][lane], im[t][lane]);
+                    let v = Complex64::new(q.re[t][lane], q.im[t][lane]);
                     rows[oi + m] += v;
-                    if row_k[lane] != usize::MAX {
-                        rows[row_k[lane] + self.offs[li] + m] += v * sign;
+                    if q.row_k[lane] != usize::MAX {
+                        rows[q.row_k[lane] + self.offs[li] + m] += v * sign;
                     }
                 }
             }
         }
+        q.len = 0;
     }
 
     fn block(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {

@@ -263,18 +263,21 @@ pub fn pair_sweep_with(
                             f: fa,
                             sorted: a as u32,
                         };
-                        let (hist, out) = (&mut st.hist, &mut row_pairs);
+                        let job = Job {
+                            hist: &mut st.hist,
+                            pairs: &mut row_pairs,
+                            collect,
+                            a: at,
+                            cand,
+                            from: i + 1,
+                        };
                         match kernel {
                             // SAFETY: the CPU runs the chosen build (asserted above).
                             #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx512 => unsafe {
-                                ctx.run_avx512(hist, out, collect, at, cand, i + 1)
-                            },
+                            Kernel::Avx512 => unsafe { ctx.run_avx512(job) },
                             #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx2 => unsafe {
-                                ctx.run_avx2(hist, out, collect, at, cand, i + 1)
-                            },
-                            _ => ctx.run(hist, out, collect, at, cand, i + 1),
+                            Kernel::Avx2 => unsafe { ctx.run_avx2(job) },
+                            _ => ctx.run(job),
                         }
                     }
                 }
@@ -358,6 +361,17 @@ struct Point {
     sorted: u32,
 }
 
+/// One kernel call: add the pairs of point `a` with the candidates `from..` to `hist` (and
+/// the short ones to `pairs` when `collect`).
+struct Job<'a> {
+    hist: &'a mut [u64],
+    pairs: &'a mut Vec<[u32; 2]>,
+    collect: bool,
+    a: Point,
+    cand: &'a Candidates,
+    from: usize,
+}
+
 /// The binning constants of one sweep.
 struct Sweep {
     lo2: f64,
@@ -375,15 +389,15 @@ impl Sweep {
     /// coin toss a branch would mispredict), and only those binned. Same arithmetic on every
     /// path, so the AVX2 build gives identical counts.
     #[inline(always)]
-    fn run_body(
-        &self,
-        hist: &mut [u64],
-        pairs: &mut Vec<[u32; 2]>,
-        collect: bool,
-        a: Point,
-        cand: &Candidates,
-        from: usize,
-    ) {
+    fn run_body(&self, job: Job) {
+        let Job {
+            hist,
+            pairs,
+            collect,
+            a,
+            cand,
+            from,
+        } = job;
         const BLOCK: usize = 128;
         let to = cand.xs.len();
         let [xa, ya, za] = a.x;
@@ -444,30 +458,14 @@ impl Sweep {
         }
     }
 
-    fn run(
-        &self,
-        hist: &mut [u64],
-        pairs: &mut Vec<[u32; 2]>,
-        collect: bool,
-        a: Point,
-        cand: &Candidates,
-        from: usize,
-    ) {
-        self.run_body(hist, pairs, collect, a, cand, from)
+    fn run(&self, job: Job) {
+        self.run_body(job)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(
-        &self,
-        hist: &mut [u64],
-        pairs: &mut Vec<[u32; 2]>,
-        collect: bool,
-        a: Point,
-        cand: &Candidates,
-        from: usize,
-    ) {
-        self.run_body(hist, pairs, collect, a, cand, from)
+    unsafe fn run_avx2(&self, job: Job) {
+        self.run_body(job)
     }
 
     /// [`Sweep::run_body`] with AVX-512: eight distances per vector, the in-range ones
@@ -476,15 +474,15 @@ impl Sweep {
     /// the same; short pairs are taken in candidate order, as there.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn run_avx512(
-        &self,
-        hist: &mut [u64],
-        pairs: &mut Vec<[u32; 2]>,
-        collect: bool,
-        a: Point,
-        cand: &Candidates,
-        from: usize,
-    ) {
+    unsafe fn run_avx512(&self, job: Job) {
+        let Job {
+            hist,
+            pairs,
+            collect,
+            a,
+            cand,
+            from,
+        } = job;
         use std::arch::x86_64::*;
         const BLOCK: usize = 128;
         let to = cand.xs.len();
