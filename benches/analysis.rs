@@ -6,7 +6,9 @@
 //! - read: granpack's reader vs `str::split_whitespace` + `str::parse::<f64>` of the whole file.
 //! - rdf (g(r) to 3 d, 300 bins): granpack's cell sweep vs one kiddo radius query per particle
 //!   in file order with kiddo's built-in periodic mode (the approach of NOTES §7).
-//! - neighbours: building granpack's layer (sort, ghosts, tree) alone.
+//! - neighbours: building granpack's layer (sort, ghosts; the k-d tree is built on first use).
+//! - bond list (cutoff 1.2 d): collected by the g(r) sweep ("rdf+bond_list" minus "rdf") vs one
+//!   kiddo radius query per particle on the sorted layer.
 //! - steinhardt (q4, q6, cutoff 1.2 d): granpack's recurrence vs evaluating each Y_lm by
 //!   `spherical_harmonic(l, m, polar, azimuth)` per bond with trigonometry (scipy-style).
 //!
