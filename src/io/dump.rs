@@ -389,9 +389,11 @@ impl DumpReader {
         };
         let columns = self.columns(&columns_line, first_line)?;
 
-        // The atom lines, read in bulk into one block so they can be parsed in parallel.
+        // The atom lines, read in bulk into one block so they can be parsed in parallel; the
+        // start of every line is noted on the way (`starts` ends with the block's length).
         self.block.clear();
         self.starts.clear();
+        self.starts.push(0);
         let first_atom_line = self.line_no + 1;
         let mut newlines = 0usize;
         while newlines < n {
@@ -406,9 +408,10 @@ impl DumpReader {
                 break;
             }
             let mut take = buf.len();
-            let before = newlines;
+            let (before, offset) = (newlines, self.block.len());
             for pos in memchr::memchr_iter(b'\n', buf) {
                 newlines += 1;
+                self.starts.push(offset + pos + 1);
                 if newlines == n {
                     take = pos + 1;
                     break;
@@ -422,25 +425,24 @@ impl DumpReader {
                 let per_line = take as f64 / (newlines - before) as f64;
                 let want = (per_line * 1.1 * n as f64).min(8e9) as usize;
                 let _ = self.block.try_reserve(want);
+                let _ = self.starts.try_reserve(n.min(want / 2 + 1));
             }
             self.block.extend_from_slice(&buf[..take]);
             self.input.consume(take);
         }
         // A last line without its newline still counts as a line.
-        let lines = newlines + (self.block.last().is_some_and(|&c| c != b'\n')) as usize;
-        self.starts.reserve(lines.min(self.block.len() / 2 + 1));
-        let mut start = 0usize;
+        if self.starts.last() != Some(&self.block.len()) {
+            self.starts.push(self.block.len());
+        }
+        let lines = self.starts.len() - 1;
         for k in 0..lines {
+            let start = self.starts[k];
             if self.block[start..].starts_with(b"ITEM:") {
                 return Err(self.error(first_atom_line + k, format!(
                     "NUMBER OF ATOMS (line {n_line}) says {n}, but frame {frame_index} has only {k} atom lines before '{}'",
                     show(&self.block[start..(start + 60).min(self.block.len())])
                 )));
             }
-            self.starts.push(start);
-            start = memchr::memchr(b'\n', &self.block[start..])
-                .map(|p| start + p + 1)
-                .unwrap_or(self.block.len());
         }
         self.line_no += lines;
         if lines < n {
@@ -448,7 +450,6 @@ impl DumpReader {
                 "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {lines} atom lines (truncated frame)"
             )));
         }
-        self.starts.push(self.block.len());
         self.frames_read += 1;
         if !parse {
             self.skipped_last = true;
@@ -486,24 +487,24 @@ impl DumpReader {
         self.check_ids(&atoms, first_atom_line)?;
 
         let l = simbox.lengths();
-        let mut positions = Vec::with_capacity(n);
-        let mut radii = Vec::with_capacity(n);
-        let mut ids = Vec::with_capacity(n);
-        let mut types = columns.kind.map(|_| Vec::with_capacity(n));
-        for a in &atoms {
-            let p = match columns.pos_kind {
-                PositionKind::Plain | PositionKind::Unwrapped => a.pos,
-                PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
-                    [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
-                }
-            };
-            positions.push(simbox.wrap(p));
-            radii.push(a.radius);
-            ids.push(a.id);
-            if let Some(t) = types.as_mut() {
-                t.push(a.kind);
-            }
-        }
+        let pos_kind = columns.pos_kind;
+        let positions: Vec<[f64; 3]> = atoms
+            .par_iter()
+            .map(|a| {
+                let p = match pos_kind {
+                    PositionKind::Plain | PositionKind::Unwrapped => a.pos,
+                    PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
+                        [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
+                    }
+                };
+                simbox.wrap(p)
+            })
+            .collect();
+        let radii: Vec<f64> = atoms.par_iter().map(|a| a.radius).collect();
+        let mut ids: Vec<u64> = atoms.par_iter().map(|a| a.id).collect();
+        let types = columns
+            .kind
+            .map(|_| atoms.par_iter().map(|a| a.kind).collect::<Vec<_>>());
         if columns.id.is_none() {
             ids = (1..=n as u64).collect();
         }
