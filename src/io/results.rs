@@ -173,7 +173,7 @@ fn push_f64(out: &mut String, v: f64) {
 }
 
 /// particles.csv rows of one frame, formatted in parallel blocks and written in order.
-pub fn write_particle_rows<W: Write>(
+pub fn write_particle_rows<W: Write + Send>(
     w: &mut W,
     index: usize,
     a: &FrameAnalysis,
@@ -184,12 +184,12 @@ pub fn write_particle_rows<W: Write>(
     let p = &a.particles;
     let n = p.ids.len();
     // Blocks of rows formatted in parallel, a window of them at a time, so the text held in
-    // memory stays bounded (~64 MB) however many particles there are.
+    // memory stays bounded (two windows, ~30 MB) however many particles there are.
     const ROWS: usize = 16384;
-    const WINDOW: usize = 32;
+    const WINDOW: usize = 8;
     let n_blocks = n.div_ceil(ROWS);
-    for window in (0..n_blocks).step_by(WINDOW) {
-        let blocks: Vec<String> = (window..(window + WINDOW).min(n_blocks))
+    let format = |window: usize| -> Vec<String> {
+        (window..(window + WINDOW).min(n_blocks))
             .into_par_iter()
             .map(|b| {
                 let mut line = String::with_capacity(ROWS * 120);
@@ -225,12 +225,22 @@ pub fn write_particle_rows<W: Write>(
                 }
                 line
             })
-            .collect();
-        for b in blocks {
-            w.write_all(b.as_bytes())?;
-        }
+            .collect()
+    };
+    let write = |w: &mut W, blocks: Vec<String>| -> io::Result<()> {
+        blocks.iter().try_for_each(|b| w.write_all(b.as_bytes()))
+    };
+    // While one window is written, the next is formatted.
+    let mut pending: Option<Vec<String>> = None;
+    for window in (0..n_blocks).step_by(WINDOW) {
+        let (written, next) = rayon::join(
+            || pending.take().map_or(Ok(()), |b| write(w, b)),
+            || format(window),
+        );
+        written?;
+        pending = Some(next);
     }
-    Ok(())
+    pending.map_or(Ok(()), |b| write(w, b))
 }
 
 /// The metric columns of metrics.csv (after any leading columns a caller adds).
