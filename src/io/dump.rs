@@ -488,8 +488,11 @@ impl DumpReader {
 
         let l = simbox.lengths();
         let pos_kind = columns.pos_kind;
+        // Small frames stay on one thread: waking the pool costs more than they do.
+        const MIN_LEN: usize = 16384;
         let positions: Vec<[f64; 3]> = atoms
             .par_iter()
+            .with_min_len(MIN_LEN)
             .map(|a| {
                 let p = match pos_kind {
                     PositionKind::Plain | PositionKind::Unwrapped => a.pos,
@@ -500,11 +503,23 @@ impl DumpReader {
                 simbox.wrap(p)
             })
             .collect();
-        let radii: Vec<f64> = atoms.par_iter().map(|a| a.radius).collect();
-        let mut ids: Vec<u64> = atoms.par_iter().map(|a| a.id).collect();
-        let types = columns
-            .kind
-            .map(|_| atoms.par_iter().map(|a| a.kind).collect::<Vec<_>>());
+        let radii: Vec<f64> = atoms
+            .par_iter()
+            .with_min_len(MIN_LEN)
+            .map(|a| a.radius)
+            .collect();
+        let mut ids: Vec<u64> = atoms
+            .par_iter()
+            .with_min_len(MIN_LEN)
+            .map(|a| a.id)
+            .collect();
+        let types = columns.kind.map(|_| {
+            atoms
+                .par_iter()
+                .with_min_len(MIN_LEN)
+                .map(|a| a.kind)
+                .collect::<Vec<_>>()
+        });
         if columns.id.is_none() {
             ids = (1..=n as u64).collect();
         }
