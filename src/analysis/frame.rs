@@ -28,7 +28,7 @@ pub struct FrameInfo {
     pub volume: f64,
     /// N / V (file length units⁻³).
     pub number_density: f64,
-    /// d = 2 <r> (file length units).
+    /// d = 2 ⟨r⟩, twice the mean radius (file length units).
     pub mean_diameter: f64,
     /// Σ (4/3) π r³ / V; overlaps are counted twice, so a compressed packing reads high.
     pub phi_nominal: f64,

@@ -115,20 +115,6 @@ impl CellGrid {
     }
 }
 
-/// Histogram of pair distances in `[r_lo, r_hi)` in `bins` equal bins, over every unordered
-/// pair of points once. A pair adds `weight[a] + weight[b]` to its bin, so with weight 1 on the
-/// centres to count and 0 elsewhere the result counts ordered (centre, neighbour) pairs: a
-/// periodic image pair appears twice, once from each side, and so is counted once per centre.
-pub fn pair_histogram(
-    points: &[[f64; 3]],
-    weight: &[u8],
-    r_lo: f64,
-    r_hi: f64,
-    bins: usize,
-) -> Vec<u64> {
-    pair_sweep(points, weight, None, r_lo, r_hi, bins).0
-}
-
 /// Which short pairs a [`pair_sweep`] also collects: every unordered pair at distance
 /// `<= cutoff` (inclusive, `cutoff <= r_hi`) with at least one point flagged in `flags`.
 #[derive(Clone, Copy)]
@@ -137,9 +123,14 @@ pub struct ShortPairs<'a> {
     pub cutoff: f64,
 }
 
-/// The g(r) histogram of [`pair_histogram`] and, in the same pass over the pairs, the short
-/// pairs asked for (as point indices, in a fixed order that does not depend on the number of
-/// threads): the bond-order neighbours then cost no query of their own.
+/// Histogram of pair distances in `[r_lo, r_hi)` in `bins` equal bins, over every unordered
+/// pair of points once, and, in the same pass, the short pairs asked for (as point indices, in
+/// a fixed order that does not depend on the number of threads): the bond-order neighbours
+/// then cost no query of their own.
+///
+/// A pair adds `weight[a] + weight[b]` to its bin, so with weight 1 on the centres to count
+/// and 0 elsewhere the result counts ordered (centre, neighbour) pairs: a periodic image pair
+/// appears twice, once from each side, and so is counted once per centre.
 ///
 /// The points are counting-sorted into row-major cells of at least `r_hi / 2` and copied into
 /// coordinate arrays. For each cell, the candidate partners of its points (the rest of its own

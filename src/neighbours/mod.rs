@@ -21,7 +21,7 @@
 mod grid;
 mod list;
 
-pub use grid::{morton_order, pair_histogram, pair_sweep, ShortPairs};
+pub use grid::{morton_order, pair_sweep, pair_sweep_with, ShortPairs};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;
@@ -238,7 +238,7 @@ impl Neighbours {
         self.rank_of_particle[i] as usize
     }
 
-    /// Histogram of pair distances over all points (see [`pair_histogram`]) and, when
+    /// Histogram of pair distances over all points (see [`pair_sweep`]) and, when
     /// `short_cutoff` is given, every pair within it that has a real particle at one end
     /// (see [`pair_sweep`]); `r_hi` must not exceed the margin.
     pub fn pair_sweep(
