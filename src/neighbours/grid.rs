@@ -199,7 +199,6 @@ pub fn pair_sweep_with(
         inv_dr: bins as f64 / (r_hi - r_lo),
         bins,
     };
-    let collect = short.is_some();
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
 
     struct State {
@@ -257,7 +256,6 @@ pub fn pair_sweep_with(
                         let job = Job {
                             hist: &mut st.hist,
                             pairs: &mut row_pairs,
-                            collect,
                             a: at,
                             cand,
                             from: i + 1,
@@ -353,11 +351,10 @@ struct Point {
 }
 
 /// One kernel call: add the pairs of point `a` with the candidates `from..` to `hist` (and
-/// the short ones to `pairs` when `collect`).
+/// the short ones to `pairs` when the sweep collects them).
 struct Job<'a> {
     hist: &'a mut [u64],
     pairs: &'a mut Vec<[u32; 2]>,
-    collect: bool,
     a: Point,
     cand: &'a Candidates,
     from: usize,
@@ -375,6 +372,11 @@ struct Sweep {
 }
 
 impl Sweep {
+    #[inline(always)]
+    fn collects(&self) -> bool {
+        self.cut2 >= 0.0
+    }
+
     /// Adds the pairs of `a` with the candidates `from..`. Distances are computed in blocks (so
     /// they vectorise), the pairs in range compacted without branches (the in-range test is a
     /// coin toss a branch would mispredict), and only those binned. Same arithmetic on every
@@ -384,12 +386,12 @@ impl Sweep {
         let Job {
             hist,
             pairs,
-            collect,
             a,
             cand,
             from,
         } = job;
         const BLOCK: usize = 128;
+        let collect = self.collects();
         let to = cand.xs.len();
         let [xa, ya, za] = a.x;
         // Stack scratch left uninitialised (zeroing it per run cost 4 % of the sweep): every
@@ -469,13 +471,13 @@ impl Sweep {
         let Job {
             hist,
             pairs,
-            collect,
             a,
             cand,
             from,
         } = job;
         use std::arch::x86_64::*;
         const BLOCK: usize = 128;
+        let collect = self.collects();
         let to = cand.xs.len();
         let (xa, ya, za) = (
             _mm512_set1_pd(a.x[0]),
