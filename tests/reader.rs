@@ -274,8 +274,18 @@ fn bad_inputs_name_file_line_and_expectation() {
         11,
         "duplicate atom id 882 (also on line 10)",
     );
-    // 9. an empty frame.
-    assert_err(&GOOD.replace("ATOMS\n3", "ATOMS\n0"), 4, "empty frame");
+    // 9. an empty frame is read as a frame of no atoms (the analysis skips it); the
+    // following frame is read as usual.
+    let empty = GOOD
+        .replace("ATOMS\n3", "ATOMS\n0")
+        .split("882 1")
+        .next()
+        .unwrap()
+        .to_string();
+    let frames = read_all(&format!("{empty}{GOOD}")).unwrap();
+    assert_eq!(frames.len(), 2);
+    assert!(frames[0].is_empty());
+    assert_eq!(frames[1].len(), 3);
     // 10. zero and negative box lengths.
     assert_err(
         &GOOD.replace("0 0.000694586\nITEM", "0.1 0.1\nITEM"),

@@ -52,6 +52,8 @@ pub struct BatchResult {
     /// g(r) summed over all analysed frames (counts and normalisations bin by bin).
     pub combined_rdf: Option<Rdf>,
     pub frames_analysed: usize,
+    /// Selected frames that held no atoms (skipped with a warning).
+    pub empty_frames: usize,
     pub warnings: Vec<String>,
     pub error: Option<BatchError>,
 }
@@ -68,6 +70,7 @@ pub fn analyse_files(
     let mut result = BatchResult {
         combined_rdf: None,
         frames_analysed: 0,
+        empty_frames: 0,
         warnings: Vec::new(),
         error: None,
     };
@@ -126,6 +129,16 @@ pub fn analyse_files(
                 }
             };
             let read_seconds = t_read.elapsed().as_secs_f64();
+            if frame.is_empty() {
+                // LIGGGHTS writes a frame before the first insertion: nothing to analyse.
+                result.empty_frames += 1;
+                result.warnings.push(format!(
+                    "{}: frame {} (timestep {}) has no atoms; skipped",
+                    frame.source, frame.index_in_file, frame.timestep
+                ));
+                index += 1;
+                continue;
+            }
             let analysis = match FrameAnalysis::compute(&frame, &options.settings) {
                 Ok(a) => a,
                 Err(message) => {

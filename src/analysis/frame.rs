@@ -90,6 +90,7 @@ pub struct FrameAnalysis {
 
 impl FrameAnalysis {
     pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
+        check_scales(frame)?;
         let d = frame.mean_diameter();
         let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
         let max_r = frame.max_radius();
@@ -98,6 +99,14 @@ impl FrameAnalysis {
             NeighbourRule::Cutoff(l) => l.resolve(d),
             _ => 0.0,
         };
+        let reach = r_max.max(contact_reach).max(rule_cutoff);
+        if !reach.is_finite() {
+            return Err(format!(
+                "the analysis range (r_max {r_max:e}, contact reach {contact_reach:e}, bond cutoff {rule_cutoff:e}) is not finite: the particle sizes overflow"
+            ));
+        }
+        // Before anything allocates per pair: a crowd of coincident particles would need N² pairs.
+        crate::neighbours::check_crowding(frame, reach, d).map_err(|e| e.to_string())?;
         let mut times = StageTimes::default();
         let mut clock = std::time::Instant::now();
         let mut lap = |slot: &mut f64| {
@@ -232,4 +241,43 @@ impl FrameAnalysis {
             particles,
         })
     }
+}
+
+/// Refuses a frame whose derived scales are not finite numbers: the mean diameter, the total
+/// sphere volume and the extent of the particle centres. Every finite input can still overflow
+/// here (a radius of 1e308 doubles to infinity; r³ overflows from r ≈ 5.6e102), and a NaN or
+/// infinity at this point would reach every metric.
+fn check_scales(frame: &Frame) -> Result<(), String> {
+    if frame.is_empty() {
+        return Err("the frame has no particles".into());
+    }
+    let d = frame.mean_diameter();
+    if !(d.is_finite() && d > 0.0) {
+        return Err(format!(
+            "the mean diameter 2<r> = {d:e} is not a finite positive length (largest radius {:e}): the particle sizes overflow",
+            frame.max_radius()
+        ));
+    }
+    let phi = frame.phi_nominal();
+    if !phi.is_finite() {
+        return Err(format!(
+            "the total sphere volume Σ 4/3 π r³ is not finite (largest radius {:e}): the particle sizes overflow",
+            frame.max_radius()
+        ));
+    }
+    for a in 0..3 {
+        let (lo, hi) = frame
+            .positions
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[a]), hi.max(p[a]))
+            });
+        if !(hi - lo).is_finite() {
+            return Err(format!(
+                "the particle centres span {lo:e} to {hi:e} along {}: the extent is not a finite length",
+                ["x", "y", "z"][a]
+            ));
+        }
+    }
+    Ok(())
 }

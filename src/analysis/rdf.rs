@@ -91,6 +91,22 @@ pub struct RdfMetrics {
     pub cn_cutoff_r_over_d: f64,
 }
 
+/// Width of the running mean that locates the peak and the first minimum, in mean diameters.
+pub const SMOOTHING_WIDTH_D: f64 = 0.05;
+
+/// The odd whole number closest to `width_bins` (at least 1; ties go to the smaller).
+fn smoothing_bins(width_bins: f64) -> usize {
+    if !(width_bins > 1.0) {
+        return 1;
+    }
+    // Odd numbers 2k+1: the closest has k = round((w - 1)/2), ties (w even) rounded down.
+    let k = ((width_bins - 1.0) / 2.0 - 1e-9).round().max(0.0);
+    if k > 1e7 {
+        return 2 * 10_000_000 + 1;
+    }
+    2 * k as usize + 1
+}
+
 impl Rdf {
     /// Resolves bins for a frame of mean diameter `d`; errors if the range is unusable.
     pub fn bins_for(settings: &RdfSettings, d: f64) -> Result<(f64, f64, usize), String> {
@@ -258,11 +274,18 @@ impl Rdf {
             .collect()
     }
 
-    /// g smoothed by a centred running mean over 0.05 d (±0.025 d; none when dr >= 0.05 d),
-    /// used only to *locate* the first peak's extent and the first minimum against bin noise.
+    /// Bins of the running mean that locates the peak and the first minimum: the odd number
+    /// of bins closest to [`SMOOTHING_WIDTH_D`] mean diameters (5 at the default dr = 0.01 d;
+    /// 1, no smoothing, once dr exceeds 0.025 d). A tie between two odd counts takes the smaller.
+    pub fn smoothing_bins(&self) -> usize {
+        smoothing_bins(SMOOTHING_WIDTH_D * self.mean_diameter / self.dr)
+    }
+
+    /// g smoothed by a centred running mean over [`Rdf::smoothing_bins`] bins, used only to
+    /// *locate* the first peak's extent and the first minimum against bin noise.
     pub fn smoothed_g(&self) -> Vec<f64> {
         let g = self.g();
-        let half = (0.025 * self.mean_diameter / self.dr).round() as usize;
+        let half = self.smoothing_bins() / 2;
         (0..g.len())
             .map(|k| {
                 let (a, b) = (k.saturating_sub(half), (k + half).min(g.len() - 1));
@@ -303,7 +326,7 @@ impl Rdf {
                         break;
                     }
                 }
-                let half = (0.025 * d / self.dr).round() as usize;
+                let half = self.smoothing_bins() / 2;
                 let (a, b) = (start.saturating_sub(half), (stop + half).min(g.len()));
                 peak = a;
                 for k in a..b {
@@ -359,6 +382,31 @@ impl Rdf {
             cn_first_min: cn,
             cn_cutoff_r: self.r_hi(min_bin),
             cn_cutoff_r_over_d: self.r_hi(min_bin) / d,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smoothing_window_is_the_odd_bin_count_closest_to_a_twentieth_of_d() {
+        // dr = 0.01 d: 0.05 d is 5 bins exactly (the old ±round(2.5) gave 7).
+        assert_eq!(smoothing_bins(0.05 / 0.01), 5);
+        // 10 bins lie as close to 9 as to 11: the smaller wins.
+        assert_eq!(smoothing_bins(10.0), 9);
+        assert_eq!(smoothing_bins(10.2), 11);
+        assert_eq!(smoothing_bins(0.05 / 0.02), 3);
+        assert_eq!(smoothing_bins(0.05 / 0.05), 1);
+        assert_eq!(smoothing_bins(0.05 / 0.1), 1);
+        assert_eq!(smoothing_bins(6.9), 7);
+        assert_eq!(smoothing_bins(0.0), 1);
+        assert_eq!(smoothing_bins(f64::NAN), 1);
+        for w in [1.0f64, 2.2, 3.0, 4.4, 5.0, 7.6, 12.0, 99.0] {
+            let b = smoothing_bins(w);
+            assert_eq!(b % 2, 1);
+            assert!((b as f64 - w).abs() <= 1.0 + 1e-12, "{w} → {b}");
         }
     }
 }

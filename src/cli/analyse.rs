@@ -9,7 +9,7 @@ use crate::io::results::{
     write_rdf_rows, RDF_CSV_HEADER,
 };
 use crate::io::{AtomicFile, FrameSelection, ReadOptions};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -93,7 +93,7 @@ pub struct AnalyseArgs {
     json: bool,
     /// Frames to analyse, counted from 0 over all files: Python slice `start:stop:step`
     /// (e.g. `0:-1:10`; negative counts from the end) or a list `0,4,9`. Default: all.
-    #[arg(long, value_name = "SEL", default_value = "::1")]
+    #[arg(long, value_name = "SEL", default_value = "::1", allow_hyphen_values = true)]
     frames: FrameSelection,
     #[command(flatten)]
     analysis: AnalysisOptions,
@@ -128,7 +128,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let mut rdf_file = None;
     let mut particles_file = None;
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        crate::io::atomic::prepare_output_dir(dir)?;
         let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
         writeln!(r, "{RDF_CSV_HEADER}")?;
         let mut p = AtomicFile::create(dir.join("particles.csv"))?;
@@ -249,6 +249,13 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     match result.error {
         None => {
             if result.frames_analysed == 0 {
+                if result.empty_frames > 0 {
+                    eprintln!(
+                        "error: no frame with atoms: the {} frame(s) selected by --frames {} all have NUMBER OF ATOMS 0",
+                        result.empty_frames, a.frames
+                    );
+                    return Ok(ExitCode::from(1));
+                }
                 eprintln!("error: no frame selected by --frames {}", a.frames);
                 return Ok(ExitCode::from(1));
             }

@@ -1,6 +1,6 @@
 use crate::sim::output::{summary_table, write_run_report, SnapshotWriter};
 use crate::sim::{self, GrowthSchedule, Scene};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,7 +45,7 @@ pub struct GenerateArgs {
 
 pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     let scene = a.scene.load()?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    crate::io::atomic::prepare_output_dir(&a.out)?;
     crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
     let mut sim = sim::build(&scene, scene.engine.options())?;
     let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);

@@ -115,6 +115,7 @@ fn write_default_charts(out: &Path, rdf_run: Option<&str>, first: &str) -> Resul
     let table = Table::read(&out.join("metrics.csv"))?;
     let ys: Vec<String> = DEFAULT_Y.iter().map(|s| s.to_string()).collect();
     let dir = out.join("charts");
+    crate::io::atomic::prepare_output_dir(&dir)?;
     let mut files = Vec::new();
     for c in metric_charts(&[table], "phi", &ys, "restitution", "model")? {
         files.extend(render(&c, &dir)?);
@@ -162,6 +163,7 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
         .map(|f| Table::read(f))
         .collect::<Result<Vec<_>>>()?;
     let charts = metric_charts(&tables, &a.x, &a.y, &a.by, &a.facet)?;
+    crate::io::atomic::prepare_output_dir(&a.out)?;
     for c in &charts {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
         eprintln!("{} {}", png.display(), svg.display());
@@ -194,6 +196,7 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
         analysis,
     };
     let quiet = a.quiet;
+    crate::io::atomic::prepare_output_dir(&a.out)?;
     crate::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
         if !quiet {
             eprintln!("{m}");

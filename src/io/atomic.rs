@@ -68,6 +68,49 @@ impl Write for AtomicFile {
     }
 }
 
+/// Whether `name` is one of [`AtomicFile`]'s temporary names: `.<final name>.<random>.tmp`,
+/// the random part being six or more letters and digits (tempfile's default).
+fn is_own_temporary(name: &str) -> bool {
+    let Some(stem) = name.strip_prefix('.').and_then(|n| n.strip_suffix(".tmp")) else {
+        return false;
+    };
+    match stem.rsplit_once('.') {
+        Some((final_name, random)) => {
+            !final_name.is_empty()
+                && random.len() >= 6
+                && random.bytes().all(|c| c.is_ascii_alphanumeric())
+        }
+        None => false,
+    }
+}
+
+/// Makes `dir` ready to receive results: refuses a path that is a file (not a folder), creates
+/// it, and removes temporary files of [`AtomicFile`]'s naming that a killed earlier run left
+/// (a kill between create and rename cannot run any cleanup). Only the folder itself is swept,
+/// not its subfolders; a second granpack writing into the same folder at the same moment would
+/// lose its temporaries, so two runs must not share an output folder.
+pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!(
+            "output path {} is a file, not a folder: give a folder for the results",
+            dir.display()
+        );
+    }
+    fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+    let entries = fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let is_file = entry.file_type().map(|t| t.is_file()).unwrap_or(false);
+        if is_file && name.to_str().is_some_and(is_own_temporary) {
+            fs::remove_file(entry.path()).with_context(|| {
+                format!("cannot remove the stale temporary file {}", entry.path().display())
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Writes a whole text file atomically, naming the file in any error.
 pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
     use anyhow::Context;
@@ -80,6 +123,39 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stale_temporaries_of_our_naming_are_removed_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let keep = ["metrics.csv", ".hidden", ".notes.tmp", "x.ab12CD.tmp", ".a.b!c#d$.tmp"];
+        let stale = [".metrics.csv.ab12CD.tmp", ".phi_0.8.dump.Zz09aaQ.tmp"];
+        for n in keep.iter().chain(&stale) {
+            fs::write(dir.path().join(n), "x").unwrap();
+        }
+        let tmp = AtomicFile::create(dir.path().join("summary.json")).unwrap();
+        drop(tmp);
+        // A kill leaves the temporary behind; `forget` stands in for it.
+        let live = AtomicFile::create(dir.path().join("rdf.csv")).unwrap();
+        std::mem::forget(live);
+        prepare_output_dir(dir.path()).unwrap();
+        let mut left: Vec<String> = fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        let mut want: Vec<String> = keep.iter().map(|s| s.to_string()).collect();
+        want.sort();
+        assert_eq!(left, want);
+    }
+
+    #[test]
+    fn an_output_path_that_is_a_file_is_named_as_such() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("afile");
+        fs::write(&f, "x").unwrap();
+        let e = prepare_output_dir(&f).unwrap_err().to_string();
+        assert!(e.contains("is a file, not a folder") && e.contains("afile"), "{e}");
+    }
 
     #[test]
     fn uncommitted_file_leaves_nothing() {

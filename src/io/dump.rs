@@ -289,18 +289,21 @@ impl DumpReader {
         let mut timestep: Option<u64> = None;
         let mut natoms: Option<(usize, usize)> = None;
         let mut simbox: Option<SimBox> = None;
+        // The last `ITEM:` header seen in this frame: a file that ends after one is truncated.
+        let mut last_item: Option<String> = None;
         let first_line;
         // Header sections until ITEM: ATOMS.
         let columns_line = loop {
             let Some(l) = self.next_nonblank()? else {
-                if timestep.is_none() && natoms.is_none() && simbox.is_none() {
+                if last_item.is_none() {
                     if self.frames_read == 0 {
                         return Err(self.error(0, "empty file: expected a LAMMPS/LIGGGHTS dump starting with 'ITEM: TIMESTEP'"));
                     }
                     return Ok(None);
                 }
                 return Err(self.truncated(format!(
-                    "file ends in the header of frame {frame_index} (truncated frame): expected 'ITEM: ATOMS'"
+                    "file ends in the header of frame {frame_index} after '{}' (truncated frame): expected the rest of the header up to 'ITEM: ATOMS' and its atom lines",
+                    format!("ITEM: {}", last_item.unwrap_or_default()).trim_end()
                 )));
             };
             let lno = self.line_no;
@@ -321,6 +324,7 @@ impl DumpReader {
                 )));
             }
             let item = String::from_utf8_lossy(trim_line(&l[5..])).into_owned();
+            last_item = Some(item.clone());
             if item == "TIMESTEP" {
                 let v = self.value_line("TIMESTEP")?;
                 let t = parse_u64(&v).ok_or_else(|| {
@@ -344,12 +348,6 @@ impl DumpReader {
                         ),
                     )
                 })? as usize;
-                if n == 0 {
-                    return Err(self.error(
-                        self.line_no,
-                        format!("empty frame: NUMBER OF ATOMS is 0 in frame {frame_index}"),
-                    ));
-                }
                 natoms = Some((n, self.line_no));
             } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
                 simbox = Some(self.read_box(rest.trim(), lno)?);
@@ -484,7 +482,10 @@ impl DumpReader {
                 return Err(self.error(first_atom_line + k, m));
             }
         };
-        self.check_ids(&atoms, first_atom_line)?;
+        // Without an `id` column particles are numbered in file order: nothing to duplicate.
+        if columns.id.is_some() {
+            self.check_ids(&atoms, first_atom_line)?;
+        }
 
         let l = simbox.lengths();
         let pos_kind = columns.pos_kind;
@@ -503,6 +504,19 @@ impl DumpReader {
                 simbox.wrap(p)
             })
             .collect();
+        // Scaled coordinates of 1e308 overflow when multiplied by the box edge.
+        if let Some(k) = positions
+            .iter()
+            .position(|p| !(p[0].is_finite() && p[1].is_finite() && p[2].is_finite()))
+        {
+            return Err(self.error(
+                first_atom_line + k,
+                format!(
+                    "the position ({:e}, {:e}, {:e}) in box coordinates is not finite: expected coordinates within the range of a double",
+                    atoms[k].pos[0], atoms[k].pos[1], atoms[k].pos[2]
+                ),
+            ));
+        }
         let radii: Vec<f64> = atoms
             .par_iter()
             .with_min_len(MIN_LEN)
@@ -619,6 +633,30 @@ impl DumpReader {
                     ),
                 ));
             }
+        }
+        // Bounds of ±1e308 are finite numbers whose difference or product is not: such a box
+        // has no usable length, volume or density.
+        let lengths = [0, 1, 2].map(|a| hi[a] - lo[a]);
+        if let Some(a) = (0..3).find(|&a| !lengths[a].is_finite()) {
+            return Err(self.error(
+                self.line_no - 2 + a,
+                format!(
+                    "box length along {} (lo {:e} hi {:e}) overflows: expected bounds whose difference is a finite number",
+                    ["x", "y", "z"][a],
+                    lo[a],
+                    hi[a]
+                ),
+            ));
+        }
+        let volume = lengths[0] * lengths[1] * lengths[2];
+        if !(volume.is_finite() && volume >= f64::MIN_POSITIVE) {
+            return Err(self.error(
+                header_line,
+                format!(
+                    "box volume {:e} x {:e} x {:e} = {volume:e} is not a finite positive number: expected a box whose volume fits a double",
+                    lengths[0], lengths[1], lengths[2]
+                ),
+            ));
         }
         Ok(SimBox::new(lo, hi, periodic))
     }

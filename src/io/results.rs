@@ -105,7 +105,9 @@ pub fn rdf_json(r: &Rdf) -> Value {
         "cn_cutoff_r": num(m.cn_cutoff_r),
         "cn_cutoff_r_over_d": num(m.cn_cutoff_r_over_d),
         "cn_definition": CN_DEFINITION,
-        "peak_definition": "located on g smoothed by a running mean over 0.05 d: peak = highest raw bin in the first run of smoothed g > 1; first minimum = lowest smoothed bin between the peak and where smoothed g next rises above 1 after falling below 1 (middle of a flat run); first_min_g is the smoothed value",
+        "smoothing_bins": r.smoothing_bins(),
+        "smoothing_width_over_d": num(r.smoothing_bins() as f64 * r.dr / d),
+        "peak_definition": "located on g smoothed by a centred running mean over smoothing_bins bins (the odd number of bins closest to 0.05 d): peak = highest raw bin in the first run of smoothed g > 1; first minimum = lowest smoothed bin between the peak and where smoothed g next rises above 1 after falling below 1 (middle of a flat run); first_min_g is the smoothed value",
     })
 }
 

@@ -68,10 +68,11 @@ impl Neighbours {
     ///
     /// Errors if the margin would need more than 64 periodic images per particle.
     pub fn build(frame: &Frame, margin: f64) -> Result<Self, NeighbourError> {
-        assert!(
-            margin > 0.0 && margin.is_finite(),
-            "margin must be positive"
-        );
+        if !(margin > 0.0 && margin.is_finite()) {
+            return Err(NeighbourError(format!(
+                "the query range {margin:e} is not a positive finite length (particle sizes or --rmax overflow)"
+            )));
+        }
         let b = &frame.simbox;
         let l = b.lengths();
         let n = frame.len();
@@ -80,16 +81,15 @@ impl Neighbours {
                 "{n} particles: at most 2^31 are supported"
             )));
         }
-        // Images needed along each axis, as integer shifts of the box edge.
-        let mut images = 1usize;
-        for a in 0..3 {
-            if b.periodic[a] {
-                images *= 2 * (margin / l[a]).ceil() as usize + 1;
-            }
-        }
-        if images > MAX_IMAGES_PER_PARTICLE {
+        // Images needed along each axis, as integer shifts of the box edge; counted in floating
+        // point because a huge range over a small box overflows any integer.
+        let images: f64 = (0..3)
+            .filter(|&a| b.periodic[a])
+            .map(|a| 2.0 * (margin / l[a]).ceil() + 1.0)
+            .product();
+        if !(images <= MAX_IMAGES_PER_PARTICLE as f64) {
             return Err(NeighbourError(format!(
-                "the query range {margin:.6e} needs up to {images} periodic images of every particle (box {:.6e} x {:.6e} x {:.6e}); reduce --rmax or the neighbour cutoff",
+                "the query range {margin:.6e} needs up to {images:.3e} periodic images of every particle (box {:.6e} x {:.6e} x {:.6e}, at most {MAX_IMAGES_PER_PARTICLE} allowed); reduce --rmax or the neighbour cutoff, or check the particle sizes",
                 l[0], l[1], l[2]
             )));
         }
@@ -332,4 +332,65 @@ impl Neighbours {
         }
         Ok(Some(out))
     }
+}
+
+/// Pairs in a cell of edge `h` that an ordinary packing can hold, per particle: at most about
+/// one sphere per d³·π/6 (volume fraction 1), so `ρ h³ / 2 ≤ (6/π) (h/d)³ / 2` pairs per
+/// particle share a cell; a crowd is refused above [`CROWDING_FACTOR`] times that.
+const CROWDING_FACTOR: f64 = 16.0;
+
+/// Refuses frames in which so many particles crowd into a small space (coincident or nearly
+/// coincident centres, or radii far larger than the spacing) that the pair searches for a range
+/// `h` would need far more pairs than any packing of that size: 30 000 particles at one point
+/// hold 4.5·10⁸ pairs, which the bond list would try to store.
+///
+/// The estimate sorts the real particles into cubic cells of edge `h` (a hash of the cell's
+/// integer coordinates, so an empty box costs nothing) and sums `n_c (n_c − 1) / 2` over cells:
+/// for a uniform packing this is about a quarter of the pairs within `h`, and for a crowd it is
+/// the crowd's own pair count. The budget is [`CROWDING_FACTOR`] · N · (6/π)(h/d)³ / 2 + 10⁶
+/// pairs, `d` the mean diameter (file length units, as `h`). O(N log N), no per-pair memory.
+pub fn check_crowding(frame: &Frame, h: f64, d: f64) -> Result<(), NeighbourError> {
+    let n = frame.len();
+    if n < 2 || !(h > 0.0 && h.is_finite()) {
+        return Ok(());
+    }
+    let lo = frame.positions.iter().fold([f64::INFINITY; 3], |m, p| {
+        [m[0].min(p[0]), m[1].min(p[1]), m[2].min(p[2])]
+    });
+    // 21 bits per axis; cells farther apart than 2^21 edges share a key, which can only
+    // overestimate (and only in frames millions of cutoffs across).
+    let mut keys: Vec<u64> = frame
+        .positions
+        .par_iter()
+        .with_min_len(16384)
+        .map(|p| {
+            let c = [0, 1, 2].map(|a| (((p[a] - lo[a]) / h) as u64) & 0x1f_ffff);
+            c[0] | c[1] << 21 | c[2] << 42
+        })
+        .collect();
+    keys.par_sort_unstable();
+    let mut pairs = 0f64;
+    let mut worst = (0usize, 0u64);
+    let mut run = 0usize;
+    for k in 0..n {
+        run += 1;
+        if k + 1 == n || keys[k + 1] != keys[k] {
+            pairs += (run * (run - 1) / 2) as f64;
+            if run > worst.0 {
+                worst = (run, keys[k]);
+            }
+            run = 0;
+        }
+    }
+    let per_particle = 6.0 / std::f64::consts::PI * (h / d).powi(3) / 2.0;
+    let budget = CROWDING_FACTOR * n as f64 * per_particle + 1e6;
+    if pairs > budget {
+        let cell = [0, 21, 42].map(|s| ((worst.1 >> s) & 0x1f_ffff) as f64);
+        let at = [0, 1, 2].map(|a| lo[a] + cell[a] * h);
+        return Err(NeighbourError(format!(
+            "{} of {n} particles have their centres in one cube of edge {h:.4e} with corner ({:.4e}, {:.4e}, {:.4e}) (coincident or crowded particles, or radii far larger than their spacing): the pair search would need about {pairs:.3e} pairs, more than the {budget:.3e} any packing of {n} spheres of mean diameter {d:.4e} needs; check the positions and sizes (or --radius)",
+            worst.0, at[0], at[1], at[2]
+        )));
+    }
+    Ok(())
 }

@@ -9,11 +9,11 @@
 //! a rerun skips complete runs and redoes the rest.
 
 use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
-use crate::io::atomic::write_text;
+use crate::io::atomic::{prepare_output_dir, write_text};
 use crate::io::results::{frame_json, metrics_header, metrics_row, write_rdf_rows, RDF_CSV_HEADER};
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use rayon::prelude::*;
 
 pub mod tradeoff;
@@ -128,11 +128,14 @@ impl Sweep {
     ) -> Result<SweepResult> {
         let points = self.points()?;
         let ls = self.analysis.steinhardt.ls.clone();
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        prepare_output_dir(dir)?;
         let outcomes: Vec<Result<(Vec<Vec<String>>, bool)>> = points
             .par_iter()
             .map(|p| {
                 let run_dir = dir.join("runs").join(p.name());
+                if run_dir.is_dir() {
+                    prepare_output_dir(&run_dir)?;
+                }
                 let out = match complete_rows(&run_dir, &p.scene, &self.analysis, &ls) {
                     Some(rows) => (rows, true),
                     None => (run_one(p, &run_dir, &self.analysis)?, false),
@@ -298,7 +301,7 @@ impl Observer for StudyObserver<'_> {
 /// Generates and analyses one run; its metrics.csv is written last, so that it marks the run
 /// complete only when everything else is on disk.
 fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<Vec<String>>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    prepare_output_dir(dir)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
     write_text(&dir.join("provenance.txt"), &provenance(&p.scene, analysis))?;
     let mut s = sim::build(&p.scene, p.scene.engine.options())?;
