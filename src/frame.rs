@@ -5,20 +5,43 @@
 
 use serde::Serialize;
 
-/// An orthogonal simulation box `[lo, hi)` per axis, each axis periodic or not.
+/// A simulation box, per axis periodic or not: orthogonal `[lo, hi)`, or a LAMMPS triclinic
+/// (tilted) parallelepiped.
+///
+/// LAMMPS "Howto triclinic": the cell is spanned from the origin `lo` by the edge vectors
+/// `a = (lx, 0, 0)`, `b = (xy, ly, 0)`, `c = (xz, yz, lz)` with `lx = hi_x − lo_x` etc. and the
+/// tilt factors `(xy, xz, yz)`; an orthogonal box has zero tilt. A point is
+/// `x = lo + s_a a + s_b b + s_c c` with fractional coordinates `s ∈ [0, 1)³`, and its periodic
+/// images are shifted by integer combinations of `a`, `b`, `c`. The volume is `lx·ly·lz` for
+/// any tilt.
 ///
 /// Lengths are in the units of the file (SI metres for LIGGGHTS `units si`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SimBox {
     pub lo: [f64; 3],
+    /// `lo + (lx, ly, lz)`: for a tilted box the upper bounds of the *untilted* box (LAMMPS'
+    /// xhi, yhi, zhi), not of its bounding box.
     pub hi: [f64; 3],
     /// `true` for an axis written `pp` in the dump (periodic); `false` for `ff fs fm ss sm mm`.
     pub periodic: [bool; 3],
+    /// Tilt factors `(xy, xz, yz)` in file length units; all zero for an orthogonal box.
+    pub tilt: [f64; 3],
 }
 
 impl SimBox {
     pub fn new(lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3]) -> Self {
-        SimBox { lo, hi, periodic }
+        SimBox {
+            lo,
+            hi,
+            periodic,
+            tilt: [0.0; 3],
+        }
+    }
+
+    /// The same box with tilt factors `(xy, xz, yz)`.
+    pub fn with_tilt(mut self, tilt: [f64; 3]) -> Self {
+        self.tilt = tilt;
+        self
     }
 
     /// A cube `[0, edge)^3`, periodic on every axis.
@@ -26,6 +49,7 @@ impl SimBox {
         SimBox::new([0.0; 3], [edge; 3], [true; 3])
     }
 
+    /// `(lx, ly, lz)`: the lengths of the untilted box.
     pub fn lengths(&self) -> [f64; 3] {
         [0, 1, 2].map(|a| self.hi[a] - self.lo[a])
     }
@@ -38,11 +62,77 @@ impl SimBox {
         self.periodic.iter().all(|&p| p)
     }
 
+    pub fn is_tilted(&self) -> bool {
+        self.tilt.iter().any(|&t| t != 0.0)
+    }
+
+    /// The edge vectors `a`, `b`, `c` (rows).
+    pub fn edge_vectors(&self) -> [[f64; 3]; 3] {
+        let [lx, ly, lz] = self.lengths();
+        let [xy, xz, yz] = self.tilt;
+        [[lx, 0.0, 0.0], [xy, ly, 0.0], [xz, yz, lz]]
+    }
+
+    /// Fractional coordinates `s` of `p`: `p = lo + s_a a + s_b b + s_c c` (the inverse of the
+    /// upper-triangular cell matrix, solved from z down).
+    pub fn to_fractional(&self, p: [f64; 3]) -> [f64; 3] {
+        let [lx, ly, lz] = self.lengths();
+        let [xy, xz, yz] = self.tilt;
+        let d = [p[0] - self.lo[0], p[1] - self.lo[1], p[2] - self.lo[2]];
+        let sc = d[2] / lz;
+        let sb = (d[1] - yz * sc) / ly;
+        let sa = (d[0] - xy * sb - xz * sc) / lx;
+        [sa, sb, sc]
+    }
+
+    /// The point with fractional coordinates `s` (see [`SimBox::to_fractional`]).
+    pub fn from_fractional(&self, s: [f64; 3]) -> [f64; 3] {
+        let [lx, ly, lz] = self.lengths();
+        let [xy, xz, yz] = self.tilt;
+        [
+            self.lo[0] + s[0] * lx + s[1] * xy + s[2] * xz,
+            self.lo[1] + s[1] * ly + s[2] * yz,
+            self.lo[2] + s[2] * lz,
+        ]
+    }
+
+    /// Distance between the two faces of the cell that a periodic shift along edge `axis`
+    /// crosses (`V / |other two edges' cross product|`): a point within `r` of the cell has
+    /// fractional coordinate `s_axis` within `r / spacing` of `[0, 1]`. Equal to the edge length
+    /// for an orthogonal box.
+    pub fn face_spacing(&self, axis: usize) -> f64 {
+        let e = self.edge_vectors();
+        let (u, v) = match axis {
+            0 => (e[1], e[2]),
+            1 => (e[2], e[0]),
+            _ => (e[0], e[1]),
+        };
+        let c = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        self.volume() / (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt()
+    }
+
     /// Maps a position into the primary cell along periodic axes; other axes are left alone.
     ///
     /// Dumps hold coordinates slightly outside the box between neighbour rebuilds, and
-    /// unwrapped (`xu`) coordinates anywhere, so every reader wraps.
+    /// unwrapped (`xu`) coordinates anywhere, so every reader wraps. A tilted box wraps in
+    /// fractional coordinates.
     pub fn wrap(&self, mut p: [f64; 3]) -> [f64; 3] {
+        if self.is_tilted() {
+            let mut s = self.to_fractional(p);
+            for a in 0..3 {
+                if self.periodic[a] {
+                    s[a] = s[a].rem_euclid(1.0);
+                    if s[a] >= 1.0 {
+                        s[a] = 0.0;
+                    }
+                }
+            }
+            return self.from_fractional(s);
+        }
         for a in 0..3 {
             if self.periodic[a] {
                 let l = self.hi[a] - self.lo[a];
@@ -57,8 +147,23 @@ impl SimBox {
         p
     }
 
-    /// Minimum-image separation vector `b - a` (periodic axes folded into `[-L/2, L/2]`).
+    /// Minimum-image separation vector `b - a` of an orthogonal box (periodic axes folded into
+    /// `[-L/2, L/2]`); for a tilted box, folded in fractional coordinates, which is the
+    /// shortest image only within the cell's inscribed sphere (the analyses use explicit images
+    /// instead).
     pub fn minimum_image(&self, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+        if self.is_tilted() {
+            let sa = self.to_fractional(a);
+            let sb = self.to_fractional(b);
+            let mut ds = [0, 1, 2].map(|k| sb[k] - sa[k]);
+            for k in 0..3 {
+                if self.periodic[k] {
+                    ds[k] -= ds[k].round();
+                }
+            }
+            let e = self.edge_vectors();
+            return [0, 1, 2].map(|c| ds[0] * e[0][c] + ds[1] * e[1][c] + ds[2] * e[2][c]);
+        }
         let l = self.lengths();
         let mut d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         for k in 0..3 {
@@ -169,6 +274,30 @@ mod tests {
         assert!((d[0] + 0.1).abs() < 1e-12);
         assert!((d[1] - 0.9).abs() < 1e-12);
         assert!((d[2] - 0.45).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fractional_coordinates_round_trip_and_wrap_by_edge_vectors() {
+        let b = SimBox::new([1.0, -2.0, 0.5], [5.0, 2.0, 3.5], [true; 3]).with_tilt([1.5, -0.7, 0.9]);
+        let p = [2.3, 0.4, 1.9];
+        let s = b.to_fractional(p);
+        let q = b.from_fractional(s);
+        for k in 0..3 {
+            assert!((p[k] - q[k]).abs() < 1e-13);
+        }
+        // A shift by b + c - a is a period: it wraps back onto the same point.
+        let e = b.edge_vectors();
+        let shifted = [0, 1, 2].map(|k| p[k] + e[1][k] + e[2][k] - e[0][k]);
+        let w = b.wrap(shifted);
+        let wp = b.wrap(p);
+        for k in 0..3 {
+            assert!((w[k] - wp[k]).abs() < 1e-12, "{w:?} {wp:?}");
+        }
+        assert!(b.to_fractional(w).iter().all(|&x| (0.0..1.0).contains(&x)));
+        // Face spacings: lz for c (a and b lie in the xy plane), and V/|a x b| in general.
+        assert!((b.face_spacing(2) - 3.0).abs() < 1e-12);
+        let orth = SimBox::new([0.0; 3], [2.0, 3.0, 4.0], [true; 3]);
+        assert_eq!([0, 1, 2].map(|a| orth.face_spacing(a)), [2.0, 3.0, 4.0]);
     }
 
     #[test]

@@ -190,7 +190,7 @@ fn every_bad_fixture_fails_with_a_located_message() {
         ),
         (
             "bad/triclinic_tilted.dump",
-            "triclinic_tilted.dump:5: triclinic box",
+            "triclinic_tilted.dump:5: tilted box (xy=0.1 xz=0.1 yz=0.1) with non-periodic axes",
         ),
         (
             "bad/wrong_atom_count.dump",

@@ -307,12 +307,13 @@ fn bad_inputs_name_file_line_and_expectation() {
         11,
         "expected 9 values",
     );
-    // 13. a tilted triclinic box is refused, never read as orthogonal.
+    // 13. a tilted box with walls is refused, never read as orthogonal (a fully periodic
+    // tilted box is read: tests/tilted.rs).
     let tri = GOOD
-        .replace("BOX BOUNDS pp pp pp", "BOX BOUNDS xy xz yz pp pp pp")
+        .replace("BOX BOUNDS pp pp pp", "BOX BOUNDS xy xz yz pp pp ff")
         .replacen("0 0.000694586\n", "0 0.000694586 1e-5\n", 1)
         .replace("0 0.000694586\n", "0 0.000694586 0\n");
-    assert_err(&tri, 5, "triclinic box");
+    assert_err(&tri, 5, "tilted box");
     // 14. bad boundary flags and bad box lines.
     assert_err(
         &GOOD.replace("pp pp pp", "pp pq pp"),

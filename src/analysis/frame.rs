@@ -25,6 +25,8 @@ pub struct FrameInfo {
     pub boundary: String,
     pub box_lo: [f64; 3],
     pub box_hi: [f64; 3],
+    /// Tilt factors (xy, xz, yz); zero for an orthogonal box.
+    pub box_tilt: [f64; 3],
     pub volume: f64,
     /// N / V (file length units⁻³).
     pub number_density: f64,
@@ -214,6 +216,7 @@ impl FrameAnalysis {
             boundary: b.flags_string(),
             box_lo: b.lo,
             box_hi: b.hi,
+            box_tilt: b.tilt,
             volume: b.volume(),
             number_density: frame.number_density(),
             mean_diameter: d,

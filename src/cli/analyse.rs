@@ -5,7 +5,7 @@ use crate::analysis::rdf::{Bins, RdfSettings};
 use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::Length;
 use crate::io::results::{
-    frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows,
+    combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows,
     write_rdf_rows, RDF_CSV_HEADER,
 };
 use crate::io::{AtomicFile, FrameSelection, ReadOptions};
@@ -239,11 +239,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     } else if !a.quiet {
         print!("{text}");
         if let Some(c) = combined.filter(|c| c.frames > 1) {
-            let m = c.metrics();
-            println!(
-                "all {} frames: g(r) peak {:.4} at r/d = {:.4}; first min {:.4} at r/d = {:.4}; CN = {:.4}",
-                c.frames, m.peak_g, m.peak_r_over_d, m.first_min_g, m.first_min_r_over_d, m.cn_first_min
-            );
+            print!("{}", combined_text(c));
         }
     }
     match result.error {

@@ -157,30 +157,48 @@ fn parse_i64(f: &[u8]) -> Option<i64> {
 }
 
 impl DumpReader {
-    /// Opens a dump; gzip is detected by its magic bytes, so `.gz` needs no flag.
+    /// Opens a dump; gzip and zstd are detected by their magic bytes, not the file name.
     pub fn open(path: impl AsRef<Path>, options: ReadOptions) -> Result<Self, DumpError> {
         let p = path.as_ref();
         let name = p.display().to_string();
+        let file = File::open(p).map_err(|e| DumpError {
+            file: name.clone(),
+            line: 0,
+            message: format!("cannot open: {e}"),
+            truncated: false,
+        })?;
+        Self::detect(name, Box::new(file), options)
+    }
+
+    /// Reads a dump from any byte stream, plain or compressed (detected by content);
+    /// `name` is used in error messages.
+    pub fn detect(
+        name: impl Into<String>,
+        source: Box<dyn Read + Send>,
+        options: ReadOptions,
+    ) -> Result<Self, DumpError> {
+        let name = name.into();
         let err = |m: String| DumpError {
             file: name.clone(),
             line: 0,
             message: m,
             truncated: false,
         };
-        let mut file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
-        let mut magic = [0u8; 2];
-        let got = file
-            .read(&mut magic)
+        let mut raw = BufReader::with_capacity(1 << 20, source);
+        let magic = raw
+            .fill_buf()
             .map_err(|e| err(format!("cannot read: {e}")))?;
-        drop(file);
-        let file = File::open(p).map_err(|e| err(format!("cannot open: {e}")))?;
-        let input: Box<dyn BufRead + Send> = if got == 2 && magic == [0x1f, 0x8b] {
-            Box::new(BufReader::with_capacity(
+        let input: Box<dyn BufRead + Send> = match magic {
+            [0x1f, 0x8b, ..] => Box::new(BufReader::with_capacity(
                 1 << 20,
-                flate2::read::MultiGzDecoder::new(file),
-            ))
-        } else {
-            Box::new(BufReader::with_capacity(1 << 20, file))
+                flate2::read::MultiGzDecoder::new(raw),
+            )),
+            [0x28, 0xb5, 0x2f, 0xfd, ..] => {
+                let z = ruzstd::decoding::StreamingDecoder::new(raw)
+                    .map_err(|e| err(format!("not a readable zstd stream: {e}")))?;
+                Box::new(BufReader::with_capacity(1 << 20, z))
+            }
+            _ => Box::new(raw),
         };
         Ok(Self::from_reader(name, input, options))
     }
@@ -498,7 +516,11 @@ impl DumpReader {
                 let p = match pos_kind {
                     PositionKind::Plain | PositionKind::Unwrapped => a.pos,
                     PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
-                        [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
+                        if simbox.is_tilted() {
+                            simbox.from_fractional(a.pos)
+                        } else {
+                            [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
+                        }
                     }
                 };
                 simbox.wrap(p)
@@ -614,9 +636,10 @@ impl DumpReader {
             hi[0] -= 0f64.max(xy).max(xz).max(xy + xz);
             lo[1] -= 0f64.min(yz);
             hi[1] -= 0f64.max(yz);
-            if tilt.iter().any(|&t| t != 0.0) {
+            if tilt.iter().any(|&t| t != 0.0) && !periodic.iter().all(|&p| p) {
                 return Err(self.error(header_line, format!(
-                    "triclinic box (tilt xy={xy} xz={xz} yz={yz}) is not supported: granpack analyses orthogonal boxes only and will not treat a tilted box as orthogonal; re-dump with an orthogonal box or convert the coordinates first"
+                    "tilted box (xy={xy} xz={xz} yz={yz}) with non-periodic axes ({}): granpack analyses tilted boxes only when every axis is periodic (pp pp pp), as in sheared packings; a tilted box with walls is not treated as orthogonal",
+                    spec
                 )));
             }
         }
@@ -658,7 +681,11 @@ impl DumpReader {
                 ),
             ));
         }
-        Ok(SimBox::new(lo, hi, periodic))
+        let simbox = SimBox::new(lo, hi, periodic).with_tilt(tilt);
+        if simbox.is_tilted() && !(0..3).all(|a| simbox.face_spacing(a) > 0.0) {
+            return Err(self.error(header_line, "tilted box with zero volume: expected three independent edge vectors"));
+        }
+        Ok(simbox)
     }
 
     fn columns(&mut self, spec: &str, line: usize) -> Result<Columns, DumpError> {

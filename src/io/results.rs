@@ -60,6 +60,7 @@ pub fn frame_json(index: usize, a: &FrameAnalysis) -> Value {
         "boundary": i.boundary,
         "box_lo": i.box_lo,
         "box_hi": i.box_hi,
+        "box_tilt": i.box_tilt,
         "volume": num(i.volume),
         "number_density": num(i.number_density),
         "mean_diameter": num(d),
@@ -116,6 +117,15 @@ fn f(v: f64) -> String {
         format!("{v}")
     } else {
         String::new()
+    }
+}
+
+/// `v` with `decimals` decimals, or `-` where it is undefined (not finite).
+fn fixed(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        "-".into()
     }
 }
 
@@ -346,6 +356,21 @@ pub fn metrics_csv(records: &[Value], ls: &[usize]) -> String {
 }
 
 /// A short human-readable summary of one frame.
+/// The closing line of a multi-frame text summary: g(r) summed over the frames.
+pub fn combined_text(c: &Rdf) -> String {
+    let m = c.metrics();
+    let p4 = |v: f64| fixed(v, 4);
+    format!(
+        "all {} frames: g(r) peak {} at r/d = {}; first min {} at r/d = {}; CN = {}\n",
+        c.frames,
+        p4(m.peak_g),
+        p4(m.peak_r_over_d),
+        p4(m.first_min_g),
+        p4(m.first_min_r_over_d),
+        p4(m.cn_first_min)
+    )
+}
+
 pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     let i = &a.info;
     let m = &a.rdf_metrics;
@@ -354,10 +379,12 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
         "frame {index} ({} #{} timestep {}): N = {}, box {}, d = {:.6e}, phi_nominal = {:.5}\n",
         i.file, i.frame_in_file, i.timestep, i.n, i.boundary, d, i.phi_nominal
     );
+    // Undefined values (a frame without pairs has no peak) print as `-`, never as NaN.
+    let p4 = |v: f64| fixed(v, 4);
     s += &format!(
-        "  g(r) [dr = {:.4} d, r_max = {:.3} d, {}]: peak {:.4} at r/d = {:.4}; first min {:.4} at r/d = {:.4}; CN(r < {:.4} d) = {:.4}\n",
-        a.rdf.dr / d, a.rdf.r_max / d, a.rdf.region.description, m.peak_g, m.peak_r_over_d, m.first_min_g,
-        m.first_min_r_over_d, m.cn_cutoff_r_over_d, m.cn_first_min
+        "  g(r) [dr = {} d, r_max = {} d, {}]: peak {} at r/d = {}; first min {} at r/d = {}; CN(r < {} d) = {}\n",
+        p4(a.rdf.dr / d), fixed(a.rdf.r_max / d, 3), a.rdf.region.description, p4(m.peak_g), p4(m.peak_r_over_d), p4(m.first_min_g),
+        p4(m.first_min_r_over_d), p4(m.cn_cutoff_r_over_d), p4(m.cn_first_min)
     );
     s += &format!(
         "  contacts [tol {:e}]: Z = {:.4}, no contact {}, overlap/d mean {} max {}\n",
@@ -378,7 +405,7 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
             fo(o.averaged_mean),
             fo(o.global),
             o.w_mean
-                .map(|w| format!(" w{} {w:.6}", o.l))
+                .map(|w| format!(" w{} {}", o.l, fixed(w, 6)))
                 .unwrap_or_default(),
             o.undefined,
             l = o.l

@@ -76,12 +76,36 @@ pub fn write_dump_frame<W: Write>(
         frame.timestep,
         frame.len()
     )?;
-    writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
-    for a in 0..3 {
-        num(w, b.lo[a])?;
-        w.write_all(b" ")?;
-        num(w, b.hi[a])?;
-        w.write_all(b"\n")?;
+    if b.is_tilted() {
+        // LAMMPS "Howto triclinic": a tilted box is written as its bounding box and the tilts.
+        let [xy, xz, yz] = b.tilt;
+        let lo = [
+            b.lo[0] + 0f64.min(xy).min(xz).min(xy + xz),
+            b.lo[1] + 0f64.min(yz),
+            b.lo[2],
+        ];
+        let hi = [
+            b.hi[0] + 0f64.max(xy).max(xz).max(xy + xz),
+            b.hi[1] + 0f64.max(yz),
+            b.hi[2],
+        ];
+        writeln!(w, "ITEM: BOX BOUNDS xy xz yz {flags}")?;
+        for a in 0..3 {
+            num(w, lo[a])?;
+            w.write_all(b" ")?;
+            num(w, hi[a])?;
+            w.write_all(b" ")?;
+            num(w, b.tilt[a])?;
+            w.write_all(b"\n")?;
+        }
+    } else {
+        writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
+        for a in 0..3 {
+            num(w, b.lo[a])?;
+            w.write_all(b" ")?;
+            num(w, b.hi[a])?;
+            w.write_all(b"\n")?;
+        }
     }
     writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius{tail}")?;
     for i in 0..frame.len() {

@@ -83,9 +83,17 @@ impl Neighbours {
         }
         // Images needed along each axis, as integer shifts of the box edge; counted in floating
         // point because a huge range over a small box overflows any integer.
+        // A tilted cell is crossed by a shift along an edge over its face spacing, not its
+        // edge length: images are counted, and made, in fractional coordinates.
+        let tilted = b.is_tilted();
+        let spacing = if tilted {
+            [0, 1, 2].map(|a| b.face_spacing(a))
+        } else {
+            l
+        };
         let images: f64 = (0..3)
             .filter(|&a| b.periodic[a])
-            .map(|a| 2.0 * (margin / l[a]).ceil() + 1.0)
+            .map(|a| 2.0 * (margin / spacing[a]).ceil() + 1.0)
             .product();
         if !(images <= MAX_IMAGES_PER_PARTICLE as f64) {
             return Err(NeighbourError(format!(
@@ -109,6 +117,10 @@ impl Neighbours {
                     pts.push(*p);
                     org.push(i);
                     rl.push(true);
+                    if tilted {
+                        push_tilted_images(b, &spacing, margin, *p, i, &mut pts, &mut org, &mut rl);
+                        continue;
+                    }
                     for a in 0..3 {
                         shifts[a].clear();
                         shifts[a].push(0.0);
@@ -331,6 +343,55 @@ impl Neighbours {
             return Ok(None);
         }
         Ok(Some(out))
+    }
+}
+
+/// Appends the periodic images of point `p` (particle `i`) of a tilted box that lie within
+/// `margin` of the cell: shifts `n_a a + n_b b + n_c c` whose fractional coordinates
+/// `s + n` lie within `margin / spacing` of `[0, 1]` on each periodic axis. Every image within
+/// `margin` of a point in the cell is among them (a superset: the slabs bound the cell's
+/// `margin`-neighbourhood), so distances up to `margin` from any real particle are complete at
+/// any tilt — unlike a minimum image in fractional coordinates, which is right only inside the
+/// cell's inscribed sphere.
+#[allow(clippy::too_many_arguments)]
+fn push_tilted_images(
+    b: &crate::frame::SimBox,
+    spacing: &[f64; 3],
+    margin: f64,
+    p: [f64; 3],
+    i: u32,
+    pts: &mut Vec<[f64; 3]>,
+    org: &mut Vec<u32>,
+    rl: &mut Vec<bool>,
+) {
+    let s = b.to_fractional(p);
+    let e = b.edge_vectors();
+    let mut shifts: [Vec<i64>; 3] = Default::default();
+    for a in 0..3 {
+        shifts[a].push(0);
+        if b.periodic[a] {
+            let m = margin / spacing[a];
+            let k = m.ceil() as i64 + 1;
+            for n in (-k..=k).filter(|&n| n != 0) {
+                let x = s[a] + n as f64;
+                if x >= -m && x < 1.0 + m {
+                    shifts[a].push(n);
+                }
+            }
+        }
+    }
+    for &na in &shifts[0] {
+        for &nb in &shifts[1] {
+            for &nc in &shifts[2] {
+                if na == 0 && nb == 0 && nc == 0 {
+                    continue;
+                }
+                let (fa, fb, fc) = (na as f64, nb as f64, nc as f64);
+                pts.push([0, 1, 2].map(|k| p[k] + fa * e[0][k] + fb * e[1][k] + fc * e[2][k]));
+                org.push(i);
+                rl.push(false);
+            }
+        }
     }
 }
 

@@ -60,6 +60,74 @@ def granpack_rdf(binary, path, r_max_d, bins, outdir):
     return r_hi[-1], g, counts, pos, radius
 
 
+def write_tilted_dump(path, n=600, seed=3):
+    """Random points in a tilted cell, written as LAMMPS does (numpy here, not granpack):
+    `ITEM: BOX BOUNDS xy xz yz pp pp pp` with bounding-box values (LAMMPS "Howto triclinic")."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([0.5, -1.0, 2.0])
+    lx, ly, lz = 9.0, 8.0, 10.0
+    xy, xz, yz = 3.5, -2.0, 2.5
+    cell = np.array([[lx, 0, 0], [xy, ly, 0], [xz, yz, lz]])
+    s = rng.random((n, 3))
+    pos = lo + s @ cell
+    xlo_b = lo[0] + min(0.0, xy, xz, xy + xz)
+    xhi_b = lo[0] + lx + max(0.0, xy, xz, xy + xz)
+    ylo_b = lo[1] + min(0.0, yz)
+    yhi_b = lo[1] + ly + max(0.0, yz)
+    with open(path, "w") as f:
+        f.write(f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS xy xz yz pp pp pp\n")
+        f.write(f"{float(xlo_b)!r} {float(xhi_b)!r} {float(xy)!r}\n{float(ylo_b)!r} {float(yhi_b)!r} {float(xz)!r}\n{float(lo[2])!r} {float(lo[2] + lz)!r} {float(yz)!r}\n")
+        f.write("ITEM: ATOMS id type x y z radius\n")
+        for i, p in enumerate(pos):
+            f.write(f"{i + 1} 1 {float(p[0])!r} {float(p[1])!r} {float(p[2])!r} 0.25\n")
+    return cell, pos
+
+
+def check_tilted(binary):
+    """A tilted box: MDAnalysis reads the same cell and positions from the header granpack reads,
+    and both give the same g(r) within the cell's inscribed sphere (where MDAnalysis' minimum
+    image is exact)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "tilted.dump")
+        cell, pos = write_tilted_dump(path)
+        volume = abs(np.linalg.det(cell))
+        spacing = min(volume / np.linalg.norm(np.cross(cell[(k + 1) % 3], cell[(k + 2) % 3])) for k in range(3))
+        r_max = float(0.45 * spacing)
+        bins = 97
+        out = os.path.join(tmp, "out")
+        subprocess.run(
+            [binary, "analyse", path, "--rmax", repr(r_max), "--bins", str(bins), "--out", out, "-q", "--positions"],
+            check=True,
+        )
+        with open(os.path.join(out, "rdf.csv")) as f:
+            counts_ours = np.array([int(r["pairs_ordered"]) for r in csv.DictReader(f)])
+        with open(os.path.join(out, "particles.csv")) as f:
+            ours = {int(p["id"]): (float(p["x"]), float(p["y"]), float(p["z"])) for p in csv.DictReader(f)}
+        u = mda.Universe(path, topology_format="LAMMPSDUMP", format="LAMMPSDUMP")
+        from MDAnalysis.lib.mdamath import triclinic_vectors
+        cell_mda = triclinic_vectors(u.dimensions).astype(np.float64)
+        cell_err = float(np.max(np.abs(cell_mda - cell)))
+        ids = u.atoms.ids
+        ours_pos = np.array([ours[int(i)] for i in ids])
+        written = pos[ids.astype(int) - 1]
+        # MDAnalysis may move the origin to 0: compare separations from the first atom.
+        rel_mda = u.atoms.positions.astype(np.float64) - u.atoms.positions[0].astype(np.float64)
+        rel_ours = ours_pos - ours_pos[0]
+        pos_err = float(np.max(np.abs(rel_mda - rel_ours)))
+        ours_err = float(np.max(np.abs(ours_pos - written)))
+        rdf = InterRDF(u.atoms, u.atoms, nbins=bins, range=(0.0, r_max), exclusion_block=(1, 1))
+        rdf.run()
+        counts_mda = np.rint(rdf.results.count).astype(np.int64)
+        cum_diff = int(np.max(np.abs(np.cumsum(counts_mda) - np.cumsum(counts_ours))))
+    ok = cell_err < 1e-5 and pos_err < 1e-4 and ours_err < 1e-12 and cum_diff <= MAX_EDGE_PAIRS and counts_ours.sum() > 0
+    print(
+        f"{'PASS' if ok else 'FAIL'} tilted box (xy xz yz pp pp pp): cell vectors |MDAnalysis - written| = {cell_err:.1e}, "
+        f"positions |MDAnalysis - granpack| = {pos_err:.1e}, |granpack - written| = {ours_err:.1e}, "
+        f"r_max = {r_max:.3f} in {bins} bins: max cumulative count difference {cum_diff} of {int(counts_ours.sum())} pairs"
+    )
+    return ok
+
+
 def main():
     binary = sys.argv[1]
     failures = 0
@@ -100,7 +168,8 @@ def main():
             f"bins with a float32 edge crossing: {moved}, "
             f"max cumulative count difference: {cum_diff}, max position difference / box: {pos_err:.1e}"
         )
-    print(f"{len(cases) - failures} passed, {failures} failed")
+    failures += not check_tilted(binary)
+    print(f"{len(cases) + 1 - failures} passed, {failures} failed")
     sys.exit(1 if failures else 0)
 
 
