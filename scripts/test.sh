@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Every test of granpack: the Rust suites (release mode: the numerics are heavy) and the
-# cross-check against MDAnalysis, in a Python venv this script creates (.venv, or $GRANPACK_VENV).
+# cross-checks against MDAnalysis and independent format writers, in a Python venv this script creates (.venv, or $GRANPACK_VENV).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 venv="${GRANPACK_VENV:-.venv}"
-if ! "$venv/bin/python" -c "import MDAnalysis" 2>/dev/null; then
-  echo "setting up $venv with MDAnalysis (tests/mdanalysis/requirements.txt)"
+if ! "$venv/bin/python" -c "import MDAnalysis, zstandard" 2>/dev/null; then
+  echo "setting up $venv with MDAnalysis and the format writers (tests/mdanalysis/requirements.txt)"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --upgrade pip
   "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt
@@ -18,3 +18,5 @@ target/release/granpack generate -q --out "$snapshots" --set particles.count=300
   --set "output.milestones=[0.3, 0.6]"
 "$venv/bin/python" -W ignore::UserWarning tests/mdanalysis/compare_rdf.py target/release/granpack \
   "$snapshots/phi_0.3.dump" "$snapshots/phi_0.6.dump"
+# Every input format, written by independent writers (numpy, gzip, zstandard), read back exactly.
+"$venv/bin/python" tests/formats/check_formats.py target/release/granpack

@@ -2,7 +2,8 @@
 //!
 //! Valid small dumps of every shape granpack reads (orthogonal, mixed and walled boxes,
 //! triclinic headers, scaled and unwrapped coordinates, diameter columns, no id or type, extra
-//! sections, several frames, `%g` numbers, CRLF, gzip and zstd) are mutated at random: lines
+//! sections, several frames, `%g` numbers, CRLF, gzip and zstd, LAMMPS binary dumps) are
+//! mutated at random: bytes overwritten, lines
 //! deleted, duplicated and swapped, digits flipped, garbage and non-UTF-8 bytes inserted, files
 //! cut at a random byte, numbers replaced by 1e308, −0, nan, inf, huge or negative counts. Each
 //! case goes through `analyse_files` exactly as `granpack analyse` runs it, and every output it
@@ -146,6 +147,64 @@ fn valid_dump(rng: &mut ChaCha8Rng) -> Vec<u8> {
     out.into_bytes()
 }
 
+/// One valid LAMMPS binary dump (the layout of `src/io/binary.rs`, written independently here).
+fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
+    let mut out = Vec::new();
+    let frames = rng.random_range(1..=2);
+    let triclinic = rng.random_bool(0.3);
+    let flags: [i32; 6] = if triclinic || rng.random_bool(0.5) { [0; 6] } else { [0, 0, 0, 0, 1, 1] };
+    let edge = rng.random_range(7.0..11.0);
+    for f in 0..frames {
+        let n = rng.random_range(0..=12usize);
+        out.extend((-10i64).to_le_bytes());
+        out.extend(b"DUMPCUSTOM");
+        out.extend(1i32.to_le_bytes());
+        out.extend(2i32.to_le_bytes());
+        out.extend((f as i64 * 100).to_le_bytes());
+        out.extend((n as i64).to_le_bytes());
+        out.extend((triclinic as i32).to_le_bytes());
+        for c in flags {
+            out.extend(c.to_le_bytes());
+        }
+        let tilt = if triclinic { [rng.random_range(-0.5..0.5) * edge, 0.0, 0.0] } else { [0.0; 3] };
+        let xy = tilt[0];
+        for v in [0f64.min(xy), edge + 0f64.max(xy), 0.0, edge, 0.0, edge] {
+            out.extend(v.to_le_bytes());
+        }
+        if triclinic {
+            for t in tilt {
+                out.extend(t.to_le_bytes());
+            }
+        }
+        out.extend(5i32.to_le_bytes());
+        out.extend(2i32.to_le_bytes());
+        out.extend(b"si");
+        out.push(0);
+        let cols = b"id x y z radius";
+        out.extend((cols.len() as i32).to_le_bytes());
+        out.extend(cols);
+        let chunks = if n > 3 { 2 } else { 1 };
+        out.extend((chunks as i32).to_le_bytes());
+        let split = n / 2;
+        for (k, range) in [(0, 0..if chunks == 2 { split } else { n }), (1, split..n)].into_iter().take(chunks) {
+            let _ = k;
+            out.extend(((range.len() * 5) as i32).to_le_bytes());
+            for id in range {
+                for v in [
+                    (id + 1) as f64,
+                    rng.random_range(0.0..edge),
+                    rng.random_range(0.0..edge),
+                    rng.random_range(0.0..edge),
+                    rng.random_range(0.2..0.6),
+                ] {
+                    out.extend(v.to_le_bytes());
+                }
+            }
+        }
+    }
+    out
+}
+
 const WEIRD_NUMBERS: &[&str] = &[
     "1e308", "-1e308", "1.7976931348623157e308", "-0", "0", "nan", "NaN", "inf", "-inf", "1e-308",
     "4.9e-324", "99999999999999999999", "18446744073709551616", "-5", "-1", "1e20", "2147483648",
@@ -174,7 +233,26 @@ fn mutate_once(rng: &mut ChaCha8Rng, b: &mut Vec<u8>) {
         return;
     }
     let lines = line_spans(b);
-    match rng.random_range(0..9) {
+    match rng.random_range(0..11) {
+        9 => {
+            // a random byte (binary dumps: counts, codes, lengths)
+            let at = rng.random_range(0..b.len());
+            b[at] = rng.random();
+        }
+        10 => {
+            // eight bytes become a weird double or a huge count
+            if b.len() >= 8 {
+                let at = rng.random_range(0..=b.len() - 8);
+                let v: [u8; 8] = match rng.random_range(0..5) {
+                    0 => f64::NAN.to_le_bytes(),
+                    1 => f64::INFINITY.to_le_bytes(),
+                    2 => 1e308f64.to_le_bytes(),
+                    3 => (-1i64).to_le_bytes(),
+                    _ => i64::MAX.to_le_bytes(),
+                };
+                b[at..at + 8].copy_from_slice(&v);
+            }
+        }
         0 => {
             // delete a line
             let (s, e) = lines[rng.random_range(0..lines.len())];
@@ -486,7 +564,8 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
     let failures_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fuzz-failures");
     // The corpus: valid dumps, made once from the seed.
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let corpus: Vec<Vec<u8>> = (0..256).map(|_| valid_dump(&mut rng)).collect();
+    let mut corpus: Vec<Vec<u8>> = (0..256).map(|_| valid_dump(&mut rng)).collect();
+    corpus.extend((0..64).map(|_| valid_binary(&mut rng)));
     // Quiet panics: each is caught and reported with its case below.
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));

@@ -97,6 +97,12 @@ pub struct DumpReader {
     block: Vec<u8>,
     starts: Vec<usize>,
     skipped_last: bool,
+    /// A LAMMPS binary dump (detected by its magic string): frames are read by
+    /// [`super::binary`], and `binary_offset` counts the bytes read.
+    binary: bool,
+    binary_offset: u64,
+    /// Column names of the last binary frame that had them.
+    binary_columns: Option<String>,
     /// Non-fatal findings (duplicated column names, old-style box header), printed by the caller.
     pub warnings: Vec<String>,
 }
@@ -200,7 +206,14 @@ impl DumpReader {
             }
             _ => Box::new(raw),
         };
-        Ok(Self::from_reader(name, input, options))
+        let mut input = input;
+        let head = input
+            .fill_buf()
+            .map_err(|e| err(format!("cannot read: {e}")))?;
+        let binary = super::binary::looks_binary(head);
+        let mut reader = Self::from_reader(name, input, options);
+        reader.binary = binary;
+        Ok(reader)
     }
 
     /// Reads a dump from any buffered source; `name` is used in error messages.
@@ -220,6 +233,9 @@ impl DumpReader {
             block: Vec::new(),
             starts: Vec::new(),
             skipped_last: false,
+            binary: false,
+            binary_offset: 0,
+            binary_columns: None,
             warnings: Vec::new(),
         }
     }
@@ -303,6 +319,9 @@ impl DumpReader {
 
     fn read_frame(&mut self, parse: bool) -> Result<Option<Frame>, DumpError> {
         self.skipped_last = false;
+        if self.binary {
+            return self.read_binary_frame(parse);
+        }
         let frame_index = self.frames_read;
         let mut timestep: Option<u64> = None;
         let mut natoms: Option<(usize, usize)> = None;
@@ -326,6 +345,9 @@ impl DumpReader {
             };
             let lno = self.line_no;
             if !l.starts_with(b"ITEM:") {
+                if self.frames_read == 0 && timestep.is_none() && l.iter().any(|&c| c == 0) {
+                    return Err(self.error(lno, "binary content that is neither text nor a LAMMPS binary dump with its magic string: binary dumps written before LAMMPS named their columns (2020) cannot be read; convert them with LAMMPS' tools/binary2txt"));
+                }
                 if self.frames_read == 0 && timestep.is_none() {
                     return Err(self.error(
                         lno,
@@ -500,6 +522,89 @@ impl DumpReader {
                 return Err(self.error(first_atom_line + k, m));
             }
         };
+        self.assemble(atoms, &columns, simbox, timestep, frame_index, Some(first_atom_line))
+            .map(Some)
+    }
+
+    /// Reads the next frame of a binary dump (see [`super::binary`]).
+    fn read_binary_frame(&mut self, parse: bool) -> Result<Option<Frame>, DumpError> {
+        let frame_index = self.frames_read;
+        let mut counted = super::binary::Counted {
+            input: &mut *self.input,
+            offset: self.binary_offset,
+        };
+        let raw = super::binary::read_frame(&mut counted, parse);
+        self.binary_offset = counted.offset;
+        let path = self.path.clone();
+        let at = |offset: u64, m: String, truncated: bool| DumpError {
+            file: path.clone(),
+            line: 0,
+            message: format!("byte {offset}: {m} (binary dump, frame {frame_index})"),
+            truncated,
+        };
+        let raw = match raw {
+            Ok(Some(r)) => r,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(at(e.offset, e.message, e.truncated)),
+        };
+        if let Some(c) = &raw.columns {
+            self.binary_columns = Some(c.clone());
+        }
+        let header_at = raw.values_offset;
+        let Some(spec) = self.binary_columns.clone() else {
+            return Err(at(header_at, "this binary dump names no columns (written by LAMMPS before 2020, or by dump atom): convert it to text with LAMMPS' tools/binary2txt".into(), false));
+        };
+        let flags: Vec<&str> = raw.flags.iter().map(String::as_str).collect();
+        let periodic = parse_flags(&flags).map_err(|m| at(header_at, m, false))?;
+        let lo = raw.bounds.map(|b| b[0]);
+        let hi = raw.bounds.map(|b| b[1]);
+        let simbox = make_box(lo, hi, raw.tilt, raw.triclinic, periodic)
+            .map_err(|(_, m)| at(header_at, m, false))?;
+        let columns = self.columns(&spec, 0)?;
+        if columns.count != raw.size_one {
+            return Err(at(header_at, format!(
+                "the column names '{spec}' name {} values, the header says {} per atom",
+                columns.count, raw.size_one
+            ), false));
+        }
+        self.frames_read += 1;
+        if !parse {
+            self.skipped_last = true;
+            return Ok(None);
+        }
+        let atoms: Result<Vec<Atom>, (usize, String)> = raw
+            .values
+            .par_chunks(raw.size_one)
+            .with_min_len(4096)
+            .enumerate()
+            .map(|(k, v)| atom_from_values(v, &columns).map_err(|m| (k, m)))
+            .collect();
+        let atoms = atoms.map_err(|_| {
+            let (k, m) = raw
+                .values
+                .chunks(raw.size_one)
+                .enumerate()
+                .find_map(|(k, v)| atom_from_values(v, &columns).err().map(|m| (k, m)))
+                .expect("a value error must reappear");
+            at(raw.values_offset + (k * raw.size_one * 8) as u64, format!("atom {k}: {m}"), false)
+        })?;
+        let timestep = raw.timestep as u64;
+        self.assemble(atoms, &columns, simbox, timestep, frame_index, None)
+            .map(Some)
+    }
+
+    /// The frame from its parsed atoms: ids checked, positions in box coordinates and wrapped.
+    /// `first_atom_line` locates text atoms; binary ones are located by their index.
+    fn assemble(
+        &self,
+        atoms: Vec<Atom>,
+        columns: &Columns,
+        simbox: SimBox,
+        timestep: u64,
+        frame_index: usize,
+        first_atom_line: Option<usize>,
+    ) -> Result<Frame, DumpError> {
+        let n = atoms.len();
         // Without an `id` column particles are numbered in file order: nothing to duplicate.
         if columns.id.is_some() {
             self.check_ids(&atoms, first_atom_line)?;
@@ -532,9 +637,10 @@ impl DumpReader {
             .position(|p| !(p[0].is_finite() && p[1].is_finite() && p[2].is_finite()))
         {
             return Err(self.error(
-                first_atom_line + k,
+                first_atom_line.map(|l| l + k).unwrap_or(0),
                 format!(
-                    "the position ({:e}, {:e}, {:e}) in box coordinates is not finite: expected coordinates within the range of a double",
+                    "{}the position ({:e}, {:e}, {:e}) in box coordinates is not finite: expected coordinates within the range of a double",
+                    if first_atom_line.is_none() { format!("frame {frame_index}, atom {k}: ") } else { String::new() },
                     atoms[k].pos[0], atoms[k].pos[1], atoms[k].pos[2]
                 ),
             ));
@@ -559,7 +665,7 @@ impl DumpReader {
         if columns.id.is_none() {
             ids = (1..=n as u64).collect();
         }
-        Ok(Some(Frame {
+        Ok(Frame {
             source: self.path.clone(),
             index_in_file: frame_index,
             timestep,
@@ -568,7 +674,7 @@ impl DumpReader {
             types,
             positions,
             radii,
-        }))
+        })
     }
 
     fn read_box(&mut self, spec: &str, header_line: usize) -> Result<SimBox, DumpError> {
@@ -589,17 +695,7 @@ impl DumpReader {
                     "expected three boundary flags after 'BOX BOUNDS' (e.g. 'pp pp ff'), found '{spec}'"
                 )));
             }
-            let mut p = [false; 3];
-            for (a, t) in toks.iter().enumerate() {
-                let ok = t.len() == 2 && t.chars().all(|c| "pfsm".contains(c));
-                if !ok || (t.contains('p') && *t != "pp") {
-                    return Err(self.error(header_line, format!(
-                        "boundary flag '{t}' is not one of pp ff fs fm ss sm mm (and mixtures of f/s/m)"
-                    )));
-                }
-                p[a] = *t == "pp";
-            }
-            p
+            parse_flags(&toks).map_err(|m| self.error(header_line, m))?
         };
         let mut lo = [0.0; 3];
         let mut hi = [0.0; 3];
@@ -629,63 +725,10 @@ impl DumpReader {
                 tilt[a] = nums[2].unwrap();
             }
         }
-        if triclinic {
-            // LAMMPS "Howto triclinic": the lines hold bounding-box values.
-            let (xy, xz, yz) = (tilt[0], tilt[1], tilt[2]);
-            lo[0] -= 0f64.min(xy).min(xz).min(xy + xz);
-            hi[0] -= 0f64.max(xy).max(xz).max(xy + xz);
-            lo[1] -= 0f64.min(yz);
-            hi[1] -= 0f64.max(yz);
-            if tilt.iter().any(|&t| t != 0.0) && !periodic.iter().all(|&p| p) {
-                return Err(self.error(header_line, format!(
-                    "tilted box (xy={xy} xz={xz} yz={yz}) with non-periodic axes ({}): granpack analyses tilted boxes only when every axis is periodic (pp pp pp), as in sheared packings; a tilted box with walls is not treated as orthogonal",
-                    spec
-                )));
-            }
-        }
-        for a in 0..3 {
-            if !(hi[a] > lo[a]) {
-                return Err(self.error(
-                    self.line_no - 2 + a,
-                    format!(
-                        "box length along {} is {} (lo {} hi {}): expected hi > lo",
-                        ["x", "y", "z"][a],
-                        hi[a] - lo[a],
-                        lo[a],
-                        hi[a]
-                    ),
-                ));
-            }
-        }
-        // Bounds of ±1e308 are finite numbers whose difference or product is not: such a box
-        // has no usable length, volume or density.
-        let lengths = [0, 1, 2].map(|a| hi[a] - lo[a]);
-        if let Some(a) = (0..3).find(|&a| !lengths[a].is_finite()) {
-            return Err(self.error(
-                self.line_no - 2 + a,
-                format!(
-                    "box length along {} (lo {:e} hi {:e}) overflows: expected bounds whose difference is a finite number",
-                    ["x", "y", "z"][a],
-                    lo[a],
-                    hi[a]
-                ),
-            ));
-        }
-        let volume = lengths[0] * lengths[1] * lengths[2];
-        if !(volume.is_finite() && volume >= f64::MIN_POSITIVE) {
-            return Err(self.error(
-                header_line,
-                format!(
-                    "box volume {:e} x {:e} x {:e} = {volume:e} is not a finite positive number: expected a box whose volume fits a double",
-                    lengths[0], lengths[1], lengths[2]
-                ),
-            ));
-        }
-        let simbox = SimBox::new(lo, hi, periodic).with_tilt(tilt);
-        if simbox.is_tilted() && !(0..3).all(|a| simbox.face_spacing(a) > 0.0) {
-            return Err(self.error(header_line, "tilted box with zero volume: expected three independent edge vectors"));
-        }
-        Ok(simbox)
+        let first_bound_line = self.line_no - 2;
+        make_box(lo, hi, tilt, triclinic, periodic).map_err(|(axis, m)| {
+            self.error(axis.map(|a| first_bound_line + a).unwrap_or(header_line), m)
+        })
     }
 
     fn columns(&mut self, spec: &str, line: usize) -> Result<Columns, DumpError> {
@@ -766,7 +809,7 @@ impl DumpReader {
         })
     }
 
-    fn check_ids(&self, atoms: &[Atom], first_line: usize) -> Result<(), DumpError> {
+    fn check_ids(&self, atoms: &[Atom], first_line: Option<usize>) -> Result<(), DumpError> {
         let n = atoms.len();
         let max = atoms.iter().map(|a| a.id).max().unwrap_or(0);
         let dup = if max < 8 * n as u64 + 64 {
@@ -790,17 +833,147 @@ impl DumpReader {
                 .map(|w| (w[0], w[1]))
         };
         if let Some((a, b)) = dup {
-            return Err(self.error(
-                first_line + b.max(a),
-                format!(
-                    "duplicate atom id {} (also on line {})",
-                    atoms[b].id,
-                    first_line + a.min(b)
+            let (first, second) = (a.min(b), a.max(b));
+            return Err(match first_line {
+                Some(l) => self.error(
+                    l + second,
+                    format!("duplicate atom id {} (also on line {})", atoms[b].id, l + first),
                 ),
-            ));
+                None => self.error(
+                    0,
+                    format!(
+                        "frame {}: duplicate atom id {} (atoms {first} and {second} of the frame)",
+                        self.frames_read.saturating_sub(1),
+                        atoms[b].id
+                    ),
+                ),
+            });
         }
         Ok(())
     }
+}
+
+/// Per-axis periodicity from LAMMPS boundary flags (`pp`, or two of `f s m`).
+fn parse_flags(toks: &[&str]) -> Result<[bool; 3], String> {
+    let mut p = [false; 3];
+    for (a, t) in toks.iter().enumerate().take(3) {
+        let ok = t.len() == 2 && t.chars().all(|c| "pfsm".contains(c));
+        if !ok || (t.contains('p') && *t != "pp") {
+            return Err(format!(
+                "boundary flag '{t}' is not one of pp ff fs fm ss sm mm (and mixtures of f/s/m)"
+            ));
+        }
+        p[a] = *t == "pp";
+    }
+    Ok(p)
+}
+
+/// The box of a frame from its stored values (text and binary dumps store the same ones):
+/// a tilted box's `lo`, `hi` are bounding-box values, converted as in LAMMPS "Howto triclinic".
+/// Errors name the axis they concern (`None`: the box as a whole).
+fn make_box(
+    mut lo: [f64; 3],
+    mut hi: [f64; 3],
+    tilt: [f64; 3],
+    triclinic: bool,
+    periodic: [bool; 3],
+) -> Result<SimBox, (Option<usize>, String)> {
+    if triclinic {
+        // LAMMPS "Howto triclinic": the lines hold bounding-box values.
+        let (xy, xz, yz) = (tilt[0], tilt[1], tilt[2]);
+        lo[0] -= 0f64.min(xy).min(xz).min(xy + xz);
+        hi[0] -= 0f64.max(xy).max(xz).max(xy + xz);
+        lo[1] -= 0f64.min(yz);
+        hi[1] -= 0f64.max(yz);
+        if tilt.iter().any(|&t| t != 0.0) && !periodic.iter().all(|&p| p) {
+            return Err((None, format!(
+                "tilted box (xy={xy} xz={xz} yz={yz}) with non-periodic axes ({}): granpack analyses tilted boxes only when every axis is periodic (pp pp pp), as in sheared packings; a tilted box with walls is not treated as orthogonal",
+                ["x", "y", "z"].iter().zip(periodic).map(|(a, p)| format!("{a} {}", if p { "pp" } else { "walled" })).collect::<Vec<_>>().join(", ")
+            )));
+        }
+    }
+    for a in 0..3 {
+        if !(hi[a] > lo[a]) {
+            return Err((
+                Some(a),
+                format!(
+                    "box length along {} is {} (lo {} hi {}): expected hi > lo",
+                    ["x", "y", "z"][a],
+                    hi[a] - lo[a],
+                    lo[a],
+                    hi[a]
+                ),
+            ));
+        }
+    }
+    // Bounds of ±1e308 are finite numbers whose difference or product is not: such a box
+    // has no usable length, volume or density.
+    let lengths = [0, 1, 2].map(|a| hi[a] - lo[a]);
+    if let Some(a) = (0..3).find(|&a| !lengths[a].is_finite()) {
+        return Err((
+            Some(a),
+            format!(
+                "box length along {} (lo {:e} hi {:e}) overflows: expected bounds whose difference is a finite number",
+                ["x", "y", "z"][a],
+                lo[a],
+                hi[a]
+            ),
+        ));
+    }
+    let volume = lengths[0] * lengths[1] * lengths[2];
+    if !(volume.is_finite() && volume >= f64::MIN_POSITIVE) {
+        return Err((
+            None,
+            format!(
+                "box volume {:e} x {:e} x {:e} = {volume:e} is not a finite positive number: expected a box whose volume fits a double",
+                lengths[0], lengths[1], lengths[2]
+            ),
+        ));
+    }
+    let simbox = SimBox::new(lo, hi, periodic).with_tilt(tilt);
+    if simbox.is_tilted() && !(0..3).all(|a| simbox.face_spacing(a) > 0.0) {
+        return Err((None, "tilted box with zero volume: expected three independent edge vectors".into()));
+    }
+    Ok(simbox)
+
+}
+
+/// An atom from a binary dump's values (every column is a double, ids and types included).
+fn atom_from_values(v: &[f64], c: &Columns) -> Result<Atom, String> {
+    let finite = |i: usize, what: &str| -> Result<f64, String> {
+        let x = v[i];
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(format!("expected a finite number for '{what}', found {x}"))
+        }
+    };
+    let integer = |i: usize, what: &str, min: f64| -> Result<f64, String> {
+        let x = v[i];
+        if x.is_finite() && x.fract() == 0.0 && x >= min && x.abs() < 9.007_199_254_740_992e15 {
+            Ok(x)
+        } else {
+            Err(format!("expected an integer {what}, found {x}"))
+        }
+    };
+    let pos = [finite(c.pos[0], "x")?, finite(c.pos[1], "y")?, finite(c.pos[2], "z")?];
+    let radius = match c.size {
+        SizeKind::Radius(i) => finite(i, "radius")?,
+        SizeKind::Diameter(i) => 0.5 * finite(i, "diameter")?,
+        SizeKind::Fixed(r) => r,
+    };
+    if !(radius > 0.0) {
+        return Err(format!("non-positive particle size: radius {radius}; expected > 0"));
+    }
+    let id = match c.id {
+        Some(i) => integer(i, "non-negative atom id", 0.0)? as u64,
+        None => 0,
+    };
+    let kind = match c.kind {
+        Some(i) => integer(i, "atom type", f64::MIN)? as i64,
+        None => 0,
+    };
+    Ok(Atom { id, kind, pos, radius })
 }
 
 fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
@@ -900,6 +1073,12 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
 pub fn count_frames(path: impl AsRef<Path>) -> Result<usize, DumpError> {
     let mut r = DumpReader::open(path, ReadOptions::default())?;
     let mut n = 0;
+    if r.binary {
+        while r.skip_frame()? {
+            n += 1;
+        }
+        return Ok(n);
+    }
     while r.next_line()? {
         if trim_line(&r.line) == b"ITEM: TIMESTEP" {
             n += 1;

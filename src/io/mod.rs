@@ -1,6 +1,7 @@
 //! Reading and writing LAMMPS/LIGGGHTS text dumps, and crash-safe file output.
 
 pub mod atomic;
+pub mod binary;
 pub mod dump;
 pub mod frames;
 pub mod results;

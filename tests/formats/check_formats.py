@@ -1,0 +1,178 @@
+"""Every input format granpack reads, written by an independent writer, read back exactly.
+
+Each file is written here, in Python (numpy for the binary layouts, the standard library's gzip,
+the `zstandard` package), from one set of particles; granpack analyses it with --positions and
+its particles.csv must hold the same ids, positions and radii as for the plain-text dump of the
+same particles (bit for bit: every format stores doubles or shortest round-trip decimals). Broken
+files must fail with exit status 1 and a message naming the file and where (line or byte).
+
+Usage: python check_formats.py GRANPACK_BINARY
+Prints one line per check and closes with 'N passed, M failed'.
+"""
+import csv
+import gzip
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+import zstandard
+
+BINARY = sys.argv[1]
+results = []
+
+
+def check(name, ok, detail=""):
+    results.append(ok)
+    print(f"{'PASS' if ok else 'FAIL'} {name}{': ' + detail if detail else ''}")
+
+
+def particles(path, *extra):
+    with tempfile.TemporaryDirectory() as out:
+        p = subprocess.run([BINARY, "analyse", path, "-q", "--positions", "--out", out, *extra],
+                           capture_output=True, text=True)
+        if p.returncode != 0:
+            return None, p.stderr
+        with open(os.path.join(out, "particles.csv")) as f:
+            rows = list(csv.DictReader(f))
+    return rows, ""
+
+
+def frames():
+    """Two frames of random spheres in a 10 x 12 x 14 box: ids shuffled, polydisperse."""
+    rng = np.random.default_rng(7)
+    out = []
+    for step in (0, 500):
+        n = 300
+        ids = rng.permutation(n) + 1
+        pos = rng.random((n, 3)) * np.array([10.0, 12.0, 14.0])
+        radius = rng.uniform(0.2, 0.35, n)
+        out.append((step, ids, pos, radius))
+    return out
+
+
+def write_text(path, data, flags="pp pp ff", tilt=None):
+    with open(path, "w") as f:
+        for step, ids, pos, radius in data:
+            f.write(f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(ids)}\n")
+            if tilt is None:
+                f.write(f"ITEM: BOX BOUNDS {flags}\n0.0 10.0\n0.0 12.0\n0.0 14.0\n")
+            else:
+                xy, xz, yz = tilt
+                f.write(f"ITEM: BOX BOUNDS xy xz yz {flags}\n")
+                f.write(f"{min(0, xy, xz, xy + xz)!r} {10.0 + max(0, xy, xz, xy + xz)!r} {xy!r}\n")
+                f.write(f"{min(0.0, yz)!r} {12.0 + max(0.0, yz)!r} {xz!r}\n0.0 14.0 {yz!r}\n")
+            f.write("ITEM: ATOMS id type x y z radius\n")
+            for i, p, r in zip(ids, pos, radius):
+                f.write(f"{int(i)} 1 {float(p[0])!r} {float(p[1])!r} {float(p[2])!r} {float(r)!r}\n")
+
+
+def write_binary(path, data, flags="pp pp ff", tilt=None, chunks=3, revision=2, magic=b"DUMPCUSTOM"):
+    """The layout of LAMMPS `dump custom ... .bin` (DumpCustom::header_binary, binary2txt)."""
+    code = {"p": 0, "f": 1, "s": 2, "m": 3}
+    with open(path, "wb") as f:
+        for step, ids, pos, radius in data:
+            if magic is not None:
+                f.write(np.int64(-len(magic)).tobytes() + magic)
+                f.write(np.int32(1).tobytes() + np.int32(revision).tobytes())
+            f.write(np.int64(step).tobytes() + np.int64(len(ids)).tobytes())
+            f.write(np.int32(0 if tilt is None else 1).tobytes())
+            f.write(np.array([code[c] for c in flags.replace(" ", "")], dtype=np.int32).tobytes())
+            if tilt is None:
+                f.write(np.array([0.0, 10.0, 0.0, 12.0, 0.0, 14.0]).tobytes())
+            else:
+                xy, xz, yz = tilt
+                f.write(np.array([min(0, xy, xz, xy + xz), 10.0 + max(0, xy, xz, xy + xz),
+                                  min(0.0, yz), 12.0 + max(0.0, yz), 0.0, 14.0, xy, xz, yz]).tobytes())
+            cols = b"id type x y z radius"
+            f.write(np.int32(6).tobytes())
+            if magic is not None and revision > 1:
+                units = b"si"
+                f.write(np.int32(len(units)).tobytes() + units)
+                f.write(np.uint8(1).tobytes() + np.float64(step * 1e-6).tobytes())
+                f.write(np.int32(len(cols)).tobytes() + cols)
+            values = np.column_stack([ids.astype(float), np.ones(len(ids)), pos, radius])
+            parts = np.array_split(values, chunks)
+            f.write(np.int32(len(parts)).tobytes())
+            for part in parts:
+                f.write(np.int32(part.size).tobytes() + np.ascontiguousarray(part).tobytes())
+
+
+def same(rows_a, rows_b):
+    if rows_a is None or rows_b is None or len(rows_a) != len(rows_b):
+        return False
+    keys = ["frame", "id", "x", "y", "z", "radius"]
+    return all(all(a[k] == b[k] for k in keys) for a, b in zip(rows_a, rows_b))
+
+
+def main():
+    data = frames()
+    with tempfile.TemporaryDirectory() as tmp:
+        text = os.path.join(tmp, "ref.dump")
+        write_text(text, data)
+        ref, err = particles(text)
+        check("text reference dump", ref is not None and len(ref) == 600, err)
+
+        b = os.path.join(tmp, "dump.bin")
+        write_binary(b, data)
+        got, err = particles(b)
+        check("LAMMPS binary (revision 2, units, time, 3 chunks per frame)", same(ref, got), err)
+        got, err = particles(b, "--frames", "-1:")
+        check("binary: negative --frames counts binary frames", got is not None and {r["frame"] for r in got} == {"1"}, err)
+
+        tilt = (2.5, -1.0, 3.0)
+        tt = os.path.join(tmp, "tilted.dump")
+        write_text(tt, data, flags="pp pp pp", tilt=tilt)
+        tb = os.path.join(tmp, "tilted.bin")
+        write_binary(tb, data, flags="pp pp pp", tilt=tilt)
+        a, err_a = particles(tt)
+        got, err = particles(tb)
+        check("binary triclinic equals text triclinic", a is not None and same(a, got), err_a + err)
+
+        gz = os.path.join(tmp, "dump.gz")
+        with open(text, "rb") as f, gzip.open(gz, "wb") as g:
+            g.write(f.read())
+        got, err = particles(gz)
+        check("gzip text, detected by content", same(ref, got), err)
+        zs = os.path.join(tmp, "dump.data")  # no telling extension: detection is by content
+        with open(text, "rb") as f, open(zs, "wb") as z:
+            z.write(zstandard.ZstdCompressor().compress(f.read()))
+        got, err = particles(zs)
+        check("zstd text, detected by content", same(ref, got), err)
+        zb = os.path.join(tmp, "binary.zst")
+        with open(b, "rb") as f, open(zb, "wb") as z:
+            z.write(zstandard.ZstdCompressor().compress(f.read()))
+        got, err = particles(zb)
+        check("zstd-compressed binary", same(ref, got), err)
+
+        # Broken binary files: a clear message with the file and the byte, exit 1, earlier frames kept.
+        raw = open(b, "rb").read()
+        cut = os.path.join(tmp, "cut.bin")
+        with open(cut, "wb") as f:
+            f.write(raw[: len(raw) - 1000])
+        with tempfile.TemporaryDirectory() as out:
+            p = subprocess.run([BINARY, "analyse", cut, "-q", "--out", out], capture_output=True, text=True)
+            kept = sum(1 for _ in open(os.path.join(out, "metrics.csv"))) - 1 if os.path.exists(os.path.join(out, "metrics.csv")) else 0
+        check("truncated binary: exit 1, file and byte named, first frame kept",
+              p.returncode == 1 and "cut.bin: byte " in p.stderr and "truncated" in p.stderr and kept == 1, p.stderr.strip())
+        bad = bytearray(raw)
+        # the boundary codes of frame 0 start after magic(8+10), endian, revision, step, natoms, triclinic
+        at = 8 + 10 + 4 + 4 + 8 + 8 + 4
+        bad[at:at + 4] = np.int32(9).tobytes()
+        badp = os.path.join(tmp, "badcode.bin")
+        open(badp, "wb").write(bytes(bad))
+        p = subprocess.run([BINARY, "analyse", badp, "-q"], capture_output=True, text=True)
+        check("bad boundary code: located by byte", p.returncode == 1 and f"badcode.bin: byte {at + 24}" in p.stderr
+              and "boundary codes 9" in p.stderr, p.stderr.strip())
+        old = os.path.join(tmp, "old.bin")
+        write_binary(old, data, magic=None)
+        p = subprocess.run([BINARY, "analyse", old, "-q"], capture_output=True, text=True)
+        check("binary without magic string or column names: refused, not guessed", p.returncode == 1 and "old.bin" in p.stderr,
+              p.stderr.strip())
+    passed = sum(results)
+    print(f"{passed} passed, {len(results) - passed} failed")
+    sys.exit(0 if passed == len(results) else 1)
+
+
+main()
