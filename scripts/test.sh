@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 venv="${GRANPACK_VENV:-.venv}"
-if ! "$venv/bin/python" -c "import MDAnalysis, zstandard" 2>/dev/null; then
+if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio" 2>/dev/null; then
   echo "setting up $venv with MDAnalysis and the format writers (tests/mdanalysis/requirements.txt)"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --upgrade pip

@@ -167,6 +167,7 @@ fn accepts_every_column_variant() {
             &atom,
             ReadOptions {
                 radius_override: Some(4e-5),
+                ..Default::default()
             },
         )
         .unwrap()[0],

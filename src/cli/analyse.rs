@@ -100,6 +100,11 @@ pub struct AnalyseArgs {
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
     #[arg(long, value_name = "R")]
     radius: Option<f64>,
+    /// The box of formats that store none (VTK, .xyzd): `L` (periodic cube from 0) or
+    /// `XLO,XHI,YLO,YHI,ZLO,ZHI`, optionally followed by boundary flags, e.g.
+    /// `0,20,0,20,0,50,pp,pp,ff` (file units). Dumps keep their own box.
+    #[arg(long = "box", value_name = "BOX", allow_hyphen_values = true)]
+    simbox: Option<crate::io::BoxSpec>,
     /// Add the analysed (wrapped) centres x, y, z to particles.csv.
     #[arg(long)]
     positions: bool,
@@ -123,6 +128,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         frames: a.frames.clone(),
         read: ReadOptions {
             radius_override: a.radius,
+            simbox: a.simbox.as_ref().map(|b| b.0.clone()),
         },
     };
     let mut rdf_file = None;

@@ -42,6 +42,9 @@ pub struct ReadOptions {
     /// Radius (file length units) for every atom when the dump has neither `radius` nor
     /// `diameter` (e.g. `dump atom`). Ignored when the dump has a size column.
     pub radius_override: Option<f64>,
+    /// The box (`--box`) for formats that store none (VTK, `.xyzd`); formats with a box keep
+    /// their own and say so.
+    pub simbox: Option<SimBox>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,6 +106,11 @@ pub struct DumpReader {
     binary_offset: u64,
     /// Column names of the last binary frame that had them.
     binary_columns: Option<String>,
+    /// The one frame of a single-frame format (VTK, `.xyzd`), read whole at open and handed
+    /// out by the first `next_frame`.
+    single: Option<Frame>,
+    /// Whether this file is a single-frame format.
+    is_single: bool,
     /// Non-fatal findings (duplicated column names, old-style box header), printed by the caller.
     pub warnings: Vec<String>,
 }
@@ -207,12 +215,44 @@ impl DumpReader {
             _ => Box::new(raw),
         };
         let mut input = input;
+        let mut warnings_for_box = None;
         let head = input
             .fill_buf()
             .map_err(|e| err(format!("cannot read: {e}")))?;
         let binary = super::binary::looks_binary(head);
+        let vtk = head.starts_with(b"# vtk DataFile") || {
+            let t = trim_line(&head[..head.len().min(64)]);
+            t.starts_with(b"<?xml") || t.starts_with(b"<VTKFile")
+        };
+        // Text dumps never hold a NUL byte; raw doubles almost always do within 4 KiB.
+        let raw_doubles = !binary
+            && !vtk
+            && !trim_line(&head[..head.len().min(64)]).starts_with(b"ITEM:")
+            && head[..head.len().min(4096)].contains(&0);
+        if vtk || raw_doubles {
+            let mut bytes = Vec::new();
+            input
+                .read_to_end(&mut bytes)
+                .map_err(|e| err(format!("read error: {e}")))?;
+            let (frame, note) = if vtk {
+                super::vtk::read_vtk(&name, &bytes, options.simbox.as_ref())?
+            } else {
+                super::single::read_xyzd(&name, &bytes, options.simbox.as_ref())?
+            };
+            let mut reader = Self::from_reader(name, Box::new(std::io::empty()), options);
+            reader.warnings.extend(note);
+            reader.single = Some(frame);
+            reader.is_single = true;
+            return Ok(reader);
+        }
+        if options.simbox.is_some() {
+            warnings_for_box = Some(format!(
+                "{name}: --box is ignored: the file stores its own box"
+            ));
+        }
         let mut reader = Self::from_reader(name, input, options);
         reader.binary = binary;
+        reader.warnings.extend(warnings_for_box);
         Ok(reader)
     }
 
@@ -236,6 +276,8 @@ impl DumpReader {
             binary: false,
             binary_offset: 0,
             binary_columns: None,
+            single: None,
+            is_single: false,
             warnings: Vec::new(),
         }
     }
@@ -321,6 +363,14 @@ impl DumpReader {
         self.skipped_last = false;
         if self.binary {
             return self.read_binary_frame(parse);
+        }
+        if self.is_single {
+            let f = self.single.take();
+            if f.is_some() {
+                self.frames_read += 1;
+                self.skipped_last = !parse;
+            }
+            return Ok(if parse { f } else { None });
         }
         let frame_index = self.frames_read;
         let mut timestep: Option<u64> = None;
@@ -1073,7 +1123,7 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
 pub fn count_frames(path: impl AsRef<Path>) -> Result<usize, DumpError> {
     let mut r = DumpReader::open(path, ReadOptions::default())?;
     let mut n = 0;
-    if r.binary {
+    if r.binary || r.is_single {
         while r.skip_frame()? {
             n += 1;
         }
