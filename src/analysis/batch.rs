@@ -97,6 +97,8 @@ pub fn analyse_files(
     let last = options.frames.last_possible(total);
     let mut index = 0usize;
     'files: for path in files {
+        // Single-frame formats are read whole at open: that time is the first frame's.
+        let t_open = std::time::Instant::now();
         let mut reader = match DumpReader::open(path, options.read.clone()) {
             Ok(r) => r,
             Err(e) => {
@@ -104,6 +106,7 @@ pub fn analyse_files(
                 break;
             }
         };
+        let mut open_seconds = t_open.elapsed().as_secs_f64();
         loop {
             if last.is_some_and(|l| index > l) {
                 break 'files;
@@ -128,7 +131,8 @@ pub fn analyse_files(
                     break 'files;
                 }
             };
-            let read_seconds = t_read.elapsed().as_secs_f64();
+            let read_seconds = t_read.elapsed().as_secs_f64() + open_seconds;
+            open_seconds = 0.0;
             if frame.is_empty() {
                 // LIGGGHTS writes a frame before the first insertion: nothing to analyse.
                 result.empty_frames += 1;

@@ -47,7 +47,18 @@ pub struct RawFrame {
     pub columns: Option<String>,
     /// Byte offset of the first atom value in the (decompressed) stream.
     pub values_offset: u64,
-    pub values: Vec<f64>,
+    /// The atom values as stored: little-endian doubles, `size_one` per atom (empty when the
+    /// frame was only read past). Kept as bytes so that they are converted in parallel.
+    pub values: Vec<u8>,
+}
+
+impl RawFrame {
+    /// Value `k` of atom `atom`.
+    #[inline]
+    pub fn value(&self, atom: usize, k: usize) -> f64 {
+        let at = 8 * (atom * self.size_one + k);
+        f64::from_le_bytes(self.values[at..at + 8].try_into().unwrap())
+    }
 }
 
 /// A layout problem at a byte offset of the (decompressed) stream.
@@ -251,7 +262,7 @@ pub fn read_frame<R: Read + ?Sized>(
     }
     let want = natoms as u128 * size_one as u128;
     let values_offset = c.offset + 4;
-    let mut values = Vec::new();
+    let mut values: Vec<u8> = Vec::new();
     let mut total: u128 = 0;
     let mut buf = Vec::new();
     for k in 0..nchunk {
@@ -267,14 +278,18 @@ pub fn read_frame<R: Read + ?Sized>(
                 "the chunks hold more than the {natoms} atoms × {size_one} values the header announces"
             )));
         }
-        // In pieces: a corrupt count must not allocate gigabytes before the data runs out.
-        let mut left = n as usize;
+        // In pieces of at most 8 MB: a corrupt count must not allocate gigabytes before the
+        // data runs out, and the bytes go straight into the frame's buffer.
+        let mut left = n as usize * 8;
         while left > 0 {
-            let take = left.min(1 << 16);
-            buf.resize(take * 8, 0);
-            c.need(&mut buf, &format!("chunk {k} of {nchunk}"))?;
+            let take = left.min(1 << 23);
             if keep_values {
-                values.extend(buf.chunks_exact(8).map(|b| f64::from_le_bytes(b.try_into().unwrap())));
+                let start = values.len();
+                values.resize(start + take, 0);
+                c.need(&mut values[start..], &format!("chunk {k} of {nchunk}"))?;
+            } else {
+                buf.resize(take, 0);
+                c.need(&mut buf, &format!("chunk {k} of {nchunk}"))?;
             }
             left -= take;
         }

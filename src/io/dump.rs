@@ -36,6 +36,19 @@ impl fmt::Display for DumpError {
 
 impl std::error::Error for DumpError {}
 
+impl DumpError {
+    /// A problem with a whole file (no line applies; binary formats put the byte offset in
+    /// the message).
+    pub fn in_file(file: &str, message: String) -> Self {
+        DumpError {
+            file: file.to_string(),
+            line: 0,
+            message,
+            truncated: false,
+        }
+    }
+}
+
 /// How to read files whose dumps lack something.
 #[derive(Clone, Debug, Default)]
 pub struct ReadOptions {
@@ -622,19 +635,15 @@ impl DumpReader {
             self.skipped_last = true;
             return Ok(None);
         }
-        let atoms: Result<Vec<Atom>, (usize, String)> = raw
-            .values
-            .par_chunks(raw.size_one)
+        let n = raw.natoms as usize;
+        let atoms: Result<Vec<Atom>, (usize, String)> = (0..n)
+            .into_par_iter()
             .with_min_len(4096)
-            .enumerate()
-            .map(|(k, v)| atom_from_values(v, &columns).map_err(|m| (k, m)))
+            .map(|k| atom_from_values(&raw, k, &columns).map_err(|m| (k, m)))
             .collect();
         let atoms = atoms.map_err(|_| {
-            let (k, m) = raw
-                .values
-                .chunks(raw.size_one)
-                .enumerate()
-                .find_map(|(k, v)| atom_from_values(v, &columns).err().map(|m| (k, m)))
+            let (k, m) = (0..n)
+                .find_map(|k| atom_from_values(&raw, k, &columns).err().map(|m| (k, m)))
                 .expect("a value error must reappear");
             at(raw.values_offset + (k * raw.size_one * 8) as u64, format!("atom {k}: {m}"), false)
         })?;
@@ -989,9 +998,10 @@ fn make_box(
 }
 
 /// An atom from a binary dump's values (every column is a double, ids and types included).
-fn atom_from_values(v: &[f64], c: &Columns) -> Result<Atom, String> {
+fn atom_from_values(raw: &super::binary::RawFrame, atom: usize, c: &Columns) -> Result<Atom, String> {
+    let v = |i: usize| raw.value(atom, i);
     let finite = |i: usize, what: &str| -> Result<f64, String> {
-        let x = v[i];
+        let x = v(i);
         if x.is_finite() {
             Ok(x)
         } else {
@@ -999,7 +1009,7 @@ fn atom_from_values(v: &[f64], c: &Columns) -> Result<Atom, String> {
         }
     };
     let integer = |i: usize, what: &str, min: f64| -> Result<f64, String> {
-        let x = v[i];
+        let x = v(i);
         if x.is_finite() && x.fract() == 0.0 && x >= min && x.abs() < 9.007_199_254_740_992e15 {
             Ok(x)
         } else {

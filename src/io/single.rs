@@ -7,12 +7,7 @@ use crate::frame::{Frame, SimBox};
 use std::path::Path;
 
 fn fail(file: &str, message: String) -> DumpError {
-    DumpError {
-        file: file.to_string(),
-        line: 0,
-        message,
-        truncated: false,
-    }
+    DumpError::in_file(file, message)
 }
 
 /// What `packing.nfo` (packing-generation, V. Baranau) says: the box edges and the two

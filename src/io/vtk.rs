@@ -18,12 +18,7 @@ use crate::frame::{Frame, SimBox};
 use std::io::Read;
 
 fn fail(file: &str, message: String) -> DumpError {
-    DumpError {
-        file: file.to_string(),
-        line: 0,
-        message,
-        truncated: false,
-    }
+    DumpError::in_file(file, message)
 }
 
 /// Named point arrays, as doubles, `components` values per point.
