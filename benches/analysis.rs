@@ -104,6 +104,40 @@ fn naive_q6(nb: &Neighbours, list: &NeighbourList) -> f64 {
     sum
 }
 
+/// `frame` as a one-frame LAMMPS binary dump: `id type x y z radius`, one chunk.
+fn binary_dump(frame: &Frame) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend((-10i64).to_le_bytes());
+    out.extend(b"DUMPCUSTOM");
+    out.extend(1i32.to_le_bytes());
+    out.extend(2i32.to_le_bytes());
+    out.extend(0i64.to_le_bytes());
+    out.extend((frame.len() as i64).to_le_bytes());
+    out.extend(0i32.to_le_bytes());
+    for _ in 0..6 {
+        out.extend(0i32.to_le_bytes());
+    }
+    for a in 0..3 {
+        out.extend(frame.simbox.lo[a].to_le_bytes());
+        out.extend(frame.simbox.hi[a].to_le_bytes());
+    }
+    out.extend(6i32.to_le_bytes());
+    out.extend(0i32.to_le_bytes());
+    out.push(0);
+    let cols = b"id type x y z radius";
+    out.extend((cols.len() as i32).to_le_bytes());
+    out.extend(cols);
+    out.extend(1i32.to_le_bytes());
+    out.extend(((frame.len() * 6) as i32).to_le_bytes());
+    for i in 0..frame.len() {
+        let p = frame.positions[i];
+        for v in [frame.ids[i] as f64, 1.0, p[0], p[1], p[2], frame.radii[i]] {
+            out.extend(v.to_le_bytes());
+        }
+    }
+    out
+}
+
 fn benches(c: &mut Criterion) {
     for n in SIZES {
         let (frame, path) = packing(n);
@@ -119,6 +153,22 @@ fn benches(c: &mut Criterion) {
                     .unwrap()
                     .len()
             })
+        });
+        // The same particles as a LAMMPS binary dump (the layout of src/io/binary.rs).
+        let bin_path = path.with_extension("bin");
+        std::fs::write(&bin_path, binary_dump(&frame)).unwrap();
+        g.bench_function(BenchmarkId::new("read", "granpack-binary"), |b| {
+            b.iter(|| {
+                DumpReader::open(&bin_path, ReadOptions::default())
+                    .unwrap()
+                    .next_frame()
+                    .unwrap()
+                    .unwrap()
+                    .len()
+            })
+        });
+        g.bench_function(BenchmarkId::new("crowding_check", "granpack"), |b| {
+            b.iter(|| granpack::neighbours::check_crowding(black_box(&frame), 3.0 * d, d).is_ok())
         });
         g.bench_function(BenchmarkId::new("neighbours", "granpack"), |b| {
             b.iter(|| {

@@ -134,7 +134,9 @@ impl SimBox {
             return self.from_fractional(s);
         }
         for a in 0..3 {
-            if self.periodic[a] {
+            // Inside already (nearly every atom of a dump): kept bit for bit, and the slow
+            // floating-point remainder is skipped.
+            if self.periodic[a] && !(p[a] >= self.lo[a] && p[a] < self.hi[a]) {
                 let l = self.hi[a] - self.lo[a];
                 let mut x = self.lo[a] + (p[a] - self.lo[a]).rem_euclid(l);
                 // rem_euclid can round up to exactly l for tiny negative offsets.

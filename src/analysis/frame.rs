@@ -107,14 +107,15 @@ impl FrameAnalysis {
                 "the analysis range (r_max {r_max:e}, contact reach {contact_reach:e}, bond cutoff {rule_cutoff:e}) is not finite: the particle sizes overflow"
             ));
         }
-        // Before anything allocates per pair: a crowd of coincident particles would need N² pairs.
-        crate::neighbours::check_crowding(frame, reach, d).map_err(|e| e.to_string())?;
         let mut times = StageTimes::default();
         let mut clock = std::time::Instant::now();
         let mut lap = |slot: &mut f64| {
             *slot += clock.elapsed().as_secs_f64();
             clock = std::time::Instant::now();
         };
+        // Before anything allocates per pair: a crowd of coincident particles would need N²
+        // pairs (timed with the neighbour layer).
+        crate::neighbours::check_crowding(frame, reach, d).map_err(|e| e.to_string())?;
         let mut margin = r_max.max(contact_reach).max(rule_cutoff);
         let mut nb = Neighbours::build(frame, margin).map_err(|e| e.to_string())?;
         // knn has no range of its own: grow the margin until every k-th neighbour is inside it.

@@ -263,6 +263,11 @@ pub fn read_frame<R: Read + ?Sized>(
     let want = natoms as u128 * size_one as u128;
     let values_offset = c.offset + 4;
     let mut values: Vec<u8> = Vec::new();
+    if keep_values {
+        // Room for the announced values, so 10^8 bytes are not copied as the buffer grows; only
+        // asked for (a corrupt count may claim anything) and capped.
+        let _ = values.try_reserve((want * 8).min(1 << 31) as usize);
+    }
     let mut total: u128 = 0;
     let mut buf = Vec::new();
     for k in 0..nchunk {

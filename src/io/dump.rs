@@ -99,6 +99,20 @@ struct Atom {
     radius: f64,
 }
 
+impl Atom {
+    /// Marks a line or record that did not parse (a valid atom's radius is positive).
+    const INVALID: Atom = Atom {
+        id: 0,
+        kind: 0,
+        pos: [0.0; 3],
+        radius: f64::NAN,
+    };
+
+    fn is_invalid(&self) -> bool {
+        self.radius.is_nan()
+    }
+}
+
 /// Reads frames one at a time from one dump file.
 pub struct DumpReader {
     path: String,
@@ -557,17 +571,19 @@ impl DumpReader {
             return Ok(None);
         }
 
-        let atoms: Result<Vec<Atom>, (usize, String)> = (0..n)
+        // Collected as plain atoms (an indexed collect writes in place; collecting a Result
+        // goes through per-thread lists and a copy), a bad line marked by the sentinel.
+        let atoms: Vec<Atom> = (0..n)
             .into_par_iter()
             .with_min_len(4096)
             .map(|k| {
                 parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns)
-                    .map_err(|m| (k, m))
+                    .unwrap_or(Atom::INVALID)
             })
             .collect();
-        let atoms = match atoms {
-            Ok(a) => a,
-            Err(_) => {
+        let atoms = match atoms.par_iter().any(Atom::is_invalid) {
+            false => atoms,
+            true => {
                 // Report the first bad line, whichever thread found one.
                 let (k, m) = (0..n)
                     .find_map(|k| {
@@ -636,17 +652,17 @@ impl DumpReader {
             return Ok(None);
         }
         let n = raw.natoms as usize;
-        let atoms: Result<Vec<Atom>, (usize, String)> = (0..n)
+        let atoms: Vec<Atom> = (0..n)
             .into_par_iter()
             .with_min_len(4096)
-            .map(|k| atom_from_values(&raw, k, &columns).map_err(|m| (k, m)))
+            .map(|k| atom_from_values(&raw, k, &columns).unwrap_or(Atom::INVALID))
             .collect();
-        let atoms = atoms.map_err(|_| {
+        if atoms.par_iter().any(Atom::is_invalid) {
             let (k, m) = (0..n)
                 .find_map(|k| atom_from_values(&raw, k, &columns).err().map(|m| (k, m)))
                 .expect("a value error must reappear");
-            at(raw.values_offset + (k * raw.size_one * 8) as u64, format!("atom {k}: {m}"), false)
-        })?;
+            return Err(at(raw.values_offset + (k * raw.size_one * 8) as u64, format!("atom {k}: {m}"), false));
+        }
         let timestep = raw.timestep as u64;
         self.assemble(atoms, &columns, simbox, timestep, frame_index, None)
             .map(Some)
