@@ -35,14 +35,11 @@ impl std::str::FromStr for BoxSpec {
         } else {
             ([vals[0], vals[2], vals[4]], [vals[1], vals[3], vals[5]])
         };
-        let mut periodic = [true; 3];
-        for (a, f) in flags.iter().enumerate() {
-            let ok = f.len() == 2 && f.chars().all(|c| "pfsm".contains(c));
-            if !ok || (f.contains('p') && *f != "pp") {
-                return Err(bad(format!("boundary flag '{f}' is not one of pp ff fs fm ss sm mm")));
-            }
-            periodic[a] = *f == "pp";
-        }
+        let periodic = if flags.is_empty() {
+            [true; 3]
+        } else {
+            super::dump::parse_flags(flags).map_err(bad)?
+        };
         for a in 0..3 {
             let l = hi[a] - lo[a];
             if !(l > 0.0 && l.is_finite()) {

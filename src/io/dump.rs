@@ -928,8 +928,9 @@ impl DumpReader {
     }
 }
 
-/// Per-axis periodicity from LAMMPS boundary flags (`pp`, or two of `f s m`).
-fn parse_flags(toks: &[&str]) -> Result<[bool; 3], String> {
+/// Per-axis periodicity from LAMMPS boundary flags (`pp`, or two of `f s m`): the one parser
+/// of boundary flags (dump headers, binary boundary codes, `--box`).
+pub(crate) fn parse_flags(toks: &[&str]) -> Result<[bool; 3], String> {
     let mut p = [false; 3];
     for (a, t) in toks.iter().enumerate().take(3) {
         let ok = t.len() == 2 && t.chars().all(|c| "pfsm".contains(c));
