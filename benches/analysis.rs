@@ -5,7 +5,7 @@
 //!
 //! - read: granpack's reader vs `str::split_whitespace` + `str::parse::<f64>` of the whole file.
 //! - rdf (g(r) to 3 d, 300 bins): granpack's cell sweep vs one kiddo radius query per particle
-//!   in file order with kiddo's built-in periodic mode (the approach of NOTES §7).
+//!   in file order with kiddo's built-in periodic mode (the approach of docs/reference.md §7).
 //! - neighbours: building granpack's layer (sort, ghosts; the k-d tree is built on first use).
 //! - bond list (cutoff 1.2 d): collected by the g(r) sweep ("rdf+bond_list" minus "rdf") vs one
 //!   kiddo radius query per particle on the sorted layer.

@@ -248,7 +248,7 @@ impl Frame {
     /// Nominal volume fraction `phi = sum(4/3 pi r^3) / V`.
     ///
     /// Overlapping spheres count their lens volumes twice, so for compressed packings this
-    /// exceeds the truly filled fraction (NOTES.md §2).
+    /// exceeds the truly filled fraction (docs/reference.md §2).
     pub fn phi_nominal(&self) -> f64 {
         let vs: f64 =
             self.radii.iter().map(|r| r * r * r).sum::<f64>() * 4.0 / 3.0 * std::f64::consts::PI;
@@ -280,7 +280,8 @@ mod tests {
 
     #[test]
     fn fractional_coordinates_round_trip_and_wrap_by_edge_vectors() {
-        let b = SimBox::new([1.0, -2.0, 0.5], [5.0, 2.0, 3.5], [true; 3]).with_tilt([1.5, -0.7, 0.9]);
+        let b =
+            SimBox::new([1.0, -2.0, 0.5], [5.0, 2.0, 3.5], [true; 3]).with_tilt([1.5, -0.7, 0.9]);
         let p = [2.3, 0.4, 1.9];
         let s = b.to_fractional(p);
         let q = b.from_fractional(s);

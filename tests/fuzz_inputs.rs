@@ -24,7 +24,8 @@ use granpack::analysis::rdf::Bins;
 use granpack::analysis::steinhardt::NeighbourRule;
 use granpack::analysis::Length;
 use granpack::io::results::{
-    combined_text, frame_json, frame_text, metrics_csv, rdf_json, write_particle_rows, write_rdf_rows,
+    combined_text, frame_json, frame_text, metrics_csv, rdf_json, write_particle_rows,
+    write_rdf_rows,
 };
 use granpack::io::{format_g, FrameSelection, ReadOptions};
 use rand::{Rng, SeedableRng};
@@ -57,11 +58,20 @@ fn num(rng: &mut ChaCha8Rng, x: f64) -> String {
 /// One valid dump of a few atoms, in one of the shapes real files have.
 fn valid_dump(rng: &mut ChaCha8Rng) -> Vec<u8> {
     let frames = rng.random_range(1..=3);
-    let flags = ["pp pp pp", "pp pp ff", "ff ff ff", "pp ff fs", "mm ss pp"][rng.random_range(0..5)];
+    let flags =
+        ["pp pp pp", "pp pp ff", "ff ff ff", "pp ff fs", "mm ss pp"][rng.random_range(0..5)];
     let triclinic = rng.random_bool(0.15);
-    let pos = [("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs"), ("xsu", "ysu", "zsu")]
-        [rng.random_range(0..4)];
-    let size = if rng.random_bool(0.8) { "radius" } else { "diameter" };
+    let pos = [
+        ("x", "y", "z"),
+        ("xu", "yu", "zu"),
+        ("xs", "ys", "zs"),
+        ("xsu", "ysu", "zsu"),
+    ][rng.random_range(0..4)];
+    let size = if rng.random_bool(0.8) {
+        "radius"
+    } else {
+        "diameter"
+    };
     let with_id = rng.random_bool(0.85);
     let with_type = rng.random_bool(0.7);
     let extras = rng.random_bool(0.4);
@@ -72,7 +82,11 @@ fn valid_dump(rng: &mut ChaCha8Rng) -> Vec<u8> {
         if rng.random_bool(0.1) {
             out += "ITEM: UNITS\nsi\n";
         }
-        let n = if rng.random_bool(0.05) { 0 } else { rng.random_range(1..=14) };
+        let n = if rng.random_bool(0.05) {
+            0
+        } else {
+            rng.random_range(1..=14)
+        };
         out += &format!("ITEM: TIMESTEP\n{}\n", 1000 * f);
         if rng.random_bool(0.1) {
             out += "ITEM: TIME\n0.001\n";
@@ -82,13 +96,24 @@ fn valid_dump(rng: &mut ChaCha8Rng) -> Vec<u8> {
             out += &format!("ITEM: BOX BOUNDS xy xz yz {flags}\n");
             // Bounding-box values and tilts; the x bounds must hold the tilted cell.
             let t: Vec<f64> = (0..3)
-                .map(|_| if rng.random_bool(0.5) { rng.random_range(-0.5..0.5) * edge } else { 0.0 })
+                .map(|_| {
+                    if rng.random_bool(0.5) {
+                        rng.random_range(-0.5..0.5) * edge
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             let (xy, xz, yz) = (t[0], t[1], t[2]);
             let xlo = 0f64.min(xy).min(xz).min(xy + xz);
             let xhi = edge + 0f64.max(xy).max(xz).max(xy + xz);
             out += &format!("{} {} {}\n", num(rng, xlo), num(rng, xhi), num(rng, xy));
-            out += &format!("{} {} {}\n", num(rng, 0f64.min(yz)), num(rng, edge + 0f64.max(yz)), num(rng, xz));
+            out += &format!(
+                "{} {} {}\n",
+                num(rng, 0f64.min(yz)),
+                num(rng, edge + 0f64.max(yz)),
+                num(rng, xz)
+            );
             out += &format!("0 {} {}\n", num(rng, edge), num(rng, yz));
         } else {
             out += &format!("ITEM: BOX BOUNDS {flags}\n");
@@ -152,7 +177,11 @@ fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
     let mut out = Vec::new();
     let frames = rng.random_range(1..=2);
     let triclinic = rng.random_bool(0.3);
-    let flags: [i32; 6] = if triclinic || rng.random_bool(0.5) { [0; 6] } else { [0, 0, 0, 0, 1, 1] };
+    let flags: [i32; 6] = if triclinic || rng.random_bool(0.5) {
+        [0; 6]
+    } else {
+        [0, 0, 0, 0, 1, 1]
+    };
     let edge = rng.random_range(7.0..11.0);
     for f in 0..frames {
         let n = rng.random_range(0..=12usize);
@@ -166,7 +195,11 @@ fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
         for c in flags {
             out.extend(c.to_le_bytes());
         }
-        let tilt = if triclinic { [rng.random_range(-0.5..0.5) * edge, 0.0, 0.0] } else { [0.0; 3] };
+        let tilt = if triclinic {
+            [rng.random_range(-0.5..0.5) * edge, 0.0, 0.0]
+        } else {
+            [0.0; 3]
+        };
         let xy = tilt[0];
         for v in [0f64.min(xy), edge + 0f64.max(xy), 0.0, edge, 0.0, edge] {
             out.extend(v.to_le_bytes());
@@ -186,8 +219,8 @@ fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
         let chunks = if n > 3 { 2 } else { 1 };
         out.extend((chunks as i32).to_le_bytes());
         let split = n / 2;
-        for (k, range) in [(0, 0..if chunks == 2 { split } else { n }), (1, split..n)].into_iter().take(chunks) {
-            let _ = k;
+        let first = if chunks == 2 { split } else { n };
+        for range in [0..first, split..n].into_iter().take(chunks) {
             out.extend(((range.len() * 5) as i32).to_le_bytes());
             for id in range {
                 for v in [
@@ -210,10 +243,20 @@ fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
 fn valid_boxless(rng: &mut ChaCha8Rng) -> Vec<u8> {
     let n = rng.random_range(1..=12usize);
     let pts: Vec<[f64; 4]> = (0..n)
-        .map(|_| [rng.random_range(0.0..9.0), rng.random_range(0.0..9.0), rng.random_range(0.0..9.0), rng.random_range(0.2..0.6)])
+        .map(|_| {
+            [
+                rng.random_range(0.0..9.0),
+                rng.random_range(0.0..9.0),
+                rng.random_range(0.0..9.0),
+                rng.random_range(0.2..0.6),
+            ]
+        })
         .collect();
     if rng.random_bool(0.4) {
-        return pts.iter().flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes())).collect();
+        return pts
+            .iter()
+            .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
+            .collect();
     }
     let mut t = format!("# vtk DataFile Version 2.0\nGenerated by LIGGGHTS\nASCII\nDATASET POLYDATA\nPOINTS {n} float\n");
     for p in &pts {
@@ -235,9 +278,28 @@ fn valid_boxless(rng: &mut ChaCha8Rng) -> Vec<u8> {
 }
 
 const WEIRD_NUMBERS: &[&str] = &[
-    "1e308", "-1e308", "1.7976931348623157e308", "-0", "0", "nan", "NaN", "inf", "-inf", "1e-308",
-    "4.9e-324", "99999999999999999999", "18446744073709551616", "-5", "-1", "1e20", "2147483648",
-    "0x10", "1e", "--1", "+3", "",
+    "1e308",
+    "-1e308",
+    "1.7976931348623157e308",
+    "-0",
+    "0",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e-308",
+    "4.9e-324",
+    "99999999999999999999",
+    "18446744073709551616",
+    "-5",
+    "-1",
+    "1e20",
+    "2147483648",
+    "0x10",
+    "1e",
+    "--1",
+    "+3",
+    "",
 ];
 
 fn line_spans(b: &[u8]) -> Vec<(usize, usize)> {
@@ -361,9 +423,19 @@ fn mutate_once(rng: &mut ChaCha8Rng, b: &mut Vec<u8>) {
             if let Some(at) = b.windows(key.len()).position(|w| w == key) {
                 if let Some(k) = b[at..].iter().position(|&c| c == b'\n') {
                     let ls = at + k + 1;
-                    let le = b[ls..].iter().position(|&c| c == b'\n').map(|k| ls + k).unwrap_or(b.len());
-                    let v = ["1000000000000", "-3", "0", "1", "100", "18446744073709551615"]
-                        [rng.random_range(0..6)];
+                    let le = b[ls..]
+                        .iter()
+                        .position(|&c| c == b'\n')
+                        .map(|k| ls + k)
+                        .unwrap_or(b.len());
+                    let v = [
+                        "1000000000000",
+                        "-3",
+                        "0",
+                        "1",
+                        "100",
+                        "18446744073709551615",
+                    ][rng.random_range(0..6)];
                     b.splice(ls..le, v.bytes());
                 }
             }
@@ -378,7 +450,10 @@ fn compress(rng: &mut ChaCha8Rng, text: Vec<u8>) -> Vec<u8> {
             e.write_all(&text).unwrap();
             e.finish().unwrap()
         }
-        1 => ruzstd::encoding::compress_to_vec(&text[..], ruzstd::encoding::CompressionLevel::Fastest),
+        1 => ruzstd::encoding::compress_to_vec(
+            &text[..],
+            ruzstd::encoding::CompressionLevel::Fastest,
+        ),
         _ => text,
     }
 }
@@ -411,7 +486,9 @@ fn options(rng: &mut ChaCha8Rng) -> BatchOptions {
     o.read = ReadOptions {
         radius_override: rng.random_bool(0.1).then_some(0.3),
         // A box for the formats that store none; dumps ignore it with a warning.
-        simbox: rng.random_bool(0.3).then(|| granpack::SimBox::periodic_cube(9.0)),
+        simbox: rng
+            .random_bool(0.3)
+            .then(|| granpack::SimBox::periodic_cube(9.0)),
     };
     o
 }
@@ -430,9 +507,14 @@ fn check_csv(what: &str, text: &str) -> Result<(), String> {
 }
 
 fn check_text(what: &str, text: &str) -> Result<(), String> {
-    for word in text.split(|c: char| c.is_whitespace() || c == ',' || c == ';' || c == '(' || c == ')') {
+    for word in
+        text.split(|c: char| c.is_whitespace() || c == ',' || c == ';' || c == '(' || c == ')')
+    {
         let w = word.trim_matches(|c: char| c == '=' || c == ':');
-        if w.eq_ignore_ascii_case("nan") || w.eq_ignore_ascii_case("inf") || w.eq_ignore_ascii_case("-inf") {
+        if w.eq_ignore_ascii_case("nan")
+            || w.eq_ignore_ascii_case("inf")
+            || w.eq_ignore_ascii_case("-inf")
+        {
             return Err(format!("{what}: non-finite value '{word}' in: {text}"));
         }
     }
@@ -458,11 +540,17 @@ fn check_record(r: &Value) -> Result<(), String> {
             v = &v[*k];
         }
         if !v.is_number() {
-            return Err(format!("{} is {v}, expected a number, in {r}", path.join(".")));
+            return Err(format!(
+                "{} is {v}, expected a number, in {r}",
+                path.join(".")
+            ));
         }
     }
     for k in ["box_lo", "box_hi"] {
-        if !r[k].as_array().is_some_and(|a| a.iter().all(Value::is_number)) {
+        if !r[k]
+            .as_array()
+            .is_some_and(|a| a.iter().all(Value::is_number))
+        {
             return Err(format!("{k} is {}, expected three numbers", r[k]));
         }
     }
@@ -512,7 +600,10 @@ fn run_case(path: &Path, opts: &BatchOptions) -> Result<bool, String> {
         }
         if let BatchError::Input(d) = e {
             if d.line > 0 && !msg.contains(&format!("{name}:{}:", d.line)) {
-                return Err(format!("the rejection names line {} but not as file:line: {msg}", d.line));
+                return Err(format!(
+                    "the rejection names line {} but not as file:line: {msg}",
+                    d.line
+                ));
             }
             if d.message.trim().is_empty() {
                 return Err("an empty rejection message".into());
@@ -550,10 +641,15 @@ fn regression_fixtures() -> Vec<PathBuf> {
 /// Case `case` of a run: a corpus dump, mutated 0–3 times, perhaps compressed or damaged
 /// after compression, and the settings to analyse it with. A function of (seed, case) alone.
 fn make_case(corpus: &[Vec<u8>], seed: u64, case: usize) -> (Vec<u8>, BatchOptions) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (case as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(seed ^ (case as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
     let mut bytes = corpus[rng.random_range(0..corpus.len())].clone();
     // One case in eight stays valid: the unmutated paths must pass too.
-    let rounds = if rng.random_bool(0.125) { 0 } else { rng.random_range(1..=3) };
+    let rounds = if rng.random_bool(0.125) {
+        0
+    } else {
+        rng.random_range(1..=3)
+    };
     for _ in 0..rounds {
         mutate_once(&mut rng, &mut bytes);
     }
@@ -569,7 +665,10 @@ fn make_case(corpus: &[Vec<u8>], seed: u64, case: usize) -> (Vec<u8>, BatchOptio
 #[test]
 fn inputs_that_once_failed_still_pass() {
     let fixtures = regression_fixtures();
-    assert!(!fixtures.is_empty(), "fixtures/fuzz holds the regression inputs");
+    assert!(
+        !fixtures.is_empty(),
+        "fixtures/fuzz holds the regression inputs"
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for f in fixtures {
         for _ in 0..8 {
@@ -610,7 +709,11 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
             // The case is made inside the catch as well: a panic anywhere is reported.
             let made = catch_unwind(|| make_case(&corpus, seed, case));
             let Ok((bytes, opts)) = made else {
-                return Some((case, "panic while making the case".to_string(), PathBuf::new()));
+                return Some((
+                    case,
+                    "panic while making the case".to_string(),
+                    PathBuf::new(),
+                ));
             };
             let thread = rayon::current_thread_index().unwrap_or(0);
             let path = dir.path().join(format!("case-{thread}.dump"));
@@ -641,6 +744,10 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
             .take(12)
             .map(|(c, e, p)| format!("case {c} ({}): {e}", p.display()))
             .collect();
-        panic!("{} of {cases} cases failed:\n{}", failures.len(), shown.join("\n"));
+        panic!(
+            "{} of {cases} cases failed:\n{}",
+            failures.len(),
+            shown.join("\n")
+        );
     }
 }

@@ -1,4 +1,4 @@
-//! Steinhardt order of ideal structures against the exact values of NOTES.md §4.
+//! Steinhardt order of ideal structures against the exact values of docs/reference.md §4.
 
 use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
 use granpack::analysis::rdf::{Bins, RdfSettings};
@@ -166,7 +166,7 @@ fn icosahedron_gives_exact_values() {
             [rng.random(), rng.random(), rng.random()],
         );
         // Centre to vertex 1, vertex to vertex 1.0515: the cutoff takes the centre's 12 only
-        // for the centre; its own value is what NOTES.md tabulates.
+        // for the centre; its own value is what docs/reference.md tabulates.
         let (q4, q6, w6, n) = orders_of(&f, 1.02, 0);
         assert_eq!(n, 12);
         close(q4, 0.0, "icosahedron q4");
@@ -216,7 +216,7 @@ fn single_bond_gives_one_for_every_l() {
 
 #[test]
 fn random_bonds_have_expected_q_squared() {
-    // For N_b random bond directions E[q_l^2] = 1/N_b (NOTES.md §4): a cluster of one centre and
+    // For N_b random bond directions E[q_l^2] = 1/N_b (docs/reference.md §4): a cluster of one centre and
     // N_b random neighbours on the unit sphere, many times.
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let nb = 10;

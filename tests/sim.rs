@@ -300,7 +300,7 @@ fn cohesive_pairs_settle_at_the_static_overlap() {
 }
 
 /// Forces by an independent all-pairs loop over minimum images, with the general-radius
-/// formulas of NOTES.md §2.
+/// formulas of docs/reference.md §2.
 fn brute_force(sim: &Simulation<Viscoelastic, Sjkr>, e: f64, k: f64) -> (Vec<[f64; 3]>, u64) {
     let edge = sim.box_edge_m();
     let r = sim.law.radius_m();

@@ -53,24 +53,53 @@ fn fcc_in_tilted_cells_gives_the_exact_lattice_values() {
     let bins = bins_clear_of_shells(r_max);
     // Half a box length (2 cells of 4) is the largest tilt LAMMPS writes without `tilt large`.
     // Each tilted edge must be an FCC translation: in units of a/2, integers with an even sum.
-    for tilt in [[1.0, 0.5, 0.5], [2.0, 0.0, 0.0], [0.0, 2.0, -1.0], [-2.0, 1.5, 1.5]] {
+    for tilt in [
+        [1.0, 0.5, 0.5],
+        [2.0, 0.0, 0.0],
+        [0.0, 2.0, -1.0],
+        [-2.0, 1.5, 1.5],
+    ] {
         let (orth, tilted) = fcc_in_tilted_cell(tilt);
         assert!(tilted.simbox.is_tilted());
         let s = settings(r_max, bins);
         let a = FrameAnalysis::compute(&orth, &s).unwrap();
         let t = FrameAnalysis::compute(&tilted, &s).unwrap();
         let q = |f: &FrameAnalysis, l: usize| {
-            f.steinhardt.orders.iter().find(|o| o.l == l).unwrap().mean.unwrap()
+            f.steinhardt
+                .orders
+                .iter()
+                .find(|o| o.l == l)
+                .unwrap()
+                .mean
+                .unwrap()
         };
-        assert!((q(&t, 4) - 0.19094).abs() < 5e-5, "Q4 {} at tilt {tilt:?}", q(&t, 4));
-        assert!((q(&t, 6) - 0.57452).abs() < 5e-5, "Q6 {} at tilt {tilt:?}", q(&t, 6));
-        assert!((t.contacts.z_mean - 12.0).abs() < 1e-12, "Z {}", t.contacts.z_mean);
+        assert!(
+            (q(&t, 4) - 0.19094).abs() < 5e-5,
+            "Q4 {} at tilt {tilt:?}",
+            q(&t, 4)
+        );
+        assert!(
+            (q(&t, 6) - 0.57452).abs() < 5e-5,
+            "Q6 {} at tilt {tilt:?}",
+            q(&t, 6)
+        );
+        assert!(
+            (t.contacts.z_mean - 12.0).abs() < 1e-12,
+            "Z {}",
+            t.contacts.z_mean
+        );
         assert!((t.rdf_metrics.cn_first_min - 12.0).abs() < 1e-12);
         assert!(t.particles.neighbours.iter().all(|&k| k == 12));
         // The pair distances are those of the orthogonal cell, shell by shell, out to r_max
         // beyond the tilted cell's inscribed sphere.
-        let inscribed = (0..3).map(|k| tilted.simbox.face_spacing(k)).fold(f64::INFINITY, f64::min) / 2.0;
-        assert!(r_max > inscribed, "r_max {r_max} must exceed the inscribed radius {inscribed}");
+        let inscribed = (0..3)
+            .map(|k| tilted.simbox.face_spacing(k))
+            .fold(f64::INFINITY, f64::min)
+            / 2.0;
+        assert!(
+            r_max > inscribed,
+            "r_max {r_max} must exceed the inscribed radius {inscribed}"
+        );
         assert_eq!(t.rdf.counts, a.rdf.counts, "g(r) counts at tilt {tilt:?}");
         assert_eq!(t.rdf.ideal, a.rdf.ideal);
     }
@@ -81,7 +110,9 @@ fn fcc_in_tilted_cells_gives_the_exact_lattice_values() {
 fn brute_counts(f: &Frame, r_max: f64, bins: usize) -> Vec<u64> {
     let b = &f.simbox;
     let e = b.edge_vectors();
-    let reach = (0..3).map(|k| (r_max / b.face_spacing(k)).ceil() as i64 + 1).collect::<Vec<_>>();
+    let reach = (0..3)
+        .map(|k| (r_max / b.face_spacing(k)).ceil() as i64 + 1)
+        .collect::<Vec<_>>();
     let dr = r_max / bins as f64;
     let mut counts = vec![0u64; bins];
     for i in 0..f.len() {
@@ -96,7 +127,10 @@ fn brute_counts(f: &Frame, r_max: f64, bins: usize) -> Vec<u64> {
                         let q = [0, 1, 2].map(|k| {
                             f.positions[j][k] + fa * e[0][k] + fb * e[1][k] + fc * e[2][k]
                         });
-                        let d = ((0..3).map(|k| (q[k] - f.positions[i][k]).powi(2)).sum::<f64>()).sqrt();
+                        let d = ((0..3)
+                            .map(|k| (q[k] - f.positions[i][k]).powi(2))
+                            .sum::<f64>())
+                        .sqrt();
                         if d < r_max {
                             counts[((d / dr) as usize).min(bins - 1)] += 1;
                         }
@@ -112,14 +146,23 @@ fn brute_counts(f: &Frame, r_max: f64, bins: usize) -> Vec<u64> {
 fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for case in 0..6 {
-        let l = [rng.random_range(4.0..7.0), rng.random_range(4.0..7.0), rng.random_range(4.0..7.0)];
+        let l = [
+            rng.random_range(4.0..7.0),
+            rng.random_range(4.0..7.0),
+            rng.random_range(4.0..7.0),
+        ];
         // Tilts up to half the box length along the edge they shear.
         let tilt = [
             rng.random_range(-0.5..0.5) * l[0],
             rng.random_range(-0.5..0.5) * l[0],
             rng.random_range(-0.5..0.5) * l[1],
         ];
-        let b = SimBox::new([-1.0, 0.5, 2.0], [-1.0 + l[0], 0.5 + l[1], 2.0 + l[2]], [true; 3]).with_tilt(tilt);
+        let b = SimBox::new(
+            [-1.0, 0.5, 2.0],
+            [-1.0 + l[0], 0.5 + l[1], 2.0 + l[2]],
+            [true; 3],
+        )
+        .with_tilt(tilt);
         let n = 70;
         let pos: Vec<[f64; 3]> = (0..n)
             .map(|_| b.from_fractional([rng.random(), rng.random(), rng.random()]))
@@ -128,8 +171,14 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
         // Beyond the inscribed sphere (half the smallest face spacing), where a minimum image
         // in fractional coordinates misses pairs, up to the smallest face spacing (27 images;
         // farther ranges exceed the 64-image limit of the layer).
-        let spacing = (0..3).map(|k| b.face_spacing(k)).fold(f64::INFINITY, f64::min);
-        let r_max = if case % 2 == 0 { 0.95 * spacing } else { 0.7 * spacing };
+        let spacing = (0..3)
+            .map(|k| b.face_spacing(k))
+            .fold(f64::INFINITY, f64::min);
+        let r_max = if case % 2 == 0 {
+            0.95 * spacing
+        } else {
+            0.7 * spacing
+        };
         let bins = 97;
         let nb = Neighbours::build(&frame, r_max).unwrap();
         let rdf = Rdf::compute(
@@ -142,7 +191,10 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
         )
         .unwrap();
         let want = brute_counts(&frame, r_max, bins);
-        assert_eq!(rdf.counts, want, "case {case}: box {l:?} tilt {tilt:?} r_max {r_max}");
+        assert_eq!(
+            rdf.counts, want,
+            "case {case}: box {l:?} tilt {tilt:?} r_max {r_max}"
+        );
         assert!(want.iter().sum::<u64>() > 0);
     }
 }
@@ -153,8 +205,15 @@ fn tilted_boxes_round_trip_through_the_dump_header() {
     let mut text = Vec::new();
     write_dump_frame(&mut text, &tilted, None, NumberStyle::Full).unwrap();
     let head = String::from_utf8_lossy(&text[..200]).into_owned();
-    assert!(head.contains("ITEM: BOX BOUNDS xy xz yz pp pp pp"), "{head}");
-    let mut r = DumpReader::from_reader("tilted.dump", Box::new(std::io::Cursor::new(text)), ReadOptions::default());
+    assert!(
+        head.contains("ITEM: BOX BOUNDS xy xz yz pp pp pp"),
+        "{head}"
+    );
+    let mut r = DumpReader::from_reader(
+        "tilted.dump",
+        Box::new(std::io::Cursor::new(text)),
+        ReadOptions::default(),
+    );
     let back = r.next_frame().unwrap().unwrap();
     assert_eq!(back.simbox.tilt, tilted.simbox.tilt);
     for k in 0..3 {

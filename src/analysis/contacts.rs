@@ -1,6 +1,6 @@
 //! Direct contacts: particles i, j touch when |r_ij| <= (r_i + r_j)(1 + tolerance).
 //!
-//! Overlap δ = r_i + r_j − |r_ij| (NOTES.md §2), reported as δ/(r_i + r_j), i.e. over the
+//! Overlap δ = r_i + r_j − |r_ij| (docs/reference.md §2), reported as δ/(r_i + r_j), i.e. over the
 //! pair's mean diameter (the frame's diameter d for monodisperse packings).
 
 use crate::neighbours::{NeighbourError, NeighbourList, Neighbours};

@@ -5,13 +5,13 @@
 //! centres and ρ_nb = (N_c / V_c)·(N − 1)/N the density of *other* particles seen from a centre
 //! (V_c the region holding the centres). In a periodic box N_c = N and V_c = V, so
 //! N_c·ρ_nb = N(N−1)/V: the normalisation of MDAnalysis' `InterRDF` with `exclusion_block=(1,1)`,
-//! under which an ideal gas gives g = 1 for any N (no N/(N−1) bias, NOTES.md §6).
+//! under which an ideal gas gives g = 1 for any N (no N/(N−1) bias, docs/reference.md §6).
 //!
 //! Along non-periodic axes only particles at least r_max inside both faces are centres (their
 //! neighbours come from all particles), and V_c is that inner box, so walls do not bias g(r).
 //!
 //! Coordination number: CN = 4πρ_nb ∫₀^{r_c} r² g(r) dr = (Σ_{k ≤ k_min} H_k)/N_c
-//! (NOTES.md §1.2: ρ belongs in it), with r_c the upper edge of the first-minimum bin. It is
+//! (docs/reference.md §1.2: ρ belongs in it), with r_c the upper edge of the first-minimum bin. It is
 //! computed from the raw counts, so it equals the mean number of neighbours closer than r_c.
 
 use super::Length;

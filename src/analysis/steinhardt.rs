@@ -3,7 +3,7 @@
 //!
 //! For particle i with neighbours N(i) (N_b of them) and unit bond vectors u_ij:
 //! - q_lm(i) = (1/N_b) Σ_j Y_lm(u_ij);  q_l(i) = sqrt(4π/(2l+1) Σ_m |q_lm(i)|²)
-//!   (prefactor 4π/(2l+1), not the report's 4π/3: NOTES.md §1.1; a single bond gives 1);
+//!   (prefactor 4π/(2l+1), not the report's 4π/3: docs/reference.md §1.1; a single bond gives 1);
 //! - q̄_lm(i) = (1/(N_b+1)) Σ_{k ∈ {i} ∪ N(i)} q_lm(k), the same neighbours N(i) as for q_lm;
 //!   q̄_l(i) from q̄_lm(i) as above;
 //! - global Q_l: Q_lm = (Σ over all bonds of the frame Y_lm)/N_bonds, then the same norm;

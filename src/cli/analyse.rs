@@ -5,8 +5,8 @@ use crate::analysis::rdf::{Bins, RdfSettings};
 use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::Length;
 use crate::io::results::{
-    combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json, write_particle_rows,
-    write_rdf_rows, RDF_CSV_HEADER,
+    combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
+    write_particle_rows, write_rdf_rows, RDF_CSV_HEADER,
 };
 use crate::io::{AtomicFile, FrameSelection, ReadOptions};
 use anyhow::Result;
@@ -93,7 +93,12 @@ pub struct AnalyseArgs {
     json: bool,
     /// Frames to analyse, counted from 0 over all files: Python slice `start:stop:step`
     /// (e.g. `0:-1:10`; negative counts from the end) or a list `0,4,9`. Default: all.
-    #[arg(long, value_name = "SEL", default_value = "::1", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "SEL",
+        default_value = "::1",
+        allow_hyphen_values = true
+    )]
     frames: FrameSelection,
     #[command(flatten)]
     analysis: AnalysisOptions,

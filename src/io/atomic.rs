@@ -97,14 +97,18 @@ pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<()> {
             dir.display()
         );
     }
-    fs::create_dir_all(dir).with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+    fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
     let entries = fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
     for entry in entries.flatten() {
         let name = entry.file_name();
         let is_file = entry.file_type().map(|t| t.is_file()).unwrap_or(false);
         if is_file && name.to_str().is_some_and(is_own_temporary) {
             fs::remove_file(entry.path()).with_context(|| {
-                format!("cannot remove the stale temporary file {}", entry.path().display())
+                format!(
+                    "cannot remove the stale temporary file {}",
+                    entry.path().display()
+                )
             })?;
         }
     }
@@ -127,7 +131,13 @@ mod tests {
     #[test]
     fn stale_temporaries_of_our_naming_are_removed_and_nothing_else() {
         let dir = tempfile::tempdir().unwrap();
-        let keep = ["metrics.csv", ".hidden", ".notes.tmp", "x.ab12CD.tmp", ".a.b!c#d$.tmp"];
+        let keep = [
+            "metrics.csv",
+            ".hidden",
+            ".notes.tmp",
+            "x.ab12CD.tmp",
+            ".a.b!c#d$.tmp",
+        ];
         let stale = [".metrics.csv.ab12CD.tmp", ".phi_0.8.dump.Zz09aaQ.tmp"];
         for n in keep.iter().chain(&stale) {
             fs::write(dir.path().join(n), "x").unwrap();
@@ -154,7 +164,10 @@ mod tests {
         let f = dir.path().join("afile");
         fs::write(&f, "x").unwrap();
         let e = prepare_output_dir(&f).unwrap_err().to_string();
-        assert!(e.contains("is a file, not a folder") && e.contains("afile"), "{e}");
+        assert!(
+            e.contains("is a file, not a folder") && e.contains("afile"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -190,11 +190,15 @@ pub fn read_frame<R: Read + ?Sized>(
         magic = Some(m);
     }
     if timestep < 0 {
-        return Err(c.fail(format!("timestep {timestep}: expected a non-negative integer")));
+        return Err(c.fail(format!(
+            "timestep {timestep}: expected a non-negative integer"
+        )));
     }
     let natoms = c.i64("the atom count")?;
     if natoms < 0 {
-        return Err(c.fail(format!("atom count {natoms}: expected a non-negative integer")));
+        return Err(c.fail(format!(
+            "atom count {natoms}: expected a non-negative integer"
+        )));
     }
     let triclinic = match c.i32("the triclinic flag")? {
         0 => false,
@@ -239,9 +243,7 @@ pub fn read_frame<R: Read + ?Sized>(
     }
     let size_one = c.i32("the number of values per atom")?;
     if !(1..=4096).contains(&size_one) {
-        return Err(c.fail(format!(
-            "{size_one} values per atom: expected 1 to 4096"
-        )));
+        return Err(c.fail(format!("{size_one} values per atom: expected 1 to 4096")));
     }
     let (mut units, mut columns) = (None, None);
     if magic.is_some() && revision > 1 {

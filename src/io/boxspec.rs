@@ -43,7 +43,10 @@ impl std::str::FromStr for BoxSpec {
         for a in 0..3 {
             let l = hi[a] - lo[a];
             if !(l > 0.0 && l.is_finite()) {
-                return Err(bad(format!("the box length along {} is {l}", ["x", "y", "z"][a])));
+                return Err(bad(format!(
+                    "the box length along {} is {l}",
+                    ["x", "y", "z"][a]
+                )));
             }
         }
         let b = SimBox::new(lo, hi, periodic);
@@ -86,7 +89,15 @@ mod tests {
         let w: BoxSpec = "5,ff,ff,ff".parse().unwrap();
         assert_eq!(w.0.periodic, [false; 3]);
         assert_eq!(b.to_string().parse::<BoxSpec>().unwrap(), b);
-        for bad in ["", "0,1", "0,1,0,1,0,0", "x", "1e309", "0,1,0,1,0,1,pp,pq,pp", "-3"] {
+        for bad in [
+            "",
+            "0,1",
+            "0,1,0,1,0,0",
+            "x",
+            "1e309",
+            "0,1,0,1,0,1,pp,pq,pp",
+            "-3",
+        ] {
             let e = bad.parse::<BoxSpec>().unwrap_err();
             assert!(e.contains("--box"), "{bad}: {e}");
         }

@@ -1,6 +1,6 @@
 //! Streaming reader for LAMMPS / LIGGGHTS text dumps (`dump custom`, `dump atom`), plain or gzip.
 //!
-//! Format (LAMMPS `dump` doc, NOTES.md §3): repeated frames of
+//! Format (LAMMPS `dump` doc, docs/reference.md §3): repeated frames of
 //! `ITEM: TIMESTEP`, `ITEM: NUMBER OF ATOMS`, `ITEM: BOX BOUNDS <flags>`, `ITEM: ATOMS <columns>`
 //! followed by one line per atom. Other `ITEM:` sections (`UNITS`, `TIME`, `LABEL`, …) are skipped.
 //! Columns are found by name, numbers may be `%g`, lines may end in spaces.
@@ -601,8 +601,15 @@ impl DumpReader {
                 return Err(self.error(first_atom_line + k, m));
             }
         };
-        self.assemble(atoms, &columns, simbox, timestep, frame_index, Some(first_atom_line))
-            .map(Some)
+        self.assemble(
+            atoms,
+            &columns,
+            simbox,
+            timestep,
+            frame_index,
+            Some(first_atom_line),
+        )
+        .map(Some)
     }
 
     /// Reads the next frame of a binary dump (see [`super::binary`]).
@@ -641,10 +648,14 @@ impl DumpReader {
             .map_err(|(_, m)| at(header_at, m, false))?;
         let columns = self.columns(&spec, 0)?;
         if columns.count != raw.size_one {
-            return Err(at(header_at, format!(
-                "the column names '{spec}' name {} values, the header says {} per atom",
-                columns.count, raw.size_one
-            ), false));
+            return Err(at(
+                header_at,
+                format!(
+                    "the column names '{spec}' name {} values, the header says {} per atom",
+                    columns.count, raw.size_one
+                ),
+                false,
+            ));
         }
         self.frames_read += 1;
         if !parse {
@@ -661,7 +672,11 @@ impl DumpReader {
             let (k, m) = (0..n)
                 .find_map(|k| atom_from_values(&raw, k, &columns).err().map(|m| (k, m)))
                 .expect("a value error must reappear");
-            return Err(at(raw.values_offset + (k * raw.size_one * 8) as u64, format!("atom {k}: {m}"), false));
+            return Err(at(
+                raw.values_offset + (k * raw.size_one * 8) as u64,
+                format!("atom {k}: {m}"),
+                false,
+            ));
         }
         let timestep = raw.timestep as u64;
         self.assemble(atoms, &columns, simbox, timestep, frame_index, None)
@@ -912,7 +927,11 @@ impl DumpReader {
             return Err(match first_line {
                 Some(l) => self.error(
                     l + second,
-                    format!("duplicate atom id {} (also on line {})", atoms[b].id, l + first),
+                    format!(
+                        "duplicate atom id {} (also on line {})",
+                        atoms[b].id,
+                        l + first
+                    ),
                 ),
                 None => self.error(
                     0,
@@ -1008,14 +1027,20 @@ fn make_box(
     }
     let simbox = SimBox::new(lo, hi, periodic).with_tilt(tilt);
     if simbox.is_tilted() && !(0..3).all(|a| simbox.face_spacing(a) > 0.0) {
-        return Err((None, "tilted box with zero volume: expected three independent edge vectors".into()));
+        return Err((
+            None,
+            "tilted box with zero volume: expected three independent edge vectors".into(),
+        ));
     }
     Ok(simbox)
-
 }
 
 /// An atom from a binary dump's values (every column is a double, ids and types included).
-fn atom_from_values(raw: &super::binary::RawFrame, atom: usize, c: &Columns) -> Result<Atom, String> {
+fn atom_from_values(
+    raw: &super::binary::RawFrame,
+    atom: usize,
+    c: &Columns,
+) -> Result<Atom, String> {
     let v = |i: usize| raw.value(atom, i);
     let finite = |i: usize, what: &str| -> Result<f64, String> {
         let x = v(i);
@@ -1033,14 +1058,20 @@ fn atom_from_values(raw: &super::binary::RawFrame, atom: usize, c: &Columns) -> 
             Err(format!("expected an integer {what}, found {x}"))
         }
     };
-    let pos = [finite(c.pos[0], "x")?, finite(c.pos[1], "y")?, finite(c.pos[2], "z")?];
+    let pos = [
+        finite(c.pos[0], "x")?,
+        finite(c.pos[1], "y")?,
+        finite(c.pos[2], "z")?,
+    ];
     let radius = match c.size {
         SizeKind::Radius(i) => finite(i, "radius")?,
         SizeKind::Diameter(i) => 0.5 * finite(i, "diameter")?,
         SizeKind::Fixed(r) => r,
     };
     if !(radius > 0.0) {
-        return Err(format!("non-positive particle size: radius {radius}; expected > 0"));
+        return Err(format!(
+            "non-positive particle size: radius {radius}; expected > 0"
+        ));
     }
     let id = match c.id {
         Some(i) => integer(i, "non-negative atom id", 0.0)? as u64,
@@ -1050,7 +1081,12 @@ fn atom_from_values(raw: &super::binary::RawFrame, atom: usize, c: &Columns) -> 
         Some(i) => integer(i, "atom type", f64::MIN)? as i64,
         None => 0,
     };
-    Ok(Atom { id, kind, pos, radius })
+    Ok(Atom {
+        id,
+        kind,
+        pos,
+        radius,
+    })
 }
 
 fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {

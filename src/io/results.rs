@@ -2,7 +2,7 @@
 //!
 //! Every number is written next to its definition (bin width, range, neighbour rule,
 //! normalisation, tolerance), because the same packing gives different numbers under
-//! different definitions (NOTES.md §5).
+//! different definitions (docs/reference.md §5).
 
 use crate::analysis::frame::FrameAnalysis;
 use crate::analysis::rdf::Rdf;

@@ -35,13 +35,20 @@ pub fn parse_packing_nfo(file: &str, text: &str) -> Result<PackingInfo, DumpErro
     let mut lengths = None;
     let (mut theory, mut fin) = (None, None);
     for (k, line) in text.lines().enumerate() {
-        let Some((label, rest)) = line.split_once(':') else { continue };
+        let Some((label, rest)) = line.split_once(':') else {
+            continue;
+        };
         let label = label.trim().to_ascii_lowercase();
         let nums: Vec<f64> = rest
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter_map(|t| t.parse::<f64>().ok())
             .collect();
-        let bad = |what: &str| fail(file, format!("line {}: expected {what}, found '{}'", k + 1, line.trim()));
+        let bad = |what: &str| {
+            fail(
+                file,
+                format!("line {}: expected {what}, found '{}'", k + 1, line.trim()),
+            )
+        };
         if label.contains("theoretical porosity") {
             theory = Some(*nums.first().ok_or_else(|| bad("a porosity"))?);
         } else if label.contains("final porosity") {
@@ -54,8 +61,12 @@ pub fn parse_packing_nfo(file: &str, text: &str) -> Result<PackingInfo, DumpErro
             });
         }
     }
-    let (Some(lengths), Some(theoretical_porosity), Some(final_porosity)) = (lengths, theory, fin) else {
-        return Err(fail(file, "expected the box dimensions, 'Theoretical Porosity' and 'Final Porosity'".into()));
+    let (Some(lengths), Some(theoretical_porosity), Some(final_porosity)) = (lengths, theory, fin)
+    else {
+        return Err(fail(
+            file,
+            "expected the box dimensions, 'Theoretical Porosity' and 'Final Porosity'".into(),
+        ));
     };
     if !lengths.iter().all(|l| *l > 0.0 && l.is_finite())
         || !(0.0..1.0).contains(&theoretical_porosity)
@@ -110,7 +121,8 @@ pub fn read_xyzd(
     let mut positions = Vec::with_capacity(n);
     let mut radii = Vec::with_capacity(n);
     for (k, rec) in bytes.chunks_exact(32).enumerate() {
-        let v: [f64; 4] = [0, 1, 2, 3].map(|i| f64::from_le_bytes(rec[8 * i..8 * i + 8].try_into().unwrap()));
+        let v: [f64; 4] =
+            [0, 1, 2, 3].map(|i| f64::from_le_bytes(rec[8 * i..8 * i + 8].try_into().unwrap()));
         if !v.iter().all(|x| x.is_finite()) || !(v[3] > 0.0) {
             return Err(fail(file, format!(
                 "byte {}: sphere {k} is ({}, {}, {}) with diameter {}: expected finite coordinates and a positive diameter",

@@ -49,37 +49,60 @@ pub fn read_vtk(
             .iter()
             .find(|(name, c, v)| names.contains(&name.as_str()) && *c == 1 && v.len() == n)
     };
-    let radii: Vec<f64> = if let Some((_, _, r)) = find(&["radius", "r", "Radius"]) {
-        r.clone()
-    } else if let Some((_, _, d)) = find(&["diameter", "Diameter"]) {
-        d.iter().map(|d| 0.5 * d).collect()
-    } else {
-        let have: Vec<&str> = arrays.named.iter().map(|(n, _, _)| n.as_str()).collect();
-        return Err(fail(file, format!(
+    let radii: Vec<f64> =
+        if let Some((_, _, r)) = find(&["radius", "r", "Radius"]) {
+            r.clone()
+        } else if let Some((_, _, d)) = find(&["diameter", "Diameter"]) {
+            d.iter().map(|d| 0.5 * d).collect()
+        } else {
+            let have: Vec<&str> = arrays.named.iter().map(|(n, _, _)| n.as_str()).collect();
+            return Err(fail(
+                file,
+                format!(
             "no point data array 'radius' or 'diameter' with one value per point (arrays: {})",
             if have.is_empty() { "none".to_string() } else { have.join(", ") }
-        )));
-    };
+        ),
+            ));
+        };
     let mut positions = Vec::with_capacity(n);
     for k in 0..n {
-        let p = [arrays.points[3 * k], arrays.points[3 * k + 1], arrays.points[3 * k + 2]];
+        let p = [
+            arrays.points[3 * k],
+            arrays.points[3 * k + 1],
+            arrays.points[3 * k + 2],
+        ];
         if !p.iter().all(|x| x.is_finite()) {
-            return Err(fail(file, format!("point {k} is {p:?}: expected finite coordinates")));
+            return Err(fail(
+                file,
+                format!("point {k} is {p:?}: expected finite coordinates"),
+            ));
         }
         if !(radii[k] > 0.0 && radii[k].is_finite()) {
-            return Err(fail(file, format!("point {k} has radius {}: expected a positive finite size", radii[k])));
+            return Err(fail(
+                file,
+                format!(
+                    "point {k} has radius {}: expected a positive finite size",
+                    radii[k]
+                ),
+            ));
         }
         positions.push(simbox.wrap(p));
     }
     let mut frame = Frame::new(simbox.clone(), positions, radii);
     frame.source = file.to_string();
     if let Some((_, _, ids)) = find(&["id", "ID", "Id"]) {
-        if ids.iter().all(|&v| v >= 0.0 && v.fract() == 0.0 && v < 9e15) {
+        if ids
+            .iter()
+            .all(|&v| v >= 0.0 && v.fract() == 0.0 && v < 9e15)
+        {
             frame.ids = ids.iter().map(|&v| v as u64).collect();
             let mut sorted = frame.ids.clone();
             sorted.sort_unstable();
             if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
-                return Err(fail(file, format!("duplicate atom id {} in the 'id' array", w[0])));
+                return Err(fail(
+                    file,
+                    format!("duplicate atom id {} in the 'id' array", w[0]),
+                ));
             }
         }
     }
@@ -107,7 +130,11 @@ impl<'a> Legacy<'a> {
     /// The next non-blank line, trimmed, or `None` at the end.
     fn line(&mut self) -> Option<&'a str> {
         while self.at < self.b.len() {
-            let end = self.b[self.at..].iter().position(|&c| c == b'\n').map(|k| self.at + k).unwrap_or(self.b.len());
+            let end = self.b[self.at..]
+                .iter()
+                .position(|&c| c == b'\n')
+                .map(|k| self.at + k)
+                .unwrap_or(self.b.len());
             let l = &self.b[self.at..end];
             self.at = (end + 1).min(self.b.len());
             let t = std::str::from_utf8(l).unwrap_or("").trim();
@@ -132,13 +159,23 @@ impl<'a> Legacy<'a> {
     /// `count` values of VTK type `ty` (`float`, `double`, `int`, …).
     fn values(&mut self, count: usize, ty: &str) -> Result<Vec<f64>, DumpError> {
         if count > self.b.len() {
-            return Err(self.err(format!("{count} values announced, more than the file's {} bytes could hold", self.b.len())));
+            return Err(self.err(format!(
+                "{count} values announced, more than the file's {} bytes could hold",
+                self.b.len()
+            )));
         }
         let mut out = Vec::with_capacity(count);
         if !self.binary {
             for k in 0..count {
-                let t = self.token().ok_or_else(|| self.err(format!("the file ends after {k} of {count} values (truncated)")))?;
-                out.push(t.parse::<f64>().map_err(|_| self.err(format!("expected a number, found '{t}'")))?);
+                let t = self.token().ok_or_else(|| {
+                    self.err(format!(
+                        "the file ends after {k} of {count} values (truncated)"
+                    ))
+                })?;
+                out.push(
+                    t.parse::<f64>()
+                        .map_err(|_| self.err(format!("expected a number, found '{t}'")))?,
+                );
             }
             return Ok(out);
         }
@@ -148,11 +185,17 @@ impl<'a> Legacy<'a> {
             "long" | "unsigned_long" | "vtktypeint64" | "vtktypeuint64" => 8,
             "short" | "unsigned_short" => 2,
             "char" | "unsigned_char" | "bit" => 1,
-            _ => return Err(self.err(format!("data type '{ty}' is not one of float, double, int, long, short, char"))),
+            _ => {
+                return Err(self.err(format!(
+                    "data type '{ty}' is not one of float, double, int, long, short, char"
+                )))
+            }
         };
         let need = count * size;
         if self.at + need > self.b.len() {
-            return Err(self.err(format!("the file ends inside {count} binary values of type {ty} (truncated)")));
+            return Err(self.err(format!(
+                "the file ends inside {count} binary values of type {ty} (truncated)"
+            )));
         }
         for c in self.b[self.at..self.at + need].chunks_exact(size) {
             out.push(match (ty, size) {
@@ -160,9 +203,13 @@ impl<'a> Legacy<'a> {
                 ("float", _) => f32::from_be_bytes(c.try_into().unwrap()) as f64,
                 ("int", _) => i32::from_be_bytes(c.try_into().unwrap()) as f64,
                 ("unsigned_int", _) => u32::from_be_bytes(c.try_into().unwrap()) as f64,
-                (_, 8) if ty.contains("unsigned") || ty.ends_with("uint64") => u64::from_be_bytes(c.try_into().unwrap()) as f64,
+                (_, 8) if ty.contains("unsigned") || ty.ends_with("uint64") => {
+                    u64::from_be_bytes(c.try_into().unwrap()) as f64
+                }
                 (_, 8) => i64::from_be_bytes(c.try_into().unwrap()) as f64,
-                (_, 2) if ty.contains("unsigned") => u16::from_be_bytes(c.try_into().unwrap()) as f64,
+                (_, 2) if ty.contains("unsigned") => {
+                    u16::from_be_bytes(c.try_into().unwrap()) as f64
+                }
                 (_, 2) => i16::from_be_bytes(c.try_into().unwrap()) as f64,
                 _ => c[0] as f64,
             });
@@ -173,18 +220,32 @@ impl<'a> Legacy<'a> {
 }
 
 fn count(file: &str, t: Option<&str>, what: &str) -> Result<usize, DumpError> {
-    t.and_then(|t| t.parse::<usize>().ok())
-        .ok_or_else(|| fail(file, format!("expected the number of {what}, found '{}'", t.unwrap_or(""))))
+    t.and_then(|t| t.parse::<usize>().ok()).ok_or_else(|| {
+        fail(
+            file,
+            format!("expected the number of {what}, found '{}'", t.unwrap_or("")),
+        )
+    })
 }
 
 fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
-    let mut c = Legacy { file, b, at: 0, binary: false };
+    let mut c = Legacy {
+        file,
+        b,
+        at: 0,
+        binary: false,
+    };
     c.line(); // # vtk DataFile Version x.y
     c.line(); // title
     match c.line() {
         Some("ASCII") => {}
         Some("BINARY") => c.binary = true,
-        other => return Err(c.err(format!("expected ASCII or BINARY on line 3, found '{}'", other.unwrap_or("")))),
+        other => {
+            return Err(c.err(format!(
+                "expected ASCII or BINARY on line 3, found '{}'",
+                other.unwrap_or("")
+            )))
+        }
     }
     let mut points: Option<Vec<f64>> = None;
     let mut named = Vec::new();
@@ -215,7 +276,10 @@ fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
                         c.values(first, &ty)?;
                         let l = c.line().unwrap_or("");
                         if !l.starts_with("CONNECTIVITY") {
-                            return Err(c.err(format!("expected CONNECTIVITY after the OFFSETS of {}, found '{l}'", w[0])));
+                            return Err(c.err(format!(
+                                "expected CONNECTIVITY after the OFFSETS of {}, found '{l}'",
+                                w[0]
+                            )));
                         }
                         let ty = l.split_whitespace().nth(1).unwrap_or("int").to_string();
                         c.values(second, &ty)?;
@@ -237,7 +301,9 @@ fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
                 let comps = w.get(3).and_then(|t| t.parse().ok()).unwrap_or(1usize);
                 if let Some(lt) = c.line() {
                     if !lt.starts_with("LOOKUP_TABLE") {
-                        return Err(c.err(format!("expected LOOKUP_TABLE after SCALARS {name}, found '{lt}'")));
+                        return Err(c.err(format!(
+                            "expected LOOKUP_TABLE after SCALARS {name}, found '{lt}'"
+                        )));
                     }
                 }
                 let v = c.values(comps * n_points, ty)?;
@@ -251,10 +317,14 @@ fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
             "FIELD" => {
                 let arrays = count(file, w.get(2).copied(), "field arrays")?;
                 for _ in 0..arrays {
-                    let h = c.line().ok_or_else(|| c.err("the file ends inside a FIELD".into()))?;
+                    let h = c
+                        .line()
+                        .ok_or_else(|| c.err("the file ends inside a FIELD".into()))?;
                     let hw: Vec<&str> = h.split_whitespace().collect();
                     if hw.len() < 4 {
-                        return Err(c.err(format!("expected 'name components tuples type', found '{h}'")));
+                        return Err(c.err(format!(
+                            "expected 'name components tuples type', found '{h}'"
+                        )));
                     }
                     let comps = count(file, Some(hw[1]), "components")?;
                     let tuples = count(file, Some(hw[2]), "tuples")?;
@@ -263,12 +333,20 @@ fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
                 }
             }
             "LOOKUP_TABLE" | "COLOR_SCALARS" | "TEXTURE_COORDINATES" | "TENSORS" => {
-                return Err(c.err(format!("'{}' data are not supported in particle files", w[0])));
+                return Err(c.err(format!(
+                    "'{}' data are not supported in particle files",
+                    w[0]
+                )));
             }
             other => return Err(c.err(format!("unexpected keyword '{other}'"))),
         }
     }
-    let points = points.ok_or_else(|| fail(file, "no POINTS section: expected the particles as points".into()))?;
+    let points = points.ok_or_else(|| {
+        fail(
+            file,
+            "no POINTS section: expected the particles as points".into(),
+        )
+    })?;
     Ok(Arrays { points, named })
 }
 
@@ -298,7 +376,12 @@ fn base64(file: &str, text: &str) -> Result<Vec<u8>, DumpError> {
                 continue;
             }
             c if c.is_ascii_whitespace() => continue,
-            _ => return Err(fail(file, format!("'{}' in a base64 data array", c as char))),
+            _ => {
+                return Err(fail(
+                    file,
+                    format!("'{}' in a base64 data array", c as char),
+                ))
+            }
         } as u32;
         acc = acc << 6 | v;
         bits += 6;
@@ -312,9 +395,15 @@ fn base64(file: &str, text: &str) -> Result<Vec<u8>, DumpError> {
 }
 
 fn xml(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
-    let text = std::str::from_utf8(b).map_err(|e| fail(file, format!("an XML VTK file must be UTF-8 text: {e}")))?;
-    let root = text.find("<VTKFile").ok_or_else(|| fail(file, "no <VTKFile> element".into()))?;
-    let root_tag = &text[root..root + text[root..].find('>').ok_or_else(|| fail(file, "unterminated <VTKFile> tag".into()))?];
+    let text = std::str::from_utf8(b)
+        .map_err(|e| fail(file, format!("an XML VTK file must be UTF-8 text: {e}")))?;
+    let root = text
+        .find("<VTKFile")
+        .ok_or_else(|| fail(file, "no <VTKFile> element".into()))?;
+    let root_tag = &text[root..root
+        + text[root..]
+            .find('>')
+            .ok_or_else(|| fail(file, "unterminated <VTKFile> tag".into()))?];
     let kind = attr(root_tag, "type").unwrap_or("");
     if kind != "PolyData" && kind != "UnstructuredGrid" {
         return Err(fail(file, format!("VTKFile type '{kind}': expected PolyData (.vtp) or UnstructuredGrid (.vtu) with the particles as points")));
@@ -324,7 +413,9 @@ fn xml(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
     }
     let header64 = attr(root_tag, "header_type") == Some("UInt64");
     let zlib = attr(root_tag, "compressor").is_some_and(|c| c.contains("ZLib"));
-    let piece = text.find("<Piece").ok_or_else(|| fail(file, "no <Piece> element".into()))?;
+    let piece = text
+        .find("<Piece")
+        .ok_or_else(|| fail(file, "no <Piece> element".into()))?;
     let piece_tag = &text[piece..piece + text[piece..].find('>').unwrap_or(0)];
     let n: usize = attr(piece_tag, "NumberOfPoints")
         .and_then(|v| v.trim().parse().ok())
@@ -335,40 +426,74 @@ fn xml(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
     let mut at = piece;
     while let Some(k) = text[at..].find("<DataArray") {
         let start = at + k;
-        let tag_end = start + text[start..].find('>').ok_or_else(|| fail(file, "unterminated <DataArray> tag".into()))?;
+        let tag_end = start
+            + text[start..]
+                .find('>')
+                .ok_or_else(|| fail(file, "unterminated <DataArray> tag".into()))?;
         let tag = &text[start..tag_end];
         let (body, next) = if tag.ends_with('/') {
             ("", tag_end + 1)
         } else {
-            let close = text[tag_end..].find("</DataArray>").ok_or_else(|| fail(file, format!("byte {start}: <DataArray> without </DataArray>")))? + tag_end;
+            let close = text[tag_end..].find("</DataArray>").ok_or_else(|| {
+                fail(
+                    file,
+                    format!("byte {start}: <DataArray> without </DataArray>"),
+                )
+            })? + tag_end;
             (&text[tag_end + 1..close], close + "</DataArray>".len())
         };
         at = next;
         let ty = attr(tag, "type").unwrap_or("Float32");
-        let comps: usize = attr(tag, "NumberOfComponents").and_then(|v| v.parse().ok()).unwrap_or(1);
+        let comps: usize = attr(tag, "NumberOfComponents")
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1);
         let format = attr(tag, "format").unwrap_or("ascii");
         let values: Vec<f64> = match format {
             "ascii" => body
                 .split_whitespace()
-                .map(|t| t.parse::<f64>().map_err(|_| fail(file, format!("byte {start}: '{t}' in an ascii DataArray is not a number"))))
+                .map(|t| {
+                    t.parse::<f64>().map_err(|_| {
+                        fail(
+                            file,
+                            format!("byte {start}: '{t}' in an ascii DataArray is not a number"),
+                        )
+                    })
+                })
                 .collect::<Result<_, _>>()?,
             "binary" => {
                 let raw = decode_binary(file, body.trim(), header64, zlib)?;
                 little_endian_values(file, &raw, ty)?
             }
-            f => return Err(fail(file, format!("DataArray format '{f}': expected ascii or binary"))),
+            f => {
+                return Err(fail(
+                    file,
+                    format!("DataArray format '{f}': expected ascii or binary"),
+                ))
+            }
         };
-        let in_points = points_at.is_some_and(|p| start > p) && text[points_at.unwrap()..start].find("</Points>").is_none();
+        let in_points = points_at.is_some_and(|p| start > p)
+            && text[points_at.unwrap()..start].find("</Points>").is_none();
         if in_points && points.is_none() {
             if values.len() != 3 * n {
-                return Err(fail(file, format!("byte {start}: the Points array holds {} values, expected 3 × {n}", values.len())));
+                return Err(fail(
+                    file,
+                    format!(
+                        "byte {start}: the Points array holds {} values, expected 3 × {n}",
+                        values.len()
+                    ),
+                ));
             }
             points = Some(values);
         } else if let Some(name) = attr(tag, "Name") {
             named.push((name.to_string(), comps, values));
         }
     }
-    let points = points.ok_or_else(|| fail(file, "no <Points> DataArray: expected the particles as points".into()))?;
+    let points = points.ok_or_else(|| {
+        fail(
+            file,
+            "no <Points> DataArray: expected the particles as points".into(),
+        )
+    })?;
     Ok(Arrays { points, named })
 }
 
@@ -376,30 +501,55 @@ fn decode_binary(file: &str, body: &str, header64: bool, zlib: bool) -> Result<V
     let bytes = base64(file, body)?;
     let word = if header64 { 8 } else { 4 };
     let read_word = |b: &[u8], k: usize| -> Result<usize, DumpError> {
-        let s = b.get(k * word..(k + 1) * word).ok_or_else(|| fail(file, "a binary DataArray ends inside its header".into()))?;
-        Ok(if header64 { u64::from_le_bytes(s.try_into().unwrap()) as usize } else { u32::from_le_bytes(s.try_into().unwrap()) as usize })
+        let s = b
+            .get(k * word..(k + 1) * word)
+            .ok_or_else(|| fail(file, "a binary DataArray ends inside its header".into()))?;
+        Ok(if header64 {
+            u64::from_le_bytes(s.try_into().unwrap()) as usize
+        } else {
+            u32::from_le_bytes(s.try_into().unwrap()) as usize
+        })
     };
     if !zlib {
         let len = read_word(&bytes, 0)?;
         return bytes
             .get(word..word + len)
             .map(|s| s.to_vec())
-            .ok_or_else(|| fail(file, format!("a binary DataArray announces {len} bytes and holds {}", bytes.len().saturating_sub(word))));
+            .ok_or_else(|| {
+                fail(
+                    file,
+                    format!(
+                        "a binary DataArray announces {len} bytes and holds {}",
+                        bytes.len().saturating_sub(word)
+                    ),
+                )
+            });
     }
     let blocks = read_word(&bytes, 0)?;
     if blocks > bytes.len() {
-        return Err(fail(file, format!("a compressed DataArray announces {blocks} blocks")));
+        return Err(fail(
+            file,
+            format!("a compressed DataArray announces {blocks} blocks"),
+        ));
     }
     let mut offset = word * (3 + blocks);
     let mut out = Vec::new();
     for k in 0..blocks {
         let size = read_word(&bytes, 3 + k)?;
-        let block = bytes
-            .get(offset..offset + size)
-            .ok_or_else(|| fail(file, format!("compressed block {k} runs past the array's data")))?;
+        let block = bytes.get(offset..offset + size).ok_or_else(|| {
+            fail(
+                file,
+                format!("compressed block {k} runs past the array's data"),
+            )
+        })?;
         flate2::read::ZlibDecoder::new(block)
             .read_to_end(&mut out)
-            .map_err(|e| fail(file, format!("compressed block {k} is not valid zlib data: {e}")))?;
+            .map_err(|e| {
+                fail(
+                    file,
+                    format!("compressed block {k} is not valid zlib data: {e}"),
+                )
+            })?;
         offset += size;
     }
     Ok(out)
@@ -411,10 +561,21 @@ fn little_endian_values(file: &str, raw: &[u8], ty: &str) -> Result<Vec<f64>, Du
         "Float32" | "Int32" | "UInt32" => 4,
         "Int16" | "UInt16" => 2,
         "Int8" | "UInt8" => 1,
-        _ => return Err(fail(file, format!("DataArray type '{ty}' is not supported"))),
+        _ => {
+            return Err(fail(
+                file,
+                format!("DataArray type '{ty}' is not supported"),
+            ))
+        }
     };
     if raw.len() % size != 0 {
-        return Err(fail(file, format!("{} bytes of {ty} values: not a whole number of values", raw.len())));
+        return Err(fail(
+            file,
+            format!(
+                "{} bytes of {ty} values: not a whole number of values",
+                raw.len()
+            ),
+        ));
     }
     Ok(raw
         .chunks_exact(size)

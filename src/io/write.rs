@@ -9,7 +9,7 @@ pub enum NumberStyle {
     /// Shortest representation that reads back to the same f64 (lossless).
     Full,
     /// C `%g` with 6 significant digits and a trailing space on every line, exactly as
-    /// LIGGGHTS writes by default (NOTES.md §3).
+    /// LIGGGHTS writes by default (docs/reference.md §3).
     LiggghtsG,
 }
 

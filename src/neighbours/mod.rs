@@ -5,7 +5,7 @@
 //! Two kinds of query run on it:
 //! - the all-pairs sweep of g(r) over a cell grid, in which each unordered pair of points is
 //!   seen once — for radii of several diameters this beats per-particle tree queries by far
-//!   (NOTES.md §7). It can collect the short pairs (the bond-order cutoff) on the way, so the
+//!   (docs/reference.md §7). It can collect the short pairs (the bond-order cutoff) on the way, so the
 //!   default analysis needs no other pair search;
 //! - queries from one particle on the k-d tree (all within `r`, `k` nearest, contacts),
 //!   visited without allocation: the k-nearest rule, the first-minimum rule (whose cutoff is

@@ -1,6 +1,6 @@
 //! Normal contact forces as LIGGGHTS codes them (`pair_style gran model hertz tangential off
 //! [cohesion sjkr|sjkr2]`; `normal_model_hertz.h`, `cohesion_model_sjkr.h`,
-//! `cohesion_model_sjkr2.h`; NOTES.md §2).
+//! `cohesion_model_sjkr2.h`; docs/reference.md §2).
 //!
 //! The damping and the cohesion are separate policies ([`Damping`], [`Cohesion`]) composed at
 //! compile time into a [`ContactLaw`], LIGGGHTS-template style: each of the six combinations
@@ -369,7 +369,7 @@ mod tests {
 
     #[test]
     fn rayleigh_time_of_the_reference() {
-        // NOTES.md §2: dt = 1e-7 s is 0.4 T_R at r = 2e-6 m and 0.02 T_R at 20× that.
+        // docs/reference.md §2: dt = 1e-7 s is 0.4 T_R at r = 2e-6 m and 0.02 T_R at 20× that.
         let t = rayleigh_time_s(2e-6, 2500.0, 5e6, 0.45);
         assert!((1e-7 / t - 0.397).abs() < 0.002, "{}", 1e-7 / t);
         let t = rayleigh_time_s(4e-5, 2500.0, 5e6, 0.45);

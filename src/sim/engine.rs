@@ -46,7 +46,7 @@ pub struct Diagnostics {
     pub step: u64,
     pub time_s: f64,
     pub growth_event: u64,
-    /// Nominal Σ(4/3)πr³/V (overlaps counted twice; NOTES.md §2).
+    /// Nominal Σ(4/3)πr³/V (overlaps counted twice; docs/reference.md §2).
     pub volume_fraction: f64,
     pub radius_m: f64,
     pub kinetic_energy_j: f64,
@@ -88,7 +88,7 @@ impl std::fmt::Display for BlowUp {
 impl std::error::Error for BlowUp {}
 
 /// Timestep warning thresholds, checked at growth events once contacts exist. The reference
-/// run starts at dt/T_R = 0.4 and is stable (NOTES.md §2); large packings have contacts from
+/// run starts at dt/T_R = 0.4 and is stable (docs/reference.md §2); large packings have contacts from
 /// the first steps, so the Rayleigh warning starts above the reference value.
 pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.5;
 /// Fewer than 10 steps per Hertz collision resolves it poorly.

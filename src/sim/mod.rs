@@ -1,6 +1,6 @@
 //! The growth simulator: identical Hertz (± damping, ± sJKR/sJKR2 cohesion) spheres in a
 //! periodic cube, growing from `alpha_start` to `alpha_target` (LIGGGHTS `pair_style gran model
-//! hertz tangential off [cohesion sjkr]` with `fix adapt`, NOTES.md §2).
+//! hertz tangential off [cohesion sjkr]` with `fix adapt`, docs/reference.md §2).
 //!
 //! [`Scene`] → [`GrowthSchedule`] → [`Simulation`] (stages in [`engine`], contact law in
 //! [`contact`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).

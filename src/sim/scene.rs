@@ -2,7 +2,7 @@
 //!
 //! Every field carries its SI unit in its name (or is dimensionless and says what it is counted
 //! in), and every field left out takes the value of the reference study
-//! (`../shared/reference/internship-report.txt`, NOTES.md §2), so an empty scene *is* the
+//! (the original study; docs/reference.md §2), so an empty scene *is* the
 //! reference study.
 
 use serde::{Deserialize, Serialize};

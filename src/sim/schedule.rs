@@ -2,7 +2,7 @@
 //!
 //! Report §2: Rgrowrate = (α_target/α_start)^(growevery/(3·growts)), R_i = R_0·Rgrowrate^i.
 //! LIGGGHTS also grows once at the start of the run and so overshoots (0.8072 for growevery 50,
-//! NOTES.md §2); here event k (k = 1…K, K = growts/growevery) happens at step k·growevery and
+//! docs/reference.md §2); here event k (k = 1…K, K = growts/growevery) happens at step k·growevery and
 //! sets R_k = R_0·(R_target/R_0)^(k/K), computed from k rather than by repeated multiplication so
 //! that thousands of events do not accumulate round-off, with R_K = R_target exactly.
 

@@ -1,6 +1,6 @@
 //! The broad phase: a Verlet list (each pair once, j > i) built from a cell list that is
 //! re-sized at every build, because the radii grow 20-fold during a run and cells sized for the
-//! first radius would hold the whole box by the end (the LIGGGHTS crash of NOTES.md §2).
+//! first radius would hold the whole box by the end (the LIGGGHTS crash of docs/reference.md §2).
 //!
 //! A pair absent from the list was at least `cutoff = 2r_b + skin` apart at the build (radius
 //! r_b). Each centre has since moved at most D (a bound accumulated from the fastest speed of
