@@ -10,6 +10,7 @@ pub mod frame;
 pub mod io;
 pub mod neighbours;
 pub mod plot;
+pub mod results;
 pub mod sim;
 pub mod simd;
 pub mod study;

@@ -23,11 +23,11 @@ use granpack::analysis::frame::AnalysisSettings;
 use granpack::analysis::rdf::Bins;
 use granpack::analysis::steinhardt::NeighbourRule;
 use granpack::analysis::Length;
-use granpack::io::results::{
+use granpack::io::{format_g, FrameSelection, ReadOptions};
+use granpack::results::{
     combined_text, frame_json, frame_text, metrics_csv, rdf_json, write_particle_rows,
     write_rdf_rows,
 };
-use granpack::io::{format_g, FrameSelection, ReadOptions};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;

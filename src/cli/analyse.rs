@@ -4,11 +4,11 @@ use crate::analysis::frame::AnalysisSettings;
 use crate::analysis::rdf::{Bins, RdfSettings};
 use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::Length;
-use crate::io::results::{
+use crate::io::{AtomicFile, FrameSelection, ReadOptions};
+use crate::results::{
     combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
     write_particle_rows, write_rdf_rows, RDF_CSV_HEADER,
 };
-use crate::io::{AtomicFile, FrameSelection, ReadOptions};
 use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};

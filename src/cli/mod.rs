@@ -34,6 +34,8 @@ enum Command {
     Tradeoff(run::TradeoffArgs),
     /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
     Synth(synth::SynthArgs),
+    /// List every result (JSON key, metrics.csv column, unit, definition) as a Markdown table.
+    Metrics,
 }
 
 /// Exit codes: 0 success, 1 bad input or failed analysis (results so far are written), 2 usage.
@@ -60,6 +62,10 @@ pub fn run() -> ExitCode {
         Command::Run(r) => run::run(r),
         Command::Plot(p) => run::plot(p),
         Command::Tradeoff(t) => run::tradeoff(t),
+        Command::Metrics => {
+            print!("{}", crate::results::schema::markdown());
+            Ok(ExitCode::SUCCESS)
+        }
     };
     match result {
         Ok(code) => code,

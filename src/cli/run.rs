@@ -95,7 +95,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             "{} runs ({} skipped as complete), {} rows in {}, {} charts in {} ({:.1} s)",
             result.runs,
             result.skipped,
-            result.rows,
+            result.rows.len(),
             a.out.join("metrics.csv").display(),
             charts.len(),
             a.out.join("charts").display(),

@@ -6,7 +6,6 @@ pub mod binary;
 pub mod boxspec;
 pub mod dump;
 pub mod frames;
-pub mod results;
 pub mod single;
 pub mod vtk;
 pub mod write;

@@ -71,10 +71,10 @@ impl Table {
                 .or(path.file_stem())
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default(),
-            header: crate::io::results::metrics_header(&ls),
+            header: crate::results::metrics_header(&ls),
             rows: frames
                 .iter()
-                .map(|f| crate::io::results::metrics_row(f, &ls))
+                .map(|f| crate::results::metrics_row(f, &ls))
                 .collect(),
         })
     }
@@ -127,34 +127,15 @@ pub fn axis_label(table: &Table, column: &str) -> String {
             .map(|x| format!("{}", (x * 1e9).round() / 1e9))
             .unwrap_or_else(|_| raw.to_string())
     };
-    match column {
-        "phi" | "phi_nominal" => "volume fraction φ (nominal, overlaps counted twice)".into(),
-        "peak_g" => format!("peak g(r), dr = {} d", v("rdf_dr_over_d")),
-        "peak_r_over_d" => format!("r/d at the g(r) peak, dr = {} d", v("rdf_dr_over_d")),
-        "first_min_r_over_d" => "r/d at the first minimum of g(r)".into(),
-        "cn_first_min" => "CN = 4πρ∫ r²g(r) dr to the first minimum".into(),
-        "z_mean" => format!(
-            "contacts per sphere Z, |r_ij| ≤ d(1 + {})",
-            v("contact_tolerance")
-        ),
-        "mean_overlap_over_d" => "mean overlap δ/d of contacts".into(),
-        c if c.starts_with('q') && c.ends_with("_mean") && !c.contains("averaged") => {
-            let l = &c[1..c.len() - 5];
-            format!("mean per-particle Q{l}, neighbours {}", v("q_neighbours"))
-        }
-        c if c.ends_with("_averaged_mean") => {
-            let l = &c[1..c.len() - 14];
-            format!(
-                "mean Lechner–Dellago Q̄{l}, neighbours {}",
-                v("q_neighbours")
-            )
-        }
-        c if c.ends_with("_global") => {
-            let l = &c[1..c.len() - 7];
-            format!("global Q{l}, neighbours {}", v("q_neighbours"))
-        }
-        other => other.to_string(),
-    }
+    // The simulator's φ (a study's run column) is the same Σ V_i / V as phi_nominal.
+    let metric = if column == "phi" {
+        "phi_nominal"
+    } else {
+        column
+    };
+    crate::results::column_named(metric)
+        .and_then(|c| c.label(&v))
+        .unwrap_or_else(|| column.to_string())
 }
 
 fn parse(cell: &str) -> Option<f64> {
@@ -332,13 +313,9 @@ fn natural(label: &str) -> (String, f64) {
 }
 
 fn short_name(column: &str) -> String {
-    match column {
-        "peak_g" => "Peak of g(r)".into(),
-        "cn_first_min" => "Coordination number".into(),
-        "z_mean" => "Contact number Z".into(),
-        c if c.starts_with('q') && c.ends_with("_mean") => format!("Mean Q{}", &c[1..c.len() - 5]),
-        other => other.to_string(),
-    }
+    crate::results::column_named(column)
+        .and_then(|c| c.title())
+        .unwrap_or_else(|| column.to_string())
 }
 
 fn sanitize(s: &str) -> String {

@@ -10,7 +10,7 @@
 
 use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
 use crate::io::atomic::{prepare_output_dir, write_text};
-use crate::io::results::{frame_json, metrics_header, metrics_row, write_rdf_rows, RDF_CSV_HEADER};
+use crate::results::{frame_json, metrics_header, metrics_row, write_rdf_rows, RDF_CSV_HEADER};
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
 use anyhow::{bail, Result};
@@ -77,6 +77,21 @@ pub fn table_header(ls: &[usize]) -> Vec<String> {
         .map(|s| s.to_string())
         .chain(metrics_header(ls))
         .collect()
+}
+
+impl SweepResult {
+    /// The number in column `name` of each row of the run with seed `seed` (NaN where empty).
+    pub fn values(&self, seed: u64, name: &str) -> Vec<f64> {
+        let col = |n: &str| self.header.iter().position(|h| h == n);
+        let (Some(seed_col), Some(c)) = (col("seed"), col(name)) else {
+            return Vec::new();
+        };
+        self.rows
+            .iter()
+            .filter(|r| r[seed_col] == seed.to_string())
+            .map(|r| r[c].parse().unwrap_or(f64::NAN))
+            .collect()
+    }
 }
 
 impl Sweep {
@@ -168,7 +183,8 @@ impl Sweep {
         Ok(SweepResult {
             runs: points.len(),
             skipped,
-            rows: rows.len(),
+            header: table_header(&ls),
+            rows,
             errors,
             points,
         })
@@ -179,7 +195,9 @@ impl Sweep {
 pub struct SweepResult {
     pub runs: usize,
     pub skipped: usize,
-    pub rows: usize,
+    /// The study table (metrics.csv) as written: [`table_header`] and one row per run × milestone.
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
     /// Runs that failed (blow-up, disk), each with its reason; their rows are missing.
     pub errors: Vec<String>,
     pub points: Vec<RunPoint>,

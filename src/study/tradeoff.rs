@@ -16,7 +16,7 @@ use crate::analysis::steinhardt::NeighbourRule;
 use crate::analysis::Length;
 use crate::io::atomic::write_text;
 use crate::io::{DumpReader, ReadOptions};
-use crate::plot::{render, Chart, Point, Series, Table};
+use crate::plot::{render, Chart, Point, Series};
 use crate::sim::output::snapshot_stem;
 use crate::sim::{GrowthSchedule, Scene};
 use anyhow::{Context, Result};
@@ -111,20 +111,12 @@ fn row(
 }
 
 fn metrics_of(a: &FrameAnalysis) -> [f64; 5] {
-    let q6 = a
-        .steinhardt
-        .orders
-        .iter()
-        .find(|o| o.l == 6)
-        .and_then(|o| o.mean)
-        .unwrap_or(f64::NAN);
-    [
-        a.rdf_metrics.peak_g,
-        a.rdf_metrics.cn_first_min,
-        q6,
-        a.contacts.z_mean,
-        a.contacts.mean_overlap_over_d.unwrap_or(0.0),
-    ]
+    METRICS.map(|m| metric(m).number(a))
+}
+
+/// The schema's column of a reported quantity.
+fn metric(name: &str) -> crate::results::Column {
+    crate::results::column_named(name).expect("tradeoff metrics are schema columns")
 }
 
 /// Runs one simulator setting (all seeds) and returns [seed][milestone][metric] and the mean
@@ -147,28 +139,16 @@ fn simulate(
     if let Some(e) = result.errors.first() {
         anyhow::bail!("{e}");
     }
-    let table = Table::read(&dir.join("metrics.csv"))?;
-    let cols: Vec<usize> = METRICS
-        .iter()
-        .map(|m| table.column(m).expect("metric column"))
-        .collect();
-    let seed_col = table.column("seed").expect("seed column");
     let mut per_seed: Vec<Vec<[f64; 5]>> = Vec::new();
     let mut seconds = 0.0;
     for p in &result.points {
-        let rows: Vec<[f64; 5]> = table
-            .rows
-            .iter()
-            .filter(|r| r[seed_col] == p.seed.to_string())
-            .map(|r| {
-                let mut v = [f64::NAN; 5];
-                for (k, &c) in cols.iter().enumerate() {
-                    v[k] = r[c].parse().unwrap_or(f64::NAN);
-                }
-                v
-            })
-            .collect();
-        per_seed.push(rows);
+        let columns = METRICS.map(|m| result.values(p.seed, &metric(m).name()));
+        let milestones = columns[0].len();
+        per_seed.push(
+            (0..milestones)
+                .map(|k| std::array::from_fn(|m| columns[m][k]))
+                .collect(),
+        );
         let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(
             dir.join("runs").join(p.name()).join("run.json"),
         )?)?;

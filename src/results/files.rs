@@ -1,116 +1,15 @@
-//! Result files of `granpack analyse`: summary.json, metrics.csv, rdf.csv, particles.csv.
+//! Result files of `granpack analyse`: metrics.csv, rdf.csv, particles.csv and the text summary
+//! (summary.json is [`super::schema::frame_json`] records).
 //!
 //! Every number is written next to its definition (bin width, range, neighbour rule,
 //! normalisation, tolerance), because the same packing gives different numbers under
 //! different definitions (docs/reference.md §5).
 
+use super::schema::{metrics_header, metrics_row};
 use crate::analysis::frame::FrameAnalysis;
 use crate::analysis::rdf::Rdf;
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::io::{self, Write};
-
-pub const RDF_NORMALISATION: &str = "g = H/(N_c * rho_nb * V_shell), H = ordered (centre, neighbour) pairs in the bin, V_shell = 4/3 pi (r_hi^3 - r_lo^3), rho_nb = (N_c/V_c)(N-1)/N (periodic box: N_c rho_nb = N(N-1)/V, as MDAnalysis InterRDF exclusion_block=(1,1))";
-pub const CN_DEFINITION: &str = "cn_first_min = 4 pi rho_nb * integral_0^r_c r^2 g(r) dr = (pairs closer than r_c)/N_c, r_c = upper edge of the first-minimum bin";
-
-fn num(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
-}
-
-fn opt(v: Option<f64>) -> Value {
-    v.map(num).unwrap_or(Value::Null)
-}
-
-/// The JSON record of one frame.
-pub fn frame_json(index: usize, a: &FrameAnalysis) -> Value {
-    let i = &a.info;
-    let d = i.mean_diameter;
-    let mut st = serde_json::Map::new();
-    st.insert("neighbours".into(), json!(a.steinhardt.neighbours));
-    st.insert("cutoff".into(), opt(a.steinhardt.cutoff));
-    st.insert("cutoff_over_d".into(), opt(a.steinhardt.cutoff_over_d));
-    st.insert("mean_neighbours".into(), num(a.steinhardt.mean_neighbours));
-    st.insert("bonds".into(), json!(a.steinhardt.bonds));
-    st.insert(
-        "zero_length_bonds".into(),
-        json!(a.steinhardt.zero_length_bonds),
-    );
-    st.insert("normalisation".into(), json!(a.steinhardt.normalisation));
-    for o in &a.steinhardt.orders {
-        st.insert(
-            format!("q{}", o.l),
-            json!({
-                "mean": opt(o.mean),
-                "averaged_mean": opt(o.averaged_mean),
-                "global": opt(o.global),
-                "w_mean": opt(o.w_mean),
-                "undefined": o.undefined,
-            }),
-        );
-    }
-    json!({
-        "frame": index,
-        "file": i.file,
-        "frame_in_file": i.frame_in_file,
-        "timestep": i.timestep,
-        "n": i.n,
-        "boundary": i.boundary,
-        "box_lo": i.box_lo,
-        "box_hi": i.box_hi,
-        "box_tilt": i.box_tilt,
-        "volume": num(i.volume),
-        "number_density": num(i.number_density),
-        "mean_diameter": num(d),
-        "phi_nominal": num(i.phi_nominal),
-        "phi_definition": "sum(4/3 pi r^3)/V, overlaps counted twice",
-        "coincident_pairs": i.coincident_pairs,
-        "rdf": rdf_json(&a.rdf),
-        "contacts": {
-            "tolerance": a.contacts.tolerance,
-            "definition": "contact when |r_ij| <= (r_i + r_j)(1 + tolerance); overlap over d = (r_i + r_j - |r_ij|)/(r_i + r_j)",
-            "z_mean": num(a.contacts.z_mean),
-            "pairs": a.contacts.pairs,
-            "no_contact": a.contacts.no_contact,
-            "mean_overlap_over_d": opt(a.contacts.mean_overlap_over_d),
-            "max_overlap_over_d": opt(a.contacts.max_overlap_over_d),
-        },
-        "steinhardt": Value::Object(st),
-    })
-}
-
-/// g(r) metrics with their definitions.
-pub fn rdf_json(r: &Rdf) -> Value {
-    let m = r.metrics();
-    let d = r.mean_diameter;
-    json!({
-        "r_max": num(r.r_max),
-        "r_max_over_d": num(r.r_max / d),
-        "dr": num(r.dr),
-        "dr_over_d": num(r.dr / d),
-        "bins": r.bins(),
-        "frames": r.frames,
-        "centres": r.centres,
-        "region": r.region.description,
-        "region_volume": num(r.region.volume),
-        "normalisation": RDF_NORMALISATION,
-        "peak_g": num(m.peak_g),
-        "peak_r": num(m.peak_r),
-        "peak_r_over_d": num(m.peak_r_over_d),
-        "first_min_g": num(m.first_min_g),
-        "first_min_r": num(m.first_min_r),
-        "first_min_r_over_d": num(m.first_min_r_over_d),
-        "cn_first_min": num(m.cn_first_min),
-        "cn_cutoff_r": num(m.cn_cutoff_r),
-        "cn_cutoff_r_over_d": num(m.cn_cutoff_r_over_d),
-        "cn_definition": CN_DEFINITION,
-        "smoothing_bins": r.smoothing_bins(),
-        "smoothing_width_over_d": num(r.smoothing_bins() as f64 * r.dr / d),
-        "peak_definition": "located on g smoothed by a centred running mean over smoothing_bins bins (the odd number of bins closest to 0.05 d): peak = highest raw bin in the first run of smoothed g > 1; first minimum = lowest smoothed bin between the peak and where smoothed g next rises above 1 after falling below 1 (middle of a flat run); first_min_g is the smoothed value",
-    })
-}
 
 fn f(v: f64) -> String {
     if v.is_finite() {
@@ -253,96 +152,6 @@ pub fn write_particle_rows<W: Write + Send>(
         pending = Some(next);
     }
     pending.map_or(Ok(()), |b| write(w, b))
-}
-
-/// The metric columns of metrics.csv (after any leading columns a caller adds).
-pub fn metrics_header(ls: &[usize]) -> Vec<String> {
-    let mut head = vec![
-        "frame",
-        "file",
-        "frame_in_file",
-        "timestep",
-        "n",
-        "boundary",
-        "volume",
-        "number_density",
-        "mean_diameter",
-        "phi_nominal",
-        "rdf_r_max_over_d",
-        "rdf_dr_over_d",
-        "rdf_region",
-        "peak_g",
-        "peak_r_over_d",
-        "first_min_g",
-        "first_min_r_over_d",
-        "cn_first_min",
-        "cn_cutoff_r_over_d",
-        "contact_tolerance",
-        "z_mean",
-        "no_contact",
-        "mean_overlap_over_d",
-        "max_overlap_over_d",
-        "q_neighbours",
-        "q_cutoff_over_d",
-        "mean_neighbours",
-    ]
-    .into_iter()
-    .map(String::from)
-    .collect::<Vec<_>>();
-    for l in ls {
-        for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
-            head.push(format!("q{l}_{s}"));
-        }
-    }
-    head
-}
-
-/// One frame's metric cells, matching [`metrics_header`]; `r` is a [`frame_json`] record.
-pub fn metrics_row(r: &Value, ls: &[usize]) -> Vec<String> {
-    let cell = |v: &Value| match v {
-        Value::Null => String::new(),
-        Value::String(s) => s.clone(),
-        other => other.to_string(),
-    };
-    let mut row: Vec<String> = [
-        &r["frame"],
-        &r["file"],
-        &r["frame_in_file"],
-        &r["timestep"],
-        &r["n"],
-        &r["boundary"],
-        &r["volume"],
-        &r["number_density"],
-        &r["mean_diameter"],
-        &r["phi_nominal"],
-        &r["rdf"]["r_max_over_d"],
-        &r["rdf"]["dr_over_d"],
-        &r["rdf"]["region"],
-        &r["rdf"]["peak_g"],
-        &r["rdf"]["peak_r_over_d"],
-        &r["rdf"]["first_min_g"],
-        &r["rdf"]["first_min_r_over_d"],
-        &r["rdf"]["cn_first_min"],
-        &r["rdf"]["cn_cutoff_r_over_d"],
-        &r["contacts"]["tolerance"],
-        &r["contacts"]["z_mean"],
-        &r["contacts"]["no_contact"],
-        &r["contacts"]["mean_overlap_over_d"],
-        &r["contacts"]["max_overlap_over_d"],
-        &r["steinhardt"]["neighbours"],
-        &r["steinhardt"]["cutoff_over_d"],
-        &r["steinhardt"]["mean_neighbours"],
-    ]
-    .iter()
-    .map(|v| cell(v))
-    .collect();
-    for l in ls {
-        let q = &r["steinhardt"][format!("q{l}")];
-        for s in ["mean", "averaged_mean", "global", "w_mean", "undefined"] {
-            row.push(cell(&q[s]));
-        }
-    }
-    row
 }
 
 /// metrics.csv: one row per frame with every metric and its definition columns.

@@ -1,0 +1,613 @@
+//! The one declaration of every result of a frame's analysis: its name, where it sits in a
+//! frame's JSON record, its metrics.csv column, its unit, its definition, its chart label, and
+//! how it is read off a [`FrameAnalysis`] (or a bare [`Rdf`], for g(r) summed over frames).
+//!
+//! `summary.json`, `metrics.csv`, the study table, the chart axis labels, the tradeoff table,
+//! `granpack metrics` and the Python results are all built from the tables below: adding a
+//! metric means adding one [`Field`] here.
+
+use crate::analysis::frame::FrameAnalysis;
+use crate::analysis::rdf::{Rdf, RdfMetrics};
+use crate::analysis::steinhardt::OrderSummary;
+use serde_json::{json, Map, Value};
+
+/// What a field is read from. The frame-level groups read `analysis` (always present when a
+/// frame's record is built); the g(r) group reads `rdf`/`rdf_metrics` only, so that the same
+/// fields describe g(r) summed over frames; the per-order group reads `order`.
+pub struct Source<'a> {
+    /// Frame index over all the files of the run (counted from 0).
+    pub index: usize,
+    pub analysis: Option<&'a FrameAnalysis>,
+    pub rdf: &'a Rdf,
+    pub rdf_metrics: &'a RdfMetrics,
+    pub order: Option<&'a OrderSummary>,
+}
+
+impl<'a> Source<'a> {
+    /// The source of frame `index`'s record.
+    pub fn frame(index: usize, analysis: &'a FrameAnalysis) -> Source<'a> {
+        Source {
+            index,
+            analysis: Some(analysis),
+            rdf: &analysis.rdf,
+            rdf_metrics: &analysis.rdf_metrics,
+            order: None,
+        }
+    }
+
+    fn a(&self) -> &'a FrameAnalysis {
+        self.analysis
+            .expect("frame-level fields are read from a frame's analysis")
+    }
+
+    fn o(&self) -> &'a OrderSummary {
+        self.order
+            .expect("per-order fields are read with their order")
+    }
+}
+
+/// One result: a key of its group's JSON object and, when `column` is set, a metrics.csv column.
+pub struct Field {
+    /// Key in its group's JSON object (e.g. `peak_g` in `rdf`).
+    pub key: &'static str,
+    /// metrics.csv column, or `None` for fields only in the JSON record. Per-order columns are
+    /// prefixed with `q{l}_`.
+    pub column: Option<&'static str>,
+    /// SI unit or scale: `file length` (the dump's length unit, metres for LIGGGHTS `units si`),
+    /// `d` (multiples of the frame's mean diameter), `1` (dimensionless), `count`, `text`.
+    pub unit: &'static str,
+    pub definition: &'static str,
+    /// Axis label of a chart; `{column}` is replaced by that column's value in the first row of
+    /// the charted table (the setting the metric depends on), `{l}` by the order.
+    pub label: Option<&'static str>,
+    /// Chart title.
+    pub title: Option<&'static str>,
+    pub read: fn(&Source<'_>) -> Value,
+}
+
+/// A group of fields: the top level of a frame's record (`key` None) or one object in it.
+pub struct Group {
+    pub key: Option<&'static str>,
+    pub fields: &'static [Field],
+    /// Per-order groups: one object `q{l}` per order inside `key`.
+    pub per_order: bool,
+}
+
+/// A JSON number, or null where the value is undefined (NaN, infinite).
+pub fn num(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn opt(v: Option<f64>) -> Value {
+    v.map(num).unwrap_or(Value::Null)
+}
+
+pub const RDF_NORMALISATION: &str = "g = H/(N_c * rho_nb * V_shell), H = ordered (centre, neighbour) pairs in the bin, V_shell = 4/3 pi (r_hi^3 - r_lo^3), rho_nb = (N_c/V_c)(N-1)/N (periodic box: N_c rho_nb = N(N-1)/V, as MDAnalysis InterRDF exclusion_block=(1,1))";
+pub const CN_DEFINITION: &str = "cn_first_min = 4 pi rho_nb * integral_0^r_c r^2 g(r) dr = (pairs closer than r_c)/N_c, r_c = upper edge of the first-minimum bin";
+pub const PHI_DEFINITION: &str = "sum(4/3 pi r^3)/V, overlaps counted twice";
+pub const CONTACT_DEFINITION: &str = "contact when |r_ij| <= (r_i + r_j)(1 + tolerance); overlap over d = (r_i + r_j - |r_ij|)/(r_i + r_j)";
+pub const PEAK_DEFINITION: &str = "located on g smoothed by a centred running mean over smoothing_bins bins (the odd number of bins closest to 0.05 d): peak = highest raw bin in the first run of smoothed g > 1; first minimum = lowest smoothed bin between the peak and where smoothed g next rises above 1 after falling below 1 (middle of a flat run); first_min_g is the smoothed value";
+
+/// A field in the JSON record only.
+const fn json_only(
+    key: &'static str,
+    unit: &'static str,
+    definition: &'static str,
+    read: fn(&Source<'_>) -> Value,
+) -> Field {
+    Field {
+        key,
+        column: None,
+        unit,
+        definition,
+        label: None,
+        title: None,
+        read,
+    }
+}
+
+/// A field that is also a metrics.csv column.
+const fn column(
+    key: &'static str,
+    column: &'static str,
+    unit: &'static str,
+    definition: &'static str,
+    read: fn(&Source<'_>) -> Value,
+) -> Field {
+    Field {
+        key,
+        column: Some(column),
+        unit,
+        definition,
+        label: None,
+        title: None,
+        read,
+    }
+}
+
+/// A column with a chart label (and title).
+const fn charted(f: Field, label: &'static str, title: Option<&'static str>) -> Field {
+    Field {
+        label: Some(label),
+        title,
+        ..f
+    }
+}
+
+/// The top level of a frame's record: what the frame is.
+pub const FRAME: &[Field] = &[
+    column(
+        "frame",
+        "frame",
+        "count",
+        "frame index over all the files of the run, from 0",
+        |s| json!(s.index),
+    ),
+    column(
+        "file",
+        "file",
+        "text",
+        "file the frame was read from",
+        |s| json!(s.a().info.file),
+    ),
+    column(
+        "frame_in_file",
+        "frame_in_file",
+        "count",
+        "frame index within its file, from 0",
+        |s| json!(s.a().info.frame_in_file),
+    ),
+    column(
+        "timestep",
+        "timestep",
+        "count",
+        "TIMESTEP of the dump frame",
+        |s| json!(s.a().info.timestep),
+    ),
+    column("n", "n", "count", "number of particles N", |s| {
+        json!(s.a().info.n)
+    }),
+    column(
+        "boundary",
+        "boundary",
+        "text",
+        "boundary flags of the box (pp = periodic, f/s/m = walls)",
+        |s| json!(s.a().info.boundary),
+    ),
+    json_only("box_lo", "file length", "lower box corner (x, y, z)", |s| {
+        json!(s.a().info.box_lo)
+    }),
+    json_only("box_hi", "file length", "upper box corner (x, y, z)", |s| {
+        json!(s.a().info.box_hi)
+    }),
+    json_only(
+        "box_tilt",
+        "file length",
+        "tilt factors (xy, xz, yz); zero for an orthogonal box",
+        |s| json!(s.a().info.box_tilt),
+    ),
+    column("volume", "volume", "file length^3", "box volume V", |s| {
+        num(s.a().info.volume)
+    }),
+    column(
+        "number_density",
+        "number_density",
+        "file length^-3",
+        "N / V",
+        |s| num(s.a().info.number_density),
+    ),
+    column(
+        "mean_diameter",
+        "mean_diameter",
+        "file length",
+        "d = 2 <r>, twice the mean radius",
+        |s| num(s.a().info.mean_diameter),
+    ),
+    charted(
+        column("phi_nominal", "phi_nominal", "1", PHI_DEFINITION, |s| {
+            num(s.a().info.phi_nominal)
+        }),
+        "volume fraction φ (nominal, overlaps counted twice)",
+        None,
+    ),
+    json_only(
+        "phi_definition",
+        "text",
+        "definition of phi_nominal",
+        |_| json!(PHI_DEFINITION),
+    ),
+    json_only(
+        "coincident_pairs",
+        "count",
+        "pairs at distance 0 (their bonds are left out of the bond order)",
+        |s| json!(s.a().info.coincident_pairs),
+    ),
+];
+
+/// g(r) of a frame (or summed over frames): settings, normalisation and the numbers read off it.
+pub const RDF: &[Field] = &[
+    json_only("r_max", "file length", "upper end of the g(r) range [0, r_max)", |s| num(s.rdf.r_max)),
+    column("r_max_over_d", "rdf_r_max_over_d", "d", "r_max / d", |s| num(s.rdf.r_max / s.rdf.mean_diameter)),
+    json_only("dr", "file length", "bin width", |s| num(s.rdf.dr)),
+    column("dr_over_d", "rdf_dr_over_d", "d", "bin width / d", |s| num(s.rdf.dr / s.rdf.mean_diameter)),
+    json_only("bins", "count", "number of bins", |s| json!(s.rdf.bins())),
+    json_only("frames", "count", "frames summed", |s| json!(s.rdf.frames)),
+    json_only("centres", "count", "centres N_c (summed over frames): particles inside the centre region", |s| json!(s.rdf.centres)),
+    column("region", "rdf_region", "text", "the centre region: particles whose r_max ball lies inside the box along wall axes", |s| json!(s.rdf.region.description)),
+    json_only("region_volume", "file length^3", "volume V_c of the centre region", |s| num(s.rdf.region.volume)),
+    json_only("normalisation", "text", "normalisation of g", |_| json!(RDF_NORMALISATION)),
+    charted(
+        column("peak_g", "peak_g", "1", PEAK_DEFINITION, |s| num(s.rdf_metrics.peak_g)),
+        "peak g(r), dr = {rdf_dr_over_d} d",
+        Some("Peak of g(r)"),
+    ),
+    json_only("peak_r", "file length", "r at the middle of the peak bin", |s| num(s.rdf_metrics.peak_r)),
+    charted(
+        column("peak_r_over_d", "peak_r_over_d", "d", "peak_r / d", |s| num(s.rdf_metrics.peak_r_over_d)),
+        "r/d at the g(r) peak, dr = {rdf_dr_over_d} d",
+        None,
+    ),
+    column("first_min_g", "first_min_g", "1", "smoothed g at the first minimum (see peak_definition)", |s| num(s.rdf_metrics.first_min_g)),
+    json_only("first_min_r", "file length", "r at the middle of the first-minimum bin", |s| num(s.rdf_metrics.first_min_r)),
+    charted(
+        column("first_min_r_over_d", "first_min_r_over_d", "d", "first_min_r / d", |s| num(s.rdf_metrics.first_min_r_over_d)),
+        "r/d at the first minimum of g(r)",
+        None,
+    ),
+    charted(
+        column("cn_first_min", "cn_first_min", "1", CN_DEFINITION, |s| num(s.rdf_metrics.cn_first_min)),
+        "CN = 4πρ∫ r²g(r) dr to the first minimum",
+        Some("Coordination number"),
+    ),
+    json_only("cn_cutoff_r", "file length", "r_c, upper edge of the first-minimum bin", |s| num(s.rdf_metrics.cn_cutoff_r)),
+    column("cn_cutoff_r_over_d", "cn_cutoff_r_over_d", "d", "r_c / d", |s| num(s.rdf_metrics.cn_cutoff_r_over_d)),
+    json_only("cn_definition", "text", "definition of cn_first_min", |_| json!(CN_DEFINITION)),
+    json_only("smoothing_bins", "count", "width of the running mean that locates peak and minimum: the odd bin count closest to 0.05 d", |s| json!(s.rdf.smoothing_bins())),
+    json_only("smoothing_width_over_d", "d", "smoothing_bins * dr / d", |s| num(s.rdf.smoothing_bins() as f64 * s.rdf.dr / s.rdf.mean_diameter)),
+    json_only("peak_definition", "text", "how the peak and the first minimum are located", |_| json!(PEAK_DEFINITION)),
+];
+
+/// Direct contacts and overlaps.
+pub const CONTACTS: &[Field] = &[
+    column("tolerance", "contact_tolerance", "1", "relative contact tolerance", |s| json!(s.a().contacts.tolerance)),
+    json_only("definition", "text", "definition of a contact and of the overlap", |_| json!(CONTACT_DEFINITION)),
+    charted(
+        column("z_mean", "z_mean", "1", "mean contact number Z = 2 (contacting pairs) / N", |s| num(s.a().contacts.z_mean)),
+        "contacts per sphere Z, |r_ij| ≤ d(1 + {contact_tolerance})",
+        Some("Contact number Z"),
+    ),
+    json_only("pairs", "count", "contacting pairs", |s| json!(s.a().contacts.pairs)),
+    column("no_contact", "no_contact", "count", "particles touching nothing (rattlers, or a dilute frame)", |s| json!(s.a().contacts.no_contact)),
+    charted(
+        column("mean_overlap_over_d", "mean_overlap_over_d", "1", "mean (r_i + r_j - |r_ij|)/(r_i + r_j) over contacting pairs; negative values are gaps within the tolerance", |s| opt(s.a().contacts.mean_overlap_over_d)),
+        "mean overlap δ/d of contacts",
+        None,
+    ),
+    column("max_overlap_over_d", "max_overlap_over_d", "1", "largest (r_i + r_j - |r_ij|)/(r_i + r_j) over contacting pairs", |s| opt(s.a().contacts.max_overlap_over_d)),
+];
+
+/// Bond-orientational order: the neighbour rule and the bonds it gave.
+pub const STEINHARDT: &[Field] = &[
+    column(
+        "neighbours",
+        "q_neighbours",
+        "text",
+        "neighbour rule of the bonds, as given (cutoff:<LEN>, knn:<K>, contacts, first-min)",
+        |s| json!(s.a().steinhardt.neighbours),
+    ),
+    json_only(
+        "cutoff",
+        "file length",
+        "cutoff the rule resolved to (distance rules)",
+        |s| opt(s.a().steinhardt.cutoff),
+    ),
+    column(
+        "cutoff_over_d",
+        "q_cutoff_over_d",
+        "d",
+        "cutoff / d (distance rules)",
+        |s| opt(s.a().steinhardt.cutoff_over_d),
+    ),
+    column(
+        "mean_neighbours",
+        "mean_neighbours",
+        "1",
+        "mean bonds per particle",
+        |s| num(s.a().steinhardt.mean_neighbours),
+    ),
+    json_only("bonds", "count", "bonds (unordered pairs)", |s| {
+        json!(s.a().steinhardt.bonds)
+    }),
+    json_only(
+        "zero_length_bonds",
+        "count",
+        "bonds of length 0, left out",
+        |s| json!(s.a().steinhardt.zero_length_bonds),
+    ),
+    json_only("normalisation", "text", "normalisation of q_l", |s| {
+        json!(s.a().steinhardt.normalisation)
+    }),
+];
+
+/// Per order l (object `q{l}` in `steinhardt`, columns `q{l}_…`).
+pub const ORDER: &[Field] = &[
+    charted(
+        column("mean", "mean", "1", "mean over particles with neighbours of q_l(i) = sqrt(4π/(2l+1) Σ_m |q_lm(i)|²), q_lm(i) = mean of Y_lm over i's bonds (Steinhardt et al. 1983)", |s| opt(s.o().mean)),
+        "mean per-particle Q{l}, neighbours {q_neighbours}",
+        Some("Mean Q{l}"),
+    ),
+    charted(
+        column("averaged_mean", "averaged_mean", "1", "mean of the Lechner–Dellago q̄_l(i), from q_lm averaged over i and its neighbours (Lechner & Dellago 2008)", |s| opt(s.o().averaged_mean)),
+        "mean Lechner–Dellago Q̄{l}, neighbours {q_neighbours}",
+        Some("Mean Lechner–Dellago Q̄{l}"),
+    ),
+    charted(
+        column("global", "global", "1", "Q_l from q_lm summed over every bond of the frame", |s| opt(s.o().global)),
+        "global Q{l}, neighbours {q_neighbours}",
+        Some("Global Q{l}"),
+    ),
+    charted(
+        column("w_mean", "w_mean", "1", "mean of the normalised invariant ŵ_l(i) (Wigner 3j), when asked for", |s| opt(s.o().w_mean)),
+        "mean ŵ{l}, neighbours {q_neighbours}",
+        Some("Mean ŵ{l}"),
+    ),
+    column("undefined", "undefined", "count", "particles with no neighbour (no q_l)", |s| json!(s.o().undefined)),
+];
+
+/// The groups of a frame's record, in metrics.csv column order.
+pub const GROUPS: &[Group] = &[
+    Group {
+        key: None,
+        fields: FRAME,
+        per_order: false,
+    },
+    Group {
+        key: Some("rdf"),
+        fields: RDF,
+        per_order: false,
+    },
+    Group {
+        key: Some("contacts"),
+        fields: CONTACTS,
+        per_order: false,
+    },
+    Group {
+        key: Some("steinhardt"),
+        fields: STEINHARDT,
+        per_order: false,
+    },
+    Group {
+        key: Some("steinhardt"),
+        fields: ORDER,
+        per_order: true,
+    },
+];
+
+fn object(fields: &[Field], s: &Source<'_>) -> Map<String, Value> {
+    fields
+        .iter()
+        .map(|f| (f.key.to_string(), (f.read)(s)))
+        .collect()
+}
+
+/// g(r)'s JSON object (a frame's `rdf`, or `combined_rdf` for frames summed).
+pub fn rdf_json(r: &Rdf) -> Value {
+    let m = r.metrics();
+    let s = Source {
+        index: 0,
+        analysis: None,
+        rdf: r,
+        rdf_metrics: &m,
+        order: None,
+    };
+    Value::Object(object(RDF, &s))
+}
+
+/// The JSON record of frame `index`: every field of [`GROUPS`].
+pub fn frame_json(index: usize, a: &FrameAnalysis) -> Value {
+    let s = Source::frame(index, a);
+    let mut top = Map::new();
+    for g in GROUPS {
+        let target = match g.key {
+            None => &mut top,
+            Some(k) => top
+                .entry(k)
+                .or_insert_with(|| Value::Object(Map::new()))
+                .as_object_mut()
+                .expect("group objects"),
+        };
+        if g.per_order {
+            for o in &a.steinhardt.orders {
+                let so = Source {
+                    order: Some(o),
+                    ..Source::frame(index, a)
+                };
+                target.insert(format!("q{}", o.l), Value::Object(object(g.fields, &so)));
+            }
+        } else {
+            target.extend(object(g.fields, &s));
+        }
+    }
+    Value::Object(top)
+}
+
+/// One metrics.csv column: a field, and the order l of a per-order field.
+#[derive(Clone, Copy)]
+pub struct Column {
+    pub group: &'static Group,
+    pub field: &'static Field,
+    pub l: Option<usize>,
+}
+
+impl Column {
+    pub fn name(&self) -> String {
+        let c = self.field.column.expect("columns have a column name");
+        match self.l {
+            Some(l) => format!("q{l}_{c}"),
+            None => c.to_string(),
+        }
+    }
+
+    /// The value in a frame's JSON record (from [`frame_json`], or a summary.json on disk).
+    pub fn lookup<'v>(&self, record: &'v Value) -> &'v Value {
+        let mut v = record;
+        if let Some(k) = self.group.key {
+            v = &v[k];
+        }
+        if let Some(l) = self.l {
+            v = &v[format!("q{l}")];
+        }
+        &v[self.field.key]
+    }
+
+    /// The value read off a frame's analysis (null when the order was not computed).
+    pub fn read(&self, a: &FrameAnalysis) -> Value {
+        let mut s = Source::frame(0, a);
+        if let Some(l) = self.l {
+            match a.steinhardt.orders.iter().find(|o| o.l == l) {
+                Some(o) => s.order = Some(o),
+                None => return Value::Null,
+            }
+        }
+        (self.field.read)(&s)
+    }
+
+    /// The value as a number (NaN when undefined or not numeric).
+    pub fn number(&self, a: &FrameAnalysis) -> f64 {
+        self.read(a).as_f64().unwrap_or(f64::NAN)
+    }
+
+    /// The chart axis label, with `{column}` filled by `setting(column)`.
+    pub fn label(&self, setting: &dyn Fn(&str) -> String) -> Option<String> {
+        self.field.label.map(|t| self.fill(t, setting))
+    }
+
+    pub fn title(&self) -> Option<String> {
+        self.field.title.map(|t| self.fill(t, &|c| c.to_string()))
+    }
+
+    fn fill(&self, template: &str, setting: &dyn Fn(&str) -> String) -> String {
+        let mut out = String::new();
+        let mut rest = template;
+        while let Some(open) = rest.find('{') {
+            out.push_str(&rest[..open]);
+            let close = rest[open..].find('}').expect("closed placeholder") + open;
+            let key = &rest[open + 1..close];
+            match (key, self.l) {
+                ("l", Some(l)) => out.push_str(&l.to_string()),
+                _ => out.push_str(&setting(key)),
+            }
+            rest = &rest[close + 1..];
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
+/// The metrics.csv columns for the orders `ls`, in order.
+pub fn columns(ls: &[usize]) -> Vec<Column> {
+    let mut out = Vec::new();
+    for g in GROUPS {
+        let orders: Vec<Option<usize>> = if g.per_order {
+            ls.iter().map(|&l| Some(l)).collect()
+        } else {
+            vec![None]
+        };
+        for l in orders {
+            for f in g.fields.iter().filter(|f| f.column.is_some()) {
+                out.push(Column {
+                    group: g,
+                    field: f,
+                    l,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The column called `name` (per-order names `q{l}_…` for any l).
+pub fn column_named(name: &str) -> Option<Column> {
+    let l = name
+        .strip_prefix('q')
+        .and_then(|r| r.split_once('_'))
+        .and_then(|(l, _)| l.parse::<usize>().ok());
+    let ls: Vec<usize> = l.into_iter().collect();
+    columns(&ls).into_iter().find(|c| c.name() == name)
+}
+
+/// The metric columns of metrics.csv (after any leading columns a caller adds).
+pub fn metrics_header(ls: &[usize]) -> Vec<String> {
+    columns(ls).iter().map(Column::name).collect()
+}
+
+/// A CSV cell of a JSON value: empty for null, text unquoted, numbers as JSON writes them.
+pub fn cell(v: &Value) -> String {
+    match v {
+        Value::Null => String::new(),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// One frame's metric cells, matching [`metrics_header`]; `record` is a [`frame_json`] record.
+pub fn metrics_row(record: &Value, ls: &[usize]) -> Vec<String> {
+    columns(ls).iter().map(|c| cell(c.lookup(record))).collect()
+}
+
+/// `granpack metrics`: every field with its unit and definition, as a Markdown table.
+pub fn markdown() -> String {
+    let mut s =
+        String::from("| JSON key | metrics.csv column | unit | definition |\n|---|---|---|---|\n");
+    for g in GROUPS {
+        for f in g.fields {
+            let key = match (g.key, g.per_order) {
+                (None, _) => f.key.to_string(),
+                (Some(k), false) => format!("{k}.{}", f.key),
+                (Some(k), true) => format!("{k}.q{{l}}.{}", f.key),
+            };
+            let col = match (f.column, g.per_order) {
+                (Some(c), true) => format!("`q{{l}}_{c}`"),
+                (Some(c), false) => format!("`{c}`"),
+                (None, _) => "–".into(),
+            };
+            s += &format!(
+                "| `{key}` | {col} | {} | {} |\n",
+                f.unit,
+                f.definition.replace('|', "\\|")
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_names_are_unique_and_found_by_name() {
+        let names = metrics_header(&[4, 6]);
+        let mut sorted = names.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len(), "{names:?}");
+        for n in &names {
+            assert_eq!(&column_named(n).expect(n).name(), n);
+        }
+        assert!(column_named("q12_mean").is_some());
+        assert!(column_named("nonsense").is_none());
+    }
+
+    #[test]
+    fn labels_fill_settings_and_orders() {
+        let c = column_named("q8_averaged_mean").unwrap();
+        let label = c.label(&|k| format!("<{k}>")).unwrap();
+        assert_eq!(label, "mean Lechner–Dellago Q̄8, neighbours <q_neighbours>");
+        assert_eq!(column_named("q6_mean").unwrap().title().unwrap(), "Mean Q6");
+    }
+}
