@@ -3,6 +3,7 @@
 //! Every analysis reads a [`Frame`]; the readers in [`crate::io`] produce them and the
 //! synthetic builders in [`crate::synth`] make them for tests.
 
+use crate::buffer::Buffer;
 use serde::Serialize;
 
 /// A simulation box, per axis periodic or not: orthogonal `[lo, hi)`, or a LAMMPS triclinic
@@ -197,10 +198,11 @@ pub struct Frame {
     pub simbox: SimBox,
     pub ids: Vec<u64>,
     pub types: Option<Vec<i64>>,
-    /// Centres, wrapped into the box along periodic axes (file length units).
-    pub positions: Vec<[f64; 3]>,
+    /// Centres, wrapped into the box along periodic axes (file length units). Owned, or
+    /// borrowed from a NumPy array by the Python package.
+    pub positions: Buffer<[f64; 3]>,
     /// Radii (file length units), all > 0.
-    pub radii: Vec<f64>,
+    pub radii: Buffer<f64>,
 }
 
 impl Frame {
@@ -209,7 +211,7 @@ impl Frame {
         let positions = positions
             .into_iter()
             .map(|p| simbox.wrap(p))
-            .collect::<Vec<_>>();
+            .collect::<Buffer<_>>();
         let n = positions.len() as u64;
         Frame {
             source: "synthetic".into(),
@@ -219,7 +221,7 @@ impl Frame {
             ids: (1..=n).collect(),
             types: None,
             positions,
-            radii,
+            radii: radii.into(),
         }
     }
 

@@ -5,6 +5,7 @@
 //! packings in [`sim`], and a thin command line in [`cli`].
 
 pub mod analysis;
+pub mod buffer;
 pub mod cli;
 pub mod frame;
 pub mod io;

@@ -15,6 +15,100 @@ pub struct AnalysisSettings {
     pub steinhardt: SteinhardtSettings,
 }
 
+/// A setting out of its range; the command line and the Python package name the flag or
+/// argument it came from.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SettingsError {
+    #[error("Steinhardt orders must be between 0 and 32 (at least one)")]
+    Orders,
+    #[error("the contact tolerance must be in [0, 1)")]
+    ContactTolerance,
+    #[error("the number of g(r) bins must be at least 1")]
+    Bins,
+}
+
+impl AnalysisSettings {
+    /// Checks every setting once, where it is configured (lengths are checked by their parser).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let ls = &self.steinhardt.ls;
+        if ls.is_empty() || ls.iter().any(|&l| l > 32) {
+            return Err(SettingsError::Orders);
+        }
+        let t = self.contacts.tolerance;
+        if !(0.0..1.0).contains(&t) {
+            return Err(SettingsError::ContactTolerance);
+        }
+        if self.rdf.bins == crate::analysis::rdf::Bins::Count(0) {
+            return Err(SettingsError::Bins);
+        }
+        Ok(())
+    }
+}
+
+/// Asked between the stages of an analysis whether to stop (Ctrl-C in the Python package).
+pub trait Cancel: Sync {
+    fn cancelled(&self) -> bool;
+}
+
+/// Never stops.
+pub struct NoCancel;
+
+impl Cancel for NoCancel {
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+impl Cancel for std::sync::atomic::AtomicBool {
+    fn cancelled(&self) -> bool {
+        self.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// The message of an analysis stopped by its [`Cancel`].
+pub const CANCELLED: &str = "cancelled";
+
+/// The checks every analysis of a frame starts with, and the neighbour layer for range `reach`.
+fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
+    check_scales(frame)?;
+    if !reach.is_finite() {
+        return Err(format!(
+            "the analysis range {reach:e} is not finite: the particle sizes overflow"
+        ));
+    }
+    crate::neighbours::check_crowding(frame, reach, frame.mean_diameter())
+        .map_err(|e| e.to_string())?;
+    Neighbours::build(frame, reach).map_err(|e| e.to_string())
+}
+
+/// g(r) of one frame alone (the same counts as [`FrameAnalysis::compute`]'s).
+pub fn rdf_of(frame: &Frame, settings: &RdfSettings) -> Result<Rdf, String> {
+    let d = if frame.is_empty() {
+        0.0
+    } else {
+        frame.mean_diameter()
+    };
+    let (r_max, _, _) = Rdf::bins_for(settings, d)?;
+    let nb = prepare(frame, r_max)?;
+    Rdf::compute(frame, &nb, settings)
+}
+
+/// Contacts of one frame alone, with the per-particle counts in file order.
+pub fn contacts_of(
+    frame: &Frame,
+    settings: &ContactSettings,
+) -> Result<(ContactSummary, Vec<u32>), String> {
+    let max_r = frame.max_radius();
+    let reach = 2.0 * max_r * (1.0 + settings.tolerance) * (1.0 + 1e-9);
+    let nb = prepare(frame, reach)?;
+    let c = Contacts::compute(&nb, max_r, settings).map_err(|e| e.to_string())?;
+    let counts = (0..frame.len())
+        .into_par_iter()
+        .map(|i| c.count(nb.rank_of_particle(i)) as u32)
+        .collect();
+    Ok((c.summary, counts))
+}
+
 /// What a frame is, with the derived quantities every metric depends on.
 #[derive(Clone, Debug, Serialize)]
 pub struct FrameInfo {
@@ -92,6 +186,23 @@ pub struct FrameAnalysis {
 
 impl FrameAnalysis {
     pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
+        Self::compute_cancellable(frame, settings, &NoCancel)
+    }
+
+    /// [`FrameAnalysis::compute`], asking `cancel` between stages; a cancelled analysis
+    /// returns the error [`CANCELLED`].
+    pub fn compute_cancellable(
+        frame: &Frame,
+        settings: &AnalysisSettings,
+        cancel: &dyn Cancel,
+    ) -> Result<FrameAnalysis, String> {
+        let stop = || {
+            if cancel.cancelled() {
+                Err(CANCELLED.to_string())
+            } else {
+                Ok(())
+            }
+        };
         check_scales(frame)?;
         let d = frame.mean_diameter();
         let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
@@ -132,6 +243,7 @@ impl FrameAnalysis {
             _ => None,
         };
         lap(&mut times.neighbours);
+        stop()?;
         // A cutoff rule inside the g(r) range takes its bonds from the g(r) sweep itself.
         let swept_cutoff = match settings.steinhardt.rule {
             NeighbourRule::Cutoff(_) if rule_cutoff <= r_max => Some(rule_cutoff),
@@ -140,6 +252,7 @@ impl FrameAnalysis {
         let (rdf, swept_pairs) = Rdf::compute_with_pairs(frame, &nb, &settings.rdf, swept_cutoff)?;
         let rdf_metrics = rdf.metrics();
         lap(&mut times.rdf);
+        stop()?;
         // One list serves both the contacts and a cutoff rule that reaches past them.
         let list_range = match settings.steinhardt.rule {
             NeighbourRule::Cutoff(_) => Some(rule_cutoff),
@@ -156,6 +269,7 @@ impl FrameAnalysis {
         };
         drop(swept_pairs);
         lap(&mut times.bond_list);
+        stop()?;
         let mut contacts = match (&cutoff_list, list_range) {
             (Some(list), Some(r)) if r >= contact_reach => {
                 Contacts::from_candidates(&nb, list, &settings.contacts)
@@ -163,6 +277,7 @@ impl FrameAnalysis {
             _ => Contacts::compute(&nb, max_r, &settings.contacts).map_err(|e| e.to_string())?,
         };
         lap(&mut times.contacts);
+        stop()?;
         let (bond_list, cutoff) = match settings.steinhardt.rule {
             NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => {
                 (cutoff_list.expect("cutoff list"), list_range)
@@ -175,14 +290,15 @@ impl FrameAnalysis {
         };
         let stein = Steinhardt::compute(&nb, &bond_list, &settings.steinhardt);
         lap(&mut times.steinhardt);
+        stop()?;
 
         let n = frame.len();
         let rank = |i: usize| nb.rank_of_particle(i);
         let mut particles = ParticleTable {
             ids: frame.ids.clone(),
             types: frame.types.clone(),
-            radii: frame.radii.clone(),
-            positions: frame.positions.clone(),
+            radii: frame.radii.to_vec(),
+            positions: frame.positions.to_vec(),
             contacts: (0..n)
                 .into_par_iter()
                 .map(|i| contacts.count(rank(i)) as u32)

@@ -1,6 +1,6 @@
 use crate::analysis::batch::{analyse_files, BatchOptions};
 use crate::analysis::contacts::ContactSettings;
-use crate::analysis::frame::AnalysisSettings;
+use crate::analysis::frame::{AnalysisSettings, SettingsError};
 use crate::analysis::rdf::{Bins, RdfSettings};
 use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::Length;
@@ -57,13 +57,7 @@ pub struct AnalysisOptions {
 impl AnalysisOptions {
     /// The settings these flags ask for, or the reason they are invalid.
     pub fn settings(&self) -> Result<AnalysisSettings> {
-        if self.ls.is_empty() || self.ls.iter().any(|&l| l > 32) {
-            anyhow::bail!("--l takes orders between 0 and 32");
-        }
-        if !(self.contact_tolerance >= 0.0 && self.contact_tolerance < 1.0) {
-            anyhow::bail!("--contact-tolerance must be in [0, 1)");
-        }
-        Ok(AnalysisSettings {
+        let settings = AnalysisSettings {
             rdf: RdfSettings {
                 r_max: self.rmax,
                 bins: self.bins.map(Bins::Count).unwrap_or(Bins::Width(self.dr)),
@@ -76,7 +70,16 @@ impl AnalysisOptions {
                 wigner: self.w,
                 rule: self.neighbours,
             },
-        })
+        };
+        settings.validate().map_err(|e| {
+            let flag = match e {
+                SettingsError::Orders => "--l",
+                SettingsError::ContactTolerance => "--contact-tolerance",
+                SettingsError::Bins => "--bins",
+            };
+            anyhow::anyhow!("{flag}: {e}")
+        })?;
+        Ok(settings)
     }
 }
 

@@ -40,21 +40,41 @@ enum Command {
 
 /// Exit codes: 0 success, 1 bad input or failed analysis (results so far are written), 2 usage.
 pub fn run() -> ExitCode {
-    let cli = Cli::parse();
-    if let Some(n) = cli.threads {
-        if n == 0 {
+    ExitCode::from(run_from(std::env::args_os()))
+}
+
+/// The command line with these arguments (the first is the program name), in this process:
+/// usage errors are printed and returned as exit code 2, never by exiting, so that the Python
+/// package can call it.
+pub fn run_from<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return e.exit_code().clamp(0, 255) as u8;
+        }
+    };
+    let threads = match cli.threads {
+        Some(0) => {
             eprintln!("error: --threads must be at least 1");
-            return ExitCode::from(2);
+            return 2;
         }
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-        {
-            eprintln!("error: cannot start {n} threads: {e}");
-            return ExitCode::from(2);
+        Some(n) => n,
+        None => rayon::current_num_threads(),
+    };
+    // A pool of its own rather than the global one, which can be set only once per process.
+    let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot start {threads} threads: {e}");
+            return 2;
         }
-    }
-    let result = match cli.command {
+    };
+    let result = pool.install(|| match cli.command {
         Command::Analyse(a) => analyse::run(a),
         Command::Synth(s) => synth::run(s),
         Command::Generate(g) => generate::run(g),
@@ -66,12 +86,13 @@ pub fn run() -> ExitCode {
             print!("{}", crate::results::schema::markdown());
             Ok(ExitCode::SUCCESS)
         }
-    };
+    });
     match result {
-        Ok(code) => code,
+        // The subcommands return 0, 1 or 2 (ExitCode has no accessor to read them back).
+        Ok(code) => (0..=2u8).find(|&c| ExitCode::from(c) == code).unwrap_or(1),
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            1
         }
     }
 }

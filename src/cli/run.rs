@@ -39,14 +39,7 @@ pub struct RunArgs {
 }
 
 pub fn parse_model(s: &str) -> Result<ContactModel> {
-    Ok(match s.trim() {
-        "hertz" => ContactModel::Hertz,
-        "hertz+sjkr" => ContactModel::HertzSjkr,
-        "hertz+sjkr2" => ContactModel::HertzSjkr2,
-        other => {
-            bail!("unknown contact model `{other}`: expected hertz, hertz+sjkr or hertz+sjkr2")
-        }
-    })
+    s.parse().map_err(anyhow::Error::msg)
 }
 
 /// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.

@@ -762,8 +762,8 @@ impl DumpReader {
             simbox,
             ids,
             types,
-            positions,
-            radii,
+            positions: positions.into(),
+            radii: radii.into(),
         })
     }
 

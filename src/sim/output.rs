@@ -33,8 +33,8 @@ pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
         simbox,
         ids: ids.into_iter().map(u64::from).collect(),
         types: None,
-        positions: x,
-        radii: vec![sim.radius_m(); n],
+        positions: x.into(),
+        radii: vec![sim.radius_m(); n].into(),
     };
     (frame, v)
 }

@@ -48,26 +48,61 @@ pub struct Material {
     pub restitution: f64,
 }
 
+/// A contact law; its one parser is [`FromStr`](std::str::FromStr) (scene files, `--model`,
+/// the Python package), its one spelling [`ContactModel::name`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "String", into = "String")]
 pub enum ContactModel {
     /// `pair_style gran model hertz tangential off`
-    #[serde(rename = "hertz")]
     Hertz,
     /// `… cohesion sjkr`: F_coh = −k·π a² (contact circle area).
-    #[serde(rename = "hertz+sjkr")]
     HertzSjkr,
     /// `… cohesion sjkr2`: F_coh = −k·2π(2R*)δ.
-    #[serde(rename = "hertz+sjkr2")]
     HertzSjkr2,
 }
 
 impl ContactModel {
+    pub const ALL: [ContactModel; 3] = [
+        ContactModel::Hertz,
+        ContactModel::HertzSjkr,
+        ContactModel::HertzSjkr2,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             ContactModel::Hertz => "hertz",
             ContactModel::HertzSjkr => "hertz+sjkr",
             ContactModel::HertzSjkr2 => "hertz+sjkr2",
         }
+    }
+}
+
+impl std::str::FromStr for ContactModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        ContactModel::ALL
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| {
+                format!(
+                    "unknown contact model `{}`: expected {}",
+                    s.trim(),
+                    ContactModel::ALL.map(|m| m.name()).join(", ")
+                )
+            })
+    }
+}
+
+impl TryFrom<String> for ContactModel {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<ContactModel> for String {
+    fn from(m: ContactModel) -> String {
+        m.name().to_string()
     }
 }
 

@@ -117,7 +117,7 @@ pub fn dense_random_packing(n: usize, phi: f64, seed: u64, max_sweeps: usize) ->
             break;
         }
     }
-    let mut f = Frame::new(SimBox::periodic_cube(edge), pos, vec![0.5; n]);
+    let mut f = Frame::new(SimBox::periodic_cube(edge), pos.into_vec(), vec![0.5; n]);
     f.source = format!("dense random packing N={n} phi={phi} seed={seed}");
     shuffle_frame(&mut f, seed ^ 0x5eed);
     f

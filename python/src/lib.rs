@@ -1,0 +1,1498 @@
+//! `granpack._granpack`: the Python face of the granpack engine.
+//!
+//! Frames borrow their NumPy arrays (positions (N, 3) and radii (N,), float64, C order) without
+//! copying them; results are NumPy arrays that own the Rust buffers they were computed into.
+//! Long work runs with the GIL released, on a pool of `threads` workers, and stops between
+//! stages when Ctrl-C is pressed.
+
+use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
+use granpack::analysis::contacts::ContactSettings;
+use granpack::analysis::frame::{
+    contacts_of, rdf_of, AnalysisSettings, FrameAnalysis, SettingsError, CANCELLED,
+};
+use granpack::analysis::rdf::{Bins, CentreRegion, Rdf, RdfSettings};
+use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
+use granpack::analysis::Length;
+use granpack::buffer::Buffer;
+use granpack::io::dump::count_frames;
+use granpack::io::{DumpReader, FrameSelection, ReadOptions};
+use granpack::results::schema;
+use granpack::{Frame, SimBox};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+pyo3::create_exception!(
+    _granpack,
+    DumpError,
+    pyo3::exceptions::PyValueError,
+    "A file granpack cannot read: `.file` names it, `.line` is the line (0 when no line applies, e.g. binary formats, whose message gives the byte offset), and the message is the command line's."
+);
+
+pyo3::create_exception!(
+    _granpack,
+    AnalysisError,
+    pyo3::exceptions::PyValueError,
+    "A frame the analyses refuse (e.g. r_max beyond a walled box, overflowing sizes)."
+);
+
+fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
+    let err = DumpError::new_err(e.to_string());
+    let v = err.value(py);
+    let _ = v.setattr("file", &e.file);
+    let _ = v.setattr("line", e.line);
+    err
+}
+
+fn analysis_error(message: String) -> PyErr {
+    if message == CANCELLED {
+        pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+    } else {
+        AnalysisError::new_err(message)
+    }
+}
+
+/// Runs `work` on a pool of `threads` workers (all cores when None) with the GIL released,
+/// checking for Ctrl-C every 50 ms; on Ctrl-C the flag handed to `work` is raised, the work
+/// stops at its next stage boundary and KeyboardInterrupt is raised.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    threads: Option<usize>,
+    work: impl FnOnce(&AtomicBool) -> T + Send,
+) -> PyResult<T> {
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads must be at least 1"));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot start threads: {e}")))?;
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        let (tx, mut rx) = std::sync::mpsc::channel();
+        let cancel_ref = &cancel;
+        let pool_ref = &pool;
+        s.spawn(move || {
+            let out = pool_ref.install(|| work(cancel_ref));
+            let _ = tx.send(out);
+        });
+        loop {
+            let (got, back) = py.detach(move || {
+                let got = rx.recv_timeout(Duration::from_millis(50));
+                (got, rx)
+            });
+            rx = back;
+            match got {
+                Ok(v) => return Ok(v),
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(PyRuntimeError::new_err("granpack worker thread panicked"))
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        cancel.store(true, Ordering::Relaxed);
+                        // Wait for the work to reach its next stage boundary.
+                        let _ = py.detach(move || rx.recv());
+                        return Err(e);
+                    }
+                }
+            }
+        }
+    })
+}
+
+/// Keeps a NumPy array alive while a Rust buffer borrows its memory.
+struct Keep(#[allow(dead_code)] Py<PyAny>);
+
+/// Moves a Vec of points into a (N, 3) NumPy array without copying.
+fn points_array<'py>(py: Python<'py>, v: Vec<[f64; 3]>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = v.len();
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: [f64; 3] and f64 have the same alignment and [f64; 3] is three f64s, so the
+    // allocation of `cap` points is the allocation of 3·cap floats.
+    let flat = unsafe { Vec::from_raw_parts(v.as_mut_ptr() as *mut f64, n * 3, v.capacity() * 3) };
+    flat.into_pyarray(py).reshape([n, 3])
+}
+
+fn numpy<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyModule>> {
+    py.import("numpy")
+}
+
+/// The array as float64 in C order: the same object when it already is, else one converted copy.
+fn as_f64_array<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let np = numpy(obj.py())?;
+    let kw = PyDict::new(obj.py());
+    kw.set_item("dtype", "float64")?;
+    np.call_method("ascontiguousarray", (obj,), Some(&kw))
+}
+
+fn length(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Length> {
+    let text: String = match obj.extract::<f64>() {
+        Ok(v) => format!("{v:e}"),
+        Err(_) => obj.extract::<String>().map_err(|_| {
+            PyValueError::new_err(format!(
+                "{what}: expected a length, a number in file units or a string such as \"1.2d\""
+            ))
+        })?,
+    };
+    text.parse::<Length>()
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+}
+
+/// The analysis settings of the keyword arguments, checked once.
+#[allow(clippy::too_many_arguments)]
+fn settings(
+    rmax: &Bound<'_, PyAny>,
+    dr: &Bound<'_, PyAny>,
+    bins: Option<usize>,
+    neighbours: &str,
+    l: Vec<usize>,
+    w: bool,
+    contact_tolerance: f64,
+) -> PyResult<AnalysisSettings> {
+    let rule: NeighbourRule = neighbours
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("neighbours: {e}")))?;
+    let s = AnalysisSettings {
+        rdf: RdfSettings {
+            r_max: length(rmax, "rmax")?,
+            bins: match bins {
+                Some(n) => Bins::Count(n),
+                None => Bins::Width(length(dr, "dr")?),
+            },
+        },
+        contacts: ContactSettings {
+            tolerance: contact_tolerance,
+        },
+        steinhardt: SteinhardtSettings {
+            ls: l,
+            wigner: w,
+            rule,
+        },
+    };
+    s.validate().map_err(|e| {
+        let arg = match e {
+            SettingsError::Orders => "l",
+            SettingsError::ContactTolerance => "contact_tolerance",
+            SettingsError::Bins => "bins",
+        };
+        PyValueError::new_err(format!("{arg}: {e}"))
+    })?;
+    Ok(s)
+}
+
+fn json_loads<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1(
+        "loads",
+        (serde_json::to_string(v).expect("JSON values serialise"),),
+    )
+}
+
+/// A simulation box: `lo`, `hi` (file length units), per-axis `periodic`, and LAMMPS tilt
+/// factors `(xy, xz, yz)` for a triclinic box.
+#[pyclass(name = "Box", module = "granpack", frozen, skip_from_py_object)]
+#[derive(Clone)]
+struct PyBox {
+    inner: SimBox,
+}
+
+#[pymethods]
+impl PyBox {
+    #[new]
+    #[pyo3(signature = (lo, hi, periodic = [true, true, true], tilt = [0.0, 0.0, 0.0]))]
+    fn new(lo: [f64; 3], hi: [f64; 3], periodic: [bool; 3], tilt: [f64; 3]) -> PyResult<Self> {
+        for a in 0..3 {
+            let l = hi[a] - lo[a];
+            if !(l > 0.0 && l.is_finite() && lo[a].is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "box: axis {} runs from {} to {}: expected finite lo < hi",
+                    ["x", "y", "z"][a],
+                    lo[a],
+                    hi[a]
+                )));
+            }
+        }
+        if tilt.iter().any(|t| !t.is_finite()) {
+            return Err(PyValueError::new_err("box: tilt factors must be finite"));
+        }
+        if tilt.iter().any(|&t| t != 0.0) && !periodic.iter().all(|&p| p) {
+            return Err(PyValueError::new_err(
+                "box: a tilted box must be periodic on every axis",
+            ));
+        }
+        Ok(PyBox {
+            inner: SimBox::new(lo, hi, periodic).with_tilt(tilt),
+        })
+    }
+
+    #[getter]
+    fn lo<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.lo)
+    }
+    #[getter]
+    fn hi<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.hi)
+    }
+    #[getter]
+    fn periodic(&self) -> (bool, bool, bool) {
+        let p = self.inner.periodic;
+        (p[0], p[1], p[2])
+    }
+    #[getter]
+    fn tilt(&self) -> (f64, f64, f64) {
+        let t = self.inner.tilt;
+        (t[0], t[1], t[2])
+    }
+    /// Edge lengths (lx, ly, lz) of the untilted box.
+    #[getter]
+    fn lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.lengths())
+    }
+    /// Volume lx·ly·lz (file length units cubed).
+    #[getter]
+    fn volume(&self) -> f64 {
+        self.inner.volume()
+    }
+    fn __repr__(&self) -> String {
+        let b = &self.inner;
+        let flags = b.periodic.map(|p| if p { "True" } else { "False" });
+        format!(
+            "granpack.Box(lo={:?}, hi={:?}, periodic=({}, {}, {}), tilt={:?})",
+            b.lo, b.hi, flags[0], flags[1], flags[2], b.tilt
+        )
+    }
+    fn __eq__(&self, other: &PyBox) -> bool {
+        self.inner == other.inner
+    }
+}
+
+/// One snapshot: positions (N, 3) and radii (N,) in file length units, a box, ids and types.
+#[pyclass(name = "Frame", module = "granpack", frozen)]
+struct PyFrame {
+    frame: Arc<Frame>,
+    /// Index over all the files read (0 for a frame made from arrays).
+    index: usize,
+    positions: Py<PyArray2<f64>>,
+    radii: Py<PyArray1<f64>>,
+    simbox: Py<PyBox>,
+}
+
+impl PyFrame {
+    /// A Python frame over a Rust frame: its columns move into NumPy arrays (no copy) that
+    /// the frame then borrows.
+    fn from_rust(py: Python<'_>, mut f: Frame, index: usize) -> PyResult<PyFrame> {
+        let positions = points_array(py, std::mem::take(&mut f.positions).into_vec())?;
+        let radii = std::mem::take(&mut f.radii).into_vec().into_pyarray(py);
+        f.positions = borrow_points(&positions);
+        f.radii = borrow_radii(&radii);
+        Ok(PyFrame {
+            simbox: Py::new(
+                py,
+                PyBox {
+                    inner: f.simbox.clone(),
+                },
+            )?,
+            frame: Arc::new(f),
+            index,
+            positions: positions.unbind(),
+            radii: radii.unbind(),
+        })
+    }
+}
+
+fn borrow_points(a: &Bound<'_, PyArray2<f64>>) -> Buffer<[f64; 3]> {
+    let n = a.shape()[0];
+    // SAFETY: a C-contiguous (n, 3) float64 array (checked by the callers) is n [f64; 3];
+    // `Keep` holds a reference to it for as long as the buffer lives.
+    unsafe {
+        Buffer::borrowed(
+            a.data() as *const [f64; 3],
+            n,
+            Arc::new(Keep(a.clone().into_any().unbind())),
+        )
+    }
+}
+
+fn borrow_radii(a: &Bound<'_, PyArray1<f64>>) -> Buffer<f64> {
+    // SAFETY: as in borrow_points, for a C-contiguous (n,) float64 array.
+    unsafe {
+        Buffer::borrowed(
+            a.data() as *const f64,
+            a.len(),
+            Arc::new(Keep(a.clone().into_any().unbind())),
+        )
+    }
+}
+
+fn ints(obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<i64>> {
+    let np = numpy(obj.py())?;
+    let kw = PyDict::new(obj.py());
+    kw.set_item("dtype", "int64")?;
+    let a = np.call_method("ascontiguousarray", (obj,), Some(&kw))?;
+    let a = a
+        .cast::<PyArray1<i64>>()
+        .map_err(|_| PyValueError::new_err(format!("{what}: expected a 1-D array of integers")))?;
+    if a.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "{what}: {} values for {n} particles",
+            a.len()
+        )));
+    }
+    Ok(a.readonly().as_slice()?.to_vec())
+}
+
+#[pymethods]
+impl PyFrame {
+    /// `positions` (N, 3) and `radii` (N,) float64 C-order arrays are borrowed without a copy
+    /// (other dtypes or layouts are converted once; positions outside a periodic box are
+    /// wrapped into it on a copy, as the file readers do). Do not write to borrowed arrays while
+    /// the frame is in use. `radii` may be one number for every particle. `ids` default to
+    /// 1..N and must be distinct positive integers; `types` are optional integers.
+    #[new]
+    #[pyo3(signature = (positions, radii, r#box, ids = None, types = None, timestep = 0))]
+    fn new(
+        py: Python<'_>,
+        positions: &Bound<'_, PyAny>,
+        radii: &Bound<'_, PyAny>,
+        r#box: Bound<'_, PyBox>,
+        ids: Option<&Bound<'_, PyAny>>,
+        types: Option<&Bound<'_, PyAny>>,
+        timestep: u64,
+    ) -> PyResult<PyFrame> {
+        let pos = as_f64_array(positions)?;
+        let pos = pos
+            .cast::<PyArray2<f64>>()
+            .map_err(|_| PyValueError::new_err("positions: expected an (N, 3) array"))?;
+        if pos.shape()[1] != 3 {
+            return Err(PyValueError::new_err(format!(
+                "positions: expected shape (N, 3), got {:?}",
+                pos.shape()
+            )));
+        }
+        let n = pos.shape()[0];
+        let rad = if radii.extract::<f64>().is_ok() {
+            numpy(py)?.call_method1("full", (n, radii))?
+        } else {
+            as_f64_array(radii)?
+        };
+        let rad = rad
+            .cast::<PyArray1<f64>>()
+            .map_err(|_| PyValueError::new_err("radii: expected an (N,) array or one number"))?
+            .clone();
+        if rad.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "radii: {} values for {n} positions",
+                rad.len()
+            )));
+        }
+        let simbox = r#box.get().inner.clone();
+        let mut pos = pos.clone();
+        {
+            let p = borrow_points(&pos);
+            let r = borrow_radii(&rad);
+            if let Some(i) = r.iter().position(|&x| !(x > 0.0 && x.is_finite())) {
+                return Err(PyValueError::new_err(format!(
+                    "radii[{i}] = {}: radii must be positive and finite",
+                    r[i]
+                )));
+            }
+            if let Some(i) = p.iter().position(|x| x.iter().any(|c| !c.is_finite())) {
+                return Err(PyValueError::new_err(format!(
+                    "positions[{i}] = {:?}: positions must be finite",
+                    p[i]
+                )));
+            }
+            if p.iter().any(|&x| simbox.wrap(x) != x) {
+                let wrapped: Vec<[f64; 3]> = p.iter().map(|&x| simbox.wrap(x)).collect();
+                pos = points_array(py, wrapped)?;
+            }
+        }
+        let ids: Vec<u64> = match ids {
+            None => (1..=n as u64).collect(),
+            Some(obj) => {
+                let v = ints(obj, n, "ids")?;
+                if let Some(i) = v.iter().position(|&x| x < 1) {
+                    return Err(PyValueError::new_err(format!(
+                        "ids[{i}] = {}: ids must be positive",
+                        v[i]
+                    )));
+                }
+                let mut sorted = v.clone();
+                sorted.sort_unstable();
+                if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+                    return Err(PyValueError::new_err(format!(
+                        "ids: id {} appears more than once",
+                        w[0]
+                    )));
+                }
+                v.into_iter().map(|x| x as u64).collect()
+            }
+        };
+        let types = types.map(|t| ints(t, n, "types")).transpose()?;
+        let frame = Frame {
+            source: "arrays".into(),
+            index_in_file: 0,
+            timestep,
+            simbox,
+            ids,
+            types,
+            positions: borrow_points(&pos),
+            radii: borrow_radii(&rad),
+        };
+        Ok(PyFrame {
+            frame: Arc::new(frame),
+            index: 0,
+            positions: pos.unbind(),
+            radii: rad.unbind(),
+            simbox: r#box.unbind(),
+        })
+    }
+
+    /// A frame of the current timestep of an MDAnalysis Universe or AtomGroup.
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs))]
+    fn from_mdanalysis(
+        py: Python<'_>,
+        args: &Bound<'_, PyTuple>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Py<PyAny>> {
+        adapter(py, "from_mdanalysis", args, kwargs)
+    }
+    /// A frame of an OVITO DataCollection.
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs))]
+    fn from_ovito(
+        py: Python<'_>,
+        args: &Bound<'_, PyTuple>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Py<PyAny>> {
+        adapter(py, "from_ovito", args, kwargs)
+    }
+    /// A frame of a freud box, points and radii.
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs))]
+    fn from_freud(
+        py: Python<'_>,
+        args: &Bound<'_, PyTuple>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Py<PyAny>> {
+        adapter(py, "from_freud", args, kwargs)
+    }
+    /// A frame of an ASE Atoms object.
+    #[staticmethod]
+    #[pyo3(signature = (*args, **kwargs))]
+    fn from_ase(
+        py: Python<'_>,
+        args: &Bound<'_, PyTuple>,
+        kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Py<PyAny>> {
+        adapter(py, "from_ase", args, kwargs)
+    }
+
+    /// Centres (N, 3), file length units: the array the frame reads (no copy).
+    #[getter]
+    fn positions(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.positions.clone_ref(py)
+    }
+    /// Radii (N,), file length units (no copy).
+    #[getter]
+    fn radii(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.radii.clone_ref(py)
+    }
+    #[getter(r#box)]
+    fn get_box(&self, py: Python<'_>) -> Py<PyBox> {
+        self.simbox.clone_ref(py)
+    }
+    /// Particle ids (uint64, a copy).
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        PyArray1::from_slice(py, &self.frame.ids)
+    }
+    /// Particle types (int64, a copy), or None.
+    #[getter]
+    fn types<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<i64>>> {
+        self.frame
+            .types
+            .as_ref()
+            .map(|t| PyArray1::from_slice(py, t))
+    }
+    #[getter]
+    fn timestep(&self) -> u64 {
+        self.frame.timestep
+    }
+    /// The file the frame was read from ("arrays" for a frame made from arrays).
+    #[getter]
+    fn source(&self) -> String {
+        self.frame.source.clone()
+    }
+    /// Frame index within its file, from 0.
+    #[getter]
+    fn index_in_file(&self) -> usize {
+        self.frame.index_in_file
+    }
+    /// Frame index over all the files read, from 0.
+    #[getter]
+    fn index(&self) -> usize {
+        self.index
+    }
+    /// d = 2⟨r⟩, the length unit of every `…_over_d` result.
+    #[getter]
+    fn mean_diameter(&self) -> f64 {
+        self.frame.mean_diameter()
+    }
+    /// Σ 4/3 π r³ / V (overlaps counted twice).
+    #[getter]
+    fn phi_nominal(&self) -> f64 {
+        self.frame.phi_nominal()
+    }
+    /// Whether positions and radii are read in place from NumPy memory (always, unless a
+    /// conversion was needed).
+    #[getter]
+    fn borrows_arrays(&self) -> bool {
+        self.frame.positions.is_borrowed() && self.frame.radii.is_borrowed()
+    }
+    fn __len__(&self) -> usize {
+        self.frame.len()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "granpack.Frame(N={}, source={:?}, frame_in_file={}, timestep={})",
+            self.frame.len(),
+            self.frame.source,
+            self.frame.index_in_file,
+            self.frame.timestep
+        )
+    }
+}
+
+fn adapter(
+    py: Python<'_>,
+    name: &str,
+    args: &Bound<'_, PyTuple>,
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Py<PyAny>> {
+    Ok(py
+        .import("granpack._adapters")?
+        .getattr(name)?
+        .call(args, kwargs)?
+        .unbind())
+}
+
+/// Streams frames from files, in order (see `granpack.read`).
+#[pyclass(name = "Reader", module = "granpack")]
+struct PyReader {
+    files: Vec<PathBuf>,
+    next_file: usize,
+    /// A Mutex only to make the class Sync for Python (one thread iterates at a time).
+    reader: std::sync::Mutex<Option<DumpReader>>,
+    options: ReadOptions,
+    selection: FrameSelection,
+    total: Option<usize>,
+    last: Option<usize>,
+    index: usize,
+    done: bool,
+}
+
+#[pymethods]
+impl PyReader {
+    fn __iter__(slf: PyRef<'_, Self>) -> PyRef<'_, Self> {
+        slf
+    }
+
+    fn __next__(&mut self, py: Python<'_>) -> PyResult<Option<PyFrame>> {
+        loop {
+            if self.done || self.last.is_some_and(|l| self.index > l) {
+                self.done = true;
+                return Ok(None);
+            }
+            let slot = self.reader.get_mut().expect("reader lock");
+            if slot.is_none() {
+                let Some(path) = self.files.get(self.next_file).cloned() else {
+                    self.done = true;
+                    return Ok(None);
+                };
+                self.next_file += 1;
+                let options = self.options.clone();
+                let r = py
+                    .detach(move || DumpReader::open(&path, options))
+                    .map_err(|e| dump_error(py, &e))?;
+                *self.reader.get_mut().expect("reader lock") = Some(r);
+            }
+            let wanted = self.selection.contains(self.index, self.total);
+            let mut reader = self
+                .reader
+                .get_mut()
+                .expect("reader lock")
+                .take()
+                .expect("opened above");
+            let (step, reader) = py.detach(move || {
+                let step = if wanted {
+                    reader.next_frame().map(|f| f.map(Some))
+                } else {
+                    reader.skip_frame().map(|more| more.then_some(None))
+                };
+                (step, reader)
+            });
+            match step {
+                Err(e) => {
+                    self.done = true;
+                    return Err(dump_error(py, &e));
+                }
+                Ok(None) => {} // end of this file: the next one
+                Ok(Some(None)) => {
+                    self.index += 1;
+                    *self.reader.get_mut().expect("reader lock") = Some(reader);
+                }
+                Ok(Some(Some(f))) => {
+                    let index = self.index;
+                    self.index += 1;
+                    *self.reader.get_mut().expect("reader lock") = Some(reader);
+                    py.check_signals()?;
+                    return PyFrame::from_rust(py, f, index).map(Some);
+                }
+            }
+        }
+    }
+}
+
+fn paths_of(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
+    if let Ok(p) = obj.extract::<PathBuf>() {
+        return Ok(vec![p]);
+    }
+    obj.try_iter()?
+        .map(|p| p?.extract::<PathBuf>())
+        .collect::<PyResult<_>>()
+}
+
+fn selection_of(frames: Option<&Bound<'_, PyAny>>) -> PyResult<FrameSelection> {
+    let text = match frames {
+        None => "::1".to_string(),
+        Some(f) => match f.extract::<String>() {
+            Ok(s) => s,
+            Err(_) => match f.extract::<i64>() {
+                Ok(i) => i.to_string(),
+                Err(_) => f
+                    .extract::<Vec<i64>>()
+                    .map_err(|_| {
+                        PyValueError::new_err(
+                            "frames: expected a slice string such as \"0:-1:10\", an index or a list of indices",
+                        )
+                    })?
+                    .iter()
+                    .map(|i| i.to_string())
+                    .collect::<Vec<_>>()
+                    .join(","),
+            },
+        },
+    };
+    text.parse::<FrameSelection>()
+        .map_err(|e| PyValueError::new_err(format!("frames: {e}")))
+}
+
+fn read_options(radius: Option<f64>, r#box: Option<&Bound<'_, PyBox>>) -> PyResult<ReadOptions> {
+    if radius.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
+        return Err(PyValueError::new_err("radius must be positive and finite"));
+    }
+    Ok(ReadOptions {
+        radius_override: radius,
+        simbox: r#box.map(|b| b.get().inner.clone()),
+    })
+}
+
+/// Streams the frames of one file or several (in order) as `Frame`s, with the reader of the
+/// command line. `frames` selects as `--frames` does (a slice string "start:stop:step", an
+/// index or a list of indices over all the files). `radius` is for dumps without a size column;
+/// `box` for formats that store none (VTK, .xyzd).
+#[pyfunction]
+#[pyo3(signature = (path_or_paths, frames = None, radius = None, r#box = None))]
+fn read(
+    path_or_paths: &Bound<'_, PyAny>,
+    frames: Option<&Bound<'_, PyAny>>,
+    radius: Option<f64>,
+    r#box: Option<&Bound<'_, PyBox>>,
+) -> PyResult<PyReader> {
+    let py = path_or_paths.py();
+    let files = paths_of(path_or_paths)?;
+    let selection = selection_of(frames)?;
+    let total = if selection.needs_total() {
+        let mut t = 0;
+        for f in &files {
+            t += count_frames(f).map_err(|e| dump_error(py, &e))?;
+        }
+        Some(t)
+    } else {
+        None
+    };
+    Ok(PyReader {
+        files,
+        next_file: 0,
+        reader: std::sync::Mutex::new(None),
+        options: read_options(radius, r#box)?,
+        last: selection.last_possible(total),
+        selection,
+        total,
+        index: 0,
+        done: false,
+    })
+}
+
+/// g(r) results as arrays, named as the columns of rdf.csv.
+fn rdf_arrays<'py>(py: Python<'py>, r: &Rdf) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let k = 0..r.bins();
+    d.set_item(
+        "r_lo",
+        k.clone()
+            .map(|k| r.r_lo(k))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "r_hi",
+        k.clone()
+            .map(|k| r.r_hi(k))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "r_mid",
+        k.clone()
+            .map(|k| r.r_mid(k))
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "r_over_d",
+        k.map(|k| r.r_mid(k) / r.mean_diameter)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item("pairs_ordered", r.counts.clone().into_pyarray(py))?;
+    d.set_item("ideal_pairs", r.ideal.clone().into_pyarray(py))?;
+    d.set_item("g", r.g().into_pyarray(py))?;
+    d.set_item("n_r", r.running_coordination().into_pyarray(py))?;
+    Ok(d)
+}
+
+/// Per-particle results in file order, named as the columns of particles.csv.
+fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py, PyDict>> {
+    let p = a.particles;
+    let d = PyDict::new(py);
+    d.set_item("id", p.ids.into_pyarray(py))?;
+    match p.types {
+        Some(t) => d.set_item("type", t.into_pyarray(py))?,
+        None => d.set_item("type", py.None())?,
+    }
+    d.set_item("radius", p.radii.into_pyarray(py))?;
+    d.set_item("contacts", p.contacts.into_pyarray(py))?;
+    d.set_item("neighbours", p.neighbours.into_pyarray(py))?;
+    let mut avg = Vec::new();
+    let mut wig = Vec::new();
+    for (l, q, q_avg, w) in p.orders {
+        d.set_item(format!("q{l}"), q.into_pyarray(py))?;
+        avg.push((l, q_avg));
+        if let Some(w) = w {
+            wig.push((l, w));
+        }
+    }
+    for (l, v) in avg {
+        d.set_item(format!("avg_q{l}"), v.into_pyarray(py))?;
+    }
+    for (l, v) in wig {
+        d.set_item(format!("w{l}"), v.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
+/// Everything `granpack analyse` computes for one frame.
+#[pyclass(name = "Analysis", module = "granpack", frozen)]
+struct PyAnalysis {
+    /// The frame's record, equal to its entry in summary.json.
+    #[pyo3(get)]
+    summary: Py<PyAny>,
+    /// g(r): r_lo, r_hi, r_mid, r_over_d, pairs_ordered, ideal_pairs, g, n_r.
+    #[pyo3(get)]
+    rdf: Py<PyDict>,
+    /// Per particle, file order: id, type, radius, contacts, neighbours, q{l}, avg_q{l}, w{l}.
+    #[pyo3(get)]
+    particles: Py<PyDict>,
+    /// Wall time of each stage (s): neighbours, rdf, contacts, bond_list, steinhardt, gather.
+    #[pyo3(get)]
+    times: Py<PyAny>,
+}
+
+#[pymethods]
+impl PyAnalysis {
+    /// The per-particle table as a pandas DataFrame (needs pandas).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pd = py.import("pandas").map_err(|_| {
+            pyo3::exceptions::PyImportError::new_err("to_pandas needs pandas: pip install pandas")
+        })?;
+        let d = PyDict::new(py);
+        for (k, v) in self.particles.bind(py).iter() {
+            if !v.is_none() {
+                d.set_item(k, v)?;
+            }
+        }
+        pd.call_method1("DataFrame", (d,))
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let s = self.summary.bind(py);
+        Ok(format!(
+            "granpack.Analysis(n={}, peak_g={}, z_mean={})",
+            s.get_item("n")?,
+            s.get_item("rdf")?.get_item("peak_g")?,
+            s.get_item("contacts")?.get_item("z_mean")?
+        ))
+    }
+}
+
+fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<PyAnalysis> {
+    let summary = json_loads(py, &schema::frame_json(index, &a))?;
+    let times = json_loads(
+        py,
+        &serde_json::to_value(&a.times).expect("times serialise"),
+    )?;
+    let rdf = rdf_arrays(py, &a.rdf)?;
+    let particles = particle_arrays(py, a)?;
+    Ok(PyAnalysis {
+        summary: summary.unbind(),
+        rdf: rdf.unbind(),
+        particles: particles.unbind(),
+        times: times.unbind(),
+    })
+}
+
+/// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
+#[pyfunction]
+#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn analyse(
+    py: Python<'_>,
+    frame: &PyFrame,
+    rmax: Option<&Bound<'_, PyAny>>,
+    dr: Option<&Bound<'_, PyAny>>,
+    bins: Option<usize>,
+    neighbours: &str,
+    l: Vec<usize>,
+    w: bool,
+    contact_tolerance: f64,
+    threads: Option<usize>,
+) -> PyResult<PyAnalysis> {
+    let default_rmax = "3d".into_pyobject(py)?.into_any();
+    let default_dr = "0.01d".into_pyobject(py)?.into_any();
+    let s = settings(
+        rmax.unwrap_or(&default_rmax),
+        dr.unwrap_or(&default_dr),
+        bins,
+        neighbours,
+        l,
+        w,
+        contact_tolerance,
+    )?;
+    let f = frame.frame.clone();
+    let a = interruptible(py, threads, |cancel| {
+        FrameAnalysis::compute_cancellable(&f, &s, cancel)
+    })?
+    .map_err(analysis_error)?;
+    analysis_object(py, frame.index, a)
+}
+
+/// g(r) of frames, summed over frames as the command line sums them (`granpack.Rdf`).
+#[pyclass(name = "Rdf", module = "granpack")]
+struct PyRdf {
+    settings: RdfSettings,
+    threads: Option<usize>,
+    rdf: Option<Rdf>,
+}
+
+impl PyRdf {
+    fn get(&self) -> PyResult<&Rdf> {
+        self.rdf
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))
+    }
+}
+
+#[pymethods]
+impl PyRdf {
+    #[new]
+    #[pyo3(signature = (rmax = None, dr = None, bins = None, threads = None))]
+    fn new(
+        py: Python<'_>,
+        rmax: Option<&Bound<'_, PyAny>>,
+        dr: Option<&Bound<'_, PyAny>>,
+        bins: Option<usize>,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let default_rmax = "3d".into_pyobject(py)?.into_any();
+        let default_dr = "0.01d".into_pyobject(py)?.into_any();
+        let s = settings(
+            rmax.unwrap_or(&default_rmax),
+            dr.unwrap_or(&default_dr),
+            bins,
+            "cutoff:1.2d",
+            vec![6],
+            false,
+            0.0,
+        )?;
+        Ok(PyRdf {
+            settings: s.rdf,
+            threads,
+            rdf: None,
+        })
+    }
+
+    /// Adds `frame`'s pair counts (or starts anew with `reset=True`); returns self.
+    #[pyo3(signature = (frame, reset = true))]
+    fn compute<'py>(
+        slf: Bound<'py, Self>,
+        frame: &PyFrame,
+        reset: bool,
+    ) -> PyResult<Bound<'py, Self>> {
+        let py = slf.py();
+        let (s, threads) = {
+            let me = slf.borrow();
+            (me.settings, me.threads)
+        };
+        let f = frame.frame.clone();
+        let r = interruptible(py, threads, |_| rdf_of(&f, &s))?.map_err(analysis_error)?;
+        slf.borrow_mut().accumulate(r, reset)?;
+        Ok(slf)
+    }
+
+    /// Adds another accumulated g(r) (same bins), as the command line sums frames.
+    fn add(&mut self, other: &PyRdf) -> PyResult<()> {
+        let r = other.get()?.clone();
+        self.accumulate(r, false)
+    }
+
+    /// The g(r) record (settings, normalisation, peak, first minimum, CN), as in summary.json.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_loads(py, &schema::rdf_json(self.get()?))
+    }
+    /// Arrays r_lo, r_hi, r_mid, r_over_d, pairs_ordered, ideal_pairs, g, n_r.
+    #[getter]
+    fn arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        rdf_arrays(py, self.get()?)
+    }
+    #[getter]
+    fn g<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self.get()?.g().into_pyarray(py))
+    }
+    #[getter]
+    fn r_mid<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let r = self.get()?;
+        Ok((0..r.bins())
+            .map(|k| r.r_mid(k))
+            .collect::<Vec<_>>()
+            .into_pyarray(py))
+    }
+    #[getter]
+    fn frames(&self) -> usize {
+        self.rdf.as_ref().map_or(0, |r| r.frames)
+    }
+
+    fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item(
+            "settings",
+            serde_json::to_string(&self.settings).expect("serialise"),
+        )?;
+        d.set_item("threads", self.threads)?;
+        if let Some(r) = &self.rdf {
+            d.set_item("r_max", r.r_max)?;
+            d.set_item("dr", r.dr)?;
+            d.set_item("mean_diameter", r.mean_diameter)?;
+            d.set_item("counts", r.counts.clone())?;
+            d.set_item("ideal", r.ideal.clone())?;
+            d.set_item("centres", r.centres)?;
+            d.set_item("frames", r.frames)?;
+            d.set_item("region_lo", r.region.lo)?;
+            d.set_item("region_hi", r.region.hi)?;
+            d.set_item("region_volume", r.region.volume)?;
+            d.set_item("region", r.region.description.clone())?;
+        }
+        Ok(d)
+    }
+
+    fn __setstate__(&mut self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        let get = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+            d.get_item(k)?
+                .ok_or_else(|| PyValueError::new_err(format!("Rdf state without {k}")))
+        };
+        self.threads = get("threads")?.extract()?;
+        self.rdf = if d.contains("counts")? {
+            Some(Rdf {
+                r_max: get("r_max")?.extract()?,
+                dr: get("dr")?.extract()?,
+                mean_diameter: get("mean_diameter")?.extract()?,
+                counts: get("counts")?.extract()?,
+                ideal: get("ideal")?.extract()?,
+                centres: get("centres")?.extract()?,
+                frames: get("frames")?.extract()?,
+                region: CentreRegion {
+                    lo: get("region_lo")?.extract()?,
+                    hi: get("region_hi")?.extract()?,
+                    volume: get("region_volume")?.extract()?,
+                    description: get("region")?.extract()?,
+                },
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn __getnewargs__(&self) -> (Option<f64>,) {
+        (None,)
+    }
+}
+
+impl PyRdf {
+    fn accumulate(&mut self, r: Rdf, reset: bool) -> PyResult<()> {
+        match (&mut self.rdf, reset) {
+            (Some(acc), false) => acc.add(&r).map_err(|e| {
+                PyValueError::new_err(format!(
+                    "{e}: give rmax and dr in d (the default) or use the same box for every frame"
+                ))
+            }),
+            _ => {
+                self.rdf = Some(r);
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Direct contacts: |r_ij| <= (r_i + r_j)(1 + tolerance) (`granpack.Contacts`).
+#[pyclass(name = "Contacts", module = "granpack")]
+struct PyContacts {
+    settings: ContactSettings,
+    threads: Option<usize>,
+    result: Option<(
+        granpack::analysis::contacts::ContactSummary,
+        Py<PyArray1<u32>>,
+    )>,
+}
+
+#[pymethods]
+impl PyContacts {
+    #[new]
+    #[pyo3(signature = (tolerance = 1e-6, threads = None))]
+    fn new(tolerance: f64, threads: Option<usize>) -> PyResult<Self> {
+        let s = AnalysisSettings {
+            contacts: ContactSettings { tolerance },
+            ..Default::default()
+        };
+        s.validate()
+            .map_err(|e| PyValueError::new_err(format!("tolerance: {e}")))?;
+        Ok(PyContacts {
+            settings: s.contacts,
+            threads,
+            result: None,
+        })
+    }
+
+    fn compute<'py>(slf: Bound<'py, Self>, frame: &PyFrame) -> PyResult<Bound<'py, Self>> {
+        let py = slf.py();
+        let (s, threads) = {
+            let me = slf.borrow();
+            (me.settings.clone(), me.threads)
+        };
+        let f = frame.frame.clone();
+        let (summary, counts) =
+            interruptible(py, threads, |_| contacts_of(&f, &s))?.map_err(analysis_error)?;
+        slf.borrow_mut().result = Some((summary, counts.into_pyarray(py).unbind()));
+        Ok(slf)
+    }
+
+    /// Contacts per particle, file order.
+    #[getter]
+    fn contacts(&self, py: Python<'_>) -> PyResult<Py<PyArray1<u32>>> {
+        Ok(self.get()?.1.clone_ref(py))
+    }
+    /// Mean contact number Z = 2 (contacting pairs) / N.
+    #[getter]
+    fn z_mean(&self) -> PyResult<f64> {
+        Ok(self.get()?.0.z_mean)
+    }
+    #[getter]
+    fn pairs(&self) -> PyResult<usize> {
+        Ok(self.get()?.0.pairs)
+    }
+    #[getter]
+    fn no_contact(&self) -> PyResult<usize> {
+        Ok(self.get()?.0.no_contact)
+    }
+    /// Mean (r_i + r_j − |r_ij|)/(r_i + r_j) over contacts (None without contacts).
+    #[getter]
+    fn mean_overlap_over_d(&self) -> PyResult<Option<f64>> {
+        Ok(self.get()?.0.mean_overlap_over_d)
+    }
+    #[getter]
+    fn max_overlap_over_d(&self) -> PyResult<Option<f64>> {
+        Ok(self.get()?.0.max_overlap_over_d)
+    }
+}
+
+impl PyContacts {
+    fn get(
+        &self,
+    ) -> PyResult<&(
+        granpack::analysis::contacts::ContactSummary,
+        Py<PyArray1<u32>>,
+    )> {
+        self.result
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))
+    }
+}
+
+/// Steinhardt bond order q_l (Lechner–Dellago averaged with `average=True`, ŵ_l with `w=True`).
+#[pyclass(name = "Steinhardt", module = "granpack")]
+struct PySteinhardt {
+    settings: AnalysisSettings,
+    average: bool,
+    threads: Option<usize>,
+    particles: Option<Py<PyDict>>,
+    global: Vec<(usize, Option<f64>)>,
+}
+
+#[pymethods]
+impl PySteinhardt {
+    #[new]
+    #[pyo3(signature = (l = vec![4, 6], neighbours = "cutoff:1.2d", average = false, w = false, threads = None))]
+    fn new(
+        py: Python<'_>,
+        l: Vec<usize>,
+        neighbours: &str,
+        average: bool,
+        w: bool,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let rule: NeighbourRule = neighbours
+            .parse()
+            .map_err(|e| PyValueError::new_err(format!("neighbours: {e}")))?;
+        // A cutoff rule needs g(r) only to its cutoff (its bonds come from that sweep).
+        let rmax = match rule {
+            NeighbourRule::Cutoff(len) => len.to_string(),
+            _ => "3d".to_string(),
+        };
+        let rmax = rmax.into_pyobject(py)?.into_any();
+        let dr = "0.01d".into_pyobject(py)?.into_any();
+        let s = settings(&rmax, &dr, None, neighbours, l, w, 1e-6)?;
+        Ok(PySteinhardt {
+            settings: s,
+            average,
+            threads,
+            particles: None,
+            global: Vec::new(),
+        })
+    }
+
+    fn compute<'py>(slf: Bound<'py, Self>, frame: &PyFrame) -> PyResult<Bound<'py, Self>> {
+        let py = slf.py();
+        let (s, threads) = {
+            let me = slf.borrow();
+            (me.settings.clone(), me.threads)
+        };
+        let f = frame.frame.clone();
+        let a = interruptible(py, threads, |cancel| {
+            FrameAnalysis::compute_cancellable(&f, &s, cancel)
+        })?
+        .map_err(analysis_error)?;
+        let global = a
+            .steinhardt
+            .orders
+            .iter()
+            .map(|o| (o.l, o.global))
+            .collect();
+        let particles = particle_arrays(py, a)?;
+        let mut me = slf.borrow_mut();
+        me.particles = Some(particles.unbind());
+        me.global = global;
+        drop(me);
+        Ok(slf)
+    }
+
+    /// Per-particle order (file order): q_l, or q̄_l with average=True; shape (N,) for one l,
+    /// (N, len(l)) for several (as freud's particle_order). NaN for particles without bonds.
+    #[getter]
+    fn particle_order<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let p = self
+            .particles
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))?
+            .bind(py);
+        let prefix = if self.average { "avg_q" } else { "q" };
+        let cols: Vec<Bound<'py, PyAny>> = self
+            .settings
+            .steinhardt
+            .ls
+            .iter()
+            .map(|l| {
+                p.get_item(format!("{prefix}{l}"))
+                    .map(|v| v.expect("computed"))
+            })
+            .collect::<PyResult<_>>()?;
+        if cols.len() == 1 {
+            return Ok(cols.into_iter().next().expect("one"));
+        }
+        numpy(py)?.call_method1("column_stack", (PyList::new(py, cols)?,))
+    }
+    /// Every per-particle array: q{l}, avg_q{l}, w{l}, neighbours, ….
+    #[getter]
+    fn particles(&self, py: Python<'_>) -> PyResult<Py<PyDict>> {
+        Ok(self
+            .particles
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))?
+            .clone_ref(py))
+    }
+    /// Global Q_l from q_lm summed over every bond of the frame, per l.
+    #[getter]
+    fn order(&self) -> Vec<Option<f64>> {
+        self.global.iter().map(|g| g.1).collect()
+    }
+}
+
+/// Analyses the selected frames of `paths` as `granpack analyse` does; returns
+/// (frame records as JSON text, each frame's g(r), warnings). Used by `analyse_many`'s workers.
+#[pyfunction]
+#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, radius = None, threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn analyse_files(
+    py: Python<'_>,
+    paths: &Bound<'_, PyAny>,
+    frames: Option<&Bound<'_, PyAny>>,
+    rmax: Option<&Bound<'_, PyAny>>,
+    dr: Option<&Bound<'_, PyAny>>,
+    bins: Option<usize>,
+    neighbours: &str,
+    l: Vec<usize>,
+    w: bool,
+    contact_tolerance: f64,
+    radius: Option<f64>,
+    threads: Option<usize>,
+) -> PyResult<(Vec<String>, Vec<PyRdf>, Vec<String>)> {
+    let default_rmax = "3d".into_pyobject(py)?.into_any();
+    let default_dr = "0.01d".into_pyobject(py)?.into_any();
+    let s = settings(
+        rmax.unwrap_or(&default_rmax),
+        dr.unwrap_or(&default_dr),
+        bins,
+        neighbours,
+        l,
+        w,
+        contact_tolerance,
+    )?;
+    let files = paths_of(paths)?;
+    let options = BatchOptions {
+        settings: s.clone(),
+        frames: selection_of(frames)?,
+        read: read_options(radius, None)?,
+    };
+    let (records, rdfs, result) = interruptible(py, threads, |cancel| {
+        let mut records = Vec::new();
+        let mut rdfs = Vec::new();
+        let result = batch_analyse(&files, &options, &mut |_| {}, &mut |f| {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(std::io::Error::other(CANCELLED));
+            }
+            records.push(schema::frame_json(f.index, f.analysis).to_string());
+            rdfs.push(f.analysis.rdf.clone());
+            Ok(())
+        });
+        (records, rdfs, result)
+    })?;
+    match result.error {
+        Some(BatchError::Input(e)) => Err(dump_error(py, &e)),
+        Some(e @ BatchError::Analysis { .. }) => Err(analysis_error(e.to_string())),
+        None => Ok((
+            records,
+            rdfs.into_iter()
+                .map(|r| PyRdf {
+                    settings: s.rdf,
+                    threads,
+                    rdf: Some(r),
+                })
+                .collect(),
+            result.warnings,
+        )),
+    }
+}
+
+/// Frames in the files (what a selection with negative indices counts from).
+#[pyfunction]
+fn frame_count(py: Python<'_>, paths: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let mut t = 0;
+    for f in paths_of(paths)? {
+        t += py
+            .detach(|| count_frames(&f))
+            .map_err(|e| dump_error(py, &e))?;
+    }
+    Ok(t)
+}
+
+/// The frame indices a selection picks out of `total` frames.
+#[pyfunction]
+fn select_frames(frames: Option<&Bound<'_, PyAny>>, total: usize) -> PyResult<Vec<usize>> {
+    let s = selection_of(frames)?;
+    Ok((0..total).filter(|&i| s.contains(i, Some(total))).collect())
+}
+
+struct Collect {
+    frames: Vec<(granpack::sim::Milestone, Frame, granpack::sim::Diagnostics)>,
+    cancel: *const AtomicBool,
+}
+
+// SAFETY: the flag outlives the run (it lives in `interruptible`'s frame) and is atomic.
+unsafe impl Send for Collect {}
+
+impl granpack::sim::Observer for Collect {
+    fn milestone(
+        &mut self,
+        m: &granpack::sim::Milestone,
+        sim: &dyn granpack::sim::Stepper,
+        d: &granpack::sim::Diagnostics,
+    ) -> anyhow::Result<()> {
+        // SAFETY: see the Send impl.
+        if unsafe { &*self.cancel }.load(Ordering::Relaxed) {
+            anyhow::bail!(CANCELLED);
+        }
+        let (mut f, _) = granpack::sim::output::snapshot_frame(sim);
+        f.source = format!("{}.dump", granpack::sim::output::snapshot_stem(m.target));
+        self.frames.push((m.clone(), f, d.clone()));
+        Ok(())
+    }
+}
+
+/// Grows a packing in memory (the simulator of `granpack generate`) and returns, per
+/// milestone, a dict with `milestone` (the target φ), `step`, `phi`, `frame` and `diagnostics`.
+/// `scene` is a scene file (TOML) or None for the reference scene; `set` a list of
+/// "key=value" overrides. Writing files is the command line's (`granpack.cli(["generate", …])`).
+#[pyfunction]
+#[pyo3(signature = (scene = None, seed = None, set = None, threads = None))]
+fn generate<'py>(
+    py: Python<'py>,
+    scene: Option<PathBuf>,
+    seed: Option<u64>,
+    set: Option<Vec<String>>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyList>> {
+    let mut overrides = set.unwrap_or_default();
+    if let Some(s) = seed {
+        overrides.push(format!("seed={s}"));
+    }
+    let scene = granpack::sim::Scene::load(scene.as_deref(), &overrides)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let result = interruptible(py, threads, |cancel| -> anyhow::Result<Collect> {
+        let mut sim = granpack::sim::build(&scene, scene.engine.options())?;
+        let mut c = Collect {
+            frames: Vec::new(),
+            cancel,
+        };
+        let report = granpack::sim::run_with_frames(sim.as_mut(), &mut c, 0)?;
+        if let Some(why) = report.blow_up {
+            anyhow::bail!("{why}");
+        }
+        Ok(c)
+    })?;
+    let c = result.map_err(|e| analysis_error(format!("{e:#}")))?;
+    let out = PyList::empty(py);
+    for (m, f, d) in c.frames {
+        let item = PyDict::new(py);
+        item.set_item("milestone", m.target)?;
+        item.set_item("step", m.step)?;
+        item.set_item("phi", m.phi)?;
+        item.set_item("frame", PyFrame::from_rust(py, f, 0)?)?;
+        item.set_item(
+            "diagnostics",
+            json_loads(
+                py,
+                &serde_json::to_value(&d).expect("diagnostics serialise"),
+            )?,
+        )?;
+        out.append(item)?;
+    }
+    Ok(out)
+}
+
+/// Runs the command line in this process: `cli(["analyse", "a.dump", "--out", "res"])`;
+/// returns its exit code (0 success, 1 bad input or failed work, 2 usage).
+#[pyfunction]
+fn cli(py: Python<'_>, args: Vec<String>) -> PyResult<u8> {
+    let argv: Vec<String> = std::iter::once("granpack".to_string())
+        .chain(args)
+        .collect();
+    Ok(py.detach(move || granpack::cli::run_from(argv)))
+}
+
+/// Every result field: (group, key, metrics.csv column or None, unit, definition).
+#[pyfunction]
+fn schema_fields() -> Vec<(String, String, Option<String>, String, String)> {
+    let mut out = Vec::new();
+    for g in schema::GROUPS {
+        let group = match (g.key, g.per_order) {
+            (None, _) => String::new(),
+            (Some(k), false) => k.to_string(),
+            (Some(k), true) => format!("{k}.q{{l}}"),
+        };
+        for f in g.fields {
+            let col = f.column.map(|c| {
+                if g.per_order {
+                    format!("q{{l}}_{c}")
+                } else {
+                    c.to_string()
+                }
+            });
+            out.push((
+                group.clone(),
+                f.key.to_string(),
+                col,
+                f.unit.to_string(),
+                f.definition.to_string(),
+            ));
+        }
+    }
+    out
+}
+
+/// The metrics.csv header for orders `l`.
+#[pyfunction]
+#[pyo3(signature = (l = vec![4, 6]))]
+fn metrics_columns(l: Vec<usize>) -> Vec<String> {
+    schema::metrics_header(&l)
+}
+
+#[pymodule]
+fn _granpack(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("DumpError", py.get_type::<DumpError>())?;
+    m.add("AnalysisError", py.get_type::<AnalysisError>())?;
+    m.add_class::<PyBox>()?;
+    m.add_class::<PyFrame>()?;
+    m.add_class::<PyReader>()?;
+    m.add_class::<PyAnalysis>()?;
+    m.add_class::<PyRdf>()?;
+    m.add_class::<PyContacts>()?;
+    m.add_class::<PySteinhardt>()?;
+    m.add_function(wrap_pyfunction!(read, m)?)?;
+    m.add_function(wrap_pyfunction!(analyse, m)?)?;
+    m.add_function(wrap_pyfunction!(analyse_files, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_count, m)?)?;
+    m.add_function(wrap_pyfunction!(select_frames, m)?)?;
+    m.add_function(wrap_pyfunction!(generate, m)?)?;
+    m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(schema_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(metrics_columns, m)?)?;
+    Ok(())
+}
