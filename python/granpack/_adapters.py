@@ -55,7 +55,7 @@ def from_ovito(data_collection: Any, periodic=None) -> Frame:
                  timestep=int(data_collection.attributes.get("Timestep", 0)))
 
 
-def from_freud(box: Any, points: Any, radii: Any) -> Frame:
+def from_freud(box: Any, points: Any, radii: Any, ids: Any = None) -> Frame:
     """A freud box (``freud.box.Box``, centred on the origin, periodic as its ``periodic``
     flags say) with points and radii. Tilted freud boxes (xy, xz, yz as fractions of the
     lengths) become LAMMPS tilt factors."""
@@ -64,7 +64,7 @@ def from_freud(box: Any, points: Any, radii: Any) -> Frame:
     L = np.asarray(box.L, dtype=np.float64)
     lo = -L / 2
     tilt = (box.xy * L[1], box.xz * L[2], box.yz * L[2])
-    return Frame(points, radii, Box(tuple(lo), tuple(lo + L), tuple(bool(x) for x in box.periodic), tilt))
+    return Frame(points, radii, Box(tuple(lo), tuple(lo + L), tuple(bool(x) for x in box.periodic), tilt), ids=ids)
 
 
 def from_ase(atoms: Any, radius: Any = None) -> Frame:

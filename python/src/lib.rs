@@ -1177,15 +1177,10 @@ impl PySteinhardt {
         w: bool,
         threads: Option<usize>,
     ) -> PyResult<Self> {
-        let rule: NeighbourRule = neighbours
-            .parse()
-            .map_err(|e| PyValueError::new_err(format!("neighbours: {e}")))?;
-        // A cutoff rule needs g(r) only to its cutoff (its bonds come from that sweep).
-        let rmax = match rule {
-            NeighbourRule::Cutoff(len) => len.to_string(),
-            _ => "3d".to_string(),
-        };
-        let rmax = rmax.into_pyobject(py)?.into_any();
+        // The analysis of `analyse` with its default g(r), so that the bonds are enumerated in
+        // the same order and the values are the same bits (the neighbour layer's cells follow
+        // the analysis range).
+        let rmax = "3d".into_pyobject(py)?.into_any();
         let dr = "0.01d".into_pyobject(py)?.into_any();
         let s = settings(&rmax, &dr, None, neighbours, l, w, 1e-6)?;
         Ok(PySteinhardt {
