@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
-# Every test of granpack: the Rust suites (release mode: the numerics are heavy) and the
-# cross-checks against MDAnalysis and independent format writers, in a Python venv this script creates (.venv, or $GRANPACK_VENV).
+# Every test of granpack: the Rust suites (release mode: the numerics are heavy), the Python
+# package (built from python/ with maturin into a venv this script creates: .venv, or
+# $GRANPACK_VENV) with its pytest checks against the CLI, freud, MDAnalysis, ASE, OVITO and
+# Dask, and the cross-checks against MDAnalysis and independent format writers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 venv="${GRANPACK_VENV:-.venv}"
-if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio" 2>/dev/null; then
-  echo "setting up $venv with MDAnalysis and the format writers (tests/mdanalysis/requirements.txt)"
+if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil" 2>/dev/null; then
+  echo "setting up $venv (tests/mdanalysis/requirements.txt, python/tests/requirements.txt)"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --upgrade pip
-  "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt
+  "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt -r python/tests/requirements.txt
 fi
+# The package as users install it (`pip install ./python`), built against this checkout; maturin
+# is in the venv already, so the build needs no isolated environment (and reuses target/).
+"$venv/bin/pip" install --quiet --no-build-isolation --force-reinstall --no-deps ./python
 # A packing grown by granpack itself (300 spheres to φ 0.6), read back by MDAnalysis.
 snapshots=target/mdanalysis-snapshots
 target/release/granpack generate -q --out "$snapshots" --set particles.count=300 \
@@ -20,3 +25,6 @@ target/release/granpack generate -q --out "$snapshots" --set particles.count=300
   "$snapshots/phi_0.3.dump" "$snapshots/phi_0.6.dump"
 # Every input format, written by independent writers (numpy, gzip, zstandard), read back exactly.
 "$venv/bin/python" tests/formats/check_formats.py target/release/granpack
+# The Python package: API = CLI bit for bit, freud, adapters, memory, errors, Ctrl-C, Dask.
+GRANPACK_BIN=target/release/granpack "$venv/bin/python" -m pytest -q -p no:cacheprovider \
+  -W ignore::UserWarning -W ignore::DeprecationWarning python/tests

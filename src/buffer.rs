@@ -72,8 +72,9 @@ impl<T> Deref for Buffer<T> {
     }
 }
 
-impl<T: Clone> DerefMut for Buffer<T> {
-    fn deref_mut(&mut self) -> &mut [T] {
+impl<T: Clone> Buffer<T> {
+    /// The elements as a `Vec` of this buffer's own, copied first when borrowed.
+    pub fn to_mut(&mut self) -> &mut Vec<T> {
         if let Inner::Borrowed { .. } = self.inner {
             self.inner = Inner::Owned(self.deref().to_vec());
         }
@@ -81,6 +82,16 @@ impl<T: Clone> DerefMut for Buffer<T> {
             Inner::Owned(v) => v,
             Inner::Borrowed { .. } => unreachable!("made owned above"),
         }
+    }
+
+    pub fn push(&mut self, value: T) {
+        self.to_mut().push(value);
+    }
+}
+
+impl<T: Clone> DerefMut for Buffer<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        self.to_mut()
     }
 }
 
@@ -139,6 +150,12 @@ impl<T: fmt::Debug> fmt::Debug for Buffer<T> {
 impl<T: PartialEq> PartialEq for Buffer<T> {
     fn eq(&self, other: &Self) -> bool {
         self.deref() == other.deref()
+    }
+}
+
+impl<T: PartialEq> PartialEq<Vec<T>> for Buffer<T> {
+    fn eq(&self, other: &Vec<T>) -> bool {
+        self.deref() == other.as_slice()
     }
 }
 

@@ -1,21 +1,15 @@
-//! Run-time CPU feature checks for the kernels that have an AVX2 build.
+//! The one place that decides which build of a kernel runs (portable, AVX2, AVX-512): every
+//! kernel with a `#[target_feature]` build asks [`Kernel::best`] (or [`avx2_available`]) here,
+//! so detection, the order of preference and the override are the same for all of them.
+//!
+//! `GRANPACK_SIMD=portable|avx2|avx512` caps the choice (for A/B measurements and for checking
+//! that every build gives the same bits); it is read once per process.
 
-/// Whether this CPU runs AVX2 code (kernels compiled with `#[target_feature(enable = "avx2")]`
-/// are only called when it does; their arithmetic is the same as the portable build's).
-pub fn avx2_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
+use std::sync::OnceLock;
 
 /// Which build of a kernel runs. Every build performs the same floating-point operations in
 /// the same order (no fused multiply-add), so they give the same bits; tests compare them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Kernel {
     Portable,
     /// AVX2: the portable code compiled for 256-bit vectors.
@@ -24,34 +18,48 @@ pub enum Kernel {
     Avx512,
 }
 
-impl Kernel {
-    /// The fastest build this CPU runs.
-    pub fn best() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
+/// What this CPU runs, without the override.
+fn detected() -> Kernel {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
         {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-            {
-                return Kernel::Avx512;
-            }
+            return Kernel::Avx512;
         }
-        if avx2_available() {
-            Kernel::Avx2
-        } else {
-            Kernel::Portable
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Kernel::Avx2;
         }
     }
+    Kernel::Portable
+}
 
-    /// Every build this CPU runs, the portable one first.
+impl Kernel {
+    /// The fastest build this CPU runs, capped by `GRANPACK_SIMD`.
+    pub fn best() -> Kernel {
+        static BEST: OnceLock<Kernel> = OnceLock::new();
+        *BEST.get_or_init(|| {
+            let cap = match std::env::var("GRANPACK_SIMD").as_deref() {
+                Ok("portable") => Kernel::Portable,
+                Ok("avx2") => Kernel::Avx2,
+                _ => Kernel::Avx512,
+            };
+            detected().min(cap)
+        })
+    }
+
+    /// Every build this CPU runs (within the cap), the portable one first.
     pub fn available() -> Vec<Kernel> {
         let best = Kernel::best();
         [Kernel::Portable, Kernel::Avx2, Kernel::Avx512]
             .into_iter()
-            .filter(|k| match k {
-                Kernel::Portable => true,
-                Kernel::Avx2 => avx2_available(),
-                Kernel::Avx512 => best == Kernel::Avx512,
-            })
+            .filter(|&k| k <= best)
             .collect()
     }
+}
+
+/// Whether the AVX2 builds run (kernels compiled with `#[target_feature(enable = "avx2")]` are
+/// only called when this is true; their arithmetic is the same as the portable build's).
+pub fn avx2_available() -> bool {
+    Kernel::best() >= Kernel::Avx2
 }

@@ -17,6 +17,7 @@ use granpack::buffer::Buffer;
 use granpack::io::dump::count_frames;
 use granpack::io::{DumpReader, FrameSelection, ReadOptions};
 use granpack::results::schema;
+use granpack::sim::Observer as _;
 use granpack::{Frame, SimBox};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -1343,43 +1344,69 @@ fn select_frames(frames: Option<&Bound<'_, PyAny>>, total: usize) -> PyResult<Ve
     Ok((0..total).filter(|&i| s.contains(i, Some(total))).collect())
 }
 
-struct Collect {
+struct Collect<'a> {
     frames: Vec<(granpack::sim::Milestone, Frame, granpack::sim::Diagnostics)>,
-    cancel: *const AtomicBool,
+    cancel: &'a AtomicBool,
+    /// Writes the snapshots as `granpack generate` does, when `out` is given.
+    writer: Option<granpack::sim::output::SnapshotWriter<'a>>,
 }
 
-// SAFETY: the flag outlives the run (it lives in `interruptible`'s frame) and is atomic.
-unsafe impl Send for Collect {}
-
-impl granpack::sim::Observer for Collect {
+impl granpack::sim::Observer for Collect<'_> {
     fn milestone(
         &mut self,
         m: &granpack::sim::Milestone,
         sim: &dyn granpack::sim::Stepper,
         d: &granpack::sim::Diagnostics,
     ) -> anyhow::Result<()> {
-        // SAFETY: see the Send impl.
-        if unsafe { &*self.cancel }.load(Ordering::Relaxed) {
+        if self.cancel.load(Ordering::Relaxed) {
             anyhow::bail!(CANCELLED);
+        }
+        if let Some(w) = self.writer.as_mut() {
+            w.milestone(m, sim, d)?;
         }
         let (mut f, _) = granpack::sim::output::snapshot_frame(sim);
         f.source = format!("{}.dump", granpack::sim::output::snapshot_stem(m.target));
         self.frames.push((m.clone(), f, d.clone()));
         Ok(())
     }
+
+    fn relaxed(
+        &mut self,
+        sim: &dyn granpack::sim::Stepper,
+        d: &granpack::sim::Diagnostics,
+    ) -> anyhow::Result<()> {
+        match self.writer.as_mut() {
+            Some(w) => w.relaxed(sim, d),
+            None => Ok(()),
+        }
+    }
+
+    fn relaxation_frame(
+        &mut self,
+        index: u64,
+        sim: &dyn granpack::sim::Stepper,
+        d: &granpack::sim::Diagnostics,
+    ) -> anyhow::Result<()> {
+        match self.writer.as_mut() {
+            Some(w) => w.relaxation_frame(index, sim, d),
+            None => Ok(()),
+        }
+    }
 }
 
-/// Grows a packing in memory (the simulator of `granpack generate`) and returns, per
-/// milestone, a dict with `milestone` (the target φ), `step`, `phi`, `frame` and `diagnostics`.
+/// Grows a packing (the simulator of `granpack generate`) and returns, per milestone, a dict
+/// with `milestone` (the target φ), `step`, `phi` (exact nominal φ), `frame` and `diagnostics`.
 /// `scene` is a scene file (TOML) or None for the reference scene; `set` a list of
-/// "key=value" overrides. Writing files is the command line's (`granpack.cli(["generate", …])`).
+/// "key=value" overrides; with `out` the snapshots, scene.toml and run.json are also written
+/// there, as `granpack generate --out` writes them.
 #[pyfunction]
-#[pyo3(signature = (scene = None, seed = None, set = None, threads = None))]
+#[pyo3(signature = (scene = None, seed = None, set = None, out = None, threads = None))]
 fn generate<'py>(
     py: Python<'py>,
     scene: Option<PathBuf>,
     seed: Option<u64>,
     set: Option<Vec<String>>,
+    out: Option<PathBuf>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyList>> {
     let mut overrides = set.unwrap_or_default();
@@ -1388,21 +1415,48 @@ fn generate<'py>(
     }
     let scene = granpack::sim::Scene::load(scene.as_deref(), &overrides)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let result = interruptible(py, threads, |cancel| -> anyhow::Result<Collect> {
+    let result = interruptible(py, threads, |cancel| -> anyhow::Result<_> {
         let mut sim = granpack::sim::build(&scene, scene.engine.options())?;
+        let writer = match &out {
+            Some(dir) => {
+                granpack::io::atomic::prepare_output_dir(dir)?;
+                granpack::io::atomic::write_text(&dir.join("scene.toml"), &scene.to_toml())?;
+                Some(granpack::sim::output::SnapshotWriter::new(
+                    dir.clone(),
+                    &scene,
+                    sim.total_steps(),
+                    true,
+                ))
+            }
+            None => None,
+        };
+        let relax_every = if out.is_some() {
+            scene.output.relax_snapshot_every
+        } else {
+            0
+        };
         let mut c = Collect {
             frames: Vec::new(),
             cancel,
+            writer,
         };
-        let report = granpack::sim::run_with_frames(sim.as_mut(), &mut c, 0)?;
+        let report = granpack::sim::run_with_frames(sim.as_mut(), &mut c, relax_every)?;
+        if let Some(dir) = &out {
+            granpack::sim::output::write_run_report(
+                dir,
+                &scene,
+                &report,
+                rayon::current_num_threads(),
+            )?;
+        }
         if let Some(why) = report.blow_up {
             anyhow::bail!("{why}");
         }
-        Ok(c)
+        Ok(c.frames)
     })?;
-    let c = result.map_err(|e| analysis_error(format!("{e:#}")))?;
-    let out = PyList::empty(py);
-    for (m, f, d) in c.frames {
+    let frames = result.map_err(|e| analysis_error(format!("{e:#}")))?;
+    let list = PyList::empty(py);
+    for (m, f, d) in frames {
         let item = PyDict::new(py);
         item.set_item("milestone", m.target)?;
         item.set_item("step", m.step)?;
@@ -1415,9 +1469,9 @@ fn generate<'py>(
                 &serde_json::to_value(&d).expect("diagnostics serialise"),
             )?,
         )?;
-        out.append(item)?;
+        list.append(item)?;
     }
-    Ok(out)
+    Ok(list)
 }
 
 /// Runs the command line in this process: `cli(["analyse", "a.dump", "--out", "res"])`;

@@ -307,8 +307,8 @@ impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
     pub fn batch_forces(&self, batch: &mut ContactBatch) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the processor supports AVX2 (checked just above).
+            if crate::simd::avx2_available() {
+                // SAFETY: the processor supports AVX2 (crate::simd checked it).
                 unsafe { self.batch_forces_avx2(batch) };
                 return;
             }

@@ -657,8 +657,8 @@ fn kick_drift(x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]], kick: f64,
         ) -> f64 {
             body(x, v, f, kick, dt)
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above).
+        if crate::simd::avx2_available() {
+            // SAFETY: the processor supports AVX2 (crate::simd checked it).
             return unsafe { avx2(x, v, f, kick, dt) };
         }
     }

@@ -1,0 +1,46 @@
+"""granpack.generate grows the packing `granpack generate` grows (same scene and seed, same
+bits), and granpack.cli/run drive the command line in this process."""
+import json
+
+import numpy as np
+
+import granpack
+from conftest import run_cli
+
+SCENE = ["particles.count=120", "growth.grow_steps=3000", "growth.grow_every=20",
+         "growth.alpha_target=0.35", "output.milestones=[0.2, 0.35]"]
+
+
+def test_generate_equals_the_cli(tmp_path):
+    out = tmp_path / "cli"
+    run_cli("generate", "-q", "--seed", "3", "--out", out, *sum((["--set", s] for s in SCENE), []))
+    ours = granpack.generate(seed=3, set=SCENE, out=tmp_path / "py")
+    assert [m["milestone"] for m in ours] == [0.2, 0.35]
+    for m in ours:
+        stem = f"phi_{m['milestone']}"
+        ref = next(iter(granpack.read(str(out / f"{stem}.dump"))))
+        mine = next(iter(granpack.read(str(tmp_path / "py" / f"{stem}.dump"))))
+        assert (out / f"{stem}.dump").read_bytes() == (tmp_path / "py" / f"{stem}.dump").read_bytes()
+        order = np.argsort(ref.ids)
+        f = m["frame"]
+        assert np.array_equal(f.ids, np.sort(ref.ids))
+        assert np.allclose(f.positions, ref.positions[order], rtol=0, atol=1e-12 * f.box.lengths.max())
+        assert np.isclose(m["phi"], f.phi_nominal, rtol=1e-12)
+        info = json.loads((out / f"{stem}.json").read_text())
+        assert m["step"] == info["step"] and info["milestone"] == m["milestone"]
+        assert len(mine) == len(ref)
+
+
+def test_cli_in_process_returns_exit_codes(tmp_path, capfd):
+    assert granpack.cli(["metrics"]) == 0
+    assert "peak_g" in capfd.readouterr().out
+    assert granpack.cli(["analyse", str(tmp_path / "missing.dump")]) == 1
+    assert granpack.cli(["no-such-command"]) == 2
+
+
+def test_run_sweeps_in_process(tmp_path):
+    out = tmp_path / "run"
+    granpack.run(model=["hertz"], restitution=[0.5], seeds=1, grow_every=[20], out=str(out),
+                 set=SCENE, quiet=True)
+    header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert "peak_g" in header and len((out / "metrics.csv").read_text().splitlines()) == 3
