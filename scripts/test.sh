@@ -15,7 +15,8 @@ if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytes
 fi
 # The package as users install it (`pip install ./python`), built against this checkout; maturin
 # is in the venv already, so the build needs no isolated environment (and reuses target/).
-"$venv/bin/pip" install --quiet --no-build-isolation --force-reinstall --no-deps ./python
+venv_bin="$(cd "$venv/bin" && pwd)"
+PATH="$venv_bin:$PATH" "$venv/bin/pip" install --quiet --no-build-isolation --force-reinstall --no-deps ./python
 # A packing grown by granpack itself (300 spheres to φ 0.6), read back by MDAnalysis.
 snapshots=target/mdanalysis-snapshots
 target/release/granpack generate -q --out "$snapshots" --set particles.count=300 \
