@@ -1,7 +1,7 @@
 """The Python package against the CLI and freud on one 10^6-sphere packing (the README's table).
 
 The packing is `granpack synth dense` (phi 0.58, written once with full precision). Each
-measurement runs in its own process, alternating, three times; medians are printed.
+measurement runs in its own process, alternating, five times; medians are printed (this host is shared: single runs vary by ±10 %).
 - CLI: `granpack analyse FILE -q --timings` — the sum of its analysis stages (neighbours,
   g(r), contacts, bond list, Steinhardt, gather), i.e. without parse and output;
 - Python: the file read into NumPy arrays first (not timed), then `granpack.analyse(frame)`
@@ -36,6 +36,25 @@ t = time.perf_counter()
 a = granpack.analyse(frame, rmax="3d", bins=300, neighbours="cutoff:1.2d")
 wall = time.perf_counter() - t
 print(json.dumps({"wall": wall, "stages": sum(a.times.values()), "before_kb": before_kb}))
+"""
+
+# The binding's own overhead, free of process-to-process noise: in one process, alternating,
+# the command line's code path (granpack.cli, the same compiled engine) and granpack.analyse.
+SAME = r"""
+import contextlib, io, json, os, re, sys, time, granpack
+path = sys.argv[1]
+f = next(iter(granpack.read(path)))
+cli, api = [], []
+for _ in range(5):
+    r, w = os.pipe()
+    saved = os.dup(2); os.dup2(w, 2)
+    granpack.cli(["analyse", path, "-q", "--timings", "--rmax", "3d", "--bins", "300"])
+    os.dup2(saved, 2); os.close(w)
+    line = os.read(r, 65536).decode(); os.close(r)
+    cli.append(sum(float(v) for k, v in re.findall(r"(\w[\w ()]*?) ([0-9.]+) s", line.split(":", 1)[1])
+                   if k.strip() not in ("read", "write")))
+    t = time.perf_counter(); granpack.analyse(f, rmax="3d", bins=300); api.append(time.perf_counter() - t)
+print(json.dumps({"cli": sorted(cli)[2], "api": sorted(api)[2]}))
 """
 
 FREUD = r"""
@@ -75,7 +94,7 @@ def py_once():
 
 
 cli, py, py_stages, cli_mem, py_mem, py_base = [], [], [], [], [], []
-for _ in range(3):
+for _ in range(5):
     s, m = cli_once()
     cli.append(s)
     cli_mem.append(m)
@@ -84,11 +103,15 @@ for _ in range(3):
     py.append(w)
     py_stages.append(st)
     py_mem.append(m)
+same = json.loads(subprocess.run([sys.executable, "-c", SAME, dump], capture_output=True,
+                                 text=True, check=True).stdout)
 fr = json.loads(subprocess.run([sys.executable, "-c", FREUD, dump], capture_output=True,
                                text=True, check=True).stdout)
 c, p = statistics.median(cli), statistics.median(py)
 print(f"N = {n}: CLI analysis stages {c:.2f} s; granpack.analyse {p:.2f} s "
       f"(its stages {statistics.median(py_stages):.2f} s); ratio {p / c:.3f}")
+print(f"same process: CLI code path {same['cli']:.2f} s, granpack.analyse {same['api']:.2f} s; "
+      f"ratio {same['api'] / same['cli']:.3f}")
 print(f"freud RDF {fr['rdf']:.2f} s + Steinhardt {fr['steinhardt']:.2f} s = "
       f"{fr['rdf'] + fr['steinhardt']:.2f} s; freud / granpack.analyse = "
       f"{(fr['rdf'] + fr['steinhardt']) / p:.1f}x")
