@@ -17,7 +17,6 @@ use granpack::buffer::Buffer;
 use granpack::io::dump::count_frames;
 use granpack::io::{DumpReader, FrameSelection, ReadOptions};
 use granpack::results::schema;
-use granpack::sim::Observer as _;
 use granpack::{Frame, SimBox};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -453,47 +452,6 @@ impl PyFrame {
         })
     }
 
-    /// A frame of the current timestep of an MDAnalysis Universe or AtomGroup.
-    #[staticmethod]
-    #[pyo3(signature = (*args, **kwargs))]
-    fn from_mdanalysis(
-        py: Python<'_>,
-        args: &Bound<'_, PyTuple>,
-        kwargs: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Py<PyAny>> {
-        adapter(py, "from_mdanalysis", args, kwargs)
-    }
-    /// A frame of an OVITO DataCollection.
-    #[staticmethod]
-    #[pyo3(signature = (*args, **kwargs))]
-    fn from_ovito(
-        py: Python<'_>,
-        args: &Bound<'_, PyTuple>,
-        kwargs: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Py<PyAny>> {
-        adapter(py, "from_ovito", args, kwargs)
-    }
-    /// A frame of a freud box, points and radii.
-    #[staticmethod]
-    #[pyo3(signature = (*args, **kwargs))]
-    fn from_freud(
-        py: Python<'_>,
-        args: &Bound<'_, PyTuple>,
-        kwargs: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Py<PyAny>> {
-        adapter(py, "from_freud", args, kwargs)
-    }
-    /// A frame of an ASE Atoms object.
-    #[staticmethod]
-    #[pyo3(signature = (*args, **kwargs))]
-    fn from_ase(
-        py: Python<'_>,
-        args: &Bound<'_, PyTuple>,
-        kwargs: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Py<PyAny>> {
-        adapter(py, "from_ase", args, kwargs)
-    }
-
     /// Centres (N, 3), file length units: the array the frame reads (no copy).
     #[getter]
     fn positions(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
@@ -568,6 +526,35 @@ impl PyFrame {
             self.frame.timestep
         )
     }
+}
+
+/// `Frame.from_…` constructors: each calls the adapter of the same name in
+/// `granpack._adapters`, which imports the other package only when called.
+macro_rules! adapters {
+    ($($name:ident: $doc:literal),* $(,)?) => {
+        #[pymethods]
+        impl PyFrame {
+            $(
+                #[doc = $doc]
+                #[staticmethod]
+                #[pyo3(signature = (*args, **kwargs))]
+                fn $name(
+                    py: Python<'_>,
+                    args: &Bound<'_, PyTuple>,
+                    kwargs: Option<&Bound<'_, PyDict>>,
+                ) -> PyResult<Py<PyAny>> {
+                    adapter(py, stringify!($name), args, kwargs)
+                }
+            )*
+        }
+    };
+}
+
+adapters! {
+    from_mdanalysis: "A frame of the current timestep of an MDAnalysis Universe or AtomGroup.",
+    from_ovito: "A frame of an OVITO DataCollection (`pipeline.compute()`).",
+    from_freud: "A frame of a freud box, points and radii.",
+    from_ase: "A frame of an ASE Atoms object.",
 }
 
 fn adapter(
