@@ -8,7 +8,7 @@
 use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::frame::{
-    contacts_of, rdf_of, AnalysisSettings, FrameAnalysis, SettingsError, CANCELLED,
+    contacts_of, rdf_of, AnalysisSettings, FrameAnalysis, SettingsError,
 };
 use granpack::analysis::rdf::{Bins, CentreRegion, Rdf, RdfSettings};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
@@ -49,12 +49,10 @@ fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
     err
 }
 
-fn analysis_error(message: String) -> PyErr {
-    if message == CANCELLED {
-        pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
-    } else {
-        AnalysisError::new_err(message)
-    }
+/// A refused frame. (A cancelled analysis never gets here: `interruptible` raises the
+/// KeyboardInterrupt that cancelled it.)
+fn analysis_error(message: impl std::fmt::Display) -> PyErr {
+    AnalysisError::new_err(message.to_string())
 }
 
 /// Runs `work` on a pool of `threads` workers (all cores when None) with the GIL released,
@@ -766,32 +764,40 @@ fn rdf_arrays<'py>(py: Python<'py>, r: &Rdf) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// Per-particle results in file order, named as the columns of particles.csv.
+/// Per-particle results in file order, named and ordered as the columns of particles.csv
+/// (`schema::PARTICLES`); `type` is None when the file has none.
 fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py, PyDict>> {
     let p = a.particles;
-    let d = PyDict::new(py);
-    d.set_item("id", p.ids.into_pyarray(py))?;
-    match p.types {
-        Some(t) => d.set_item("type", t.into_pyarray(py))?,
-        None => d.set_item("type", py.None())?,
-    }
-    d.set_item("radius", p.radii.into_pyarray(py))?;
-    d.set_item("contacts", p.contacts.into_pyarray(py))?;
-    d.set_item("neighbours", p.neighbours.into_pyarray(py))?;
-    let mut avg = Vec::new();
-    let mut wig = Vec::new();
+    let ls: Vec<usize> = p.orders.iter().map(|o| o.0).collect();
+    let wigner = p.orders.iter().any(|o| o.3.is_some());
+    let mut arrays: std::collections::HashMap<String, Bound<'py, PyAny>> = Default::default();
+    arrays.insert("id".into(), p.ids.into_pyarray(py).into_any());
+    arrays.insert(
+        "type".into(),
+        match p.types {
+            Some(t) => t.into_pyarray(py).into_any(),
+            None => py.None().into_bound(py),
+        },
+    );
+    arrays.insert("radius".into(), p.radii.into_pyarray(py).into_any());
+    arrays.insert("contacts".into(), p.contacts.into_pyarray(py).into_any());
+    arrays.insert(
+        "neighbours".into(),
+        p.neighbours.into_pyarray(py).into_any(),
+    );
     for (l, q, q_avg, w) in p.orders {
-        d.set_item(format!("q{l}"), q.into_pyarray(py))?;
-        avg.push((l, q_avg));
+        arrays.insert(format!("q{l}"), q.into_pyarray(py).into_any());
+        arrays.insert(format!("avg_q{l}"), q_avg.into_pyarray(py).into_any());
         if let Some(w) = w {
-            wig.push((l, w));
+            arrays.insert(format!("w{l}"), w.into_pyarray(py).into_any());
         }
     }
-    for (l, v) in avg {
-        d.set_item(format!("avg_q{l}"), v.into_pyarray(py))?;
-    }
-    for (l, v) in wig {
-        d.set_item(format!("w{l}"), v.into_pyarray(py))?;
+    let d = PyDict::new(py);
+    for name in schema::particle_columns(&ls, wigner, false) {
+        let v = arrays
+            .remove(&name)
+            .unwrap_or_else(|| panic!("particle column {name} has no array"));
+        d.set_item(name, v)?;
     }
     Ok(d)
 }
@@ -1287,7 +1293,7 @@ fn analyse_files(
         let mut rdfs = Vec::new();
         let result = batch_analyse(&files, &options, &mut |_| {}, &mut |f| {
             if cancel.load(Ordering::Relaxed) {
-                return Err(std::io::Error::other(CANCELLED));
+                return Err(std::io::Error::other("cancelled"));
             }
             records.push(schema::frame_json(f.index, f.analysis).to_string());
             rdfs.push(f.analysis.rdf.clone());
@@ -1346,7 +1352,7 @@ impl granpack::sim::Observer for Collect<'_> {
         d: &granpack::sim::Diagnostics,
     ) -> anyhow::Result<()> {
         if self.cancel.load(Ordering::Relaxed) {
-            anyhow::bail!(CANCELLED);
+            anyhow::bail!("cancelled");
         }
         if let Some(w) = self.writer.as_mut() {
             w.milestone(m, sim, d)?;

@@ -65,8 +65,22 @@ impl Cancel for std::sync::atomic::AtomicBool {
     }
 }
 
-/// The message of an analysis stopped by its [`Cancel`].
-pub const CANCELLED: &str = "cancelled";
+/// Why an analysis of a frame stopped.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum AnalysisError {
+    /// Its [`Cancel`] asked it to stop (between two stages).
+    #[error("cancelled")]
+    Cancelled,
+    /// The frame cannot be analysed with these settings; the message says why.
+    #[error("{0}")]
+    Refused(String),
+}
+
+impl From<String> for AnalysisError {
+    fn from(message: String) -> Self {
+        AnalysisError::Refused(message)
+    }
+}
 
 /// The checks every analysis of a frame starts with, and the neighbour layer for range `reach`.
 fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
@@ -186,19 +200,18 @@ pub struct FrameAnalysis {
 
 impl FrameAnalysis {
     pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
-        Self::compute_cancellable(frame, settings, &NoCancel)
+        Self::compute_cancellable(frame, settings, &NoCancel).map_err(|e| e.to_string())
     }
 
-    /// [`FrameAnalysis::compute`], asking `cancel` between stages; a cancelled analysis
-    /// returns the error [`CANCELLED`].
+    /// [`FrameAnalysis::compute`], asking `cancel` between stages.
     pub fn compute_cancellable(
         frame: &Frame,
         settings: &AnalysisSettings,
         cancel: &dyn Cancel,
-    ) -> Result<FrameAnalysis, String> {
+    ) -> Result<FrameAnalysis, AnalysisError> {
         let stop = || {
             if cancel.cancelled() {
-                Err(CANCELLED.to_string())
+                Err(AnalysisError::Cancelled)
             } else {
                 Ok(())
             }
@@ -216,7 +229,7 @@ impl FrameAnalysis {
         if !reach.is_finite() {
             return Err(format!(
                 "the analysis range (r_max {r_max:e}, contact reach {contact_reach:e}, bond cutoff {rule_cutoff:e}) is not finite: the particle sizes overflow"
-            ));
+            ).into());
         }
         let mut times = StageTimes::default();
         let mut clock = std::time::Instant::now();
@@ -260,7 +273,7 @@ impl FrameAnalysis {
             _ => None,
         };
         if list_range.is_some_and(|r| !r.is_finite()) {
-            return Err("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into());
+            return Err(AnalysisError::Refused("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into()));
         }
         let cutoff_list = match (swept_cutoff, list_range) {
             (Some(_), _) => Some(NeighbourList::from_pairs(&nb, &swept_pairs)),

@@ -55,23 +55,12 @@ pub fn write_rdf_rows<W: Write>(w: &mut W, frame: &str, r: &Rdf) -> io::Result<(
     Ok(())
 }
 
-/// particles.csv header for the orders `ls`.
+/// particles.csv header for the orders `ls` ([`super::schema::PARTICLES`] after `frame`).
 pub fn particles_header(ls: &[usize], wigner: bool, positions: bool) -> String {
-    let mut h = String::from(if positions {
-        "frame,id,type,x,y,z,radius,contacts,neighbours"
-    } else {
-        "frame,id,type,radius,contacts,neighbours"
-    });
-    for l in ls {
-        h.push_str(&format!(",q{l}"));
-    }
-    for l in ls {
-        h.push_str(&format!(",avg_q{l}"));
-    }
-    if wigner {
-        for l in ls {
-            h.push_str(&format!(",w{l}"));
-        }
+    let mut h = String::from("frame");
+    for c in super::schema::particle_columns(ls, wigner, positions) {
+        h.push(',');
+        h.push_str(&c);
     }
     h
 }

@@ -559,6 +559,126 @@ pub fn metrics_row(record: &Value, ls: &[usize]) -> Vec<String> {
     columns(ls).iter().map(|c| cell(c.lookup(record))).collect()
 }
 
+/// A per-particle column (particles.csv, the Python `Analysis.particles`), in file order.
+pub struct ParticleColumn {
+    /// Column name; per-order columns put the order after it (`q6`, `avg_q6`, `w6`).
+    pub name: &'static str,
+    pub per_order: bool,
+    pub unit: &'static str,
+    pub definition: &'static str,
+    /// Only with `--positions` (x, y, z) or `--w` (ŵ_l).
+    pub when: ParticleOption,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum ParticleOption {
+    Always,
+    Positions,
+    Wigner,
+}
+
+/// The per-particle columns, in particles.csv order (after its leading `frame`).
+pub const PARTICLES: &[ParticleColumn] = &[
+    ParticleColumn {
+        name: "id",
+        per_order: false,
+        unit: "count",
+        definition: "particle id (1, 2, … in file order when the file has none)",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "type",
+        per_order: false,
+        unit: "count",
+        definition: "particle type (empty when the file has none)",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "x",
+        per_order: false,
+        unit: "file length",
+        definition: "centre as analysed (wrapped into the box along periodic axes)",
+        when: ParticleOption::Positions,
+    },
+    ParticleColumn {
+        name: "y",
+        per_order: false,
+        unit: "file length",
+        definition: "centre as analysed",
+        when: ParticleOption::Positions,
+    },
+    ParticleColumn {
+        name: "z",
+        per_order: false,
+        unit: "file length",
+        definition: "centre as analysed",
+        when: ParticleOption::Positions,
+    },
+    ParticleColumn {
+        name: "radius",
+        per_order: false,
+        unit: "file length",
+        definition: "radius r_i",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "contacts",
+        per_order: false,
+        unit: "count",
+        definition: "particles j with |r_ij| <= (r_i + r_j)(1 + tolerance)",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "neighbours",
+        per_order: false,
+        unit: "count",
+        definition: "bonds of the Steinhardt neighbour rule",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "q",
+        per_order: true,
+        unit: "1",
+        definition: "q_l(i) (empty: no neighbours)",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "avg_q",
+        per_order: true,
+        unit: "1",
+        definition: "Lechner–Dellago q̄_l(i)",
+        when: ParticleOption::Always,
+    },
+    ParticleColumn {
+        name: "w",
+        per_order: true,
+        unit: "1",
+        definition: "normalised invariant ŵ_l(i)",
+        when: ParticleOption::Wigner,
+    },
+];
+
+/// The per-particle column names for orders `ls`, with the optional ones asked for.
+pub fn particle_columns(ls: &[usize], wigner: bool, positions: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    for c in PARTICLES {
+        let wanted = match c.when {
+            ParticleOption::Always => true,
+            ParticleOption::Positions => positions,
+            ParticleOption::Wigner => wigner,
+        };
+        if !wanted {
+            continue;
+        }
+        if c.per_order {
+            out.extend(ls.iter().map(|l| format!("{}{l}", c.name)));
+        } else {
+            out.push(c.name.to_string());
+        }
+    }
+    out
+}
+
 /// `granpack metrics`: every field with its unit and definition, as a Markdown table.
 pub fn markdown() -> String {
     let mut s =
@@ -581,6 +701,25 @@ pub fn markdown() -> String {
                 f.definition.replace('|', "\\|")
             );
         }
+    }
+    s += "\nPer particle (particles.csv, after `frame`; Python `Analysis.particles`):\n\n";
+    s += "| column | unit | definition |\n|---|---|---|\n";
+    for c in PARTICLES {
+        let name = if c.per_order {
+            format!("{}{{l}}", c.name)
+        } else {
+            c.name.to_string()
+        };
+        let when = match c.when {
+            ParticleOption::Always => "",
+            ParticleOption::Positions => " (with `--positions`)",
+            ParticleOption::Wigner => " (with `--w`)",
+        };
+        s += &format!(
+            "| `{name}` | {} | {}{when} |\n",
+            c.unit,
+            c.definition.replace('|', "\\|")
+        );
     }
     s
 }
