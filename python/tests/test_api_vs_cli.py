@@ -111,3 +111,15 @@ def test_to_pandas_has_the_particle_columns():
     df = granpack.analyse(frame).to_pandas()
     assert list(df.columns)[:5] == ["id", "type", "radius", "contacts", "neighbours"]
     assert len(df) == len(frame)
+
+
+def test_results_do_not_depend_on_threads():
+    frame = next(iter(granpack.read(str(FIXTURES / "dense_2000.dump"))))
+    one = granpack.analyse(frame, threads=1)
+    two = granpack.analyse(frame, threads=2)
+    assert one.summary == two.summary
+    for k in one.particles:
+        if one.particles[k] is not None:
+            assert same(one.particles[k], two.particles[k]), k
+    with pytest.raises(ValueError, match="threads"):
+        granpack.analyse(frame, threads=0)
