@@ -9,6 +9,7 @@
 pub mod batch;
 pub mod contacts;
 pub mod frame;
+pub mod rattlers;
 pub mod rdf;
 pub mod steinhardt;
 pub mod wigner;
