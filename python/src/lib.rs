@@ -144,8 +144,8 @@ fn length(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Length> {
 /// The analysis settings of the keyword arguments, checked once.
 #[allow(clippy::too_many_arguments)]
 fn settings(
-    rmax: &Bound<'_, PyAny>,
-    dr: &Bound<'_, PyAny>,
+    rmax: Option<&Bound<'_, PyAny>>,
+    dr: Option<&Bound<'_, PyAny>>,
     bins: Option<usize>,
     neighbours: &str,
     l: Vec<usize>,
@@ -156,11 +156,16 @@ fn settings(
         .parse()
         .map_err(|e| PyValueError::new_err(format!("neighbours: {e}")))?;
     let s = AnalysisSettings {
+        // Missing lengths take the library's defaults (3 d, 0.01 d), the CLI's too.
         rdf: RdfSettings {
-            r_max: length(rmax, "rmax")?,
-            bins: match bins {
-                Some(n) => Bins::Count(n),
-                None => Bins::Width(length(dr, "dr")?),
+            r_max: match rmax {
+                Some(r) => length(r, "rmax")?,
+                None => RdfSettings::default().r_max,
+            },
+            bins: match (bins, dr) {
+                (Some(n), _) => Bins::Count(n),
+                (None, Some(dr)) => Bins::Width(length(dr, "dr")?),
+                (None, None) => RdfSettings::default().bins,
             },
         },
         contacts: ContactSettings {
@@ -181,6 +186,10 @@ fn settings(
         PyValueError::new_err(format!("{arg}: {e}"))
     })?;
     Ok(s)
+}
+
+fn not_computed() -> PyErr {
+    PyValueError::new_err("no frame computed yet: call compute(frame)")
 }
 
 fn json_loads<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
@@ -729,34 +738,12 @@ fn read(
 /// g(r) results as arrays, named as the columns of rdf.csv.
 fn rdf_arrays<'py>(py: Python<'py>, r: &Rdf) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let k = 0..r.bins();
-    d.set_item(
-        "r_lo",
-        k.clone()
-            .map(|k| r.r_lo(k))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "r_hi",
-        k.clone()
-            .map(|k| r.r_hi(k))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "r_mid",
-        k.clone()
-            .map(|k| r.r_mid(k))
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "r_over_d",
-        k.map(|k| r.r_mid(k) / r.mean_diameter)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    let column =
+        |f: &dyn Fn(usize) -> f64| (0..r.bins()).map(f).collect::<Vec<_>>().into_pyarray(py);
+    d.set_item("r_lo", column(&|k| r.r_lo(k)))?;
+    d.set_item("r_hi", column(&|k| r.r_hi(k)))?;
+    d.set_item("r_mid", column(&|k| r.r_mid(k)))?;
+    d.set_item("r_over_d", column(&|k| r.r_mid(k) / r.mean_diameter))?;
     d.set_item("pairs_ordered", r.counts.clone().into_pyarray(py))?;
     d.set_item("ideal_pairs", r.ideal.clone().into_pyarray(py))?;
     d.set_item("g", r.g().into_pyarray(py))?;
@@ -878,17 +865,7 @@ fn analyse(
     contact_tolerance: f64,
     threads: Option<usize>,
 ) -> PyResult<PyAnalysis> {
-    let default_rmax = "3d".into_pyobject(py)?.into_any();
-    let default_dr = "0.01d".into_pyobject(py)?.into_any();
-    let s = settings(
-        rmax.unwrap_or(&default_rmax),
-        dr.unwrap_or(&default_dr),
-        bins,
-        neighbours,
-        l,
-        w,
-        contact_tolerance,
-    )?;
+    let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance)?;
     let f = frame.frame.clone();
     let a = interruptible(py, threads, |cancel| {
         FrameAnalysis::compute_cancellable(&f, &s, cancel)
@@ -907,9 +884,7 @@ struct PyRdf {
 
 impl PyRdf {
     fn get(&self) -> PyResult<&Rdf> {
-        self.rdf
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))
+        self.rdf.as_ref().ok_or_else(not_computed)
     }
 }
 
@@ -918,23 +893,12 @@ impl PyRdf {
     #[new]
     #[pyo3(signature = (rmax = None, dr = None, bins = None, threads = None))]
     fn new(
-        py: Python<'_>,
         rmax: Option<&Bound<'_, PyAny>>,
         dr: Option<&Bound<'_, PyAny>>,
         bins: Option<usize>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
-        let default_rmax = "3d".into_pyobject(py)?.into_any();
-        let default_dr = "0.01d".into_pyobject(py)?.into_any();
-        let s = settings(
-            rmax.unwrap_or(&default_rmax),
-            dr.unwrap_or(&default_dr),
-            bins,
-            "cutoff:1.2d",
-            vec![6],
-            false,
-            0.0,
-        )?;
+        let s = settings(rmax, dr, bins, "cutoff:1.2d", vec![6], false, 0.0)?;
         Ok(PyRdf {
             settings: s.rdf,
             threads,
@@ -1143,9 +1107,7 @@ impl PyContacts {
         granpack::analysis::contacts::ContactSummary,
         Py<PyArray1<u32>>,
     )> {
-        self.result
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))
+        self.result.as_ref().ok_or_else(not_computed)
     }
 }
 
@@ -1164,7 +1126,6 @@ impl PySteinhardt {
     #[new]
     #[pyo3(signature = (l = vec![4, 6], neighbours = "cutoff:1.2d", average = false, w = false, threads = None))]
     fn new(
-        py: Python<'_>,
         l: Vec<usize>,
         neighbours: &str,
         average: bool,
@@ -1174,9 +1135,7 @@ impl PySteinhardt {
         // The analysis of `analyse` with its default g(r), so that the bonds are enumerated in
         // the same order and the values are the same bits (the neighbour layer's cells follow
         // the analysis range).
-        let rmax = "3d".into_pyobject(py)?.into_any();
-        let dr = "0.01d".into_pyobject(py)?.into_any();
-        let s = settings(&rmax, &dr, None, neighbours, l, w, 1e-6)?;
+        let s = settings(None, None, None, neighbours, l, w, 1e-6)?;
         Ok(PySteinhardt {
             settings: s,
             average,
@@ -1215,11 +1174,7 @@ impl PySteinhardt {
     /// (N, len(l)) for several (as freud's particle_order). NaN for particles without bonds.
     #[getter]
     fn particle_order<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let p = self
-            .particles
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))?
-            .bind(py);
+        let p = self.particles.as_ref().ok_or_else(not_computed)?.bind(py);
         let prefix = if self.average { "avg_q" } else { "q" };
         let cols: Vec<Bound<'py, PyAny>> = self
             .settings
@@ -1242,7 +1197,7 @@ impl PySteinhardt {
         Ok(self
             .particles
             .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no frame computed yet: call compute(frame)"))?
+            .ok_or_else(not_computed)?
             .clone_ref(py))
     }
     /// Global Q_l from q_lm summed over every bond of the frame, per l.
@@ -1271,17 +1226,7 @@ fn analyse_files(
     radius: Option<f64>,
     threads: Option<usize>,
 ) -> PyResult<(Vec<String>, Vec<PyRdf>, Vec<String>)> {
-    let default_rmax = "3d".into_pyobject(py)?.into_any();
-    let default_dr = "0.01d".into_pyobject(py)?.into_any();
-    let s = settings(
-        rmax.unwrap_or(&default_rmax),
-        dr.unwrap_or(&default_dr),
-        bins,
-        neighbours,
-        l,
-        w,
-        contact_tolerance,
-    )?;
+    let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance)?;
     let files = paths_of(paths)?;
     let options = BatchOptions {
         settings: s.clone(),

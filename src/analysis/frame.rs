@@ -82,7 +82,15 @@ impl From<String> for AnalysisError {
     }
 }
 
-/// The checks every analysis of a frame starts with, and the neighbour layer for range `reach`.
+/// The neighbour layer for range `reach`, after the crowding check: before anything allocates
+/// per pair, a crowd of coincident particles would need N² pairs.
+fn neighbour_layer(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
+    crate::neighbours::check_crowding(frame, reach, frame.mean_diameter())
+        .map_err(|e| e.to_string())?;
+    Neighbours::build(frame, reach).map_err(|e| e.to_string())
+}
+
+/// The checks a lone g(r) or contact analysis starts with, and its neighbour layer.
 fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
     check_scales(frame)?;
     if !reach.is_finite() {
@@ -90,9 +98,7 @@ fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
             "the analysis range {reach:e} is not finite: the particle sizes overflow"
         ));
     }
-    crate::neighbours::check_crowding(frame, reach, frame.mean_diameter())
-        .map_err(|e| e.to_string())?;
-    Neighbours::build(frame, reach).map_err(|e| e.to_string())
+    neighbour_layer(frame, reach)
 }
 
 /// g(r) of one frame alone (the same counts as [`FrameAnalysis::compute`]'s).
@@ -237,11 +243,9 @@ impl FrameAnalysis {
             *slot += clock.elapsed().as_secs_f64();
             clock = std::time::Instant::now();
         };
-        // Before anything allocates per pair: a crowd of coincident particles would need N²
-        // pairs (timed with the neighbour layer).
-        crate::neighbours::check_crowding(frame, reach, d).map_err(|e| e.to_string())?;
-        let mut margin = r_max.max(contact_reach).max(rule_cutoff);
-        let mut nb = Neighbours::build(frame, margin).map_err(|e| e.to_string())?;
+        // The crowding check is timed with the neighbour layer.
+        let mut margin = reach;
+        let mut nb = neighbour_layer(frame, margin)?;
         // knn has no range of its own: grow the margin until every k-th neighbour is inside it.
         let knn_list = match settings.steinhardt.rule {
             NeighbourRule::Nearest(k) => Some(loop {

@@ -142,7 +142,7 @@ fn simulate(
     let mut per_seed: Vec<Vec<[f64; 5]>> = Vec::new();
     let mut seconds = 0.0;
     for p in &result.points {
-        let columns = METRICS.map(|m| result.values(p.seed, &metric(m).name()));
+        let columns = METRICS.map(|m| result.values(p.seed, m));
         let milestones = columns[0].len();
         per_seed.push(
             (0..milestones)
