@@ -79,6 +79,28 @@ fn cells_tile_the_box_from_dilute_to_dense_and_polydisperse() {
 }
 
 #[test]
+fn cells_tile_the_box_with_a_thirty_fold_size_range_and_overlaps() {
+    // Radii 0.05 to 1.5 placed at random: spheres overlap, some centres lie outside their own
+    // cell (a face with h < 0) and a small sphere inside a big one can have no cell at all.
+    let mut f = ideal_gas(1500, SimBox::periodic_cube(12.0), 0.5, 11);
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    f.radii = (0..f.len())
+        .map(|_| rng.random_range(0.05..=1.5))
+        .collect::<Vec<f64>>()
+        .into();
+    for periodic in [[true; 3], [false; 3]] {
+        f.simbox.periodic = periodic;
+        let v = volumes(&f);
+        let (sum, box_v) = (v.iter().sum::<f64>(), f.simbox.volume());
+        assert!(
+            (sum - box_v).abs() < 1e-10 * box_v,
+            "{periodic:?}: Σ V = {sum} vs {box_v}"
+        );
+        assert!(v.iter().all(|&x| x >= 0.0));
+    }
+}
+
+#[test]
 fn cells_tile_a_tilted_box() {
     let mut f = dense_random_packing(600, 0.55, 7, 100);
     let l = f.simbox.lengths()[0];
@@ -409,6 +431,81 @@ fn voronoi_neighbours_are_the_first_shell_of_lattices() {
     assert!((a.steinhardt.mean_neighbours - 8.0).abs() < 1e-12);
     assert!((a.steinhardt.orders[1].mean.unwrap() - 0.62854).abs() < 1e-5);
     assert!("voronoi:min_area=1.5"
+        .parse::<granpack::analysis::steinhardt::NeighbourRule>()
+        .is_err());
+}
+
+/// q_l of bond directions `n` with weights `w` by the addition theorem,
+/// q_l² = Σ_f Σ_g w_f w_g P_l(n_f · n_g) / (Σ w)², which needs no spherical harmonic.
+fn q_by_addition_theorem(l: usize, n: &[[f64; 3]], w: &[f64]) -> f64 {
+    let p = |x: f64| match l {
+        4 => (35.0 * x.powi(4) - 30.0 * x * x + 3.0) / 8.0,
+        6 => (231.0 * x.powi(6) - 315.0 * x.powi(4) + 105.0 * x * x - 5.0) / 16.0,
+        _ => unreachable!(),
+    };
+    let total: f64 = w.iter().sum();
+    let mut s = 0.0;
+    for (a, wa) in n.iter().zip(w) {
+        for (b, wb) in n.iter().zip(w) {
+            s += wa * wb * p(a[0] * b[0] + a[1] * b[1] + a[2] * b[2]);
+        }
+    }
+    s.sqrt() / total
+}
+
+#[test]
+fn face_area_weighted_order_of_bcc_is_the_minkowski_value() {
+    // The BCC cell, a truncated octahedron of edge e: 8 hexagons (3√3/2 e²) towards
+    // (±1, ±1, ±1)/√3 and 6 squares (e²) along the axes. Weighted by area (Mickel et al. 2013),
+    // q_l follows from those normals and areas alone.
+    let mut normals = Vec::new();
+    let mut areas = Vec::new();
+    let t = 1.0 / 3f64.sqrt();
+    for k in 0..8 {
+        let s = |b: usize| if k >> b & 1 == 1 { t } else { -t };
+        normals.push([s(0), s(1), s(2)]);
+        areas.push(1.5 * 3f64.sqrt());
+    }
+    for a in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut n = [0.0; 3];
+            n[a] = sign;
+            normals.push(n);
+            areas.push(1.0);
+        }
+    }
+    let f = lattice(Lattice::Bcc, [3, 3, 3], [0.05, 0.1, 0.15]);
+    let mut s = AnalysisSettings::default();
+    s.steinhardt.rule = "voronoi:weighted".parse().unwrap();
+    assert_eq!(s.steinhardt.rule.to_string(), "voronoi:weighted");
+    let a = FrameAnalysis::compute(&f, &s).unwrap();
+    for (k, l) in [(0, 4), (1, 6)] {
+        let expect = q_by_addition_theorem(l, &normals, &areas);
+        let q = &a.particles.orders[k].1;
+        for (i, v) in q.iter().enumerate() {
+            assert!((v - expect).abs() < 1e-10, "q{l} of {i}: {v} vs {expect}");
+        }
+        // Unweighted, the same 14 directions count alike.
+        let plain = q_by_addition_theorem(l, &normals, &[1.0; 14]);
+        let o = &a.steinhardt.orders[k];
+        assert!((o.global.unwrap() - expect).abs() < 1e-10, "Q{l}");
+        assert!(
+            (plain - [0.03637, 0.51069][k]).abs() < 1e-5,
+            "q{l} unweighted {plain}"
+        );
+        assert!((expect - plain).abs() > 1e-3, "weights change q{l}");
+    }
+    // FCC: 12 equal faces, so the weights change nothing.
+    let f = lattice(Lattice::Fcc, [3, 3, 3], [0.05, 0.1, 0.15]);
+    let mut s = AnalysisSettings::default();
+    s.steinhardt.rule = "voronoi:min_area=0.01,weighted".parse().unwrap();
+    assert_eq!(
+        s.steinhardt.rule.to_string(),
+        "voronoi:min_area=0.01,weighted"
+    );
+    let a = FrameAnalysis::compute(&f, &s).unwrap();
+    assert!((a.steinhardt.orders[1].mean.unwrap() - 0.57452).abs() < 1e-5);
+    assert!("voronoi:heavy"
         .parse::<granpack::analysis::steinhardt::NeighbourRule>()
         .is_err());
 }

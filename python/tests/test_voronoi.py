@@ -7,6 +7,8 @@
   x·n_ij ≤ (d² + r_i² − r_j²)/(2d) over every other sphere j and the box faces; scipy's
   `HalfspaceIntersection` + `ConvexHull` compute it by another route (Qhull), volume and
   number of faces per particle.
+- Face-area-weighted bond order (`voronoi:weighted`, Mickel et al. 2013) equals freud's
+  `order.Steinhardt(weighted=True)` over its Voronoi neighbour list (face areas as weights).
 - The keywords `region`, `voronoi`, `rattlers` of `granpack.analyse` give what the CLI gives.
 """
 import numpy as np
@@ -35,6 +37,26 @@ def test_equal_radii_volumes_equal_freud(frame):
     assert rel.max() < 1e-5, rel.max()
     assert np.median(rel) < 1e-6
     assert abs(ours.sum() - b.volume) < 1e-10 * b.volume
+
+
+def test_area_weighted_steinhardt_equals_freud(frame):
+    ours = granpack.Steinhardt(l=[4, 6], neighbours="voronoi:weighted").compute(frame)
+    plain = granpack.Steinhardt(l=[4, 6], neighbours="voronoi").compute(frame)
+    b = frame.box
+    L = np.asarray(b.lengths)
+    box = freud.box.Box.from_box(L)
+    points = frame.positions - np.asarray(b.lo) - L / 2
+    vor = freud.locality.Voronoi().compute((box, points))
+    ref = freud.order.Steinhardt(l=[4, 6], weighted=True)
+    ref.compute((box, points), neighbors=vor.nlist)
+    q, q_ref = ours.particle_order, np.asarray(ref.particle_order, dtype=np.float64)
+    assert q.shape == q_ref.shape == (len(frame), 2)
+    diff = np.abs(q - q_ref)
+    # float32 positions and areas in freud.
+    # Measured here: 9.9e-6 at most, 2.1e-7 median.
+    assert diff.max() < 5e-5 and np.median(diff) < 2e-6, diff.max()
+    # The weights matter: unweighted Voronoi neighbours give other values.
+    assert np.median(np.abs(plain.particle_order - q)) > 1e-3
 
 
 def non_overlapping_polydisperse(n, edge, seed):

@@ -405,7 +405,7 @@ impl FrameAnalysis {
         // The cells come before every other stage: when they need a wider layer than the
         // ranges of g(r) and the bonds, that layer serves every stage.
         let voronoi_rule = match settings.steinhardt.rule {
-            NeighbourRule::Voronoi { min_area } => Some(min_area),
+            NeighbourRule::Voronoi { min_area, .. } => Some(min_area),
             _ => None,
         };
         let mut knn_list = knn_list;
@@ -433,9 +433,12 @@ impl FrameAnalysis {
         } else {
             None
         };
-        let voronoi_list = match (voronoi_rule, tess.as_ref()) {
-            (Some(min_area), Some(t)) => Some(t.neighbour_list(min_area)),
-            _ => None,
+        let (voronoi_list, face_areas) = match (voronoi_rule, tess.as_ref()) {
+            (Some(min_area), Some(t)) => {
+                let (list, areas) = t.neighbour_list(min_area);
+                (Some(list), Some(areas))
+            }
+            _ => (None, None),
         };
         lap(&mut times.voronoi);
         stop()?;
@@ -566,7 +569,17 @@ impl FrameAnalysis {
             )?),
             None => None,
         };
-        let stein = Steinhardt::compute(&nb, &bond_list, &settings.steinhardt, mask.as_deref());
+        let bond_weights = match settings.steinhardt.rule {
+            NeighbourRule::Voronoi { weighted: true, .. } => face_areas.as_deref(),
+            _ => None,
+        };
+        let stein = Steinhardt::compute_weighted(
+            &nb,
+            &bond_list,
+            bond_weights,
+            &settings.steinhardt,
+            mask.as_deref(),
+        );
         lap(&mut times.steinhardt);
         stop()?;
         let voronoi = if let (true, Some(tess)) = (settings.voronoi, tess.as_ref()) {

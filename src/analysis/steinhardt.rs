@@ -36,8 +36,9 @@ pub enum NeighbourRule {
     /// Cutoff at this frame's first minimum of g(r) (upper edge of that bin).
     FirstMin,
     /// Particles whose radical Voronoi cell shares a face with the particle's, leaving out
-    /// faces smaller than `min_area` (a fraction) of the cell's surface.
-    Voronoi { min_area: f64 },
+    /// faces smaller than `min_area` (a fraction) of the cell's surface; with `weighted`, each
+    /// bond counts by the area of its face (Mickel et al., J. Chem. Phys. 138, 044501 (2013)).
+    Voronoi { min_area: f64, weighted: bool },
 }
 
 impl Default for NeighbourRule {
@@ -53,8 +54,18 @@ impl fmt::Display for NeighbourRule {
             NeighbourRule::Nearest(k) => write!(f, "knn:{k}"),
             NeighbourRule::Contacts => write!(f, "contacts"),
             NeighbourRule::FirstMin => write!(f, "first-min"),
-            NeighbourRule::Voronoi { min_area } if *min_area == 0.0 => write!(f, "voronoi"),
-            NeighbourRule::Voronoi { min_area } => write!(f, "voronoi:min_area={min_area}"),
+            NeighbourRule::Voronoi { min_area, weighted } => {
+                f.write_str("voronoi")?;
+                let mut sep = ':';
+                if *min_area != 0.0 {
+                    write!(f, "{sep}min_area={min_area}")?;
+                    sep = ',';
+                }
+                if *weighted {
+                    write!(f, "{sep}weighted")?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -70,19 +81,33 @@ impl std::str::FromStr for NeighbourRule {
             return Ok(NeighbourRule::FirstMin);
         }
         if t == "voronoi" {
-            return Ok(NeighbourRule::Voronoi { min_area: 0.0 });
+            return Ok(NeighbourRule::Voronoi {
+                min_area: 0.0,
+                weighted: false,
+            });
         }
-        if let Some(v) = t.strip_prefix("voronoi:min_area=") {
-            let f: f64 = v
-                .parse()
-                .ok()
-                .filter(|f: &f64| (0.0..1.0).contains(f))
-                .ok_or_else(|| {
-                    format!(
-                        "'{v}' in '{s}': min_area is a fraction of the cell's surface, in [0, 1)"
-                    )
-                })?;
-            return Ok(NeighbourRule::Voronoi { min_area: f });
+        if let Some(opts) = t.strip_prefix("voronoi:") {
+            let (mut min_area, mut weighted) = (0.0, false);
+            for opt in opts.split(',').map(str::trim) {
+                if opt == "weighted" {
+                    weighted = true;
+                } else if let Some(v) = opt.strip_prefix("min_area=") {
+                    min_area = v
+                        .parse()
+                        .ok()
+                        .filter(|f: &f64| (0.0..1.0).contains(f))
+                        .ok_or_else(|| {
+                            format!(
+                                "'{v}' in '{s}': min_area is a fraction of the cell's surface, in [0, 1)"
+                            )
+                        })?;
+                } else {
+                    return Err(format!(
+                        "'{opt}' in '{s}': the voronoi rule takes min_area=<F> and weighted, separated by commas"
+                    ));
+                }
+            }
+            return Ok(NeighbourRule::Voronoi { min_area, weighted });
         }
         if let Some(v) = t.strip_prefix("cutoff:") {
             return Ok(NeighbourRule::Cutoff(v.parse()?));
@@ -96,7 +121,7 @@ impl std::str::FromStr for NeighbourRule {
             }
             return Ok(NeighbourRule::Nearest(k));
         }
-        Err(format!("'{s}' is not a neighbour rule: expected cutoff:<LEN> (e.g. cutoff:1.2d), knn:<K>, contacts, first-min, voronoi or voronoi:min_area=<F>"))
+        Err(format!("'{s}' is not a neighbour rule: expected cutoff:<LEN> (e.g. cutoff:1.2d), knn:<K>, contacts, first-min, voronoi or voronoi:[min_area=<F>][,weighted]"))
     }
 }
 
@@ -209,6 +234,8 @@ struct Accumulate<'a> {
     offs: &'a [usize],
     stride: usize,
     symmetric: bool,
+    /// Per bond of `list`, its weight (all 1 without).
+    weights: Option<&'a [f64]>,
 }
 
 /// Up to four bonds waiting for their Y_lm: unit vector, row of the particle, row of the
@@ -219,6 +246,7 @@ struct BondQueue {
     uz: Lanes,
     row_i: [usize; LANES],
     row_k: [usize; LANES],
+    weight: Lanes,
     len: usize,
     re: Vec<Lanes>,
     im: Vec<Lanes>,
@@ -233,6 +261,7 @@ impl BondQueue {
             uz: [0.0; LANES],
             row_i: [0; LANES],
             row_k: [usize::MAX; LANES],
+            weight: [1.0; LANES],
             len: 0,
             re: vec![[0.0; LANES]; terms],
             im: vec![[0.0; LANES]; terms],
@@ -241,9 +270,10 @@ impl BondQueue {
 
     /// Queues a bond; true when the queue is full.
     #[inline(always)]
-    fn push(&mut self, u: [f64; 3], row_i: usize, row_k: Option<usize>) -> bool {
+    fn push(&mut self, u: [f64; 3], weight: f64, row_i: usize, row_k: Option<usize>) -> bool {
         let k = self.len;
         (self.ux[k], self.uy[k], self.uz[k]) = (u[0], u[1], u[2]);
+        self.weight[k] = weight;
         self.row_i[k] = row_i;
         self.row_k[k] = row_k.unwrap_or(usize::MAX);
         self.len += 1;
@@ -253,17 +283,19 @@ impl BondQueue {
 
 impl Accumulate<'_> {
     /// Adds into `rows` (`stride` values per rank, ranks `b0..`) the Y_lm of every bond of
-    /// those ranks, and counts the bonds into `cnt`. Bonds are queued in list order and
+    /// those ranks (times its weight), counts the bonds into `cnt` and sums their weights into
+    /// `wsum`. Bonds are queued in list order and
     /// evaluated four at a time by [`YlmTable::eval_lanes`]; their values are then added lane by
     /// lane in the same order, so every sum is bit-identical to one bond at a time.
     #[inline(always)]
-    fn block_body(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
+    fn block_body(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32], wsum: &mut [f64]) {
         let (nb, stride) = (self.nb, self.stride);
         let b1 = b0 + cnt.len();
         let mut queue = BondQueue::new(self.table.l_max());
         for i in b0..b1 {
             let xp = nb.points()[nb.point_of_rank(i)];
-            for &q in self.list.of(i) {
+            let first_bond = self.list.offsets[i];
+            for (b, &q) in self.list.of(i).iter().enumerate() {
                 let k = nb.rank_of_point(q as usize);
                 let both = self.symmetric && k != i && k >= b0 && k < b1;
                 if both && k < i {
@@ -276,12 +308,16 @@ impl Accumulate<'_> {
                     continue;
                 }
                 let row_k = both.then(|| (k - b0) * stride);
-                if queue.push([d[0] / r, d[1] / r, d[2] / r], (i - b0) * stride, row_k) {
+                let w = self.weights.map_or(1.0, |w| w[first_bond + b]);
+                let u = [d[0] / r, d[1] / r, d[2] / r];
+                if queue.push(u, w, (i - b0) * stride, row_k) {
                     self.flush(&mut queue, rows);
                 }
                 cnt[i - b0] += 1;
+                wsum[i - b0] += w;
                 if both {
                     cnt[k - b0] += 1;
+                    wsum[k - b0] += w;
                 }
             }
         }
@@ -302,12 +338,13 @@ impl Accumulate<'_> {
         self.table
             .eval_lanes(&q.ux, &q.uy, &q.uz, &mut q.re, &mut q.im);
         for lane in 0..q.len {
+            let w = q.weight[lane];
             for (li, &l) in self.ls.iter().enumerate() {
                 let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
                 let oi = q.row_i[lane] + self.offs[li];
                 for m in 0..=l {
                     let t = index(l, m);
-                    let v = Complex64::new(q.re[t][lane], q.im[t][lane]);
+                    let v = Complex64::new(q.re[t][lane], q.im[t][lane]) * w;
                     rows[oi + m] += v;
                     if q.row_k[lane] != usize::MAX {
                         rows[q.row_k[lane] + self.offs[li] + m] += v * sign;
@@ -318,24 +355,50 @@ impl Accumulate<'_> {
         q.len = 0;
     }
 
-    fn block(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
-        self.block_body(b0, rows, cnt)
+    fn block(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32], wsum: &mut [f64]) {
+        self.block_body(b0, rows, cnt, wsum)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn block_avx2(&self, b0: usize, rows: &mut [Complex64], cnt: &mut [u32]) {
-        self.block_body(b0, rows, cnt)
+    unsafe fn block_avx2(
+        &self,
+        b0: usize,
+        rows: &mut [Complex64],
+        cnt: &mut [u32],
+        wsum: &mut [f64],
+    ) {
+        self.block_body(b0, rows, cnt, wsum)
     }
 }
 
 impl Steinhardt {
+    /// The bond order of every particle (by rank) over the bonds of `list`; the means over the
+    /// ranks `mask` keeps (all without one).
     pub fn compute(
         nb: &Neighbours,
         list: &NeighbourList,
         settings: &SteinhardtSettings,
         mask: Option<&[bool]>,
     ) -> Steinhardt {
+        Self::compute_weighted(nb, list, None, settings, mask)
+    }
+
+    /// [`Steinhardt::compute`] with a weight per bond of `list` (`weights[k]` for
+    /// `list.points[k]`): q_lm(i) = Σ_j w_ij Y_lm(u_ij) / Σ_j w_ij, and the global Q_lm the sum
+    /// over every bond of w Y_lm over the sum of w. With Voronoi face areas as weights this is
+    /// the Minkowski-structure-metric form of Mickel et al. (J. Chem. Phys. 138, 044501 (2013)),
+    /// q_lm(i) = Σ_f (A_f / A_i) Y_lm(n_f), the face normals being the bond directions.
+    pub fn compute_weighted(
+        nb: &Neighbours,
+        list: &NeighbourList,
+        weights: Option<&[f64]>,
+        settings: &SteinhardtSettings,
+        mask: Option<&[bool]>,
+    ) -> Steinhardt {
+        if let Some(w) = weights {
+            assert_eq!(w.len(), list.points.len(), "one weight per bond");
+        }
         let l_max = settings.ls.iter().copied().max().unwrap_or(0);
         let table = YlmTable::new(l_max);
         let n = nb.len();
@@ -352,6 +415,7 @@ impl Steinhardt {
         let stride: usize = settings.ls.iter().map(|l| l + 1).sum();
         let mut qlm = vec![Complex64::new(0.0, 0.0); n * stride];
         let mut counts = vec![0u32; n];
+        let mut weight_sums = vec![0.0f64; n];
         // Rule-symmetric lists (cutoff, contacts, first-min) hold every bond twice, i→j and
         // j→i, and Y_lm(−u) = (−1)^l Y_lm(u): within a block of ranks each bond is evaluated
         // once and added to both ends. Blocks have a fixed size, so the result does not depend
@@ -363,6 +427,7 @@ impl Steinhardt {
             ls: &settings.ls,
             offs: &offs,
             stride,
+            weights,
             // Face-sharing is symmetric, but a face can fall below min_area on one side only, and
             // a face within rounding of a vertex can exist in one cell only.
             symmetric: !matches!(
@@ -376,26 +441,27 @@ impl Steinhardt {
         let partial_sums: Vec<Vec<Complex64>> = qlm
             .par_chunks_mut(BLOCK * stride.max(1))
             .zip(counts.par_chunks_mut(BLOCK))
+            .zip(weight_sums.par_chunks_mut(BLOCK))
             .enumerate()
-            .map(|(b, (rows, cnt))| {
+            .map(|(b, ((rows, cnt), wsum))| {
                 if avx2 {
                     // SAFETY: the CPU supports AVX2 (checked at run time above).
                     #[cfg(target_arch = "x86_64")]
                     unsafe {
-                        acc.block_avx2(b * BLOCK, rows, cnt)
+                        acc.block_avx2(b * BLOCK, rows, cnt, wsum)
                     }
                 } else {
-                    acc.block(b * BLOCK, rows, cnt)
+                    acc.block(b * BLOCK, rows, cnt, wsum)
                 }
                 let mut sum = vec![Complex64::new(0.0, 0.0); stride];
-                for (k, (row, &c)) in rows.chunks_mut(stride.max(1)).zip(cnt.iter()).enumerate() {
+                for (k, (row, &ws)) in rows.chunks_mut(stride.max(1)).zip(wsum.iter()).enumerate() {
                     if mask.is_none_or(|m| m[b * BLOCK + k]) {
                         for (s, v) in sum.iter_mut().zip(row.iter()) {
                             *s += v;
                         }
                     }
-                    if c > 0 {
-                        let inv = 1.0 / c as f64;
+                    if ws > 0.0 {
+                        let inv = 1.0 / ws;
                         row.iter_mut().for_each(|v| *v *= inv);
                     }
                 }
@@ -413,6 +479,13 @@ impl Steinhardt {
                 .map(|(&c, _)| c as usize)
                 .sum(),
         };
+        // Σ of the weights over the kept ranks (exactly `bonds` without weights).
+        let total_weight: f64 = weight_sums
+            .iter()
+            .enumerate()
+            .filter(|&(r, _)| mask.is_none_or(|m| m[r]))
+            .map(|(_, &w)| w)
+            .sum();
         // Global Q_lm: the sum over all bonds, block by block in rank order (deterministic).
         let mut global = vec![Complex64::new(0.0, 0.0); stride];
         for part in &partial_sums {
@@ -486,10 +559,10 @@ impl Steinhardt {
                     })
                     .collect::<Vec<f64>>()
             });
-            let global_q = (bonds > 0).then(|| {
+            let global_q = (bonds > 0 && total_weight > 0.0).then(|| {
                 let g: Vec<Complex64> = global[o..o + l + 1]
                     .iter()
-                    .map(|v| v / bonds as f64)
+                    .map(|v| v / total_weight)
                     .collect();
                 norm_l(l, &g)
             });

@@ -12,15 +12,15 @@
 //! box faces (walls) — and is cut by the plane of each candidate in increasing distance. A
 //! candidate at distance d has h ≥ (d² + r_i² − r_max²)/(2d), which grows with d; once that
 //! bound exceeds the distance ρ of the cell's farthest vertex, no farther candidate can cut the
-//! cell, so the candidates are taken within ρ + √(ρ² + r_max² − r_i²) and no farther. Cutting a
-//! convex polyhedron by a plane clips each face polygon (Sutherland–Hodgman) and closes the cut
-//! with a new face through the points on the plane. Vertices within `eps` of a plane count as on
-//! it (lattices put four or more cells' planes through one vertex), and a plane that has no
-//! vertex beyond `eps` leaves the cell as it is, so degenerate lattices give exact face counts.
+//! cell, so the candidates are taken within ρ + √(ρ² + r_max² − r_i²) and no farther. The cell
+//! is kept in dual form, each vertex as the triangle of the three planes meeting there (see
+//! [`CellBuilder`]), so a cut drops the vertices beyond the plane and adds one vertex per edge of
+//! the cap's boundary. Vertices within `eps` of a plane count as on it (lattices put four or more
+//! cells' planes through one vertex), and a plane that has no vertex beyond `eps` leaves the cell
+//! as it is, so degenerate lattices give exact face counts.
 //!
-//! Volume V = Σ_faces Σ_fan (v_0 × v_k) · v_{k+1} / 6 with every face ordered anticlockwise seen
-//! from outside (divergence theorem on the tetrahedra from the centre); face area from the same
-//! fan.
+//! Volume V = Σ_faces h_f A_f / 3 (the pyramids on the faces from the centre, divergence
+//! theorem), A_f = |Σ_k (v_k × v_{k+1}) · n_f| / 2 over the face's vertices in order.
 
 use crate::frame::SimBox;
 use crate::neighbours::Neighbours;
@@ -39,39 +39,43 @@ pub enum FaceKind {
     Bound,
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Face {
-    kind: FaceKind,
-    start: u32,
-    len: u32,
-}
-
-/// A convex polyhedron around the origin (the particle's centre), clipped plane by plane.
+/// A convex polyhedron around the origin (the particle's centre), clipped plane by plane, kept
+/// in its dual form (Ray, Sokolov, Lefebvre & Lévy, "Meshless Voronoi on the GPU", ACM Trans.
+/// Graph. 37 (2018)): a list of planes `n · x ≤ h`, and each vertex as the triangle of the three
+/// planes meeting there, ordered anticlockwise seen from outside. Cutting by a new plane P drops
+/// the vertices beyond it; the edges of the dropped triangles that no other dropped triangle
+/// shares are the boundary of the cap, and each boundary edge (i → j) gets the new vertex
+/// (i, j, P), where the edge along planes i and j from the dropped vertex meets P. No polygon is ever rewritten and a plane
+/// that cuts nothing costs one pass over the vertex coordinates, which are stored by axis so
+/// that pass vectorises.
+///
 /// Holds its scratch space, so one builder per thread serves every cell without allocating.
-#[derive(Default)]
 pub struct CellBuilder {
-    verts: Vec<[f64; 3]>,
-    faces: Vec<Face>,
-    index: Vec<u32>,
-    /// |v|² of each vertex, and whether it is still on the cell (cut-off vertices stay in the
-    /// array, dead, until the next compaction).
-    norm2: Vec<f64>,
-    alive: Vec<bool>,
-    new_norm2: Vec<f64>,
-    /// Squared distance of the farthest live vertex.
+    normal: Vec<[f64; 3]>,
+    offset: Vec<f64>,
+    kind: Vec<FaceKind>,
+    /// Vertex coordinates by axis, and the planes of each vertex.
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    vz: Vec<f64>,
+    /// |v|² of each vertex.
+    vr2: Vec<f64>,
+    tri: Vec<[u16; 3]>,
+    /// Bit k: vertex k lies beyond the cutting plane.
+    beyond: Vec<u64>,
+    /// Squared distance of the farthest vertex.
     reach2: f64,
-    side: Vec<f64>,
-    remap: Vec<u32>,
-    new_verts: Vec<[f64; 3]>,
-    new_index: Vec<u32>,
-    edges: Vec<(u32, u32, u32)>,
-    /// (entry, exit) of each clipped face on the cutting plane.
-    links: Vec<(u32, u32)>,
-    on_plane: Vec<u32>,
-    ring: Vec<(f64, u32)>,
+    /// Directed edges (i << 16 | j) of the triangles a cut removes, and the removed vertex of
+    /// each.
+    cap: Vec<u32>,
+    cap_vertex: Vec<[f64; 3]>,
+    /// Per plane: its vertices, as (next plane, previous plane, vertex) around it.
+    around: Vec<(u16, u16, u32)>,
+    first: Vec<u32>,
+    fill: Vec<u32>,
+    /// Bit j of row i: the cap holds the edge i → j (rows clear between cuts).
+    edge_bits: [u64; 64],
 }
-
-const NONE: u32 = u32::MAX;
 
 #[inline]
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -92,6 +96,34 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+impl Default for CellBuilder {
+    fn default() -> Self {
+        CellBuilder {
+            normal: Vec::new(),
+            offset: Vec::new(),
+            kind: Vec::new(),
+            vx: Vec::new(),
+            vy: Vec::new(),
+            vz: Vec::new(),
+            vr2: Vec::new(),
+            tri: Vec::new(),
+            beyond: Vec::new(),
+            reach2: 0.0,
+            cap: Vec::new(),
+            cap_vertex: Vec::new(),
+            around: Vec::new(),
+            first: Vec::new(),
+            fill: Vec::new(),
+            edge_bits: [0; 64],
+        }
+    }
+}
+
+#[inline]
+fn edge_key(i: u16, j: u16) -> u32 {
+    (i as u32) << 16 | j as u32
+}
+
 /// One face of a finished cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaceInfo {
@@ -106,38 +138,44 @@ impl CellBuilder {
     /// Resets the cell to the box `[lo, hi]` (coordinates relative to the centre), each face of
     /// the given kind, ordered −x, +x, −y, +y, −z, +z.
     pub fn reset_cuboid(&mut self, lo: [f64; 3], hi: [f64; 3], kinds: [FaceKind; 6]) {
-        self.verts.clear();
-        for k in 0..8 {
-            self.verts.push([
-                if k & 1 == 0 { lo[0] } else { hi[0] },
-                if k & 2 == 0 { lo[1] } else { hi[1] },
-                if k & 4 == 0 { lo[2] } else { hi[2] },
-            ]);
+        self.normal.clear();
+        self.offset.clear();
+        self.kind.clear();
+        for a in 0..3 {
+            let mut n = [0.0; 3];
+            n[a] = -1.0;
+            self.normal.push(n);
+            self.offset.push(-lo[a]);
+            n[a] = 1.0;
+            self.normal.push(n);
+            self.offset.push(hi[a]);
         }
-        // Each face anticlockwise seen from outside.
-        const FACES: [[u32; 4]; 6] = [
-            [0, 4, 6, 2], // −x
-            [1, 3, 7, 5], // +x
-            [0, 1, 5, 4], // −y
-            [2, 6, 7, 3], // +y
-            [0, 2, 3, 1], // −z
-            [4, 5, 7, 6], // +z
-        ];
-        self.faces.clear();
-        self.index.clear();
-        for (f, kind) in FACES.iter().zip(kinds) {
-            self.faces.push(Face {
-                kind,
-                start: self.index.len() as u32,
-                len: 4,
-            });
-            self.index.extend_from_slice(f);
+        self.kind.extend_from_slice(&kinds);
+        self.vx.clear();
+        self.vy.clear();
+        self.vz.clear();
+        self.vr2.clear();
+        self.tri.clear();
+        for k in 0..8u16 {
+            let s = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
+            let (x, y, z) = (s[0], 2 + s[1], 4 + s[2]);
+            // Anticlockwise seen from outside: det(n_x, n_y, n_z) > 0, else swap two.
+            let positive = (s[0] + s[1] + s[2]) % 2 == 1;
+            self.tri.push(if positive { [x, y, z] } else { [x, z, y] });
+            self.vx.push(if s[0] == 0 { lo[0] } else { hi[0] });
+            self.vy.push(if s[1] == 0 { lo[1] } else { hi[1] });
+            self.vz.push(if s[2] == 0 { lo[2] } else { hi[2] });
         }
-        self.norm2.clear();
-        self.norm2.extend(self.verts.iter().map(|v| dot(*v, *v)));
-        self.alive.clear();
-        self.alive.resize(8, true);
-        self.reach2 = self.norm2.iter().copied().fold(0.0, f64::max);
+        self.update_reach();
+    }
+
+    fn update_reach(&mut self) {
+        self.vr2.clear();
+        for k in 0..self.vx.len() {
+            let (x, y, z) = (self.vx[k], self.vy[k], self.vz[k]);
+            self.vr2.push(x * x + y * y + z * z);
+        }
+        self.reach2 = self.vr2.iter().copied().fold(0.0, f64::max);
     }
 
     /// Distance of the farthest vertex from the centre.
@@ -146,317 +184,210 @@ impl CellBuilder {
     }
 
     pub fn is_empty(&self) -> bool {
-        self.faces.is_empty()
+        self.tri.is_empty()
     }
 
     /// Cuts the cell by the half-space `x · n ≤ h` (`n` a unit vector); the new face is of kind
-    /// `kind`. Returns whether anything was cut off.
-    ///
-    /// In place: faces the plane leaves whole keep their vertex lists; only the faces it crosses
-    /// are rewritten (at the end of the index array), cut-off vertices are marked dead, and the
-    /// arrays are compacted when the garbage outgrows the cell.
+    /// `kind`. Vertices within `eps` of the plane count as on it and stay, so a plane that has
+    /// no vertex beyond `eps` leaves the cell as it is. Returns whether anything was cut off.
     pub fn cut(&mut self, n: [f64; 3], h: f64, kind: FaceKind, eps: f64) -> bool {
-        if self.faces.is_empty() || (h > 0.0 && h * h > self.reach2) {
+        if self.tri.is_empty() || (h > 0.0 && h * h > self.reach2) {
             return false;
         }
-        self.side.clear();
-        let mut any_out = false;
-        for (v, &alive) in self.verts.iter().zip(&self.alive) {
-            let s = dot(*v, n) - h;
-            any_out |= alive && s > eps;
-            self.side.push(s);
-        }
-        if !any_out {
+        if self.normal.len() >= u16::MAX as usize {
+            // (65 535 planes cannot happen for a cell of a sphere packing.)
             return false;
         }
-        let old = self.verts.len();
-        self.edges.clear();
-        self.links.clear();
-        self.on_plane.clear();
-        for k in 0..old {
-            if self.alive[k] && self.side[k].abs() <= eps {
-                self.on_plane.push(k as u32);
-            }
-        }
-        // Each clipped face leaves the plane at A and comes back at B (its edge A→B lies on the
-        // plane); the closing face runs B→A. More than one excursion in a face (rounding at a
-        // degenerate vertex) falls back to ordering the points by angle.
-        let mut chained = true;
-        let mut kept = 0;
-        for f in 0..self.faces.len() {
-            let face = self.faces[f];
-            let (s0, len) = (face.start as usize, face.len as usize);
-            let outs = self.index[s0..s0 + len]
-                .iter()
-                .filter(|&&v| self.side[v as usize] > eps)
-                .count();
-            if outs == 0 {
-                self.faces[kept] = face;
-                kept += 1;
-                continue;
-            }
-            if outs == len {
-                continue;
-            }
-            let start = self.index.len();
-            let (mut exit, mut entry, mut excursions) = (NONE, NONE, 0);
-            for k in 0..len {
-                let a = self.index[s0 + k] as usize;
-                let b = self.index[if k + 1 == len { s0 } else { s0 + k + 1 }] as usize;
-                let (sa, sb) = (self.side[a], self.side[b]);
-                if sa <= eps {
-                    self.index.push(a as u32);
-                    if sb > eps {
-                        exit = if sa < -eps {
-                            let v = self.crossing(a, b);
-                            self.index.push(v);
-                            v
-                        } else {
-                            a as u32
-                        };
-                        excursions += 1;
-                    }
-                } else if sb <= eps {
-                    entry = if sb < -eps {
-                        let v = self.crossing(a, b);
-                        self.index.push(v);
-                        v
-                    } else {
-                        b as u32
-                    };
-                }
-            }
-            if excursions > 1 {
-                chained = false;
-            }
-            if exit != NONE && entry != NONE && exit != entry {
-                self.links.push((entry, exit));
-            }
-            let out = self.index.len() - start;
-            if out >= 3 {
-                self.faces[kept] = Face {
-                    kind: face.kind,
-                    start: start as u32,
-                    len: out as u32,
-                };
-                kept += 1;
-            } else {
-                self.index.truncate(start);
-            }
-        }
-        self.faces.truncate(kept);
-        if !(chained && self.close_chain(kind)) {
-            self.close(n, kind, eps);
-        }
+        // One pass, branch-free and over the coordinate arrays (it vectorises): which vertices
+        // lie beyond the plane, as bits, and the farthest of those that stay.
+        let m = self.tri.len();
+        self.beyond.clear();
+        self.beyond.resize(m.div_ceil(64), 0);
         let mut reach2 = 0.0f64;
-        for k in 0..self.verts.len() {
-            if k < old && self.side[k] > eps {
-                self.alive[k] = false;
+        let mut any = 0u64;
+        {
+            let (vx, vy, vz, vr2) = (&self.vx[..m], &self.vy[..m], &self.vz[..m], &self.vr2[..m]);
+            for (w, word) in self.beyond.iter_mut().enumerate() {
+                let (lo, hi) = (64 * w, (64 * w + 64).min(m));
+                let mut bits = 0u64;
+                for k in lo..hi {
+                    let out = vx[k] * n[0] + vy[k] * n[1] + vz[k] * n[2] - h > eps;
+                    bits |= (out as u64) << (k - lo);
+                    reach2 = reach2.max(if out { 0.0 } else { vr2[k] });
+                }
+                *word = bits;
+                any |= bits;
             }
-            if self.alive[k] {
-                reach2 = reach2.max(self.norm2[k]);
+        }
+        if any == 0 {
+            return false;
+        }
+        let p = self.normal.len() as u16;
+        self.normal.push(n);
+        self.offset.push(h);
+        self.kind.push(kind);
+        // The edges of the dropped triangles; then the dropped vertices go, from the last one
+        // back, each replaced by the current last vertex (so no survivor is visited twice).
+        self.cap.clear();
+        self.cap_vertex.clear();
+        for w in (0..self.beyond.len()).rev() {
+            let mut bits = self.beyond[w];
+            while bits != 0 {
+                let k = 64 * w + 63 - bits.leading_zeros() as usize;
+                bits &= !(1u64 << (k - 64 * w));
+                let t = self.tri[k];
+                let v = [self.vx[k], self.vy[k], self.vz[k]];
+                self.cap.extend_from_slice(&[
+                    edge_key(t[0], t[1]),
+                    edge_key(t[1], t[2]),
+                    edge_key(t[2], t[0]),
+                ]);
+                self.cap_vertex.extend_from_slice(&[v, v, v]);
+                self.tri.swap_remove(k);
+                self.vx.swap_remove(k);
+                self.vy.swap_remove(k);
+                self.vz.swap_remove(k);
+                self.vr2.swap_remove(k);
+            }
+        }
+        if self.tri.is_empty() {
+            self.reach2 = 0.0;
+            return true;
+        }
+        // The cap's boundary: its edges whose reverse is not in the cap. With fewer than 64
+        // planes, a bit matrix of the cap's edges answers that in one lookup per edge.
+        let small = self.normal.len() <= 64;
+        if small {
+            for &key in &self.cap {
+                self.edge_bits[(key >> 16) as usize] |= 1u64 << (key & 0xffff);
+            }
+        }
+        for e in 0..self.cap.len() {
+            let key = self.cap[e];
+            let (i, j) = ((key >> 16) as u16, key as u16);
+            let shared = if small {
+                self.edge_bits[j as usize] >> i & 1 == 1
+            } else {
+                self.cap.contains(&key.rotate_left(16))
+            };
+            if shared {
+                continue;
+            }
+            let [x, y, z] = self.slide(i, j, self.cap_vertex[e], n, h);
+            let r2 = x * x + y * y + z * z;
+            reach2 = reach2.max(r2);
+            self.tri.push([i, j, p]);
+            self.vx.push(x);
+            self.vy.push(y);
+            self.vz.push(z);
+            self.vr2.push(r2);
+        }
+        if small {
+            for &key in &self.cap {
+                self.edge_bits[(key >> 16) as usize] = 0;
             }
         }
         self.reach2 = reach2;
-        if self.faces.len() < 4 {
-            self.faces.clear();
-        }
-        if self.index.len() > 256 || self.verts.len() > 128 {
-            self.compact();
-        }
         true
     }
 
-    /// Drops dead vertices and the index runs no face uses any more.
-    fn compact(&mut self) {
-        self.remap.clear();
-        self.new_verts.clear();
-        self.new_norm2.clear();
-        for k in 0..self.verts.len() {
-            if self.alive[k] {
-                self.remap.push(self.new_verts.len() as u32);
-                self.new_verts.push(self.verts[k]);
-                self.new_norm2.push(self.norm2[k]);
-            } else {
-                self.remap.push(NONE);
-            }
-        }
-        std::mem::swap(&mut self.verts, &mut self.new_verts);
-        std::mem::swap(&mut self.norm2, &mut self.new_norm2);
-        self.alive.clear();
-        self.alive.resize(self.verts.len(), true);
-        self.new_index.clear();
-        for f in self.faces.iter_mut() {
-            let (s0, len) = (f.start as usize, f.len as usize);
-            let start = self.new_index.len() as u32;
-            for &v in &self.index[s0..s0 + len] {
-                self.new_index.push(self.remap[v as usize]);
-            }
-            f.start = start;
-        }
-        std::mem::swap(&mut self.index, &mut self.new_index);
+    /// The point where the edge along planes i and j from the dropped vertex `v` meets the
+    /// plane n · x = h: x = v + t e with e = n_i × n_j and t = (h − n · v)/(n · e). One cross
+    /// product, and exact on the edge whatever the angle between the planes.
+    #[inline]
+    fn slide(&self, i: u16, j: u16, v: [f64; 3], n: [f64; 3], h: f64) -> [f64; 3] {
+        let e = cross(self.normal[i as usize], self.normal[j as usize]);
+        let t = (h - dot(n, v)) / dot(n, e);
+        [v[0] + t * e[0], v[1] + t * e[1], v[2] + t * e[2]]
     }
 
-    /// Appends a vertex (alive).
-    fn push_vertex(&mut self, p: [f64; 3]) -> u32 {
-        let v = self.verts.len() as u32;
-        self.verts.push(p);
-        self.norm2.push(dot(p, p));
-        self.alive.push(true);
-        v
-    }
-
-    /// The new vertex where edge a–b crosses the plane, computed once per edge (from its
-    /// lower-numbered end, so both faces of the edge get the same point).
-    fn crossing(&mut self, a: usize, b: usize) -> u32 {
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        if let Some(&(_, _, v)) = self
-            .edges
-            .iter()
-            .find(|&&(p, q, _)| p == lo as u32 && q == hi as u32)
-        {
-            return v;
-        }
-        let (sl, sh) = (self.side[lo], self.side[hi]);
-        let t = sl / (sl - sh);
-        let (pl, ph) = (self.verts[lo], self.verts[hi]);
-        let v = self.push_vertex([0, 1, 2].map(|c| pl[c] + t * (ph[c] - pl[c])));
-        self.edges.push((lo as u32, hi as u32, v));
-        self.on_plane.push(v);
-        v
-    }
-
-    /// Adds the face closing a cut by following the links B→A the clipped faces left; false
-    /// (nothing added) when they do not form one cycle.
-    fn close_chain(&mut self, kind: FaceKind) -> bool {
-        let m = self.links.len();
-        if m < 3 {
-            return false;
-        }
-        let start = self.index.len();
-        let first = self.links[0].0;
-        let mut cur = first;
-        for _ in 0..m {
-            self.index.push(cur);
-            match self.links.iter().find(|l| l.0 == cur) {
-                Some(&(_, next)) => cur = next,
-                None => {
-                    self.index.truncate(start);
-                    return false;
-                }
-            }
-            if cur == first {
-                break;
+    /// Gathers, per plane, its vertices with their neighbours around it: the vertex (a, b, c)
+    /// lies on face a between the edges to faces b and c, and the next vertex of face a
+    /// anticlockwise is the one whose triangle holds the edge (a → c).
+    fn gather_faces(&mut self) {
+        let planes = self.normal.len();
+        self.first.clear();
+        self.first.resize(planes + 1, 0);
+        for t in &self.tri {
+            for &a in t {
+                self.first[a as usize + 1] += 1;
             }
         }
-        if cur != first || self.index.len() - start != m {
-            self.index.truncate(start);
-            return false;
+        for a in 0..planes {
+            self.first[a + 1] += self.first[a];
         }
-        self.faces.push(Face {
-            kind,
-            start: start as u32,
-            len: m as u32,
-        });
-        true
-    }
-
-    /// Adds the face closing a cut: the points on the plane, ordered anticlockwise around `n`.
-    fn close(&mut self, n: [f64; 3], kind: FaceKind, eps: f64) {
-        if self.on_plane.len() < 3 {
-            return;
-        }
-        let m = self.on_plane.len() as f64;
-        let mut c = [0.0; 3];
-        for &k in &self.on_plane {
-            let p = self.verts[k as usize];
-            (0..3).for_each(|a| c[a] += p[a] / m);
-        }
-        // u ⊥ n from the axis least aligned with n; w = n × u, so u × w = n and increasing angle
-        // runs anticlockwise seen from outside.
-        let ax = if n[0].abs() <= n[1].abs() && n[0].abs() <= n[2].abs() {
-            [1.0, 0.0, 0.0]
-        } else if n[1].abs() <= n[2].abs() {
-            [0.0, 1.0, 0.0]
-        } else {
-            [0.0, 0.0, 1.0]
-        };
-        let u = cross(n, ax);
-        let w = cross(n, u);
-        self.ring.clear();
-        for &k in &self.on_plane {
-            let d = sub(self.verts[k as usize], c);
-            self.ring.push((dot(d, w).atan2(dot(d, u)), k));
-        }
-        self.ring
-            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let start = self.index.len();
-        for j in 0..self.ring.len() {
-            let k = self.ring[j].1;
-            if let Some(&last) = self.index[start..].last() {
-                let d = sub(self.verts[k as usize], self.verts[last as usize]);
-                if dot(d, d) <= eps * eps {
-                    continue;
-                }
+        self.around.clear();
+        self.around.resize(self.first[planes] as usize, (0, 0, 0));
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.first[..planes]);
+        for (v, t) in self.tri.iter().enumerate() {
+            for r in 0..3 {
+                let (a, b, c) = (t[r], t[(r + 1) % 3], t[(r + 2) % 3]);
+                let slot = &mut self.fill[a as usize];
+                self.around[*slot as usize] = (c, b, v as u32);
+                *slot += 1;
             }
-            self.index.push(k);
-        }
-        while self.index.len() - start > 1 {
-            let first = self.index[start] as usize;
-            let last = *self.index.last().expect("non-empty") as usize;
-            let d = sub(self.verts[first], self.verts[last]);
-            if dot(d, d) > eps * eps {
-                break;
-            }
-            self.index.pop();
-        }
-        let len = self.index.len() - start;
-        if len >= 3 {
-            self.faces.push(Face {
-                kind,
-                start: start as u32,
-                len: len as u32,
-            });
-        } else {
-            self.index.truncate(start);
         }
     }
 
-    /// Volume and surface area (file length units³, ²), and each face's kind, area and normal
-    /// pushed to `faces` when given.
-    pub fn measure(&self, mut faces: Option<&mut Vec<FaceInfo>>) -> (f64, f64) {
-        let (mut volume, mut area) = (0.0, 0.0);
-        for f in &self.faces {
-            let idx = &self.index[f.start as usize..(f.start + f.len) as usize];
-            let v0 = self.verts[idx[0] as usize];
-            let mut normal2 = [0.0; 3];
-            for k in 1..idx.len() - 1 {
-                let (a, b) = (self.verts[idx[k] as usize], self.verts[idx[k + 1] as usize]);
-                volume += dot(cross(v0, a), b);
-                let c = cross(sub(a, v0), sub(b, v0));
-                (0..3).for_each(|j| normal2[j] += c[j]);
+    fn vertex(&self, v: u32) -> [f64; 3] {
+        let v = v as usize;
+        [self.vx[v], self.vy[v], self.vz[v]]
+    }
+
+    /// Volume, surface area, face count and whether a wall clipped the cell, with each face's
+    /// kind, area and normal pushed to `faces` when given. A face's area is
+    /// |Σ_k (v_k × v_{k+1}) · n| / 2 over its vertices in order around it; the volume is
+    /// Σ_faces h A / 3 (the pyramids from the centre, h signed, so a centre outside its own cell
+    /// is fine). A plane whose vertices enclose no area (all on one point or one line, at a
+    /// degenerate vertex) is no face.
+    pub fn measure(&mut self, mut faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
+        self.gather_faces();
+        let mut m = CellMeasure::default();
+        for a in 0..self.normal.len() {
+            let run = self.first[a] as usize..self.first[a + 1] as usize;
+            if run.len() < 3 {
+                continue;
             }
-            let twice = dot(normal2, normal2).sqrt();
-            area += twice / 2.0;
+            let ring = &self.around[run];
+            let mut twice = [0.0; 3];
+            for &(next, _, v) in ring {
+                // The vertex after v around face a is the one whose previous plane is `next`.
+                let w = ring.iter().find(|e| e.1 == next).map_or(v, |e| e.2);
+                let c = cross(self.vertex(v), self.vertex(w));
+                (0..3).for_each(|k| twice[k] += c[k]);
+            }
+            let n = self.normal[a];
+            let face_area = dot(twice, n).abs() / 2.0;
+            if face_area == 0.0 {
+                continue;
+            }
+            m.area += face_area;
+            m.volume += self.offset[a] * face_area / 3.0;
+            m.faces += 1;
+            m.wall |= self.kind[a] == FaceKind::Wall;
             if let Some(out) = faces.as_deref_mut() {
-                let inv = if twice > 0.0 { 1.0 / twice } else { 0.0 };
                 out.push(FaceInfo {
-                    kind: f.kind,
-                    area: twice / 2.0,
-                    normal: normal2.map(|x| x * inv),
+                    kind: self.kind[a],
+                    area: face_area,
+                    normal: n,
                 });
             }
         }
-        (volume / 6.0, area)
+        m
     }
+}
 
-    pub fn face_count(&self) -> usize {
-        self.faces.len()
-    }
-
-    pub fn has_face(&self, kind: FaceKind) -> bool {
-        self.faces.iter().any(|f| f.kind == kind)
-    }
+/// What [`CellBuilder::measure`] finds of a cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CellMeasure {
+    /// Volume (file length units³).
+    pub volume: f64,
+    /// Surface area (file length units²).
+    pub area: f64,
+    pub faces: u32,
+    /// Whether a non-periodic face of the box is one of the faces.
+    pub wall: bool,
 }
 
 /// The cell of every particle of a frame, by rank of the neighbour layer.
@@ -494,8 +425,10 @@ impl Tessellation {
         eps: f64,
         keep_neighbours: bool,
     ) -> Result<Tessellation, NeedsMargin> {
-        nb.tree().map_err(|_| NeedsMargin(f64::INFINITY))?;
         let n = nb.len();
+        let mean_diameter =
+            2.0 * (0..n).map(|r| nb.radius(nb.point_of_rank(r))).sum::<f64>() / n.max(1) as f64;
+        let grid = nb.point_grid(mean_diameter.max(f64::MIN_POSITIVE));
         // A first guess at the range, refined from the previous cell on the same thread; the
         // result does not depend on it (every candidate within the needed range is used, in
         // distance order, whatever the guess).
@@ -507,7 +440,7 @@ impl Tessellation {
             guess: f64,
         }
         let margin = nb.margin();
-        let results: Vec<Result<(f64, f64, u32, bool, Vec<(u32, f64)>), NeedsMargin>> = (0..n)
+        let results: Vec<Result<(CellMeasure, Vec<(u32, f64)>), NeedsMargin>> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map_init(
@@ -530,12 +463,11 @@ impl Tessellation {
                         }
                         w.cand.clear();
                         let lo2 = done * done;
-                        nb.for_each_within(p, range, |q, d2| {
+                        grid.for_each_within(x, range, |q, d2| {
                             if d2 > lo2 || done == 0.0 {
                                 w.cand.push((d2, q as u32));
                             }
-                        })
-                        .expect("tree built above");
+                        });
                         w.cand
                             .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                         for &(d2, q) in &w.cand {
@@ -564,7 +496,7 @@ impl Tessellation {
                         range = need;
                     }
                     w.faces.clear();
-                    let (v, a) = w.cell.measure(keep_neighbours.then_some(&mut w.faces));
+                    let cell = w.cell.measure(keep_neighbours.then_some(&mut w.faces));
                     let kept = w
                         .faces
                         .iter()
@@ -573,13 +505,7 @@ impl Tessellation {
                             _ => None,
                         })
                         .collect();
-                    Ok((
-                        v,
-                        a,
-                        w.cell.face_count() as u32,
-                        w.cell.has_face(FaceKind::Wall),
-                        kept,
-                    ))
+                    Ok((cell, kept))
                 },
             )
             .collect();
@@ -594,11 +520,11 @@ impl Tessellation {
         let mut worst = None;
         for res in results {
             match res {
-                Ok((v, a, f, wall, kept)) => {
-                    t.volume.push(v);
-                    t.area.push(a);
-                    t.faces.push(f);
-                    t.wall.push(wall);
+                Ok((cell, kept)) => {
+                    t.volume.push(cell.volume);
+                    t.area.push(cell.area);
+                    t.faces.push(cell.faces);
+                    t.wall.push(cell.wall);
                     if keep_neighbours {
                         for (q, area) in kept {
                             t.neighbour_points.push(q);
@@ -617,27 +543,31 @@ impl Tessellation {
     }
 
     /// The face-sharing neighbours as a bond list (computed with `keep_neighbours`), leaving out
-    /// faces smaller than `min_area` times the cell's surface area.
-    pub fn neighbour_list(&self, min_area: f64) -> crate::neighbours::NeighbourList {
+    /// faces smaller than `min_area` times the cell's surface area, with each bond's face area
+    /// (file length units², in the list's order).
+    pub fn neighbour_list(&self, min_area: f64) -> (crate::neighbours::NeighbourList, Vec<f64>) {
         let n = self.volume.len();
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0);
         let mut points = Vec::new();
+        let mut areas = Vec::new();
         for r in 0..n {
             let (a, b) = (self.neighbour_offsets[r], self.neighbour_offsets[r + 1]);
             let floor = min_area * self.area[r];
             for k in a..b {
                 if self.neighbour_areas[k] >= floor {
                     points.push(self.neighbour_points[k]);
+                    areas.push(self.neighbour_areas[k]);
                 }
             }
             offsets.push(points.len());
         }
-        crate::neighbours::NeighbourList {
+        let list = crate::neighbours::NeighbourList {
             offsets,
             points,
             coincident: 0,
-        }
+        };
+        (list, areas)
     }
 
     /// The length below which two points count as the same in the cell geometry: 10⁻¹¹ of the
@@ -761,14 +691,17 @@ mod tests {
     fn a_cube_cut_in_half_keeps_half_its_volume() {
         let mut c = CellBuilder::default();
         c.reset_cuboid([-1.0; 3], [1.0; 3], [FaceKind::Wall; 6]);
-        assert!((c.measure(None).0 - 8.0).abs() < 1e-14);
-        assert!((c.measure(None).1 - 24.0).abs() < 1e-14);
+        let m = c.measure(None);
+        assert!((m.volume - 8.0).abs() < 1e-14);
+        assert!((m.area - 24.0).abs() < 1e-14);
+        assert_eq!(m.faces, 6);
         let s = 0.5f64.sqrt();
         // A plane through the centre, diagonal: half the cube.
         assert!(c.cut([s, s, 0.0], 0.0, FaceKind::Neighbour(0), 1e-12));
-        let (v, a) = c.measure(None);
+        let m = c.measure(None);
+        let (v, a) = (m.volume, m.area);
         assert!((v - 4.0).abs() < 1e-13, "{v}");
-        assert_eq!(c.face_count(), 5);
+        assert_eq!(m.faces, 5);
         // 3 full-ish faces: 2 squares halved (triangles 2 each), the new 2√2 × 2 rectangle...
         let expect = 2.0 * 2.0 + 2.0 * 2.0 + 2.0 * 2.0 + 2.0 * 8f64.sqrt();
         assert!((a - expect).abs() < 1e-12, "{a} vs {expect}");
@@ -784,9 +717,10 @@ mod tests {
         let t = 1.0 / 3f64.sqrt();
         // x + y + z ≤ 2.5 cuts the corner (1,1,1): a tetrahedron of legs 0.5.
         assert!(c.cut([t, t, t], 2.5 * t, FaceKind::Neighbour(0), 1e-12));
-        let (v, _) = c.measure(None);
+        let m = c.measure(None);
+        let v = m.volume;
         assert!((v - (1.0 - 0.125 / 6.0)).abs() < 1e-14, "{v}");
-        assert_eq!(c.face_count(), 7);
+        assert_eq!(m.faces, 7);
     }
 
     #[test]

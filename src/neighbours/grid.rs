@@ -57,6 +57,7 @@ pub fn morton_order(points: &[[f64; 3]], cell: f64) -> Vec<u32> {
 /// Points counting-sorted into row-major cells of a uniform grid and copied into coordinate
 /// arrays in cell order, so that the points of a row of cells form one contiguous run.
 struct CellGrid {
+    lo: [f64; 3],
     cell: f64,
     dims: [usize; 3],
     /// Sorted points of cell c are `starts[c]..starts[c + 1]`.
@@ -104,6 +105,7 @@ impl CellGrid {
         let ys = order.par_iter().map(|&k| points[k as usize][1]).collect();
         let zs = order.par_iter().map(|&k| points[k as usize][2]).collect();
         CellGrid {
+            lo,
             cell,
             dims,
             starts,
@@ -111,6 +113,67 @@ impl CellGrid {
             xs,
             ys,
             zs,
+        }
+    }
+}
+
+/// Points of a set binned into a uniform grid, for ball queries that scan rows of cells (one
+/// contiguous run of coordinates per row) instead of walking a tree: a query of a few particle
+/// spacings, as every cell of a tessellation asks, then costs a short branch-free loop per row.
+pub struct PointGrid(CellGrid);
+
+impl PointGrid {
+    /// Bins `points` into cells of at least `cell` (file length units).
+    pub fn new(points: &[[f64; 3]], cell: f64) -> Self {
+        PointGrid(CellGrid::new(points, cell))
+    }
+
+    /// Calls `visit(q, d²)` for every point q within `r` of `x` (inclusive), in a fixed order
+    /// (rows of cells, then the points of a row in cell order).
+    pub fn for_each_within(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
+        let g = &self.0;
+        let r2 = r * r;
+        let span = |a: usize| {
+            let lo = ((x[a] - r - g.lo[a]) / g.cell).floor().max(0.0) as usize;
+            let hi = ((x[a] + r - g.lo[a]) / g.cell).floor();
+            if hi < 0.0 {
+                return None;
+            }
+            let hi = (hi as usize).min(g.dims[a] - 1);
+            (lo <= hi).then_some((lo, hi))
+        };
+        let (Some((x0, x1)), Some((y0, y1)), Some((z0, z1))) = (span(0), span(1), span(2)) else {
+            return;
+        };
+        // Squared distance from x to the slab of cells c along axis a.
+        let gap2 = |a: usize, c: usize| {
+            let (lo, hi) = (
+                g.lo[a] + c as f64 * g.cell,
+                g.lo[a] + (c + 1) as f64 * g.cell,
+            );
+            let d = (lo - x[a]).max(x[a] - hi).max(0.0);
+            d * d
+        };
+        for cz in z0..=z1 {
+            let dz2 = gap2(2, cz);
+            if dz2 > r2 {
+                continue;
+            }
+            for cy in y0..=y1 {
+                let dyz2 = dz2 + gap2(1, cy);
+                if dyz2 > r2 {
+                    continue;
+                }
+                let row = g.dims[0] * (cy + g.dims[1] * cz);
+                let (a, b) = (g.starts[row + x0], g.starts[row + x1 + 1]);
+                for k in a..b {
+                    let d = [g.xs[k] - x[0], g.ys[k] - x[1], g.zs[k] - x[2]];
+                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    if d2 <= r2 {
+                        visit(g.order[k] as usize, d2);
+                    }
+                }
+            }
         }
     }
 }

@@ -21,7 +21,7 @@
 mod grid;
 mod list;
 
-pub use grid::{morton_order, pair_sweep, pair_sweep_with, ShortPairs};
+pub use grid::{morton_order, pair_sweep, pair_sweep_with, PointGrid, ShortPairs};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;
@@ -292,6 +292,13 @@ impl Neighbours {
             "query radius {r} beyond the built margin {}",
             self.margin
         );
+    }
+
+    /// A uniform grid over every point (real and image) with cells of at least `cell` (file
+    /// length units), for many short ball queries; like every query of the layer, it sees the
+    /// images only up to the margin.
+    pub fn point_grid(&self, cell: f64) -> PointGrid {
+        PointGrid::new(&self.points, cell)
     }
 
     /// The kiddo k-d tree over every point, built on first call.

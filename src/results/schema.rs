@@ -529,7 +529,7 @@ pub const STEINHARDT: &[Field] = &[
         "neighbours",
         "q_neighbours",
         "text",
-        "neighbour rule of the bonds, as given (cutoff:<LEN>, knn:<K>, contacts, first-min, voronoi[:min_area=F])",
+        "neighbour rule of the bonds, as given (cutoff:<LEN>, knn:<K>, contacts, first-min, voronoi[:min_area=F][,weighted])",
         |s| json!(s.a().steinhardt.neighbours),
     ),
     json_only(
