@@ -22,7 +22,7 @@ use super::Length;
 use crate::frame::Frame;
 use crate::neighbours::Neighbours;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How the bins are set.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -48,7 +48,7 @@ impl Default for RdfSettings {
 }
 
 /// The region whose particles served as centres.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CentreRegion {
     pub lo: [f64; 3],
     pub hi: [f64; 3],
@@ -67,7 +67,7 @@ pub struct RegionCentres<'a> {
 }
 
 /// Binned pair counts and their ideal-gas normalisation; sums over frames by [`Rdf::add`].
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Rdf {
     /// Upper end of the range (file units); the range is [0, r_max).
     pub r_max: f64,

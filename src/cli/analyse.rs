@@ -7,6 +7,7 @@ use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use crate::analysis::xi::{SizeClasses, XiSettings};
 use crate::analysis::Length;
 use crate::io::{AtomicFile, FrameSelection, ReadOptions};
+use crate::results::merge::{ShardState, SHARD_FILE};
 use crate::results::{
     combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
     write_particle_rows, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER, XI_CSV_HEADER,
@@ -53,7 +54,8 @@ pub struct AnalysisOptions {
     /// Neighbours for the bond order: `cutoff:<LEN>` (e.g. cutoff:1.2d), `knn:<K>`,
     /// `contacts`, `first-min` (cutoff at the frame's first g(r) minimum), or `voronoi`
     /// (face-sharing radical Voronoi neighbours; `voronoi:min_area=F` leaves out faces below
-    /// the fraction F of the cell's surface).
+    /// the fraction F of the cell's surface, `voronoi:weighted` weighs each bond by its face's
+    /// area (Mickel et al. 2013), both as `voronoi:min_area=F,weighted`).
     #[arg(long, value_name = "RULE", default_value = "cutoff:1.2d")]
     neighbours: NeighbourRule,
     /// Restrict every metric to particles whose centres lie in a region (neighbours are taken
@@ -177,6 +179,11 @@ pub struct AnalyseArgs {
     /// No progress bar and no per-frame text.
     #[arg(long, short)]
     quiet: bool,
+    /// Analyse only part K of N (K from 0) of the selected frames, a contiguous block, for
+    /// spreading one analysis over machines; needs --out, and `granpack merge` joins the parts
+    /// into what one run writes.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<crate::io::Shard>,
 }
 
 pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
@@ -186,9 +193,30 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             anyhow::bail!("--radius must be positive");
         }
     }
+    if a.shard.is_some() && a.out.is_none() {
+        anyhow::bail!(
+            "--shard needs --out DIR: each part writes its own folder for `granpack merge`"
+        );
+    }
+    // A part's block of the selection: the selection is resolved over every frame of the files
+    // (which takes one quick pass over them), then cut into N contiguous blocks.
+    let part = match a.shard {
+        None => None,
+        Some(shard) => {
+            let mut total = 0;
+            for f in &a.files {
+                total += crate::io::dump::count_frames(f)?;
+            }
+            let selected = a.frames.indices(total);
+            Some((shard, selected.len(), shard.block(&selected).to_vec()))
+        }
+    };
     let options = BatchOptions {
         settings,
-        frames: a.frames.clone(),
+        frames: match &part {
+            None => a.frames.clone(),
+            Some((_, _, block)) => FrameSelection::List(block.iter().map(|&i| i as i64).collect()),
+        },
         read: ReadOptions {
             radius_override: a.radius,
             simbox: a.simbox.as_ref().map(|b| b.0.clone()),
@@ -220,6 +248,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let mut records = Vec::new();
     let mut text = String::new();
     let mut warned = std::collections::BTreeSet::new();
+    let mut frame_rdfs = Vec::new();
     let result = analyse_files(
         &a.files,
         &options,
@@ -256,6 +285,9 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 write_xi_rows(w, &f.index.to_string(), x)?;
             }
             records.push(frame_json(f.index, f.analysis));
+            if part.is_some() {
+                frame_rdfs.push(f.analysis.rdf.clone());
+            }
             text += &frame_text(f.index, f.analysis);
             let info = &f.analysis.info;
             for w in &f.analysis.warnings {
@@ -346,6 +378,20 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         let mut s = AtomicFile::create(dir.join("summary.json"))?;
         serde_json::to_writer_pretty(&mut s, &summary)?;
         s.commit()?;
+        // Last, so that a folder with a state file holds a whole part.
+        if let Some((shard, selected, block)) = &part {
+            let state = ShardState {
+                granpack: env!("CARGO_PKG_VERSION").into(),
+                index: shard.index,
+                count: shard.count,
+                selected: *selected,
+                frames: block.clone(),
+                rdf: std::mem::take(&mut frame_rdfs),
+            };
+            let mut s = AtomicFile::create(dir.join(SHARD_FILE))?;
+            serde_json::to_writer(&mut s, &state)?;
+            s.commit()?;
+        }
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -357,6 +403,12 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     }
     match result.error {
         None => {
+            if let Some((shard, selected, _)) = part.as_ref().filter(|p| p.2.is_empty()) {
+                eprintln!(
+                    "note: part {shard} of {selected} selected frames holds none; its folder is empty of frames and merges as such"
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
             if result.frames_analysed == 0 {
                 if result.empty_frames > 0 {
                     eprintln!(

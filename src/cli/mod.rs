@@ -2,6 +2,7 @@
 
 mod analyse;
 mod generate;
+mod merge;
 mod run;
 mod synth;
 
@@ -26,6 +27,8 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
     Schedule(generate::ScheduleArgs),
+    /// Join the parts of a sharded analysis (`analyse --shard K/N`) into the folder one run writes.
+    Merge(merge::MergeArgs),
     /// Generate and analyse a sweep (models × restitutions × growth rates × seeds) and chart it.
     Run(run::RunArgs),
     /// Chart metric-versus-volume-fraction from metrics.csv files (re-plot without rerunning).
@@ -79,6 +82,7 @@ where
         Command::Synth(s) => synth::run(s),
         Command::Generate(g) => generate::run(g),
         Command::Schedule(s) => generate::schedule(s),
+        Command::Merge(m) => merge::run(m),
         Command::Run(r) => run::run(r),
         Command::Plot(p) => run::plot(p),
         Command::Tradeoff(t) => run::tradeoff(t),

@@ -89,6 +89,44 @@ impl std::str::FromStr for FrameSelection {
     }
 }
 
+/// One of N parts of a frame list, for spreading an analysis over machines: part K (from 0)
+/// holds the selected frames `⌊K·M/N⌋ .. ⌊(K+1)·M/N⌋` of the M selected, a contiguous block so
+/// that each machine reads its own stretch of the files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// This part's block of `selected` (the selected frame indices, in order).
+    pub fn block<'a>(&self, selected: &'a [usize]) -> &'a [usize] {
+        let m = selected.len();
+        let edge = |k: usize| k * m / self.count;
+        &selected[edge(self.index)..edge(self.index + 1)]
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("--shard '{s}': expected K/N with 0 <= K < N, e.g. 0/4");
+        let (k, n) = s.trim().split_once('/').ok_or_else(bad)?;
+        let index: usize = k.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
 impl FrameSelection {
     /// Whether resolving the selection needs the total number of frames (negative indices).
     pub fn needs_total(&self) -> bool {
@@ -98,6 +136,13 @@ impl FrameSelection {
             }
             FrameSelection::List(v) => v.iter().any(|&x| x < 0),
         }
+    }
+
+    /// The indices selected out of `total` frames, in order.
+    pub fn indices(&self, total: usize) -> Vec<usize> {
+        (0..total)
+            .filter(|&i| self.contains(i, Some(total)))
+            .collect()
     }
 
     /// Whether frame `index` is selected; `total` must be known when [`Self::needs_total`].
@@ -183,5 +228,26 @@ mod tests {
         let s: FrameSelection = "4,1".parse().unwrap();
         assert_eq!(s.last_possible(None), Some(4));
         assert_eq!(FrameSelection::default().last_possible(None), None);
+    }
+
+    #[test]
+    fn shards_split_the_selection_into_contiguous_blocks() {
+        let sel: Vec<usize> = (0..10).collect();
+        for n in 1..=12 {
+            let mut all = Vec::new();
+            for k in 0..n {
+                let b = Shard { index: k, count: n }.block(&sel);
+                assert!(b.len() >= 10 / n && b.len() <= 10 / n + 1, "{k}/{n}");
+                all.extend_from_slice(b);
+            }
+            assert_eq!(all, sel, "N = {n}");
+        }
+        assert_eq!(
+            "2/3".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 3 }
+        );
+        for bad in ["3/3", "1/0", "a/2", "1", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
     }
 }

@@ -13,5 +13,5 @@ pub mod write;
 pub use atomic::AtomicFile;
 pub use boxspec::BoxSpec;
 pub use dump::{DumpError, DumpReader, ReadOptions};
-pub use frames::FrameSelection;
+pub use frames::{FrameSelection, Shard};
 pub use write::{format_g, write_dump_frame, NumberStyle};
