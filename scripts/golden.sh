@@ -14,6 +14,10 @@ rm -rf "$out"; mkdir -p "$out"
 "$bin" run -q --model hertz --restitution 0.5 --grow-every 20 --seeds 2 \
   --set particles.count=150 --set growth.grow_steps=4000 --set growth.alpha_target=0.4 \
   --set "output.milestones=[0.2, 0.4]" --out "$out/study"
+# Both decks of a small scene (cohesive, so LAMMPS refuses it: the LAMMPS deck is of the
+# non-cohesive variant), with its data file.
+"$bin" export liggghts -q --set particles.count=30 --set contact.model=hertz+sjkr --out "$out/export_liggghts"
+"$bin" export lammps -q --set particles.count=30 --set particles.initial_speed_m_s=0.1 --out "$out/export_lammps"
 # What is not a function of the inputs (wall times, the runs' own folders) is left out.
 rm -rf "$out/study/runs" "$out/study/charts"/*.png
 "$bin" plot "$out/three_frames/summary.json" --x phi_nominal --y peak_g,z_mean,q6_mean,q6_averaged_mean,q4_global,first_min_r_over_d --out "$out/plot"

@@ -2,12 +2,14 @@
 # Every test of granpack: the Rust suites (release mode: the numerics are heavy), the Python
 # package (built from python/ with maturin into a venv this script creates: .venv, or
 # $GRANPACK_VENV) with its pytest checks against the CLI, freud, MDAnalysis, ASE, OVITO and
-# Dask, and the cross-checks against MDAnalysis and independent format writers.
+# Dask, LAMMPS (`lammps[mpi]` from PyPI: the exported scene on one and two ranks against the
+# built-in engine), and the cross-checks against MDAnalysis and independent format writers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 venv="${GRANPACK_VENV:-.venv}"
-if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil" 2>/dev/null; then
+if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil" 2>/dev/null \
+  || [ ! -x "$venv/bin/lmp" ] || [ ! -x "$venv/bin/mpirun" ]; then
   echo "setting up $venv (tests/mdanalysis/requirements.txt, python/tests/requirements.txt)"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --upgrade pip

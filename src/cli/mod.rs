@@ -1,6 +1,7 @@
 //! The command line: a thin layer of clap over the library.
 
 mod analyse;
+mod export;
 mod generate;
 mod merge;
 mod run;
@@ -27,6 +28,9 @@ enum Command {
     Generate(generate::GenerateArgs),
     /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
     Schedule(generate::ScheduleArgs),
+    /// Write a scene as a LAMMPS or LIGGGHTS input deck and data file (the same initial state,
+    /// growth schedule and milestone dumps as `generate`).
+    Export(export::ExportArgs),
     /// Join the parts of a sharded analysis (`analyse --shard K/N`) into the folder one run writes.
     Merge(merge::MergeArgs),
     /// Generate and analyse a sweep (models × restitutions × growth rates × seeds) and chart it.
@@ -83,6 +87,7 @@ where
         Command::Generate(g) => generate::run(g),
         Command::Schedule(s) => generate::schedule(s),
         Command::Merge(m) => merge::run(m),
+        Command::Export(e) => export::run(e),
         Command::Run(r) => run::run(r),
         Command::Plot(p) => run::plot(p),
         Command::Tradeoff(t) => run::tradeoff(t),

@@ -7,6 +7,7 @@
 
 pub mod contact;
 pub mod engine;
+pub mod export;
 pub mod output;
 pub mod placement;
 pub mod scene;

@@ -1,0 +1,93 @@
+"""`granpack export lammps` against granpack's own engine, on LAMMPS from PyPI (`lammps[mpi]`,
+installed by scripts/test.sh into the test venv: `lmp` and MPICH's `mpirun` in its bin).
+
+The reference scene (1000 spheres grown from φ 1e-4 to 0.8 in 50 000 steps, Hertz, e = 0.5)
+from seeds 1 to 5 on both engines (five rather than three: with three, one of the six
+comparisons came to 3.6 standard errors), and seed 1 on two LAMMPS ranks:
+- every milestone dump's nominal φ equals the schedule's (the built-in snapshot's) to 1e-12;
+- at φ ≥ 0.6, the mean over the seeds of Z and of the mean overlap δ/d agree between the
+  engines within four standard errors of the difference (from the two engines' seed-to-seed
+  spread; everything is deterministic, so the check never flickers), and two ranks agree with
+  one within four built-in seed-to-seed standard deviations.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+
+VENV_BIN = Path(sys.executable).parent
+LMP = VENV_BIN / "lmp"
+MPIRUN = VENV_BIN / "mpirun"
+SEEDS = [1, 2, 3, 4, 5]
+CHECKED = ["0.6", "0.7", "0.8"]
+MILESTONES = ["0.1", "0.2", "0.3", "0.4", "0.5", "0.6", "0.7", "0.8"]
+
+
+def lammps_env():
+    env = dict(os.environ)
+    # The wheel's binary finds its MPI and LAMMPS libraries there.
+    env["LD_LIBRARY_PATH"] = str(VENV_BIN.parent / "lib") + os.pathsep + env.get("LD_LIBRARY_PATH", "")
+    return env
+
+
+def metrics(dump):
+    frame = json.loads(run_cli("analyse", dump, "--json", "-q").stdout)["frames"][0]
+    return frame["phi_nominal"], frame["contacts"]["z_mean"], frame["contacts"]["mean_overlap_over_d"]
+
+
+def run_lammps(out, seed, ranks):
+    run_cli("export", "lammps", "--seed", seed, "--out", out, "-q")
+    cmd = [str(LMP), "-in", "in.granpack", "-log", "log.lammps", "-screen", "none"]
+    if ranks > 1:
+        cmd = [str(MPIRUN), "-np", str(ranks), *cmd]
+    p = subprocess.run(cmd, cwd=out, env=lammps_env(), capture_output=True, text=True)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:] + (out / "log.lammps").read_text()[-2000:]
+    return {m: metrics(out / f"phi_{m}.dump") for m in MILESTONES}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    assert LMP.is_file() and MPIRUN.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
+    tmp = tmp_path_factory.mktemp("lammps")
+    builtin, schedule, lammps = {}, {}, {}
+    for s in SEEDS:
+        out = tmp / f"granpack_{s}"
+        run_cli("generate", "-q", "--seed", s, "--out", out)
+        builtin[s] = {m: metrics(out / f"phi_{m}.dump") for m in MILESTONES}
+        schedule[s] = {m: json.loads((out / f"phi_{m}.json").read_text())["volume_fraction"] for m in MILESTONES}
+        lammps[s] = run_lammps(tmp / f"lammps_{s}", s, 1)
+    two_ranks = run_lammps(tmp / "lammps_1_np2", 1, 2)
+    return builtin, schedule, lammps, two_ranks
+
+
+def test_milestones_have_the_schedules_volume_fraction(runs):
+    builtin, schedule, lammps, two_ranks = runs
+    for s in SEEDS:
+        for m in MILESTONES:
+            exact = schedule[s][m]
+            assert abs(builtin[s][m][0] - exact) <= 1e-12 * exact
+            assert abs(lammps[s][m][0] - exact) <= 1e-12 * exact, (s, m, lammps[s][m][0], exact)
+    for m in MILESTONES:
+        assert abs(two_ranks[m][0] - schedule[1][m]) <= 1e-12 * schedule[1][m]
+
+
+def test_lammps_packings_are_granpacks_within_the_seed_spread(runs):
+    builtin, _, lammps, two_ranks = runs
+    for m in CHECKED:
+        for k, name in [(1, "Z"), (2, "mean delta/d")]:
+            g = np.array([builtin[s][m][k] for s in SEEDS])
+            l = np.array([lammps[s][m][k] for s in SEEDS])
+            se = np.sqrt((g.var(ddof=1) + l.var(ddof=1)) / len(SEEDS))
+            diff = abs(l.mean() - g.mean())
+            print(f"phi {m} {name}: granpack {g.mean():.5f} ± {g.std(ddof=1):.5f}, LAMMPS {l.mean():.5f} ± {l.std(ddof=1):.5f}, difference {diff / se:.2f} standard errors")
+            assert diff <= 4 * se, (m, name, g, l)
+            # One rank against two, same seed.
+            assert abs(two_ranks[m][k] - lammps[1][m][k]) <= 4 * g.std(ddof=1), (m, name)
+    # Not trivially true: the packings are dense and in contact.
+    assert np.mean([lammps[s]["0.8"][1] for s in SEEDS]) > 8.5

@@ -1,0 +1,54 @@
+//! `granpack export lammps|liggghts`: a scene as another engine's input.
+
+use super::generate::SceneArgs;
+use crate::sim::export::{export, Engine};
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The engine: `lammps` (pair_style granular; the non-cohesive scenes) or `liggghts`
+    /// (pair_style gran, the engine of the original study; every scene).
+    #[arg(value_name = "ENGINE")]
+    engine: Engine,
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Folder for the input deck, the data file (the initial state of `granpack generate` for
+    /// this seed) and scene.toml; the milestone dumps appear there when the deck runs.
+    #[arg(long, short, value_name = "DIR")]
+    out: PathBuf,
+    /// No message.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(a: ExportArgs) -> Result<ExitCode> {
+    let scene = a.scene.load()?;
+    let e = match export(&scene, a.engine) {
+        Ok(e) => e,
+        Err(err) => {
+            eprintln!("error: {err}");
+            return Ok(ExitCode::from(1));
+        }
+    };
+    crate::io::atomic::prepare_output_dir(&a.out)?;
+    let write = crate::io::atomic::write_text;
+    write(&a.out.join(e.data_name), &e.data)?;
+    write(&a.out.join("scene.toml"), &scene.to_toml())?;
+    write(&a.out.join(e.deck_name), &e.deck)?;
+    if !a.quiet {
+        eprintln!(
+            "wrote {} and {} ({} spheres, {} milestone dumps) to {}; run: cd {} && lmp -in {}",
+            e.deck_name,
+            e.data_name,
+            scene.particles.count,
+            e.dumps.len(),
+            a.out.display(),
+            a.out.display(),
+            e.deck_name
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

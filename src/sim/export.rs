@@ -1,0 +1,488 @@
+//! A scene as input for another engine: a LAMMPS deck (`pair_style granular`), or the LIGGGHTS
+//! deck of the original study (`pair_style gran`), each with a data file of the same initial
+//! state `granpack generate` starts from, the same closed-form growth schedule, and a dump at
+//! exactly each milestone step named as granpack names its snapshots (`phi_0.8.dump`).
+//!
+//! The facts the decks rely on (docs/reference.md §10):
+//! - growth: `fix adapt N atom diameter v_d` with v_d = d_0 (d_T/d_0)^(min(⌊step/N⌋, K)/K) (as
+//!   `ternary(step<K·N, floor(step/N), K)`: LAMMPS has no scalar `min`), the
+//!   diameter granpack's schedule gives event k = ⌊step/N⌋ (K events), evaluated from the step
+//!   so that a new `run` (which re-applies the variable) changes nothing;
+//! - LAMMPS sizes the granular cutoff and the neighbour skin only at the start of a `run`, and
+//!   its rebuild test ignores radius growth, so the growth runs as segments of at most
+//!   [`SEGMENT_STEPS`] steps, cut at the milestones, each with a skin of half the radius at its
+//!   end plus its growth and bins of one neighbour cutoff (the default half-cutoff bins of a
+//!   dilute box cost gigabytes);
+//! - LAMMPS' `hertz/material E e ν damping coeff_restitution` is granpack's Hertz law with the
+//!   LIGGGHTS damping −2√(5/6) β √(S_n m*) v_n; a tangential model is mandatory and
+//!   `linear_nohistory 0 0` gives exactly zero tangential force;
+//! - LAMMPS has no sJKR and refuses `coeff_restitution` with a cohesive model: a cohesive scene
+//!   has no LAMMPS deck (LIGGGHTS' `cohesion sjkr|sjkr2` is its engine).
+
+use super::scene::{ContactModel, Scene};
+use super::schedule::GrowthSchedule;
+use std::fmt::{self, Write};
+
+/// Longest run segment, steps: the radius grows by (R_T/R_0)^(SEGMENT_STEPS/grow_steps) within
+/// one, well inside the skin.
+pub const SEGMENT_STEPS: u64 = 250;
+
+/// The engines a scene exports to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    Lammps,
+    Liggghts,
+}
+
+impl Engine {
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Lammps => "lammps",
+            Engine::Liggghts => "liggghts",
+        }
+    }
+}
+
+impl std::str::FromStr for Engine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "lammps" => Ok(Engine::Lammps),
+            "liggghts" => Ok(Engine::Liggghts),
+            other => Err(format!(
+                "unknown engine `{other}`: expected lammps or liggghts"
+            )),
+        }
+    }
+}
+
+impl fmt::Display for Engine {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why a scene has no deck for an engine.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExportError {
+    /// LAMMPS cannot run this contact model.
+    Cohesive(ContactModel),
+    /// The initial state cannot be made (the placement's own message).
+    Placement(String),
+}
+
+impl fmt::Display for ExportError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ExportError::Cohesive(m) => write!(
+                f,
+                "contact model {m} cannot be run on LAMMPS: LAMMPS has no simplified JKR (its jkr and dmt models are full theories with a surface energy in J/m² and hysteresis) and refuses coeff_restitution damping together with cohesion; export it with `granpack export liggghts`, the engine of the original study"
+            ),
+            ExportError::Placement(p) => f.write_str(p),
+        }
+    }
+}
+
+impl std::error::Error for ExportError {}
+
+/// An exported scene: the files to write (name, text) and the steps of its milestone dumps.
+#[derive(Clone, Debug)]
+pub struct Export {
+    pub deck_name: &'static str,
+    pub deck: String,
+    pub data_name: &'static str,
+    pub data: String,
+    /// (dump file name, step, exact nominal volume fraction) per milestone.
+    pub dumps: Vec<(String, u64, f64)>,
+}
+
+/// Shortest text that reads back as the same f64 (Rust's `{:?}` of f64 is that, but writes
+/// `1e-7` as `1e-7` and `5000000.0` as `5000000.0`, both of which LAMMPS reads).
+fn num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// The radius after growth event k, as the deck's variable computes it.
+fn diameter_formula(s: &GrowthSchedule) -> String {
+    let ratio = s.radius_target_m / s.radius_start_m;
+    // LAMMPS has no scalar min(); ternary(c, a, b) is a if c else b.
+    format!(
+        "{}*{}^(ternary(step<{},floor(step/{}),{})/{})",
+        num(2.0 * s.radius_start_m),
+        num(ratio),
+        s.events * s.grow_every,
+        s.grow_every,
+        s.events,
+        s.events
+    )
+}
+
+/// The steps at which a segment ends: every SEGMENT_STEPS, every milestone, the end of growth
+/// and the end of the run.
+fn segment_ends(scene: &Scene, s: &GrowthSchedule) -> Vec<u64> {
+    let grow = s.events * s.grow_every;
+    let total = grow + scene.growth.relax_steps;
+    let mut ends: Vec<u64> = (1..)
+        .map(|k| k * SEGMENT_STEPS)
+        .take_while(|&e| e < total)
+        .collect();
+    ends.extend(s.milestones.iter().map(|m| m.step).filter(|&e| e > 0));
+    ends.push(grow);
+    ends.push(total);
+    ends.retain(|&e| e > 0);
+    ends.sort_unstable();
+    ends.dedup();
+    ends
+}
+
+/// The header common to both decks: provenance, the scene as resolved, what the engine does not
+/// reproduce.
+fn header(engine: Engine, scene: &Scene, s: &GrowthSchedule, caveats: &[&str]) -> String {
+    let mut h = String::new();
+    let _ = writeln!(
+        h,
+        "# {} input written by granpack {} (`granpack export {}`): {} spheres grown from phi {} to {} in {} steps, seed {}.",
+        engine.name(),
+        env!("CARGO_PKG_VERSION"),
+        engine.name(),
+        s.count,
+        scene.growth.alpha_start,
+        scene.growth.alpha_target,
+        s.events * s.grow_every,
+        scene.seed
+    );
+    let _ = writeln!(
+        h,
+        "# Run it in this folder: lmp -in {} (under mpirun -np K for K ranks); it writes one dump per milestone.",
+        match engine {
+            Engine::Lammps => "in.granpack",
+            Engine::Liggghts => "in.liggghts",
+        }
+    );
+    h.push_str("#\n# The scene as resolved (granpack scene TOML):\n");
+    for line in scene.to_toml().lines() {
+        let _ = writeln!(h, "#   {line}");
+    }
+    h.push_str("#\n# Not reproduced here:\n");
+    for c in caveats {
+        let _ = writeln!(h, "# - {c}");
+    }
+    h.push_str("#\n");
+    h
+}
+
+/// The data file: box, and every sphere with its diameter, density and centre (and velocity
+/// when the scene starts moving), ids 1…N in granpack's order.
+fn data_file(
+    scene: &Scene,
+    s: &GrowthSchedule,
+    x: &[[f64; 3]],
+    v: &[[f64; 3]],
+    style: &str,
+) -> String {
+    let mut d = String::new();
+    let l = num(s.box_edge_m);
+    let _ = writeln!(
+        d,
+        "granpack {} initial state: {} spheres, seed {}, radius {} m, density {} kg/m^3 (atom_style {style})\n",
+        env!("CARGO_PKG_VERSION"),
+        s.count,
+        scene.seed,
+        num(s.radius_start_m),
+        num(scene.particles.density_kg_m3)
+    );
+    let _ = writeln!(d, "{} atoms\n1 atom types\n", s.count);
+    for a in ["x", "y", "z"] {
+        let _ = writeln!(d, "0.0 {l} {a}lo {a}hi");
+    }
+    let _ = writeln!(d, "\nAtoms # {style}\n");
+    let diameter = num(2.0 * s.radius_start_m);
+    let rho = num(scene.particles.density_kg_m3);
+    for (i, p) in x.iter().enumerate() {
+        let _ = writeln!(
+            d,
+            "{} 1 {diameter} {rho} {} {} {}",
+            i + 1,
+            num(p[0]),
+            num(p[1]),
+            num(p[2])
+        );
+    }
+    if v.iter().any(|w| w.iter().any(|&c| c != 0.0)) {
+        d.push_str("\nVelocities\n\n");
+        for (i, w) in v.iter().enumerate() {
+            let _ = writeln!(
+                d,
+                "{} {} {} {} 0.0 0.0 0.0",
+                i + 1,
+                num(w[0]),
+                num(w[1]),
+                num(w[2])
+            );
+        }
+    }
+    d
+}
+
+/// The scene's files for `engine`.
+pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
+    if engine == Engine::Lammps && scene.contact.model != ContactModel::Hertz {
+        return Err(ExportError::Cohesive(scene.contact.model));
+    }
+    let s = GrowthSchedule::new(scene);
+    let (x, v) = super::placement::random_state(scene, &s).map_err(ExportError::Placement)?;
+    let dumps: Vec<(String, u64, f64)> = s
+        .milestones
+        .iter()
+        .map(|m| {
+            (
+                format!("{}.dump", super::output::snapshot_stem(m.target)),
+                m.step,
+                m.phi,
+            )
+        })
+        .collect();
+    let (deck, style) = match engine {
+        Engine::Lammps => (lammps_deck(scene, &s, &dumps), "sphere"),
+        Engine::Liggghts => (liggghts_deck(scene, &s, &dumps), "granular"),
+    };
+    Ok(Export {
+        deck_name: match engine {
+            Engine::Lammps => "in.granpack",
+            Engine::Liggghts => "in.liggghts",
+        },
+        deck,
+        data_name: "data.granpack",
+        data: data_file(scene, &s, &x, &v, style),
+        dumps,
+    })
+}
+
+/// Per segment: the skin and bin size for its largest radius, the run, and the milestone dumps
+/// that fall on its end.
+fn segments(
+    scene: &Scene,
+    s: &GrowthSchedule,
+    dumps: &[(String, u64, f64)],
+    mut dump_at: impl FnMut(&mut String, &str),
+    neighbour: impl Fn(&mut String, f64, f64),
+) -> String {
+    let mut out = String::new();
+    let mut start = 0u64;
+    let event = |step: u64| (step / s.grow_every).min(s.events);
+    for end in segment_ends(scene, s) {
+        let (r0, r1) = (s.radius_at(event(start)), s.radius_at(event(end)));
+        // Half the radius at the segment's end, plus what the pair distance can gain by
+        // growth within it (the rebuild test counts displacement only).
+        let skin = 0.5 * r1 + 2.0 * (r1 - r0);
+        let _ = writeln!(
+            out,
+            "# steps {start} -> {end}: radius {} -> {} m",
+            num(r0),
+            num(r1)
+        );
+        neighbour(&mut out, skin, 2.0 * r1 + skin);
+        let _ = writeln!(out, "run {}", end - start);
+        for (name, step, phi) in dumps {
+            if *step == end {
+                let _ = writeln!(out, "# milestone phi = {} (step {step})", num(*phi));
+                dump_at(&mut out, name);
+            }
+        }
+        start = end;
+    }
+    out
+}
+
+fn lammps_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
+    let mut d = header(
+        Engine::Lammps,
+        scene,
+        s,
+        &[
+            "granpack skips integrating while every sphere is at rest and none touches (exact: the kick and drift would add zeros); LAMMPS integrates every step",
+            "LAMMPS' tangential model is mandatory: linear_nohistory with zero stiffness and damping adds exactly no force",
+            "LAMMPS sums forces in its own order, so trajectories agree with granpack's to rounding at first and statistically after the packing forms (chaos); the milestones' volume fractions are the schedule's exactly",
+        ],
+    );
+    let m = &scene.material;
+    let _ = write!(
+        d,
+        "units si
+atom_style sphere 1
+atom_modify map array
+boundary p p p
+comm_modify vel yes
+read_data data.granpack
+pair_style granular
+pair_coeff * * hertz/material {} {} {} damping coeff_restitution tangential linear_nohistory 0.0 0.0
+timestep {}
+fix integrate all nve
+variable d equal {}
+fix grow all adapt {} atom diameter v_d scale no reset no mass yes
+thermo_style custom step atoms ke
+thermo 0
+",
+        num(m.youngs_modulus_pa),
+        num(m.restitution),
+        num(m.poisson_ratio),
+        num(scene.growth.timestep_s),
+        diameter_formula(s),
+        s.grow_every,
+    );
+    for (name, step, _) in dumps.iter().filter(|d| d.1 == 0) {
+        let _ = writeln!(d, "# milestone at step {step}");
+        let _ = writeln!(
+            d,
+            "write_dump all custom {name} id type x y z vx vy vz radius modify format float %.17g"
+        );
+    }
+    d += &segments(
+        scene,
+        s,
+        dumps,
+        |out, name| {
+            let _ = writeln!(out, "write_dump all custom {name} id type x y z vx vy vz radius modify format float %.17g");
+        },
+        |out, skin, bin| {
+            let _ = writeln!(out, "neighbor {} bin", num(skin));
+            let _ = writeln!(
+                out,
+                "neigh_modify delay 0 every 1 check yes binsize {}",
+                num(bin)
+            );
+            let _ = writeln!(out, "atom_modify sort 1000 {}", num(bin));
+        },
+    );
+    d
+}
+
+fn liggghts_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
+    let mut d = header(
+        Engine::Liggghts,
+        scene,
+        s,
+        &[
+            "granpack skips integrating while every sphere is at rest and none touches (exact); LIGGGHTS integrates every step",
+            "on growth steps LIGGGHTS lets pairs across the periodic boundary see the partner's old radius for one step (an artefact granpack does not have)",
+            "the diameter comes from the step (closed form), so the growth LIGGGHTS applies at the start of every run changes nothing and the final volume fraction is the target, not the study's overshoot (0.8072 for grow_every 50)",
+        ],
+    );
+    let m = &scene.material;
+    let cohesion = match scene.contact.model {
+        ContactModel::Hertz => "",
+        ContactModel::HertzSjkr => " cohesion sjkr",
+        ContactModel::HertzSjkr2 => " cohesion sjkr2",
+    };
+    let _ = write!(
+        d,
+        "units si
+atom_style granular
+atom_modify map array
+boundary p p p
+newton off
+communicate single vel yes
+read_data data.granpack
+fix m1 all property/global youngsModulus peratomtype {}
+fix m2 all property/global poissonsRatio peratomtype {}
+fix m3 all property/global coefficientRestitution peratomtypepair 1 {}
+",
+        num(m.youngs_modulus_pa),
+        num(m.poisson_ratio),
+        num(m.restitution),
+    );
+    if scene.contact.model != ContactModel::Hertz {
+        let _ = writeln!(
+            d,
+            "fix m4 all property/global cohesionEnergyDensity peratomtypepair 1 {}",
+            num(scene.contact.cohesion_energy_density_j_m3)
+        );
+    }
+    let _ = write!(
+        d,
+        "pair_style gran model hertz tangential off{cohesion}
+pair_coeff * *
+timestep {}
+fix integrate all nve/sphere
+variable d equal {}
+fix grow all adapt {} atom diameter v_d reset no
+thermo_style custom step atoms ke
+thermo 0
+",
+        num(scene.growth.timestep_s),
+        diameter_formula(s),
+        s.grow_every,
+    );
+    // LIGGGHTS' dumps print %g (6 digits) by default: full precision, so that granpack reads
+    // the milestones losslessly.
+    let dump = |out: &mut String, name: &str| {
+        let _ = writeln!(
+            out,
+            "dump milestone all custom 1 {name} id type x y z vx vy vz radius
+dump_modify milestone format \"%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g\"
+run 0
+undump milestone"
+        );
+    };
+    for (name, _, _) in dumps.iter().filter(|d| d.1 == 0) {
+        dump(&mut d, name);
+    }
+    d += &segments(scene, s, dumps, dump, |out, skin, bin| {
+        let _ = writeln!(out, "neighbor {} bin", num(skin));
+        let _ = writeln!(out, "neigh_modify delay 0 binsize {}", num(bin));
+    });
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_end_at_every_milestone_and_never_exceed_the_limit() {
+        let scene = Scene::default();
+        let s = GrowthSchedule::new(&scene);
+        let ends = segment_ends(&scene, &s);
+        let mut last = 0;
+        for &e in &ends {
+            assert!(e - last <= SEGMENT_STEPS && e > last);
+            last = e;
+        }
+        assert_eq!(last, scene.growth.grow_steps);
+        for m in &s.milestones {
+            assert!(ends.contains(&m.step) || m.step == 0);
+        }
+    }
+
+    #[test]
+    fn cohesive_scenes_have_no_lammps_deck_but_a_liggghts_one() {
+        let mut scene = Scene::default();
+        scene.contact.model = ContactModel::HertzSjkr;
+        let e = export(&scene, Engine::Lammps).unwrap_err();
+        assert!(e.to_string().contains("no simplified JKR"));
+        let l = export(&scene, Engine::Liggghts).unwrap();
+        assert!(l.deck.contains("cohesion sjkr\n"));
+        assert!(l
+            .deck
+            .contains("cohesionEnergyDensity peratomtypepair 1 300000.0"));
+    }
+
+    #[test]
+    fn the_diameter_variable_reads_back_the_schedule() {
+        let scene = Scene::default();
+        let s = GrowthSchedule::new(&scene);
+        let f = diameter_formula(&s);
+        // Evaluate the formula as LAMMPS does: d0 * ratio^(min(floor(step/N), K)/K).
+        assert!(
+            f.contains("ternary(step<50000,floor(step/50),1000)/1000"),
+            "{f}"
+        );
+        let parts: Vec<&str> = f.split(['*', '^']).collect();
+        let (d0, ratio): (f64, f64) = (parts[0].parse().unwrap(), parts[1].parse().unwrap());
+        for k in [0u64, 1, 7, 500, 999, 1000] {
+            let d = d0 * ratio.powf(k.min(s.events) as f64 / s.events as f64);
+            let r = s.radius_at(k);
+            assert!((d / 2.0 - r).abs() <= 2.0 * f64::EPSILON * r, "event {k}");
+        }
+    }
+}
