@@ -91,3 +91,39 @@ def test_lammps_packings_are_granpacks_within_the_seed_spread(runs):
             assert abs(two_ranks[m][k] - lammps[1][m][k]) <= 4 * g.std(ddof=1), (m, name)
     # Not trivially true: the packings are dense and in contact.
     assert np.mean([lammps[s]["0.8"][1] for s in SEEDS]) > 8.5
+
+
+def granpack_with_lammps(*args):
+    from conftest import BIN
+
+    return subprocess.run([str(BIN), *map(str, args)], env=lammps_env(), capture_output=True, text=True)
+
+
+def test_run_engine_lammps_gives_the_builtin_table_and_resumes(tmp_path):
+    import csv
+
+    common = ["--model", "hertz", "--restitution", "0.5", "--seeds", "2", "--set", "particles.count=300"]
+    run_cli("run", *common, "-q", "--out", tmp_path / "granpack")
+    p = granpack_with_lammps("run", "--engine", "lammps", "--lammps", LMP, *common, "--out", tmp_path / "lammps")
+    assert p.returncode == 0, p.stderr
+    tables = {}
+    for name in ["granpack", "lammps"]:
+        with open(tmp_path / name / "metrics.csv", newline="") as f:
+            tables[name] = list(csv.reader(f))
+    g, l = tables["granpack"], tables["lammps"]
+    assert g[0] == l[0] and len(g) == len(l) == 1 + 2 * len(MILESTONES)
+    engine = g[0].index("engine")
+    assert {r[engine] for r in g[1:]} == {"granpack"} and {r[engine] for r in l[1:]} == {"lammps"}
+    # The same milestones and exact volume fractions, whichever engine grew them.
+    for col in ["run", "milestone", "step", "phi"]:
+        c = g[0].index(col)
+        assert [r[c] for r in g[1:]] == [r[c] for r in l[1:]], col
+    charts = lambda name: sorted(q.name for q in (tmp_path / name / "charts").iterdir())
+    assert charts("granpack") == charts("lammps") and "z_mean_hertz.png" in charts("lammps")
+    run_json = json.loads(next((tmp_path / "lammps" / "runs").iterdir()).joinpath("run.json").read_text())
+    assert run_json["lammps"].startswith("LAMMPS (")
+    again = granpack_with_lammps("run", "--engine", "lammps", "--lammps", LMP, *common, "--out", tmp_path / "lammps")
+    assert again.returncode == 0 and "2 skipped as complete" in again.stderr, again.stderr
+    # A LAMMPS that fails (a package it does not have) stops that run with its log's last lines.
+    bad = granpack_with_lammps("run", "--engine", "lammps", "--lammps", f"{LMP} -sf gpu", *common, "--out", tmp_path / "bad")
+    assert bad.returncode == 1 and "LAMMPS failed" in bad.stderr and "ERROR" in bad.stderr, bad.stderr

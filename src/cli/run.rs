@@ -2,7 +2,7 @@ use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
 use crate::plot::{metric_charts, rdf_chart, render, Table};
 use crate::sim::ContactModel;
-use crate::study::Sweep;
+use crate::study::{StudyEngine, Sweep};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -33,6 +33,16 @@ pub struct RunArgs {
     rdf_run: Option<String>,
     #[command(flatten)]
     analysis: AnalysisOptions,
+    /// Engine that grows the packings: `granpack` (built in) or `lammps` (each run exported,
+    /// run by --lammps under --launcher in its folder, its milestone dumps analysed here).
+    #[arg(long, value_name = "ENGINE", default_value = "granpack")]
+    engine: String,
+    /// The LAMMPS command, with any arguments (split at spaces), e.g. `lmp` or `lmp -sf omp`.
+    #[arg(long, value_name = "CMD", default_value = "lmp")]
+    lammps: String,
+    /// What runs the LAMMPS command, e.g. `mpirun -np 4` or `srun` (split at spaces).
+    #[arg(long, value_name = "CMD", default_value = "")]
+    launcher: String,
     /// No progress lines.
     #[arg(long, short)]
     quiet: bool,
@@ -65,7 +75,26 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         grow_every: a.grow_every.clone(),
         seeds: a.seeds,
         analysis,
+        engine: match a.engine.trim() {
+            "granpack" => StudyEngine::Builtin,
+            "lammps" => StudyEngine::Lammps {
+                lmp: a.lammps.split_whitespace().map(String::from).collect(),
+                launcher: a.launcher.split_whitespace().map(String::from).collect(),
+            },
+            other => bail!("--engine {other}: expected granpack or lammps"),
+        },
     };
+    if let StudyEngine::Lammps { lmp, .. } = &sweep.engine {
+        if lmp.is_empty() {
+            bail!("--lammps: give the LAMMPS command, e.g. lmp");
+        }
+        if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
+            bail!(
+                "--engine lammps: {}",
+                crate::sim::export::ExportError::Cohesive(*m)
+            );
+        }
+    }
     let total = sweep.points()?.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;

@@ -31,6 +31,48 @@ pub struct Sweep {
     /// Seeds base.seed, base.seed + 1, …
     pub seeds: u64,
     pub analysis: AnalysisSettings,
+    pub engine: StudyEngine,
+}
+
+/// Which engine grows a study's packings.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum StudyEngine {
+    /// granpack's own simulator.
+    #[default]
+    Builtin,
+    /// LAMMPS: each run exported ([`crate::sim::export`]) and run by the command `lmp` (program
+    /// and arguments) under `launcher` (empty, or e.g. `mpirun -np 4`, `srun`).
+    Lammps {
+        lmp: Vec<String>,
+        launcher: Vec<String>,
+    },
+}
+
+impl StudyEngine {
+    /// The `engine` column's value.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StudyEngine::Builtin => "granpack",
+            StudyEngine::Lammps { .. } => "lammps",
+        }
+    }
+
+    /// How a run folder records the engine (part of its provenance, so that a rerun with
+    /// another engine or command redoes the run).
+    fn provenance(&self) -> String {
+        match self {
+            StudyEngine::Builtin => String::new(),
+            StudyEngine::Lammps { lmp, launcher } => format!(
+                "# engine: lammps, command: {}\n",
+                launcher
+                    .iter()
+                    .chain(lmp)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+        }
+    }
 }
 
 /// One member of the sweep.
@@ -57,8 +99,9 @@ impl RunPoint {
 }
 
 /// The columns that identify a run, before the analyser's metric columns.
-pub const RUN_COLUMNS: [&str; 13] = [
+pub const RUN_COLUMNS: [&str; 14] = [
     "run",
+    "engine",
     "model",
     "restitution",
     "grow_every",
@@ -153,9 +196,22 @@ impl Sweep {
                 if run_dir.is_dir() {
                     prepare_output_dir(&run_dir)?;
                 }
-                let out = match complete_rows(&run_dir, &p.scene, &self.analysis, &layout) {
+                let out = match complete_rows(&run_dir, p, &self.engine, &self.analysis, &layout) {
                     Some(rows) => (rows, true),
-                    None => (run_one(p, &run_dir, &self.analysis)?, false),
+                    None => match &self.engine {
+                        StudyEngine::Builtin => (run_one(p, &run_dir, &self.analysis)?, false),
+                        StudyEngine::Lammps { lmp, launcher } => (
+                            run_one_lammps(
+                                p,
+                                &run_dir,
+                                &self.analysis,
+                                lmp,
+                                launcher,
+                                &self.engine,
+                            )?,
+                            false,
+                        ),
+                    },
                 };
                 on_done(p, out.1);
                 Ok(out)
@@ -207,11 +263,12 @@ pub struct SweepResult {
 
 /// What a run folder was made with: its scene and analysis settings, compared on resume so
 /// that a rerun with other settings redoes the run instead of reusing stale rows.
-fn provenance(scene: &Scene, analysis: &AnalysisSettings) -> String {
+fn provenance(scene: &Scene, engine: &StudyEngine, analysis: &AnalysisSettings) -> String {
     format!(
-        "{}\n# analysis: {}\n",
+        "{}\n# analysis: {}\n{}",
         scene.to_toml(),
-        serde_json::to_string(analysis).expect("settings serialise")
+        serde_json::to_string(analysis).expect("settings serialise"),
+        engine.provenance()
     )
 }
 
@@ -219,11 +276,14 @@ fn provenance(scene: &Scene, analysis: &AnalysisSettings) -> String {
 /// missing, unreadable or made otherwise.
 fn complete_rows(
     run_dir: &Path,
-    scene: &Scene,
+    point: &RunPoint,
+    engine: &StudyEngine,
     analysis: &AnalysisSettings,
     layout: &Layout,
 ) -> Option<Vec<Vec<String>>> {
-    if std::fs::read_to_string(run_dir.join("provenance.txt")).ok()? != provenance(scene, analysis)
+    let scene = &point.scene;
+    if std::fs::read_to_string(run_dir.join("provenance.txt")).ok()?
+        != provenance(scene, engine, analysis)
     {
         return None;
     }
@@ -286,6 +346,7 @@ impl Observer for StudyObserver<'_> {
         let p = self.point;
         let mut row = vec![
             p.name(),
+            StudyEngine::Builtin.name().to_string(),
             p.model.name().to_string(),
             p.restitution.to_string(),
             p.grow_every.to_string(),
@@ -323,7 +384,10 @@ impl Observer for StudyObserver<'_> {
 fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<Vec<String>>> {
     prepare_output_dir(dir)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
-    write_text(&dir.join("provenance.txt"), &provenance(&p.scene, analysis))?;
+    write_text(
+        &dir.join("provenance.txt"),
+        &provenance(&p.scene, &StudyEngine::Builtin, analysis),
+    )?;
     let mut s = sim::build(&p.scene, p.scene.engine.options())?;
     let mut obs = StudyObserver {
         point: p,
@@ -348,4 +412,127 @@ fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<
         &String::from_utf8(w.into_inner()?)?,
     )?;
     Ok(obs.rows)
+}
+
+/// The last `n` lines of a text, for error messages.
+fn tail(text: &str, n: usize) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(n)..].join("\n")
+}
+
+/// Exports one run, runs it on LAMMPS in its folder and analyses its milestone dumps; its
+/// metrics.csv is written last, as [`run_one`]'s. The columns the built-in simulator fills
+/// from its own diagnostics (`sim_*`, energies) are left empty: LAMMPS does not report them.
+fn run_one_lammps(
+    p: &RunPoint,
+    dir: &Path,
+    analysis: &AnalysisSettings,
+    lmp: &[String],
+    launcher: &[String],
+    engine: &StudyEngine,
+) -> Result<Vec<Vec<String>>> {
+    use crate::io::{DumpReader, ReadOptions};
+    prepare_output_dir(dir)?;
+    let e = crate::sim::export::export(&p.scene, crate::sim::export::Engine::Lammps)?;
+    write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
+    write_text(&dir.join(e.data_name), &e.data)?;
+    write_text(&dir.join(e.deck_name), &e.deck)?;
+    write_text(
+        &dir.join("provenance.txt"),
+        &provenance(&p.scene, engine, analysis),
+    )?;
+    let program = launcher
+        .first()
+        .or(lmp.first())
+        .ok_or_else(|| anyhow::anyhow!("empty LAMMPS command"))?;
+    let args: Vec<&String> = launcher.iter().chain(lmp).skip(1).collect();
+    let output = std::process::Command::new(program)
+        .args(args)
+        .args(["-in", e.deck_name, "-log", "log.lammps", "-screen", "none"])
+        .current_dir(dir)
+        .output()
+        .map_err(|err| {
+            anyhow::anyhow!(
+                "cannot start `{}`: {err} (give the LAMMPS binary with --lammps, and --launcher for MPI)",
+                launcher.iter().chain(lmp).cloned().collect::<Vec<_>>().join(" ")
+            )
+        })?;
+    let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap_or_default();
+    if !output.status.success() {
+        bail!(
+            "LAMMPS failed ({}); last lines of {}:\n{}{}",
+            output.status,
+            dir.join("log.lammps").display(),
+            tail(&log, 12),
+            tail(&String::from_utf8_lossy(&output.stderr), 6)
+        );
+    }
+    let version = log
+        .lines()
+        .next()
+        .unwrap_or("LAMMPS (version unknown)")
+        .trim()
+        .to_string();
+    let schedule = sim::GrowthSchedule::new(&p.scene);
+    let mut rows = Vec::new();
+    let mut rdf = format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes();
+    for m in &schedule.milestones {
+        let stem = snapshot_stem(m.target);
+        let path = dir.join(format!("{stem}.dump"));
+        let mut reader = DumpReader::open(&path, ReadOptions::default())?;
+        let mut frame = reader
+            .next_frame()?
+            .ok_or_else(|| anyhow::anyhow!("{}: no frame", path.display()))?;
+        // Named as the built-in engine's rows name their snapshots.
+        frame.source = format!("{stem}.dump");
+        let a = FrameAnalysis::compute(&frame, analysis)
+            .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
+        let meta = serde_json::json!({
+            "dump": format!("{stem}.dump"),
+            "engine": version,
+            "milestone": m.target,
+            "step": m.step,
+            "growth_event": m.event,
+            "volume_fraction": m.phi,
+            "volume_fraction_note": "nominal N(4/3)πr³/V of the schedule; overlapping lens volumes are counted twice",
+            "scene": p.scene,
+        });
+        crate::sim::output::write_json(&dir.join(format!("{stem}.json")), &meta)?;
+        let record = frame_json(rows.len(), &a);
+        let mut row = vec![
+            p.name(),
+            engine.name().to_string(),
+            p.model.name().to_string(),
+            p.restitution.to_string(),
+            p.grow_every.to_string(),
+            p.seed.to_string(),
+            m.target.to_string(),
+            m.step.to_string(),
+            m.phi.to_string(),
+        ];
+        row.extend(std::iter::repeat_n(String::new(), 5));
+        row.extend(metrics_row(&record, &Layout::of(analysis)));
+        rows.push(row);
+        write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
+    }
+    write_text(
+        &dir.join("run.json"),
+        &serde_json::to_string_pretty(&serde_json::json!({
+            "engine": "lammps",
+            "lammps": version,
+            "command": launcher.iter().chain(lmp).cloned().collect::<Vec<_>>(),
+            "scene": p.scene,
+        }))?,
+    )?;
+    write_text(&dir.join("rdf.csv"), &String::from_utf8(rdf)?)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(table_header(&Layout::of(analysis)))?;
+    for r in &rows {
+        w.write_record(r)?;
+    }
+    write_text(
+        &dir.join("metrics.csv"),
+        &String::from_utf8(w.into_inner()?)?,
+    )?;
+    Ok(rows)
 }

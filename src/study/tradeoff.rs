@@ -134,6 +134,7 @@ fn simulate(
         grow_every: vec![scene.growth.grow_every],
         seeds,
         analysis: analysis.clone(),
+        engine: super::StudyEngine::Builtin,
     };
     let result = sweep.execute(dir, &|_, _| {})?;
     if let Some(e) = result.errors.first() {
