@@ -986,6 +986,7 @@ fn analyse(
 #[pyclass(name = "Rdf", module = "granpack")]
 struct PyRdf {
     settings: RdfSettings,
+    region: Option<granpack::analysis::region::Region>,
     threads: Option<usize>,
     rdf: Option<Rdf>,
 }
@@ -999,11 +1000,12 @@ impl PyRdf {
 #[pymethods]
 impl PyRdf {
     #[new]
-    #[pyo3(signature = (rmax = None, dr = None, bins = None, threads = None))]
+    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, threads = None))]
     fn new(
         rmax: Option<&Bound<'_, PyAny>>,
         dr: Option<&Bound<'_, PyAny>>,
         bins: Option<usize>,
+        region: Option<String>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
         let s = settings(
@@ -1014,10 +1016,14 @@ impl PyRdf {
             vec![6],
             false,
             0.0,
-            Extras::default(),
+            Extras {
+                region,
+                ..Extras::default()
+            },
         )?;
         Ok(PyRdf {
             settings: s.rdf,
+            region: s.region,
             threads,
             rdf: None,
         })
@@ -1031,12 +1037,13 @@ impl PyRdf {
         reset: bool,
     ) -> PyResult<Bound<'py, Self>> {
         let py = slf.py();
-        let (s, threads) = {
+        let (s, region, threads) = {
             let me = slf.borrow();
-            (me.settings, me.threads)
+            (me.settings, me.region.clone(), me.threads)
         };
         let f = frame.frame.clone();
-        let r = interruptible(py, threads, |_| rdf_of(&f, &s))?.map_err(analysis_error)?;
+        let r = interruptible(py, threads, |_| rdf_of(&f, &s, region.as_ref()))?
+            .map_err(analysis_error)?;
         slf.borrow_mut().accumulate(r, reset)?;
         Ok(slf)
     }
@@ -1150,6 +1157,7 @@ impl PyRdf {
 #[pyclass(name = "Contacts", module = "granpack")]
 struct PyContacts {
     settings: ContactSettings,
+    region: Option<granpack::analysis::region::Region>,
     threads: Option<usize>,
     result: Option<(
         granpack::analysis::contacts::ContactSummary,
@@ -1160,16 +1168,24 @@ struct PyContacts {
 #[pymethods]
 impl PyContacts {
     #[new]
-    #[pyo3(signature = (tolerance = 1e-6, threads = None))]
-    fn new(tolerance: f64, threads: Option<usize>) -> PyResult<Self> {
+    #[pyo3(signature = (tolerance = 1e-6, region = None, threads = None))]
+    fn new(tolerance: f64, region: Option<String>, threads: Option<usize>) -> PyResult<Self> {
         let s = AnalysisSettings {
             contacts: ContactSettings { tolerance },
             ..Default::default()
         };
         s.validate()
             .map_err(|e| PyValueError::new_err(format!("tolerance: {e}")))?;
+        let region = match region {
+            Some(r) => Some(
+                r.parse::<granpack::analysis::region::Region>()
+                    .map_err(|e| PyValueError::new_err(format!("region: {e}")))?,
+            ),
+            None => None,
+        };
         Ok(PyContacts {
             settings: s.contacts,
+            region,
             threads,
             result: None,
         })
@@ -1177,13 +1193,14 @@ impl PyContacts {
 
     fn compute<'py>(slf: Bound<'py, Self>, frame: &PyFrame) -> PyResult<Bound<'py, Self>> {
         let py = slf.py();
-        let (s, threads) = {
+        let (s, region, threads) = {
             let me = slf.borrow();
-            (me.settings.clone(), me.threads)
+            (me.settings.clone(), me.region.clone(), me.threads)
         };
         let f = frame.frame.clone();
         let (summary, counts) =
-            interruptible(py, threads, |_| contacts_of(&f, &s))?.map_err(analysis_error)?;
+            interruptible(py, threads, |_| contacts_of(&f, &s, region.as_ref()))?
+                .map_err(analysis_error)?;
         slf.borrow_mut().result = Some((summary, counts.into_pyarray(py).unbind()));
         Ok(slf)
     }
@@ -1380,6 +1397,7 @@ fn analyse_files(
             rdfs.into_iter()
                 .map(|r| PyRdf {
                     settings: s.rdf,
+                    region: s.region.clone(),
                     threads,
                     rdf: Some(r),
                 })

@@ -128,6 +128,14 @@ def test_keywords_give_what_the_cli_gives(tmp_path, frame):
     assert set(a.particles) >= {"in_region", "rattler", "local_phi", "wall_cell"}
     with pytest.raises(ValueError, match="region"):
         granpack.analyse(f, region="sphere:1")
+    # The lone analyses take the region too, with the same numbers.
+    rdf = granpack.Rdf(region="inset:1d").compute(f)
+    assert rdf.summary == a.summary["rdf"]
+    con = granpack.Contacts(region="inset:1d").compute(f)
+    assert con.z_mean == a.summary["contacts"]["z_mean"]
+    assert con.z_mean != granpack.Contacts().compute(f).z_mean
+    with pytest.raises(ValueError, match="region"):
+        granpack.Contacts(region="sphere:1")
 
 
 def test_xi_keywords_give_what_the_cli_gives(tmp_path):

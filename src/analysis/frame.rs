@@ -129,32 +129,79 @@ fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
     neighbour_layer(frame, reach)
 }
 
-/// g(r) of one frame alone (the same counts as [`FrameAnalysis::compute`]'s).
-pub fn rdf_of(frame: &Frame, settings: &RdfSettings) -> Result<Rdf, String> {
+/// The region resolved on a frame's box, which particles (file order) lie in it and how many;
+/// an error when none does.
+fn region_members(
+    frame: &Frame,
+    region: Option<&Region>,
+    d: f64,
+) -> Result<Option<(Resolved, Vec<bool>, usize)>, String> {
+    let Some(r) = region else {
+        return Ok(None);
+    };
+    let reg = r.resolve(&frame.simbox, d)?;
+    let inside: Vec<bool> = frame
+        .positions
+        .par_iter()
+        .map(|p| reg.contains(p))
+        .collect();
+    let n = inside.iter().filter(|&&k| k).count();
+    if n == 0 {
+        return Err(format!("no particle centre lies in the region {r}"));
+    }
+    Ok(Some((reg, inside, n)))
+}
+
+/// g(r) of one frame alone (the same counts as [`FrameAnalysis::compute`]'s), with its centres
+/// and density from `region` when given.
+pub fn rdf_of(
+    frame: &Frame,
+    settings: &RdfSettings,
+    region: Option<&Region>,
+) -> Result<Rdf, String> {
     let d = if frame.is_empty() {
         0.0
     } else {
         frame.mean_diameter()
     };
     let (r_max, _, _) = Rdf::bins_for(settings, d)?;
+    let members = region_members(frame, region, d)?;
     let nb = prepare(frame, r_max)?;
-    Rdf::compute(frame, &nb, settings)
+    let centres = members.as_ref().map(|(reg, _, particles)| RegionCentres {
+        region: reg,
+        name: region.expect("region").to_string(),
+        particles: *particles,
+    });
+    Rdf::compute_with_pairs(frame, &nb, settings, None, centres.as_ref()).map(|(rdf, _)| rdf)
 }
 
-/// Contacts of one frame alone, with the per-particle counts in file order.
+/// Contacts of one frame alone, with the per-particle counts in file order; the summary over
+/// the particles in `region` when given (contacts with every particle counted).
 pub fn contacts_of(
     frame: &Frame,
     settings: &ContactSettings,
+    region: Option<&Region>,
 ) -> Result<(ContactSummary, Vec<u32>), String> {
     let max_r = frame.max_radius();
     let reach = 2.0 * max_r * (1.0 + settings.tolerance) * (1.0 + 1e-9);
+    let members = region_members(frame, region, frame.mean_diameter())?;
     let nb = prepare(frame, reach)?;
     let c = Contacts::compute(&nb, max_r, settings).map_err(|e| e.to_string())?;
     let counts = (0..frame.len())
         .into_par_iter()
         .map(|i| c.count(nb.rank_of_particle(i)) as u32)
         .collect();
-    Ok((c.summary, counts))
+    let summary = match members {
+        None => c.summary,
+        Some((_, inside, _)) => {
+            let by_rank: Vec<bool> = (0..nb.len())
+                .into_par_iter()
+                .map(|r| inside[nb.origin(nb.point_of_rank(r))])
+                .collect();
+            c.summary_over(&by_rank, settings.tolerance)
+        }
+    };
+    Ok((summary, counts))
 }
 
 /// What a frame is, with the derived quantities every metric depends on.
@@ -327,24 +374,11 @@ impl FrameAnalysis {
         let d = frame.mean_diameter();
         let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
         let max_r = frame.max_radius();
-        let region = match &settings.region {
-            Some(r) => Some(r.resolve(&frame.simbox, d)?),
-            None => None,
-        };
-        let in_region: Option<Vec<bool>> = region.as_ref().map(|reg| {
-            frame
-                .positions
-                .par_iter()
-                .map(|p| reg.contains(p))
-                .collect()
-        });
-        let n_region = in_region.as_ref().map(|v| v.iter().filter(|&&k| k).count());
-        if n_region == Some(0) {
-            return Err(AnalysisError::Refused(format!(
-                "no particle centre lies in the region {}",
-                settings.region.as_ref().expect("region")
-            )));
-        }
+        let (region, in_region, n_region) =
+            match region_members(frame, settings.region.as_ref(), d)? {
+                Some((r, k, n)) => (Some(r), Some(k), Some(n)),
+                None => (None, None, None),
+            };
         let mut warnings = Vec::new();
         {
             let whole = Resolved::whole_box(&frame.simbox);
