@@ -58,7 +58,15 @@ fn generate_without_arguments_runs_the_reference_study() {
             assert!(meta["diagnostics"][key].is_number(), "{key}");
         }
         assert_eq!(meta["scene"]["particles"]["count"], 1000);
+        // The reference study stays in the quasi-static regime at every milestone.
+        assert_eq!(
+            meta["diagnostics"]["warnings"],
+            serde_json::json!([]),
+            "φ 0.{i}"
+        );
     }
+    let report = json(&dir.path().join("run.json"));
+    assert_eq!(report["report"]["warnings"], serde_json::json!([]));
     let last = json(&dir.path().join("phi_0.8.json"));
     assert!((last["volume_fraction"].as_f64().unwrap() - 0.8).abs() < 1e-12);
     assert_eq!(last["step"], 50_000);
@@ -210,4 +218,75 @@ fn a_run_that_blows_up_stops_clearly_and_keeps_earlier_snapshots() {
     assert!(dir.path().join("phi_0.0002.dump").exists());
     assert!(dir.path().join("run.json").exists());
     assert!(!dir.path().join("phi_0.8.dump").exists());
+}
+
+#[test]
+fn a_run_that_leaves_the_quasi_static_regime_says_so() {
+    // The physical time cut 1000-fold (dt 1e-10 s) to φ 0.05: the radii outgrow the contacts,
+    // mean overlap 0.167 d. Both checks fire, on stderr, in run.json, in the snapshot's
+    // diagnostics and in the study table; the run still finishes (exit 0).
+    let dir = tempfile::tempdir().unwrap();
+    let set = [
+        "--set",
+        "growth.timestep_s=1e-10",
+        "--set",
+        "growth.alpha_target=0.05",
+        "--set",
+        "output.milestones=[0.05]",
+    ];
+    let out = run_ok(
+        granpack()
+            .args(["generate", "-q"])
+            .args(set)
+            .arg("--out")
+            .arg(dir.path()),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning: overlap: mean delta/d = 0.16"),
+        "{err}"
+    );
+    assert!(err.contains("warning: growth: the radii grow by"), "{err}");
+    let meta = json(&dir.path().join("phi_0.05.json"));
+    let w = meta["diagnostics"]["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 2);
+    assert_eq!(
+        json(&dir.path().join("run.json"))["report"]["warnings"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    // A sweep shows which member is suspect.
+    let study = dir.path().join("study");
+    run_ok(
+        granpack()
+            .args([
+                "run",
+                "-q",
+                "--model",
+                "hertz",
+                "--restitution",
+                "0.5",
+                "--seeds",
+                "1",
+            ])
+            .args(set)
+            .arg("--out")
+            .arg(&study),
+    );
+    let table = std::fs::read_to_string(study.join("metrics.csv")).unwrap();
+    let mut r = csv::Reader::from_reader(table.as_bytes());
+    let col = r
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "warnings")
+        .unwrap();
+    let row = r.records().next().unwrap().unwrap();
+    assert!(
+        row[col].starts_with("overlap: ") && row[col].contains("; growth: "),
+        "{}",
+        &row[col]
+    );
 }

@@ -41,7 +41,7 @@ pub struct StageCounters {
 }
 
 /// The state at one moment and the quantities that say whether the run is healthy.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Diagnostics {
     pub step: u64,
     pub time_s: f64,
@@ -65,6 +65,8 @@ pub struct Diagnostics {
     /// dt / t_c with t_c the Hertz duration of an impact at twice the fastest speed (the largest
     /// possible relative speed); 0 when nothing moves.
     pub dt_over_hertz_time: f64,
+    /// Where the state leaves the quasi-static regime ([`super::regime`]); empty when it does not.
+    pub warnings: Vec<String>,
 }
 
 /// Why a run stopped early.
@@ -485,8 +487,7 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
         let max_speed = max_speed_sq.sqrt();
         let (rayleigh, hertz) = self.timestep_ratios(max_speed);
         let d = 2.0 * r;
-        self.counters.diagnostics_s += secs(t.elapsed());
-        Diagnostics {
+        let mut diagnostics = Diagnostics {
             step: self.step,
             time_s: self.step as f64 * self.timestep_s,
             growth_event: self.event,
@@ -510,7 +511,17 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             momentum_kg_m_s: momentum,
             dt_over_rayleigh_time: rayleigh,
             dt_over_hertz_time: hertz,
-        }
+            warnings: Vec::new(),
+        };
+        let regime = super::regime::Regime {
+            y_eff_pa: self.law.y_eff_pa,
+            density_kg_m3: self.density_kg_m3,
+            timestep_s: self.timestep_s,
+            cohesive: C::NAME != "none",
+        };
+        diagnostics.warnings = regime.warnings(&diagnostics, &self.schedule, self.len());
+        self.counters.diagnostics_s += secs(t.elapsed());
+        diagnostics
     }
 
     /// Positions (wrapped into [0, L)), velocities and ids, sorted by id.

@@ -10,6 +10,7 @@ pub mod engine;
 pub mod export;
 pub mod output;
 pub mod placement;
+pub mod regime;
 pub mod scene;
 pub mod schedule;
 pub mod verlet;
@@ -205,6 +206,18 @@ pub fn run_with_frames(
      -> anyhow::Result<()> {
         while *next < milestones.len() && milestones[*next].event <= sim.event() {
             let d = sim.diagnostics();
+            // Once per kind ("overlap", "growth"): a run that leaves the regime usually stays out.
+            for w in &d.warnings {
+                let kind = w.split(':').next().unwrap_or_default();
+                if !report
+                    .warnings
+                    .iter()
+                    .any(|r| r.starts_with(&format!("{kind}:")))
+                {
+                    observer.warning(w);
+                    report.warnings.push(w.clone());
+                }
+            }
             observer.milestone(&milestones[*next], sim, &d)?;
             report.milestones.push((milestones[*next].target, d));
             report.milestone_wall_s.push(start.elapsed().as_secs_f64());

@@ -99,7 +99,7 @@ impl RunPoint {
 }
 
 /// The columns that identify a run, before the analyser's metric columns.
-pub const RUN_COLUMNS: [&str; 14] = [
+pub const RUN_COLUMNS: [&str; 15] = [
     "run",
     "engine",
     "model",
@@ -114,6 +114,7 @@ pub const RUN_COLUMNS: [&str; 14] = [
     "sim_max_overlap_over_d",
     "kinetic_energy_j",
     "elastic_energy_j",
+    "warnings",
 ];
 
 pub fn table_header(layout: &Layout) -> Vec<String> {
@@ -359,6 +360,7 @@ impl Observer for StudyObserver<'_> {
             d.max_overlap_over_diameter.to_string(),
             d.kinetic_energy_j.to_string(),
             d.elastic_energy_j.to_string(),
+            d.warnings.join("; "),
         ];
         row.extend(metrics_row(&record, &Layout::of(self.analysis)));
         self.rows.push(row);
@@ -422,7 +424,8 @@ fn tail(text: &str, n: usize) -> String {
 
 /// Exports one run, runs it on LAMMPS in its folder and analyses its milestone dumps; its
 /// metrics.csv is written last, as [`run_one`]'s. The columns the built-in simulator fills
-/// from its own diagnostics (`sim_*`, energies) are left empty: LAMMPS does not report them.
+/// from its own diagnostics (`sim_*`, energies, regime warnings) are left empty: LAMMPS does
+/// not report them.
 fn run_one_lammps(
     p: &RunPoint,
     dir: &Path,
@@ -510,7 +513,8 @@ fn run_one_lammps(
             m.step.to_string(),
             m.phi.to_string(),
         ];
-        row.extend(std::iter::repeat_n(String::new(), 5));
+        // sim_* diagnostics, energies and the regime warnings come from granpack's simulator.
+        row.extend(std::iter::repeat_n(String::new(), 6));
         row.extend(metrics_row(&record, &Layout::of(analysis)));
         rows.push(row);
         write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
