@@ -343,18 +343,7 @@ impl Observer for StudyObserver<'_> {
         frame.source = format!("{stem}.dump");
         let a = FrameAnalysis::compute(&frame, self.analysis)
             .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
-        let record = frame_json(self.rows.len(), &a);
-        let p = self.point;
-        let mut row = vec![
-            p.name(),
-            StudyEngine::Builtin.name().to_string(),
-            p.model.name().to_string(),
-            p.restitution.to_string(),
-            p.grow_every.to_string(),
-            p.seed.to_string(),
-            m.target.to_string(),
-            m.step.to_string(),
-            d.volume_fraction.to_string(),
+        let simulator = [
             d.contacts_per_particle.to_string(),
             d.mean_overlap_over_diameter.to_string(),
             d.max_overlap_over_diameter.to_string(),
@@ -362,7 +351,15 @@ impl Observer for StudyObserver<'_> {
             d.elastic_energy_j.to_string(),
             d.warnings.join("; "),
         ];
-        row.extend(metrics_row(&record, &Layout::of(self.analysis)));
+        let row = table_row(
+            self.point,
+            &StudyEngine::Builtin,
+            m,
+            d.volume_fraction,
+            simulator,
+            &frame_json(self.rows.len(), &a),
+            self.analysis,
+        );
         self.rows.push(row);
         write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
         Ok(())
@@ -404,15 +401,7 @@ fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<
         bail!("{why}");
     }
     write_text(&dir.join("rdf.csv"), &String::from_utf8(obs.rdf)?)?;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(table_header(&Layout::of(analysis)))?;
-    for r in &obs.rows {
-        w.write_record(r)?;
-    }
-    write_text(
-        &dir.join("metrics.csv"),
-        &String::from_utf8(w.into_inner()?)?,
-    )?;
+    write_run_table(dir, analysis, &obs.rows)?;
     Ok(obs.rows)
 }
 
@@ -501,22 +490,17 @@ fn run_one_lammps(
             "scene": p.scene,
         });
         crate::sim::output::write_json(&dir.join(format!("{stem}.json")), &meta)?;
-        let record = frame_json(rows.len(), &a);
-        let mut row = vec![
-            p.name(),
-            engine.name().to_string(),
-            p.model.name().to_string(),
-            p.restitution.to_string(),
-            p.grow_every.to_string(),
-            p.seed.to_string(),
-            m.target.to_string(),
-            m.step.to_string(),
-            m.phi.to_string(),
-        ];
         // sim_* diagnostics, energies and the regime warnings come from granpack's simulator.
-        row.extend(std::iter::repeat_n(String::new(), 6));
-        row.extend(metrics_row(&record, &Layout::of(analysis)));
-        rows.push(row);
+        let record = frame_json(rows.len(), &a);
+        rows.push(table_row(
+            p,
+            engine,
+            m,
+            m.phi,
+            Default::default(),
+            &record,
+            analysis,
+        ));
         write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
     }
     write_text(
@@ -529,14 +513,46 @@ fn run_one_lammps(
         }))?,
     )?;
     write_text(&dir.join("rdf.csv"), &String::from_utf8(rdf)?)?;
+    write_run_table(dir, analysis, &rows)?;
+    Ok(rows)
+}
+
+/// One row of the study table: the run's identity, the milestone, φ, the simulator's own
+/// columns (empty for an engine that does not report them), then the analysis' metrics.
+fn table_row(
+    p: &RunPoint,
+    engine: &StudyEngine,
+    m: &Milestone,
+    phi: f64,
+    simulator: [String; 6],
+    record: &serde_json::Value,
+    analysis: &AnalysisSettings,
+) -> Vec<String> {
+    let mut row = vec![
+        p.name(),
+        engine.name().to_string(),
+        p.model.name().to_string(),
+        p.restitution.to_string(),
+        p.grow_every.to_string(),
+        p.seed.to_string(),
+        m.target.to_string(),
+        m.step.to_string(),
+        phi.to_string(),
+    ];
+    row.extend(simulator);
+    row.extend(metrics_row(record, &Layout::of(analysis)));
+    row
+}
+
+/// A run's metrics.csv, written last: it marks the run complete.
+fn write_run_table(dir: &Path, analysis: &AnalysisSettings, rows: &[Vec<String>]) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(table_header(&Layout::of(analysis)))?;
-    for r in &rows {
+    for r in rows {
         w.write_record(r)?;
     }
     write_text(
         &dir.join("metrics.csv"),
         &String::from_utf8(w.into_inner()?)?,
-    )?;
-    Ok(rows)
+    )
 }
