@@ -145,7 +145,7 @@ mod tests {
         assert_eq!(overlap_bound(PHI_JAMMING, 0.01), OVERLAP_SLACK + 0.01);
         let at_08 = OVERLAP_SLACK + OVERLAP_FACTOR * (1.0 - (0.8f64 / 0.64).powf(-1.0 / 3.0));
         assert!((overlap_bound(0.8, 0.0) - at_08).abs() < 1e-15);
-        assert!((overlap_bound(0.8, 0.0) - 0.110).abs() < 1e-3);
+        assert!((overlap_bound(0.8, 0.0) - 0.1126).abs() < 1e-4);
     }
 
     #[test]
