@@ -4,7 +4,8 @@
 //! Deliberate changes since: the chart titles of `q{l}_averaged_mean` and `q{l}_global`
 //! (they read "Mean Q6_averaged" and "q4_global"); the `engine` column of `granpack run`'s
 //! metrics.csv (`granpack` or `lammps`), second after `run`, and its `warnings` column (the
-//! regime checks of `sim::regime`, empty for these runs). To accept a deliberate change, rerun
+//! regime checks of `sim::regime`, empty for these runs); `frame_statistics` in the summaries
+//! of multi-frame analyses (added, nothing else changed). To accept a deliberate change, rerun
 //! `scripts/golden.sh target/release/granpack fixtures/golden` and say why in the commit.
 
 use std::path::{Path, PathBuf};

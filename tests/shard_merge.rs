@@ -53,6 +53,25 @@ fn merged_parts_equal_the_single_run_byte_for_byte() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let expect = files_of(&single);
     assert!(expect.iter().any(|(n, _)| n == "rdf_xi.csv"));
+    // The frame statistics: the mean over the five frames, here and in the merges below.
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(single.join("summary.json")).unwrap()).unwrap();
+    let z: Vec<f64> = summary["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["contacts"]["z_mean"].as_f64().unwrap())
+        .collect();
+    let stats = &summary["frame_statistics"];
+    assert_eq!(stats["frames"], 5);
+    let mean = stats["columns"]["z_mean"]["mean"].as_f64().unwrap();
+    assert!((mean - z.iter().sum::<f64>() / 5.0).abs() < 1e-12);
+    assert!(
+        stats["columns"]["z_mean"]["standard_error"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     for n in [1usize, 2, 3, 7] {
         let mut parts: Vec<PathBuf> = Vec::new();
         // Run the parts in reverse: the merge orders them itself.

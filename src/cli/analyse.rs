@@ -356,6 +356,14 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             summary["settings"]["size_classes"] = json!(c.to_string());
         }
     }
+    // Each metric's mean and standard error over the frames, from the table metrics.csv holds.
+    let table = metrics_csv(
+        summary["frames"].as_array().unwrap(),
+        &Layout::of(&options.settings),
+    );
+    if let Some(stats) = crate::results::frame_stats::frame_statistics(&table) {
+        summary["frame_statistics"] = stats;
+    }
     if let Some(dir) = &a.out {
         let mut r = rdf_file.take().unwrap();
         if let Some(c) = combined.filter(|c| c.frames > 1) {
@@ -367,13 +375,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             x.commit()?;
         }
         let mut m = AtomicFile::create(dir.join("metrics.csv"))?;
-        m.write_all(
-            metrics_csv(
-                summary["frames"].as_array().unwrap(),
-                &Layout::of(&options.settings),
-            )
-            .as_bytes(),
-        )?;
+        m.write_all(table.as_bytes())?;
         m.commit()?;
         let mut s = AtomicFile::create(dir.join("summary.json"))?;
         serde_json::to_writer_pretty(&mut s, &summary)?;

@@ -273,6 +273,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, MergeError> {
         .find(|e| !e.is_null())
         .cloned()
         .unwrap_or(Value::Null);
+    // Over every frame, from the merged table, as the single run computes them.
+    let stats = files
+        .iter()
+        .find(|(name, _)| *name == "metrics.csv")
+        .and_then(|(_, t)| super::frame_stats::frame_statistics(&String::from_utf8_lossy(t)));
+    match (stats, summary.as_object_mut()) {
+        (Some(st), _) => summary["frame_statistics"] = st,
+        (None, Some(obj)) => {
+            obj.remove("frame_statistics");
+        }
+        (None, None) => {}
+    }
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| io_error(out, e))?;
     files.push(("summary.json", json));
     crate::io::atomic::prepare_output_dir(out).map_err(|e| io_error(out, format!("{e:#}")))?;

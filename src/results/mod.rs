@@ -4,6 +4,7 @@
 //! reports them: [`crate::study`], [`crate::plot`], the command line and the Python package.
 
 pub mod files;
+pub mod frame_stats;
 pub mod merge;
 pub mod schema;
 
