@@ -7,14 +7,14 @@
 //! the mean at level b is s_b/√m over the m block means (s_b their sample standard deviation).
 //! For independent frames every level estimates σ/√n; correlation makes the small-b levels too
 //! small, rising to a plateau once blocks are longer than the correlation time. The reported
-//! standard error is the largest over the levels with at least [`MIN_BLOCKS`] blocks (the
-//! plateau, or an upper estimate when the series is too short to reach one), beside the naive
-//! b = 1 value.
+//! standard error is the largest over the levels with at least [`MIN_BLOCKS`] = 16 blocks (the
+//! plateau; with fewer blocks the levels are too noisy and their maximum runs ~30 % high),
+//! beside the naive b = 1 value. Fewer than 32 frames leave only b = 1.
 
 use serde_json::{json, Value};
 
 /// Fewest blocks a level needs to count.
-pub const MIN_BLOCKS: usize = 4;
+pub const MIN_BLOCKS: usize = 16;
 
 /// Columns of metrics.csv that identify a frame rather than measure it.
 const IDENTITY: [&str; 4] = ["frame", "frame_in_file", "timestep", "n"];
@@ -92,7 +92,7 @@ pub fn frame_statistics(metrics_csv: &str) -> Option<Value> {
     }
     Some(json!({
         "frames": rows.len(),
-        "definition": "per metrics.csv column defined in every frame and not the same in all: the mean over the frames and its standard error by block averaging (Flyvbjerg & Petersen 1989): the largest s_b/sqrt(m) over blocks of b = 1, 2, 4, ... consecutive frames with at least 4 blocks; naive_standard_error is b = 1",
+        "definition": "per metrics.csv column defined in every frame and not the same in all: the mean over the frames and its standard error by block averaging (Flyvbjerg & Petersen 1989): the largest s_b/sqrt(m) over blocks of b = 1, 2, 4, ... consecutive frames with at least 16 blocks; naive_standard_error is b = 1",
         "columns": columns,
     }))
 }
@@ -123,7 +123,8 @@ mod tests {
     fn blocking_recovers_the_standard_error_of_correlated_frames() {
         // Exact standard error of the mean of AR(1) for large n: σ/√n · √((1 + ρ)/(1 − ρ)).
         let n = 4096;
-        for (rho, lo, hi) in [(0.0f64, 0.8, 1.35), (0.9, 0.75, 1.3)] {
+        // Measured: mean ratio 1.11 (ρ = 0) and 1.04 (ρ = 0.9), each series 0.92–1.29.
+        for (rho, lo, hi) in [(0.0f64, 0.9, 1.25), (0.9, 0.9, 1.25)] {
             let exact = (1.0 / n as f64).sqrt() * ((1.0 + rho) / (1.0 - rho)).sqrt();
             let mut ratios = Vec::new();
             for seed in 0..8 {
