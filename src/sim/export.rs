@@ -41,6 +41,14 @@ impl Engine {
             Engine::Liggghts => "liggghts",
         }
     }
+
+    /// The input deck's file name.
+    pub fn deck_name(self) -> &'static str {
+        match self {
+            Engine::Lammps => "in.granpack",
+            Engine::Liggghts => "in.liggghts",
+        }
+    }
 }
 
 impl std::str::FromStr for Engine {
@@ -154,10 +162,7 @@ fn header(engine: Engine, scene: &Scene, s: &GrowthSchedule, caveats: &[&str]) -
     let _ = writeln!(
         h,
         "# Run it in this folder: lmp -in {} (under mpirun -np K for K ranks); it writes one dump per milestone.",
-        match engine {
-            Engine::Lammps => "in.granpack",
-            Engine::Liggghts => "in.liggghts",
-        }
+        engine.deck_name()
     );
     h.push_str("#\n# The scene as resolved (granpack scene TOML):\n");
     for line in scene.to_toml().lines() {
@@ -247,10 +252,7 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
         Engine::Liggghts => (liggghts_deck(scene, &s, &dumps), "granular"),
     };
     Ok(Export {
-        deck_name: match engine {
-            Engine::Lammps => "in.granpack",
-            Engine::Liggghts => "in.liggghts",
-        },
+        deck_name: engine.deck_name(),
         deck,
         data_name: "data.granpack",
         data: data_file(scene, &s, &x, &v, style),

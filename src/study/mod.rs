@@ -201,15 +201,8 @@ impl Sweep {
                     Some(rows) => (rows, true),
                     None => match &self.engine {
                         StudyEngine::Builtin => (run_one(p, &run_dir, &self.analysis)?, false),
-                        StudyEngine::Lammps { lmp, launcher } => (
-                            run_one_lammps(
-                                p,
-                                &run_dir,
-                                &self.analysis,
-                                lmp,
-                                launcher,
-                                &self.engine,
-                            )?,
+                        StudyEngine::Lammps { .. } => (
+                            run_one_lammps(p, &run_dir, &self.analysis, &self.engine)?,
                             false,
                         ),
                     },
@@ -419,10 +412,11 @@ fn run_one_lammps(
     p: &RunPoint,
     dir: &Path,
     analysis: &AnalysisSettings,
-    lmp: &[String],
-    launcher: &[String],
     engine: &StudyEngine,
 ) -> Result<Vec<Vec<String>>> {
+    let StudyEngine::Lammps { lmp, launcher } = engine else {
+        bail!("run_one_lammps needs the LAMMPS engine");
+    };
     use crate::io::{DumpReader, ReadOptions};
     prepare_output_dir(dir)?;
     let e = crate::sim::export::export(&p.scene, crate::sim::export::Engine::Lammps)?;
