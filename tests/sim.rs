@@ -35,7 +35,12 @@ fn growth_scene(count: usize, speed_m_s: f64, steps: u64, every: u64, target: f6
 
 /// The scene's seeded random placement and velocities.
 fn initial_state(scene: &Scene) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    random_state(scene, &GrowthSchedule::new(scene)).unwrap()
+    random_state(
+        scene,
+        &GrowthSchedule::new(scene),
+        &vec![scene.particles.radius_m; scene.particles.count],
+    )
+    .unwrap()
 }
 
 /// A two-sphere scene without growth in a box large enough that nothing else matters.

@@ -104,6 +104,8 @@ pub trait Cohesion: Copy + Send + Sync + 'static {
     const NAME: &'static str;
     /// Attraction (N, ≥ 0) between identical spheres of radius r at distance d, overlap δ.
     fn attraction(&self, radius_m: f64, d: f64, delta: f64) -> f64;
+    /// Attraction (N, ≥ 0) between spheres r_i, r_j at distance d, overlap δ, R* = r_i r_j/(r_i + r_j).
+    fn attraction_pair(&self, ri: f64, rj: f64, d: f64, delta: f64, rstar: f64) -> f64;
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -128,6 +130,10 @@ impl Cohesion for NoCohesion {
     fn attraction(&self, _: f64, _: f64, _: f64) -> f64 {
         0.0
     }
+    #[inline(always)]
+    fn attraction_pair(&self, _: f64, _: f64, _: f64, _: f64, _: f64) -> f64 {
+        0.0
+    }
 }
 
 impl Cohesion for Sjkr {
@@ -139,6 +145,15 @@ impl Cohesion for Sjkr {
     fn attraction(&self, radius_m: f64, _d: f64, delta: f64) -> f64 {
         self.k_j_m3 * (PI / 4.0) * delta * (4.0 * radius_m - delta)
     }
+    /// The general contact-circle area [`sjkr_area_m2`]; equal radii take the division-free form.
+    #[inline(always)]
+    fn attraction_pair(&self, ri: f64, rj: f64, d: f64, delta: f64, _rstar: f64) -> f64 {
+        if ri == rj {
+            self.attraction(ri, d, delta)
+        } else {
+            self.k_j_m3 * sjkr_area_m2(ri, rj, d)
+        }
+    }
 }
 
 impl Cohesion for Sjkr2 {
@@ -148,6 +163,133 @@ impl Cohesion for Sjkr2 {
     #[inline(always)]
     fn attraction(&self, radius_m: f64, _d: f64, delta: f64) -> f64 {
         self.k_j_m3 * 2.0 * PI * radius_m * delta
+    }
+    #[inline(always)]
+    fn attraction_pair(&self, _ri: f64, _rj: f64, _d: f64, delta: f64, rstar: f64) -> f64 {
+        self.k_j_m3 * 2.0 * PI * (2.0 * rstar) * delta
+    }
+}
+
+/// Effective shear modulus of two identical spheres, G* = Y/(4(2−ν)(1+ν)), Pa: LIGGGHTS'
+/// 1/G* = 2(2−ν_i)(1+ν_i)/Y_i + 2(2−ν_j)(1+ν_j)/Y_j (`pair gran` documentation).
+pub fn effective_shear_modulus_pa(youngs_modulus_pa: f64, poisson_ratio: f64) -> f64 {
+    youngs_modulus_pa / (4.0 * (2.0 - poisson_ratio) * (1.0 + poisson_ratio))
+}
+
+/// Tangential contact policy (LIGGGHTS `tangential off | history`).
+pub trait Tangential: Copy + Send + Sync + 'static {
+    /// Whether tangential forces, torques and rotation exist at all.
+    const ACTIVE: bool;
+    const NAME: &'static str;
+    /// The tangential force on i of one contact, updating its elastic displacement `shear`
+    /// (m), and whether the contact slid. `en` is the unit normal (from j to i), `vtr` the
+    /// tangential relative velocity of the contact points (m/s), `kt` the tangential stiffness
+    /// (N/m), `gammat` the tangential damping (kg/s), `normal_force_n` the normal force F_n
+    /// without cohesion (N), `dt` the timestep (s).
+    #[allow(clippy::too_many_arguments)]
+    fn force(
+        &self,
+        en: [f64; 3],
+        vtr: [f64; 3],
+        kt: f64,
+        gammat: f64,
+        normal_force_n: f64,
+        dt: f64,
+        shear: &mut [f64; 3],
+    ) -> ([f64; 3], bool);
+}
+
+/// No tangential force (`tangential off`): the frictionless study.
+#[derive(Clone, Copy, Debug)]
+pub struct Frictionless;
+
+impl Tangential for Frictionless {
+    const ACTIVE: bool = false;
+    const NAME: &'static str = "frictionless";
+    #[inline(always)]
+    fn force(
+        &self,
+        _: [f64; 3],
+        _: [f64; 3],
+        _: f64,
+        _: f64,
+        _: f64,
+        _: f64,
+        _: &mut [f64; 3],
+    ) -> ([f64; 3], bool) {
+        ([0.0; 3], false)
+    }
+}
+
+/// LIGGGHTS `tangential history` (`tangential_model_history.h`, documentation "gran
+/// tangential history") with friction coefficient μ:
+///
+/// 1. ξ += v_tr·dt, then ξ −= (ξ·n)n (the displacement is projected onto the current contact
+///    plane — rotated without rescaling);
+/// 2. F_t = −k_t ξ with k_t = 8G*√(R*δ) (Mindlin's no-slip stiffness);
+/// 3. if k_t|ξ| > μ|F_n| the contact slides: F_t ← F_t·μ|F_n|/(k_t|ξ|), ξ = −F_t/k_t, and no
+///    damping; otherwise F_t −= γ_t v_tr with γ_t = −2√(5/6)β√(k_t m*).
+///
+/// |F_n| is the Hertz force with its damping, without cohesion (LIGGGHTS' `sidata.Fn`). The
+/// history is zeroed when the spheres separate. Torques: τ_i = −c_i n × F_t, τ_j = −c_j n × F_t
+/// with lever arms c = r − δ/2 (`surface_model_default.h`).
+///
+/// Where LAMMPS differs (`pair granular … tangential mindlin NULL xt μ` with `hertz/material`,
+/// the closest model; `gran_sub_mod_tangential.cpp`): k_t = 8G*√(R*δ) and the lever arms
+/// r − δ/2 are the same, but (1) LAMMPS first rotates the stored displacement onto the new
+/// contact plane *and rescales it to keep its length*, then adds v_tr·dt — LIGGGHTS adds, then
+/// projects without rescaling; (2) LAMMPS tests the whole |F_t| including damping against the
+/// Coulomb limit and, when sliding, keeps only the elastic part in the history — LIGGGHTS tests
+/// the elastic part k_t|ξ| and damps only sticking contacts; (3) LAMMPS' tangential damping is
+/// `xt` times the normal model's damping prefactor, LIGGGHTS' is γ_t above, tied to e.
+#[derive(Clone, Copy, Debug)]
+pub struct HistoryFriction {
+    /// Friction coefficient μ (dimensionless).
+    pub mu: f64,
+}
+
+impl Tangential for HistoryFriction {
+    const ACTIVE: bool = true;
+    const NAME: &'static str = "history";
+    #[inline(always)]
+    fn force(
+        &self,
+        en: [f64; 3],
+        vtr: [f64; 3],
+        kt: f64,
+        gammat: f64,
+        normal_force_n: f64,
+        dt: f64,
+        shear: &mut [f64; 3],
+    ) -> ([f64; 3], bool) {
+        for c in 0..3 {
+            shear[c] += vtr[c] * dt;
+        }
+        let along = shear[0] * en[0] + shear[1] * en[1] + shear[2] * en[2];
+        for c in 0..3 {
+            shear[c] -= along * en[c];
+        }
+        let magnitude = (shear[0] * shear[0] + shear[1] * shear[1] + shear[2] * shear[2]).sqrt();
+        let mut ft = [-kt * shear[0], -kt * shear[1], -kt * shear[2]];
+        let elastic = kt * magnitude;
+        let limit = self.mu * normal_force_n.abs();
+        if elastic > limit {
+            if magnitude != 0.0 {
+                let ratio = limit / elastic;
+                for c in 0..3 {
+                    ft[c] *= ratio;
+                    shear[c] = -ft[c] / kt;
+                }
+            } else {
+                ft = [0.0; 3];
+            }
+            (ft, true)
+        } else {
+            for c in 0..3 {
+                ft[c] -= gammat * vtr[c];
+            }
+            (ft, false)
+        }
     }
 }
 

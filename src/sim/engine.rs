@@ -67,6 +67,15 @@ pub struct Diagnostics {
     pub dt_over_hertz_time: f64,
     /// Where the state leaves the quasi-static regime ([`super::regime`]); empty when it does not.
     pub warnings: Vec<String>,
+    /// Σ(1/2)Iω², J (frictional scenes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotational_kinetic_energy_j: Option<f64>,
+    /// Contacts at the Coulomb limit in the last force evaluation (frictional scenes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sliding_contacts: Option<u64>,
+    /// Energy dissipated by sliding since the start, Σ −F_t·v_tr dt, J (frictional scenes only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_work_j: Option<f64>,
 }
 
 /// Why a run stopped early.
@@ -512,12 +521,14 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
             dt_over_rayleigh_time: rayleigh,
             dt_over_hertz_time: hertz,
             warnings: Vec::new(),
+            ..Default::default()
         };
         let regime = super::regime::Regime {
             y_eff_pa: self.law.y_eff_pa,
             density_kg_m3: self.density_kg_m3,
             timestep_s: self.timestep_s,
             cohesive: C::NAME != "none",
+            frictional: false,
         };
         diagnostics.warnings = regime.warnings(&diagnostics, &self.schedule, self.len());
         self.counters.diagnostics_s += secs(t.elapsed());

@@ -75,6 +75,8 @@ impl fmt::Display for Engine {
 pub enum ExportError {
     /// LAMMPS cannot run this contact model.
     Cohesive(ContactModel),
+    /// Polydisperse or frictional scenes are not exported yet.
+    Unsupported(&'static str),
     /// The initial state cannot be made (the placement's own message).
     Placement(String),
 }
@@ -85,6 +87,10 @@ impl fmt::Display for ExportError {
             ExportError::Cohesive(m) => write!(
                 f,
                 "contact model {m} cannot be run on LAMMPS: LAMMPS has no simplified JKR (its jkr and dmt models are full theories with a surface energy in J/m² and hysteresis) and refuses coeff_restitution damping together with cohesion; export it with `granpack export liggghts`, the engine of the original study"
+            ),
+            ExportError::Unsupported(what) => write!(
+                f,
+                "{what} scenes cannot be exported yet (the decks grow identical frictionless spheres); run them with granpack's own engine"
             ),
             ExportError::Placement(p) => f.write_str(p),
         }
@@ -234,8 +240,16 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
     if engine == Engine::Lammps && scene.contact.model != ContactModel::Hertz {
         return Err(ExportError::Cohesive(scene.contact.model));
     }
+    if !scene.particles.radius_distribution.is_monodisperse() {
+        return Err(ExportError::Unsupported("polydisperse"));
+    }
+    if scene.contact.tangential != super::scene::TangentialModel::None {
+        return Err(ExportError::Unsupported("frictional"));
+    }
     let s = GrowthSchedule::new(scene);
-    let (x, v) = super::placement::random_state(scene, &s).map_err(ExportError::Placement)?;
+    let radii = vec![scene.particles.radius_m; scene.particles.count];
+    let (x, v) =
+        super::placement::random_state(scene, &s, &radii).map_err(ExportError::Placement)?;
     let dumps: Vec<(String, u64, f64)> = s
         .milestones
         .iter()

@@ -8,11 +8,13 @@
 pub mod contact;
 pub mod engine;
 pub mod export;
+pub mod granular;
 pub mod output;
 pub mod placement;
 pub mod regime;
 pub mod scene;
 pub mod schedule;
+pub mod sizes;
 pub mod verlet;
 
 pub use engine::{BlowUp, Diagnostics, EngineOptions, Simulation, StageCounters};
@@ -20,9 +22,11 @@ pub use scene::{ContactModel, Scene, SceneError};
 pub use schedule::{GrowthSchedule, Milestone};
 
 use contact::{
-    effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, NoCohesion, Sjkr, Sjkr2,
-    Viscoelastic,
+    effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, Frictionless, HistoryFriction,
+    NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
 };
+use granular::GranularSimulation;
+use scene::TangentialModel;
 use std::time::Instant;
 
 /// What a driver needs from a simulation, whatever contact law it was compiled with.
@@ -30,12 +34,19 @@ pub trait Stepper: Send {
     fn step(&mut self) -> Result<bool, BlowUp>;
     fn diagnostics(&mut self) -> Diagnostics;
     fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+    /// Radii in id order, m.
+    fn radii_by_id(&self) -> Vec<f64>;
+    /// Angular velocities in id order, rad/s (`None` when the scene has no rotation).
+    fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
+        None
+    }
     fn timestep_warnings(&self) -> Vec<String>;
     fn counters(&self) -> &StageCounters;
     fn schedule(&self) -> &GrowthSchedule;
     fn step_index(&self) -> u64;
     fn event(&self) -> u64;
     fn total_steps(&self) -> u64;
+    /// The radius (the largest one when the sizes differ), m.
     fn radius_m(&self) -> f64;
     /// Name of the compiled kernel, e.g. "hertz/damped/sjkr".
     fn kernel(&self) -> String;
@@ -50,6 +61,9 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     }
     fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
         Simulation::state_by_id(self)
+    }
+    fn radii_by_id(&self) -> Vec<f64> {
+        vec![self.law.radius_m(); self.len()]
     }
     fn timestep_warnings(&self) -> Vec<String> {
         Simulation::timestep_warnings(self)
@@ -77,24 +91,102 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     }
 }
 
-/// Builds the simulation of `scene` with the kernel its contact model, damping and cohesion
-/// need, from the scene's random initial state.
-pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, SceneError> {
-    let schedule = GrowthSchedule::new(scene);
-    let (x, v) = placement::random_state(scene, &schedule).map_err(|p| SceneError {
-        source: "scene".into(),
-        problems: vec![p],
-    })?;
-    Ok(build_from_state(scene, x, v, options))
+impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C, T> {
+    fn step(&mut self) -> Result<bool, BlowUp> {
+        GranularSimulation::step(self)
+    }
+    fn diagnostics(&mut self) -> Diagnostics {
+        GranularSimulation::diagnostics(self)
+    }
+    fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let (ids, x, v, _, _) = GranularSimulation::state_by_id(self);
+        (ids, x, v)
+    }
+    fn radii_by_id(&self) -> Vec<f64> {
+        GranularSimulation::state_by_id(self).4
+    }
+    fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
+        T::ACTIVE.then(|| GranularSimulation::state_by_id(self).3)
+    }
+    fn timestep_warnings(&self) -> Vec<String> {
+        GranularSimulation::timestep_warnings(self)
+    }
+    fn counters(&self) -> &StageCounters {
+        &self.counters
+    }
+    fn schedule(&self) -> &GrowthSchedule {
+        &self.schedule
+    }
+    fn step_index(&self) -> u64 {
+        self.step
+    }
+    fn event(&self) -> u64 {
+        self.event
+    }
+    fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+    fn radius_m(&self) -> f64 {
+        self.largest_radius_m()
+    }
+    fn kernel(&self) -> String {
+        let sizes = if self.schedule.polydisperse_volume_m3.is_some() {
+            "polydisperse"
+        } else {
+            "monodisperse"
+        };
+        format!("hertz/{}/{}/{}/{sizes}", D::NAME, C::NAME, T::NAME)
+    }
 }
 
-/// Builds the simulation of `scene` from given positions and velocities (ids 1…N).
+/// Builds the simulation of `scene` with the kernel its contact model, damping, cohesion,
+/// friction and sizes need, from the scene's random initial state.
+pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, SceneError> {
+    let err = |p: String| SceneError {
+        source: "scene".into(),
+        problems: vec![p],
+    };
+    let radii = scene.particles.initial_radii(scene.seed).map_err(err)?;
+    let schedule = GrowthSchedule::with_radii(scene, &radii);
+    let (x, v) = placement::random_state(scene, &schedule, &radii).map_err(err)?;
+    Ok(build_with_radii(scene, radii, x, v, options))
+}
+
+/// Whether `scene` runs the reference study's kernel ([`Simulation`]): identical spheres
+/// without friction.
+pub fn uses_reference_kernel(scene: &Scene) -> bool {
+    scene.particles.radius_distribution.is_monodisperse()
+        && scene.contact.tangential == TangentialModel::None
+}
+
+/// Builds the simulation of `scene` from given positions and velocities (ids 1…N), with the
+/// scene's own initial radii.
 pub fn build_from_state(
     scene: &Scene,
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
     options: EngineOptions,
 ) -> Box<dyn Stepper> {
+    let radii = scene
+        .particles
+        .initial_radii(scene.seed)
+        .expect("a validated scene's radius distribution can be sampled");
+    build_with_radii(scene, radii, positions, velocities, options)
+}
+
+/// Builds the simulation of `scene` from given radii, positions and velocities (ids 1…N).
+/// Identical frictionless spheres get the reference kernel ([`Simulation`], which ignores
+/// `radii`), every other scene a [`GranularSimulation`].
+pub fn build_with_radii(
+    scene: &Scene,
+    radii: Vec<f64>,
+    positions: Vec<[f64; 3]>,
+    velocities: Vec<[f64; 3]>,
+    options: EngineOptions,
+) -> Box<dyn Stepper> {
+    if !uses_reference_kernel(scene) {
+        return build_granular(scene, radii, positions, velocities);
+    }
     let y = effective_modulus_pa(
         scene.material.youngs_modulus_pa,
         scene.material.poisson_ratio,
@@ -127,6 +219,59 @@ pub fn build_from_state(
         (ContactModel::HertzSjkr2, false) => {
             make(scene, y, Viscoelastic::new(e), Sjkr2 { k_j_m3: k }, x, v, o)
         }
+    }
+}
+
+/// The [`GranularSimulation`] of `scene`, with its damping, cohesion and tangential policies.
+fn build_granular(
+    scene: &Scene,
+    radii: Vec<f64>,
+    x: Vec<[f64; 3]>,
+    v: Vec<[f64; 3]>,
+) -> Box<dyn Stepper> {
+    fn with_tangential<D: Damping, C: Cohesion>(
+        scene: &Scene,
+        d: D,
+        c: C,
+        r: Vec<f64>,
+        x: Vec<[f64; 3]>,
+        v: Vec<[f64; 3]>,
+    ) -> Box<dyn Stepper> {
+        match scene.contact.tangential {
+            TangentialModel::None => Box::new(GranularSimulation::new(
+                scene,
+                (d, c, Frictionless),
+                r,
+                x,
+                v,
+            )),
+            TangentialModel::History => {
+                let t = HistoryFriction {
+                    mu: scene.contact.friction_coefficient,
+                };
+                Box::new(GranularSimulation::new(scene, (d, c, t), r, x, v))
+            }
+        }
+    }
+    fn with_cohesion<D: Damping>(
+        scene: &Scene,
+        d: D,
+        r: Vec<f64>,
+        x: Vec<[f64; 3]>,
+        v: Vec<[f64; 3]>,
+    ) -> Box<dyn Stepper> {
+        let k = scene.contact.cohesion_energy_density_j_m3;
+        match scene.contact.model {
+            ContactModel::Hertz => with_tangential(scene, d, NoCohesion, r, x, v),
+            ContactModel::HertzSjkr => with_tangential(scene, d, Sjkr { k_j_m3: k }, r, x, v),
+            ContactModel::HertzSjkr2 => with_tangential(scene, d, Sjkr2 { k_j_m3: k }, r, x, v),
+        }
+    }
+    let e = scene.material.restitution;
+    if e >= 1.0 {
+        with_cohesion(scene, Elastic, radii, x, v)
+    } else {
+        with_cohesion(scene, Viscoelastic::new(e), radii, x, v)
     }
 }
 

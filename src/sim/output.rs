@@ -24,7 +24,6 @@ pub fn snapshot_stem(target: f64) -> String {
 /// The frame of the simulation now, particles in id order.
 pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
     let (ids, x, v) = sim.state_by_id();
-    let n = ids.len();
     let simbox = SimBox::periodic_cube(sim.schedule().box_edge_m);
     let frame = Frame {
         source: "granpack generate".into(),
@@ -34,7 +33,7 @@ pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
         ids: ids.into_iter().map(u64::from).collect(),
         types: None,
         positions: x.into(),
-        radii: vec![sim.radius_m(); n].into(),
+        radii: sim.radii_by_id().into(),
     };
     (frame, v)
 }

@@ -9,12 +9,16 @@ use rand_chacha::ChaCha8Rng;
 /// Attempts per sphere before giving up (RSA at φ ≤ 0.3 needs a handful).
 const ATTEMPTS_PER_SPHERE: usize = 10_000;
 
+/// Centres and velocities for spheres of the given initial radii (id order, m); the largest
+/// sets the search grid.
 pub fn random_state(
     scene: &Scene,
     schedule: &GrowthSchedule,
+    radii: &[f64],
 ) -> Result<(Vec<[f64; 3]>, Vec<[f64; 3]>), String> {
     let mut rng = ChaCha8Rng::seed_from_u64(scene.seed);
     let n = scene.particles.count;
+    assert_eq!(radii.len(), n);
     let edge = schedule.box_edge_m;
     let d = 2.0 * schedule.radius_start_m;
     // Grid of cells at least one diameter wide, at most ~2 per sphere.
@@ -25,7 +29,8 @@ pub fn random_state(
     let cell_of =
         |p: &[f64; 3]| -> [usize; 3] { p.map(|x| ((x / edge * nc as f64) as usize).min(nc - 1)) };
     let mut positions: Vec<[f64; 3]> = Vec::with_capacity(n);
-    let overlaps = |p: &[f64; 3], q: &[f64; 3]| {
+    // r_i + r_j = 2r exactly for equal radii: identical spheres get the test they always had.
+    let overlaps = |p: &[f64; 3], q: &[f64; 3], contact: f64| {
         let mut s = 0.0;
         for a in 0..3 {
             let mut dx = (p[a] - q[a]).abs();
@@ -34,7 +39,7 @@ pub fn random_state(
             }
             s += dx * dx;
         }
-        s <= d * d
+        s <= contact * contact
     };
     let mut attempts = 0usize;
     while positions.len() < n {
@@ -52,8 +57,12 @@ pub fn random_state(
             rng.random::<f64>() * edge,
         ];
         let c = cell_of(&p);
+        let ri = radii[positions.len()];
         let clash = if nc < 3 {
-            positions.iter().any(|q| overlaps(&p, q))
+            positions
+                .iter()
+                .zip(radii)
+                .any(|(q, &rj)| overlaps(&p, q, ri + rj))
         } else {
             let mut clash = false;
             'outer: for ox in [nc - 1, 0, 1] {
@@ -63,7 +72,7 @@ pub fn random_state(
                             (((c[0] + ox) % nc) * nc + (c[1] + oy) % nc) * nc + (c[2] + oz) % nc;
                         if cells[cell]
                             .iter()
-                            .any(|&j| overlaps(&p, &positions[j as usize]))
+                            .any(|&j| overlaps(&p, &positions[j as usize], ri + radii[j as usize]))
                         {
                             clash = true;
                             break 'outer;
@@ -109,8 +118,9 @@ mod tests {
         scene.growth.alpha_start = 0.2;
         scene.particles.initial_speed_m_s = 0.3;
         let s = GrowthSchedule::new(&scene);
-        let (x, v) = random_state(&scene, &s).unwrap();
-        let (x2, _) = random_state(&scene, &s).unwrap();
+        let radii = vec![scene.particles.radius_m; 400];
+        let (x, v) = random_state(&scene, &s, &radii).unwrap();
+        let (x2, _) = random_state(&scene, &s, &radii).unwrap();
         assert_eq!(x, x2);
         let edge = s.box_edge_m;
         let d = 2.0 * s.radius_start_m;
@@ -128,6 +138,6 @@ mod tests {
             }
         }
         scene.seed = 2;
-        assert_ne!(random_state(&scene, &s).unwrap().0, x);
+        assert_ne!(random_state(&scene, &s, &radii).unwrap().0, x);
     }
 }

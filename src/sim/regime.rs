@@ -35,6 +35,10 @@ use super::schedule::GrowthSchedule;
 
 /// Random close packing of frictionless monodisperse spheres (volume fraction).
 pub const PHI_JAMMING: f64 = 0.64;
+/// Random loose packing, where strongly frictional spheres jam (μ → ∞; Silbert et al. 2002,
+/// Song, Wang & Makse 2008: φ_J ≈ 0.55–0.59 for μ = 0.5–∞). Frictional scenes take it as their
+/// jamming point, so their overlap bound is never tighter than the truth.
+pub const PHI_RANDOM_LOOSE: f64 = 0.55;
 /// Mean δ/d always tolerated: overlaps below half a per cent of d never warn.
 pub const OVERLAP_SLACK: f64 = 0.005;
 /// Margin over the affine-compression overlap above jamming.
@@ -47,8 +51,13 @@ pub const GROWTH_CHECK_MIN_OVERLAP: f64 = 0.01;
 /// The bound on the mean δ/d at nominal volume fraction `phi`, with `collision_overlap` the
 /// Hertz overlap δ_v/d of a collision at the current kinetic energy.
 pub fn overlap_bound(phi: f64, collision_overlap: f64) -> f64 {
-    let affine = if phi > PHI_JAMMING {
-        1.0 - (PHI_JAMMING / phi).cbrt()
+    overlap_bound_from(PHI_JAMMING, phi, collision_overlap)
+}
+
+/// [`overlap_bound`] for a packing that jams at `phi_jamming`.
+pub fn overlap_bound_from(phi_jamming: f64, phi: f64, collision_overlap: f64) -> f64 {
+    let affine = if phi > phi_jamming {
+        1.0 - (phi_jamming / phi).cbrt()
     } else {
         0.0
     };
@@ -64,6 +73,9 @@ pub struct Regime {
     pub timestep_s: f64,
     /// Whether the contact law is cohesive (no overlap check then).
     pub cohesive: bool,
+    /// Whether contacts have friction: the packing then jams at [`PHI_RANDOM_LOOSE`] (overlap
+    /// bound), and above it growth compresses a jammed packing by design (no growth check).
+    pub frictional: bool,
 }
 
 impl Regime {
@@ -114,14 +126,23 @@ impl Regime {
         let collision = self
             .collision(d, count)
             .map_or(0.0, |c| c.3 / (2.0 * d.radius_m));
-        let bound = overlap_bound(d.volume_fraction, collision);
+        let phi_jamming = if self.frictional {
+            PHI_RANDOM_LOOSE
+        } else {
+            PHI_JAMMING
+        };
+        let bound = overlap_bound_from(phi_jamming, d.volume_fraction, collision);
         if d.mean_overlap_over_diameter > bound {
             w.push(format!(
                 "overlap: mean delta/d = {:.4} at volume fraction {:.4} (step {}) exceeds {bound:.4}, what collisions at this kinetic energy ({collision:.4}) and the volume fraction need: the radii grow faster than the contacts push the spheres apart; raise growth.grow_steps or growth.timestep_s",
                 d.mean_overlap_over_diameter, d.volume_fraction, d.step
             ));
         }
-        if let Some(g) = self.growth_per_collision(d, schedule, count) {
+        let jammed_by_friction = self.frictional && d.volume_fraction > PHI_RANDOM_LOOSE;
+        if let Some(g) = self
+            .growth_per_collision(d, schedule, count)
+            .filter(|_| !jammed_by_friction)
+        {
             if g > WARN_GROWTH_PER_COLLISION
                 && d.mean_overlap_over_diameter > GROWTH_CHECK_MIN_OVERLAP
             {
@@ -160,6 +181,7 @@ mod tests {
             density_kg_m3: 2500.0,
             timestep_s: 1e-7,
             cohesive: false,
+            frictional: false,
         };
         let mut d = Diagnostics::default();
         d.radius_m = r;

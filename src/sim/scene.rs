@@ -5,6 +5,7 @@
 //! (the original study; docs/reference.md §2), so an empty scene *is* the
 //! reference study.
 
+pub use super::sizes::RadiusDistribution;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -35,6 +36,18 @@ pub struct Particles {
     /// Initial speed, m/s: 0 starts at rest as in the study; > 0 gives every sphere this speed
     /// in a random direction.
     pub initial_speed_m_s: f64,
+    /// Initial sizes: `{ kind = "monodisperse" }` (every radius `radius_m`, the default),
+    /// `"discrete"`, `"lognormal"` or `"uniform"` ([`RadiusDistribution`]). Growth scales every
+    /// radius by the same factor.
+    pub radius_distribution: RadiusDistribution,
+}
+
+impl Particles {
+    /// The initial radii in id order, m (the distribution's draw from `seed`).
+    pub fn initial_radii(&self, seed: u64) -> Result<Vec<f64>, String> {
+        self.radius_distribution
+            .sample(self.count, self.radius_m, seed)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -119,6 +132,64 @@ pub struct Contact {
     pub model: ContactModel,
     /// Cohesion energy density k, J/m³ (used by the sJKR models only).
     pub cohesion_energy_density_j_m3: f64,
+    /// `"none"` (frictionless, the study) or `"history"` (LIGGGHTS `tangential history`:
+    /// a Mindlin spring on the accumulated tangential displacement, Coulomb-limited, with
+    /// particle rotation).
+    pub tangential: TangentialModel,
+    /// Coulomb friction coefficient μ (dimensionless, ≥ 0), used by `tangential = "history"`.
+    pub friction_coefficient: f64,
+}
+
+/// The tangential contact model; one parser ([`FromStr`](std::str::FromStr)), one spelling
+/// ([`TangentialModel::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(try_from = "String", into = "String")]
+pub enum TangentialModel {
+    /// No tangential force and no rotation (`tangential off`).
+    #[default]
+    None,
+    /// `tangential history` with Coulomb friction.
+    History,
+}
+
+impl TangentialModel {
+    pub const ALL: [TangentialModel; 2] = [TangentialModel::None, TangentialModel::History];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            TangentialModel::None => "none",
+            TangentialModel::History => "history",
+        }
+    }
+}
+
+impl std::str::FromStr for TangentialModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        TangentialModel::ALL
+            .into_iter()
+            .find(|m| m.name() == s.trim())
+            .ok_or_else(|| {
+                format!(
+                    "unknown tangential model `{}`: expected {}",
+                    s.trim(),
+                    TangentialModel::ALL.map(|m| m.name()).join(", ")
+                )
+            })
+    }
+}
+
+impl TryFrom<String> for TangentialModel {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl From<TangentialModel> for String {
+    fn from(m: TangentialModel) -> String {
+        m.name().to_string()
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -211,6 +282,7 @@ impl Default for Particles {
             radius_m: 2e-6,
             density_kg_m3: 2500.0,
             initial_speed_m_s: 0.0,
+            radius_distribution: RadiusDistribution::Monodisperse,
         }
     }
 }
@@ -230,6 +302,8 @@ impl Default for Contact {
         Contact {
             model: ContactModel::Hertz,
             cohesion_energy_density_j_m3: 3e5,
+            tangential: TangentialModel::None,
+            friction_coefficient: 0.5,
         }
     }
 }
@@ -391,6 +465,13 @@ impl Scene {
                 c.cohesion_energy_density_j_m3
             ));
         }
+        if !(c.friction_coefficient.is_finite() && c.friction_coefficient >= 0.0) {
+            p.push(format!(
+                "contact.friction_coefficient = {}: expected a finite value ≥ 0",
+                c.friction_coefficient
+            ));
+        }
+        p.extend(pt.radius_distribution.problems());
         let g = &self.growth;
         positive(&mut p, "growth.alpha_start", g.alpha_start);
         positive(&mut p, "growth.alpha_target", g.alpha_target);
@@ -444,7 +525,12 @@ impl Scene {
             return p;
         }
         // Checks that need the derived quantities.
-        let sched = super::schedule::GrowthSchedule::new(self);
+        let radii = match pt.initial_radii(self.seed) {
+            Ok(r) => r,
+            Err(e) => return vec![e],
+        };
+        let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let sched = super::schedule::GrowthSchedule::with_radii(self, &radii);
         let d_final = 2.0 * sched.radius_target_m;
         let cutoff = d_final * (1.0 + self.neighbours.skin_diameters);
         if pt.count >= 2 && sched.box_edge_m < 2.0 * cutoff {
@@ -463,18 +549,18 @@ impl Scene {
             ));
         }
         let t_r = super::contact::rayleigh_time_s(
-            pt.radius_m,
+            smallest,
             pt.density_kg_m3,
             m.youngs_modulus_pa,
             m.poisson_ratio,
         );
         if g.timestep_s > t_r {
             p.push(format!(
-                "growth.timestep_s = {:e} exceeds the Rayleigh time of the initial spheres ({:e} s): the contact stiffness cannot be integrated (the reference uses dt/T_Rayleigh = 0.4)",
+                "growth.timestep_s = {:e} exceeds the Rayleigh time of the smallest initial spheres ({:e} s): the contact stiffness cannot be integrated (the reference uses dt/T_Rayleigh = 0.4)",
                 g.timestep_s, t_r
             ));
         }
-        if pt.initial_speed_m_s * g.timestep_s > pt.radius_m {
+        if pt.initial_speed_m_s * g.timestep_s > smallest {
             p.push(format!(
                 "particles.initial_speed_m_s = {}: a sphere would move more than its radius per step",
                 pt.initial_speed_m_s

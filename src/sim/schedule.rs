@@ -23,6 +23,11 @@ pub struct GrowthSchedule {
     /// The report's Rgrowrate = (α_target/α_start)^(grow_every/(3·grow_steps)).
     pub rate: f64,
     pub milestones: Vec<Milestone>,
+    /// Σ(4/3)πb_i³ of the initial radii b_i when they differ (m³); `None` for identical
+    /// spheres, whose φ is computed as N(4/3)πr³/L³ as it always was. For polydisperse
+    /// scenes `radius_start_m`/`radius_target_m` are the largest sphere's radii and every
+    /// radius scales by `radius_at(k)/radius_start_m`.
+    pub polydisperse_volume_m3: Option<f64>,
 }
 
 /// The first growth event whose volume fraction reaches a milestone.
@@ -42,14 +47,43 @@ pub struct Milestone {
 pub const REACHED_RELATIVE_TOLERANCE: f64 = 1e-12;
 
 impl GrowthSchedule {
+    /// The schedule of a validated scene (its radii drawn again for polydisperse scenes).
     pub fn new(scene: &Scene) -> Self {
+        if scene.particles.radius_distribution.is_monodisperse() {
+            return GrowthSchedule::build(scene, None);
+        }
+        let radii = scene
+            .particles
+            .initial_radii(scene.seed)
+            .expect("a validated scene's radius distribution can be sampled");
+        GrowthSchedule::with_radii(scene, &radii)
+    }
+
+    /// The schedule for the given initial radii (id order, m).
+    pub fn with_radii(scene: &Scene, radii: &[f64]) -> Self {
+        if scene.particles.radius_distribution.is_monodisperse() {
+            return GrowthSchedule::build(scene, None);
+        }
+        let largest = radii.iter().copied().fold(0.0f64, f64::max);
+        let volume: f64 = radii.iter().map(|&r| sphere_volume(r)).sum();
+        GrowthSchedule::build(scene, Some((largest, volume)))
+    }
+
+    fn build(scene: &Scene, poly: Option<(f64, f64)>) -> Self {
         let n = scene.particles.count;
         let g = &scene.growth;
-        let r0 = scene.particles.radius_m;
-        let v0 = n as f64 * sphere_volume(r0);
+        let (r0, v0) = match poly {
+            Some((largest, volume)) => (largest, volume),
+            None => {
+                let r0 = scene.particles.radius_m;
+                (r0, n as f64 * sphere_volume(r0))
+            }
+        };
         let box_edge_m = (v0 / g.alpha_start).cbrt();
-        let radius_target_m =
-            (g.alpha_target * box_edge_m.powi(3) / (n as f64 * 4.0 / 3.0 * PI)).cbrt();
+        let radius_target_m = match poly {
+            None => (g.alpha_target * box_edge_m.powi(3) / (n as f64 * 4.0 / 3.0 * PI)).cbrt(),
+            Some(_) => r0 * (g.alpha_target * box_edge_m.powi(3) / v0).cbrt(),
+        };
         let events = g.grow_steps / g.grow_every.max(1);
         let rate = (g.alpha_target / g.alpha_start)
             .powf(g.grow_every as f64 / (3.0 * g.grow_steps as f64));
@@ -62,6 +96,7 @@ impl GrowthSchedule {
             grow_every: g.grow_every,
             rate,
             milestones: Vec::new(),
+            polydisperse_volume_m3: poly.map(|p| p.1),
         };
         let mut milestones = Vec::new();
         for &target in &scene.output.milestones {
@@ -90,9 +125,17 @@ impl GrowthSchedule {
         self.radius_start_m * ratio.powf(k as f64 / self.events as f64)
     }
 
+    /// The factor s_k by which every initial radius has grown after event k.
+    pub fn scale_at(&self, k: u64) -> f64 {
+        self.radius_at(k) / self.radius_start_m
+    }
+
     /// Nominal volume fraction Σ(4/3)πr³/L³ after event k.
     pub fn phi_at(&self, k: u64) -> f64 {
-        self.count as f64 * sphere_volume(self.radius_at(k)) / self.box_edge_m.powi(3)
+        match self.polydisperse_volume_m3 {
+            None => self.count as f64 * sphere_volume(self.radius_at(k)) / self.box_edge_m.powi(3),
+            Some(v0) => v0 * self.scale_at(k).powi(3) / self.box_edge_m.powi(3),
+        }
     }
 
     /// Percentage growth of the radius per event, 100·(Rgrowrate − 1).

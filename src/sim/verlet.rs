@@ -86,6 +86,7 @@ pub struct Builder {
     cell_starts: Vec<u32>,
     scratch3: Vec<[f64; 3]>,
     scratch_ids: Vec<u32>,
+    permuted: bool,
 }
 
 impl Builder {
@@ -96,7 +97,15 @@ impl Builder {
             cell_starts: Vec::new(),
             scratch3: Vec::new(),
             scratch_ids: Vec::new(),
+            permuted: false,
         }
+    }
+
+    /// The permutation the last build applied (new index i holds old index `order[i]`), or
+    /// `None` when it kept the order (tiny boxes, listed by all pairs). Callers with more
+    /// per-particle arrays apply it to theirs with [`permute`].
+    pub fn last_order(&self) -> Option<&[u32]> {
+        self.permuted.then_some(&self.order[..])
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -129,6 +138,7 @@ impl Builder {
         list.skin_m = skin_m;
         list.radius_at_build_m = radius_m;
         list.cells_per_axis = nc;
+        self.permuted = nc >= 3;
         if nc < 3 {
             build_all_pairs(list, edge, positions);
         } else {
@@ -217,7 +227,8 @@ impl Default for Builder {
     }
 }
 
-fn permute<T: Copy>(order: &[u32], data: &mut [T], scratch: &mut Vec<T>) {
+/// `data[i] = old data[order[i]]`.
+pub fn permute<T: Copy>(order: &[u32], data: &mut [T], scratch: &mut Vec<T>) {
     scratch.clear();
     scratch.extend(order.iter().map(|&o| data[o as usize]));
     data.copy_from_slice(scratch);

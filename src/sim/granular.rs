@@ -1,0 +1,684 @@
+//! The growth simulator for scenes beyond identical frictionless spheres: every sphere its own
+//! radius and mass, and (with [`HistoryFriction`]) tangential forces, torques and rotation.
+//!
+//! Scenes of identical frictionless spheres never come here: they run
+//! [`super::engine::Simulation`], the kernel of the reference study, unchanged. This engine
+//! composes the same damping and cohesion policies with a tangential policy ([`Tangential`]) at
+//! compile time, so a frictionless polydisperse scene carries no tangential instruction.
+//!
+//! The stages are those of [`super::engine`]:
+//! 1. **integrate** — `fix nve/sphere` velocity Verlet with the two half kicks fused:
+//!    v += F·dt/m_i, ω += τ·dt/I_i with I_i = (2/5)m_i r_i², x += v·dt;
+//! 2. **grow** — every radius r_i = b_i·s_k (b_i initial, s_k the schedule's common factor),
+//!    m_i = ρ(4/3)πr_i³;
+//! 3. **broad phase** — the Verlet list of [`super::verlet`], cut off at 2r_max + skin, with the
+//!    skin in diameters of the largest sphere; tangential histories are carried across a
+//!    rebuild by particle ids, so the list's skin and order never change a trajectory;
+//! 4. **contacts** — per pair: R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j),
+//!    δ = r_i + r_j − d, k_n = (4/3)Y*√(R*δ), F_n = k_n δ − γ_n v_n (+ cohesion), then the
+//!    tangential policy with k_t = 8G*√(R*δ) and γ_t = −2√(5/6)β√(k_t m*) (LIGGGHTS
+//!    `normal_model_hertz.h`).
+//!
+//! Determinism: the force sum runs over the list's pairs in their fixed order on one thread.
+
+use super::contact::{
+    damping_beta, effective_shear_modulus_pa, hertz_time_s, rayleigh_time_s, Cohesion, Damping,
+    Tangential,
+};
+use super::engine::{
+    BlowUp, Diagnostics, StageCounters, WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH,
+};
+use super::scene::Scene;
+use super::schedule::{sphere_volume, GrowthSchedule};
+use super::verlet::{minimum_image, permute, Builder, VerletList};
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+/// Growing spheres of individual radii in a periodic cube, with the contact law compiled in.
+pub struct GranularSimulation<D: Damping, C: Cohesion, T: Tangential> {
+    pub schedule: GrowthSchedule,
+    pub timestep_s: f64,
+    pub density_kg_m3: f64,
+    /// Y* of two identical spheres, Pa.
+    pub y_eff_pa: f64,
+    /// G* of two identical spheres, Pa.
+    pub g_eff_pa: f64,
+    youngs_pa: f64,
+    poisson: f64,
+    /// −2√(5/6)β (0 when elastic).
+    damping_factor: f64,
+    pub damping: D,
+    pub cohesion: C,
+    pub tangential: T,
+    skin_diameters: f64,
+    pub ids: Vec<u32>,
+    pub positions: Vec<[f64; 3]>,
+    velocities: Vec<[f64; 3]>,
+    angular_velocities: Vec<[f64; 3]>,
+    pub forces: Vec<[f64; 3]>,
+    pub torques: Vec<[f64; 3]>,
+    /// Initial radii b_i, m (storage order).
+    base_radii: Vec<f64>,
+    radii: Vec<f64>,
+    masses: Vec<f64>,
+    largest_radius_m: f64,
+    smallest_radius_m: f64,
+    /// Elastic tangential displacement of each listed pair, m (zero while not touching).
+    shear: Vec<[f64; 3]>,
+    at_half_step: bool,
+    pub step: u64,
+    pub event: u64,
+    pub total_steps: u64,
+    pub counters: StageCounters,
+    list: VerletList,
+    builder: Builder,
+    displacement_bound_m: f64,
+    last_contacts: u64,
+    /// Largest δ/min(r_i, r_j) of the last force evaluation.
+    last_overlap_over_smaller_radius: f64,
+    last_max_speed: f64,
+    last_sliding: u64,
+    /// Σ over steps and sliding contacts of −F_t·v_tr·dt, J: the energy friction dissipated.
+    friction_work_j: f64,
+    scratch_f64: Vec<f64>,
+    scratch3: Vec<[f64; 3]>,
+}
+
+impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
+    /// A simulation of `scene` from the given initial radii, positions and velocities (ids 1…N
+    /// in this order; angular velocities zero).
+    pub fn new(
+        scene: &Scene,
+        laws: (D, C, T),
+        radii: Vec<f64>,
+        positions: Vec<[f64; 3]>,
+        velocities: Vec<[f64; 3]>,
+    ) -> Self {
+        let schedule = GrowthSchedule::with_radii(scene, &radii);
+        let n = positions.len();
+        assert_eq!(velocities.len(), n);
+        assert_eq!(radii.len(), n);
+        let m = &scene.material;
+        let (damping, cohesion, tangential) = laws;
+        let mut sim = GranularSimulation {
+            timestep_s: scene.growth.timestep_s,
+            density_kg_m3: scene.particles.density_kg_m3,
+            y_eff_pa: super::contact::effective_modulus_pa(m.youngs_modulus_pa, m.poisson_ratio),
+            g_eff_pa: effective_shear_modulus_pa(m.youngs_modulus_pa, m.poisson_ratio),
+            youngs_pa: m.youngs_modulus_pa,
+            poisson: m.poisson_ratio,
+            damping_factor: if D::ACTIVE {
+                -2.0 * (5.0f64 / 6.0).sqrt() * damping_beta(m.restitution)
+            } else {
+                0.0
+            },
+            damping,
+            cohesion,
+            tangential,
+            skin_diameters: scene.neighbours.skin_diameters,
+            ids: (1..=n as u32).collect(),
+            positions,
+            velocities,
+            angular_velocities: vec![[0.0; 3]; n],
+            forces: vec![[0.0; 3]; n],
+            torques: vec![[0.0; 3]; n],
+            base_radii: radii,
+            radii: vec![0.0; n],
+            masses: vec![0.0; n],
+            largest_radius_m: 0.0,
+            smallest_radius_m: 0.0,
+            shear: Vec::new(),
+            at_half_step: false,
+            step: 0,
+            event: 0,
+            total_steps: scene.growth.grow_steps + scene.growth.relax_steps,
+            counters: StageCounters::default(),
+            list: VerletList::default(),
+            builder: Builder::new(),
+            displacement_bound_m: 0.0,
+            last_contacts: 0,
+            last_overlap_over_smaller_radius: 0.0,
+            last_max_speed: f64::INFINITY,
+            last_sliding: 0,
+            friction_work_j: 0.0,
+            scratch_f64: Vec::new(),
+            scratch3: Vec::new(),
+            schedule,
+        };
+        sim.set_sizes();
+        sim.rebuild();
+        sim.compute_forces();
+        sim
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    pub fn volume_fraction(&self) -> f64 {
+        self.schedule.phi_at(self.event)
+    }
+
+    pub fn largest_radius_m(&self) -> f64 {
+        self.largest_radius_m
+    }
+
+    pub fn verlet_list(&self) -> &VerletList {
+        &self.list
+    }
+
+    /// Energy friction has dissipated so far, J.
+    pub fn friction_work_j(&self) -> f64 {
+        self.friction_work_j
+    }
+
+    /// Replaces the angular velocities (rad/s, storage order) — for impact tests.
+    pub fn set_angular_velocities(&mut self, omega: Vec<[f64; 3]>) {
+        assert_eq!(omega.len(), self.len());
+        assert!(!self.at_half_step, "set before the first step");
+        self.angular_velocities = omega;
+        self.compute_forces();
+    }
+
+    /// r_i = b_i·s_k and m_i = ρ(4/3)πr_i³ for the current event.
+    fn set_sizes(&mut self) {
+        let scale = self.schedule.scale_at(self.event);
+        let rho = self.density_kg_m3;
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for ((r, m), &b) in self
+            .radii
+            .iter_mut()
+            .zip(self.masses.iter_mut())
+            .zip(&self.base_radii)
+        {
+            *r = b * scale;
+            *m = rho * sphere_volume(*r);
+            lo = lo.min(*r);
+            hi = hi.max(*r);
+        }
+        self.smallest_radius_m = lo;
+        self.largest_radius_m = hi;
+    }
+
+    pub fn finished(&self) -> bool {
+        self.step >= self.total_steps
+    }
+
+    /// Advances one step. Returns whether a growth event happened.
+    pub fn step(&mut self) -> Result<bool, BlowUp> {
+        let dt = self.timestep_s;
+        let t0 = Instant::now();
+        let at_rest = self.last_max_speed == 0.0 && self.last_contacts == 0;
+        let max_speed = if at_rest {
+            self.at_half_step = true;
+            0.0
+        } else {
+            self.kick_and_drift()
+        };
+        self.step += 1;
+        self.last_max_speed = max_speed;
+        if !(max_speed * dt <= self.smallest_radius_m) {
+            return Err(self.blow_up(format!(
+                "a sphere moves {:.3e} m per step (speed {:.3e} m/s), more than the smallest radius {:.3e} m — energy is exploding; reduce growth.timestep_s or slow the growth",
+                max_speed * dt,
+                max_speed,
+                self.smallest_radius_m
+            )));
+        }
+        self.displacement_bound_m += max_speed * dt;
+        let t1 = Instant::now();
+        let grew = self.step <= self.schedule.events * self.schedule.grow_every
+            && self.step % self.schedule.grow_every == 0;
+        if grew {
+            self.event += 1;
+            self.set_sizes();
+            self.counters.growth_events += 1;
+        }
+        let t2 = Instant::now();
+        if self
+            .list
+            .needs_rebuild(self.displacement_bound_m, self.largest_radius_m)
+        {
+            self.rebuild();
+        }
+        let t3 = Instant::now();
+        self.compute_forces();
+        let t4 = Instant::now();
+        let c = &mut self.counters;
+        c.steps += 1;
+        c.integrate_s += secs(t1 - t0);
+        c.grow_s += secs(t2 - t1);
+        c.broad_phase_s += secs(t3 - t2);
+        c.contacts_s += secs(t4 - t3);
+        if !(self.last_overlap_over_smaller_radius <= 1.0) {
+            return Err(self.blow_up(format!(
+                "two spheres overlap by {:.3} times the smaller one's radius (coincident centres, or growth faster than the contacts can push apart: raise growth.grow_steps)",
+                self.last_overlap_over_smaller_radius
+            )));
+        }
+        Ok(grew)
+    }
+
+    fn blow_up(&self, reason: String) -> BlowUp {
+        BlowUp {
+            step: self.step,
+            volume_fraction: self.volume_fraction(),
+            reason,
+        }
+    }
+
+    /// The fused half kicks (translation and, with friction, rotation) and the drift. Returns
+    /// the fastest drift speed.
+    fn kick_and_drift(&mut self) -> f64 {
+        let dt = self.timestep_s;
+        let half = if self.at_half_step { 1.0 } else { 0.5 } * dt;
+        self.at_half_step = true;
+        let mut max_sq = 0.0f64;
+        for i in 0..self.positions.len() {
+            let kick = half / self.masses[i];
+            let (x, v, f) = (
+                &mut self.positions[i],
+                &mut self.velocities[i],
+                &self.forces[i],
+            );
+            for c in 0..3 {
+                v[c] += f[c] * kick;
+                x[c] += v[c] * dt;
+            }
+            let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            // `!(<=)` lets NaN through to the stability check.
+            if !(s <= max_sq) {
+                max_sq = s;
+            }
+        }
+        if T::ACTIVE {
+            for i in 0..self.positions.len() {
+                let kick = half / self.moment_of_inertia(i);
+                let (w, t) = (&mut self.angular_velocities[i], &self.torques[i]);
+                for c in 0..3 {
+                    w[c] += t[c] * kick;
+                }
+            }
+        }
+        max_sq.sqrt()
+    }
+
+    /// I = (2/5) m r² of a solid sphere, kg·m².
+    fn moment_of_inertia(&self, i: usize) -> f64 {
+        0.4 * self.masses[i] * self.radii[i] * self.radii[i]
+    }
+
+    fn rebuild(&mut self) {
+        let t = Instant::now();
+        // Histories by particle ids, each oriented from the smaller id to the larger.
+        let saved: HashMap<(u32, u32), [f64; 3]> = if T::ACTIVE {
+            self.list
+                .owners
+                .iter()
+                .zip(&self.list.partners)
+                .zip(&self.shear)
+                .filter(|(_, s)| **s != [0.0; 3])
+                .map(|((&i, &j), s)| {
+                    let (a, b) = (self.ids[i as usize], self.ids[j as usize]);
+                    if a < b {
+                        ((a, b), *s)
+                    } else {
+                        ((b, a), s.map(|x| -x))
+                    }
+                })
+                .collect()
+        } else {
+            HashMap::new()
+        };
+        let r = self.largest_radius_m;
+        let skin = self.skin_diameters * 2.0 * r;
+        self.builder.build(
+            &mut self.list,
+            self.schedule.box_edge_m,
+            r,
+            skin,
+            &mut self.positions,
+            &mut self.velocities,
+            &mut self.forces,
+            &mut self.ids,
+            false,
+        );
+        if let Some(order) = self.builder.last_order() {
+            permute(order, &mut self.base_radii, &mut self.scratch_f64);
+            permute(order, &mut self.radii, &mut self.scratch_f64);
+            permute(order, &mut self.masses, &mut self.scratch_f64);
+            permute(order, &mut self.angular_velocities, &mut self.scratch3);
+            permute(order, &mut self.torques, &mut self.scratch3);
+        }
+        self.shear.clear();
+        if T::ACTIVE {
+            let ids = &self.ids;
+            self.shear.extend(
+                self.list
+                    .owners
+                    .iter()
+                    .zip(&self.list.partners)
+                    .map(|(&i, &j)| {
+                        let (a, b) = (ids[i as usize], ids[j as usize]);
+                        if a < b {
+                            saved.get(&(a, b)).copied().unwrap_or([0.0; 3])
+                        } else {
+                            saved.get(&(b, a)).map_or([0.0; 3], |s| s.map(|x| -x))
+                        }
+                    }),
+            );
+        }
+        self.displacement_bound_m = 0.0;
+        self.counters.list_builds += 1;
+        if self.step == 0 {
+            self.counters.broad_phase_s += secs(t.elapsed());
+        }
+    }
+
+    /// Forces and torques of all listed pairs, in list order.
+    pub fn compute_forces(&mut self) {
+        self.forces.iter_mut().for_each(|f| *f = [0.0; 3]);
+        if T::ACTIVE {
+            self.torques.iter_mut().for_each(|t| *t = [0.0; 3]);
+        }
+        let dt = self.timestep_s;
+        let list = &self.list;
+        let (y, g, dfac) = (self.y_eff_pa, self.g_eff_pa, self.damping_factor);
+        let (mut contacts, mut sliding, mut worst, mut work) = (0u64, 0u64, 0.0f64, 0.0);
+        for k in 0..list.pairs() {
+            let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+            let s = &list.shift_table[list.shifts[k] as usize];
+            let (xi, xj) = (&self.positions[i], &self.positions[j]);
+            let dx = [
+                (xi[0] - xj[0]) - s[0],
+                (xi[1] - xj[1]) - s[1],
+                (xi[2] - xj[2]) - s[2],
+            ];
+            let (ri, rj) = (self.radii[i], self.radii[j]);
+            let radsum = ri + rj;
+            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+            if !(r2 < radsum * radsum) {
+                if T::ACTIVE {
+                    self.shear[k] = [0.0; 3];
+                }
+                continue;
+            }
+            contacts += 1;
+            let d = r2.sqrt().max(f64::MIN_POSITIVE);
+            let delta = radsum - d;
+            worst = worst.max(delta / ri.min(rj));
+            let inv_d = 1.0 / d;
+            let en = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
+            let rstar = ri * rj / radsum;
+            let (mi, mj) = (self.masses[i], self.masses[j]);
+            let mstar = mi * mj / (mi + mj);
+            let sqrtval = (rstar * delta).sqrt();
+            let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
+            let (vi, vj) = (&self.velocities[i], &self.velocities[j]);
+            let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
+            if D::ACTIVE {
+                fnormal -= dfac * (2.0 * y * sqrtval * mstar).sqrt() * vn;
+            }
+            let f = fnormal - self.cohesion.attraction_pair(ri, rj, d, delta, rstar);
+            let mut force = [f * en[0], f * en[1], f * en[2]];
+            if T::ACTIVE {
+                let (cri, crj) = (ri - 0.5 * delta, rj - 0.5 * delta);
+                let (wi, wj) = (&self.angular_velocities[i], &self.angular_velocities[j]);
+                let w = [
+                    cri * wi[0] + crj * wj[0],
+                    cri * wi[1] + crj * wj[1],
+                    cri * wi[2] + crj * wj[2],
+                ];
+                // v_tr = v_t − W × n: the contact points' relative velocity in the plane.
+                let vtr = [
+                    dv[0] - vn * en[0] - (w[1] * en[2] - w[2] * en[1]),
+                    dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
+                    dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
+                ];
+                let kt = 8.0 * g * sqrtval;
+                let gammat = if D::ACTIVE {
+                    dfac * (kt * mstar).sqrt()
+                } else {
+                    0.0
+                };
+                let (ft, slid) =
+                    self.tangential
+                        .force(en, vtr, kt, gammat, fnormal, dt, &mut self.shear[k]);
+                if slid {
+                    sliding += 1;
+                    work -= (ft[0] * vtr[0] + ft[1] * vtr[1] + ft[2] * vtr[2]) * dt;
+                }
+                let tor = [
+                    en[1] * ft[2] - en[2] * ft[1],
+                    en[2] * ft[0] - en[0] * ft[2],
+                    en[0] * ft[1] - en[1] * ft[0],
+                ];
+                for c in 0..3 {
+                    force[c] += ft[c];
+                    self.torques[i][c] -= cri * tor[c];
+                    self.torques[j][c] -= crj * tor[c];
+                }
+            }
+            for c in 0..3 {
+                self.forces[i][c] += force[c];
+                self.forces[j][c] -= force[c];
+            }
+        }
+        self.counters.pair_checks += list.pairs() as u64;
+        self.counters.contact_evaluations += contacts;
+        self.last_contacts = contacts;
+        self.last_sliding = sliding;
+        self.last_overlap_over_smaller_radius = worst;
+        self.friction_work_j += work;
+    }
+
+    /// v(t) and ω(t) from the stored half-step values (velocity Verlet's second half kicks).
+    pub fn velocities_full_step(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        if !self.at_half_step {
+            return (self.velocities.clone(), self.angular_velocities.clone());
+        }
+        let half = 0.5 * self.timestep_s;
+        let v = (0..self.len())
+            .map(|i| {
+                let k = half / self.masses[i];
+                let (v, f) = (&self.velocities[i], &self.forces[i]);
+                [v[0] + f[0] * k, v[1] + f[1] * k, v[2] + f[2] * k]
+            })
+            .collect();
+        let w = (0..self.len())
+            .map(|i| {
+                if !T::ACTIVE {
+                    return self.angular_velocities[i];
+                }
+                let k = half / self.moment_of_inertia(i);
+                let (w, t) = (&self.angular_velocities[i], &self.torques[i]);
+                [w[0] + t[0] * k, w[1] + t[1] * k, w[2] + t[2] * k]
+            })
+            .collect();
+        (v, w)
+    }
+
+    fn timestep_ratios(&self, max_speed: f64) -> (f64, f64) {
+        // The smallest spheres have the shortest Rayleigh and Hertz times.
+        let r = self.smallest_radius_m;
+        let dt = self.timestep_s;
+        let rayleigh = dt / rayleigh_time_s(r, self.density_kg_m3, self.youngs_pa, self.poisson);
+        let hertz = if max_speed > 0.0 {
+            let m = self.density_kg_m3 * sphere_volume(r);
+            dt / hertz_time_s(m / 2.0, r / 2.0, self.y_eff_pa, 2.0 * max_speed)
+        } else {
+            0.0
+        };
+        (rayleigh, hertz)
+    }
+
+    /// The timestep warnings that apply now (empty when none), for growth events with contacts.
+    pub fn timestep_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.last_contacts == 0 {
+            return w;
+        }
+        let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
+        if rayleigh > WARN_DT_OVER_RAYLEIGH {
+            w.push(format!(
+                "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} for the smallest spheres with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
+                self.step,
+                self.volume_fraction()
+            ));
+        }
+        if hertz > WARN_DT_OVER_HERTZ {
+            w.push(format!(
+                "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} for the smallest spheres with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
+                self.step,
+                self.volume_fraction()
+            ));
+        }
+        w
+    }
+
+    /// Energies, contacts, overlaps, speeds and timestep ratios now. `radius_m` is the largest
+    /// radius; overlaps are δ/(r_i + r_j), the pair's mean diameter.
+    pub fn diagnostics(&mut self) -> Diagnostics {
+        let t = Instant::now();
+        let edge = self.schedule.box_edge_m;
+        let half = 0.5 * edge;
+        let (mut contacts, mut sum_overlap, mut max_overlap, mut elastic) =
+            (0u64, 0.0, 0.0f64, 0.0);
+        for (&i, &j) in self.list.owners.iter().zip(&self.list.partners) {
+            let (i, j) = (i as usize, j as usize);
+            let (xi, xj) = (self.positions[i], self.positions[j]);
+            let dx = [0, 1, 2].map(|c| minimum_image(xi[c] - xj[c], edge, half));
+            let radsum = self.radii[i] + self.radii[j];
+            let d = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
+            if !(d < radsum) {
+                continue;
+            }
+            let delta = radsum - d;
+            let rstar = self.radii[i] * self.radii[j] / radsum;
+            contacts += 1;
+            sum_overlap += delta / radsum;
+            max_overlap = max_overlap.max(delta / radsum);
+            // ∫k_n δ dδ = (2/5)(4/3)Y*√R* δ^(5/2).
+            elastic +=
+                0.4 * 4.0 / 3.0 * self.y_eff_pa * rstar.sqrt() * delta * delta * delta.sqrt();
+        }
+        let (v, w) = self.velocities_full_step();
+        let (mut kinetic, mut rotational, mut max_speed_sq) = (0.0, 0.0, 0.0f64);
+        let mut momentum = [0.0; 3];
+        for i in 0..self.len() {
+            let s = v[i][0] * v[i][0] + v[i][1] * v[i][1] + v[i][2] * v[i][2];
+            kinetic += 0.5 * self.masses[i] * s;
+            max_speed_sq = max_speed_sq.max(s);
+            for c in 0..3 {
+                momentum[c] += self.masses[i] * v[i][c];
+            }
+            if T::ACTIVE {
+                let o = w[i][0] * w[i][0] + w[i][1] * w[i][1] + w[i][2] * w[i][2];
+                rotational += 0.5 * self.moment_of_inertia(i) * o;
+            }
+        }
+        let max_speed = max_speed_sq.sqrt();
+        let (rayleigh, hertz) = self.timestep_ratios(max_speed);
+        let mut diagnostics = Diagnostics {
+            step: self.step,
+            time_s: self.step as f64 * self.timestep_s,
+            growth_event: self.event,
+            volume_fraction: self.volume_fraction(),
+            radius_m: self.largest_radius_m,
+            kinetic_energy_j: kinetic,
+            elastic_energy_j: elastic,
+            contacts,
+            contacts_per_particle: if self.is_empty() {
+                0.0
+            } else {
+                2.0 * contacts as f64 / self.len() as f64
+            },
+            mean_overlap_over_diameter: if contacts > 0 {
+                sum_overlap / contacts as f64
+            } else {
+                0.0
+            },
+            max_overlap_over_diameter: max_overlap,
+            max_speed_m_s: max_speed,
+            momentum_kg_m_s: momentum,
+            dt_over_rayleigh_time: rayleigh,
+            dt_over_hertz_time: hertz,
+            warnings: Vec::new(),
+            ..Default::default()
+        };
+        if T::ACTIVE {
+            diagnostics.rotational_kinetic_energy_j = Some(rotational);
+            diagnostics.sliding_contacts = Some(self.last_sliding);
+            diagnostics.friction_work_j = Some(self.friction_work_j);
+        }
+        // The regime bounds are calibrated on identical spheres (docs/physics.md).
+        if self.schedule.polydisperse_volume_m3.is_none() {
+            let regime = super::regime::Regime {
+                y_eff_pa: self.y_eff_pa,
+                density_kg_m3: self.density_kg_m3,
+                timestep_s: self.timestep_s,
+                cohesive: C::ACTIVE,
+                frictional: T::ACTIVE,
+            };
+            diagnostics.warnings = regime.warnings(&diagnostics, &self.schedule, self.len());
+        }
+        self.counters.diagnostics_s += secs(t.elapsed());
+        diagnostics
+    }
+
+    /// Ids, wrapped positions, velocities, angular velocities and radii, sorted by id.
+    #[allow(clippy::type_complexity)]
+    pub fn state_by_id(
+        &self,
+    ) -> (
+        Vec<u32>,
+        Vec<[f64; 3]>,
+        Vec<[f64; 3]>,
+        Vec<[f64; 3]>,
+        Vec<f64>,
+    ) {
+        let edge = self.schedule.box_edge_m;
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_unstable_by_key(|&i| self.ids[i]);
+        let wrap = |x: f64| {
+            let y = x - edge * (x / edge).floor();
+            if y >= edge {
+                0.0
+            } else {
+                y
+            }
+        };
+        let (v, w) = self.velocities_full_step();
+        (
+            order.iter().map(|&i| self.ids[i]).collect(),
+            order.iter().map(|&i| self.positions[i].map(wrap)).collect(),
+            order.iter().map(|&i| v[i]).collect(),
+            order.iter().map(|&i| w[i]).collect(),
+            order.iter().map(|&i| self.radii[i]).collect(),
+        )
+    }
+
+    /// Masses in storage order, kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
+    }
+
+    /// Radii in storage order, m.
+    pub fn radii(&self) -> &[f64] {
+        &self.radii
+    }
+
+    /// Half-step (velocities, angular velocities) as the last force evaluation saw them.
+    pub fn velocities_seen_by_forces(&self) -> (&[[f64; 3]], &[[f64; 3]]) {
+        (&self.velocities, &self.angular_velocities)
+    }
+}
+
+fn secs(d: Duration) -> f64 {
+    d.as_secs_f64()
+}
