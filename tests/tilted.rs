@@ -203,7 +203,7 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
 fn tilted_boxes_round_trip_through_the_dump_header() {
     let (_, tilted) = fcc_in_tilted_cell([1.0, -0.5, 1.5]);
     let mut text = Vec::new();
-    write_dump_frame(&mut text, &tilted, None, NumberStyle::Full).unwrap();
+    write_dump_frame(&mut text, &tilted, None, None, NumberStyle::Full).unwrap();
     let head = String::from_utf8_lossy(&text[..200]).into_owned();
     assert!(
         head.contains("ITEM: BOX BOUNDS xy xz yz pp pp pp"),

@@ -146,7 +146,7 @@ fn write(f: &Frame, name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
     let mut out = std::fs::File::create(&path).unwrap();
-    write_dump_frame(&mut out, f, None, NumberStyle::Full).unwrap();
+    write_dump_frame(&mut out, f, None, None, NumberStyle::Full).unwrap();
     path
 }
 

@@ -86,6 +86,14 @@ pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The distribution's kind as written in the scene.
+fn radius_distribution_name(scene: &Scene) -> String {
+    toml::Value::try_from(&scene.particles.radius_distribution)
+        .ok()
+        .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
+        .unwrap_or_default()
+}
+
 /// The growth schedule as text: events, Rgrowrate, % per event, each milestone's step and φ.
 pub fn schedule_text(scene: &Scene) -> String {
     let s = GrowthSchedule::new(scene);
@@ -102,6 +110,25 @@ pub fn schedule_text(scene: &Scene) -> String {
         s.rate,
         s.percent_per_event()
     ));
+    if s.polydisperse_volume_m3.is_some() {
+        if let Ok(radii) = scene.particles.initial_radii(scene.seed) {
+            let start = crate::sim::sizes::SizeSummary::of(&radii);
+            let end = start.scaled(s.scale_at(s.events));
+            out.push_str(&format!(
+                "sizes {}: radius min {:.6e} mean {:.6e} max {:.6e} m (sd {:.6e}, Sauter mean {:.6e}, max/min {:.4}) → ×{:.6} at the target: mean {:.6e} m, max {:.6e} m (the radius above is the largest)\n",
+                radius_distribution_name(scene),
+                start.min_m,
+                start.mean_m,
+                start.max_m,
+                start.sd_m,
+                start.sauter_mean_m,
+                start.size_ratio,
+                s.scale_at(s.events),
+                end.mean_m,
+                end.max_m
+            ));
+        }
+    }
     out.push_str(" milestone  event    step  volume fraction\n");
     for m in &s.milestones {
         out.push_str(&format!(

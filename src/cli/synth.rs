@@ -92,7 +92,7 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
         Style::Liggghts => NumberStyle::LiggghtsG,
     };
     let mut f = AtomicFile::create(&a.out)?;
-    write_dump_frame(&mut f, &frame, None, style)?;
+    write_dump_frame(&mut f, &frame, None, None, style)?;
     f.commit()?;
     eprintln!(
         "wrote {} particles ({}) to {}",

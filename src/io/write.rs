@@ -53,6 +53,7 @@ pub fn write_dump_frame<W: Write>(
     w: &mut W,
     frame: &Frame,
     velocities: Option<&[[f64; 3]]>,
+    angular_velocities: Option<&[[f64; 3]]>,
     style: NumberStyle,
 ) -> io::Result<()> {
     let tail = if style == NumberStyle::LiggghtsG {
@@ -107,7 +108,15 @@ pub fn write_dump_frame<W: Write>(
             w.write_all(b"\n")?;
         }
     }
-    writeln!(w, "ITEM: ATOMS id type x y z vx vy vz radius{tail}")?;
+    let spin_columns = if angular_velocities.is_some() {
+        " omegax omegay omegaz"
+    } else {
+        ""
+    };
+    writeln!(
+        w,
+        "ITEM: ATOMS id type x y z vx vy vz radius{spin_columns}{tail}"
+    )?;
     for i in 0..frame.len() {
         let p = frame.positions[i];
         let v = velocities.map(|v| v[i]).unwrap_or([0.0; 3]);
@@ -116,6 +125,12 @@ pub fn write_dump_frame<W: Write>(
         for x in [p[0], p[1], p[2], v[0], v[1], v[2], frame.radii[i]] {
             w.write_all(b" ")?;
             num(w, x)?;
+        }
+        if let Some(omega) = angular_velocities {
+            for x in omega[i] {
+                w.write_all(b" ")?;
+                num(w, x)?;
+            }
         }
         writeln!(w, "{tail}")?;
     }

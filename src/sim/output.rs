@@ -6,6 +6,7 @@
 use super::engine::Diagnostics;
 use super::scene::Scene;
 use super::schedule::Milestone;
+use super::sizes::SizeSummary;
 use super::{Observer, RunReport, Stepper};
 use crate::frame::{Frame, SimBox};
 use crate::io::atomic::AtomicFile;
@@ -48,13 +49,21 @@ pub fn write_snapshot(
     diagnostics: &Diagnostics,
 ) -> anyhow::Result<PathBuf> {
     let (frame, v) = snapshot_frame(sim);
+    let polydisperse = sim.schedule().polydisperse_volume_m3.is_some();
     let dump = dir.join(format!("{stem}.dump"));
     let mut f =
         AtomicFile::create(&dump).with_context(|| format!("creating {}", dump.display()))?;
-    write_dump_frame(&mut f, &frame, Some(&v), NumberStyle::Full)
-        .and_then(|_| f.commit())
-        .with_context(|| format!("writing {}", dump.display()))?;
-    let meta = json!({
+    let omega = sim.angular_velocities_by_id();
+    write_dump_frame(
+        &mut f,
+        &frame,
+        Some(&v),
+        omega.as_deref(),
+        NumberStyle::Full,
+    )
+    .and_then(|_| f.commit())
+    .with_context(|| format!("writing {}", dump.display()))?;
+    let mut meta = json!({
         "dump": format!("{stem}.dump"),
         "kernel": sim.kernel(),
         "milestone": milestone.map(|m| m.target),
@@ -67,6 +76,11 @@ pub fn write_snapshot(
         "diagnostics": diagnostics,
         "scene": scene,
     });
+    if polydisperse {
+        meta["radius_m_note"] =
+            json!("the largest radius; `radii` has the distribution's moments now");
+        meta["radii"] = json!(SizeSummary::of(&frame.radii));
+    }
     write_json(&dir.join(format!("{stem}.json")), &meta)?;
     Ok(dump)
 }
@@ -173,13 +187,21 @@ pub fn write_run_report(
     report: &RunReport,
     threads: usize,
 ) -> anyhow::Result<()> {
-    let value = json!({
+    let mut value = json!({
         "scene": scene,
         "threads": threads,
         "report": report,
         "ns_per_particle_step": 1e9 * report.wall_s
             / (report.counters.steps.max(1) as f64 * scene.particles.count as f64),
     });
+    if !scene.particles.radius_distribution.is_monodisperse() {
+        if let Ok(radii) = scene.particles.initial_radii(scene.seed) {
+            let start = SizeSummary::of(&radii);
+            let schedule = super::schedule::GrowthSchedule::with_radii(scene, &radii);
+            value["radii_start"] = json!(start);
+            value["radii_target"] = json!(start.scaled(schedule.scale_at(schedule.events)));
+        }
+    }
     write_json(&dir.join("run.json"), &value)
 }
 
