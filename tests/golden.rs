@@ -5,7 +5,10 @@
 //! (they read "Mean Q6_averaged" and "q4_global"); the `engine` column of `granpack run`'s
 //! metrics.csv (`granpack` or `lammps`), second after `run`, and its `warnings` column (the
 //! regime checks of `sim::regime`, empty for these runs); `frame_statistics` in the summaries
-//! of multi-frame analyses (added, nothing else changed). To accept a deliberate change, rerun
+//! of multi-frame analyses (added, nothing else changed); the `friction` column (μ, 0 for
+//! frictionless runs) after `restitution`, and the scene keys `particles.radius_distribution`,
+//! `contact.tangential` and `contact.friction_coefficient` in the exported scenes and deck
+//! headers (the decks' commands and every dump are unchanged). To accept a deliberate change, rerun
 //! `scripts/golden.sh target/release/granpack fixtures/golden` and say why in the commit.
 
 use std::path::{Path, PathBuf};

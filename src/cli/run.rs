@@ -19,6 +19,11 @@ pub struct RunArgs {
     /// Coefficients of restitution to sweep (comma separated, each in [0, 1]).
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.3,0.5,0.7,1")]
     restitution: Vec<f64>,
+    /// Friction coefficients μ to sweep (comma separated, each ≥ 0; 0 = frictionless,
+    /// > 0 = `tangential history`). Without it every run keeps the scene's friction (none by
+    /// default). With several values the charts draw one line per μ instead of per restitution.
+    #[arg(long, value_delimiter = ',', value_name = "MU")]
+    friction: Vec<f64>,
     /// Growth intervals (steps between growth events) to sweep, comma separated.
     #[arg(long = "grow-every", value_delimiter = ',', default_value = "50")]
     grow_every: Vec<u64>,
@@ -72,6 +77,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             .map(|m| parse_model(m))
             .collect::<Result<_>>()?,
         restitutions: a.restitution.clone(),
+        frictions: a.friction.clone(),
         grow_every: a.grow_every.clone(),
         seeds: a.seeds,
         analysis,
@@ -87,6 +93,21 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     if let StudyEngine::Lammps { lmp, .. } = &sweep.engine {
         if lmp.is_empty() {
             bail!("--lammps: give the LAMMPS command, e.g. lmp");
+        }
+        let frictional = sweep.frictions.iter().any(|&m| m > 0.0)
+            || (sweep.frictions.is_empty()
+                && sweep.base.contact.tangential != crate::sim::scene::TangentialModel::None);
+        if frictional {
+            bail!(
+                "--engine lammps: {}",
+                crate::sim::export::ExportError::Unsupported("frictional")
+            );
+        }
+        if !sweep.base.particles.radius_distribution.is_monodisperse() {
+            bail!(
+                "--engine lammps: {}",
+                crate::sim::export::ExportError::Unsupported("polydisperse")
+            );
         }
         if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
             bail!(
@@ -114,7 +135,13 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             );
         }
     })?;
-    let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name())?;
+    // The swept dimension with the most values draws the lines.
+    let by = if a.friction.len() > a.restitution.len() {
+        "friction"
+    } else {
+        "restitution"
+    };
+    let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name(), by)?;
     if !quiet {
         eprintln!(
             "{} runs ({} skipped as complete), {} rows in {}, {} charts in {} ({:.1} s)",
@@ -136,7 +163,12 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_default_charts(out: &Path, rdf_run: Option<&str>, first: &str) -> Result<Vec<PathBuf>> {
+fn write_default_charts(
+    out: &Path,
+    rdf_run: Option<&str>,
+    first: &str,
+    by: &str,
+) -> Result<Vec<PathBuf>> {
     let table = Table::read(&out.join("metrics.csv"))?;
     let mut ys: Vec<String> = DEFAULT_Y.iter().map(|s| s.to_string()).collect();
     // The optional analyses' headline numbers, when the run computed them.
@@ -148,7 +180,7 @@ fn write_default_charts(out: &Path, rdf_run: Option<&str>, first: &str) -> Resul
     let dir = out.join("charts");
     crate::io::atomic::prepare_output_dir(&dir)?;
     let mut files = Vec::new();
-    for c in metric_charts(&[table], "phi", &ys, "restitution", "model")? {
+    for c in metric_charts(&[table], "phi", &ys, by, "model")? {
         files.extend(render(&c, &dir)?);
     }
     let run = rdf_run.unwrap_or(first);

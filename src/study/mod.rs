@@ -14,6 +14,7 @@ use crate::results::{
     frame_json, metrics_header, metrics_row, write_rdf_rows, Layout, RDF_CSV_HEADER,
 };
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
+use crate::sim::scene::TangentialModel;
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
 use anyhow::{bail, Result};
 use rayon::prelude::*;
@@ -27,6 +28,9 @@ pub struct Sweep {
     pub base: Scene,
     pub models: Vec<ContactModel>,
     pub restitutions: Vec<f64>,
+    /// Friction coefficients μ to sweep (empty: the base scene's own friction). μ = 0 runs the
+    /// frictionless kernel (`contact.tangential = "none"`), μ > 0 the `history` model.
+    pub frictions: Vec<f64>,
     pub grow_every: Vec<u64>,
     /// Seeds base.seed, base.seed + 1, …
     pub seeds: u64,
@@ -80,16 +84,24 @@ impl StudyEngine {
 pub struct RunPoint {
     pub model: ContactModel,
     pub restitution: f64,
+    /// μ, 0 for frictionless runs.
+    pub friction: f64,
     pub grow_every: u64,
     pub seed: u64,
     pub scene: Scene,
 }
 
 impl RunPoint {
-    /// Folder name, e.g. `hertz+sjkr_e0.5_every50_seed2`.
+    /// Folder name, e.g. `hertz+sjkr_e0.5_every50_seed2`, with `_mu0.5` after the restitution
+    /// when the run has friction.
     pub fn name(&self) -> String {
+        let friction = if self.friction > 0.0 {
+            format!("_mu{}", self.friction)
+        } else {
+            String::new()
+        };
         format!(
-            "{}_e{}_every{}_seed{}",
+            "{}_e{}{friction}_every{}_seed{}",
             self.model.name(),
             self.restitution,
             self.grow_every,
@@ -99,11 +111,12 @@ impl RunPoint {
 }
 
 /// The columns that identify a run, before the analyser's metric columns.
-pub const RUN_COLUMNS: [&str; 15] = [
+pub const RUN_COLUMNS: [&str; 16] = [
     "run",
     "engine",
     "model",
     "restitution",
+    "friction",
     "grow_every",
     "seed",
     "milestone",
@@ -149,30 +162,51 @@ impl Sweep {
         if self.seeds == 0 {
             bail!("--seeds must be at least 1");
         }
+        let frictions: Vec<Option<f64>> = if self.frictions.is_empty() {
+            vec![None]
+        } else {
+            self.frictions.iter().map(|&m| Some(m)).collect()
+        };
         let mut points = Vec::new();
         for &model in &self.models {
             for &restitution in &self.restitutions {
-                for &grow_every in &self.grow_every {
-                    for k in 0..self.seeds {
-                        let mut scene = self.base.clone();
-                        scene.contact.model = model;
-                        scene.material.restitution = restitution;
-                        scene.growth.grow_every = grow_every;
-                        scene.seed = self.base.seed + k;
-                        let problems = scene.problems();
-                        if !problems.is_empty() {
-                            bail!(
-                                "run {model} e = {restitution} grow_every = {grow_every}: {}",
-                                problems.join("; ")
-                            );
+                for &mu in &frictions {
+                    for &grow_every in &self.grow_every {
+                        for k in 0..self.seeds {
+                            let mut scene = self.base.clone();
+                            scene.contact.model = model;
+                            scene.material.restitution = restitution;
+                            if let Some(mu) = mu {
+                                scene.contact.tangential = if mu > 0.0 {
+                                    TangentialModel::History
+                                } else {
+                                    TangentialModel::None
+                                };
+                                scene.contact.friction_coefficient = mu;
+                            }
+                            scene.growth.grow_every = grow_every;
+                            scene.seed = self.base.seed + k;
+                            let problems = scene.problems();
+                            if !problems.is_empty() {
+                                bail!(
+                                    "run {model} e = {restitution} mu = {} grow_every = {grow_every}: {}",
+                                    mu.map_or("(scene)".to_string(), |m| m.to_string()),
+                                    problems.join("; ")
+                                );
+                            }
+                            let friction = match scene.contact.tangential {
+                                TangentialModel::None => 0.0,
+                                TangentialModel::History => scene.contact.friction_coefficient,
+                            };
+                            points.push(RunPoint {
+                                model,
+                                restitution,
+                                friction,
+                                grow_every,
+                                seed: scene.seed,
+                                scene,
+                            });
                         }
-                        points.push(RunPoint {
-                            model,
-                            restitution,
-                            grow_every,
-                            seed: scene.seed,
-                            scene,
-                        });
                     }
                 }
             }
@@ -527,6 +561,7 @@ fn table_row(
         engine.name().to_string(),
         p.model.name().to_string(),
         p.restitution.to_string(),
+        p.friction.to_string(),
         p.grow_every.to_string(),
         p.seed.to_string(),
         m.target.to_string(),

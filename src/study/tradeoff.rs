@@ -131,6 +131,7 @@ fn simulate(
         base: scene.clone(),
         models: vec![scene.contact.model],
         restitutions: vec![scene.material.restitution],
+        frictions: Vec::new(),
         grow_every: vec![scene.growth.grow_every],
         seeds,
         analysis: analysis.clone(),
@@ -173,6 +174,12 @@ fn read_snapshots(
             let run = super::RunPoint {
                 model: scene.contact.model,
                 restitution: scene.material.restitution,
+                friction: match scene.contact.tangential {
+                    crate::sim::scene::TangentialModel::None => 0.0,
+                    crate::sim::scene::TangentialModel::History => {
+                        scene.contact.friction_coefficient
+                    }
+                },
                 grow_every: scene.growth.grow_every,
                 seed: s.seed,
                 scene: s,
