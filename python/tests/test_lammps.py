@@ -3,7 +3,8 @@ installed by scripts/test.sh into the test venv: `lmp` and MPICH's `mpirun` in i
 
 The reference scene (1000 spheres grown from φ 1e-4 to 0.8 in 50 000 steps, Hertz, e = 0.5)
 from seeds 1 to 5 on both engines (five rather than three: with three, one of the six
-comparisons came to 3.6 standard errors), and seed 1 on two LAMMPS ranks:
+comparisons came to 3.6 standard errors), and seed 1 on two LAMMPS ranks; and the same scene
+with friction μ = 0.5 from seeds 1 to 3:
 - every milestone dump's nominal φ equals the schedule's (the built-in snapshot's) to 1e-12;
 - at φ ≥ 0.6, the mean over the seeds of Z and of the mean overlap δ/d agree between the
   engines within four standard errors of the difference (from the two engines' seed-to-seed
@@ -41,8 +42,8 @@ def metrics(dump):
     return frame["phi_nominal"], frame["contacts"]["z_mean"], frame["contacts"]["mean_overlap_over_d"]
 
 
-def run_lammps(out, seed, ranks):
-    run_cli("export", "lammps", "--seed", seed, "--out", out, "-q")
+def run_lammps(out, seed, ranks, *scene):
+    run_cli("export", "lammps", "--seed", seed, "--out", out, "-q", *scene)
     cmd = [str(LMP), "-in", "in.granpack", "-log", "log.lammps", "-screen", "none"]
     if ranks > 1:
         cmd = [str(MPIRUN), "-np", str(ranks), *cmd]
@@ -127,3 +128,51 @@ def test_run_engine_lammps_gives_the_builtin_table_and_resumes(tmp_path):
     # A LAMMPS that fails (a package it does not have) stops that run with its log's last lines.
     bad = granpack_with_lammps("run", "--engine", "lammps", "--lammps", f"{LMP} -sf gpu", *common, "--out", tmp_path / "bad")
     assert bad.returncode == 1 and "LAMMPS failed" in bad.stderr and "ERROR" in bad.stderr, bad.stderr
+
+
+FRICTION = ["--set", "contact.tangential=history", "--set", "contact.friction_coefficient=0.5"]
+FRICTION_SEEDS = [1, 2, 3]
+
+
+@pytest.fixture(scope="module")
+def frictional_runs(tmp_path_factory):
+    assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
+    tmp = tmp_path_factory.mktemp("lammps_friction")
+    builtin, schedule, lammps = {}, {}, {}
+    for s in FRICTION_SEEDS:
+        out = tmp / f"granpack_{s}"
+        run_cli("generate", "-q", "--seed", s, "--out", out, *FRICTION)
+        builtin[s] = {m: metrics(out / f"phi_{m}.dump") for m in MILESTONES}
+        schedule[s] = {m: json.loads((out / f"phi_{m}.json").read_text())["volume_fraction"] for m in MILESTONES}
+        lammps[s] = run_lammps(tmp / f"lammps_{s}", s, 1, *FRICTION)
+        deck = (tmp / f"lammps_{s}" / "in.granpack").read_text()
+        assert "tangential mindlin NULL" in deck and "fix integrate all nve/sphere" in deck
+    return builtin, schedule, lammps
+
+
+def test_frictional_scene_on_lammps_is_granpacks_within_the_seed_spread(frictional_runs):
+    """μ = 0.5: LAMMPS' `tangential mindlin` (with LIGGGHTS' tangential damping) against
+    granpack's LIGGGHTS `tangential history`, seeds 1–3: exact φ at every milestone and, at
+    φ ≥ 0.6, Z within four standard errors of the difference. The mean overlap differs
+    systematically by 1–2 % (LAMMPS 0.0615 against 0.0628 at φ 0.7, 3.7 standard errors): the
+    models differ where docs/physics.md says (LAMMPS tests the damped tangential force against
+    the Coulomb limit and rescales the rotated history), so it is held to 3 %."""
+    builtin, schedule, lammps = frictional_runs
+    for s in FRICTION_SEEDS:
+        for m in MILESTONES:
+            assert abs(lammps[s][m][0] - schedule[s][m]) <= 1e-12 * schedule[s][m]
+    n = len(FRICTION_SEEDS)
+    for m in CHECKED:
+        for k, name in [(1, "Z"), (2, "mean delta/d")]:
+            g = np.array([builtin[s][m][k] for s in FRICTION_SEEDS])
+            l = np.array([lammps[s][m][k] for s in FRICTION_SEEDS])
+            se = np.sqrt((g.var(ddof=1) + l.var(ddof=1)) / n)
+            diff = abs(l.mean() - g.mean())
+            print(f"mu 0.5, phi {m} {name}: granpack {g.mean():.5f} ± {g.std(ddof=1):.5f}, LAMMPS {l.mean():.5f} ± {l.std(ddof=1):.5f}, difference {diff / se:.2f} standard errors")
+            if k == 1:
+                assert diff <= 4 * se, (m, name, g, l)
+            else:
+                assert diff <= 0.03 * g.mean(), (m, name, g, l)
+    # Friction shows: the frictional packing at 0.8 has far fewer contacts than the
+    # frictionless one (9.0 on the reference scene).
+    assert np.mean([lammps[s]["0.8"][1] for s in FRICTION_SEEDS]) < 8.2

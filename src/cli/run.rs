@@ -94,19 +94,10 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         if lmp.is_empty() {
             bail!("--lammps: give the LAMMPS command, e.g. lmp");
         }
-        let frictional = sweep.frictions.iter().any(|&m| m > 0.0)
-            || (sweep.frictions.is_empty()
-                && sweep.base.contact.tangential != crate::sim::scene::TangentialModel::None);
-        if frictional {
-            bail!(
-                "--engine lammps: {}",
-                crate::sim::export::ExportError::Unsupported("frictional")
-            );
-        }
         if !sweep.base.particles.radius_distribution.is_monodisperse() {
             bail!(
                 "--engine lammps: {}",
-                crate::sim::export::ExportError::Unsupported("polydisperse")
+                crate::sim::export::ExportError::Unsupported("polydisperse scenes")
             );
         }
         if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {

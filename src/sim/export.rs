@@ -19,6 +19,7 @@
 //! - LAMMPS has no sJKR and refuses `coeff_restitution` with a cohesive model: a cohesive scene
 //!   has no LAMMPS deck (LIGGGHTS' `cohesion sjkr|sjkr2` is its engine).
 
+use super::scene::TangentialModel;
 use super::scene::{ContactModel, Scene};
 use super::schedule::GrowthSchedule;
 use std::fmt::{self, Write};
@@ -90,7 +91,7 @@ impl fmt::Display for ExportError {
             ),
             ExportError::Unsupported(what) => write!(
                 f,
-                "{what} scenes cannot be exported yet (the decks grow identical frictionless spheres); run them with granpack's own engine"
+                "{what} cannot be exported yet; run them with granpack's own engine"
             ),
             ExportError::Placement(p) => f.write_str(p),
         }
@@ -129,6 +130,25 @@ fn diameter_formula(s: &GrowthSchedule) -> String {
         s.events,
         s.events
     )
+}
+
+/// The factor s_k by which every initial diameter has grown after event k (for `fix adapt …
+/// scale yes`, polydisperse scenes).
+fn scale_formula(s: &GrowthSchedule) -> String {
+    format!(
+        "{}^(ternary(step<{},floor(step/{}),{})/{})",
+        num(s.radius_target_m / s.radius_start_m),
+        s.events * s.grow_every,
+        s.grow_every,
+        s.events,
+        s.events
+    )
+}
+
+/// The tangential damping of LAMMPS' `mindlin` is `xt` times the normal damping prefactor;
+/// LIGGGHTS' γ_t/γ_n = √(k_t/S_n) = √(8G*/(2Y*)) = √(2(1 − ν)/(2 − ν)) for identical materials.
+fn mindlin_xt(poisson: f64) -> f64 {
+    (2.0 * (1.0 - poisson) / (2.0 - poisson)).sqrt()
 }
 
 /// The steps at which a segment ends: every SEGMENT_STEPS, every milestone, the end of growth
@@ -187,6 +207,7 @@ fn header(engine: Engine, scene: &Scene, s: &GrowthSchedule, caveats: &[&str]) -
 fn data_file(
     scene: &Scene,
     s: &GrowthSchedule,
+    radii: &[f64],
     x: &[[f64; 3]],
     v: &[[f64; 3]],
     style: &str,
@@ -195,10 +216,15 @@ fn data_file(
     let l = num(s.box_edge_m);
     let _ = writeln!(
         d,
-        "granpack {} initial state: {} spheres, seed {}, radius {} m, density {} kg/m^3 (atom_style {style})\n",
+        "granpack {} initial state: {} spheres, seed {}, {} {} m, density {} kg/m^3 (atom_style {style})\n",
         env!("CARGO_PKG_VERSION"),
         s.count,
         scene.seed,
+        if s.polydisperse_volume_m3.is_some() {
+            "largest radius"
+        } else {
+            "radius"
+        },
         num(s.radius_start_m),
         num(scene.particles.density_kg_m3)
     );
@@ -207,13 +233,13 @@ fn data_file(
         let _ = writeln!(d, "0.0 {l} {a}lo {a}hi");
     }
     let _ = writeln!(d, "\nAtoms # {style}\n");
-    let diameter = num(2.0 * s.radius_start_m);
     let rho = num(scene.particles.density_kg_m3);
     for (i, p) in x.iter().enumerate() {
         let _ = writeln!(
             d,
-            "{} 1 {diameter} {rho} {} {} {}",
+            "{} 1 {} {rho} {} {} {}",
             i + 1,
+            num(2.0 * radii[i]),
             num(p[0]),
             num(p[1]),
             num(p[2])
@@ -240,14 +266,17 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
     if engine == Engine::Lammps && scene.contact.model != ContactModel::Hertz {
         return Err(ExportError::Cohesive(scene.contact.model));
     }
-    if !scene.particles.radius_distribution.is_monodisperse() {
-        return Err(ExportError::Unsupported("polydisperse"));
+    let polydisperse = !scene.particles.radius_distribution.is_monodisperse();
+    if polydisperse {
+        return Err(ExportError::Unsupported(
+            "polydisperse scenes (granpack grows every radius by one factor; LAMMPS 2025's fix adapt with scale yes ran the deck with a ghost cutoff of the whole box and LIGGGHTS' sets one diameter for every sphere)",
+        ));
     }
-    if scene.contact.tangential != super::scene::TangentialModel::None {
-        return Err(ExportError::Unsupported("frictional"));
-    }
-    let s = GrowthSchedule::new(scene);
-    let radii = vec![scene.particles.radius_m; scene.particles.count];
+    let radii = scene
+        .particles
+        .initial_radii(scene.seed)
+        .map_err(ExportError::Placement)?;
+    let s = GrowthSchedule::with_radii(scene, &radii);
     let (x, v) =
         super::placement::random_state(scene, &s, &radii).map_err(ExportError::Placement)?;
     let dumps: Vec<(String, u64, f64)> = s
@@ -269,7 +298,7 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
         deck_name: engine.deck_name(),
         deck,
         data_name: "data.granpack",
-        data: data_file(scene, &s, &x, &v, style),
+        data: data_file(scene, &s, &radii, &x, &v, style),
         dumps,
     })
 }
@@ -311,17 +340,52 @@ fn segments(
 }
 
 fn lammps_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
-    let mut d = header(
-        Engine::Lammps,
-        scene,
-        s,
-        &[
-            "granpack skips integrating while every sphere is at rest and none touches (exact: the kick and drift would add zeros); LAMMPS integrates every step",
-            "LAMMPS' tangential model is mandatory: linear_nohistory with zero stiffness and damping adds exactly no force",
-            "LAMMPS sums forces in its own order, so trajectories agree with granpack's to rounding at first and statistically after the packing forms (chaos); the milestones' volume fractions are the schedule's exactly",
-        ],
-    );
+    let frictional = scene.contact.tangential == TangentialModel::History;
+    let polydisperse = s.polydisperse_volume_m3.is_some();
+    let mut caveats = vec![
+        "granpack skips integrating while every sphere is at rest and none touches (exact: the kick and drift would add zeros); LAMMPS integrates every step",
+    ];
+    if frictional {
+        caveats.push("friction: LAMMPS' tangential mindlin (k_t = 8G*a as LIGGGHTS' history, damping xt = sqrt(2(1-nu)/(2-nu)) times the normal one, which is LIGGGHTS' gamma_t) rotates the stored displacement and rescales it to keep its length, tests the whole tangential force including damping against mu|F_n| and keeps only its elastic part when sliding; granpack follows LIGGGHTS (projection without rescaling, Coulomb test on the elastic part, damping only while sticking)");
+    } else {
+        caveats.push("LAMMPS' tangential model is mandatory: linear_nohistory with zero stiffness and damping adds exactly no force");
+    }
+    if polydisperse {
+        caveats.push("sizes: fix adapt scale yes multiplies every diameter by s_k/s_(k-1) at each growth event, so the radii carry a rounding of about 1e-15 relative after 1000 events where granpack computes b_i*s_k directly");
+    }
+    caveats.push("LAMMPS sums forces in its own order, so trajectories agree with granpack's to rounding at first and statistically after the packing forms (chaos); the milestones' volume fractions are the schedule's exactly");
+    let mut d = header(Engine::Lammps, scene, s, &caveats);
     let m = &scene.material;
+    let tangential = if frictional {
+        format!(
+            "mindlin NULL {} {}",
+            num(mindlin_xt(m.poisson_ratio)),
+            num(scene.contact.friction_coefficient)
+        )
+    } else {
+        "linear_nohistory 0.0 0.0".to_string()
+    };
+    let (integrator, columns) = if frictional {
+        (
+            "nve/sphere",
+            "id type x y z vx vy vz radius omegax omegay omegaz",
+        )
+    } else {
+        ("nve", "id type x y z vx vy vz radius")
+    };
+    let growth = if polydisperse {
+        format!(
+            "variable s equal {}\nfix grow all adapt {} atom diameter v_s scale yes reset no mass yes",
+            scale_formula(s),
+            s.grow_every
+        )
+    } else {
+        format!(
+            "variable d equal {}\nfix grow all adapt {} atom diameter v_d scale no reset no mass yes",
+            diameter_formula(s),
+            s.grow_every
+        )
+    };
     let _ = write!(
         d,
         "units si
@@ -331,11 +395,10 @@ boundary p p p
 comm_modify vel yes
 read_data data.granpack
 pair_style granular
-pair_coeff * * hertz/material {} {} {} damping coeff_restitution tangential linear_nohistory 0.0 0.0
+pair_coeff * * hertz/material {} {} {} damping coeff_restitution tangential {tangential}
 timestep {}
-fix integrate all nve
-variable d equal {}
-fix grow all adapt {} atom diameter v_d scale no reset no mass yes
+fix integrate all {integrator}
+{growth}
 thermo_style custom step atoms ke
 thermo 0
 ",
@@ -343,22 +406,18 @@ thermo 0
         num(m.restitution),
         num(m.poisson_ratio),
         num(scene.growth.timestep_s),
-        diameter_formula(s),
-        s.grow_every,
     );
+    let dump_line = format!("write_dump all custom {{}} {columns} modify format float %.17g");
     for (name, step, _) in dumps.iter().filter(|d| d.1 == 0) {
         let _ = writeln!(d, "# milestone at step {step}");
-        let _ = writeln!(
-            d,
-            "write_dump all custom {name} id type x y z vx vy vz radius modify format float %.17g"
-        );
+        let _ = writeln!(d, "{}", dump_line.replace("{}", name));
     }
     d += &segments(
         scene,
         s,
         dumps,
         |out, name| {
-            let _ = writeln!(out, "write_dump all custom {name} id type x y z vx vy vz radius modify format float %.17g");
+            let _ = writeln!(out, "{}", dump_line.replace("{}", name));
         },
         |out, skin, bin| {
             let _ = writeln!(out, "neighbor {} bin", num(skin));
@@ -414,9 +473,18 @@ fix m3 all property/global coefficientRestitution peratomtypepair 1 {}
             num(scene.contact.cohesion_energy_density_j_m3)
         );
     }
+    let frictional = scene.contact.tangential == TangentialModel::History;
+    if frictional {
+        let _ = writeln!(
+            d,
+            "fix m5 all property/global coefficientFriction peratomtypepair 1 {}",
+            num(scene.contact.friction_coefficient)
+        );
+    }
+    let tangential = if frictional { "history" } else { "off" };
     let _ = write!(
         d,
-        "pair_style gran model hertz tangential off{cohesion}
+        "pair_style gran model hertz tangential {tangential}{cohesion}
 pair_coeff * *
 timestep {}
 fix integrate all nve/sphere
@@ -431,11 +499,22 @@ thermo 0
     );
     // LIGGGHTS' dumps print %g (6 digits) by default: full precision, so that granpack reads
     // the milestones losslessly.
+    let (columns, formats) = if frictional {
+        (
+            "id type x y z vx vy vz radius omegax omegay omegaz",
+            "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g",
+        )
+    } else {
+        (
+            "id type x y z vx vy vz radius",
+            "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g",
+        )
+    };
     let dump = |out: &mut String, name: &str| {
         let _ = writeln!(
             out,
-            "dump milestone all custom 1 {name} id type x y z vx vy vz radius
-dump_modify milestone format \"%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g\"
+            "dump milestone all custom 1 {name} {columns}
+dump_modify milestone format \"{formats}\"
 run 0
 undump milestone"
         );
