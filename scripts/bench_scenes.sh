@@ -2,7 +2,7 @@
 # What the scene policies cost (README, "Polydisperse and frictional scenes"): the reference
 # scene (Hertz, e 0.5, 50 000 steps, seed 1) with today's kernel, with friction μ = 0.5
 # (granpack and, exported, LAMMPS on 1 rank), and a lognormal polydisperse scene (median 2 µm,
-# σ 0.3, truncated at 1.2 µm), one after the other in this script on this machine.
+# σ 0.3, truncated at 1.2 µm; granpack and LAMMPS), one after the other in this script on this machine.
 # Prints wall time, ns per particle-step and, for friction, the extra cost per contact.
 # Usage: bash scripts/bench_scenes.sh [N ...]   (default: 1000 10000)
 set -euo pipefail
@@ -32,4 +32,7 @@ for n in ${@:-1000 10000}; do
   report "$n" "LAMMPS 1 rank, friction mu 0.5" "$(cd "$tmp/lf_$n" && wall "$bin/lmp" -in in.granpack -screen none)"
   [ -s "$tmp/lf_$n/phi_0.8.dump" ] || { echo "LAMMPS wrote no phi_0.8.dump" >&2; exit 1; }
   report "$n" "granpack, lognormal sigma 0.3" "$(wall "$g" --threads 1 generate -q "${set_n[@]}" "${lognormal[@]}" --out "$tmp/logn_$n")"
+  "$g" export lammps -q "${set_n[@]}" "${lognormal[@]}" --out "$tmp/ll_$n"
+  report "$n" "LAMMPS 1 rank, lognormal sigma 0.3" "$(cd "$tmp/ll_$n" && wall "$bin/lmp" -in in.granpack -screen none)"
+  [ -s "$tmp/ll_$n/phi_0.8.dump" ] || { echo "LAMMPS wrote no phi_0.8.dump" >&2; exit 1; }
 done

@@ -131,48 +131,66 @@ def test_run_engine_lammps_gives_the_builtin_table_and_resumes(tmp_path):
 
 
 FRICTION = ["--set", "contact.tangential=history", "--set", "contact.friction_coefficient=0.5"]
-FRICTION_SEEDS = [1, 2, 3]
+LOGNORMAL = ["--set", 'particles.radius_distribution={kind="lognormal", median_m=2e-6, sigma=0.3, min_m=1.2e-6}']
+SCENE_SEEDS = [1, 2, 3]
 
 
-@pytest.fixture(scope="module")
-def frictional_runs(tmp_path_factory):
+def both_engines(tmp, scene, deck_has):
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
-    tmp = tmp_path_factory.mktemp("lammps_friction")
     builtin, schedule, lammps = {}, {}, {}
-    for s in FRICTION_SEEDS:
+    for s in SCENE_SEEDS:
         out = tmp / f"granpack_{s}"
-        run_cli("generate", "-q", "--seed", s, "--out", out, *FRICTION)
+        run_cli("generate", "-q", "--seed", s, "--out", out, *scene)
         builtin[s] = {m: metrics(out / f"phi_{m}.dump") for m in MILESTONES}
         schedule[s] = {m: json.loads((out / f"phi_{m}.json").read_text())["volume_fraction"] for m in MILESTONES}
-        lammps[s] = run_lammps(tmp / f"lammps_{s}", s, 1, *FRICTION)
+        lammps[s] = run_lammps(tmp / f"lammps_{s}", s, 1, *scene)
         deck = (tmp / f"lammps_{s}" / "in.granpack").read_text()
-        assert "tangential mindlin NULL" in deck and "fix integrate all nve/sphere" in deck
+        for line in deck_has:
+            assert line in deck, line
     return builtin, schedule, lammps
 
 
-def test_frictional_scene_on_lammps_is_granpacks_within_the_seed_spread(frictional_runs):
-    """μ = 0.5: LAMMPS' `tangential mindlin` (with LIGGGHTS' tangential damping) against
-    granpack's LIGGGHTS `tangential history`, seeds 1–3: exact φ at every milestone and, at
-    φ ≥ 0.6, Z within four standard errors of the difference. The mean overlap differs
-    systematically by 1–2 % (LAMMPS 0.0615 against 0.0628 at φ 0.7, 3.7 standard errors): the
-    models differ where docs/physics.md says (LAMMPS tests the damped tangential force against
-    the Coulomb limit and rescales the rotated history), so it is held to 3 %."""
-    builtin, schedule, lammps = frictional_runs
-    for s in FRICTION_SEEDS:
+def compare(runs, label, overlap_tolerance):
+    """Exact φ at every milestone; at φ ≥ 0.6, Z within four standard errors of the difference
+    and the mean overlap within four standard errors or `overlap_tolerance` (relative) of a
+    modelled systematic difference, whichever is larger."""
+    builtin, schedule, lammps = runs
+    for s in SCENE_SEEDS:
         for m in MILESTONES:
-            assert abs(lammps[s][m][0] - schedule[s][m]) <= 1e-12 * schedule[s][m]
-    n = len(FRICTION_SEEDS)
+            assert abs(lammps[s][m][0] - schedule[s][m]) <= 1e-12 * schedule[s][m], (s, m)
+    n = len(SCENE_SEEDS)
     for m in CHECKED:
         for k, name in [(1, "Z"), (2, "mean delta/d")]:
-            g = np.array([builtin[s][m][k] for s in FRICTION_SEEDS])
-            l = np.array([lammps[s][m][k] for s in FRICTION_SEEDS])
+            g = np.array([builtin[s][m][k] for s in SCENE_SEEDS])
+            l = np.array([lammps[s][m][k] for s in SCENE_SEEDS])
             se = np.sqrt((g.var(ddof=1) + l.var(ddof=1)) / n)
             diff = abs(l.mean() - g.mean())
-            print(f"mu 0.5, phi {m} {name}: granpack {g.mean():.5f} ± {g.std(ddof=1):.5f}, LAMMPS {l.mean():.5f} ± {l.std(ddof=1):.5f}, difference {diff / se:.2f} standard errors")
+            print(f"{label}, phi {m} {name}: granpack {g.mean():.5f} ± {g.std(ddof=1):.5f}, LAMMPS {l.mean():.5f} ± {l.std(ddof=1):.5f}, difference {diff / se:.2f} standard errors")
             if k == 1:
                 assert diff <= 4 * se, (m, name, g, l)
             else:
-                assert diff <= 0.03 * g.mean(), (m, name, g, l)
-    # Friction shows: the frictional packing at 0.8 has far fewer contacts than the
-    # frictionless one (9.0 on the reference scene).
-    assert np.mean([lammps[s]["0.8"][1] for s in FRICTION_SEEDS]) < 8.2
+                assert diff <= max(4 * se, overlap_tolerance * g.mean()), (m, name, g, l)
+    return lammps
+
+
+def test_frictional_scene_on_lammps_is_granpacks_within_the_seed_spread(tmp_path):
+    """μ = 0.5: LAMMPS' `tangential mindlin` (with LIGGGHTS' tangential damping) against
+    granpack's LIGGGHTS `tangential history`, seeds 1–3. The mean overlap differs
+    systematically by 1–2 % (LAMMPS 0.0615 against 0.0628 at φ 0.7, 3.7 standard errors): the
+    models differ where docs/physics.md says (LAMMPS tests the damped tangential force against
+    the Coulomb limit and rescales the rotated history), so 3 % is allowed."""
+    runs = both_engines(tmp_path, FRICTION, ["tangential mindlin NULL", "fix integrate all nve/sphere"])
+    lammps = compare(runs, "mu 0.5", 0.03)
+    # Friction shows: far fewer contacts at 0.8 than without (9.0 on the reference scene).
+    assert np.mean([lammps[s]["0.8"][1] for s in SCENE_SEEDS]) < 8.2
+
+
+def test_polydisperse_scene_on_lammps_is_granpacks_within_the_seed_spread(tmp_path):
+    """Lognormal sizes (σ 0.3): each sphere's initial radius stored in LAMMPS and `set` to
+    2 b_i s_k after every growth event, seeds 1–3; Z within four standard errors, the mean
+    overlap within 5 % (the half kick of each growth step sees the old sizes on LAMMPS)."""
+    runs = both_engines(tmp_path, LOGNORMAL, ["fix initial_radius all store/state 0 radius", "set group all diameter v_d"])
+    lammps = compare(runs, "lognormal", 0.05)
+    # The sizes really differ in the dumps LAMMPS wrote.
+    radii = np.loadtxt(next((tmp_path / "lammps_1").glob("phi_0.8.dump")), skiprows=9)[:, 8]
+    assert radii.max() / radii.min() > 2.0

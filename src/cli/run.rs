@@ -94,12 +94,6 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         if lmp.is_empty() {
             bail!("--lammps: give the LAMMPS command, e.g. lmp");
         }
-        if !sweep.base.particles.radius_distribution.is_monodisperse() {
-            bail!(
-                "--engine lammps: {}",
-                crate::sim::export::ExportError::Unsupported("polydisperse scenes")
-            );
-        }
         if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
             bail!(
                 "--engine lammps: {}",

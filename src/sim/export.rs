@@ -267,9 +267,9 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
         return Err(ExportError::Cohesive(scene.contact.model));
     }
     let polydisperse = !scene.particles.radius_distribution.is_monodisperse();
-    if polydisperse {
+    if polydisperse && engine == Engine::Liggghts {
         return Err(ExportError::Unsupported(
-            "polydisperse scenes (granpack grows every radius by one factor; LAMMPS 2025's fix adapt with scale yes ran the deck with a ghost cutoff of the whole box and LIGGGHTS' sets one diameter for every sphere)",
+            "polydisperse scenes for LIGGGHTS (its fix adapt sets one diameter for every sphere; export them to LAMMPS)",
         ));
     }
     let radii = scene
@@ -351,7 +351,7 @@ fn lammps_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) 
         caveats.push("LAMMPS' tangential model is mandatory: linear_nohistory with zero stiffness and damping adds exactly no force");
     }
     if polydisperse {
-        caveats.push("sizes: fix adapt scale yes multiplies every diameter by s_k/s_(k-1) at each growth event, so the radii carry a rounding of about 1e-15 relative after 1000 events where granpack computes b_i*s_k directly");
+        caveats.push("sizes: set after each growth event's run gives d_i = 2 b_i s_k, so the second half kick of a growth step sees the forces of the old sizes (granpack grows before the force evaluation, as fix adapt does in pre_force); every run's setup recomputes forces and neighbours");
     }
     caveats.push("LAMMPS sums forces in its own order, so trajectories agree with granpack's to rounding at first and statistically after the packing forms (chaos); the milestones' volume fractions are the schedule's exactly");
     let mut d = header(Engine::Lammps, scene, s, &caveats);
@@ -374,10 +374,12 @@ fn lammps_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) 
         ("nve", "id type x y z vx vy vz radius")
     };
     let growth = if polydisperse {
+        // fix adapt sets one diameter for all (and its `scale yes` compounds at every run's
+        // setup on LAMMPS 2025): each sphere's initial radius is stored once and `set` applies
+        // d_i = 2 b_i s_k after every growth event, then restores the density's mass.
         format!(
-            "variable s equal {}\nfix grow all adapt {} atom diameter v_s scale yes reset no mass yes",
-            scale_formula(s),
-            s.grow_every
+            "fix initial_radius all store/state 0 radius\nvariable s equal {}\nvariable d atom 2.0*f_initial_radius*v_s",
+            scale_formula(s)
         )
     } else {
         format!(
@@ -412,6 +414,10 @@ thermo 0
         let _ = writeln!(d, "# milestone at step {step}");
         let _ = writeln!(d, "{}", dump_line.replace("{}", name));
     }
+    if polydisperse {
+        d += &event_runs(scene, s, dumps, &dump_line);
+        return d;
+    }
     d += &segments(
         scene,
         s,
@@ -430,6 +436,51 @@ thermo 0
         },
     );
     d
+}
+
+/// Polydisperse LAMMPS decks: one `run` per growth event (its neighbour skin and bins sized for
+/// the largest sphere at its end), the sizes set after it, the milestone dumps, then the
+/// relaxation.
+fn event_runs(
+    scene: &Scene,
+    s: &GrowthSchedule,
+    dumps: &[(String, u64, f64)],
+    dump_line: &str,
+) -> String {
+    let mut out = String::new();
+    let rho = num(scene.particles.density_kg_m3);
+    let neighbour = |out: &mut String, r0: f64, r1: f64| {
+        let skin = 0.5 * r1 + 2.0 * (r1 - r0);
+        let bin = 2.0 * r1 + skin;
+        let _ = writeln!(out, "neighbor {} bin", num(skin));
+        let _ = writeln!(
+            out,
+            "neigh_modify delay 0 every 1 check yes binsize {}",
+            num(bin)
+        );
+        let _ = writeln!(out, "atom_modify sort 1000 {}", num(bin));
+    };
+    for k in 1..=s.events {
+        let (r0, r1) = (s.radius_at(k - 1), s.radius_at(k));
+        neighbour(&mut out, r0, r1);
+        let _ = writeln!(out, "run {}", s.grow_every);
+        let _ = writeln!(
+            out,
+            "set group all diameter v_d\nset group all density {rho}"
+        );
+        for (name, step, phi) in dumps {
+            if *step == k * s.grow_every {
+                let _ = writeln!(out, "# milestone phi = {} (step {step})", num(*phi));
+                let _ = writeln!(out, "{}", dump_line.replace("{}", name));
+            }
+        }
+    }
+    if scene.growth.relax_steps > 0 {
+        let r = s.radius_at(s.events);
+        neighbour(&mut out, r, r);
+        let _ = writeln!(out, "run {}", scene.growth.relax_steps);
+    }
+    out
 }
 
 fn liggghts_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
