@@ -11,8 +11,9 @@
 //!    v += F·dt/m_i, ω += τ·dt/I_i with I_i = (2/5)m_i r_i², x += v·dt;
 //! 2. **grow** — every radius r_i = b_i·s_k (b_i initial, s_k the schedule's common factor),
 //!    m_i = ρ(4/3)πr_i³;
-//! 3. **broad phase** — the Verlet list of [`super::verlet`], cut off at 2r_max + skin, with the
-//!    skin in diameters of the largest sphere; tangential histories are carried across a
+//! 3. **broad phase** — the Verlet list of [`super::verlet`] with each pair's own cutoff
+//!    r_i + r_j + skin (cells sized for the largest pair), the skin in diameters of the largest
+//!    sphere; tangential histories are carried across a
 //!    rebuild by particle ids, so the list's skin and order never change a trajectory;
 //! 4. **contacts** — per pair: R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j),
 //!    δ = r_i + r_j − d, k_n = (4/3)Y*√(R*δ), F_n = k_n δ − γ_n v_n (+ cohesion), then the
@@ -61,6 +62,9 @@ pub struct GranularSimulation<D: Damping, C: Cohesion, T: Tangential> {
     base_radii: Vec<f64>,
     radii: Vec<f64>,
     masses: Vec<f64>,
+    /// 1/m_i and 1/I_i, so that the kicks multiply (set at every growth event).
+    inverse_masses: Vec<f64>,
+    inverse_inertias: Vec<f64>,
     largest_radius_m: f64,
     smallest_radius_m: f64,
     /// Elastic tangential displacement of each listed pair, m (zero while not touching).
@@ -125,6 +129,8 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             base_radii: radii,
             radii: vec![0.0; n],
             masses: vec![0.0; n],
+            inverse_masses: vec![0.0; n],
+            inverse_inertias: vec![0.0; n],
             largest_radius_m: 0.0,
             smallest_radius_m: 0.0,
             shear: Vec::new(),
@@ -202,6 +208,14 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         }
         self.smallest_radius_m = lo;
         self.largest_radius_m = hi;
+        self.set_inverses();
+    }
+
+    fn set_inverses(&mut self) {
+        for i in 0..self.masses.len() {
+            self.inverse_masses[i] = 1.0 / self.masses[i];
+            self.inverse_inertias[i] = 1.0 / self.moment_of_inertia(i);
+        }
     }
 
     pub fn finished(&self) -> bool {
@@ -279,7 +293,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         self.at_half_step = true;
         let mut max_sq = 0.0f64;
         for i in 0..self.positions.len() {
-            let kick = half / self.masses[i];
+            let kick = half * self.inverse_masses[i];
             let (x, v, f) = (
                 &mut self.positions[i],
                 &mut self.velocities[i],
@@ -297,7 +311,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         }
         if T::ACTIVE {
             for i in 0..self.positions.len() {
-                let kick = half / self.moment_of_inertia(i);
+                let kick = half * self.inverse_inertias[i];
                 let (w, t) = (&mut self.angular_velocities[i], &self.torques[i]);
                 for c in 0..3 {
                     w[c] += t[c] * kick;
@@ -336,7 +350,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         };
         let r = self.largest_radius_m;
         let skin = self.skin_diameters * 2.0 * r;
-        self.builder.build(
+        self.builder.build_sized(
             &mut self.list,
             self.schedule.box_edge_m,
             r,
@@ -345,12 +359,14 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             &mut self.velocities,
             &mut self.forces,
             &mut self.ids,
+            &mut self.radii,
             false,
         );
         if let Some(order) = self.builder.last_order() {
             permute(order, &mut self.base_radii, &mut self.scratch_f64);
-            permute(order, &mut self.radii, &mut self.scratch_f64);
             permute(order, &mut self.masses, &mut self.scratch_f64);
+            permute(order, &mut self.inverse_masses, &mut self.scratch_f64);
+            permute(order, &mut self.inverse_inertias, &mut self.scratch_f64);
             permute(order, &mut self.angular_velocities, &mut self.scratch3);
             permute(order, &mut self.torques, &mut self.scratch3);
         }

@@ -86,6 +86,7 @@ pub struct Builder {
     cell_starts: Vec<u32>,
     scratch3: Vec<[f64; 3]>,
     scratch_ids: Vec<u32>,
+    scratch_f64: Vec<f64>,
     permuted: bool,
 }
 
@@ -97,6 +98,7 @@ impl Builder {
             cell_starts: Vec::new(),
             scratch3: Vec::new(),
             scratch_ids: Vec::new(),
+            scratch_f64: Vec::new(),
             permuted: false,
         }
     }
@@ -108,6 +110,7 @@ impl Builder {
         self.permuted.then_some(&self.order[..])
     }
 
+    /// Lists every pair closer than 2·`radius_m` + `skin_m` (identical spheres).
     #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
@@ -119,6 +122,55 @@ impl Builder {
         velocities: &mut [[f64; 3]],
         forces: &mut [[f64; 3]],
         ids: &mut [u32],
+        parallel: bool,
+    ) {
+        self.build_inner(
+            list, edge, radius_m, skin_m, positions, velocities, forces, ids, None, parallel,
+        );
+    }
+
+    /// Lists every pair closer than r_i + r_j + `skin_m`, with cells sized for the largest
+    /// radius `radius_m`; `radii` are permuted with the particles.
+    #[allow(clippy::too_many_arguments)]
+    pub fn build_sized(
+        &mut self,
+        list: &mut VerletList,
+        edge: f64,
+        radius_m: f64,
+        skin_m: f64,
+        positions: &mut [[f64; 3]],
+        velocities: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+        ids: &mut [u32],
+        radii: &mut [f64],
+        parallel: bool,
+    ) {
+        self.build_inner(
+            list,
+            edge,
+            radius_m,
+            skin_m,
+            positions,
+            velocities,
+            forces,
+            ids,
+            Some(radii),
+            parallel,
+        );
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build_inner(
+        &mut self,
+        list: &mut VerletList,
+        edge: f64,
+        radius_m: f64,
+        skin_m: f64,
+        positions: &mut [[f64; 3]],
+        velocities: &mut [[f64; 3]],
+        forces: &mut [[f64; 3]],
+        ids: &mut [u32],
+        mut radii: Option<&mut [f64]>,
         parallel: bool,
     ) {
         let n = positions.len();
@@ -139,19 +191,35 @@ impl Builder {
         list.radius_at_build_m = radius_m;
         list.cells_per_axis = nc;
         self.permuted = nc >= 3;
+        let uniform = UniformCut {
+            cutoff_sq: cutoff * cutoff,
+        };
         if nc < 3 {
-            build_all_pairs(list, edge, positions);
+            match radii {
+                None => build_all_pairs(list, edge, positions, &uniform),
+                Some(r) => build_all_pairs(list, edge, positions, &SizedCut { radii: r, skin_m }),
+            }
         } else {
             self.sort_into_cells(nc, edge, positions, velocities, forces, ids);
-            build_from_cells(
-                list,
-                nc,
-                edge,
-                &self.cell_starts,
-                &self.cell_of,
-                positions,
-                parallel,
-            );
+            if let Some(r) = radii.as_deref_mut() {
+                permute(&self.order, r, &mut self.scratch_f64);
+            }
+            let (starts, cells) = (&self.cell_starts, &self.cell_of);
+            match radii {
+                None => {
+                    build_from_cells(list, nc, edge, starts, cells, positions, parallel, &uniform)
+                }
+                Some(r) => build_from_cells(
+                    list,
+                    nc,
+                    edge,
+                    starts,
+                    cells,
+                    positions,
+                    parallel,
+                    &SizedCut { radii: r, skin_m },
+                ),
+            }
         }
         list.owners.clear();
         for i in 0..n {
@@ -234,7 +302,51 @@ pub fn permute<T: Copy>(order: &[u32], data: &mut [T], scratch: &mut Vec<T>) {
     data.copy_from_slice(scratch);
 }
 
+/// Which pairs a build lists: all closer than one cutoff ([`UniformCut`], identical spheres), or
+/// closer than r_i + r_j + skin ([`SizedCut`], spheres of different sizes, where one cutoff
+/// for the largest pair would list many times the pairs that can touch). Compiled per policy,
+/// so the identical-sphere build is the loop it always was.
+pub trait PairCut: Sync {
+    fn lists(&self, i: usize, j: usize, d2: f64) -> bool;
+}
+
+/// d < cutoff for every pair.
+pub struct UniformCut {
+    pub cutoff_sq: f64,
+}
+
+impl PairCut for UniformCut {
+    #[inline(always)]
+    fn lists(&self, _: usize, _: usize, d2: f64) -> bool {
+        d2 < self.cutoff_sq
+    }
+}
+
+/// d < r_i + r_j + skin, with the radii at the build (storage order after the sort).
+pub struct SizedCut<'a> {
+    pub radii: &'a [f64],
+    pub skin_m: f64,
+}
+
+impl PairCut for SizedCut<'_> {
+    #[inline(always)]
+    fn lists(&self, i: usize, j: usize, d2: f64) -> bool {
+        let c = self.radii[i] + self.radii[j] + self.skin_m;
+        d2 < c * c
+    }
+}
+
 #[inline(always)]
+fn distance_sq(a: &[f64; 3], b: &[f64; 3], edge: f64) -> f64 {
+    let h = 0.5 * edge;
+    let dx = minimum_image(a[0] - b[0], edge, h);
+    let dy = minimum_image(a[1] - b[1], edge, h);
+    let dz = minimum_image(a[2] - b[2], edge, h);
+    dx * dx + dy * dy + dz * dz
+}
+
+#[inline(always)]
+#[cfg(test)]
 fn within(a: &[f64; 3], b: &[f64; 3], edge: f64, cutoff_sq: f64) -> bool {
     let h = 0.5 * edge;
     let dx = minimum_image(a[0] - b[0], edge, h);
@@ -243,15 +355,14 @@ fn within(a: &[f64; 3], b: &[f64; 3], edge: f64, cutoff_sq: f64) -> bool {
     dx * dx + dy * dy + dz * dz < cutoff_sq
 }
 
-fn build_all_pairs(list: &mut VerletList, edge: f64, positions: &[[f64; 3]]) {
+fn build_all_pairs<P: PairCut>(list: &mut VerletList, edge: f64, positions: &[[f64; 3]], cut: &P) {
     let n = positions.len();
-    let cutoff_sq = list.cutoff_m * list.cutoff_m;
     list.starts.clear();
     list.partners.clear();
     list.starts.push(0);
     for i in 0..n {
         for j in i + 1..n {
-            if within(&positions[i], &positions[j], edge, cutoff_sq) {
+            if cut.lists(i, j, distance_sq(&positions[i], &positions[j], edge)) {
                 list.partners.push(j as u32);
             }
         }
@@ -261,7 +372,8 @@ fn build_all_pairs(list: &mut VerletList, edge: f64, positions: &[[f64; 3]]) {
 
 /// Rows from the 27 cells around each particle's cell (distinct, since nc ≥ 3), in a fixed
 /// order, so the list — and with it every force sum — is the same for any thread count.
-fn build_from_cells(
+#[allow(clippy::too_many_arguments)]
+fn build_from_cells<P: PairCut>(
     list: &mut VerletList,
     nc: usize,
     edge: f64,
@@ -269,9 +381,9 @@ fn build_from_cells(
     cell_of: &[u32],
     positions: &[[f64; 3]],
     parallel: bool,
+    cut: &P,
 ) {
     let n = positions.len();
-    let cutoff_sq = list.cutoff_m * list.cutoff_m;
     let row = |i: usize, out: &mut Vec<u32>| {
         let c = cell_of[i] as usize;
         let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
@@ -285,7 +397,7 @@ fn build_from_cells(
                     let cell = (x * nc + y) * nc + z;
                     let (lo, hi) = (cell_starts[cell] as usize, cell_starts[cell + 1] as usize);
                     for j in lo.max(i + 1)..hi.max(i + 1) {
-                        if within(p, &positions[j], edge, cutoff_sq) {
+                        if cut.lists(i, j, distance_sq(p, &positions[j], edge)) {
                             out.push(j as u32);
                         }
                     }
@@ -440,6 +552,52 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn sized_lists_hold_exactly_the_pairs_within_their_own_cutoff() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for &n in &[12usize, 800] {
+            let edge = 1.0;
+            let mut x: Vec<[f64; 3]> = (0..n)
+                .map(|_| [rng.random(), rng.random(), rng.random()])
+                .collect();
+            let mut radii: Vec<f64> = (0..n).map(|_| 0.005 + 0.03 * rng.random::<f64>()).collect();
+            let id_radius: Vec<f64> = radii.clone();
+            let mut v = vec![[0.0; 3]; n];
+            let mut f = v.clone();
+            let mut ids: Vec<u32> = (1..=n as u32).collect();
+            let (largest, skin) = (0.035, 0.01);
+            let mut list = VerletList::default();
+            let mut b = Builder::new();
+            b.build_sized(
+                &mut list, edge, largest, skin, &mut x, &mut v, &mut f, &mut ids, &mut radii, false,
+            );
+            for i in 0..n {
+                assert_eq!(
+                    radii[i],
+                    id_radius[ids[i] as usize - 1],
+                    "radius follows its particle"
+                );
+            }
+            let mut got: Vec<(u32, u32)> = list
+                .owners
+                .iter()
+                .copied()
+                .zip(list.partners.iter().copied())
+                .collect();
+            got.sort();
+            let mut want = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let c = radii[i] + radii[j] + skin;
+                    if within(&x[i], &x[j], edge, c * c) {
+                        want.push((i as u32, j as u32));
+                    }
+                }
+            }
+            assert_eq!(got, want, "n {n}");
         }
     }
 
