@@ -291,30 +291,40 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         let dt = self.timestep_s;
         let half = if self.at_half_step { 1.0 } else { 0.5 } * dt;
         self.at_half_step = true;
-        let mut max_sq = 0.0f64;
-        for i in 0..self.positions.len() {
-            let kick = half * self.inverse_masses[i];
-            let (x, v, f) = (
-                &mut self.positions[i],
-                &mut self.velocities[i],
-                &self.forces[i],
-            );
-            for c in 0..3 {
-                v[c] += f[c] * kick;
-                x[c] += v[c] * dt;
+        // Plain slices in separate passes, so that each loop vectorises (as the reference
+        // kernel's kick_drift does; no FMA, so the bits do not depend on the processor).
+        {
+            let v = &mut self.velocities[..];
+            let f = &self.forces[..v.len()];
+            let inv = &self.inverse_masses[..v.len()];
+            for i in 0..v.len() {
+                let kick = half * inv[i];
+                for c in 0..3 {
+                    v[i][c] += f[i][c] * kick;
+                }
             }
-            let s = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-            // `!(<=)` lets NaN through to the stability check.
-            if !(s <= max_sq) {
-                max_sq = s;
+            let x = self.positions.as_flattened_mut();
+            let v = &self.velocities.as_flattened()[..x.len()];
+            for k in 0..x.len() {
+                x[k] += v[k] * dt;
             }
         }
+        // Non-negative doubles order like their bit patterns, and a NaN's bits win.
+        let max_sq = f64::from_bits(
+            self.velocities
+                .iter()
+                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).to_bits())
+                .max()
+                .unwrap_or(0),
+        );
         if T::ACTIVE {
-            for i in 0..self.positions.len() {
-                let kick = half * self.inverse_inertias[i];
-                let (w, t) = (&mut self.angular_velocities[i], &self.torques[i]);
+            let w = &mut self.angular_velocities[..];
+            let t = &self.torques[..w.len()];
+            let inv = &self.inverse_inertias[..w.len()];
+            for i in 0..w.len() {
+                let kick = half * inv[i];
                 for c in 0..3 {
-                    w[c] += t[c] * kick;
+                    w[i][c] += t[i][c] * kick;
                 }
             }
         }
