@@ -252,11 +252,12 @@ fn restitution_by_ode(m: Material, r: f64, e: f64, v_rel: f64) -> f64 {
 }
 
 #[test]
-fn damped_normal_impact_gives_the_models_restitution_at_any_speed() {
+fn damped_normal_impact_gives_the_restitution_it_was_given_at_any_speed() {
     // Chung & Ooi Test 3 asks for the restitution a damping model really gives. LIGGGHTS'
-    // Hertz damping gives a restitution that does not depend on the impact speed (γ_n ∝ δ^(1/4)
-    // makes the equation scale-free) but is not the e it was given: measured against an
-    // independent integration of the same equation.
+    // Hertz damping, γ_n = −2√(5/6)β√(S_n m*) with γ_n ∝ δ^(1/4), makes the equation scale-free,
+    // so the restitution does not depend on the impact speed, and the factor √(5/6) makes it the
+    // e it was given (Antypov & Elliott, EPL 94, 2011, 50004). Measured: 0.0999, 0.5000, 0.9000;
+    // the independent integration of the same equation: 0.1000, 0.5000, 0.9000.
     let r = 0.010;
     for e in [0.1, 0.5, 0.9] {
         let mut measured = Vec::new();
@@ -274,6 +275,11 @@ fn damped_normal_impact_gives_the_models_restitution_at_any_speed() {
         assert!(
             (measured[0] - reference).abs() < 3e-3,
             "e {e}: {} vs {reference}",
+            measured[0]
+        );
+        assert!(
+            (measured[0] - e).abs() < 2e-3,
+            "e {e}: measured {}",
             measured[0]
         );
     }
