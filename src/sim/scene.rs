@@ -638,6 +638,68 @@ mod tests {
     }
 
     #[test]
+    fn overrides_take_inline_tables_for_size_distributions_and_friction() {
+        let s = Scene::from_toml(
+            "t",
+            "",
+            &[
+                r#"particles.radius_distribution={kind="lognormal", median_m=2e-6, sigma=0.3, min_m=1.2e-6}"#.into(),
+                "contact.tangential=history".into(),
+                "contact.friction_coefficient=0.3".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            s.particles.radius_distribution,
+            RadiusDistribution::Lognormal {
+                median_m: 2e-6,
+                sigma: 0.3,
+                min_m: Some(1.2e-6),
+                max_m: None
+            }
+        );
+        assert_eq!(s.contact.tangential, TangentialModel::History);
+        assert_eq!(s.contact.friction_coefficient, 0.3);
+        // The scene written out reads back the same.
+        assert_eq!(Scene::from_toml("t", &s.to_toml(), &[]).unwrap(), s);
+        let e = Scene::from_toml(
+            "t",
+            "",
+            &[r#"particles.radius_distribution={kind="gamma"}"#.into()],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("gamma"), "{e}");
+        let e = Scene::from_toml(
+            "t",
+            "",
+            &[r#"particles.radius_distribution={kind="uniform", min_m=1e-6}"#.into()],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("max_m"), "{e}");
+        let e = Scene::from_toml("t", "", &["contact.tangential=mindlin".into()]).unwrap_err();
+        assert!(
+            e.to_string().contains("mindlin") && e.to_string().contains("history"),
+            "{e}"
+        );
+        let e = Scene::from_toml("t", "", &["contact.friction_coefficient=-1".into()]).unwrap_err();
+        assert!(
+            e.to_string().contains("contact.friction_coefficient"),
+            "{e}"
+        );
+        // An untruncated σ 0.3 lognormal has spheres whose Rayleigh time is below the timestep.
+        let e = Scene::from_toml(
+            "t",
+            "",
+            &[
+                r#"particles.radius_distribution={kind="lognormal", median_m=2e-6, sigma=0.3}"#
+                    .into(),
+            ],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("smallest initial spheres"), "{e}");
+    }
+
+    #[test]
     fn unknown_keys_and_bad_values_are_named() {
         let e = Scene::from_toml("t", "[particles]\ncuont = 3\n", &[]).unwrap_err();
         assert!(e.to_string().contains("cuont"), "{e}");
