@@ -44,3 +44,22 @@ def test_run_sweeps_in_process(tmp_path):
                  set=SCENE, quiet=True)
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert "peak_g" in header and len((out / "metrics.csv").read_text().splitlines()) == 3
+
+
+def test_generate_polydisperse_and_frictional_scenes(tmp_path):
+    """The new scene keys through the Python package: per-sphere radii in the frames (a 1:3
+    bidisperse draw, exact φ), spins in the frictional dump."""
+    bidisperse = SCENE + ['particles.radius_distribution={kind="discrete", radii_m=[1e-6, 3e-6], fractions=[0.5, 0.5]}']
+    frames = granpack.generate(seed=2, set=bidisperse)
+    for m in frames:
+        f = m["frame"]
+        r = np.asarray(f.radii)
+        assert np.isclose(r.max() / r.min(), 3.0, rtol=1e-12)
+        assert abs((r == r.min()).sum() - 60) == 0
+        assert np.isclose((4 / 3 * np.pi * r**3).sum() / np.prod(f.box.lengths), m["phi"], rtol=1e-12)
+    frictional = SCENE + ["contact.tangential=history", "contact.friction_coefficient=0.5"]
+    granpack.generate(seed=2, set=frictional, out=tmp_path / "mu")
+    header = (tmp_path / "mu" / "phi_0.35.dump").read_text().splitlines()[8]
+    assert header.endswith("radius omegax omegay omegaz")
+    run = json.loads((tmp_path / "mu" / "run.json").read_text())
+    assert run["report"]["kernel"] == "hertz/damped/none/history/monodisperse"
