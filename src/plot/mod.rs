@@ -106,6 +106,10 @@ pub struct Point {
 pub struct Series {
     pub label: String,
     pub points: Vec<Point>,
+    /// An overlaid reference (a table without the `by` column, e.g. an analysed LIGGGHTS
+    /// packing): drawn after every other series, in black with hollow squares, and listed
+    /// first in the legend under its file or folder name.
+    pub reference: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -163,6 +167,10 @@ pub fn metric_charts(
     let mut charts = Vec::new();
     for y in ys {
         let mut groups: BTreeMap<Key, Vec<(f64, f64)>> = BTreeMap::new();
+        // Labels of series that come from tables without the `by` column (overlaid references),
+        // when some other table has it: an overlay stands out only against a sweep.
+        let mut references: std::collections::BTreeSet<String> = Default::default();
+        let against_a_sweep = tables.iter().any(|t| t.column(by).is_some());
         let mut seen_y = false;
         for t in tables {
             let (Some(xc), Some(yc)) = (
@@ -200,10 +208,15 @@ pub fn metric_charts(
                 let (Some(xv), Some(yv)) = (parse(&row[xc]), parse(&row[yc])) else {
                     continue;
                 };
-                let s = t
-                    .column(by)
-                    .map(|c| format!("{by} = {}", row[c]))
-                    .unwrap_or_else(|| t.source.clone());
+                let s = match t.column(by) {
+                    Some(c) => format!("{by} = {}", row[c]),
+                    None => {
+                        if against_a_sweep {
+                            references.insert(t.source.clone());
+                        }
+                        t.source.clone()
+                    }
+                };
                 let g = group_col
                     .map(|c| row[c].clone())
                     .unwrap_or_else(|| format!("{xv:.6e}"));
@@ -249,12 +262,19 @@ pub fn metric_charts(
                 .into_iter()
                 .map(|(label, mut points)| {
                     points.sort_by(|a, b| a.x.total_cmp(&b.x));
-                    Series { label, points }
+                    let reference = references.contains(&label);
+                    Series {
+                        label,
+                        points,
+                        reference,
+                    }
                 })
                 .collect();
             series.sort_by(|a, b| {
                 let (ka, kb) = (natural(&a.label), natural(&b.label));
-                ka.0.cmp(&kb.0)
+                a.reference
+                    .cmp(&b.reference)
+                    .then(ka.0.cmp(&kb.0))
                     .then(ka.1.total_cmp(&kb.1))
                     .then(a.label.cmp(&b.label))
             });
@@ -359,6 +379,7 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
     let mut series: Vec<Series> = series
         .into_iter()
         .map(|(m, points)| Series {
+            reference: false,
             label: format!("φ = {m}"),
             points,
         })
@@ -495,10 +516,18 @@ where
     // (the lines keep the true x) so that no bar hides another.
     let dodge_step = 0.006 * (x1 - x0);
     let n_series = chart.series.len() as f64;
+    // References are drawn last (on top) but listed first in the legend.
+    let references = chart.series.iter().filter(|s| s.reference).count();
+    let mut palette_index = 0;
     for (k, s) in chart.series.iter().enumerate() {
-        let colour = PALETTE[k % PALETTE.len()];
+        let colour = if s.reference {
+            BLACK
+        } else {
+            palette_index += 1;
+            PALETTE[(palette_index - 1) % PALETTE.len()]
+        };
         let dodge = (k as f64 - (n_series - 1.0) / 2.0) * dodge_step;
-        let style = ShapeStyle::from(&colour).stroke_width(4);
+        let style = ShapeStyle::from(&colour).stroke_width(if s.reference { 3 } else { 4 });
         if chart.connect {
             c.draw_series(LineSeries::new(
                 s.points.iter().map(|p| (p.x, p.mean)),
@@ -516,13 +545,24 @@ where
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
             }
         }
-        let y = 90 + 40 * k as i32;
-        legend_area
-            .draw(&PathElement::new(
-                vec![(8, y), (48, y)],
-                ShapeStyle::from(&colour).stroke_width(4),
-            ))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let slot = if s.reference {
+            k - (chart.series.len() - references)
+        } else {
+            k + references
+        };
+        let y = 90 + 40 * slot as i32;
+        if s.reference {
+            legend_area
+                .draw(&Rectangle::new([(18, y - 10), (38, y + 10)], style))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        } else {
+            legend_area
+                .draw(&PathElement::new(
+                    vec![(8, y), (48, y)],
+                    ShapeStyle::from(&colour).stroke_width(4),
+                ))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
         legend_area
             .draw(&Text::new(
                 s.label.clone(),
@@ -543,7 +583,13 @@ where
             }))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
-        if s.points.len() < 40 {
+        if s.reference {
+            // Hollow squares, larger than the sweep's dots, so that a single point shows.
+            c.draw_series(s.points.iter().map(|p| {
+                EmptyElement::at((p.x, p.mean)) + Rectangle::new([(-12, -12), (12, 12)], style)
+            }))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        } else if s.points.len() < 40 {
             c.draw_series(
                 s.points
                     .iter()
@@ -633,6 +679,10 @@ mod tests {
             .collect();
         assert!(all.contains(&("liggghts", 2)), "{all:?}");
         assert!(all.contains(&("restitution = 1", 1)), "{all:?}");
+        // The overlay is the reference, and comes after the sweep's series (drawn last).
+        let last = charts[0].series.last().unwrap();
+        assert!(last.reference && last.label == "liggghts");
+        assert!(charts[0].series.iter().filter(|s| s.reference).count() == 1);
         assert!(metric_charts(
             &[table("x", "a", &["1"])],
             "phi",
@@ -667,6 +717,7 @@ mod tests {
                         n: 3,
                     },
                 ],
+                reference: false,
             }],
             connect: true,
             point_labels: vec!["first".into(), "second".into()],
@@ -691,5 +742,66 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
         assert_eq!(names.len(), 2, "no temporaries: {names:?}");
+    }
+
+    #[test]
+    fn an_overlaid_reference_is_drawn_last_in_black_and_listed_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let point = |x: f64, mean: f64| Point {
+            x,
+            mean,
+            sd: 0.0,
+            n: 1,
+        };
+        let chart = Chart {
+            stem: "overlay".into(),
+            title: "Z".into(),
+            x_label: "φ".into(),
+            y_label: "Z".into(),
+            series: vec![
+                Series {
+                    label: "restitution = 0.5".into(),
+                    points: vec![point(0.6, 5.0), point(0.8, 9.0)],
+                    reference: false,
+                },
+                Series {
+                    label: "liggghts-bed".into(),
+                    points: vec![point(0.8, 8.0)],
+                    reference: true,
+                },
+            ],
+            connect: true,
+            point_labels: Vec::new(),
+        };
+        let [_, svg] = render(&chart, dir.path()).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        let blue = "#0072B2";
+        let black = "#000000";
+        // The last element drawn in the sweep's colour comes before the first black rectangle
+        // of the plot area (the reference's hollow square), and that square is unfilled.
+        let last_blue = text.rfind(blue).expect("the sweep's colour");
+        let squares: Vec<usize> = text
+            .match_indices("<rect")
+            .map(|(i, _)| i)
+            .filter(|&i| text[i..].split('>').next().unwrap().contains(black))
+            .collect();
+        assert!(
+            squares.len() >= 2,
+            "legend square and data square: {squares:?}"
+        );
+        assert!(
+            *squares.last().unwrap() > last_blue,
+            "the reference is drawn after the sweep"
+        );
+        let square = text[*squares.last().unwrap()..].split('>').next().unwrap();
+        assert!(square.contains("fill=\"none\""), "hollow: {square}");
+        // The legend lists the reference above the sweep's series.
+        let y_of = |label: &str| -> f64 {
+            let at = text.find(&format!(">\n{label}\n<")).unwrap();
+            let tag = &text[text[..at].rfind("<text").unwrap()..at];
+            let y = tag.split("y=\"").nth(1).unwrap();
+            y[..y.find('"').unwrap()].parse().unwrap()
+        };
+        assert!(y_of("liggghts-bed") < y_of("restitution = 0.5"));
     }
 }

@@ -455,6 +455,7 @@ fn write_outputs(
                     .collect();
                 points.sort_by(|a, b| a.x.total_cmp(&b.x));
                 Series {
+                    reference: false,
                     label: m.to_string(),
                     points,
                 }
