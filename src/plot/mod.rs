@@ -94,7 +94,7 @@ impl Table {
 }
 
 /// One point: the mean over seeds with its sample standard deviation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Point {
     pub x: f64,
     pub mean: f64,
@@ -124,6 +124,8 @@ pub struct Chart {
     pub connect: bool,
     /// Text beside each point of the first series (e.g. the setting it was measured at).
     pub point_labels: Vec<String>,
+    /// Free text at data coordinates (x, y), e.g. which curve is which in an offset plot.
+    pub notes: Vec<(f64, f64, String)>,
 }
 
 /// Axis label of a column, with the definition it depends on taken from the table.
@@ -314,6 +316,7 @@ pub fn metric_charts(
                 series,
                 connect: true,
                 point_labels: Vec::new(),
+                notes: Vec::new(),
             });
         }
     }
@@ -376,25 +379,67 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
             });
         }
     }
-    let mut series: Vec<Series> = series
+    let mut series: Vec<(f64, String, Vec<Point>)> = series
         .into_iter()
-        .map(|(m, points)| Series {
+        .map(|(m, points)| (parse(&m).unwrap_or(f64::NAN), m, points))
+        .collect();
+    series.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // One axis holds every milestone readably: curve k is raised by k·RDF_OFFSET and cut at
+    // RDF_CLIP above its baseline, so that the contact peaks (g of 10–40 when dense) do not
+    // flatten the second-peak structure (the split at √3 d and 2 d); each curve's φ is written
+    // at its right end and its true peak beside the cut.
+    let mut notes = Vec::new();
+    let mut out = Vec::new();
+    for (k, (_, m, points)) in series.into_iter().enumerate() {
+        let base = k as f64 * RDF_OFFSET;
+        let peak = points
+            .iter()
+            .copied()
+            .fold(None::<Point>, |best, p| match best {
+                Some(b) if b.mean >= p.mean => Some(b),
+                _ => Some(p),
+            });
+        if let Some(last) = points.last() {
+            let y = base + last.mean.min(RDF_CLIP);
+            notes.push((last.x, y + 0.25, format!("φ = {m}")));
+        }
+        if let Some(p) = peak.filter(|p| p.mean > RDF_CLIP) {
+            notes.push((
+                // Left of the peak, where every curve is flat at its baseline, so that the note
+                // cannot be read as another curve's.
+                p.x - 0.45,
+                base + 1.6,
+                format!("peak {:.1}", p.mean),
+            ));
+        }
+        out.push(Series {
             reference: false,
             label: format!("φ = {m}"),
-            points,
-        })
-        .collect();
-    series.sort_by(|a, b| natural(&a.label).1.total_cmp(&natural(&b.label).1));
+            points: points
+                .into_iter()
+                .map(|p| Point {
+                    mean: base + p.mean.min(RDF_CLIP),
+                    ..p
+                })
+                .collect(),
+        });
+    }
     Ok(Chart {
         stem: "rdf_curves".into(),
         title: format!("g(r) at each milestone, {run_name}"),
         x_label: "r/d".into(),
-        y_label: "g(r)".into(),
-        series,
+        y_label: format!("g(r), curve k raised by {RDF_OFFSET}·k, cut at {RDF_CLIP}"),
+        series: out,
         connect: true,
         point_labels: Vec::new(),
+        notes,
     })
 }
+
+/// Vertical step between the g(r) curves of [`rdf_chart`].
+pub const RDF_OFFSET: f64 = 2.5;
+/// Height above its baseline at which a g(r) curve of [`rdf_chart`] is cut.
+pub const RDF_CLIP: f64 = 4.0;
 
 /// Okabe–Ito (distinguishable with the common colour-vision deficiencies), with grey in place
 /// of its yellow, which is too faint on white.
@@ -598,6 +643,14 @@ where
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
     }
+    for (x, y, text) in &chart.notes {
+        c.draw_series(std::iter::once(Text::new(
+            text.clone(),
+            (*x, *y),
+            ("sans-serif", 24).into_font().color(&RGBColor(40, 40, 40)),
+        )))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    }
     root.present().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     Ok(())
 }
@@ -721,6 +774,7 @@ mod tests {
             }],
             connect: true,
             point_labels: vec!["first".into(), "second".into()],
+            notes: Vec::new(),
         };
         let [png, svg] = render(&chart, dir.path()).unwrap();
         let bytes = std::fs::read(&png).unwrap();
@@ -772,6 +826,7 @@ mod tests {
             ],
             connect: true,
             point_labels: Vec::new(),
+            notes: Vec::new(),
         };
         let [_, svg] = render(&chart, dir.path()).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();
@@ -803,5 +858,60 @@ mod tests {
             y[..y.find('"').unwrap()].parse().unwrap()
         };
         assert!(y_of("liggghts-bed") < y_of("restitution = 0.5"));
+    }
+
+    #[test]
+    fn rdf_curves_are_offset_cut_and_labelled_so_each_can_be_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("rdf.csv");
+        // Two milestones, written out of order: a dense one with a contact peak of 40 and a
+        // split second peak, a dilute one below the cut.
+        std::fs::write(
+            &csv,
+            "milestone,r_over_d,g\n0.8,0.9,0\n0.8,1.0,40\n0.8,1.73,2.2\n0.8,2.0,1.9\n0.8,3.0,1.0\n0.1,1.0,3.0\n0.1,3.0,1.0\n",
+        )
+        .unwrap();
+        let chart = rdf_chart(&csv, "run").unwrap();
+        let labels: Vec<&str> = chart.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["φ = 0.1", "φ = 0.8"],
+            "ascending φ from the bottom"
+        );
+        let means = |k: usize| {
+            chart.series[k]
+                .points
+                .iter()
+                .map(|p| p.mean)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(means(0), vec![3.0, 1.0]);
+        // Raised by one offset; the peak cut at RDF_CLIP; the second-peak values untouched.
+        assert_eq!(
+            means(1),
+            vec![
+                RDF_OFFSET,
+                RDF_OFFSET + RDF_CLIP,
+                RDF_OFFSET + 2.2,
+                RDF_OFFSET + 1.9,
+                RDF_OFFSET + 1.0
+            ]
+        );
+        let notes: Vec<&str> = chart.notes.iter().map(|n| n.2.as_str()).collect();
+        assert!(
+            notes.contains(&"φ = 0.8") && notes.contains(&"φ = 0.1"),
+            "{notes:?}"
+        );
+        assert!(
+            notes.contains(&"peak 40.0"),
+            "the cut peak's value is written: {notes:?}"
+        );
+        assert!(
+            !notes.iter().any(|n| n.starts_with("peak 3")),
+            "no note for an uncut peak"
+        );
+        let [_, svg] = render(&chart, dir.path()).unwrap();
+        let text = std::fs::read_to_string(svg).unwrap();
+        assert!(text.contains("peak 40.0") && text.contains("cut at 4"));
     }
 }

@@ -479,6 +479,7 @@ fn write_outputs(
                 g.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
                 g.iter().map(|r| format!(" {}", r.setting)).collect()
             },
+            notes: Vec::new(),
         };
         render(&chart, &dir.join("charts"))?;
     }
