@@ -317,16 +317,14 @@ fn segments(
     let event = |step: u64| (step / s.grow_every).min(s.events);
     for end in segment_ends(scene, s) {
         let (r0, r1) = (s.radius_at(event(start)), s.radius_at(event(end)));
-        // Half the radius at the segment's end, plus what the pair distance can gain by
-        // growth within it (the rebuild test counts displacement only).
-        let skin = 0.5 * r1 + 2.0 * (r1 - r0);
+        let (skin, bin) = skin_and_bin(r0, r1);
         let _ = writeln!(
             out,
             "# steps {start} -> {end}: radius {} -> {} m",
             num(r0),
             num(r1)
         );
-        neighbour(&mut out, skin, 2.0 * r1 + skin);
+        neighbour(&mut out, skin, bin);
         let _ = writeln!(out, "run {}", end - start);
         for (name, step, phi) in dumps {
             if *step == end {
@@ -425,17 +423,27 @@ thermo 0
         |out, name| {
             let _ = writeln!(out, "{}", dump_line.replace("{}", name));
         },
-        |out, skin, bin| {
-            let _ = writeln!(out, "neighbor {} bin", num(skin));
-            let _ = writeln!(
-                out,
-                "neigh_modify delay 0 every 1 check yes binsize {}",
-                num(bin)
-            );
-            let _ = writeln!(out, "atom_modify sort 1000 {}", num(bin));
-        },
+        lammps_neighbour,
     );
     d
+}
+
+/// LAMMPS' neighbour settings for a run: skin, bin size, and the spatial sort by bins.
+fn lammps_neighbour(out: &mut String, skin: f64, bin: f64) {
+    let _ = writeln!(out, "neighbor {} bin", num(skin));
+    let _ = writeln!(
+        out,
+        "neigh_modify delay 0 every 1 check yes binsize {}",
+        num(bin)
+    );
+    let _ = writeln!(out, "atom_modify sort 1000 {}", num(bin));
+}
+
+/// Half the radius at the run's end, plus what a pair distance can gain by growth within it
+/// (the rebuild test counts displacement only), and the bin size of one cutoff.
+fn skin_and_bin(r0: f64, r1: f64) -> (f64, f64) {
+    let skin = 0.5 * r1 + 2.0 * (r1 - r0);
+    (skin, 2.0 * r1 + skin)
 }
 
 /// Polydisperse LAMMPS decks: one `run` per growth event (its neighbour skin and bins sized for
@@ -450,15 +458,8 @@ fn event_runs(
     let mut out = String::new();
     let rho = num(scene.particles.density_kg_m3);
     let neighbour = |out: &mut String, r0: f64, r1: f64| {
-        let skin = 0.5 * r1 + 2.0 * (r1 - r0);
-        let bin = 2.0 * r1 + skin;
-        let _ = writeln!(out, "neighbor {} bin", num(skin));
-        let _ = writeln!(
-            out,
-            "neigh_modify delay 0 every 1 check yes binsize {}",
-            num(bin)
-        );
-        let _ = writeln!(out, "atom_modify sort 1000 {}", num(bin));
+        let (skin, bin) = skin_and_bin(r0, r1);
+        lammps_neighbour(out, skin, bin);
     };
     for k in 1..=s.events {
         let (r0, r1) = (s.radius_at(k - 1), s.radius_at(k));
