@@ -19,6 +19,6 @@ rm -rf "$out"; mkdir -p "$out"
 "$bin" export liggghts -q --set particles.count=30 --set contact.model=hertz+sjkr --out "$out/export_liggghts"
 "$bin" export lammps -q --set particles.count=30 --set particles.initial_speed_m_s=0.1 --out "$out/export_lammps"
 # What is not a function of the inputs (wall times, the runs' own folders) is left out.
-rm -rf "$out/study/runs" "$out/study/charts"/*.png
+rm -rf "$out/study/runs" "$out/study/charts"/*.png "$out/study/study.json" "$out/study/report.html"
 "$bin" plot "$out/three_frames/summary.json" --x phi_nominal --y peak_g,z_mean,q6_mean,q6_averaged_mean,q4_global,first_min_r_over_d --out "$out/plot"
 rm -f "$out/plot"/*.png

@@ -3,17 +3,25 @@
 # package (built from python/ with maturin into a venv this script creates: .venv, or
 # $GRANPACK_VENV) with its pytest checks against the CLI, freud, MDAnalysis, ASE, OVITO and
 # Dask, LAMMPS (`lammps[mpi]` from PyPI: the exported scene on one and two ranks against the
-# built-in engine), and the cross-checks against MDAnalysis and independent format writers.
+# built-in engine), Debian's Chromium (a screenshot of the study report), and the cross-checks
+# against MDAnalysis and independent format writers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 venv="${GRANPACK_VENV:-.venv}"
-if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil" 2>/dev/null \
+if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil, PIL" 2>/dev/null \
   || [ ! -x "$venv/bin/lmp" ] || [ ! -x "$venv/bin/mpirun" ]; then
   echo "setting up $venv (tests/mdanalysis/requirements.txt, python/tests/requirements.txt)"
   python3 -m venv "$venv"
   "$venv/bin/pip" install --quiet --upgrade pip
   "$venv/bin/pip" install --quiet -r tests/mdanalysis/requirements.txt -r python/tests/requirements.txt
+fi
+# Debian's Chromium renders the study report in a headless screenshot check.
+if ! command -v chromium >/dev/null; then
+  echo "installing Debian's chromium (apt-get) for the report's screenshot check"
+  sudo=""; [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends chromium >/dev/null
 fi
 # The package as users install it (`pip install ./python`), built against this checkout; maturin
 # is in the venv already, so the build needs no isolated environment (and reuses target/).

@@ -9,7 +9,9 @@
 //! frictionless runs) after `restitution`, and the scene keys `particles.radius_distribution`,
 //! `contact.tangential` and `contact.friction_coefficient` in the exported scenes and deck
 //! headers (the decks' commands and every dump are unchanged); `rdf_curves.svg`, whose curves are
-//! now raised by 2.5 per milestone, cut at 4 and labelled (φ, cut peak). To accept a deliberate change, rerun
+//! now raised by 2.5 per milestone, cut at 4 and labelled (φ, cut peak); every chart's lines above
+//! its legend saying how many particles and what each point averages (`Chart::about`). To
+//! accept a deliberate change, rerun
 //! `scripts/golden.sh target/release/granpack fixtures/golden` and say why in the commit.
 
 use std::path::{Path, PathBuf};

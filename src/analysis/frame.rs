@@ -777,13 +777,41 @@ fn sphere_volume(r: f64) -> f64 {
     4.0 / 3.0 * std::f64::consts::PI * r * r * r
 }
 
+/// The local φ and reduced volume V/(2r)³ of the analysed particles (`inside`, or all) whose
+/// cell no wall clipped, in file order.
+fn analysed_cells(
+    c: &VoronoiColumns,
+    radii: &[f64],
+    inside: Option<&[bool]>,
+) -> (Vec<f64>, Vec<f64>) {
+    (0..radii.len())
+        .filter(|&i| !inside.is_some_and(|k| !k[i]) && !c.wall[i])
+        .map(|i| (c.local_phi[i], c.volume[i] / (2.0 * radii[i]).powi(3)))
+        .unzip()
+}
+
+impl FrameAnalysis {
+    /// The local-φ distribution of the cells the Voronoi summary uses (the region's unclipped
+    /// cells), in bins of `bin_width`, with its k-Gamma fit; `None` without `--voronoi`.
+    /// `radii` are the analysed frame's, in file order.
+    pub fn local_phi_distribution(
+        &self,
+        radii: &[f64],
+        bin_width: f64,
+    ) -> Option<super::voronoi::LocalPhiDistribution> {
+        let cols = self.particles.voronoi.as_ref()?;
+        let (phis, reduced) = analysed_cells(cols, radii, self.particles.in_region.as_deref());
+        Some(super::voronoi::LocalPhiDistribution::of(
+            &phis, &reduced, bin_width,
+        ))
+    }
+}
+
 /// The tessellation's frame numbers over the analysed particles (`inside`, or all): Σ V over
 /// them; φ_Voronoi, local φ and k over those whose cell no wall clipped.
 fn voronoi_summary(c: &VoronoiColumns, radii: &[f64], inside: Option<&[bool]>) -> VoronoiSummary {
     let (mut volume_sum, mut spheres, mut cells_volume) = (0.0, 0.0, 0.0);
-    let (mut cells, mut wall_cells) = (0usize, 0usize);
-    let mut phis = Vec::new();
-    let mut reduced = Vec::new();
+    let mut wall_cells = 0usize;
     for i in 0..radii.len() {
         if inside.is_some_and(|k| !k[i]) {
             continue;
@@ -793,12 +821,11 @@ fn voronoi_summary(c: &VoronoiColumns, radii: &[f64], inside: Option<&[bool]>) -
             wall_cells += 1;
             continue;
         }
-        cells += 1;
         spheres += sphere_volume(radii[i]);
         cells_volume += c.volume[i];
-        phis.push(c.local_phi[i]);
-        reduced.push(c.volume[i] / (2.0 * radii[i]).powi(3));
     }
+    let (phis, reduced) = analysed_cells(c, radii, inside);
+    let cells = phis.len();
     let m = phis.len() as f64;
     let mean = phis.iter().sum::<f64>() / m;
     let sd = (phis.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();

@@ -651,6 +651,119 @@ pub fn k_gamma(reduced_volumes: &[f64]) -> Option<f64> {
     (var > (1e-10 * mean).powi(2)).then(|| (mean - V_MIN_REDUCED).powi(2) / var)
 }
 
+/// The distribution of local φ over a frame's cells, as a histogram, with the k-Gamma fit of
+/// their reduced volumes carried over to local φ ([`k_gamma_local_phi_pdf`]).
+#[derive(Clone, Debug)]
+pub struct LocalPhiDistribution {
+    pub bin_width: f64,
+    /// Bin centres, over the occupied range only.
+    pub centres: Vec<f64>,
+    /// Probability density: count / (cells × bin width).
+    pub density: Vec<f64>,
+    /// The fit's density at each centre (`None` when k is undefined).
+    pub fit: Option<Vec<f64>>,
+    pub k: Option<f64>,
+    pub cells: usize,
+}
+
+impl LocalPhiDistribution {
+    /// `local_phi` and `reduced` (V/(2r)³) of the same cells.
+    pub fn of(local_phi: &[f64], reduced: &[f64], bin_width: f64) -> LocalPhiDistribution {
+        let n = local_phi.len();
+        let k = k_gamma(reduced);
+        let mean_reduced = reduced.iter().sum::<f64>() / n.max(1) as f64;
+        let (lo, hi) = local_phi
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &p| {
+                (a.min(p), b.max(p))
+            });
+        if n == 0 || !(bin_width > 0.0) {
+            return LocalPhiDistribution {
+                bin_width,
+                centres: Vec::new(),
+                density: Vec::new(),
+                fit: None,
+                k,
+                cells: n,
+            };
+        }
+        let first = (lo / bin_width).floor() as i64;
+        let bins = ((hi / bin_width).floor() as i64 - first + 1).max(1) as usize;
+        let mut counts = vec![0usize; bins];
+        for &p in local_phi {
+            let b = ((p / bin_width).floor() as i64 - first).clamp(0, bins as i64 - 1);
+            counts[b as usize] += 1;
+        }
+        let centres: Vec<f64> = (0..bins)
+            .map(|b| (first as f64 + b as f64 + 0.5) * bin_width)
+            .collect();
+        LocalPhiDistribution {
+            bin_width,
+            density: counts
+                .iter()
+                .map(|&c| c as f64 / (n as f64 * bin_width))
+                .collect(),
+            fit: k.map(|k| {
+                centres
+                    .iter()
+                    .map(|&p| k_gamma_local_phi_pdf(p, k, mean_reduced))
+                    .collect()
+            }),
+            centres,
+            k,
+            cells: n,
+        }
+    }
+}
+
+/// The k-Gamma density of reduced cell volume v = V/(2r)³ (Aste & Di Matteo 2008),
+/// f(v) = k^k / Γ(k) · (v − v_min)^(k−1) / (⟨v⟩ − v_min)^k · exp(−k (v − v_min)/(⟨v⟩ − v_min))
+/// for v > v_min, carried over to local φ. A sphere of radius r fills (4/3)πr³ = (π/6)(2r)³, so
+/// its local φ is φ = (π/6)/v for any size, and p(φ) = f((π/6)/φ) · (π/6)/φ².
+pub fn k_gamma_local_phi_pdf(phi: f64, k: f64, mean_reduced: f64) -> f64 {
+    if !(phi > 0.0) {
+        return 0.0;
+    }
+    let sixth_pi = std::f64::consts::PI / 6.0;
+    let v = sixth_pi / phi;
+    let scale = mean_reduced - V_MIN_REDUCED;
+    let x = (v - V_MIN_REDUCED) / scale;
+    if !(x > 0.0) || !(scale > 0.0) {
+        return 0.0;
+    }
+    let ln_f = k * k.ln() - ln_gamma(k) + (k - 1.0) * x.ln() - k * x - scale.ln();
+    ln_f.exp() * sixth_pi / (phi * phi)
+}
+
+/// ln Γ(x) for x > 0: Lanczos' approximation with g = 7 and nine coefficients (as in Press et
+/// al., Numerical Recipes, and Boost), relative error below 1e-14, and the reflection
+/// Γ(x)Γ(1 − x) = π / sin(πx) below 1/2.
+pub fn ln_gamma(x: f64) -> f64 {
+    const G: f64 = 7.0;
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + G + 0.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
 /// Aste's V_min in units of d³: the volume of the regular dodecahedron whose inscribed sphere
 /// has diameter 1 (0.6938…, [`dodecahedron_reduced_volume`]), rounded as Aste & Di Matteo give it.
 pub const V_MIN_REDUCED: f64 = 0.694;
@@ -667,6 +780,65 @@ pub fn dodecahedron_reduced_volume() -> f64 {
 mod tests {
     use super::*;
     use crate::frame::Frame;
+
+    #[test]
+    fn ln_gamma_matches_factorials_and_the_half_integer_values() {
+        let mut factorial = 1.0f64;
+        for n in 1..=20u32 {
+            // Γ(n) = (n − 1)!
+            assert!(
+                (ln_gamma(n as f64) - factorial.ln()).abs() < 1e-12 * factorial.ln().max(1.0),
+                "{n}"
+            );
+            factorial *= n as f64;
+        }
+        let sqrt_pi = std::f64::consts::PI.sqrt();
+        assert!((ln_gamma(0.5) - sqrt_pi.ln()).abs() < 1e-13);
+        assert!((ln_gamma(1.5) - (sqrt_pi / 2.0).ln()).abs() < 1e-13);
+        assert!((ln_gamma(0.25) - 3.625_609_908_221_908_3f64.ln()).abs() < 1e-13);
+    }
+
+    /// Quadrature of the local-φ density over (0, (π/6)/v_min): total 1, and the mean of
+    /// v = (π/6)/φ under it is the ⟨v⟩ it was fitted with (the k-Gamma's first moment).
+    #[test]
+    fn the_k_gamma_density_of_local_phi_is_normalised_and_keeps_the_mean_volume() {
+        let top = std::f64::consts::PI / 6.0 / V_MIN_REDUCED;
+        for (k, mean) in [(3.0, 0.95), (12.0, 1.2), (25.0, 1.05), (1.5, 2.0)] {
+            let n = 400_000;
+            let h = top / n as f64;
+            let (mut total, mut first) = (0.0, 0.0);
+            for i in 0..n {
+                let phi = (i as f64 + 0.5) * h;
+                let p = k_gamma_local_phi_pdf(phi, k, mean) * h;
+                total += p;
+                first += p * std::f64::consts::PI / 6.0 / phi;
+            }
+            assert!((total - 1.0).abs() < 1e-5, "k {k}: ∫p = {total}");
+            assert!(
+                (first - mean).abs() < 1e-4 * mean,
+                "k {k}: ⟨v⟩ {first} vs {mean}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_histogram_is_a_density_over_the_occupied_bins() {
+        let phis = [0.601, 0.605, 0.612, 0.655];
+        let reduced: Vec<f64> = phis
+            .iter()
+            .map(|p| std::f64::consts::PI / 6.0 / p)
+            .collect();
+        let d = LocalPhiDistribution::of(&phis, &reduced, 0.01);
+        assert_eq!(d.cells, 4);
+        assert_eq!(d.centres.len(), 6, "0.60 … 0.65: {:?}", d.centres);
+        assert!((d.centres[0] - 0.605).abs() < 1e-12);
+        assert!((d.density.iter().sum::<f64>() * 0.01 - 1.0).abs() < 1e-12);
+        assert_eq!(d.density[0], 2.0 / (4.0 * 0.01));
+        assert!(d
+            .fit
+            .as_ref()
+            .is_some_and(|f| f.len() == 6 && f.iter().all(|v| v.is_finite())));
+    }
     use crate::synth::{cluster, lattice, random_rotation, Lattice};
     use rand::SeedableRng;
 

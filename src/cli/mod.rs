@@ -37,6 +37,9 @@ enum Command {
     Run(run::RunArgs),
     /// Chart metric-versus-volume-fraction from metrics.csv files (re-plot without rerunning).
     Plot(run::PlotArgs),
+    /// Write a study folder's report.html: charts, sortable metrics table, scene, definitions,
+    /// provenance and timings in one self-contained page (`granpack run` writes it too).
+    Report(run::ReportArgs),
     /// Measure the speed–accuracy trade of every knob (timestep, growth interval, skin, bin width, r_max, neighbour rule).
     Tradeoff(run::TradeoffArgs),
     /// Write synthetic structures (lattices, ideal gas, dense random packing) as dumps.
@@ -90,6 +93,7 @@ where
         Command::Export(e) => export::run(e),
         Command::Run(r) => run::run(r),
         Command::Plot(p) => run::plot(p),
+        Command::Report(r) => run::report(r),
         Command::Tradeoff(t) => run::tradeoff(t),
         Command::Metrics => {
             print!("{}", crate::results::schema::markdown());

@@ -127,15 +127,17 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         "restitution"
     };
     let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name(), by)?;
+    let report = crate::study::report::write_report(&a.out, None)?;
     if !quiet {
         eprintln!(
-            "{} runs ({} skipped as complete), {} rows in {}, {} charts in {} ({:.1} s)",
+            "{} runs ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
             result.runs,
             result.skipped,
             result.rows.len(),
             a.out.join("metrics.csv").display(),
             charts.len(),
             a.out.join("charts").display(),
+            report.path.display(),
             started.elapsed().as_secs_f64()
         );
     }
@@ -216,6 +218,27 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
         eprintln!("{} {}", png.display(), svg.display());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// A folder written by `granpack run` (metrics.csv, charts/, runs/, study.json).
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// Where to write the page (default: DIR/report.html).
+    #[arg(long, short, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+pub fn report(a: ReportArgs) -> Result<ExitCode> {
+    let r = crate::study::report::write_report(&a.dir, a.out.as_deref())?;
+    eprintln!(
+        "{} ({} charts, {:.0} kB)",
+        r.path.display(),
+        r.charts,
+        r.bytes as f64 / 1e3
+    );
     Ok(ExitCode::SUCCESS)
 }
 

@@ -126,6 +126,9 @@ pub struct Chart {
     pub point_labels: Vec<String>,
     /// Free text at data coordinates (x, y), e.g. which curve is which in an offset plot.
     pub notes: Vec<(f64, f64, String)>,
+    /// What the chart averages, one short line each (e.g. `N = 1000 particles`, `mean ± sd of
+    /// 3 seeds`, `1 frame per run and φ`), written above the legend.
+    pub about: Vec<String>,
 }
 
 /// Axis label of a column, with the definition it depends on taken from the table.
@@ -174,6 +177,10 @@ pub fn metric_charts(
         let mut references: std::collections::BTreeSet<String> = Default::default();
         let against_a_sweep = tables.iter().any(|t| t.column(by).is_some());
         let mut seen_y = false;
+        // Per facet: the particle counts of the rows charted, and whether the rows averaged at
+        // a point are seeds (a study's runs, one frame each) or frames of one analysis.
+        let mut particles: BTreeMap<String, std::collections::BTreeSet<u64>> = BTreeMap::new();
+        let mut seeded: BTreeMap<String, bool> = BTreeMap::new();
         for t in tables {
             let (Some(xc), Some(yc)) = (
                 t.column(x)
@@ -222,6 +229,17 @@ pub fn metric_charts(
                 let g = group_col
                     .map(|c| row[c].clone())
                     .unwrap_or_else(|| format!("{xv:.6e}"));
+                let n = t
+                    .column("n")
+                    .and_then(|c| row[c].trim().parse::<u64>().ok());
+                let row_facets = match t.column(facet) {
+                    Some(c) => vec![row[c].clone()],
+                    None => facets.clone(),
+                };
+                for f in row_facets {
+                    particles.entry(f.clone()).or_default().extend(n);
+                    *seeded.entry(f).or_default() |= t.column("seed").is_some();
+                }
                 if t.column(facet).is_none() {
                     for f in &facets {
                         groups
@@ -291,6 +309,11 @@ pub fn metric_charts(
                 .map(|p| p.n)
                 .max()
                 .unwrap_or(0);
+            let about = averaging_notes(
+                particles.get(&f),
+                seeds,
+                seeded.get(&f).copied().unwrap_or(false),
+            );
             charts.push(Chart {
                 stem: sanitize(&if f.is_empty() {
                     y.clone()
@@ -317,10 +340,37 @@ pub fn metric_charts(
                 connect: true,
                 point_labels: Vec::new(),
                 notes: Vec::new(),
+                about,
             });
         }
     }
     Ok(charts)
+}
+
+/// The lines of [`Chart::about`]: how many particles the charted frames hold, and what each
+/// point averages (`count` rows: seeds of a study, one frame per run, or frames of one
+/// analysis).
+fn averaging_notes(
+    particles: Option<&std::collections::BTreeSet<u64>>,
+    count: usize,
+    seeded: bool,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    match particles.map(|p| (p.first(), p.last())) {
+        Some((Some(a), Some(b))) if a == b => out.push(format!("N = {a} particles")),
+        Some((Some(a), Some(b))) => out.push(format!("N = {a}–{b} particles")),
+        _ => {}
+    }
+    match (seeded, count) {
+        (true, 1) => out.push("1 run, 1 frame per φ".to_string()),
+        (true, k) => {
+            out.push(format!("mean ± sd of {k} seeds"));
+            out.push("1 frame per run and φ".to_string());
+        }
+        (false, 1) => out.push("1 frame per point".to_string()),
+        (false, k) => out.push(format!("mean ± sd of {k} frames")),
+    }
+    out
 }
 
 /// Sort key that orders "restitution = 0.1" < "= 0.5" < "= 1" numerically.
@@ -424,6 +474,20 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
                 .collect(),
         });
     }
+    // The run's own table (beside its rdf.csv) says how many particles each milestone held.
+    let counts: std::collections::BTreeSet<u64> = rdf_csv
+        .parent()
+        .map(|d| d.join("metrics.csv"))
+        .filter(|p| p.is_file())
+        .and_then(|p| Table::read(&p).ok())
+        .and_then(|m| {
+            let c = m.column("n")?;
+            Some(m.rows.iter().filter_map(|r| r[c].parse().ok()).collect())
+        })
+        .unwrap_or_default();
+    let mut about = averaging_notes(Some(&counts), 1, false);
+    about.pop();
+    about.push("1 frame per milestone".to_string());
     Ok(Chart {
         stem: "rdf_curves".into(),
         title: format!("g(r) at each milestone, {run_name}"),
@@ -433,6 +497,7 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         connect: true,
         point_labels: Vec::new(),
         notes,
+        about,
     })
 }
 
@@ -595,7 +660,7 @@ where
         } else {
             k + references
         };
-        let y = 90 + 40 * slot as i32;
+        let y = 40 * (slot + chart.about.len().max(1)) as i32 + 50;
         if s.reference {
             legend_area
                 .draw(&Rectangle::new([(18, y - 10), (38, y + 10)], style))
@@ -642,6 +707,15 @@ where
             )
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
+    }
+    for (k, line) in chart.about.iter().enumerate() {
+        legend_area
+            .draw(&Text::new(
+                line.clone(),
+                (8, 8 + 30 * k as i32),
+                ("sans-serif", 24).into_font().color(&RGBColor(60, 60, 60)),
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
     for (x, y, text) in &chart.notes {
         c.draw_series(std::iter::once(Text::new(
@@ -747,6 +821,38 @@ mod tests {
     }
 
     #[test]
+    fn charts_say_how_many_particles_and_what_each_point_averages() {
+        let study = table(
+            "metrics",
+            "model,restitution,seed,milestone,phi,n,z_mean",
+            &[
+                "hertz,0.5,1,0.5,0.5,1000,4",
+                "hertz,0.5,2,0.5,0.5,1000,5",
+                "hertz,0.5,3,0.5,0.5,1000,6",
+            ],
+        );
+        let c =
+            &metric_charts(&[study], "phi", &["z_mean".into()], "restitution", "model").unwrap()[0];
+        assert_eq!(
+            c.about,
+            [
+                "N = 1000 particles",
+                "mean ± sd of 3 seeds",
+                "1 frame per run and φ"
+            ]
+        );
+        // An analysis' frames (no seed column) of two sizes, two frames at one φ.
+        let frames = table(
+            "bed",
+            "frame,phi_nominal,n,z_mean",
+            &["0,0.6,500,4", "1,0.6,800,5"],
+        );
+        let c = &metric_charts(&[frames], "phi", &["z_mean".into()], "restitution", "model")
+            .unwrap()[0];
+        assert_eq!(c.about, ["N = 500–800 particles", "mean ± sd of 2 frames"]);
+    }
+
+    #[test]
     fn rendered_files_are_png_and_svg_with_title_axes_and_series() {
         let dir = tempfile::tempdir().unwrap();
         let chart = Chart {
@@ -775,6 +881,7 @@ mod tests {
             connect: true,
             point_labels: vec!["first".into(), "second".into()],
             notes: Vec::new(),
+            about: vec!["N = 1000 particles".into()],
         };
         let [png, svg] = render(&chart, dir.path()).unwrap();
         let bytes = std::fs::read(&png).unwrap();
@@ -788,6 +895,7 @@ mod tests {
             "restitution = 0.5",
             "first",
             "second",
+            "N = 1000 particles",
         ] {
             assert!(text.contains(needle), "{needle}");
         }
@@ -827,6 +935,7 @@ mod tests {
             connect: true,
             point_labels: Vec::new(),
             notes: Vec::new(),
+            about: Vec::new(),
         };
         let [_, svg] = render(&chart, dir.path()).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();

@@ -19,6 +19,7 @@ use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, St
 use anyhow::{bail, Result};
 use rayon::prelude::*;
 
+pub mod report;
 pub mod tradeoff;
 use std::path::{Path, PathBuf};
 
@@ -110,30 +111,46 @@ impl RunPoint {
     }
 }
 
+/// A column of the study table that is not one of the analyser's metrics: the run's identity
+/// and the simulator's own diagnostics at the milestone.
+pub struct RunColumn {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub definition: &'static str,
+}
+
+const fn rc(name: &'static str, unit: &'static str, definition: &'static str) -> RunColumn {
+    RunColumn {
+        name,
+        unit,
+        definition,
+    }
+}
+
 /// The columns that identify a run, before the analyser's metric columns.
-pub const RUN_COLUMNS: [&str; 16] = [
-    "run",
-    "engine",
-    "model",
-    "restitution",
-    "friction",
-    "grow_every",
-    "seed",
-    "milestone",
-    "step",
-    "phi",
-    "sim_contacts_per_particle",
-    "sim_mean_overlap_over_d",
-    "sim_max_overlap_over_d",
-    "kinetic_energy_j",
-    "elastic_energy_j",
-    "warnings",
+pub const RUN_COLUMNS: [RunColumn; 16] = [
+    rc("run", "text", "the run's folder under runs/: model, restitution, μ, growth interval, seed"),
+    rc("engine", "text", "what grew the packing: granpack (the built-in simulator) or lammps"),
+    rc("model", "text", "normal contact model: hertz, hertz+sjkr (simplified JKR cohesion), hertz+sjkr2"),
+    rc("restitution", "1", "coefficient of restitution e of the normal damping"),
+    rc("friction", "1", "Coulomb friction coefficient μ of the tangential history model (0: frictionless)"),
+    rc("grow_every", "steps", "timesteps between two growth events"),
+    rc("seed", "count", "random seed of the initial positions (and sizes)"),
+    rc("milestone", "1", "the target volume fraction at which the snapshot was taken"),
+    rc("step", "steps", "timestep of the snapshot"),
+    rc("phi", "1", "volume fraction Σ (4/3)π r_i³ / V of the simulation box at the snapshot (overlaps counted twice)"),
+    rc("sim_contacts_per_particle", "1", "the simulator's contacts (overlapping pairs) × 2 / N"),
+    rc("sim_mean_overlap_over_d", "d", "mean overlap δ = r_i + r_j − |x_i − x_j| of the simulator's contacts, over the mean diameter"),
+    rc("sim_max_overlap_over_d", "d", "largest overlap of the simulator's contacts, over the mean diameter"),
+    rc("kinetic_energy_j", "J", "translational kinetic energy Σ m v²/2"),
+    rc("elastic_energy_j", "J", "Hertz elastic energy Σ (8/15) Y* √R* δ^(5/2) over contacts (Y* the effective Young's modulus)"),
+    rc("warnings", "text", "regime checks that failed at this milestone (empty: none)"),
 ];
 
 pub fn table_header(layout: &Layout) -> Vec<String> {
     RUN_COLUMNS
         .iter()
-        .map(|s| s.to_string())
+        .map(|c| c.name.to_string())
         .chain(metrics_header(layout))
         .collect()
 }
@@ -221,10 +238,11 @@ impl Sweep {
         dir: &Path,
         on_done: &(dyn Fn(&RunPoint, bool) + Sync),
     ) -> Result<SweepResult> {
+        let started = std::time::Instant::now();
         let points = self.points()?;
         let layout = Layout::of(&self.analysis);
         prepare_output_dir(dir)?;
-        let outcomes: Vec<Result<(Vec<Vec<String>>, bool)>> = points
+        let outcomes: Vec<Result<(Vec<Vec<String>>, bool, RunTimings)>> = points
             .par_iter()
             .map(|p| {
                 let run_dir = dir.join("runs").join(p.name());
@@ -232,14 +250,29 @@ impl Sweep {
                     prepare_output_dir(&run_dir)?;
                 }
                 let out = match complete_rows(&run_dir, p, &self.engine, &self.analysis, &layout) {
-                    Some(rows) => (rows, true),
-                    None => match &self.engine {
-                        StudyEngine::Builtin => (run_one(p, &run_dir, &self.analysis)?, false),
-                        StudyEngine::Lammps { .. } => (
-                            run_one_lammps(p, &run_dir, &self.analysis, &self.engine)?,
-                            false,
-                        ),
-                    },
+                    Some(rows) => {
+                        let timings = read_timings(&run_dir).unwrap_or_else(|| RunTimings {
+                            run: p.name(),
+                            ..Default::default()
+                        });
+                        (
+                            rows,
+                            true,
+                            RunTimings {
+                                reused: true,
+                                ..timings
+                            },
+                        )
+                    }
+                    None => {
+                        let (rows, timings) = match &self.engine {
+                            StudyEngine::Builtin => run_one(p, &run_dir, &self.analysis)?,
+                            StudyEngine::Lammps { .. } => {
+                                run_one_lammps(p, &run_dir, &self.analysis, &self.engine)?
+                            }
+                        };
+                        (rows, false, timings)
+                    }
                 };
                 on_done(p, out.1);
                 Ok(out)
@@ -248,11 +281,13 @@ impl Sweep {
         let mut rows = Vec::new();
         let mut skipped = 0;
         let mut errors = Vec::new();
+        let mut timings = Vec::new();
         for (p, o) in points.iter().zip(outcomes) {
             match o {
-                Ok((r, s)) => {
+                Ok((r, s, t)) => {
                     rows.extend(r);
                     skipped += usize::from(s);
+                    timings.push(t);
                 }
                 Err(e) => errors.push(format!("{}: {e:#}", p.name())),
             }
@@ -266,6 +301,31 @@ impl Sweep {
             &dir.join("metrics.csv"),
             &String::from_utf8(w.into_inner()?)?,
         )?;
+        let record = StudyRecord {
+            granpack_version: env!("CARGO_PKG_VERSION").to_string(),
+            engine: self.engine.name().to_string(),
+            engine_command: match &self.engine {
+                StudyEngine::Builtin => Vec::new(),
+                StudyEngine::Lammps { lmp, launcher } => {
+                    launcher.iter().chain(lmp).cloned().collect()
+                }
+            },
+            threads: rayon::current_num_threads(),
+            models: self.models.iter().map(|m| m.name().to_string()).collect(),
+            restitutions: self.restitutions.clone(),
+            frictions: self.frictions.clone(),
+            grow_every: self.grow_every.clone(),
+            seeds: (0..self.seeds).map(|k| self.base.seed + k).collect(),
+            base_scene: self.base.clone(),
+            analysis: serde_json::to_value(&self.analysis)?,
+            runs: timings,
+            errors: errors.clone(),
+            wall_s: started.elapsed().as_secs_f64(),
+        };
+        write_text(
+            &dir.join(STUDY_JSON),
+            &(serde_json::to_string_pretty(&record)? + "\n"),
+        )?;
         Ok(SweepResult {
             runs: points.len(),
             skipped,
@@ -273,6 +333,65 @@ impl Sweep {
             rows,
             errors,
             points,
+        })
+    }
+}
+
+/// Where one run's time went, in wall-clock seconds of the thread that ran it. Written to the
+/// run's folder (`timings.json`) so that a resumed study still reports the runs it reused.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct RunTimings {
+    pub run: String,
+    /// Reused from an earlier invocation (complete on disk), not rerun: its seconds are that
+    /// invocation's.
+    #[serde(default)]
+    pub reused: bool,
+    pub wall_s: f64,
+    /// Growing the packing: granpack's simulator, or the LAMMPS process.
+    pub simulate_s: f64,
+    /// Analysing the milestone snapshots (g(r), contacts, Steinhardt, and any optional analysis).
+    pub analyse_s: f64,
+    /// Writing snapshots, tables and reports.
+    pub write_s: f64,
+}
+
+/// The study's own record, `study.json`: what was swept, with what, on what, and where the
+/// time went. `granpack report` reads it.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct StudyRecord {
+    pub granpack_version: String,
+    pub engine: String,
+    /// The LAMMPS command with its launcher (empty for the built-in engine).
+    pub engine_command: Vec<String>,
+    /// Threads of the pool the runs shared (runs execute side by side).
+    pub threads: usize,
+    pub models: Vec<String>,
+    pub restitutions: Vec<f64>,
+    pub frictions: Vec<f64>,
+    pub grow_every: Vec<u64>,
+    pub seeds: Vec<u64>,
+    pub base_scene: Scene,
+    /// The analysis settings as [`AnalysisSettings`] serialises them.
+    pub analysis: serde_json::Value,
+    pub runs: Vec<RunTimings>,
+    pub errors: Vec<String>,
+    /// Wall-clock seconds of the whole sweep (runs in parallel, so less than the runs' sum).
+    pub wall_s: f64,
+}
+
+/// The name of [`StudyRecord`]'s file in a study folder.
+pub const STUDY_JSON: &str = "study.json";
+
+impl StudyRecord {
+    pub fn read(dir: &Path) -> Result<StudyRecord> {
+        let path = dir.join(STUDY_JSON);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| {
+            anyhow::anyhow!(
+                "{}: {e} (expected the study.json of granpack run)",
+                path.display()
+            )
         })
     }
 }
@@ -346,6 +465,19 @@ fn complete_rows(
     Some(rows)
 }
 
+const TIMINGS_JSON: &str = "timings.json";
+
+fn read_timings(run_dir: &Path) -> Option<RunTimings> {
+    serde_json::from_str(&std::fs::read_to_string(run_dir.join(TIMINGS_JSON)).ok()?).ok()
+}
+
+fn write_timings(run_dir: &Path, t: &RunTimings) -> Result<()> {
+    write_text(
+        &run_dir.join(TIMINGS_JSON),
+        &(serde_json::to_string_pretty(t)? + "\n"),
+    )
+}
+
 /// Number of relaxation frames a scene writes.
 pub fn relaxation_frames(scene: &Scene) -> u64 {
     match scene.output.relax_snapshot_every {
@@ -360,16 +492,22 @@ struct StudyObserver<'a> {
     analysis: &'a AnalysisSettings,
     rows: Vec<Vec<String>>,
     rdf: Vec<u8>,
+    analyse_s: f64,
+    write_s: f64,
 }
 
 impl Observer for StudyObserver<'_> {
     fn milestone(&mut self, m: &Milestone, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
         let stem = snapshot_stem(m.target);
+        let t = std::time::Instant::now();
         write_snapshot(&self.dir, &stem, &self.point.scene, sim, Some(m), d)?;
+        self.write_s += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
         let (mut frame, _) = snapshot_frame(sim);
         frame.source = format!("{stem}.dump");
         let a = FrameAnalysis::compute(&frame, self.analysis)
             .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
+        self.analyse_s += t.elapsed().as_secs_f64();
         let simulator = [
             d.contacts_per_particle.to_string(),
             d.mean_overlap_over_diameter.to_string(),
@@ -393,6 +531,7 @@ impl Observer for StudyObserver<'_> {
     }
 
     fn relaxation_frame(&mut self, index: u64, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        let t = std::time::Instant::now();
         write_snapshot(
             &self.dir,
             &format!("relaxed_{index}"),
@@ -401,13 +540,19 @@ impl Observer for StudyObserver<'_> {
             None,
             d,
         )?;
+        self.write_s += t.elapsed().as_secs_f64();
         Ok(())
     }
 }
 
 /// Generates and analyses one run; its metrics.csv is written last, so that it marks the run
 /// complete only when everything else is on disk.
-fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<Vec<String>>> {
+fn run_one(
+    p: &RunPoint,
+    dir: &Path,
+    analysis: &AnalysisSettings,
+) -> Result<(Vec<Vec<String>>, RunTimings)> {
+    let started = std::time::Instant::now();
     prepare_output_dir(dir)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
     write_text(
@@ -421,15 +566,29 @@ fn run_one(p: &RunPoint, dir: &Path, analysis: &AnalysisSettings) -> Result<Vec<
         analysis,
         rows: Vec::new(),
         rdf: format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes(),
+        analyse_s: 0.0,
+        write_s: 0.0,
     };
+    let t = std::time::Instant::now();
     let report = sim::run_with_frames(s.as_mut(), &mut obs, p.scene.output.relax_snapshot_every)?;
+    let run_s = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
     crate::sim::output::write_run_report(dir, &p.scene, &report, 1)?;
     if let Some(why) = report.blow_up {
         bail!("{why}");
     }
     write_text(&dir.join("rdf.csv"), &String::from_utf8(obs.rdf)?)?;
+    let timings = RunTimings {
+        run: p.name(),
+        reused: false,
+        wall_s: started.elapsed().as_secs_f64(),
+        simulate_s: run_s - obs.analyse_s - obs.write_s,
+        analyse_s: obs.analyse_s,
+        write_s: obs.write_s + t.elapsed().as_secs_f64(),
+    };
+    write_timings(dir, &timings)?;
     write_run_table(dir, analysis, &obs.rows)?;
-    Ok(obs.rows)
+    Ok((obs.rows, timings))
 }
 
 /// The last `n` lines of a text, for error messages.
@@ -447,7 +606,8 @@ fn run_one_lammps(
     dir: &Path,
     analysis: &AnalysisSettings,
     engine: &StudyEngine,
-) -> Result<Vec<Vec<String>>> {
+) -> Result<(Vec<Vec<String>>, RunTimings)> {
+    let started = std::time::Instant::now();
     let StudyEngine::Lammps { lmp, launcher } = engine else {
         bail!("run_one_lammps needs the LAMMPS engine");
     };
@@ -466,6 +626,7 @@ fn run_one_lammps(
         .or(lmp.first())
         .ok_or_else(|| anyhow::anyhow!("empty LAMMPS command"))?;
     let args: Vec<&String> = launcher.iter().chain(lmp).skip(1).collect();
+    let lammps_started = std::time::Instant::now();
     let output = std::process::Command::new(program)
         .args(args)
         .args(["-in", e.deck_name, "-log", "log.lammps", "-screen", "none"])
@@ -477,6 +638,8 @@ fn run_one_lammps(
                 launcher.iter().chain(lmp).cloned().collect::<Vec<_>>().join(" ")
             )
         })?;
+    let simulate_s = lammps_started.elapsed().as_secs_f64();
+    let mut analyse_s = 0.0;
     let log = std::fs::read_to_string(dir.join("log.lammps")).unwrap_or_default();
     if !output.status.success() {
         bail!(
@@ -499,6 +662,7 @@ fn run_one_lammps(
     for m in &schedule.milestones {
         let stem = snapshot_stem(m.target);
         let path = dir.join(format!("{stem}.dump"));
+        let t = std::time::Instant::now();
         let mut reader = DumpReader::open(&path, ReadOptions::default())?;
         let mut frame = reader
             .next_frame()?
@@ -507,6 +671,7 @@ fn run_one_lammps(
         frame.source = format!("{stem}.dump");
         let a = FrameAnalysis::compute(&frame, analysis)
             .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
+        analyse_s += t.elapsed().as_secs_f64();
         let meta = serde_json::json!({
             "dump": format!("{stem}.dump"),
             "engine": version,
@@ -541,8 +706,18 @@ fn run_one_lammps(
         }))?,
     )?;
     write_text(&dir.join("rdf.csv"), &String::from_utf8(rdf)?)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let timings = RunTimings {
+        run: p.name(),
+        reused: false,
+        wall_s,
+        simulate_s,
+        analyse_s,
+        write_s: wall_s - simulate_s - analyse_s,
+    };
+    write_timings(dir, &timings)?;
     write_run_table(dir, analysis, &rows)?;
-    Ok(rows)
+    Ok((rows, timings))
 }
 
 /// One row of the study table: the run's identity, the milestone, φ, the simulator's own

@@ -480,6 +480,10 @@ fn write_outputs(
                 g.iter().map(|r| format!(" {}", r.setting)).collect()
             },
             notes: Vec::new(),
+            about: vec![
+                format!("N = {} particles", base.particles.count),
+                format!("errors over {} seeds", opts.seeds),
+            ],
         };
         render(&chart, &dir.join("charts"))?;
     }
