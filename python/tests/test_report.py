@@ -104,7 +104,7 @@ def test_the_report_is_valid_self_contained_html_with_every_chart(study):
         assert needle not in page, needle
     # Every chart the run wrote is inline, with its title.
     svgs = sorted(p.stem for p in (study / "charts").glob("*.svg"))
-    assert "phi_voronoi_hertz" in svgs and "z_non_rattler_hertz" in svgs and "rdf_curves" in svgs
+    assert {"phi_voronoi_hertz", "z_non_rattler_hertz", "rdf_curves", "local_phi_distribution"} <= set(svgs)
     assert sorted(f.removeprefix("chart-") for f in c.figures) == svgs
     assert c.svg_roots == len(svgs)
     for stem in svgs:

@@ -660,11 +660,19 @@ pub struct LocalPhiDistribution {
     pub centres: Vec<f64>,
     /// Probability density: count / (cells × bin width).
     pub density: Vec<f64>,
-    /// The fit's density at each centre (`None` when k is undefined).
+    /// The fit's density at each centre: `None` when k is undefined, or when more than
+    /// [`K_GAMMA_MAX_BELOW_MIN`] of the cells are smaller than v_min — overlapping spheres
+    /// (a compressed packing) have such cells, and the k-Gamma form, which starts at v_min, does
+    /// not describe them.
     pub fit: Option<Vec<f64>>,
     pub k: Option<f64>,
+    /// Fraction of the cells whose reduced volume is below v_min.
+    pub below_v_min: f64,
     pub cells: usize,
 }
+
+/// Largest fraction of cells below v_min for which [`LocalPhiDistribution`] draws the fit.
+pub const K_GAMMA_MAX_BELOW_MIN: f64 = 0.01;
 
 impl LocalPhiDistribution {
     /// `local_phi` and `reduced` (V/(2r)³) of the same cells.
@@ -672,6 +680,8 @@ impl LocalPhiDistribution {
         let n = local_phi.len();
         let k = k_gamma(reduced);
         let mean_reduced = reduced.iter().sum::<f64>() / n.max(1) as f64;
+        let below_v_min =
+            reduced.iter().filter(|&&v| v <= V_MIN_REDUCED).count() as f64 / n.max(1) as f64;
         let (lo, hi) = local_phi
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &p| {
@@ -684,6 +694,7 @@ impl LocalPhiDistribution {
                 density: Vec::new(),
                 fit: None,
                 k,
+                below_v_min,
                 cells: n,
             };
         }
@@ -703,7 +714,7 @@ impl LocalPhiDistribution {
                 .iter()
                 .map(|&c| c as f64 / (n as f64 * bin_width))
                 .collect(),
-            fit: k.map(|k| {
+            fit: k.filter(|_| below_v_min <= K_GAMMA_MAX_BELOW_MIN).map(|k| {
                 centres
                     .iter()
                     .map(|&p| k_gamma_local_phi_pdf(p, k, mean_reduced))
@@ -711,6 +722,7 @@ impl LocalPhiDistribution {
             }),
             centres,
             k,
+            below_v_min,
             cells: n,
         }
     }

@@ -1,6 +1,6 @@
 use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
-use crate::plot::{metric_charts, rdf_chart, render, Table};
+use crate::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
 use crate::sim::ContactModel;
 use crate::study::{StudyEngine, Sweep};
 use anyhow::{bail, Context, Result};
@@ -176,6 +176,10 @@ fn write_default_charts(
         files.extend(render(&rdf_chart(&rdf, run)?, &dir)?);
     } else if rdf_run.is_some() {
         bail!("--rdf-run {run}: no {}", rdf.display());
+    }
+    let local_phi = out.join("runs").join(run).join("local_phi.csv");
+    if local_phi.is_file() {
+        files.extend(render(&local_phi_chart(&local_phi, run)?, &dir)?);
     }
     Ok(files)
 }

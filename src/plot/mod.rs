@@ -110,6 +110,8 @@ pub struct Series {
     /// packing): drawn after every other series, in black with hollow squares, and listed
     /// first in the legend under its file or folder name.
     pub reference: bool,
+    /// A curve drawn in the series' colour as a thin line (e.g. a fit beside its histogram).
+    pub curve: Vec<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -287,6 +289,7 @@ pub fn metric_charts(
                         label,
                         points,
                         reference,
+                        curve: Vec::new(),
                     }
                 })
                 .collect();
@@ -464,6 +467,7 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         }
         out.push(Series {
             reference: false,
+            curve: Vec::new(),
             label: format!("φ = {m}"),
             points: points
                 .into_iter()
@@ -475,16 +479,7 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         });
     }
     // The run's own table (beside its rdf.csv) says how many particles each milestone held.
-    let counts: std::collections::BTreeSet<u64> = rdf_csv
-        .parent()
-        .map(|d| d.join("metrics.csv"))
-        .filter(|p| p.is_file())
-        .and_then(|p| Table::read(&p).ok())
-        .and_then(|m| {
-            let c = m.column("n")?;
-            Some(m.rows.iter().filter_map(|r| r[c].parse().ok()).collect())
-        })
-        .unwrap_or_default();
+    let counts = run_particle_counts(rdf_csv);
     let mut about = averaging_notes(Some(&counts), 1, false);
     about.pop();
     about.push("1 frame per milestone".to_string());
@@ -499,6 +494,95 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         notes,
         about,
     })
+}
+
+/// The local-φ distribution of every milestone of one run, from its `local_phi.csv` (written
+/// with `--voronoi`): the histogram as dots, the k-Gamma fit of the cell volumes as a line in
+/// the same colour, k in the legend.
+pub fn local_phi_chart(csv: &Path, run_name: &str) -> Result<Chart> {
+    let t = Table::read(csv)?;
+    let col = |name: &str| {
+        t.column(name)
+            .with_context(|| format!("{}: no column {name}", csv.display()))
+    };
+    let (mc, xc, dc, fc, kc, bc) = (
+        col("milestone")?,
+        col("local_phi")?,
+        col("density")?,
+        col("k_gamma_density")?,
+        col("k_gamma")?,
+        col("below_v_min_fraction")?,
+    );
+    type Curves = (Vec<Point>, Vec<(f64, f64)>, String, String);
+    let mut by: BTreeMap<String, Curves> = BTreeMap::new();
+    for row in &t.rows {
+        let e = by.entry(row[mc].clone()).or_default();
+        if let (Some(x), Some(d)) = (parse(&row[xc]), parse(&row[dc])) {
+            e.0.push(Point {
+                x,
+                mean: d,
+                sd: 0.0,
+                n: 1,
+            });
+            if let Some(f) = parse(&row[fc]) {
+                e.1.push((x, f));
+            }
+        }
+        e.2 = row[kc].clone();
+        e.3 = row[bc].clone();
+    }
+    let mut series: Vec<(f64, Series)> = by
+        .into_iter()
+        .map(|(m, (points, curve, k, below))| {
+            let k = match (parse(&k), parse(&below)) {
+                (Some(k), _) if !curve.is_empty() => format!("k = {k:.1}"),
+                (_, Some(b)) if b > 0.0 => "no fit".to_string(),
+                _ => "k undefined".to_string(),
+            };
+            (
+                parse(&m).unwrap_or(f64::NAN),
+                Series {
+                    label: format!("φ = {m}, {k}"),
+                    points,
+                    reference: false,
+                    curve,
+                },
+            )
+        })
+        .collect();
+    series.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let counts = run_particle_counts(csv);
+    let mut about = averaging_notes(Some(&counts), 1, false);
+    about.pop();
+    about.push("1 frame per milestone".to_string());
+    if series.iter().any(|s| s.1.label.ends_with("no fit")) {
+        // The k-Gamma form starts at v_min: overlapping spheres have smaller cells.
+        about.push("no fit: >1 % cells < v_min".to_string());
+    }
+    Ok(Chart {
+        stem: "local_phi_distribution".into(),
+        title: format!("Local φ at each milestone, {run_name}"),
+        x_label: "local φ = sphere volume / radical Voronoi cell volume".into(),
+        y_label: "probability density (dots); k-Gamma fit (lines)".into(),
+        series: series.into_iter().map(|s| s.1).collect(),
+        connect: false,
+        point_labels: Vec::new(),
+        notes: Vec::new(),
+        about,
+    })
+}
+
+/// The particle counts of a run's rows, from the `metrics.csv` beside one of its files.
+fn run_particle_counts(file: &Path) -> std::collections::BTreeSet<u64> {
+    file.parent()
+        .map(|d| d.join("metrics.csv"))
+        .filter(|p| p.is_file())
+        .and_then(|p| Table::read(&p).ok())
+        .and_then(|m| {
+            let c = m.column("n")?;
+            Some(m.rows.iter().filter_map(|r| r[c].parse().ok()).collect())
+        })
+        .unwrap_or_default()
 }
 
 /// Vertical step between the g(r) curves of [`rdf_chart`].
@@ -576,6 +660,12 @@ where
         y0 = y0.min(p.mean - p.sd);
         y1 = y1.max(p.mean + p.sd);
     }
+    for &(x, y) in chart.series.iter().flat_map(|s| &s.curve) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
     if !x0.is_finite() {
         bail!("chart `{}` has no data", chart.stem);
     }
@@ -645,6 +735,13 @@ where
             ))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
+        if !s.curve.is_empty() {
+            c.draw_series(LineSeries::new(
+                s.curve.iter().copied(),
+                ShapeStyle::from(&colour).stroke_width(3),
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        }
         if k == 0 {
             for (p, text) in s.points.iter().zip(&chart.point_labels) {
                 c.draw_series(std::iter::once(Text::new(
@@ -699,11 +796,12 @@ where
                 EmptyElement::at((p.x, p.mean)) + Rectangle::new([(-12, -12), (12, 12)], style)
             }))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        } else if s.points.len() < 40 {
+        } else if s.points.len() < 40 || !chart.connect {
+            let radius = if chart.connect { 8 } else { 5 };
             c.draw_series(
                 s.points
                     .iter()
-                    .map(|p| Circle::new((p.x, p.mean), 8, colour.filled())),
+                    .map(|p| Circle::new((p.x, p.mean), radius, colour.filled())),
             )
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
@@ -877,6 +975,7 @@ mod tests {
                     },
                 ],
                 reference: false,
+                curve: Vec::new(),
             }],
             connect: true,
             point_labels: vec!["first".into(), "second".into()],
@@ -925,11 +1024,13 @@ mod tests {
                     label: "restitution = 0.5".into(),
                     points: vec![point(0.6, 5.0), point(0.8, 9.0)],
                     reference: false,
+                    curve: Vec::new(),
                 },
                 Series {
                     label: "liggghts-bed".into(),
                     points: vec![point(0.8, 8.0)],
                     reference: true,
+                    curve: Vec::new(),
                 },
             ],
             connect: true,
@@ -967,6 +1068,32 @@ mod tests {
             y[..y.find('"').unwrap()].parse().unwrap()
         };
         assert!(y_of("liggghts-bed") < y_of("restitution = 0.5"));
+    }
+
+    #[test]
+    fn local_phi_histograms_carry_their_fit_or_say_why_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("local_phi.csv");
+        std::fs::write(
+            &csv,
+            "milestone,local_phi,density,k_gamma_density,k_gamma,below_v_min_fraction\n\
+             0.8,0.805,50,,3.2,0.4\n0.8,0.815,50,,3.2,0.4\n\
+             0.5,0.495,40,35,12.25,0\n0.5,0.505,60,62,12.25,0\n",
+        )
+        .unwrap();
+        std::fs::write(dir.path().join("metrics.csv"), "n,phi\n700,0.5\n700,0.8\n").unwrap();
+        let c = local_phi_chart(&csv, "run").unwrap();
+        let labels: Vec<&str> = c.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["φ = 0.5, k = 12.2", "φ = 0.8, no fit"]);
+        assert_eq!(c.series[0].curve, vec![(0.495, 35.0), (0.505, 62.0)]);
+        assert_eq!(c.series[0].points[1].mean, 60.0);
+        assert!(c.series[1].curve.is_empty());
+        assert!(!c.connect, "histograms are dots");
+        assert_eq!(c.about[0], "N = 700 particles");
+        assert!(c.about.iter().any(|a| a.contains("v_min")));
+        let [_, svg] = render(&c, dir.path()).unwrap();
+        let text = std::fs::read_to_string(svg).unwrap();
+        assert!(text.contains("<polyline") && text.contains("k = 12.2"));
     }
 
     #[test]

@@ -492,6 +492,7 @@ struct StudyObserver<'a> {
     analysis: &'a AnalysisSettings,
     rows: Vec<Vec<String>>,
     rdf: Vec<u8>,
+    local_phi: Vec<u8>,
     analyse_s: f64,
     write_s: f64,
 }
@@ -527,6 +528,7 @@ impl Observer for StudyObserver<'_> {
         );
         self.rows.push(row);
         write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
+        push_local_phi_rows(&mut self.local_phi, m.target, &a, &frame.radii);
         Ok(())
     }
 
@@ -566,6 +568,7 @@ fn run_one(
         analysis,
         rows: Vec::new(),
         rdf: format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes(),
+        local_phi: Vec::new(),
         analyse_s: 0.0,
         write_s: 0.0,
     };
@@ -578,6 +581,7 @@ fn run_one(
         bail!("{why}");
     }
     write_text(&dir.join("rdf.csv"), &String::from_utf8(obs.rdf)?)?;
+    write_local_phi(dir, obs.local_phi)?;
     let timings = RunTimings {
         run: p.name(),
         reused: false,
@@ -589,6 +593,44 @@ fn run_one(
     write_timings(dir, &timings)?;
     write_run_table(dir, analysis, &obs.rows)?;
     Ok((obs.rows, timings))
+}
+
+/// Bin width of the local-φ distributions in a run's `local_phi.csv`.
+pub const LOCAL_PHI_BIN: f64 = 0.01;
+
+/// Header of a run's `local_phi.csv` (written with `--voronoi`): each milestone's local-φ
+/// histogram, the k-Gamma fit of its cell volumes at the bin centres (empty where no fit is
+/// drawn), its k and the fraction of cells below the fit's v_min.
+pub const LOCAL_PHI_CSV_HEADER: &str =
+    "milestone,local_phi,density,k_gamma_density,k_gamma,below_v_min_fraction";
+
+fn push_local_phi_rows(out: &mut Vec<u8>, milestone: f64, a: &FrameAnalysis, radii: &[f64]) {
+    use std::io::Write as _;
+    let Some(d) = a.local_phi_distribution(radii, LOCAL_PHI_BIN) else {
+        return;
+    };
+    let k = d.k.map(|k| k.to_string()).unwrap_or_default();
+    for (b, (centre, density)) in d.centres.iter().zip(&d.density).enumerate() {
+        let fit = d
+            .fit
+            .as_ref()
+            .map(|f| f[b].to_string())
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "{milestone},{centre},{density},{fit},{k},{}",
+            d.below_v_min
+        );
+    }
+}
+
+fn write_local_phi(dir: &Path, rows: Vec<u8>) -> Result<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let mut text = format!("{LOCAL_PHI_CSV_HEADER}\n");
+    text.push_str(&String::from_utf8(rows)?);
+    write_text(&dir.join("local_phi.csv"), &text)
 }
 
 /// The last `n` lines of a text, for error messages.
@@ -659,6 +701,7 @@ fn run_one_lammps(
     let schedule = sim::GrowthSchedule::new(&p.scene);
     let mut rows = Vec::new();
     let mut rdf = format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes();
+    let mut local_phi = Vec::new();
     for m in &schedule.milestones {
         let stem = snapshot_stem(m.target);
         let path = dir.join(format!("{stem}.dump"));
@@ -695,6 +738,7 @@ fn run_one_lammps(
             analysis,
         ));
         write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
+        push_local_phi_rows(&mut local_phi, m.target, &a, &frame.radii);
     }
     write_text(
         &dir.join("run.json"),
@@ -706,6 +750,7 @@ fn run_one_lammps(
         }))?,
     )?;
     write_text(&dir.join("rdf.csv"), &String::from_utf8(rdf)?)?;
+    write_local_phi(dir, local_phi)?;
     let wall_s = started.elapsed().as_secs_f64();
     let timings = RunTimings {
         run: p.name(),

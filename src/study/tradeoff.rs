@@ -456,6 +456,7 @@ fn write_outputs(
                 points.sort_by(|a, b| a.x.total_cmp(&b.x));
                 Series {
                     reference: false,
+                    curve: Vec::new(),
                     label: m.to_string(),
                     points,
                 }
