@@ -230,6 +230,46 @@ fn a_cylinder_region_gives_the_packing_its_own_density() {
     assert_eq!(frame["region"]["region"], spec.as_str());
     assert_eq!(v["settings"]["region"], spec.as_str());
     assert!(frame["region"]["particles"].as_u64().unwrap() > 1000);
+    // The same region as an intersection: the cylinder over the whole box height, cut to the
+    // same ends by a slab. Every number is the same; only the region's name differs.
+    let combined = format!(
+        "cylinder:z,{},{},{},-1e9,1e9 & box:-1e9,1e9,-1e9,1e9,{},{}",
+        1.5 * l,
+        1.5 * l,
+        radius - 1.0,
+        l + 1.0,
+        2.0 * l - 1.0
+    );
+    let out = Command::new(bin)
+        .args([
+            "analyse",
+            path.to_str().unwrap(),
+            "--json",
+            "--region",
+            &combined,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v2: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f2 = &v2["frames"][0];
+    let unnamed = |v: &serde_json::Value| {
+        let mut v = v.clone();
+        v["rdf"]["region"] = serde_json::Value::Null;
+        v
+    };
+    let (a2, a1) = (unnamed(f2), unnamed(frame));
+    for key in ["rdf", "contacts", "steinhardt"] {
+        assert_eq!(a2[key], a1[key], "{key}");
+    }
+    for key in ["particles", "volume", "phi"] {
+        assert_eq!(f2["region"][key], frame["region"][key], "{key}");
+    }
+    assert!(f2["region"]["region"].as_str().unwrap().contains('&'));
     eprintln!(
         "cylinder: without --region peak r/d {} g_peak {} cn {}; with: peak r/d {} g_peak {} cn {} region φ {}",
         before["rdf"]["peak_r_over_d"],

@@ -11,7 +11,11 @@
 //! - `cylinder:AXIS,C1,C2,R,LO,HI`: axis x, y or z through (C1, C2) in the other two axes in
 //!   order (y: x then z, as LAMMPS' `region cylinder`), radius R, from LO to HI along the axis
 //!   (clipped to the box along it; the disc must lie inside the box);
-//! - `inset:LEN`: farther than LEN from every non-periodic face of the box.
+//! - `inset:LEN`: farther than LEN from every non-periodic face of the box;
+//! - `A&B&…`: the intersection of regions, when it is again a box or a cylinder (boxes and
+//!   insets with each other; a cylinder with boxes or insets that contain its disc, which clip
+//!   it along its axis; two cylinders on one axis through one centre). Other intersections are
+//!   refused: their volume would need a numerical integration that granpack does not do.
 
 use super::Length;
 use crate::frame::SimBox;
@@ -33,6 +37,8 @@ pub enum Region {
         hi: Length,
     },
     Inset(Length),
+    /// `A&B&…`: the points in every part.
+    Intersection(Vec<Region>),
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -51,7 +57,14 @@ fn coordinate(s: &str) -> Result<Length, String> {
 impl std::str::FromStr for Region {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let usage = "expected box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI (AXIS x|y|z) or inset:LEN";
+        if s.contains('&') {
+            let parts = s
+                .split('&')
+                .map(|p| p.trim().parse::<Region>())
+                .collect::<Result<Vec<_>, _>>()?;
+            return Ok(Region::Intersection(parts));
+        }
+        let usage = "expected box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI (AXIS x|y|z), inset:LEN, or an intersection of them joined by &";
         let (kind, args) = s
             .split_once(':')
             .ok_or_else(|| format!("region '{s}': {usage}"))?;
@@ -135,6 +148,15 @@ impl fmt::Display for Region {
                 AXES[*axis], centre[0], centre[1]
             ),
             Region::Inset(l) => write!(f, "inset:{l}"),
+            Region::Intersection(parts) => {
+                for (k, p) in parts.iter().enumerate() {
+                    if k > 0 {
+                        f.write_str("&")?;
+                    }
+                    write!(f, "{p}")?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -163,6 +185,26 @@ impl Region {
     /// In file units for a frame of mean diameter `d` in box `b`. Errors when the region is
     /// empty, outside the box, or given for a tilted box with walls.
     pub fn resolve(&self, b: &SimBox, d: f64) -> Result<Resolved, String> {
+        if let Region::Intersection(parts) = self {
+            let mut acc: Option<Resolved> = None;
+            for p in parts {
+                let r = p.resolve(b, d)?;
+                acc = Some(match acc {
+                    None => r,
+                    Some(a) => a.intersect(&r).map_err(|why| {
+                        format!("--region {self}: the intersection is not a box or a cylinder ({why}); give one region, or parts whose intersection is one")
+                    })?,
+                });
+            }
+            let r = acc.ok_or_else(|| "--region: an empty intersection".to_string())?;
+            if r.is_empty() {
+                return Err(format!(
+                    "--region {self} is empty in the box {:?} to {:?}",
+                    b.lo, b.hi
+                ));
+            }
+            return Ok(r);
+        }
         if b.is_tilted() && !matches!(self, Region::Inset(_)) {
             return Err(format!(
                 "--region {self}: box and cylinder regions are not supported in a tilted box; use inset:LEN"
@@ -218,6 +260,9 @@ impl Region {
                     hi: h,
                     whole: b.periodic[a] && l <= b.lo[a] && h >= b.hi[a],
                 }
+            }
+            Region::Intersection(_) => {
+                unreachable!("intersections are resolved part by part above")
             }
             Region::Inset(len) => {
                 let len = len.resolve(d);
@@ -322,6 +367,94 @@ impl Resolved {
                 hi: if *whole { *hi } else { hi - r },
                 whole: *whole,
             },
+        }
+    }
+
+    /// The points in both, when that is again a box or a cylinder (see the module's forms);
+    /// otherwise why not.
+    pub fn intersect(&self, other: &Resolved) -> Result<Resolved, String> {
+        match (self, other) {
+            (
+                Resolved::Box { lo, hi, whole },
+                Resolved::Box {
+                    lo: l2,
+                    hi: h2,
+                    whole: w2,
+                },
+            ) => Ok(Resolved::Box {
+                lo: [0, 1, 2].map(|a| lo[a].max(l2[a])),
+                hi: [0, 1, 2].map(|a| hi[a].min(h2[a])),
+                whole: [0, 1, 2].map(|a| whole[a] && w2[a]),
+            }),
+            (Resolved::Box { .. }, Resolved::Cylinder { .. }) => other.intersect(self),
+            (
+                Resolved::Cylinder {
+                    axis,
+                    centre,
+                    radius,
+                    lo,
+                    hi,
+                    ..
+                },
+                Resolved::Box {
+                    lo: bl,
+                    hi: bh,
+                    whole: bw,
+                },
+            ) => {
+                for (k, o) in other_axes(*axis).into_iter().enumerate() {
+                    let inside = bl[o] <= centre[k] - radius && centre[k] + radius <= bh[o];
+                    if !bw[o] && !inside {
+                        return Err(format!(
+                            "the box's {} range {} to {} cuts the cylinder's disc",
+                            AXES[o], bl[o], bh[o]
+                        ));
+                    }
+                }
+                let a = *axis;
+                Ok(if bw[a] {
+                    self.clone()
+                } else {
+                    Resolved::Cylinder {
+                        axis: a,
+                        centre: *centre,
+                        radius: *radius,
+                        lo: lo.max(bl[a]),
+                        hi: hi.min(bh[a]),
+                        whole: false,
+                    }
+                })
+            }
+            (
+                Resolved::Cylinder {
+                    axis,
+                    centre,
+                    radius,
+                    lo,
+                    hi,
+                    whole,
+                },
+                Resolved::Cylinder {
+                    axis: a2,
+                    centre: c2,
+                    radius: r2,
+                    lo: l2,
+                    hi: h2,
+                    whole: w2,
+                },
+            ) => {
+                if axis != a2 || centre != c2 {
+                    return Err("two cylinders that are not on one axis through one centre".into());
+                }
+                Ok(Resolved::Cylinder {
+                    axis: *axis,
+                    centre: *centre,
+                    radius: radius.min(*r2),
+                    lo: lo.max(*l2),
+                    hi: hi.min(*h2),
+                    whole: *whole && *w2,
+                })
+            }
         }
     }
 
@@ -447,6 +580,88 @@ mod tests {
             .unwrap()
             .resolve(&b, 1.0)
             .is_err());
+    }
+
+    #[test]
+    fn intersections_are_boxes_or_cylinders_or_refused() {
+        use rand::{Rng, SeedableRng};
+        let b = SimBox::new([0.0; 3], [10.0, 10.0, 20.0], [false, false, false]);
+        let p = SimBox::new([0.0; 3], [10.0, 10.0, 20.0], [true, true, false]);
+        let spec = "cylinder:z,5,5,2,0,20 & inset:2d";
+        let r: Region = spec.parse().unwrap();
+        assert_eq!(r.to_string(), "cylinder:z,5,5,2,0,20&inset:2d");
+        assert_eq!(r.to_string().parse::<Region>().unwrap(), r);
+        // The inset (d = 1) clips the cylinder's ends: z from 2 to 18.
+        let v = r.resolve(&b, 1.0).unwrap().volume();
+        assert!((v - std::f64::consts::PI * 4.0 * 16.0).abs() < 1e-12, "{v}");
+        // Box ∩ inset is a box; in a box periodic along x and y the inset cuts only z.
+        let bi: Region = "box:1,9,-5,4,0,30&inset:3".parse().unwrap();
+        let v = bi.resolve(&p, 1.0).unwrap().volume();
+        assert!((v - 8.0 * 4.0 * 14.0).abs() < 1e-12, "{v}");
+        // Coaxial cylinders: the thinner, over the common length.
+        let cc: Region = "cylinder:z,5,5,3,1,15&cylinder:z,5,5,2,4,19"
+            .parse()
+            .unwrap();
+        let v = cc.resolve(&b, 1.0).unwrap().volume();
+        assert!((v - std::f64::consts::PI * 4.0 * 11.0).abs() < 1e-12, "{v}");
+        // Membership is membership of every part.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for (combined, parts) in [
+            (r.clone(), ["cylinder:z,5,5,2,0,20", "inset:2d"]),
+            (bi.clone(), ["box:1,9,-5,4,0,30", "inset:3"]),
+            (
+                cc.clone(),
+                ["cylinder:z,5,5,3,1,15", "cylinder:z,5,5,2,4,19"],
+            ),
+        ] {
+            for bx in [&b, &p] {
+                let Ok(whole) = combined.resolve(bx, 1.0) else {
+                    continue;
+                };
+                let each: Vec<Resolved> = parts
+                    .iter()
+                    .map(|s| s.parse::<Region>().unwrap().resolve(bx, 1.0).unwrap())
+                    .collect();
+                for _ in 0..2000 {
+                    let x = [
+                        rng.gen::<f64>() * 10.0,
+                        rng.gen::<f64>() * 10.0,
+                        rng.gen::<f64>() * 20.0,
+                    ];
+                    assert_eq!(
+                        whole.contains(&x),
+                        each.iter().all(|e| e.contains(&x)),
+                        "{combined} at {x:?}"
+                    );
+                }
+            }
+        }
+        // Intersections that are neither: refused with the reason.
+        for (bad, why) in [
+            (
+                "cylinder:z,5,5,2,0,20&box:0,6,0,10,0,20",
+                "cuts the cylinder's disc",
+            ),
+            (
+                "cylinder:z,5,5,2,0,20&cylinder:z,4,5,2,0,20",
+                "one axis through one centre",
+            ),
+            (
+                "cylinder:z,5,5,2,0,20&cylinder:x,5,5,2,0,10",
+                "one axis through one centre",
+            ),
+        ] {
+            let e = bad.parse::<Region>().unwrap().resolve(&b, 1.0).unwrap_err();
+            assert!(e.contains(why) && e.contains("--region"), "{bad}: {e}");
+        }
+        // An empty intersection is named.
+        let e = "box:0,2,0,10,0,20&box:3,5,0,10,0,20"
+            .parse::<Region>()
+            .unwrap()
+            .resolve(&b, 1.0)
+            .unwrap_err();
+        assert!(e.contains("is empty"), "{e}");
+        assert!("box:0,1,0,1,0,1&sphere:2".parse::<Region>().is_err());
     }
 
     #[test]

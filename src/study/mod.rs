@@ -611,11 +611,7 @@ fn push_local_phi_rows(out: &mut Vec<u8>, milestone: f64, a: &FrameAnalysis, rad
     };
     let k = d.k.map(|k| k.to_string()).unwrap_or_default();
     for (b, (centre, density)) in d.centres.iter().zip(&d.density).enumerate() {
-        let fit = d
-            .fit
-            .as_ref()
-            .map(|f| f[b].to_string())
-            .unwrap_or_default();
+        let fit = d.fit.as_ref().map(|f| f[b].to_string()).unwrap_or_default();
         let _ = writeln!(
             out,
             "{milestone},{centre},{density},{fit},{k},{}",
