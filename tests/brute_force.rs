@@ -61,6 +61,7 @@ fn check_rdf(f: &Frame, r_max: f64, bins: usize) {
     let settings = RdfSettings {
         r_max: Length::Absolute(r_max),
         bins: Bins::Count(bins),
+        centres: None,
     };
     let nb = Neighbours::build(f, r_max).unwrap();
     let rdf = Rdf::compute(f, &nb, &settings).unwrap();
@@ -120,6 +121,7 @@ fn neighbour_queries_match_brute_force() {
             // Walls leave few centres at this range: the bonds of every particle must still come.
             r_max: Length::Absolute(0.3),
             bins: Bins::Count(40),
+            centres: None,
         };
         let (swept_rdf, pairs) =
             Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff), None).unwrap();
@@ -234,6 +236,7 @@ fn ideal_gas_gives_g_of_one_for_small_n() {
     let settings = RdfSettings {
         r_max: Length::Absolute(0.45),
         bins: Bins::Count(9),
+        centres: None,
     };
     for seed in 0..3000 {
         let f = ideal_gas(n, SimBox::periodic_cube(1.0), 0.01, seed);

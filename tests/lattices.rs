@@ -20,6 +20,7 @@ fn settings(cutoff: f64) -> AnalysisSettings {
         rdf: RdfSettings {
             r_max: Length::Diameters(2.0),
             bins: Bins::Width(Length::Diameters(0.01)),
+            centres: None,
         },
         steinhardt: SteinhardtSettings {
             ls: vec![4, 6],

@@ -30,6 +30,7 @@ fn settings(r_max: f64, bins: usize) -> AnalysisSettings {
     s.rdf = RdfSettings {
         r_max: Length::Diameters(r_max),
         bins: Bins::Count(bins),
+        centres: None,
     };
     s
 }
@@ -187,6 +188,7 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
             &RdfSettings {
                 r_max: Length::Absolute(r_max),
                 bins: Bins::Count(bins),
+                centres: None,
             },
         )
         .unwrap();

@@ -21,6 +21,7 @@ fn with_voronoi() -> AnalysisSettings {
         rdf: RdfSettings {
             r_max: Length::Diameters(1.5),
             bins: Bins::Count(50),
+            centres: None,
         },
         ..Default::default()
     }
@@ -171,6 +172,7 @@ fn a_cylinder_region_gives_the_packing_its_own_density() {
     s.rdf = RdfSettings {
         r_max: Length::Diameters(3.0),
         bins: Bins::Width(Length::Diameters(0.02)),
+        centres: None,
     };
     let a = FrameAnalysis::compute(&f, &s).unwrap();
     assert!(a.warnings.is_empty(), "{:?}", a.warnings);

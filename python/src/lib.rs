@@ -223,6 +223,7 @@ fn settings(
                 (None, Some(dr)) => Bins::Width(length(dr, "dr")?),
                 (None, None) => RdfSettings::default().bins,
             },
+            centres: None,
         },
         contacts: ContactSettings {
             tolerance: contact_tolerance,

@@ -624,9 +624,9 @@ mod tests {
                     .collect();
                 for _ in 0..2000 {
                     let x = [
-                        rng.gen::<f64>() * 10.0,
-                        rng.gen::<f64>() * 10.0,
-                        rng.gen::<f64>() * 20.0,
+                        rng.random::<f64>() * 10.0,
+                        rng.random::<f64>() * 10.0,
+                        rng.random::<f64>() * 20.0,
                     ];
                     assert_eq!(
                         whole.contains(&x),

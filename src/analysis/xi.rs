@@ -326,6 +326,7 @@ impl XiRdf {
                 volume: sel.volume,
                 description: what,
             },
+            sample: None,
         };
         let mut pairs = Vec::new();
         let mut all_counts = vec![0u64; bins];

@@ -37,6 +37,13 @@ pub struct AnalysisOptions {
     /// Number of g(r) bins (instead of --dr).
     #[arg(long, value_name = "N")]
     bins: Option<usize>,
+    /// g(r) from a random subset of its centres (neighbours from all particles): a fraction in
+    /// (0, 1] or a count. Peak, minimum and CN then carry bootstrap standard errors (`*_se`).
+    #[arg(long, value_name = "F|COUNT")]
+    centres: Option<crate::analysis::rdf::SampleSize>,
+    /// Seed of the --centres subset (the same seed and file give the same centres).
+    #[arg(long, value_name = "SEED", default_value_t = 0, requires = "centres")]
+    centres_seed: u64,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
     #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
     contact_tolerance: f64,
@@ -107,6 +114,10 @@ impl AnalysisOptions {
             rdf: RdfSettings {
                 r_max: self.rmax,
                 bins: self.bins.map(Bins::Count).unwrap_or(Bins::Width(self.dr)),
+                centres: self.centres.map(|size| crate::analysis::rdf::CentreSample {
+                    size,
+                    seed: self.centres_seed,
+                }),
             },
             contacts: ContactSettings {
                 tolerance: self.contact_tolerance,

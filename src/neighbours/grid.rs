@@ -363,6 +363,117 @@ pub fn pair_sweep_with(
     (hist, pairs)
 }
 
+/// Histogram of the distances from each centre (`group[p]` = Some(g)) to every other point within
+/// [r_lo, r_hi), one histogram per group g < `groups`: ordered (centre, neighbour) pairs, as
+/// [`pair_sweep`] counts them with weight 1 on the centres and 0 elsewhere, but in time
+/// proportional to the centres rather than to all points. Each cell that holds a centre gathers
+/// its full stencil (every row within r_hi, not half of it) once; each of its centres then
+/// sweeps all of it with the same kernel as [`pair_sweep`] (so the same bins). A centre meets
+/// itself at distance 0, which the kernel would count in bin 0 when r_lo = 0: that one pair per
+/// centre is taken off again.
+pub fn centre_sweep(
+    points: &[[f64; 3]],
+    group: &[Option<u16>],
+    groups: usize,
+    r_lo: f64,
+    r_hi: f64,
+    bins: usize,
+) -> Vec<Vec<u64>> {
+    let kernel = Kernel::best();
+    assert_eq!(points.len(), group.len());
+    assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0 && groups > 0);
+    let grid = CellGrid::new(points, r_hi / 2.0);
+    let (cell, dims, starts) = (grid.cell, grid.dims, &grid.starts);
+    let gs: Vec<Option<u16>> = grid.order.iter().map(|&k| group[k as usize]).collect();
+    let n = points.len();
+    let (ws, fs) = (vec![0u8; n], vec![0u8; n]);
+    let k = (r_hi / cell).ceil() as i64;
+    let ctx = Sweep {
+        lo2: r_lo * r_lo,
+        hi2: r_hi * r_hi,
+        cut2: -1.0,
+        r_lo,
+        inv_dr: bins as f64 / (r_hi - r_lo),
+        bins,
+    };
+    let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
+    let mut hists = (0..dims[1] * dims[2])
+        .into_par_iter()
+        .fold(
+            || {
+                (
+                    vec![vec![0u64; bins]; groups],
+                    Candidates::default(),
+                    Vec::new(),
+                )
+            },
+            |(mut hists, mut cand, mut none), yz| {
+                let (y, z) = (yz % dims[1], yz / dims[1]);
+                for x in 0..dims[0] {
+                    let c = idx(x, y, z);
+                    let (s, e) = (starts[c], starts[c + 1]);
+                    if gs[s..e].iter().all(Option::is_none) {
+                        continue;
+                    }
+                    cand.clear();
+                    for dz in -k..=k {
+                        for dy in -k..=k {
+                            let (yy, zz) = (y as i64 + dy, z as i64 + dz);
+                            if yy < 0 || zz < 0 || yy >= dims[1] as i64 || zz >= dims[2] as i64 {
+                                continue;
+                            }
+                            let (yy, zz) = (yy as usize, zz as usize);
+                            let from = starts[idx(x.saturating_sub(k as usize), yy, zz)];
+                            let to = starts[idx((x + k as usize).min(dims[0] - 1), yy, zz) + 1];
+                            cand.push_run(&grid, &ws, &fs, from, to);
+                        }
+                    }
+                    for a in s..e {
+                        let Some(g) = gs[a] else { continue };
+                        let job = Job {
+                            hist: &mut hists[g as usize],
+                            pairs: &mut none,
+                            a: Point {
+                                x: [grid.xs[a], grid.ys[a], grid.zs[a]],
+                                w: 1,
+                                f: 0,
+                                sorted: a as u32,
+                            },
+                            cand: &cand,
+                            from: 0,
+                        };
+                        match kernel {
+                            // SAFETY: Kernel::best() runs on this CPU.
+                            #[cfg(target_arch = "x86_64")]
+                            Kernel::Avx512 => unsafe { ctx.run_avx512(job) },
+                            #[cfg(target_arch = "x86_64")]
+                            Kernel::Avx2 => unsafe { ctx.run_avx2(job) },
+                            _ => ctx.run(job),
+                        }
+                        if r_lo == 0.0 {
+                            hists[g as usize][0] -= 1;
+                        }
+                    }
+                }
+                (hists, cand, none)
+            },
+        )
+        .map(|(h, _, _)| h)
+        .reduce(
+            || vec![vec![0u64; bins]; groups],
+            |mut a, b| {
+                for (x, y) in a.iter_mut().zip(b) {
+                    for (p, q) in x.iter_mut().zip(y) {
+                        *p += q;
+                    }
+                }
+                a
+            },
+        );
+    hists.truncate(groups);
+    hists
+}
+
 /// The candidate partners of one cell's points, gathered contiguously.
 #[derive(Default)]
 struct Candidates {
@@ -633,6 +744,35 @@ mod tests {
 
     /// Every build of the sweep kernel this CPU runs gives the portable build's histogram and
     /// short pairs, bit for bit, at sizes that leave every kind of partial vector.
+    #[test]
+    fn the_centre_sweep_counts_what_the_weighted_sweep_counts() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let pts: Vec<[f64; 3]> = (0..3000)
+            .map(|_| {
+                [
+                    rng.random::<f64>() * 12.0,
+                    rng.random::<f64>() * 9.0,
+                    rng.random::<f64>() * 15.0,
+                ]
+            })
+            .collect();
+        let groups = 5;
+        let group: Vec<Option<u16>> = (0..pts.len())
+            .map(|_| (rng.random::<f64>() < 0.3).then(|| rng.random_range(0..groups as u16)))
+            .collect();
+        for (r_lo, r_hi, bins) in [(0.0, 2.5, 50), (0.3, 1.7, 7)] {
+            let hists = centre_sweep(&pts, &group, groups, r_lo, r_hi, bins);
+            for g in 0..groups as u16 {
+                // The weighted sweep with weight 1 on this group's centres: one count per
+                // ordered (centre, other) pair, as the centre sweep counts them.
+                let w: Vec<u8> = group.iter().map(|&x| (x == Some(g)) as u8).collect();
+                let (exact, _) = pair_sweep(&pts, &w, None, r_lo, r_hi, bins);
+                assert_eq!(hists[g as usize], exact, "group {g}, range {r_lo}..{r_hi}");
+            }
+        }
+    }
+
     #[test]
     fn every_kernel_build_gives_the_same_counts_and_pairs() {
         let kernels = Kernel::available();

@@ -21,7 +21,7 @@
 mod grid;
 mod list;
 
-pub use grid::{morton_order, pair_sweep, pair_sweep_with, PointGrid, ShortPairs};
+pub use grid::{centre_sweep, morton_order, pair_sweep, pair_sweep_with, PointGrid, ShortPairs};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;

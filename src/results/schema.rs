@@ -87,6 +87,8 @@ pub enum When {
     Wigner,
     /// Only when the frame has warnings.
     Warnings,
+    /// `--centres`: g(r) from a subset of its centres, with standard errors.
+    Sampled,
 }
 
 impl When {
@@ -101,6 +103,7 @@ impl When {
             When::SizeClasses => a.xi.as_ref().is_some_and(|x| !x.pairs.is_empty()),
             When::Wigner => !a.particles.averaged_w.is_empty(),
             When::Warnings => !a.warnings.is_empty(),
+            When::Sampled => a.rdf.sample.is_some(),
         }
     }
 }
@@ -116,6 +119,8 @@ pub struct Layout {
     pub xi: bool,
     /// ŵ_l asked for (`--w`).
     pub wigner: bool,
+    /// `--centres`.
+    pub sampled: bool,
 }
 
 impl Layout {
@@ -135,6 +140,7 @@ impl Layout {
             rattlers: settings.rattlers.is_some(),
             xi: settings.xi.is_some(),
             wigner: settings.steinhardt.wigner,
+            sampled: settings.rdf.centres.is_some(),
         }
     }
 
@@ -149,6 +155,7 @@ impl Layout {
             wigner: record["steinhardt"]
                 .as_object()
                 .is_some_and(|o| o.values().any(|q| q.get("averaged_w_mean").is_some())),
+            sampled: record["rdf"].get("peak_g_se").is_some(),
         }
     }
 
@@ -161,6 +168,7 @@ impl Layout {
             rattlers: true,
             xi: true,
             wigner: true,
+            sampled: true,
         }
     }
 
@@ -172,6 +180,7 @@ impl Layout {
             When::Rattlers => self.rattlers,
             When::Xi | When::SizeClasses => self.xi,
             When::Wigner => self.wigner,
+            When::Sampled => self.sampled,
             When::Warnings => false,
         }
     }
@@ -431,7 +440,17 @@ pub const RDF: &[Field] = &[
     json_only("smoothing_bins", "count", "width of the running mean that locates peak and minimum: the odd bin count closest to 0.05 d", |s| json!(s.rdf.smoothing_bins())),
     json_only("smoothing_width_over_d", "d", "smoothing_bins * dr / d", |s| num(s.rdf.smoothing_bins() as f64 * s.rdf.dr / s.rdf.mean_diameter)),
     json_only("peak_definition", "text", "how the peak and the first minimum are located", |_| json!(PEAK_DEFINITION)),
+    only(When::Sampled, json_only("centres_eligible", "count", "centres g(r) would use without --centres (summed over frames); `centres` is the subset used", |s| json!(s.rdf.sample.as_ref().map(|x| x.eligible)))),
+    only(When::Sampled, column("centres_fraction", "rdf_centres_fraction", "1", "centres used over centres eligible (--centres)", |s| opt(s.rdf.errors().map(|e| e.fraction)))),
+    only(When::Sampled, column("peak_g_se", "peak_g_se", "1", SE_DEFINITION, |s| opt(s.rdf.errors().map(|e| e.peak_g)))),
+    only(When::Sampled, column("peak_r_over_d_se", "peak_r_over_d_se", "d", "standard error of peak_r_over_d (as peak_g_se; a bin position, so 0 when no replicate moves it)", |s| opt(s.rdf.errors().map(|e| e.peak_r_over_d)))),
+    only(When::Sampled, column("first_min_g_se", "first_min_g_se", "1", "standard error of first_min_g (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.first_min_g)))),
+    only(When::Sampled, column("first_min_r_over_d_se", "first_min_r_over_d_se", "d", "standard error of first_min_r_over_d (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.first_min_r_over_d)))),
+    only(When::Sampled, column("cn_first_min_se", "cn_first_min_se", "1", "standard error of cn_first_min (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.cn_first_min)))),
 ];
+
+/// How the standard errors of a subsampled g(r) are defined.
+pub const SE_DEFINITION: &str = "standard error of peak_g as an estimate of the g(r) of all eligible centres: the chosen centres dealt into 20 random groups, 400 bootstrap replicates of the groups (drawn with replacement, a fixed random stream), SE = sd over replicates * sqrt(1 - f), f = centres_fraction (finite-population correction)";
 
 /// Direct contacts and overlaps.
 pub const CONTACTS: &[Field] = &[
@@ -1036,6 +1055,7 @@ pub fn markdown() -> String {
                 When::SizeClasses => " (with `--size-classes`)",
                 When::Wigner => " (with `--w`)",
                 When::Warnings => " (when there are any)",
+                When::Sampled => " (with `--centres`)",
             };
             s += &format!(
                 "| `{key}` | {col} | {} | {}{with} |\n",

@@ -232,7 +232,7 @@ fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
         Some(r) if !r.errors.is_empty() => {
             let _ = writeln!(
                 h,
-                "<div class=\"warn\"><p>{} failed; their rows are missing:</p><ul>",
+                "<div class=\"warn\"><p>{} failed (no rows in the table):</p><ul>",
                 count(r.errors.len(), "run")
             );
             for e in &r.errors {
