@@ -125,6 +125,8 @@ def analyse(
     xi_max: float | None = None,  # 2.5
     dxi: float | None = None,  # 0.01
     size_classes: str | None = None,  # "auto" or radius edges "0.4,0.6": partial g(ξ), Z per class
+    centres: float | int | str | None = None,  # g(r) from a random subset: fraction or count, *_se errors
+    centres_seed: int = 0,
     threads: int | None = None,
 ) -> Analysis: ...
 

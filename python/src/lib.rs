@@ -145,6 +145,9 @@ fn length(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Length> {
 #[derive(Default)]
 struct Extras {
     region: Option<String>,
+    /// `centres`, `centres_seed` as `--centres`, `--centres-seed`.
+    centres: Option<String>,
+    centres_seed: u64,
     voronoi: bool,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
@@ -223,7 +226,15 @@ fn settings(
                 (None, Some(dr)) => Bins::Width(length(dr, "dr")?),
                 (None, None) => RdfSettings::default().bins,
             },
-            centres: None,
+            centres: match extras.centres {
+                Some(c) => Some(granpack::analysis::rdf::CentreSample {
+                    size: c
+                        .parse()
+                        .map_err(|e: String| PyValueError::new_err(format!("centres: {e}")))?,
+                    seed: extras.centres_seed,
+                }),
+                None => None,
+            },
         },
         contacts: ContactSettings {
             tolerance: contact_tolerance,
@@ -853,6 +864,7 @@ fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py
         rattlers: p.rattler.is_some(),
         xi: false,
         wigner,
+        sampled: false,
     };
     if let Some(k) = p.in_region {
         arrays.insert("in_region".into(), k.into_pyarray(py).into_any());
@@ -942,7 +954,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, threads = None))]
+#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, threads = None))]
 #[allow(clippy::too_many_arguments)]
 fn analyse(
     py: Python<'_>,
@@ -961,10 +973,16 @@ fn analyse(
     xi_max: Option<f64>,
     dxi: Option<f64>,
     size_classes: Option<String>,
+    centres: Option<&Bound<'_, PyAny>>,
+    centres_seed: u64,
     threads: Option<usize>,
 ) -> PyResult<PyAnalysis> {
     let extras = Extras {
         region,
+        centres: centres
+            .map(|c| c.str().map(|s| s.to_string()))
+            .transpose()?,
+        centres_seed,
         voronoi,
         rattlers,
         xi: XiArgs {
@@ -1126,6 +1144,8 @@ impl PyRdf {
                     volume: get("region_volume")?.extract()?,
                     description: get("region")?.extract()?,
                 },
+                // granpack.Rdf takes no `centres` (its state has no groups to restore).
+                sample: None,
             })
         } else {
             None
@@ -1369,6 +1389,7 @@ fn analyse_files(
         voronoi,
         rattlers,
         xi: XiArgs::default(),
+        ..Extras::default()
     };
     let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance, extras)?;
     let files = paths_of(paths)?;

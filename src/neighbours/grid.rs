@@ -323,14 +323,7 @@ pub fn pair_sweep_with(
                             cand,
                             from: i + 1,
                         };
-                        match kernel {
-                            // SAFETY: the CPU runs the chosen build (asserted above).
-                            #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx512 => unsafe { ctx.run_avx512(job) },
-                            #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx2 => unsafe { ctx.run_avx2(job) },
-                            _ => ctx.run(job),
-                        }
+                        ctx.dispatch(kernel, job);
                     }
                 }
                 if !row_pairs.is_empty() {
@@ -442,14 +435,7 @@ pub fn centre_sweep(
                             cand: &cand,
                             from: 0,
                         };
-                        match kernel {
-                            // SAFETY: Kernel::best() runs on this CPU.
-                            #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx512 => unsafe { ctx.run_avx512(job) },
-                            #[cfg(target_arch = "x86_64")]
-                            Kernel::Avx2 => unsafe { ctx.run_avx2(job) },
-                            _ => ctx.run(job),
-                        }
+                        ctx.dispatch(kernel, job);
                         if r_lo == 0.0 {
                             hists[g as usize][0] -= 1;
                         }
@@ -627,6 +613,20 @@ impl Sweep {
 
     fn run(&self, job: Job) {
         self.run_body(job)
+    }
+
+    /// Runs `job` with the `kernel` build, which the caller has checked runs on this CPU (it is
+    /// [`Kernel::best`] or asserted among [`Kernel::available`]).
+    #[inline(always)]
+    fn dispatch(&self, kernel: Kernel, job: Job) {
+        match kernel {
+            // SAFETY: the callers pass only builds this CPU runs (see above).
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => unsafe { self.run_avx512(job) },
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => unsafe { self.run_avx2(job) },
+            _ => self.run(job),
+        }
     }
 
     #[cfg(target_arch = "x86_64")]
