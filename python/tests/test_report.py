@@ -1,6 +1,7 @@
 """`report.html` of a study: valid HTML, self-contained (no URL of any kind), every chart of the
 run embedded, the metrics table complete, `granpack report` rewrites the same page, and Debian's
-Chromium renders it (a headless screenshot of the expected size that is not blank)."""
+Chromium renders it (a headless screenshot of the expected size that is not blank) and runs
+its sort script (the DOM it leaves, sorted by a `#sort=` link)."""
 import csv
 import html.parser
 import shutil
@@ -134,18 +135,72 @@ def test_granpack_report_rewrites_the_same_page(study, tmp_path):
     assert missing.returncode == 1 and "no metrics.csv" in missing.stderr
 
 
+def chromium(tmp_path, *args):
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert exe, "Debian's chromium is needed (scripts/test.sh installs it with apt-get)"
+    return subprocess.run(
+        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+         "--no-first-run", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", *map(str, args)],
+        check=True, capture_output=True, text=True, timeout=120)
+
+
+class Table(html.parser.HTMLParser):
+    """The header and the cells (data-v, else text) of the metrics section's table."""
+
+    def __init__(self):
+        super().__init__()
+        self.inside, self.head, self.rows, self.cell = False, [], [], None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "section":
+            self.inside = a.get("id") == "metrics"
+        if self.inside and tag == "tr":
+            self.rows.append([])
+        if self.inside and tag in ("th", "td"):
+            self.cell = [tag, a.get("data-v"), ""]
+
+    def handle_data(self, data):
+        if self.cell is not None:
+            self.cell[2] += data
+
+    def handle_endtag(self, tag):
+        if self.cell is not None and tag == self.cell[0]:
+            kind, v, text = self.cell
+            (self.head if kind == "th" else self.rows[-1]).append(text if v is None else v)
+            self.cell = None
+
+
+def metrics_table(dom):
+    t = Table()
+    t.feed(dom)
+    return t.head, [r for r in t.rows if r]
+
+
+def test_the_sort_script_runs_in_chromium(study, tmp_path):
+    """The page as Chromium leaves it after its script ran (--dump-dom): unsorted it is the
+    file's order; `#sort=peak_g:desc` and `#sort=run` sort the metrics table by value and by
+    text."""
+    page = study / "report.html"
+    with open(study / "metrics.csv", newline="") as f:
+        csv_rows = list(csv.DictReader(f))
+    head, rows = metrics_table(chromium(tmp_path, "--dump-dom", page.as_uri()).stdout)
+    assert [r[head.index("run")] for r in rows] == [r["run"] for r in csv_rows]
+    head, rows = metrics_table(chromium(tmp_path, "--dump-dom", page.as_uri() + "#sort=peak_g:desc").stdout)
+    peaks = [float(r[head.index("peak_g")]) for r in rows]
+    assert peaks == sorted(peaks, reverse=True) and peaks != [float(r["peak_g"]) for r in csv_rows]
+    assert sorted(peaks) == sorted(float(r["peak_g"]) for r in csv_rows)
+    head, rows = metrics_table(chromium(tmp_path, "--dump-dom", page.as_uri() + "#sort=run").stdout)
+    runs = [r[head.index("run")] for r in rows]
+    assert runs == sorted(runs)
+
+
 def test_chromium_renders_the_report(study, tmp_path):
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert chromium, "Debian's chromium is needed (scripts/test.sh installs it with apt-get)"
     shot = tmp_path / "report.png"
     width, height = 1400, 2400
-    subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--hide-scrollbars",
-         f"--window-size={width},{height}", f"--screenshot={shot}",
-         (study / "report.html").as_uri()],
-        check=True, capture_output=True, timeout=120)
+    chromium(tmp_path, "--hide-scrollbars", f"--window-size={width},{height}",
+             f"--screenshot={shot}", (study / "report.html").as_uri())
     img = Image.open(shot)
     assert img.size == (width, height)
     px = np.asarray(img.convert("L"), dtype=float)

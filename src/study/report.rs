@@ -672,25 +672,33 @@ table.defs td:first-child{white-space:nowrap}pre{background:#f7f7f7;padding:.8re
 ";
 
 /// Click a header to sort its table by that column (numbers by value, text by collation);
-/// click again to reverse.
+/// click again to reverse. A link can carry a sort of the metrics table:
+/// `report.html#sort=peak_g` (ascending) or `#sort=peak_g:desc`.
 const SORT_SCRIPT: &str = "
+function sortTable(table, th, asc) {
+  var col = Array.prototype.indexOf.call(th.parentNode.children, th);
+  table.querySelectorAll('th').forEach(function (o) { delete o.dataset.dir; });
+  th.dataset.dir = asc ? 'asc' : 'desc';
+  var body = table.tBodies[0], rows = Array.prototype.slice.call(body.rows);
+  var key = function (r) { var c = r.cells[col], v = c.dataset.v !== undefined ? c.dataset.v : c.textContent, n = parseFloat(v); return isNaN(n) ? v : n; };
+  rows.sort(function (a, b) {
+    var x = key(a), y = key(b);
+    var d = (typeof x === 'number' && typeof y === 'number') ? x - y : String(x).localeCompare(String(y));
+    return asc ? d : -d;
+  });
+  rows.forEach(function (r) { body.appendChild(r); });
+}
 document.querySelectorAll('table.sortable').forEach(function (table) {
-  table.querySelectorAll('th').forEach(function (th, col) {
-    th.addEventListener('click', function () {
-      var asc = th.dataset.dir !== 'asc';
-      table.querySelectorAll('th').forEach(function (o) { delete o.dataset.dir; });
-      th.dataset.dir = asc ? 'asc' : 'desc';
-      var body = table.tBodies[0], rows = Array.prototype.slice.call(body.rows);
-      var key = function (r) { var c = r.cells[col], v = c.dataset.v !== undefined ? c.dataset.v : c.textContent, n = parseFloat(v); return isNaN(n) ? v : n; };
-      rows.sort(function (a, b) {
-        var x = key(a), y = key(b);
-        var d = (typeof x === 'number' && typeof y === 'number') ? x - y : String(x).localeCompare(String(y));
-        return asc ? d : -d;
-      });
-      rows.forEach(function (r) { body.appendChild(r); });
-    });
+  table.querySelectorAll('th').forEach(function (th) {
+    th.addEventListener('click', function () { sortTable(table, th, th.dataset.dir !== 'asc'); });
   });
 });
+var wanted = /^#sort=([^:]+)(?::(asc|desc))?$/.exec(decodeURIComponent(location.hash));
+if (wanted) {
+  var metrics = document.querySelector('#metrics table.sortable');
+  var head = metrics && Array.prototype.find.call(metrics.querySelectorAll('th'), function (t) { return t.textContent === wanted[1]; });
+  if (head) { sortTable(metrics, head, wanted[2] !== 'desc'); }
+}
 ";
 
 #[cfg(test)]
