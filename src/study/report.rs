@@ -226,8 +226,8 @@ fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
     let _ = writeln!(h, "<p class=\"lead\">{}.</p>", esc(&parts.join("; ")));
     match record {
         None => h.push_str(
-            "<p class=\"warn\">No study.json in this folder (written by an older granpack, or \
-             assembled by hand): the sweep, provenance and study time are not known.</p>\n",
+            "<p class=\"warn\">No study.json in this folder (not written by granpack run, or by \
+             an older granpack): the sweep, provenance and study time are not known.</p>\n",
         ),
         Some(r) if !r.errors.is_empty() => {
             let _ = writeln!(
