@@ -390,7 +390,7 @@ pub fn centre_sweep(
         bins,
     };
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
-    let mut hists = (0..dims[1] * dims[2])
+    (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
             || {
@@ -455,9 +455,7 @@ pub fn centre_sweep(
                 }
                 a
             },
-        );
-    hists.truncate(groups);
-    hists
+        )
 }
 
 /// The candidate partners of one cell's points, gathered contiguously.

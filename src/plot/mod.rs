@@ -478,11 +478,7 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
                 .collect(),
         });
     }
-    // The run's own table (beside its rdf.csv) says how many particles each milestone held.
-    let counts = run_particle_counts(rdf_csv);
-    let mut about = averaging_notes(Some(&counts), 1, false);
-    about.pop();
-    about.push("1 frame per milestone".to_string());
+    let about = milestone_notes(rdf_csv);
     Ok(Chart {
         stem: "rdf_curves".into(),
         title: format!("g(r) at each milestone, {run_name}"),
@@ -551,10 +547,7 @@ pub fn local_phi_chart(csv: &Path, run_name: &str) -> Result<Chart> {
         })
         .collect();
     series.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let counts = run_particle_counts(csv);
-    let mut about = averaging_notes(Some(&counts), 1, false);
-    about.pop();
-    about.push("1 frame per milestone".to_string());
+    let mut about = milestone_notes(csv);
     if series.iter().any(|s| s.1.label.ends_with("no fit")) {
         // The k-Gamma form starts at v_min: overlapping spheres have smaller cells.
         about.push("no fit: >1 % cells < v_min".to_string());
@@ -572,9 +565,11 @@ pub fn local_phi_chart(csv: &Path, run_name: &str) -> Result<Chart> {
     })
 }
 
-/// The particle counts of a run's rows, from the `metrics.csv` beside one of its files.
-fn run_particle_counts(file: &Path) -> std::collections::BTreeSet<u64> {
-    file.parent()
+/// [`Chart::about`] of a chart of one run's milestones: its particle counts (from the run's own
+/// `metrics.csv` beside `file`), one frame per milestone.
+fn milestone_notes(file: &Path) -> Vec<String> {
+    let counts: std::collections::BTreeSet<u64> = file
+        .parent()
         .map(|d| d.join("metrics.csv"))
         .filter(|p| p.is_file())
         .and_then(|p| Table::read(&p).ok())
@@ -582,7 +577,11 @@ fn run_particle_counts(file: &Path) -> std::collections::BTreeSet<u64> {
             let c = m.column("n")?;
             Some(m.rows.iter().filter_map(|r| r[c].parse().ok()).collect())
         })
-        .unwrap_or_default()
+        .unwrap_or_default();
+    let mut about = averaging_notes(Some(&counts), 1, false);
+    about.pop();
+    about.push("1 frame per milestone".to_string());
+    about
 }
 
 /// Vertical step between the g(r) curves of [`rdf_chart`].
