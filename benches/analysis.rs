@@ -187,7 +187,8 @@ fn benches(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("rdf+bond_list", "granpack-swept"), |b| {
             b.iter(|| {
                 let (_, pairs) =
-                    Rdf::compute_with_pairs(&frame, &nb, &settings, Some(1.2 * d), None).unwrap();
+                    Rdf::compute_with_pairs(&frame, &nb, &settings, Some(1.2 * d), None, None)
+                        .unwrap();
                 NeighbourList::from_pairs(&nb, &pairs).bond_count()
             })
         });

@@ -124,7 +124,7 @@ fn neighbour_queries_match_brute_force() {
             centres: None,
         };
         let (swept_rdf, pairs) =
-            Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff), None).unwrap();
+            Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff), None, None).unwrap();
         let plain_rdf = Rdf::compute(&f, &nb, &rdf_settings).unwrap();
         assert_eq!(
             swept_rdf.counts, plain_rdf.counts,

@@ -4,6 +4,7 @@
 //! and over many seeds the stated error covers the exact value at about the stated rate and
 //! matches the actual seed-to-seed spread.
 
+use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
 use granpack::analysis::rdf::{Bins, CentreSample, Rdf, RdfSettings, SampleSize};
 use granpack::analysis::Length;
 use granpack::neighbours::Neighbours;
@@ -92,11 +93,11 @@ fn a_subset_of_an_ideal_gas_is_flat_and_its_counts_are_the_pairs_of_its_centres(
 
 /// The coverage of the stated error: 200 seeds of a 15 % subset of an 8000-sphere random
 /// packing (1200 centres). At 2 SE the normal rate is 95.4 %; the error is itself estimated
-/// from 20 groups, so the test asks for 88 % for peak g and CN (measured: 93 % and 96.5 %) and
-/// 80 % for the smoothed value at the minimum, which a noisier curve biases low (measured 87 %).
-/// The stated error must also be the actual spread: the mean SE over seeds within a factor 1.5
-/// of the sample standard deviation of the estimates (measured: 0.140 vs 0.150 for peak g,
-/// 0.53 vs 0.47 for CN, 0.0153 vs 0.0139 for g at the minimum).
+/// from 20 groups, so the test asks for 88 % for peak g and CN (measured: 94 % and 93.5 %) and
+/// 80 % for the smoothed value at the minimum, which a noisier curve biases low (measured
+/// 91.5 %). The stated error must also be the actual spread: the mean SE over seeds within a
+/// factor 1.5 of the sample standard deviation of the estimates (measured: 0.139 vs 0.133 for
+/// peak g, 0.57 vs 0.58 for CN, 0.0149 vs 0.0127 for g at the minimum).
 #[test]
 fn the_stated_error_covers_the_exact_value_at_the_stated_rate() {
     let frame = dense_random_packing(8000, 0.58, 1, 400);
@@ -139,6 +140,157 @@ fn the_stated_error_covers_the_exact_value_at_the_stated_rate() {
         eprintln!("metric {k}: stated SE {} vs spread {sd}", stated[k]);
         assert!(
             stated[k] < 1.5 * sd && stated[k] > sd / 1.5,
+            "metric {k}: stated {} vs spread {sd}",
+            stated[k]
+        );
+    }
+}
+
+fn analysis(frame: &Frame, centres: Option<CentreSample>) -> FrameAnalysis {
+    let s = AnalysisSettings {
+        rdf: settings(centres),
+        ..AnalysisSettings::default()
+    };
+    s.validate().unwrap();
+    FrameAnalysis::compute(frame, &s).unwrap()
+}
+
+/// Contacts, Z and q_l under `--centres` are over a sample of the particles, from bonds the
+/// centre sweep collected: with every particle sampled they are the exact numbers (with zero
+/// error; only the averaged q̄_l, which needs every neighbour's bonds, is left out); a sample's
+/// particle table holds the sampled particles alone, each with exactly its values in the full
+/// analysis; rattler removal (a chain through all particles) is refused.
+#[test]
+fn particle_metrics_of_a_sample_are_the_sampled_particles_exact_values() {
+    let frame = dense_random_packing(1500, 0.6, 4, 400);
+    let exact = analysis(&frame, None);
+    let all = analysis(&frame, sampled(1.0, 9));
+    assert_eq!(all.contacts.z_mean, exact.contacts.z_mean);
+    assert_eq!(all.contacts.pairs, exact.contacts.pairs);
+    assert_eq!(all.contacts.no_contact, exact.contacts.no_contact);
+    assert!(exact.contacts.z_mean > 4.0);
+    let close = |a: Option<f64>, b: Option<f64>| (a.unwrap() - b.unwrap()).abs() < 1e-12;
+    assert!(close(
+        all.contacts.mean_overlap_over_d,
+        exact.contacts.mean_overlap_over_d
+    ));
+    for (a, b) in all.steinhardt.orders.iter().zip(&exact.steinhardt.orders) {
+        assert!(
+            close(a.mean, b.mean) && close(a.global, b.global),
+            "l = {}",
+            a.l
+        );
+        assert!(a.averaged_mean.is_none() && b.averaged_mean.is_some());
+    }
+    assert_eq!(all.steinhardt.bonds, exact.steinhardt.bonds);
+    let s = all.sample.as_ref().unwrap();
+    assert_eq!((s.particles, s.eligible, s.z_mean_se), (1500, 1500, 0.0));
+    assert!(s.q_mean_se.iter().all(|&(_, se)| se == Some(0.0)));
+    assert!(exact.sample.is_none());
+
+    let part = analysis(&frame, sampled(0.2, 3));
+    let p = &part.particles;
+    assert_eq!(p.ids.len(), 300);
+    let row_of: std::collections::HashMap<u64, usize> = exact
+        .particles
+        .ids
+        .iter()
+        .enumerate()
+        .map(|(k, &id)| (id, k))
+        .collect();
+    let (mut contacts, mut q6) = (0.0, 0.0);
+    for (k, id) in p.ids.iter().enumerate() {
+        let e = row_of[id];
+        assert_eq!(p.contacts[k], exact.particles.contacts[e], "id {id}");
+        assert_eq!(p.neighbours[k], exact.particles.neighbours[e], "id {id}");
+        let (a, b) = (p.orders[1].1[k], exact.particles.orders[1].1[e]);
+        assert!((a - b).abs() < 1e-12, "id {id}: q6 {a} vs {b}");
+        contacts += p.contacts[k] as f64;
+        q6 += a;
+    }
+    // The summaries are the means over the sampled rows.
+    assert!((part.contacts.z_mean - contacts / 300.0).abs() < 1e-12);
+    assert!((part.steinhardt.orders[1].mean.unwrap() - q6 / 300.0).abs() < 1e-12);
+    // Same seed, same numbers on one thread.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let again = one.install(|| analysis(&frame, sampled(0.2, 3)));
+    assert_eq!(again.particles.ids, p.ids);
+    assert_eq!(
+        again.steinhardt.orders[1].mean,
+        part.steinhardt.orders[1].mean
+    );
+    assert_eq!(
+        again.sample.unwrap().z_mean_se,
+        part.sample.unwrap().z_mean_se
+    );
+
+    let refused = AnalysisSettings {
+        rdf: settings(sampled(0.2, 3)),
+        rattlers: Some(4),
+        ..AnalysisSettings::default()
+    };
+    assert_eq!(
+        refused.validate(),
+        Err(granpack::analysis::frame::SettingsError::RattlersWithCentres)
+    );
+}
+
+/// The coverage of the particle means' stated error s/√m·√(1 − f): 200 seeds of a 15 % sample
+/// of an 8000-sphere packing. The sample mean of m = 1200 values is close to normal, so 2 SE
+/// should cover the exact mean in about 95 % of seeds (asked: 90 %; measured: Z 95 %, q4
+/// 96.5 %, q6 92.5 %), and the mean stated SE should be the seeds' spread (within 20 %;
+/// measured: 0.0378 vs 0.0397 for Z, 0.00184 vs 0.00175 for q4, 0.00155 vs 0.00172 for q6).
+#[test]
+fn the_particle_means_stated_error_covers_the_exact_mean() {
+    let frame = dense_random_packing(8000, 0.6, 2, 400);
+    let exact = analysis(&frame, None);
+    let truth = [
+        exact.contacts.z_mean,
+        exact.steinhardt.orders[0].mean.unwrap(),
+        exact.steinhardt.orders[1].mean.unwrap(),
+    ];
+    let seeds = 200;
+    let mut hits = [0usize; 3];
+    let mut estimates = [vec![], vec![], vec![]];
+    let mut stated = [0.0f64; 3];
+    for seed in 0..seeds {
+        let a = analysis(&frame, sampled(0.15, seed));
+        let s = a.sample.as_ref().unwrap();
+        for (k, (value, se)) in [
+            (a.contacts.z_mean, s.z_mean_se),
+            (
+                a.steinhardt.orders[0].mean.unwrap(),
+                s.q_mean_se[0].1.unwrap(),
+            ),
+            (
+                a.steinhardt.orders[1].mean.unwrap(),
+                s.q_mean_se[1].1.unwrap(),
+            ),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            hits[k] += usize::from((value - truth[k]).abs() <= 2.0 * se);
+            estimates[k].push(value);
+            stated[k] += se / seeds as f64;
+        }
+    }
+    let rate = hits.map(|h| h as f64 / seeds as f64);
+    eprintln!(
+        "coverage at 2 SE over {seeds} seeds: Z {}, q4 {}, q6 {}",
+        rate[0], rate[1], rate[2]
+    );
+    assert!(rate.iter().all(|&r| r >= 0.90), "{rate:?}");
+    for k in 0..3 {
+        let n = estimates[k].len() as f64;
+        let mean = estimates[k].iter().sum::<f64>() / n;
+        let sd = (estimates[k].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        eprintln!("metric {k}: stated SE {} vs spread {sd}", stated[k]);
+        assert!(
+            stated[k] < 1.2 * sd && stated[k] > sd / 1.2,
             "metric {k}: stated {} vs spread {sd}",
             stated[k]
         );

@@ -255,6 +255,7 @@ fn settings(
             SettingsError::ContactTolerance => "contact_tolerance",
             SettingsError::Bins => "bins",
             SettingsError::Rattlers => "rattlers",
+            SettingsError::RattlersWithCentres => "centres",
             SettingsError::XiMax => "xi_max",
             SettingsError::XiBins => "dxi",
         };

@@ -47,6 +47,8 @@ pub enum SettingsError {
     XiMax,
     #[error("the ξ bin width must be positive and give at most 10^6 bins")]
     XiBins,
+    #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of --centres: drop one of the two")]
+    RattlersWithCentres,
 }
 
 impl AnalysisSettings {
@@ -65,6 +67,9 @@ impl AnalysisSettings {
         }
         if self.rattlers.is_some_and(|z| !(1..=64).contains(&z)) {
             return Err(SettingsError::Rattlers);
+        }
+        if self.rattlers.is_some() && self.rdf.centres.is_some() {
+            return Err(SettingsError::RattlersWithCentres);
         }
         if let Some(x) = &self.xi {
             x.validate()?;
@@ -172,7 +177,7 @@ pub fn rdf_of(
         name: region.expect("region").to_string(),
         particles: *particles,
     });
-    Rdf::compute_with_pairs(frame, &nb, settings, None, centres.as_ref()).map(|(rdf, _)| rdf)
+    Rdf::compute_with_pairs(frame, &nb, settings, None, None, centres.as_ref()).map(|(rdf, _)| rdf)
 }
 
 /// Contacts of one frame alone, with the per-particle counts in file order; the summary over
@@ -262,6 +267,48 @@ pub struct ParticleTable {
     pub voronoi: Option<VoronoiColumns>,
 }
 
+impl ParticleTable {
+    /// Keeps the rows (particles, file order) where `keep` is true, in order.
+    pub fn retain_rows(&mut self, keep: &[bool]) {
+        fn retain<T: Clone>(v: &mut Vec<T>, keep: &[bool]) {
+            assert_eq!(v.len(), keep.len(), "one flag per row");
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().expect("one flag per row"));
+        }
+        retain(&mut self.ids, keep);
+        if let Some(t) = &mut self.types {
+            retain(t, keep);
+        }
+        retain(&mut self.radii, keep);
+        retain(&mut self.positions, keep);
+        retain(&mut self.contacts, keep);
+        retain(&mut self.neighbours, keep);
+        for (_, q, q_avg, w) in &mut self.orders {
+            retain(q, keep);
+            retain(q_avg, keep);
+            if let Some(w) = w {
+                retain(w, keep);
+            }
+        }
+        for (_, w) in &mut self.averaged_w {
+            retain(w, keep);
+        }
+        for v in [&mut self.in_region, &mut self.rattler]
+            .into_iter()
+            .flatten()
+        {
+            retain(v, keep);
+        }
+        if let Some(v) = &mut self.voronoi {
+            retain(&mut v.volume, keep);
+            retain(&mut v.local_phi, keep);
+            retain(&mut v.faces, keep);
+            retain(&mut v.area, keep);
+            retain(&mut v.wall, keep);
+        }
+    }
+}
+
 /// The radical Voronoi cell of each particle, in file order.
 #[derive(Clone, Debug, Default)]
 pub struct VoronoiColumns {
@@ -319,6 +366,65 @@ pub struct RattlerSummary {
     pub delta_z: f64,
 }
 
+/// The particle metrics under `--centres`: contacts, Z and q_l over a simple random sample
+/// (without replacement) of m of the M analysed particles, and the standard error of each mean
+/// as an estimate of the mean over all M: s/√m · √(1 − m/M), s the sample standard deviation
+/// (Cochran, Sampling Techniques, 3rd ed. 1977, eq. 2.12 with the finite-population correction).
+#[derive(Clone, Debug, Serialize)]
+pub struct ParticleSample {
+    /// Particles sampled (m) and those they were drawn from (M).
+    pub particles: u64,
+    pub eligible: u64,
+    /// Standard error of Z (contacts per particle over the sample).
+    pub z_mean_se: f64,
+    /// (l, standard error of the mean q_l over the sampled particles with neighbours).
+    pub q_mean_se: Vec<(usize, Option<f64>)>,
+}
+
+impl ParticleSample {
+    /// s/√m · √(1 − m/M) of the values (None for fewer than two).
+    pub fn standard_error(values: impl Iterator<Item = f64> + Clone, eligible: u64) -> Option<f64> {
+        let m = values.clone().count();
+        if m < 2 {
+            return None;
+        }
+        let mean = values.clone().sum::<f64>() / m as f64;
+        let var = values.map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+        let f = (m as f64 / eligible as f64).min(1.0);
+        Some((var / m as f64 * (1.0 - f)).sqrt())
+    }
+
+    fn of(
+        particles: u64,
+        eligible: u64,
+        mask: &[bool],
+        contacts: &Contacts,
+        stein: &Steinhardt,
+    ) -> ParticleSample {
+        let kept = || (0..mask.len()).filter(|&r| mask[r]);
+        let z = Self::standard_error(kept().map(|r| contacts.count(r) as f64), eligible);
+        let q_mean_se = stein
+            .per_l
+            .iter()
+            .map(|o| {
+                let q = kept().map(|r| o.q[r]).filter(|x| !x.is_nan());
+                // The defined q_l are a sample of the particles with neighbours.
+                let defined = eligible as f64 * q.clone().count() as f64 / particles.max(1) as f64;
+                (
+                    o.l,
+                    Self::standard_error(q, defined.round().max(1.0) as u64),
+                )
+            })
+            .collect();
+        ParticleSample {
+            particles,
+            eligible,
+            z_mean_se: z.unwrap_or(f64::NAN),
+            q_mean_se,
+        }
+    }
+}
+
 /// Wall time of each stage of one frame's analysis (seconds), for `--timings`.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct StageTimes {
@@ -346,6 +452,8 @@ pub struct FrameAnalysis {
     pub region: Option<RegionSummary>,
     pub voronoi: Option<VoronoiSummary>,
     pub rattlers: Option<RattlerSummary>,
+    /// With `--centres`: the sample the particle metrics are over, and their standard errors.
+    pub sample: Option<ParticleSample>,
     /// g(ξ) and the size classes (with `--rdf-variable xi` or `--size-classes`).
     pub xi: Option<XiRdf>,
     /// Things the user should know about the numbers (e.g. an unevenly filled box).
@@ -481,12 +589,28 @@ impl FrameAnalysis {
             NeighbourRule::Cutoff(_) if rule_cutoff <= r_max => Some(rule_cutoff),
             _ => None,
         };
-        let mask: Option<Vec<bool>> = in_region.as_ref().map(|k| {
-            (0..nb.len())
-                .into_par_iter()
-                .map(|r| k[nb.origin(nb.point_of_rank(r))])
-                .collect()
+        // --centres: contacts, Z and q_l over a sample of the analysed particles, whose bonds
+        // the g(r) sweep collects (complete lists for them alone).
+        let sample = settings.rdf.centres.map(|cs| {
+            super::rdf::sample_members(&nb, cs, frame.len(), |i| {
+                in_region.as_ref().is_none_or(|k| k[i])
+            })
         });
+        let mask: Option<Vec<bool>> = match (&sample, &in_region) {
+            (Some((flags, _, _)), _) => Some(
+                (0..nb.len())
+                    .into_par_iter()
+                    .map(|r| flags[nb.point_of_rank(r)] > 0)
+                    .collect(),
+            ),
+            (None, Some(k)) => Some(
+                (0..nb.len())
+                    .into_par_iter()
+                    .map(|r| k[nb.origin(nb.point_of_rank(r))])
+                    .collect(),
+            ),
+            (None, None) => None,
+        };
         let centres = match (&region, n_region) {
             (Some(reg), Some(particles)) => Some(RegionCentres {
                 region: reg,
@@ -495,8 +619,14 @@ impl FrameAnalysis {
             }),
             _ => None,
         };
-        let (rdf, swept_pairs) =
-            Rdf::compute_with_pairs(frame, &nb, &settings.rdf, swept_cutoff, centres.as_ref())?;
+        let (rdf, swept_pairs) = Rdf::compute_with_pairs(
+            frame,
+            &nb,
+            &settings.rdf,
+            swept_cutoff,
+            sample.as_ref().map(|(flags, _, _)| flags.as_slice()),
+            centres.as_ref(),
+        )?;
         let rdf_metrics = rdf.metrics();
         if let Some(w) = rdf_tail_warning(&rdf, settings.region.as_ref()) {
             warnings.push(w);
@@ -607,13 +737,19 @@ impl FrameAnalysis {
             NeighbourRule::Voronoi { weighted: true, .. } => face_areas.as_deref(),
             _ => None,
         };
+        // The averaged q̄_l needs each neighbour's complete bonds, which a sample lacks.
         let stein = Steinhardt::compute_weighted(
             &nb,
             &bond_list,
             bond_weights,
             &settings.steinhardt,
             mask.as_deref(),
+            sample.is_none(),
         );
+        let particle_sample = sample.as_ref().map(|&(_, taken, eligible)| {
+            let m = mask.as_deref().expect("a sample masks the ranks");
+            ParticleSample::of(taken, eligible, m, &contacts, &stein)
+        });
         lap(&mut times.steinhardt);
         stop()?;
         let voronoi = if let (true, Some(tess)) = (settings.voronoi, tess.as_ref()) {
@@ -710,7 +846,10 @@ impl FrameAnalysis {
             cutoff,
             cutoff_over_d: cutoff.map(|c| c / d),
             normalisation: "q_l = sqrt(4π/(2l+1) Σ_m |q_lm|²), q_lm averaged over the N_b neighbours; averaged = Lechner–Dellago over the particle and the same neighbours (divisor N_b+1); global = q_lm summed over all bonds of the frame",
-            mean_neighbours: stein.bonds as f64 / n_region.unwrap_or(n) as f64,
+            mean_neighbours: stein.bonds as f64
+                / particle_sample
+                    .as_ref()
+                    .map_or(n_region.unwrap_or(n), |p| p.particles as usize) as f64,
             bonds: stein.bonds,
             zero_length_bonds: stein.zero_length_bonds,
             orders: stein.per_l.iter().map(|o| o.summary.clone()).collect(),
@@ -754,6 +893,14 @@ impl FrameAnalysis {
             }
         }
         particles.voronoi = voronoi_cols;
+        if let Some((flags, _, _)) = &sample {
+            // Only the sampled particles have complete bonds: the table holds them alone.
+            let keep: Vec<bool> = (0..n)
+                .into_par_iter()
+                .map(|i| flags[nb.point_of_rank(rank(i))] > 0)
+                .collect();
+            particles.retain_rows(&keep);
+        }
         lap(&mut times.gather);
         Ok(FrameAnalysis {
             times,
@@ -767,6 +914,7 @@ impl FrameAnalysis {
             voronoi: voronoi_summary,
             rattlers: rattler_by_rank.map(|(_, s)| s),
             xi,
+            sample: particle_sample,
             warnings,
         })
     }

@@ -20,7 +20,7 @@
 
 use super::Length;
 use crate::frame::Frame;
-use crate::neighbours::Neighbours;
+use crate::neighbours::{Neighbours, ShortPairs};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -58,8 +58,8 @@ pub struct CentreSample {
     pub seed: u64,
 }
 
-/// The subsample of centres: the eligible particles (weight 1) in file order, shuffled by a
-/// ChaCha8 stream of `seed` (so the choice depends on the seed and the file, not on the thread
+/// The subsample of centres: m of the eligible particles (weight 1) in file order, drawn by a
+/// partial Fisher–Yates shuffle on a ChaCha8 stream of `seed` (so the choice depends on the seed and the file, not on the thread
 /// count or the layer's point order), the first m taken and dealt round-robin into the
 /// [`SAMPLE_GROUPS`] groups of the error estimate. Returns each point's group (None: not a centre) and m.
 fn sample_centres(
@@ -81,12 +81,40 @@ fn sample_centres(
         .collect();
     let m = cs.size.of(eligible.len() as u64) as usize;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cs.seed);
-    eligible.shuffle(&mut rng);
+    // m draws, not a shuffle of all: O(m).
+    let (chosen, _) = eligible.partial_shuffle(&mut rng, m);
     let mut group = vec![None; weight.len()];
-    for (k, &i) in eligible[..m].iter().enumerate() {
+    for (k, &i) in chosen.iter().enumerate() {
         group[point_of[i]] = Some((k % SAMPLE_GROUPS) as u16);
     }
     (group, m as u64)
+}
+
+/// The particle metrics' sample under `--centres` (contacts, Z, q_l): of the particles for
+/// which `member(i)` holds (all, or a region's), the same share as g(r) takes of its centres,
+/// by the same seeded shuffle (so in a periodic box without a region, the same particles as
+/// the g(r) centres). Returns a flag per point of the layer (1: a sampled real particle) and the
+/// number sampled and eligible.
+pub fn sample_members(
+    nb: &Neighbours,
+    cs: CentreSample,
+    particles: usize,
+    member: impl Fn(usize) -> bool + Sync,
+) -> (Vec<u8>, u64, u64) {
+    let weight: Vec<u8> = (0..nb.point_count())
+        .into_par_iter()
+        .map(|p| (nb.is_real(p) && member(nb.origin(p))) as u8)
+        .collect();
+    let eligible = weight.iter().map(|&w| w as u64).sum::<u64>();
+    if eligible == 0 {
+        return (weight, 0, 0);
+    }
+    let (group, m) = sample_centres(nb, &weight, cs, particles);
+    (
+        group.iter().map(|g| g.is_some() as u8).collect(),
+        m,
+        eligible,
+    )
 }
 
 /// Replicates of the bootstrap of [`Rdf::errors`].
@@ -348,17 +376,21 @@ impl Rdf {
 
     /// Counts pairs of one frame on its neighbour layer (built with margin >= r_max).
     pub fn compute(frame: &Frame, nb: &Neighbours, settings: &RdfSettings) -> Result<Rdf, String> {
-        Self::compute_with_pairs(frame, nb, settings, None, None).map(|(rdf, _)| rdf)
+        Self::compute_with_pairs(frame, nb, settings, None, None, None).map(|(rdf, _)| rdf)
     }
 
     /// As [`Rdf::compute`], and in the same sweep over the pairs collects every pair of points
     /// closer than `short_cutoff` (inclusive; at most r_max) with a real particle at one end,
-    /// as point indices for [`crate::neighbours::NeighbourList::from_pairs`].
+    /// as point indices for [`crate::neighbours::NeighbourList::from_pairs`]. With
+    /// `--centres`, only the pairs with a point flagged in `bond_centres` at one end (see
+    /// [`sample_members`]; required then): the lists built from them are complete for those
+    /// particles alone.
     pub fn compute_with_pairs(
         frame: &Frame,
         nb: &Neighbours,
         settings: &RdfSettings,
         short_cutoff: Option<f64>,
+        bond_centres: Option<&[u8]>,
         region: Option<&RegionCentres>,
     ) -> Result<(Rdf, Vec<[u32; 2]>), String> {
         let d = frame.mean_diameter();
@@ -388,10 +420,22 @@ impl Rdf {
             }
             Some(cs) => {
                 let (group, taken) = sample_centres(nb, &weight, cs, frame.len());
-                let group_counts = crate::neighbours::centre_sweep(
+                // The bond pairs of the bond centres (all pairs of them: complete lists for
+                // those centres) from the same sweep.
+                let short = match (short_cutoff, bond_centres) {
+                    (Some(c), Some(flags)) if c > 0.0 => Some(ShortPairs { flags, cutoff: c }),
+                    (Some(c), None) if c > 0.0 => {
+                        return Err(
+                            "a subsampled g(r) collects the bonds of sampled centres only".into(),
+                        )
+                    }
+                    _ => None,
+                };
+                let (group_counts, pairs) = crate::neighbours::centre_sweep(
                     nb.points(),
                     &group,
                     SAMPLE_GROUPS,
+                    short,
                     0.0,
                     r_max,
                     nbins,
@@ -406,15 +450,6 @@ impl Rdf {
                 for g in group.iter().flatten() {
                     group_centres[*g as usize] += 1;
                 }
-                // The bond pairs the full sweep would have collected, from a sweep of their
-                // short range only.
-                let pairs = match short_cutoff {
-                    Some(c) if c > 0.0 => {
-                        let none = vec![0u8; weight.len()];
-                        nb.pair_sweep(&none, Some(c), 0.0, c, 1).1
-                    }
-                    _ => Vec::new(),
-                };
                 let sample = RdfSample {
                     eligible,
                     group_centres,

@@ -234,6 +234,8 @@ struct Accumulate<'a> {
     offs: &'a [usize],
     stride: usize,
     symmetric: bool,
+    /// The rank of each row of `list` when it holds a subset of the ranks (row = rank without).
+    ranks: Option<&'a [usize]>,
     /// Per bond of `list`, its weight (all 1 without).
     weights: Option<&'a [f64]>,
 }
@@ -293,7 +295,7 @@ impl Accumulate<'_> {
         let b1 = b0 + cnt.len();
         let mut queue = BondQueue::new(self.table.l_max());
         for i in b0..b1 {
-            let xp = nb.points()[nb.point_of_rank(i)];
+            let xp = nb.points()[nb.point_of_rank(self.ranks.map_or(i, |r| r[i]))];
             let first_bond = self.list.offsets[i];
             for (b, &q) in self.list.of(i).iter().enumerate() {
                 let k = nb.rank_of_point(q as usize);
@@ -381,7 +383,7 @@ impl Steinhardt {
         settings: &SteinhardtSettings,
         mask: Option<&[bool]>,
     ) -> Steinhardt {
-        Self::compute_weighted(nb, list, None, settings, mask)
+        Self::compute_weighted(nb, list, None, settings, mask, true)
     }
 
     /// [`Steinhardt::compute`] with a weight per bond of `list` (`weights[k]` for
@@ -389,19 +391,98 @@ impl Steinhardt {
     /// over every bond of w Y_lm over the sum of w. With Voronoi face areas as weights this is
     /// the Minkowski-structure-metric form of Mickel et al. (J. Chem. Phys. 138, 044501 (2013)),
     /// q_lm(i) = Σ_f (A_f / A_i) Y_lm(n_f), the face normals being the bond directions.
+    ///
+    /// With `averaged` false the Lechner–Dellago q̄_l (and ŵ of q̄_lm) are left undefined (NaN):
+    /// they need every neighbour's complete bonds, which a list of sampled centres' bonds
+    /// (`--centres`) does not hold.
     pub fn compute_weighted(
         nb: &Neighbours,
         list: &NeighbourList,
         weights: Option<&[f64]>,
         settings: &SteinhardtSettings,
         mask: Option<&[bool]>,
+        averaged: bool,
     ) -> Steinhardt {
         if let Some(w) = weights {
             assert_eq!(w.len(), list.points.len(), "one weight per bond");
         }
+        let (Some(keep), false) = (mask, averaged) else {
+            return Self::compute_rows(nb, list, None, weights, settings, mask, averaged);
+        };
+        // Plain q_l over a sparse sample (`--centres`): the kept ranks' bonds alone, in a compact
+        // list, so that the cost follows the sample, then scattered back to every rank (NaN and
+        // no neighbours elsewhere).
+        let ranks: Vec<usize> = (0..nb.len()).filter(|&r| keep[r]).collect();
+        let mut offsets = Vec::with_capacity(ranks.len() + 1);
+        offsets.push(0);
+        let mut points = Vec::new();
+        let mut kept_weights = weights.map(|_| Vec::new());
+        for &r in &ranks {
+            points.extend_from_slice(list.of(r));
+            if let (Some(kw), Some(w)) = (&mut kept_weights, weights) {
+                kw.extend_from_slice(&w[list.offsets[r]..list.offsets[r + 1]]);
+            }
+            offsets.push(points.len());
+        }
+        let compact = NeighbourList {
+            offsets,
+            points,
+            coincident: 0,
+        };
+        let rows = Self::compute_rows(
+            nb,
+            &compact,
+            Some(&ranks),
+            kept_weights.as_deref(),
+            settings,
+            None,
+            false,
+        );
+        let n = nb.len();
+        let scatter = |v: &[f64]| {
+            let mut out = vec![f64::NAN; n];
+            for (&r, &x) in ranks.iter().zip(v) {
+                out[r] = x;
+            }
+            out
+        };
+        let mut neighbour_count = vec![0u32; n];
+        for (&r, &c) in ranks.iter().zip(&rows.neighbour_count) {
+            neighbour_count[r] = c;
+        }
+        Steinhardt {
+            per_l: rows
+                .per_l
+                .into_iter()
+                .map(|o| OrderL {
+                    q: scatter(&o.q),
+                    q_avg: scatter(&o.q_avg),
+                    w: o.w.as_deref().map(scatter),
+                    w_avg: o.w_avg.as_deref().map(scatter),
+                    ..o
+                })
+                .collect(),
+            neighbour_count,
+            bonds: rows.bonds,
+            zero_length_bonds: rows.zero_length_bonds,
+        }
+    }
+
+    /// [`Steinhardt::compute_weighted`] over the rows of `list`: every rank, or the ranks
+    /// `ranks` names (row k is rank `ranks[k]`; then the list is not symmetric and every bond is
+    /// evaluated from its own row).
+    fn compute_rows(
+        nb: &Neighbours,
+        list: &NeighbourList,
+        ranks: Option<&[usize]>,
+        weights: Option<&[f64]>,
+        settings: &SteinhardtSettings,
+        mask: Option<&[bool]>,
+        averaged: bool,
+    ) -> Steinhardt {
         let l_max = settings.ls.iter().copied().max().unwrap_or(0);
         let table = YlmTable::new(l_max);
-        let n = nb.len();
+        let n = list.len();
         // Per rank, all needed (l, m >= 0) packed: stride = Σ (l + 1).
         let offs: Vec<usize> = settings
             .ls
@@ -430,10 +511,12 @@ impl Steinhardt {
             weights,
             // Face-sharing is symmetric, but a face can fall below min_area on one side only, and
             // a face within rounding of a vertex can exist in one cell only.
-            symmetric: !matches!(
-                settings.rule,
-                NeighbourRule::Nearest(_) | NeighbourRule::Voronoi { .. }
-            ),
+            symmetric: ranks.is_none()
+                && !matches!(
+                    settings.rule,
+                    NeighbourRule::Nearest(_) | NeighbourRule::Voronoi { .. }
+                ),
+            ranks,
         };
         let avx2 = avx2_available();
         // Per block: the bond sums, then (the block's rows being final) its share of the global
@@ -513,6 +596,9 @@ impl Steinhardt {
                 let own = &qlm[r * stride..(r + 1) * stride];
                 for (li, &l) in settings.ls.iter().enumerate() {
                     out[li] = norm_l(l, &own[offs[li]..offs[li] + l + 1]);
+                }
+                if !averaged {
+                    return;
                 }
                 acc.copy_from_slice(own);
                 let mut members = 1usize;

@@ -144,6 +144,7 @@ impl AnalysisOptions {
                 SettingsError::ContactTolerance => "--contact-tolerance",
                 SettingsError::Bins => "--bins",
                 SettingsError::Rattlers => "--rattlers",
+                SettingsError::RattlersWithCentres => "--centres",
                 SettingsError::XiMax => "--xi-max",
                 SettingsError::XiBins => "--dxi",
             };

@@ -356,6 +356,42 @@ pub fn pair_sweep_with(
     (hist, pairs)
 }
 
+/// Cells per r_hi of the centre sweep's grid. Finer cells fit the stencil closer to the ball of
+/// radius r_hi (see [`ball_stencil`]) but serve fewer centres per gathered stencil: at 10⁶
+/// spheres and 10 % of them as centres, 3 divisions took 1.3× the time of 2.
+const STENCIL_DIVISIONS: usize = 2;
+
+/// The rows (dy, dz) of cells, each with its reach kx along x, whose cells (dx, dy, dz),
+/// |dx| ≤ kx, can hold a point within `r` of a point of cell (0, 0, 0): the cells at least
+/// partly inside the ball of radius r around the cell. Two cells offset by (dx, dy, dz) are at
+/// least `cell` · √Σ max(|d| − 1, 0)² apart.
+///
+/// ```text
+/// cell = r/2: 10.5 r³ of cells gathered (the cube c³ widened by r) against (5c)³ = 15.6 r³
+/// ```
+fn ball_stencil(cell: f64, r: f64) -> Vec<(i64, i64, usize)> {
+    let k = (r / cell).ceil() as i64;
+    // A point's cell is found by a rounded division: a relative margin keeps the pairs at
+    // exactly r of points binned an ulp off their cell's edge.
+    let r = r * (1.0 + 1e-9);
+    let gap = |d: i64| ((d.abs() - 1).max(0) as f64) * cell;
+    let mut rows = Vec::new();
+    for dz in -k..=k {
+        for dy in -k..=k {
+            let yz = gap(dy).powi(2) + gap(dz).powi(2);
+            if yz > r * r {
+                continue;
+            }
+            let kx = (0..=k)
+                .take_while(|&dx| yz + gap(dx).powi(2) <= r * r)
+                .last()
+                .unwrap_or(0);
+            rows.push((dy, dz, kx as usize));
+        }
+    }
+    rows
+}
+
 /// Histogram of the distances from each centre (`group[p]` = Some(g)) to every other point within
 /// [r_lo, r_hi), one histogram per group g < `groups`: ordered (centre, neighbour) pairs, as
 /// [`pair_sweep`] counts them with weight 1 on the centres and 0 elsewhere, but in time
@@ -364,23 +400,45 @@ pub fn pair_sweep_with(
 /// sweeps all of it with the same kernel as [`pair_sweep`] (so the same bins). A centre meets
 /// itself at distance 0, which the kernel would count in bin 0 when r_lo = 0: that one pair per
 /// centre is taken off again.
+///
+/// With `short`, the same pass also collects, for every point flagged in `short.flags` (a bond
+/// centre, which need not be a g(r) centre), its pairs with every other point at distance
+/// `<= short.cutoff`: each unordered pair once (a pair of two bond centres from the lower
+/// index), as point indices, in an order that does not depend on the number of threads. The
+/// bond lists built from them are complete for the bond centres only.
 pub fn centre_sweep(
     points: &[[f64; 3]],
     group: &[Option<u16>],
     groups: usize,
+    short: Option<ShortPairs>,
     r_lo: f64,
     r_hi: f64,
     bins: usize,
-) -> Vec<Vec<u64>> {
+) -> (Vec<Vec<u64>>, Vec<[u32; 2]>) {
     let kernel = Kernel::best();
     assert_eq!(points.len(), group.len());
     assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0 && groups > 0);
-    let grid = CellGrid::new(points, r_hi / 2.0);
+    if let Some(sp) = short {
+        assert_eq!(sp.flags.len(), points.len());
+        assert!(
+            sp.cutoff <= r_hi,
+            "short-pair cutoff beyond the sweep range"
+        );
+    }
+    let grid = CellGrid::new(points, r_hi / STENCIL_DIVISIONS as f64);
     let (cell, dims, starts) = (grid.cell, grid.dims, &grid.starts);
-    let gs: Vec<Option<u16>> = grid.order.iter().map(|&k| group[k as usize]).collect();
+    let gs: Vec<Option<u16>> = grid.order.par_iter().map(|&k| group[k as usize]).collect();
     let n = points.len();
-    let (ws, fs) = (vec![0u8; n], vec![0u8; n]);
-    let k = (r_hi / cell).ceil() as i64;
+    let fs: Vec<u8> = match short {
+        Some(sp) => grid
+            .order
+            .par_iter()
+            .map(|&k| sp.flags[k as usize])
+            .collect(),
+        None => vec![0; n],
+    };
+    let ws = vec![0u8; n];
+    let rows = ball_stencil(cell, r_hi);
     let ctx = Sweep {
         lo2: r_lo * r_lo,
         hi2: r_hi * r_hi,
@@ -389,73 +447,132 @@ pub fn centre_sweep(
         inv_dr: bins as f64 / (r_hi - r_lo),
         bins,
     };
+    // A point that is both kinds of centre takes its short pairs in the same call; a bond
+    // centre alone calls the kernel with an empty histogram range (one throw-away bin).
+    let both_ctx = short.map(|sp| Sweep {
+        cut2: sp.cutoff * sp.cutoff,
+        ..ctx
+    });
+    let short_ctx = short.map(|sp| Sweep {
+        lo2: 0.0,
+        hi2: 0.0,
+        cut2: sp.cutoff * sp.cutoff,
+        r_lo: 0.0,
+        inv_dr: 1.0,
+        bins: 1,
+    });
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
-    (0..dims[1] * dims[2])
+    struct State {
+        hists: Vec<Vec<u64>>,
+        /// (row of cells y + dims_y z, its short pairs as sorted indices)
+        pairs: Vec<(usize, Vec<[u32; 2]>)>,
+        cand: Candidates,
+    }
+    let (hists, mut pairs) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
-            || {
-                (
-                    vec![vec![0u64; bins]; groups],
-                    Candidates::default(),
-                    Vec::new(),
-                )
+            || State {
+                hists: vec![vec![0u64; bins]; groups],
+                pairs: Vec::new(),
+                cand: Candidates::default(),
             },
-            |(mut hists, mut cand, mut none), yz| {
+            |mut st, yz| {
                 let (y, z) = (yz % dims[1], yz / dims[1]);
+                let mut row_pairs = Vec::new();
+                let mut scratch = [0u64; 1];
                 for x in 0..dims[0] {
                     let c = idx(x, y, z);
                     let (s, e) = (starts[c], starts[c + 1]);
-                    if gs[s..e].iter().all(Option::is_none) {
+                    if gs[s..e].iter().all(Option::is_none) && fs[s..e].iter().all(|&f| f == 0) {
                         continue;
                     }
+                    let cand = &mut st.cand;
                     cand.clear();
-                    for dz in -k..=k {
-                        for dy in -k..=k {
-                            let (yy, zz) = (y as i64 + dy, z as i64 + dz);
-                            if yy < 0 || zz < 0 || yy >= dims[1] as i64 || zz >= dims[2] as i64 {
-                                continue;
-                            }
-                            let (yy, zz) = (yy as usize, zz as usize);
-                            let from = starts[idx(x.saturating_sub(k as usize), yy, zz)];
-                            let to = starts[idx((x + k as usize).min(dims[0] - 1), yy, zz) + 1];
-                            cand.push_run(&grid, &ws, &fs, from, to);
+                    for &(dy, dz, kx) in &rows {
+                        let (yy, zz) = (y as i64 + dy, z as i64 + dz);
+                        if yy < 0 || zz < 0 || yy >= dims[1] as i64 || zz >= dims[2] as i64 {
+                            continue;
                         }
+                        let (yy, zz) = (yy as usize, zz as usize);
+                        let from = starts[idx(x.saturating_sub(kx), yy, zz)];
+                        let to = starts[idx((x + kx).min(dims[0] - 1), yy, zz) + 1];
+                        cand.push_run(&grid, &ws, &fs, from, to);
                     }
                     for a in s..e {
-                        let Some(g) = gs[a] else { continue };
+                        let at = Point {
+                            x: [grid.xs[a], grid.ys[a], grid.zs[a]],
+                            w: 1,
+                            f: fs[a],
+                            sorted: a as u32,
+                        };
+                        let before = row_pairs.len();
+                        let (sweep, hist) = match (gs[a], fs[a] > 0) {
+                            (None, false) => continue,
+                            (Some(g), false) => (&ctx, &mut st.hists[g as usize][..]),
+                            (Some(g), true) => (
+                                both_ctx.as_ref().expect("flags come with a cutoff"),
+                                &mut st.hists[g as usize][..],
+                            ),
+                            (None, true) => (
+                                short_ctx.as_ref().expect("flags come with a cutoff"),
+                                &mut scratch[..],
+                            ),
+                        };
                         let job = Job {
-                            hist: &mut hists[g as usize],
-                            pairs: &mut none,
-                            a: Point {
-                                x: [grid.xs[a], grid.ys[a], grid.zs[a]],
-                                w: 1,
-                                f: 0,
-                                sorted: a as u32,
-                            },
-                            cand: &cand,
+                            hist,
+                            pairs: &mut row_pairs,
+                            a: at,
+                            cand,
                             from: 0,
                         };
-                        ctx.dispatch(kernel, job);
-                        if r_lo == 0.0 {
-                            hists[g as usize][0] -= 1;
+                        sweep.dispatch(kernel, job);
+                        if let (Some(g), 0.0) = (gs[a], r_lo) {
+                            st.hists[g as usize][0] -= 1;
+                        }
+                        if fs[a] > 0 {
+                            // Itself, and a pair with another bond centre that centre collects
+                            // from its side (the lower index keeps it).
+                            let mut w = before;
+                            for t in before..row_pairs.len() {
+                                let [p, q] = row_pairs[t];
+                                if p != q && (fs[q as usize] == 0 || p < q) {
+                                    row_pairs[w] = [p, q];
+                                    w += 1;
+                                }
+                            }
+                            row_pairs.truncate(w);
                         }
                     }
                 }
-                (hists, cand, none)
+                if !row_pairs.is_empty() {
+                    st.pairs.push((yz, row_pairs));
+                }
+                st
             },
         )
-        .map(|(h, _, _)| h)
+        .map(|st| (st.hists, st.pairs))
         .reduce(
-            || vec![vec![0u64; bins]; groups],
-            |mut a, b| {
+            || (vec![vec![0u64; bins]; groups], Vec::new()),
+            |(mut a, mut p), (b, p2)| {
                 for (x, y) in a.iter_mut().zip(b) {
-                    for (p, q) in x.iter_mut().zip(y) {
-                        *p += q;
+                    for (u, v) in x.iter_mut().zip(y) {
+                        *u += v;
                     }
                 }
-                a
+                p.extend(p2);
+                (a, p)
             },
-        )
+        );
+    pairs.sort_unstable_by_key(|(yz, _)| *yz);
+    let order = &grid.order;
+    let pairs: Vec<[u32; 2]> = pairs
+        .iter()
+        .flat_map(|(_, v)| {
+            v.iter()
+                .map(|&[a, b]| [order[a as usize], order[b as usize]])
+        })
+        .collect();
+    (hists, pairs)
 }
 
 /// The candidate partners of one cell's points, gathered contiguously.
@@ -760,7 +877,8 @@ mod tests {
             .map(|_| (rng.random::<f64>() < 0.3).then(|| rng.random_range(0..groups as u16)))
             .collect();
         for (r_lo, r_hi, bins) in [(0.0, 2.5, 50), (0.3, 1.7, 7)] {
-            let hists = centre_sweep(&pts, &group, groups, r_lo, r_hi, bins);
+            let (hists, none) = centre_sweep(&pts, &group, groups, None, r_lo, r_hi, bins);
+            assert!(none.is_empty());
             for g in 0..groups as u16 {
                 // The weighted sweep with weight 1 on this group's centres: one count per
                 // ordered (centre, other) pair, as the centre sweep counts them.
@@ -769,6 +887,53 @@ mod tests {
                 assert_eq!(hists[g as usize], exact, "group {g}, range {r_lo}..{r_hi}");
             }
         }
+    }
+
+    #[test]
+    fn the_centre_sweep_collects_every_short_pair_of_its_bond_centres_once() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let pts: Vec<[f64; 3]> = (0..2500)
+            .map(|_| {
+                [
+                    rng.random::<f64>() * 10.0,
+                    rng.random::<f64>() * 8.0,
+                    rng.random::<f64>() * 9.0,
+                ]
+            })
+            .collect();
+        // Bond centres partly overlapping the g(r) centres, some cells with bond centres only.
+        let group: Vec<Option<u16>> = (0..pts.len())
+            .map(|_| (rng.random::<f64>() < 0.1).then_some(0))
+            .collect();
+        let flags: Vec<u8> = (0..pts.len())
+            .map(|_| (rng.random::<f64>() < 0.2) as u8)
+            .collect();
+        let cutoff = 0.9;
+        let short = Some(ShortPairs {
+            flags: &flags,
+            cutoff,
+        });
+        let (hists, pairs) = centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20);
+        let w: Vec<u8> = group.iter().map(|g| g.is_some() as u8).collect();
+        let (exact_hist, exact_pairs) = pair_sweep(&pts, &w, short, 0.0, 2.0, 20);
+        assert_eq!(hists[0], exact_hist);
+        let key = |[a, b]: [u32; 2]| [a.min(b), a.max(b)];
+        let mut got: Vec<[u32; 2]> = pairs.iter().map(|&p| key(p)).collect();
+        let mut want: Vec<[u32; 2]> = exact_pairs.iter().map(|&p| key(p)).collect();
+        got.sort_unstable();
+        want.sort_unstable();
+        assert!(want.len() > 1000, "{} pairs", want.len());
+        let before = got.len();
+        got.dedup();
+        assert_eq!(got.len(), before, "a pair collected twice");
+        assert_eq!(got, want);
+        // The order is fixed by the cells, not the threads.
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let again = one.install(|| centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20).1);
+        assert_eq!(again, pairs);
     }
 
     #[test]

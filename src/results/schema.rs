@@ -449,6 +449,16 @@ pub const RDF: &[Field] = &[
     only(When::Sampled, column("cn_first_min_se", "cn_first_min_se", "1", "standard error of cn_first_min (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.cn_first_min)))),
 ];
 
+/// How the standard errors of the particle means under `--centres` are defined.
+pub const PARTICLE_SE_DEFINITION: &str = "standard error of z_mean as an estimate of the mean over all analysed particles, from a simple random sample of m of them (--centres): s/sqrt(m) * sqrt(1 - m/M), s the sample standard deviation of the per-particle values, M the analysed particles (Cochran 1977, eq. 2.12)";
+
+fn sample<'a>(s: &Source<'a>) -> &'a crate::analysis::frame::ParticleSample {
+    s.a()
+        .sample
+        .as_ref()
+        .expect("sample fields are read with --centres")
+}
+
 /// How the standard errors of a subsampled g(r) are defined.
 pub const SE_DEFINITION: &str = "standard error of peak_g as an estimate of the g(r) of all eligible centres: the chosen centres dealt into 20 random groups, 400 bootstrap replicates of the groups (drawn with replacement, a fixed random stream), SE = sd over replicates * sqrt(1 - f), f = centres_fraction (finite-population correction)";
 
@@ -469,6 +479,9 @@ pub const CONTACTS: &[Field] = &[
         None,
     ),
     column("max_overlap_over_d", "max_overlap_over_d", "1", "largest (r_i + r_j - |r_ij|)/(r_i + r_j) over contacting pairs", |s| opt(s.a().contacts.max_overlap_over_d)),
+    only(When::Sampled, json_only("sampled_particles", "count", "particles the contact and bond-order numbers are over with --centres: a random sample of the analysed particles, the same share as g(r)'s centres", |s| json!(sample(s).particles))),
+    only(When::Sampled, json_only("sampled_from", "count", "analysed particles the sample was drawn from", |s| json!(sample(s).eligible))),
+    only(When::Sampled, column("z_mean_se", "z_mean_se", "1", PARTICLE_SE_DEFINITION, |s| num(sample(s).z_mean_se))),
     only(When::Rattlers, column("rattler_z_min", "rattler_z_min", "count", "rattler threshold: particles with fewer contacts are removed, recursively, until every remaining one has at least this many among the remaining (default 4 = d + 1, frictionless spheres)", |s| json!(rattlers(s).z_min))),
     only(When::Rattlers, column("rattler_fraction", "rattler_fraction", "1", "fraction of the analysed particles removed as rattlers", |s| num(rattlers(s).rattler_fraction))),
     only(When::Rattlers, charted(
@@ -608,6 +621,10 @@ pub const ORDER: &[Field] = &[
         Some("Mean ŵ{l}"),
     ),
     column("undefined", "undefined", "count", "particles with no neighbour (no q_l)", |s| json!(s.o().undefined)),
+    only(When::Sampled, column("mean_se", "mean_se", "1", "standard error of mean (as z_mean_se, over the sampled particles with neighbours); with --centres averaged_mean and averaged_w_mean are not computed (they need every neighbour's complete bonds)", |s| {
+        let l = s.o().l;
+        opt(sample(s).q_mean_se.iter().find(|(k, _)| *k == l).and_then(|x| x.1))
+    })),
     only(When::Wigner, charted(
         column("averaged_w_mean", "averaged_w_mean", "1", "mean of ŵ_l(i) computed from the Lechner–Dellago averaged q̄_lm(i) (with --w)", |s| opt(s.o().averaged_w_mean)),
         "mean averaged ŵ̄{l}, neighbours {q_neighbours}",
