@@ -296,3 +296,117 @@ fn the_particle_means_stated_error_covers_the_exact_mean() {
         );
     }
 }
+
+/// `--fast REL` chooses the share of centres from a pilot so that the stated relative errors of
+/// peak g, CN, Z and the mean q_l are at most REL; a threshold finer than a subsample can give
+/// takes every centre (the exact numbers, errors 0); thresholds outside (0, 1) are refused.
+#[test]
+fn fast_chooses_a_share_whose_stated_errors_meet_the_threshold() {
+    use granpack::analysis::fast::PILOT_CENTRES;
+    let frame = dense_random_packing(8000, 0.6, 3, 400);
+    let fast = |t: f64| {
+        analysis(
+            &frame,
+            Some(CentreSample {
+                size: SampleSize::ErrorBelow(t),
+                seed: 5,
+            }),
+        )
+    };
+    // CN's error is the largest (its first minimum moves by whole bins): about 4 % at a
+    // quarter of 8000 spheres, so 10 % is a threshold a subsample can meet here.
+    let a = fast(0.1);
+    let choice = a.fast.as_ref().unwrap();
+    assert_eq!(choice.pilot_centres, PILOT_CENTRES);
+    assert!(choice.fraction > 0.0 && choice.fraction < 1.0, "{choice:?}");
+    let e = a.rdf.errors().unwrap();
+    assert!((e.fraction - choice.fraction).abs() < 1e-3);
+    let s = a.sample.as_ref().unwrap();
+    let relative = [
+        e.peak_g / a.rdf_metrics.peak_g,
+        e.cn_first_min / a.rdf_metrics.cn_first_min,
+        s.z_mean_se / a.contacts.z_mean,
+        s.q_mean_se[1].1.unwrap() / a.steinhardt.orders[1].mean.unwrap(),
+    ];
+    assert!(relative.iter().all(|&r| r <= 0.1), "{relative:?}");
+    assert!(
+        a.warnings.iter().all(|w| !w.contains("--fast")),
+        "{:?}",
+        a.warnings
+    );
+    assert!(
+        choice.predicted.values().all(|&p| p <= 0.1 / 1.2),
+        "{choice:?}"
+    );
+    // Deterministic: the same seed, the same choice and numbers.
+    let b = fast(0.1);
+    assert_eq!(b.fast.unwrap().fraction, choice.fraction);
+    assert_eq!(b.rdf.counts, a.rdf.counts);
+
+    let exact = analysis(&frame, None);
+    let fine = fast(1e-4);
+    assert_eq!(fine.fast.as_ref().unwrap().fraction, 1.0);
+    assert_eq!(fine.rdf.counts, exact.rdf.counts);
+    assert_eq!(fine.contacts.z_mean, exact.contacts.z_mean);
+    assert_eq!(fine.rdf.errors().unwrap().peak_g, 0.0);
+
+    for bad in [0.0, 1.0, -0.1, f64::NAN] {
+        let s = AnalysisSettings {
+            rdf: settings(Some(CentreSample {
+                size: SampleSize::ErrorBelow(bad),
+                seed: 0,
+            })),
+            ..AnalysisSettings::default()
+        };
+        assert_eq!(
+            s.validate(),
+            Err(granpack::analysis::frame::SettingsError::Fast)
+        );
+    }
+}
+
+/// On the command line: `--fast` says what it chose (stderr and summary.json) and refuses
+/// `--centres` beside it.
+#[test]
+fn fast_on_the_command_line_reports_its_choice() {
+    let dir = std::env::temp_dir().join(format!("granpack-fast-{}", std::process::id()));
+    let file = dir.join("dense.dump");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = env!("CARGO_BIN_EXE_granpack");
+    let ok = std::process::Command::new(bin)
+        .args([
+            "synth", "dense", "-n", "6000", "--phi", "0.58", "--seed", "2", "-o",
+        ])
+        .arg(&file)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let out = dir.join("out");
+    let o = std::process::Command::new(bin)
+        .arg("analyse")
+        .arg(&file)
+        .args(["--fast", "0.05", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("--fast 0.05:") && stderr.contains("chose --centres"),
+        "{stderr}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let fast = &summary["frames"][0]["fast"];
+    assert_eq!(fast["threshold"], 0.05);
+    assert!(fast["fraction"].as_f64().unwrap() > 0.0, "{fast}");
+    let both = std::process::Command::new(bin)
+        .arg("analyse")
+        .arg(&file)
+        .args(["--fast", "0.05", "--centres", "0.1"])
+        .output()
+        .unwrap();
+    assert_eq!(both.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&both.stderr).contains("cannot be used with"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

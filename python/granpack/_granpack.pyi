@@ -127,6 +127,7 @@ def analyse(
     size_classes: str | None = None,  # "auto" or radius edges "0.4,0.6": partial g(ξ), Z per class
     centres: float | int | str | None = None,  # g(r) from a random subset: fraction or count, *_se errors
     centres_seed: int = 0,
+    fast: float | None = None,  # the cheapest centres share with relative errors <= fast (like --fast)
     threads: int | None = None,
 ) -> Analysis: ...
 

@@ -147,6 +147,8 @@ struct Extras {
     region: Option<String>,
     /// `centres`, `centres_seed` as `--centres`, `--centres-seed`.
     centres: Option<String>,
+    /// `fast` as `--fast`.
+    fast: Option<f64>,
     centres_seed: u64,
     voronoi: bool,
     rattlers: Option<u32>,
@@ -226,14 +228,23 @@ fn settings(
                 (None, Some(dr)) => Bins::Width(length(dr, "dr")?),
                 (None, None) => RdfSettings::default().bins,
             },
-            centres: match extras.centres {
-                Some(c) => Some(granpack::analysis::rdf::CentreSample {
+            centres: match (extras.centres, extras.fast) {
+                (Some(_), Some(_)) => {
+                    return Err(PyValueError::new_err(
+                        "centres and fast: give one (fast chooses the centres)",
+                    ))
+                }
+                (Some(c), None) => Some(granpack::analysis::rdf::CentreSample {
                     size: c
                         .parse()
                         .map_err(|e: String| PyValueError::new_err(format!("centres: {e}")))?,
                     seed: extras.centres_seed,
                 }),
-                None => None,
+                (None, Some(t)) => Some(granpack::analysis::rdf::CentreSample {
+                    size: granpack::analysis::rdf::SampleSize::ErrorBelow(t),
+                    seed: extras.centres_seed,
+                }),
+                (None, None) => None,
             },
         },
         contacts: ContactSettings {
@@ -256,6 +267,7 @@ fn settings(
             SettingsError::Bins => "bins",
             SettingsError::Rattlers => "rattlers",
             SettingsError::RattlersWithCentres => "centres",
+            SettingsError::Fast => "fast",
             SettingsError::XiMax => "xi_max",
             SettingsError::XiBins => "dxi",
         };
@@ -955,7 +967,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, threads = None))]
+#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, fast = None, threads = None))]
 #[allow(clippy::too_many_arguments)]
 fn analyse(
     py: Python<'_>,
@@ -976,6 +988,7 @@ fn analyse(
     size_classes: Option<String>,
     centres: Option<&Bound<'_, PyAny>>,
     centres_seed: u64,
+    fast: Option<f64>,
     threads: Option<usize>,
 ) -> PyResult<PyAnalysis> {
     let extras = Extras {
@@ -983,6 +996,7 @@ fn analyse(
         centres: centres
             .map(|c| c.str().map(|s| s.to_string()))
             .transpose()?,
+        fast,
         centres_seed,
         voronoi,
         rattlers,

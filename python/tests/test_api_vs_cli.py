@@ -11,6 +11,7 @@ SETTINGS = [
     (dict(neighbours="knn:12", l=(4, 6, 8), w=True, rmax="2d", bins=150),
      ["--neighbours", "knn:12", "--l", "4,6,8", "--w", "--rmax", "2d", "--bins", "150"]),
     (dict(centres=0.25, centres_seed=7), ["--centres", "0.25", "--centres-seed", "7"]),
+    (dict(fast=0.2, centres_seed=3), ["--fast", "0.2", "--centres-seed", "3"]),
 ]
 
 
@@ -30,7 +31,7 @@ def check_frame(analysis, record, rdf_rows, particle_rows):
 
 
 @pytest.mark.parametrize("dump", DUMPS)
-@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres"])
+@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres", "fast"])
 def test_api_equals_cli(tmp_path, dump, settings, flags):
     path = FIXTURES / dump
     out, summary = cli_outputs(tmp_path, [path], *flags)

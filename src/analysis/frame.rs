@@ -47,6 +47,8 @@ pub enum SettingsError {
     XiMax,
     #[error("the ξ bin width must be positive and give at most 10^6 bins")]
     XiBins,
+    #[error("the --fast relative error must be in (0, 1), e.g. 0.01 for 1 %")]
+    Fast,
     #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of --centres: drop one of the two")]
     RattlersWithCentres,
 }
@@ -67,6 +69,15 @@ impl AnalysisSettings {
         }
         if self.rattlers.is_some_and(|z| !(1..=64).contains(&z)) {
             return Err(SettingsError::Rattlers);
+        }
+        if let Some(super::rdf::CentreSample {
+            size: super::rdf::SampleSize::ErrorBelow(t),
+            ..
+        }) = self.rdf.centres
+        {
+            if !(t > 0.0 && t < 1.0) {
+                return Err(SettingsError::Fast);
+            }
         }
         if self.rattlers.is_some() && self.rdf.centres.is_some() {
             return Err(SettingsError::RattlersWithCentres);
@@ -454,6 +465,8 @@ pub struct FrameAnalysis {
     pub rattlers: Option<RattlerSummary>,
     /// With `--centres`: the sample the particle metrics are over, and their standard errors.
     pub sample: Option<ParticleSample>,
+    /// With `--fast`: the share of centres it chose, and why.
+    pub fast: Option<super::fast::FastChoice>,
     /// g(ξ) and the size classes (with `--rdf-variable xi` or `--size-classes`).
     pub xi: Option<XiRdf>,
     /// Things the user should know about the numbers (e.g. an unevenly filled box).
@@ -478,6 +491,13 @@ impl FrameAnalysis {
                 Ok(())
             }
         };
+        if let Some(super::rdf::CentreSample {
+            size: super::rdf::SampleSize::ErrorBelow(t),
+            seed,
+        }) = settings.rdf.centres
+        {
+            return super::fast::compute(frame, settings, t, seed, cancel);
+        }
         check_scales(frame)?;
         let d = frame.mean_diameter();
         let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
@@ -915,6 +935,7 @@ impl FrameAnalysis {
             rattlers: rattler_by_rank.map(|(_, s)| s),
             xi,
             sample: particle_sample,
+            fast: None,
             warnings,
         })
     }

@@ -8,6 +8,7 @@
 
 pub mod batch;
 pub mod contacts;
+pub mod fast;
 pub mod frame;
 pub mod rattlers;
 pub mod rdf;

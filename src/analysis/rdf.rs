@@ -48,6 +48,9 @@ pub enum SampleSize {
     Fraction(f64),
     /// A number of centres (all of them when there are fewer).
     Count(u64),
+    /// The smallest share whose stated relative errors are at most this (`--fast`; chosen by
+    /// [`crate::analysis::fast`] before any sweep).
+    ErrorBelow(f64),
 }
 
 /// `--centres F`: g(r) from a seeded random subset of its centres, neighbours from all
@@ -151,6 +154,8 @@ impl SampleSize {
         match self {
             SampleSize::Fraction(f) => ((f * eligible as f64).round() as u64).clamp(1, eligible),
             SampleSize::Count(c) => c.min(eligible),
+            // Resolved to a fraction before the sweep; all centres is the safe reading.
+            SampleSize::ErrorBelow(_) => eligible,
         }
     }
 }

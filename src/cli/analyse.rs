@@ -41,8 +41,13 @@ pub struct AnalysisOptions {
     /// (0, 1] or a count. Peak, minimum and CN then carry bootstrap standard errors (`*_se`).
     #[arg(long, value_name = "F|COUNT")]
     centres: Option<crate::analysis::rdf::SampleSize>,
-    /// Seed of the --centres subset (the same seed and file give the same centres).
-    #[arg(long, value_name = "SEED", default_value_t = 0, requires = "centres")]
+    /// The cheapest --centres share whose stated relative standard errors of peak g(r), CN, Z
+    /// and every mean q_l are at most REL (0.01 = 1 %), chosen from a pilot of 2000 centres;
+    /// the summary says what it chose.
+    #[arg(long, value_name = "REL", conflicts_with = "centres")]
+    fast: Option<f64>,
+    /// Seed of the --centres (or --fast) subset (the same seed and file give the same centres).
+    #[arg(long, value_name = "SEED", default_value_t = 0)]
     centres_seed: u64,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
     #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
@@ -114,10 +119,13 @@ impl AnalysisOptions {
             rdf: RdfSettings {
                 r_max: self.rmax,
                 bins: self.bins.map(Bins::Count).unwrap_or(Bins::Width(self.dr)),
-                centres: self.centres.map(|size| crate::analysis::rdf::CentreSample {
-                    size,
-                    seed: self.centres_seed,
-                }),
+                centres: self
+                    .centres
+                    .or(self.fast.map(crate::analysis::rdf::SampleSize::ErrorBelow))
+                    .map(|size| crate::analysis::rdf::CentreSample {
+                        size,
+                        seed: self.centres_seed,
+                    }),
             },
             contacts: ContactSettings {
                 tolerance: self.contact_tolerance,
@@ -145,6 +153,7 @@ impl AnalysisOptions {
                 SettingsError::Bins => "--bins",
                 SettingsError::Rattlers => "--rattlers",
                 SettingsError::RattlersWithCentres => "--centres",
+                SettingsError::Fast => "--fast",
                 SettingsError::XiMax => "--xi-max",
                 SettingsError::XiBins => "--dxi",
             };
@@ -304,6 +313,24 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             text += &frame_text(f.index, f.analysis);
             let info = &f.analysis.info;
+            if let (Some(c), false) = (&f.analysis.fast, a.quiet) {
+                let predicted: Vec<String> = c
+                    .predicted
+                    .iter()
+                    .map(|(k, v)| format!("{k} {:.2} %", 100.0 * v))
+                    .collect();
+                bar.suspend(|| {
+                    eprintln!(
+                        "--fast {}: {} frame {}: chose --centres {:.4} (limited by {}; predicted relative errors: {})",
+                        c.threshold,
+                        info.file,
+                        info.frame_in_file,
+                        c.fraction,
+                        c.limiting,
+                        if predicted.is_empty() { "0".to_string() } else { predicted.join(", ") }
+                    )
+                });
+            }
             for w in &f.analysis.warnings {
                 // Once per message: a long dump of one bed would repeat it every frame.
                 if warned.insert(w.clone()) {

@@ -363,6 +363,7 @@ pub const FRAME: &[Field] = &[
             |s| json!(s.a().warnings),
         ),
     ),
+    only(When::Sampled, json_only("fast", "mixed", "with --fast: threshold (relative standard error asked for), pilot_centres, fraction (share of centres chosen; 1 = all), limiting (the metric that needed it), predicted (relative error of each bounded metric the pilot predicted at that share); null with --centres", |s| json!(s.a().fast))),
 ];
 
 fn region<'a>(s: &Source<'a>) -> &'a RegionSummary {
