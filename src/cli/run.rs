@@ -258,6 +258,10 @@ pub struct TradeoffArgs {
     out: PathBuf,
     #[command(flatten)]
     analysis: AnalysisOptions,
+    /// Also measure --centres and --fast against the exact analysis on dense random packings of
+    /// these sizes (e.g. 100000,1000000): tradeoff_centres.csv and .md.
+    #[arg(long, value_name = "N,…", value_delimiter = ',')]
+    centres_sizes: Vec<usize>,
     /// No progress lines.
     #[arg(long, short)]
     quiet: bool,
@@ -279,6 +283,29 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
     })?;
     if !quiet {
         eprint!("{}", std::fs::read_to_string(a.out.join("tradeoff.md"))?);
+    }
+    if !a.centres_sizes.is_empty() {
+        if a.centres_sizes.iter().any(|&n| n < 1000) {
+            anyhow::bail!("--centres-sizes: each size must be at least 1000 spheres");
+        }
+        let analysis = a.analysis.settings()?;
+        crate::study::tradeoff::measure_centres(
+            &a.centres_sizes,
+            a.seeds,
+            &analysis,
+            &a.out,
+            &|m| {
+                if !quiet {
+                    eprintln!("{m}");
+                }
+            },
+        )?;
+        if !quiet {
+            eprint!(
+                "{}",
+                std::fs::read_to_string(a.out.join("tradeoff_centres.md"))?
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -490,3 +490,191 @@ fn write_outputs(
     }
     Ok(())
 }
+
+/// The metrics of the subsampled-centres rows: what `--centres` states an error for.
+pub const CENTRES_METRICS: [&str; 4] = ["peak_g", "cn_first_min", "z_mean", "q6_mean"];
+
+/// The shares of the subsampled-centres rows (after the exact reference).
+pub const CENTRES_SHARES: [f64; 4] = [0.3, 0.1, 0.03, 0.01];
+
+/// One row of the subsampled-centres trade: a share of centres (or `--fast`) on a packing of
+/// `particles` spheres, against the exact analysis of the same packing.
+#[derive(Clone, Debug)]
+pub struct CentresRow {
+    pub particles: usize,
+    pub setting: String,
+    /// Median analysis seconds per frame over the seeds (the frame in memory; no reading).
+    pub seconds: f64,
+    /// Per metric: mean over seeds of |estimate − exact|.
+    pub error: [f64; 4],
+    /// Per metric: mean over seeds of the stated standard error.
+    pub stated: [f64; 4],
+    /// Mean over seeds of the share of centres used.
+    pub fraction: f64,
+}
+
+fn stated_errors(a: &FrameAnalysis) -> [f64; 4] {
+    let e = a.rdf.errors();
+    let s = a.sample.as_ref();
+    let q6 = s.and_then(|s| s.q_mean_se.iter().find(|(l, _)| *l == 6).and_then(|x| x.1));
+    [
+        e.as_ref().map_or(0.0, |e| e.peak_g),
+        e.map_or(0.0, |e| e.cn_first_min),
+        s.map_or(0.0, |s| s.z_mean_se),
+        q6.unwrap_or(0.0),
+    ]
+}
+
+/// Measures `--centres` (each of [`CENTRES_SHARES`], `seeds` centre seeds) and `--fast 0.05`
+/// against the exact analysis on dense random packings of each size (φ 0.58, the packing of
+/// `scripts/bench_large.sh`), and writes `tradeoff_centres.csv` and `tradeoff_centres.md`.
+pub fn measure_centres(
+    sizes: &[usize],
+    seeds: u64,
+    analysis: &AnalysisSettings,
+    dir: &Path,
+    log: &dyn Fn(&str),
+) -> Result<Vec<CentresRow>> {
+    use crate::analysis::rdf::{CentreSample, SampleSize};
+    let mut base = analysis.clone();
+    base.rdf.centres = None;
+    if !base.steinhardt.ls.contains(&6) {
+        base.steinhardt.ls.push(6);
+    }
+    let column = |name: &str| metric(name);
+    let values = |a: &FrameAnalysis| CENTRES_METRICS.map(|m| column(m).number(a));
+    let mut rows = Vec::new();
+    for &n in sizes {
+        log(&format!(
+            "centres: generating a dense random packing of {n} spheres"
+        ));
+        let frame = crate::synth::dense_random_packing(n, 0.58, 1, 200);
+        let timed = |s: &AnalysisSettings| -> Result<(FrameAnalysis, f64)> {
+            let start = Instant::now();
+            let a = FrameAnalysis::compute(&frame, s).map_err(|e| anyhow::anyhow!("{e}"))?;
+            Ok((a, start.elapsed().as_secs_f64()))
+        };
+        let mut exact_times = Vec::new();
+        let mut exact = None;
+        for _ in 0..seeds.max(1) {
+            let (a, t) = timed(&base)?;
+            exact_times.push(t);
+            exact = Some(a);
+        }
+        let exact = exact.expect("at least one exact run");
+        let truth = values(&exact);
+        rows.push(CentresRow {
+            particles: n,
+            setting: "exact".into(),
+            seconds: median(&mut exact_times),
+            error: [0.0; 4],
+            stated: [0.0; 4],
+            fraction: 1.0,
+        });
+        let settings: Vec<(String, SampleSize)> = CENTRES_SHARES
+            .iter()
+            .map(|&f| (format!("--centres {f}"), SampleSize::Fraction(f)))
+            .chain([("--fast 0.05".to_string(), SampleSize::ErrorBelow(0.05))])
+            .collect();
+        for (label, size) in settings {
+            let (mut times, mut error, mut stated, mut fraction) =
+                (Vec::new(), [0.0; 4], [0.0; 4], 0.0);
+            for seed in 0..seeds.max(1) {
+                let mut s = base.clone();
+                s.rdf.centres = Some(CentreSample { size, seed });
+                let (a, t) = timed(&s)?;
+                times.push(t);
+                let (v, se) = (values(&a), stated_errors(&a));
+                for k in 0..4 {
+                    error[k] += (v[k] - truth[k]).abs() / seeds.max(1) as f64;
+                    stated[k] += se[k] / seeds.max(1) as f64;
+                }
+                fraction += a.rdf.errors().map_or(1.0, |e| e.fraction) / seeds.max(1) as f64;
+            }
+            let seconds = median(&mut times);
+            log(&format!(
+                "centres: N = {n}, {label}: {seconds:.3} s per frame"
+            ));
+            rows.push(CentresRow {
+                particles: n,
+                setting: label,
+                seconds,
+                error,
+                stated,
+                fraction,
+            });
+        }
+    }
+    write_centres(&rows, seeds, dir)?;
+    Ok(rows)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec![
+        "particles".to_string(),
+        "setting".into(),
+        "fraction".into(),
+        "seconds".into(),
+    ];
+    head.extend(CENTRES_METRICS.iter().map(|m| format!("error_{m}")));
+    head.extend(CENTRES_METRICS.iter().map(|m| format!("stated_se_{m}")));
+    w.write_record(&head)?;
+    for r in rows {
+        let mut rec = vec![
+            r.particles.to_string(),
+            r.setting.clone(),
+            format!("{:.6}", r.fraction),
+            format!("{:.6}", r.seconds),
+        ];
+        rec.extend(r.error.iter().map(|e| format!("{e:.6e}")));
+        rec.extend(r.stated.iter().map(|e| format!("{e:.6e}")));
+        w.write_record(&rec)?;
+    }
+    write_text(
+        &dir.join("tradeoff_centres.csv"),
+        &String::from_utf8(w.into_inner()?)?,
+    )?;
+    let mut md = format!(
+        "Dense random packings (φ 0.58); each setting over {seeds} centre seeds: time = median analysis seconds per frame (in memory), speed-up against exact, error = mean |estimate − exact| (mean stated standard error in brackets).\n\n| N | setting | share | time s | speed-up | peak g(r) | CN | Z | mean Q6 |\n|---|---|---|---|---|---|---|---|---|\n"
+    );
+    let num = |x: f64| {
+        if x == 0.0 {
+            "0".to_string()
+        } else if x.abs() >= 0.01 {
+            format!("{x:.3}")
+        } else {
+            format!("{x:.2e}")
+        }
+    };
+    for r in rows {
+        let exact = rows
+            .iter()
+            .find(|e| e.particles == r.particles && e.setting == "exact")
+            .map_or(f64::NAN, |e| e.seconds);
+        let cells: Vec<String> = (0..4)
+            .map(|k| {
+                if r.setting == "exact" {
+                    "reference".to_string()
+                } else {
+                    format!("{} ({})", num(r.error[k]), num(r.stated[k]))
+                }
+            })
+            .collect();
+        md.push_str(&format!(
+            "| {} | {} | {:.3} | {:.3} | {:.1}× | {} |\n",
+            r.particles,
+            r.setting,
+            r.fraction,
+            r.seconds,
+            exact / r.seconds,
+            cells.join(" | ")
+        ));
+    }
+    write_text(&dir.join("tradeoff_centres.md"), &md)
+}
