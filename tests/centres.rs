@@ -410,3 +410,33 @@ fn fast_on_the_command_line_reports_its_choice() {
     assert!(String::from_utf8_lossy(&both.stderr).contains("cannot be used with"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The tradeoff's subsampled-centres rows: the exact reference, one row per share and `--fast`,
+/// each share used as asked, errors and stated errors defined, and both files written.
+#[test]
+fn the_tradeoff_measures_each_share_against_the_exact_analysis() {
+    use granpack::study::tradeoff::{measure_centres, CENTRES_SHARES};
+    let dir =
+        std::env::temp_dir().join(format!("granpack-tradeoff-centres-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rows = measure_centres(&[5000], 2, &AnalysisSettings::default(), &dir, &|_| {}).unwrap();
+    assert_eq!(rows.len(), 2 + CENTRES_SHARES.len());
+    assert_eq!(rows[0].setting, "exact");
+    assert_eq!((rows[0].error, rows[0].fraction), ([0.0; 4], 1.0));
+    for (r, f) in rows[1..].iter().zip(CENTRES_SHARES) {
+        assert_eq!(r.setting, format!("--centres {f}"));
+        assert!((r.fraction - f).abs() < 1e-3, "{r:?}");
+        assert!(r
+            .error
+            .iter()
+            .chain(&r.stated)
+            .all(|x| x.is_finite() && *x >= 0.0));
+        assert!(r.stated.iter().all(|&x| x > 0.0), "{r:?}");
+    }
+    assert_eq!(rows.last().unwrap().setting, "--fast 0.05");
+    let csv = std::fs::read_to_string(dir.join("tradeoff_centres.csv")).unwrap();
+    assert_eq!(csv.lines().count(), rows.len() + 1);
+    let md = std::fs::read_to_string(dir.join("tradeoff_centres.md")).unwrap();
+    assert!(md.contains("| 5000 | --centres 0.1 |"), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
