@@ -579,3 +579,37 @@ impl granpack::sim::Observer for NoOutput {
         Ok(())
     }
 }
+
+/// After growth nothing supplies energy: an elastic (e = 1) packing integrated with a
+/// timestep 5× its Rayleigh time (which scene files refuse; the Rust API does not) gains 1.3 %
+/// of its kinetic + elastic energy within 1500 relaxation steps, and the run says so; at the
+/// largest accepted timestep (just under the Rayleigh time) the same run conserves it and
+/// does not warn, nor does a damped one at the large step, whose damping outweighs the gain.
+#[test]
+fn energy_rising_after_growth_is_reported() {
+    let run = |dt: f64, e: f64| {
+        let mut s = growth_scene(300, 0.05, 6000, 10, 0.7);
+        s.growth.timestep_s = dt;
+        s.growth.relax_steps = 4000;
+        s.output.relax_snapshot_every = 500;
+        s.material.restitution = e;
+        s.output.milestones = vec![0.7];
+        let mut sim = build(&s, EngineOptions::default()).unwrap();
+        let report = granpack::sim::run_with_frames(sim.as_mut(), &mut NoOutput, 500).unwrap();
+        assert!(report.blow_up.is_none(), "dt {dt}: {:?}", report.blow_up);
+        report
+            .warnings
+            .into_iter()
+            .filter(|w| w.starts_with("energy:"))
+            .collect::<Vec<_>>()
+    };
+    let unstable = run(1.25e-6, 1.0);
+    assert_eq!(unstable.len(), 1, "{unstable:?}");
+    assert!(
+        unstable[0].contains("end of growth (step 6000)"),
+        "{}",
+        unstable[0]
+    );
+    assert!(run(2.4e-7, 1.0).is_empty());
+    assert!(run(1.25e-6, 0.5).is_empty());
+}

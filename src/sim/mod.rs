@@ -50,6 +50,10 @@ pub trait Stepper: Send {
     fn radius_m(&self) -> f64;
     /// Name of the compiled kernel, e.g. "hertz/damped/sjkr".
     fn kernel(&self) -> String;
+    /// Whether kinetic plus Hertz elastic energy is all the mechanical energy there is (no
+    /// cohesive potential, no tangential springs), so that without growth it can only fall
+    /// ([`regime::energy_warning`]).
+    fn closed_energy_budget(&self) -> bool;
 }
 
 impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
@@ -88,6 +92,9 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     }
     fn kernel(&self) -> String {
         format!("hertz/{}/{}", D::NAME, C::NAME)
+    }
+    fn closed_energy_budget(&self) -> bool {
+        !C::ACTIVE
     }
 }
 
@@ -136,6 +143,9 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
             "monodisperse"
         };
         format!("hertz/{}/{}/{}/{sizes}", D::NAME, C::NAME, T::NAME)
+    }
+    fn closed_energy_budget(&self) -> bool {
+        !C::ACTIVE && !T::ACTIVE
     }
 }
 
@@ -373,6 +383,21 @@ pub fn run_with_frames(
     emit(sim, &mut next, &mut report, observer)?;
     let total = sim.total_steps();
     let mut warned = [false; 2];
+    let grow_end = sim.schedule().events * sim.schedule().grow_every;
+    // The state when growth ends: from then on nothing supplies energy.
+    let mut after_growth: Option<Diagnostics> = None;
+    let energy_check = |d: &Diagnostics,
+                        after: &Option<Diagnostics>,
+                        report: &mut RunReport,
+                        observer: &mut dyn Observer| {
+        let Some(w) = after.as_ref().and_then(|a| regime::energy_warning(a, d)) else {
+            return;
+        };
+        if !report.warnings.iter().any(|r| r.starts_with("energy:")) {
+            observer.warning(&w);
+            report.warnings.push(w);
+        }
+    };
     while sim.step_index() < total {
         match sim.step() {
             Ok(grew) => {
@@ -393,13 +418,20 @@ pub fn run_with_frames(
                 break;
             }
         }
-        let grow_end = sim.schedule().events * sim.schedule().grow_every;
+        if sim.step_index() == grow_end
+            && grow_end < total
+            && report.blow_up.is_none()
+            && sim.closed_energy_budget()
+        {
+            after_growth = Some(sim.diagnostics());
+        }
         if relax_snapshot_every > 0
             && report.blow_up.is_none()
             && sim.step_index() > grow_end
             && (sim.step_index() - grow_end) % relax_snapshot_every == 0
         {
             let d = sim.diagnostics();
+            energy_check(&d, &after_growth, &mut report, observer);
             let index = (sim.step_index() - grow_end) / relax_snapshot_every;
             observer.relaxation_frame(index, sim, &d)?;
         }
@@ -411,6 +443,7 @@ pub fn run_with_frames(
         && sim.step_index() > sim.schedule().events * sim.schedule().grow_every
     {
         let d = sim.diagnostics();
+        energy_check(&d, &after_growth, &mut report, observer);
         observer.relaxed(sim, &d)?;
         report.relaxed = Some(d);
     }

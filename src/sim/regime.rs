@@ -27,6 +27,17 @@
 //! warning therefore needs both G > [`WARN_GROWTH_PER_COLLISION`] = 3 and a mean overlap above
 //! [`GROWTH_CHECK_MIN_OVERLAP`] = 0.01 d.
 //!
+//! **Energy without a source.** Once the radii stop growing, nothing supplies energy: the
+//! normal damping and Coulomb friction only dissipate, so the mechanical energy E = E_kin +
+//! Σ (8/15) Y* √R* δ^(5/2) (+ rotational) can only fall (or, with e = 1, stay). Velocity Verlet
+//! conserves it to O(dt²) on resolved contacts — at the largest timestep a scene accepts
+//! (dt just under the Rayleigh time) an elastic (e = 1) packing at φ 0.8 keeps E to 1e-4 over
+//! 20 000 relaxation steps. A rise of more than [`ENERGY_RISE_TOLERANCE`] over E at the end of
+//! growth, at a relaxation frame or the end, means the integration is feeding energy in
+//! (unresolved contacts). Growth itself is a source (it compresses the contacts), so the check
+//! starts when it ends; cohesive and frictional scenes hold energy this sum does not count
+//! (the cohesive potential, the tangential springs) and are not checked.
+//!
 //! Cohesive models hold an equilibrium overlap of their own (sJKR2: about 0.2 d for the study's
 //! material) and slow collisions stick: neither check applies to them.
 
@@ -47,6 +58,29 @@ pub const OVERLAP_FACTOR: f64 = 1.5;
 pub const WARN_GROWTH_PER_COLLISION: f64 = 3.0;
 /// Mean δ/d below which growth cannot be compressing the contacts (no growth warning).
 pub const GROWTH_CHECK_MIN_OVERLAP: f64 = 0.01;
+
+/// Largest relative rise of the mechanical energy after growth before a warning.
+pub const ENERGY_RISE_TOLERANCE: f64 = 0.01;
+
+/// E_kin + elastic + rotational energy, J.
+pub fn mechanical_energy_j(d: &Diagnostics) -> f64 {
+    d.kinetic_energy_j + d.elastic_energy_j + d.rotational_kinetic_energy_j.unwrap_or(0.0)
+}
+
+/// The warning when the mechanical energy at `now` exceeds that at the end of growth
+/// (`after_growth`) by more than [`ENERGY_RISE_TOLERANCE`], or is not finite.
+pub fn energy_warning(after_growth: &Diagnostics, now: &Diagnostics) -> Option<String> {
+    let (e0, e) = (mechanical_energy_j(after_growth), mechanical_energy_j(now));
+    if e <= e0 * (1.0 + ENERGY_RISE_TOLERANCE) {
+        return None;
+    }
+    Some(format!(
+        "energy: the kinetic + elastic energy rose from {e0:.4e} J at the end of growth (step {}) to {e:.4e} J at step {} ({:+.2} %), with nothing to supply it: the integration adds energy (unresolved contacts); lower growth.timestep_s",
+        after_growth.step,
+        now.step,
+        100.0 * (e / e0 - 1.0)
+    ))
+}
 
 /// The bound on the mean δ/d at nominal volume fraction `phi`, with `collision_overlap` the
 /// Hertz overlap δ_v/d of a collision at the current kinetic energy.
@@ -159,6 +193,34 @@ impl Regime {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn energy_may_fall_or_stay_but_not_rise_after_growth() {
+        let at = |step, kinetic, elastic, rotational| Diagnostics {
+            step,
+            kinetic_energy_j: kinetic,
+            elastic_energy_j: elastic,
+            rotational_kinetic_energy_j: rotational,
+            ..Default::default()
+        };
+        let end = at(100, 1.0, 2.0, None);
+        assert!(energy_warning(&end, &at(200, 0.5, 1.0, None)).is_none());
+        assert!(energy_warning(&end, &at(200, 1.0, 2.02, None)).is_none());
+        let w = energy_warning(&end, &at(300, 2.0, 2.0, None)).unwrap();
+        assert!(
+            w.starts_with("energy:") && w.contains("step 300") && w.contains("+33.33 %"),
+            "{w}"
+        );
+        // Rotation counts: spin taken from translation is no rise.
+        let spinning = at(100, 1.0, 2.0, Some(1.0));
+        assert!(energy_warning(&spinning, &at(200, 2.0, 2.0, Some(0.0))).is_none());
+        // A state gone to NaN or infinity is a rise.
+        assert!(energy_warning(&end, &at(200, f64::NAN, 2.0, None)).is_some());
+        assert!(energy_warning(&end, &at(200, f64::INFINITY, 2.0, None)).is_some());
+        // Nothing moving and nothing touching stays so.
+        let rest = at(100, 0.0, 0.0, None);
+        assert!(energy_warning(&rest, &at(200, 0.0, 0.0, None)).is_none());
+    }
 
     #[test]
     fn the_overlap_bound_follows_affine_compression_above_jamming() {
