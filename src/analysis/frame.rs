@@ -278,45 +278,31 @@ pub struct ParticleTable {
     pub voronoi: Option<VoronoiColumns>,
 }
 
-impl ParticleTable {
+impl VoronoiColumns {
     /// Keeps the rows (particles, file order) where `keep` is true, in order.
     pub fn retain_rows(&mut self, keep: &[bool]) {
-        fn retain<T: Clone>(v: &mut Vec<T>, keep: &[bool]) {
+        fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
             assert_eq!(v.len(), keep.len(), "one flag per row");
             let mut k = keep.iter();
             v.retain(|_| *k.next().expect("one flag per row"));
         }
-        retain(&mut self.ids, keep);
-        if let Some(t) = &mut self.types {
-            retain(t, keep);
-        }
-        retain(&mut self.radii, keep);
-        retain(&mut self.positions, keep);
-        retain(&mut self.contacts, keep);
-        retain(&mut self.neighbours, keep);
-        for (_, q, q_avg, w) in &mut self.orders {
-            retain(q, keep);
-            retain(q_avg, keep);
-            if let Some(w) = w {
-                retain(w, keep);
-            }
-        }
-        for (_, w) in &mut self.averaged_w {
-            retain(w, keep);
-        }
-        for v in [&mut self.in_region, &mut self.rattler]
-            .into_iter()
-            .flatten()
-        {
-            retain(v, keep);
-        }
-        if let Some(v) = &mut self.voronoi {
-            retain(&mut v.volume, keep);
-            retain(&mut v.local_phi, keep);
-            retain(&mut v.faces, keep);
-            retain(&mut v.area, keep);
-            retain(&mut v.wall, keep);
-        }
+        retain(&mut self.volume, keep);
+        retain(&mut self.local_phi, keep);
+        retain(&mut self.faces, keep);
+        retain(&mut self.area, keep);
+        retain(&mut self.wall, keep);
+    }
+}
+
+/// The values `f(i)` of the rows `rows` (particle indices in file order), or of every particle.
+fn by_rows<T: Send>(
+    rows: &Option<Vec<usize>>,
+    n: usize,
+    f: &(dyn Fn(usize) -> T + Sync),
+) -> Vec<T> {
+    match rows {
+        Some(r) => r.par_iter().map(|&i| f(i)).collect(),
+        None => (0..n).into_par_iter().map(f).collect(),
     }
 }
 
@@ -806,35 +792,33 @@ impl FrameAnalysis {
 
         let n = frame.len();
         let rank = |i: usize| nb.rank_of_particle(i);
+        // The table's rows: every particle, or (with --centres) the sampled ones alone, whose
+        // bonds are complete; gathered directly, so that the cost follows the sample.
+        let rows: Option<Vec<usize>> = sample.as_ref().map(|(flags, _, _)| {
+            (0..n)
+                .into_par_iter()
+                .filter(|&i| flags[nb.point_of_rank(rank(i))] > 0)
+                .collect()
+        });
+        let gather = |f: &(dyn Fn(usize) -> f64 + Sync)| -> Vec<f64> { by_rows(&rows, n, f) };
         let mut particles = ParticleTable {
-            ids: frame.ids.clone(),
-            types: frame.types.clone(),
-            radii: frame.radii.to_vec(),
-            positions: frame.positions.to_vec(),
-            contacts: (0..n)
-                .into_par_iter()
-                .map(|i| contacts.count(rank(i)) as u32)
-                .collect(),
-            neighbours: (0..n)
-                .into_par_iter()
-                .map(|i| stein.neighbour_count[rank(i)])
-                .collect(),
+            ids: by_rows(&rows, n, &|i| frame.ids[i]),
+            types: frame.types.as_ref().map(|t| by_rows(&rows, n, &|i| t[i])),
+            radii: gather(&|i| frame.radii[i]),
+            positions: by_rows(&rows, n, &|i| frame.positions[i]),
+            contacts: by_rows(&rows, n, &|i| contacts.count(rank(i)) as u32),
+            neighbours: by_rows(&rows, n, &|i| stein.neighbour_count[rank(i)]),
             orders: Vec::new(),
             averaged_w: Vec::new(),
-            in_region: in_region.clone(),
+            in_region: in_region.as_ref().map(|k| by_rows(&rows, n, &|i| k[i])),
             rattler: rattler_by_rank
                 .as_ref()
-                .map(|(r, _)| (0..n).into_par_iter().map(|i| r[rank(i)]).collect()),
+                .map(|(r, _)| by_rows(&rows, n, &|i| r[rank(i)])),
             voronoi: None,
         };
         for o in &stein.per_l {
             // Rank order to file order: random reads, so both cores share them.
-            let by_particle = |v: &Vec<f64>| {
-                (0..n)
-                    .into_par_iter()
-                    .map(|i| v[rank(i)])
-                    .collect::<Vec<f64>>()
-            };
+            let by_particle = |v: &Vec<f64>| gather(&|i| v[rank(i)]);
             particles.orders.push((
                 o.l,
                 by_particle(&o.q),
@@ -912,15 +896,14 @@ impl FrameAnalysis {
                     (!phis.is_empty()).then(|| phis.iter().sum::<f64>() / phis.len() as f64);
             }
         }
-        particles.voronoi = voronoi_cols;
-        if let Some((flags, _, _)) = &sample {
-            // Only the sampled particles have complete bonds: the table holds them alone.
-            let keep: Vec<bool> = (0..n)
-                .into_par_iter()
-                .map(|i| flags[nb.point_of_rank(rank(i))] > 0)
-                .collect();
-            particles.retain_rows(&keep);
-        }
+        particles.voronoi = voronoi_cols.map(|mut v| {
+            if let Some(r) = &rows {
+                let mut keep = vec![false; n];
+                r.iter().for_each(|&i| keep[i] = true);
+                v.retain_rows(&keep);
+            }
+            v
+        });
         lap(&mut times.gather);
         Ok(FrameAnalysis {
             times,
