@@ -139,7 +139,8 @@ def analyse_many(
     records in frame order and sums g(r) frame by frame in that order, exactly as
     ``granpack analyse`` does, so the result is the command line's bit for bit. ``settings``
     are those of :func:`analyse` (``rmax``, ``dr``, ``bins``, ``neighbours``, ``l``, ``w``,
-    ``contact_tolerance``, ``radius``, ``threads`` per task)."""
+    ``contact_tolerance``, ``region``, ``voronoi``, ``rattlers``, ``radius``, ``centres``,
+    ``centres_seed``, ``fast``, ``threads`` per task)."""
     paths = [str(paths)] if isinstance(paths, (str, bytes)) or hasattr(paths, "__fspath__") else [str(p) for p in paths]
     if "l" in settings:
         settings["l"] = list(settings["l"])

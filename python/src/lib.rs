@@ -1134,6 +1134,11 @@ impl PyRdf {
             d.set_item("region_hi", r.region.hi)?;
             d.set_item("region_volume", r.region.volume)?;
             d.set_item("region", r.region.description.clone())?;
+            if let Some(sample) = &r.sample {
+                d.set_item("sample_eligible", sample.eligible)?;
+                d.set_item("sample_group_centres", sample.group_centres.clone())?;
+                d.set_item("sample_group_counts", sample.group_counts.clone())?;
+            }
         }
         Ok(d)
     }
@@ -1159,8 +1164,16 @@ impl PyRdf {
                     volume: get("region_volume")?.extract()?,
                     description: get("region")?.extract()?,
                 },
-                // granpack.Rdf takes no `centres` (its state has no groups to restore).
-                sample: None,
+                // A subsampled g(r) (analyse_many with `centres`) keeps its error groups.
+                sample: if d.contains("sample_eligible")? {
+                    Some(granpack::analysis::rdf::RdfSample {
+                        eligible: get("sample_eligible")?.extract()?,
+                        group_centres: get("sample_group_centres")?.extract()?,
+                        group_counts: get("sample_group_counts")?.extract()?,
+                    })
+                } else {
+                    None
+                },
             })
         } else {
             None
@@ -1380,7 +1393,7 @@ impl PySteinhardt {
 /// Analyses the selected frames of `paths` as `granpack analyse` does; returns
 /// (frame records as JSON text, each frame's g(r), warnings). Used by `analyse_many`'s workers.
 #[pyfunction]
-#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, radius = None, threads = None))]
+#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, radius = None, centres = None, centres_seed = 0, fast = None, threads = None))]
 #[allow(clippy::too_many_arguments)]
 fn analyse_files(
     py: Python<'_>,
@@ -1397,14 +1410,21 @@ fn analyse_files(
     voronoi: bool,
     rattlers: Option<u32>,
     radius: Option<f64>,
+    centres: Option<&Bound<'_, PyAny>>,
+    centres_seed: u64,
+    fast: Option<f64>,
     threads: Option<usize>,
 ) -> PyResult<(Vec<String>, Vec<PyRdf>, Vec<String>)> {
     let extras = Extras {
         region,
         voronoi,
         rattlers,
+        centres: centres
+            .map(|c| c.str().map(|s| s.to_string()))
+            .transpose()?,
+        centres_seed,
+        fast,
         xi: XiArgs::default(),
-        ..Extras::default()
     };
     let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance, extras)?;
     let files = paths_of(paths)?;

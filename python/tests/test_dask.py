@@ -45,3 +45,14 @@ def test_selection_and_settings_on_the_cluster(tmp_path, client):
 def test_locally_without_a_client(tmp_path):
     out, summary = cli_outputs(tmp_path, FILES[:1])
     check(granpack.analyse_many(str(FILES[0])), out, summary)
+
+
+def test_subsampled_centres_on_the_cluster_keep_their_errors(tmp_path, client):
+    # The g(r) of a random share of centres crosses the workers with its error groups, so the
+    # summed record carries the same standard errors as the command line's.
+    out, summary = cli_outputs(tmp_path, FILES, "--centres", "0.3", "--centres-seed", "4")
+    assert "peak_g_se" in summary["combined_rdf"]
+    result = granpack.analyse_many([str(f) for f in FILES], client=client, centres=0.3, centres_seed=4)
+    check(result, out, summary)
+    out, summary = cli_outputs(tmp_path / "fast", FILES[:1], "--fast", "0.2")
+    check(granpack.analyse_many(str(FILES[0]), fast=0.2), out, summary)

@@ -677,11 +677,16 @@ pub const GROUPS: &[Group] = &[
     },
 ];
 
-/// The fields present for the source (a bare g(r) has only fields that are always there).
+/// The fields present for the source (a bare g(r) has only fields that are always there, and
+/// a subsampled one its standard errors).
 fn object(fields: &[Field], s: &Source<'_>) -> Map<String, Value> {
     fields
         .iter()
-        .filter(|f| f.when == When::Always || s.analysis.is_some_and(|a| f.when.present(a)))
+        .filter(|f| {
+            f.when == When::Always
+                || s.analysis.is_some_and(|a| f.when.present(a))
+                || (f.when == When::Sampled && s.rdf.sample.is_some())
+        })
         .map(|f| (f.key.to_string(), (f.read)(s)))
         .collect()
 }
