@@ -270,7 +270,7 @@ pub fn pair_sweep_with(
         pairs: Vec<(usize, Vec<[u32; 2]>)>,
         scratch: Candidates,
     }
-    let (hist, mut pairs) = (0..dims[1] * dims[2])
+    let (hist, pairs) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
             || State {
@@ -343,17 +343,19 @@ pub fn pair_sweep_with(
                 (h, p)
             },
         );
-    // Rows of cells in order, then sorted indices back to point indices.
-    pairs.sort_unstable_by_key(|(yz, _)| *yz);
-    let order = &grid.order;
-    let pairs: Vec<[u32; 2]> = pairs
-        .par_iter()
+    (hist, in_point_order(pairs, &grid.order))
+}
+
+/// Short pairs collected per row of cells (as sorted indices), in row order and as point
+/// indices: a fixed order whatever thread swept which row.
+fn in_point_order(mut rows: Vec<(usize, Vec<[u32; 2]>)>, order: &[u32]) -> Vec<[u32; 2]> {
+    rows.sort_unstable_by_key(|(yz, _)| *yz);
+    rows.par_iter()
         .flat_map_iter(|(_, v)| {
             v.iter()
                 .map(|&[a, b]| [order[a as usize], order[b as usize]])
         })
-        .collect();
-    (hist, pairs)
+        .collect()
 }
 
 /// Cells per r_hi of the centre sweep's grid. Finer cells fit the stencil closer to the ball of
@@ -468,7 +470,7 @@ pub fn centre_sweep(
         pairs: Vec<(usize, Vec<[u32; 2]>)>,
         cand: Candidates,
     }
-    let (hists, mut pairs) = (0..dims[1] * dims[2])
+    let (hists, pairs) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
             || State {
@@ -563,16 +565,7 @@ pub fn centre_sweep(
                 (a, p)
             },
         );
-    pairs.sort_unstable_by_key(|(yz, _)| *yz);
-    let order = &grid.order;
-    let pairs: Vec<[u32; 2]> = pairs
-        .iter()
-        .flat_map(|(_, v)| {
-            v.iter()
-                .map(|&[a, b]| [order[a as usize], order[b as usize]])
-        })
-        .collect();
-    (hists, pairs)
+    (hists, in_point_order(pairs, &grid.order))
 }
 
 /// The candidate partners of one cell's points, gathered contiguously.

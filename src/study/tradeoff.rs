@@ -371,46 +371,27 @@ fn write_outputs(
     opts: &TradeoffOptions,
     dir: &Path,
 ) -> Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut head = vec![
-        "knob".to_string(),
-        "setting".into(),
-        "reference".into(),
-        "seconds".into(),
-    ];
-    head.extend(METRICS.iter().map(|m| format!("error_{m}")));
-    head.extend(METRICS.iter().map(|m| format!("seed_sd_{m}")));
-    w.write_record(&head)?;
-    for r in rows {
-        let mut rec = vec![
-            r.knob.clone(),
-            r.setting.clone(),
-            r.is_reference.to_string(),
-            format!("{:.6}", r.seconds),
-        ];
-        rec.extend(r.error.iter().map(|e| format!("{e:.6}")));
-        rec.extend(r.spread.iter().map(|e| format!("{e:.6}")));
-        w.write_record(&rec)?;
-    }
-    write_text(
+    write_csv(
         &dir.join("tradeoff.csv"),
-        &String::from_utf8(w.into_inner()?)?,
+        ["knob", "setting", "reference", "seconds"],
+        ("error", "seed_sd", &METRICS),
+        rows.iter().map(|r| {
+            let head = [
+                r.knob.clone(),
+                r.setting.clone(),
+                r.is_reference.to_string(),
+                format!("{:.6}", r.seconds),
+            ];
+            let values = r.error.iter().chain(&r.spread).map(|e| format!("{e:.6}"));
+            head.into_iter().chain(values).collect()
+        }),
     )?;
     let mut md = format!(
         "Scene: {} spheres, {}, e = {}, {} seeds; errors are |mean over seeds − reference| averaged over the milestones (seed sd in brackets); time is per run (simulator) or per snapshot (analyser).\n\n",
         base.particles.count, base.contact.model, base.material.restitution, opts.seeds
     );
     md.push_str("| knob | setting | time s | peak g(r) | CN | mean Q6 | Z | mean δ/d |\n|---|---|---|---|---|---|---|---|\n");
-    // Three significant digits whatever the scale (mean δ/d errors are ~1e-4).
-    let num = |x: f64| {
-        if x == 0.0 {
-            "0".to_string()
-        } else if x.abs() >= 0.01 {
-            format!("{x:.3}")
-        } else {
-            format!("{x:.2e}")
-        }
-    };
+    let num = three_digits;
     for r in rows {
         let cells: Vec<String> = (0..5)
             .map(|k| {
@@ -614,44 +595,59 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
+/// Three significant digits whatever the scale (mean δ/d errors are ~1e-4).
+fn three_digits(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if x.abs() >= 0.01 {
+        format!("{x:.3}")
+    } else {
+        format!("{x:.2e}")
+    }
+}
+
+/// A CSV table: the leading columns, then `error_<m>` and `<second>_<m>` for each metric m.
+fn write_csv(
+    path: &Path,
+    leading: [&str; 4],
+    (first, second, metrics): (&str, &str, &[&str]),
+    rows: impl Iterator<Item = Vec<String>>,
+) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let mut head = vec![
-        "particles".to_string(),
-        "setting".into(),
-        "fraction".into(),
-        "seconds".into(),
-    ];
-    head.extend(CENTRES_METRICS.iter().map(|m| format!("error_{m}")));
-    head.extend(CENTRES_METRICS.iter().map(|m| format!("stated_se_{m}")));
+    let head: Vec<String> = leading
+        .iter()
+        .map(|c| c.to_string())
+        .chain(metrics.iter().map(|m| format!("{first}_{m}")))
+        .chain(metrics.iter().map(|m| format!("{second}_{m}")))
+        .collect();
     w.write_record(&head)?;
-    for r in rows {
-        let mut rec = vec![
-            r.particles.to_string(),
-            r.setting.clone(),
-            format!("{:.6}", r.fraction),
-            format!("{:.6}", r.seconds),
-        ];
-        rec.extend(r.error.iter().map(|e| format!("{e:.6e}")));
-        rec.extend(r.stated.iter().map(|e| format!("{e:.6e}")));
+    for rec in rows {
         w.write_record(&rec)?;
     }
-    write_text(
+    write_text(path, &String::from_utf8(w.into_inner()?)?)?;
+    Ok(())
+}
+
+fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
+    write_csv(
         &dir.join("tradeoff_centres.csv"),
-        &String::from_utf8(w.into_inner()?)?,
+        ["particles", "setting", "fraction", "seconds"],
+        ("error", "stated_se", &CENTRES_METRICS),
+        rows.iter().map(|r| {
+            let head = [
+                r.particles.to_string(),
+                r.setting.clone(),
+                format!("{:.6}", r.fraction),
+                format!("{:.6}", r.seconds),
+            ];
+            let values = r.error.iter().chain(&r.stated).map(|e| format!("{e:.6e}"));
+            head.into_iter().chain(values).collect()
+        }),
     )?;
     let mut md = format!(
         "Dense random packings (φ 0.58); each setting over {seeds} centre seeds: time = median analysis seconds per frame (in memory), speed-up against exact, error = mean |estimate − exact| (mean stated standard error in brackets).\n\n| N | setting | share | time s | speed-up | peak g(r) | CN | Z | mean Q6 |\n|---|---|---|---|---|---|---|---|---|\n"
     );
-    let num = |x: f64| {
-        if x == 0.0 {
-            "0".to_string()
-        } else if x.abs() >= 0.01 {
-            format!("{x:.3}")
-        } else {
-            format!("{x:.2e}")
-        }
-    };
+    let num = three_digits;
     for r in rows {
         let exact = rows
             .iter()
