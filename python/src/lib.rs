@@ -1034,12 +1034,15 @@ impl PyRdf {
 #[pymethods]
 impl PyRdf {
     #[new]
-    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, threads = None))]
+    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, centres = None, centres_seed = 0, threads = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         rmax: Option<&Bound<'_, PyAny>>,
         dr: Option<&Bound<'_, PyAny>>,
         bins: Option<usize>,
         region: Option<String>,
+        centres: Option<&Bound<'_, PyAny>>,
+        centres_seed: u64,
         threads: Option<usize>,
     ) -> PyResult<Self> {
         let s = settings(
@@ -1052,6 +1055,10 @@ impl PyRdf {
             0.0,
             Extras {
                 region,
+                centres: centres
+                    .map(|c| c.str().map(|s| s.to_string()))
+                    .transpose()?,
+                centres_seed,
                 ..Extras::default()
             },
         )?;

@@ -65,6 +65,20 @@ def test_rdf_object_accumulates_as_the_cli_sums_frames(tmp_path):
     assert one.summary == summary["frames"][0]["rdf"]
 
 
+def test_rdf_object_with_subsampled_centres_follows_the_cli(tmp_path):
+    # granpack.Rdf(centres=) takes the same centres as --centres (same seed, same file), with
+    # the same standard errors, and summed over frames as the command line sums them.
+    path = FIXTURES / "three_frames.dump"
+    out, summary = cli_outputs(tmp_path, [path], "--centres", "0.3", "--centres-seed", "4")
+    rdf = granpack.Rdf(centres=0.3, centres_seed=4)
+    for k, frame in enumerate(granpack.read(str(path))):
+        one = granpack.Rdf(centres=0.3, centres_seed=4).compute(frame)
+        assert one.summary == summary["frames"][k]["rdf"]
+        assert "peak_g_se" in one.summary
+        rdf.compute(frame, reset=(k == 0))
+    assert rdf.summary == summary["combined_rdf"]
+
+
 def test_contacts_and_steinhardt_objects_match_the_analysis():
     frame = next(iter(granpack.read(str(FIXTURES / "dense_2000.dump"))))
     a = granpack.analyse(frame)
