@@ -26,6 +26,13 @@ fn sampled(f: f64, seed: u64) -> Option<CentreSample> {
     })
 }
 
+/// Sample standard deviation (n − 1).
+fn sample_sd(v: &[f64]) -> f64 {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+}
+
 fn rdf(frame: &Frame, s: &RdfSettings) -> Rdf {
     let nb = Neighbours::build(frame, s.r_max.resolve(frame.mean_diameter())).unwrap();
     Rdf::compute(frame, &nb, s).unwrap()
@@ -134,9 +141,7 @@ fn the_stated_error_covers_the_exact_value_at_the_stated_rate() {
         "{rate:?}"
     );
     for k in 0..3 {
-        let n = estimates[k].len() as f64;
-        let mean = estimates[k].iter().sum::<f64>() / n;
-        let sd = (estimates[k].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let sd = sample_sd(&estimates[k]);
         eprintln!("metric {k}: stated SE {} vs spread {sd}", stated[k]);
         assert!(
             stated[k] < 1.5 * sd && stated[k] > sd / 1.5,
@@ -285,9 +290,7 @@ fn the_particle_means_stated_error_covers_the_exact_mean() {
     );
     assert!(rate.iter().all(|&r| r >= 0.90), "{rate:?}");
     for k in 0..3 {
-        let n = estimates[k].len() as f64;
-        let mean = estimates[k].iter().sum::<f64>() / n;
-        let sd = (estimates[k].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let sd = sample_sd(&estimates[k]);
         eprintln!("metric {k}: stated SE {} vs spread {sd}", stated[k]);
         assert!(
             stated[k] < 1.2 * sd && stated[k] > sd / 1.2,

@@ -61,6 +61,23 @@ pub fn scaled_se(relative_se: f64, f0: f64, f: f64) -> f64 {
     relative_se * ((1.0 - f) * f0 / (f * (1.0 - f0))).sqrt()
 }
 
+/// The largest share any of `metrics` (name, value, stated error at share `f_now`) needs to
+/// reach the relative error `target`, at least `floor`, with the metric that needs it; None
+/// when none needs more than `f_now`.
+fn largest_share(
+    metrics: &[(String, f64, f64)],
+    f_now: f64,
+    target: f64,
+    floor: f64,
+) -> Option<(f64, String)> {
+    metrics
+        .iter()
+        .map(|(name, v, se)| (share_for(se / v.abs(), f_now, target).max(floor), name))
+        .filter(|&(need, _)| need > f_now)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(need, name)| (need, name.clone()))
+}
+
 /// The metrics `--fast` bounds, with value and stated error, of a subsampled analysis.
 fn bounded(a: &FrameAnalysis) -> Vec<(String, f64, f64)> {
     let mut out = Vec::new();
@@ -120,14 +137,8 @@ pub fn compute(
         )?;
         let f0 = pilot.rdf.errors().map_or(1.0, |e| e.fraction);
         let metrics = bounded(&pilot);
-        let target = threshold / MARGIN;
-        let (mut f, mut limiting) = (f0, String::from("none"));
-        for (name, v, se) in &metrics {
-            let need = share_for(se / v.abs(), f0, target);
-            if need > f {
-                (f, limiting) = (need, name.clone());
-            }
-        }
+        let (mut f, limiting) = largest_share(&metrics, f0, threshold / MARGIN, 0.0)
+            .unwrap_or((f0, String::from("none")));
         if f > EXACT_ABOVE {
             f = 1.0;
         }
@@ -149,13 +160,14 @@ pub fn compute(
             cancel,
         )?;
         let f_now = a.rdf.errors().map_or(1.0, |e| e.fraction);
+        let over: Vec<_> = bounded(&a)
+            .into_iter()
+            .filter(|(_, v, se)| se / v.abs() > threshold)
+            .collect();
         let mut next = fraction;
-        for (name, v, se) in bounded(&a) {
-            if se / v.abs() > threshold {
-                let need = share_for(se / v.abs(), f_now, threshold / MARGIN).max(1.5 * f_now);
-                if need > next {
-                    (next, limiting) = (need, name);
-                }
+        if let Some((need, name)) = largest_share(&over, f_now, threshold / MARGIN, 1.5 * f_now) {
+            if need > next {
+                (next, limiting) = (need, name);
             }
         }
         if next == fraction || rounds == MAX_ROUNDS {
