@@ -5,7 +5,8 @@
 //!
 //! - read: granpack's reader vs `str::split_whitespace` + `str::parse::<f64>` of the whole file.
 //! - rdf (g(r) to 3 d, 300 bins): granpack's cell sweep vs one kiddo radius query per particle
-//!   in file order with kiddo's built-in periodic mode (the approach of docs/reference.md §7).
+//!   in file order with kiddo's built-in periodic mode (the approach of docs/reference.md §7);
+//!   and the same sweep with f32 distances (`granpack-f32`, `granpack-f32-exact`).
 //! - neighbours: building granpack's layer (sort, ghosts; the k-d tree is built on first use).
 //! - bond list (cutoff 1.2 d): collected by the g(r) sweep ("rdf+bond_list" minus "rdf") vs one
 //!   kiddo radius query per particle on the sorted layer.
@@ -20,7 +21,7 @@ use granpack::analysis::rdf::{Rdf, RdfSettings};
 use granpack::analysis::steinhardt::{Steinhardt, SteinhardtSettings};
 use granpack::analysis::ylm::spherical_harmonic;
 use granpack::io::{write_dump_frame, DumpReader, NumberStyle, ReadOptions};
-use granpack::neighbours::{NeighbourList, Neighbours};
+use granpack::neighbours::{NeighbourList, Neighbours, Precision};
 use granpack::synth::dense_random_packing;
 use granpack::Frame;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -43,7 +44,7 @@ fn packing(n: usize) -> (Frame, PathBuf) {
     }
     let f = dense_random_packing(n, 0.58, 1, 60);
     let mut out = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-    write_dump_frame(&mut out, &f, None, NumberStyle::LiggghtsG).unwrap();
+    write_dump_frame(&mut out, &f, None, None, NumberStyle::LiggghtsG).unwrap();
     drop(out);
     let mut r = DumpReader::open(&path, ReadOptions::default()).unwrap();
     (r.next_frame().unwrap().unwrap(), path)
@@ -182,6 +183,17 @@ fn benches(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("rdf", "granpack"), |b| {
             b.iter(|| Rdf::compute(&frame, &nb, &settings).unwrap().counts[100])
         });
+        // The same sweep with f32 distances (--sweep-precision), against the f64 one above.
+        for precision in [Precision::F32, Precision::F32Exact] {
+            let settings = RdfSettings {
+                precision,
+                ..settings
+            };
+            g.bench_function(
+                BenchmarkId::new("rdf", format!("granpack-{}", precision.name())),
+                |b| b.iter(|| Rdf::compute(&frame, &nb, &settings).unwrap().counts[100]),
+            );
+        }
         // The bond-order list two ways: collected by the g(r) sweep (its cost is this minus
         // "rdf/granpack"), and one kiddo tree query per particle.
         g.bench_function(BenchmarkId::new("rdf+bond_list", "granpack-swept"), |b| {

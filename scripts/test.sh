@@ -8,6 +8,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
+# The benchmarks are not run here, but they must build (cargo test leaves them out).
+cargo bench --no-run --quiet
 venv="${GRANPACK_VENV:-.venv}"
 if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil, PIL" 2>/dev/null \
   || [ ! -x "$venv/bin/lmp" ] || [ ! -x "$venv/bin/mpirun" ]; then

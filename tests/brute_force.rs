@@ -62,6 +62,7 @@ fn check_rdf(f: &Frame, r_max: f64, bins: usize) {
         r_max: Length::Absolute(r_max),
         bins: Bins::Count(bins),
         centres: None,
+        precision: Default::default(),
     };
     let nb = Neighbours::build(f, r_max).unwrap();
     let rdf = Rdf::compute(f, &nb, &settings).unwrap();
@@ -122,6 +123,7 @@ fn neighbour_queries_match_brute_force() {
             r_max: Length::Absolute(0.3),
             bins: Bins::Count(40),
             centres: None,
+            precision: Default::default(),
         };
         let (swept_rdf, pairs) =
             Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff), None, None).unwrap();
@@ -237,6 +239,7 @@ fn ideal_gas_gives_g_of_one_for_small_n() {
         r_max: Length::Absolute(0.45),
         bins: Bins::Count(9),
         centres: None,
+        precision: Default::default(),
     };
     for seed in 0..3000 {
         let f = ideal_gas(n, SimBox::periodic_cube(1.0), 0.01, seed);

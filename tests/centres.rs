@@ -16,6 +16,7 @@ fn settings(centres: Option<CentreSample>) -> RdfSettings {
         r_max: Length::Diameters(3.0),
         bins: Bins::Width(Length::Diameters(0.02)),
         centres,
+        precision: Default::default(),
     }
 }
 
@@ -423,7 +424,7 @@ fn the_tradeoff_measures_each_share_against_the_exact_analysis() {
         std::env::temp_dir().join(format!("granpack-tradeoff-centres-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rows = measure_centres(&[5000], 2, &AnalysisSettings::default(), &dir, &|_| {}).unwrap();
-    assert_eq!(rows.len(), 2 + CENTRES_SHARES.len());
+    assert_eq!(rows.len(), 4 + CENTRES_SHARES.len());
     assert_eq!(rows[0].setting, "exact");
     assert_eq!((rows[0].error, rows[0].fraction), ([0.0; 4], 1.0));
     for (r, f) in rows[1..].iter().zip(CENTRES_SHARES) {
@@ -436,10 +437,27 @@ fn the_tradeoff_measures_each_share_against_the_exact_analysis() {
             .all(|x| x.is_finite() && *x >= 0.0));
         assert!(r.stated.iter().all(|&x| x > 0.0), "{r:?}");
     }
-    assert_eq!(rows.last().unwrap().setting, "--fast 0.05");
+    assert_eq!(rows[rows.len() - 3].setting, "--fast 0.05");
+    // The f32 sweeps: every centre, bonds in f64 (so Z and Q6 exact); f32-exact's g(r) is the
+    // f64 one, so its peak and CN are exact too, and its changed pairs are among its edge pairs.
+    let (f32s, exact32) = (&rows[rows.len() - 2], &rows[rows.len() - 1]);
+    assert_eq!(f32s.setting, "--sweep-precision f32");
+    assert_eq!(exact32.setting, "--sweep-precision f32-exact");
+    assert_eq!((f32s.error[2], f32s.error[3]), (0.0, 0.0), "{f32s:?}");
+    assert_eq!(exact32.error, [0.0; 4], "{exact32:?}");
+    let (t, t32) = (exact32.rounding.unwrap(), f32s.rounding.unwrap());
+    assert!(
+        t.edge > 0 && t.edge == t32.edge && t.changed <= t.edge,
+        "{t:?}"
+    );
+    assert_eq!(exact32.pairs, rows[0].pairs);
     let csv = std::fs::read_to_string(dir.join("tradeoff_centres.csv")).unwrap();
     assert_eq!(csv.lines().count(), rows.len() + 1);
     let md = std::fs::read_to_string(dir.join("tradeoff_centres.md")).unwrap();
     assert!(md.contains("| 5000 | --centres 0.1 |"), "{md}");
+    assert!(
+        md.contains("| 5000 | --sweep-precision f32-exact |"),
+        "{md}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

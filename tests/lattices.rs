@@ -21,6 +21,7 @@ fn settings(cutoff: f64) -> AnalysisSettings {
             r_max: Length::Diameters(2.0),
             bins: Bins::Width(Length::Diameters(0.01)),
             centres: None,
+            precision: Default::default(),
         },
         steinhardt: SteinhardtSettings {
             ls: vec![4, 6],

@@ -31,6 +31,7 @@ fn settings(r_max: f64, bins: usize) -> AnalysisSettings {
         r_max: Length::Diameters(r_max),
         bins: Bins::Count(bins),
         centres: None,
+        precision: Default::default(),
     };
     s
 }
@@ -189,6 +190,7 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
                 r_max: Length::Absolute(r_max),
                 bins: Bins::Count(bins),
                 centres: None,
+                precision: Default::default(),
             },
         )
         .unwrap();

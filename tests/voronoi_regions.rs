@@ -22,6 +22,7 @@ fn with_voronoi() -> AnalysisSettings {
             r_max: Length::Diameters(1.5),
             bins: Bins::Count(50),
             centres: None,
+            precision: Default::default(),
         },
         ..Default::default()
     }
@@ -173,6 +174,7 @@ fn a_cylinder_region_gives_the_packing_its_own_density() {
         r_max: Length::Diameters(3.0),
         bins: Bins::Width(Length::Diameters(0.02)),
         centres: None,
+        precision: Default::default(),
     };
     let a = FrameAnalysis::compute(&f, &s).unwrap();
     assert!(a.warnings.is_empty(), "{:?}", a.warnings);

@@ -140,7 +140,7 @@ def analyse_many(
     ``granpack analyse`` does, so the result is the command line's bit for bit. ``settings``
     are those of :func:`analyse` (``rmax``, ``dr``, ``bins``, ``neighbours``, ``l``, ``w``,
     ``contact_tolerance``, ``region``, ``voronoi``, ``rattlers``, ``radius``, ``centres``,
-    ``centres_seed``, ``fast``, ``threads`` per task)."""
+    ``centres_seed``, ``fast``, ``sweep_precision``, ``threads`` per task)."""
     paths = [str(paths)] if isinstance(paths, (str, bytes)) or hasattr(paths, "__fspath__") else [str(p) for p in paths]
     if "l" in settings:
         settings["l"] = list(settings["l"])

@@ -150,6 +150,8 @@ struct Extras {
     /// `fast` as `--fast`.
     fast: Option<f64>,
     centres_seed: u64,
+    /// `sweep_precision` as `--sweep-precision` (f64, f32, f32-exact).
+    sweep_precision: Option<String>,
     voronoi: bool,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
@@ -245,6 +247,12 @@ fn settings(
                     seed: extras.centres_seed,
                 }),
                 (None, None) => None,
+            },
+            precision: match extras.sweep_precision {
+                Some(p) => p
+                    .parse()
+                    .map_err(|e: String| PyValueError::new_err(format!("sweep_precision: {e}")))?,
+                None => RdfSettings::default().precision,
             },
         },
         contacts: ContactSettings {
@@ -967,7 +975,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, fast = None, threads = None))]
+#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, fast = None, sweep_precision = None, threads = None))]
 #[allow(clippy::too_many_arguments)]
 fn analyse(
     py: Python<'_>,
@@ -989,6 +997,7 @@ fn analyse(
     centres: Option<&Bound<'_, PyAny>>,
     centres_seed: u64,
     fast: Option<f64>,
+    sweep_precision: Option<String>,
     threads: Option<usize>,
 ) -> PyResult<PyAnalysis> {
     let extras = Extras {
@@ -998,6 +1007,7 @@ fn analyse(
             .transpose()?,
         fast,
         centres_seed,
+        sweep_precision,
         voronoi,
         rattlers,
         xi: XiArgs {
@@ -1034,7 +1044,7 @@ impl PyRdf {
 #[pymethods]
 impl PyRdf {
     #[new]
-    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, centres = None, centres_seed = 0, threads = None))]
+    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, centres = None, centres_seed = 0, sweep_precision = None, threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         rmax: Option<&Bound<'_, PyAny>>,
@@ -1043,6 +1053,7 @@ impl PyRdf {
         region: Option<String>,
         centres: Option<&Bound<'_, PyAny>>,
         centres_seed: u64,
+        sweep_precision: Option<String>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
         let s = settings(
@@ -1059,6 +1070,7 @@ impl PyRdf {
                     .map(|c| c.str().map(|s| s.to_string()))
                     .transpose()?,
                 centres_seed,
+                sweep_precision,
                 ..Extras::default()
             },
         )?;
@@ -1146,6 +1158,12 @@ impl PyRdf {
                 d.set_item("sample_group_centres", sample.group_centres.clone())?;
                 d.set_item("sample_group_counts", sample.group_counts.clone())?;
             }
+            if let Some(rounding) = &r.rounding {
+                d.set_item(
+                    "rounding",
+                    serde_json::to_string(rounding).expect("serialise"),
+                )?;
+            }
         }
         Ok(d)
     }
@@ -1180,6 +1198,14 @@ impl PyRdf {
                     })
                 } else {
                     None
+                },
+                // An f32 sweep keeps its rounding tally.
+                rounding: match d.get_item("rounding")? {
+                    Some(r) => Some(
+                        serde_json::from_str(&r.extract::<String>()?)
+                            .map_err(|e| PyValueError::new_err(format!("Rdf state: {e}")))?,
+                    ),
+                    None => None,
                 },
             })
         } else {
@@ -1400,7 +1426,7 @@ impl PySteinhardt {
 /// Analyses the selected frames of `paths` as `granpack analyse` does; returns
 /// (frame records as JSON text, each frame's g(r), warnings). Used by `analyse_many`'s workers.
 #[pyfunction]
-#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, radius = None, centres = None, centres_seed = 0, fast = None, threads = None))]
+#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, radius = None, centres = None, centres_seed = 0, fast = None, sweep_precision = None, threads = None))]
 #[allow(clippy::too_many_arguments)]
 fn analyse_files(
     py: Python<'_>,
@@ -1420,6 +1446,7 @@ fn analyse_files(
     centres: Option<&Bound<'_, PyAny>>,
     centres_seed: u64,
     fast: Option<f64>,
+    sweep_precision: Option<String>,
     threads: Option<usize>,
 ) -> PyResult<(Vec<String>, Vec<PyRdf>, Vec<String>)> {
     let extras = Extras {
@@ -1431,6 +1458,7 @@ fn analyse_files(
             .transpose()?,
         centres_seed,
         fast,
+        sweep_precision,
         xi: XiArgs::default(),
     };
     let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance, extras)?;

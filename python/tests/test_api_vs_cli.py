@@ -12,6 +12,7 @@ SETTINGS = [
      ["--neighbours", "knn:12", "--l", "4,6,8", "--w", "--rmax", "2d", "--bins", "150"]),
     (dict(centres=0.25, centres_seed=7), ["--centres", "0.25", "--centres-seed", "7"]),
     (dict(fast=0.2, centres_seed=3), ["--fast", "0.2", "--centres-seed", "3"]),
+    (dict(sweep_precision="f32"), ["--sweep-precision", "f32"]),
 ]
 
 
@@ -31,7 +32,7 @@ def check_frame(analysis, record, rdf_rows, particle_rows):
 
 
 @pytest.mark.parametrize("dump", DUMPS)
-@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres", "fast"])
+@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres", "fast", "f32"])
 def test_api_equals_cli(tmp_path, dump, settings, flags):
     path = FIXTURES / dump
     out, summary = cli_outputs(tmp_path, [path], *flags)
@@ -139,3 +140,33 @@ def test_results_do_not_depend_on_threads():
             assert same(one.particles[k], two.particles[k]), k
     with pytest.raises(ValueError, match="threads"):
         granpack.analyse(frame, threads=0)
+
+
+def test_f32_sweeps_follow_the_cli_and_f32_exact_gives_the_f64_histogram(tmp_path):
+    # granpack.Rdf(sweep_precision=) counts as --sweep-precision does, with its rounding tally
+    # summed over frames; f32-exact's histogram is the f64 one.
+    path = FIXTURES / "three_frames.dump"
+    frames = list(granpack.read(str(path)))
+    exact = granpack.Rdf()
+    for k, frame in enumerate(frames):
+        exact.compute(frame, reset=(k == 0))
+    for precision in ("f32", "f32-exact"):
+        out, summary = cli_outputs(tmp_path / precision, [path], "--sweep-precision", precision)
+        rdf = granpack.Rdf(sweep_precision=precision)
+        for k, frame in enumerate(frames):
+            rdf.compute(frame, reset=(k == 0))
+        assert rdf.summary == summary["combined_rdf"]
+        assert rdf.summary["sweep_precision"] == precision
+        edge = rdf.summary["f32_edge_pairs"]
+        assert edge == sum(f["rdf"]["f32_edge_pairs"] for f in summary["frames"])
+        if precision == "f32-exact":
+            assert same(rdf.g, exact.g)
+            assert 0 <= rdf.summary["f32_changed_pairs"] <= edge
+        else:
+            assert rdf.summary["f32_changed_pairs"] is None
+            # Only edge pairs can move: pair counts differ from f64 by at most twice their number.
+            pairs = rdf.arrays["pairs_ordered"].astype(np.int64)
+            want = exact.arrays["pairs_ordered"].astype(np.int64)
+            assert np.abs(pairs - want).sum() <= 2 * edge
+    with pytest.raises(ValueError, match="f32-exact"):
+        granpack.Rdf(sweep_precision="f16")

@@ -20,7 +20,7 @@
 
 use super::Length;
 use crate::frame::Frame;
-use crate::neighbours::{Neighbours, ShortPairs};
+use crate::neighbours::{Neighbours, Precision, RoundingTally, ShortPairs};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +39,8 @@ pub struct RdfSettings {
     /// A random subset of the centres (`--centres`), or all of them.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub centres: Option<CentreSample>,
+    /// Arithmetic of the pair sweep's distances (`--sweep-precision`).
+    pub precision: Precision,
 }
 
 /// How many of the eligible centres a subsampled g(r) uses.
@@ -188,6 +190,7 @@ impl Default for RdfSettings {
             r_max: Length::Diameters(3.0),
             bins: Bins::Width(Length::Diameters(0.01)),
             centres: None,
+            precision: Precision::F64,
         }
     }
 }
@@ -230,6 +233,16 @@ pub struct Rdf {
     /// With `--centres`: the groups of its error estimate (see [`Rdf::errors`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sample: Option<RdfSample>,
+    /// With an f32 sweep: its precision and what rounding did (summed over frames).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounding: Option<SweepRounding>,
+}
+
+/// An f32 pair sweep's precision and its [`RoundingTally`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SweepRounding {
+    pub precision: Precision,
+    pub tally: RoundingTally,
 }
 
 /// Numbers read off g(r), located on g smoothed over 0.05 d ([`Rdf::smoothed_g`]) so that
@@ -418,10 +431,13 @@ impl Rdf {
                 sel.description
             ));
         }
+        let tally;
         let (counts, pairs, centres, sample) = match settings.centres {
             None => {
-                let (counts, pairs) = nb.pair_sweep(&weight, short_cutoff, 0.0, r_max, nbins);
-                (counts, pairs, eligible, None)
+                let swept =
+                    nb.pair_sweep(&weight, short_cutoff, 0.0, r_max, nbins, settings.precision);
+                tally = swept.rounding;
+                (swept.hist, swept.pairs, eligible, None)
             }
             Some(cs) => {
                 let (group, taken) = sample_centres(nb, &weight, cs, frame.len());
@@ -436,7 +452,7 @@ impl Rdf {
                     }
                     _ => None,
                 };
-                let (group_counts, pairs) = crate::neighbours::centre_sweep(
+                let (group_counts, pairs, rounding) = crate::neighbours::centre_sweep(
                     nb.points(),
                     &group,
                     SAMPLE_GROUPS,
@@ -444,7 +460,9 @@ impl Rdf {
                     0.0,
                     r_max,
                     nbins,
+                    settings.precision,
                 );
+                tally = rounding;
                 let mut counts = vec![0u64; nbins];
                 for h in &group_counts {
                     for (c, x) in counts.iter_mut().zip(h) {
@@ -489,6 +507,10 @@ impl Rdf {
                     description: sel.description,
                 },
                 sample,
+                rounding: (settings.precision != Precision::F64).then_some(SweepRounding {
+                    precision: settings.precision,
+                    tally,
+                }),
             },
             pairs,
         ))
@@ -603,6 +625,14 @@ impl Rdf {
                 }
                 Some(a)
             }
+            _ => None,
+        };
+        // Frames swept alike keep their tally (summed); a mix says nothing about either.
+        self.rounding = match (self.rounding, other.rounding) {
+            (Some(a), Some(b)) if a.precision == b.precision => Some(SweepRounding {
+                precision: a.precision,
+                tally: a.tally.plus(b.tally),
+            }),
             _ => None,
         };
         Ok(())

@@ -327,6 +327,7 @@ impl XiRdf {
                 description: what,
             },
             sample: None,
+            rounding: None,
         };
         let mut pairs = Vec::new();
         let mut all_counts = vec![0u64; bins];

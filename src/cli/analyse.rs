@@ -49,6 +49,12 @@ pub struct AnalysisOptions {
     /// Seed of the --centres (or --fast) subset (the same seed and file give the same centres).
     #[arg(long, value_name = "SEED", default_value_t = 0)]
     centres_seed: u64,
+    /// Arithmetic of g(r)'s pair distances: `f64`; `f32` (offsets from each cell's centre, so
+    /// the error does not grow with the box; pairs within f32 rounding of a bin edge are counted
+    /// as `f32_edge_pairs`); `f32-exact` (as f32, those pairs re-binned in f64: the f64
+    /// histogram, with `f32_changed_pairs`). Bonds are always decided in f64.
+    #[arg(long, value_name = "f64|f32|f32-exact", default_value = "f64")]
+    sweep_precision: crate::neighbours::Precision,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
     #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
     contact_tolerance: f64,
@@ -126,6 +132,7 @@ impl AnalysisOptions {
                         size,
                         seed: self.centres_seed,
                     }),
+                precision: self.sweep_precision,
             },
             contacts: ContactSettings {
                 tolerance: self.contact_tolerance,

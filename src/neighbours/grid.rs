@@ -223,6 +223,32 @@ pub fn pair_sweep_with(
     bins: usize,
     kernel: Kernel,
 ) -> (Vec<u64>, Vec<[u32; 2]>) {
+    let swept = pair_sweep_in(
+        points,
+        weight,
+        short,
+        r_lo,
+        r_hi,
+        bins,
+        Precision::F64,
+        kernel,
+    );
+    (swept.hist, swept.pairs)
+}
+
+/// [`pair_sweep`] in the arithmetic `precision` asks for, with the pairs that f32 rounding
+/// could have moved across a bin edge counted (see [`Precision`]).
+#[allow(clippy::too_many_arguments)]
+pub fn pair_sweep_in(
+    points: &[[f64; 3]],
+    weight: &[u8],
+    short: Option<ShortPairs>,
+    r_lo: f64,
+    r_hi: f64,
+    bins: usize,
+    precision: Precision,
+    kernel: Kernel,
+) -> Swept {
     assert!(
         Kernel::available().contains(&kernel),
         "{kernel:?} does not run on this CPU"
@@ -261,7 +287,9 @@ pub fn pair_sweep_with(
         r_lo,
         inv_dr: bins as f64 / (r_hi - r_lo),
         bins,
-    };
+        single: None,
+    }
+    .in_precision(precision, &grid, k, r_hi);
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
 
     struct State {
@@ -269,14 +297,16 @@ pub fn pair_sweep_with(
         /// (row of cells y + dims_y z, its short pairs as sorted indices)
         pairs: Vec<(usize, Vec<[u32; 2]>)>,
         scratch: Candidates,
+        tally: RoundingTally,
     }
-    let (hist, pairs) = (0..dims[1] * dims[2])
+    let (hist, pairs, tally) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
             || State {
-                hist: vec![0u64; bins],
+                hist: vec![0u64; bins + DUMP_SLOTS],
                 pairs: Vec::new(),
                 scratch: Candidates::default(),
+                tally: RoundingTally::default(),
             },
             |mut st, yz| {
                 let (y, z) = (yz % dims[1], yz / dims[1]);
@@ -290,7 +320,7 @@ pub fn pair_sweep_with(
                     // Own cell first (its points are candidates of the ones before them), then
                     // the rest of the row and the other rows.
                     let cand = &mut st.scratch;
-                    cand.clear();
+                    cand.clear(ctx.single.map(|_| grid.centre_of(x, y, z)));
                     let row_end = starts[idx((x + k).min(dims[0] - 1), y, z) + 1];
                     cand.push_run(&grid, &ws, &fs, s, row_end);
                     for &(dy, dz) in &rows {
@@ -310,17 +340,14 @@ pub fn pair_sweep_with(
                         if wa == 0 && cand.weighted == 0 && (fa == 0 && cand.flagged == 0) {
                             continue;
                         }
-                        let at = Point {
-                            x: [grid.xs[a], grid.ys[a], grid.zs[a]],
-                            w: wa,
-                            f: fa,
-                            sorted: a as u32,
-                        };
+                        let at = Point::new(&grid, a, wa, fa, cand.origin);
                         let job = Job {
                             hist: &mut st.hist,
                             pairs: &mut row_pairs,
+                            tally: &mut st.tally,
                             a: at,
                             cand,
+                            grid: &grid,
                             from: i + 1,
                         };
                         ctx.dispatch(kernel, job);
@@ -332,18 +359,30 @@ pub fn pair_sweep_with(
                 st
             },
         )
-        .map(|st| (st.hist, st.pairs))
+        .map(|st| (st.hist, st.pairs, st.tally))
         .reduce(
-            || (vec![0u64; bins], Vec::new()),
-            |(mut h, mut p), (h2, p2)| {
+            || {
+                (
+                    vec![0u64; bins + DUMP_SLOTS],
+                    Vec::new(),
+                    RoundingTally::default(),
+                )
+            },
+            |(mut h, mut p, t), (h2, p2, t2)| {
                 for (a, b) in h.iter_mut().zip(h2) {
                     *a += b;
                 }
                 p.extend(p2);
-                (h, p)
+                (h, p, t.plus(t2))
             },
         );
-    (hist, in_point_order(pairs, &grid.order))
+    let mut hist = hist;
+    hist.truncate(bins);
+    Swept {
+        hist,
+        pairs: in_point_order(pairs, &grid.order),
+        rounding: tally,
+    }
 }
 
 /// Short pairs collected per row of cells (as sorted indices), in row order and as point
@@ -416,7 +455,8 @@ pub fn centre_sweep(
     r_lo: f64,
     r_hi: f64,
     bins: usize,
-) -> (Vec<Vec<u64>>, Vec<[u32; 2]>) {
+    precision: Precision,
+) -> (Vec<Vec<u64>>, Vec<[u32; 2]>, RoundingTally) {
     let kernel = Kernel::best();
     assert_eq!(points.len(), group.len());
     assert!(bins > 0 && r_hi > r_lo && r_lo >= 0.0 && groups > 0);
@@ -441,6 +481,7 @@ pub fn centre_sweep(
     };
     let ws = vec![0u8; n];
     let rows = ball_stencil(cell, r_hi);
+    let reach = (r_hi / cell).ceil() as usize;
     let ctx = Sweep {
         lo2: r_lo * r_lo,
         hi2: r_hi * r_hi,
@@ -448,20 +489,29 @@ pub fn centre_sweep(
         r_lo,
         inv_dr: bins as f64 / (r_hi - r_lo),
         bins,
-    };
+        single: None,
+    }
+    .in_precision(precision, &grid, reach, r_hi);
     // A point that is both kinds of centre takes its short pairs in the same call; a bond
     // centre alone calls the kernel with an empty histogram range (one throw-away bin).
-    let both_ctx = short.map(|sp| Sweep {
-        cut2: sp.cutoff * sp.cutoff,
-        ..ctx
+    let both_ctx = short.map(|sp| {
+        Sweep {
+            cut2: sp.cutoff * sp.cutoff,
+            ..ctx
+        }
+        .in_precision(precision, &grid, reach, r_hi)
     });
-    let short_ctx = short.map(|sp| Sweep {
-        lo2: 0.0,
-        hi2: 0.0,
-        cut2: sp.cutoff * sp.cutoff,
-        r_lo: 0.0,
-        inv_dr: 1.0,
-        bins: 1,
+    let short_ctx = short.map(|sp| {
+        Sweep {
+            lo2: 0.0,
+            hi2: 0.0,
+            cut2: sp.cutoff * sp.cutoff,
+            r_lo: 0.0,
+            inv_dr: 1.0,
+            bins: 1,
+            single: None,
+        }
+        .in_precision(precision, &grid, reach, r_hi)
     });
     let idx = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
     struct State {
@@ -469,19 +519,21 @@ pub fn centre_sweep(
         /// (row of cells y + dims_y z, its short pairs as sorted indices)
         pairs: Vec<(usize, Vec<[u32; 2]>)>,
         cand: Candidates,
+        tally: RoundingTally,
     }
-    let (hists, pairs) = (0..dims[1] * dims[2])
+    let (hists, pairs, tally) = (0..dims[1] * dims[2])
         .into_par_iter()
         .fold(
             || State {
-                hists: vec![vec![0u64; bins]; groups],
+                hists: vec![vec![0u64; bins + DUMP_SLOTS]; groups],
                 pairs: Vec::new(),
                 cand: Candidates::default(),
+                tally: RoundingTally::default(),
             },
             |mut st, yz| {
                 let (y, z) = (yz % dims[1], yz / dims[1]);
                 let mut row_pairs = Vec::new();
-                let mut scratch = [0u64; 1];
+                let mut scratch = [0u64; 1 + DUMP_SLOTS];
                 for x in 0..dims[0] {
                     let c = idx(x, y, z);
                     let (s, e) = (starts[c], starts[c + 1]);
@@ -489,7 +541,7 @@ pub fn centre_sweep(
                         continue;
                     }
                     let cand = &mut st.cand;
-                    cand.clear();
+                    cand.clear(ctx.single.map(|_| grid.centre_of(x, y, z)));
                     for &(dy, dz, kx) in &rows {
                         let (yy, zz) = (y as i64 + dy, z as i64 + dz);
                         if yy < 0 || zz < 0 || yy >= dims[1] as i64 || zz >= dims[2] as i64 {
@@ -501,12 +553,7 @@ pub fn centre_sweep(
                         cand.push_run(&grid, &ws, &fs, from, to);
                     }
                     for a in s..e {
-                        let at = Point {
-                            x: [grid.xs[a], grid.ys[a], grid.zs[a]],
-                            w: 1,
-                            f: fs[a],
-                            sorted: a as u32,
-                        };
+                        let at = Point::new(&grid, a, 1, fs[a], cand.origin);
                         let before = row_pairs.len();
                         let (sweep, hist) = match (gs[a], fs[a] > 0) {
                             (None, false) => continue,
@@ -523,8 +570,10 @@ pub fn centre_sweep(
                         let job = Job {
                             hist,
                             pairs: &mut row_pairs,
+                            tally: &mut st.tally,
                             a: at,
                             cand,
+                            grid: &grid,
                             from: 0,
                         };
                         sweep.dispatch(kernel, job);
@@ -552,20 +601,28 @@ pub fn centre_sweep(
                 st
             },
         )
-        .map(|st| (st.hists, st.pairs))
+        .map(|st| (st.hists, st.pairs, st.tally))
         .reduce(
-            || (vec![vec![0u64; bins]; groups], Vec::new()),
-            |(mut a, mut p), (b, p2)| {
+            || {
+                (
+                    vec![vec![0u64; bins + DUMP_SLOTS]; groups],
+                    Vec::new(),
+                    RoundingTally::default(),
+                )
+            },
+            |(mut a, mut p, t), (b, p2, t2)| {
                 for (x, y) in a.iter_mut().zip(b) {
                     for (u, v) in x.iter_mut().zip(y) {
                         *u += v;
                     }
                 }
                 p.extend(p2);
-                (a, p)
+                (a, p, t.plus(t2))
             },
         );
-    (hists, in_point_order(pairs, &grid.order))
+    let mut hists = hists;
+    hists.iter_mut().for_each(|h| h.truncate(bins));
+    (hists, in_point_order(pairs, &grid.order), tally)
 }
 
 /// The candidate partners of one cell's points, gathered contiguously.
@@ -574,6 +631,12 @@ struct Candidates {
     xs: Vec<f64>,
     ys: Vec<f64>,
     zs: Vec<f64>,
+    /// With an f32 sweep: the coordinates relative to `origin`, rounded to f32.
+    xr: Vec<f32>,
+    yr: Vec<f32>,
+    zr: Vec<f32>,
+    /// The centre of the cell whose points sweep these candidates (f32 sweeps only).
+    origin: Option<[f64; 3]>,
     ws: Vec<u8>,
     fs: Vec<u8>,
     sorted: Vec<u32>,
@@ -583,10 +646,15 @@ struct Candidates {
 }
 
 impl Candidates {
-    fn clear(&mut self) {
+    /// Empties the gather; `origin` is the swept cell's centre when the sweep is in f32.
+    fn clear(&mut self, origin: Option<[f64; 3]>) {
         self.xs.clear();
         self.ys.clear();
         self.zs.clear();
+        self.xr.clear();
+        self.yr.clear();
+        self.zr.clear();
+        self.origin = origin;
         self.ws.clear();
         self.fs.clear();
         self.sorted.clear();
@@ -598,9 +666,20 @@ impl Candidates {
         if from == to {
             return;
         }
-        self.xs.extend_from_slice(&g.xs[from..to]);
-        self.ys.extend_from_slice(&g.ys[from..to]);
-        self.zs.extend_from_slice(&g.zs[from..to]);
+        if let Some(o) = self.origin {
+            // The difference in f64 (exact to 2⁻⁵³ of the offset), then one rounding to f32.
+            // No f64 copy: the rare pairs that need one read it from the grid.
+            self.xr
+                .extend(g.xs[from..to].iter().map(|&v| (v - o[0]) as f32));
+            self.yr
+                .extend(g.ys[from..to].iter().map(|&v| (v - o[1]) as f32));
+            self.zr
+                .extend(g.zs[from..to].iter().map(|&v| (v - o[2]) as f32));
+        } else {
+            self.xs.extend_from_slice(&g.xs[from..to]);
+            self.ys.extend_from_slice(&g.ys[from..to]);
+            self.zs.extend_from_slice(&g.zs[from..to]);
+        }
         self.ws.extend_from_slice(&ws[from..to]);
         self.fs.extend_from_slice(&fs[from..to]);
         self.sorted.extend(from as u32..to as u32);
@@ -609,13 +688,38 @@ impl Candidates {
     }
 }
 
+impl CellGrid {
+    /// The centre of cell (x, y, z): the origin of an f32 sweep's relative coordinates.
+    fn centre_of(&self, x: usize, y: usize, z: usize) -> [f64; 3] {
+        let c = [x, y, z];
+        [0, 1, 2].map(|a| self.lo[a] + (c[a] as f64 + 0.5) * self.cell)
+    }
+}
+
 /// The point whose pairs a kernel call adds.
 #[derive(Clone, Copy)]
 struct Point {
     x: [f64; 3],
+    /// Relative to the candidates' origin, in f32 (f32 sweeps only).
+    rel: [f32; 3],
     w: u8,
     f: u8,
     sorted: u32,
+}
+
+impl Point {
+    /// Sorted point `a` of `grid`, with its f32 coordinates relative to `origin` if given.
+    fn new(grid: &CellGrid, a: usize, w: u8, f: u8, origin: Option<[f64; 3]>) -> Point {
+        let x = [grid.xs[a], grid.ys[a], grid.zs[a]];
+        let o = origin.unwrap_or(x);
+        Point {
+            x,
+            rel: [0, 1, 2].map(|k| (x[k] - o[k]) as f32),
+            w,
+            f,
+            sorted: a as u32,
+        }
+    }
 }
 
 /// One kernel call: add the pairs of point `a` with the candidates `from..` to `hist` (and
@@ -623,12 +727,143 @@ struct Point {
 struct Job<'a> {
     hist: &'a mut [u64],
     pairs: &'a mut Vec<[u32; 2]>,
+    tally: &'a mut RoundingTally,
     a: Point,
     cand: &'a Candidates,
+    /// The grid the candidates come from (an f32 sweep reads a rare pair's f64 coordinates
+    /// there: its gather holds only the f32 offsets).
+    grid: &'a CellGrid,
     from: usize,
 }
 
+/// The arithmetic of a pair sweep's distances (`--sweep-precision`).
+///
+/// In f32, each swept cell's candidates are gathered as offsets from that cell's centre,
+/// computed in f64 and rounded once to f32, so their error is bounded by the stencil's size, not
+/// by where the box lies or how large it is. The f32 distance d̃ of a pair then differs from
+/// the exact d by at most
+///
+/// ```text
+/// δ = 4 u (2√3 R + 3 r_hi),   u = 2⁻²⁴ (f32 unit roundoff),   R = (k + 1) · cell
+/// ```
+///
+/// (R bounds the offsets: candidates lie within k cells of the swept cell along each axis;
+/// 2√3 u R covers the two rounded offsets of each coordinate, 3 u d the rounded difference,
+/// squares, sum and square root, first order in u — Higham, *Accuracy and Stability of
+/// Numerical Algorithms*, 2nd ed. 2002, §3.1 — and the factor 4 the higher orders and the
+/// rounded bin arithmetic, which adds 4 u (bins + 1) bins). A pair whose d̃ lies within that bound
+/// of a bin edge (the range's ends included; the lower end at r = 0 excepted, as no distance is
+/// below it) is an *edge pair*: exact arithmetic might put it in the neighbouring bin. Every
+/// other pair lands in the bin the f64 sweep gives it. Short pairs (bond neighbours) are always
+/// decided in f64, so bonds do not depend on the precision.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    /// Distances in f64.
+    #[default]
+    F64,
+    /// Distances in f32; edge pairs binned as f32 puts them and counted.
+    F32,
+    /// Distances in f32; edge pairs counted and re-binned from their f64 distances, so the
+    /// histogram is the f64 one, and those whose bin differs counted too.
+    F32Exact,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+            Precision::F32Exact => "f32-exact",
+        }
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "f64" => Ok(Precision::F64),
+            "f32" => Ok(Precision::F32),
+            "f32-exact" => Ok(Precision::F32Exact),
+            _ => Err(format!(
+                "sweep precision '{s}': expected f64, f32 or f32-exact"
+            )),
+        }
+    }
+}
+
+/// What f32 rounding did to a sweep's pairs, in the histogram's units (a pair adds its weight).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct RoundingTally {
+    /// Pairs within the f32 error bound of a bin edge (see [`Precision`]).
+    pub edge: u64,
+    /// Of those, the pairs whose f32 bin differs from the f64 one (`f32-exact` only: the other
+    /// modes do not compute the f64 distance).
+    pub changed: u64,
+}
+
+impl RoundingTally {
+    pub fn plus(self, o: RoundingTally) -> RoundingTally {
+        RoundingTally {
+            edge: self.edge + o.edge,
+            changed: self.changed + o.changed,
+        }
+    }
+}
+
+/// A [`pair_sweep_in`]'s result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Swept {
+    pub hist: Vec<u64>,
+    pub pairs: Vec<[u32; 2]>,
+    pub rounding: RoundingTally,
+}
+
+/// For each 8-bit mask, the lane permutation that moves the set lanes, in order, to the front
+/// (the AVX2 left-pack of [`Sweep::run_single_avx2`]).
+static LEFT_PACK: [[u32; 8]; 256] = left_pack_table();
+
+const fn left_pack_table() -> [[u32; 8]; 256] {
+    let mut table = [[0u32; 8]; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut k = 0;
+        let mut lane = 0;
+        while lane < 8 {
+            if m >> lane & 1 == 1 {
+                table[m][k] = lane as u32;
+                k += 1;
+            }
+            lane += 1;
+        }
+        m += 1;
+    }
+    table
+}
+
+/// Throw-away histogram slots past the bins of an f32 sweep (a power of two).
+const DUMP_SLOTS: usize = 8;
+
+/// The constants of an f32 sweep (see [`Precision`]).
+#[derive(Clone, Copy)]
+struct Single {
+    exact: bool,
+    /// The squared range and short-pair cutoff widened by twice the error bound, so that no pair
+    /// the f64 sweep keeps is dropped (negative: nothing kept).
+    lo2: f32,
+    hi2: f32,
+    cut2: f32,
+    r_lo: f32,
+    inv_dr: f32,
+    /// The error bound in bins: a pair within it of an edge is an edge pair.
+    eta: f32,
+    /// Whether bin 0's lower edge counts (not when it is r = 0).
+    low_edge: bool,
+}
+
 /// The binning constants of one sweep.
+#[derive(Clone, Copy)]
 struct Sweep {
     lo2: f64,
     hi2: f64,
@@ -637,9 +872,55 @@ struct Sweep {
     r_lo: f64,
     inv_dr: f64,
     bins: usize,
+    /// With an f32 sweep.
+    single: Option<Single>,
 }
 
 impl Sweep {
+    /// This sweep in `precision`, over `grid` with candidates at most `reach` cells away along
+    /// each axis and distances below `r_hi`.
+    fn in_precision(self, precision: Precision, grid: &CellGrid, reach: usize, r_hi: f64) -> Sweep {
+        let exact = match precision {
+            Precision::F64 => {
+                return Sweep {
+                    single: None,
+                    ..self
+                }
+            }
+            Precision::F32 => false,
+            Precision::F32Exact => true,
+        };
+        let u = f32::EPSILON as f64 / 2.0;
+        let offsets = (reach as f64 + 1.0) * grid.cell;
+        let delta = 4.0 * u * (2.0 * 3f64.sqrt() * offsets + 3.0 * r_hi);
+        let widened = |r2: f64, by: f64| {
+            if r2 < 0.0 || (r2 == 0.0 && by > 0.0) {
+                -1.0
+            } else {
+                let r = (r2.sqrt() + by).max(0.0);
+                (r * r) as f32
+            }
+        };
+        let eta = delta * self.inv_dr * 2.0 + 4.0 * u * (self.bins as f64 + 1.0) * 4.0;
+        Sweep {
+            single: Some(Single {
+                exact,
+                lo2: if self.r_lo > 2.0 * delta {
+                    ((self.r_lo - 2.0 * delta).powi(2)) as f32
+                } else {
+                    0.0
+                },
+                hi2: widened(self.hi2, 2.0 * delta),
+                cut2: widened(self.cut2, 2.0 * delta),
+                r_lo: self.r_lo as f32,
+                inv_dr: self.inv_dr as f32,
+                eta: eta as f32,
+                low_edge: self.r_lo > 0.0,
+            }),
+            ..self
+        }
+    }
+
     #[inline(always)]
     fn collects(&self) -> bool {
         self.cut2 >= 0.0
@@ -657,6 +938,7 @@ impl Sweep {
             a,
             cand,
             from,
+            ..
         } = job;
         const BLOCK: usize = 128;
         let collect = self.collects();
@@ -723,10 +1005,308 @@ impl Sweep {
         self.run_body(job)
     }
 
+    /// [`Sweep::run_body`] in f32 (see [`Precision`]), in blocks of candidates. One
+    /// branch-free pass computes each candidate's distance, bin, edge test and *slot*: its bin
+    /// if it is in range and not an edge pair, else one of [`DUMP_SLOTS`] throw-away slots past
+    /// the bins (`hist` is that much longer), taken in turn so that their increments do not
+    /// wait on each other. A second pass adds every candidate's weight to its slot — no
+    /// compaction, whose running count is a serial chain. A third visits the rare candidates
+    /// that are edge pairs in range or short pairs: edge pairs are counted and, with `exact`,
+    /// re-binned from f64 exactly as `run_body` would; short pairs are decided in f64.
+    #[inline(always)]
+    fn run_single_body(&self, s: &Single, job: Job) {
+        let Job {
+            hist,
+            pairs,
+            tally,
+            a,
+            cand,
+            grid,
+            from,
+        } = job;
+        const BLOCK: usize = 128;
+        debug_assert!(hist.len() >= self.bins + DUMP_SLOTS);
+        let collect = self.collects();
+        let to = cand.xr.len();
+        let [xa, ya, za] = a.rel;
+        let bins_f = self.bins as f32;
+        let dump = self.bins as u32;
+        let mut slot = [0u32; BLOCK];
+        let mut bin = [0u32; BLOCK];
+        let mut rare = [0u8; BLOCK];
+        let mut start = from;
+        while start < to {
+            let len = (to - start).min(BLOCK);
+            let (xb, yb, zb) = (
+                &cand.xr[start..start + len],
+                &cand.yr[start..start + len],
+                &cand.zr[start..start + len],
+            );
+            let mut any = 0u8;
+            for j in 0..len {
+                let (dx, dy, dz) = (xb[j] - xa, yb[j] - ya, zb[j] - za);
+                let d2 = dx * dx + dy * dy + dz * dz;
+                let x = (d2.sqrt() - s.r_lo) * s.inv_dr;
+                // max maps NaN to 0, so the value converted lies in [0, bins]: converted
+                // unchecked (a checked `as` saturates lane by lane, unvectorised) and signed
+                // (AVX2 has no vector f32 → u32).
+                // SAFETY: 0 <= x <= bins < 2^31.
+                let t = unsafe { x.max(0.0).min(bins_f).to_int_unchecked::<i32>() } as u32;
+                let frac = x - t as f32;
+                let edge = ((frac < s.eta) & ((t > 0) | s.low_edge)) | (frac > 1.0 - s.eta);
+                let in_range = (d2 < s.hi2) & (d2 >= s.lo2);
+                let plain = in_range & !edge;
+                slot[j] = if plain {
+                    t
+                } else {
+                    dump + (j as u32 & (DUMP_SLOTS as u32 - 1))
+                };
+                bin[j] = t;
+                let r = ((in_range & edge) as u8) | (((d2 <= s.cut2) & collect) as u8) << 1;
+                rare[j] = r;
+                any |= r;
+            }
+            let ws = &cand.ws[start..start + len];
+            for j in 0..len {
+                hist[slot[j] as usize] += (a.w + ws[j]) as u64;
+            }
+            if any == 0 {
+                start += len;
+                continue;
+            }
+            for j in 0..len {
+                let r = rare[j];
+                if r != 0 {
+                    let w = (a.w + ws[j]) as u64;
+                    self.settle(
+                        s,
+                        &mut *hist,
+                        &mut *pairs,
+                        &mut *tally,
+                        &a,
+                        cand,
+                        grid,
+                        start + j,
+                        bin[j],
+                        r,
+                        w,
+                    );
+                }
+            }
+            start += len;
+        }
+    }
+
+    /// A rare candidate `k` of an f32 sweep (`r`: bit 0 an edge pair in range, bit 1 a short
+    /// pair candidate) whose f32 bin is `bin` (`bins` if beyond the range) and weight `w`: a short
+    /// pair is decided in f64 (bonds do not depend on the precision); an edge pair is counted
+    /// and binned as f32 puts it or, with `exact`, re-binned from f64 exactly as `run_body`
+    /// would, counting it as changed if that bin differs.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn settle(
+        &self,
+        s: &Single,
+        hist: &mut [u64],
+        pairs: &mut Vec<[u32; 2]>,
+        tally: &mut RoundingTally,
+        a: &Point,
+        cand: &Candidates,
+        grid: &CellGrid,
+        k: usize,
+        bin: u32,
+        r: u8,
+        w: u64,
+    ) {
+        let q = cand.sorted[k] as usize;
+        let (dx, dy, dz) = (
+            grid.xs[q] - a.x[0],
+            grid.ys[q] - a.x[1],
+            grid.zs[q] - a.x[2],
+        );
+        let d2 = dx * dx + dy * dy + dz * dz;
+        if r & 2 != 0 && a.f | cand.fs[k] != 0 && d2 <= self.cut2 {
+            pairs.push([a.sorted, cand.sorted[k]]);
+        }
+        if r & 1 == 0 {
+            return;
+        }
+        tally.edge += w;
+        let in_f32 = bin < self.bins as u32;
+        if !s.exact {
+            if in_f32 {
+                hist[bin as usize] += w;
+            }
+            return;
+        }
+        if d2 < self.hi2 && d2 >= self.lo2 {
+            let top = (self.bins - 1) as f64;
+            let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, top);
+            let b = x as usize;
+            hist[b] += w;
+            tally.changed += w * (!in_f32 || bin as usize != b) as u64;
+        } else {
+            tally.changed += w * in_f32 as u64;
+        }
+    }
+
+    fn run_single(&self, s: &Single, job: Job) {
+        self.run_single_body(s, job)
+    }
+
+    /// [`Sweep::run_single_body`] with AVX2 intrinsics: eight candidates per vector, the same
+    /// operations in the same order (so the same bins and edge tests), and instead of the dump
+    /// slots a left-pack — a table maps each 8-bit in-range mask to the permutation that moves
+    /// those lanes to the front — so that only the pairs in range are binned.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_single_avx2(&self, s: &Single, job: Job) {
+        use std::arch::x86_64::*;
+        let Job {
+            hist,
+            pairs,
+            tally,
+            a,
+            cand,
+            grid,
+            from,
+        } = job;
+        const BLOCK: usize = 128;
+        let collect = self.collects();
+        let to = cand.xr.len();
+        let (xa, ya, za) = (
+            _mm256_set1_ps(a.rel[0]),
+            _mm256_set1_ps(a.rel[1]),
+            _mm256_set1_ps(a.rel[2]),
+        );
+        let (lo2, hi2, cut2) = (
+            _mm256_set1_ps(s.lo2),
+            _mm256_set1_ps(s.hi2),
+            _mm256_set1_ps(s.cut2),
+        );
+        let (r_lo, inv_dr) = (_mm256_set1_ps(s.r_lo), _mm256_set1_ps(s.inv_dr));
+        let (zero, bins_f) = (_mm256_setzero_ps(), _mm256_set1_ps(self.bins as f32));
+        let (eta, one_eta) = (_mm256_set1_ps(s.eta), _mm256_set1_ps(1.0 - s.eta));
+        let low_edge = _mm256_set1_epi32(if s.low_edge { -1 } else { 0 });
+        let izero = _mm256_setzero_si256();
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        // Packed bins and candidate offsets of the pairs in range; 8 spare slots for the last store.
+        let mut kb = [0u32; BLOCK + 8];
+        let mut kj = [0u32; BLOCK + 8];
+        let mut lane_bins = [0u32; 8];
+        let mut start = from;
+        while start < to {
+            let len = (to - start).min(BLOCK);
+            let mut kept = 0usize;
+            let mut j = 0usize;
+            while j < len {
+                let at = start + j;
+                let n = (len - j).min(8) as i32;
+                let valid = _mm256_cmpgt_epi32(_mm256_set1_epi32(n), lane);
+                // SAFETY: only lanes < n, inside the candidates, are loaded.
+                let xb = _mm256_maskload_ps(cand.xr.as_ptr().add(at), valid);
+                let yb = _mm256_maskload_ps(cand.yr.as_ptr().add(at), valid);
+                let zb = _mm256_maskload_ps(cand.zr.as_ptr().add(at), valid);
+                let (dx, dy, dz) = (
+                    _mm256_sub_ps(xb, xa),
+                    _mm256_sub_ps(yb, ya),
+                    _mm256_sub_ps(zb, za),
+                );
+                let d2 = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let x = _mm256_mul_ps(_mm256_sub_ps(_mm256_sqrt_ps(d2), r_lo), inv_dr);
+                // max(x, 0) returns 0 for NaN, as f32::max does.
+                let xc = _mm256_min_ps(_mm256_max_ps(x, zero), bins_f);
+                let t = _mm256_cvttps_epi32(xc);
+                let frac = _mm256_sub_ps(x, _mm256_cvtepi32_ps(t));
+                let near_lo = _mm256_and_si256(
+                    _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LT_OQ>(frac, eta)),
+                    _mm256_or_si256(_mm256_cmpgt_epi32(t, izero), low_edge),
+                );
+                let near_hi = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(frac, one_eta));
+                let edge = _mm256_or_si256(near_lo, near_hi);
+                let in_range = _mm256_and_si256(
+                    valid,
+                    _mm256_castps_si256(_mm256_and_ps(
+                        _mm256_cmp_ps::<_CMP_LT_OQ>(d2, hi2),
+                        _mm256_cmp_ps::<_CMP_GE_OQ>(d2, lo2),
+                    )),
+                );
+                let plain = _mm256_andnot_si256(edge, in_range);
+                let m = _mm256_movemask_ps(_mm256_castsi256_ps(plain)) as usize;
+                let perm = _mm256_loadu_si256(LEFT_PACK[m].as_ptr() as *const __m256i);
+                _mm256_storeu_si256(
+                    kb.as_mut_ptr().add(kept) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(t, perm),
+                );
+                let js = _mm256_add_epi32(lane, _mm256_set1_epi32(j as i32));
+                _mm256_storeu_si256(
+                    kj.as_mut_ptr().add(kept) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(js, perm),
+                );
+                kept += m.count_ones() as usize;
+                let rare_edge =
+                    _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(in_range, edge)))
+                        as u32;
+                let rare_short = if collect {
+                    let sh = _mm256_and_si256(
+                        valid,
+                        _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(d2, cut2)),
+                    );
+                    _mm256_movemask_ps(_mm256_castsi256_ps(sh)) as u32
+                } else {
+                    0
+                };
+                if rare_edge | rare_short != 0 {
+                    _mm256_storeu_si256(lane_bins.as_mut_ptr() as *mut __m256i, t);
+                    let mut both = rare_edge | rare_short;
+                    while both != 0 {
+                        let l = both.trailing_zeros();
+                        let r = (rare_edge >> l & 1) as u8 | ((rare_short >> l & 1) as u8) << 1;
+                        let k = at + l as usize;
+                        let w = (a.w + cand.ws[k]) as u64;
+                        self.settle(
+                            s,
+                            &mut *hist,
+                            &mut *pairs,
+                            &mut *tally,
+                            &a,
+                            cand,
+                            grid,
+                            k,
+                            lane_bins[l as usize],
+                            r,
+                            w,
+                        );
+                        both &= both - 1;
+                    }
+                }
+                j += 8;
+            }
+            for t in 0..kept {
+                let w = a.w + cand.ws[start + kj[t] as usize];
+                hist[kb[t] as usize] += w as u64;
+            }
+            start += len;
+        }
+    }
+
     /// Runs `job` with the `kernel` build, which the caller has checked runs on this CPU (it is
-    /// [`Kernel::best`] or asserted among [`Kernel::available`]).
+    /// [`Kernel::best`] or asserted among [`Kernel::available`]). An f32 sweep has no AVX-512
+    /// build: where that runs, so does AVX2.
     #[inline(always)]
     fn dispatch(&self, kernel: Kernel, job: Job) {
+        if let Some(s) = &self.single {
+            match kernel {
+                // SAFETY: AVX-512 implies AVX2, and callers pass only builds this CPU runs.
+                #[cfg(target_arch = "x86_64")]
+                Kernel::Avx512 | Kernel::Avx2 => unsafe { self.run_single_avx2(s, job) },
+                _ => self.run_single(s, job),
+            }
+            return;
+        }
         match kernel {
             // SAFETY: the callers pass only builds this CPU runs (see above).
             #[cfg(target_arch = "x86_64")]
@@ -756,6 +1336,7 @@ impl Sweep {
             a,
             cand,
             from,
+            ..
         } = job;
         use std::arch::x86_64::*;
         const BLOCK: usize = 128;
@@ -870,7 +1451,8 @@ mod tests {
             .map(|_| (rng.random::<f64>() < 0.3).then(|| rng.random_range(0..groups as u16)))
             .collect();
         for (r_lo, r_hi, bins) in [(0.0, 2.5, 50), (0.3, 1.7, 7)] {
-            let (hists, none) = centre_sweep(&pts, &group, groups, None, r_lo, r_hi, bins);
+            let (hists, none, _) =
+                centre_sweep(&pts, &group, groups, None, r_lo, r_hi, bins, Precision::F64);
             assert!(none.is_empty());
             for g in 0..groups as u16 {
                 // The weighted sweep with weight 1 on this group's centres: one count per
@@ -906,7 +1488,7 @@ mod tests {
             flags: &flags,
             cutoff,
         });
-        let (hists, pairs) = centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20);
+        let (hists, pairs, _) = centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20, Precision::F64);
         let w: Vec<u8> = group.iter().map(|g| g.is_some() as u8).collect();
         let (exact_hist, exact_pairs) = pair_sweep(&pts, &w, short, 0.0, 2.0, 20);
         assert_eq!(hists[0], exact_hist);
@@ -925,7 +1507,8 @@ mod tests {
             .num_threads(1)
             .build()
             .unwrap();
-        let again = one.install(|| centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20).1);
+        let again =
+            one.install(|| centre_sweep(&pts, &group, 1, short, 0.0, 2.0, 20, Precision::F64).1);
         assert_eq!(again, pairs);
     }
 
@@ -958,5 +1541,113 @@ mod tests {
                 assert_eq!(got, want, "{k:?} at n = {n}");
             }
         }
+    }
+
+    /// Random points in a box of side `side` whose corner is at `offset` along each axis.
+    fn cloud(seed: u64, n: usize, side: f64, offset: f64) -> Vec<[f64; 3]> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| [0; 3].map(|_| offset + rng.random::<f64>() * side))
+            .collect()
+    }
+
+    /// The f32 sweep's bound: `f32-exact` gives the f64 histogram and pairs bit for bit (so no
+    /// pair outside the edge band moved), `f32` differs from it by at most the edge pairs, the
+    /// changed pairs are among the edge pairs, and both hold as well far from the origin, where
+    /// the absolute f32 spacing of the coordinates exceeds a bin width many times over.
+    #[test]
+    fn the_f32_sweep_moves_only_edge_pairs_and_f32_exact_moves_none() {
+        for (offset, r_lo) in [(0.0, 0.0), (3.0e6, 0.0), (-1.0e7, 0.05)] {
+            let pts = cloud(21, 4000, 4.0, offset);
+            let weight: Vec<u8> = (0..pts.len()).map(|i| (i % 3 != 0) as u8).collect();
+            let flags: Vec<u8> = (0..pts.len()).map(|i| (i % 2) as u8).collect();
+            let short = Some(ShortPairs {
+                flags: &flags,
+                cutoff: 0.2,
+            });
+            let (r_hi, bins) = (0.6, 300);
+            let portable = pair_sweep_in(
+                &pts,
+                &weight,
+                short,
+                r_lo,
+                r_hi,
+                bins,
+                Precision::F32,
+                Kernel::Portable,
+            );
+            for kernel in Kernel::available() {
+                let run = |p| pair_sweep_in(&pts, &weight, short, r_lo, r_hi, bins, p, kernel);
+                let f64s = run(Precision::F64);
+                assert_eq!(f64s.rounding, RoundingTally::default());
+                let exact = run(Precision::F32Exact);
+                assert_eq!(exact.hist, f64s.hist, "offset {offset}, {kernel:?}");
+                assert_eq!(exact.pairs, f64s.pairs, "bonds are decided in f64");
+                let f32s = run(Precision::F32);
+                assert_eq!(f32s, portable, "every build bins alike, {kernel:?}");
+                assert_eq!(f32s.pairs, f64s.pairs);
+                assert_eq!(f32s.rounding.edge, exact.rounding.edge);
+                assert_eq!(f32s.rounding.changed, 0, "f32 alone does not know");
+                let moved: u64 = f32s
+                    .hist
+                    .iter()
+                    .zip(&f64s.hist)
+                    .map(|(a, b)| a.abs_diff(*b))
+                    .sum();
+                // A changed pair leaves one bin and enters another (or the range).
+                assert!(moved <= 2 * exact.rounding.changed, "{moved} moved");
+                assert!(exact.rounding.changed <= exact.rounding.edge);
+                let total: u64 = f64s.hist.iter().sum();
+                let share = exact.rounding.edge as f64 / total as f64;
+                // The band is 2η ≈ 2.9e-3 of a bin here, wherever the box lies.
+                assert!(
+                    share > 1e-3 && share < 5e-3,
+                    "edge share {share} at {offset}"
+                );
+                eprintln!(
+                    "offset {offset}: {} edge, {} changed of {total}",
+                    exact.rounding.edge, exact.rounding.changed
+                );
+            }
+        }
+    }
+
+    /// The centre sweep in f32-exact counts what it counts in f64, with its tally.
+    #[test]
+    fn the_centre_sweep_in_f32_exact_gives_the_f64_counts() {
+        let pts = cloud(22, 3000, 5.0, 1.0e5);
+        let group: Vec<Option<u16>> = (0..pts.len())
+            .map(|i| (i % 4 == 0).then_some((i % 3) as u16))
+            .collect();
+        let flags: Vec<u8> = (0..pts.len()).map(|i| (i % 5 == 0) as u8).collect();
+        let short = Some(ShortPairs {
+            flags: &flags,
+            cutoff: 0.3,
+        });
+        let run = |p| centre_sweep(&pts, &group, 3, short, 0.0, 0.9, 90, p);
+        let (h64, p64, t64) = run(Precision::F64);
+        let (h32, p32, t32) = run(Precision::F32Exact);
+        assert_eq!(t64, RoundingTally::default());
+        assert_eq!((h32, p32), (h64.clone(), p64));
+        assert!(t32.edge > 0 && t32.changed <= t32.edge);
+        let (hf, _, tf) = run(Precision::F32);
+        let moved: u64 = hf
+            .iter()
+            .flatten()
+            .zip(h64.iter().flatten())
+            .map(|(a, b)| a.abs_diff(*b))
+            .sum();
+        assert!(moved <= 2 * t32.changed && tf.edge == t32.edge);
+    }
+
+    #[test]
+    fn sweep_precisions_parse_and_print_alike() {
+        for p in [Precision::F64, Precision::F32, Precision::F32Exact] {
+            assert_eq!(p.name().parse::<Precision>(), Ok(p));
+        }
+        assert!("f16"
+            .parse::<Precision>()
+            .unwrap_err()
+            .contains("f32-exact"));
     }
 }

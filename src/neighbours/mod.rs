@@ -21,7 +21,10 @@
 mod grid;
 mod list;
 
-pub use grid::{centre_sweep, morton_order, pair_sweep, pair_sweep_with, PointGrid, ShortPairs};
+pub use grid::{
+    centre_sweep, morton_order, pair_sweep, pair_sweep_in, pair_sweep_with, PointGrid, Precision,
+    RoundingTally, ShortPairs, Swept,
+};
 pub use list::NeighbourList;
 
 use crate::frame::Frame;
@@ -255,7 +258,7 @@ impl Neighbours {
 
     /// Histogram of pair distances over all points (see [`pair_sweep`]) and, when
     /// `short_cutoff` is given, every pair within it that has a real particle at one end
-    /// (see [`pair_sweep`]); `r_hi` must not exceed the margin.
+    /// (see [`pair_sweep`]); `r_hi` must not exceed the margin. Distances in `precision`.
     pub fn pair_sweep(
         &self,
         weight: &[u8],
@@ -263,7 +266,8 @@ impl Neighbours {
         r_lo: f64,
         r_hi: f64,
         bins: usize,
-    ) -> (Vec<u64>, Vec<[u32; 2]>) {
+        precision: Precision,
+    ) -> Swept {
         self.check_range(r_hi);
         let flags: Vec<u8> = match short_cutoff {
             Some(_) => self.real.iter().map(|&r| r as u8).collect(),
@@ -273,7 +277,16 @@ impl Neighbours {
             flags: &flags,
             cutoff,
         });
-        pair_sweep(&self.points, weight, short, r_lo, r_hi, bins)
+        pair_sweep_in(
+            &self.points,
+            weight,
+            short,
+            r_lo,
+            r_hi,
+            bins,
+            precision,
+            crate::simd::Kernel::best(),
+        )
     }
 
     /// Whether queries beyond the margin are still complete: no axis is periodic, so there are

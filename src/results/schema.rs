@@ -10,6 +10,7 @@ use crate::analysis::frame::{FrameAnalysis, RattlerSummary, RegionSummary, Voron
 use crate::analysis::rdf::{Rdf, RdfMetrics};
 use crate::analysis::steinhardt::OrderSummary;
 use crate::analysis::xi::{XiMetrics, XiRdf};
+use crate::neighbours::Precision;
 use serde_json::{json, Map, Value};
 
 /// What a field is read from. The frame-level groups read `analysis` (always present when a
@@ -89,6 +90,8 @@ pub enum When {
     Warnings,
     /// `--centres`: g(r) from a subset of its centres, with standard errors.
     Sampled,
+    /// `--sweep-precision f32|f32-exact`: g(r)'s distances in f32, with the rounding counted.
+    Single,
 }
 
 impl When {
@@ -104,6 +107,7 @@ impl When {
             When::Wigner => !a.particles.averaged_w.is_empty(),
             When::Warnings => !a.warnings.is_empty(),
             When::Sampled => a.rdf.sample.is_some(),
+            When::Single => a.rdf.rounding.is_some(),
         }
     }
 }
@@ -181,7 +185,7 @@ impl Layout {
             When::Xi | When::SizeClasses => self.xi,
             When::Wigner => self.wigner,
             When::Sampled => self.sampled,
-            When::Warnings => false,
+            When::Warnings | When::Single => false,
         }
     }
 }
@@ -448,7 +452,23 @@ pub const RDF: &[Field] = &[
     only(When::Sampled, column("first_min_g_se", "first_min_g_se", "1", "standard error of first_min_g (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.first_min_g)))),
     only(When::Sampled, column("first_min_r_over_d_se", "first_min_r_over_d_se", "d", "standard error of first_min_r_over_d (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.first_min_r_over_d)))),
     only(When::Sampled, column("cn_first_min_se", "cn_first_min_se", "1", "standard error of cn_first_min (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.cn_first_min)))),
+    only(When::Single, json_only("sweep_precision", "text", "arithmetic of the pair distances: f32 (offsets from each cell's centre, rounded once) or f32-exact (f32, with the edge pairs re-binned from f64: the f64 histogram); bonds are decided in f64 either way", |s| json!(rounding(s).precision.name()))),
+    only(When::Single, json_only("f32_edge_pairs", "count", "counted (centre, neighbour) pairs whose f32 distance lies within the f32 error bound of a bin edge, so that exact arithmetic might bin them next door; every other pair is in its f64 bin", |s| json!(rounding(s).tally.edge))),
+    only(When::Single, json_only("f32_edge_fraction", "1", "f32_edge_pairs over all pairs counted in the histogram", |s| num(rounding(s).tally.edge as f64 / s.rdf.counts.iter().sum::<u64>().max(1) as f64))),
+    only(When::Single, json_only("f32_changed_pairs", "count", "with f32-exact: the edge pairs whose f32 bin differed from their f64 bin (re-binned, so the histogram is exact); what plain f32 would have put in another bin. null with f32", |s| {
+        let r = rounding(s);
+        match r.precision {
+            Precision::F32Exact => json!(r.tally.changed),
+            _ => Value::Null,
+        }
+    })),
 ];
+
+fn rounding(s: &Source<'_>) -> crate::analysis::rdf::SweepRounding {
+    s.rdf
+        .rounding
+        .expect("rounding fields are read with an f32 sweep")
+}
 
 /// How the standard errors of the particle means under `--centres` are defined.
 pub const PARTICLE_SE_DEFINITION: &str = "standard error of z_mean as an estimate of the mean over all analysed particles, from a simple random sample of m of them (--centres): s/sqrt(m) * sqrt(1 - m/M), s the sample standard deviation of the per-particle values, M the analysed particles (Cochran 1977, eq. 2.12)";
@@ -686,6 +706,7 @@ fn object(fields: &[Field], s: &Source<'_>) -> Map<String, Value> {
             f.when == When::Always
                 || s.analysis.is_some_and(|a| f.when.present(a))
                 || (f.when == When::Sampled && s.rdf.sample.is_some())
+                || (f.when == When::Single && s.rdf.rounding.is_some())
         })
         .map(|f| (f.key.to_string(), (f.read)(s)))
         .collect()
@@ -1079,6 +1100,7 @@ pub fn markdown() -> String {
                 When::Wigner => " (with `--w`)",
                 When::Warnings => " (when there are any)",
                 When::Sampled => " (with `--centres`)",
+                When::Single => " (with `--sweep-precision f32` or `f32-exact`)",
             };
             s += &format!(
                 "| `{key}` | {col} | {} | {}{with} |\n",

@@ -16,6 +16,7 @@ use crate::analysis::steinhardt::NeighbourRule;
 use crate::analysis::Length;
 use crate::io::atomic::write_text;
 use crate::io::{DumpReader, ReadOptions};
+use crate::neighbours::Precision;
 use crate::plot::{render, Chart, Point, Series};
 use crate::sim::output::snapshot_stem;
 use crate::sim::{GrowthSchedule, Scene};
@@ -375,6 +376,7 @@ fn write_outputs(
         &dir.join("tradeoff.csv"),
         ["knob", "setting", "reference", "seconds"],
         ("error", "seed_sd", &METRICS),
+        &[],
         rows.iter().map(|r| {
             let head = [
                 r.knob.clone(),
@@ -492,6 +494,10 @@ pub struct CentresRow {
     pub stated: [f64; 4],
     /// Mean over seeds of the share of centres used.
     pub fraction: f64,
+    /// With an f32 sweep: what rounding did to g(r)'s pairs.
+    pub rounding: Option<crate::neighbours::RoundingTally>,
+    /// Pairs g(r) counted (to put the rounding in proportion).
+    pub pairs: u64,
 }
 
 fn stated_errors(a: &FrameAnalysis) -> [f64; 4] {
@@ -551,6 +557,8 @@ pub fn measure_centres(
             error: [0.0; 4],
             stated: [0.0; 4],
             fraction: 1.0,
+            rounding: None,
+            pairs: exact.rdf.counts.iter().sum(),
         });
         let settings: Vec<(String, SampleSize)> = CENTRES_SHARES
             .iter()
@@ -583,6 +591,37 @@ pub fn measure_centres(
                 error,
                 stated,
                 fraction,
+                rounding: None,
+                pairs: 0,
+            });
+        }
+        // The f32 sweep: exact centres, so no stated error; the same packing each time.
+        for precision in [Precision::F32, Precision::F32Exact] {
+            let mut s = base.clone();
+            s.rdf.precision = precision;
+            let mut times = Vec::new();
+            let mut last = None;
+            for _ in 0..seeds.max(1) {
+                let (a, t) = timed(&s)?;
+                times.push(t);
+                last = Some(a);
+            }
+            let a = last.expect("at least one run");
+            let v = values(&a);
+            let seconds = median(&mut times);
+            let label = format!("--sweep-precision {}", precision.name());
+            log(&format!(
+                "centres: N = {n}, {label}: {seconds:.3} s per frame"
+            ));
+            rows.push(CentresRow {
+                particles: n,
+                setting: label,
+                seconds,
+                error: [0, 1, 2, 3].map(|k| (v[k] - truth[k]).abs()),
+                stated: [0.0; 4],
+                fraction: 1.0,
+                rounding: a.rdf.rounding.map(|r| r.tally),
+                pairs: a.rdf.counts.iter().sum(),
             });
         }
     }
@@ -611,6 +650,7 @@ fn write_csv(
     path: &Path,
     leading: [&str; 4],
     (first, second, metrics): (&str, &str, &[&str]),
+    trailing: &[&str],
     rows: impl Iterator<Item = Vec<String>>,
 ) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -619,6 +659,7 @@ fn write_csv(
         .map(|c| c.to_string())
         .chain(metrics.iter().map(|m| format!("{first}_{m}")))
         .chain(metrics.iter().map(|m| format!("{second}_{m}")))
+        .chain(trailing.iter().map(|c| c.to_string()))
         .collect();
     w.write_record(&head)?;
     for rec in rows {
@@ -633,6 +674,7 @@ fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
         &dir.join("tradeoff_centres.csv"),
         ["particles", "setting", "fraction", "seconds"],
         ("error", "stated_se", &CENTRES_METRICS),
+        &["f32_edge_pairs", "f32_changed_pairs"],
         rows.iter().map(|r| {
             let head = [
                 r.particles.to_string(),
@@ -641,7 +683,10 @@ fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
                 format!("{:.6}", r.seconds),
             ];
             let values = r.error.iter().chain(&r.stated).map(|e| format!("{e:.6e}"));
-            head.into_iter().chain(values).collect()
+            let rounding = r.rounding.map_or([String::new(), String::new()], |t| {
+                [t.edge.to_string(), t.changed.to_string()]
+            });
+            head.into_iter().chain(values).chain(rounding).collect()
         }),
     )?;
     let mut md = format!(
@@ -657,6 +702,8 @@ fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
             .map(|k| {
                 if r.setting == "exact" {
                     "reference".to_string()
+                } else if r.rounding.is_some() {
+                    num(r.error[k])
                 } else {
                     format!("{} ({})", num(r.error[k]), num(r.stated[k]))
                 }
@@ -671,6 +718,26 @@ fn write_centres(rows: &[CentresRow], seeds: u64, dir: &Path) -> Result<()> {
             exact / r.seconds,
             cells.join(" | ")
         ));
+    }
+    let f32_rows: Vec<&CentresRow> = rows.iter().filter(|r| r.rounding.is_some()).collect();
+    if !f32_rows.is_empty() {
+        md.push_str("\nf32 sweeps (every centre; bonds in f64): pairs within f32 rounding of a bin edge, and of those the pairs whose bin differs from f64 (f32-exact re-bins them; f32 keeps them where f32 puts them).\n\n| N | setting | edge pairs | share of pairs | changed pairs |\n|---|---|---|---|---|\n");
+        for r in f32_rows {
+            let t = r.rounding.expect("filtered");
+            let changed = if r.setting.ends_with("f32-exact") {
+                t.changed.to_string()
+            } else {
+                "(not computed)".to_string()
+            };
+            md.push_str(&format!(
+                "| {} | {} | {} | {:.2e} | {} |\n",
+                r.particles,
+                r.setting,
+                t.edge,
+                t.edge as f64 / r.pairs.max(1) as f64,
+                changed
+            ));
+        }
     }
     write_text(&dir.join("tradeoff_centres.md"), &md)
 }
