@@ -447,6 +447,7 @@ fn ball_stencil(cell: f64, r: f64) -> Vec<(i64, i64, usize)> {
 /// `<= short.cutoff`: each unordered pair once (a pair of two bond centres from the lower
 /// index), as point indices, in an order that does not depend on the number of threads. The
 /// bond lists built from them are complete for the bond centres only.
+#[allow(clippy::too_many_arguments)]
 pub fn centre_sweep(
     points: &[[f64; 3]],
     group: &[Option<u16>],

@@ -541,6 +541,9 @@ pub fn measure_centres(
             let a = FrameAnalysis::compute(&frame, s).map_err(|e| anyhow::anyhow!("{e}"))?;
             Ok((a, start.elapsed().as_secs_f64()))
         };
+        // One untimed run first: the first analysis in a process also pays for its page
+        // faults and thread start-up, which would flatter every later setting.
+        timed(&base)?;
         let mut exact_times = Vec::new();
         let mut exact = None;
         for _ in 0..seeds.max(1) {
