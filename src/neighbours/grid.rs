@@ -1631,7 +1631,7 @@ mod tests {
         assert_eq!(t64, RoundingTally::default());
         assert_eq!((h32, p32), (h64.clone(), p64));
         assert!(t32.edge > 0 && t32.changed <= t32.edge);
-        let (hf, _, tf) = run(Precision::F32);
+        let (hf, pf, tf) = run(Precision::F32);
         let moved: u64 = hf
             .iter()
             .flatten()
@@ -1639,6 +1639,12 @@ mod tests {
             .map(|(a, b)| a.abs_diff(*b))
             .sum();
         assert!(moved <= 2 * t32.changed && tf.edge == t32.edge);
+        // Integer sums and pairs in row order: the same result on one thread.
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        assert_eq!(one.install(|| run(Precision::F32)), (hf, pf, tf));
     }
 
     #[test]

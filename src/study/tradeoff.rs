@@ -541,22 +541,26 @@ pub fn measure_centres(
             let a = FrameAnalysis::compute(&frame, s).map_err(|e| anyhow::anyhow!("{e}"))?;
             Ok((a, start.elapsed().as_secs_f64()))
         };
+        // A deterministic setting, `seeds` times: its last result and median seconds.
+        let repeated = |s: &AnalysisSettings| -> Result<(FrameAnalysis, f64)> {
+            let mut times = Vec::new();
+            let mut last = None;
+            for _ in 0..seeds.max(1) {
+                let (a, t) = timed(s)?;
+                times.push(t);
+                last = Some(a);
+            }
+            Ok((last.expect("at least one run"), median(&mut times)))
+        };
         // One untimed run first: the first analysis in a process also pays for its page
         // faults and thread start-up, which would flatter every later setting.
         timed(&base)?;
-        let mut exact_times = Vec::new();
-        let mut exact = None;
-        for _ in 0..seeds.max(1) {
-            let (a, t) = timed(&base)?;
-            exact_times.push(t);
-            exact = Some(a);
-        }
-        let exact = exact.expect("at least one exact run");
+        let (exact, exact_seconds) = repeated(&base)?;
         let truth = values(&exact);
         rows.push(CentresRow {
             particles: n,
             setting: "exact".into(),
-            seconds: median(&mut exact_times),
+            seconds: exact_seconds,
             error: [0.0; 4],
             stated: [0.0; 4],
             fraction: 1.0,
@@ -602,16 +606,8 @@ pub fn measure_centres(
         for precision in [Precision::F32, Precision::F32Exact] {
             let mut s = base.clone();
             s.rdf.precision = precision;
-            let mut times = Vec::new();
-            let mut last = None;
-            for _ in 0..seeds.max(1) {
-                let (a, t) = timed(&s)?;
-                times.push(t);
-                last = Some(a);
-            }
-            let a = last.expect("at least one run");
+            let (a, seconds) = repeated(&s)?;
             let v = values(&a);
-            let seconds = median(&mut times);
             let label = format!("--sweep-precision {}", precision.name());
             log(&format!(
                 "centres: N = {n}, {label}: {seconds:.3} s per frame"
