@@ -377,6 +377,7 @@ pub fn pair_sweep_in(
             },
         );
     let mut hist = hist;
+    // The dump slots of an f32 sweep go.
     hist.truncate(bins);
     Swept {
         hist,
@@ -712,10 +713,9 @@ impl Point {
     /// Sorted point `a` of `grid`, with its f32 coordinates relative to `origin` if given.
     fn new(grid: &CellGrid, a: usize, w: u8, f: u8, origin: Option<[f64; 3]>) -> Point {
         let x = [grid.xs[a], grid.ys[a], grid.zs[a]];
-        let o = origin.unwrap_or(x);
         Point {
             x,
-            rel: [0, 1, 2].map(|k| (x[k] - o[k]) as f32),
+            rel: origin.map_or([0.0; 3], |o| [0, 1, 2].map(|k| (x[k] - o[k]) as f32)),
             w,
             f,
             sorted: a as u32,
@@ -751,10 +751,12 @@ struct Job<'a> {
 /// (R bounds the offsets: candidates lie within k cells of the swept cell along each axis;
 /// 2√3 u R covers the two rounded offsets of each coordinate, 3 u d the rounded difference,
 /// squares, sum and square root, first order in u — Higham, *Accuracy and Stability of
-/// Numerical Algorithms*, 2nd ed. 2002, §3.1 — and the factor 4 the higher orders and the
-/// rounded bin arithmetic, which adds 4 u (bins + 1) bins). A pair whose d̃ lies within that bound
-/// of a bin edge (the range's ends included; the lower end at r = 0 excepted, as no distance is
-/// below it) is an *edge pair*: exact arithmetic might put it in the neighbouring bin. Every
+/// Numerical Algorithms*, 2nd ed. 2002, §3.1 — and the factor 4 the higher orders). A pair
+/// whose d̃ lies within 2δ of a bin edge, plus 16 u (bins + 1) bins for the rounded f32 bin
+/// arithmetic (its first-order 4 u (bins + 1) with the same factor 4), is an *edge pair* (the
+/// range's ends included, since the range is widened by 2δ so that no pair the f64 sweep keeps
+/// is dropped; the lower end at r = 0 excepted, as no distance is below it): exact arithmetic
+/// might put it in the neighbouring bin. Every
 /// other pair lands in the bin the f64 sweep gives it. Short pairs (bond neighbours) are always
 /// decided in f64, so bonds do not depend on the precision.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -902,7 +904,8 @@ impl Sweep {
                 (r * r) as f32
             }
         };
-        let eta = delta * self.inv_dr * 2.0 + 4.0 * u * (self.bins as f64 + 1.0) * 4.0;
+        // The edge band in bins: the widened range's 2δ, and the f32 bin arithmetic.
+        let eta = 2.0 * delta * self.inv_dr + 16.0 * u * (self.bins as f64 + 1.0);
         Sweep {
             single: Some(Single {
                 exact,
