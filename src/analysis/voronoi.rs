@@ -23,7 +23,7 @@
 //! theorem), A_f = |Σ_k (v_k × v_{k+1}) · n_f| / 2 over the face's vertices in order.
 
 use crate::frame::SimBox;
-use crate::neighbours::Neighbours;
+use crate::neighbours::{Neighbours, PointGrid};
 use rayon::prelude::*;
 
 /// What is on the other side of a face.
@@ -65,16 +65,24 @@ pub struct CellBuilder {
     beyond: Vec<u64>,
     /// Squared distance of the farthest vertex.
     reach2: f64,
-    /// Directed edges (i << 16 | j) of the triangles a cut removes, and the removed vertex of
-    /// each.
-    cap: Vec<u32>,
-    cap_vertex: Vec<[f64; 3]>,
-    /// Per plane: its vertices, as (next plane, previous plane, vertex) around it.
+    /// Directed edges (i << 16 | j) of the triangles a cut removes, with the removed vertex of
+    /// each; the removed vertices in increasing order; the vertices the cut adds.
+    cap: Vec<(u32, u32)>,
+    holes: Vec<u32>,
+    fresh: Vec<([f64; 3], f64, [u16; 3])>,
+    /// Per plane: its vertices, as (next plane, previous plane, vertex) around it (measuring
+    /// cells of more than 64 planes).
     around: Vec<(u16, u16, u32)>,
     first: Vec<u32>,
     fill: Vec<u32>,
     /// Bit j of row i: the cap holds the edge i → j (rows clear between cuts).
     edge_bits: [u64; 64],
+    /// Measuring cells of at most 64 planes: the vertex holding each directed edge (i → j),
+    /// and per plane twice the vector area.
+    owner: Box<[[u8; 64]; 64]>,
+    twice: [[f64; 3]; 64],
+    /// Whether the AVX2 build of the vertex test runs (same bits as the portable one).
+    avx2: bool,
 }
 
 #[inline]
@@ -110,11 +118,15 @@ impl Default for CellBuilder {
             beyond: Vec::new(),
             reach2: 0.0,
             cap: Vec::new(),
-            cap_vertex: Vec::new(),
+            holes: Vec::new(),
+            fresh: Vec::new(),
             around: Vec::new(),
             first: Vec::new(),
             fill: Vec::new(),
             edge_bits: [0; 64],
+            owner: Box::new([[0; 64]; 64]),
+            twice: [[0.0; 3]; 64],
+            avx2: crate::simd::avx2_available(),
         }
     }
 }
@@ -178,6 +190,11 @@ impl CellBuilder {
         self.reach2 = self.vr2.iter().copied().fold(0.0, f64::max);
     }
 
+    /// Squared distance of the farthest vertex from the centre.
+    pub fn reach2(&self) -> f64 {
+        self.reach2
+    }
+
     /// Distance of the farthest vertex from the centre.
     pub fn reach(&self) -> f64 {
         self.reach2.sqrt()
@@ -198,97 +215,138 @@ impl CellBuilder {
             // (65 535 planes cannot happen for a cell of a sphere packing.)
             return false;
         }
-        // One pass, branch-free and over the coordinate arrays (it vectorises): which vertices
-        // lie beyond the plane, as bits, and the farthest of those that stay.
-        let m = self.tri.len();
-        self.beyond.clear();
-        self.beyond.resize(m.div_ceil(64), 0);
-        let mut reach2 = 0.0f64;
-        let mut any = 0u64;
-        {
-            let (vx, vy, vz, vr2) = (&self.vx[..m], &self.vy[..m], &self.vz[..m], &self.vr2[..m]);
-            for (w, word) in self.beyond.iter_mut().enumerate() {
-                let (lo, hi) = (64 * w, (64 * w + 64).min(m));
-                let mut bits = 0u64;
-                for k in lo..hi {
-                    let out = vx[k] * n[0] + vy[k] * n[1] + vz[k] * n[2] - h > eps;
-                    bits |= (out as u64) << (k - lo);
-                    reach2 = reach2.max(if out { 0.0 } else { vr2[k] });
-                }
-                *word = bits;
-                any |= bits;
-            }
-        }
-        if any == 0 {
+
+        let (any, mut reach2) = self.mark_beyond(n, h, eps);
+        if !any {
             return false;
         }
+
         let p = self.normal.len() as u16;
         self.normal.push(n);
         self.offset.push(h);
         self.kind.push(kind);
-        // The edges of the dropped triangles; then the dropped vertices go, from the last one
-        // back, each replaced by the current last vertex (so no survivor is visited twice).
+        // The edges of the dropped triangles are the cap; its boundary, the edges whose reverse
+        // is not in the cap, gets one new vertex each. With at most 64 planes a bit matrix of the
+        // cap's edges answers "is the reverse in the cap" in one lookup per edge; otherwise the
+        // cap is listed and searched.
+        let small = self.normal.len() <= 64;
         self.cap.clear();
-        self.cap_vertex.clear();
-        for w in (0..self.beyond.len()).rev() {
+        // The planes of the dropped vertices (rows of `edge_bits` to clear afterwards).
+        let mut touched = 0u64;
+        for (w, &word) in self.beyond.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let k = 64 * w + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let t = self.tri[k];
+                if small {
+                    touched |= 1u64 << t[0] | 1u64 << t[1] | 1u64 << t[2];
+                    self.edge_bits[t[0] as usize] |= 1u64 << t[1];
+                    self.edge_bits[t[1] as usize] |= 1u64 << t[2];
+                    self.edge_bits[t[2] as usize] |= 1u64 << t[0];
+                } else {
+                    let k = k as u32;
+                    self.cap.extend_from_slice(&[
+                        (edge_key(t[0], t[1]), k),
+                        (edge_key(t[1], t[2]), k),
+                        (edge_key(t[2], t[0]), k),
+                    ]);
+                }
+            }
+        }
+        // Each dropped vertex gives the new vertices of its boundary edges; the first takes its
+        // place (no later edge reads it: each cap edge belongs to one dropped vertex), the
+        // others wait in `fresh`, and a dropped vertex with none is a hole.
+        self.fresh.clear();
+        self.holes.clear();
+        for w in 0..self.beyond.len() {
             let mut bits = self.beyond[w];
             while bits != 0 {
-                let k = 64 * w + 63 - bits.leading_zeros() as usize;
-                bits &= !(1u64 << (k - 64 * w));
+                let k = 64 * w + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
                 let t = self.tri[k];
                 let v = [self.vx[k], self.vy[k], self.vz[k]];
-                self.cap.extend_from_slice(&[
-                    edge_key(t[0], t[1]),
-                    edge_key(t[1], t[2]),
-                    edge_key(t[2], t[0]),
-                ]);
-                self.cap_vertex.extend_from_slice(&[v, v, v]);
-                self.tri.swap_remove(k);
-                self.vx.swap_remove(k);
-                self.vy.swap_remove(k);
-                self.vz.swap_remove(k);
-                self.vr2.swap_remove(k);
+                let mut own = false;
+                for r in 0..3 {
+                    let (i, j) = (t[r], t[(r + 1) % 3]);
+                    let shared = if small {
+                        self.edge_bits[j as usize] >> i & 1 == 1
+                    } else {
+                        let twin = edge_key(j, i);
+                        self.cap.iter().any(|c| c.0 == twin)
+                    };
+                    if shared {
+                        continue;
+                    }
+                    let x = self.slide(i, j, v, n, h);
+                    let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                    reach2 = reach2.max(r2);
+                    if own {
+                        self.fresh.push((x, r2, [i, j, p]));
+                    } else {
+                        own = true;
+                        self.vx[k] = x[0];
+                        self.vy[k] = x[1];
+                        self.vz[k] = x[2];
+                        self.vr2[k] = r2;
+                        self.tri[k] = [i, j, p];
+                    }
+                }
+                if !own {
+                    self.holes.push(k as u32);
+                }
             }
         }
-        if self.tri.is_empty() {
-            self.reach2 = 0.0;
-            return true;
+        let mut rows = touched;
+        while rows != 0 {
+            self.edge_bits[rows.trailing_zeros() as usize] = 0;
+            rows &= rows - 1;
         }
-        // The cap's boundary: its edges whose reverse is not in the cap. With fewer than 64
-        // planes, a bit matrix of the cap's edges answers that in one lookup per edge.
-        let small = self.normal.len() <= 64;
-        if small {
-            for &key in &self.cap {
-                self.edge_bits[(key >> 16) as usize] |= 1u64 << (key & 0xffff);
-            }
+        // Waiting vertices fill the holes, lowest first, and the rest are appended; holes left
+        // over go from the highest down, each taken by the last vertex (then never a hole).
+        let placed = self.holes.len().min(self.fresh.len());
+        for s in 0..placed {
+            let k = self.holes[s] as usize;
+            let (x, r2, t) = self.fresh[s];
+            self.vx[k] = x[0];
+            self.vy[k] = x[1];
+            self.vz[k] = x[2];
+            self.vr2[k] = r2;
+            self.tri[k] = t;
         }
-        for e in 0..self.cap.len() {
-            let key = self.cap[e];
-            let (i, j) = ((key >> 16) as u16, key as u16);
-            let shared = if small {
-                self.edge_bits[j as usize] >> i & 1 == 1
-            } else {
-                self.cap.contains(&key.rotate_left(16))
-            };
-            if shared {
-                continue;
-            }
-            let [x, y, z] = self.slide(i, j, self.cap_vertex[e], n, h);
-            let r2 = x * x + y * y + z * z;
-            reach2 = reach2.max(r2);
-            self.tri.push([i, j, p]);
-            self.vx.push(x);
-            self.vy.push(y);
-            self.vz.push(z);
+        for &(x, r2, t) in &self.fresh[placed..] {
+            self.vx.push(x[0]);
+            self.vy.push(x[1]);
+            self.vz.push(x[2]);
             self.vr2.push(r2);
+            self.tri.push(t);
         }
-        if small {
-            for &key in &self.cap {
-                self.edge_bits[(key >> 16) as usize] = 0;
-            }
+        for s in (placed..self.holes.len()).rev() {
+            let k = self.holes[s] as usize;
+            self.vx.swap_remove(k);
+            self.vy.swap_remove(k);
+            self.vz.swap_remove(k);
+            self.vr2.swap_remove(k);
+            self.tri.swap_remove(k);
         }
         self.reach2 = reach2;
         true
+    }
+
+    /// Marks in `beyond` the vertices farther than `eps` beyond the plane n · x = h; returns
+    /// whether there is one and the largest |v|² of the others.
+    #[inline]
+    fn mark_beyond(&mut self, n: [f64; 3], h: f64, eps: f64) -> (bool, f64) {
+        let m = self.tri.len();
+        self.beyond.clear();
+        self.beyond.resize(m.div_ceil(64), 0);
+        let (vx, vy, vz, vr2) = (&self.vx[..m], &self.vy[..m], &self.vz[..m], &self.vr2[..m]);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2.
+            return unsafe { mark_beyond_avx2(vx, vy, vz, vr2, &mut self.beyond, n, h, eps) };
+        }
+        mark_beyond_portable(vx, vy, vz, vr2, &mut self.beyond, n, h, eps)
     }
 
     /// The point where the edge along planes i and j from the dropped vertex `v` meets the
@@ -341,9 +399,87 @@ impl CellBuilder {
     /// Σ_faces h A / 3 (the pyramids from the centre, h signed, so a centre outside its own cell
     /// is fine). A plane whose vertices enclose no area (all on one point or one line, at a
     /// degenerate vertex) is no face.
-    pub fn measure(&mut self, mut faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
+    pub fn measure(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
+        if self.normal.len() <= 64 {
+            self.measure_by_edges(faces)
+        } else {
+            self.measure_by_rings(faces)
+        }
+    }
+
+    /// [`CellBuilder::measure`] for cells of at most 64 planes, one pass over the edges. The
+    /// edge from vertex v to vertex w, where v holds the directed edge (x → y) of the dual and w
+    /// its reverse, runs between faces x and y: anticlockwise v → w around y and w → v around
+    /// x, so v × w adds to y's sum and subtracts from x's, and each edge is visited once. A
+    /// plane with only two vertices (a degenerate vertex) gets +v × w and −v × w: exactly zero,
+    /// so no face, as it must be.
+    fn measure_by_edges(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
+        let planes = self.normal.len();
+        debug_assert!(planes <= 64 && self.tri.len() <= 256);
+        self.twice[..planes].fill([0.0; 3]);
+        for (v, t) in self.tri.iter().enumerate() {
+            let v = v as u8;
+            self.owner[t[0] as usize][t[1] as usize] = v;
+            self.owner[t[1] as usize][t[2] as usize] = v;
+            self.owner[t[2] as usize][t[0] as usize] = v;
+        }
+        for (v, t) in self.tri.iter().enumerate() {
+            let pv = [self.vx[v], self.vy[v], self.vz[v]];
+            for r in 0..3 {
+                let (x, y) = (t[r] as usize, t[(r + 1) % 3] as usize);
+                let w = self.owner[y][x] as usize;
+                if v < w {
+                    let c = cross(pv, [self.vx[w], self.vy[w], self.vz[w]]);
+                    for k in 0..3 {
+                        self.twice[y][k] += c[k];
+                        self.twice[x][k] -= c[k];
+                    }
+                }
+            }
+        }
+        let mut m = CellMeasure::default();
+        let mut faces = faces;
+        for a in 0..planes {
+            let twice = self.twice[a];
+            self.add_face(&mut m, a, twice, faces.as_deref_mut());
+        }
+        m
+    }
+
+    /// Adds face `a`, of twice the vector area `twice`, to `m` (and `faces`); no face when its
+    /// area is zero.
+    #[inline(always)]
+    fn add_face(
+        &self,
+        m: &mut CellMeasure,
+        a: usize,
+        twice: [f64; 3],
+        faces: Option<&mut Vec<FaceInfo>>,
+    ) {
+        let n = self.normal[a];
+        let face_area = dot(twice, n).abs() / 2.0;
+        if face_area == 0.0 {
+            return;
+        }
+        m.area += face_area;
+        m.volume += self.offset[a] * face_area / 3.0;
+        m.faces += 1;
+        m.wall |= self.kind[a] == FaceKind::Wall;
+        if let Some(out) = faces {
+            out.push(FaceInfo {
+                kind: self.kind[a],
+                area: face_area,
+                normal: n,
+            });
+        }
+    }
+
+    /// [`CellBuilder::measure`] for any number of planes: each face's vertices in order around
+    /// it, from the vertices gathered per plane.
+    fn measure_by_rings(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
         self.gather_faces();
         let mut m = CellMeasure::default();
+        let mut faces = faces;
         for a in 0..self.normal.len() {
             let run = self.first[a] as usize..self.first[a + 1] as usize;
             if run.len() < 3 {
@@ -357,25 +493,110 @@ impl CellBuilder {
                 let c = cross(self.vertex(v), self.vertex(w));
                 (0..3).for_each(|k| twice[k] += c[k]);
             }
-            let n = self.normal[a];
-            let face_area = dot(twice, n).abs() / 2.0;
-            if face_area == 0.0 {
-                continue;
-            }
-            m.area += face_area;
-            m.volume += self.offset[a] * face_area / 3.0;
-            m.faces += 1;
-            m.wall |= self.kind[a] == FaceKind::Wall;
-            if let Some(out) = faces.as_deref_mut() {
-                out.push(FaceInfo {
-                    kind: self.kind[a],
-                    area: face_area,
-                    normal: n,
-                });
-            }
+            self.add_face(&mut m, a, twice, faces.as_deref_mut());
         }
         m
     }
+}
+
+/// The vertex test of [`CellBuilder::cut`]: bit k of `beyond` is set when
+/// v_k · n − h > eps; returns whether any is, and max |v_k|² over the others.
+#[allow(clippy::too_many_arguments)]
+fn mark_beyond_portable(
+    vx: &[f64],
+    vy: &[f64],
+    vz: &[f64],
+    vr2: &[f64],
+    beyond: &mut [u64],
+    n: [f64; 3],
+    h: f64,
+    eps: f64,
+) -> (bool, f64) {
+    let m = vx.len();
+    let mut reach2 = 0.0f64;
+    let mut any = 0u64;
+    for (w, word) in beyond.iter_mut().enumerate() {
+        let (lo, hi) = (64 * w, (64 * w + 64).min(m));
+        let mut bits = 0u64;
+        for k in lo..hi {
+            let out = vx[k] * n[0] + vy[k] * n[1] + vz[k] * n[2] - h > eps;
+            bits |= (out as u64) << (k - lo);
+            reach2 = reach2.max(if out { 0.0 } else { vr2[k] });
+        }
+        *word = bits;
+        any |= bits;
+    }
+    (any != 0, reach2)
+}
+
+/// [`mark_beyond_portable`] four vertices at a time: the same operations in the same order (no
+/// fused multiply-add), so the same bits; the maximum does not depend on the order.
+///
+/// # Safety
+/// The CPU must run AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn mark_beyond_avx2(
+    vx: &[f64],
+    vy: &[f64],
+    vz: &[f64],
+    vr2: &[f64],
+    beyond: &mut [u64],
+    n: [f64; 3],
+    h: f64,
+    eps: f64,
+) -> (bool, f64) {
+    use std::arch::x86_64::*;
+    let m = vx.len();
+    assert!(vy.len() == m && vz.len() == m && vr2.len() == m && beyond.len() * 64 >= m);
+    let (nx, ny, nz) = (
+        _mm256_set1_pd(n[0]),
+        _mm256_set1_pd(n[1]),
+        _mm256_set1_pd(n[2]),
+    );
+    let (hv, ev) = (_mm256_set1_pd(h), _mm256_set1_pd(eps));
+    let mut far = _mm256_setzero_pd();
+    let mut reach2 = 0.0f64;
+    let mut any = 0u64;
+    for (w, word) in beyond.iter_mut().enumerate() {
+        let (lo, hi) = (64 * w, (64 * w + 64).min(m));
+        let mut bits = 0u64;
+        let mut k = lo;
+        while k + 4 <= hi {
+            // SAFETY: k + 4 <= m, the length of every array (asserted above).
+            let (x, y, z, r2) = unsafe {
+                (
+                    _mm256_loadu_pd(vx.as_ptr().add(k)),
+                    _mm256_loadu_pd(vy.as_ptr().add(k)),
+                    _mm256_loadu_pd(vz.as_ptr().add(k)),
+                    _mm256_loadu_pd(vr2.as_ptr().add(k)),
+                )
+            };
+            let s = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(x, nx), _mm256_mul_pd(y, ny)),
+                _mm256_mul_pd(z, nz),
+            );
+            let out = _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_sub_pd(s, hv), ev);
+            bits |= (_mm256_movemask_pd(out) as u64) << (k - lo);
+            far = _mm256_max_pd(far, _mm256_andnot_pd(out, r2));
+            k += 4;
+        }
+        for k in k..hi {
+            let out = vx[k] * n[0] + vy[k] * n[1] + vz[k] * n[2] - h > eps;
+            bits |= (out as u64) << (k - lo);
+            reach2 = reach2.max(if out { 0.0 } else { vr2[k] });
+        }
+        *word = bits;
+        any |= bits;
+    }
+    let mut lanes = [0.0f64; 4];
+    // SAFETY: `lanes` holds four f64.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), far) };
+    for l in lanes {
+        reach2 = reach2.max(l);
+    }
+    (any != 0, reach2)
 }
 
 /// What [`CellBuilder::measure`] finds of a cell.
@@ -412,12 +633,105 @@ pub struct Tessellation {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NeedsMargin(pub f64);
 
+/// A cell's measure, and its face-sharing neighbours (point index, face area) when kept.
+type CellResult = Result<(CellMeasure, Vec<(u32, f64)>), NeedsMargin>;
+
+/// What every cell of a [`Tessellation::compute`] reads.
+struct CellJob<'a> {
+    nb: &'a Neighbours,
+    /// Candidates, weighted by radius² (file length units²).
+    grid: PointGrid,
+    simbox: &'a SimBox,
+    /// The largest radius of the frame, squared (file length units²).
+    max_r2: f64,
+    eps: f64,
+    keep_neighbours: bool,
+}
+
+/// One thread's scratch space.
+#[derive(Default)]
+struct CellWork {
+    cell: CellBuilder,
+    cand: Vec<u64>,
+    faces: Vec<FaceInfo>,
+}
+
+impl CellJob<'_> {
+    /// The cell of point `p`, cut by the candidates within a range that starts at `guess`
+    /// (file length units) and widens until no farther candidate can cut the cell; `guess`
+    /// becomes this cell's range, a little more, for the next cell. The cuts do not depend on
+    /// the guess (every candidate within the needed range is used, in distance order, whatever
+    /// the guess) except, in the last bits, through the order of candidates whose keys are
+    /// equal.
+    fn cell(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> CellResult {
+        let nb = self.nb;
+        let x = nb.points()[p];
+        let ri2 = nb.radius(p).powi(2);
+        start_cell(&mut w.cell, self.simbox, x, self.eps);
+        let margin = nb.margin();
+        let mut done = 0.0f64;
+        let mut range = *guess;
+        loop {
+            if range > margin && !nb.complete_beyond_margin() {
+                range = margin;
+            }
+            w.cand.clear();
+            let lo2 = if done == 0.0 { -1.0 } else { done * done };
+            self.grid.collect_within(x, range, lo2, &mut w.cand);
+            w.cand.sort_unstable();
+            for &key in &w.cand {
+                let cand = self.grid.point(key as u32 as usize);
+                let y = sub(cand.position, x);
+                let d2 = dot(y, y);
+                if d2 == 0.0 {
+                    continue;
+                }
+                // No farther candidate can cut the cell once h's lower bound
+                // (d² + r_i² − r_max²)/(2d), which grows with d, passes its reach. The keys
+                // order d² to 2⁻²⁰, so every later candidate is farther than d²(1 − 2⁻¹⁹).
+                let d2_later = d2 * (1.0 - 1.0 / 524_288.0);
+                let bound2 = d2_later + ri2 - self.max_r2;
+                if bound2 > 0.0 && bound2 * bound2 > 4.0 * d2_later * w.cell.reach2() {
+                    break;
+                }
+                let inv = 1.0 / d2.sqrt();
+                // h = (d² + r_i² − r_j²)/(2d), the weight being r_j².
+                let h = (d2 + ri2 - cand.weight) * (0.5 * inv);
+                let kind = FaceKind::Neighbour(cand.index as u32);
+                w.cell.cut(y.map(|c| c * inv), h, kind, self.eps);
+            }
+            let rho = w.cell.reach();
+            let need = rho + (rho * rho + self.max_r2 - ri2).max(0.0).sqrt();
+            if need <= range || w.cell.is_empty() {
+                *guess = need * 1.1;
+                break;
+            }
+            if range >= margin && !nb.complete_beyond_margin() {
+                return Err(NeedsMargin(need));
+            }
+            done = range;
+            range = need;
+        }
+        w.faces.clear();
+        let cell = w.cell.measure(self.keep_neighbours.then_some(&mut w.faces));
+        let kept = w
+            .faces
+            .iter()
+            .filter_map(|f| match f.kind {
+                FaceKind::Neighbour(q) => Some((q, f.area)),
+                _ => None,
+            })
+            .collect();
+        Ok((cell, kept))
+    }
+}
+
 impl Tessellation {
     /// Computes every cell on the layer `nb` of a frame in box `simbox`; `max_radius` is the
     /// largest radius of the frame; `eps` the length below which points count as coincident
     /// (see [`Tessellation::default_eps`]). Keeps the face-sharing neighbours when
     /// `keep_neighbours`. Deterministic: each cell is cut by its candidates in order of
-    /// distance (ties by point index), whatever the thread.
+    /// distance (to 2⁻²⁰ of d², then by their place in the candidate grid), whatever the thread.
     pub fn compute(
         nb: &Neighbours,
         simbox: &SimBox,
@@ -428,87 +742,30 @@ impl Tessellation {
         let n = nb.len();
         let mean_diameter =
             2.0 * (0..n).map(|r| nb.radius(nb.point_of_rank(r))).sum::<f64>() / n.max(1) as f64;
-        let grid = nb.point_grid(mean_diameter.max(f64::MIN_POSITIVE));
-        // A first guess at the range, refined from the previous cell on the same thread; the
-        // result does not depend on it (every candidate within the needed range is used, in
-        // distance order, whatever the guess).
-        let d_guess = 2.0 * max_radius;
-        struct Work {
-            cell: CellBuilder,
-            cand: Vec<(f64, u32)>,
-            faces: Vec<FaceInfo>,
-            guess: f64,
-        }
-        let margin = nb.margin();
-        let results: Vec<Result<(CellMeasure, Vec<(u32, f64)>), NeedsMargin>> = (0..n)
+        let job = CellJob {
+            nb,
+            grid: nb.point_grid(
+                |q| nb.radius(q).powi(2),
+                mean_diameter.max(f64::MIN_POSITIVE),
+            ),
+            simbox,
+            max_r2: max_radius * max_radius,
+            eps,
+            keep_neighbours,
+        };
+        // The range guess starts afresh at each chunk of ranks, whose bounds do not depend on
+        // the threads (see [`CellJob::cell`]).
+        const CHUNK: usize = 256;
+        let chunks: Vec<Vec<CellResult>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .with_min_len(256)
-            .map_init(
-                || Work {
-                    cell: CellBuilder::default(),
-                    cand: Vec::new(),
-                    faces: Vec::new(),
-                    guess: 1.6 * d_guess,
-                },
-                |w, r| {
-                    let p = nb.point_of_rank(r);
-                    let x = nb.points()[p];
-                    let ri = nb.radius(p);
-                    start_cell(&mut w.cell, simbox, x, eps);
-                    let mut done = 0.0f64;
-                    let mut range = w.guess;
-                    loop {
-                        if range > margin && !nb.complete_beyond_margin() {
-                            range = margin;
-                        }
-                        w.cand.clear();
-                        let lo2 = done * done;
-                        grid.for_each_within(x, range, |q, d2| {
-                            if d2 > lo2 || done == 0.0 {
-                                w.cand.push((d2, q as u32));
-                            }
-                        });
-                        w.cand
-                            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                        for &(d2, q) in &w.cand {
-                            if d2 == 0.0 {
-                                continue;
-                            }
-                            let d = d2.sqrt();
-                            let y = sub(nb.points()[q as usize], x);
-                            let rj = nb.radius(q as usize);
-                            let h = (d2 + ri * ri - rj * rj) / (2.0 * d);
-                            w.cell.cut(y.map(|c| c / d), h, FaceKind::Neighbour(q), eps);
-                        }
-                        let rho = w.cell.reach();
-                        let need = rho
-                            + (rho * rho + max_radius * max_radius - ri * ri)
-                                .max(0.0)
-                                .sqrt();
-                        if need <= range || w.cell.is_empty() {
-                            w.guess = need * 1.1;
-                            break;
-                        }
-                        if range >= margin && !nb.complete_beyond_margin() {
-                            return Err(NeedsMargin(need));
-                        }
-                        done = range;
-                        range = need;
-                    }
-                    w.faces.clear();
-                    let cell = w.cell.measure(keep_neighbours.then_some(&mut w.faces));
-                    let kept = w
-                        .faces
-                        .iter()
-                        .filter_map(|f| match f.kind {
-                            FaceKind::Neighbour(q) => Some((q, f.area)),
-                            _ => None,
-                        })
-                        .collect();
-                    Ok((cell, kept))
-                },
-            )
+            .map_init(CellWork::default, |w, c| {
+                let mut guess = 3.2 * max_radius;
+                (CHUNK * c..(CHUNK * c + CHUNK).min(n))
+                    .map(|r| job.cell(w, nb.point_of_rank(r), &mut guess))
+                    .collect()
+            })
             .collect();
+        let results = chunks.into_iter().flatten();
         let mut t = Tessellation {
             volume: Vec::with_capacity(n),
             area: Vec::with_capacity(n),
@@ -892,6 +1149,70 @@ mod tests {
         // A plane through a vertex only touches it: nothing is cut.
         let t = 1.0 / 3f64.sqrt();
         assert!(!c.cut([-t, -t, -t], 3f64.sqrt(), FaceKind::Neighbour(1), 1e-12));
+    }
+
+    /// A cube cut by `count` planes tangent to the unit sphere, in directions spread by a fixed
+    /// pseudo-random sequence, in the given order.
+    fn tangent_cell(count: usize, reversed: bool) -> CellBuilder {
+        let mut c = CellBuilder::default();
+        c.reset_cuboid([-3.0; 3], [3.0; 3], [FaceKind::Wall; 6]);
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let mut order: Vec<usize> = (0..count).collect();
+        if reversed {
+            order.reverse();
+        }
+        for k in order {
+            // Fibonacci sphere: evenly spread unit vectors.
+            let z = 1.0 - 2.0 * (k as f64 + 0.5) / count as f64;
+            let rho = (1.0 - z * z).sqrt();
+            let a = golden * k as f64;
+            c.cut(
+                [rho * a.cos(), rho * a.sin(), z],
+                1.0,
+                FaceKind::Neighbour(k as u32),
+                1e-12,
+            );
+        }
+        c
+    }
+
+    /// Both ways of measuring agree, over and under 64 planes (where the cut also switches
+    /// from the bit matrix to a listed cap), the order of the cuts does not matter, and the
+    /// faces close: Σ A_f n_f = 0.
+    #[test]
+    fn cells_of_many_planes_measure_alike_in_any_order() {
+        for count in [20, 58, 150] {
+            let mut a = tangent_cell(count, false);
+            let mut b = tangent_cell(count, true);
+            let mut faces = Vec::new();
+            let ma = a.measure(Some(&mut faces));
+            let rings = a.measure_by_rings(None);
+            let mb = b.measure(None);
+            assert_eq!(ma.faces as usize, count, "{count}: every plane is a face");
+            assert_eq!(mb.faces, ma.faces);
+            assert_eq!(rings.faces, ma.faces);
+            for (x, y) in [
+                (ma.volume, rings.volume),
+                (ma.volume, mb.volume),
+                (ma.area, rings.area),
+                (ma.area, mb.area),
+            ] {
+                assert!((x - y).abs() < 1e-12 * x, "{count}: {x} vs {y}");
+            }
+            // Circumscribed about the unit sphere: more volume and area than it has.
+            assert!(ma.volume > 4.0 / 3.0 * std::f64::consts::PI);
+            assert!(ma.area > 4.0 * std::f64::consts::PI);
+            // Pyramids of height 1 on every face: V = A / 3 exactly.
+            assert!((ma.volume - ma.area / 3.0).abs() < 1e-12 * ma.volume);
+            let mut closure = [0.0f64; 3];
+            for f in &faces {
+                (0..3).for_each(|k| closure[k] += f.area * f.normal[k]);
+            }
+            assert!(
+                closure.iter().all(|c| c.abs() < 1e-12 * ma.area),
+                "{closure:?}"
+            );
+        }
     }
 
     #[test]

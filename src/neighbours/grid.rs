@@ -120,18 +120,51 @@ impl CellGrid {
 /// Points of a set binned into a uniform grid, for ball queries that scan rows of cells (one
 /// contiguous run of coordinates per row) instead of walking a tree: a query of a few particle
 /// spacings, as every cell of a tessellation asks, then costs a short branch-free loop per row.
-pub struct PointGrid(CellGrid);
+/// Each point carries a weight (a radius², say), kept in the grid's order beside its
+/// coordinates, so that reading a candidate found by a query touches the rows it just scanned.
+pub struct PointGrid {
+    grid: CellGrid,
+    weights: Vec<f64>,
+}
+
+/// A point of a [`PointGrid`], by its slot in the grid's order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridPoint {
+    /// Index of the point in the slice the grid was built from.
+    pub index: usize,
+    pub position: [f64; 3],
+    pub weight: f64,
+}
 
 impl PointGrid {
-    /// Bins `points` into cells of at least `cell` (file length units).
-    pub fn new(points: &[[f64; 3]], cell: f64) -> Self {
-        PointGrid(CellGrid::new(points, cell))
+    /// Bins `points` (with one weight each) into cells of at least `cell` (file length units).
+    pub fn new(points: &[[f64; 3]], weight: impl Fn(usize) -> f64 + Sync, cell: f64) -> Self {
+        let grid = CellGrid::new(points, cell);
+        let weights = grid.order.par_iter().map(|&k| weight(k as usize)).collect();
+        PointGrid { grid, weights }
     }
 
-    /// Calls `visit(q, d²)` for every point q within `r` of `x` (inclusive), in a fixed order
-    /// (rows of cells, then the points of a row in cell order).
-    pub fn for_each_within(&self, x: [f64; 3], r: f64, mut visit: impl FnMut(usize, f64)) {
-        let g = &self.0;
+    /// The point in slot `slot` (as [`PointGrid::collect_within`] gives it).
+    #[inline]
+    pub fn point(&self, slot: usize) -> GridPoint {
+        let g = &self.grid;
+        GridPoint {
+            index: g.order[slot] as usize,
+            position: [g.xs[slot], g.ys[slot], g.zs[slot]],
+            weight: self.weights[slot],
+        }
+    }
+
+    /// Appends to `out` a sort key for every point with `lo2 < d² ≤ r²`, d its distance from
+    /// `x` (pass a negative `lo2` for every point within `r`): the bits of d² with the low 32
+    /// replaced by the point's slot (see [`PointGrid::point`]). Keys of positive doubles sort
+    /// as the doubles do, so sorting the keys orders the points by distance to 20 of the 52
+    /// mantissa bits (ties by slot); d² itself is for the caller to recompute. Points come in a
+    /// fixed order (rows of cells), written branch-free: every point of a row is stored and only
+    /// the ones in range are kept.
+    pub fn collect_within(&self, x: [f64; 3], r: f64, lo2: f64, out: &mut Vec<u64>) {
+        let g = &self.grid;
+        debug_assert!(g.xs.len() < 1 << 32);
         let r2 = r * r;
         let span = |a: usize| {
             let lo = ((x[a] - r - g.lo[a]) / g.cell).floor().max(0.0) as usize;
@@ -166,13 +199,18 @@ impl PointGrid {
                 }
                 let row = g.dims[0] * (cy + g.dims[1] * cz);
                 let (a, b) = (g.starts[row + x0], g.starts[row + x1 + 1]);
+                out.reserve(b - a);
+                let len = out.len();
+                let spare = &mut out.spare_capacity_mut()[..b - a];
+                let mut kept = 0;
                 for k in a..b {
                     let d = [g.xs[k] - x[0], g.ys[k] - x[1], g.zs[k] - x[2]];
                     let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    if d2 <= r2 {
-                        visit(g.order[k] as usize, d2);
-                    }
+                    spare[kept].write(d2.to_bits() & !0xffff_ffff | k as u64);
+                    kept += ((d2 <= r2) & (d2 > lo2)) as usize;
                 }
+                // SAFETY: the first `kept` (≤ b − a) spare slots were written just now.
+                unsafe { out.set_len(len + kept) };
             }
         }
     }

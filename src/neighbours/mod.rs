@@ -308,10 +308,10 @@ impl Neighbours {
     }
 
     /// A uniform grid over every point (real and image) with cells of at least `cell` (file
-    /// length units), for many short ball queries; like every query of the layer, it sees the
-    /// images only up to the margin.
-    pub fn point_grid(&self, cell: f64) -> PointGrid {
-        PointGrid::new(&self.points, cell)
+    /// length units), each point weighted by `weight(point index)`, for many short ball
+    /// queries; like every query of the layer, it sees the images only up to the margin.
+    pub fn point_grid(&self, weight: impl Fn(usize) -> f64 + Sync, cell: f64) -> PointGrid {
+        PointGrid::new(&self.points, weight, cell)
     }
 
     /// The kiddo k-d tree over every point, built on first call.
