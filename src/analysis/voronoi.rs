@@ -24,6 +24,7 @@
 
 use crate::frame::SimBox;
 use crate::neighbours::{Neighbours, PointGrid};
+use crate::simd::Kernel;
 use rayon::prelude::*;
 
 /// What is on the other side of a face.
@@ -66,9 +67,11 @@ pub struct CellBuilder {
     /// Squared distance of the farthest vertex.
     reach2: f64,
     /// Directed edges (i << 16 | j) of the triangles a cut removes, with the removed vertex of
-    /// each; the removed vertices in increasing order; the vertices the cut adds.
+    /// each (cells of more than 64 planes); the removed vertices in increasing order; the cap's
+    /// boundary edges (i, j) with their removed vertex; the vertices the cut adds.
     cap: Vec<(u32, u32)>,
     holes: Vec<u32>,
+    bound: Vec<(u16, u16, u32)>,
     fresh: Vec<([f64; 3], f64, [u16; 3])>,
     /// Per plane: its vertices, as (next plane, previous plane, vertex) around it (measuring
     /// cells of more than 64 planes).
@@ -119,6 +122,7 @@ impl Default for CellBuilder {
             reach2: 0.0,
             cap: Vec::new(),
             holes: Vec::new(),
+            bound: Vec::new(),
             fresh: Vec::new(),
             around: Vec::new(),
             first: Vec::new(),
@@ -149,6 +153,7 @@ pub struct FaceInfo {
 impl CellBuilder {
     /// Resets the cell to the box `[lo, hi]` (coordinates relative to the centre), each face of
     /// the given kind, ordered −x, +x, −y, +y, −z, +z.
+    #[inline(always)]
     pub fn reset_cuboid(&mut self, lo: [f64; 3], hi: [f64; 3], kinds: [FaceKind; 6]) {
         self.normal.clear();
         self.offset.clear();
@@ -181,6 +186,7 @@ impl CellBuilder {
         self.update_reach();
     }
 
+    #[inline(always)]
     fn update_reach(&mut self) {
         self.vr2.clear();
         for k in 0..self.vx.len() {
@@ -207,6 +213,7 @@ impl CellBuilder {
     /// Cuts the cell by the half-space `x · n ≤ h` (`n` a unit vector); the new face is of kind
     /// `kind`. Vertices within `eps` of the plane count as on it and stay, so a plane that has
     /// no vertex beyond `eps` leaves the cell as it is. Returns whether anything was cut off.
+    #[inline(always)]
     pub fn cut(&mut self, n: [f64; 3], h: f64, kind: FaceKind, eps: f64) -> bool {
         if self.tri.is_empty() || (h > 0.0 && h * h > self.reach2) {
             return false;
@@ -254,19 +261,17 @@ impl CellBuilder {
                 }
             }
         }
-        // Each dropped vertex gives the new vertices of its boundary edges; the first takes its
-        // place (no later edge reads it: each cap edge belongs to one dropped vertex), the
-        // others wait in `fresh`, and a dropped vertex with none is a hole.
-        self.fresh.clear();
+        // The boundary edges (i, j) with their dropped vertex k, stored branch-free (every cap
+        // edge is written, the shared ones are not kept), and the dropped vertices as holes.
         self.holes.clear();
+        self.bound.clear();
         for w in 0..self.beyond.len() {
             let mut bits = self.beyond[w];
             while bits != 0 {
                 let k = 64 * w + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
+                self.holes.push(k as u32);
                 let t = self.tri[k];
-                let v = [self.vx[k], self.vy[k], self.vz[k]];
-                let mut own = false;
                 for r in 0..3 {
                     let (i, j) = (t[r], t[(r + 1) % 3]);
                     let shared = if small {
@@ -275,25 +280,9 @@ impl CellBuilder {
                         let twin = edge_key(j, i);
                         self.cap.iter().any(|c| c.0 == twin)
                     };
-                    if shared {
-                        continue;
-                    }
-                    let x = self.slide(i, j, v, n, h);
-                    let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-                    reach2 = reach2.max(r2);
-                    if own {
-                        self.fresh.push((x, r2, [i, j, p]));
-                    } else {
-                        own = true;
-                        self.vx[k] = x[0];
-                        self.vy[k] = x[1];
-                        self.vz[k] = x[2];
-                        self.vr2[k] = r2;
-                        self.tri[k] = [i, j, p];
-                    }
-                }
-                if !own {
-                    self.holes.push(k as u32);
+                    let len = self.bound.len();
+                    self.bound.push((i, j, k as u32));
+                    self.bound.truncate(len + !shared as usize);
                 }
             }
         }
@@ -302,7 +291,16 @@ impl CellBuilder {
             self.edge_bits[rows.trailing_zeros() as usize] = 0;
             rows &= rows - 1;
         }
-        // Waiting vertices fill the holes, lowest first, and the rest are appended; holes left
+        // The new vertices, in one loop without branches (so the divisions overlap), before any
+        // dropped vertex is written over.
+        self.fresh.clear();
+        for &(i, j, k) in &self.bound {
+            let x = self.slide(i, j, self.vertex(k), n, h);
+            let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+            reach2 = reach2.max(r2);
+            self.fresh.push((x, r2, [i, j, p]));
+        }
+        // The new vertices fill the holes, lowest first, and the rest are appended; holes left
         // over go from the highest down, each taken by the last vertex (then never a hole).
         let placed = self.holes.len().min(self.fresh.len());
         for s in 0..placed {
@@ -335,7 +333,7 @@ impl CellBuilder {
 
     /// Marks in `beyond` the vertices farther than `eps` beyond the plane n · x = h; returns
     /// whether there is one and the largest |v|² of the others.
-    #[inline]
+    #[inline(always)]
     fn mark_beyond(&mut self, n: [f64; 3], h: f64, eps: f64) -> (bool, f64) {
         let m = self.tri.len();
         self.beyond.clear();
@@ -352,7 +350,7 @@ impl CellBuilder {
     /// The point where the edge along planes i and j from the dropped vertex `v` meets the
     /// plane n · x = h: x = v + t e with e = n_i × n_j and t = (h − n · v)/(n · e). One cross
     /// product, and exact on the edge whatever the angle between the planes.
-    #[inline]
+    #[inline(always)]
     fn slide(&self, i: u16, j: u16, v: [f64; 3], n: [f64; 3], h: f64) -> [f64; 3] {
         let e = cross(self.normal[i as usize], self.normal[j as usize]);
         let t = (h - dot(n, v)) / dot(n, e);
@@ -399,6 +397,7 @@ impl CellBuilder {
     /// Σ_faces h A / 3 (the pyramids from the centre, h signed, so a centre outside its own cell
     /// is fine). A plane whose vertices enclose no area (all on one point or one line, at a
     /// degenerate vertex) is no face.
+    #[inline(always)]
     pub fn measure(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
         if self.normal.len() <= 64 {
             self.measure_by_edges(faces)
@@ -413,6 +412,7 @@ impl CellBuilder {
     /// x, so v × w adds to y's sum and subtracts from x's, and each edge is visited once. A
     /// plane with only two vertices (a degenerate vertex) gets +v × w and −v × w: exactly zero,
     /// so no face, as it must be.
+    #[inline(always)]
     fn measure_by_edges(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
         let planes = self.normal.len();
         debug_assert!(planes <= 64 && self.tri.len() <= 256);
@@ -599,6 +599,16 @@ unsafe fn mark_beyond_avx2(
     (any != 0, reach2)
 }
 
+impl CellBuilder {
+    /// A builder whose vertex test runs in `kernel` (or the best build below it this CPU runs).
+    pub fn in_kernel(kernel: Kernel) -> CellBuilder {
+        CellBuilder {
+            avx2: kernel >= Kernel::Avx2 && crate::simd::avx2_available(),
+            ..CellBuilder::default()
+        }
+    }
+}
+
 /// What [`CellBuilder::measure`] finds of a cell.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CellMeasure {
@@ -646,6 +656,7 @@ struct CellJob<'a> {
     max_r2: f64,
     eps: f64,
     keep_neighbours: bool,
+    avx2: bool,
 }
 
 /// One thread's scratch space.
@@ -657,13 +668,51 @@ struct CellWork {
 }
 
 impl CellJob<'_> {
+    /// [`CellJob::cell`] compiled for AVX2 (the same operations: no fused multiply-add).
+    ///
+    /// # Safety
+    /// The CPU must run AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn cell_avx2(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> CellResult {
+        self.cell(w, p, guess)
+    }
+
+    /// [`CellJob::cell`] in the build this CPU runs best.
+    fn cell_best(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> CellResult {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2.
+            return unsafe { self.cell_avx2(w, p, guess) };
+        }
+        self.cell(w, p, guess)
+    }
+
     /// The cell of point `p`, cut by the candidates within a range that starts at `guess`
     /// (file length units) and widens until no farther candidate can cut the cell; `guess`
     /// becomes this cell's range, a little more, for the next cell. The cuts do not depend on
     /// the guess (every candidate within the needed range is used, in distance order, whatever
     /// the guess) except, in the last bits, through the order of candidates whose keys are
     /// equal.
+    #[inline(always)]
     fn cell(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> CellResult {
+        self.cut_cell(w, p, guess)?;
+        w.faces.clear();
+        let cell = w.cell.measure(self.keep_neighbours.then_some(&mut w.faces));
+        let kept = w
+            .faces
+            .iter()
+            .filter_map(|f| match f.kind {
+                FaceKind::Neighbour(q) => Some((q, f.area)),
+                _ => None,
+            })
+            .collect();
+        Ok((cell, kept))
+    }
+
+    /// Cuts the cell of point `p` by every candidate that can cut it (see [`CellJob::cell`]).
+    #[inline(always)]
+    fn cut_cell(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> Result<(), NeedsMargin> {
         let nb = self.nb;
         let x = nb.points()[p];
         let ri2 = nb.radius(p).powi(2);
@@ -712,17 +761,7 @@ impl CellJob<'_> {
             done = range;
             range = need;
         }
-        w.faces.clear();
-        let cell = w.cell.measure(self.keep_neighbours.then_some(&mut w.faces));
-        let kept = w
-            .faces
-            .iter()
-            .filter_map(|f| match f.kind {
-                FaceKind::Neighbour(q) => Some((q, f.area)),
-                _ => None,
-            })
-            .collect();
-        Ok((cell, kept))
+        Ok(())
     }
 }
 
@@ -739,31 +778,53 @@ impl Tessellation {
         eps: f64,
         keep_neighbours: bool,
     ) -> Result<Tessellation, NeedsMargin> {
+        Self::compute_in(nb, simbox, max_radius, eps, keep_neighbours, Kernel::best())
+    }
+
+    /// [`Tessellation::compute`] in the given build (tests compare them: same bits).
+    fn compute_in(
+        nb: &Neighbours,
+        simbox: &SimBox,
+        max_radius: f64,
+        eps: f64,
+        keep_neighbours: bool,
+        kernel: Kernel,
+    ) -> Result<Tessellation, NeedsMargin> {
+        let avx2 = kernel >= Kernel::Avx2 && crate::simd::avx2_available();
         let n = nb.len();
         let mean_diameter =
             2.0 * (0..n).map(|r| nb.radius(nb.point_of_rank(r))).sum::<f64>() / n.max(1) as f64;
         let job = CellJob {
             nb,
-            grid: nb.point_grid(
-                |q| nb.radius(q).powi(2),
-                mean_diameter.max(f64::MIN_POSITIVE),
-            ),
+            grid: nb
+                .point_grid(
+                    |q| nb.radius(q).powi(2),
+                    mean_diameter.max(f64::MIN_POSITIVE),
+                )
+                .in_kernel(kernel),
             simbox,
             max_r2: max_radius * max_radius,
             eps,
             keep_neighbours,
+            avx2,
         };
         // The range guess starts afresh at each chunk of ranks, whose bounds do not depend on
         // the threads (see [`CellJob::cell`]).
         const CHUNK: usize = 256;
         let chunks: Vec<Vec<CellResult>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
-            .map_init(CellWork::default, |w, c| {
-                let mut guess = 3.2 * max_radius;
-                (CHUNK * c..(CHUNK * c + CHUNK).min(n))
-                    .map(|r| job.cell(w, nb.point_of_rank(r), &mut guess))
-                    .collect()
-            })
+            .map_init(
+                || CellWork {
+                    cell: CellBuilder::in_kernel(kernel),
+                    ..CellWork::default()
+                },
+                |w, c| {
+                    let mut guess = 3.2 * max_radius;
+                    (CHUNK * c..(CHUNK * c + CHUNK).min(n))
+                        .map(|r| job.cell_best(w, nb.point_of_rank(r), &mut guess))
+                        .collect()
+                },
+            )
             .collect();
         let results = chunks.into_iter().flatten();
         let mut t = Tessellation {
@@ -837,6 +898,7 @@ impl Tessellation {
 /// The region the box allows a cell centred on `x`: between the planes of its own images along
 /// periodic axes (h = L/2 along an orthogonal axis, |e|/2 along a tilted edge e), within the
 /// box faces along the others.
+#[inline(always)]
 fn start_cell(cell: &mut CellBuilder, b: &SimBox, x: [f64; 3], eps: f64) {
     let l = b.lengths();
     if !b.is_tilted() {
@@ -1284,6 +1346,37 @@ mod tests {
         );
         check_lattice(Lattice::Sc, [4, 4, 4], 1.0, 6);
         check_lattice(Lattice::Hcp, [4, 3, 3], 1.0 / 2f64.sqrt(), 12);
+    }
+
+    /// Every build (portable, AVX2) gives the same cells bit for bit, polydisperse, in a
+    /// periodic and a walled box.
+    #[test]
+    fn every_kernel_build_gives_the_same_bits() {
+        for periodic in [[true; 3], [false, true, false]] {
+            let b = SimBox::new([0.0; 3], [6.0, 5.0, 7.0], periodic);
+            let mut f = crate::synth::ideal_gas(400, b, 0.2, 5);
+            f.radii = (0..f.len())
+                .map(|i| 0.1 + 0.07 * (i % 5) as f64)
+                .collect::<Vec<_>>()
+                .into();
+            let nb = Neighbours::build(&f, 3.0).unwrap();
+            let eps = Tessellation::default_eps(f.mean_diameter());
+            let run = |k| Tessellation::compute_in(&nb, &f.simbox, f.max_radius(), eps, true, k);
+            let base = run(Kernel::Portable).unwrap();
+            for k in Kernel::available() {
+                let t = run(k).unwrap();
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&t.volume), bits(&base.volume), "{k:?}");
+                assert_eq!(bits(&t.area), bits(&base.area), "{k:?}");
+                assert_eq!(t.faces, base.faces, "{k:?}");
+                assert_eq!(t.neighbour_points, base.neighbour_points, "{k:?}");
+                assert_eq!(
+                    bits(&t.neighbour_areas),
+                    bits(&base.neighbour_areas),
+                    "{k:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -125,6 +125,8 @@ impl CellGrid {
 pub struct PointGrid {
     grid: CellGrid,
     weights: Vec<f64>,
+    /// Whether the AVX2 build of the row scan runs (same keys as the portable one).
+    avx2: bool,
 }
 
 /// A point of a [`PointGrid`], by its slot in the grid's order.
@@ -141,7 +143,17 @@ impl PointGrid {
     pub fn new(points: &[[f64; 3]], weight: impl Fn(usize) -> f64 + Sync, cell: f64) -> Self {
         let grid = CellGrid::new(points, cell);
         let weights = grid.order.par_iter().map(|&k| weight(k as usize)).collect();
-        PointGrid { grid, weights }
+        PointGrid {
+            grid,
+            weights,
+            avx2: crate::simd::avx2_available(),
+        }
+    }
+
+    /// The same grid, its row scan in `kernel` (or the best build below it this CPU runs).
+    pub fn in_kernel(mut self, kernel: crate::simd::Kernel) -> Self {
+        self.avx2 = kernel >= crate::simd::Kernel::Avx2 && crate::simd::avx2_available();
+        self
     }
 
     /// The point in slot `slot` (as [`PointGrid::collect_within`] gives it).
@@ -162,9 +174,27 @@ impl PointGrid {
     /// mantissa bits (ties by slot); d² itself is for the caller to recompute. Points come in a
     /// fixed order (rows of cells), written branch-free: every point of a row is stored and only
     /// the ones in range are kept.
+    #[inline(always)]
     pub fn collect_within(&self, x: [f64; 3], r: f64, lo2: f64, out: &mut Vec<u64>) {
         let g = &self.grid;
         debug_assert!(g.xs.len() < 1 << 32);
+        let r2 = r * r;
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only where the CPU runs AVX2.
+            self.rows_within(x, r, |a, b| unsafe {
+                collect_row_avx2(g, a, b, x, r2, lo2, out)
+            });
+            return;
+        }
+        self.rows_within(x, r, |a, b| collect_row(g, a, a, b, x, r2, lo2, out));
+    }
+
+    /// Calls `row(a, b)` for the slots `a..b` of each row of cells that may hold a point within
+    /// `r` of `x`, in a fixed order.
+    #[inline(always)]
+    fn rows_within(&self, x: [f64; 3], r: f64, mut row: impl FnMut(usize, usize)) {
+        let g = &self.grid;
         let r2 = r * r;
         let span = |a: usize| {
             let lo = ((x[a] - r - g.lo[a]) / g.cell).floor().max(0.0) as usize;
@@ -197,22 +227,133 @@ impl PointGrid {
                 if dyz2 > r2 {
                     continue;
                 }
-                let row = g.dims[0] * (cy + g.dims[1] * cz);
-                let (a, b) = (g.starts[row + x0], g.starts[row + x1 + 1]);
-                out.reserve(b - a);
-                let len = out.len();
-                let spare = &mut out.spare_capacity_mut()[..b - a];
-                let mut kept = 0;
-                for k in a..b {
-                    let d = [g.xs[k] - x[0], g.ys[k] - x[1], g.zs[k] - x[2]];
-                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    spare[kept].write(d2.to_bits() & !0xffff_ffff | k as u64);
-                    kept += ((d2 <= r2) & (d2 > lo2)) as usize;
-                }
-                // SAFETY: the first `kept` (≤ b − a) spare slots were written just now.
-                unsafe { out.set_len(len + kept) };
+                let first = g.dims[0] * (cy + g.dims[1] * cz);
+                row(g.starts[first + x0], g.starts[first + x1 + 1]);
             }
         }
+    }
+}
+
+/// The keys of [`PointGrid::collect_within`] for slots `from..b` of the row `a..b`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn collect_row(
+    g: &CellGrid,
+    a: usize,
+    from: usize,
+    b: usize,
+    x: [f64; 3],
+    r2: f64,
+    lo2: f64,
+    out: &mut Vec<u64>,
+) {
+    debug_assert!(a <= from && from <= b);
+    out.reserve(b - from);
+    let len = out.len();
+    let spare = &mut out.spare_capacity_mut()[..b - from];
+    let mut kept = 0;
+    for k in from..b {
+        let d = [g.xs[k] - x[0], g.ys[k] - x[1], g.zs[k] - x[2]];
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        spare[kept].write(d2.to_bits() & !0xffff_ffff | k as u64);
+        kept += ((d2 <= r2) & (d2 > lo2)) as usize;
+    }
+    // SAFETY: the first `kept` (≤ b − from) spare slots were written just now.
+    unsafe { out.set_len(len + kept) };
+}
+
+/// For each 4-bit mask of 64-bit lanes, the 8-bit mask of their 32-bit halves (to look up
+/// [`LEFT_PACK`]).
+const SPREAD: [u8; 16] = {
+    let mut t = [0u8; 16];
+    let mut m = 0;
+    while m < 16 {
+        let mut l = 0;
+        while l < 4 {
+            if m >> l & 1 == 1 {
+                t[m] |= 3 << (2 * l);
+            }
+            l += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+/// [`collect_row`] four slots at a time: the same operations in the same order, so the same
+/// keys in the same order; the in-range lanes are packed to the front by [`LEFT_PACK`] and
+/// stored together. The last slots of the grid, where four would read past its end, go
+/// through [`collect_row`].
+///
+/// # Safety
+/// The CPU must run AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn collect_row_avx2(
+    g: &CellGrid,
+    a: usize,
+    b: usize,
+    x: [f64; 3],
+    r2: f64,
+    lo2: f64,
+    out: &mut Vec<u64>,
+) {
+    use std::arch::x86_64::*;
+    let total = g.xs.len();
+    assert!(b <= total && g.ys.len() == total && g.zs.len() == total);
+    out.reserve(b - a + 4);
+    let len = out.len();
+    // SAFETY: `reserve` made room for b − a + 4 keys past `len`.
+    let dst = unsafe { out.as_mut_ptr().add(len) };
+    let (px, py, pz) = (
+        _mm256_set1_pd(x[0]),
+        _mm256_set1_pd(x[1]),
+        _mm256_set1_pd(x[2]),
+    );
+    let (hi2, lo2v) = (_mm256_set1_pd(r2), _mm256_set1_pd(lo2));
+    let high = _mm256_set1_epi64x(!0xffff_ffff);
+    let iota = _mm256_set_epi64x(3, 2, 1, 0);
+    let mut kept = 0usize;
+    let mut k = a;
+    while k < b && k + 4 <= total {
+        // SAFETY: k + 4 <= total, the length of the three arrays.
+        let (dx, dy, dz) = unsafe {
+            (
+                _mm256_sub_pd(_mm256_loadu_pd(g.xs.as_ptr().add(k)), px),
+                _mm256_sub_pd(_mm256_loadu_pd(g.ys.as_ptr().add(k)), py),
+                _mm256_sub_pd(_mm256_loadu_pd(g.zs.as_ptr().add(k)), pz),
+            )
+        };
+        let d2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+            _mm256_mul_pd(dz, dz),
+        );
+        let inside = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_LE_OQ>(d2, hi2),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(d2, lo2v),
+        );
+        // Lanes past the row's end are another row's points.
+        let lanes = (b - k).min(4);
+        let m = _mm256_movemask_pd(inside) as usize & ((1 << lanes) - 1);
+        let slots = _mm256_add_epi64(_mm256_set1_epi64x(k as i64), iota);
+        let keys = _mm256_or_si256(_mm256_and_si256(_mm256_castpd_si256(d2), high), slots);
+        // SAFETY: LEFT_PACK rows hold eight lane indices; the store writes four keys at
+        // dst + kept, kept + 4 <= b − a + 4 reserved.
+        unsafe {
+            let perm = _mm256_loadu_si256(LEFT_PACK[SPREAD[m] as usize].as_ptr() as *const __m256i);
+            _mm256_storeu_si256(
+                dst.add(kept) as *mut __m256i,
+                _mm256_permutevar8x32_epi32(keys, perm),
+            );
+        }
+        kept += m.count_ones() as usize;
+        k += 4;
+    }
+    // SAFETY: the first `kept` keys past `len` were written (the rest of each store is spare).
+    unsafe { out.set_len(len + kept) };
+    if k < b {
+        collect_row(g, a, k, b, x, r2, lo2, out);
     }
 }
 
