@@ -155,45 +155,56 @@ impl CellBuilder {
     /// the given kind, ordered −x, +x, −y, +y, −z, +z.
     #[inline(always)]
     pub fn reset_cuboid(&mut self, lo: [f64; 3], hi: [f64; 3], kinds: [FaceKind; 6]) {
+        const NORMALS: [[f64; 3]; 6] = [
+            [-1.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, -1.0],
+            [0.0, 0.0, 1.0],
+        ];
+        // Vertex k is at (lo or hi by bit 0, bit 1, bit 2 of k), on planes x, y, z = bit + 0,
+        // 2, 4, ordered anticlockwise seen from outside: det(n_x, n_y, n_z) > 0, else two swap.
+        const TRI: [[u16; 3]; 8] = {
+            let mut t = [[0u16; 3]; 8];
+            let mut k = 0;
+            while k < 8 {
+                let s = [k as u16 & 1, (k as u16 >> 1) & 1, (k as u16 >> 2) & 1];
+                let (x, y, z) = (s[0], 2 + s[1], 4 + s[2]);
+                t[k] = if (s[0] + s[1] + s[2]) % 2 == 1 {
+                    [x, y, z]
+                } else {
+                    [x, z, y]
+                };
+                k += 1;
+            }
+            t
+        };
         self.normal.clear();
+        self.normal.extend_from_slice(&NORMALS);
         self.offset.clear();
+        self.offset
+            .extend_from_slice(&[-lo[0], hi[0], -lo[1], hi[1], -lo[2], hi[2]]);
         self.kind.clear();
-        for a in 0..3 {
-            let mut n = [0.0; 3];
-            n[a] = -1.0;
-            self.normal.push(n);
-            self.offset.push(-lo[a]);
-            n[a] = 1.0;
-            self.normal.push(n);
-            self.offset.push(hi[a]);
-        }
         self.kind.extend_from_slice(&kinds);
-        self.vx.clear();
-        self.vy.clear();
-        self.vz.clear();
-        self.vr2.clear();
         self.tri.clear();
-        for k in 0..8u16 {
-            let s = [k & 1, (k >> 1) & 1, (k >> 2) & 1];
-            let (x, y, z) = (s[0], 2 + s[1], 4 + s[2]);
-            // Anticlockwise seen from outside: det(n_x, n_y, n_z) > 0, else swap two.
-            let positive = (s[0] + s[1] + s[2]) % 2 == 1;
-            self.tri.push(if positive { [x, y, z] } else { [x, z, y] });
-            self.vx.push(if s[0] == 0 { lo[0] } else { hi[0] });
-            self.vy.push(if s[1] == 0 { lo[1] } else { hi[1] });
-            self.vz.push(if s[2] == 0 { lo[2] } else { hi[2] });
-        }
-        self.update_reach();
-    }
-
-    #[inline(always)]
-    fn update_reach(&mut self) {
+        self.tri.extend_from_slice(&TRI);
+        let pick = |a: usize, k: usize| if k >> a & 1 == 0 { lo[a] } else { hi[a] };
+        let (vx, vy, vz) = (
+            std::array::from_fn::<f64, 8, _>(|k| pick(0, k)),
+            std::array::from_fn::<f64, 8, _>(|k| pick(1, k)),
+            std::array::from_fn::<f64, 8, _>(|k| pick(2, k)),
+        );
+        let vr2: [f64; 8] = std::array::from_fn(|k| vx[k] * vx[k] + vy[k] * vy[k] + vz[k] * vz[k]);
+        self.vx.clear();
+        self.vx.extend_from_slice(&vx);
+        self.vy.clear();
+        self.vy.extend_from_slice(&vy);
+        self.vz.clear();
+        self.vz.extend_from_slice(&vz);
         self.vr2.clear();
-        for k in 0..self.vx.len() {
-            let (x, y, z) = (self.vx[k], self.vy[k], self.vz[k]);
-            self.vr2.push(x * x + y * y + z * z);
-        }
-        self.reach2 = self.vr2.iter().copied().fold(0.0, f64::max);
+        self.vr2.extend_from_slice(&vr2);
+        self.reach2 = vr2.iter().copied().fold(0.0, f64::max);
     }
 
     /// Squared distance of the farthest vertex from the centre.
@@ -406,12 +417,11 @@ impl CellBuilder {
         }
     }
 
-    /// [`CellBuilder::measure`] for cells of at most 64 planes, one pass over the edges. The
-    /// edge from vertex v to vertex w, where v holds the directed edge (x → y) of the dual and w
-    /// its reverse, runs between faces x and y: anticlockwise v → w around y and w → v around
-    /// x, so v × w adds to y's sum and subtracts from x's, and each edge is visited once. A
-    /// plane with only two vertices (a degenerate vertex) gets +v × w and −v × w: exactly zero,
-    /// so no face, as it must be.
+    /// [`CellBuilder::measure`] for cells of at most 64 planes, one pass over the vertices.
+    /// Vertex v holds the directed edges (x → y) of the dual; the one holding (y → x) is the
+    /// vertex w after v anticlockwise around face y, so v × w is the term of edge v → w in
+    /// face y's sum, and each face gets each of its edges once. No branch: a plane with only
+    /// two vertices (a degenerate vertex) gets v × w + w × v, exactly zero, so no face.
     #[inline(always)]
     fn measure_by_edges(&mut self, faces: Option<&mut Vec<FaceInfo>>) -> CellMeasure {
         let planes = self.normal.len();
@@ -428,13 +438,11 @@ impl CellBuilder {
             for r in 0..3 {
                 let (x, y) = (t[r] as usize, t[(r + 1) % 3] as usize);
                 let w = self.owner[y][x] as usize;
-                if v < w {
-                    let c = cross(pv, [self.vx[w], self.vy[w], self.vz[w]]);
-                    for k in 0..3 {
-                        self.twice[y][k] += c[k];
-                        self.twice[x][k] -= c[k];
-                    }
-                }
+                let c = cross(pv, [self.vx[w], self.vy[w], self.vz[w]]);
+                let sum = &mut self.twice[y];
+                sum[0] += c[0];
+                sum[1] += c[1];
+                sum[2] += c[2];
             }
         }
         let mut m = CellMeasure::default();
