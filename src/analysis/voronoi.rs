@@ -537,8 +537,9 @@ fn mark_beyond_portable(
     (any != 0, reach2)
 }
 
-/// [`mark_beyond_portable`] four vertices at a time: the same operations in the same order (no
-/// fused multiply-add), so the same bits; the maximum does not depend on the order.
+/// [`mark_beyond_portable`] four vertices at a time, the last four masked: the same operations
+/// in the same order (no fused multiply-add), so the same bits; the maximum does not depend on
+/// the order.
 ///
 /// # Safety
 /// The CPU must run AVX2.
@@ -564,36 +565,38 @@ unsafe fn mark_beyond_avx2(
         _mm256_set1_pd(n[2]),
     );
     let (hv, ev) = (_mm256_set1_pd(h), _mm256_set1_pd(eps));
+    let iota = _mm256_set_epi64x(3, 2, 1, 0);
     let mut far = _mm256_setzero_pd();
-    let mut reach2 = 0.0f64;
     let mut any = 0u64;
     for (w, word) in beyond.iter_mut().enumerate() {
         let (lo, hi) = (64 * w, (64 * w + 64).min(m));
         let mut bits = 0u64;
         let mut k = lo;
-        while k + 4 <= hi {
-            // SAFETY: k + 4 <= m, the length of every array (asserted above).
+        while k < hi {
+            // The lanes past the last vertex are neither loaded (they read as 0.0, so they
+            // add nothing to the maximum) nor marked.
+            let valid = _mm256_cmpgt_epi64(_mm256_set1_epi64x((hi - k) as i64), iota);
+            // SAFETY: lane l is read only when k + l < hi <= m, the length of every array
+            // (asserted above).
             let (x, y, z, r2) = unsafe {
                 (
-                    _mm256_loadu_pd(vx.as_ptr().add(k)),
-                    _mm256_loadu_pd(vy.as_ptr().add(k)),
-                    _mm256_loadu_pd(vz.as_ptr().add(k)),
-                    _mm256_loadu_pd(vr2.as_ptr().add(k)),
+                    _mm256_maskload_pd(vx.as_ptr().add(k), valid),
+                    _mm256_maskload_pd(vy.as_ptr().add(k), valid),
+                    _mm256_maskload_pd(vz.as_ptr().add(k), valid),
+                    _mm256_maskload_pd(vr2.as_ptr().add(k), valid),
                 )
             };
             let s = _mm256_add_pd(
                 _mm256_add_pd(_mm256_mul_pd(x, nx), _mm256_mul_pd(y, ny)),
                 _mm256_mul_pd(z, nz),
             );
-            let out = _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_sub_pd(s, hv), ev);
+            let out = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_sub_pd(s, hv), ev),
+                _mm256_castsi256_pd(valid),
+            );
             bits |= (_mm256_movemask_pd(out) as u64) << (k - lo);
             far = _mm256_max_pd(far, _mm256_andnot_pd(out, r2));
             k += 4;
-        }
-        for k in k..hi {
-            let out = vx[k] * n[0] + vy[k] * n[1] + vz[k] * n[2] - h > eps;
-            bits |= (out as u64) << (k - lo);
-            reach2 = reach2.max(if out { 0.0 } else { vr2[k] });
         }
         *word = bits;
         any |= bits;
@@ -601,9 +604,7 @@ unsafe fn mark_beyond_avx2(
     let mut lanes = [0.0f64; 4];
     // SAFETY: `lanes` holds four f64.
     unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), far) };
-    for l in lanes {
-        reach2 = reach2.max(l);
-    }
+    let reach2 = lanes.into_iter().fold(0.0f64, f64::max);
     (any != 0, reach2)
 }
 
