@@ -808,7 +808,9 @@ impl Tessellation {
             grid: nb
                 .point_grid(
                     |q| nb.radius(q).powi(2),
-                    mean_diameter.max(f64::MIN_POSITIVE),
+                    // Rows of cells 1.5 diameters wide: fewer rows per query, for a few more
+                    // points scanned, is the cheaper side (measured: 1.3 and 1.6 alike).
+                    1.5 * mean_diameter.max(f64::MIN_POSITIVE),
                 )
                 .in_kernel(kernel),
             simbox,
