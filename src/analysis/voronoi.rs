@@ -243,6 +243,34 @@ impl CellBuilder {
         self.normal.push(n);
         self.offset.push(h);
         self.kind.push(kind);
+        // The commonest cut drops one vertex: its three edges are the cap's boundary, and its
+        // place and two new ones take the three new vertices.
+        if self.beyond.len() == 1 && self.beyond[0].is_power_of_two() {
+            let k = self.beyond[0].trailing_zeros() as usize;
+            let t = self.tri[k];
+            let v = self.vertex(k as u32);
+            for r in 0..3 {
+                let (i, j) = (t[r], t[(r + 1) % 3]);
+                let x = self.slide(i, j, v, n, h);
+                let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                reach2 = reach2.max(r2);
+                if r == 0 {
+                    self.vx[k] = x[0];
+                    self.vy[k] = x[1];
+                    self.vz[k] = x[2];
+                    self.vr2[k] = r2;
+                    self.tri[k] = [i, j, p];
+                } else {
+                    self.vx.push(x[0]);
+                    self.vy.push(x[1]);
+                    self.vz.push(x[2]);
+                    self.vr2.push(r2);
+                    self.tri.push([i, j, p]);
+                }
+            }
+            self.reach2 = reach2;
+            return true;
+        }
         // The edges of the dropped triangles are the cap; its boundary, the edges whose reverse
         // is not in the cap, gets one new vertex each. With at most 64 planes a bit matrix of the
         // cap's edges answers "is the reverse in the cap" in one lookup per edge; otherwise the
