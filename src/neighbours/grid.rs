@@ -187,7 +187,7 @@ impl PointGrid {
             });
             return;
         }
-        self.rows_within(x, r, |a, b| collect_row(g, a, a, b, x, r2, lo2, out));
+        self.rows_within(x, r, |a, b| collect_row(g, a, b, x, r2, lo2, out));
     }
 
     /// Calls `row(a, b)` for the slots `a..b` of each row of cells that may hold a point within
@@ -234,12 +234,10 @@ impl PointGrid {
     }
 }
 
-/// The keys of [`PointGrid::collect_within`] for slots `from..b` of the row `a..b`.
-#[allow(clippy::too_many_arguments)]
+/// The keys of [`PointGrid::collect_within`] for the slots `from..b` of a row.
 #[inline]
 fn collect_row(
     g: &CellGrid,
-    a: usize,
     from: usize,
     b: usize,
     x: [f64; 3],
@@ -247,7 +245,7 @@ fn collect_row(
     lo2: f64,
     out: &mut Vec<u64>,
 ) {
-    debug_assert!(a <= from && from <= b);
+    debug_assert!(from <= b);
     out.reserve(b - from);
     let len = out.len();
     let spare = &mut out.spare_capacity_mut()[..b - from];
@@ -353,7 +351,7 @@ unsafe fn collect_row_avx2(
     // SAFETY: the first `kept` keys past `len` were written (the rest of each store is spare).
     unsafe { out.set_len(len + kept) };
     if k < b {
-        collect_row(g, a, k, b, x, r2, lo2, out);
+        collect_row(g, k, b, x, r2, lo2, out);
     }
 }
 
@@ -1613,6 +1611,81 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// The candidate query finds exactly the points a brute-force scan finds in (lo, r], with
+    /// keys that sort them by distance and name their slot; every build gives the same keys in
+    /// the same order, including queries near the last slots of the grid and past its edges.
+    #[test]
+    fn the_point_grid_collects_what_brute_force_finds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<[f64; 3]> = (0..2500)
+            .map(|_| {
+                [
+                    rng.random::<f64>() * 9.0,
+                    rng.random::<f64>() * 7.0,
+                    rng.random::<f64>() * 8.0,
+                ]
+            })
+            .collect();
+        let weight = |q: usize| q as f64 * 0.5;
+        let builds: Vec<PointGrid> = crate::simd::Kernel::available()
+            .into_iter()
+            .map(|k| PointGrid::new(&pts, weight, 0.9).in_kernel(k))
+            .collect();
+        for trial in 0..300 {
+            let x = [
+                rng.random::<f64>() * 11.0 - 1.0,
+                rng.random::<f64>() * 9.0 - 1.0,
+                rng.random::<f64>() * 10.0 - 1.0,
+            ];
+            let r = 0.2 + rng.random::<f64>() * 2.0;
+            let lo2 = if trial % 3 == 0 {
+                -1.0
+            } else {
+                (0.4 * r).powi(2)
+            };
+            let mut expect: Vec<usize> = (0..pts.len())
+                .filter(|&q| {
+                    let d = [pts[q][0] - x[0], pts[q][1] - x[1], pts[q][2] - x[2]];
+                    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    d2 <= r * r && d2 > lo2
+                })
+                .collect();
+            expect.sort_unstable();
+            let mut first: Option<Vec<u64>> = None;
+            for grid in &builds {
+                let mut keys = Vec::new();
+                grid.collect_within(x, r, lo2, &mut keys);
+                let mut found: Vec<usize> = keys
+                    .iter()
+                    .map(|&k| {
+                        let p = grid.point(k as u32 as usize);
+                        assert_eq!(p.position, pts[p.index]);
+                        assert_eq!(p.weight, weight(p.index));
+                        p.index
+                    })
+                    .collect();
+                found.sort_unstable();
+                assert_eq!(found, expect, "trial {trial}");
+                let mut sorted = keys.clone();
+                sorted.sort_unstable();
+                let d2 = |k: u64| {
+                    let p = grid.point(k as u32 as usize).position;
+                    (0..3).map(|a| (p[a] - x[a]).powi(2)).sum::<f64>()
+                };
+                for w in sorted.windows(2) {
+                    assert!(
+                        d2(w[0]) <= d2(w[1]) * (1.0 + 1e-5),
+                        "trial {trial}: keys out of order"
+                    );
+                }
+                match &first {
+                    None => first = Some(keys),
+                    Some(f) => assert_eq!(&keys, f, "trial {trial}: builds differ"),
+                }
+            }
+        }
+    }
 
     /// Every build of the sweep kernel this CPU runs gives the portable build's histogram and
     /// short pairs, bit for bit, at sizes that leave every kind of partial vector.
