@@ -233,44 +233,14 @@ impl CellBuilder {
             // (65 535 planes cannot happen for a cell of a sphere packing.)
             return false;
         }
-
         let (any, mut reach2) = self.mark_beyond(n, h, eps);
         if !any {
             return false;
         }
-
         let p = self.normal.len() as u16;
         self.normal.push(n);
         self.offset.push(h);
         self.kind.push(kind);
-        // The commonest cut drops one vertex: its three edges are the cap's boundary, and its
-        // place and two new ones take the three new vertices.
-        if self.beyond.len() == 1 && self.beyond[0].is_power_of_two() {
-            let k = self.beyond[0].trailing_zeros() as usize;
-            let t = self.tri[k];
-            let v = self.vertex(k as u32);
-            for r in 0..3 {
-                let (i, j) = (t[r], t[(r + 1) % 3]);
-                let x = self.slide(i, j, v, n, h);
-                let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-                reach2 = reach2.max(r2);
-                if r == 0 {
-                    self.vx[k] = x[0];
-                    self.vy[k] = x[1];
-                    self.vz[k] = x[2];
-                    self.vr2[k] = r2;
-                    self.tri[k] = [i, j, p];
-                } else {
-                    self.vx.push(x[0]);
-                    self.vy.push(x[1]);
-                    self.vz.push(x[2]);
-                    self.vr2.push(r2);
-                    self.tri.push([i, j, p]);
-                }
-            }
-            self.reach2 = reach2;
-            return true;
-        }
         // The edges of the dropped triangles are the cap; its boundary, the edges whose reverse
         // is not in the cap, gets one new vertex each. With at most 64 planes a bit matrix of the
         // cap's edges answers "is the reverse in the cap" in one lookup per edge; otherwise the
@@ -377,13 +347,19 @@ impl CellBuilder {
         let m = self.tri.len();
         self.beyond.clear();
         self.beyond.resize(m.div_ceil(64), 0);
-        let (vx, vy, vz, vr2) = (&self.vx[..m], &self.vy[..m], &self.vz[..m], &self.vr2[..m]);
+        let v = Vertices {
+            x: &self.vx[..m],
+            y: &self.vy[..m],
+            z: &self.vz[..m],
+            r2: &self.vr2[..m],
+        };
+        let plane = (n, h, eps);
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is set only where the CPU runs AVX2.
-            return unsafe { mark_beyond_avx2(vx, vy, vz, vr2, &mut self.beyond, n, h, eps) };
+            return unsafe { mark_beyond_avx2(v, &mut self.beyond, plane) };
         }
-        mark_beyond_portable(vx, vy, vz, vr2, &mut self.beyond, n, h, eps)
+        mark_beyond_portable(v, &mut self.beyond, plane)
     }
 
     /// The point where the edge along planes i and j from the dropped vertex `v` meets the
@@ -535,19 +511,28 @@ impl CellBuilder {
     }
 }
 
-/// The vertex test of [`CellBuilder::cut`]: bit k of `beyond` is set when
-/// v_k · n − h > eps; returns whether any is, and max |v_k|² over the others.
-#[allow(clippy::too_many_arguments)]
+/// A cell's vertices, by axis, with |v|² (the same length each).
+#[derive(Clone, Copy)]
+struct Vertices<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    z: &'a [f64],
+    r2: &'a [f64],
+}
+
+/// The vertex test of [`CellBuilder::cut`] against the plane `(n, h, eps)`: bit k of `beyond`
+/// is set when v_k · n − h > eps; returns whether any is, and max |v_k|² over the others.
 fn mark_beyond_portable(
-    vx: &[f64],
-    vy: &[f64],
-    vz: &[f64],
-    vr2: &[f64],
+    v: Vertices,
     beyond: &mut [u64],
-    n: [f64; 3],
-    h: f64,
-    eps: f64,
+    (n, h, eps): ([f64; 3], f64, f64),
 ) -> (bool, f64) {
+    let Vertices {
+        x: vx,
+        y: vy,
+        z: vz,
+        r2: vr2,
+    } = v;
     let m = vx.len();
     let mut reach2 = 0.0f64;
     let mut any = 0u64;
@@ -573,18 +558,18 @@ fn mark_beyond_portable(
 /// The CPU must run AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn mark_beyond_avx2(
-    vx: &[f64],
-    vy: &[f64],
-    vz: &[f64],
-    vr2: &[f64],
+    v: Vertices,
     beyond: &mut [u64],
-    n: [f64; 3],
-    h: f64,
-    eps: f64,
+    (n, h, eps): ([f64; 3], f64, f64),
 ) -> (bool, f64) {
     use std::arch::x86_64::*;
+    let Vertices {
+        x: vx,
+        y: vy,
+        z: vz,
+        r2: vr2,
+    } = v;
     let m = vx.len();
     assert!(vy.len() == m && vz.len() == m && vr2.len() == m && beyond.len() * 64 >= m);
     let (nx, ny, nz) = (
