@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the input fuzzer (tests/fuzz_inputs.rs) for many cases with fresh seeds:
+# Runs the input fuzzer (tests/suite/fuzz_inputs.rs) for many cases with fresh seeds:
 #   bash scripts/fuzz.sh [CASES_PER_SEED] [SEEDS]      (default 1000000 cases, 4 seeds)
 # Failing inputs land in target/fuzz-failures/; copy each into fixtures/fuzz/ once fixed.
 set -euo pipefail
@@ -10,5 +10,5 @@ for _ in $(seq "$seeds"); do
   seed=$(od -An -N8 -tu8 /dev/urandom | tr -d ' ')
   echo "seed $seed, $cases cases"
   GRANPACK_FUZZ_SEED="$seed" GRANPACK_FUZZ_CASES="$cases" \
-    cargo test --release --test fuzz_inputs mutated -- --nocapture 2>&1 | grep -E "^fuzz:|^case|failed"
+    cargo test --release --test suite fuzz_inputs::mutated -- --nocapture 2>&1 | grep -E "^fuzz:|^case|failed"
 done

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Writes the CLI's result files for a fixed set of inputs into DIR, so that two builds can be
-# compared byte for byte (tests/golden.rs compares against the copy in fixtures/golden/).
+# compared byte for byte (tests/suite/golden.rs compares against the copy in fixtures/golden/).
 # Usage: scripts/golden.sh BINARY DIR
 set -euo pipefail
 bin="$1"; out="$2"

@@ -7,6 +7,9 @@
 # against MDAnalysis and independent format writers.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# No debug info in the test build: linking it is a large share of the run (the release
+# profile keeps line tables for profiling the installed binary).
+export CARGO_PROFILE_RELEASE_DEBUG=0
 cargo test --release
 # The benchmarks are not run here, but they must build (cargo test leaves them out).
 cargo bench --no-run --quiet

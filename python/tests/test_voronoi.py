@@ -150,3 +150,20 @@ def test_xi_keywords_give_what_the_cli_gives(tmp_path):
     assert abs(a.summary["xi"]["peak_xi"] - 1.0) < 0.02
     with pytest.raises(ValueError, match="rdf_variable"):
         granpack.analyse(f, rdf_variable="q")
+
+
+def test_a_region_larger_than_a_periodic_box_counts_the_box_once():
+    # Simple cubic lattice in a periodic box 10 wide; a cylinder of radius 50 around it holds
+    # every point of the box once (its volume is the box's, not the disc's 7.85e4).
+    g = (np.arange(10) + 0.5).astype(np.float64)
+    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    f = granpack.Frame(pos, 0.5, granpack.Box([0, 0, 0], [10, 10, 10]))
+    whole = granpack.analyse(f)
+    a = granpack.analyse(f, region="cylinder:z,5,5,50,0,10")
+    assert a.summary["region"]["volume"] == pytest.approx(1000.0, rel=1e-12)
+    assert a.summary["region"]["phi"] == pytest.approx(np.pi / 6, rel=1e-12)
+    np.testing.assert_allclose(a.rdf["g"], whole.rdf["g"], rtol=1e-12)
+    # A box that crosses a face comes back through the opposite one.
+    c = granpack.analyse(f, region="box:8,12,0,10,0,10", rmax="1.5d")
+    assert c.summary["region"]["particles"] == 400
+    assert c.summary["region"]["volume"] == pytest.approx(400.0, rel=1e-12)

@@ -327,7 +327,8 @@ pub struct RegionSummary {
     pub region: String,
     /// Particles whose centres lie in it.
     pub particles: usize,
-    /// Its volume (file length units³), clipped to the box.
+    /// Its volume (file length units³): the points of the box inside it, clipped to walled
+    /// axes and folded onto periodic ones (each point of the cell counted once).
     pub volume: f64,
     /// Particles over volume (file length units⁻³).
     pub number_density: f64,

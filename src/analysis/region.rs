@@ -161,26 +161,6 @@ impl fmt::Display for Region {
     }
 }
 
-/// A region in file units, clipped to the box, with its volume.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum Resolved {
-    /// `lo ≤ x ≤ hi` on each axis; `whole[a]` when it spans a periodic axis entirely (then it
-    /// is not shrunk along it).
-    Box {
-        lo: [f64; 3],
-        hi: [f64; 3],
-        whole: [bool; 3],
-    },
-    Cylinder {
-        axis: usize,
-        centre: [f64; 2],
-        radius: f64,
-        lo: f64,
-        hi: f64,
-        whole: bool,
-    },
-}
-
 impl Region {
     /// In file units for a frame of mean diameter `d` in box `b`. Errors when the region is
     /// empty, outside the box, or given for a tilted box with walls.
@@ -216,21 +196,9 @@ impl Region {
             ));
         }
         let r = match self {
-            Region::Box { lo, hi } => {
-                let mut l = [0.0; 3];
-                let mut h = [0.0; 3];
-                let mut whole = [false; 3];
-                for a in 0..3 {
-                    l[a] = lo[a].resolve(d).max(b.lo[a]);
-                    h[a] = hi[a].resolve(d).min(b.hi[a]);
-                    whole[a] = b.periodic[a] && l[a] <= b.lo[a] && h[a] >= b.hi[a];
-                }
-                Resolved::Box {
-                    lo: l,
-                    hi: h,
-                    whole,
-                }
-            }
+            Region::Box { lo, hi } => Resolved::Box {
+                axes: [0, 1, 2].map(|a| Span::on(b, a, lo[a].resolve(d), hi[a].resolve(d))),
+            },
             Region::Cylinder {
                 axis,
                 centre,
@@ -239,12 +207,9 @@ impl Region {
                 hi,
             } => {
                 let a = *axis;
-                let l = lo.resolve(d).max(b.lo[a]);
-                let h = hi.resolve(d).min(b.hi[a]);
                 let c = [centre[0].resolve(d), centre[1].resolve(d)];
                 let rad = radius.resolve(d);
-                let others = other_axes(a);
-                for (k, &o) in others.iter().enumerate() {
+                for (k, &o) in other_axes(a).iter().enumerate() {
                     if !b.periodic[o] && (c[k] - rad < b.lo[o] || c[k] + rad > b.hi[o]) {
                         return Err(format!(
                             "--region {self}: the cylinder (radius {rad:e}) reaches outside the box along {}; its volume would count space no particle can fill",
@@ -252,35 +217,21 @@ impl Region {
                         ));
                     }
                 }
-                Resolved::Cylinder {
-                    axis: a,
-                    centre: c,
-                    radius: rad,
-                    lo: l,
-                    hi: h,
-                    whole: b.periodic[a] && l <= b.lo[a] && h >= b.hi[a],
-                }
+                Resolved::cylinder(b, a, c, rad, Span::on(b, a, lo.resolve(d), hi.resolve(d)))
             }
             Region::Intersection(_) => {
                 unreachable!("intersections are resolved part by part above")
             }
             Region::Inset(len) => {
                 let len = len.resolve(d);
-                let mut l = b.lo;
-                let mut h = b.hi;
-                let mut whole = [false; 3];
-                for a in 0..3 {
-                    if b.periodic[a] {
-                        whole[a] = true;
-                    } else {
-                        l[a] += len;
-                        h[a] -= len;
-                    }
-                }
                 Resolved::Box {
-                    lo: l,
-                    hi: h,
-                    whole,
+                    axes: [0, 1, 2].map(|a| {
+                        if b.periodic[a] {
+                            Span::whole([b.lo[a], b.hi[a]])
+                        } else {
+                            Span::on(b, a, b.lo[a] + len, b.hi[a] - len)
+                        }
+                    }),
                 }
             }
         };
@@ -302,70 +253,292 @@ fn other_axes(a: usize) -> [usize; 2] {
     }
 }
 
+/// One axis of a resolved region: the range `lo ≤ x ≤ hi`, and on a periodic axis the cell's
+/// range, because there positions are folded into the cell and a range that crosses one face
+/// goes on from the opposite one (it is then stored with `lo` inside the cell and `hi` past
+/// its upper face). A range as long as the cell or longer is the whole axis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Span {
+    pub lo: f64,
+    pub hi: f64,
+    /// `[lo, hi]` of the periodic cell along this axis; `None` along a non-periodic one.
+    pub cell: Option<[f64; 2]>,
+}
+
+impl Span {
+    /// `lo..hi` on axis `a` of the box: clipped to a non-periodic axis, folded onto a periodic
+    /// one (whole when at least the cell's length).
+    fn on(b: &SimBox, a: usize, lo: f64, hi: f64) -> Span {
+        if !b.periodic[a] {
+            return Span {
+                lo: lo.max(b.lo[a]),
+                hi: hi.min(b.hi[a]),
+                cell: None,
+            };
+        }
+        let cell = [b.lo[a], b.hi[a]];
+        let period = cell[1] - cell[0];
+        if hi - lo >= period {
+            return Span::whole(cell);
+        }
+        let start = cell[0] + (lo - cell[0]).rem_euclid(period);
+        Span {
+            lo: start,
+            hi: start + (hi - lo).max(0.0),
+            cell: Some(cell),
+        }
+    }
+
+    fn whole(cell: [f64; 2]) -> Span {
+        Span {
+            lo: cell[0],
+            hi: cell[1],
+            cell: Some(cell),
+        }
+    }
+
+    fn period(&self) -> Option<f64> {
+        self.cell.map(|[l, h]| h - l)
+    }
+
+    /// The whole length of a periodic axis: never shrunk, every position inside.
+    pub fn is_whole(&self) -> bool {
+        self.period().is_some_and(|p| self.hi - self.lo >= p)
+    }
+
+    pub fn length(&self) -> f64 {
+        (self.hi - self.lo).max(0.0)
+    }
+
+    pub fn contains(&self, x: f64) -> bool {
+        match self.period() {
+            Some(_) if self.is_whole() => true,
+            Some(p) => (x - self.lo).rem_euclid(p) <= self.hi - self.lo,
+            None => x >= self.lo && x <= self.hi,
+        }
+    }
+
+    /// Where `x` lies from `lo`, counted along the range (unfolded across a periodic face).
+    fn offset(&self, x: f64) -> f64 {
+        match self.period() {
+            Some(p) if !self.is_whole() => (x - self.lo).rem_euclid(p),
+            _ => x - self.lo,
+        }
+    }
+
+    fn shrunk(&self, r: f64) -> Span {
+        if self.is_whole() {
+            return *self;
+        }
+        Span {
+            lo: self.lo + r,
+            hi: self.hi - r,
+            cell: self.cell,
+        }
+    }
+
+    /// Whether every point of `lo..hi` (unfolded) lies in the range.
+    fn covers(&self, lo: f64, hi: f64) -> bool {
+        if self.is_whole() {
+            return true;
+        }
+        match self.period() {
+            Some(p) if hi - lo >= p => false,
+            Some(_) => self.offset(lo) + (hi - lo) <= self.length(),
+            None => self.lo <= lo && hi <= self.hi,
+        }
+    }
+
+    /// The points in both, or why that is not one range (two arcs of a periodic axis can
+    /// meet in two pieces).
+    fn intersect(&self, other: &Span) -> Result<Span, String> {
+        if self.is_whole() {
+            return Ok(*other);
+        }
+        if other.is_whole() {
+            return Ok(*self);
+        }
+        let Some(p) = self.period() else {
+            return Ok(Span {
+                lo: self.lo.max(other.lo),
+                hi: self.hi.min(other.hi),
+                cell: None,
+            });
+        };
+        let pieces: Vec<(f64, f64)> = [-p, 0.0, p]
+            .iter()
+            .map(|shift| (self.lo.max(other.lo + shift), self.hi.min(other.hi + shift)))
+            .filter(|(l, h)| h >= l)
+            .collect();
+        match pieces[..] {
+            [] => Ok(Span {
+                lo: self.lo,
+                hi: self.lo,
+                cell: self.cell,
+            }),
+            [(l, h)] => Ok(Span {
+                lo: l,
+                hi: h,
+                cell: self.cell,
+            }),
+            _ => Err("two ranges along a periodic axis that meet in two separate pieces".into()),
+        }
+    }
+
+    /// The part of the cell (or of the axis) the range occupies.
+    fn bounds(&self) -> (f64, f64) {
+        match self.cell {
+            Some([l, h]) if self.hi > h => (l, h),
+            _ => (self.lo, self.hi),
+        }
+    }
+}
+
+/// A region in file units, clipped to the box, with its volume. Along a periodic axis a region
+/// is the set of points of the cell whose folded position lies in the shape: a cylinder wider
+/// than the cell counts the cell once, not its images again.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Resolved {
+    Box {
+        axes: [Span; 3],
+    },
+    Cylinder {
+        axis: usize,
+        /// In the two other axes in order; folded into the cell along periodic ones.
+        centre: [f64; 2],
+        radius: f64,
+        along: Span,
+        /// The cell's range along each of the two other axes when periodic: there the distance
+        /// to the axis is the minimum-image one.
+        across: [Option<[f64; 2]>; 2],
+    },
+}
+
+/// Area of the points (u, v) with u² + v² ≤ R², |u| ≤ `half_u` and |v| ≤ `half_v`: a disc of
+/// radius `r` folded into a periodic cell of half-widths `half_u`, `half_v` (∞ along an axis
+/// that is not periodic), each point counted once. Exact: with F(u) = ∫₀ᵘ √(R² − t²) dt =
+/// (u√(R² − u²) + R² asin(u/R))/2, the chord 2√(R² − u²) is capped at 2·half_v for
+/// |u| ≤ u* = √(R² − half_v²), so A = 4·half_v·min(u*, a) + 4·max(0, F(a) − F(u*)) with
+/// a = min(R, half_u).
+pub fn folded_disc_area(r: f64, half_u: f64, half_v: f64) -> f64 {
+    if !(r > 0.0) {
+        return 0.0;
+    }
+    let f = |u: f64| {
+        (u * (r * r - u * u).max(0.0).sqrt() + r * r * (u / r).clamp(-1.0, 1.0).asin()) / 2.0
+    };
+    let a = r.min(half_u);
+    if half_v >= r {
+        return 4.0 * f(a);
+    }
+    let capped = (r * r - half_v * half_v).sqrt().min(a);
+    4.0 * half_v * capped + 4.0 * (f(a) - f(capped))
+}
+
 impl Resolved {
     /// The region of an unrestricted frame: the whole box (for a tilted box its volume is the
     /// cell's; only periodic tilted boxes have no walls to stay away from).
     pub fn whole_box(b: &SimBox) -> Resolved {
         Resolved::Box {
-            lo: b.lo,
-            hi: b.hi,
-            whole: b.periodic,
+            axes: [0, 1, 2].map(|a| Span::on(b, a, b.lo[a], b.hi[a])),
         }
+    }
+
+    /// A cylinder resolved on the box; a cylinder whose folded disc covers the whole periodic
+    /// cross-section is the box it leaves: all of it, over its length.
+    fn cylinder(b: &SimBox, axis: usize, centre: [f64; 2], radius: f64, along: Span) -> Resolved {
+        let others = other_axes(axis);
+        let across = others.map(|o| b.periodic[o].then_some([b.lo[o], b.hi[o]]));
+        let centre = [0, 1].map(|k| match across[k] {
+            Some([l, h]) => l + (centre[k] - l).rem_euclid(h - l),
+            None => centre[k],
+        });
+        if let [Some([ul, uh]), Some([vl, vh])] = across {
+            let corner = ((uh - ul) / 2.0).hypot((vh - vl) / 2.0);
+            if radius >= corner {
+                let mut axes = [0, 1, 2].map(|a| Span::whole([b.lo[a], b.hi[a]]));
+                axes[axis] = along;
+                return Resolved::Box { axes };
+            }
+        }
+        Resolved::Cylinder {
+            axis,
+            centre,
+            radius,
+            along,
+            across,
+        }
+    }
+
+    fn half_widths(across: &[Option<[f64; 2]>; 2]) -> [f64; 2] {
+        across.map(|c| c.map_or(f64::INFINITY, |[l, h]| (h - l) / 2.0))
+    }
+
+    /// The offsets of `p` from the cylinder's axis in its two other axes (minimum image along
+    /// periodic ones).
+    fn radial_offsets(axis: usize, centre: &[f64; 2], across: &[Option<[f64; 2]>; 2], p: &[f64; 3]) -> [f64; 2] {
+        let others = other_axes(axis);
+        [0, 1].map(|k| {
+            let d = p[others[k]] - centre[k];
+            match across[k] {
+                Some([l, h]) => d - (h - l) * (d / (h - l)).round(),
+                None => d,
+            }
+        })
     }
 
     pub fn contains(&self, p: &[f64; 3]) -> bool {
         match self {
-            Resolved::Box { lo, hi, whole } => {
-                (0..3).all(|a| whole[a] || (p[a] >= lo[a] && p[a] <= hi[a]))
-            }
+            Resolved::Box { axes } => (0..3).all(|a| axes[a].contains(p[a])),
             Resolved::Cylinder {
                 axis,
                 centre,
                 radius,
-                lo,
-                hi,
-                whole,
+                along,
+                across,
             } => {
-                let [u, v] = other_axes(*axis);
-                let (du, dv) = (p[u] - centre[0], p[v] - centre[1]);
-                du * du + dv * dv <= radius * radius
-                    && (*whole || (p[*axis] >= *lo && p[*axis] <= *hi))
+                let [du, dv] = Self::radial_offsets(*axis, centre, across, p);
+                du * du + dv * dv <= radius * radius && along.contains(p[*axis])
             }
         }
     }
 
-    /// Volume (file length units³); a box spanning a periodic axis counts the box length.
+    /// Volume (file length units³) of the points of the cell in the region, each counted once.
     pub fn volume(&self) -> f64 {
         match self {
-            Resolved::Box { lo, hi, .. } => (0..3).map(|a| (hi[a] - lo[a]).max(0.0)).product(),
-            Resolved::Cylinder { radius, lo, hi, .. } => {
-                std::f64::consts::PI * radius * radius * (hi - lo).max(0.0)
+            Resolved::Box { axes } => axes.iter().map(Span::length).product(),
+            Resolved::Cylinder {
+                radius,
+                along,
+                across,
+                ..
+            } => {
+                let [hu, hv] = Self::half_widths(across);
+                folded_disc_area(*radius, hu, hv) * along.length()
             }
         }
     }
 
-    /// The points at least `r` inside it (faces spanning a periodic axis entirely stay).
+    /// Points at least `r` inside it (faces spanning a periodic axis entirely stay). For a
+    /// folded disc that overlaps its own images this is the disc of radius R − r, a part of
+    /// the exact inner set: every point of it is still at least r from the region's edge.
     pub fn shrunk(&self, r: f64) -> Resolved {
         match self {
-            Resolved::Box { lo, hi, whole } => Resolved::Box {
-                lo: [0, 1, 2].map(|a| if whole[a] { lo[a] } else { lo[a] + r }),
-                hi: [0, 1, 2].map(|a| if whole[a] { hi[a] } else { hi[a] - r }),
-                whole: *whole,
+            Resolved::Box { axes } => Resolved::Box {
+                axes: axes.map(|s| s.shrunk(r)),
             },
             Resolved::Cylinder {
                 axis,
                 centre,
                 radius,
-                lo,
-                hi,
-                whole,
+                along,
+                across,
             } => Resolved::Cylinder {
                 axis: *axis,
                 centre: *centre,
                 radius: radius - r,
-                lo: if *whole { *lo } else { lo + r },
-                hi: if *whole { *hi } else { hi - r },
-                whole: *whole,
+                along: along.shrunk(r),
+                across: *across,
             },
         }
     }
@@ -373,56 +546,42 @@ impl Resolved {
     /// The points in both, when that is again a box or a cylinder (see the module's forms);
     /// otherwise why not.
     pub fn intersect(&self, other: &Resolved) -> Result<Resolved, String> {
+        let meet = |a: usize, s: &Span, t: &Span| {
+            s.intersect(t).map_err(|why| format!("along {}: {why}", AXES[a]))
+        };
         match (self, other) {
-            (
-                Resolved::Box { lo, hi, whole },
-                Resolved::Box {
-                    lo: l2,
-                    hi: h2,
-                    whole: w2,
-                },
-            ) => Ok(Resolved::Box {
-                lo: [0, 1, 2].map(|a| lo[a].max(l2[a])),
-                hi: [0, 1, 2].map(|a| hi[a].min(h2[a])),
-                whole: [0, 1, 2].map(|a| whole[a] && w2[a]),
-            }),
+            (Resolved::Box { axes }, Resolved::Box { axes: other_axes }) => {
+                let mut out = *axes;
+                for a in 0..3 {
+                    out[a] = meet(a, &axes[a], &other_axes[a])?;
+                }
+                Ok(Resolved::Box { axes: out })
+            }
             (Resolved::Box { .. }, Resolved::Cylinder { .. }) => other.intersect(self),
             (
                 Resolved::Cylinder {
                     axis,
                     centre,
                     radius,
-                    lo,
-                    hi,
-                    ..
+                    along,
+                    across,
                 },
-                Resolved::Box {
-                    lo: bl,
-                    hi: bh,
-                    whole: bw,
-                },
+                Resolved::Box { axes },
             ) => {
                 for (k, o) in other_axes(*axis).into_iter().enumerate() {
-                    let inside = bl[o] <= centre[k] - radius && centre[k] + radius <= bh[o];
-                    if !bw[o] && !inside {
+                    if !axes[o].covers(centre[k] - radius, centre[k] + radius) {
                         return Err(format!(
                             "the box's {} range {} to {} cuts the cylinder's disc",
-                            AXES[o], bl[o], bh[o]
+                            AXES[o], axes[o].lo, axes[o].hi
                         ));
                     }
                 }
-                let a = *axis;
-                Ok(if bw[a] {
-                    self.clone()
-                } else {
-                    Resolved::Cylinder {
-                        axis: a,
-                        centre: *centre,
-                        radius: *radius,
-                        lo: lo.max(bl[a]),
-                        hi: hi.min(bh[a]),
-                        whole: false,
-                    }
+                Ok(Resolved::Cylinder {
+                    axis: *axis,
+                    centre: *centre,
+                    radius: *radius,
+                    along: meet(*axis, along, &axes[*axis])?,
+                    across: *across,
                 })
             }
             (
@@ -430,17 +589,15 @@ impl Resolved {
                     axis,
                     centre,
                     radius,
-                    lo,
-                    hi,
-                    whole,
+                    along,
+                    across,
                 },
                 Resolved::Cylinder {
                     axis: a2,
                     centre: c2,
                     radius: r2,
-                    lo: l2,
-                    hi: h2,
-                    whole: w2,
+                    along: along2,
+                    ..
                 },
             ) => {
                 if axis != a2 || centre != c2 {
@@ -450,38 +607,42 @@ impl Resolved {
                     axis: *axis,
                     centre: *centre,
                     radius: radius.min(*r2),
-                    lo: lo.max(*l2),
-                    hi: hi.min(*h2),
-                    whole: *whole && *w2,
+                    along: meet(*axis, along, along2)?,
+                    across: *across,
                 })
             }
         }
     }
 
-    /// The bounding box (lower, upper corners).
+    /// The part of the box the region occupies (lower, upper corners).
     pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let mut l = [0.0; 3];
+        let mut h = [0.0; 3];
         match self {
-            Resolved::Box { lo, hi, .. } => (*lo, *hi),
+            Resolved::Box { axes } => {
+                for a in 0..3 {
+                    (l[a], h[a]) = axes[a].bounds();
+                }
+            }
             Resolved::Cylinder {
                 axis,
                 centre,
                 radius,
-                lo,
-                hi,
-                ..
+                along,
+                across,
             } => {
-                let [u, v] = other_axes(*axis);
-                let mut l = [0.0; 3];
-                let mut h = [0.0; 3];
-                l[*axis] = *lo;
-                h[*axis] = *hi;
-                l[u] = centre[0] - radius;
-                h[u] = centre[0] + radius;
-                l[v] = centre[1] - radius;
-                h[v] = centre[1] + radius;
-                (l, h)
+                (l[*axis], h[*axis]) = along.bounds();
+                for (k, o) in other_axes(*axis).into_iter().enumerate() {
+                    (l[o], h[o]) = (centre[k] - radius, centre[k] + radius);
+                    if let Some([cl, ch]) = across[k] {
+                        if l[o] < cl || h[o] > ch {
+                            (l[o], h[o]) = (cl, ch);
+                        }
+                    }
+                }
             }
         }
+        (l, h)
     }
 
     /// Whether every dimension still has room (volume > 0).
@@ -491,12 +652,31 @@ impl Resolved {
     }
 
     /// The octant (0..8) of `p` about the region's middle: the split used to see whether a
-    /// region is filled evenly.
+    /// region is filled evenly. Each half is measured along the region (across a periodic face
+    /// where it crosses one; a cylinder by the signs of the offsets from its axis), so the eight
+    /// octants have equal volumes.
     pub fn octant(&self, p: &[f64; 3]) -> usize {
-        let (lo, hi) = self.bounds();
-        (0..3)
-            .map(|a| ((p[a] >= (lo[a] + hi[a]) / 2.0) as usize) << a)
-            .sum()
+        let upper: [bool; 3] = match self {
+            Resolved::Box { axes } => {
+                [0, 1, 2].map(|a| axes[a].offset(p[a]) >= axes[a].length() / 2.0)
+            }
+            Resolved::Cylinder {
+                axis,
+                centre,
+                along,
+                across,
+                ..
+            } => {
+                let [du, dv] = Self::radial_offsets(*axis, centre, across, p);
+                let [u, v] = other_axes(*axis);
+                let mut up = [false; 3];
+                up[*axis] = along.offset(p[*axis]) >= along.length() / 2.0;
+                up[u] = du >= 0.0;
+                up[v] = dv >= 0.0;
+                up
+            }
+        };
+        (0..3).map(|a| (upper[a] as usize) << a).sum()
     }
 }
 
@@ -565,7 +745,8 @@ mod tests {
         assert!((r.volume() - 10.0 * 10.0 * 6.0).abs() < 1e-12);
         assert!((r.shrunk(1.0).volume() - 10.0 * 10.0 * 4.0).abs() < 1e-12);
         let bx: Region = "box:-1,4,0,10,2,3".parse().unwrap();
-        assert!((bx.resolve(&p, 1.0).unwrap().volume() - 4.0 * 10.0).abs() < 1e-12);
+        // Periodic along x: -1..4 is folded (9..10 and 0..4), not clipped.
+        assert!((bx.resolve(&p, 1.0).unwrap().volume() - 5.0 * 10.0).abs() < 1e-12);
         for bad in [
             "box:1,2,3",
             "cylinder:w,1,1,1,0,1",
@@ -594,10 +775,11 @@ mod tests {
         // The inset (d = 1) clips the cylinder's ends: z from 2 to 18.
         let v = r.resolve(&b, 1.0).unwrap().volume();
         assert!((v - std::f64::consts::PI * 4.0 * 16.0).abs() < 1e-12, "{v}");
-        // Box ∩ inset is a box; in a box periodic along x and y the inset cuts only z.
+        // Box ∩ inset is a box; in a box periodic along x and y the inset cuts only z, and
+        // y from -5 to 4 folds onto 5..10 and 0..4.
         let bi: Region = "box:1,9,-5,4,0,30&inset:3".parse().unwrap();
         let v = bi.resolve(&p, 1.0).unwrap().volume();
-        assert!((v - 8.0 * 4.0 * 14.0).abs() < 1e-12, "{v}");
+        assert!((v - 8.0 * 9.0 * 14.0).abs() < 1e-12, "{v}");
         // Coaxial cylinders: the thinner, over the common length.
         let cc: Region = "cylinder:z,5,5,3,1,15&cylinder:z,5,5,2,4,19"
             .parse()
@@ -685,5 +867,108 @@ mod tests {
             })
             .collect();
         assert!(fill_warning(&r, &full, &all, None).is_none());
+    }
+
+    /// Composite midpoint rule of the capped chord, an independent route to the same area.
+    fn disc_area_by_quadrature(r: f64, half_u: f64, half_v: f64) -> f64 {
+        let a = r.min(half_u);
+        let n = 400_000;
+        let h = 2.0 * a / n as f64;
+        (0..n)
+            .map(|k| {
+                let u = -a + (k as f64 + 0.5) * h;
+                2.0 * (r * r - u * u).max(0.0).sqrt().min(half_v) * h
+            })
+            .sum()
+    }
+
+    #[test]
+    fn a_folded_disc_has_the_area_of_its_points_in_the_cell() {
+        let inf = f64::INFINITY;
+        for (r, hu, hv) in [
+            (1.0, inf, inf),
+            (3.0, 5.0, 5.0),
+            (5.0, 5.0, 5.0),
+            (6.0, 5.0, 5.0),
+            (7.0, 5.0, 5.0),
+            (7.5, 5.0, 5.0),
+            (6.0, 5.0, inf),
+            (6.0, inf, 4.0),
+            (4.5, 2.0, 3.0),
+        ] {
+            let exact = folded_disc_area(r, hu, hv);
+            let quad = disc_area_by_quadrature(r, hu, hv);
+            assert!(
+                ((exact - quad) / exact).abs() < 1e-7,
+                "R {r}, half-widths {hu} {hv}: {exact} vs {quad}"
+            );
+        }
+        assert!((folded_disc_area(2.0, inf, inf) - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+        // Past the cell's corner the disc covers the cell exactly once.
+        assert!((folded_disc_area(7.1, 5.0, 5.0) - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn regions_larger_than_equal_to_and_crossing_a_periodic_box() {
+        use rand::{Rng, SeedableRng};
+        let b = SimBox::new([0.0; 3], [10.0; 3], [true; 3]);
+        let walled_z = SimBox::new([0.0; 3], [10.0; 3], [true, true, false]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let points: Vec<[f64; 3]> = (0..200_000)
+            .map(|_| [0, 1, 2].map(|_| rng.random::<f64>() * 10.0))
+            .collect();
+        for (spec, bx, expected) in [
+            // Larger than the box: the box, once.
+            ("cylinder:z,5,5,50,0,10", &b, Some(1000.0)),
+            ("cylinder:z,5,5,50,-20,40", &b, Some(1000.0)),
+            ("box:-3,13,-1,11,-5,25", &b, Some(1000.0)),
+            // Equal to it.
+            ("box:0,10,0,10,0,10", &b, Some(1000.0)),
+            // Crossing a face: the part past it comes back through the opposite face.
+            ("box:8,12,0,10,0,10", &b, Some(400.0)),
+            ("box:-2,2,-2,2,-2,2", &b, Some(64.0)),
+            ("cylinder:z,1,1,3,0,10", &b, Some(std::f64::consts::PI * 90.0)),
+            ("cylinder:x,9.5,5,2,8,13", &b, Some(std::f64::consts::PI * 20.0)),
+            // Overlapping its own images: area between the inscribed and the whole square.
+            ("cylinder:z,5,5,6,0,10", &b, None),
+            ("cylinder:z,0,0,6.5,2,8", &walled_z, None),
+            ("cylinder:z,9,9,3,0,10&box:6,12,0,10,2,8", &b, Some(std::f64::consts::PI * 54.0)),
+        ] {
+            let r = spec.parse::<Region>().unwrap().resolve(bx, 1.0).unwrap();
+            let v = r.volume();
+            if let Some(e) = expected {
+                assert!((v - e).abs() < 1e-9 * e, "{spec}: volume {v}, expected {e}");
+            }
+            let inside = points.iter().filter(|p| r.contains(p)).count() as f64;
+            let share = inside / points.len() as f64;
+            let sd = (share * (1.0 - share) / points.len() as f64).sqrt();
+            assert!(
+                (share - v / 1000.0).abs() < 4.0 * sd + 1e-12,
+                "{spec}: {share} of the points inside, volume share {}",
+                v / 1000.0
+            );
+            // Equal octants: the fill check's premise.
+            let mut count = [0usize; 8];
+            for p in points.iter().filter(|p| r.contains(p)) {
+                count[r.octant(p)] += 1;
+            }
+            for c in count {
+                let e = inside / 8.0;
+                assert!((c as f64 - e).abs() < 5.0 * e.sqrt(), "{spec}: octants {count:?}");
+            }
+        }
+        // Two ranges of a periodic axis that meet twice are refused, with the reason.
+        let e = "box:8,13,0,10,0,10&box:2,9,0,10,0,10"
+            .parse::<Region>()
+            .unwrap()
+            .resolve(&b, 1.0)
+            .unwrap_err();
+        assert!(e.contains("two separate pieces"), "{e}");
+        // A walled axis still refuses a disc that leaves the box.
+        assert!("cylinder:y,5,5,6,0,10"
+            .parse::<Region>()
+            .unwrap()
+            .resolve(&walled_z, 1.0)
+            .is_err());
     }
 }

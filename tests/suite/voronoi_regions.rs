@@ -553,3 +553,27 @@ fn face_area_weighted_order_of_bcc_is_the_minkowski_value() {
         .parse::<granpack::analysis::steinhardt::NeighbourRule>()
         .is_err());
 }
+
+#[test]
+fn a_region_larger_than_a_periodic_box_is_the_box_once() {
+    // A cylinder of radius 50 around a periodic box 10 wide holds every point of it once: the
+    // same φ and g(r) as the whole box (a region's volume once counted the disc's 7.85e4).
+    let f = lattice(Lattice::Sc, [10, 10, 10], [0.1, 0.2, 0.3]);
+    assert!(f.simbox.periodic.iter().all(|&p| p));
+    let whole = FrameAnalysis::compute(&f, &AnalysisSettings::default()).unwrap();
+    for spec in ["cylinder:z,5,5,50,0,10", "box:-5,15,-5,15,-5,15"] {
+        let settings = AnalysisSettings {
+            region: Some(spec.parse::<Region>().unwrap()),
+            ..Default::default()
+        };
+        let a = FrameAnalysis::compute(&f, &settings).unwrap();
+        let reg = a.region.as_ref().unwrap();
+        assert!((reg.volume - f.simbox.volume()).abs() < 1e-9, "{spec}: {}", reg.volume);
+        let phi_box = std::f64::consts::PI / 6.0;
+        assert!((reg.phi - phi_box).abs() < 1e-12, "{spec}: φ {}", reg.phi);
+        let (g, g_whole) = (a.rdf.g(), whole.rdf.g());
+        for (k, (x, y)) in g.iter().zip(&g_whole).enumerate() {
+            assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{spec}: bin {k}: {x} vs {y}");
+        }
+    }
+}
