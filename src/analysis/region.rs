@@ -7,15 +7,21 @@
 //! density (particles in it over its volume).
 //!
 //! Forms (lengths in file units, or in mean diameters with a `d` suffix):
-//! - `box:XLO,XHI,YLO,YHI,ZLO,ZHI` (clipped to the box);
+//! - `box:XLO,XHI,YLO,YHI,ZLO,ZHI`;
 //! - `cylinder:AXIS,C1,C2,R,LO,HI`: axis x, y or z through (C1, C2) in the other two axes in
 //!   order (y: x then z, as LAMMPS' `region cylinder`), radius R, from LO to HI along the axis
-//!   (clipped to the box along it; the disc must lie inside the box);
+//!   (the disc must lie inside the box along walled axes);
 //! - `inset:LEN`: farther than LEN from every non-periodic face of the box;
 //! - `A&B&…`: the intersection of regions, when it is again a box or a cylinder (boxes and
 //!   insets with each other; a cylinder with boxes or insets that contain its disc, which clip
 //!   it along its axis; two cylinders on one axis through one centre). Other intersections are
 //!   refused: their volume would need a numerical integration that granpack does not do.
+//!
+//! A region is the set of points of the box inside the shape. Along a walled axis it is
+//! clipped to the box (a cylinder's disc must then lie inside it). Along a periodic axis
+//! positions are folded into the cell: a range that crosses a face goes on from the opposite
+//! one, a range as long as the cell is the whole axis, and a disc is measured by the minimum
+//! image distance to its axis, so a cylinder wider than the cell counts each point once.
 
 use super::Length;
 use crate::frame::SimBox;

@@ -395,7 +395,7 @@ fn rattlers<'a>(s: &Source<'a>) -> &'a RattlerSummary {
 pub const REGION: &[Field] = &[
     only(When::Region, column("region", "region", "text", "the region of interest as given: box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI or inset:LEN; every metric is over the particles whose centres lie in it, neighbours from all", |s| json!(region(s).region))),
     only(When::Region, column("particles", "region_particles", "count", "particles whose centres lie in the region, N_R", |s| json!(region(s).particles))),
-    only(When::Region, column("volume", "region_volume", "file length^3", "volume V_R of the region, clipped to the box", |s| num(region(s).volume))),
+    only(When::Region, column("volume", "region_volume", "file length^3", "volume V_R of the region: the points of the box in it, clipped to walled axes and folded onto periodic ones (each point counted once)", |s| num(region(s).volume))),
     only(When::Region, column("number_density", "region_number_density", "file length^-3", "N_R / V_R", |s| num(region(s).number_density))),
     only(When::Region, charted(
         column("phi", "region_phi", "1", "sum over the region's particles of 4/3 pi r^3, over V_R (spheres cut by the region's surface count whole)", |s| num(region(s).phi)),
