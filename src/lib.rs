@@ -10,6 +10,7 @@ pub mod cli;
 pub mod frame;
 pub mod io;
 pub mod neighbours;
+pub mod numbers;
 pub mod plot;
 pub mod results;
 pub mod sim;

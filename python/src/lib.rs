@@ -1589,11 +1589,15 @@ fn generate<'py>(
     }
     let scene = granpack::sim::Scene::load(scene.as_deref(), &overrides)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    if let Some(why) = scene.takes_no_snapshot() {
+        return Err(PyValueError::new_err(why));
+    }
     let result = interruptible(py, threads, |cancel| -> anyhow::Result<_> {
         let mut sim = granpack::sim::build(&scene, scene.engine.options())?;
         let writer = match &out {
             Some(dir) => {
                 granpack::io::atomic::prepare_output_dir(dir)?;
+                granpack::sim::output::remove_snapshots(dir)?;
                 granpack::io::atomic::write_text(&dir.join("scene.toml"), &scene.to_toml())?;
                 Some(granpack::sim::output::SnapshotWriter::new(
                     dir.clone(),

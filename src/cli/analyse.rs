@@ -24,14 +24,15 @@ use std::process::ExitCode;
 #[derive(Args, Debug, Clone)]
 pub struct AnalysisOptions {
     /// Upper end of g(r): a length in file units, or in mean diameters with a `d` suffix.
-    #[arg(long, value_name = "LEN", default_value = "3d")]
+    #[arg(long, value_name = "LEN", default_value = "3d", allow_hyphen_values = true)]
     rmax: Length,
     /// g(r) bin width (file units or `…d`); rounded so that a whole number of bins fits r_max.
     #[arg(
         long,
         value_name = "LEN",
         default_value = "0.01d",
-        conflicts_with = "bins"
+        conflicts_with = "bins",
+        allow_hyphen_values = true
     )]
     dr: Length,
     /// Number of g(r) bins (instead of --dr).
@@ -39,12 +40,12 @@ pub struct AnalysisOptions {
     bins: Option<usize>,
     /// g(r) from a random subset of its centres (neighbours from all particles): a fraction in
     /// (0, 1] or a count. Peak, minimum and CN then carry bootstrap standard errors (`*_se`).
-    #[arg(long, value_name = "F|COUNT")]
+    #[arg(long, value_name = "F|COUNT", allow_negative_numbers = true)]
     centres: Option<crate::analysis::rdf::SampleSize>,
     /// The cheapest --centres share whose stated relative standard errors of peak g(r), CN, Z
     /// and every mean q_l are at most REL (0.01 = 1 %), chosen from a pilot of 2000 centres;
     /// the summary says what it chose.
-    #[arg(long, value_name = "REL", conflicts_with = "centres")]
+    #[arg(long, value_name = "REL", conflicts_with = "centres", allow_negative_numbers = true)]
     fast: Option<f64>,
     /// Seed of the --centres (or --fast) subset (the same seed and file give the same centres).
     #[arg(long, value_name = "SEED", default_value_t = 0)]
@@ -56,7 +57,7 @@ pub struct AnalysisOptions {
     #[arg(long, value_name = "f64|f32|f32-exact", default_value = "f64")]
     sweep_precision: crate::neighbours::Precision,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
-    #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
+    #[arg(long, value_name = "TOL", default_value_t = 1e-6, allow_negative_numbers = true)]
     contact_tolerance: f64,
     /// Steinhardt orders l, comma separated.
     #[arg(
@@ -97,10 +98,10 @@ pub struct AnalysisOptions {
     #[arg(long, value_name = "VAR", default_value = "r")]
     rdf_variable: RdfVariable,
     /// Upper end of the g(ξ) range.
-    #[arg(long, value_name = "XI", default_value_t = 2.5)]
+    #[arg(long, value_name = "XI", default_value_t = 2.5, allow_negative_numbers = true)]
     xi_max: f64,
     /// g(ξ) bin width in ξ.
-    #[arg(long, value_name = "DXI", default_value_t = 0.01)]
+    #[arg(long, value_name = "DXI", default_value_t = 0.01, allow_negative_numbers = true)]
     dxi: f64,
     /// Size classes for partial g(ξ), Z and CN per class pair and Z, local φ per class:
     /// `auto` (each distinct radius when there are at most 6, else the radius quartiles) or
@@ -193,7 +194,7 @@ pub struct AnalyseArgs {
     #[command(flatten)]
     analysis: AnalysisOptions,
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
     radius: Option<f64>,
     /// The box of formats that store none (VTK, .xyzd): `L` (periodic cube from 0) or
     /// `XLO,XHI,YLO,YHI,ZLO,ZHI`, optionally followed by boundary flags, e.g.

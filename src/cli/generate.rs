@@ -1,3 +1,4 @@
+use crate::numbers::human;
 use crate::sim::output::{summary_table, write_run_report, SnapshotWriter};
 use crate::sim::{self, GrowthSchedule, Scene};
 use anyhow::Result;
@@ -45,7 +46,17 @@ pub struct GenerateArgs {
 
 pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     let scene = a.scene.load()?;
+    if let Some(why) = scene.takes_no_snapshot() {
+        anyhow::bail!("{why}");
+    }
     crate::io::atomic::prepare_output_dir(&a.out)?;
+    let removed = crate::sim::output::remove_snapshots(&a.out)?;
+    if removed > 0 && !a.quiet {
+        eprintln!(
+            "note: removed {removed} snapshot file(s) of an earlier run from {}",
+            a.out.display()
+        );
+    }
     crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
     let mut sim = sim::build(&scene, scene.engine.options())?;
     let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);
@@ -86,6 +97,31 @@ pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The timestep against the contact times: what a scene can know of the run's timestep checks
+/// before it runs. dt/T_Rayleigh is fixed by the smallest sphere (largest at the start, since
+/// growth only lengthens it); dt/T_Hertz depends on the speeds of the collisions, known only
+/// while running.
+fn timestep_line(scene: &Scene) -> String {
+    use crate::sim::engine::{WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH};
+    let Ok(radii) = scene.particles.initial_radii(scene.seed) else {
+        return String::new();
+    };
+    let p = &scene.particles;
+    let m = &scene.material;
+    let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    let t_r = crate::sim::contact::rayleigh_time_s(
+        smallest,
+        p.density_kg_m3,
+        m.youngs_modulus_pa,
+        m.poisson_ratio,
+    );
+    format!(
+        "timestep {} s: dt/T_Rayleigh {} for the smallest initial sphere (warned above {WARN_DT_OVER_RAYLEIGH} once spheres touch); dt/T_Hertz depends on the collision speeds and is checked during the run (warned above {WARN_DT_OVER_HERTZ})\n",
+        human(scene.growth.timestep_s),
+        crate::numbers::sig(scene.growth.timestep_s / t_r, 3)
+    )
+}
+
 /// The distribution's kind as written in the scene.
 fn radius_distribution_name(scene: &Scene) -> String {
     toml::Value::try_from(&scene.particles.radius_distribution)
@@ -100,8 +136,13 @@ pub fn schedule_text(scene: &Scene) -> String {
     let g = &scene.growth;
     let mut out = String::new();
     out.push_str(&format!(
-        "{} spheres, box edge {:e} m, radius {:e} m → {:e} m, alpha {} → {}\n",
-        s.count, s.box_edge_m, s.radius_start_m, s.radius_target_m, g.alpha_start, g.alpha_target
+        "{} spheres, box edge {} m, radius {} m → {} m, alpha {} → {}\n",
+        s.count,
+        human(s.box_edge_m),
+        human(s.radius_start_m),
+        human(s.radius_target_m),
+        human(g.alpha_start),
+        human(g.alpha_target)
     ));
     out.push_str(&format!(
         "grow_every {}  growth events {}  Rgrowrate {:.12}  growth per event {:.10} %\n",
@@ -129,6 +170,7 @@ pub fn schedule_text(scene: &Scene) -> String {
             ));
         }
     }
+    out.push_str(&timestep_line(scene));
     out.push_str(" milestone  event    step  volume fraction\n");
     for m in &s.milestones {
         out.push_str(&format!(

@@ -17,15 +17,25 @@ pub struct RunArgs {
     #[arg(long, value_delimiter = ',', default_value = "hertz,hertz+sjkr")]
     model: Vec<String>,
     /// Coefficients of restitution to sweep (comma separated, each in [0, 1]).
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.3,0.5,0.7,1")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.1,0.3,0.5,0.7,1",
+        allow_hyphen_values = true
+    )]
     restitution: Vec<f64>,
     /// Friction coefficients μ to sweep (comma separated, each ≥ 0; 0 = frictionless,
     /// > 0 = `tangential history`). Without it every run keeps the scene's friction (none by
     /// default). With several values the charts draw one line per μ instead of per restitution.
-    #[arg(long, value_delimiter = ',', value_name = "MU")]
+    #[arg(long, value_delimiter = ',', value_name = "MU", allow_hyphen_values = true)]
     friction: Vec<f64>,
     /// Growth intervals (steps between growth events) to sweep, comma separated.
-    #[arg(long = "grow-every", value_delimiter = ',', default_value = "50")]
+    #[arg(
+        long = "grow-every",
+        value_delimiter = ',',
+        default_value = "50",
+        allow_hyphen_values = true
+    )]
     grow_every: Vec<u64>,
     /// Seeds per point (seed, seed + 1, …); charts show mean ± standard deviation.
     #[arg(long, default_value_t = 3)]
@@ -101,7 +111,24 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             );
         }
     }
-    let total = sweep.points()?.len();
+    let points = sweep.points()?;
+    // Everything the charts need is checked here, before the first step.
+    if let Some(run) = &a.rdf_run {
+        if !points.iter().any(|p| &p.name() == run) {
+            let names: Vec<String> = points.iter().map(|p| p.name()).collect();
+            bail!(
+                "--rdf-run {run}: no run of this sweep has that name; its runs are {}",
+                names.join(", ")
+            );
+        }
+    }
+    if let StudyEngine::Lammps { lmp, launcher } = &sweep.engine {
+        let program = launcher.first().unwrap_or(&lmp[0]);
+        if !crate::study::program_found(program) {
+            bail!("--engine lammps: the program `{program}` is not found (not a file and not on PATH); give it with --lammps or --launcher");
+        }
+    }
+    let total = points.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;
     let started = std::time::Instant::now();
@@ -130,8 +157,8 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let report = crate::study::report::write_report(&a.out, None)?;
     if !quiet {
         eprintln!(
-            "{} runs ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
-            result.runs,
+            "{} ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
+            crate::numbers::count(result.runs, "run"),
             result.skipped,
             result.rows.len(),
             a.out.join("metrics.csv").display(),
@@ -199,12 +226,14 @@ pub struct PlotArgs {
         default_value = "peak_g,cn_first_min,q6_mean,z_mean"
     )]
     y: Vec<String>,
-    /// Column whose values are the lines of a chart (a file without it is one line).
-    #[arg(long, default_value = "restitution")]
-    by: String,
-    /// Column whose values get a chart each.
-    #[arg(long, default_value = "model")]
-    facet: String,
+    /// Column whose values are the lines of a chart (a file without it is one line); default
+    /// `restitution`. A column given here must be in one of the files.
+    #[arg(long, value_name = "COLUMN")]
+    by: Option<String>,
+    /// Column whose values get a chart each; default `model`. A column given here must be in
+    /// one of the files.
+    #[arg(long, value_name = "COLUMN")]
+    facet: Option<String>,
     /// Folder for the PNG and SVG files.
     #[arg(long, short, value_name = "DIR", default_value = "charts")]
     out: PathBuf,
@@ -216,7 +245,22 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
         .iter()
         .map(|f| Table::read(f))
         .collect::<Result<Vec<_>>>()?;
-    let charts = metric_charts(&tables, &a.x, &a.y, &a.by, &a.facet)?;
+    // The defaults suit a study's table and are skipped where a file lacks them; a column
+    // asked for by name must exist, or every run would be pooled into one line unawares.
+    for (flag, given) in [("--by", &a.by), ("--facet", &a.facet)] {
+        if let Some(c) = given {
+            if !tables.iter().any(|t| t.column(c).is_some()) {
+                bail!(
+                    "{flag} {c}: no file has a column `{c}`; the columns of {} are {}",
+                    a.files[0].display(),
+                    tables[0].header.join(", ")
+                );
+            }
+        }
+    }
+    let by = a.by.as_deref().unwrap_or("restitution");
+    let facet = a.facet.as_deref().unwrap_or("model");
+    let charts = metric_charts(&tables, &a.x, &a.y, by, facet)?;
     crate::io::atomic::prepare_output_dir(&a.out)?;
     for c in &charts {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;

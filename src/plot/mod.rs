@@ -139,7 +139,7 @@ pub fn axis_label(table: &Table, column: &str) -> String {
         let raw = table.first_value(c).unwrap_or("?");
         // 0.010000000000000002 → 0.01: labels show what was asked for, not round-off.
         raw.parse::<f64>()
-            .map(|x| format!("{}", (x * 1e9).round() / 1e9))
+            .map(crate::numbers::human)
             .unwrap_or_else(|_| raw.to_string())
     };
     // The simulator's φ (a study's run column) is the same Σ V_i / V as phi_nominal.

@@ -20,16 +20,10 @@ fn f(v: f64) -> String {
 }
 
 /// `v` with `decimals` decimals, or `-` where it is undefined (not finite).
-fn fixed(v: f64, decimals: usize) -> String {
-    if v.is_finite() {
-        format!("{v:.decimals$}")
-    } else {
-        "-".into()
-    }
-}
+use crate::numbers::fixed;
 
 fn fo(v: Option<f64>) -> String {
-    v.map(|x| format!("{x:.6}")).unwrap_or_else(|| "-".into())
+    v.map_or_else(|| "-".into(), |x| fixed(x, 6))
 }
 
 pub const RDF_CSV_HEADER: &str = "frame,r_lo,r_hi,r_mid,r_over_d,pairs_ordered,ideal_pairs,g,n_r";
@@ -229,8 +223,14 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     let m = &a.rdf_metrics;
     let d = i.mean_diameter;
     let mut s = format!(
-        "frame {index} ({} #{} timestep {}): N = {}, box {}, d = {:.6e}, phi_nominal = {:.5}\n",
-        i.file, i.frame_in_file, i.timestep, i.n, i.boundary, d, i.phi_nominal
+        "frame {index} ({} #{} timestep {}): N = {}, box {}, d = {}, phi_nominal = {}\n",
+        i.file,
+        i.frame_in_file,
+        i.timestep,
+        i.n,
+        i.boundary,
+        crate::numbers::human(d),
+        fixed(i.phi_nominal, 5)
     );
     // Undefined values (a frame without pairs has no peak) print as `-`, never as NaN.
     let p4 = |v: f64| fixed(v, 4);
@@ -249,30 +249,37 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
         p4(m.first_min_r_over_d), p4(m.cn_cutoff_r_over_d), p4(m.cn_first_min)
     );
     s += &format!(
-        "  contacts [tol {:e}]: Z = {:.4}, no contact {}, overlap/d mean {} max {}\n",
-        a.contacts.tolerance,
-        a.contacts.z_mean,
+        "  contacts [tol {}]: Z = {}, no contact {}, overlap/d mean {} max {}\n",
+        crate::numbers::human(a.contacts.tolerance),
+        fixed(a.contacts.z_mean, 4),
         a.contacts.no_contact,
         fo(a.contacts.mean_overlap_over_d),
         fo(a.contacts.max_overlap_over_d)
     );
-    s += &format!(
-        "  Steinhardt [{}; {:.3} neighbours/particle]:",
-        a.steinhardt.neighbours, a.steinhardt.mean_neighbours
-    );
-    for o in &a.steinhardt.orders {
-        s += &format!(
-            " q{l} mean {} avg {} global {}{} (undefined {});",
+    let orders: Vec<String> = a
+        .steinhardt
+        .orders
+        .iter()
+        .map(|o| {
+            format!(
+                "q{l} mean {} avg {} global {}{} (undefined {})",
             fo(o.mean),
             fo(o.averaged_mean),
             fo(o.global),
             o.w_mean
                 .map(|w| format!(" w{} {}", o.l, fixed(w, 6)))
                 .unwrap_or_default(),
-            o.undefined,
-            l = o.l
-        );
-    }
+                o.undefined,
+                l = o.l
+            )
+        })
+        .collect();
+    s += &format!(
+        "  Steinhardt [{}; {} neighbours/particle]: {}",
+        a.steinhardt.neighbours,
+        fixed(a.steinhardt.mean_neighbours, 3),
+        orders.join("; ")
+    );
     if let Some(r) = &a.rattlers {
         s += &format!(
             "\n  rattlers [< {} contacts, recursive]: fraction {}, Z non-rattler {}, delta Z {}",

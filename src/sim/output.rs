@@ -22,6 +22,38 @@ pub fn snapshot_stem(target: f64) -> String {
     format!("phi_{target}")
 }
 
+/// Whether `name` is a snapshot file of a growth run: `phi_<target>` or `relaxed_<k>`, `.dump`
+/// or `.json`.
+fn is_snapshot_file(name: &str) -> bool {
+    let Some(stem) = name.strip_suffix(".dump").or_else(|| name.strip_suffix(".json")) else {
+        return false;
+    };
+    let numeric = |s: &str, float: bool| {
+        !s.is_empty() && s.bytes().all(|c| c.is_ascii_digit() || (float && matches!(c, b'.' | b'e' | b'E' | b'-' | b'+')))
+    };
+    stem.strip_prefix("phi_").is_some_and(|t| numeric(t, true))
+        || stem.strip_prefix("relaxed_").is_some_and(|k| numeric(k, false))
+}
+
+/// Removes the snapshots an earlier run left in `dir` (only the files of [`snapshot_stem`]'s
+/// and the relaxation frames' naming), so that the folder holds one scene's snapshots and a
+/// glob over it cannot mix two scenes. Returns how many files it removed.
+pub fn remove_snapshots(dir: &Path) -> anyhow::Result<usize> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(0);
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let is_file = e.file_type().is_ok_and(|t| t.is_file());
+        if is_file && e.file_name().to_str().is_some_and(is_snapshot_file) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("removing the earlier snapshot {}", e.path().display()))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 /// The frame of the simulation now, particles in id order.
 pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
     let (ids, x, v) = sim.state_by_id();

@@ -38,6 +38,10 @@
 //! starts when it ends; cohesive and frictional scenes hold energy this sum does not count
 //! (the cohesive potential, the tangential springs) and are not checked.
 //!
+//! **Small strain.** Whatever φ, a mean δ/d above [`HERTZ_SMALL_STRAIN_OVERLAP`] = 0.1 is out
+//! of Hertz's range (contact radius a = √(R*δ) no longer small against R): warned for every
+//! contact law, since each uses Hertz's elastic force.
+//!
 //! Cohesive models hold an equilibrium overlap of their own (sJKR2: about 0.2 d for the study's
 //! material) and slow collisions stick: neither check applies to them.
 
@@ -58,6 +62,11 @@ pub const OVERLAP_FACTOR: f64 = 1.5;
 pub const WARN_GROWTH_PER_COLLISION: f64 = 3.0;
 /// Mean δ/d below which growth cannot be compressing the contacts (no growth warning).
 pub const GROWTH_CHECK_MIN_OVERLAP: f64 = 0.01;
+
+/// Mean δ/d beyond which Hertz's law is out of its range, whatever φ: the theory assumes a
+/// contact radius small against the sphere (a ≪ R; Johnson, Contact Mechanics, 1985, §4.2),
+/// and for equal spheres a² = R*δ = (r/2)·δ gives a/r = 0.32 at δ/d = 0.1.
+pub const HERTZ_SMALL_STRAIN_OVERLAP: f64 = 0.1;
 
 /// Largest relative rise of the mechanical energy after growth before a warning.
 pub const ENERGY_RISE_TOLERANCE: f64 = 0.01;
@@ -154,6 +163,12 @@ impl Regime {
         count: usize,
     ) -> Vec<String> {
         let mut w = Vec::new();
+        if d.mean_overlap_over_diameter > HERTZ_SMALL_STRAIN_OVERLAP {
+            w.push(format!(
+                "small strain: mean delta/d = {:.4} at volume fraction {:.4} (step {}) is beyond {HERTZ_SMALL_STRAIN_OVERLAP}, where Hertz's small-strain law no longer describes the contacts (contact radius a = √(R*δ) ≥ 0.32 r): the numbers describe a compressed solid more than a packing; lower growth.alpha_target",
+                d.mean_overlap_over_diameter, d.volume_fraction, d.step
+            ));
+        }
         if self.cohesive {
             return w;
         }

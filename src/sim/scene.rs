@@ -347,11 +347,15 @@ pub struct SceneError {
 
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: ", self.source)?;
+        // A problem located in the file already starts with `file:line:`.
+        let own = format!("{}:", self.source);
         if self.problems.len() == 1 {
+            if !self.problems[0].starts_with(&own) {
+                write!(f, "{} ", own)?;
+            }
             f.write_str(&self.problems[0])
         } else {
-            writeln!(f, "{} problems:", self.problems.len())?;
+            writeln!(f, "{own} {} problems:", self.problems.len())?;
             for p in &self.problems {
                 writeln!(f, "  - {p}")?;
             }
@@ -395,8 +399,29 @@ impl Scene {
         let mut table: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| err(vec![e.to_string()]))?;
+        let mut set_keys = Vec::new();
         for o in overrides {
-            apply_override(&mut table, o).map_err(|p| err(vec![p]))?;
+            let key = apply_override(&mut table, o).map_err(|p| err(vec![p]))?;
+            set_keys.push((key, o.clone()));
+        }
+        // Where a key's value came from: the last --set of it, or its line in the file.
+        let origin = |path: &str| match set_keys.iter().rev().find(|(k, _)| k == path) {
+            Some((_, assignment)) => format!("--set {assignment}"),
+            None => match key_line(text, path) {
+                Some(line) => format!("{source}:{line}: {path}"),
+                None => path.to_string(),
+            },
+        };
+        let schema = match toml::Value::try_from(Scene::default()) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => unreachable!("a scene serialises to a table"),
+        };
+        let problems = conform(&mut table, &schema, "", &origin);
+        if !problems.is_empty() {
+            return Err(err(problems));
+        }
+        if let Some(problem) = friction_without_tangential(&table) {
+            return Err(err(vec![problem]));
         }
         let scene: Scene = toml::Value::Table(table)
             .try_into()
@@ -412,6 +437,17 @@ impl Scene {
     /// The scene as TOML text, every field written out.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Why a run of this scene would take no snapshot at all, or `None`. An in-memory run (a
+    /// benchmark, a test) may want none; every front end that writes or returns snapshots
+    /// asks this before the first step, so that the run's steps are not spent for nothing.
+    pub fn takes_no_snapshot(&self) -> Option<String> {
+        let relaxation_frames =
+            self.output.relax_snapshot_every > 0 && self.growth.relax_steps > 0;
+        (self.output.milestones.is_empty() && !relaxation_frames).then(|| {
+            "output.milestones = []: the run would take no snapshot; give at least one volume fraction (or output.relax_snapshot_every > 0 with growth.relax_steps > 0)".to_string()
+        })
     }
 
     /// Every reason this scene cannot be run (empty when it can).
@@ -570,10 +606,26 @@ impl Scene {
     }
 }
 
+/// A friction coefficient given without a tangential model: the default model, `none`, is
+/// frictionless and would ignore it. (A scene written out by granpack names both keys, so it
+/// reads back as it was.)
+fn friction_without_tangential(table: &toml::Table) -> Option<String> {
+    let contact = table.get("contact")?.as_table()?;
+    let mu = contact.get("friction_coefficient")?;
+    let frictionless = matches!(mu, toml::Value::Integer(0))
+        || matches!(mu, toml::Value::Float(x) if *x == 0.0);
+    if contact.contains_key("tangential") || frictionless {
+        return None;
+    }
+    Some(format!(
+        "contact.friction_coefficient = {mu} has no effect without a tangential model: the default contact.tangential = \"none\" is frictionless; set contact.tangential = \"history\" for Coulomb friction, or leave the coefficient out"
+    ))
+}
+
 /// Sets `a.b.c = value` in a TOML table. The value is read as TOML (numbers, booleans,
 /// quoted strings, arrays) and taken as a bare string otherwise, so `contact.model=hertz+sjkr`
 /// works without quotes.
-fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<String, String> {
     let (key, value) = assignment.split_once('=').ok_or_else(|| {
         format!("--set {assignment}: expected key=value, e.g. material.restitution=1")
     })?;
@@ -597,7 +649,111 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Strin
             .ok_or_else(|| format!("--set {assignment}: `{part}` is a value, not a section"))?;
     }
     cur.insert(parts[parts.len() - 1].to_string(), parsed);
-    Ok(())
+    Ok(parts.join("."))
+}
+
+/// The 1-based line of the file that sets `path` (`a.b.c`): `c = …` under `[a.b]`, or a dotted
+/// key at a shallower section. A scan of the text, enough to point at a value; TOML's own
+/// syntax errors carry their lines already.
+fn key_line(text: &str, path: &str) -> Option<usize> {
+    let mut section = String::new();
+    for (k, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if let Some(header) = line.strip_prefix('[') {
+            let name = header.trim_start_matches('[').split(']').next().unwrap_or("");
+            section = name.split('.').map(|p| p.trim().trim_matches('"')).collect::<Vec<_>>().join(".");
+            continue;
+        }
+        let Some((key, _)) = line.split_once('=') else {
+            continue;
+        };
+        let key: Vec<&str> = key.split('.').map(|p| p.trim().trim_matches('"')).collect();
+        let full = if section.is_empty() {
+            key.join(".")
+        } else {
+            format!("{section}.{}", key.join("."))
+        };
+        if full == path {
+            return Some(k + 1);
+        }
+    }
+    None
+}
+
+/// What a value of the reference scene's type is, in words.
+fn kind_of(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::Integer(_) => "a whole number ≥ 0",
+        toml::Value::Float(_) => "a number",
+        toml::Value::String(_) => "text",
+        toml::Value::Boolean(_) => "true or false",
+        toml::Value::Array(_) => "a list [ … ]",
+        toml::Value::Table(_) => "a section of keys",
+        toml::Value::Datetime(_) => "a date",
+    }
+}
+
+/// Checks every value of `table` against the reference scene's (`schema`) and names the key,
+/// its origin and what was expected for each that cannot be read; a whole number written as a
+/// float (`1e3`, `300.0`) is taken for an integer key. Unknown keys are named with the keys
+/// their section has. Size distributions are left to their own parser (their keys depend on
+/// `kind`).
+fn conform(
+    table: &mut toml::Table,
+    schema: &toml::Table,
+    prefix: &str,
+    origin: &dyn Fn(&str) -> String,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    for (key, value) in table.iter_mut() {
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        let Some(expected) = schema.get(key) else {
+            let known: Vec<&str> = schema.keys().map(String::as_str).collect();
+            problems.push(format!(
+                "{}: unknown key; {} has the keys {}",
+                origin(&path),
+                if prefix.is_empty() { "a scene".to_string() } else { format!("[{prefix}]") },
+                known.join(", ")
+            ));
+            continue;
+        };
+        if path == "particles.radius_distribution" {
+            continue;
+        }
+        let bad = |v: &toml::Value| {
+            let shown = match v {
+                toml::Value::String(t) => format!("the text \"{t}\""),
+                other => other.to_string(),
+            };
+            format!("{}: expected {}, not {shown}", origin(&path), kind_of(expected))
+        };
+        match (expected, &mut *value) {
+            (toml::Value::Table(inner), toml::Value::Table(given)) => {
+                problems.extend(conform(given, inner, &path, origin));
+            }
+            (toml::Value::Integer(_), toml::Value::Integer(i)) if *i < 0 => problems.push(bad(value)),
+            (toml::Value::Integer(_), toml::Value::Float(f)) => {
+                if f.fract() == 0.0 && *f >= 0.0 && *f <= 9.007_199_254_740_992e15 {
+                    *value = toml::Value::Integer(*f as i64);
+                } else {
+                    problems.push(bad(value));
+                }
+            }
+            (toml::Value::Float(_), toml::Value::Integer(_)) => {}
+            (toml::Value::Array(_), toml::Value::Array(items)) => {
+                if let Some(item) = items.iter().find(|i| !matches!(i, toml::Value::Float(_) | toml::Value::Integer(_))) {
+                    problems.push(format!("{}: expected a list of numbers, not {item} in it", origin(&path)));
+                }
+            }
+            (e, v) if std::mem::discriminant(e) == std::mem::discriminant(v) => {}
+            _ => problems.push(bad(value)),
+        }
+    }
+    problems
 }
 
 #[cfg(test)]

@@ -179,6 +179,10 @@ impl Sweep {
         if self.seeds == 0 {
             bail!("--seeds must be at least 1");
         }
+        repeated("models", &self.models)?;
+        repeated("restitutions", &self.restitutions)?;
+        repeated("friction coefficients", &self.frictions)?;
+        repeated("growth intervals", &self.grow_every)?;
         let frictions: Vec<Option<f64>> = if self.frictions.is_empty() {
             vec![None]
         } else {
@@ -203,7 +207,8 @@ impl Sweep {
                             }
                             scene.growth.grow_every = grow_every;
                             scene.seed = self.base.seed + k;
-                            let problems = scene.problems();
+                            let mut problems = scene.problems();
+                            problems.extend(scene.takes_no_snapshot());
                             if !problems.is_empty() {
                                 bail!(
                                     "run {model} e = {restitution} mu = {} grow_every = {grow_every}: {}",
@@ -335,6 +340,38 @@ impl Sweep {
             points,
         })
     }
+}
+
+/// Whether `program` names an executable file: a path, or a name found on `PATH`.
+pub fn program_found(program: &str) -> bool {
+    let is_exe = |p: &Path| {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            p.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        }
+        #[cfg(not(unix))]
+        {
+            p.is_file()
+        }
+    };
+    if program.contains(std::path::MAIN_SEPARATOR) {
+        return is_exe(Path::new(program));
+    }
+    std::env::var_os("PATH")
+        .is_some_and(|path| std::env::split_paths(&path).any(|d| is_exe(&d.join(program))))
+}
+
+/// Refuses a sweep list that names a value twice: each value is one run per seed, so a repeat
+/// would run the same folder twice at once and count its rows twice.
+fn repeated<T: PartialEq + std::fmt::Display>(what: &str, values: &[T]) -> Result<()> {
+    for (k, v) in values.iter().enumerate() {
+        if values[..k].contains(v) {
+            let all: Vec<String> = values.iter().map(T::to_string).collect();
+            bail!("the sweep's {what} list {v} twice ({}): give each value once", all.join(","));
+        }
+    }
+    Ok(())
 }
 
 /// Where one run's time went, in wall-clock seconds of the thread that ran it. Written to the
@@ -556,6 +593,7 @@ fn run_one(
 ) -> Result<(Vec<Vec<String>>, RunTimings)> {
     let started = std::time::Instant::now();
     prepare_output_dir(dir)?;
+    crate::sim::output::remove_snapshots(dir)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
     write_text(
         &dir.join("provenance.txt"),
@@ -651,6 +689,7 @@ fn run_one_lammps(
     };
     use crate::io::{DumpReader, ReadOptions};
     prepare_output_dir(dir)?;
+    crate::sim::output::remove_snapshots(dir)?;
     let e = crate::sim::export::export(&p.scene, crate::sim::export::Engine::Lammps)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
     write_text(&dir.join(e.data_name), &e.data)?;

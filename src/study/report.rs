@@ -6,6 +6,7 @@
 
 use super::{RunTimings, StudyRecord, RUN_COLUMNS, STUDY_JSON};
 use crate::io::atomic::write_text;
+use crate::numbers::{count, sig};
 use crate::plot::Table;
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeSet;
@@ -84,7 +85,7 @@ pub fn render_report(dir: &Path) -> Result<(String, usize)> {
         Err(_) if !dir.join(STUDY_JSON).exists() => None,
         Err(e) => return Err(e),
     };
-    let runs = read_runs(dir, &table);
+    let runs = read_runs(dir, &table, record.as_ref());
     let charts = read_charts(&dir.join("charts"))?;
     let name = std::fs::canonicalize(dir)
         .ok()
@@ -123,7 +124,10 @@ struct RunFiles {
     timings: Option<RunTimings>,
 }
 
-fn read_runs(dir: &Path, table: &Table) -> Vec<RunFiles> {
+/// The runs of the table with their files. The study's record, when there is one, has the
+/// timings of the invocation that wrote the page, reused runs marked as such (a run folder's
+/// own timings.json is that of the invocation that made it).
+fn read_runs(dir: &Path, table: &Table, record: Option<&StudyRecord>) -> Vec<RunFiles> {
     let Some(c) = table.column("run") else {
         return Vec::new();
     };
@@ -140,7 +144,11 @@ fn read_runs(dir: &Path, table: &Table) -> Vec<RunFiles> {
             RunFiles {
                 name: name.to_string(),
                 run_json: json("run.json"),
-                timings: json(super::TIMINGS_JSON).and_then(|v| serde_json::from_value(v).ok()),
+                timings: record
+                    .and_then(|r| r.runs.iter().find(|t| t.run == name).cloned())
+                    .or_else(|| {
+                        json(super::TIMINGS_JSON).and_then(|v| serde_json::from_value(v).ok())
+                    }),
             }
         })
         .collect()
@@ -197,7 +205,7 @@ fn inline_svg(text: &str) -> String {
 fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
     let runs = distinct(table, "run").len();
     let n = distinct(table, "n");
-    let mut parts = vec![format!("{runs} runs, {} rows", table.rows.len())];
+    let mut parts = vec![format!("{}, {} rows", count(runs, "run"), table.rows.len())];
     if let Some(r) = record {
         let mut sweep = vec![count(r.models.len(), "model")];
         sweep.push(count(r.restitutions.len(), "restitution"));
@@ -208,7 +216,13 @@ fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
             sweep.push(count(r.grow_every.len(), "growth interval"));
         }
         sweep.push(count(r.seeds.len(), "seed"));
-        parts[0] = format!("{runs} runs ({})", sweep.join(" × "));
+        parts[0] = format!("{} ({})", count(runs, "run"), sweep.join(" × "));
+        let reused = r.runs.iter().filter(|t| t.reused).count();
+        if reused > 0 {
+            parts[0] += &format!(
+                ", {reused} of them reused from an earlier invocation (complete on disk)"
+            );
+        }
         parts.push(format!("{} rows", table.rows.len()));
     }
     if !n.is_empty() {
@@ -216,10 +230,10 @@ fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
     }
     if let Some(r) = record {
         parts.push(format!(
-            "engine {}, granpack {}, {} threads, {} s",
+            "engine {}, granpack {}, {}, {} s",
             r.engine,
             r.granpack_version,
-            r.threads,
+            count(r.threads, "thread"),
             sig(r.wall_s, 3)
         ));
     }
@@ -507,10 +521,10 @@ fn time_section(h: &mut String, record: Option<&StudyRecord>, runs: &[RunFiles])
     if let Some(r) = record {
         let _ = writeln!(
             h,
-            "<p>The study took {} s of wall-clock time on {} threads; its runs took {} s between \
+            "<p>The study took {} s of wall-clock time on {}; its runs took {} s between \
              them (runs execute side by side){}.</p>",
             sig(r.wall_s, 3),
-            r.threads,
+            count(r.threads, "thread"),
             sig(wall, 3),
             if reused > 0 {
                 format!(
@@ -608,9 +622,6 @@ fn distinct(table: &Table, column: &str) -> Vec<String> {
 }
 
 /// `3 seeds`, `1 model`.
-fn count(n: usize, noun: &str) -> String {
-    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
-}
 
 fn list<T: std::fmt::Display>(values: &[T]) -> String {
     values
@@ -618,24 +629,6 @@ fn list<T: std::fmt::Display>(values: &[T]) -> String {
         .map(|v| v.to_string())
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-/// `v` to `digits` significant digits, without trailing zeros.
-fn sig(v: f64, digits: usize) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let magnitude = v.abs().log10().floor() as i32;
-    if !(-4..6).contains(&magnitude) {
-        return format!("{:.*e}", digits.saturating_sub(1), v);
-    }
-    let decimals = (digits as i32 - 1 - magnitude).max(0) as usize;
-    let t = format!("{v:.decimals$}");
-    if t.contains('.') {
-        t.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        t
-    }
 }
 
 /// Text for HTML content and attribute values.
@@ -704,17 +697,6 @@ if (wanted) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn significant_digits() {
-        assert_eq!(sig(3.14159, 4), "3.142");
-        assert_eq!(sig(31.4159, 4), "31.42");
-        assert_eq!(sig(0.0012345, 3), "0.00123");
-        assert_eq!(sig(1000.0, 4), "1000");
-        assert_eq!(sig(2.0, 4), "2");
-        assert_eq!(sig(1.3e-11, 3), "1.30e-11");
-        assert_eq!(sig(0.0, 3), "0");
-    }
 
     #[test]
     fn escaping_covers_markup_and_quotes() {

@@ -20,7 +20,7 @@ use crate::neighbours::Precision;
 use crate::plot::{render, Chart, Point, Series};
 use crate::sim::output::snapshot_stem;
 use crate::sim::{GrowthSchedule, Scene};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use std::path::Path;
 use std::time::Instant;
 
@@ -213,6 +213,9 @@ pub fn measure(
     dir: &Path,
     log: &dyn Fn(&str),
 ) -> Result<Vec<TradeoffRow>> {
+    if let Some(why) = base.takes_no_snapshot() {
+        bail!("{why}: the tradeoff compares the metrics at the milestones");
+    }
     let mut rows = Vec::new();
     let g = &base.growth;
     // Simulator: (knob, label, scene); the first of each knob is the most accurate.

@@ -247,15 +247,17 @@ fn a_run_that_leaves_the_quasi_static_regime_says_so() {
         "{err}"
     );
     assert!(err.contains("warning: growth: the radii grow by"), "{err}");
+    // Beyond 0.1 d Hertz's law is out of range whatever φ (here 0.05, far below jamming).
+    assert!(err.contains("warning: small strain: mean delta/d = 0.16"), "{err}");
     let meta = json(&dir.path().join("phi_0.05.json"));
     let w = meta["diagnostics"]["warnings"].as_array().unwrap();
-    assert_eq!(w.len(), 2);
+    assert_eq!(w.len(), 3);
     assert_eq!(
         json(&dir.path().join("run.json"))["report"]["warnings"]
             .as_array()
             .unwrap()
             .len(),
-        2
+        3
     );
     // A sweep shows which member is suspect.
     let study = dir.path().join("study");
@@ -285,8 +287,57 @@ fn a_run_that_leaves_the_quasi_static_regime_says_so() {
         .unwrap();
     let row = r.records().next().unwrap().unwrap();
     assert!(
-        row[col].starts_with("overlap: ") && row[col].contains("; growth: "),
+        row[col].contains("overlap: ") && row[col].contains("; growth: "),
         "{}",
         &row[col]
     );
+}
+
+/// Words of a shell line: spaces split, single quotes group (all the README's lines need).
+fn shell_words(line: &str) -> Vec<String> {
+    let mut words = Vec::new();
+    let mut word = String::new();
+    let mut quoted = false;
+    for c in line.chars() {
+        match c {
+            '\'' => quoted = !quoted,
+            ' ' if !quoted => {
+                if !word.is_empty() {
+                    words.push(std::mem::take(&mut word));
+                }
+            }
+            _ => word.push(c),
+        }
+    }
+    if !word.is_empty() {
+        words.push(word);
+    }
+    words
+}
+
+#[test]
+fn the_readme_scene_examples_run_without_a_warning() {
+    // The lognormal example once warned (dt/T_Hertz 0.115) although `schedule` said nothing.
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let lines: Vec<&str> = readme
+        .lines()
+        .filter(|l| l.starts_with("granpack generate --set"))
+        .collect();
+    assert!(lines.len() >= 2, "{lines:?}");
+    for line in lines {
+        let dir = tempfile::tempdir().unwrap();
+        let words = shell_words(line);
+        let out = run_ok(
+            granpack()
+                .args(&words[1..])
+                .args(["-q", "--out"])
+                .arg(dir.path()),
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("warning"), "{line}: {err}");
+    }
+    // What `schedule` can know of the timestep checks, it says.
+    let out = run_ok(granpack().arg("schedule"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("dt/T_Rayleigh 0.397 for the smallest initial sphere"), "{text}");
 }

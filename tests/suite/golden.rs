@@ -10,7 +10,10 @@
 //! `contact.tangential` and `contact.friction_coefficient` in the exported scenes and deck
 //! headers (the decks' commands and every dump are unchanged); `rdf_curves.svg`, whose curves are
 //! now raised by 2.5 per milestone, cut at 4 and labelled (φ, cut peak); every chart's lines above
-//! its legend saying how many particles and what each point averages (`Chart::about`). To
+//! its legend saying how many particles and what each point averages (`Chart::about`); numbers
+//! a person reads written by `granpack::numbers` (no float noise: `d = 1` for `d = 1.000000e0`,
+//! tolerance `1e-6` for `0.000001`, `0.000000` for `-0.000000`, no `;` after the last order).
+//! To
 //! accept a deliberate change, rerun
 //! `scripts/golden.sh target/release/granpack fixtures/golden` and say why in the commit.
 

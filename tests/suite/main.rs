@@ -6,6 +6,7 @@ mod cli;
 mod cli_generate;
 mod cli_run;
 mod export;
+mod first_use;
 mod friction;
 mod fuzz_inputs;
 mod golden;

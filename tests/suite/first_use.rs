@@ -1,0 +1,219 @@
+//! What a new user tripped over on a first pass through every README command and a set of
+//! extremes, each as the command they ran: sweeps, studies and scenes.
+
+use assert_cmd::Command;
+use std::path::Path;
+
+fn granpack() -> Command {
+    Command::cargo_bin("granpack").unwrap()
+}
+
+/// A sweep small enough for a test: 150 spheres to φ 0.4 in 4000 steps, two milestones.
+const SMALL: [&str; 8] = [
+    "--set",
+    "particles.count=150",
+    "--set",
+    "growth.grow_steps=4000",
+    "--set",
+    "growth.alpha_target=0.4",
+    "--set",
+    "output.milestones=[0.2, 0.4]",
+];
+
+fn run(args: &[&str], out: &Path) -> (bool, String) {
+    let o = granpack()
+        .arg("run")
+        .args(["--grow-every", "20", "--model", "hertz"])
+        .args(SMALL)
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn repeated_sweep_values_are_refused_before_any_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    for args in [
+        ["--restitution", "0.5,0.5", "--seeds", "1"],
+        ["--friction", "0.5,0.5", "--seeds", "1"],
+        ["--friction", "0,-0", "--seeds", "1"],
+    ] {
+        let (ok, err) = run(&args, &out);
+        assert!(!ok && err.contains("twice") && err.contains("give each value once"), "{err}");
+        assert!(!out.join("runs").exists(), "no run was started: {err}");
+    }
+}
+
+#[test]
+fn options_of_the_charts_and_scene_are_checked_before_the_first_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let (ok, err) = run(&["--restitution", "0.5", "--seeds", "1", "--rdf-run", "NOSUCH"], &out);
+    assert!(!ok && err.contains("--rdf-run NOSUCH") && err.contains("hertz_e0.5_every20_seed1"), "{err}");
+    assert!(!out.exists(), "nothing was run: {err}");
+    let (ok, err) = run(
+        &["--restitution", "0.5", "--seeds", "1", "--set", "output.milestones=[]"],
+        &out,
+    );
+    assert!(!ok && err.contains("output.milestones = []"), "{err}");
+    assert!(!out.exists(), "{err}");
+    let (ok, err) = run(
+        &["--restitution", "0.5", "--seeds", "1", "--engine", "lammps", "--lammps", "no-such-lmp"],
+        &out,
+    );
+    assert!(!ok && err.contains("`no-such-lmp` is not found"), "{err}");
+    // `generate` with no milestone would step 50 000 times and write nothing.
+    let o = granpack()
+        .args(["generate", "-q", "--set", "output.milestones=[]", "--out"])
+        .arg(dir.path().join("g"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no snapshot"), "{err}");
+    assert!(!dir.path().join("g").exists());
+}
+
+#[test]
+fn a_resumed_study_says_in_its_report_which_runs_it_reused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let args = ["--restitution", "0.5,1", "--seeds", "1", "-q"];
+    assert!(run(&args, &out).0);
+    let first = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!first.contains("reused from an earlier invocation"), "nothing reused yet");
+    assert!(first.contains("2 runs ("), "plural");
+    assert!(run(&args, &out).0);
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("2 of them reused from an earlier invocation"), "lead");
+    assert!(page.contains("2 run(s) were complete on disk and reused"), "time section");
+    assert_eq!(page.matches("<td>yes</td></tr>").count(), 2, "per-run table");
+}
+
+#[test]
+fn plot_refuses_a_column_asked_for_that_no_file_has() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    assert!(run(&["--restitution", "0.5", "--seeds", "1", "-q"], &out).0);
+    for flag in ["--by", "--facet"] {
+        let o = granpack()
+            .arg("plot")
+            .arg(out.join("metrics.csv"))
+            .args([flag, "NOSUCH", "--out"])
+            .arg(dir.path().join("charts"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("no file has a column `NOSUCH`"), "{err}");
+    }
+    // The defaults still suit a table without those columns (an analysis, one line).
+    let o = granpack()
+        .args(["plot", "fixtures/golden/three_frames/metrics.csv", "--x", "frame", "--out"])
+        .arg(dir.path().join("charts"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn generate_removes_the_snapshots_an_earlier_scene_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    std::fs::write(out.join("phi_0.3.dump"), "an earlier scene").unwrap();
+    std::fs::write(out.join("relaxed_2.json"), "{}").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let o = granpack()
+        .args(["generate", "--set", "output.milestones=[0.2]", "--set", "growth.alpha_target=0.2"])
+        .args(["--set", "particles.count=150", "--set", "growth.grow_steps=4000", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("removed 2 snapshot file(s) of an earlier run"), "{err}");
+    assert!(!out.join("phi_0.3.dump").exists() && !out.join("relaxed_2.json").exists());
+    assert!(out.join("phi_0.2.dump").exists() && out.join("notes.txt").exists());
+}
+
+fn schedule_error(args: &[&str]) -> String {
+    let o = granpack().arg("schedule").args(args).output().unwrap();
+    assert!(!o.status.success());
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn a_friction_coefficient_without_a_tangential_model_is_refused() {
+    let e = schedule_error(&["--set", "contact.friction_coefficient=0.7"]);
+    assert!(e.contains("no effect") && e.contains("contact.tangential = \"history\""), "{e}");
+    // Both named: as asked (a scene granpack writes names both, and reads back).
+    let o = granpack()
+        .args(["schedule", "--set", "contact.friction_coefficient=0.7"])
+        .args(["--set", "contact.tangential=history"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+}
+
+#[test]
+fn bad_scene_values_name_their_key_and_line_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = schedule_error(&["--set", "particles.count=abc"]);
+    assert!(e.contains("--set particles.count=abc: expected a whole number ≥ 0, not the text \"abc\""), "{e}");
+    let e = schedule_error(&["--set", "growth.grow_every=-3"]);
+    assert!(e.contains("expected a whole number ≥ 0, not -3"), "{e}");
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(&scene, "seed = 3\n\n[particles]\ncount = \"300\"\n").unwrap();
+    let e = schedule_error(&[scene.to_str().unwrap()]);
+    assert!(e.contains("scene.toml:4: particles.count: expected a whole number"), "{e}");
+    assert!(!e.contains("usize"), "{e}");
+    std::fs::write(&scene, "[particles]\ncuont = 3\n").unwrap();
+    let e = schedule_error(&[scene.to_str().unwrap()]);
+    assert!(e.contains("scene.toml:2: particles.cuont: unknown key") && e.contains("count"), "{e}");
+    // A whole number written as a float is the number.
+    let o = granpack()
+        .args(["schedule", "--set", "particles.count=1e3", "--set", "growth.grow_every=5e1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("1000 spheres"));
+    let e = schedule_error(&["--set", "particles.count=300.5"]);
+    assert!(e.contains("not 300.5"), "{e}");
+}
+
+#[test]
+fn sweep_lists_take_negative_numbers_and_get_the_range_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, err) = run(&["--friction", "-0.1", "--seeds", "1"], &dir.path().join("s"));
+    assert!(!ok && err.contains("contact.friction_coefficient = -0.1: expected a finite value ≥ 0"), "{err}");
+    assert!(!err.contains("unexpected argument"), "{err}");
+    let (ok, err) = run(&["--restitution", "-0.5,0.5", "--seeds", "1"], &dir.path().join("s"));
+    assert!(!ok && err.contains("material.restitution = -0.5"), "{err}");
+    for (flag, value) in [("--rmax", "-1"), ("--dr", "-0.01d"), ("--centres", "-1")] {
+        let o = granpack()
+            .args(["analyse", "fixtures/sc_4.dump", flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && !err.contains("-- "), "{flag}: {err}");
+        assert!(err.contains(&format!("'{value}'")), "{flag}: {err}");
+    }
+}
+
+#[test]
+fn overlaps_beyond_hertz_range_warn_whatever_the_volume_fraction() {
+    // φ 1.2: mean δ/d 0.14; the φ-dependent bound (0.2 there) never fired.
+    let dir = tempfile::tempdir().unwrap();
+    let o = granpack()
+        .args(["generate", "-q", "--set", "growth.alpha_target=1.2", "--set", "particles.count=300"])
+        .args(["--set", "growth.grow_steps=20000", "--set", "growth.grow_every=20"])
+        .args(["--set", "output.milestones=[1.2]", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("warning: small strain: mean delta/d = 0.14"), "{err}");
+}
