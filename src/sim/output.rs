@@ -102,7 +102,7 @@ pub fn write_snapshot(
         "step": sim.step_index(),
         "growth_event": sim.event(),
         "volume_fraction": diagnostics.volume_fraction,
-        "volume_fraction_note": "nominal N(4/3)πr³/V; overlapping lens volumes are counted twice",
+        "volume_fraction_note": "nominal Σ (4/3)π r_i³ / V over every sphere; overlapping lens volumes are counted twice",
         "box_edge_m": sim.schedule().box_edge_m,
         "radius_m": sim.radius_m(),
         "diagnostics": diagnostics,

@@ -7,7 +7,7 @@
 //! reasons only: collisions at its current kinetic energy, which reach the Hertz overlap
 //! δ_v = (15 m* v²/(16 Y* √R*))^(2/5) at the relative speed v = √2 v_rms,
 //! v_rms = √(2 E_kin/(N m)) (Johnson, Contact Mechanics, §11.4), and, above random close
-//! packing (φ_J ≈ 0.64), the nominal φ = N(4/3)πr³/V itself: compressing a packing at φ_J
+//! packing (φ_J ≈ 0.64), the nominal φ = Σ (4/3)π r_i³ / V itself: compressing a packing at φ_J
 //! affinely to φ gives δ/d = 1 − (φ_J/φ)^(1/3) (0.072 at φ 0.8; real packings rearrange and
 //! overlap less, 0.056 in the reference run). The bound on the mean δ/d is
 //! [`OVERLAP_SLACK`] + δ_v/d + [`OVERLAP_FACTOR`] · max(0, 1 − (φ_J/φ)^(1/3)). The reference

@@ -140,8 +140,8 @@ pub const RUN_COLUMNS: [RunColumn; 16] = [
     rc("step", "steps", "timestep of the snapshot"),
     rc("phi", "1", "volume fraction Σ (4/3)π r_i³ / V of the simulation box at the snapshot (overlaps counted twice)"),
     rc("sim_contacts_per_particle", "1", "the simulator's contacts (overlapping pairs) × 2 / N"),
-    rc("sim_mean_overlap_over_d", "d", "mean overlap δ = r_i + r_j − |x_i − x_j| of the simulator's contacts, over the mean diameter"),
-    rc("sim_max_overlap_over_d", "d", "largest overlap of the simulator's contacts, over the mean diameter"),
+    rc("sim_mean_overlap_over_d", "1", "mean over the simulator's contacts of δ/(r_i + r_j), δ = r_i + r_j − |x_i − x_j| the overlap (δ/d for equal spheres; the analyser's mean_overlap_over_d at contact tolerance 0)"),
+    rc("sim_max_overlap_over_d", "1", "largest δ/(r_i + r_j) of the simulator's contacts"),
     rc("kinetic_energy_j", "J", "translational kinetic energy Σ m v²/2"),
     rc("elastic_energy_j", "J", "Hertz elastic energy Σ (8/15) Y* √R* δ^(5/2) over contacts (Y* the effective Young's modulus)"),
     rc("warnings", "text", "regime checks that failed at this milestone (empty: none)"),
@@ -757,7 +757,7 @@ fn run_one_lammps(
             "step": m.step,
             "growth_event": m.event,
             "volume_fraction": m.phi,
-            "volume_fraction_note": "nominal N(4/3)πr³/V of the schedule; overlapping lens volumes are counted twice",
+            "volume_fraction_note": "nominal Σ (4/3)π r_i³ / V over every sphere, of the schedule; overlapping lens volumes are counted twice",
             "scene": p.scene,
         });
         crate::sim::output::write_json(&dir.join(format!("{stem}.json")), &meta)?;

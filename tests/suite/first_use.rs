@@ -217,3 +217,40 @@ fn overlaps_beyond_hertz_range_warn_whatever_the_volume_fraction() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("warning: small strain: mean delta/d = 0.14"), "{err}");
 }
+
+#[test]
+fn the_study_table_definitions_hold_for_a_polydisperse_scene() {
+    use granpack::study::RUN_COLUMNS;
+    // The simulator's overlap is δ/(r_i + r_j), dimensionless like the analyser's twin.
+    let sim = RUN_COLUMNS.iter().find(|c| c.name == "sim_mean_overlap_over_d").unwrap();
+    let twin = granpack::results::column_named("mean_overlap_over_d").unwrap();
+    assert_eq!(sim.unit, twin.field.unit);
+    assert!(sim.definition.contains("δ/(r_i + r_j)"), "{}", sim.definition);
+    // A 1:2 bidisperse bed at φ 0.7: the table's simulator overlap is the analyser's at
+    // tolerance 0 (not δ over the mean diameter), and φ is Σ V_i / V.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let (ok, err) = run(
+        &[
+            "--restitution", "0.5", "--seeds", "1", "-q", "--contact-tolerance", "0",
+            "--set", "growth.alpha_target=0.7", "--set", "output.milestones=[0.7]",
+            "--set", "growth.timestep_s=5e-8",
+            "--set", "particles.radius_distribution={kind=\"discrete\", radii_m=[1e-6, 2e-6], fractions=[0.5, 0.5]}",
+        ],
+        &out,
+    );
+    assert!(ok, "{err}");
+    let mut r = csv::Reader::from_path(out.join("metrics.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let row = r.records().next().unwrap().unwrap();
+    let get = |name: &str| -> f64 { row[header.iter().position(|h| h == name).unwrap()].parse().unwrap() };
+    let (sim, analysed) = (get("sim_mean_overlap_over_d"), get("mean_overlap_over_d"));
+    assert!((sim - analysed).abs() < 1e-9 * analysed, "{sim} vs {analysed}");
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("runs/hertz_e0.5_every20_seed1/phi_0.7.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(meta["volume_fraction_note"].as_str().unwrap().contains("Σ (4/3)π r_i³ / V"));
+    let phi = meta["volume_fraction"].as_f64().unwrap();
+    assert!((get("phi_nominal") - phi).abs() < 1e-12, "φ from the dump's radii and box");
+}

@@ -633,6 +633,19 @@ fn zero_friction_gives_the_frictionless_trajectory_bit_for_bit() {
         a.3.iter().all(|w| w.iter().all(|c| *c == 0.0)),
         "no spin without friction"
     );
+    // What docs/physics.md says of the *scene* spelled with μ = 0: it runs on the granular
+    // engine, not on the reference kernel of a frictionless scene of equal spheres, so the two
+    // agree to round-off in the summation order only.
+    let mut spelled = Scene::default();
+    spelled.contact.tangential = granpack::sim::scene::TangentialModel::History;
+    spelled.contact.friction_coefficient = 0.0;
+    let kernel = |s: &Scene| {
+        granpack::sim::build(s, granpack::sim::EngineOptions::default())
+            .unwrap()
+            .kernel()
+            .to_string()
+    };
+    assert_ne!(kernel(&spelled), kernel(&Scene::default()));
 }
 
 #[test]

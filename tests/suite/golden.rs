@@ -78,3 +78,82 @@ fn docs_metrics_page_is_the_schema() {
         "docs/metrics.md is out of date: rewrite its table with `granpack metrics`"
     );
 }
+
+/// One row of a tradeoff table: knob, setting, then (error, seed spread) per metric; an error
+/// printed `reference` is 0.
+fn tradeoff_rows(md: &str) -> Vec<(String, String, Vec<(f64, f64)>)> {
+    md.lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| knob") && !l.starts_with("|---"))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            let metrics = cells[3..]
+                .iter()
+                .map(|c| {
+                    let (e, sd) = c.split_once(" (").expect("error (spread)");
+                    let e = if e == "reference" { 0.0 } else { e.parse().unwrap() };
+                    (e, sd.trim_end_matches(')').parse().unwrap())
+                })
+                .collect();
+            (cells[0].to_string(), cells[1].to_string(), metrics)
+        })
+        .collect()
+}
+
+#[test]
+fn the_committed_tradeoff_table_is_what_granpack_tradeoff_prints() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+        .args(["tradeoff", "-q", "--out"])
+        .arg(dir.path())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let fresh = std::fs::read_to_string(dir.path().join("tradeoff.md")).unwrap();
+    let page = std::fs::read_to_string(repo.join("docs/tradeoff.md")).unwrap();
+    // Every cell as printed, but the times (column 3), which depend on the machine.
+    let cells = |md: &str| -> Vec<Vec<String>> {
+        md.lines()
+            .filter(|l| l.starts_with("| "))
+            .map(|l| {
+                let mut c: Vec<String> =
+                    l.trim_matches('|').split('|').map(|x| x.trim().to_string()).collect();
+                c.remove(2);
+                c
+            })
+            .collect()
+    };
+    let table_of_page = &page[page.find("| knob").unwrap()..page.find("<!-- end of").unwrap()];
+    assert_eq!(
+        cells(table_of_page),
+        cells(&fresh),
+        "docs/tradeoff.md is stale: copy a fresh `granpack tradeoff`'s tradeoff.md into it"
+    );
+    // The recommendation's claims, against the fresh numbers. Metrics in table order: peak g,
+    // CN, mean Q6, Z, mean δ/d.
+    let rows = tradeoff_rows(&fresh);
+    let of = |knob: &'static str| rows.iter().filter(move |r| r.0 == knob);
+    for (_, setting, m) in of("timestep_s") {
+        assert!(m.iter().all(|(e, sd)| e < sd), "timestep {setting}: {m:?}");
+    }
+    for (_, setting, m) in of("grow_every").filter(|r| r.1 == "50" || r.1 == "100") {
+        assert!(m[0].0 > 4.0 * m[0].1 && m[3].0 > 4.0 * m[3].1, "grow_every {setting}: {m:?}");
+    }
+    for (_, setting, m) in of("skin_diameters") {
+        assert!(m.iter().all(|(e, _)| *e < 1e-8), "skin {setting}: {m:?}");
+    }
+    for (_, setting, m) in of("rdf_dr_over_d").skip(1) {
+        assert!(m[0].0 > 5.0 * m[0].1, "dr {setting}: the peak moves far above the noise");
+        if setting.parse::<f64>().unwrap() <= 0.02 {
+            assert!(m[1].0 < 0.8 && m[1].0 < 1.3 * m[1].1, "dr {setting}: CN {:?}", m[1]);
+        }
+    }
+    for (_, setting, m) in of("rdf_r_max_over_d") {
+        assert!(m.iter().all(|(e, _)| *e < 1e-12), "r_max {setting}: {m:?}");
+    }
+    for (_, setting, m) in of("q_neighbours").filter(|r| r.1 == "knn:12" || r.1 == "contacts") {
+        assert!(m[2].0 > 40.0 * m[2].1, "neighbours {setting}: Q6 {:?}", m[2]);
+    }
+    let one_frame = &of("frames").find(|r| r.1 == "1").unwrap().2;
+    assert!(one_frame.iter().all(|(e, sd)| e > sd), "frames 1: {one_frame:?}");
+}
