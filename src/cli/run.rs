@@ -70,8 +70,10 @@ pub fn parse_model(s: &str) -> Result<ContactModel> {
 /// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.
 pub const DEFAULT_Y: [&str; 4] = ["peak_g", "cn_first_min", "q6_mean", "z_mean"];
 
-/// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`).
-pub const OPTIONAL_Y: [&str; 2] = ["phi_voronoi", "z_non_rattler"];
+/// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`),
+/// and the contact peak and CN of g(ξ) (`--rdf-variable xi`), the variable in which a
+/// polydisperse packing's contact peak is sharp.
+pub const OPTIONAL_Y: [&str; 4] = ["phi_voronoi", "z_non_rattler", "xi_peak_g", "xi_cn_first_min"];
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
     let base = a.scene.load()?;
@@ -203,6 +205,10 @@ fn write_default_charts(
         files.extend(render(&rdf_chart(&rdf, run)?, &dir)?);
     } else if rdf_run.is_some() {
         bail!("--rdf-run {run}: no {}", rdf.display());
+    }
+    let rdf_xi = out.join("runs").join(run).join(crate::study::RDF_XI_CSV);
+    if rdf_xi.is_file() {
+        files.extend(render(&crate::plot::xi_chart(&rdf_xi, run)?, &dir)?);
     }
     let local_phi = out.join("runs").join(run).join("local_phi.csv");
     if local_phi.is_file() {

@@ -6,6 +6,7 @@
 
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -126,11 +127,21 @@ pub struct Chart {
     pub connect: bool,
     /// Text beside each point of the first series (e.g. the setting it was measured at).
     pub point_labels: Vec<String>,
-    /// Free text at data coordinates (x, y), e.g. which curve is which in an offset plot.
-    pub notes: Vec<(f64, f64, String)>,
+    /// Free text at data coordinates, e.g. which curve is which in an offset plot.
+    pub notes: Vec<Note>,
     /// What the chart averages, one short line each (e.g. `N = 1000 particles`, `mean ± sd of
     /// 3 seeds`, `1 frame per run and φ`), written above the legend.
     pub about: Vec<String>,
+}
+
+/// Text at data coordinates (x, y): its upper left corner there, or its lower right corner
+/// (a label just above the right end of a curve, which must stay inside the plot).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Note {
+    pub x: f64,
+    pub y: f64,
+    pub text: String,
+    pub right_aligned: bool,
 }
 
 /// Axis label of a column, with the definition it depends on taken from the table.
@@ -220,7 +231,7 @@ pub fn metric_charts(
                     continue;
                 };
                 let s = match t.column(by) {
-                    Some(c) => format!("{by} = {}", row[c]),
+                    Some(c) => format!("{} = {}", symbol(by), row[c]),
                     None => {
                         if against_a_sweep {
                             references.insert(t.source.clone());
@@ -312,11 +323,13 @@ pub fn metric_charts(
                 .map(|p| p.n)
                 .max()
                 .unwrap_or(0);
-            let about = averaging_notes(
+            let mut about = averaging_notes(
                 particles.get(&f),
                 seeds,
                 seeded.get(&f).copied().unwrap_or(false),
             );
+            about.extend(constant_sweep_notes(tables, by, facet));
+            about.extend(coincident_note(&series));
             charts.push(Chart {
                 stem: sanitize(&if f.is_empty() {
                     y.clone()
@@ -324,18 +337,13 @@ pub fn metric_charts(
                     format!("{y}_{f}")
                 }),
                 title: format!(
-                    "{}{}{}",
+                    "{}{}",
                     short_name(y),
                     if facet_text.is_empty() {
                         String::new()
                     } else {
                         format!(", {facet_text}")
                     },
-                    if seeds > 1 {
-                        format!(" (mean ± sd of {seeds} seeds)")
-                    } else {
-                        String::new()
-                    }
                 ),
                 x_label: axis_label(label_table, x),
                 y_label: axis_label(label_table, y),
@@ -376,6 +384,88 @@ fn averaging_notes(
     out
 }
 
+/// How a swept column is named in a legend: its symbol where it has one (μ for the friction
+/// coefficient), else its name.
+fn symbol(column: &str) -> &str {
+    match column {
+        "friction" => "μ",
+        other => other,
+    }
+}
+
+/// The study columns a chart's lines may differ in, with how a chart names a single value.
+const SWEEP_COLUMNS: [&str; 3] = ["restitution", "friction", "grow_every"];
+
+/// One line per swept column that neither draws the lines nor splits the charts and has one
+/// value over the tables (e.g. `μ = 0.5` in a sweep over restitution at one friction): a chart
+/// names every setting its points share.
+fn constant_sweep_notes(tables: &[Table], by: &str, facet: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for column in SWEEP_COLUMNS.iter().filter(|c| **c != by && **c != facet) {
+        let mut values: Vec<&str> = tables
+            .iter()
+            .filter_map(|t| t.column(column).map(|c| (t, c)))
+            .flat_map(|(t, c)| t.rows.iter().map(move |r| r[c].as_str()))
+            .collect();
+        values.sort_unstable();
+        values.dedup();
+        if let [one] = values[..] {
+            out.push(match *column {
+                "friction" if parse(one) == Some(0.0) => "μ = 0 (frictionless)".to_string(),
+                "grow_every" => format!("growth every {one} steps"),
+                c => format!("{} = {one}", symbol(c)),
+            });
+        }
+    }
+    out
+}
+
+/// Share of a chart's y range within which two series are drawn on top of each other (a line
+/// 4 px wide on a plot some 650 px high).
+const COINCIDENT_SHARE: f64 = 0.01;
+
+/// A line naming the series that lie on top of each other — at every x they share, means
+/// within [`COINCIDENT_SHARE`] of the y range — so that a reader knows the last drawn hides the
+/// others; `None` when every series can be seen.
+fn coincident_note(series: &[Series]) -> Option<String> {
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| &s.points)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.mean), h.max(p.mean)));
+    let tolerance = COINCIDENT_SHARE * (hi - lo);
+    let together = |a: &Series, b: &Series| {
+        let mut shared = 0;
+        for p in &a.points {
+            if let Some(q) = b.points.iter().find(|q| q.x == p.x) {
+                shared += 1;
+                if (p.mean - q.mean).abs() > tolerance {
+                    return false;
+                }
+            }
+        }
+        shared > 0
+    };
+    let mut hidden: Vec<&str> = Vec::new();
+    for (k, a) in series.iter().enumerate() {
+        if series.iter().enumerate().any(|(j, b)| j != k && together(a, b)) {
+            hidden.push(&a.label);
+        }
+    }
+    if hidden.len() < 2 {
+        return None;
+    }
+    // "restitution = 0.1", "restitution = 0.3" → "restitution = 0.1, 0.3".
+    let prefix = hidden[0].split_once(" = ").map(|p| p.0);
+    let list = match prefix {
+        Some(p) if hidden.iter().all(|h| h.starts_with(&format!("{p} = "))) => format!(
+            "{p} = {}",
+            hidden.iter().map(|h| &h[p.len() + 3..]).collect::<Vec<_>>().join(", ")
+        ),
+        _ => hidden.join(", "),
+    };
+    Some(format!("on top of each other: {list}"))
+}
+
 /// Sort key that orders "restitution = 0.1" < "= 0.5" < "= 1" numerically.
 fn natural(label: &str) -> (String, f64) {
     let num = label
@@ -412,17 +502,65 @@ fn sanitize(s: &str) -> String {
 
 /// g(r) against r/d of every milestone of one run, from its `rdf.csv`.
 pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
-    let t = Table::read(rdf_csv)?;
-    let (Some(mc), Some(xc), Some(gc)) =
-        (t.column("milestone"), t.column("r_over_d"), t.column("g"))
+    milestone_curves(
+        rdf_csv,
+        &Curves {
+            x: "r_over_d",
+            only: None,
+            stem: "rdf_curves",
+            title: format!("g(r) at each milestone, {run_name}"),
+            x_label: "r/d".into(),
+            y_name: "g(r)",
+        },
+    )
+}
+
+/// g(ξ) (ξ = r_ij/(r_i + r_j), all pairs) against ξ of every milestone of one run, from its
+/// `rdf_xi.csv`: the distance variable whose contact peak sits at 1 for any two sizes.
+pub fn xi_chart(rdf_xi_csv: &Path, run_name: &str) -> Result<Chart> {
+    milestone_curves(
+        rdf_xi_csv,
+        &Curves {
+            x: "xi_mid",
+            only: Some(("pair", "all")),
+            stem: "rdf_xi_curves",
+            title: format!("g(ξ) at each milestone, {run_name}"),
+            x_label: "ξ = r_ij / (r_i + r_j)".into(),
+            y_name: "g(ξ)",
+        },
+    )
+}
+
+/// What [`milestone_curves`] draws from a file of one run's histograms.
+struct Curves {
+    /// The x column.
+    x: &'static str,
+    /// Only the rows whose column (first) has this value (second).
+    only: Option<(&'static str, &'static str)>,
+    stem: &'static str,
+    title: String,
+    x_label: String,
+    y_name: &'static str,
+}
+
+/// One curve per milestone of a run's `milestone,…,g` file, on one axis: curve k is raised by
+/// k·[`RDF_OFFSET`] and cut at [`RDF_CLIP`] above its baseline, so that the contact peaks (g of
+/// 10–40 when dense) do not flatten the second-peak structure (the split at √3 d and 2 d); each
+/// curve's φ is written at its right end, inside the plot, and its true peak beside the cut.
+fn milestone_curves(path: &Path, what: &Curves) -> Result<Chart> {
+    let t = Table::read(path)?;
+    let (Some(mc), Some(xc), Some(gc)) = (t.column("milestone"), t.column(what.x), t.column("g"))
     else {
-        bail!(
-            "{}: expected columns milestone, r_over_d, g",
-            rdf_csv.display()
-        );
+        bail!("{}: expected columns milestone, {}, g", path.display(), what.x);
     };
+    let keep = what.only.map(|(c, v)| (t.column(c), v));
     let mut series: BTreeMap<String, Vec<Point>> = BTreeMap::new();
     for row in &t.rows {
+        if let Some((c, v)) = keep {
+            if c.is_none_or(|c| row[c] != v) {
+                continue;
+            }
+        }
         if let (Some(x), Some(g)) = (parse(&row[xc]), parse(&row[gc])) {
             series.entry(row[mc].clone()).or_default().push(Point {
                 x,
@@ -437,10 +575,6 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
         .map(|(m, points)| (parse(&m).unwrap_or(f64::NAN), m, points))
         .collect();
     series.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // One axis holds every milestone readably: curve k is raised by k·RDF_OFFSET and cut at
-    // RDF_CLIP above its baseline, so that the contact peaks (g of 10–40 when dense) do not
-    // flatten the second-peak structure (the split at √3 d and 2 d); each curve's φ is written
-    // at its right end and its true peak beside the cut.
     let mut notes = Vec::new();
     let mut out = Vec::new();
     for (k, (_, m, points)) in series.into_iter().enumerate() {
@@ -453,17 +587,22 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
                 _ => Some(p),
             });
         if let Some(last) = points.last() {
-            let y = base + last.mean.min(RDF_CLIP);
-            notes.push((last.x, y + 0.25, format!("φ = {m}")));
+            notes.push(Note {
+                x: last.x,
+                y: base + last.mean.min(RDF_CLIP) + 0.45,
+                text: format!("φ = {m}"),
+                right_aligned: true,
+            });
         }
         if let Some(p) = peak.filter(|p| p.mean > RDF_CLIP) {
-            notes.push((
+            notes.push(Note {
                 // Left of the peak, where every curve is flat at its baseline, so that the note
                 // cannot be read as another curve's.
-                p.x - 0.45,
-                base + 1.6,
-                format!("peak {:.1}", p.mean),
-            ));
+                x: p.x - 0.45,
+                y: base + 1.6,
+                text: format!("peak {:.1}", p.mean),
+                right_aligned: false,
+            });
         }
         out.push(Series {
             reference: false,
@@ -478,17 +617,19 @@ pub fn rdf_chart(rdf_csv: &Path, run_name: &str) -> Result<Chart> {
                 .collect(),
         });
     }
-    let about = milestone_notes(rdf_csv);
     Ok(Chart {
-        stem: "rdf_curves".into(),
-        title: format!("g(r) at each milestone, {run_name}"),
-        x_label: "r/d".into(),
-        y_label: format!("g(r), curve k raised by {RDF_OFFSET}·k, cut at {RDF_CLIP}"),
+        stem: what.stem.into(),
+        title: what.title.clone(),
+        x_label: what.x_label.clone(),
+        y_label: format!(
+            "{}, curve k raised by {RDF_OFFSET}·k, cut at {RDF_CLIP}",
+            what.y_name
+        ),
         series: out,
         connect: true,
         point_labels: Vec::new(),
         notes,
-        about,
+        about: milestone_notes(path),
     })
 }
 
@@ -590,7 +731,8 @@ pub const RDF_OFFSET: f64 = 2.5;
 pub const RDF_CLIP: f64 = 4.0;
 
 /// Okabe–Ito (distinguishable with the common colour-vision deficiencies), with grey in place
-/// of its yellow, which is too faint on white.
+/// of its yellow, which is too faint on white, and Tol's wine in place of its black, which
+/// marks the overlaid references.
 pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0, 114, 178),
     RGBColor(230, 159, 0),
@@ -598,9 +740,33 @@ pub const PALETTE: [RGBColor; 8] = [
     RGBColor(204, 121, 167),
     RGBColor(86, 180, 233),
     RGBColor(213, 94, 0),
-    RGBColor(0, 0, 0),
+    RGBColor(136, 34, 85),
     RGBColor(120, 120, 120),
 ];
+
+/// Height of the strip above the plot that holds the title, px.
+const TITLE_HEIGHT: u32 = 64;
+
+/// Characters of a note line that fit the legend column at its font size.
+const ABOUT_CHARS: usize = 28;
+
+/// `line` cut at spaces into lines of at most `width` characters (a longer word stays whole).
+fn wrap(line: &str, width: usize) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut current = String::new();
+    for word in line.split(' ') {
+        let len = current.chars().count() + word.chars().count();
+        if !current.is_empty() && len + 1 > width {
+            out.push(std::mem::take(&mut current));
+        }
+        if !current.is_empty() {
+            current.push(' ');
+        }
+        current.push_str(word);
+    }
+    out.push(current);
+    out
+}
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
@@ -629,9 +795,36 @@ pub fn render(chart: &Chart, dir: &Path) -> Result<[PathBuf; 2]> {
         let root = SVGBackend::new(&tmp_svg, (1400, 900)).into_drawing_area();
         draw(chart, root).with_context(|| format!("drawing {}", svg.display()))?;
     }
+    titled_svg(&tmp_svg, &chart.title)?;
     std::fs::rename(&tmp_png, &png)?;
     std::fs::rename(&tmp_svg, &svg)?;
     Ok([png, svg])
+}
+
+/// Puts the chart's title into the SVG as its `<title>` (what a browser shows on hover and a
+/// screen reader reads; the report takes its captions from it).
+fn titled_svg(path: &Path, title: &str) -> Result<()> {
+    let text = std::fs::read_to_string(path)?;
+    let Some(open) = text.find("<svg") else {
+        bail!("{}: no <svg> element", path.display());
+    };
+    let end = open + text[open..].find('>').context("an unclosed <svg")? + 1;
+    let escaped = title.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    let titled = format!("{}\n<title>{escaped}</title>{}", &text[..end], &text[end..]);
+    std::fs::write(path, titled)?;
+    Ok(())
+}
+
+/// The `<title>` of an SVG that [`render`] wrote, unescaped.
+pub fn svg_title(svg: &str) -> Option<String> {
+    let start = svg.find("<title>")? + "<title>".len();
+    let end = start + svg[start..].find("</title>")?;
+    Some(
+        svg[start..end]
+            .replace("&lt;", "<")
+            .replace("&gt;", ">")
+            .replace("&amp;", "&"),
+    )
 }
 
 fn draw<DB: DrawingBackend>(
@@ -646,6 +839,20 @@ where
     let (width, _) = root.dim_in_pixel();
     let legend_width = 360u32;
     let (plot_area, legend_area) = root.split_horizontally(width.saturating_sub(legend_width));
+    // The title in a strip of its own: a caption of the chart builder sits flush on the plot,
+    // where the top tick's label reaches into it.
+    let (title_area, plot_area) = plot_area.split_vertically(TITLE_HEIGHT);
+    let (title_width, _) = title_area.dim_in_pixel();
+    title_area
+        .draw(&Text::new(
+            chart.title.clone(),
+            (title_width as i32 / 2, 16),
+            ("sans-serif", 36)
+                .into_font()
+                .color(&BLACK)
+                .pos(Pos::new(HPos::Center, VPos::Top)),
+        ))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let pts = chart.series.iter().flat_map(|s| &s.points);
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
@@ -675,7 +882,6 @@ where
     let (x0, x1) = pad(x0, x1);
     let (y0, y1) = pad(y0, y1);
     let mut c = ChartBuilder::on(&plot_area)
-        .caption(&chart.title, ("sans-serif", 36))
         .margin(24)
         .x_label_area_size(90)
         .y_label_area_size(120)
@@ -715,19 +921,39 @@ where
     // (the lines keep the true x) so that no bar hides another.
     let dodge_step = 0.006 * (x1 - x0);
     let n_series = chart.series.len() as f64;
-    // References are drawn last (on top) but listed first in the legend.
-    let references = chart.series.iter().filter(|s| s.reference).count();
+    // Wrapped so that no line of the notes runs out of the legend column.
+    let about: Vec<String> = chart.about.iter().flat_map(|l| wrap(l, ABOUT_CHARS)).collect();
+    // Colours in series order; references (overlaid files) in black, which no sweep line uses.
+    let mut colours = Vec::with_capacity(chart.series.len());
     let mut palette_index = 0;
-    for (k, s) in chart.series.iter().enumerate() {
-        let colour = if s.reference {
+    for s in &chart.series {
+        colours.push(if s.reference {
             BLACK
         } else {
             palette_index += 1;
             PALETTE[(palette_index - 1) % PALETTE.len()]
-        };
+        });
+    }
+    // References are drawn first, dashed, so that a sweep line they coincide with stays
+    // visible on top; they are listed first in the legend.
+    let references = chart.series.iter().filter(|s| s.reference).count();
+    let order = (0..chart.series.len())
+        .filter(|&k| chart.series[k].reference)
+        .chain((0..chart.series.len()).filter(|&k| !chart.series[k].reference));
+    for k in order {
+        let s = &chart.series[k];
+        let colour = colours[k];
         let dodge = (k as f64 - (n_series - 1.0) / 2.0) * dodge_step;
         let style = ShapeStyle::from(&colour).stroke_width(if s.reference { 3 } else { 4 });
-        if chart.connect {
+        if chart.connect && s.reference {
+            c.draw_series(DashedLineSeries::new(
+                s.points.iter().map(|p| (p.x, p.mean)),
+                14,
+                10,
+                style,
+            ))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        } else if chart.connect {
             c.draw_series(LineSeries::new(
                 s.points.iter().map(|p| (p.x, p.mean)),
                 style,
@@ -756,17 +982,23 @@ where
         } else {
             k + references
         };
-        let y = 40 * (slot + chart.about.len().max(1)) as i32 + 50;
+        let y = 40 * (slot + about.len().max(1)) as i32 + 50;
+        // The legend shows what the chart draws: a square for a reference, a line for a
+        // connected series, a dot for a scatter.
         if s.reference {
             legend_area
                 .draw(&Rectangle::new([(18, y - 10), (38, y + 10)], style))
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        } else {
+        } else if chart.connect {
             legend_area
                 .draw(&PathElement::new(
                     vec![(8, y), (48, y)],
                     ShapeStyle::from(&colour).stroke_width(4),
                 ))
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        } else {
+            legend_area
+                .draw(&Circle::new((28, y), 8, colour.filled()))
                 .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
         legend_area
@@ -805,7 +1037,7 @@ where
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
         }
     }
-    for (k, line) in chart.about.iter().enumerate() {
+    for (k, line) in about.iter().enumerate() {
         legend_area
             .draw(&Text::new(
                 line.clone(),
@@ -814,11 +1046,20 @@ where
             ))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
-    for (x, y, text) in &chart.notes {
+    for note in &chart.notes {
+        let anchor = if note.right_aligned {
+            Pos::new(HPos::Right, VPos::Bottom)
+        } else {
+            Pos::new(HPos::Left, VPos::Top)
+        };
+        let style = ("sans-serif", 24)
+            .into_font()
+            .color(&RGBColor(40, 40, 40))
+            .pos(anchor);
         c.draw_series(std::iter::once(Text::new(
-            text.clone(),
-            (*x, *y),
-            ("sans-serif", 24).into_font().color(&RGBColor(40, 40, 40)),
+            note.text.clone(),
+            (note.x, note.y),
+            style,
         )))
         .map_err(|e| anyhow::anyhow!("{e:?}"))?;
     }
@@ -861,7 +1102,8 @@ mod tests {
         let hertz = &charts[0];
         assert_eq!(hertz.stem, "peak_g_hertz");
         assert_eq!(hertz.y_label, "peak g(r), dr = 0.01 d");
-        assert!(hertz.title.contains("model = hertz") && hertz.title.contains("2 seeds"));
+        assert!(hertz.title.contains("model = hertz") && !hertz.title.contains("seeds"));
+        assert_eq!(hertz.about.iter().filter(|a| a.contains("2 seeds")).count(), 1);
         let labels: Vec<&str> = hertz.series.iter().map(|s| s.label.as_str()).collect();
         assert_eq!(labels, ["restitution = 0.5", "restitution = 1"]);
         let p = &hertz.series[0].points;
@@ -1005,7 +1247,7 @@ mod tests {
     }
 
     #[test]
-    fn an_overlaid_reference_is_drawn_last_in_black_and_listed_first() {
+    fn an_overlaid_reference_is_drawn_first_dashed_in_black_and_listed_first() {
         let dir = tempfile::tempdir().unwrap();
         let point = |x: f64, mean: f64| Point {
             x,
@@ -1027,7 +1269,7 @@ mod tests {
                 },
                 Series {
                     label: "liggghts-bed".into(),
-                    points: vec![point(0.8, 8.0)],
+                    points: vec![point(0.6, 5.0), point(0.8, 8.0)],
                     reference: true,
                     curve: Vec::new(),
                 },
@@ -1041,9 +1283,18 @@ mod tests {
         let text = std::fs::read_to_string(&svg).unwrap();
         let blue = "#0072B2";
         let black = "#000000";
-        // The last element drawn in the sweep's colour comes before the first black rectangle
-        // of the plot area (the reference's hollow square), and that square is unfilled.
-        let last_blue = text.rfind(blue).expect("the sweep's colour");
+        // The reference's dashed line (several black polylines) comes before the sweep's line,
+        // so that a sweep line it coincides with is drawn over it; its hollow square too.
+        let first_blue = text.find(blue).expect("the sweep's colour");
+        let dashes = text
+            .match_indices("<polyline")
+            .filter(|&(i, _)| {
+                let tag = text[i..].split('>').next().unwrap();
+                tag.contains(black) && tag.contains("stroke-width=\"3\"")
+            })
+            .filter(|&(i, _)| i < first_blue)
+            .count();
+        assert!(dashes >= 3, "a dashed reference line under the sweep: {dashes}");
         let squares: Vec<usize> = text
             .match_indices("<rect")
             .map(|(i, _)| i)
@@ -1053,12 +1304,9 @@ mod tests {
             squares.len() >= 2,
             "legend square and data square: {squares:?}"
         );
-        assert!(
-            *squares.last().unwrap() > last_blue,
-            "the reference is drawn after the sweep"
-        );
         let square = text[*squares.last().unwrap()..].split('>').next().unwrap();
         assert!(square.contains("fill=\"none\""), "hollow: {square}");
+        assert!(!PALETTE.contains(&BLACK), "no sweep line is drawn in the references' black");
         // The legend lists the reference above the sweep's series.
         let y_of = |label: &str| -> f64 {
             let at = text.find(&format!(">\n{label}\n<")).unwrap();
@@ -1132,7 +1380,11 @@ mod tests {
                 RDF_OFFSET + 1.0
             ]
         );
-        let notes: Vec<&str> = chart.notes.iter().map(|n| n.2.as_str()).collect();
+        let notes: Vec<&str> = chart.notes.iter().map(|n| n.text.as_str()).collect();
+        // Each curve's φ ends at the curve's right end, inside the plot.
+        for n in chart.notes.iter().filter(|n| n.text.starts_with("φ")) {
+            assert!(n.right_aligned && n.x == 3.0, "{n:?}");
+        }
         assert!(
             notes.contains(&"φ = 0.8") && notes.contains(&"φ = 0.1"),
             "{notes:?}"
@@ -1148,5 +1400,139 @@ mod tests {
         let [_, svg] = render(&chart, dir.path()).unwrap();
         let text = std::fs::read_to_string(svg).unwrap();
         assert!(text.contains("peak 40.0") && text.contains("cut at 4"));
+    }
+
+    #[test]
+    fn a_chart_names_the_settings_its_points_share_and_the_lines_that_hide_each_other() {
+        let t = table(
+            "metrics",
+            "model,restitution,friction,grow_every,seed,milestone,phi,q6_mean",
+            &[
+                "hertz,0.1,0.5,50,1,0.1,0.1,0.80",
+                "hertz,0.1,0.5,50,2,0.1,0.1,0.82",
+                "hertz,0.3,0.5,50,1,0.1,0.1,0.81",
+                "hertz,0.3,0.5,50,2,0.1,0.1,0.81",
+                "hertz,1,0.5,50,1,0.1,0.1,0.60",
+                "hertz,1,0.5,50,2,0.1,0.1,0.62",
+                "hertz,0.1,0.5,50,1,0.2,0.2,0.70",
+                "hertz,0.1,0.5,50,2,0.2,0.2,0.70",
+                "hertz,0.3,0.5,50,1,0.2,0.2,0.70",
+                "hertz,0.3,0.5,50,2,0.2,0.2,0.7001",
+                "hertz,1,0.5,50,1,0.2,0.2,0.50",
+                "hertz,1,0.5,50,2,0.2,0.2,0.50",
+            ],
+        );
+        let c = &metric_charts(&[t.clone()], "phi", &["q6_mean".into()], "restitution", "model")
+            .unwrap()[0];
+        assert!(c.about.contains(&"μ = 0.5".to_string()), "{:?}", c.about);
+        assert!(c.about.contains(&"growth every 50 steps".to_string()), "{:?}", c.about);
+        assert!(
+            c.about.contains(&"on top of each other: restitution = 0.1, 0.3".to_string()),
+            "{:?}",
+            c.about
+        );
+        assert_eq!(c.about.iter().filter(|a| a.contains("seeds")).count(), 1);
+        // Lines by μ are labelled μ, and the single restitution is named instead.
+        let mut by_mu = t.clone();
+        for (k, row) in by_mu.rows.iter_mut().enumerate() {
+            row[1] = "0.5".into();
+            row[2] = if k % 4 < 2 { "0" } else { "0.5" }.into();
+        }
+        let c = &metric_charts(&[by_mu], "phi", &["q6_mean".into()], "friction", "model").unwrap()
+            [0];
+        let labels: Vec<&str> = c.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["μ = 0", "μ = 0.5"]);
+        assert!(c.about.contains(&"restitution = 0.5".to_string()), "{:?}", c.about);
+        // Lines that differ by more than a line's width are not named.
+        let apart = table(
+            "metrics",
+            "model,restitution,seed,milestone,phi,q6_mean",
+            &["hertz,0.1,1,0.1,0.1,0.8", "hertz,0.3,1,0.1,0.1,0.6"],
+        );
+        let c = &metric_charts(&[apart], "phi", &["q6_mean".into()], "restitution", "model")
+            .unwrap()[0];
+        assert!(!c.about.iter().any(|a| a.contains("on top")), "{:?}", c.about);
+    }
+
+    /// (y, font size, text) of each `<text>` of an SVG that plotters wrote.
+    fn svg_texts(svg: &str) -> Vec<(f64, f64, String, String)> {
+        svg.match_indices("<text ")
+            .map(|(i, _)| {
+                let tag = &svg[i..i + svg[i..].find('>').unwrap()];
+                let attr = |name: &str| -> String {
+                    let at = tag.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+                    tag[at..at + tag[at..].find('"').unwrap()].to_string()
+                };
+                let body_start = i + svg[i..].find('>').unwrap() + 1;
+                let body = svg[body_start..body_start + svg[body_start..].find("</text>").unwrap()]
+                    .trim()
+                    .to_string();
+                (attr("y").parse().unwrap(), attr("font-size").parse().unwrap(), attr("text-anchor"), body)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn scatter_legends_show_dots_and_the_title_clears_the_top_tick() {
+        let dir = tempfile::tempdir().unwrap();
+        let point = |x: f64, mean: f64| Point { x, mean, sd: 0.0, n: 1 };
+        let chart = Chart {
+            stem: "scatter".into(),
+            title: "Speed against accuracy: timestep (s)".into(),
+            x_label: "s".into(),
+            y_label: "error".into(),
+            series: vec![Series {
+                label: "peak g(r)".into(),
+                points: vec![point(0.2, 13.0), point(0.4, 14.0), point(0.6, 1.0)],
+                reference: false,
+                curve: Vec::new(),
+            }],
+            connect: false,
+            point_labels: Vec::new(),
+            notes: Vec::new(),
+            about: Vec::new(),
+        };
+        let [_, svg] = render(&chart, dir.path()).unwrap();
+        let text = std::fs::read_to_string(svg).unwrap();
+        assert_eq!(svg_title(&text).as_deref(), Some("Speed against accuracy: timestep (s)"));
+        // No line in the legend column (x beyond the plot, 1400 - 360 px): a dot.
+        let legend_lines = text
+            .match_indices("<polyline")
+            .filter(|&(i, _)| {
+                let tag = text[i..].split('>').next().unwrap();
+                let points = tag.split("points=\"").nth(1).unwrap();
+                points.split(',').next().unwrap().trim().parse::<f64>().unwrap() >= 1040.0
+            })
+            .count();
+        assert_eq!(legend_lines, 0);
+        assert_eq!(text.matches("<circle").count(), 4, "three points and the legend's dot");
+        // The title's lower edge lies above the top tick label's upper edge.
+        let texts = svg_texts(&text);
+        let title = texts.iter().find(|t| t.3 == chart.title).unwrap();
+        let top_tick = texts
+            .iter()
+            .filter(|t| t.2 == "end")
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .unwrap();
+        assert!(title.0 + title.1 < top_tick.0 - top_tick.1 / 2.0, "{title:?} {top_tick:?}");
+    }
+
+    #[test]
+    fn g_of_xi_curves_are_charted_from_the_all_pairs_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("rdf_xi.csv");
+        std::fs::write(
+            &csv,
+            "milestone,pair,xi_lo,xi_hi,xi_mid,pairs_ordered,ideal_pairs,g,n_xi\n\
+             0.6,all,0.99,1.01,1.0,10,1,12,0\n0.6,all,1.49,1.51,1.5,1,1,1.0,0\n\
+             0.6,0-1,0.99,1.01,1.0,10,1,30,0\n",
+        )
+        .unwrap();
+        let c = xi_chart(&csv, "run").unwrap();
+        assert_eq!(c.series.len(), 1);
+        let means: Vec<f64> = c.series[0].points.iter().map(|p| p.mean).collect();
+        assert_eq!(means, vec![RDF_CLIP, 1.0], "the class pair's rows are left out");
+        assert!(c.x_label.starts_with("ξ") && c.title.starts_with("g(ξ)"));
+        assert!(c.notes.iter().any(|n| n.text == "peak 12.0"));
     }
 }

@@ -531,7 +531,11 @@ pub const XI: &[Field] = &[
     only(When::Xi, json_only("xi_max", "1", "upper end of the xi range", |s| num(xi(s).all.r_max))),
     only(When::Xi, json_only("dxi", "1", "bin width in xi", |s| num(xi(s).all.dr))),
     only(When::Xi, json_only("centres", "count", "centres of g(xi)", |s| json!(xi(s).all.centres))),
-    only(When::Xi, column("peak_g", "xi_peak_g", "1", "peak of g(xi) (rules of peak_g)", |s| num(xi_metrics(s).peak_g))),
+    only(When::Xi, charted(
+        column("peak_g", "xi_peak_g", "1", "peak of g(xi) (rules of peak_g)", |s| num(xi_metrics(s).peak_g)),
+        "peak g(ξ) (bin width dxi)",
+        Some("Peak of g(ξ)"),
+    )),
     only(When::Xi, charted(
         column("peak_xi", "xi_peak", "1", "xi at the middle of the g(xi) peak bin (1 for touching spheres of any sizes)", |s| num(xi_metrics(s).peak_xi)),
         "ξ = r/(r_i + r_j) at the g(ξ) peak",
@@ -542,7 +546,7 @@ pub const XI: &[Field] = &[
     only(When::Xi, charted(
         column("cn_first_min", "xi_cn_first_min", "1", "neighbours per centre with xi below the upper edge of the first-minimum bin of g(xi)", |s| num(xi_metrics(s).cn_first_min)),
         "CN from g(ξ) to its first minimum",
-        None,
+        Some("Coordination number from g(ξ)"),
     )),
     only(When::Xi, json_only("definition", "text", "definition of g(xi)", |_| json!(XI_DEFINITION))),
     only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean (with --voronoi)", |s| json!(xi(s).classes))),

@@ -11,7 +11,8 @@
 use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
 use crate::io::atomic::{prepare_output_dir, write_text};
 use crate::results::{
-    frame_json, metrics_header, metrics_row, write_rdf_rows, Layout, RDF_CSV_HEADER,
+    frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout,
+    RDF_CSV_HEADER, XI_CSV_HEADER,
 };
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::scene::TangentialModel;
@@ -529,6 +530,8 @@ struct StudyObserver<'a> {
     analysis: &'a AnalysisSettings,
     rows: Vec<Vec<String>>,
     rdf: Vec<u8>,
+    /// rdf_xi.csv rows (with g(ξ) asked for).
+    rdf_xi: Vec<u8>,
     local_phi: Vec<u8>,
     analyse_s: f64,
     write_s: f64,
@@ -565,6 +568,9 @@ impl Observer for StudyObserver<'_> {
         );
         self.rows.push(row);
         write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
+        if let Some(x) = &a.xi {
+            write_xi_rows(&mut self.rdf_xi, &m.target.to_string(), x)?;
+        }
         push_local_phi_rows(&mut self.local_phi, m.target, &a, &frame.radii);
         Ok(())
     }
@@ -606,6 +612,7 @@ fn run_one(
         analysis,
         rows: Vec::new(),
         rdf: format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes(),
+        rdf_xi: Vec::new(),
         local_phi: Vec::new(),
         analyse_s: 0.0,
         write_s: 0.0,
@@ -620,6 +627,7 @@ fn run_one(
     }
     write_text(&dir.join("rdf.csv"), &String::from_utf8(obs.rdf)?)?;
     write_local_phi(dir, obs.local_phi)?;
+    write_rdf_xi(dir, obs.rdf_xi)?;
     let timings = RunTimings {
         run: p.name(),
         reused: false,
@@ -657,6 +665,20 @@ fn push_local_phi_rows(out: &mut Vec<u8>, milestone: f64, a: &FrameAnalysis, rad
         );
     }
 }
+
+/// The run's g(ξ) at each milestone (`rdf_xi.csv`: the analyser's columns with the milestone
+/// in place of the frame), when the analysis computed it.
+fn write_rdf_xi(dir: &Path, rows: Vec<u8>) -> Result<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let mut text = format!("milestone{}\n", &XI_CSV_HEADER[5..]);
+    text.push_str(&String::from_utf8(rows)?);
+    write_text(&dir.join(RDF_XI_CSV), &text)
+}
+
+/// A run's g(ξ) file.
+pub const RDF_XI_CSV: &str = "rdf_xi.csv";
 
 fn write_local_phi(dir: &Path, rows: Vec<u8>) -> Result<()> {
     if rows.is_empty() {
@@ -737,6 +759,7 @@ fn run_one_lammps(
     let mut rows = Vec::new();
     let mut rdf = format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes();
     let mut local_phi = Vec::new();
+    let mut rdf_xi = Vec::new();
     for m in &schedule.milestones {
         let stem = snapshot_stem(m.target);
         let path = dir.join(format!("{stem}.dump"));
@@ -773,6 +796,9 @@ fn run_one_lammps(
             analysis,
         ));
         write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
+        if let Some(x) = &a.xi {
+            write_xi_rows(&mut rdf_xi, &m.target.to_string(), x)?;
+        }
         push_local_phi_rows(&mut local_phi, m.target, &a, &frame.radii);
     }
     write_text(
@@ -786,6 +812,7 @@ fn run_one_lammps(
     )?;
     write_text(&dir.join("rdf.csv"), &String::from_utf8(rdf)?)?;
     write_local_phi(dir, local_phi)?;
+    write_rdf_xi(dir, rdf_xi)?;
     let wall_s = started.elapsed().as_secs_f64();
     let timings = RunTimings {
         run: p.name(),

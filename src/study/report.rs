@@ -285,10 +285,13 @@ fn charts_section(h: &mut String, charts: &[(String, String)]) {
              <div class=\"grid\">\n",
         );
         for (stem, svg) in charts {
+            // The chart's own title (an SVG from elsewhere has none: then its file name).
+            let caption = crate::plot::svg_title(svg).unwrap_or_else(|| format!("charts/{stem}.svg"));
             let _ = writeln!(
                 h,
-                "<figure id=\"chart-{0}\">\n{svg}\n<figcaption>charts/{0}.svg</figcaption>\n</figure>",
-                esc(stem)
+                "<figure id=\"chart-{0}\">\n{svg}\n<figcaption>{1} <span class=\"file\">(charts/{0}.svg)</span></figcaption>\n</figure>",
+                esc(stem),
+                esc(&caption)
             );
         }
         h.push_str("</div>\n");

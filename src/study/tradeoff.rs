@@ -450,7 +450,7 @@ fn write_outputs(
             .collect();
         let chart = Chart {
             stem: format!("tradeoff_{knob}"),
-            title: format!("Speed against accuracy: {knob}"),
+            title: format!("Speed against accuracy: {}", knob_title(knob)),
             x_label: match knob {
                 k if k.starts_with("rdf") || k.starts_with('q') => {
                     "analysis time per snapshot, s".into()
@@ -475,6 +475,20 @@ fn write_outputs(
         render(&chart, &dir.join("charts"))?;
     }
     Ok(())
+}
+
+/// A knob as a chart's title names it (the table keeps the key it is set by).
+fn knob_title(knob: &str) -> &str {
+    match knob {
+        "timestep_s" => "timestep (s)",
+        "grow_every" => "growth interval (steps)",
+        "skin_diameters" => "Verlet skin (diameters)",
+        "rdf_dr_over_d" => "g(r) bin width (d)",
+        "rdf_r_max_over_d" => "g(r) range r_max (d)",
+        "q_neighbours" => "bond-order neighbour rule",
+        "frames" => "frames averaged",
+        other => other,
+    }
 }
 
 /// The metrics of the subsampled-centres rows: what `--centres` states an error for.

@@ -91,6 +91,31 @@ fn a_resumed_study_says_in_its_report_which_runs_it_reused() {
     assert!(page.contains("2 of them reused from an earlier invocation"), "lead");
     assert!(page.contains("2 run(s) were complete on disk and reused"), "time section");
     assert_eq!(page.matches("<td>yes</td></tr>").count(), 2, "per-run table");
+    // Captions are the charts' titles, not their file names.
+    assert!(page.contains("<figcaption>Peak of g(r), model = hertz <span"), "captions");
+}
+
+#[test]
+fn a_study_that_asks_for_xi_charts_g_of_xi_and_its_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let (ok, err) = run(
+        &[
+            "--restitution", "0.5", "--seeds", "1", "-q", "--rdf-variable", "xi",
+            "--set", "particles.radius_distribution={kind=\"discrete\", radii_m=[1.5e-6, 2.5e-6], fractions=[0.5, 0.5]}",
+        ],
+        &out,
+    );
+    assert!(ok, "{err}");
+    let run_dir = out.join("runs/hertz_e0.5_every20_seed1");
+    let xi = std::fs::read_to_string(run_dir.join("rdf_xi.csv")).unwrap();
+    assert!(xi.starts_with("milestone,pair,xi_lo"), "{}", &xi[..60]);
+    for stem in ["rdf_xi_curves", "xi_peak_g_hertz", "xi_cn_first_min_hertz"] {
+        let svg = std::fs::read_to_string(out.join("charts").join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.contains("ξ"), "{stem}");
+    }
+    let svg = std::fs::read_to_string(out.join("charts/xi_peak_g_hertz.svg")).unwrap();
+    assert!(svg.contains("<title>Peak of g(ξ), model = hertz</title>"));
 }
 
 #[test]

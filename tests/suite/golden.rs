@@ -12,7 +12,12 @@
 //! now raised by 2.5 per milestone, cut at 4 and labelled (φ, cut peak); every chart's lines above
 //! its legend saying how many particles and what each point averages (`Chart::about`); numbers
 //! a person reads written by `granpack::numbers` (no float noise: `d = 1` for `d = 1.000000e0`,
-//! tolerance `1e-6` for `0.000001`, `0.000000` for `-0.000000`, no `;` after the last order).
+//! tolerance `1e-6` for `0.000001`, `0.000000` for `-0.000000`, no `;` after the last order);
+//! charts with their title in the SVG's `<title>` and in a strip of its own above the plot (no
+//! "mean ± sd" in it: the notes beside the legend say it once), the settings every point
+//! shares and the series that hide each other named in those notes, the φ labels of
+//! `rdf_curves.svg` right-aligned above each curve's end, references drawn dashed under the
+//! sweep, and a wine colour where the palette had black.
 //! To
 //! accept a deliberate change, rerun
 //! `scripts/golden.sh target/release/granpack fixtures/golden` and say why in the commit.
