@@ -28,6 +28,7 @@ from ._granpack import (  # noqa: F401  (re-exported)
     Contacts,
     DumpError,
     Frame,
+    GranpackWarning,
     Rdf,
     Reader,
     Steinhardt,
@@ -41,6 +42,7 @@ from . import _granpack
 
 __all__ = [
     "Box", "Frame", "Analysis", "Rdf", "Contacts", "Steinhardt", "DumpError", "AnalysisError",
+    "GranpackWarning",
     "read", "analyse", "analyse_many", "generate", "run", "tradeoff", "cli", "metrics",
     "from_mdanalysis", "from_ovito", "from_freud", "from_ase",
 ]
@@ -159,6 +161,12 @@ def analyse_many(
         records += r
         rdfs += g
         warnings += w
+    # The workers cannot warn the client: their warnings come back as text and are issued
+    # here, once each, as the command line prints them.
+    import warnings as _warnings
+
+    for w in dict.fromkeys(warnings):
+        _warnings.warn(w, GranpackWarning, stacklevel=2)
     total_rdf = None
     for g in rdfs:
         if total_rdf is None:

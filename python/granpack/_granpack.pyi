@@ -19,6 +19,10 @@ class DumpError(ValueError):
 class AnalysisError(ValueError):
     """A frame the analyses refuse (r_max beyond a walled box, overflowing sizes, ...)."""
 
+class GranpackWarning(UserWarning):
+    """What granpack says about the numbers: every warning the command line prints, issued
+    through Python's warnings module."""
+
 class Box:
     """Simulation box: lo, hi (file length units), periodic flags, LAMMPS tilt (xy, xz, yz)."""
     def __init__(

@@ -41,6 +41,39 @@ pyo3::create_exception!(
     "A frame the analyses refuse (e.g. r_max beyond a walled box, overflowing sizes)."
 );
 
+pyo3::create_exception!(
+    _granpack,
+    GranpackWarning,
+    pyo3::exceptions::PyUserWarning,
+    "What granpack says about the numbers (an unevenly filled box, a g(r) tail away from 1, a regime the simulator left, ...): each warning the command line prints on stderr, issued through Python's warnings module."
+);
+
+/// Issues each message once as a [`GranpackWarning`] (the command line prints it once per
+/// run, not once per frame); an error only when a warnings filter turns it into one.
+fn warn_all<'a>(py: Python<'_>, messages: impl IntoIterator<Item = &'a str>) -> PyResult<()> {
+    let category = py.get_type::<GranpackWarning>();
+    let mut seen = std::collections::BTreeSet::new();
+    for m in messages {
+        if seen.insert(m) {
+            let text = std::ffi::CString::new(m.replace('\0', " ")).expect("no NUL left");
+            PyErr::warn(py, &category, &text, 1)?;
+        }
+    }
+    Ok(())
+}
+
+/// The warnings of a frame's analysis, as the command line words them.
+fn analysis_warnings(a: &FrameAnalysis) -> Vec<String> {
+    let mut out = a.warnings.clone();
+    if a.info.coincident_pairs > 0 {
+        out.push(format!(
+            "{} pairs of particles at distance 0 (their bonds are left out of the bond order)",
+            a.info.coincident_pairs
+        ));
+    }
+    out
+}
+
 fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
     let err = DumpError::new_err(e.to_string());
     let v = err.value(py);
@@ -686,6 +719,8 @@ struct PyReader {
     last: Option<usize>,
     index: usize,
     done: bool,
+    /// How many of the open reader's warnings were issued already.
+    warned: usize,
 }
 
 #[pymethods]
@@ -728,12 +763,16 @@ impl PyReader {
                 };
                 (step, reader)
             });
+            // What the reader found to say (a --box it ignores, a column it guessed, ...).
+            let fresh = reader.warnings.get(self.warned..).unwrap_or_default();
+            warn_all(py, fresh.iter().map(String::as_str))?;
+            self.warned = reader.warnings.len();
             match step {
                 Err(e) => {
                     self.done = true;
                     return Err(dump_error(py, &e));
                 }
-                Ok(None) => {} // end of this file: the next one
+                Ok(None) => self.warned = 0, // end of this file: the next one
                 Ok(Some(None)) => {
                     self.index += 1;
                     *self.reader.get_mut().expect("reader lock") = Some(reader);
@@ -828,6 +867,7 @@ fn read(
         total,
         index: 0,
         done: false,
+        warned: 0,
     })
 }
 
@@ -1023,6 +1063,7 @@ fn analyse(
         FrameAnalysis::compute_cancellable(&f, &s, cancel)
     })?
     .map_err(analysis_error)?;
+    warn_all(py, analysis_warnings(&a).iter().map(String::as_str))?;
     analysis_object(py, frame.index, a)
 }
 
@@ -1372,6 +1413,7 @@ impl PySteinhardt {
             FrameAnalysis::compute_cancellable(&f, &s, cancel)
         })?
         .map_err(analysis_error)?;
+        warn_all(py, analysis_warnings(&a).iter().map(String::as_str))?;
         let global = a
             .steinhardt
             .orders
@@ -1471,14 +1513,22 @@ fn analyse_files(
     let (records, rdfs, result) = interruptible(py, threads, |cancel| {
         let mut records = Vec::new();
         let mut rdfs = Vec::new();
-        let result = batch_analyse(&files, &options, &mut |_| {}, &mut |f| {
+        let mut frame_warnings = Vec::new();
+        let mut result = batch_analyse(&files, &options, &mut |_| {}, &mut |f| {
             if cancel.load(Ordering::Relaxed) {
                 return Err(std::io::Error::other("cancelled"));
             }
             records.push(schema::frame_json(f.index, f.analysis).to_string());
             rdfs.push(f.analysis.rdf.clone());
+            for w in analysis_warnings(f.analysis) {
+                let info = &f.analysis.info;
+                frame_warnings.push(format!("{} frame {}: {w}", info.file, info.frame_in_file));
+            }
             Ok(())
         });
+        // What the command line prints: the frames' warnings, then the reading's.
+        frame_warnings.append(&mut result.warnings);
+        result.warnings = frame_warnings;
         (records, rdfs, result)
     })?;
     match result.error {
@@ -1630,9 +1680,10 @@ fn generate<'py>(
         if let Some(why) = report.blow_up {
             anyhow::bail!("{why}");
         }
-        Ok(c.frames)
+        Ok((c.frames, report.warnings))
     })?;
-    let frames = result.map_err(|e| analysis_error(format!("{e:#}")))?;
+    let (frames, warnings) = result.map_err(|e| analysis_error(format!("{e:#}")))?;
+    warn_all(py, warnings.iter().map(String::as_str))?;
     let list = PyList::empty(py);
     for (m, f, d) in frames {
         let item = PyDict::new(py);
@@ -1705,6 +1756,7 @@ fn _granpack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("DumpError", py.get_type::<DumpError>())?;
     m.add("AnalysisError", py.get_type::<AnalysisError>())?;
+    m.add("GranpackWarning", py.get_type::<GranpackWarning>())?;
     m.add_class::<PyBox>()?;
     m.add_class::<PyFrame>()?;
     m.add_class::<PyReader>()?;
