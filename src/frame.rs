@@ -27,6 +27,10 @@ pub struct SimBox {
     pub periodic: [bool; 3],
     /// Tilt factors `(xy, xz, yz)` in file length units; all zero for an orthogonal box.
     pub tilt: [f64; 3],
+    /// The LAMMPS flags of the non-periodic axes as the file wrote them (`ff`, `fm`, `ss`, …;
+    /// all walls are alike to the analysis, but a user reads back the flags they wrote).
+    #[serde(skip)]
+    pub wall_flags: [[u8; 2]; 3],
 }
 
 impl SimBox {
@@ -36,7 +40,16 @@ impl SimBox {
             hi,
             periodic,
             tilt: [0.0; 3],
+            wall_flags: [*b"ff"; 3],
         }
+    }
+
+    /// The same box with the file's boundary flags (`pp` axes periodic, any other a wall
+    /// written as given).
+    pub fn with_boundary(mut self, flags: [[u8; 2]; 3]) -> Self {
+        self.periodic = flags.map(|f| &f == b"pp");
+        self.wall_flags = flags.map(|f| if &f == b"pp" { *b"ff" } else { f });
+        self
     }
 
     /// The same box with tilt factors `(xy, xz, yz)`.
@@ -179,9 +192,14 @@ impl SimBox {
 
     /// The boundary flags as LAMMPS writes them, e.g. `pp pp ff`.
     pub fn flags_string(&self) -> String {
-        self.periodic
-            .iter()
-            .map(|&p| if p { "pp" } else { "ff" })
+        (0..3)
+            .map(|a| {
+                if self.periodic[a] {
+                    "pp".to_string()
+                } else {
+                    String::from_utf8_lossy(&self.wall_flags[a]).into_owned()
+                }
+            })
             .collect::<Vec<_>>()
             .join(" ")
     }
@@ -203,6 +221,10 @@ pub struct Frame {
     pub positions: Buffer<[f64; 3]>,
     /// Radii (file length units), all > 0.
     pub radii: Buffer<f64>,
+    /// The 1-based line of the first particle's row in a text file, the others following in
+    /// file order (particle k on line `first_row_line + k`), so that a message about one
+    /// particle can point at it; `None` for binary files and arrays.
+    pub first_row_line: Option<usize>,
 }
 
 impl Frame {
@@ -222,6 +244,7 @@ impl Frame {
             types: None,
             positions,
             radii: radii.into(),
+            first_row_line: None,
         }
     }
 

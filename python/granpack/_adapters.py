@@ -10,11 +10,29 @@ import numpy as np
 from ._granpack import Box, Frame
 
 
-def from_mdanalysis(universe_or_atomgroup: Any, radius: Any = None, periodic=(True, True, True)) -> Frame:
+def from_mdanalysis(universe_or_atomgroup: Any, radius: Any = None, periodic: Any = None) -> Frame:
     """The current timestep of an MDAnalysis Universe or AtomGroup. ``radius``: one number, an
     array per atom, or None to use the atoms' ``radii`` attribute. Orthogonal and triclinic
-    boxes (MDAnalysis lengths and angles) become a granpack Box from the origin."""
+    boxes (MDAnalysis lengths and angles) become a granpack Box from the origin.
+
+    ``periodic``: three booleans, which axes are periodic (``(True, True, False)`` for a bed
+    walled along z). MDAnalysis keeps no boundary flags, so without it every axis is taken as
+    periodic and a ``granpack.GranpackWarning`` says so."""
     import MDAnalysis  # noqa: F401  (imported only when called)
+
+    if periodic is None:
+        import warnings
+
+        from ._granpack import GranpackWarning
+
+        warnings.warn(
+            "from_mdanalysis: MDAnalysis keeps no boundary flags, so every axis is taken as "
+            "periodic; pass periodic=(True, True, False) (for example) for a box with walls",
+            GranpackWarning,
+            stacklevel=2,
+        )
+        periodic = (True, True, True)
+    periodic = tuple(bool(p) for p in periodic)
 
     ag = getattr(universe_or_atomgroup, "atoms", universe_or_atomgroup)
     ts = ag.universe.trajectory.ts
@@ -35,9 +53,10 @@ def from_mdanalysis(universe_or_atomgroup: Any, radius: Any = None, periodic=(Tr
                  ids=np.asarray(ag.ids), timestep=int(getattr(ts, "data", {}).get("step", ts.frame) or 0))
 
 
-def from_ovito(data_collection: Any, periodic=None) -> Frame:
+def from_ovito(data_collection: Any, periodic: Any = None) -> Frame:
     """An OVITO DataCollection (``pipeline.compute()``): positions, radii (the ``Radius``
-    property), identifiers and types, and the simulation cell with its PBC flags."""
+    property), identifiers and types, and the simulation cell with its PBC flags.
+    ``periodic``: three booleans that replace the cell's PBC flags (None keeps them)."""
     p = data_collection.particles
     cell = np.asarray(data_collection.cell[...])
     origin = cell[:, 3]

@@ -306,6 +306,7 @@ fn settings(
             SettingsError::Orders => "l",
             SettingsError::ContactTolerance => "contact_tolerance",
             SettingsError::Bins => "bins",
+            SettingsError::BinWiderThanRange => "dr",
             SettingsError::Rattlers => "rattlers",
             SettingsError::RattlersWithCentres => "centres",
             SettingsError::Fast => "fast",
@@ -510,8 +511,13 @@ impl PyFrame {
             )));
         }
         let n = pos.shape()[0];
-        let rad = if radii.extract::<f64>().is_ok() {
-            numpy(py)?.call_method1("full", (n, radii))?
+        // One number of any numeric type (float, np.float32, np.int64, a 0-d array).
+        let scalar = numpy(py)?.call_method1("ndim", (radii,))?.extract::<usize>()? == 0;
+        let rad = if scalar {
+            let value = numpy(py)?
+                .call_method1("asarray", (radii, "float64"))
+                .map_err(|_| PyValueError::new_err("radii: expected an (N,) array or one number"))?;
+            numpy(py)?.call_method1("full", (n, value))?
         } else {
             as_f64_array(radii)?
         };
@@ -578,6 +584,7 @@ impl PyFrame {
             types,
             positions: borrow_points(&pos),
             radii: borrow_radii(&rad),
+            first_row_line: None,
         };
         Ok(PyFrame {
             frame: Arc::new(frame),
@@ -667,13 +674,13 @@ impl PyFrame {
 /// `Frame.from_…` constructors: each calls the adapter of the same name in
 /// `granpack._adapters`, which imports the other package only when called.
 macro_rules! adapters {
-    ($($name:ident: $doc:literal),* $(,)?) => {
+    ($($name:ident $sig:literal: $doc:literal),* $(,)?) => {
         #[pymethods]
         impl PyFrame {
             $(
                 #[doc = $doc]
                 #[staticmethod]
-                #[pyo3(signature = (*args, **kwargs))]
+                #[pyo3(signature = (*args, **kwargs), text_signature = $sig)]
                 fn $name(
                     py: Python<'_>,
                     args: &Bound<'_, PyTuple>,
@@ -687,10 +694,10 @@ macro_rules! adapters {
 }
 
 adapters! {
-    from_mdanalysis: "A frame of the current timestep of an MDAnalysis Universe or AtomGroup.",
-    from_ovito: "A frame of an OVITO DataCollection (`pipeline.compute()`).",
-    from_freud: "A frame of a freud box, points and radii.",
-    from_ase: "A frame of an ASE Atoms object.",
+    from_mdanalysis "(universe_or_atomgroup, radius=None, periodic=None)": "A frame of the current timestep of an MDAnalysis Universe or AtomGroup. `radius`: one number, an array per atom, or None for the atoms' `radii`. `periodic`: which axes are periodic, e.g. (True, True, False); MDAnalysis keeps no boundary flags, so without it every axis is periodic and a GranpackWarning says so.",
+    from_ovito "(data_collection, periodic=None)": "A frame of an OVITO DataCollection (`pipeline.compute()`): positions, the `Radius` property, identifiers, types and the cell. `periodic`: three booleans replacing the cell's PBC flags (None keeps them).",
+    from_freud "(box, points, radii, ids=None)": "A frame of a freud box (centred on the origin, periodic as its flags say), points and radii (one number or an array).",
+    from_ase "(atoms, radius=None)": "A frame of an ASE Atoms object: positions, pbc and a lower-triangular cell from the origin. `radius`: one number, an array, or None for `atoms.arrays[\"radii\"]`.",
 }
 
 fn adapter(

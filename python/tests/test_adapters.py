@@ -44,7 +44,20 @@ def test_mdanalysis(ours):
 
     u = mda.Universe(str(FILE), topology_format="LAMMPSDUMP", format="LAMMPSDUMP")
     radius = ours.radii[np.argsort(ours.ids)][np.argsort(np.argsort(u.atoms.ids))]
-    f = granpack.Frame.from_mdanalysis(u, radius=radius)
+    # MDAnalysis keeps no boundary flags: every axis periodic, and said so.
+    with pytest.warns(granpack.GranpackWarning, match="no boundary flags"):
+        f = granpack.Frame.from_mdanalysis(u, radius=radius)
+    assert f.box.periodic == (True, True, True)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", granpack.GranpackWarning)
+        walled = granpack.Frame.from_mdanalysis(u, radius=radius, periodic=(True, True, False))
+    assert walled.box.periodic == (True, True, False)
+    import inspect
+
+    assert "periodic=None" in str(inspect.signature(granpack.Frame.from_mdanalysis))
+    assert "periodic" in granpack.Frame.from_mdanalysis.__doc__
     # MDAnalysis stores float32: touching pairs move between the bins at d, so the analysis
     # is not compared, only the frame.
     assert_same_frame(f, ours, rtol=1e-6, analyse=False)

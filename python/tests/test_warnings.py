@@ -68,3 +68,15 @@ def test_generate_issues_the_simulator_warnings():
                 "output.milestones=[1.2]",
             ]
         )
+
+
+def test_one_radius_of_any_numeric_type():
+    # np.float32 was refused where np.float64 was taken.
+    pos = np.random.default_rng(0).random((100, 3)) * 10
+    box = granpack.Box([0, 0, 0], [10, 10, 10])
+    for r in [0.5, np.float64(0.5), np.float32(0.5), np.array(0.5, dtype=np.float32)]:
+        f = granpack.Frame(pos, r, box)
+        assert np.all(f.radii == 0.5), type(r)
+    assert np.all(granpack.Frame(pos, np.int64(1), box).radii == 1.0)
+    with pytest.raises(ValueError, match="radii"):
+        granpack.Frame(pos, "half", box)

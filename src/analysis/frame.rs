@@ -49,6 +49,8 @@ pub enum SettingsError {
     XiBins,
     #[error("the --fast relative error must be in (0, 1), e.g. 0.01 for 1 %")]
     Fast,
+    #[error("the g(r) bin width is wider than r_max: expected a width of at most r_max (a fraction of a diameter, e.g. 0.01d)")]
+    BinWiderThanRange,
     #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of --centres: drop one of the two")]
     RattlersWithCentres,
 }
@@ -66,6 +68,17 @@ impl AnalysisSettings {
         }
         if self.rdf.bins == crate::analysis::rdf::Bins::Count(0) {
             return Err(SettingsError::Bins);
+        }
+        if let crate::analysis::rdf::Bins::Width(w) = self.rdf.bins {
+            // In one unit the two compare now; mixed, once a frame fixes d.
+            let wider = match (w, self.rdf.r_max) {
+                (super::Length::Diameters(a), super::Length::Diameters(b))
+                | (super::Length::Absolute(a), super::Length::Absolute(b)) => a > b,
+                _ => false,
+            };
+            if wider {
+                return Err(SettingsError::BinWiderThanRange);
+            }
         }
         if self.rattlers.is_some_and(|z| !(1..=64).contains(&z)) {
             return Err(SettingsError::Rattlers);
@@ -143,6 +156,7 @@ fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
         ));
     }
     neighbour_layer(frame, reach)
+        .map_err(|e| format!("{e}; lower r_max (--rmax), or check the particle sizes"))
 }
 
 /// The region resolved on a frame's box, which particles (file order) lie in it and how many;
@@ -471,6 +485,21 @@ impl FrameAnalysis {
         settings: &AnalysisSettings,
         cancel: &dyn Cancel,
     ) -> Result<FrameAnalysis, AnalysisError> {
+        Self::compute_stages(frame, settings, cancel).map_err(|e| match e {
+            // A refusal in mean diameters names the particle that sets them, if one does.
+            AnalysisError::Refused(m) => match size_outlier_note(frame) {
+                Some(note) => AnalysisError::Refused(format!("{m}; {note}")),
+                None => AnalysisError::Refused(m),
+            },
+            other => other,
+        })
+    }
+
+    fn compute_stages(
+        frame: &Frame,
+        settings: &AnalysisSettings,
+        cancel: &dyn Cancel,
+    ) -> Result<FrameAnalysis, AnalysisError> {
         let stop = || {
             if cancel.cancelled() {
                 Err(AnalysisError::Cancelled)
@@ -533,9 +562,30 @@ impl FrameAnalysis {
             *slot += clock.elapsed().as_secs_f64();
             clock = std::time::Instant::now();
         };
+        if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
+            if k + 1 > frame.len() {
+                return Err(format!(
+                    "--neighbours knn:{k} asks for {k} neighbours per particle, but the frame has {} particles: k must be at most {}",
+                    frame.len(),
+                    frame.len().saturating_sub(1)
+                )
+                .into());
+            }
+        }
+        // What sets the range, for a layer that cannot be built.
+        let cause = if reach == r_max {
+            "the range is r_max: lower --rmax"
+        } else if reach == rule_cutoff {
+            "the range is the bond cutoff: lower the cutoff of --neighbours"
+        } else if reach == xi_reach {
+            "the range is the g(ξ) range, ξ_max sums of the largest radii: lower --xi-max"
+        } else {
+            "the range is the contact range of the largest sphere: check the particle sizes"
+        };
         // The crowding check is timed with the neighbour layer.
         let mut margin = reach;
-        let mut nb = neighbour_layer(frame, margin)?;
+        let mut nb = neighbour_layer(frame, margin)
+            .map_err(|e| format!("{e}; {cause}"))?;
         // knn has no range of its own: grow the margin until every k-th neighbour is inside it.
         let knn_list = match settings.steinhardt.rule {
             NeighbourRule::Nearest(k) => Some(loop {
@@ -543,7 +593,9 @@ impl FrameAnalysis {
                     Ok(l) => break l,
                     Err(e) => {
                         margin *= 2.0;
-                        nb = Neighbours::build(frame, margin).map_err(|m| format!("{e}; {m}"))?;
+                        nb = Neighbours::build(frame, margin).map_err(|m| {
+                            format!("{e}; {m}: the {k} nearest neighbours of some particle lie that far in this box; use a smaller k or a cutoff rule")
+                        })?;
                     }
                 }
             }),
@@ -571,7 +623,9 @@ impl FrameAnalysis {
                             ));
                         }
                         margin = (m * 1.01).min(2.0 * nb.margin());
-                        nb = neighbour_layer(frame, margin)?;
+                        nb = neighbour_layer(frame, margin).map_err(|e| {
+                            format!("{e}: the radical Voronoi cells of these {} particles reach that far from their centres (cells about the size of the box: too few particles for the periodic images the neighbour layer keeps); analyse a frame with more particles, or leave out the Voronoi analysis", frame.len())
+                        })?;
                         if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
                             knn_list =
                                 Some(NeighbourList::nearest(&nb, k).map_err(|e| e.to_string())?);
@@ -635,7 +689,12 @@ impl FrameAnalysis {
             centres.as_ref(),
         )?;
         let rdf_metrics = rdf.metrics();
-        if let Some(w) = rdf_tail_warning(&rdf, settings.region.as_ref()) {
+        let window = match (&settings.region, &region) {
+            (Some(given), Some(resolved)) if !resolved.is_whole_cell() => Window::Region(given),
+            _ if frame.simbox.periodic.iter().all(|&p| p) => Window::PeriodicCell,
+            _ => Window::WalledBox,
+        };
+        if let Some(w) = rdf_tail_warning(&rdf, &rdf_metrics, window) {
             warnings.push(w);
         }
         lap(&mut times.rdf);
@@ -997,29 +1056,91 @@ fn voronoi_summary(c: &VoronoiColumns, radii: &[f64], inside: Option<&[bool]>) -
 /// expectation before the density g(r) was normalised with is called wrong.
 pub const RDF_TAIL_TOLERANCE: f64 = 0.2;
 
+/// Where g(r) was normalised, for the wording of [`rdf_tail_warning`]: the cause it names
+/// depends on it.
+#[derive(Clone, Copy)]
+enum Window<'a> {
+    /// The whole periodic cell: its density is the sample's by construction.
+    PeriodicCell,
+    /// A box with walls, no region.
+    WalledBox,
+    Region(&'a Region),
+}
+
 /// The warning for a g(r) whose pairs at r_max/2 ≤ r < r_max, over their ideal-gas
 /// expectation, are farther than [`RDF_TAIL_TOLERANCE`] from 1: the density it is normalised
-/// with is not the packing's (beyond its first shells any packing, a crystal included, holds
-/// about ρ·V_shell neighbours in so wide a shell).
-fn rdf_tail_warning(rdf: &Rdf, region: Option<&Region>) -> Option<String> {
+/// with is not that of the packing (a disordered packing holds about ρ·V_shell neighbours in
+/// so wide a shell once it lies beyond the first peaks). Only asked when r_max/2 lies beyond
+/// the first minimum of g: a window inside the first shells measures structure, not density.
+fn rdf_tail_warning(rdf: &Rdf, metrics: &RdfMetrics, window: Window) -> Option<String> {
     let from = rdf.bins() / 2;
     let counts: u64 = rdf.counts[from..].iter().sum();
     let ideal: f64 = rdf.ideal[from..].iter().sum();
-    if rdf.centres < 100 || !(ideal > 0.0) {
+    let start = rdf.r_lo(from);
+    if rdf.centres < 100 || !(ideal > 0.0) || !(start >= metrics.first_min_r) {
         return None;
     }
     let ratio = counts as f64 / ideal;
     if (ratio - 1.0).abs() <= RDF_TAIL_TOLERANCE {
         return None;
     }
-    let what = match region {
-        Some(r) => format!("in the region {r}"),
-        None => "over the box".to_string(),
+    let (what, why) = match window {
+        Window::PeriodicCell => (
+            "over the periodic box".to_string(),
+            "the particles do not fill the box evenly (give the filled part with --region box:…, cylinder:…), or the packing is ordered over that range (a lattice's shells need not average to 1 there)".to_string(),
+        ),
+        Window::WalledBox => (
+            "over the box".to_string(),
+            "the box is not the volume the particles fill, so the density g(r) is normalised with is not the packing's; give the filled part with --region (box:…, cylinder:…, inset:LEN)".to_string(),
+        ),
+        Window::Region(r) => (
+            format!("in the region {r}"),
+            "the region holds empty space or is filled unevenly, so its density is not the packing's; give a region that lies inside the filled part".to_string(),
+        ),
     };
     Some(format!(
-        "g(r) {what} averages {ratio:.3} from r_max/2 to r_max ({:.4e} to {:.4e}) instead of 1: the number density it is normalised with is not the packing's; give the filled part with --region (box:…, cylinder:…, inset:LEN)",
-        rdf.r_lo(from),
-        rdf.r_max
+        "g(r) {what} averages {ratio:.3} from r_max/2 = {} to r_max = {} (file units) instead of 1: {why}",
+        crate::numbers::human(start),
+        crate::numbers::human(rdf.r_max)
+    ))
+}
+
+/// Radius beyond which one particle contributes more to the mean diameter than all the others
+/// together: its size then sets every length given in mean diameters.
+fn size_outlier_note(frame: &Frame) -> Option<String> {
+    let n = frame.len();
+    let (k, r) = frame
+        .radii
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |best, (i, r)| if r > best.1 { (i, r) } else { best });
+    if n < 2 {
+        return None;
+    }
+    // Summed without the outlier: subtracting it from the total would cancel the rest away.
+    let rest: f64 = frame
+        .radii
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i != k)
+        .map(|(_, r)| r)
+        .sum();
+    let rest_mean = rest / (n - 1) as f64;
+    if !(r > rest) || !rest_mean.is_finite() {
+        return None;
+    }
+    let place = match frame.first_row_line {
+        Some(line) => format!("line {} of {}", line + k, frame.source),
+        None => format!("particle {k} in the order of {}", frame.source),
+    };
+    Some(format!(
+        "the mean diameter d = {} is set by one particle: id {} ({place}) has radius {}, the other {} particles {} on average, so every length given in d follows it; check that particle",
+        crate::numbers::human(frame.mean_diameter()),
+        frame.ids[k],
+        crate::numbers::human(r),
+        n - 1,
+        crate::numbers::human(rest_mean)
     ))
 }
 

@@ -381,7 +381,14 @@ impl Rdf {
             Bins::Count(n) if n > 0 => (r_max / n as f64, n),
             Bins::Count(_) => return Err("--bins must be at least 1".into()),
             Bins::Width(w) => {
-                let w = w.resolve(d);
+                let width = w.resolve(d);
+                if width > r_max {
+                    return Err(format!(
+                        "the g(r) bin width {w} is wider than the range r_max = {}: expected a width of at most r_max (a fraction of a diameter, e.g. 0.01d)",
+                        settings.r_max
+                    ));
+                }
+                let w = width;
                 let n = (r_max / w).round().max(1.0) as usize;
                 (r_max / n as f64, n)
             }
@@ -691,8 +698,10 @@ impl Rdf {
     }
 
     pub fn metrics(&self) -> RdfMetrics {
-        // A single particle has no pairs: g(r) and everything read off it are undefined.
-        if self.ideal.iter().all(|&i| i == 0.0) {
+        // A single particle has no pairs, and a range with no pair in it (particles far apart,
+        // r_max below every distance) no peak: g(r) and everything read off it are undefined
+        // (CN 0 is still the count of neighbours within the range).
+        if self.ideal.iter().all(|&i| i == 0.0) || self.counts.iter().all(|&c| c == 0) {
             let nan = f64::NAN;
             return RdfMetrics {
                 peak_g: nan,

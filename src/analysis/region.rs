@@ -651,6 +651,11 @@ impl Resolved {
         (l, h)
     }
 
+    /// Whether it is the whole periodic cell (every axis periodic and spanned entirely).
+    pub fn is_whole_cell(&self) -> bool {
+        matches!(self, Resolved::Box { axes } if axes.iter().all(Span::is_whole))
+    }
+
     /// Whether every dimension still has room (volume > 0).
     pub fn is_empty(&self) -> bool {
         !(self.volume() > 0.0)
@@ -719,12 +724,18 @@ pub fn fill_warning(
     if (hi as f64) <= FILL_FACTOR * lo as f64 {
         return None;
     }
-    let what = match named {
-        Some(r) => format!("the region {r}"),
-        None => "the box".to_string(),
+    let (what, advice) = match named {
+        Some(r) => (
+            format!("the region {r}"),
+            "give a region that lies inside the filled part",
+        ),
+        None => (
+            "the box".to_string(),
+            "give the filled part with --region (box:…, cylinder:…, inset:LEN)",
+        ),
     };
     Some(format!(
-        "{what} is not evenly filled: its octants hold {lo} to {hi} particles (more than {FILL_FACTOR}x apart), so densities taken from its volume (g(r), φ) describe empty space too; give the filled part with --region (box:…, cylinder:…, inset:LEN)"
+        "{what} is not evenly filled: its octants hold {lo} to {hi} particles (more than {FILL_FACTOR}x apart), so densities taken from its volume (g(r), φ) describe empty space too; {advice}"
     ))
 }
 

@@ -91,7 +91,13 @@ pub struct AnalysisOptions {
     voronoi: bool,
     /// Remove rattlers recursively (particles with fewer than ZMIN contacts, default 4 = d + 1
     /// for frictionless spheres) and report the non-rattler Z.
-    #[arg(long, value_name = "ZMIN", num_args = 0..=1, default_missing_value = "4")]
+    #[arg(
+        long,
+        value_name = "ZMIN",
+        num_args = 0..=1,
+        default_missing_value = "4",
+        value_parser = contact_count
+    )]
     rattlers: Option<u32>,
     /// `xi`: also g(ξ), ξ = |r_ij|/(r_i + r_j) (contact at ξ = 1 for any two sizes), with its
     /// own peak, minimum and CN: the distance variable of polydisperse packings.
@@ -108,6 +114,14 @@ pub struct AnalysisOptions {
     /// radius edges in file units, e.g. `0.4,0.6`. Implies g(ξ).
     #[arg(long, value_name = "auto|EDGES")]
     size_classes: Option<SizeClasses>,
+}
+
+/// `--rattlers`' optional value: a count of contacts. Its value is optional, so a file named
+/// after the flag is taken for it; the message says how to write both.
+fn contact_count(s: &str) -> Result<u32, String> {
+    s.parse().map_err(|_| {
+        format!("'{s}' is not a number of contacts: --rattlers takes an optional whole number ZMIN (default 4); to give files after it, write --rattlers=4 or put the files first")
+    })
 }
 
 /// The distance variable of the pair distribution.
@@ -159,6 +173,7 @@ impl AnalysisOptions {
                 SettingsError::Orders => "--l",
                 SettingsError::ContactTolerance => "--contact-tolerance",
                 SettingsError::Bins => "--bins",
+                SettingsError::BinWiderThanRange => "--dr",
                 SettingsError::Rattlers => "--rattlers",
                 SettingsError::RattlersWithCentres => "--centres",
                 SettingsError::Fast => "--fast",

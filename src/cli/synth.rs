@@ -57,6 +57,9 @@ pub struct SynthArgs {
     /// (the positions are not changed).
     #[arg(long, default_value = "pp pp pp")]
     boundary: String,
+    /// No message on stderr.
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 pub fn run(a: SynthArgs) -> Result<ExitCode> {
@@ -94,11 +97,13 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
     let mut f = AtomicFile::create(&a.out)?;
     write_dump_frame(&mut f, &frame, None, None, style)?;
     f.commit()?;
-    eprintln!(
-        "wrote {} particles ({}) to {}",
-        frame.len(),
-        frame.source,
-        a.out.display()
-    );
+    if !a.quiet {
+        eprintln!(
+            "wrote {} particles ({}) to {}",
+            frame.len(),
+            frame.source,
+            a.out.display()
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

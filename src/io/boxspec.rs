@@ -35,11 +35,12 @@ impl std::str::FromStr for BoxSpec {
         } else {
             ([vals[0], vals[2], vals[4]], [vals[1], vals[3], vals[5]])
         };
-        let periodic = if flags.is_empty() {
-            [true; 3]
+        let boundary = if flags.is_empty() {
+            [*b"pp"; 3]
         } else {
             super::dump::parse_flags(flags).map_err(bad)?
         };
+        let periodic = boundary.map(|f| &f == b"pp");
         for a in 0..3 {
             let l = hi[a] - lo[a];
             if !(l > 0.0 && l.is_finite()) {
@@ -49,7 +50,7 @@ impl std::str::FromStr for BoxSpec {
                 )));
             }
         }
-        let b = SimBox::new(lo, hi, periodic);
+        let b = SimBox::new(lo, hi, periodic).with_boundary(boundary);
         if !(b.volume().is_finite() && b.volume() > 0.0) {
             return Err(bad("the volume is not a finite positive number".into()));
         }

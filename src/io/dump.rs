@@ -641,10 +641,10 @@ impl DumpReader {
             return Err(at(header_at, "this binary dump names no columns (written by LAMMPS before 2020, or by dump atom): convert it to text with LAMMPS' tools/binary2txt".into(), false));
         };
         let flags: Vec<&str> = raw.flags.iter().map(String::as_str).collect();
-        let periodic = parse_flags(&flags).map_err(|m| at(header_at, m, false))?;
+        let boundary = parse_flags(&flags).map_err(|m| at(header_at, m, false))?;
         let lo = raw.bounds.map(|b| b[0]);
         let hi = raw.bounds.map(|b| b[1]);
-        let simbox = make_box(lo, hi, raw.tilt, raw.triclinic, periodic)
+        let simbox = make_box(lo, hi, raw.tilt, raw.triclinic, boundary)
             .map_err(|(_, m)| at(header_at, m, false))?;
         let columns = self.columns(&spec, 0)?;
         if columns.count != raw.size_one {
@@ -764,6 +764,7 @@ impl DumpReader {
             types,
             positions: positions.into(),
             radii: radii.into(),
+            first_row_line: first_atom_line,
         })
     }
 
@@ -773,12 +774,12 @@ impl DumpReader {
         if triclinic {
             toks.drain(..3);
         }
-        let periodic = if toks.is_empty() {
+        let boundary = if toks.is_empty() {
             self.warnings.push(format!(
                 "{}:{header_line}: 'ITEM: BOX BOUNDS' without boundary flags (old LAMMPS); assuming pp pp pp",
                 self.path
             ));
-            [true; 3]
+            [*b"pp"; 3]
         } else {
             if toks.len() != 3 {
                 return Err(self.error(header_line, format!(
@@ -816,7 +817,7 @@ impl DumpReader {
             }
         }
         let first_bound_line = self.line_no - 2;
-        make_box(lo, hi, tilt, triclinic, periodic).map_err(|(axis, m)| {
+        make_box(lo, hi, tilt, triclinic, boundary).map_err(|(axis, m)| {
             self.error(axis.map(|a| first_bound_line + a).unwrap_or(header_line), m)
         })
     }
@@ -949,8 +950,9 @@ impl DumpReader {
 
 /// Per-axis periodicity from LAMMPS boundary flags (`pp`, or two of `f s m`): the one parser
 /// of boundary flags (dump headers, binary boundary codes, `--box`).
-pub(crate) fn parse_flags(toks: &[&str]) -> Result<[bool; 3], String> {
-    let mut p = [false; 3];
+/// The three LAMMPS boundary flags (`pp` periodic; pairs of f, s, m a wall), as written.
+pub(crate) fn parse_flags(toks: &[&str]) -> Result<[[u8; 2]; 3], String> {
+    let mut flags = [*b"pp"; 3];
     for (a, t) in toks.iter().enumerate().take(3) {
         let ok = t.len() == 2 && t.chars().all(|c| "pfsm".contains(c));
         if !ok || (t.contains('p') && *t != "pp") {
@@ -958,9 +960,9 @@ pub(crate) fn parse_flags(toks: &[&str]) -> Result<[bool; 3], String> {
                 "boundary flag '{t}' is not one of pp ff fs fm ss sm mm (and mixtures of f/s/m)"
             ));
         }
-        p[a] = *t == "pp";
+        flags[a] = [t.as_bytes()[0], t.as_bytes()[1]];
     }
-    Ok(p)
+    Ok(flags)
 }
 
 /// The box of a frame from its stored values (text and binary dumps store the same ones):
@@ -971,8 +973,10 @@ fn make_box(
     mut hi: [f64; 3],
     tilt: [f64; 3],
     triclinic: bool,
-    periodic: [bool; 3],
+    flags: [[u8; 2]; 3],
 ) -> Result<SimBox, (Option<usize>, String)> {
+    let periodic = flags.map(|f| &f == b"pp");
+    let human = crate::numbers::human;
     if triclinic {
         // LAMMPS "Howto triclinic": the lines hold bounding-box values.
         let (xy, xz, yz) = (tilt[0], tilt[1], tilt[2]);
@@ -982,7 +986,8 @@ fn make_box(
         hi[1] -= 0f64.max(yz);
         if tilt.iter().any(|&t| t != 0.0) && !periodic.iter().all(|&p| p) {
             return Err((None, format!(
-                "tilted box (xy={xy} xz={xz} yz={yz}) with non-periodic axes ({}): granpack analyses tilted boxes only when every axis is periodic (pp pp pp), as in sheared packings; a tilted box with walls is not treated as orthogonal",
+                "tilted box (xy={} xz={} yz={}) with non-periodic axes ({}): granpack analyses tilted boxes only when every axis is periodic (pp pp pp), as in sheared packings; a tilted box with walls is not treated as orthogonal",
+                human(xy), human(xz), human(yz),
                 ["x", "y", "z"].iter().zip(periodic).map(|(a, p)| format!("{a} {}", if p { "pp" } else { "walled" })).collect::<Vec<_>>().join(", ")
             )));
         }
@@ -994,9 +999,9 @@ fn make_box(
                 format!(
                     "box length along {} is {} (lo {} hi {}): expected hi > lo",
                     ["x", "y", "z"][a],
-                    hi[a] - lo[a],
-                    lo[a],
-                    hi[a]
+                    human(hi[a] - lo[a]),
+                    human(lo[a]),
+                    human(hi[a])
                 ),
             ));
         }
@@ -1025,7 +1030,9 @@ fn make_box(
             ),
         ));
     }
-    let simbox = SimBox::new(lo, hi, periodic).with_tilt(tilt);
+    let simbox = SimBox::new(lo, hi, periodic)
+        .with_boundary(flags)
+        .with_tilt(tilt);
     if simbox.is_tilted() && !(0..3).all(|a| simbox.face_spacing(a) > 0.0) {
         return Err((
             None,

@@ -117,6 +117,7 @@ pub fn read_xyzd(
             )
         }
     };
+    let human = crate::numbers::human;
     let n = bytes.len() / 32;
     let mut positions = Vec::with_capacity(n);
     let mut radii = Vec::with_capacity(n);
@@ -126,7 +127,11 @@ pub fn read_xyzd(
         if !v.iter().all(|x| x.is_finite()) || !(v[3] > 0.0) {
             return Err(fail(file, format!(
                 "byte {}: sphere {k} is ({}, {}, {}) with diameter {}: expected finite coordinates and a positive diameter",
-                32 * k, v[0], v[1], v[2], v[3]
+                32 * k,
+                human(v[0]),
+                human(v[1]),
+                human(v[2]),
+                human(v[3])
             )));
         }
         positions.push(simbox.wrap([v[0], v[1], v[2]]));

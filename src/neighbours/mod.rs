@@ -102,7 +102,7 @@ impl Neighbours {
             .product();
         if !(images <= MAX_IMAGES_PER_PARTICLE as f64) {
             return Err(NeighbourError(format!(
-                "the query range {margin:.6e} needs up to {images:.3e} periodic images of every particle (box {:.6e} x {:.6e} x {:.6e}, at most {MAX_IMAGES_PER_PARTICLE} allowed); reduce --rmax or the neighbour cutoff, or check the particle sizes",
+                "the query range {margin:.6e} needs up to {images:.3e} periodic images of every particle (box {:.6e} x {:.6e} x {:.6e}, at most {MAX_IMAGES_PER_PARTICLE} allowed)",
                 l[0], l[1], l[2]
             )));
         }

@@ -243,15 +243,25 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
             fixed(r.phi, 5)
         );
     }
+    // With --centres (or --fast) a value carries its standard error, as in the JSON.
+    let errors = a.rdf.errors();
+    let pm = |v: f64, se: Option<f64>| match se {
+        Some(e) => format!("{} ± {}", p4(v), crate::numbers::sig(e, 2)),
+        None => p4(v),
+    };
     s += &format!(
         "  g(r) [dr = {} d, r_max = {} d, {}]: peak {} at r/d = {}; first min {} at r/d = {}; CN(r < {} d) = {}\n",
-        p4(a.rdf.dr / d), fixed(a.rdf.r_max / d, 3), a.rdf.region.description, p4(m.peak_g), p4(m.peak_r_over_d), p4(m.first_min_g),
-        p4(m.first_min_r_over_d), p4(m.cn_cutoff_r_over_d), p4(m.cn_first_min)
+        p4(a.rdf.dr / d), fixed(a.rdf.r_max / d, 3), a.rdf.region.description,
+        pm(m.peak_g, errors.as_ref().map(|e| e.peak_g)), p4(m.peak_r_over_d),
+        pm(m.first_min_g, errors.as_ref().map(|e| e.first_min_g)),
+        p4(m.first_min_r_over_d), p4(m.cn_cutoff_r_over_d),
+        pm(m.cn_first_min, errors.as_ref().map(|e| e.cn_first_min))
     );
+    let sample = a.sample.as_ref();
     s += &format!(
         "  contacts [tol {}]: Z = {}, no contact {}, overlap/d mean {} max {}\n",
         crate::numbers::human(a.contacts.tolerance),
-        fixed(a.contacts.z_mean, 4),
+        pm(a.contacts.z_mean, sample.map(|x| x.z_mean_se)),
         a.contacts.no_contact,
         fo(a.contacts.mean_overlap_over_d),
         fo(a.contacts.max_overlap_over_d)
@@ -261,9 +271,16 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
         .orders
         .iter()
         .map(|o| {
+            let se = sample
+                .and_then(|x| x.q_mean_se.iter().find(|(l, _)| *l == o.l))
+                .and_then(|(_, e)| *e);
+            let mean = match (o.mean, se) {
+                (Some(q), Some(e)) => format!("{} ± {}", fixed(q, 6), crate::numbers::sig(e, 2)),
+                _ => fo(o.mean),
+            };
             format!(
                 "q{l} mean {} avg {} global {}{} (undefined {})",
-            fo(o.mean),
+            mean,
             fo(o.averaged_mean),
             fo(o.global),
             o.w_mean

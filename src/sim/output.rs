@@ -67,6 +67,7 @@ pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
         types: None,
         positions: x.into(),
         radii: sim.radii_by_id().into(),
+        first_row_line: None,
     };
     (frame, v)
 }

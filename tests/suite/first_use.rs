@@ -279,3 +279,125 @@ fn the_study_table_definitions_hold_for_a_polydisperse_scene() {
     let phi = meta["volume_fraction"].as_f64().unwrap();
     assert!((get("phi_nominal") - phi).abs() < 1e-12, "φ from the dump's radii and box");
 }
+
+#[test]
+fn the_readme_lists_the_particle_columns_as_written() {
+    // It listed x, y, z, which only --positions writes.
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
+    let lead = "`particles.csv` (a row per particle and frame: ";
+    let at = flat.find(lead).unwrap() + lead.len();
+    let listed = &flat[at..];
+    let listed = &listed[..listed.find(';').unwrap()];
+    let dir = tempfile::tempdir().unwrap();
+    let o = granpack()
+        .args(["analyse", "-q", "fixtures/sc_4.dump", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let header = std::fs::read_to_string(dir.path().join("particles.csv")).unwrap();
+    let header = header.lines().next().unwrap().replace("q4,q6", "q_l").replace("avg_q4,avg_q6", "avg_q_l");
+    assert_eq!(listed.replace(", ", ","), header, "README: {listed}");
+}
+
+/// A bed: 2000 spheres of radius 0.3 in the lower fifth of a box 20 wide, walled along z.
+fn write_bed(path: &Path) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut text = String::from(
+        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2000\nITEM: BOX BOUNDS pp pp fm\n0 20\n0 20\n0 20\nITEM: ATOMS id x y z radius\n",
+    );
+    for i in 0..2000 {
+        let p: [f64; 3] = [20.0 * rng.random::<f64>(), 20.0 * rng.random::<f64>(), 4.0 * rng.random::<f64>()];
+        text += &format!("{} {} {} {} 0.3\n", i + 1, p[0], p[1], p[2]);
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+fn analyse(args: &[&str]) -> (bool, String, String) {
+    let o = granpack().arg("analyse").args(args).output().unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_g_r_tail_warning_names_r_max_and_a_cause_that_fits() {
+    // A dense periodic packing at r_max 1.2 d: the window lies inside the first shell.
+    let (ok, _, err) = analyse(&["fixtures/dense_2000.dump", "--rmax", "1.2d", "-q"]);
+    assert!(ok && !err.contains("averages"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let bed = dir.path().join("bed.dump");
+    write_bed(&bed);
+    let bed = bed.to_str().unwrap();
+    let (_, _, err) = analyse(&[bed, "-q"]);
+    assert!(err.contains("from r_max/2 = 0.9 to r_max = 1.8"), "{err}");
+    assert!(err.contains("give the filled part with --region"), "{err}");
+    // With a region given, the advice is not to give one.
+    let (_, _, err) = analyse(&[bed, "-q", "--region", "box:0,20,0,20,0,10"]);
+    assert!(err.contains("in the region box:0,20,0,20,0,10 averages"), "{err}");
+    assert!(err.contains("give a region that lies inside the filled part"), "{err}");
+    assert!(!err.contains("with --region"), "{err}");
+    // The boundary flags come back as written.
+    let (_, out, _) = analyse(&[bed]);
+    assert!(out.contains("box pp pp fm"), "{out}");
+}
+
+#[test]
+fn refusals_name_the_cause_that_sets_the_range() {
+    let dir = tempfile::tempdir().unwrap();
+    // Ten particles: Voronoi cells as large as the box.
+    let gas = dir.path().join("gas10.dump");
+    assert!(granpack()
+        .args(["synth", "gas", "-q", "-n", "10", "--phi", "0.1", "-o"])
+        .arg(&gas)
+        .output()
+        .unwrap()
+        .stderr
+        .is_empty(), "synth -q is silent");
+    let (ok, _, err) = analyse(&[gas.to_str().unwrap(), "--voronoi"]);
+    assert!(!ok && err.contains("Voronoi cells of these 10 particles"), "{err}");
+    assert!(!err.contains("--rmax"), "{err}");
+    let (ok, _, err) = analyse(&["fixtures/sc_4.dump", "--neighbours", "knn:1000"]);
+    assert!(!ok && err.contains("k must be at most 63"), "{err}");
+    // One diameter of 1.8e19 sets the mean diameter: the particle is named by its line.
+    let text = std::fs::read_to_string("fixtures/walled_1500.dump").unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut row: Vec<String> = lines[58].split_whitespace().map(String::from).collect();
+    *row.last_mut().unwrap() = "9e18".into();
+    lines[58] = row.join(" ");
+    let outlier = dir.path().join("outlier.dump");
+    std::fs::write(&outlier, lines.join("\n")).unwrap();
+    let (ok, _, err) = analyse(&[outlier.to_str().unwrap()]);
+    assert!(!ok && err.contains("set by one particle") && err.contains("(line 59 of"), "{err}");
+    // Random bytes taken for spheres: numbers in exponent form, not a thousand digits.
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let bytes: Vec<u8> = (0..3200).map(|_| rng.random()).collect();
+    let noise = dir.path().join("noise.xyzd");
+    std::fs::write(&noise, bytes).unwrap();
+    let (ok, _, err) = analyse(&[noise.to_str().unwrap(), "--box", "10"]);
+    assert!(!ok && err.lines().all(|l| l.len() < 400), "{err}");
+}
+
+#[test]
+fn smaller_first_use_defects() {
+    // Bin wider than the range: refused before any file is read.
+    let (ok, _, err) = analyse(&["no-such-file.dump", "--rmax", "3d", "--dr", "5d"]);
+    assert!(!ok && err.contains("--dr: the g(r) bin width is wider than r_max"), "{err}");
+    // A range with no pair in it has no peak (not "peak 0.0000 at 0.005").
+    let (ok, out, _) = analyse(&["fixtures/gas_1000.dump", "--rmax", "0.01d"]);
+    assert!(ok && out.contains("peak - at r/d = -"), "{out}");
+    // No "-0.000000", no ";" after the last order.
+    let (_, out, _) = analyse(&["fixtures/fcc_4.dump"]);
+    assert!(!out.contains("-0.000000") && out.lines().all(|l| !l.ends_with(';')), "{out}");
+    // --rattlers takes an optional count: a file after it is named as such.
+    let (ok, _, err) = analyse(&["--rattlers", "fixtures/sc_4.dump"]);
+    assert!(!ok && err.contains("is not a number of contacts") && !err.contains("invalid digit"), "{err}");
+    // Sampled values carry their standard errors on screen too.
+    let (ok, out, _) = analyse(&["fixtures/dense_2000.dump", "--centres", "0.3"]);
+    assert!(ok && out.matches(" ± ").count() >= 5, "{out}");
+}
