@@ -853,7 +853,12 @@ fn read(
     r#box: Option<&Bound<'_, PyBox>>,
 ) -> PyResult<PyReader> {
     let py = path_or_paths.py();
-    let files = paths_of(path_or_paths)?;
+    let given = paths_of(path_or_paths)?;
+    // In timestep order, as the command line reads them.
+    let (files, note) = py
+        .detach(|| granpack::io::dump::in_timestep_order(&given))
+        .map_err(|e| dump_error(py, &e))?;
+    warn_all(py, note.iter().map(String::as_str))?;
     let selection = selection_of(frames)?;
     let total = if selection.needs_total() {
         let mut t = 0;

@@ -74,6 +74,21 @@ pub fn analyse_files(
         warnings: Vec::new(),
         error: None,
     };
+    let files = match crate::io::dump::in_timestep_order(files) {
+        Ok((sorted, note)) => {
+            result.warnings.extend(note);
+            sorted
+        }
+        Err(e) => {
+            result.error = Some(BatchError::Input(e));
+            return result;
+        }
+    };
+    let files = &files[..];
+    // Frames whose timestep runs backwards (two runs in one file, restarts written over):
+    // frame statistics assume time order, so it is said once.
+    let mut last_timestep: Option<(u64, String)> = None;
+    let mut backwards_said = false;
     let total = if options.frames.needs_total() {
         let mut t = 0;
         for f in files {
@@ -133,6 +148,17 @@ pub fn analyse_files(
             };
             let read_seconds = t_read.elapsed().as_secs_f64() + open_seconds;
             open_seconds = 0.0;
+            let here = format!("{} frame {}", frame.source, frame.index_in_file);
+            if let Some((before, at)) = &last_timestep {
+                if frame.timestep < *before && !backwards_said {
+                    backwards_said = true;
+                    result.warnings.push(format!(
+                        "timesteps go backwards: {here} has timestep {} after {before} at {at}; the frames are analysed in file order, and frame statistics (block averages) take that order for time",
+                        frame.timestep
+                    ));
+                }
+            }
+            last_timestep = Some((frame.timestep, here));
             if frame.is_empty() {
                 // LIGGGHTS writes a frame before the first insertion: nothing to analyse.
                 result.empty_frames += 1;

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use std::fmt;
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A problem with an input file, located by file and line (1-based; 0 when no line applies).
 #[derive(Debug, Clone)]
@@ -140,6 +140,9 @@ pub struct DumpReader {
     is_single: bool,
     /// Non-fatal findings (duplicated column names, old-style box header), printed by the caller.
     pub warnings: Vec<String>,
+    /// The timestep of the frame read or skipped last (dumps only; single-frame formats store
+    /// none).
+    pub last_timestep: Option<u64>,
 }
 
 fn trim_line(b: &[u8]) -> &[u8] {
@@ -306,6 +309,7 @@ impl DumpReader {
             single: None,
             is_single: false,
             warnings: Vec::new(),
+            last_timestep: None,
         }
     }
 
@@ -490,6 +494,7 @@ impl DumpReader {
                 format!("frame {frame_index} has no 'ITEM: TIMESTEP' before 'ITEM: ATOMS'"),
             ));
         };
+        self.last_timestep = Some(timestep);
         let Some((n, n_line)) = natoms else {
             return Err(self.error(
                 first_line,
@@ -658,6 +663,7 @@ impl DumpReader {
             ));
         }
         self.frames_read += 1;
+        self.last_timestep = Some(raw.timestep as u64);
         if !parse {
             self.skipped_last = true;
             return Ok(None);
@@ -1187,6 +1193,45 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
         pos,
         radius,
     })
+}
+
+/// The files in the order of their first frames' timesteps (stable: files of equal first
+/// timesteps, and files of formats without timesteps, keep their given order), and a note when
+/// that is not the order given. A shell glob sorts names as text, so `dump.18000` comes before
+/// `dump.5000`; frame selections and frame statistics count in time order. Only the first
+/// frame's header of each file is read.
+pub fn in_timestep_order(files: &[PathBuf]) -> Result<(Vec<PathBuf>, Option<String>), DumpError> {
+    if files.len() < 2 {
+        return Ok((files.to_vec(), None));
+    }
+    let mut first = Vec::with_capacity(files.len());
+    for f in files {
+        let mut r = DumpReader::open(f, ReadOptions::default())?;
+        r.skip_frame()?;
+        first.push(r.last_timestep);
+    }
+    // Formats without timesteps (VTK, .xyzd) stay where they were given.
+    if first.iter().any(Option::is_none) {
+        return Ok((files.to_vec(), None));
+    }
+    let mut order: Vec<usize> = (0..files.len()).collect();
+    order.sort_by_key(|&k| first[k]);
+    if order.iter().enumerate().all(|(i, &k)| i == k) {
+        return Ok((files.to_vec(), None));
+    }
+    let sorted: Vec<PathBuf> = order.iter().map(|&k| files[k].clone()).collect();
+    let shown = |list: &[PathBuf]| {
+        let names: Vec<String> = list.iter().take(4).map(|p| p.display().to_string()).collect();
+        format!("{}{}", names.join(", "), if list.len() > 4 { ", …" } else { "" })
+    };
+    Ok((
+        sorted.clone(),
+        Some(format!(
+            "the files were given out of timestep order ({}); they are read in timestep order ({}), and frames are counted in it",
+            shown(files),
+            shown(&sorted)
+        )),
+    ))
 }
 
 /// Counts the frames of a file by its `ITEM: TIMESTEP` lines (for negative `--frames` indices).

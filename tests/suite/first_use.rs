@@ -401,3 +401,38 @@ fn smaller_first_use_defects() {
     let (ok, out, _) = analyse(&["fixtures/dense_2000.dump", "--centres", "0.3"]);
     assert!(ok && out.matches(" ± ").count() >= 5, "{out}");
 }
+
+#[test]
+fn frames_are_counted_in_timestep_order_across_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("fixtures/three_frames.dump").unwrap();
+    let first = &text[..text[1..].find("ITEM: TIMESTEP").unwrap() + 1];
+    let with_step = |t: u64| {
+        let mut lines: Vec<&str> = first.lines().collect();
+        let step = t.to_string();
+        lines[1] = &step;
+        lines.join("\n") + "\n"
+    };
+    for t in [0u64, 5000, 18000] {
+        std::fs::write(dir.path().join(format!("dump.{t}.liggghts")), with_step(t)).unwrap();
+    }
+    // As a shell glob gives them: names sorted as text.
+    let mut files: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().path().display().to_string())
+        .collect();
+    files.sort();
+    assert!(files[1].ends_with("dump.18000.liggghts"));
+    let mut args: Vec<&str> = files.iter().map(String::as_str).collect();
+    args.extend(["--json", "-q", "--frames", "1"]);
+    let (ok, out, err) = analyse(&args);
+    assert!(ok, "{err}");
+    assert!(err.contains("read in timestep order"), "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(summary["frames"][0]["timestep"], 5000, "frame 1 in time order");
+    // Within one file, timesteps that run backwards are said.
+    let back = dir.path().join("back.dump");
+    std::fs::write(&back, with_step(100) + &with_step(50)).unwrap();
+    let (ok, _, err) = analyse(&[back.to_str().unwrap(), "-q"]);
+    assert!(ok && err.contains("timesteps go backwards") && err.contains("timestep 50 after 100"), "{err}");
+}
