@@ -80,6 +80,31 @@ impl SimBox {
         self.tilt.iter().any(|&t| t != 0.0)
     }
 
+    /// The same periodic cell with its tilt factors reduced to |xy|, |xz| ≤ lx/2 and
+    /// |yz| ≤ ly/2 (LAMMPS' flip rule, `fix deform` "flip yes"): the edges b − k·a and
+    /// c − m·b − j·a span the same lattice of images, so every periodic analysis is unchanged,
+    /// but a shear of many strain units (xy = 4 lx, as `fix deform` writes with flips off) no
+    /// longer needs images far along the tilted edges. `None` when the tilt is already reduced
+    /// or an axis is not periodic (a tilted box with walls is refused by the reader).
+    pub fn reduced(&self) -> Option<SimBox> {
+        if !self.is_tilted() || !self.periodic.iter().all(|&p| p) {
+            return None;
+        }
+        let [lx, ly, _] = self.lengths();
+        let [mut xy, mut xz, mut yz] = self.tilt;
+        // c − m·b first: it moves xz by m·xy; then c − j·a, then b − k·a.
+        let m = (yz / ly).round();
+        yz -= m * ly;
+        xz -= m * xy;
+        xz -= (xz / lx).round() * lx;
+        xy -= (xy / lx).round() * lx;
+        let tilt = [xy, xz, yz];
+        (tilt != self.tilt).then(|| SimBox {
+            tilt,
+            ..self.clone()
+        })
+    }
+
     /// The edge vectors `a`, `b`, `c` (rows).
     pub fn edge_vectors(&self) -> [[f64; 3]; 3] {
         let [lx, ly, lz] = self.lengths();
@@ -246,6 +271,24 @@ impl Frame {
             radii: radii.into(),
             first_row_line: None,
         }
+    }
+
+    /// The frame in its reduced cell ([`SimBox::reduced`]), positions wrapped into it, or
+    /// `None` when the cell is reduced already. Rows keep their file order.
+    pub fn with_reduced_cell(&self) -> Option<Frame> {
+        let simbox = self.simbox.reduced()?;
+        let positions = self.positions.iter().map(|&p| simbox.wrap(p)).collect();
+        Some(Frame {
+            source: self.source.clone(),
+            index_in_file: self.index_in_file,
+            timestep: self.timestep,
+            simbox,
+            ids: self.ids.clone(),
+            types: self.types.clone(),
+            positions,
+            radii: self.radii.clone(),
+            first_row_line: self.first_row_line,
+        })
     }
 
     pub fn len(&self) -> usize {

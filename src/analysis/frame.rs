@@ -189,6 +189,8 @@ pub fn rdf_of(
     settings: &RdfSettings,
     region: Option<&Region>,
 ) -> Result<Rdf, String> {
+    let reduced = frame.with_reduced_cell();
+    let frame = reduced.as_ref().unwrap_or(frame);
     let d = if frame.is_empty() {
         0.0
     } else {
@@ -212,6 +214,8 @@ pub fn contacts_of(
     settings: &ContactSettings,
     region: Option<&Region>,
 ) -> Result<(ContactSummary, Vec<u32>), String> {
+    let reduced = frame.with_reduced_cell();
+    let frame = reduced.as_ref().unwrap_or(frame);
     let max_r = frame.max_radius();
     let reach = 2.0 * max_r * (1.0 + settings.tolerance) * (1.0 + 1e-9);
     let members = region_members(frame, region, frame.mean_diameter())?;
@@ -485,6 +489,10 @@ impl FrameAnalysis {
         settings: &AnalysisSettings,
         cancel: &dyn Cancel,
     ) -> Result<FrameAnalysis, AnalysisError> {
+        // A cell sheared far (xy of many box lengths) is the same lattice as its reduced cell,
+        // which needs few images.
+        let reduced = frame.with_reduced_cell();
+        let frame = reduced.as_ref().unwrap_or(frame);
         Self::compute_stages(frame, settings, cancel).map_err(|e| match e {
             // A refusal in mean diameters names the particle that sets them, if one does.
             AnalysisError::Refused(m) => match size_outlier_note(frame) {

@@ -230,3 +230,43 @@ fn tilted_boxes_round_trip_through_the_dump_header() {
         }
     }
 }
+
+#[test]
+fn a_cell_sheared_many_box_lengths_is_its_reduced_cell() {
+    // fix deform without flips writes xy = 4 L_x after many strain units: the same lattice of
+    // images as xy = 0.3 L_x. It was refused ("needs up to 81 periodic images"), even at
+    // r_max 1 d.
+    let base = granpack::synth::dense_random_packing(600, 0.55, 7, 100);
+    let lx = base.simbox.lengths()[0];
+    let ly = base.simbox.lengths()[1];
+    let small = [0.3 * lx, -0.2 * lx, 0.1 * ly];
+    let frame_with = |tilt: [f64; 3]| {
+        let b = base.simbox.clone().with_tilt(tilt);
+        let mut f = base.clone();
+        f.positions = base.positions.iter().map(|&p| b.wrap(p)).collect();
+        f.simbox = b;
+        f
+    };
+    let reference = FrameAnalysis::compute(&frame_with(small), &settings(3.0, 300)).unwrap();
+    for (k, m, j) in [(4.0, 0.0, 0.0), (-3.0, 2.0, 0.0), (2.0, -1.0, 1.0)] {
+        // b + k·a, c + m·b + j·a: the cell's tilt factors after those edge changes.
+        let tilt = [small[0] + k * lx, small[1] + m * small[0] + j * lx, small[2] + m * ly];
+        let f = frame_with(tilt);
+        let reduced = f.simbox.reduced().expect("reducible");
+        assert!(reduced.tilt[0].abs() <= lx / 2.0 && reduced.tilt[2].abs() <= ly / 2.0);
+        let a = FrameAnalysis::compute(&f, &settings(3.0, 300)).unwrap();
+        let moved: u64 = a
+            .rdf
+            .counts
+            .iter()
+            .zip(&reference.rdf.counts)
+            .map(|(x, y)| x.abs_diff(*y))
+            .sum();
+        // Positions wrapped through another cell differ in the last bits: a pair at a bin edge
+        // may change bins, no more.
+        assert!(moved <= 4, "tilt {tilt:?}: {moved} pair counts moved");
+        assert_eq!(a.contacts.z_mean, reference.contacts.z_mean, "tilt {tilt:?}");
+        let q = |x: &FrameAnalysis| x.steinhardt.orders[1].mean.unwrap();
+        assert!((q(&a) - q(&reference)).abs() < 1e-9, "tilt {tilt:?}");
+    }
+}
