@@ -1656,9 +1656,12 @@ fn generate<'py>(
     }
     let result = interruptible(py, threads, |cancel| -> anyhow::Result<_> {
         let mut sim = granpack::sim::build(&scene, scene.engine.options())?;
+        let _lock = out
+            .as_ref()
+            .map(|d| granpack::io::atomic::prepare_output_dir(d))
+            .transpose()?;
         let writer = match &out {
             Some(dir) => {
-                granpack::io::atomic::prepare_output_dir(dir)?;
                 granpack::sim::output::remove_snapshots(dir)?;
                 granpack::io::atomic::write_text(&dir.join("scene.toml"), &scene.to_toml())?;
                 Some(granpack::sim::output::SnapshotWriter::new(

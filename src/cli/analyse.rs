@@ -271,8 +271,10 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let mut rdf_file = None;
     let mut particles_file = None;
     let mut xi_file: Option<AtomicFile> = None;
+    // Held to the end: the folder is this run's while it writes.
+    let mut _out_lock = None;
     if let Some(dir) = &a.out {
-        crate::io::atomic::prepare_output_dir(dir)?;
+        _out_lock = Some(crate::io::atomic::prepare_output_dir(dir)?);
         let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
         writeln!(r, "{RDF_CSV_HEADER}")?;
         let mut p = AtomicFile::create(dir.join("particles.csv"))?;

@@ -33,7 +33,7 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
     let write = crate::io::atomic::write_text;
     write(&a.out.join(e.data_name), &e.data)?;
     write(&a.out.join("scene.toml"), &scene.to_toml())?;

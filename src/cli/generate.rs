@@ -49,7 +49,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     if let Some(why) = scene.takes_no_snapshot() {
         anyhow::bail!("{why}");
     }
-    crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
     let removed = crate::sim::output::remove_snapshots(&a.out)?;
     if removed > 0 && !a.quiet {
         eprintln!(

@@ -130,6 +130,8 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             bail!("--engine lammps: the program `{program}` is not found (not a file and not on PATH); give it with --lammps or --launcher");
         }
     }
+    // The study folder is this run's from the first step to the report.
+    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
     let total = points.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;
@@ -194,7 +196,7 @@ fn write_default_charts(
         }
     }
     let dir = out.join("charts");
-    crate::io::atomic::prepare_output_dir(&dir)?;
+    let _lock = crate::io::atomic::prepare_output_dir(&dir)?;
     let mut files = Vec::new();
     for c in metric_charts(&[table], "phi", &ys, by, "model")? {
         files.extend(render(&c, &dir)?);
@@ -267,7 +269,7 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
     let by = a.by.as_deref().unwrap_or("restitution");
     let facet = a.facet.as_deref().unwrap_or("model");
     let charts = metric_charts(&tables, &a.x, &a.y, by, facet)?;
-    crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
     for c in &charts {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
         eprintln!("{} {}", png.display(), svg.display());
@@ -325,7 +327,7 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
         analysis,
     };
     let quiet = a.quiet;
-    crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
     crate::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
         if !quiet {
             eprintln!("{m}");

@@ -84,12 +84,110 @@ fn is_own_temporary(name: &str) -> bool {
     }
 }
 
-/// Makes `dir` ready to receive results: refuses a path that is a file (not a folder), creates
-/// it, and removes temporary files of [`AtomicFile`]'s naming that a killed earlier run left
-/// (a kill between create and rename cannot run any cleanup). Only the folder itself is swept,
-/// not its subfolders; a second granpack writing into the same folder at the same moment would
-/// lose its temporaries, so two runs must not share an output folder.
-pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<()> {
+/// The lock file that marks an output folder as in use.
+pub const LOCK_FILE: &str = ".granpack.lock";
+
+/// A claim on an output folder for as long as it lives: while it does, a second granpack
+/// asked to write there refuses, naming the holder, instead of sweeping this one's temporary
+/// files away under it. Dropped, it removes its lock file. A process that claims a folder it
+/// holds already (a study writing a run's folder inside its own) gets a claim that removes
+/// nothing.
+#[must_use = "the folder is claimed only while the lock lives"]
+#[derive(Debug)]
+pub struct OutputLock {
+    path: Option<PathBuf>,
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        if let Some(p) = self.path.take() {
+            let _ = fs::remove_file(p);
+        }
+    }
+}
+
+/// This process as a lock file names it: `pid start-time` (start time in clock ticks since
+/// boot on Linux, so that a reused pid is not taken for the holder), then the command line.
+fn lock_text() -> String {
+    let args: Vec<String> = std::env::args().collect();
+    format!(
+        "{} {}\n{}\n",
+        std::process::id(),
+        start_time(std::process::id()).unwrap_or_default(),
+        args.join(" ")
+    )
+}
+
+/// Field 22 of /proc/PID/stat (the process' start time), or None where there is no /proc.
+fn start_time(pid: u32) -> Option<u64> {
+    let stat = fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: count after it.
+    let after = &stat[stat.rfind(')')? + 1..];
+    after.split_whitespace().nth(19)?.parse().ok()
+}
+
+/// Whether the process a lock file names still runs. Without /proc (not Linux) a lock is
+/// taken as live: the message then says how to remove it.
+fn holder_alive(pid: u32, started: Option<u64>) -> bool {
+    if !Path::new("/proc/self/stat").exists() {
+        return true;
+    }
+    match start_time(pid) {
+        None => false,
+        Some(now) => started.is_none_or(|s| s == now),
+    }
+}
+
+/// Claims `dir` with [`LOCK_FILE`]: a live other holder is an error naming it; a lock left by
+/// a process that no longer runs (killed) is taken over.
+fn claim(dir: &Path) -> anyhow::Result<OutputLock> {
+    let path = dir.join(LOCK_FILE);
+    for _ in 0..2 {
+        match fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+            Ok(mut f) => {
+                f.write_all(lock_text().as_bytes())?;
+                return Ok(OutputLock { path: Some(path) });
+            }
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
+                let text = fs::read_to_string(&path).unwrap_or_default();
+                let mut first = text.lines().next().unwrap_or("").split_whitespace();
+                let pid: Option<u32> = first.next().and_then(|p| p.parse().ok());
+                let started: Option<u64> = first.next().and_then(|t| t.parse().ok());
+                let command = text.lines().nth(1).unwrap_or("").trim();
+                match pid {
+                    Some(p) if p == std::process::id() => return Ok(OutputLock { path: None }),
+                    Some(p) if holder_alive(p, started) => anyhow::bail!(
+                        "{} is in use by another granpack (pid {p}: `{command}`): two runs cannot write into one output folder; wait for it to finish or give another folder (if no granpack runs, remove {})",
+                        dir.display(),
+                        path.display()
+                    ),
+                    // Its holder was killed: the lock is stale.
+                    _ => {
+                        let _ = fs::remove_file(&path);
+                    }
+                }
+            }
+            Err(e) => {
+                return Err(anyhow::anyhow!(
+                    "cannot create the lock file {}: {e}",
+                    path.display()
+                ))
+            }
+        }
+    }
+    anyhow::bail!(
+        "{} was claimed by another granpack while this one took over its stale lock; try again",
+        dir.display()
+    )
+}
+
+/// Makes `dir` ready to receive results and claims it: refuses a path that is a file (not a
+/// folder) and a folder another live granpack writes into, creates it, and removes temporary
+/// files of [`AtomicFile`]'s naming that a killed earlier run left (a kill between create and
+/// rename cannot run any cleanup). Only the folder itself is swept, not its subfolders, and
+/// only by the claim's first holder (the temporaries of a live run are its own). The claim
+/// lasts as long as the returned lock.
+pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<OutputLock> {
     use anyhow::Context;
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!(
@@ -99,6 +197,10 @@ pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<()> {
     }
     fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+    let lock = claim(dir)?;
+    if lock.path.is_none() {
+        return Ok(lock);
+    }
     let entries = fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))?;
     for entry in entries.flatten() {
         let name = entry.file_name();
@@ -112,7 +214,7 @@ pub fn prepare_output_dir(dir: &Path) -> anyhow::Result<()> {
             })?;
         }
     }
-    Ok(())
+    Ok(lock)
 }
 
 /// Writes a whole text file atomically, naming the file in any error.
@@ -184,5 +286,31 @@ mod tests {
         f.write_all(b"whole").unwrap();
         f.commit().unwrap();
         assert_eq!(fs::read_to_string(&p).unwrap(), "whole");
+    }
+
+    #[test]
+    fn a_folder_is_claimed_once_and_a_dead_holder_is_taken_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let lock = prepare_output_dir(dir.path()).unwrap();
+        let text = fs::read_to_string(dir.path().join(LOCK_FILE)).unwrap();
+        assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+        // The same process claims it again (a run folder inside a study's): nothing removed.
+        drop(prepare_output_dir(dir.path()).unwrap());
+        assert!(dir.path().join(LOCK_FILE).exists());
+        drop(lock);
+        assert!(!dir.path().join(LOCK_FILE).exists(), "the claim ends with its lock");
+        // A lock whose process no longer runs (pid 0 never names a user process) is stale.
+        fs::write(dir.path().join(LOCK_FILE), "0 1\ngranpack analyse x --out y\n").unwrap();
+        let taken = prepare_output_dir(dir.path()).unwrap();
+        drop(taken);
+        // A live other holder (pid 1, init, always runs) is refused by name.
+        if Path::new("/proc/1/stat").exists() {
+            fs::write(dir.path().join(LOCK_FILE), "1\ngranpack run --out y\n").unwrap();
+            let e = prepare_output_dir(dir.path()).unwrap_err().to_string();
+            assert!(
+                e.contains("in use by another granpack (pid 1: `granpack run --out y`)"),
+                "{e}"
+            );
+        }
     }
 }

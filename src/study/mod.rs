@@ -247,14 +247,16 @@ impl Sweep {
         let started = std::time::Instant::now();
         let points = self.points()?;
         let layout = Layout::of(&self.analysis);
-        prepare_output_dir(dir)?;
+        let _lock = prepare_output_dir(dir)?;
         let outcomes: Vec<Result<(Vec<Vec<String>>, bool, RunTimings)>> = points
             .par_iter()
             .map(|p| {
                 let run_dir = dir.join("runs").join(p.name());
-                if run_dir.is_dir() {
-                    prepare_output_dir(&run_dir)?;
-                }
+                let _run_lock = if run_dir.is_dir() {
+                    Some(prepare_output_dir(&run_dir)?)
+                } else {
+                    None
+                };
                 let out = match complete_rows(&run_dir, p, &self.engine, &self.analysis, &layout) {
                     Some(rows) => {
                         let timings = read_timings(&run_dir).unwrap_or_else(|| RunTimings {
@@ -598,7 +600,7 @@ fn run_one(
     analysis: &AnalysisSettings,
 ) -> Result<(Vec<Vec<String>>, RunTimings)> {
     let started = std::time::Instant::now();
-    prepare_output_dir(dir)?;
+    let _lock = prepare_output_dir(dir)?;
     crate::sim::output::remove_snapshots(dir)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
     write_text(
@@ -710,7 +712,7 @@ fn run_one_lammps(
         bail!("run_one_lammps needs the LAMMPS engine");
     };
     use crate::io::{DumpReader, ReadOptions};
-    prepare_output_dir(dir)?;
+    let _lock = prepare_output_dir(dir)?;
     crate::sim::output::remove_snapshots(dir)?;
     let e = crate::sim::export::export(&p.scene, crate::sim::export::Engine::Lammps)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;

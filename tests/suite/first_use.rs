@@ -436,3 +436,29 @@ fn frames_are_counted_in_timestep_order_across_files() {
     let (ok, _, err) = analyse(&[back.to_str().unwrap(), "-q"]);
     assert!(ok && err.contains("timesteps go backwards") && err.contains("timestep 50 after 100"), "{err}");
 }
+
+#[test]
+fn a_second_run_into_the_same_folder_is_refused_and_the_first_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // A run long enough to still be writing when the second starts.
+    let mut first = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+        .args(["generate", "-q", "--set", "growth.grow_steps=400000", "--set", "growth.grow_every=50"])
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let lock = out.join(granpack::io::atomic::LOCK_FILE);
+    let t = std::time::Instant::now();
+    while !lock.exists() && t.elapsed().as_secs() < 20 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (ok, _, err) = analyse(&["fixtures/sc_4.dump", "-q", "--out", out.to_str().unwrap()]);
+    assert!(!ok && err.contains("is in use by another granpack") && err.contains("generate"), "{err}");
+    let status = first.wait().unwrap();
+    assert!(status.success());
+    assert!(out.join("phi_0.8.dump").is_file() && !lock.exists(), "the first run finished whole");
+    // Once it is done, the folder is free again.
+    let (ok, _, err) = analyse(&["fixtures/sc_4.dump", "-q", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{err}");
+}
