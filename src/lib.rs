@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod buffer;
+pub mod cancel;
 pub mod cli;
 pub mod frame;
 pub mod io;

@@ -89,8 +89,10 @@ fn analysis_error(message: impl std::fmt::Display) -> PyErr {
 }
 
 /// Runs `work` on a pool of `threads` workers (all cores when None) with the GIL released,
-/// checking for Ctrl-C every 50 ms; on Ctrl-C the flag handed to `work` is raised, the work
-/// stops at its next stage boundary and KeyboardInterrupt is raised.
+/// checking for Ctrl-C every 50 ms; on Ctrl-C the flag handed to `work` and the process-wide
+/// stop request ([`granpack::cancel`]) are raised, the work stops within a chunk of its
+/// current stage, and KeyboardInterrupt is raised (a Ctrl-C stops every analysis the process
+/// runs at that moment, as it is addressed to the process).
 fn interruptible<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
@@ -126,8 +128,11 @@ fn interruptible<T: Send>(
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(e) = py.check_signals() {
                         cancel.store(true, Ordering::Relaxed);
-                        // Wait for the work to reach its next stage boundary.
+                        // The kernels poll the process-wide request between chunks: the work
+                        // stops within milliseconds, not at the end of its stage.
+                        granpack::cancel::request_stop();
                         let _ = py.detach(move || rx.recv());
+                        granpack::cancel::clear_stop();
                         return Err(e);
                     }
                 }
@@ -1546,6 +1551,9 @@ fn analyse_files(
     match result.error {
         Some(BatchError::Input(e)) => Err(dump_error(py, &e)),
         Some(e @ BatchError::Analysis { .. }) => Err(analysis_error(e.to_string())),
+        Some(BatchError::Cancelled { .. }) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "interrupted",
+        )),
         None => Ok((
             records,
             rdfs.into_iter()

@@ -102,3 +102,27 @@ def test_ctrl_c_interrupts_an_analysis():
     )
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert p.stdout.strip() == "interrupted", p.stdout + p.stderr
+
+
+def test_ctrl_c_stops_the_voronoi_stage_and_the_next_call_runs():
+    # The radical Voronoi stage (seconds at 10^6 spheres) polls the stop request per chunk of
+    # cells; the request is cleared once the interrupted call has returned.
+    script = textwrap.dedent(
+        """
+        import os, signal, threading, numpy as np, granpack
+        n = 400_000
+        pos = np.random.default_rng(0).random((n, 3)) * 80.0
+        f = granpack.Frame(pos, 0.5, granpack.Box((0, 0, 0), (80, 80, 80)))
+        threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+        try:
+            granpack.analyse(f, voronoi=True, rmax="1.5d")
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted")
+        small = granpack.Frame(pos[:2000] / 10, 0.5, granpack.Box((0, 0, 0), (8, 8, 8)))
+        a = granpack.analyse(small, voronoi=True, rmax="1.5d")
+        print("then", a.summary["voronoi"]["cells"])
+        """
+    )
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert p.stdout.split() == ["interrupted", "then", "2000"], p.stdout + p.stderr

@@ -1,6 +1,6 @@
 //! Many frames from many files: stream, select, analyse, and sum g(r) over frames.
 
-use super::frame::{AnalysisSettings, FrameAnalysis};
+use super::frame::{AnalysisError, AnalysisSettings, FrameAnalysis};
 use super::rdf::Rdf;
 use crate::io::dump::count_frames;
 use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
@@ -17,6 +17,11 @@ pub struct BatchOptions {
 #[derive(Debug, Clone)]
 pub enum BatchError {
     Input(DumpError),
+    /// A stop was requested (Ctrl-C): the frames analysed before it are whole.
+    Cancelled {
+        file: String,
+        frame_in_file: usize,
+    },
     /// An analysis refused a frame (e.g. r_max beyond a walled box).
     Analysis {
         file: String,
@@ -29,6 +34,9 @@ impl std::fmt::Display for BatchError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             BatchError::Input(e) => write!(f, "{e}"),
+            BatchError::Cancelled { file, frame_in_file } => {
+                write!(f, "interrupted during {file} frame {frame_in_file}")
+            }
             BatchError::Analysis {
                 file,
                 frame_in_file,
@@ -126,6 +134,13 @@ pub fn analyse_files(
             if last.is_some_and(|l| index > l) {
                 break 'files;
             }
+            if crate::cancel::stop_requested() {
+                result.error = Some(BatchError::Cancelled {
+                    file: path.display().to_string(),
+                    frame_in_file: reader.frames_read(),
+                });
+                break 'files;
+            }
             let wanted = options.frames.contains(index, total);
             let t_read = std::time::Instant::now();
             let step = if wanted {
@@ -169,9 +184,20 @@ pub fn analyse_files(
                 index += 1;
                 continue;
             }
-            let analysis = match FrameAnalysis::compute(&frame, &options.settings) {
+            let analysis = match FrameAnalysis::compute_cancellable(
+                &frame,
+                &options.settings,
+                &crate::cancel::NoCancel,
+            ) {
                 Ok(a) => a,
-                Err(message) => {
+                Err(AnalysisError::Cancelled) => {
+                    result.error = Some(BatchError::Cancelled {
+                        file: frame.source.clone(),
+                        frame_in_file: frame.index_in_file,
+                    });
+                    break 'files;
+                }
+                Err(AnalysisError::Refused(message)) => {
                     result.error = Some(BatchError::Analysis {
                         file: frame.source.clone(),
                         frame_in_file: frame.index_in_file,

@@ -102,25 +102,7 @@ impl AnalysisSettings {
     }
 }
 
-/// Asked between the stages of an analysis whether to stop (Ctrl-C in the Python package).
-pub trait Cancel: Sync {
-    fn cancelled(&self) -> bool;
-}
-
-/// Never stops.
-pub struct NoCancel;
-
-impl Cancel for NoCancel {
-    fn cancelled(&self) -> bool {
-        false
-    }
-}
-
-impl Cancel for std::sync::atomic::AtomicBool {
-    fn cancelled(&self) -> bool {
-        self.load(std::sync::atomic::Ordering::Relaxed)
-    }
-}
+pub use crate::cancel::{Cancel, NoCancel};
 
 /// Why an analysis of a frame stopped.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -621,8 +603,11 @@ impl FrameAnalysis {
         let tess = if settings.voronoi || voronoi_rule.is_some() {
             let eps = Tessellation::default_eps(d);
             Some(loop {
-                match Tessellation::compute(&nb, &frame.simbox, max_r, eps, voronoi_rule.is_some())
-                {
+                let cells =
+                    Tessellation::compute(&nb, &frame.simbox, max_r, eps, voronoi_rule.is_some());
+                // A stopped tessellation is missing cells: not to be looked at.
+                stop()?;
+                match cells {
                     Ok(t) => break t,
                     Err(NeedsMargin(m)) => {
                         if !m.is_finite() {

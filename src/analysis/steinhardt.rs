@@ -527,6 +527,10 @@ impl Steinhardt {
             .zip(weight_sums.par_chunks_mut(BLOCK))
             .enumerate()
             .map(|(b, ((rows, cnt), wsum))| {
+                // A stop request skips the remaining blocks (the caller discards the result).
+                if crate::cancel::stop_requested() {
+                    return vec![Complex64::new(0.0, 0.0); stride];
+                }
                 if avx2 {
                     // SAFETY: the CPU supports AVX2 (checked at run time above).
                     #[cfg(target_arch = "x86_64")]

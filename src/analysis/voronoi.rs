@@ -843,6 +843,10 @@ impl Tessellation {
                     ..CellWork::default()
                 },
                 |w, c| {
+                    // A stop request skips the remaining chunks.
+                    if crate::cancel::stop_requested() {
+                        return Vec::new();
+                    }
                     let mut guess = 3.2 * max_radius;
                     (CHUNK * c..(CHUNK * c + CHUNK).min(n))
                         .map(|r| job.cell_best(w, nb.point_of_rank(r), &mut guess))
@@ -850,6 +854,11 @@ impl Tessellation {
                 },
             )
             .collect();
+        if crate::cancel::stop_requested() {
+            // Cells are missing: nothing of this tessellation may be used, and its caller,
+            // asked to stop, does not use it.
+            return Ok(Tessellation::default());
+        }
         let results = chunks.into_iter().flatten();
         let mut t = Tessellation {
             volume: Vec::with_capacity(n),

@@ -232,8 +232,12 @@ pub struct AnalyseArgs {
     shard: Option<crate::io::Shard>,
 }
 
+/// Exit status of a run stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
+pub const INTERRUPTED: u8 = 130;
+
 pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let settings = a.analysis.settings()?;
+    super::STOPPABLE.store(true, std::sync::atomic::Ordering::Relaxed);
     if let Some(r) = a.radius {
         if !(r > 0.0 && r.is_finite()) {
             anyhow::bail!("--radius must be positive");
@@ -489,6 +493,18 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 return Ok(ExitCode::from(1));
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Some(crate::analysis::batch::BatchError::Cancelled { .. }) => {
+            eprintln!(
+                "interrupted: {} frame(s) analysed{}",
+                result.frames_analysed,
+                if a.out.is_some() {
+                    " and their results written"
+                } else {
+                    ""
+                }
+            );
+            Ok(ExitCode::from(INTERRUPTED))
         }
         Some(e) => {
             eprintln!("error: {e}");

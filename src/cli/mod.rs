@@ -48,8 +48,28 @@ enum Command {
     Metrics,
 }
 
-/// Exit codes: 0 success, 1 bad input or failed analysis (results so far are written), 2 usage.
+/// Whether the running command stops on Ctrl-C by finishing what it has (analyse: the
+/// frames done are written); any other ends at once.
+static STOPPABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The binary's Ctrl-C: a stoppable command is asked to stop ([`crate::cancel`]); a second
+/// Ctrl-C, or one during any other command, ends the process with status 130. Installed by
+/// the binary only: the Python package keeps Python's own KeyboardInterrupt.
+fn stop_on_ctrl_c() {
+    let _ = ctrlc::set_handler(|| {
+        let stoppable = STOPPABLE.load(std::sync::atomic::Ordering::Relaxed);
+        if !stoppable || crate::cancel::stop_requested() {
+            std::process::exit(analyse::INTERRUPTED as i32);
+        }
+        crate::cancel::request_stop();
+        eprintln!("\ninterrupt: finishing the output of the frames done (Ctrl-C again to quit now)");
+    });
+}
+
+/// Exit codes: 0 success, 1 bad input or failed analysis (results so far are written), 2 usage,
+/// 130 interrupted (analyse: the frames done are written).
 pub fn run() -> ExitCode {
+    stop_on_ctrl_c();
     ExitCode::from(run_from(std::env::args_os()))
 }
 
@@ -102,7 +122,10 @@ where
     });
     match result {
         // The subcommands return 0, 1 or 2 (ExitCode has no accessor to read them back).
-        Ok(code) => (0..=2u8).find(|&c| ExitCode::from(c) == code).unwrap_or(1),
+        Ok(code) => [0, 1, 2, analyse::INTERRUPTED]
+            .into_iter()
+            .find(|&c| ExitCode::from(c) == code)
+            .unwrap_or(1),
         Err(e) => {
             eprintln!("error: {e:#}");
             1

@@ -380,6 +380,11 @@ impl DumpReader {
         }
     }
 
+    /// Frames read or skipped so far: the index in the file of the next one.
+    pub fn frames_read(&self) -> usize {
+        self.frames_read
+    }
+
     /// Reads the next frame. `Ok(None)` at a clean end of file.
     pub fn next_frame(&mut self) -> Result<Option<Frame>, DumpError> {
         self.read_frame(true)

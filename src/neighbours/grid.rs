@@ -486,6 +486,10 @@ pub fn pair_sweep_in(
                 tally: RoundingTally::default(),
             },
             |mut st, yz| {
+                // A stop request skips the remaining rows (the caller discards the result).
+                if crate::cancel::stop_requested() {
+                    return st;
+                }
                 let (y, z) = (yz % dims[1], yz / dims[1]);
                 let mut row_pairs = Vec::new();
                 for x in 0..dims[0] {
@@ -710,6 +714,9 @@ pub fn centre_sweep(
                 tally: RoundingTally::default(),
             },
             |mut st, yz| {
+                if crate::cancel::stop_requested() {
+                    return st;
+                }
                 let (y, z) = (yz % dims[1], yz / dims[1]);
                 let mut row_pairs = Vec::new();
                 let mut scratch = [0u64; 1 + DUMP_SLOTS];

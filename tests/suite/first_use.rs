@@ -462,3 +462,68 @@ fn a_second_run_into_the_same_folder_is_refused_and_the_first_finishes() {
     let (ok, _, err) = analyse(&["fixtures/sc_4.dump", "-q", "--out", out.to_str().unwrap()]);
     assert!(ok, "{err}");
 }
+
+#[test]
+fn ctrl_c_writes_the_frames_done_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dir.path().join("one.dump");
+    assert!(granpack()
+        .args(["synth", "gas", "-q", "-n", "200000", "--phi", "0.3", "-o"])
+        .arg(&one)
+        .output()
+        .unwrap()
+        .status
+        .success());
+    let frame = std::fs::read(&one).unwrap();
+    let six = dir.path().join("six.dump");
+    std::fs::write(&six, frame.repeat(6)).unwrap();
+    let out = dir.path().join("out");
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+        .args(["analyse", "-q", "--voronoi"])
+        .arg(&six)
+        .arg("--out")
+        .arg(&out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the first frame's rows are being written, the second frame is under way.
+    let started = |d: &Path| {
+        std::fs::read_dir(d).ok().is_some_and(|entries| {
+            entries.flatten().any(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.starts_with(".particles.csv.") && e.metadata().is_ok_and(|m| m.len() > 0)
+            })
+        })
+    };
+    while !started(&out) {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let done: usize = err
+        .split("interrupted: ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|k| k.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!((1..6).contains(&done), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["frames"].as_array().unwrap().len(), done);
+    assert_eq!(summary["complete"], false);
+    let rows = std::fs::read_to_string(out.join("metrics.csv")).unwrap().lines().count();
+    assert_eq!(rows, done + 1, "a row per frame done");
+    // Nothing half-written, no temporary, the folder released.
+    let left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
