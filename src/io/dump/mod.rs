@@ -82,6 +82,8 @@ enum SizeKind {
 /// Where the needed values sit in an atom line.
 #[derive(Clone, Debug)]
 struct Columns {
+    /// Where the names came from, for messages: `'ITEM: ATOMS'`, the table's header, ….
+    header: &'static str,
     count: usize,
     /// For each column, which of (x, y, z, size, id, type) it holds, or u8::MAX.
     roles: Vec<u8>,
@@ -514,52 +516,8 @@ impl DumpReader {
         };
         let columns = self.columns(&columns_line, first_line)?;
 
-        // The atom lines, read in bulk into one block so they can be parsed in parallel; the
-        // start of every line is noted on the way (`starts` ends with the block's length).
-        self.block.clear();
-        self.starts.clear();
-        self.starts.push(0);
         let first_atom_line = self.line_no + 1;
-        let mut newlines = 0usize;
-        while newlines < n {
-            let (file, line) = (&self.path, self.line_no + 1);
-            let buf = self.input.fill_buf().map_err(|e| DumpError {
-                file: file.clone(),
-                line,
-                message: format!("read error: {e}"),
-                truncated: false,
-            })?;
-            if buf.is_empty() {
-                break;
-            }
-            let mut take = buf.len();
-            let (before, offset) = (newlines, self.block.len());
-            for pos in memchr::memchr_iter(b'\n', buf) {
-                newlines += 1;
-                self.starts.push(offset + pos + 1);
-                if newlines == n {
-                    take = pos + 1;
-                    break;
-                }
-            }
-            if self.block.is_empty() && newlines > before {
-                // Room for the whole block at the first buffer's bytes per line (+10 %), so a
-                // block of hundreds of MB is not copied over and over as it grows. The count
-                // is not checked yet (a corrupt header may claim anything): the room is capped
-                // and only asked for, never required.
-                let per_line = take as f64 / (newlines - before) as f64;
-                let want = (per_line * 1.1 * n as f64).min(8e9) as usize;
-                let _ = self.block.try_reserve(want);
-                let _ = self.starts.try_reserve(n.min(want / 2 + 1));
-            }
-            self.block.extend_from_slice(&buf[..take]);
-            self.input.consume(take);
-        }
-        // A last line without its newline still counts as a line.
-        if self.starts.last() != Some(&self.block.len()) {
-            self.starts.push(self.block.len());
-        }
-        let lines = self.starts.len() - 1;
+        let lines = self.read_block(Some(n))?;
         for k in 0..lines {
             let start = self.starts[k];
             if self.block[start..].starts_with(b"ITEM:") {
@@ -580,37 +538,12 @@ impl DumpReader {
             self.skipped_last = true;
             return Ok(None);
         }
-
-        // Collected as plain atoms (an indexed collect writes in place; collecting a Result
-        // goes through per-thread lists and a copy), a bad line marked by the sentinel.
-        let atoms: Vec<Atom> = (0..n)
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|k| {
-                parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns)
-                    .unwrap_or(Atom::INVALID)
-            })
-            .collect();
-        let atoms = match atoms.par_iter().any(Atom::is_invalid) {
-            false => atoms,
-            true => {
-                // Report the first bad line, whichever thread found one.
-                let (k, m) = (0..n)
-                    .find_map(|k| {
-                        parse_atom(&self.block[self.starts[k]..self.starts[k + 1]], &columns)
-                            .err()
-                            .map(|m| (k, m))
-                    })
-                    .expect("a parse error must reappear");
-                let unterminated = self.block.last() != Some(&b'\n');
-                if k + 1 == n && unterminated {
-                    return Err(self.truncated(format!(
-                        "file ends in the middle of the last atom line of frame {frame_index} (timestep {timestep}) (truncated frame): {m}"
-                    )));
-                }
-                return Err(self.error(first_atom_line + k, m));
-            }
-        };
+        let atoms = self.parse_block(
+            n,
+            &columns,
+            first_atom_line,
+            &format!("frame {frame_index} (timestep {timestep})"),
+        )?;
         self.assemble(
             atoms,
             &columns,
@@ -620,6 +553,90 @@ impl DumpReader {
             Some(first_atom_line),
         )
         .map(Some)
+    }
+
+    /// Reads the next `n` lines (all up to the end of the file with `None`) in bulk into
+    /// `self.block`, so that they can be parsed in parallel, noting the start of each in
+    /// `self.starts` (which ends with the block's length); returns how many it read. A last
+    /// line without its newline counts as a line. `self.line_no` is left to the caller.
+    fn read_block(&mut self, n: Option<usize>) -> Result<usize, DumpError> {
+        let want = n.unwrap_or(usize::MAX);
+        self.block.clear();
+        self.starts.clear();
+        self.starts.push(0);
+        let mut newlines = 0usize;
+        while newlines < want {
+            let (file, line) = (&self.path, self.line_no + 1);
+            let buf = self.input.fill_buf().map_err(|e| DumpError {
+                file: file.clone(),
+                line,
+                message: format!("read error: {e}"),
+                truncated: false,
+            })?;
+            if buf.is_empty() {
+                break;
+            }
+            let mut take = buf.len();
+            let (before, offset) = (newlines, self.block.len());
+            for pos in memchr::memchr_iter(b'\n', buf) {
+                newlines += 1;
+                self.starts.push(offset + pos + 1);
+                if newlines == want {
+                    take = pos + 1;
+                    break;
+                }
+            }
+            if let (true, true, Some(n)) = (self.block.is_empty(), newlines > before, n) {
+                // Room for the whole block at the first buffer's bytes per line (+10 %), so a
+                // block of hundreds of MB is not copied over and over as it grows. The count
+                // is not checked yet (a corrupt header may claim anything): the room is capped
+                // and only asked for, never required.
+                let per_line = take as f64 / (newlines - before) as f64;
+                let room = (per_line * 1.1 * n as f64).min(8e9) as usize;
+                let _ = self.block.try_reserve(room);
+                let _ = self.starts.try_reserve(n.min(room / 2 + 1));
+            }
+            self.block.extend_from_slice(&buf[..take]);
+            self.input.consume(take);
+        }
+        if self.starts.last() != Some(&self.block.len()) {
+            self.starts.push(self.block.len());
+        }
+        Ok(self.starts.len() - 1)
+    }
+
+    /// The first `n` lines of the block as atoms of `columns`, parsed in parallel; the first
+    /// bad line is reported at its line number (`first_line` is the block's first), a bad last
+    /// line without its newline as a truncated `frame`.
+    fn parse_block(
+        &self,
+        n: usize,
+        columns: &Columns,
+        first_line: usize,
+        frame: &str,
+    ) -> Result<Vec<Atom>, DumpError> {
+        // Collected as plain atoms (an indexed collect writes in place; collecting a Result
+        // goes through per-thread lists and a copy), a bad line marked by the sentinel.
+        let (block, starts) = (&self.block, &self.starts);
+        let line = |k: usize| &block[starts[k]..starts[k + 1]];
+        let atoms: Vec<Atom> = (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|k| parse_atom(line(k), columns).unwrap_or(Atom::INVALID))
+            .collect();
+        if !atoms.par_iter().any(Atom::is_invalid) {
+            return Ok(atoms);
+        }
+        // Report the first bad line, whichever thread found one.
+        let (k, m) = (0..n)
+            .find_map(|k| parse_atom(line(k), columns).err().map(|m| (k, m)))
+            .expect("a parse error must reappear");
+        if k + 1 == n && self.block.last() != Some(&b'\n') {
+            return Err(self.truncated(format!(
+                "file ends in the middle of the last atom line of {frame} (truncated frame): {m}"
+            )));
+        }
+        Err(self.error(first_line + k, m))
     }
 
     /// Reads the next frame of a binary dump (see [`super::binary`]).
@@ -834,6 +851,17 @@ impl DumpReader {
     }
 
     fn columns(&mut self, spec: &str, line: usize) -> Result<Columns, DumpError> {
+        self.columns_named(spec, line, "'ITEM: ATOMS'")
+    }
+
+    /// The roles of the named columns (`spec`, space separated), `header` saying where the
+    /// names came from.
+    fn columns_named(
+        &mut self,
+        spec: &str,
+        line: usize,
+        header: &'static str,
+    ) -> Result<Columns, DumpError> {
         let names: Vec<&str> = spec.split_whitespace().collect();
         let mut find = |name: &str| -> Option<usize> {
             let hits: Vec<usize> = names
@@ -874,7 +902,7 @@ impl DumpReader {
         let diameter = find("diameter");
         let Some((pos, pos_kind)) = pos else {
             return Err(self.error(line, format!(
-                "no position columns: expected 'x y z', 'xu yu zu', 'xs ys zs' or 'xsu ysu zsu' in 'ITEM: ATOMS {spec}'"
+                "no position columns: expected 'x y z', 'xu yu zu', 'xs ys zs' or 'xsu ysu zsu' in {header} ('{spec}')"
             )));
         };
         let size = match (radius, diameter, self.options.radius_override) {
@@ -883,7 +911,7 @@ impl DumpReader {
             (None, None, Some(r)) => SizeKind::Fixed(r),
             (None, None, None) => {
                 return Err(self.error(line, format!(
-                    "no size column: expected 'radius' or 'diameter' in 'ITEM: ATOMS {spec}' (or give --radius for dumps without one)"
+                    "no size column: expected 'radius' or 'diameter' in {header} ('{spec}'), or give --radius for files without one"
                 )))
             }
         };
@@ -901,6 +929,7 @@ impl DumpReader {
             }
         }
         Ok(Columns {
+            header,
             roles,
             count: names.len(),
             id,
@@ -1138,8 +1167,9 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
             ));
         }
         return Err(format!(
-            "expected {} values as named by 'ITEM: ATOMS', found {count}: '{}'",
+            "expected {} values as named by {}, found {count}: '{}'",
             c.count,
+            c.header,
             show(line)
         ));
     }
