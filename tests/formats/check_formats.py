@@ -182,6 +182,85 @@ def vtk_checks(tmp, data, ref):
     check(".xyzd with packing.nfo: box from it, diameters times ((1-P_final)/(1-P_theory))^(1/3)", ok, err)
 
 
+def table_and_xyz_checks(tmp, data, ref):
+    """CSV tables (Python's csv module) and extended XYZ (ASE, read back by ASE itself)."""
+    step, ids, pos, radius = data[0]
+    box = ["--box", "0,10,0,12,0,14,pp,pp,ff"]
+    table = os.path.join(tmp, "bed.csv")
+    with open(table, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["id", "x", "y", "z", "radius", "speed"])
+        for i, p, r in zip(ids, pos, radius):
+            w.writerow([int(i), repr(float(p[0])), repr(float(p[1])), repr(float(p[2])), repr(float(r)), 0.0])
+    got, err = particles(table, *box)
+    check("CSV table (csv module) with --box: columns by name", same_one_frame(ref, got), err)
+    p = subprocess.run([BINARY, "analyse", table, "-q"], capture_output=True, text=True)
+    check("CSV without --box: refused, saying a table stores no box", p.returncode == 1 and "bed.csv:1" in p.stderr
+          and "stores no box" in p.stderr and "--box is ignored" not in p.stderr, p.stderr.strip())
+    # EDEM/Rocky-style headers: quoted names with units, semicolons, diameters.
+    styled = os.path.join(tmp, "export.txt")
+    with open(styled, "w") as f:
+        f.write("# exported particles\n")
+        f.write('"Particle ID";"Position X [m]";"Position Y [m]";"Position Z [m]";"Diameter [m]"\n')
+        for i, p, r in zip(ids, pos, radius):
+            f.write(f"{int(i)};{float(p[0])!r};{float(p[1])!r};{float(p[2])!r};{float(2 * r)!r}\n")
+    got, err = particles(styled, *box)
+    check("semicolon table with quoted names, units and diameters", same_one_frame(ref, got, rel=1e-15), err)
+
+    import ase
+    import ase.io
+
+    frames_written = []
+    for step, ids_k, pos_k, radius_k in data:
+        order = np.argsort(ids_k)
+        atoms = ase.Atoms("H" * len(ids_k), positions=pos_k[order], cell=[10.0, 12.0, 14.0],
+                          pbc=[True, True, False])
+        atoms.arrays["radii"] = radius_k[order]
+        atoms.arrays["id"] = ids_k[order]
+        frames_written.append(atoms)
+    xyz = os.path.join(tmp, "traj.extxyz")
+    ase.io.write(xyz, frames_written, format="extxyz")
+    back = ase.io.read(xyz, index=":", format="extxyz")
+    got, err = particles(xyz)
+    ok = got is not None and len(got) == 600
+    if ok:
+        for k, atoms in enumerate(back):
+            rows = [r for r in got if r["frame"] == str(k)]
+            ok &= all(int(r["id"]) == int(i) for r, i in zip(rows, atoms.arrays["id"]))
+            ok &= all(abs(float(r[c]) - v[j]) <= 1e-12 * max(1.0, abs(v[j]))
+                      for r, v in zip(rows, atoms.positions) for j, c in enumerate("xyz"))
+            ok &= all(float(r["radius"]) == rr for r, rr in zip(rows, atoms.arrays["radii"]))
+    check("extended XYZ by ASE (two frames, Lattice, pbc, radii, id): as ASE reads it", ok, err)
+    with tempfile.TemporaryDirectory() as out:
+        p = subprocess.run([BINARY, "analyse", xyz, "-q", "--out", out], capture_output=True, text=True)
+        boundary = open(os.path.join(out, "metrics.csv")).read() if p.returncode == 0 else ""
+    check("extended XYZ: pbc=\"T T F\" gives a walled z", "pp pp ff" in boundary, p.stderr.strip())
+    got, err = particles(xyz, "--frames", "-1:")
+    check("extended XYZ: negative --frames counts XYZ frames", got is not None and {r["frame"] for r in got} == {"1"}, err)
+    plain = os.path.join(tmp, "plain.xyz")
+    with open(plain, "w") as f:
+        f.write(f"{len(ids)}\nplain xyz\n")
+        for p in pos[np.argsort(ids)]:
+            f.write(f"C {float(p[0])!r} {float(p[1])!r} {float(p[2])!r}\n")
+    got, err = particles(plain, *box, "--radius", "0.3")
+    check("plain XYZ with --box and --radius", got is not None and len(got) == 300, err)
+    p = subprocess.run([BINARY, "analyse", plain, "-q", "--radius", "0.3"], capture_output=True, text=True)
+    check("plain XYZ without --box: refused, naming --box", p.returncode == 1 and "plain.xyz:2" in p.stderr
+          and "--box" in p.stderr, p.stderr.strip())
+
+    # Files that are none of the formats: named as such, with the formats tried and first bytes.
+    png = os.path.join(tmp, "picture.png")
+    with open(png, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)) * 4)
+    noise = os.path.join(tmp, "noise.dat")
+    np.random.default_rng(3).integers(0, 256, 3200, dtype=np.uint8).tofile(noise)
+    for path in [png, noise]:
+        p = subprocess.run([BINARY, "analyse", path, "-q", "--box", "10"], capture_output=True, text=True)
+        check(f"{os.path.basename(path)}: refused with the formats tried and its first bytes",
+              p.returncode == 1 and "not a format granpack reads" in p.stderr and "first bytes" in p.stderr
+              and "CSV" in p.stderr and ".xyzd file holds 32 bytes" not in p.stderr, p.stderr.strip())
+
+
 def main():
     data = frames()
     with tempfile.TemporaryDirectory() as tmp:
@@ -247,6 +326,7 @@ def main():
         check("binary without magic string or column names: refused, not guessed", p.returncode == 1 and "old.bin" in p.stderr,
               p.stderr.strip())
         vtk_checks(tmp, data, ref)
+        table_and_xyz_checks(tmp, data, ref)
     passed = sum(results)
     print(f"{passed} passed, {len(results) - passed} failed")
     sys.exit(0 if passed == len(results) else 1)

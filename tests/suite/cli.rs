@@ -186,7 +186,7 @@ fn every_bad_fixture_fails_with_a_located_message() {
         ),
         (
             "bad/not_a_dump.csv",
-            "not_a_dump.csv:1: not a LAMMPS/LIGGGHTS dump",
+            "not_a_dump.csv:1: a delimited table (header 'x,y,z') stores no box",
         ),
         (
             "bad/triclinic_tilted.dump",

@@ -238,6 +238,37 @@ fn valid_binary(rng: &mut ChaCha8Rng) -> Vec<u8> {
     out
 }
 
+/// A CSV table with a header (and a box from the options) or an extended XYZ file of one or
+/// two frames: the formats of other codes' exports.
+fn valid_table_or_xyz(rng: &mut ChaCha8Rng) -> Vec<u8> {
+    let n = rng.random_range(1..=12usize);
+    let row = |rng: &mut ChaCha8Rng| -> [f64; 4] {
+        [
+            rng.random_range(0.0..9.0),
+            rng.random_range(0.0..9.0),
+            rng.random_range(0.0..9.0),
+            rng.random_range(0.2..0.6),
+        ]
+    };
+    if rng.random_bool(0.5) {
+        let mut t = String::from("id,x,y,z,radius,speed\n");
+        for k in 0..n {
+            let p = row(rng);
+            t += &format!("{},{},{},{},{},0\n", k + 1, p[0], p[1], p[2], p[3]);
+        }
+        return t.into_bytes();
+    }
+    let mut t = String::new();
+    for step in 0..rng.random_range(1..=2u64) {
+        t += &format!("{n}\nLattice=\"9 0 0 0 9 0 0 0 9\" Properties=species:S:1:pos:R:3:radius:R:1:id:I:1 pbc=\"T T T\" Timestep={step}\n");
+        for k in 0..n {
+            let p = row(rng);
+            t += &format!("C {} {} {} {} {}\n", p[0], p[1], p[2], p[3], k + 1);
+        }
+    }
+    t.into_bytes()
+}
+
 /// A legacy VTK particle file (LIGGGHTS `dump custom/vtk` style) or a packing-generation
 /// `.xyzd`: the formats without a box (the options give one in some cases).
 fn valid_boxless(rng: &mut ChaCha8Rng) -> Vec<u8> {
@@ -643,6 +674,18 @@ fn regression_fixtures() -> Vec<PathBuf> {
 
 /// Case `case` of a run: a corpus dump, mutated 0–3 times, perhaps compressed or damaged
 /// after compression, and the settings to analyse it with. A function of (seed, case) alone.
+/// The name a case is written under: raw doubles are `.xyzd` files only by their name.
+fn case_extension(bytes: &[u8]) -> &'static str {
+    let text_or_binary_dump = bytes.starts_with(b"# vtk")
+        || bytes.iter().take(4096).all(|&c| c != 0)
+        || bytes.get(8..18) == Some(b"DUMPCUSTOM".as_slice());
+    if text_or_binary_dump {
+        "dump"
+    } else {
+        "xyzd"
+    }
+}
+
 fn make_case(corpus: &[Vec<u8>], seed: u64, case: usize) -> (Vec<u8>, BatchOptions) {
     let mut rng =
         ChaCha8Rng::seed_from_u64(seed ^ (case as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
@@ -700,6 +743,7 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
     let mut corpus: Vec<Vec<u8>> = (0..256).map(|_| valid_dump(&mut rng)).collect();
     corpus.extend((0..64).map(|_| valid_binary(&mut rng)));
     corpus.extend((0..48).map(|_| valid_boxless(&mut rng)));
+    corpus.extend((0..48).map(|_| valid_table_or_xyz(&mut rng)));
     // Quiet panics: each is caught and reported with its case below.
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
@@ -719,7 +763,8 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
                 ));
             };
             let thread = rayon::current_thread_index().unwrap_or(0);
-            let path = dir.path().join(format!("case-{thread}.dump"));
+            // Named before compression could hide what it is: the corpus entry decides.
+            let path = dir.path().join(format!("case-{thread}.{}", case_extension(&bytes)));
             std::fs::write(&path, &bytes).unwrap();
             let outcome = checked(&path, &opts);
             if outcome == Ok(true) {

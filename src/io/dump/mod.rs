@@ -7,6 +7,9 @@
 //!
 //! One frame is held in memory at a time; atom lines of a frame are parsed in parallel.
 
+mod table;
+mod xyz;
+
 use crate::frame::{Frame, SimBox};
 use rayon::prelude::*;
 use std::fmt;
@@ -94,6 +97,47 @@ struct Columns {
     size: SizeKind,
 }
 
+/// The text formats read line by line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum TextKind {
+    /// LAMMPS/LIGGGHTS `ITEM:` dumps.
+    Dump,
+    /// A delimited table with a header ([`table`]).
+    Table(table::Delimiter),
+    /// XYZ or extended XYZ ([`xyz`]).
+    Xyz,
+}
+
+/// What the reader tries, for the message about a file that is none of them.
+const FORMATS_TRIED: &str = "a LAMMPS/LIGGGHTS text dump ('ITEM: TIMESTEP' first), a LAMMPS binary dump, VTK (legacy or XML), a delimited table whose header names x, y, z (CSV), (extended) XYZ (the particle count on the first line), or a packing-generation .xyzd (named .xyzd, or with a packing.nfo beside it)";
+
+/// The first bytes of a file as text: printable ASCII kept, anything else shown as `.`.
+fn printable(head: &[u8]) -> String {
+    head.iter()
+        .take(32)
+        .map(|&c| if (0x20..0x7f).contains(&c) { c as char } else { '.' })
+        .collect()
+}
+
+/// The kind of a text file from its first non-blank line.
+fn text_kind(head: &[u8]) -> TextKind {
+    let first = head
+        .split(|&c| c == b'\n')
+        .map(trim_line)
+        .find(|l| !l.is_empty())
+        .unwrap_or_default();
+    if first.starts_with(b"ITEM:") {
+        return TextKind::Dump;
+    }
+    if !first.is_empty() && first.iter().all(u8::is_ascii_digit) {
+        return TextKind::Xyz;
+    }
+    match table::sniff(head) {
+        Some(d) => TextKind::Table(d),
+        None => TextKind::Dump,
+    }
+}
+
 struct Atom {
     id: u64,
     kind: i64,
@@ -140,6 +184,8 @@ pub struct DumpReader {
     single: Option<Frame>,
     /// Whether this file is a single-frame format.
     is_single: bool,
+    /// Which text format the lines are in.
+    text: TextKind,
     /// Non-fatal findings (duplicated column names, old-style box header), printed by the caller.
     pub warnings: Vec<String>,
     /// The timestep of the frame read or skipped last (dumps only; single-frame formats store
@@ -256,11 +302,24 @@ impl DumpReader {
             let t = trim_line(&head[..head.len().min(64)]);
             t.starts_with(b"<?xml") || t.starts_with(b"<VTKFile")
         };
-        // Text dumps never hold a NUL byte; raw doubles almost always do within 4 KiB.
+        // Text never holds a NUL byte; raw doubles almost always do within 4 KiB. Binary
+        // content is a .xyzd file only by its name or its packing.nfo, never by elimination.
         let raw_doubles = !binary
             && !vtk
             && !trim_line(&head[..head.len().min(64)]).starts_with(b"ITEM:")
             && head[..head.len().min(4096)].contains(&0);
+        if raw_doubles {
+            let path = Path::new(&name);
+            let named = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("xyzd"));
+            if !named && !path.with_file_name("packing.nfo").is_file() {
+                return Err(err(format!(
+                    "not a format granpack reads: binary content (first bytes '{}') that is none of {FORMATS_TRIED}",
+                    printable(head)
+                )));
+            }
+        }
         if vtk || raw_doubles {
             let mut bytes = Vec::new();
             input
@@ -277,13 +336,15 @@ impl DumpReader {
             reader.is_single = true;
             return Ok(reader);
         }
-        if options.simbox.is_some() {
+        let text = if binary { TextKind::Dump } else { text_kind(head) };
+        if options.simbox.is_some() && text == TextKind::Dump {
             warnings_for_box = Some(format!(
                 "{name}: --box is ignored: the file stores its own box"
             ));
         }
         let mut reader = Self::from_reader(name, input, options);
         reader.binary = binary;
+        reader.text = text;
         reader.warnings.extend(warnings_for_box);
         Ok(reader)
     }
@@ -310,6 +371,7 @@ impl DumpReader {
             binary_columns: None,
             single: None,
             is_single: false,
+            text: TextKind::Dump,
             warnings: Vec::new(),
             last_timestep: None,
         }
@@ -402,6 +464,11 @@ impl DumpReader {
         if self.binary {
             return self.read_binary_frame(parse);
         }
+        match self.text {
+            TextKind::Table(d) => return self.read_table_frame(d, parse),
+            TextKind::Xyz => return self.read_xyz_frame(parse),
+            TextKind::Dump => {}
+        }
         if self.is_single {
             let f = self.single.take();
             if f.is_some() {
@@ -440,7 +507,7 @@ impl DumpReader {
                     return Err(self.error(
                         lno,
                         format!(
-                            "not a LAMMPS/LIGGGHTS dump: expected 'ITEM: TIMESTEP', found '{}'",
+                            "not a format granpack reads: found '{}', while a file must be one of {FORMATS_TRIED}",
                             show(&l)
                         ),
                     ));
@@ -1273,7 +1340,7 @@ pub fn in_timestep_order(files: &[PathBuf]) -> Result<(Vec<PathBuf>, Option<Stri
 pub fn count_frames(path: impl AsRef<Path>) -> Result<usize, DumpError> {
     let mut r = DumpReader::open(path, ReadOptions::default())?;
     let mut n = 0;
-    if r.binary || r.is_single {
+    if r.binary || r.is_single || r.text != TextKind::Dump {
         while r.skip_frame()? {
             n += 1;
         }
