@@ -1,12 +1,14 @@
 """Read speed of every input format on one 10^6-sphere packing (the README's format table).
 
 Converts the LIGGGHTS %g text dump made by scripts/bench_large.sh into each format granpack
-reads (written here with numpy, gzip, zstandard and meshio), analyses each with
+reads (written here with numpy, gzip, bz2, lzma, zstandard and meshio), analyses each with
 `granpack analyse --timings` three times, and prints the median read time next to the
 text dump's in the same run (a ratio, so the machine's load cancels).
 Usage: python scripts/bench_formats.py GRANPACK_BINARY TEXT_DUMP
 """
+import bz2
 import gzip
+import lzma
 import os
 import statistics
 import subprocess
@@ -59,6 +61,21 @@ with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR")) as tmp:
     with open(text, "rb") as f, open(zs, "wb") as z:
         z.write(zstandard.ZstdCompressor(level=3).compress(f.read()))
     rows.append(("text, zstd", os.path.getsize(zs), read_seconds(zs)))
+    bz = os.path.join(tmp, "d.bz2")
+    with open(text, "rb") as f, bz2.open(bz, "wb", compresslevel=9) as g:
+        g.write(f.read())
+    rows.append(("text, bzip2 (-9)", os.path.getsize(bz), read_seconds(bz)))
+    xz = os.path.join(tmp, "d.xz")
+    with open(text, "rb") as f, lzma.open(xz, "wb", preset=6) as g:
+        g.write(f.read())
+    rows.append(("text, xz (-6)", os.path.getsize(xz), read_seconds(xz)))
+    table = os.path.join(tmp, "d.csv")
+    with open(table, "w") as f:
+        f.write("id,x,y,z,radius\n")
+        ids = data[:, idx["id"]].astype(np.int64)
+        for i, p, r in zip(ids, pos, radius):
+            f.write(f"{i},{p[0]!r},{p[1]!r},{p[2]!r},{r!r}\n")
+    rows.append(("CSV table (--box)", os.path.getsize(table), read_seconds(table, "--box", box)))
     b = os.path.join(tmp, "d.bin")
     with open(b, "wb") as f:
         magic = b"DUMPCUSTOM"

@@ -1,9 +1,11 @@
-//! Reading particle files (LAMMPS/LIGGGHTS text and binary dumps, VTK, `.xyzd`; plain, gzip
-//! or zstd, detected by content), writing dumps, and crash-safe file output.
+//! Reading particle files (LAMMPS/LIGGGHTS text and binary dumps, VTK, CSV tables, (extended)
+//! XYZ, `.xyzd`; plain, gzip, zstd, bzip2 or xz, detected by content), writing dumps, and
+//! crash-safe file output.
 
 pub mod atomic;
 pub mod binary;
 pub mod boxspec;
+pub mod compressed;
 pub mod dump;
 pub mod frames;
 pub mod single;

@@ -261,6 +261,46 @@ def table_and_xyz_checks(tmp, data, ref):
               and "CSV" in p.stderr and ".xyzd file holds 32 bytes" not in p.stderr, p.stderr.strip())
 
 
+def bz2_xz_checks(tmp, text, binary, ref):
+    """bzip2 and xz (Python's bz2 and lzma modules) of a text dump with two frames, of a binary
+    dump and of a VTK file read exactly as their originals; several streams in one file too;
+    a cut or corrupt stream is refused with the file and the byte offset."""
+    import bz2
+    import lzma
+
+    raw = open(text, "rb").read()
+    for name, data in [("dump.bz2", bz2.compress(raw)), ("dump.lzma.xz", lzma.compress(raw)),
+                       ("multi.bz2", bz2.compress(raw[:9000]) + bz2.compress(raw[9000:])),
+                       ("multi.xz", lzma.compress(raw[:9000]) + b"\0" * 8 + lzma.compress(raw[9000:]))]:
+        path = os.path.join(tmp, name)
+        open(path, "wb").write(data)
+        got, err = particles(path)
+        check(f"text dump, {name} (Python {'bz2' if 'bz2' in name else 'lzma'}): as the text", same(ref, got), err)
+    braw = open(binary, "rb").read()
+    for name, data in [("binary.bz2", bz2.compress(braw)), ("binary.xz", lzma.compress(braw))]:
+        path = os.path.join(tmp, name)
+        open(path, "wb").write(data)
+        got, err = particles(path)
+        check(f"binary dump, {name}: as the text", same(ref, got), err)
+    box = ["--box", "0,10,0,12,0,14,pp,pp,ff"]
+    vtk = open(os.path.join(tmp, "binary.vtk"), "rb").read()
+    plain, err0 = particles(os.path.join(tmp, "binary.vtk"), *box)
+    for name, data in [("vtk.bz2", bz2.compress(vtk)), ("vtk.xz", lzma.compress(vtk))]:
+        path = os.path.join(tmp, name)
+        open(path, "wb").write(data)
+        got, err = particles(path, *box)
+        check(f"VTK, {name}: as the VTK file", plain is not None and got == plain, err0 + err)
+    whole = bz2.compress(raw)
+    for name, data, what in [("cut.bz2", whole[: len(whole) // 2], "is cut"),
+                             ("cut.xz", lzma.compress(raw)[:15000], "is cut"),
+                             ("flipped.xz", bytes(b ^ 0xFF if k == 12000 else b for k, b in enumerate(lzma.compress(raw))), "is corrupt")]:
+        path = os.path.join(tmp, name)
+        open(path, "wb").write(data)
+        p = subprocess.run([BINARY, "analyse", path, "-q"], capture_output=True, text=True)
+        ok = p.returncode == 1 and name in p.stderr and what in p.stderr and "at byte " in p.stderr
+        check(f"{name}: refused, naming the file and the byte offset", ok, p.stderr.strip())
+
+
 def main():
     data = frames()
     with tempfile.TemporaryDirectory() as tmp:
@@ -327,6 +367,7 @@ def main():
               p.stderr.strip())
         vtk_checks(tmp, data, ref)
         table_and_xyz_checks(tmp, data, ref)
+        bz2_xz_checks(tmp, text, b, ref)
     passed = sum(results)
     print(f"{passed} passed, {len(results) - passed} failed")
     sys.exit(0 if passed == len(results) else 1)

@@ -2,8 +2,8 @@
 //!
 //! Valid small dumps of every shape granpack reads (orthogonal, mixed and walled boxes,
 //! triclinic headers, scaled and unwrapped coordinates, diameter columns, no id or type, extra
-//! sections, several frames, `%g` numbers, CRLF, gzip and zstd, LAMMPS binary dumps,
-//! VTK and `.xyzd` files) are mutated at random: bytes overwritten, lines
+//! sections, several frames, `%g` numbers, CRLF, gzip, zstd, bzip2 and xz, LAMMPS binary dumps,
+//! VTK, CSV tables, extended XYZ and `.xyzd` files) are mutated at random: bytes overwritten, lines
 //! deleted, duplicated and swapped, digits flipped, garbage and non-UTF-8 bytes inserted, files
 //! cut at a random byte, numbers replaced by 1e308, −0, nan, inf, huge or negative counts. Each
 //! case goes through `analyse_files` exactly as `granpack analyse` runs it, and every output it
@@ -475,7 +475,7 @@ fn mutate_once(rng: &mut ChaCha8Rng, b: &mut Vec<u8>) {
 }
 
 fn compress(rng: &mut ChaCha8Rng, text: Vec<u8>) -> Vec<u8> {
-    match rng.random_range(0..10) {
+    match rng.random_range(0..12) {
         0 => {
             let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
             e.write_all(&text).unwrap();
@@ -485,6 +485,16 @@ fn compress(rng: &mut ChaCha8Rng, text: Vec<u8>) -> Vec<u8> {
             &text[..],
             ruzstd::encoding::CompressionLevel::Fastest,
         ),
+        2 => {
+            let mut e = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::fast());
+            e.write_all(&text).unwrap();
+            e.finish().unwrap()
+        }
+        3 => {
+            let mut out = Vec::new();
+            lzma_rs::xz_compress(&mut &text[..], &mut out).unwrap();
+            out
+        }
         _ => text,
     }
 }

@@ -276,23 +276,9 @@ impl DumpReader {
             message: m,
             truncated: false,
         };
-        let mut raw = BufReader::with_capacity(1 << 20, source);
-        let magic = raw
-            .fill_buf()
+        let raw = BufReader::with_capacity(1 << 20, source);
+        let (mut input, _) = super::compressed::decompressed(raw)
             .map_err(|e| err(format!("cannot read: {e}")))?;
-        let input: Box<dyn BufRead + Send> = match magic {
-            [0x1f, 0x8b, ..] => Box::new(BufReader::with_capacity(
-                1 << 20,
-                flate2::read::MultiGzDecoder::new(raw),
-            )),
-            [0x28, 0xb5, 0x2f, 0xfd, ..] => {
-                let z = ruzstd::decoding::StreamingDecoder::new(raw)
-                    .map_err(|e| err(format!("not a readable zstd stream: {e}")))?;
-                Box::new(BufReader::with_capacity(1 << 20, z))
-            }
-            _ => Box::new(raw),
-        };
-        let mut input = input;
         let mut warnings_for_box = None;
         let head = input
             .fill_buf()
