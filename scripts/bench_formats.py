@@ -35,7 +35,9 @@ def read_text(path):
 def read_seconds(path, *extra):
     times = []
     for _ in range(3):
-        p = subprocess.run([binary, "analyse", path, "-q", "--timings", *extra], capture_output=True, text=True, check=True)
+        p = subprocess.run([binary, "analyse", path, "-q", "--timings", *extra], capture_output=True, text=True)
+        if p.returncode != 0:
+            sys.exit(f"granpack analyse {path} failed ({p.returncode}):\n{p.stderr}")
         line = next(l for l in p.stderr.splitlines() if l.startswith("timings frame"))
         times.append(float(line.split("read ")[1].split(" s")[0]))
     return statistics.median(times)
@@ -74,7 +76,7 @@ with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR")) as tmp:
         f.write("id,x,y,z,radius\n")
         ids = data[:, idx["id"]].astype(np.int64)
         for i, p, r in zip(ids, pos, radius):
-            f.write(f"{i},{p[0]!r},{p[1]!r},{p[2]!r},{r!r}\n")
+            f.write(f"{i},{float(p[0])!r},{float(p[1])!r},{float(p[2])!r},{float(r)!r}\n")
     rows.append(("CSV table (--box)", os.path.getsize(table), read_seconds(table, "--box", box)))
     b = os.path.join(tmp, "d.bin")
     with open(b, "wb") as f:
