@@ -466,11 +466,11 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         }
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        super::print_stdout(&(serde_json::to_string_pretty(&summary)? + "\n"))?;
     } else if !a.quiet {
-        print!("{text}");
+        super::print_stdout(&text)?;
         if let Some(c) = combined.filter(|c| c.frames > 1) {
-            print!("{}", combined_text(c));
+            super::print_stdout(&combined_text(c))?;
         }
     }
     match result.error {

@@ -93,7 +93,7 @@ pub struct ScheduleArgs {
 
 pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
     let scene = a.scene.load()?;
-    print!("{}", schedule_text(&scene));
+    super::print_stdout(&schedule_text(&scene))?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -48,6 +48,19 @@ enum Command {
     Metrics,
 }
 
+/// Writes what a command prints on standard output. A reader that has gone away (`| head`,
+/// `| true`) is no error: whatever the command writes to files is written already or is
+/// written after this, so the command goes on and ends with its own status, quietly, as Unix
+/// tools do (Rust ignores SIGPIPE, so `print!` would panic here instead).
+fn print_stdout(text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other,
+    }
+}
+
 /// Whether the running command stops on Ctrl-C by finishing what it has (analyse: the
 /// frames done are written); any other ends at once.
 static STOPPABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -116,7 +129,7 @@ where
         Command::Report(r) => run::report(r),
         Command::Tradeoff(t) => run::tradeoff(t),
         Command::Metrics => {
-            print!("{}", crate::results::schema::markdown());
+            print_stdout(&crate::results::schema::markdown())?;
             Ok(ExitCode::SUCCESS)
         }
     });

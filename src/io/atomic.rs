@@ -249,7 +249,8 @@ mod tests {
         // A kill leaves the temporary behind; `forget` stands in for it.
         let live = AtomicFile::create(dir.path().join("rdf.csv")).unwrap();
         std::mem::forget(live);
-        prepare_output_dir(dir.path()).unwrap();
+        // The lock is released at once: the folder is listed as the run left it.
+        drop(prepare_output_dir(dir.path()).unwrap());
         let mut left: Vec<String> = fs::read_dir(dir.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().into_string().unwrap())

@@ -18,4 +18,5 @@ mod reader;
 mod shard_merge;
 mod sim;
 mod tilted;
+mod unix;
 mod voronoi_regions;
