@@ -4,15 +4,20 @@
 //! - [`rdf`]: radial distribution function g(r), its peak, first minimum and coordination number;
 //! - [`contacts`]: direct contact counts and overlaps;
 //! - [`steinhardt`]: bond-orientational order q_l, Lechner–Dellago q̄_l, global Q_l and ŵ_l;
-//! - [`frame`]: runs all three on a frame with one neighbour layer.
+//! - [`frame`]: a frame's results; [`pipeline`] computes them all in named stages on one
+//!   neighbour layer, from the [`settings`].
 
 pub mod batch;
+mod checks;
 pub mod contacts;
 pub mod fast;
 pub mod frame;
+mod gather;
+mod pipeline;
 pub mod rattlers;
 pub mod rdf;
 pub mod region;
+pub mod settings;
 pub mod steinhardt;
 pub mod voronoi;
 pub mod wigner;

@@ -1,0 +1,145 @@
+//! What a frame is refused for before any stage runs, and what a user is told about the
+//! numbers it gives: the scales that overflow, the g(r) tail whose density is not the
+//! packing's, and the one particle that sets the mean diameter.
+
+use super::rdf::{Rdf, RdfMetrics};
+use super::region::Region;
+use crate::frame::Frame;
+
+/// How far the pair count in the outer half of the g(r) range may sit from its ideal-gas
+/// expectation before the density g(r) was normalised with is called wrong.
+pub const RDF_TAIL_TOLERANCE: f64 = 0.2;
+
+/// Where g(r) was normalised, for the wording of [`rdf_tail_warning`]: the cause it names
+/// depends on it.
+#[derive(Clone, Copy)]
+pub(super) enum Window<'a> {
+    /// The whole periodic cell: its density is the sample's by construction.
+    PeriodicCell,
+    /// A box with walls, no region.
+    WalledBox,
+    Region(&'a Region),
+}
+
+/// The warning for a g(r) whose pairs at r_max/2 ≤ r < r_max, over their ideal-gas
+/// expectation, are farther than [`RDF_TAIL_TOLERANCE`] from 1: the density it is normalised
+/// with is not that of the packing (a disordered packing holds about ρ·V_shell neighbours in
+/// so wide a shell once it lies beyond the first peaks). Only asked when r_max/2 lies beyond
+/// the first minimum of g: a window inside the first shells measures structure, not density.
+pub(super) fn rdf_tail_warning(rdf: &Rdf, metrics: &RdfMetrics, window: Window) -> Option<String> {
+    let from = rdf.bins() / 2;
+    let counts: u64 = rdf.counts[from..].iter().sum();
+    let ideal: f64 = rdf.ideal[from..].iter().sum();
+    let start = rdf.r_lo(from);
+    if rdf.centres < 100 || !(ideal > 0.0) || !(start >= metrics.first_min_r) {
+        return None;
+    }
+    let ratio = counts as f64 / ideal;
+    if (ratio - 1.0).abs() <= RDF_TAIL_TOLERANCE {
+        return None;
+    }
+    let (what, why) = match window {
+        Window::PeriodicCell => (
+            "over the periodic box".to_string(),
+            "the particles do not fill the box evenly (give the filled part with --region box:…, cylinder:…), or the packing is ordered over that range (a lattice's shells need not average to 1 there)".to_string(),
+        ),
+        Window::WalledBox => (
+            "over the box".to_string(),
+            "the box is not the volume the particles fill, so the density g(r) is normalised with is not the packing's; give the filled part with --region (box:…, cylinder:…, inset:LEN)".to_string(),
+        ),
+        Window::Region(r) => (
+            format!("in the region {r}"),
+            "the region holds empty space or is filled unevenly, so its density is not the packing's; give a region that lies inside the filled part".to_string(),
+        ),
+    };
+    Some(format!(
+        "g(r) {what} averages {ratio:.3} from r_max/2 = {} to r_max = {} (file units) instead of 1: {why}",
+        crate::numbers::human(start),
+        crate::numbers::human(rdf.r_max)
+    ))
+}
+
+/// Radius beyond which one particle contributes more to the mean diameter than all the others
+/// together: its size then sets every length given in mean diameters.
+pub(super) fn size_outlier_note(frame: &Frame) -> Option<String> {
+    let n = frame.len();
+    let (k, r) =
+        frame
+            .radii
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (i, r)| {
+                if r > best.1 {
+                    (i, r)
+                } else {
+                    best
+                }
+            });
+    if n < 2 {
+        return None;
+    }
+    // Summed without the outlier: subtracting it from the total would cancel the rest away.
+    let rest: f64 = frame
+        .radii
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i != k)
+        .map(|(_, r)| r)
+        .sum();
+    let rest_mean = rest / (n - 1) as f64;
+    if !(r > rest) || !rest_mean.is_finite() {
+        return None;
+    }
+    let place = match frame.first_row_line {
+        Some(line) => format!("line {} of {}", line + k, frame.source),
+        None => format!("particle {k} in the order of {}", frame.source),
+    };
+    Some(format!(
+        "the mean diameter d = {} is set by one particle: id {} ({place}) has radius {}, the other {} particles {} on average, so every length given in d follows it; check that particle",
+        crate::numbers::human(frame.mean_diameter()),
+        frame.ids[k],
+        crate::numbers::human(r),
+        n - 1,
+        crate::numbers::human(rest_mean)
+    ))
+}
+
+/// Refuses a frame whose derived scales are not finite numbers: the mean diameter, the total
+/// sphere volume and the extent of the particle centres. Every finite input can still overflow
+/// here (a radius of 1e308 doubles to infinity; r³ overflows from r ≈ 5.6e102), and a NaN or
+/// infinity at this point would reach every metric.
+pub(super) fn check_scales(frame: &Frame) -> Result<(), String> {
+    if frame.is_empty() {
+        return Err("the frame has no particles".into());
+    }
+    let d = frame.mean_diameter();
+    if !(d.is_finite() && d > 0.0) {
+        return Err(format!(
+            "the mean diameter 2<r> = {d:e} is not a finite positive length (largest radius {:e}): the particle sizes overflow",
+            frame.max_radius()
+        ));
+    }
+    let phi = frame.phi_nominal();
+    if !phi.is_finite() {
+        return Err(format!(
+            "the total sphere volume Σ 4/3 π r³ is not finite (largest radius {:e}): the particle sizes overflow",
+            frame.max_radius()
+        ));
+    }
+    for a in 0..3 {
+        let (lo, hi) = frame
+            .positions
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[a]), hi.max(p[a]))
+            });
+        if !(hi - lo).is_finite() {
+            return Err(format!(
+                "the particle centres span {lo:e} to {hi:e} along {}: the extent is not a finite length",
+                ["x", "y", "z"][a]
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,666 @@
+//! One frame's analysis as named stages on one neighbour layer:
+//! scope → neighbours → voronoi → rdf → bonds → contacts (and rattlers) → steinhardt (and ξ)
+//! → gather.
+//!
+//! Each stage is a function of the frame, the settings and what the stages before it made,
+//! and returns what it made. [`run`] sequences them. It is the one place that times them and
+//! asks for cancellation between them (the long kernels poll the same request inside).
+//!
+//! The order has reasons:
+//! - the cells come before g(r): when they need a wider layer than g(r) and the bonds, that
+//!   layer then serves every stage;
+//! - g(r) comes before the bonds: its sweep collects the pairs of a cutoff rule within r_max,
+//!   and `first-min` needs its first minimum;
+//! - the contacts come after the bonds: they are read off a wider bond list when there is one.
+
+use super::checks::{check_scales, rdf_tail_warning, Window};
+use super::contacts::Contacts;
+use super::frame::{neighbour_layer, region_members, FrameAnalysis, RattlerSummary, StageTimes};
+use super::rdf::{Rdf, RdfMetrics, RegionCentres};
+use super::region::Resolved;
+use super::settings::{AnalysisError, AnalysisSettings, Cancel};
+use super::steinhardt::{NeighbourRule, Steinhardt};
+use super::voronoi::{NeedsMargin, Tessellation};
+use super::xi::XiRdf;
+use crate::frame::Frame;
+use crate::neighbours::{NeighbourList, Neighbours};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// What the settings ask of this frame, resolved on it before anything is built.
+pub(super) struct Scope {
+    /// The mean diameter, and the g(r) range in file units.
+    pub d: f64,
+    pub r_max: f64,
+    pub max_r: f64,
+    /// The region resolved on the box, which particles (file order) lie in it, and how many.
+    pub region: Option<(Resolved, Vec<bool>, usize)>,
+    /// The range within which two spheres can touch.
+    pub contact_reach: f64,
+    /// The bond cutoff of a cutoff rule in file units (0 for other rules).
+    pub rule_cutoff: f64,
+    /// The widest of the ranges: what the neighbour layer must reach.
+    pub reach: f64,
+    /// What sets `reach`, for the message of a layer that cannot be built.
+    pub cause: &'static str,
+}
+
+impl Scope {
+    pub fn in_region(&self) -> Option<&[bool]> {
+        self.region.as_ref().map(|(_, inside, _)| inside.as_slice())
+    }
+
+    /// The region's centres, as g(r) and g(ξ) normalise over them.
+    pub fn centres(&self, settings: &AnalysisSettings) -> Option<RegionCentres<'_>> {
+        let (region, _, particles) = self.region.as_ref()?;
+        Some(RegionCentres {
+            region,
+            name: settings
+                .region
+                .as_ref()
+                .expect("a resolved region was given")
+                .to_string(),
+            particles: *particles,
+        })
+    }
+}
+
+/// The neighbour layer and the lists built with it.
+pub(super) struct Layer {
+    pub nb: Neighbours,
+    /// The k-nearest bond list of a `knn` rule (rebuilt whenever the layer is).
+    pub knn: Option<NeighbourList>,
+}
+
+/// The tessellation, and the bonds and face areas of a `voronoi` rule.
+pub(super) struct Cells {
+    pub tess: Option<Tessellation>,
+    pub list: Option<NeighbourList>,
+    pub face_areas: Option<Vec<f64>>,
+}
+
+/// g(r), and which ranks the per-particle metrics are over.
+pub(super) struct Pairs {
+    pub rdf: Rdf,
+    pub metrics: RdfMetrics,
+    /// The pairs within a cutoff rule's range that the g(r) sweep collected.
+    pub swept: Option<Vec<[u32; 2]>>,
+    /// With `--centres`: the weight of each point, and the particles taken and eligible.
+    pub sample: Option<(Vec<u8>, u64, u64)>,
+    /// Per rank, whether it counts (the sample or the region); `None` for all.
+    pub mask: Option<Vec<bool>>,
+}
+
+/// The bond list of a distance rule (also the contact candidates), and its range.
+pub(super) struct Candidates {
+    pub list: Option<NeighbourList>,
+    pub range: Option<f64>,
+}
+
+/// The contacts, and with `--rattlers` the rattler flag of each rank and their numbers.
+pub(super) struct Touching {
+    pub contacts: Contacts,
+    pub rattlers: Option<(Vec<bool>, RattlerSummary)>,
+}
+
+/// The bond-order results, with the g(ξ) computed in the same stage.
+pub(super) struct Order {
+    pub stein: Steinhardt,
+    pub cutoff: Option<f64>,
+    pub xi: Option<XiRdf>,
+}
+
+/// Times each stage into its slot of [`StageTimes`] and asks for cancellation after it.
+struct Clock<'c> {
+    times: StageTimes,
+    started: Instant,
+    cancel: &'c dyn Cancel,
+}
+
+impl Clock<'_> {
+    fn stage<T>(
+        &mut self,
+        slot: fn(&mut StageTimes) -> &mut f64,
+        work: impl FnOnce() -> Result<T, AnalysisError>,
+    ) -> Result<T, AnalysisError> {
+        let made = work()?;
+        *slot(&mut self.times) += self.started.elapsed().as_secs_f64();
+        self.started = Instant::now();
+        stop(self.cancel)?;
+        Ok(made)
+    }
+
+    /// The last stage, timed, and every stage's time.
+    fn last<T>(
+        mut self,
+        slot: fn(&mut StageTimes) -> &mut f64,
+        work: impl FnOnce() -> T,
+    ) -> (T, StageTimes) {
+        let made = work();
+        *slot(&mut self.times) += self.started.elapsed().as_secs_f64();
+        (made, self.times)
+    }
+}
+
+fn stop(cancel: &dyn Cancel) -> Result<(), AnalysisError> {
+    if cancel.cancelled() {
+        Err(AnalysisError::Cancelled)
+    } else {
+        Ok(())
+    }
+}
+
+/// Every stage of the analysis of `frame`, in order (see the module's documentation).
+pub(super) fn run(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    cancel: &dyn Cancel,
+) -> Result<FrameAnalysis, AnalysisError> {
+    if let Some(super::rdf::CentreSample {
+        size: super::rdf::SampleSize::ErrorBelow(t),
+        seed,
+    }) = settings.rdf.centres
+    {
+        return super::fast::compute(frame, settings, t, seed, cancel);
+    }
+    let mut warnings = Vec::new();
+    let scope = scope(frame, settings, &mut warnings)?;
+    let mut clock = Clock {
+        times: StageTimes::default(),
+        started: Instant::now(),
+        cancel,
+    };
+    let mut layer = clock.stage(
+        |t| &mut t.neighbours,
+        || neighbours(frame, settings, &scope),
+    )?;
+    let cells = clock.stage(
+        |t| &mut t.voronoi,
+        || voronoi(frame, settings, &scope, &mut layer, cancel),
+    )?;
+    let nb = &layer.nb;
+    let mut pairs = clock.stage(
+        |t| &mut t.rdf,
+        || rdf(frame, settings, &scope, nb, &mut warnings),
+    )?;
+    let mut candidates = clock.stage(
+        |t| &mut t.bond_list,
+        || bonds(settings, &scope, nb, &mut pairs),
+    )?;
+    let mut touching = clock.stage(
+        |t| &mut t.contacts,
+        || contacts(settings, &scope, nb, &pairs, &candidates),
+    )?;
+    let order = clock.stage(
+        |t| &mut t.steinhardt,
+        || {
+            let bonds = chosen_bonds(
+                settings,
+                &mut candidates,
+                &mut touching,
+                layer.knn.take(),
+                cells.list,
+            );
+            steinhardt(
+                frame,
+                settings,
+                &scope,
+                nb,
+                bonds,
+                cells.face_areas.as_deref(),
+                &pairs,
+            )
+        },
+    )?;
+    let made = Made {
+        tess: cells.tess,
+        pairs,
+        touching,
+        order,
+        warnings,
+    };
+    // The last stage: what it returns is the result, cancelled or not.
+    let (mut analysis, times) = clock.last(
+        |t| &mut t.gather,
+        || super::gather::gather(frame, settings, &scope, nb, made),
+    );
+    analysis.times = times;
+    Ok(analysis)
+}
+
+/// What the stages made, for [`super::gather::gather`] to turn into the results.
+pub(super) struct Made {
+    pub tess: Option<Tessellation>,
+    pub pairs: Pairs,
+    pub touching: Touching,
+    pub order: Order,
+    pub warnings: Vec<String>,
+}
+
+/// The scales checked, the region's members found (and its filling judged), and the range
+/// each analysis needs, before anything is built.
+fn scope(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    warnings: &mut Vec<String>,
+) -> Result<Scope, AnalysisError> {
+    check_scales(frame)?;
+    let d = frame.mean_diameter();
+    let (r_max, _, _) = Rdf::bins_for(&settings.rdf, d)?;
+    let max_r = frame.max_radius();
+    let region = region_members(frame, settings.region.as_ref(), d)?;
+    warnings.extend(fill_warning(frame, settings, region.as_ref()));
+    let contact_reach = 2.0 * max_r * (1.0 + settings.contacts.tolerance) * (1.0 + 1e-9);
+    let rule_cutoff = match settings.steinhardt.rule {
+        NeighbourRule::Cutoff(l) => l.resolve(d),
+        _ => 0.0,
+    };
+    let xi_reach = settings
+        .xi
+        .as_ref()
+        .map_or(0.0, |x| x.xi_max * 2.0 * max_r * (1.0 + 1e-9));
+    let reach = r_max.max(contact_reach).max(rule_cutoff).max(xi_reach);
+    if !reach.is_finite() {
+        return Err(format!(
+            "the analysis range (r_max {r_max:e}, contact reach {contact_reach:e}, bond cutoff {rule_cutoff:e}) is not finite: the particle sizes overflow"
+        ).into());
+    }
+    if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
+        if k + 1 > frame.len() {
+            return Err(format!(
+                "--neighbours knn:{k} asks for {k} neighbours per particle, but the frame has {} particles: k must be at most {}",
+                frame.len(),
+                frame.len().saturating_sub(1)
+            )
+            .into());
+        }
+    }
+    let cause = reach_cause(reach, r_max, rule_cutoff, xi_reach);
+    Ok(Scope {
+        d,
+        r_max,
+        max_r,
+        region,
+        contact_reach,
+        rule_cutoff,
+        reach,
+        cause,
+    })
+}
+
+/// Whether the region (or the whole box) is filled unevenly, as [`super::region::fill_warning`]
+/// judges it.
+fn fill_warning(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    region: Option<&(Resolved, Vec<bool>, usize)>,
+) -> Option<String> {
+    let whole = Resolved::whole_box(&frame.simbox);
+    let all;
+    let (reg, inside) = match region {
+        Some((r, k, _)) => (r, k.as_slice()),
+        None => {
+            all = vec![true; frame.len()];
+            (&whole, all.as_slice())
+        }
+    };
+    super::region::fill_warning(reg, &frame.positions, inside, settings.region.as_ref())
+}
+
+/// What sets the reach, for the message of a neighbour layer that cannot be built.
+fn reach_cause(reach: f64, r_max: f64, rule_cutoff: f64, xi_reach: f64) -> &'static str {
+    if reach == r_max {
+        "the range is r_max: lower --rmax"
+    } else if reach == rule_cutoff {
+        "the range is the bond cutoff: lower the cutoff of --neighbours"
+    } else if reach == xi_reach {
+        "the range is the g(ξ) range, ξ_max sums of the largest radii: lower --xi-max"
+    } else {
+        "the range is the contact range of the largest sphere: check the particle sizes"
+    }
+}
+
+/// The neighbour layer for the scope's reach (the crowding check timed with it). knn has no
+/// range of its own: the margin doubles until every k-th neighbour lies inside it.
+fn neighbours(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    scope: &Scope,
+) -> Result<Layer, AnalysisError> {
+    let mut margin = scope.reach;
+    let mut nb = neighbour_layer(frame, margin).map_err(|e| format!("{e}; {}", scope.cause))?;
+    let knn = match settings.steinhardt.rule {
+        NeighbourRule::Nearest(k) => Some(loop {
+            match NeighbourList::nearest(&nb, k) {
+                Ok(l) => break l,
+                Err(e) => {
+                    margin *= 2.0;
+                    nb = Neighbours::build(frame, margin).map_err(|m| {
+                        format!("{e}; {m}: the {k} nearest neighbours of some particle lie that far in this box; use a smaller k or a cutoff rule")
+                    })?;
+                }
+            }
+        }),
+        _ => None,
+    };
+    Ok(Layer { nb, knn })
+}
+
+/// The radical Voronoi cells (with `--voronoi` or a `voronoi` rule). A cell that reaches past
+/// the layer asks for a wider one, which then replaces the layer for every later stage.
+fn voronoi(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    layer: &mut Layer,
+    cancel: &dyn Cancel,
+) -> Result<Cells, AnalysisError> {
+    let rule_min_area = match settings.steinhardt.rule {
+        NeighbourRule::Voronoi { min_area, .. } => Some(min_area),
+        _ => None,
+    };
+    if !settings.voronoi && rule_min_area.is_none() {
+        return Ok(Cells {
+            tess: None,
+            list: None,
+            face_areas: None,
+        });
+    }
+    let eps = Tessellation::default_eps(scope.d);
+    let tess = loop {
+        let cells = Tessellation::compute(
+            &layer.nb,
+            &frame.simbox,
+            scope.max_r,
+            eps,
+            rule_min_area.is_some(),
+        );
+        // A stopped tessellation is missing cells: not to be looked at.
+        stop(cancel)?;
+        match cells {
+            Ok(t) => break t,
+            Err(NeedsMargin(m)) => {
+                if !m.is_finite() {
+                    return Err(AnalysisError::Refused(
+                        "the Voronoi cells need an unbounded neighbour range".into(),
+                    ));
+                }
+                let margin = (m * 1.01).min(2.0 * layer.nb.margin());
+                layer.nb = neighbour_layer(frame, margin).map_err(|e| {
+                    format!("{e}: the radical Voronoi cells of these {} particles reach that far from their centres (cells about the size of the box: too few particles for the periodic images the neighbour layer keeps); analyse a frame with more particles, or leave out the Voronoi analysis", frame.len())
+                })?;
+                if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
+                    layer.knn =
+                        Some(NeighbourList::nearest(&layer.nb, k).map_err(|e| e.to_string())?);
+                }
+            }
+        }
+    };
+    let (list, face_areas) = match rule_min_area {
+        Some(min_area) => {
+            let (list, areas) = tess.neighbour_list(min_area);
+            (Some(list), Some(areas))
+        }
+        None => (None, None),
+    };
+    Ok(Cells {
+        tess: Some(tess),
+        list,
+        face_areas,
+    })
+}
+
+/// A cutoff rule within the g(r) range takes its bonds from the g(r) sweep itself.
+fn swept_cutoff(settings: &AnalysisSettings, scope: &Scope) -> Option<f64> {
+    match settings.steinhardt.rule {
+        NeighbourRule::Cutoff(_) if scope.rule_cutoff <= scope.r_max => Some(scope.rule_cutoff),
+        _ => None,
+    }
+}
+
+/// g(r) over the region's centres or a sample of them, and the ranks every per-particle
+/// metric is over. With `--centres` the sweep collects the sampled particles' bonds (complete
+/// lists for them alone).
+fn rdf(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    nb: &Neighbours,
+    warnings: &mut Vec<String>,
+) -> Result<Pairs, AnalysisError> {
+    let in_region = scope.in_region();
+    let sample = settings.rdf.centres.map(|cs| {
+        super::rdf::sample_members(nb, cs, frame.len(), |i| in_region.is_none_or(|k| k[i]))
+    });
+    let mask: Option<Vec<bool>> = match (&sample, in_region) {
+        (Some((flags, _, _)), _) => Some(
+            (0..nb.len())
+                .into_par_iter()
+                .map(|r| flags[nb.point_of_rank(r)] > 0)
+                .collect(),
+        ),
+        (None, Some(k)) => Some(
+            (0..nb.len())
+                .into_par_iter()
+                .map(|r| k[nb.origin(nb.point_of_rank(r))])
+                .collect(),
+        ),
+        (None, None) => None,
+    };
+    let centres = scope.centres(settings);
+    let (rdf, swept) = Rdf::compute_with_pairs(
+        frame,
+        nb,
+        &settings.rdf,
+        swept_cutoff(settings, scope),
+        sample.as_ref().map(|(flags, _, _)| flags.as_slice()),
+        centres.as_ref(),
+    )?;
+    let metrics = rdf.metrics();
+    let window = match (&settings.region, &scope.region) {
+        (Some(given), Some((resolved, _, _))) if !resolved.is_whole_cell() => Window::Region(given),
+        _ if frame.simbox.periodic.iter().all(|&p| p) => Window::PeriodicCell,
+        _ => Window::WalledBox,
+    };
+    warnings.extend(rdf_tail_warning(&rdf, &metrics, window));
+    Ok(Pairs {
+        rdf,
+        metrics,
+        swept: Some(swept),
+        sample,
+        mask,
+    })
+}
+
+/// The bond list of a distance rule, which also serves as the contacts' candidates: from the
+/// pairs the g(r) sweep collected, or by a query of its own.
+fn bonds(
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    nb: &Neighbours,
+    pairs: &mut Pairs,
+) -> Result<Candidates, AnalysisError> {
+    let range = match settings.steinhardt.rule {
+        NeighbourRule::Cutoff(_) => Some(scope.rule_cutoff),
+        NeighbourRule::FirstMin => Some(pairs.metrics.cn_cutoff_r),
+        _ => None,
+    };
+    if range.is_some_and(|r| !r.is_finite()) {
+        return Err(AnalysisError::Refused("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into()));
+    }
+    let swept = pairs
+        .swept
+        .take()
+        .expect("the g(r) stage keeps its pairs for this one");
+    let list = match (swept_cutoff(settings, scope), range) {
+        (Some(_), _) => Some(NeighbourList::from_pairs(nb, &swept)),
+        (None, Some(r)) => Some(NeighbourList::within(nb, r).map_err(|e| e.to_string())?),
+        (None, None) => None,
+    };
+    Ok(Candidates { list, range })
+}
+
+/// The contacts, read off the bond list when it reaches past the contact range, and their
+/// summary over the ranks that count; then the rattlers, with `--rattlers`.
+fn contacts(
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    nb: &Neighbours,
+    pairs: &Pairs,
+    candidates: &Candidates,
+) -> Result<Touching, AnalysisError> {
+    let mut contacts = match (&candidates.list, candidates.range) {
+        (Some(list), Some(r)) if r >= scope.contact_reach => {
+            Contacts::from_candidates(nb, list, &settings.contacts)
+        }
+        _ => Contacts::compute(nb, scope.max_r, &settings.contacts).map_err(|e| e.to_string())?,
+    };
+    if let Some(m) = &pairs.mask {
+        contacts.summary = contacts.summary_over(m, settings.contacts.tolerance);
+    }
+    let rattlers = settings.rattlers.map(|z_min| {
+        rattlers(
+            z_min,
+            settings,
+            nb,
+            &contacts,
+            candidates,
+            pairs.mask.as_deref(),
+        )
+    });
+    Ok(Touching { contacts, rattlers })
+}
+
+/// The recursive rattler removal ([`super::rattlers`]) on the contact graph by rank, and Z
+/// over the non-rattlers among the ranks that count.
+fn rattlers(
+    z_min: u32,
+    settings: &AnalysisSettings,
+    nb: &Neighbours,
+    contacts: &Contacts,
+    candidates: &Candidates,
+    mask: Option<&[bool]>,
+) -> (Vec<bool>, RattlerSummary) {
+    let tol = settings.contacts.tolerance;
+    let exact = contacts.list.is_some();
+    let source = contacts
+        .list
+        .as_ref()
+        .or(candidates.list.as_ref())
+        .expect("contacts come from their own list or a wider one");
+    let partners: Vec<Vec<u32>> = (0..nb.len())
+        .into_par_iter()
+        .map(|r| {
+            let p = nb.point_of_rank(r);
+            source
+                .of(r)
+                .iter()
+                .filter(|&&q| exact || NeighbourList::touching(nb, p, q as usize, tol))
+                .map(|&q| nb.rank_of_point(q as usize) as u32)
+                .collect()
+        })
+        .collect();
+    let rattler = super::rattlers::rattlers(nb.len(), |r| &partners[r], z_min);
+    let (mut members, mut rattlers, mut bonds) = (0usize, 0usize, 0usize);
+    for r in (0..nb.len()).filter(|&r| mask.is_none_or(|m| m[r])) {
+        members += 1;
+        if rattler[r] {
+            rattlers += 1;
+        } else {
+            bonds += partners[r]
+                .iter()
+                .filter(|&&q| !rattler[q as usize])
+                .count();
+        }
+    }
+    let z = bonds as f64 / (members - rattlers) as f64;
+    let summary = RattlerSummary {
+        z_min,
+        rattler_fraction: rattlers as f64 / members as f64,
+        z_non_rattler: z,
+        delta_z: z - 6.0,
+    };
+    (rattler, summary)
+}
+
+/// The bond list the rule asks for, taken from the stage that built it, and its cutoff for
+/// distance rules.
+fn chosen_bonds(
+    settings: &AnalysisSettings,
+    candidates: &mut Candidates,
+    touching: &mut Touching,
+    knn: Option<NeighbourList>,
+    voronoi: Option<NeighbourList>,
+) -> (NeighbourList, Option<f64>) {
+    match settings.steinhardt.rule {
+        NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => (
+            candidates
+                .list
+                .take()
+                .expect("a distance rule builds its list"),
+            candidates.range,
+        ),
+        NeighbourRule::Contacts => (
+            touching
+                .contacts
+                .list
+                .take()
+                .expect("the contacts rule builds its list"),
+            None,
+        ),
+        NeighbourRule::Nearest(_) => (knn.expect("knn list built with the layer"), None),
+        NeighbourRule::Voronoi { .. } => (
+            voronoi.expect("the Voronoi rule builds its list with the cells"),
+            None,
+        ),
+    }
+}
+
+/// The bond order over the chosen bonds (weighted by face area under `voronoi:…,weighted`),
+/// with g(ξ) in the same stage.
+fn steinhardt(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    nb: &Neighbours,
+    (list, cutoff): (NeighbourList, Option<f64>),
+    face_areas: Option<&[f64]>,
+    pairs: &Pairs,
+) -> Result<Order, AnalysisError> {
+    let xi = xi(frame, settings, scope, nb)?;
+    let weights = match settings.steinhardt.rule {
+        NeighbourRule::Voronoi { weighted: true, .. } => face_areas,
+        _ => None,
+    };
+    // The averaged q̄_l needs each neighbour's complete bonds, which a sample lacks.
+    let stein = Steinhardt::compute_weighted(
+        nb,
+        &list,
+        weights,
+        &settings.steinhardt,
+        pairs.mask.as_deref(),
+        pairs.sample.is_none(),
+    );
+    Ok(Order { stein, cutoff, xi })
+}
+
+/// g(ξ) and the size classes, with `--rdf-variable xi` or `--size-classes`.
+fn xi(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    scope: &Scope,
+    nb: &Neighbours,
+) -> Result<Option<XiRdf>, AnalysisError> {
+    let Some(x) = &settings.xi else {
+        return Ok(None);
+    };
+    let centres = scope.centres(settings);
+    Ok(Some(XiRdf::compute(
+        frame,
+        nb,
+        x,
+        centres.as_ref(),
+        scope.in_region(),
+        settings.contacts.tolerance,
+    )?))
+}

@@ -1,0 +1,120 @@
+//! What a frame's analysis is asked to do, checked once where it is configured, and why an
+//! analysis stops. The command line and the Python package turn their own spelling of each
+//! option into these; errors name no flag, so each front end words them its own way.
+
+use super::contacts::ContactSettings;
+use super::rdf::RdfSettings;
+use super::region::Region;
+use super::steinhardt::SteinhardtSettings;
+use super::xi::XiSettings;
+use serde::Serialize;
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct AnalysisSettings {
+    pub rdf: RdfSettings,
+    pub contacts: ContactSettings,
+    pub steinhardt: SteinhardtSettings,
+    /// Restrict every metric to the particles whose centres lie in it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub region: Option<Region>,
+    /// Compute the radical Voronoi tessellation and the local packing fractions.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub voronoi: bool,
+    /// Remove rattlers recursively: particles with fewer than this many contacts (4 = d + 1
+    /// for frictionless spheres).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rattlers: Option<u32>,
+    /// g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r); per size-class pair when classes are given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xi: Option<XiSettings>,
+}
+
+/// A setting out of its range; the command line and the Python package name the flag or
+/// argument it came from.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SettingsError {
+    #[error("Steinhardt orders must be between 0 and 32 (at least one)")]
+    Orders,
+    #[error("the contact tolerance must be in [0, 1)")]
+    ContactTolerance,
+    #[error("the number of g(r) bins must be at least 1")]
+    Bins,
+    #[error("the rattler threshold must be between 1 and 64 contacts")]
+    Rattlers,
+    #[error("the ξ range must end between 1.5 and 20")]
+    XiMax,
+    #[error("the ξ bin width must be positive and give at most 10^6 bins")]
+    XiBins,
+    #[error("the --fast relative error must be in (0, 1), e.g. 0.01 for 1 %")]
+    Fast,
+    #[error("the g(r) bin width is wider than r_max: expected a width of at most r_max (a fraction of a diameter, e.g. 0.01d)")]
+    BinWiderThanRange,
+    #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of --centres: drop one of the two")]
+    RattlersWithCentres,
+}
+
+impl AnalysisSettings {
+    /// Checks every setting once, where it is configured (lengths are checked by their parser).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let ls = &self.steinhardt.ls;
+        if ls.is_empty() || ls.iter().any(|&l| l > 32) {
+            return Err(SettingsError::Orders);
+        }
+        let t = self.contacts.tolerance;
+        if !(0.0..1.0).contains(&t) {
+            return Err(SettingsError::ContactTolerance);
+        }
+        if self.rdf.bins == crate::analysis::rdf::Bins::Count(0) {
+            return Err(SettingsError::Bins);
+        }
+        if let crate::analysis::rdf::Bins::Width(w) = self.rdf.bins {
+            // In one unit the two compare now; mixed, once a frame fixes d.
+            let wider = match (w, self.rdf.r_max) {
+                (super::Length::Diameters(a), super::Length::Diameters(b))
+                | (super::Length::Absolute(a), super::Length::Absolute(b)) => a > b,
+                _ => false,
+            };
+            if wider {
+                return Err(SettingsError::BinWiderThanRange);
+            }
+        }
+        if self.rattlers.is_some_and(|z| !(1..=64).contains(&z)) {
+            return Err(SettingsError::Rattlers);
+        }
+        if let Some(super::rdf::CentreSample {
+            size: super::rdf::SampleSize::ErrorBelow(t),
+            ..
+        }) = self.rdf.centres
+        {
+            if !(t > 0.0 && t < 1.0) {
+                return Err(SettingsError::Fast);
+            }
+        }
+        if self.rattlers.is_some() && self.rdf.centres.is_some() {
+            return Err(SettingsError::RattlersWithCentres);
+        }
+        if let Some(x) = &self.xi {
+            x.validate()?;
+        }
+        Ok(())
+    }
+}
+
+pub use crate::cancel::{Cancel, NoCancel};
+
+/// Why an analysis of a frame stopped.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum AnalysisError {
+    /// Its [`Cancel`] asked it to stop (between two stages).
+    #[error("cancelled")]
+    Cancelled,
+    /// The frame cannot be analysed with these settings; the message says why.
+    #[error("{0}")]
+    Refused(String),
+}
+
+impl From<String> for AnalysisError {
+    fn from(message: String) -> Self {
+        AnalysisError::Refused(message)
+    }
+}
