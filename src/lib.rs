@@ -2,12 +2,11 @@
 //!
 //! `Frame` → [`neighbours::Neighbours`] → [`analysis`] (g(r), contacts, Steinhardt order),
 //! with LAMMPS/LIGGGHTS dump reading and writing in [`io`], the growth simulator that makes
-//! packings in [`sim`], and a thin command line in [`cli`].
+//! packings in [`sim`]. The command line is a crate of its own (`cli/`): nothing here sees it.
 
 pub mod analysis;
 pub mod buffer;
 pub mod cancel;
-pub mod cli;
 pub mod frame;
 pub mod io;
 pub mod neighbours;

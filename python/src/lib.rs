@@ -1675,8 +1675,6 @@ fn generate<'py>(
                 Some(granpack::sim::output::SnapshotWriter::new(
                     dir.clone(),
                     &scene,
-                    sim.total_steps(),
-                    true,
                 ))
             }
             None => None,
@@ -1733,7 +1731,7 @@ fn cli(py: Python<'_>, args: Vec<String>) -> PyResult<u8> {
     let argv: Vec<String> = std::iter::once("granpack".to_string())
         .chain(args)
         .collect();
-    Ok(py.detach(move || granpack::cli::run_from(argv)))
+    Ok(py.detach(move || granpack_cli::run_from(argv)))
 }
 
 /// Every result field: (group, key, metrics.csv column or None, unit, definition).

@@ -12,9 +12,8 @@ use crate::frame::{Frame, SimBox};
 use crate::io::atomic::AtomicFile;
 use crate::io::write::{write_dump_frame, NumberStyle};
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// File stem of a milestone's snapshot: `phi_0.1`, `phi_0.65`.
@@ -127,39 +126,22 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> 
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// The observer of `granpack generate`: snapshots, warnings on stderr, a progress bar when
-/// stderr is a terminal.
+/// The observer that writes a run's snapshots (`phi_*.dump`, `relaxed*.dump`) into `dir`, as
+/// `granpack generate` does. It draws nothing: a front end that shows progress or warnings
+/// wraps it in an observer of its own.
 pub struct SnapshotWriter<'a> {
     pub dir: PathBuf,
     pub scene: &'a Scene,
     pub written: Vec<PathBuf>,
-    pub quiet: bool,
-    bar: ProgressBar,
 }
 
 impl<'a> SnapshotWriter<'a> {
-    pub fn new(dir: PathBuf, scene: &'a Scene, total_steps: u64, quiet: bool) -> Self {
-        let bar = if quiet || !std::io::stderr().is_terminal() {
-            ProgressBar::hidden()
-        } else {
-            let b = ProgressBar::new(total_steps);
-            b.set_style(
-                ProgressStyle::with_template("{bar:30} step {pos}/{len}  {msg}  left {eta}")
-                    .expect("valid template"),
-            );
-            b
-        };
+    pub fn new(dir: PathBuf, scene: &'a Scene) -> Self {
         SnapshotWriter {
             dir,
             scene,
             written: Vec::new(),
-            quiet,
-            bar,
         }
-    }
-
-    pub fn finish(&self) {
-        self.bar.finish_and_clear();
     }
 }
 
@@ -199,17 +181,6 @@ impl Observer for SnapshotWriter<'_> {
         let path = write_snapshot(&self.dir, &stem, self.scene, sim, None, diagnostics)?;
         self.written.push(path);
         Ok(())
-    }
-
-    fn warning(&mut self, message: &str) {
-        self.bar.suspend(|| eprintln!("warning: {message}"));
-    }
-
-    fn progress(&mut self, step: u64, _total: u64, volume_fraction: f64) {
-        self.bar.set_position(step);
-        let rate = step as f64 / self.bar.elapsed().as_secs_f64().max(1e-9);
-        self.bar
-            .set_message(format!("φ {volume_fraction:.4}  {rate:.0} steps/s"));
     }
 }
 

@@ -5,7 +5,7 @@ use rand::Rng;
 use serde::Serialize;
 
 /// Crystal structures with nearest-neighbour distance 1 (spheres of radius 1/2 touching).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Lattice {
     Fcc,
     /// Ideal c/a = sqrt(8/3).

@@ -5,7 +5,7 @@ use serde_json::Value;
 use std::path::Path;
 
 fn granpack() -> Command {
-    Command::cargo_bin("granpack").unwrap()
+    crate::granpack_cli()
 }
 
 /// Runs `granpack analyse ARGS --json`, asserts success and returns the parsed summary.
@@ -34,7 +34,7 @@ fn assert_success(out: &std::process::Output) {
 }
 
 fn fixture(name: &str) -> String {
-    format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/fixtures/{name}", crate::ROOT)
 }
 
 #[test]

@@ -5,7 +5,7 @@ use serde_json::Value;
 use std::path::Path;
 
 fn granpack() -> Command {
-    Command::cargo_bin("granpack").unwrap()
+    crate::granpack_cli()
 }
 
 fn run_ok(cmd: &mut Command) -> std::process::Output {
@@ -318,7 +318,7 @@ fn shell_words(line: &str) -> Vec<String> {
 #[test]
 fn the_readme_scene_examples_run_without_a_warning() {
     // The lognormal example once warned (dt/T_Hertz 0.115) although `schedule` said nothing.
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
     let lines: Vec<&str> = readme
         .lines()
         .filter(|l| l.starts_with("granpack generate --set"))

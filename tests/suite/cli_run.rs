@@ -1,11 +1,9 @@
 //! `granpack run` end to end on a reduced sweep, and resuming it.
 
-use assert_cmd::Command;
 use std::path::Path;
 
 fn run_sweep(out: &Path) -> String {
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .args([
             "run",
             "--model",
@@ -146,8 +144,7 @@ fn plot_replots_a_saved_table_and_rejects_unknown_columns() {
     let csv = dir.path().join("m.csv");
     std::fs::write(&csv, "model,restitution,milestone,phi,peak_g,rdf_dr_over_d\nhertz,0.5,0.1,0.1,3,0.01\nhertz,0.5,0.2,0.2,5,0.01\n").unwrap();
     let out = dir.path().join("c");
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .args(["plot"])
         .arg(&csv)
         .args(["--y", "peak_g", "--out"])
@@ -156,8 +153,7 @@ fn plot_replots_a_saved_table_and_rejects_unknown_columns() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("peak_g_hertz.png").is_file() && out.join("peak_g_hertz.svg").is_file());
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .args(["plot"])
         .arg(&csv)
         .args(["--y", "nonsense", "--out"])
@@ -172,8 +168,7 @@ fn plot_replots_a_saved_table_and_rejects_unknown_columns() {
 fn tradeoff_measures_every_knob_against_its_most_accurate_setting() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t");
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .args([
             "tradeoff",
             "-q",
@@ -254,12 +249,11 @@ fn plot_overlays_an_analysed_study_from_its_summary_json() {
     let dir = tempfile::tempdir().unwrap();
     // "A LIGGGHTS study": the bundled LIGGGHTS-format dump, analysed with granpack analyse.
     let analysed = dir.path().join("liggghts");
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .arg("analyse")
         .arg(format!(
             "{}/fixtures/liggghts_dense_1000.dump",
-            env!("CARGO_MANIFEST_DIR")
+            crate::ROOT
         ))
         .args(["-q", "--out"])
         .arg(&analysed)
@@ -269,8 +263,7 @@ fn plot_overlays_an_analysed_study_from_its_summary_json() {
     let ours = dir.path().join("m.csv");
     std::fs::write(&ours, "model,restitution,milestone,phi,z_mean,contact_tolerance\nhertz,0.5,0.5,0.5,3,1e-6\nhertz,0.5,0.6,0.6,5,1e-6\n").unwrap();
     let out = dir.path().join("c");
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .arg("plot")
         .arg(&ours)
         .arg(analysed.join("summary.json"))
@@ -295,8 +288,7 @@ fn plot_overlays_an_analysed_study_from_its_summary_json() {
 fn a_run_with_voronoi_and_rattlers_tables_and_charts_them() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path();
-    let o = Command::cargo_bin("granpack")
-        .unwrap()
+    let o = crate::granpack_cli()
         .args([
             "run",
             "--voronoi",

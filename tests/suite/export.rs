@@ -1,9 +1,8 @@
 //! `granpack export`: the decks follow `granpack schedule` step for step.
 
-use std::process::Command;
 
 fn granpack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granpack"))
+    crate::granpack_process()
         .args(args)
         .output()
         .expect("granpack runs")

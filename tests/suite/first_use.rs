@@ -5,7 +5,7 @@ use assert_cmd::Command;
 use std::path::Path;
 
 fn granpack() -> Command {
-    Command::cargo_bin("granpack").unwrap()
+    crate::granpack_cli()
 }
 
 /// A sweep small enough for a test: 150 spheres to φ 0.4 in 4000 steps, two milestones.
@@ -283,7 +283,7 @@ fn the_study_table_definitions_hold_for_a_polydisperse_scene() {
 #[test]
 fn the_readme_lists_the_particle_columns_as_written() {
     // It listed x, y, z, which only --positions writes.
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
     let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
     let lead = "`particles.csv` (a row per particle and frame: ";
     let at = flat.find(lead).unwrap() + lead.len();
@@ -364,7 +364,7 @@ fn refusals_name_the_cause_that_sets_the_range() {
     let (ok, _, err) = analyse(&["fixtures/sc_4.dump", "--neighbours", "knn:1000"]);
     assert!(!ok && err.contains("k must be at most 63"), "{err}");
     // One diameter of 1.8e19 sets the mean diameter: the particle is named by its line.
-    let text = std::fs::read_to_string("fixtures/walled_1500.dump").unwrap();
+    let text = std::fs::read_to_string(format!("{}/fixtures/walled_1500.dump", crate::ROOT)).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     let mut row: Vec<String> = lines[58].split_whitespace().map(String::from).collect();
     *row.last_mut().unwrap() = "9e18".into();
@@ -405,7 +405,7 @@ fn smaller_first_use_defects() {
 #[test]
 fn frames_are_counted_in_timestep_order_across_files() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string("fixtures/three_frames.dump").unwrap();
+    let text = std::fs::read_to_string(format!("{}/fixtures/three_frames.dump", crate::ROOT)).unwrap();
     let first = &text[..text[1..].find("ITEM: TIMESTEP").unwrap() + 1];
     let with_step = |t: u64| {
         let mut lines: Vec<&str> = first.lines().collect();
@@ -442,7 +442,7 @@ fn a_second_run_into_the_same_folder_is_refused_and_the_first_finishes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     // A run long enough to still be writing when the second starts.
-    let mut first = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+    let mut first = crate::granpack_process()
         .args(["generate", "-q", "--set", "growth.grow_steps=400000", "--set", "growth.grow_every=50"])
         .arg("--out")
         .arg(&out)
@@ -478,7 +478,7 @@ fn ctrl_c_writes_the_frames_done_and_exits_130() {
     let six = dir.path().join("six.dump");
     std::fs::write(&six, frame.repeat(6)).unwrap();
     let out = dir.path().join("out");
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+    let child = crate::granpack_process()
         .args(["analyse", "-q", "--voronoi"])
         .arg(&six)
         .arg("--out")

@@ -674,7 +674,7 @@ fn checked(path: &Path, opts: &BatchOptions) -> Result<bool, String> {
 }
 
 fn regression_fixtures() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/fuzz");
+    let dir = Path::new(crate::ROOT).join("fixtures/fuzz");
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map(|d| d.flatten().map(|e| e.path()).collect())
         .unwrap_or_default();
@@ -747,7 +747,7 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
     } else {
         tempfile::tempdir().unwrap()
     };
-    let failures_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fuzz-failures");
+    let failures_dir = Path::new(crate::ROOT).join("target/fuzz-failures");
     // The corpus: valid dumps, made once from the seed.
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut corpus: Vec<Vec<u8>> = (0..256).map(|_| valid_dump(&mut rng)).collect();

@@ -43,7 +43,7 @@ fn files(root: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn cli_outputs_are_byte_identical_to_the_golden_files() {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let repo = Path::new(crate::ROOT);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("golden");
     let status = std::process::Command::new("bash")
@@ -69,8 +69,8 @@ fn cli_outputs_are_byte_identical_to_the_golden_files() {
 
 #[test]
 fn docs_metrics_page_is_the_schema() {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+    let repo = Path::new(crate::ROOT);
+    let o = crate::granpack_process()
         .arg("metrics")
         .output()
         .unwrap();
@@ -106,9 +106,9 @@ fn tradeoff_rows(md: &str) -> Vec<(String, String, Vec<(f64, f64)>)> {
 
 #[test]
 fn the_committed_tradeoff_table_is_what_granpack_tradeoff_prints() {
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let repo = Path::new(crate::ROOT);
     let dir = tempfile::tempdir().unwrap();
-    let status = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"))
+    let status = crate::granpack_process()
         .args(["tradeoff", "-q", "--out"])
         .arg(dir.path())
         .status()

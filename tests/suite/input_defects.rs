@@ -6,11 +6,11 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn granpack() -> Command {
-    Command::cargo_bin("granpack").unwrap()
+    crate::granpack_cli()
 }
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    Path::new(crate::ROOT)
         .join("fixtures")
         .join(name)
 }

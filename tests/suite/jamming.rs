@@ -3,7 +3,6 @@
 //! the non-rattlers as the overlap → 0 (O'Hern et al. 2003); friction μ = 0.5 jams them looser
 //! and with fewer contacts (Silbert et al. 2002: Z ≈ 4.5–4.7 at μ = 0.5 at zero pressure).
 
-use assert_cmd::Command;
 use serde_json::Value;
 
 /// Grows `count` spheres to `phi`, relaxes 40 000 damped steps (e = 0.1), and returns the
@@ -39,8 +38,7 @@ fn jammed(count: usize, phi: f64, friction: Option<f64>) -> (f64, Option<f64>, f
             .map(String::from),
         );
     }
-    let out = Command::cargo_bin("granpack")
-        .unwrap()
+    let out = crate::granpack_cli()
         .args(&args)
         .arg("--out")
         .arg(dir.path())
@@ -51,8 +49,7 @@ fn jammed(count: usize, phi: f64, friction: Option<f64>) -> (f64, Option<f64>, f
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = Command::cargo_bin("granpack")
-        .unwrap()
+    let out = crate::granpack_cli()
         .arg("analyse")
         .arg(dir.path().join("relaxed.dump"))
         .args(["--rattlers", "--json", "-q"])

@@ -1,4 +1,5 @@
-//! Every integration test in one crate (one binary to link), a module per area.
+//! Every integration test in one crate (one binary to link), a module per area; the crate is
+//! the command line's (cli/Cargo.toml), and every path in it starts from the top folder.
 
 mod brute_force;
 mod centres;
@@ -20,3 +21,21 @@ mod sim;
 mod tilted;
 mod unix;
 mod voronoi_regions;
+
+/// The repository's top folder, which the relative paths of the tests (fixtures/…, docs/…)
+/// start from: the tests belong to the command line's package, in cli/.
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// The `granpack` binary (assert_cmd), run from the repository's top folder.
+pub fn granpack_cli() -> assert_cmd::Command {
+    let mut c = assert_cmd::Command::cargo_bin("granpack").unwrap();
+    c.current_dir(ROOT);
+    c
+}
+
+/// The `granpack` binary (std), run from the repository's top folder.
+pub fn granpack_process() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_granpack"));
+    c.current_dir(ROOT);
+    c
+}

@@ -1,17 +1,16 @@
 //! A sharded analysis merges to exactly what one run writes.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn granpack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_granpack"))
+    crate::granpack_process()
         .args(args)
         .output()
         .expect("granpack runs")
 }
 
 fn fixture(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    Path::new(crate::ROOT)
         .join("fixtures")
         .join(name)
         .display()

@@ -4,7 +4,7 @@
 use std::process::{Command, Output, Stdio};
 
 fn granpack(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_granpack"));
+    let mut c = crate::granpack_process();
     c.args(args);
     c
 }

@@ -1,8 +1,11 @@
-use crate::numbers::human;
-use crate::sim::output::{summary_table, write_run_report, SnapshotWriter};
-use crate::sim::{self, GrowthSchedule, Scene};
 use anyhow::Result;
 use clap::Args;
+use granpack::numbers::human;
+use granpack::sim::output::{summary_table, write_run_report, SnapshotWriter};
+use granpack::sim::{self, GrowthSchedule, Scene};
+use granpack::sim::{Diagnostics, Milestone, Observer, Stepper};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -49,19 +52,28 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     if let Some(why) = scene.takes_no_snapshot() {
         anyhow::bail!("{why}");
     }
-    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
-    let removed = crate::sim::output::remove_snapshots(&a.out)?;
+    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
+    let removed = granpack::sim::output::remove_snapshots(&a.out)?;
     if removed > 0 && !a.quiet {
         eprintln!(
             "note: removed {removed} snapshot file(s) of an earlier run from {}",
             a.out.display()
         );
     }
-    crate::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
+    granpack::io::atomic::write_text(&a.out.join("scene.toml"), &scene.to_toml())?;
     let mut sim = sim::build(&scene, scene.engine.options())?;
-    let mut writer = SnapshotWriter::new(a.out.clone(), &scene, sim.total_steps(), a.quiet);
-    let result = sim::run_with_frames(sim.as_mut(), &mut writer, scene.output.relax_snapshot_every);
-    writer.finish();
+    let mut terminal = Terminal::new(
+        SnapshotWriter::new(a.out.clone(), &scene),
+        sim.total_steps(),
+        a.quiet,
+    );
+    let result = sim::run_with_frames(
+        sim.as_mut(),
+        &mut terminal,
+        scene.output.relax_snapshot_every,
+    );
+    terminal.bar.finish_and_clear();
+    let writer = terminal.writer;
     let report = result?;
     write_run_report(&a.out, &scene, &report, rayon::current_num_threads())?;
     if !a.quiet {
@@ -85,6 +97,54 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `granpack generate`'s observer: the snapshots written by the library's writer, warnings on
+/// stderr, and a progress bar when stderr is a terminal.
+struct Terminal<'a> {
+    writer: SnapshotWriter<'a>,
+    bar: ProgressBar,
+}
+
+impl<'a> Terminal<'a> {
+    fn new(writer: SnapshotWriter<'a>, total_steps: u64, quiet: bool) -> Self {
+        let bar = if quiet || !std::io::stderr().is_terminal() {
+            ProgressBar::hidden()
+        } else {
+            let b = ProgressBar::new(total_steps);
+            b.set_style(
+                ProgressStyle::with_template("{bar:30} step {pos}/{len}  {msg}  left {eta}")
+                    .expect("valid template"),
+            );
+            b
+        };
+        Terminal { writer, bar }
+    }
+}
+
+impl Observer for Terminal<'_> {
+    fn milestone(&mut self, m: &Milestone, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        self.writer.milestone(m, sim, d)
+    }
+
+    fn relaxed(&mut self, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        self.writer.relaxed(sim, d)
+    }
+
+    fn relaxation_frame(&mut self, index: u64, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        self.writer.relaxation_frame(index, sim, d)
+    }
+
+    fn warning(&mut self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
+    }
+
+    fn progress(&mut self, step: u64, _total: u64, volume_fraction: f64) {
+        self.bar.set_position(step);
+        let rate = step as f64 / self.bar.elapsed().as_secs_f64().max(1e-9);
+        self.bar
+            .set_message(format!("φ {volume_fraction:.4}  {rate:.0} steps/s"));
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct ScheduleArgs {
     #[command(flatten)]
@@ -102,14 +162,14 @@ pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
 /// growth only lengthens it); dt/T_Hertz depends on the speeds of the collisions, known only
 /// while running.
 fn timestep_line(scene: &Scene) -> String {
-    use crate::sim::engine::{WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH};
+    use granpack::sim::engine::{WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH};
     let Ok(radii) = scene.particles.initial_radii(scene.seed) else {
         return String::new();
     };
     let p = &scene.particles;
     let m = &scene.material;
     let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
-    let t_r = crate::sim::contact::rayleigh_time_s(
+    let t_r = granpack::sim::contact::rayleigh_time_s(
         smallest,
         p.density_kg_m3,
         m.youngs_modulus_pa,
@@ -118,7 +178,7 @@ fn timestep_line(scene: &Scene) -> String {
     format!(
         "timestep {} s: dt/T_Rayleigh {} for the smallest initial sphere (warned above {WARN_DT_OVER_RAYLEIGH} once spheres touch); dt/T_Hertz depends on the collision speeds and is checked during the run (warned above {WARN_DT_OVER_HERTZ})\n",
         human(scene.growth.timestep_s),
-        crate::numbers::sig(scene.growth.timestep_s / t_r, 3)
+        granpack::numbers::sig(scene.growth.timestep_s / t_r, 3)
     )
 }
 
@@ -153,7 +213,7 @@ pub fn schedule_text(scene: &Scene) -> String {
     ));
     if s.polydisperse_volume_m3.is_some() {
         if let Ok(radii) = scene.particles.initial_radii(scene.seed) {
-            let start = crate::sim::sizes::SizeSummary::of(&radii);
+            let start = granpack::sim::sizes::SizeSummary::of(&radii);
             let end = start.scaled(s.scale_at(s.events));
             out.push_str(&format!(
                 "sizes {}: radius min {:.6e} mean {:.6e} max {:.6e} m (sd {:.6e}, Sauter mean {:.6e}, max/min {:.4}) → ×{:.6} at the target: mean {:.6e} m, max {:.6e} m (the radius above is the largest)\n",

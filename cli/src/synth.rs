@@ -1,8 +1,8 @@
-use crate::io::{write_dump_frame, AtomicFile, NumberStyle};
-use crate::synth::{dense_random_packing, ideal_gas, lattice, Lattice};
-use crate::SimBox;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
+use granpack::io::{write_dump_frame, AtomicFile, NumberStyle};
+use granpack::synth::{dense_random_packing, ideal_gas, lattice, Lattice};
+use granpack::SimBox;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

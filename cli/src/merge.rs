@@ -1,8 +1,8 @@
 //! `granpack merge`: the parts of a sharded analysis into one folder.
 
-use crate::results::merge::merge;
 use anyhow::Result;
 use clap::Args;
+use granpack::results::merge::merge;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

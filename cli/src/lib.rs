@@ -1,4 +1,5 @@
-//! The command line: a thin layer of clap over the library.
+//! The command line: a thin layer of clap over the library. Flags become the library's typed
+//! settings here, once; the library never sees clap, a terminal or a progress bar.
 
 mod analyse;
 mod export;
@@ -65,17 +66,19 @@ fn print_stdout(text: &str) -> std::io::Result<()> {
 /// frames done are written); any other ends at once.
 static STOPPABLE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// The binary's Ctrl-C: a stoppable command is asked to stop ([`crate::cancel`]); a second
+/// The binary's Ctrl-C: a stoppable command is asked to stop ([`granpack::cancel`]); a second
 /// Ctrl-C, or one during any other command, ends the process with status 130. Installed by
 /// the binary only: the Python package keeps Python's own KeyboardInterrupt.
 fn stop_on_ctrl_c() {
     let _ = ctrlc::set_handler(|| {
         let stoppable = STOPPABLE.load(std::sync::atomic::Ordering::Relaxed);
-        if !stoppable || crate::cancel::stop_requested() {
+        if !stoppable || granpack::cancel::stop_requested() {
             std::process::exit(analyse::INTERRUPTED as i32);
         }
-        crate::cancel::request_stop();
-        eprintln!("\ninterrupt: finishing the output of the frames done (Ctrl-C again to quit now)");
+        granpack::cancel::request_stop();
+        eprintln!(
+            "\ninterrupt: finishing the output of the frames done (Ctrl-C again to quit now)"
+        );
     });
 }
 
@@ -129,7 +132,7 @@ where
         Command::Report(r) => run::report(r),
         Command::Tradeoff(t) => run::tradeoff(t),
         Command::Metrics => {
-            print_stdout(&crate::results::schema::markdown())?;
+            print_stdout(&granpack::results::schema::markdown())?;
             Ok(ExitCode::SUCCESS)
         }
     });

@@ -1,9 +1,9 @@
 //! `granpack export lammps|liggghts`: a scene as another engine's input.
 
 use super::generate::SceneArgs;
-use crate::sim::export::{export, Engine};
 use anyhow::Result;
 use clap::Args;
+use granpack::sim::export::{export, Engine};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -33,8 +33,8 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(1));
         }
     };
-    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
-    let write = crate::io::atomic::write_text;
+    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
+    let write = granpack::io::atomic::write_text;
     write(&a.out.join(e.data_name), &e.data)?;
     write(&a.out.join("scene.toml"), &scene.to_toml())?;
     write(&a.out.join(e.deck_name), &e.deck)?;

@@ -1,3 +1,3 @@
 fn main() -> std::process::ExitCode {
-    granpack::cli::run()
+    granpack_cli::run()
 }

@@ -1,10 +1,10 @@
 use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
-use crate::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
-use crate::sim::ContactModel;
-use crate::study::{StudyEngine, Sweep};
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use granpack::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
+use granpack::sim::ContactModel;
+use granpack::study::{StudyEngine, Sweep};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -27,7 +27,12 @@ pub struct RunArgs {
     /// Friction coefficients μ to sweep (comma separated, each ≥ 0; 0 = frictionless,
     /// > 0 = `tangential history`). Without it every run keeps the scene's friction (none by
     /// default). With several values the charts draw one line per μ instead of per restitution.
-    #[arg(long, value_delimiter = ',', value_name = "MU", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "MU",
+        allow_hyphen_values = true
+    )]
     friction: Vec<f64>,
     /// Growth intervals (steps between growth events) to sweep, comma separated.
     #[arg(
@@ -73,7 +78,12 @@ pub const DEFAULT_Y: [&str; 4] = ["peak_g", "cn_first_min", "q6_mean", "z_mean"]
 /// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`),
 /// and the contact peak and CN of g(ξ) (`--rdf-variable xi`), the variable in which a
 /// polydisperse packing's contact peak is sharp.
-pub const OPTIONAL_Y: [&str; 4] = ["phi_voronoi", "z_non_rattler", "xi_peak_g", "xi_cn_first_min"];
+pub const OPTIONAL_Y: [&str; 4] = [
+    "phi_voronoi",
+    "z_non_rattler",
+    "xi_peak_g",
+    "xi_cn_first_min",
+];
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
     let base = a.scene.load()?;
@@ -109,7 +119,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
             bail!(
                 "--engine lammps: {}",
-                crate::sim::export::ExportError::Cohesive(*m)
+                granpack::sim::export::ExportError::Cohesive(*m)
             );
         }
     }
@@ -126,12 +136,12 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     }
     if let StudyEngine::Lammps { lmp, launcher } = &sweep.engine {
         let program = launcher.first().unwrap_or(&lmp[0]);
-        if !crate::study::program_found(program) {
+        if !granpack::study::program_found(program) {
             bail!("--engine lammps: the program `{program}` is not found (not a file and not on PATH); give it with --lammps or --launcher");
         }
     }
     // The study folder is this run's from the first step to the report.
-    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     let total = points.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;
@@ -158,11 +168,11 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         "restitution"
     };
     let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name(), by)?;
-    let report = crate::study::report::write_report(&a.out, None)?;
+    let report = granpack::study::report::write_report(&a.out, None)?;
     if !quiet {
         eprintln!(
             "{} ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
-            crate::numbers::count(result.runs, "run"),
+            granpack::numbers::count(result.runs, "run"),
             result.skipped,
             result.rows.len(),
             a.out.join("metrics.csv").display(),
@@ -196,7 +206,7 @@ fn write_default_charts(
         }
     }
     let dir = out.join("charts");
-    let _lock = crate::io::atomic::prepare_output_dir(&dir)?;
+    let _lock = granpack::io::atomic::prepare_output_dir(&dir)?;
     let mut files = Vec::new();
     for c in metric_charts(&[table], "phi", &ys, by, "model")? {
         files.extend(render(&c, &dir)?);
@@ -208,9 +218,9 @@ fn write_default_charts(
     } else if rdf_run.is_some() {
         bail!("--rdf-run {run}: no {}", rdf.display());
     }
-    let rdf_xi = out.join("runs").join(run).join(crate::study::RDF_XI_CSV);
+    let rdf_xi = out.join("runs").join(run).join(granpack::study::RDF_XI_CSV);
     if rdf_xi.is_file() {
-        files.extend(render(&crate::plot::xi_chart(&rdf_xi, run)?, &dir)?);
+        files.extend(render(&granpack::plot::xi_chart(&rdf_xi, run)?, &dir)?);
     }
     let local_phi = out.join("runs").join(run).join("local_phi.csv");
     if local_phi.is_file() {
@@ -269,7 +279,7 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
     let by = a.by.as_deref().unwrap_or("restitution");
     let facet = a.facet.as_deref().unwrap_or("model");
     let charts = metric_charts(&tables, &a.x, &a.y, by, facet)?;
-    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
+    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     for c in &charts {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
         eprintln!("{} {}", png.display(), svg.display());
@@ -288,7 +298,7 @@ pub struct ReportArgs {
 }
 
 pub fn report(a: ReportArgs) -> Result<ExitCode> {
-    let r = crate::study::report::write_report(&a.dir, a.out.as_deref())?;
+    let r = granpack::study::report::write_report(&a.dir, a.out.as_deref())?;
     eprintln!(
         "{} ({} charts, {:.0} kB)",
         r.path.display(),
@@ -322,13 +332,13 @@ pub struct TradeoffArgs {
 pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
     let base = a.scene.load()?;
     let analysis = a.analysis.settings()?;
-    let opts = crate::study::tradeoff::TradeoffOptions {
+    let opts = granpack::study::tradeoff::TradeoffOptions {
         seeds: a.seeds,
         analysis,
     };
     let quiet = a.quiet;
-    let _lock = crate::io::atomic::prepare_output_dir(&a.out)?;
-    crate::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
+    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
+    granpack::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
         if !quiet {
             eprintln!("{m}");
         }
@@ -341,7 +351,7 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
             anyhow::bail!("--centres-sizes: each size must be at least 1000 spheres");
         }
         let analysis = a.analysis.settings()?;
-        crate::study::tradeoff::measure_centres(
+        granpack::study::tradeoff::measure_centres(
             &a.centres_sizes,
             a.seeds,
             &analysis,

@@ -1,19 +1,19 @@
-use crate::analysis::batch::{analyse_files, BatchOptions};
-use crate::analysis::contacts::ContactSettings;
-use crate::analysis::frame::{AnalysisSettings, SettingsError};
-use crate::analysis::rdf::{Bins, RdfSettings};
-use crate::analysis::region::Region;
-use crate::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
-use crate::analysis::xi::{SizeClasses, XiSettings};
-use crate::analysis::Length;
-use crate::io::{AtomicFile, FrameSelection, ReadOptions};
-use crate::results::merge::{ShardState, SHARD_FILE};
-use crate::results::{
+use anyhow::Result;
+use clap::Args;
+use granpack::analysis::batch::{analyse_files, BatchOptions};
+use granpack::analysis::contacts::ContactSettings;
+use granpack::analysis::frame::{AnalysisSettings, SettingsError};
+use granpack::analysis::rdf::{Bins, RdfSettings};
+use granpack::analysis::region::Region;
+use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
+use granpack::analysis::xi::{SizeClasses, XiSettings};
+use granpack::analysis::Length;
+use granpack::io::{AtomicFile, FrameSelection, ReadOptions};
+use granpack::results::merge::{ShardState, SHARD_FILE};
+use granpack::results::{
     combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
     write_particle_rows, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER, XI_CSV_HEADER,
 };
-use anyhow::Result;
-use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::io::{IsTerminal, Write};
@@ -24,7 +24,12 @@ use std::process::ExitCode;
 #[derive(Args, Debug, Clone)]
 pub struct AnalysisOptions {
     /// Upper end of g(r): a length in file units, or in mean diameters with a `d` suffix.
-    #[arg(long, value_name = "LEN", default_value = "3d", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "LEN",
+        default_value = "3d",
+        allow_hyphen_values = true
+    )]
     rmax: Length,
     /// g(r) bin width (file units or `…d`); rounded so that a whole number of bins fits r_max.
     #[arg(
@@ -41,11 +46,16 @@ pub struct AnalysisOptions {
     /// g(r) from a random subset of its centres (neighbours from all particles): a fraction in
     /// (0, 1] or a count. Peak, minimum and CN then carry bootstrap standard errors (`*_se`).
     #[arg(long, value_name = "F|COUNT", allow_negative_numbers = true)]
-    centres: Option<crate::analysis::rdf::SampleSize>,
+    centres: Option<granpack::analysis::rdf::SampleSize>,
     /// The cheapest --centres share whose stated relative standard errors of peak g(r), CN, Z
     /// and every mean q_l are at most REL (0.01 = 1 %), chosen from a pilot of 2000 centres;
     /// the summary says what it chose.
-    #[arg(long, value_name = "REL", conflicts_with = "centres", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "REL",
+        conflicts_with = "centres",
+        allow_negative_numbers = true
+    )]
     fast: Option<f64>,
     /// Seed of the --centres (or --fast) subset (the same seed and file give the same centres).
     #[arg(long, value_name = "SEED", default_value_t = 0)]
@@ -55,9 +65,14 @@ pub struct AnalysisOptions {
     /// as `f32_edge_pairs`); `f32-exact` (as f32, those pairs re-binned in f64: the f64
     /// histogram, with `f32_changed_pairs`). Bonds are always decided in f64.
     #[arg(long, value_name = "f64|f32|f32-exact", default_value = "f64")]
-    sweep_precision: crate::neighbours::Precision,
+    sweep_precision: granpack::neighbours::Precision,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
-    #[arg(long, value_name = "TOL", default_value_t = 1e-6, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "TOL",
+        default_value_t = 1e-6,
+        allow_negative_numbers = true
+    )]
     contact_tolerance: f64,
     /// Steinhardt orders l, comma separated.
     #[arg(
@@ -104,10 +119,20 @@ pub struct AnalysisOptions {
     #[arg(long, value_name = "VAR", default_value = "r")]
     rdf_variable: RdfVariable,
     /// Upper end of the g(ξ) range.
-    #[arg(long, value_name = "XI", default_value_t = 2.5, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "XI",
+        default_value_t = 2.5,
+        allow_negative_numbers = true
+    )]
     xi_max: f64,
     /// g(ξ) bin width in ξ.
-    #[arg(long, value_name = "DXI", default_value_t = 0.01, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "DXI",
+        default_value_t = 0.01,
+        allow_negative_numbers = true
+    )]
     dxi: f64,
     /// Size classes for partial g(ξ), Z and CN per class pair and Z, local φ per class:
     /// `auto` (each distinct radius when there are at most 6, else the radius quartiles) or
@@ -142,8 +167,10 @@ impl AnalysisOptions {
                 bins: self.bins.map(Bins::Count).unwrap_or(Bins::Width(self.dr)),
                 centres: self
                     .centres
-                    .or(self.fast.map(crate::analysis::rdf::SampleSize::ErrorBelow))
-                    .map(|size| crate::analysis::rdf::CentreSample {
+                    .or(self
+                        .fast
+                        .map(granpack::analysis::rdf::SampleSize::ErrorBelow))
+                    .map(|size| granpack::analysis::rdf::CentreSample {
                         size,
                         seed: self.centres_seed,
                     }),
@@ -215,7 +242,7 @@ pub struct AnalyseArgs {
     /// `XLO,XHI,YLO,YHI,ZLO,ZHI`, optionally followed by boundary flags, e.g.
     /// `0,20,0,20,0,50,pp,pp,ff` (file units). Dumps keep their own box.
     #[arg(long = "box", value_name = "BOX", allow_hyphen_values = true)]
-    simbox: Option<crate::io::BoxSpec>,
+    simbox: Option<granpack::io::BoxSpec>,
     /// Add the analysed (wrapped) centres x, y, z to particles.csv.
     #[arg(long)]
     positions: bool,
@@ -229,7 +256,7 @@ pub struct AnalyseArgs {
     /// spreading one analysis over machines; needs --out, and `granpack merge` joins the parts
     /// into what one run writes.
     #[arg(long, value_name = "K/N")]
-    shard: Option<crate::io::Shard>,
+    shard: Option<granpack::io::Shard>,
 }
 
 /// Exit status of a run stopped by Ctrl-C (128 + SIGINT, as a shell reports it).
@@ -255,7 +282,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         Some(shard) => {
             let mut total = 0;
             for f in &a.files {
-                total += crate::io::dump::count_frames(f)?;
+                total += granpack::io::dump::count_frames(f)?;
             }
             let selected = a.frames.indices(total);
             Some((shard, selected.len(), shard.block(&selected).to_vec()))
@@ -278,7 +305,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     // Held to the end: the folder is this run's while it writes.
     let mut _out_lock = None;
     if let Some(dir) = &a.out {
-        _out_lock = Some(crate::io::atomic::prepare_output_dir(dir)?);
+        _out_lock = Some(granpack::io::atomic::prepare_output_dir(dir)?);
         let mut r = AtomicFile::create(dir.join("rdf.csv"))?;
         writeln!(r, "{RDF_CSV_HEADER}")?;
         let mut p = AtomicFile::create(dir.join("particles.csv"))?;
@@ -431,7 +458,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         summary["frames"].as_array().unwrap(),
         &Layout::of(&options.settings),
     );
-    if let Some(stats) = crate::results::frame_stats::frame_statistics(&table) {
+    if let Some(stats) = granpack::results::frame_stats::frame_statistics(&table) {
         summary["frame_statistics"] = stats;
     }
     if let Some(dir) = &a.out {
@@ -494,7 +521,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Some(crate::analysis::batch::BatchError::Cancelled { .. }) => {
+        Some(granpack::analysis::batch::BatchError::Cancelled { .. }) => {
             eprintln!(
                 "interrupted: {} frame(s) analysed{}",
                 result.frames_analysed,
