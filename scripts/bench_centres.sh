@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The --centres speed-up of the README: the 10^6-sphere file of scripts/bench_large.sh analysed
+# The --centres speed-up of docs/performance.md: the 10^6-sphere file of scripts/bench_large.sh analysed
 # exactly and with --centres 0.1 and 0.01, alternately in one shell (so that the host's load
 # falls on all alike), three rounds. Prints, per run, the wall time and the sum of the stages
 # --centres acts on (g(r) + contacts + bond list + Steinhardt), and at the end the ratio of the

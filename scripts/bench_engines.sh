@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The engine comparison of the README: the reference scene (N spheres grown from phi 1e-4 to 0.8
+# The engine comparison of docs/performance.md: the reference scene (N spheres grown from phi 1e-4 to 0.8
 # in 50 000 steps, Hertz, e = 0.5, seed 1) on granpack's engine (1 thread and all threads) and
 # exported with `granpack export lammps` to LAMMPS on 1 and 2 MPI ranks, in one script on the
 # same machine. Prints the wall time and the cost per particle-step of each.

@@ -1,4 +1,4 @@
-"""Read speed of every input format on one 10^6-sphere packing (the README's format table).
+"""Read speed of every input format on one 10^6-sphere packing (the format table of docs/performance.md).
 
 Converts the LIGGGHTS %g text dump made by scripts/bench_large.sh into each format granpack
 reads (written here with numpy, gzip, bz2, lzma, zstandard and meshio), analyses each with

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The large-file measurement of the README: a dense random packing of N spheres (default 10^6,
+# The large-file measurement of docs/performance.md: a dense random packing of N spheres (default 10^6,
 # phi = 0.58, LIGGGHTS %g format, ~55 MB) analysed end to end with the default settings
 # (g(r) to 3 d in 300 bins, contacts, q4/q6 with cutoff 1.2 d, all four output files).
 # Prints wall time, peak memory and the per-stage times. Usage: bash scripts/bench_large.sh [N]

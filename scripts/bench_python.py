@@ -1,4 +1,4 @@
-"""The Python package against the CLI and freud on one 10^6-sphere packing (the README's table).
+"""The Python package against the CLI and freud on one 10^6-sphere packing (the table of docs/performance.md).
 
 The packing is `granpack synth dense` (phi 0.58, written once with full precision). Each
 measurement runs in its own process, alternating, five times; medians are printed (this host is shared: single runs vary by ±10 %).

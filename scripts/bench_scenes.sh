@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# What the scene policies cost (README, "Polydisperse and frictional scenes"): the reference
+# What the scene policies cost (docs/commands/generate.md, "Polydisperse and frictional scenes"): the reference
 # scene (Hertz, e 0.5, 50 000 steps, seed 1) with today's kernel, with friction μ = 0.5
 # (granpack and, exported, LAMMPS on 1 rank), and a lognormal polydisperse scene (median 2 µm,
 # σ 0.3, truncated at 1.2 µm; granpack and LAMMPS), one after the other in this script on this machine.

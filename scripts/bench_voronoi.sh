@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Voronoi measurement of the README: dense random packings of N spheres (phi = 0.58, the
+# The Voronoi measurement of docs/performance.md: dense random packings of N spheres (phi = 0.58, the
 # files of bench_large.sh) analysed with the default settings, then with --voronoi, in the same
 # script; then freud's locality.Voronoi (no radii) on the same positions as the peer, when the
 # test venv (.venv) has freud. Prints wall time and peak memory of each, and granpack's stage

@@ -4,7 +4,7 @@
 # $GRANPACK_VENV) with its pytest checks against the CLI, freud, MDAnalysis, ASE, OVITO and
 # Dask, LAMMPS (`lammps[mpi]` from PyPI: the exported scene on one and two ranks against the
 # built-in engine), Debian's Chromium (a screenshot of the study report), and the cross-checks
-# against MDAnalysis and independent format writers.
+# against MDAnalysis and independent format writers, and the manual (mdBook) with its links.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # No debug info in the test build: linking it is a large share of the run (the release
@@ -13,6 +13,8 @@ export CARGO_PROFILE_RELEASE_DEBUG=0
 cargo test --release
 # The benchmarks are not run here, but they must build (cargo test leaves them out).
 cargo bench --no-run --quiet
+# The manual: the mdBook in docs/ builds, and every link of it and of the README resolves.
+bash scripts/book.sh
 venv="${GRANPACK_VENV:-.venv}"
 if ! "$venv/bin/python" -c "import MDAnalysis, zstandard, meshio, maturin, pytest, freud, ase, ovito, dask.distributed, pandas, psutil, PIL" 2>/dev/null \
   || [ ! -x "$venv/bin/lmp" ] || [ ! -x "$venv/bin/mpirun" ]; then

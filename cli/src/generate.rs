@@ -12,7 +12,7 @@ use std::process::ExitCode;
 /// Scene selection shared by `generate`, `schedule` (and later `run`).
 #[derive(Args, Debug, Clone)]
 pub struct SceneArgs {
-    /// Scene file (TOML, every key optional; see README). Without one: the reference study
+    /// Scene file (TOML, every key optional; see docs/commands/generate.md). Without one: the reference study
     /// (1000 spheres of 2e-6 m grown from φ 1e-4 to 0.8 in 50000 steps of 1e-7 s, Hertz, e 0.5).
     #[arg(value_name = "SCENE.toml")]
     pub scene: Option<PathBuf>,

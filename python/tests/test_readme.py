@@ -1,4 +1,5 @@
-"""The README's first Python example runs as written, from the repository's root."""
+"""The Python examples of the README and the manual (docs/python.md) run as written, from the
+repository's root."""
 import os
 import re
 
@@ -37,10 +38,16 @@ def undefined_names(block):
     return sorted(set(used) - defined)
 
 
-def test_every_readme_python_block_imports_what_it_uses():
+def test_the_manual_opens_with_the_readme_example():
+    # The README's example runs above; the manual's first block is the same text.
+    first = lambda name: re.search(r"```python\n(.*?)```", (REPO / name).read_text(), re.S).group(1)
+    assert first("docs/python.md") == first("README.md")
+
+
+def test_every_python_block_of_the_manual_imports_what_it_uses():
     # The Dask example once used glob without importing it. The other blocks continue the
     # first (they use its granpack and frame objects), so they are read after it.
-    text = (REPO / "README.md").read_text()
+    text = (REPO / "docs" / "python.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert len(blocks) >= 3
     dask = next(b for b in blocks if "analyse_many" in b)

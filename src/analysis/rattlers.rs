@@ -8,8 +8,8 @@
 //! contact graph. The result does not depend on the order of removal (the k-core is unique),
 //! so the peeling below is deterministic.
 //!
-//! Not yet wired to `granpack analyse` (`--rattlers` of issue 12); this is the algorithm and
-//! its tests.
+//! `granpack analyse --rattlers` runs it on the contact graph of a frame (the pipeline's
+//! contacts stage); this is the algorithm and its tests.
 
 /// Which particles are rattlers, given each particle's contact list (symmetric: j in i's list
 /// exactly when i is in j's, as contact lists are; repeated entries count as repeated

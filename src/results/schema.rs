@@ -1079,6 +1079,12 @@ pub fn particle_columns(layout: &Layout, wigner: bool, positions: bool) -> Vec<S
 }
 
 /// `granpack metrics`: every field with its unit and definition, as a Markdown table.
+/// A definition as the text of a Markdown table cell: `|` would end the cell and `<` open an
+/// HTML tag (`2 <r>`), so both are escaped with a backslash.
+fn markdown_cell(text: &str) -> String {
+    text.replace('|', "\\|").replace('<', "\\<")
+}
+
 pub fn markdown() -> String {
     let mut s =
         String::from("| JSON key | metrics.csv column | unit | definition |\n|---|---|---|---|\n");
@@ -1109,7 +1115,7 @@ pub fn markdown() -> String {
             s += &format!(
                 "| `{key}` | {col} | {} | {}{with} |\n",
                 f.unit,
-                f.definition.replace('|', "\\|")
+                markdown_cell(f.definition)
             );
         }
     }
@@ -1132,7 +1138,7 @@ pub fn markdown() -> String {
         s += &format!(
             "| `{name}` | {} | {}{when} |\n",
             c.unit,
-            c.definition.replace('|', "\\|")
+            markdown_cell(c.definition)
         );
     }
     s

@@ -167,7 +167,7 @@ fn read_snapshots(
     seeds: u64,
     dir: &Path,
     stems: &[String],
-) -> Result<Vec<Vec<crate::Frame>>> {
+) -> Result<Vec<Vec<crate::frame::Frame>>> {
     (0..seeds)
         .map(|k| {
             let mut s = scene.clone();

@@ -293,7 +293,7 @@ fn a_run_that_leaves_the_quasi_static_regime_says_so() {
     );
 }
 
-/// Words of a shell line: spaces split, single quotes group (all the README's lines need).
+/// Words of a shell line: spaces split, single quotes group (all the manual's lines need).
 fn shell_words(line: &str) -> Vec<String> {
     let mut words = Vec::new();
     let mut word = String::new();
@@ -316,10 +316,11 @@ fn shell_words(line: &str) -> Vec<String> {
 }
 
 #[test]
-fn the_readme_scene_examples_run_without_a_warning() {
+fn the_scene_examples_of_the_manual_run_without_a_warning() {
     // The lognormal example once warned (dt/T_Hertz 0.115) although `schedule` said nothing.
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
-    let lines: Vec<&str> = readme
+    let page = |p: &str| std::fs::read_to_string(format!("{}/{p}", crate::ROOT)).unwrap();
+    let text = page("README.md") + &page("docs/commands/generate.md");
+    let lines: Vec<&str> = text
         .lines()
         .filter(|l| l.starts_with("granpack generate --set"))
         .collect();

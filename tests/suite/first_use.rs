@@ -281,9 +281,9 @@ fn the_study_table_definitions_hold_for_a_polydisperse_scene() {
 }
 
 #[test]
-fn the_readme_lists_the_particle_columns_as_written() {
+fn the_manual_lists_the_particle_columns_as_written() {
     // It listed x, y, z, which only --positions writes.
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let readme = std::fs::read_to_string(format!("{}/docs/commands/analyse.md", crate::ROOT)).unwrap();
     let flat = readme.split_whitespace().collect::<Vec<_>>().join(" ");
     let lead = "`particles.csv` (a row per particle and frame: ";
     let at = flat.find(lead).unwrap() + lead.len();
@@ -298,7 +298,7 @@ fn the_readme_lists_the_particle_columns_as_written() {
     assert!(o.status.success());
     let header = std::fs::read_to_string(dir.path().join("particles.csv")).unwrap();
     let header = header.lines().next().unwrap().replace("q4,q6", "q_l").replace("avg_q4,avg_q6", "avg_q_l");
-    assert_eq!(listed.replace(", ", ","), header, "README: {listed}");
+    assert_eq!(listed.replace(", ", ","), header, "docs/commands/analyse.md: {listed}");
 }
 
 /// A bed: 2000 spheres of radius 0.3 in the lower fifth of a box 20 wide, walled along z.

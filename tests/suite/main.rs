@@ -13,6 +13,7 @@ mod fuzz_inputs;
 mod golden;
 mod input_defects;
 mod jamming;
+mod layers;
 mod lattices;
 mod polydisperse;
 mod reader;

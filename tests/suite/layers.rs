@@ -1,0 +1,91 @@
+//! The library's layers, as docs/architecture.md draws them: a module may use the modules of
+//! its own layer's lower neighbours and below, never one above. The picture and this table
+//! are the same list, checked here against every `crate::` path in the library's code.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Bottom to top; modules on one line share a layer and do not use each other.
+const LAYERS: &[&[&str]] = &[
+    &["numbers", "simd", "cancel", "buffer"],
+    &["frame"],
+    &["io", "synth"],
+    &["neighbours", "sim"],
+    &["analysis"],
+    &["results"],
+    &["plot"],
+    &["study"],
+];
+
+fn layer_of(module: &str) -> Option<usize> {
+    LAYERS.iter().position(|l| l.contains(&module))
+}
+
+/// The top-level modules a file uses through `crate::…`, comments and tests left out.
+fn uses(text: &str) -> BTreeSet<String> {
+    let code = text.split("#[cfg(test)]").next().unwrap_or(text);
+    let mut out = BTreeSet::new();
+    for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
+        for (at, _) in line.match_indices("crate::") {
+            let name: String = line[at + 7..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            out.insert(name);
+        }
+    }
+    out
+}
+
+fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn no_module_of_the_library_uses_a_layer_above_its_own() {
+    let src = Path::new(crate::ROOT).join("src");
+    let mut all = Vec::new();
+    files(&src, &mut all);
+    let mut wrong = Vec::new();
+    for f in &all {
+        let rel = f.strip_prefix(&src).unwrap();
+        let module = rel.iter().next().unwrap().to_str().unwrap().trim_end_matches(".rs");
+        if module == "lib" {
+            continue;
+        }
+        let own = layer_of(module).unwrap_or_else(|| panic!("{module} is in no layer"));
+        for used in uses(&std::fs::read_to_string(f).unwrap()) {
+            if used == module {
+                continue;
+            }
+            match layer_of(&used) {
+                Some(l) if l < own => {}
+                _ => wrong.push(format!("{} uses crate::{used}", rel.display())),
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "layer order broken:\n{}", wrong.join("\n"));
+}
+
+#[test]
+fn the_architecture_page_draws_these_layers() {
+    let page = std::fs::read_to_string(Path::new(crate::ROOT).join("docs/architecture.md")).unwrap();
+    for layer in LAYERS {
+        let line = layer.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(" ");
+        assert!(page.contains(&line), "docs/architecture.md lacks the layer line {line}");
+    }
+}
+
+#[test]
+fn the_check_sees_a_use_from_above() {
+    // The control: a path into a higher layer is found, one in a comment is not.
+    let found = uses("use crate::study::Sweep;\n// crate::plot in a comment\nfn f() { crate::numbers::human(1.0); }");
+    assert_eq!(found.into_iter().collect::<Vec<_>>(), ["numbers", "study"]);
+}
