@@ -2,6 +2,7 @@ use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use granpack::results::schema::{metric, Metric};
 use granpack::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
 use granpack::sim::ContactModel;
 use granpack::study::{StudyEngine, Sweep};
@@ -73,16 +74,20 @@ pub fn parse_model(s: &str) -> Result<ContactModel> {
 }
 
 /// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.
-pub const DEFAULT_Y: [&str; 4] = ["peak_g", "cn_first_min", "q6_mean", "z_mean"];
+pub fn default_y() -> Vec<String> {
+    [metric::PEAK_G, metric::CN_FIRST_MIN, metric::Q_MEAN.of_order(6), metric::Z_MEAN]
+        .map(Metric::name)
+        .to_vec()
+}
 
 /// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`),
 /// and the contact peak and CN of g(ξ) (`--rdf-variable xi`), the variable in which a
 /// polydisperse packing's contact peak is sharp.
-pub const OPTIONAL_Y: [&str; 4] = [
-    "phi_voronoi",
-    "z_non_rattler",
-    "xi_peak_g",
-    "xi_cn_first_min",
+pub const OPTIONAL_Y: [Metric; 4] = [
+    metric::PHI_VORONOI,
+    metric::Z_NON_RATTLER,
+    metric::XI_PEAK_G,
+    metric::XI_CN_FIRST_MIN,
 ];
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
@@ -198,11 +203,11 @@ fn write_default_charts(
     by: &str,
 ) -> Result<Vec<PathBuf>> {
     let table = Table::read(&out.join("metrics.csv"))?;
-    let mut ys: Vec<String> = DEFAULT_Y.iter().map(|s| s.to_string()).collect();
+    let mut ys = default_y();
     // The optional analyses' headline numbers, when the run computed them.
-    for extra in OPTIONAL_Y {
-        if table.column(extra).is_some() {
-            ys.push(extra.to_string());
+    for extra in OPTIONAL_Y.map(Metric::name) {
+        if table.column(&extra).is_some() {
+            ys.push(extra);
         }
     }
     let dir = out.join("charts");
@@ -238,11 +243,7 @@ pub struct PlotArgs {
     #[arg(long, default_value = "phi")]
     x: String,
     /// Columns to chart, one chart each (per facet), comma separated.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "peak_g,cn_first_min,q6_mean,z_mean"
-    )]
+    #[arg(long, value_delimiter = ',', default_values_t = default_y())]
     y: Vec<String>,
     /// Column whose values are the lines of a chart (a file without it is one line); default
     /// `restitution`. A column given here must be in one of the files.

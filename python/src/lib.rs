@@ -10,7 +10,7 @@ use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::frame::{
     contacts_of, rdf_of, AnalysisSettings, FrameAnalysis, SettingsError,
 };
-use granpack::analysis::rdf::{Bins, CentreRegion, Rdf, RdfSettings};
+use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;
 use granpack::buffer::Buffer;
@@ -985,6 +985,8 @@ struct PyAnalysis {
     /// Wall time of each stage (s): neighbours, rdf, contacts, bond_list, steinhardt, gather.
     #[pyo3(get)]
     times: Py<PyAny>,
+    /// N and two headline metrics, read through their schema handles when computed.
+    repr: String,
 }
 
 #[pymethods]
@@ -1003,14 +1005,8 @@ impl PyAnalysis {
         pd.call_method1("DataFrame", (d,))
     }
 
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        let s = self.summary.bind(py);
-        Ok(format!(
-            "granpack.Analysis(n={}, peak_g={}, z_mean={})",
-            s.get_item("n")?,
-            s.get_item("rdf")?.get_item("peak_g")?,
-            s.get_item("contacts")?.get_item("z_mean")?
-        ))
+    fn __repr__(&self) -> String {
+        self.repr.clone()
     }
 }
 
@@ -1021,12 +1017,16 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
         &serde_json::to_value(&a.times).expect("times serialise"),
     )?;
     let rdf = rdf_arrays(py, &a.rdf)?;
+    let shown = [schema::metric::PEAK_G, schema::metric::Z_MEAN]
+        .map(|m| format!("{}={}", m.as_str(), m.column().read(&a)));
+    let repr = format!("granpack.Analysis(n={}, {})", a.info.n, shown.join(", "));
     let particles = particle_arrays(py, a)?;
     Ok(PyAnalysis {
         summary: summary.unbind(),
         rdf: rdf.unbind(),
         particles: particles.unbind(),
         times: times.unbind(),
+        repr,
     })
 }
 
@@ -1192,6 +1192,8 @@ impl PyRdf {
         self.rdf.as_ref().map_or(0, |r| r.frames)
     }
 
+    /// The pickled state: the settings and the summed g(r) through their serde forms (JSON
+    /// with round-trip floats, so that an unpickled Rdf adds frames to the same bits).
     fn __getstate__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item(
@@ -1199,30 +1201,8 @@ impl PyRdf {
             serde_json::to_string(&self.settings).expect("serialise"),
         )?;
         d.set_item("threads", self.threads)?;
-        if let Some(r) = &self.rdf {
-            d.set_item("r_max", r.r_max)?;
-            d.set_item("dr", r.dr)?;
-            d.set_item("mean_diameter", r.mean_diameter)?;
-            d.set_item("counts", r.counts.clone())?;
-            d.set_item("ideal", r.ideal.clone())?;
-            d.set_item("centres", r.centres)?;
-            d.set_item("frames", r.frames)?;
-            d.set_item("region_lo", r.region.lo)?;
-            d.set_item("region_hi", r.region.hi)?;
-            d.set_item("region_volume", r.region.volume)?;
-            d.set_item("region", r.region.description.clone())?;
-            if let Some(sample) = &r.sample {
-                d.set_item("sample_eligible", sample.eligible)?;
-                d.set_item("sample_group_centres", sample.group_centres.clone())?;
-                d.set_item("sample_group_counts", sample.group_counts.clone())?;
-            }
-            if let Some(rounding) = &r.rounding {
-                d.set_item(
-                    "rounding",
-                    serde_json::to_string(rounding).expect("serialise"),
-                )?;
-            }
-        }
+        let rdf = self.rdf.as_ref().map(|r| serde_json::to_string(r).expect("serialise"));
+        d.set_item("rdf", rdf)?;
         Ok(d)
     }
 
@@ -1232,42 +1212,12 @@ impl PyRdf {
                 .ok_or_else(|| PyValueError::new_err(format!("Rdf state without {k}")))
         };
         self.threads = get("threads")?.extract()?;
-        self.rdf = if d.contains("counts")? {
-            Some(Rdf {
-                r_max: get("r_max")?.extract()?,
-                dr: get("dr")?.extract()?,
-                mean_diameter: get("mean_diameter")?.extract()?,
-                counts: get("counts")?.extract()?,
-                ideal: get("ideal")?.extract()?,
-                centres: get("centres")?.extract()?,
-                frames: get("frames")?.extract()?,
-                region: CentreRegion {
-                    lo: get("region_lo")?.extract()?,
-                    hi: get("region_hi")?.extract()?,
-                    volume: get("region_volume")?.extract()?,
-                    description: get("region")?.extract()?,
-                },
-                // A subsampled g(r) (analyse_many with `centres`) keeps its error groups.
-                sample: if d.contains("sample_eligible")? {
-                    Some(granpack::analysis::rdf::RdfSample {
-                        eligible: get("sample_eligible")?.extract()?,
-                        group_centres: get("sample_group_centres")?.extract()?,
-                        group_counts: get("sample_group_counts")?.extract()?,
-                    })
-                } else {
-                    None
-                },
-                // An f32 sweep keeps its rounding tally.
-                rounding: match d.get_item("rounding")? {
-                    Some(r) => Some(
-                        serde_json::from_str(&r.extract::<String>()?)
-                            .map_err(|e| PyValueError::new_err(format!("Rdf state: {e}")))?,
-                    ),
-                    None => None,
-                },
-            })
-        } else {
-            None
+        self.rdf = match get("rdf")?.extract::<Option<String>>()? {
+            Some(json) => Some(
+                serde_json::from_str(&json)
+                    .map_err(|e| PyValueError::new_err(format!("Rdf state: {e}")))?,
+            ),
+            None => None,
         };
         Ok(())
     }

@@ -76,7 +76,7 @@ pub fn rdf_of(
     let nb = prepare(frame, r_max)?;
     let centres = members.as_ref().map(|(reg, _, particles)| RegionCentres {
         region: reg,
-        name: region.expect("region").to_string(),
+        name: region.expect("members come from a given region").to_string(),
         particles: *particles,
     });
     Rdf::compute_with_pairs(frame, &nb, settings, None, None, centres.as_ref()).map(|(rdf, _)| rdf)

@@ -4,6 +4,7 @@
 //! The data a chart shows is built first ([`metric_charts`], [`rdf_chart`]) and rendered
 //! afterwards ([`render`]), so tests check the points and error bars, not pixels.
 
+use crate::results::schema::metric;
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -155,7 +156,7 @@ pub fn axis_label(table: &Table, column: &str) -> String {
     };
     // The simulator's φ (a study's run column) is the same Σ V_i / V as phi_nominal.
     let metric = if column == "phi" {
-        "phi_nominal"
+        metric::PHI_NOMINAL.as_str()
     } else {
         column
     };
@@ -197,7 +198,7 @@ pub fn metric_charts(
         for t in tables {
             let (Some(xc), Some(yc)) = (
                 t.column(x)
-                    .or_else(|| (x == "phi").then(|| t.column("phi_nominal")).flatten()),
+                    .or_else(|| (x == "phi").then(|| t.column(metric::PHI_NOMINAL.as_str())).flatten()),
                 t.column(y),
             ) else {
                 continue;
@@ -647,7 +648,7 @@ pub fn local_phi_chart(csv: &Path, run_name: &str) -> Result<Chart> {
         col("local_phi")?,
         col("density")?,
         col("k_gamma_density")?,
-        col("k_gamma")?,
+        col(metric::K_GAMMA.as_str())?,
         col("below_v_min_fraction")?,
     );
     type Curves = (Vec<Point>, Vec<(f64, f64)>, String, String);

@@ -861,6 +861,92 @@ pub fn columns(layout: &Layout) -> Vec<Column> {
     out
 }
 
+/// A metrics.csv column named in code. Code outside this file holds these handles and never
+/// a column's name as text, so that a metric is renamed in one place; a test looks for the
+/// names written out anywhere else, and another checks that every handle names a column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Metric {
+    column: &'static str,
+    /// The order l of a per-order column (`q{l}_{column}`); `None` for the others.
+    order: Option<usize>,
+    per_order: bool,
+}
+
+impl Metric {
+    const fn plain(column: &'static str) -> Metric {
+        Metric { column, order: None, per_order: false }
+    }
+
+    const fn per_order(column: &'static str) -> Metric {
+        Metric { column, order: None, per_order: true }
+    }
+
+    /// This per-order metric's column for order `l` (`Q_MEAN.of_order(6)` is `q6_mean`).
+    pub const fn of_order(self, l: usize) -> Metric {
+        assert!(self.per_order, "only per-order metrics have orders");
+        Metric { order: Some(l), ..self }
+    }
+
+    /// The name of a column that has no order, where a `&'static str` is needed.
+    pub const fn as_str(self) -> &'static str {
+        assert!(!self.per_order, "a per-order column's name depends on its order: use name()");
+        self.column
+    }
+
+    /// The column's name in metrics.csv (and in charts' and tables' column lists).
+    pub fn name(self) -> String {
+        match (self.per_order, self.order) {
+            (true, Some(l)) => format!("q{l}_{}", self.column),
+            (true, None) => panic!("{}: a per-order metric needs its order", self.column),
+            (false, _) => self.column.to_string(),
+        }
+    }
+
+    /// Its column in the tables above.
+    pub fn column(self) -> Column {
+        column_named(&self.name()).expect("every handle names a column (tested)")
+    }
+}
+
+/// The handles of the metrics code names: the tables, charts and checks that pick some.
+pub mod metric {
+    use super::Metric;
+    pub const PHI_NOMINAL: Metric = Metric::plain("phi_nominal");
+    pub const PEAK_G: Metric = Metric::plain("peak_g");
+    pub const PEAK_R_OVER_D: Metric = Metric::plain("peak_r_over_d");
+    pub const FIRST_MIN_R_OVER_D: Metric = Metric::plain("first_min_r_over_d");
+    pub const CN_FIRST_MIN: Metric = Metric::plain("cn_first_min");
+    pub const RDF_R_MAX_OVER_D: Metric = Metric::plain("rdf_r_max_over_d");
+    pub const RDF_DR_OVER_D: Metric = Metric::plain("rdf_dr_over_d");
+    pub const RDF_REGION: Metric = Metric::plain("rdf_region");
+    pub const Z_MEAN: Metric = Metric::plain("z_mean");
+    pub const MEAN_OVERLAP_OVER_D: Metric = Metric::plain("mean_overlap_over_d");
+    pub const MAX_OVERLAP_OVER_D: Metric = Metric::plain("max_overlap_over_d");
+    pub const CONTACT_TOLERANCE: Metric = Metric::plain("contact_tolerance");
+    pub const Z_NON_RATTLER: Metric = Metric::plain("z_non_rattler");
+    pub const RATTLER_FRACTION: Metric = Metric::plain("rattler_fraction");
+    pub const Q_NEIGHBOURS: Metric = Metric::plain("q_neighbours");
+    pub const Q_CUTOFF_OVER_D: Metric = Metric::plain("q_cutoff_over_d");
+    pub const REGION: Metric = Metric::plain("region");
+    pub const PHI_VORONOI: Metric = Metric::plain("phi_voronoi");
+    pub const LOCAL_PHI_MEAN: Metric = Metric::plain("local_phi_mean");
+    pub const LOCAL_PHI_SD: Metric = Metric::plain("local_phi_sd");
+    pub const K_GAMMA: Metric = Metric::plain("k_gamma");
+    pub const XI_PEAK_G: Metric = Metric::plain("xi_peak_g");
+    pub const XI_CN_FIRST_MIN: Metric = Metric::plain("xi_cn_first_min");
+    /// Per order: `q{l}_mean`, `q{l}_global`.
+    pub const Q_MEAN: Metric = Metric::per_order("mean");
+    pub const Q_GLOBAL: Metric = Metric::per_order("global");
+    /// Every handle, for the test that each names a column.
+    pub const ALL: &[Metric] = &[
+        PHI_NOMINAL, PEAK_G, PEAK_R_OVER_D, FIRST_MIN_R_OVER_D, CN_FIRST_MIN, RDF_R_MAX_OVER_D,
+        RDF_DR_OVER_D, RDF_REGION, Z_MEAN, MEAN_OVERLAP_OVER_D, MAX_OVERLAP_OVER_D,
+        CONTACT_TOLERANCE, Z_NON_RATTLER, RATTLER_FRACTION, Q_NEIGHBOURS, Q_CUTOFF_OVER_D,
+        REGION, PHI_VORONOI, LOCAL_PHI_MEAN, LOCAL_PHI_SD, K_GAMMA, XI_PEAK_G, XI_CN_FIRST_MIN,
+        Q_MEAN.of_order(6), Q_GLOBAL.of_order(6),
+    ];
+}
+
 /// The column called `name` (per-order names `q{l}_…` for any l).
 pub fn column_named(name: &str) -> Option<Column> {
     let l = name
@@ -1147,6 +1233,14 @@ pub fn markdown() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_metric_handle_names_a_column() {
+        for m in metric::ALL {
+            assert!(column_named(&m.name()).is_some(), "{m:?}");
+        }
+        assert_eq!(metric::Q_MEAN.of_order(4).name(), "q4_mean");
+    }
 
     #[test]
     fn column_names_are_unique_and_found_by_name() {

@@ -8,6 +8,7 @@ use super::{RunTimings, StudyRecord, RUN_COLUMNS, STUDY_JSON};
 use crate::io::atomic::write_text;
 use crate::numbers::{count, sig};
 use crate::plot::Table;
+use crate::results::schema::{metric, Metric};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -16,36 +17,34 @@ use std::path::{Path, PathBuf};
 /// The report's file name in a study folder.
 pub const REPORT_HTML: &str = "report.html";
 
-/// Metric columns shown in the report's table, in this order, when metrics.csv has them; the
-/// full table is metrics.csv beside the report.
-const TABLE_METRICS: [&str; 16] = [
-    "phi",
-    "peak_g",
-    "peak_r_over_d",
-    "first_min_r_over_d",
-    "cn_first_min",
-    "z_mean",
-    "mean_overlap_over_d",
-    "max_overlap_over_d",
-    "q4_mean",
-    "q6_mean",
-    "q6_global",
-    "phi_voronoi",
-    "local_phi_sd",
-    "z_non_rattler",
-    "rattler_fraction",
-    "warnings",
+/// Metrics shown in the report's table, in this order, when metrics.csv has them (between
+/// the study's φ and its warnings); the full table is metrics.csv beside the report.
+const TABLE_METRICS: [Metric; 14] = [
+    metric::PEAK_G,
+    metric::PEAK_R_OVER_D,
+    metric::FIRST_MIN_R_OVER_D,
+    metric::CN_FIRST_MIN,
+    metric::Z_MEAN,
+    metric::MEAN_OVERLAP_OVER_D,
+    metric::MAX_OVERLAP_OVER_D,
+    metric::Q_MEAN.of_order(4),
+    metric::Q_MEAN.of_order(6),
+    metric::Q_GLOBAL.of_order(6),
+    metric::PHI_VORONOI,
+    metric::LOCAL_PHI_SD,
+    metric::Z_NON_RATTLER,
+    metric::RATTLER_FRACTION,
 ];
 
 /// Columns of the first row that are settings of the analysis (the same in every row).
-const SETTING_COLUMNS: [&str; 7] = [
-    "rdf_r_max_over_d",
-    "rdf_dr_over_d",
-    "rdf_region",
-    "contact_tolerance",
-    "q_neighbours",
-    "q_cutoff_over_d",
-    "region",
+const SETTING_COLUMNS: [Metric; 7] = [
+    metric::RDF_R_MAX_OVER_D,
+    metric::RDF_DR_OVER_D,
+    metric::RDF_REGION,
+    metric::CONTACT_TOLERANCE,
+    metric::Q_NEIGHBOURS,
+    metric::Q_CUTOFF_OVER_D,
+    metric::REGION,
 ];
 
 /// What [`write_report`] wrote.
@@ -315,7 +314,10 @@ fn metrics_section(h: &mut String, table: &Table) {
             shown.push(c);
         }
     }
-    shown.extend(TABLE_METRICS);
+    let metrics: Vec<String> = TABLE_METRICS.iter().map(|m| m.name()).collect();
+    shown.push("phi");
+    shown.extend(metrics.iter().map(String::as_str));
+    shown.push("warnings");
     let shown: Vec<(&str, usize)> = shown
         .into_iter()
         .filter_map(|c| table.column(c).map(|k| (c, k)))
@@ -406,7 +408,8 @@ fn scene_section(h: &mut String, dir: &Path, record: Option<&StudyRecord>, runs:
 fn analysis_section(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
     h.push_str("<section id=\"analysis\">\n<h2>Analysis settings and definitions</h2>\n");
     h.push_str("<table class=\"kv\">\n");
-    for c in SETTING_COLUMNS {
+    for c in SETTING_COLUMNS.map(Metric::name) {
+        let c = c.as_str();
         if let (Some(k), Some(row)) = (table.column(c), table.rows.first()) {
             let (unit, definition) = definition_of(c);
             let _ = writeln!(

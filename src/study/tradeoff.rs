@@ -23,14 +23,15 @@ use crate::sim::{GrowthSchedule, Scene};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use std::time::Instant;
+use crate::results::schema::{metric, Metric};
 
-/// The reported quantities, as metrics.csv columns.
-pub const METRICS: [&str; 5] = [
-    "peak_g",
-    "cn_first_min",
-    "q6_mean",
-    "z_mean",
-    "mean_overlap_over_d",
+/// The reported quantities.
+pub const METRICS: [Metric; 5] = [
+    metric::PEAK_G,
+    metric::CN_FIRST_MIN,
+    metric::Q_MEAN.of_order(6),
+    metric::Z_MEAN,
+    metric::MEAN_OVERLAP_OVER_D,
 ];
 
 #[derive(Clone, Debug)]
@@ -112,12 +113,7 @@ fn row(
 }
 
 fn metrics_of(a: &FrameAnalysis) -> [f64; 5] {
-    METRICS.map(|m| metric(m).number(a))
-}
-
-/// The schema's column of a reported quantity.
-fn metric(name: &str) -> crate::results::Column {
-    crate::results::column_named(name).expect("tradeoff metrics are schema columns")
+    METRICS.map(|m| m.column().number(a))
 }
 
 /// Runs one simulator setting (all seeds) and returns [seed][milestone][metric] and the mean
@@ -145,7 +141,7 @@ fn simulate(
     let mut per_seed: Vec<Vec<[f64; 5]>> = Vec::new();
     let mut seconds = 0.0;
     for p in &result.points {
-        let columns = METRICS.map(|m| result.values(p.seed, m));
+        let columns = METRICS.map(|m| result.values(p.seed, &m.name()));
         let milestones = columns[0].len();
         per_seed.push(
             (0..milestones)
@@ -274,16 +270,16 @@ pub fn measure(
         .map(|m| snapshot_stem(m.target))
         .collect();
     let frames = read_snapshots(base, opts.seeds, &base_dir, &stems)?;
-    let mut ana_knobs: Vec<(&str, String, AnalysisSettings)> = Vec::new();
+    let mut ana_knobs: Vec<(String, String, AnalysisSettings)> = Vec::new();
     for dr in [0.0025, 0.005, 0.01, 0.02, 0.05] {
         let mut a = opts.analysis.clone();
         a.rdf.bins = Bins::Width(Length::Diameters(dr));
-        ana_knobs.push(("rdf_dr_over_d", dr.to_string(), a));
+        ana_knobs.push((metric::RDF_DR_OVER_D.name(), dr.to_string(), a));
     }
     for r_max in [5.0, 3.0, 2.0, 1.5] {
         let mut a = opts.analysis.clone();
         a.rdf.r_max = Length::Diameters(r_max);
-        ana_knobs.push(("rdf_r_max_over_d", r_max.to_string(), a));
+        ana_knobs.push((metric::RDF_R_MAX_OVER_D.name(), r_max.to_string(), a));
     }
     for (label, rule) in [
         ("cutoff:1.2d", NeighbourRule::Cutoff(Length::Diameters(1.2))),
@@ -293,7 +289,7 @@ pub fn measure(
     ] {
         let mut a = opts.analysis.clone();
         a.steinhardt.rule = rule;
-        ana_knobs.push(("q_neighbours", label.to_string(), a));
+        ana_knobs.push((metric::Q_NEIGHBOURS.name(), label.to_string(), a));
     }
     let mut reference: Option<(String, Summary)> = None;
     for (knob, label, settings) in &ana_knobs {
@@ -443,7 +439,7 @@ fn write_outputs(
                 Series {
                     reference: false,
                     curve: Vec::new(),
-                    label: m.to_string(),
+                    label: m.name(),
                     points,
                 }
             })
@@ -479,20 +475,26 @@ fn write_outputs(
 
 /// A knob as a chart's title names it (the table keeps the key it is set by).
 fn knob_title(knob: &str) -> &str {
+    let is = |m: Metric| knob == m.name();
     match knob {
         "timestep_s" => "timestep (s)",
         "grow_every" => "growth interval (steps)",
         "skin_diameters" => "Verlet skin (diameters)",
-        "rdf_dr_over_d" => "g(r) bin width (d)",
-        "rdf_r_max_over_d" => "g(r) range r_max (d)",
-        "q_neighbours" => "bond-order neighbour rule",
         "frames" => "frames averaged",
+        _ if is(metric::RDF_DR_OVER_D) => "g(r) bin width (d)",
+        _ if is(metric::RDF_R_MAX_OVER_D) => "g(r) range r_max (d)",
+        _ if is(metric::Q_NEIGHBOURS) => "bond-order neighbour rule",
         other => other,
     }
 }
 
 /// The metrics of the subsampled-centres rows: what `--centres` states an error for.
-pub const CENTRES_METRICS: [&str; 4] = ["peak_g", "cn_first_min", "z_mean", "q6_mean"];
+pub const CENTRES_METRICS: [Metric; 4] = [
+    metric::PEAK_G,
+    metric::CN_FIRST_MIN,
+    metric::Z_MEAN,
+    metric::Q_MEAN.of_order(6),
+];
 
 /// The shares of the subsampled-centres rows (after the exact reference).
 pub const CENTRES_SHARES: [f64; 4] = [0.3, 0.1, 0.03, 0.01];
@@ -545,8 +547,7 @@ pub fn measure_centres(
     if !base.steinhardt.ls.contains(&6) {
         base.steinhardt.ls.push(6);
     }
-    let column = |name: &str| metric(name);
-    let values = |a: &FrameAnalysis| CENTRES_METRICS.map(|m| column(m).number(a));
+    let values = |a: &FrameAnalysis| CENTRES_METRICS.map(|m| m.column().number(a));
     let mut rows = Vec::new();
     for &n in sizes {
         log(&format!(
@@ -665,7 +666,7 @@ fn three_digits(x: f64) -> String {
 fn write_csv(
     path: &Path,
     leading: [&str; 4],
-    (first, second, metrics): (&str, &str, &[&str]),
+    (first, second, metrics): (&str, &str, &[Metric]),
     trailing: &[&str],
     rows: impl Iterator<Item = Vec<String>>,
 ) -> Result<()> {
@@ -673,8 +674,8 @@ fn write_csv(
     let head: Vec<String> = leading
         .iter()
         .map(|c| c.to_string())
-        .chain(metrics.iter().map(|m| format!("{first}_{m}")))
-        .chain(metrics.iter().map(|m| format!("{second}_{m}")))
+        .chain(metrics.iter().map(|m| format!("{first}_{}", m.name())))
+        .chain(metrics.iter().map(|m| format!("{second}_{}", m.name())))
         .chain(trailing.iter().map(|c| c.to_string()))
         .collect();
     w.write_record(&head)?;

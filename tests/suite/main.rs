@@ -17,6 +17,7 @@ mod layers;
 mod lattices;
 mod polydisperse;
 mod reader;
+mod schema_names;
 mod shard_merge;
 mod sim;
 mod tilted;
