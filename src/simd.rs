@@ -1,6 +1,7 @@
 //! The one place that decides which build of a kernel runs (portable, AVX2, AVX-512): every
-//! kernel with a `#[target_feature]` build asks [`Kernel::best`] (or [`avx2_available`]) here,
-//! so detection, the order of preference and the override are the same for all of them.
+//! kernel with a `#[target_feature]` build asks [`Kernel::best`] here (and a kernel given a
+//! build asks [`Kernel::uses_avx2`]), so detection, the order of preference and the override
+//! are the same for all of them.
 //!
 //! `GRANPACK_SIMD=portable|avx2|avx512` caps the choice (for A/B measurements and for checking
 //! that every build gives the same bits); it is read once per process.
@@ -58,8 +59,13 @@ impl Kernel {
     }
 }
 
-/// Whether the AVX2 builds run (kernels compiled with `#[target_feature(enable = "avx2")]` are
-/// only called when this is true; their arithmetic is the same as the portable build's).
-pub fn avx2_available() -> bool {
-    Kernel::best() >= Kernel::Avx2
+impl Kernel {
+    /// Whether this build runs the AVX2 code. Kernels compiled with
+    /// `#[target_feature(enable = "avx2")]` are called only when this is true: for the AVX2
+    /// and AVX-512 builds (an AVX-512 kernel without a form of its own runs its AVX2 form),
+    /// and only where the CPU, within the cap, runs AVX2. Their arithmetic is the portable
+    /// build's.
+    pub fn uses_avx2(self) -> bool {
+        self >= Kernel::Avx2 && Kernel::best() >= Kernel::Avx2
+    }
 }

@@ -1654,7 +1654,7 @@ fn generate<'py>(
         Ok((c.frames, report.warnings))
     })?;
     let (frames, warnings) = result.map_err(|e| analysis_error(format!("{e:#}")))?;
-    warn_all(py, warnings.iter().map(String::as_str))?;
+    warn_all(py, warnings.iter().map(|w| w.text.as_str()))?;
     let list = PyList::empty(py);
     for (m, f, d) in frames {
         let item = PyDict::new(py);

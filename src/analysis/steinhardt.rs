@@ -17,7 +17,7 @@ use super::wigner::w_coefficients;
 use super::ylm::{index, Lanes, YlmTable, LANES};
 use super::Length;
 use crate::neighbours::{NeighbourList, Neighbours};
-use crate::simd::avx2_available;
+use crate::simd::Kernel;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -518,7 +518,7 @@ impl Steinhardt {
                 ),
             ranks,
         };
-        let avx2 = avx2_available();
+        let avx2 = Kernel::best().uses_avx2();
         // Per block: the bond sums, then (the block's rows being final) its share of the global
         // sum in rank order, then the rows turned from sums into means.
         let partial_sums: Vec<Vec<Complex64>> = qlm

@@ -130,7 +130,7 @@ impl Default for CellBuilder {
             edge_bits: [0; 64],
             owner: Box::new([[0; 64]; 64]),
             twice: [[0.0; 3]; 64],
-            avx2: crate::simd::avx2_available(),
+            avx2: Kernel::best().uses_avx2(),
         }
     }
 }
@@ -625,7 +625,7 @@ impl CellBuilder {
     /// A builder whose vertex test runs in `kernel` (or the best build below it this CPU runs).
     pub fn in_kernel(kernel: Kernel) -> CellBuilder {
         CellBuilder {
-            avx2: kernel >= Kernel::Avx2 && crate::simd::avx2_available(),
+            avx2: kernel.uses_avx2(),
             ..CellBuilder::default()
         }
     }
@@ -812,7 +812,7 @@ impl Tessellation {
         keep_neighbours: bool,
         kernel: Kernel,
     ) -> Result<Tessellation, NeedsMargin> {
-        let avx2 = kernel >= Kernel::Avx2 && crate::simd::avx2_available();
+        let avx2 = kernel.uses_avx2();
         let n = nb.len();
         let mean_diameter =
             2.0 * (0..n).map(|r| nb.radius(nb.point_of_rank(r))).sum::<f64>() / n.max(1) as f64;

@@ -146,13 +146,13 @@ impl PointGrid {
         PointGrid {
             grid,
             weights,
-            avx2: crate::simd::avx2_available(),
+            avx2: Kernel::best().uses_avx2(),
         }
     }
 
     /// The same grid, its row scan in `kernel` (or the best build below it this CPU runs).
     pub fn in_kernel(mut self, kernel: crate::simd::Kernel) -> Self {
-        self.avx2 = kernel >= crate::simd::Kernel::Avx2 && crate::simd::avx2_available();
+        self.avx2 = kernel.uses_avx2();
         self
     }
 

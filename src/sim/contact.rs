@@ -449,7 +449,7 @@ impl<D: Damping, C: Cohesion> ContactLaw<D, C> {
     pub fn batch_forces(&self, batch: &mut ContactBatch) {
         #[cfg(target_arch = "x86_64")]
         {
-            if crate::simd::avx2_available() {
+            if crate::simd::Kernel::best().uses_avx2() {
                 // SAFETY: the processor supports AVX2 (crate::simd checked it).
                 unsafe { self.batch_forces_avx2(batch) };
                 return;

@@ -66,7 +66,7 @@ pub struct Diagnostics {
     /// possible relative speed); 0 when nothing moves.
     pub dt_over_hertz_time: f64,
     /// Where the state leaves the quasi-static regime ([`super::regime`]); empty when it does not.
-    pub warnings: Vec<String>,
+    pub warnings: Vec<super::regime::SimWarning>,
     /// Σ(1/2)Iω², J (frictional scenes only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rotational_kinetic_energy_j: Option<f64>,
@@ -311,25 +311,25 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.
-    pub fn timestep_warnings(&self) -> Vec<String> {
+    pub fn timestep_warnings(&self) -> Vec<super::regime::SimWarning> {
         let mut w = Vec::new();
         if self.last_contacts == 0 {
             return w;
         }
         let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
         if rayleigh > WARN_DT_OVER_RAYLEIGH {
-            w.push(format!(
+            w.push(super::regime::SimWarning::new(super::regime::WarningKind::RayleighTime, format!(
                 "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
                 self.step,
                 self.volume_fraction()
-            ));
+            )));
         }
         if hertz > WARN_DT_OVER_HERTZ {
-            w.push(format!(
+            w.push(super::regime::SimWarning::new(super::regime::WarningKind::HertzTime, format!(
                 "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
                 self.step,
                 self.volume_fraction()
-            ));
+            )));
         }
         w
     }
@@ -679,7 +679,7 @@ fn kick_drift(x: &mut [[f64; 3]], v: &mut [[f64; 3]], f: &[[f64; 3]], kick: f64,
         ) -> f64 {
             body(x, v, f, kick, dt)
         }
-        if crate::simd::avx2_available() {
+        if crate::simd::Kernel::best().uses_avx2() {
             // SAFETY: the processor supports AVX2 (crate::simd checked it).
             return unsafe { avx2(x, v, f, kick, dt) };
         }

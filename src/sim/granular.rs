@@ -544,25 +544,25 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.
-    pub fn timestep_warnings(&self) -> Vec<String> {
+    pub fn timestep_warnings(&self) -> Vec<super::regime::SimWarning> {
         let mut w = Vec::new();
         if self.last_contacts == 0 {
             return w;
         }
         let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
         if rayleigh > WARN_DT_OVER_RAYLEIGH {
-            w.push(format!(
+            w.push(super::regime::SimWarning::new(super::regime::WarningKind::RayleighTime, format!(
                 "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} for the smallest spheres with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
                 self.step,
                 self.volume_fraction()
-            ));
+            )));
         }
         if hertz > WARN_DT_OVER_HERTZ {
-            w.push(format!(
+            w.push(super::regime::SimWarning::new(super::regime::WarningKind::HertzTime, format!(
                 "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} for the smallest spheres with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
                 self.step,
                 self.volume_fraction()
-            ));
+            )));
         }
         w
     }

@@ -40,7 +40,7 @@ pub trait Stepper: Send {
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
         None
     }
-    fn timestep_warnings(&self) -> Vec<String>;
+    fn timestep_warnings(&self) -> Vec<regime::SimWarning>;
     fn counters(&self) -> &StageCounters;
     fn schedule(&self) -> &GrowthSchedule;
     fn step_index(&self) -> u64;
@@ -69,7 +69,7 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     fn radii_by_id(&self) -> Vec<f64> {
         vec![self.law.radius_m(); self.len()]
     }
-    fn timestep_warnings(&self) -> Vec<String> {
+    fn timestep_warnings(&self) -> Vec<regime::SimWarning> {
         Simulation::timestep_warnings(self)
     }
     fn counters(&self) -> &StageCounters {
@@ -115,7 +115,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
         T::ACTIVE.then(|| GranularSimulation::state_by_id(self).3)
     }
-    fn timestep_warnings(&self) -> Vec<String> {
+    fn timestep_warnings(&self) -> Vec<regime::SimWarning> {
         GranularSimulation::timestep_warnings(self)
     }
     fn counters(&self) -> &StageCounters {
@@ -313,6 +313,16 @@ pub trait Observer {
     fn progress(&mut self, _step: u64, _total: u64, _volume_fraction: f64) {}
 }
 
+impl RunReport {
+    /// Reports `w` unless a warning of its kind was reported already.
+    fn warn_once(&mut self, w: regime::SimWarning, observer: &mut dyn Observer) {
+        if !self.warnings.iter().any(|r| r.kind == w.kind) {
+            observer.warning(&w.text);
+            self.warnings.push(w);
+        }
+    }
+}
+
 /// What a finished (or stopped) run measured.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RunReport {
@@ -323,7 +333,7 @@ pub struct RunReport {
     pub relaxed: Option<Diagnostics>,
     pub counters: StageCounters,
     pub wall_s: f64,
-    pub warnings: Vec<String>,
+    pub warnings: Vec<regime::SimWarning>,
     /// The reason the run stopped early, if it did.
     pub blow_up: Option<String>,
 }
@@ -361,17 +371,8 @@ pub fn run_with_frames(
      -> anyhow::Result<()> {
         while *next < milestones.len() && milestones[*next].event <= sim.event() {
             let d = sim.diagnostics();
-            // Once per kind ("overlap", "growth"): a run that leaves the regime usually stays out.
             for w in &d.warnings {
-                let kind = w.split(':').next().unwrap_or_default();
-                if !report
-                    .warnings
-                    .iter()
-                    .any(|r| r.starts_with(&format!("{kind}:")))
-                {
-                    observer.warning(w);
-                    report.warnings.push(w.clone());
-                }
+                report.warn_once(w.clone(), observer);
             }
             observer.milestone(&milestones[*next], sim, &d)?;
             report.milestones.push((milestones[*next].target, d));
@@ -382,7 +383,6 @@ pub fn run_with_frames(
     };
     emit(sim, &mut next, &mut report, observer)?;
     let total = sim.total_steps();
-    let mut warned = [false; 2];
     let grow_end = sim.schedule().events * sim.schedule().grow_every;
     // The state when growth ends: from then on nothing supplies energy.
     let mut after_growth: Option<Diagnostics> = None;
@@ -393,22 +393,14 @@ pub fn run_with_frames(
         let Some(w) = after.as_ref().and_then(|a| regime::energy_warning(a, d)) else {
             return;
         };
-        if !report.warnings.iter().any(|r| r.starts_with("energy:")) {
-            observer.warning(&w);
-            report.warnings.push(w);
-        }
+        report.warn_once(w, observer);
     };
     while sim.step_index() < total {
         match sim.step() {
             Ok(grew) => {
                 if grew {
                     for w in sim.timestep_warnings() {
-                        let kind = if w.starts_with("dt/T_Rayleigh") { 0 } else { 1 };
-                        if !warned[kind] {
-                            warned[kind] = true;
-                            observer.warning(&w);
-                            report.warnings.push(w);
-                        }
+                        report.warn_once(w, observer);
                     }
                     emit(sim, &mut next, &mut report, observer)?;
                 }

@@ -45,6 +45,51 @@
 //! Cohesive models hold an equilibrium overlap of their own (sJKR2: about 0.2 d for the study's
 //! material) and slow collisions stick: neither check applies to them.
 
+
+/// What a simulator warning is about. A run reports each kind once: a run that leaves its
+/// regime usually stays out of it, and one line says so.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum WarningKind {
+    /// Mean δ/d beyond Hertz's small-strain range.
+    SmallStrain,
+    /// Mean δ/d beyond what collisions and the volume fraction need.
+    Overlap,
+    /// The radii grow faster than one collision relaxes.
+    Growth,
+    /// The mechanical energy rose after growth with nothing to supply it.
+    Energy,
+    /// The timestep over the Rayleigh time of the smallest sphere.
+    RayleighTime,
+    /// The timestep over the Hertz collision time.
+    HertzTime,
+}
+
+/// A simulator warning: its kind, and its text as printed (with the numbers it is about).
+/// It is written out as its text (snapshot JSON, run.json, the study table).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimWarning {
+    pub kind: WarningKind,
+    pub text: String,
+}
+
+impl SimWarning {
+    pub fn new(kind: WarningKind, text: String) -> SimWarning {
+        SimWarning { kind, text }
+    }
+}
+
+impl std::fmt::Display for SimWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+impl serde::Serialize for SimWarning {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.text)
+    }
+}
+
 use super::engine::Diagnostics;
 use super::schedule::GrowthSchedule;
 
@@ -78,17 +123,18 @@ pub fn mechanical_energy_j(d: &Diagnostics) -> f64 {
 
 /// The warning when the mechanical energy at `now` exceeds that at the end of growth
 /// (`after_growth`) by more than [`ENERGY_RISE_TOLERANCE`], or is not finite.
-pub fn energy_warning(after_growth: &Diagnostics, now: &Diagnostics) -> Option<String> {
+pub fn energy_warning(after_growth: &Diagnostics, now: &Diagnostics) -> Option<SimWarning> {
     let (e0, e) = (mechanical_energy_j(after_growth), mechanical_energy_j(now));
     if e <= e0 * (1.0 + ENERGY_RISE_TOLERANCE) {
         return None;
     }
-    Some(format!(
+    let text = format!(
         "energy: the kinetic + elastic energy rose from {e0:.4e} J at the end of growth (step {}) to {e:.4e} J at step {} ({:+.2} %), with nothing to supply it: the integration adds energy (unresolved contacts); lower growth.timestep_s",
         after_growth.step,
         now.step,
         100.0 * (e / e0 - 1.0)
-    ))
+    );
+    Some(SimWarning::new(WarningKind::Energy, text))
 }
 
 /// The bound on the mean δ/d at nominal volume fraction `phi`, with `collision_overlap` the
@@ -161,13 +207,13 @@ impl Regime {
         d: &Diagnostics,
         schedule: &GrowthSchedule,
         count: usize,
-    ) -> Vec<String> {
+    ) -> Vec<SimWarning> {
         let mut w = Vec::new();
         if d.mean_overlap_over_diameter > HERTZ_SMALL_STRAIN_OVERLAP {
-            w.push(format!(
+            w.push(SimWarning::new(WarningKind::SmallStrain, format!(
                 "small strain: mean delta/d = {:.4} at volume fraction {:.4} (step {}) is beyond {HERTZ_SMALL_STRAIN_OVERLAP}, where Hertz's small-strain law no longer describes the contacts (contact radius a = √(R*δ) ≥ 0.32 r): the numbers describe a compressed solid more than a packing; lower growth.alpha_target",
                 d.mean_overlap_over_diameter, d.volume_fraction, d.step
-            ));
+            )));
         }
         if self.cohesive {
             return w;
@@ -182,10 +228,10 @@ impl Regime {
         };
         let bound = overlap_bound_from(phi_jamming, d.volume_fraction, collision);
         if d.mean_overlap_over_diameter > bound {
-            w.push(format!(
+            w.push(SimWarning::new(WarningKind::Overlap, format!(
                 "overlap: mean delta/d = {:.4} at volume fraction {:.4} (step {}) exceeds {bound:.4}, what collisions at this kinetic energy ({collision:.4}) and the volume fraction need: the radii grow faster than the contacts push the spheres apart; raise growth.grow_steps or growth.timestep_s",
                 d.mean_overlap_over_diameter, d.volume_fraction, d.step
-            ));
+            )));
         }
         let jammed_by_friction = self.frictional && d.volume_fraction > PHI_RANDOM_LOOSE;
         if let Some(g) = self
@@ -195,10 +241,10 @@ impl Regime {
             if g > WARN_GROWTH_PER_COLLISION
                 && d.mean_overlap_over_diameter > GROWTH_CHECK_MIN_OVERLAP
             {
-                w.push(format!(
+                w.push(SimWarning::new(WarningKind::Growth, format!(
                     "growth: the radii grow by {g:.2} times the overlap of one collision within it (2 r' t_c / delta_v at volume fraction {:.4}, step {}; bound {WARN_GROWTH_PER_COLLISION}): growth, not the contacts, sets the overlaps; raise growth.grow_steps or growth.timestep_s",
                     d.volume_fraction, d.step
-                ));
+                )));
             }
         }
         w
@@ -222,6 +268,8 @@ mod tests {
         assert!(energy_warning(&end, &at(200, 0.5, 1.0, None)).is_none());
         assert!(energy_warning(&end, &at(200, 1.0, 2.02, None)).is_none());
         let w = energy_warning(&end, &at(300, 2.0, 2.0, None)).unwrap();
+        assert_eq!(w.kind, WarningKind::Energy);
+        let w = w.text;
         assert!(
             w.starts_with("energy:") && w.contains("step 300") && w.contains("+33.33 %"),
             "{w}"

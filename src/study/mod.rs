@@ -557,7 +557,7 @@ impl Observer for StudyObserver<'_> {
             d.max_overlap_over_diameter.to_string(),
             d.kinetic_energy_j.to_string(),
             d.elastic_energy_j.to_string(),
-            d.warnings.join("; "),
+            d.warnings.iter().map(|w| w.text.as_str()).collect::<Vec<_>>().join("; "),
         ];
         let row = table_row(
             self.point,

@@ -600,7 +600,8 @@ fn energy_rising_after_growth_is_reported() {
         report
             .warnings
             .into_iter()
-            .filter(|w| w.starts_with("energy:"))
+            .filter(|w| w.kind == granpack::sim::regime::WarningKind::Energy)
+            .map(|w| w.text)
             .collect::<Vec<_>>()
     };
     let unstable = run(1.25e-6, 1.0);
