@@ -140,9 +140,9 @@ def analyse_many(
     readable by the workers), ``chunk`` frames per task; the client concatenates the per-frame
     records in frame order and sums g(r) frame by frame in that order, exactly as
     ``granpack analyse`` does, so the result is the command line's bit for bit. ``settings``
-    are those of :func:`analyse` (``rmax``, ``dr``, ``bins``, ``neighbours``, ``l``, ``w``,
-    ``contact_tolerance``, ``region``, ``voronoi``, ``rattlers``, ``radius``, ``centres``,
-    ``centres_seed``, ``fast``, ``sweep_precision``, ``threads`` per task)."""
+    are the analysis keywords of :func:`analyse` (``granpack._granpack.analysis_keywords()``:
+    the same set, parsed by the same code), plus ``radius`` (for files without one) and
+    ``threads`` per task."""
     paths = [str(paths)] if isinstance(paths, (str, bytes)) or hasattr(paths, "__fspath__") else [str(p) for p in paths]
     if "l" in settings:
         settings["l"] = list(settings["l"])

@@ -234,6 +234,98 @@ impl XiArgs {
     }
 }
 
+/// The keyword arguments of every analysis entry point (`analyse`, and `analyse_many` through
+/// `analyse_files`), with their defaults: one declaration and one parser ([`analysis_options`]),
+/// so that the entry points take the same options. Each is the command line's flag of that
+/// name (`rmax` is `--rmax`, `centres_seed` is `--centres-seed`).
+const ANALYSIS_KEYWORDS: &str = "rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None";
+
+/// The names of [`ANALYSIS_KEYWORDS`].
+fn analysis_keyword_names() -> Vec<&'static str> {
+    // Each name follows the start or a comma outside brackets (the default of `l` has one).
+    let mut names = Vec::new();
+    let (mut depth, mut start) = (0, 0);
+    for (i, c) in ANALYSIS_KEYWORDS.char_indices() {
+        match c {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            ',' if depth == 0 => start = i + 1,
+            '=' if depth == 0 && start <= i => {
+                names.push(ANALYSIS_KEYWORDS[start..i].trim());
+                start = usize::MAX;
+            }
+            _ => {}
+        }
+    }
+    names
+}
+
+/// The analysis keyword arguments the Python functions take (for their signatures and tests).
+#[pyfunction]
+fn analysis_keywords() -> Vec<&'static str> {
+    analysis_keyword_names()
+}
+
+/// The analysis settings of `options` (the keyword arguments of an entry point, `function`
+/// named for the error of an unknown one), checked once.
+fn analysis_options<'py>(
+    py: Python<'py>,
+    function: &str,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<AnalysisSettings> {
+    let known = analysis_keyword_names();
+    let empty = PyDict::new(py);
+    let options = options.unwrap_or(&empty);
+    for key in options.keys() {
+        let key: String = key.extract()?;
+        if !known.contains(&key.as_str()) {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "{function}() got an unexpected keyword argument '{key}' (its analysis options are {})",
+                known.join(", ")
+            )));
+        }
+    }
+    let get = |k: &str| options.get_item(k).ok().flatten().filter(|v| !v.is_none());
+    fn opt<'py, T>(v: Option<Bound<'py, PyAny>>, k: &str) -> PyResult<Option<T>>
+    where
+        T: for<'a> pyo3::FromPyObject<'a, 'py>,
+    {
+        v.map(|v| {
+            v.extract::<T>().map_err(|e| {
+                let e: PyErr = e.into();
+                PyValueError::new_err(format!("{k}: {e}"))
+            })
+        })
+        .transpose()
+    }
+    let extras = Extras {
+        region: opt(get("region"), "region")?,
+        centres: get("centres").map(|c| c.str().map(|s| s.to_string())).transpose()?,
+        fast: opt(get("fast"), "fast")?,
+        centres_seed: opt(get("centres_seed"), "centres_seed")?.unwrap_or(0),
+        sweep_precision: opt(get("sweep_precision"), "sweep_precision")?,
+        voronoi: opt(get("voronoi"), "voronoi")?.unwrap_or(false),
+        rattlers: opt(get("rattlers"), "rattlers")?,
+        xi: XiArgs {
+            rdf_variable: opt(get("rdf_variable"), "rdf_variable")?,
+            xi_max: opt(get("xi_max"), "xi_max")?,
+            dxi: opt(get("dxi"), "dxi")?,
+            size_classes: opt(get("size_classes"), "size_classes")?,
+        },
+    };
+    let neighbours: String = opt(get("neighbours"), "neighbours")?.unwrap_or_else(|| "cutoff:1.2d".into());
+    settings(
+        get("rmax").as_ref(),
+        get("dr").as_ref(),
+        opt(get("bins"), "bins")?,
+        &neighbours,
+        opt(get("l"), "l")?.unwrap_or_else(|| vec![4, 6]),
+        opt(get("w"), "w")?.unwrap_or(false),
+        opt(get("contact_tolerance"), "contact_tolerance")?.unwrap_or(1e-6),
+        extras,
+    )
+}
+
 /// The analysis settings of the keyword arguments, checked once.
 #[allow(clippy::too_many_arguments)]
 fn settings(
@@ -1032,49 +1124,14 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, rdf_variable = None, xi_max = None, dxi = None, size_classes = None, centres = None, centres_seed = 0, fast = None, sweep_precision = None, threads = None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,
-    rmax: Option<&Bound<'_, PyAny>>,
-    dr: Option<&Bound<'_, PyAny>>,
-    bins: Option<usize>,
-    neighbours: &str,
-    l: Vec<usize>,
-    w: bool,
-    contact_tolerance: f64,
-    region: Option<String>,
-    voronoi: bool,
-    rattlers: Option<u32>,
-    rdf_variable: Option<String>,
-    xi_max: Option<f64>,
-    dxi: Option<f64>,
-    size_classes: Option<String>,
-    centres: Option<&Bound<'_, PyAny>>,
-    centres_seed: u64,
-    fast: Option<f64>,
-    sweep_precision: Option<String>,
     threads: Option<usize>,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyAnalysis> {
-    let extras = Extras {
-        region,
-        centres: centres
-            .map(|c| c.str().map(|s| s.to_string()))
-            .transpose()?,
-        fast,
-        centres_seed,
-        sweep_precision,
-        voronoi,
-        rattlers,
-        xi: XiArgs {
-            rdf_variable,
-            xi_max,
-            dxi,
-            size_classes,
-        },
-    };
-    let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance, extras)?;
+    let s = analysis_options(py, "analyse", options)?;
     let f = frame.frame.clone();
     let a = interruptible(py, threads, |cancel| {
         FrameAnalysis::compute_cancellable(&f, &s, cancel)
@@ -1435,42 +1492,16 @@ impl PySteinhardt {
 /// Analyses the selected frames of `paths` as `granpack analyse` does; returns
 /// (frame records as JSON text, each frame's g(r), warnings). Used by `analyse_many`'s workers.
 #[pyfunction]
-#[pyo3(signature = (paths, frames, rmax = None, dr = None, bins = None, neighbours = "cutoff:1.2d", l = vec![4, 6], w = false, contact_tolerance = 1e-6, region = None, voronoi = false, rattlers = None, radius = None, centres = None, centres_seed = 0, fast = None, sweep_precision = None, threads = None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (paths, frames, *, radius = None, threads = None, **options))]
 fn analyse_files(
     py: Python<'_>,
     paths: &Bound<'_, PyAny>,
     frames: Option<&Bound<'_, PyAny>>,
-    rmax: Option<&Bound<'_, PyAny>>,
-    dr: Option<&Bound<'_, PyAny>>,
-    bins: Option<usize>,
-    neighbours: &str,
-    l: Vec<usize>,
-    w: bool,
-    contact_tolerance: f64,
-    region: Option<String>,
-    voronoi: bool,
-    rattlers: Option<u32>,
     radius: Option<f64>,
-    centres: Option<&Bound<'_, PyAny>>,
-    centres_seed: u64,
-    fast: Option<f64>,
-    sweep_precision: Option<String>,
     threads: Option<usize>,
+    options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(Vec<String>, Vec<PyRdf>, Vec<String>)> {
-    let extras = Extras {
-        region,
-        voronoi,
-        rattlers,
-        centres: centres
-            .map(|c| c.str().map(|s| s.to_string()))
-            .transpose()?,
-        centres_seed,
-        fast,
-        sweep_precision,
-        xi: XiArgs::default(),
-    };
-    let s = settings(rmax, dr, bins, neighbours, l, w, contact_tolerance, extras)?;
+    let s = analysis_options(py, "analyse_many", options)?;
     let files = paths_of(paths)?;
     let options = BatchOptions {
         settings: s.clone(),
@@ -1742,6 +1773,7 @@ fn _granpack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(select_frames, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(schema_fields, m)?)?;
     m.add_function(wrap_pyfunction!(metrics_columns, m)?)?;
     Ok(())

@@ -1,0 +1,43 @@
+"""The analysis entry points take one set of keyword arguments, parsed in one place."""
+import inspect
+
+import pytest
+
+import granpack
+from granpack import _granpack
+
+from conftest import FIXTURES
+
+
+def test_analyse_shows_every_analysis_keyword_and_threads():
+    shown = inspect.signature(granpack.analyse).parameters
+    assert list(shown)[0] == "frame"
+    assert set(_granpack.analysis_keywords()) | {"threads"} == set(shown) - {"frame"}
+
+
+def test_the_stub_lists_the_same_keywords():
+    # The .pyi is what editors show: it must not drift from what the function takes.
+    import ast
+    import pathlib
+
+    tree = ast.parse((pathlib.Path(granpack.__file__).parent / "_granpack.pyi").read_text())
+    stub = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "analyse")
+    names = {a.arg for a in stub.args.kwonlyargs}
+    assert names == set(_granpack.analysis_keywords()) | {"threads"}
+
+
+@pytest.mark.parametrize("call", ["analyse", "analyse_many"])
+def test_an_unknown_keyword_is_refused_by_both_entry_points(call):
+    frame = next(iter(granpack.read(str(FIXTURES / "sc_4.dump"))))
+    with pytest.raises(TypeError, match="unexpected keyword argument 'rmaxx'"):
+        if call == "analyse":
+            granpack.analyse(frame, rmaxx="3d")
+        else:
+            granpack.analyse_many(str(FIXTURES / "sc_4.dump"), rmaxx="3d")
+
+
+def test_both_entry_points_take_the_xi_options():
+    # analyse_many once lacked rdf_variable, xi_max, dxi and size_classes.
+    a = granpack.analyse(next(iter(granpack.read(str(FIXTURES / "three_frames.dump")))), rdf_variable="xi")
+    many = granpack.analyse_many(str(FIXTURES / "three_frames.dump"), frames="0", rdf_variable="xi")
+    assert many.frames[0]["xi"] == a.summary["xi"]
