@@ -240,6 +240,224 @@ struct Accumulate<'a> {
     weights: Option<&'a [f64]>,
 }
 
+impl Accumulate<'_> {
+    /// Every rank's bond sums q_lm (turned into means over its bonds), bond counts and weight
+    /// sums, and each block's share of the global sum over the ranks `mask` keeps.
+    fn block_sums(&self, n: usize, mask: Option<&[bool]>) -> BlockSums {
+        let stride = self.stride;
+        let mut qlm = vec![Complex64::new(0.0, 0.0); n * stride];
+        let mut counts = vec![0u32; n];
+        let mut weight_sums = vec![0.0f64; n];
+        let avx2 = Kernel::best().uses_avx2();
+        // Per block: the bond sums, then (the block's rows being final) its share of the global
+        // sum in rank order, then the rows turned from sums into means.
+        let partial_sums: Vec<Vec<Complex64>> = qlm
+            .par_chunks_mut(BLOCK * stride.max(1))
+            .zip(counts.par_chunks_mut(BLOCK))
+            .zip(weight_sums.par_chunks_mut(BLOCK))
+            .enumerate()
+            .map(|(b, ((rows, cnt), wsum))| {
+                // A stop request skips the remaining blocks (the caller discards the result).
+                if crate::cancel::stop_requested() {
+                    return vec![Complex64::new(0.0, 0.0); stride];
+                }
+                if avx2 {
+                    // SAFETY: the CPU supports AVX2 (checked at run time above).
+                    #[cfg(target_arch = "x86_64")]
+                    unsafe {
+                        self.block_avx2(b * BLOCK, rows, cnt, wsum)
+                    }
+                } else {
+                    self.block(b * BLOCK, rows, cnt, wsum)
+                }
+                let mut sum = vec![Complex64::new(0.0, 0.0); stride];
+                for (k, (row, &ws)) in rows.chunks_mut(stride.max(1)).zip(wsum.iter()).enumerate() {
+                    if mask.is_none_or(|m| m[b * BLOCK + k]) {
+                        for (s, v) in sum.iter_mut().zip(row.iter()) {
+                            *s += v;
+                        }
+                    }
+                    if ws > 0.0 {
+                        let inv = 1.0 / ws;
+                        row.iter_mut().for_each(|v| *v *= inv);
+                    }
+                }
+                sum
+            })
+            .collect();
+        (qlm, counts, weight_sums, partial_sums)
+    }
+}
+
+/// Per rank: q_lm means, bond counts, weight sums; per block: its share of the global sum.
+type BlockSums = (Vec<Complex64>, Vec<u32>, Vec<f64>, Vec<Vec<Complex64>>);
+
+/// What the per-rank pass over the orders reads.
+struct PerRank<'a> {
+    nb: &'a Neighbours,
+    list: &'a NeighbourList,
+    ls: &'a [usize],
+    offs: &'a [usize],
+    stride: usize,
+    qlm: &'a [Complex64],
+    counts: &'a [u32],
+}
+
+/// q_l and the Lechner–Dellago q̄_l of every rank for every l in one pass over the particles:
+/// `both[r * width + li]` = q_l, `[.. + nls + li]` = q̄_l and, with ŵ, `[.. + 2 nls + li]` = ŵ
+/// of the averaged q̄_lm (scale-free, so of their sum). NaN where a rank has no bond.
+fn per_rank_orders(p: &PerRank<'_>, width: usize, averaged: bool, wigner: bool) -> Vec<f64> {
+    let PerRank {
+        nb,
+        list,
+        ls,
+        offs,
+        stride,
+        qlm,
+        counts,
+    } = *p;
+    let avg_coeffs: Vec<_> = if wigner {
+        ls.iter().map(|&l| w_coefficients(l)).collect()
+    } else {
+        Vec::new()
+    };
+    let nls = ls.len();
+    let n = counts.len();
+    let mut both = vec![f64::NAN; n * width];
+    both.par_chunks_mut(width.max(1)).enumerate().for_each_init(
+        || vec![Complex64::new(0.0, 0.0); stride],
+        |acc, (r, out)| {
+            if counts[r] == 0 {
+                return;
+            }
+            let own = &qlm[r * stride..(r + 1) * stride];
+            for (li, &l) in ls.iter().enumerate() {
+                out[li] = norm_l(l, &own[offs[li]..offs[li] + l + 1]);
+            }
+            if !averaged {
+                return;
+            }
+            acc.copy_from_slice(own);
+            let mut members = 1usize;
+            for &pt in list.of(r) {
+                let k = nb.rank_of_point(pt as usize);
+                if counts[k] == 0 {
+                    continue;
+                }
+                for (a, v) in acc.iter_mut().zip(&qlm[k * stride..(k + 1) * stride]) {
+                    *a += v;
+                }
+                members += 1;
+            }
+            let inv = 1.0 / members as f64;
+            for (li, &l) in ls.iter().enumerate() {
+                let mut s = acc[offs[li]].norm_sqr();
+                for m in 1..=l {
+                    s += 2.0 * acc[offs[li] + m].norm_sqr();
+                }
+                out[nls + li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
+            }
+            for (li, (&l, c)) in ls.iter().zip(&avg_coeffs).enumerate() {
+                out[2 * nls + li] = w_hat(c, l, &acc[offs[li]..offs[li] + l + 1]);
+            }
+        },
+    );
+    both
+}
+
+/// The per-rank orders of [`per_rank_orders`] with what their frame numbers need.
+struct OrderTable<'a> {
+    both: &'a [f64],
+    width: usize,
+    nls: usize,
+    qlm: &'a [Complex64],
+    counts: &'a [u32],
+    stride: usize,
+    mask: Option<&'a [bool]>,
+}
+
+impl OrderTable<'_> {
+    /// Order `l` (the `li`-th, its q_lm at offset `o` of a rank's row): the per-rank q_l, q̄_l,
+    /// ŵ_l and ŵ̄_l columns and their frame summary, with the global Q_l `global`.
+    fn order(&self, li: usize, l: usize, o: usize, wigner: bool, global_q: Option<f64>) -> OrderL {
+        let OrderTable {
+            both,
+            width,
+            nls,
+            qlm,
+            counts,
+            stride,
+            mask,
+        } = *self;
+        let n = counts.len();
+        let column = |c: usize| -> Vec<f64> { both.par_chunks(width).map(|row| row[c]).collect() };
+        let (q, q_avg) = (column(li), column(nls + li));
+        let w_avg = wigner.then(|| column(2 * nls + li));
+        let w = wigner.then(|| {
+            let coeffs = w_coefficients(l);
+            (0..n)
+                .into_par_iter()
+                .map(|r| {
+                    if counts[r] == 0 {
+                        f64::NAN
+                    } else {
+                        w_hat(&coeffs, l, &qlm[r * stride + o..r * stride + o + l + 1])
+                    }
+                })
+                .collect::<Vec<f64>>()
+        });
+        let summary = OrderSummary {
+            l,
+            mean: mean_defined(&q, mask),
+            averaged_mean: mean_defined(&q_avg, mask),
+            global: global_q,
+            w_mean: w.as_deref().and_then(|w| mean_defined(w, mask)),
+            averaged_w_mean: w_avg.as_deref().and_then(|w| mean_defined(w, mask)),
+            undefined: counts
+                .iter()
+                .enumerate()
+                .filter(|&(r, &c)| c == 0 && mask.is_none_or(|m| m[r]))
+                .count(),
+        };
+        OrderL {
+            l,
+            q,
+            q_avg,
+            w,
+            w_avg,
+            summary,
+        }
+    }
+}
+
+/// Over the ranks `mask` keeps: the bonds, the sum of their weights (exactly the bonds without
+/// weights), and the global Q_lm sum over all of them, added block by block in rank order so
+/// that it does not depend on the threads.
+fn frame_totals(
+    counts: &[u32],
+    weight_sums: &[f64],
+    partial_sums: &[Vec<Complex64>],
+    mask: Option<&[bool]>,
+    stride: usize,
+) -> (usize, f64, Vec<Complex64>) {
+    let kept = |r: usize| mask.is_none_or(|m| m[r]);
+    let bonds: usize = (0..counts.len())
+        .filter(|&r| kept(r))
+        .map(|r| counts[r] as usize)
+        .sum();
+    let total_weight: f64 = (0..weight_sums.len())
+        .filter(|&r| kept(r))
+        .map(|r| weight_sums[r])
+        .sum();
+    let mut global = vec![Complex64::new(0.0, 0.0); stride];
+    for part in partial_sums {
+        for (g, v) in global.iter_mut().zip(part) {
+            *g += v;
+        }
+    }
+    (bonds, total_weight, global)
+}
+
 /// Up to four bonds waiting for their Y_lm: unit vector, row of the particle, row of the
 /// partner when it is in the same block (`usize::MAX` when not), and the evaluation scratch.
 struct BondQueue {
@@ -487,16 +705,9 @@ impl Steinhardt {
         let offs: Vec<usize> = settings
             .ls
             .iter()
-            .scan(0, |acc, &l| {
-                let o = *acc;
-                *acc += l + 1;
-                Some(o)
-            })
+            .scan(0, |at, &l| Some(std::mem::replace(at, *at + l + 1)))
             .collect();
         let stride: usize = settings.ls.iter().map(|l| l + 1).sum();
-        let mut qlm = vec![Complex64::new(0.0, 0.0); n * stride];
-        let mut counts = vec![0u32; n];
-        let mut weight_sums = vec![0.0f64; n];
         // Rule-symmetric lists (cutoff, contacts, first-min) hold every bond twice, i→j and
         // j→i, and Y_lm(−u) = (−1)^l Y_lm(u): within a block of ranks each bond is evaluated
         // once and added to both ends. Blocks have a fixed size, so the result does not depend
@@ -518,166 +729,55 @@ impl Steinhardt {
                 ),
             ranks,
         };
-        let avx2 = Kernel::best().uses_avx2();
-        // Per block: the bond sums, then (the block's rows being final) its share of the global
-        // sum in rank order, then the rows turned from sums into means.
-        let partial_sums: Vec<Vec<Complex64>> = qlm
-            .par_chunks_mut(BLOCK * stride.max(1))
-            .zip(counts.par_chunks_mut(BLOCK))
-            .zip(weight_sums.par_chunks_mut(BLOCK))
-            .enumerate()
-            .map(|(b, ((rows, cnt), wsum))| {
-                // A stop request skips the remaining blocks (the caller discards the result).
-                if crate::cancel::stop_requested() {
-                    return vec![Complex64::new(0.0, 0.0); stride];
-                }
-                if avx2 {
-                    // SAFETY: the CPU supports AVX2 (checked at run time above).
-                    #[cfg(target_arch = "x86_64")]
-                    unsafe {
-                        acc.block_avx2(b * BLOCK, rows, cnt, wsum)
-                    }
-                } else {
-                    acc.block(b * BLOCK, rows, cnt, wsum)
-                }
-                let mut sum = vec![Complex64::new(0.0, 0.0); stride];
-                for (k, (row, &ws)) in rows.chunks_mut(stride.max(1)).zip(wsum.iter()).enumerate() {
-                    if mask.is_none_or(|m| m[b * BLOCK + k]) {
-                        for (s, v) in sum.iter_mut().zip(row.iter()) {
-                            *s += v;
-                        }
-                    }
-                    if ws > 0.0 {
-                        let inv = 1.0 / ws;
-                        row.iter_mut().for_each(|v| *v *= inv);
-                    }
-                }
-                sum
-            })
-            .collect();
+        let (qlm, counts, weight_sums, partial_sums) = acc.block_sums(n, mask);
         let all_bonds: usize = counts.iter().map(|&c| c as usize).sum();
         let zero_length_bonds = list.bond_count() - all_bonds;
-        let bonds: usize = match mask {
-            None => all_bonds,
-            Some(m) => counts
-                .iter()
-                .zip(m)
-                .filter(|&(_, &k)| k)
-                .map(|(&c, _)| c as usize)
-                .sum(),
-        };
-        // Σ of the weights over the kept ranks (exactly `bonds` without weights).
-        let total_weight: f64 = weight_sums
-            .iter()
-            .enumerate()
-            .filter(|&(r, _)| mask.is_none_or(|m| m[r]))
-            .map(|(_, &w)| w)
-            .sum();
-        // Global Q_lm: the sum over all bonds, block by block in rank order (deterministic).
-        let mut global = vec![Complex64::new(0.0, 0.0); stride];
-        for part in &partial_sums {
-            for (g, v) in global.iter_mut().zip(part) {
-                *g += v;
-            }
-        }
+        let (bonds, total_weight, global) =
+            frame_totals(&counts, &weight_sums, &partial_sums, mask, stride);
         // q_l and the Lechner–Dellago q̄_l for every l in one pass over the particles:
         // `both[r * width + li]` = q_l, `[.. + nls + li]` = q̄_l and, with ŵ, `[.. + 2 nls + li]`
         // = ŵ of the averaged q̄_lm (scale-free, so of their sum).
         let nls = settings.ls.len();
         let width = if settings.wigner { 3 * nls } else { 2 * nls };
-        let avg_coeffs: Vec<_> = if settings.wigner {
-            settings.ls.iter().map(|&l| w_coefficients(l)).collect()
-        } else {
-            Vec::new()
-        };
-        let mut both = vec![f64::NAN; n * width];
-        both.par_chunks_mut(width.max(1)).enumerate().for_each_init(
-            || vec![Complex64::new(0.0, 0.0); stride],
-            |acc, (r, out)| {
-                if counts[r] == 0 {
-                    return;
-                }
-                let own = &qlm[r * stride..(r + 1) * stride];
-                for (li, &l) in settings.ls.iter().enumerate() {
-                    out[li] = norm_l(l, &own[offs[li]..offs[li] + l + 1]);
-                }
-                if !averaged {
-                    return;
-                }
-                acc.copy_from_slice(own);
-                let mut members = 1usize;
-                for &pt in list.of(r) {
-                    let k = nb.rank_of_point(pt as usize);
-                    if counts[k] == 0 {
-                        continue;
-                    }
-                    for (a, v) in acc.iter_mut().zip(&qlm[k * stride..(k + 1) * stride]) {
-                        *a += v;
-                    }
-                    members += 1;
-                }
-                let inv = 1.0 / members as f64;
-                for (li, &l) in settings.ls.iter().enumerate() {
-                    let mut s = acc[offs[li]].norm_sqr();
-                    for m in 1..=l {
-                        s += 2.0 * acc[offs[li] + m].norm_sqr();
-                    }
-                    out[nls + li] = (4.0 * PI / (2 * l + 1) as f64 * s).sqrt() * inv;
-                }
-                for (li, (&l, c)) in settings.ls.iter().zip(&avg_coeffs).enumerate() {
-                    out[2 * nls + li] = w_hat(c, l, &acc[offs[li]..offs[li] + l + 1]);
-                }
+        let both = per_rank_orders(
+            &PerRank {
+                nb,
+                list,
+                ls: &settings.ls,
+                offs: &offs,
+                stride,
+                qlm: &qlm,
+                counts: &counts,
             },
+            width,
+            averaged,
+            settings.wigner,
         );
-        let mut per_l = Vec::new();
-        for (li, &l) in settings.ls.iter().enumerate() {
-            let o = offs[li];
-            let column =
-                |c: usize| -> Vec<f64> { both.par_chunks(width).map(|row| row[c]).collect() };
-            let (q, q_avg) = (column(li), column(nls + li));
-            let w_avg = settings.wigner.then(|| column(2 * nls + li));
-            let w = settings.wigner.then(|| {
-                let coeffs = w_coefficients(l);
-                (0..n)
-                    .into_par_iter()
-                    .map(|r| {
-                        if counts[r] == 0 {
-                            f64::NAN
-                        } else {
-                            w_hat(&coeffs, l, &qlm[r * stride + o..r * stride + o + l + 1])
-                        }
-                    })
-                    .collect::<Vec<f64>>()
-            });
-            let global_q = (bonds > 0 && total_weight > 0.0).then(|| {
-                let g: Vec<Complex64> = global[o..o + l + 1]
-                    .iter()
-                    .map(|v| v / total_weight)
-                    .collect();
-                norm_l(l, &g)
-            });
-            let summary = OrderSummary {
-                l,
-                mean: mean_defined(&q, mask),
-                averaged_mean: mean_defined(&q_avg, mask),
-                global: global_q,
-                w_mean: w.as_deref().and_then(|w| mean_defined(w, mask)),
-                averaged_w_mean: w_avg.as_deref().and_then(|w| mean_defined(w, mask)),
-                undefined: counts
-                    .iter()
-                    .enumerate()
-                    .filter(|&(r, &c)| c == 0 && mask.is_none_or(|m| m[r]))
-                    .count(),
-            };
-            per_l.push(OrderL {
-                l,
-                q,
-                q_avg,
-                w,
-                w_avg,
-                summary,
-            });
-        }
+        let table = OrderTable {
+            both: &both,
+            width,
+            nls,
+            qlm: &qlm,
+            counts: &counts,
+            stride,
+            mask,
+        };
+        let per_l: Vec<OrderL> = settings
+            .ls
+            .iter()
+            .enumerate()
+            .map(|(li, &l)| {
+                let o = offs[li];
+                let global_q = (bonds > 0 && total_weight > 0.0).then(|| {
+                    let g: Vec<Complex64> = global[o..o + l + 1]
+                        .iter()
+                        .map(|v| v / total_weight)
+                        .collect();
+                    norm_l(l, &g)
+                });
+                table.order(li, l, o, settings.wigner, global_q)
+            })
+            .collect();
         Steinhardt {
             per_l,
             neighbour_count: counts,
