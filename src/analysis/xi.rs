@@ -190,116 +190,28 @@ impl XiRdf {
         tolerance: f64,
     ) -> Result<XiRdf, String> {
         let n = frame.len();
-        let max_r = frame.max_radius();
-        let reach = settings.xi_max * 2.0 * max_r;
+        let reach = settings.xi_max * 2.0 * frame.max_radius();
         let sel = CentreSelection::new(frame, reach, region)?;
         let edges = match &settings.classes {
             Some(c) => class_edges(c, &frame.radii),
             None => Vec::new(),
         };
-        let k = edges.len() + 1;
         let class_of: Vec<u16> = frame
             .radii
             .iter()
             .map(|&r| edges.iter().filter(|&&e| e <= r).count() as u16)
             .collect();
-        let analysed = |i: usize| inside.is_none_or(|m| m[i]);
-        // Moments of each class over the analysed particles (the neighbour population).
-        let mut moments = vec![[0.0f64; 4]; k];
-        for i in (0..n).filter(|&i| analysed(i)) {
-            let r = frame.radii[i];
-            let m = &mut moments[class_of[i] as usize];
-            m[0] += 1.0;
-            m[1] += r;
-            m[2] += r * r;
-            m[3] += r * r * r;
-        }
-        let population: f64 = moments.iter().map(|m| m[0]).sum();
-        let bins = settings.bins();
-        let dxi = settings.xi_max / bins as f64;
-        let f = 1.0 + tolerance;
-        struct Acc {
-            counts: Vec<u64>,
-            contacts: Vec<u64>,
-            centres: Vec<u64>,
-            /// Σ over centres of class a of ⟨(r_i + r)³⟩_b, per (a, b).
-            sigma3: Vec<f64>,
-        }
-        let zero = || Acc {
-            counts: vec![0; k * k * bins],
-            contacts: vec![0; k * k],
-            centres: vec![0; k],
-            sigma3: vec![0.0; k * k],
+        let sweep = Sweep {
+            frame,
+            nb,
+            settings,
+            sel: &sel,
+            inside,
+            tolerance,
+            moments: class_moments(&frame.radii, &class_of, edges.len() + 1, inside),
+            class_of: &class_of,
         };
-        // Blocks of ranks in order, each summed alone and the blocks added in order: the
-        // floating-point sums do not depend on the thread count.
-        const BLOCK: usize = 4096;
-        let blocks: Vec<Acc> = (0..n.div_ceil(BLOCK))
-            .into_par_iter()
-            .map(|blk| {
-                let mut acc = zero();
-                for rank in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
-                    let p = nb.point_of_rank(rank);
-                    let i = nb.origin(p);
-                    if !analysed(i) {
-                        continue;
-                    }
-                    let x = nb.points()[p];
-                    let ri = nb.radius(p);
-                    let a = class_of[i] as usize;
-                    let centre = (sel.inside)(&x);
-                    if centre {
-                        acc.centres[a] += 1;
-                        for (b, m) in moments.iter().enumerate() {
-                            if m[0] > 0.0 {
-                                acc.sigma3[a * k + b] += ri * ri * ri
-                                    + 3.0 * ri * ri * m[1] / m[0]
-                                    + 3.0 * ri * m[2] / m[0]
-                                    + m[3] / m[0];
-                            }
-                        }
-                    }
-                    let range = settings.xi_max * (ri + max_r);
-                    nb.for_each_within(p, range, |q, d2| {
-                        let j = nb.origin(q);
-                        let sigma = ri + nb.radius(q);
-                        let b = class_of[j] as usize;
-                        if d2 <= sigma * sigma * f * f {
-                            acc.contacts[a * k + b] += 1;
-                        }
-                        if centre {
-                            let xi = d2.sqrt() / sigma;
-                            let bin = (xi / dxi) as usize;
-                            if bin < bins {
-                                acc.counts[(a * k + b) * bins + bin] += 1;
-                            }
-                        }
-                    })
-                    .map_err(|e| e.to_string())
-                    .expect("layer built for the ξ range");
-                }
-                acc
-            })
-            .collect();
-        let mut acc = zero();
-        for b in blocks {
-            acc.counts
-                .iter_mut()
-                .zip(&b.counts)
-                .for_each(|(x, y)| *x += y);
-            acc.contacts
-                .iter_mut()
-                .zip(&b.contacts)
-                .for_each(|(x, y)| *x += y);
-            acc.centres
-                .iter_mut()
-                .zip(&b.centres)
-                .for_each(|(x, y)| *x += y);
-            acc.sigma3
-                .iter_mut()
-                .zip(&b.sigma3)
-                .for_each(|(x, y)| *x += y);
-        }
+        let acc = sweep.run();
         let total_centres: u64 = acc.centres.iter().sum();
         if total_centres == 0 {
             return Err(format!(
@@ -307,13 +219,189 @@ impl XiRdf {
             ));
         }
         let rho = sel.rho_nb(total_centres, n);
-        let shell = |bin: usize| {
-            let (x0, x1) = (bin as f64 * dxi, (bin + 1) as f64 * dxi);
-            4.0 / 3.0 * std::f64::consts::PI * (x1.powi(3) - x0.powi(3))
-        };
-        let histogram = |counts: Vec<u64>, ideal: Vec<f64>, centres: u64, what: String| Rdf {
-            r_max: settings.xi_max,
-            dr: dxi,
+        let (pairs, all_counts, all_ideal) = sweep.pair_histograms(&acc, rho);
+        let k = sweep.moments.len();
+        let moments = &sweep.moments;
+        let classes = (0..k)
+            .map(|c| SizeClass {
+                r_lo: (c > 0).then(|| edges[c - 1]),
+                r_hi: (c < edges.len()).then(|| edges[c]),
+                particles: moments[c][0] as usize,
+                mean_radius: moments[c][1] / moments[c][0],
+                z_mean: (0..k).map(|b| acc.contacts[c * k + b]).sum::<u64>() as f64 / moments[c][0],
+                local_phi_mean: None,
+            })
+            .collect();
+        let all = sweep.histogram(
+            all_counts,
+            all_ideal,
+            total_centres,
+            sel.description.clone(),
+        );
+        Ok(XiRdf {
+            all,
+            classes,
+            pairs: if settings.classes.is_some() {
+                pairs
+            } else {
+                Vec::new()
+            },
+            class_of,
+        })
+    }
+}
+
+/// Count, Σr, Σr², Σr³ of each size class over the analysed particles (`inside`, or all):
+/// the neighbour population whose radius moments make g(ξ)'s ideal-gas expectation exact.
+fn class_moments(
+    radii: &[f64],
+    class_of: &[u16],
+    k: usize,
+    inside: Option<&[bool]>,
+) -> Vec<[f64; 4]> {
+    let mut moments = vec![[0.0f64; 4]; k];
+    for i in (0..radii.len()).filter(|&i| inside.is_none_or(|m| m[i])) {
+        let r = radii[i];
+        let m = &mut moments[class_of[i] as usize];
+        m[0] += 1.0;
+        m[1] += r;
+        m[2] += r * r;
+        m[3] += r * r * r;
+    }
+    moments
+}
+
+/// The pair counts of g(ξ) by class pair (a centre of class a, a neighbour of class b).
+struct XiCounts {
+    /// Per (a, b, bin).
+    counts: Vec<u64>,
+    /// Contacts per (a, b).
+    contacts: Vec<u64>,
+    /// Centres per class.
+    centres: Vec<u64>,
+    /// Σ over centres of class a of ⟨(r_i + r)³⟩_b, per (a, b).
+    sigma3: Vec<f64>,
+}
+
+impl XiCounts {
+    fn zero(k: usize, bins: usize) -> XiCounts {
+        XiCounts {
+            counts: vec![0; k * k * bins],
+            contacts: vec![0; k * k],
+            centres: vec![0; k],
+            sigma3: vec![0.0; k * k],
+        }
+    }
+
+    fn add(&mut self, b: &XiCounts) {
+        self.counts
+            .iter_mut()
+            .zip(&b.counts)
+            .for_each(|(x, y)| *x += y);
+        self.contacts
+            .iter_mut()
+            .zip(&b.contacts)
+            .for_each(|(x, y)| *x += y);
+        self.centres
+            .iter_mut()
+            .zip(&b.centres)
+            .for_each(|(x, y)| *x += y);
+        self.sigma3
+            .iter_mut()
+            .zip(&b.sigma3)
+            .for_each(|(x, y)| *x += y);
+    }
+}
+
+/// One frame's g(ξ) sweep: what it reads.
+struct Sweep<'a> {
+    frame: &'a Frame,
+    nb: &'a Neighbours,
+    settings: &'a XiSettings,
+    sel: &'a CentreSelection,
+    inside: Option<&'a [bool]>,
+    tolerance: f64,
+    moments: Vec<[f64; 4]>,
+    class_of: &'a [u16],
+}
+
+impl Sweep<'_> {
+    /// Every analysed particle's pairs within ξ_max, binned by class pair. Blocks of ranks in
+    /// order, each summed alone and the blocks added in order: the floating-point sums do not
+    /// depend on the thread count.
+    fn run(&self) -> XiCounts {
+        const BLOCK: usize = 4096;
+        let n = self.frame.len();
+        let (k, bins) = (self.moments.len(), self.settings.bins());
+        let blocks: Vec<XiCounts> = (0..n.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(|blk| {
+                let mut acc = XiCounts::zero(k, bins);
+                for rank in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
+                    self.rank(rank, &mut acc);
+                }
+                acc
+            })
+            .collect();
+        let mut acc = XiCounts::zero(k, bins);
+        for b in &blocks {
+            acc.add(b);
+        }
+        acc
+    }
+
+    /// One rank's centre moments and pairs, added to `acc`.
+    fn rank(&self, rank: usize, acc: &mut XiCounts) {
+        let (nb, k, moments) = (self.nb, self.moments.len(), &self.moments);
+        let bins = self.settings.bins();
+        let dxi = self.settings.xi_max / bins as f64;
+        let f = 1.0 + self.tolerance;
+        let p = nb.point_of_rank(rank);
+        let i = nb.origin(p);
+        if !self.inside.is_none_or(|m| m[i]) {
+            return;
+        }
+        let x = nb.points()[p];
+        let ri = nb.radius(p);
+        let a = self.class_of[i] as usize;
+        let centre = (self.sel.inside)(&x);
+        if centre {
+            acc.centres[a] += 1;
+            for (b, m) in moments.iter().enumerate() {
+                if m[0] > 0.0 {
+                    acc.sigma3[a * k + b] += ri * ri * ri
+                        + 3.0 * ri * ri * m[1] / m[0]
+                        + 3.0 * ri * m[2] / m[0]
+                        + m[3] / m[0];
+                }
+            }
+        }
+        let range = self.settings.xi_max * (ri + self.frame.max_radius());
+        nb.for_each_within(p, range, |q, d2| {
+            let j = nb.origin(q);
+            let sigma = ri + nb.radius(q);
+            let b = self.class_of[j] as usize;
+            if d2 <= sigma * sigma * f * f {
+                acc.contacts[a * k + b] += 1;
+            }
+            if centre {
+                let xi = d2.sqrt() / sigma;
+                let bin = (xi / dxi) as usize;
+                if bin < bins {
+                    acc.counts[(a * k + b) * bins + bin] += 1;
+                }
+            }
+        })
+        .map_err(|e| e.to_string())
+        .expect("layer built for the ξ range");
+    }
+
+    /// A g(ξ) histogram of these counts and expectations over `centres` centres.
+    fn histogram(&self, counts: Vec<u64>, ideal: Vec<f64>, centres: u64, what: String) -> Rdf {
+        let bins = self.settings.bins();
+        Rdf {
+            r_max: self.settings.xi_max,
+            dr: self.settings.xi_max / bins as f64,
             // ξ is already reduced: "r/d" of these histograms is ξ itself.
             mean_diameter: 1.0,
             counts,
@@ -321,13 +409,31 @@ impl XiRdf {
             centres,
             frames: 1,
             region: CentreRegion {
-                lo: sel.lo,
-                hi: sel.hi,
-                volume: sel.volume,
+                lo: self.sel.lo,
+                hi: self.sel.hi,
+                volume: self.sel.volume,
                 description: what,
             },
             sample: None,
             rounding: None,
+        }
+    }
+
+    /// The histogram and contact number Z of each class pair (a, b), and the counts and
+    /// expectations summed over the pairs (g(ξ) of all pairs).
+    #[allow(clippy::type_complexity)]
+    fn pair_histograms(
+        &self,
+        acc: &XiCounts,
+        rho: f64,
+    ) -> (Vec<(usize, usize, Rdf, f64)>, Vec<u64>, Vec<f64>) {
+        let (k, moments) = (self.moments.len(), &self.moments);
+        let bins = self.settings.bins();
+        let dxi = self.settings.xi_max / bins as f64;
+        let population: f64 = moments.iter().map(|m| m[0]).sum();
+        let shell = |bin: usize| {
+            let (x0, x1) = (bin as f64 * dxi, (bin + 1) as f64 * dxi);
+            4.0 / 3.0 * std::f64::consts::PI * (x1.powi(3) - x0.powi(3))
         };
         let mut pairs = Vec::new();
         let mut all_counts = vec![0u64; bins];
@@ -345,44 +451,11 @@ impl XiRdf {
                     all_ideal[bin] += ideal[bin];
                 }
                 let z = acc.contacts[a * k + b] as f64 / moments[a][0];
-                pairs.push((
-                    a,
-                    b,
-                    histogram(
-                        counts,
-                        ideal,
-                        acc.centres[a],
-                        format!("class {a} with class {b}"),
-                    ),
-                    z,
-                ));
+                let what = format!("class {a} with class {b}");
+                pairs.push((a, b, self.histogram(counts, ideal, acc.centres[a], what), z));
             }
         }
-        let classes = (0..k)
-            .map(|c| SizeClass {
-                r_lo: (c > 0).then(|| edges[c - 1]),
-                r_hi: (c < edges.len()).then(|| edges[c]),
-                particles: moments[c][0] as usize,
-                mean_radius: moments[c][1] / moments[c][0],
-                z_mean: (0..k).map(|b| acc.contacts[c * k + b]).sum::<u64>() as f64 / moments[c][0],
-                local_phi_mean: None,
-            })
-            .collect();
-        Ok(XiRdf {
-            all: histogram(
-                all_counts,
-                all_ideal,
-                total_centres,
-                sel.description.clone(),
-            ),
-            classes,
-            pairs: if settings.classes.is_some() {
-                pairs
-            } else {
-                Vec::new()
-            },
-            class_of,
-        })
+        (pairs, all_counts, all_ideal)
     }
 }
 
