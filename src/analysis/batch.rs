@@ -4,6 +4,7 @@ use super::frame::{AnalysisError, AnalysisSettings, FrameAnalysis};
 use super::rdf::Rdf;
 use crate::io::dump::count_frames;
 use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 #[derive(Clone, Debug, Default)]
@@ -34,7 +35,10 @@ impl std::fmt::Display for BatchError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             BatchError::Input(e) => write!(f, "{e}"),
-            BatchError::Cancelled { file, frame_in_file } => {
+            BatchError::Cancelled {
+                file,
+                frame_in_file,
+            } => {
                 write!(f, "interrupted during {file} frame {frame_in_file}")
             }
             BatchError::Analysis {
@@ -93,148 +97,222 @@ pub fn analyse_files(
         }
     };
     let files = &files[..];
-    // Frames whose timestep runs backwards (two runs in one file, restarts written over):
-    // frame statistics assume time order, so it is said once.
-    let mut last_timestep: Option<(u64, String)> = None;
-    let mut backwards_said = false;
-    let total = if options.frames.needs_total() {
-        let mut t = 0;
-        for f in files {
-            match count_frames(f) {
-                Ok(n) => t += n,
-                Err(e) => {
-                    result.error = Some(BatchError::Input(e));
-                    return result;
-                }
-            }
+    let total = match total_frames(files, options) {
+        Ok(t) => t,
+        Err(e) => {
+            result.error = Some(BatchError::Input(e));
+            return result;
         }
-        Some(t)
-    } else {
-        None
     };
     total_hint(total.map(|t| {
         (0..t)
             .filter(|&i| options.frames.contains(i, total))
             .count()
     }));
-    let last = options.frames.last_possible(total);
-    let mut index = 0usize;
-    'files: for path in files {
+    let mut run = Run {
+        options,
+        total,
+        last: options.frames.last_possible(total),
+        index: 0,
+        time_order: TimeOrder::default(),
+        on_frame,
+        result,
+    };
+    for path in files {
+        if run.file(path).is_break() {
+            break;
+        }
+    }
+    run.result
+}
+
+/// The frames of every file (for a selection that counts from the end), or `None` when the
+/// selection does not need it.
+fn total_frames(files: &[PathBuf], options: &BatchOptions) -> Result<Option<usize>, DumpError> {
+    if !options.frames.needs_total() {
+        return Ok(None);
+    }
+    let mut t = 0;
+    for f in files {
+        t += count_frames(f)?;
+    }
+    Ok(Some(t))
+}
+
+/// Frames whose timestep runs backwards (two runs in one file, restarts written over): frame
+/// statistics assume time order, so it is said once.
+#[derive(Default)]
+struct TimeOrder {
+    last: Option<(u64, String)>,
+    said: bool,
+}
+
+impl TimeOrder {
+    /// The warning for `frame` when it is the first to go back in time.
+    fn see(&mut self, frame: &crate::frame::Frame) -> Option<String> {
+        let here = format!("{} frame {}", frame.source, frame.index_in_file);
+        let mut warning = None;
+        if let Some((before, at)) = &self.last {
+            if frame.timestep < *before && !self.said {
+                self.said = true;
+                warning = Some(format!(
+                    "timesteps go backwards: {here} has timestep {} after {before} at {at}; the frames are analysed in file order, and frame statistics (block averages) take that order for time",
+                    frame.timestep
+                ));
+            }
+        }
+        self.last = Some((frame.timestep, here));
+        warning
+    }
+}
+
+/// The next frame when it is `wanted`, else skipped unparsed: `None` at the end of the file,
+/// `Some(None)` for a frame skipped.
+fn read_or_skip(
+    reader: &mut DumpReader,
+    wanted: bool,
+) -> Result<Option<Option<crate::frame::Frame>>, DumpError> {
+    if wanted {
+        reader.next_frame().map(|f| f.map(Some))
+    } else {
+        reader.skip_frame().map(|more| more.then_some(None))
+    }
+}
+
+/// Where a frame sits in the run, and how long it took to read.
+struct AnalysedAt {
+    index: usize,
+    read_seconds: f64,
+}
+
+/// One frame analysed, its g(r) added to the frames' sum, and handed to `on_frame`.
+fn analyse_frame(
+    frame: &crate::frame::Frame,
+    options: &BatchOptions,
+    at: AnalysedAt,
+    combined_rdf: &mut Option<Rdf>,
+    on_frame: &mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
+) -> Result<(), BatchError> {
+    let (file, frame_in_file) = (frame.source.clone(), frame.index_in_file);
+    let refused = |message: String| BatchError::Analysis {
+        file: file.clone(),
+        frame_in_file,
+        message,
+    };
+    let analysis = match FrameAnalysis::compute_cancellable(
+        frame,
+        &options.settings,
+        &crate::cancel::NoCancel,
+    ) {
+        Ok(a) => a,
+        Err(AnalysisError::Cancelled) => {
+            return Err(BatchError::Cancelled {
+                file: file.clone(),
+                frame_in_file,
+            })
+        }
+        Err(AnalysisError::Refused(message)) => return Err(refused(message)),
+    };
+    match combined_rdf.as_mut() {
+        None => *combined_rdf = Some(analysis.rdf.clone()),
+        Some(c) => c.add(&analysis.rdf).map_err(|message| {
+            refused(format!("{message}: give --rmax and --dr in d (the default) or use the same box for every frame"))
+        })?,
+    }
+    on_frame(AnalysedFrame {
+        index: at.index,
+        read_seconds: at.read_seconds,
+        analysis: &analysis,
+    })
+    .map_err(|e| refused(format!("writing results failed: {e}")))
+}
+
+/// One analysis over many files: the position in the frames, and what it has found.
+struct Run<'a> {
+    options: &'a BatchOptions,
+    total: Option<usize>,
+    /// The last frame index the selection can take.
+    last: Option<usize>,
+    /// The next frame's index over all the files.
+    index: usize,
+    time_order: TimeOrder,
+    on_frame: &'a mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
+    result: BatchResult,
+}
+
+impl Run<'_> {
+    /// The selected frames of one file; `Break` when the run ends here (an error, a stop, or
+    /// the last selected frame passed).
+    fn file(&mut self, path: &std::path::Path) -> ControlFlow<()> {
         // Single-frame formats are read whole at open: that time is the first frame's.
         let t_open = std::time::Instant::now();
-        let mut reader = match DumpReader::open(path, options.read.clone()) {
+        let mut reader = match DumpReader::open(path, self.options.read.clone()) {
             Ok(r) => r,
             Err(e) => {
-                result.error = Some(BatchError::Input(e));
-                break;
+                self.result.error = Some(BatchError::Input(e));
+                return ControlFlow::Break(());
             }
         };
         let mut open_seconds = t_open.elapsed().as_secs_f64();
         loop {
-            if last.is_some_and(|l| index > l) {
-                break 'files;
+            if self.last.is_some_and(|l| self.index > l) {
+                return ControlFlow::Break(());
             }
             if crate::cancel::stop_requested() {
-                result.error = Some(BatchError::Cancelled {
+                self.result.error = Some(BatchError::Cancelled {
                     file: path.display().to_string(),
                     frame_in_file: reader.frames_read(),
                 });
-                break 'files;
+                return ControlFlow::Break(());
             }
-            let wanted = options.frames.contains(index, total);
             let t_read = std::time::Instant::now();
-            let step = if wanted {
-                reader.next_frame().map(|f| f.map(Some))
-            } else {
-                reader.skip_frame().map(|more| more.then_some(None))
-            };
-            let frame = match step {
+            let frame = match read_or_skip(
+                &mut reader,
+                self.options.frames.contains(self.index, self.total),
+            ) {
                 Ok(None) => break,
                 Ok(Some(None)) => {
-                    index += 1;
+                    self.index += 1;
                     continue;
                 }
                 Ok(Some(Some(f))) => f,
                 Err(e) => {
-                    result.warnings.append(&mut reader.warnings);
-                    result.error = Some(BatchError::Input(e));
-                    break 'files;
+                    self.result.warnings.append(&mut reader.warnings);
+                    self.result.error = Some(BatchError::Input(e));
+                    return ControlFlow::Break(());
                 }
             };
             let read_seconds = t_read.elapsed().as_secs_f64() + open_seconds;
             open_seconds = 0.0;
-            let here = format!("{} frame {}", frame.source, frame.index_in_file);
-            if let Some((before, at)) = &last_timestep {
-                if frame.timestep < *before && !backwards_said {
-                    backwards_said = true;
-                    result.warnings.push(format!(
-                        "timesteps go backwards: {here} has timestep {} after {before} at {at}; the frames are analysed in file order, and frame statistics (block averages) take that order for time",
-                        frame.timestep
-                    ));
-                }
-            }
-            last_timestep = Some((frame.timestep, here));
+            self.result.warnings.extend(self.time_order.see(&frame));
             if frame.is_empty() {
                 // LIGGGHTS writes a frame before the first insertion: nothing to analyse.
-                result.empty_frames += 1;
-                result.warnings.push(format!(
+                self.result.empty_frames += 1;
+                self.result.warnings.push(format!(
                     "{}: frame {} (timestep {}) has no atoms; skipped",
                     frame.source, frame.index_in_file, frame.timestep
                 ));
-                index += 1;
+                self.index += 1;
                 continue;
             }
-            let analysis = match FrameAnalysis::compute_cancellable(
-                &frame,
-                &options.settings,
-                &crate::cancel::NoCancel,
-            ) {
-                Ok(a) => a,
-                Err(AnalysisError::Cancelled) => {
-                    result.error = Some(BatchError::Cancelled {
-                        file: frame.source.clone(),
-                        frame_in_file: frame.index_in_file,
-                    });
-                    break 'files;
-                }
-                Err(AnalysisError::Refused(message)) => {
-                    result.error = Some(BatchError::Analysis {
-                        file: frame.source.clone(),
-                        frame_in_file: frame.index_in_file,
-                        message,
-                    });
-                    break 'files;
-                }
-            };
-            match result.combined_rdf.as_mut() {
-                None => result.combined_rdf = Some(analysis.rdf.clone()),
-                Some(c) => {
-                    if let Err(message) = c.add(&analysis.rdf) {
-                        result.error = Some(BatchError::Analysis {
-                            file: frame.source.clone(),
-                            frame_in_file: frame.index_in_file,
-                            message: format!("{message}: give --rmax and --dr in d (the default) or use the same box for every frame"),
-                        });
-                        break 'files;
-                    }
-                }
-            }
-            if let Err(e) = on_frame(AnalysedFrame {
-                index,
+            let at = AnalysedAt {
+                index: self.index,
                 read_seconds,
-                analysis: &analysis,
-            }) {
-                result.error = Some(BatchError::Analysis {
-                    file: frame.source.clone(),
-                    frame_in_file: frame.index_in_file,
-                    message: format!("writing results failed: {e}"),
-                });
-                break 'files;
+            };
+            if let Err(e) = analyse_frame(
+                &frame,
+                self.options,
+                at,
+                &mut self.result.combined_rdf,
+                &mut *self.on_frame,
+            ) {
+                self.result.error = Some(e);
+                return ControlFlow::Break(());
             }
-            result.frames_analysed += 1;
-            index += 1;
+            self.result.frames_analysed += 1;
+            self.index += 1;
         }
-        result.warnings.append(&mut reader.warnings);
+        self.result.warnings.append(&mut reader.warnings);
+        ControlFlow::Continue(())
     }
-    result
 }

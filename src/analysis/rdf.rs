@@ -63,6 +63,44 @@ pub struct CentreSample {
     pub seed: u64,
 }
 
+/// The histogram of the centres dealt into error groups (`group`: each point's group, or
+/// none), summed over the groups, with the short pairs of `short`, the per-group counts that
+/// the standard errors need, and the f32 rounding tally. `sweep` is (r_max, bins, precision).
+fn sampled_counts(
+    nb: &Neighbours,
+    group: &[Option<u16>],
+    eligible: u64,
+    short: Option<ShortPairs<'_>>,
+    (r_max, nbins, precision): (f64, usize, Precision),
+) -> (Vec<u64>, Vec<[u32; 2]>, RdfSample, RoundingTally) {
+    let (group_counts, pairs, rounding) = crate::neighbours::centre_sweep(
+        nb.points(),
+        group,
+        SAMPLE_GROUPS,
+        short,
+        0.0,
+        r_max,
+        nbins,
+        precision,
+    );
+    let mut counts = vec![0u64; nbins];
+    for h in &group_counts {
+        for (c, x) in counts.iter_mut().zip(h) {
+            *c += x;
+        }
+    }
+    let mut group_centres = vec![0u64; SAMPLE_GROUPS];
+    for g in group.iter().flatten() {
+        group_centres[*g as usize] += 1;
+    }
+    let sample = RdfSample {
+        eligible,
+        group_centres,
+        group_counts,
+    };
+    (counts, pairs, sample, rounding)
+}
+
 /// The subsample of centres: m of the eligible particles (weight 1) in file order, drawn by a
 /// partial Fisher–Yates shuffle on a ChaCha8 stream of `seed` (so the choice depends on the seed and the file, not on the thread
 /// count or the layer's point order), the first m taken and dealt round-robin into the
@@ -447,7 +485,6 @@ impl Rdf {
                 (swept.hist, swept.pairs, eligible, None)
             }
             Some(cs) => {
-                let (group, taken) = sample_centres(nb, &weight, cs, frame.len());
                 // The bond pairs of the bond centres (all pairs of them: complete lists for
                 // those centres) from the same sweep.
                 let short = match (short_cutoff, bond_centres) {
@@ -459,32 +496,15 @@ impl Rdf {
                     }
                     _ => None,
                 };
-                let (group_counts, pairs, rounding) = crate::neighbours::centre_sweep(
-                    nb.points(),
+                let (group, taken) = sample_centres(nb, &weight, cs, frame.len());
+                let (counts, pairs, sample, rounding) = sampled_counts(
+                    nb,
                     &group,
-                    SAMPLE_GROUPS,
+                    eligible,
                     short,
-                    0.0,
-                    r_max,
-                    nbins,
-                    settings.precision,
+                    (r_max, nbins, settings.precision),
                 );
                 tally = rounding;
-                let mut counts = vec![0u64; nbins];
-                for h in &group_counts {
-                    for (c, x) in counts.iter_mut().zip(h) {
-                        *c += x;
-                    }
-                }
-                let mut group_centres = vec![0u64; SAMPLE_GROUPS];
-                for g in group.iter().flatten() {
-                    group_centres[*g as usize] += 1;
-                }
-                let sample = RdfSample {
-                    eligible,
-                    group_centres,
-                    group_counts,
-                };
                 (counts, pairs, taken, Some(sample))
             }
         };
