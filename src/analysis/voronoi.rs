@@ -246,6 +246,31 @@ impl CellBuilder {
         // cap's edges answers "is the reverse in the cap" in one lookup per edge; otherwise the
         // cap is listed and searched.
         let small = self.normal.len() <= 64;
+        let touched = self.mark_cap(small);
+        self.cap_boundary(small);
+        let mut rows = touched;
+        while rows != 0 {
+            self.edge_bits[rows.trailing_zeros() as usize] = 0;
+            rows &= rows - 1;
+        }
+        // The new vertices, in one loop without branches (so the divisions overlap), before any
+        // dropped vertex is written over.
+        self.fresh.clear();
+        for &(i, j, k) in &self.bound {
+            let x = self.slide(i, j, self.vertex(k), n, h);
+            let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+            reach2 = reach2.max(r2);
+            self.fresh.push((x, r2, [i, j, p]));
+        }
+        self.place_fresh();
+        self.reach2 = reach2;
+        true
+    }
+
+    /// The edges of the triangles `beyond` marks (the cap), into `edge_bits` (≤ 64 planes) or
+    /// `cap`; returns the planes whose rows of `edge_bits` it set.
+    #[inline(always)]
+    fn mark_cap(&mut self, small: bool) -> u64 {
         self.cap.clear();
         // The planes of the dropped vertices (rows of `edge_bits` to clear afterwards).
         let mut touched = 0u64;
@@ -270,6 +295,12 @@ impl CellBuilder {
                 }
             }
         }
+        touched
+    }
+
+    /// The cap's boundary into `bound` and its dropped vertices into `holes`.
+    #[inline(always)]
+    fn cap_boundary(&mut self, small: bool) {
         // The boundary edges (i, j) with their dropped vertex k, stored branch-free (every cap
         // edge is written, the shared ones are not kept), and the dropped vertices as holes.
         self.holes.clear();
@@ -295,20 +326,11 @@ impl CellBuilder {
                 }
             }
         }
-        let mut rows = touched;
-        while rows != 0 {
-            self.edge_bits[rows.trailing_zeros() as usize] = 0;
-            rows &= rows - 1;
-        }
-        // The new vertices, in one loop without branches (so the divisions overlap), before any
-        // dropped vertex is written over.
-        self.fresh.clear();
-        for &(i, j, k) in &self.bound {
-            let x = self.slide(i, j, self.vertex(k), n, h);
-            let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-            reach2 = reach2.max(r2);
-            self.fresh.push((x, r2, [i, j, p]));
-        }
+    }
+
+    /// The new vertices of `fresh` written into the holes and appended (see the comment inside).
+    #[inline(always)]
+    fn place_fresh(&mut self) {
         // The new vertices fill the holes, lowest first, and the rest are appended; holes left
         // over go from the highest down, each taken by the last vertex (then never a hole).
         let placed = self.holes.len().min(self.fresh.len());
@@ -336,8 +358,6 @@ impl CellBuilder {
             self.vr2.swap_remove(k);
             self.tri.swap_remove(k);
         }
-        self.reach2 = reach2;
-        true
     }
 
     /// Marks in `beyond` the vertices farther than `eps` beyond the plane n · x = h; returns
