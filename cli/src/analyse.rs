@@ -2,7 +2,7 @@ use anyhow::Result;
 use clap::Args;
 use granpack::analysis::batch::{analyse_files, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
-use granpack::analysis::frame::{AnalysisSettings, SettingsError};
+use granpack::analysis::settings::{AnalysisSettings, SettingsError};
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};

@@ -7,9 +7,9 @@
 
 use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
-use granpack::analysis::frame::{
-    contacts_of, rdf_of, AnalysisSettings, FrameAnalysis, SettingsError,
-};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::{AnalysisSettings, SettingsError};
+use granpack::analysis::lone::{contacts_of, rdf_of};
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;

@@ -1,7 +1,8 @@
 //! Many frames from many files: stream, select, analyse, and sum g(r) over frames.
 
-use super::frame::{AnalysisError, AnalysisSettings, FrameAnalysis};
+use super::frame::FrameAnalysis;
 use super::rdf::Rdf;
+use super::settings::{AnalysisError, AnalysisSettings};
 use crate::io::dump::count_frames;
 use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
 use std::ops::ControlFlow;

@@ -13,9 +13,9 @@
 //! that analysis is the next pilot, up to [`MAX_ROUNDS`] analyses, and a metric still above
 //! REL after them is named in a warning.
 
-use super::frame::{AnalysisError, AnalysisSettings, Cancel, FrameAnalysis};
+use super::frame::{FastChoice, FrameAnalysis};
 use super::rdf::{CentreSample, SampleSize};
-use serde::Serialize;
+use super::settings::{AnalysisError, AnalysisSettings, Cancel};
 
 /// Fewest centres of the pilot: enough for its 20 error groups to hold 100 centres each.
 pub const PILOT_CENTRES: u64 = 2000;
@@ -26,23 +26,6 @@ pub const MARGIN: f64 = 1.25;
 pub const EXACT_ABOVE: f64 = 0.5;
 /// Most analyses after the pilot.
 pub const MAX_ROUNDS: usize = 3;
-
-/// What `--fast` chose, for the record and the message.
-#[derive(Clone, Debug, Serialize)]
-pub struct FastChoice {
-    /// The relative standard error asked for.
-    pub threshold: f64,
-    pub pilot_centres: u64,
-    /// The share of centres chosen (1: all, exact).
-    pub fraction: f64,
-    /// The metric that needed the largest share.
-    pub limiting: String,
-    /// Analyses after the pilot (more than 1 when a result's stated error was still too
-    /// large and it served as the next pilot).
-    pub rounds: usize,
-    /// Per metric, the relative standard error the pilot predicts at the share finally used.
-    pub predicted: std::collections::BTreeMap<String, f64>,
-}
 
 /// The share f that brings a relative error r₀ at share f₀ down to `target` (see the module).
 pub fn share_for(relative_se: f64, f0: f64, target: f64) -> f64 {
@@ -130,11 +113,7 @@ pub fn compute(
             Default::default(),
         )
     } else {
-        let pilot = FrameAnalysis::compute_cancellable(
-            frame,
-            &with(SampleSize::Count(pilot_centres)),
-            cancel,
-        )?;
+        let pilot = super::pipeline::run(frame, &with(SampleSize::Count(pilot_centres)), cancel)?;
         let f0 = pilot.rdf.errors().map_or(1.0, |e| e.fraction);
         let metrics = bounded(&pilot);
         let (mut f, limiting) = largest_share(&metrics, f0, threshold / MARGIN, 0.0)
@@ -154,11 +133,7 @@ pub fn compute(
     let (mut fraction, mut limiting, mut rounds) = (fraction, limiting, 0);
     let mut a = loop {
         rounds += 1;
-        let a = FrameAnalysis::compute_cancellable(
-            frame,
-            &with(SampleSize::Fraction(fraction)),
-            cancel,
-        )?;
+        let a = super::pipeline::run(frame, &with(SampleSize::Fraction(fraction)), cancel)?;
         let f_now = a.rdf.errors().map_or(1.0, |e| e.fraction);
         let over: Vec<_> = bounded(&a)
             .into_iter()

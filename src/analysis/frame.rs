@@ -1,117 +1,11 @@
-//! The results of one frame's analysis, and the entry points that compute them: the whole
-//! analysis ([`FrameAnalysis::compute`], run by [`super::pipeline`]) and the lone g(r) and
-//! contact analyses the Python package offers.
+//! The results of one frame's analysis: what [`FrameAnalysis::compute`] returns (the entry is
+//! in `compute.rs`, the stages in [`super::pipeline`]).
 
-use super::contacts::{ContactSettings, ContactSummary, Contacts};
-use super::rdf::{Rdf, RdfMetrics, RdfSettings, RegionCentres};
-use super::region::{Region, Resolved};
+use super::contacts::{ContactSummary, Contacts};
+use super::rdf::{Rdf, RdfMetrics};
 use super::steinhardt::{OrderSummary, Steinhardt};
 use super::xi::XiRdf;
-use crate::frame::Frame;
-use crate::neighbours::Neighbours;
-use rayon::prelude::*;
 use serde::Serialize;
-
-pub use super::settings::{AnalysisError, AnalysisSettings, Cancel, NoCancel, SettingsError};
-
-/// The neighbour layer for range `reach`, after the crowding check: before anything allocates
-/// per pair, a crowd of coincident particles would need N² pairs.
-pub(super) fn neighbour_layer(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
-    crate::neighbours::check_crowding(frame, reach, frame.mean_diameter())
-        .map_err(|e| e.to_string())?;
-    Neighbours::build(frame, reach).map_err(|e| e.to_string())
-}
-
-/// The checks a lone g(r) or contact analysis starts with, and its neighbour layer.
-fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
-    super::checks::check_scales(frame)?;
-    if !reach.is_finite() {
-        return Err(format!(
-            "the analysis range {reach:e} is not finite: the particle sizes overflow"
-        ));
-    }
-    neighbour_layer(frame, reach)
-        .map_err(|e| format!("{e}; lower r_max (--rmax), or check the particle sizes"))
-}
-
-/// The region resolved on a frame's box, which particles (file order) lie in it and how many;
-/// an error when none does.
-pub(super) fn region_members(
-    frame: &Frame,
-    region: Option<&Region>,
-    d: f64,
-) -> Result<Option<(Resolved, Vec<bool>, usize)>, String> {
-    let Some(r) = region else {
-        return Ok(None);
-    };
-    let reg = r.resolve(&frame.simbox, d)?;
-    let inside: Vec<bool> = frame
-        .positions
-        .par_iter()
-        .map(|p| reg.contains(p))
-        .collect();
-    let n = inside.iter().filter(|&&k| k).count();
-    if n == 0 {
-        return Err(format!("no particle centre lies in the region {r}"));
-    }
-    Ok(Some((reg, inside, n)))
-}
-
-/// g(r) of one frame alone (the same counts as [`FrameAnalysis::compute`]'s), with its centres
-/// and density from `region` when given.
-pub fn rdf_of(
-    frame: &Frame,
-    settings: &RdfSettings,
-    region: Option<&Region>,
-) -> Result<Rdf, String> {
-    let reduced = frame.with_reduced_cell();
-    let frame = reduced.as_ref().unwrap_or(frame);
-    let d = if frame.is_empty() {
-        0.0
-    } else {
-        frame.mean_diameter()
-    };
-    let (r_max, _, _) = Rdf::bins_for(settings, d)?;
-    let members = region_members(frame, region, d)?;
-    let nb = prepare(frame, r_max)?;
-    let centres = members.as_ref().map(|(reg, _, particles)| RegionCentres {
-        region: reg,
-        name: region.expect("members come from a given region").to_string(),
-        particles: *particles,
-    });
-    Rdf::compute_with_pairs(frame, &nb, settings, None, None, centres.as_ref()).map(|(rdf, _)| rdf)
-}
-
-/// Contacts of one frame alone, with the per-particle counts in file order; the summary over
-/// the particles in `region` when given (contacts with every particle counted).
-pub fn contacts_of(
-    frame: &Frame,
-    settings: &ContactSettings,
-    region: Option<&Region>,
-) -> Result<(ContactSummary, Vec<u32>), String> {
-    let reduced = frame.with_reduced_cell();
-    let frame = reduced.as_ref().unwrap_or(frame);
-    let max_r = frame.max_radius();
-    let reach = 2.0 * max_r * (1.0 + settings.tolerance) * (1.0 + 1e-9);
-    let members = region_members(frame, region, frame.mean_diameter())?;
-    let nb = prepare(frame, reach)?;
-    let c = Contacts::compute(&nb, max_r, settings).map_err(|e| e.to_string())?;
-    let counts = (0..frame.len())
-        .into_par_iter()
-        .map(|i| c.count(nb.rank_of_particle(i)) as u32)
-        .collect();
-    let summary = match members {
-        None => c.summary,
-        Some((_, inside, _)) => {
-            let by_rank: Vec<bool> = (0..nb.len())
-                .into_par_iter()
-                .map(|r| inside[nb.origin(nb.point_of_rank(r))])
-                .collect();
-            c.summary_over(&by_rank, settings.tolerance)
-        }
-    };
-    Ok((summary, counts))
-}
 
 /// What a frame is, with the derived quantities every metric depends on.
 #[derive(Clone, Debug, Serialize)]
@@ -334,7 +228,7 @@ pub struct FrameAnalysis {
     /// With `--centres`: the sample the particle metrics are over, and their standard errors.
     pub sample: Option<ParticleSample>,
     /// With `--fast`: the share of centres it chose, and why.
-    pub fast: Option<super::fast::FastChoice>,
+    pub fast: Option<FastChoice>,
     /// g(ξ) and the size classes (with `--rdf-variable xi` or `--size-classes`).
     pub xi: Option<XiRdf>,
     /// Things the user should know about the numbers (e.g. an unevenly filled box).
@@ -342,30 +236,6 @@ pub struct FrameAnalysis {
 }
 
 impl FrameAnalysis {
-    pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
-        Self::compute_cancellable(frame, settings, &NoCancel).map_err(|e| e.to_string())
-    }
-
-    /// [`FrameAnalysis::compute`], asking `cancel` between stages (and within the long ones).
-    pub fn compute_cancellable(
-        frame: &Frame,
-        settings: &AnalysisSettings,
-        cancel: &dyn Cancel,
-    ) -> Result<FrameAnalysis, AnalysisError> {
-        // A cell sheared far (xy of many box lengths) is the same lattice as its reduced cell,
-        // which needs few images.
-        let reduced = frame.with_reduced_cell();
-        let frame = reduced.as_ref().unwrap_or(frame);
-        super::pipeline::run(frame, settings, cancel).map_err(|e| match e {
-            // A refusal in mean diameters names the particle that sets them, if one does.
-            AnalysisError::Refused(m) => match super::checks::size_outlier_note(frame) {
-                Some(note) => AnalysisError::Refused(format!("{m}; {note}")),
-                None => AnalysisError::Refused(m),
-            },
-            other => other,
-        })
-    }
-
     /// The local-φ distribution of the cells the Voronoi summary uses (the region's unclipped
     /// cells), in bins of `bin_width`, with its k-Gamma fit; `None` without `--voronoi`.
     /// `radii` are the analysed frame's, in file order.
@@ -375,10 +245,39 @@ impl FrameAnalysis {
         bin_width: f64,
     ) -> Option<super::voronoi::LocalPhiDistribution> {
         let cols = self.particles.voronoi.as_ref()?;
-        let (phis, reduced) =
-            super::gather::analysed_cells(cols, radii, self.particles.in_region.as_deref());
+        let (phis, reduced) = analysed_cells(cols, radii, self.particles.in_region.as_deref());
         Some(super::voronoi::LocalPhiDistribution::of(
             &phis, &reduced, bin_width,
         ))
     }
+}
+
+/// What `--fast` chose, for the record and the message.
+#[derive(Clone, Debug, Serialize)]
+pub struct FastChoice {
+    /// The relative standard error asked for.
+    pub threshold: f64,
+    pub pilot_centres: u64,
+    /// The share of centres chosen (1: all, exact).
+    pub fraction: f64,
+    /// The metric that needed the largest share.
+    pub limiting: String,
+    /// Analyses after the pilot (more than 1 when a result's stated error was still too
+    /// large and it served as the next pilot).
+    pub rounds: usize,
+    /// Per metric, the relative standard error the pilot predicts at the share finally used.
+    pub predicted: std::collections::BTreeMap<String, f64>,
+}
+
+/// The local φ and reduced volume V/(2r)³ of the analysed particles (`inside`, or all) whose
+/// cell no wall clipped, in file order.
+pub(super) fn analysed_cells(
+    c: &VoronoiColumns,
+    radii: &[f64],
+    inside: Option<&[bool]>,
+) -> (Vec<f64>, Vec<f64>) {
+    (0..radii.len())
+        .filter(|&i| !inside.is_some_and(|k| !k[i]) && !c.wall[i])
+        .map(|i| (c.local_phi[i], c.volume[i] / (2.0 * radii[i]).powi(3)))
+        .unzip()
 }

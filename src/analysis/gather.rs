@@ -2,10 +2,10 @@
 //! order (the particle table, the summaries and the frame's description).
 
 use super::frame::{
-    FrameAnalysis, FrameInfo, ParticleSample, ParticleTable, RegionSummary, SteinhardtReport,
-    VoronoiColumns, VoronoiSummary,
+    analysed_cells, FrameAnalysis, FrameInfo, ParticleSample, ParticleTable, RegionSummary,
+    SteinhardtReport, VoronoiColumns, VoronoiSummary,
 };
-use super::pipeline::{Made, Scope};
+use super::made::{Made, Order, Scope, Touching};
 use super::settings::AnalysisSettings;
 use super::voronoi::Tessellation;
 use super::xi::XiRdf;
@@ -129,8 +129,8 @@ fn particle_table(
     frame: &Frame,
     nb: &Neighbours,
     rows: &Option<Vec<usize>>,
-    touching: &super::pipeline::Touching,
-    order: &super::pipeline::Order,
+    touching: &Touching,
+    order: &Order,
     in_region: Option<&[bool]>,
 ) -> ParticleTable {
     let n = frame.len();
@@ -193,7 +193,7 @@ fn frame_info(frame: &Frame, d: f64, coincident_pairs: usize) -> FrameInfo {
 fn steinhardt_report(
     settings: &AnalysisSettings,
     scope: &Scope,
-    order: &super::pipeline::Order,
+    order: &Order,
     sample: Option<&ParticleSample>,
     n: usize,
 ) -> SteinhardtReport {
@@ -253,19 +253,6 @@ fn by_rows<T: Send>(
 /// (4/3) π r³.
 fn sphere_volume(r: f64) -> f64 {
     4.0 / 3.0 * std::f64::consts::PI * r * r * r
-}
-
-/// The local φ and reduced volume V/(2r)³ of the analysed particles (`inside`, or all) whose
-/// cell no wall clipped, in file order.
-pub(super) fn analysed_cells(
-    c: &VoronoiColumns,
-    radii: &[f64],
-    inside: Option<&[bool]>,
-) -> (Vec<f64>, Vec<f64>) {
-    (0..radii.len())
-        .filter(|&i| !inside.is_some_and(|k| !k[i]) && !c.wall[i])
-        .map(|i| (c.local_phi[i], c.volume[i] / (2.0 * radii[i]).powi(3)))
-        .unzip()
 }
 
 /// The tessellation's frame numbers over the analysed particles (`inside`, or all): Σ V over

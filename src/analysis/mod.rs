@@ -9,10 +9,13 @@
 
 pub mod batch;
 mod checks;
+mod compute;
 pub mod contacts;
 pub mod fast;
 pub mod frame;
 mod gather;
+pub mod lone;
+mod made;
 mod pipeline;
 pub mod rattlers;
 pub mod rdf;

@@ -482,7 +482,12 @@ impl Resolved {
 
     /// The offsets of `p` from the cylinder's axis in its two other axes (minimum image along
     /// periodic ones).
-    fn radial_offsets(axis: usize, centre: &[f64; 2], across: &[Option<[f64; 2]>; 2], p: &[f64; 3]) -> [f64; 2] {
+    fn radial_offsets(
+        axis: usize,
+        centre: &[f64; 2],
+        across: &[Option<[f64; 2]>; 2],
+        p: &[f64; 3],
+    ) -> [f64; 2] {
         let others = other_axes(axis);
         [0, 1].map(|k| {
             let d = p[others[k]] - centre[k];
@@ -553,7 +558,8 @@ impl Resolved {
     /// otherwise why not.
     pub fn intersect(&self, other: &Resolved) -> Result<Resolved, String> {
         let meet = |a: usize, s: &Span, t: &Span| {
-            s.intersect(t).map_err(|why| format!("along {}: {why}", AXES[a]))
+            s.intersect(t)
+                .map_err(|why| format!("along {}: {why}", AXES[a]))
         };
         match (self, other) {
             (Resolved::Box { axes }, Resolved::Box { axes: other_axes }) => {
@@ -944,12 +950,24 @@ mod tests {
             // Crossing a face: the part past it comes back through the opposite face.
             ("box:8,12,0,10,0,10", &b, Some(400.0)),
             ("box:-2,2,-2,2,-2,2", &b, Some(64.0)),
-            ("cylinder:z,1,1,3,0,10", &b, Some(std::f64::consts::PI * 90.0)),
-            ("cylinder:x,9.5,5,2,8,13", &b, Some(std::f64::consts::PI * 20.0)),
+            (
+                "cylinder:z,1,1,3,0,10",
+                &b,
+                Some(std::f64::consts::PI * 90.0),
+            ),
+            (
+                "cylinder:x,9.5,5,2,8,13",
+                &b,
+                Some(std::f64::consts::PI * 20.0),
+            ),
             // Overlapping its own images: area between the inscribed and the whole square.
             ("cylinder:z,5,5,6,0,10", &b, None),
             ("cylinder:z,0,0,6.5,2,8", &walled_z, None),
-            ("cylinder:z,9,9,3,0,10&box:6,12,0,10,2,8", &b, Some(std::f64::consts::PI * 54.0)),
+            (
+                "cylinder:z,9,9,3,0,10&box:6,12,0,10,2,8",
+                &b,
+                Some(std::f64::consts::PI * 54.0),
+            ),
         ] {
             let r = spec.parse::<Region>().unwrap().resolve(bx, 1.0).unwrap();
             let v = r.volume();
@@ -971,7 +989,10 @@ mod tests {
             }
             for c in count {
                 let e = inside / 8.0;
-                assert!((c as f64 - e).abs() < 5.0 * e.sqrt(), "{spec}: octants {count:?}");
+                assert!(
+                    (c as f64 - e).abs() < 5.0 * e.sqrt(),
+                    "{spec}: octants {count:?}"
+                );
             }
         }
         // Two ranges of a periodic axis that meet twice are refused, with the reason.

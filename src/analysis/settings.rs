@@ -94,7 +94,12 @@ impl AnalysisSettings {
             return Err(SettingsError::RattlersWithCentres);
         }
         if let Some(x) = &self.xi {
-            x.validate()?;
+            if !(x.xi_max >= 1.5 && x.xi_max <= 20.0) {
+                return Err(SettingsError::XiMax);
+            }
+            if !(x.dxi > 0.0 && x.xi_max / x.dxi <= 1e6) {
+                return Err(SettingsError::XiBins);
+            }
         }
         Ok(())
     }

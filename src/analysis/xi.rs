@@ -91,18 +91,6 @@ impl Default for XiSettings {
 }
 
 impl XiSettings {
-    pub fn validate(&self) -> Result<(), super::frame::SettingsError> {
-        use super::frame::SettingsError;
-        if !(self.xi_max >= 1.5 && self.xi_max <= 20.0) {
-            return Err(SettingsError::XiMax);
-        }
-        let bins = self.xi_max / self.dxi;
-        if !(self.dxi > 0.0 && bins <= 1e6) {
-            return Err(SettingsError::XiBins);
-        }
-        Ok(())
-    }
-
     fn bins(&self) -> usize {
         (self.xi_max / self.dxi).round().max(1.0) as usize
     }

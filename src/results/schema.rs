@@ -136,7 +136,7 @@ impl Layout {
         }
     }
 
-    pub fn of(settings: &crate::analysis::frame::AnalysisSettings) -> Layout {
+    pub fn of(settings: &crate::analysis::settings::AnalysisSettings) -> Layout {
         Layout {
             ls: settings.steinhardt.ls.clone(),
             region: settings.region.is_some(),

@@ -8,7 +8,8 @@
 //! snapshot it names, and a provenance file matching the current scene and analysis settings;
 //! a rerun skips complete runs and redoes the rest.
 
-use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use crate::analysis::frame::FrameAnalysis;
+use crate::analysis::settings::AnalysisSettings;
 use crate::io::atomic::{prepare_output_dir, write_text};
 use crate::results::{
     frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout,

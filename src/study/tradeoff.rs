@@ -10,7 +10,8 @@
 //! 1–8 frames of the relaxed final packing; its cost is the analysis time of those frames.
 
 use super::Sweep;
-use crate::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use crate::analysis::frame::FrameAnalysis;
+use crate::analysis::settings::AnalysisSettings;
 use crate::analysis::rdf::Bins;
 use crate::analysis::steinhardt::NeighbourRule;
 use crate::analysis::Length;

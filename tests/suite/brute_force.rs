@@ -1,7 +1,8 @@
 //! g(r), coordination and neighbour queries against O(N²) references that loop over every
 //! periodic image explicitly.
 
-use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
 use granpack::analysis::Length;
 use granpack::neighbours::{NeighbourList, Neighbours};

@@ -4,7 +4,8 @@
 //! and over many seeds the stated error covers the exact value at about the stated rate and
 //! matches the actual seed-to-seed spread.
 
-use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, CentreSample, Rdf, RdfSettings, SampleSize};
 use granpack::analysis::Length;
 use granpack::neighbours::Neighbours;
@@ -240,7 +241,7 @@ fn particle_metrics_of_a_sample_are_the_sampled_particles_exact_values() {
     };
     assert_eq!(
         refused.validate(),
-        Err(granpack::analysis::frame::SettingsError::RattlersWithCentres)
+        Err(granpack::analysis::settings::SettingsError::RattlersWithCentres)
     );
 }
 
@@ -364,7 +365,7 @@ fn fast_chooses_a_share_whose_stated_errors_meet_the_threshold() {
         };
         assert_eq!(
             s.validate(),
-            Err(granpack::analysis::frame::SettingsError::Fast)
+            Err(granpack::analysis::settings::SettingsError::Fast)
         );
     }
 }

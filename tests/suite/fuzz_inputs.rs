@@ -19,7 +19,7 @@
 //! replayed first.
 
 use granpack::analysis::batch::{analyse_files, BatchError, BatchOptions};
-use granpack::analysis::frame::AnalysisSettings;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::Bins;
 use granpack::analysis::steinhardt::NeighbourRule;
 use granpack::analysis::Length;

@@ -1,6 +1,7 @@
 //! Steinhardt order of ideal structures against the exact values of docs/reference.md §4.
 
-use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;

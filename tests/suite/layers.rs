@@ -89,3 +89,79 @@ fn the_check_sees_a_use_from_above() {
     let found = uses("use crate::study::Sweep;\n// crate::plot in a comment\nfn f() { crate::numbers::human(1.0); }");
     assert_eq!(found.into_iter().collect::<Vec<_>>(), ["numbers", "study"]);
 }
+
+/// The modules of `folder` (files and sub-folders of src/FOLDER) each uses through `super::`
+/// or `crate::FOLDER::`, comments and tests left out.
+fn module_uses(folder: &str) -> std::collections::BTreeMap<String, BTreeSet<String>> {
+    let dir = Path::new(crate::ROOT).join("src").join(folder);
+    let mut all = Vec::new();
+    files(&dir, &mut all);
+    let module_of = |p: &Path| {
+        let rel = p.strip_prefix(&dir).unwrap();
+        rel.iter().next().unwrap().to_str().unwrap().trim_end_matches(".rs").to_string()
+    };
+    let names: BTreeSet<String> = all.iter().map(|p| module_of(p)).collect();
+    let mut uses = std::collections::BTreeMap::new();
+    for f in &all {
+        let m = module_of(f);
+        if m == "mod" {
+            continue;
+        }
+        let text = std::fs::read_to_string(f).unwrap();
+        let code = text.split("#[cfg(test)]").next().unwrap_or(&text).to_string();
+        let entry: &mut BTreeSet<String> = uses.entry(m.clone()).or_default();
+        for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
+            for prefix in ["super::".to_string(), format!("crate::{folder}::")] {
+                for (at, _) in line.match_indices(&prefix) {
+                    let name: String = line[at + prefix.len()..]
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    if names.contains(&name) && name != m {
+                        entry.insert(name);
+                    }
+                }
+            }
+        }
+    }
+    uses
+}
+
+/// A circle of uses among the modules, if there is one (as the modules that form it).
+fn circle(uses: &std::collections::BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    fn visit(
+        m: &str,
+        uses: &std::collections::BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(at) = path.iter().position(|p| p == m) {
+            return Some(path[at..].to_vec());
+        }
+        if done.contains(m) {
+            return None;
+        }
+        path.push(m.to_string());
+        for next in uses.get(m).into_iter().flatten() {
+            if let Some(c) = visit(next, uses, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(m.to_string());
+        None
+    }
+    let mut done = BTreeSet::new();
+    uses.keys().find_map(|m| visit(m, uses, &mut Vec::new(), &mut done))
+}
+
+#[test]
+fn the_modules_of_the_analysis_use_each_other_without_a_circle() {
+    let uses = module_uses("analysis");
+    assert!(uses["pipeline"].contains("gather"), "the scan sees the pipeline's uses");
+    assert_eq!(circle(&uses), None);
+    // The control: a circle is found when there is one.
+    let mut with = uses.clone();
+    with.get_mut("made").unwrap().insert("pipeline".into());
+    assert!(circle(&with).is_some());
+}

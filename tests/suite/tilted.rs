@@ -3,7 +3,8 @@
 //! of the lattice (exact Q4, Q6, CN and g(r) of the untilted cell) and on random points against
 //! an O(N²) sum over every image.
 
-use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
 use granpack::analysis::Length;
 use granpack::io::{write_dump_frame, DumpReader, NumberStyle, ReadOptions};

@@ -3,7 +3,8 @@
 //! into a cylinder inside a mostly empty box, analysed with and without `--region`; and a
 //! lattice with a known chain of rattlers.
 
-use granpack::analysis::frame::{AnalysisSettings, FrameAnalysis};
+use granpack::analysis::frame::FrameAnalysis;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
 use granpack::analysis::Length;

@@ -1,0 +1,41 @@
+//! The entry to a frame's analysis: the exact pipeline, or `--fast`'s choice of centres around
+//! it, on the frame's reduced cell.
+
+use super::checks::size_outlier_note;
+use super::frame::FrameAnalysis;
+use super::rdf::{CentreSample, SampleSize};
+use super::settings::{AnalysisError, AnalysisSettings, Cancel, NoCancel};
+use crate::frame::Frame;
+
+impl FrameAnalysis {
+    pub fn compute(frame: &Frame, settings: &AnalysisSettings) -> Result<FrameAnalysis, String> {
+        Self::compute_cancellable(frame, settings, &NoCancel).map_err(|e| e.to_string())
+    }
+
+    /// [`FrameAnalysis::compute`], asking `cancel` between stages (and within the long ones).
+    pub fn compute_cancellable(
+        frame: &Frame,
+        settings: &AnalysisSettings,
+        cancel: &dyn Cancel,
+    ) -> Result<FrameAnalysis, AnalysisError> {
+        // A cell sheared far (xy of many box lengths) is the same lattice as its reduced cell,
+        // which needs few images.
+        let reduced = frame.with_reduced_cell();
+        let frame = reduced.as_ref().unwrap_or(frame);
+        let analysis = match settings.rdf.centres {
+            Some(CentreSample {
+                size: SampleSize::ErrorBelow(t),
+                seed,
+            }) => super::fast::compute(frame, settings, t, seed, cancel),
+            _ => super::pipeline::run(frame, settings, cancel),
+        };
+        analysis.map_err(|e| match e {
+            // A refusal in mean diameters names the particle that sets them, if one does.
+            AnalysisError::Refused(m) => match size_outlier_note(frame) {
+                Some(note) => AnalysisError::Refused(format!("{m}; {note}")),
+                None => AnalysisError::Refused(m),
+            },
+            other => other,
+        })
+    }
+}
