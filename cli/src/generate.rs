@@ -162,7 +162,7 @@ pub fn schedule(a: ScheduleArgs) -> Result<ExitCode> {
 /// growth only lengthens it); dt/T_Hertz depends on the speeds of the collisions, known only
 /// while running.
 fn timestep_line(scene: &Scene) -> String {
-    use granpack::sim::engine::{WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH};
+    use granpack::sim::diagnostics::{WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH};
     let Ok(radii) = scene.particles.initial_radii(scene.seed) else {
         return String::new();
     };

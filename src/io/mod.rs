@@ -7,6 +7,7 @@ pub mod binary;
 pub mod boxspec;
 pub mod compressed;
 pub mod dump;
+pub mod error;
 pub mod frames;
 pub mod single;
 pub mod vtk;

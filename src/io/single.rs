@@ -2,7 +2,7 @@
 //! output. Their box comes from `--box` ([`super::boxspec::BoxSpec`]) or, for `.xyzd`, from the
 //! `packing.nfo` beside the file.
 
-use super::dump::DumpError;
+use super::error::DumpError;
 use crate::frame::{Frame, SimBox};
 use std::path::Path;
 

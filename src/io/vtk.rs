@@ -13,7 +13,7 @@
 //! (`compressor="vtkZLibDataCompressor"`), of a header `[blocks, block size, last block size,
 //! compressed sizes…]` followed by the zlib blocks.
 
-use super::dump::DumpError;
+use super::error::DumpError;
 use crate::frame::{Frame, SimBox};
 use std::io::Read;
 

@@ -16,119 +16,19 @@
 //! snapshots are byte-identical for any number of threads.
 
 use super::contact::{hertz_time_s, rayleigh_time_s, Cohesion, ContactBatch, ContactLaw, Damping};
-use super::scene::Scene;
+use super::diagnostics::{
+    BlowUp, Diagnostics, StageCounters, WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH,
+};
+use super::scene::{EngineOptions, Scene};
 use super::schedule::{sphere_volume, GrowthSchedule};
 use super::verlet::{minimum_image, Builder, VerletList};
 use rayon::prelude::*;
-use serde::Serialize;
 use std::time::{Duration, Instant};
-
-/// Seconds spent and work done per stage.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct StageCounters {
-    pub integrate_s: f64,
-    pub grow_s: f64,
-    pub broad_phase_s: f64,
-    pub contacts_s: f64,
-    pub diagnostics_s: f64,
-    pub steps: u64,
-    pub growth_events: u64,
-    pub list_builds: u64,
-    /// Σ over steps of the pairs in the Verlet list (pairs examined by the contact stage).
-    pub pair_checks: u64,
-    /// Σ over steps of the touching pairs.
-    pub contact_evaluations: u64,
-}
-
-/// The state at one moment and the quantities that say whether the run is healthy.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
-pub struct Diagnostics {
-    pub step: u64,
-    pub time_s: f64,
-    pub growth_event: u64,
-    /// Nominal Σ(4/3)πr³/V (overlaps counted twice; docs/reference.md §2).
-    pub volume_fraction: f64,
-    pub radius_m: f64,
-    pub kinetic_energy_j: f64,
-    /// Σ over contacts of (8/15)Y*√R*δ^(5/2).
-    pub elastic_energy_j: f64,
-    pub contacts: u64,
-    /// 2·contacts/N.
-    pub contacts_per_particle: f64,
-    /// Mean and maximum δ/d over contacts (0 when there are none).
-    pub mean_overlap_over_diameter: f64,
-    pub max_overlap_over_diameter: f64,
-    pub max_speed_m_s: f64,
-    /// Σ m v, kg·m/s (conserved by the pair forces).
-    pub momentum_kg_m_s: [f64; 3],
-    pub dt_over_rayleigh_time: f64,
-    /// dt / t_c with t_c the Hertz duration of an impact at twice the fastest speed (the largest
-    /// possible relative speed); 0 when nothing moves.
-    pub dt_over_hertz_time: f64,
-    /// Where the state leaves the quasi-static regime ([`super::regime`]); empty when it does not.
-    pub warnings: Vec<super::regime::SimWarning>,
-    /// Σ(1/2)Iω², J (frictional scenes only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub rotational_kinetic_energy_j: Option<f64>,
-    /// Contacts at the Coulomb limit in the last force evaluation (frictional scenes only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub sliding_contacts: Option<u64>,
-    /// Energy dissipated by sliding since the start, Σ −F_t·v_tr dt, J (frictional scenes only).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub friction_work_j: Option<f64>,
-}
-
-/// Why a run stopped early.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BlowUp {
-    pub step: u64,
-    pub volume_fraction: f64,
-    pub reason: String,
-}
-
-impl std::fmt::Display for BlowUp {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "the run became unstable at step {} (volume fraction {:.4}): {}",
-            self.step, self.volume_fraction, self.reason
-        )
-    }
-}
-
-impl std::error::Error for BlowUp {}
-
-/// Timestep warning thresholds, checked at growth events once contacts exist. The reference
-/// run starts at dt/T_R = 0.4 and is stable (docs/reference.md §2); large packings have contacts from
-/// the first steps, so the Rayleigh warning starts above the reference value.
-pub const WARN_DT_OVER_RAYLEIGH: f64 = 0.5;
-/// Fewer than 10 steps per Hertz collision resolves it poorly.
-pub const WARN_DT_OVER_HERTZ: f64 = 0.1;
 
 /// Particles below which integration runs serially even in a parallel run: waking rayon's
 /// workers costs tens of microseconds on a virtual machine, more than such a stage.
 /// Integration is element-wise, so the choice never shows in the results.
 pub const PARALLEL_MIN_WORK: usize = 32_768;
-
-/// Tuning that does not change results.
-#[derive(Clone, Copy, Debug)]
-pub struct EngineOptions {
-    /// Below this many particles the step runs on one thread: a rayon fork/join costs a few
-    /// microseconds, more than a whole step of 1000 dilute spheres.
-    pub parallel_min_particles: usize,
-    /// Listed pairs below which the contact stage of a parallel run stays on one thread
-    /// (waking a worker costs more than such a stage).
-    pub parallel_min_pairs: usize,
-}
-
-impl Default for EngineOptions {
-    fn default() -> Self {
-        EngineOptions {
-            parallel_min_particles: 2000,
-            parallel_min_pairs: 4096,
-        }
-    }
-}
 
 /// Identical growing spheres in a periodic cube, with the contact law compiled in.
 pub struct Simulation<D: Damping, C: Cohesion> {
@@ -311,21 +211,21 @@ impl<D: Damping, C: Cohesion> Simulation<D, C> {
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.
-    pub fn timestep_warnings(&self) -> Vec<super::regime::SimWarning> {
+    pub fn timestep_warnings(&self) -> Vec<super::diagnostics::SimWarning> {
         let mut w = Vec::new();
         if self.last_contacts == 0 {
             return w;
         }
         let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
         if rayleigh > WARN_DT_OVER_RAYLEIGH {
-            w.push(super::regime::SimWarning::new(super::regime::WarningKind::RayleighTime, format!(
+            w.push(super::diagnostics::SimWarning::new(super::diagnostics::WarningKind::RayleighTime, format!(
                 "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
                 self.step,
                 self.volume_fraction()
             )));
         }
         if hertz > WARN_DT_OVER_HERTZ {
-            w.push(super::regime::SimWarning::new(super::regime::WarningKind::HertzTime, format!(
+            w.push(super::diagnostics::SimWarning::new(super::diagnostics::WarningKind::HertzTime, format!(
                 "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
                 self.step,
                 self.volume_fraction()

@@ -26,7 +26,7 @@ use super::contact::{
     damping_beta, effective_shear_modulus_pa, hertz_time_s, rayleigh_time_s, Cohesion, Damping,
     Tangential,
 };
-use super::engine::{
+use super::diagnostics::{
     BlowUp, Diagnostics, StageCounters, WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH,
 };
 use super::scene::Scene;
@@ -544,21 +544,21 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.
-    pub fn timestep_warnings(&self) -> Vec<super::regime::SimWarning> {
+    pub fn timestep_warnings(&self) -> Vec<super::diagnostics::SimWarning> {
         let mut w = Vec::new();
         if self.last_contacts == 0 {
             return w;
         }
         let (rayleigh, hertz) = self.timestep_ratios(self.last_max_speed);
         if rayleigh > WARN_DT_OVER_RAYLEIGH {
-            w.push(super::regime::SimWarning::new(super::regime::WarningKind::RayleighTime, format!(
+            w.push(super::diagnostics::SimWarning::new(super::diagnostics::WarningKind::RayleighTime, format!(
                 "dt/T_Rayleigh = {rayleigh:.3} > {WARN_DT_OVER_RAYLEIGH} for the smallest spheres with contacts (step {}, volume fraction {:.4}): contacts are poorly resolved",
                 self.step,
                 self.volume_fraction()
             )));
         }
         if hertz > WARN_DT_OVER_HERTZ {
-            w.push(super::regime::SimWarning::new(super::regime::WarningKind::HertzTime, format!(
+            w.push(super::diagnostics::SimWarning::new(super::diagnostics::WarningKind::HertzTime, format!(
                 "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} for the smallest spheres with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
                 self.step,
                 self.volume_fraction()

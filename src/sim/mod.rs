@@ -6,6 +6,7 @@
 //! [`contact`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).
 
 pub mod contact;
+pub mod diagnostics;
 pub mod engine;
 pub mod export;
 pub mod granular;
@@ -17,7 +18,9 @@ pub mod schedule;
 pub mod sizes;
 pub mod verlet;
 
-pub use engine::{BlowUp, Diagnostics, EngineOptions, Simulation, StageCounters};
+pub use diagnostics::{BlowUp, Diagnostics, StageCounters};
+pub use engine::Simulation;
+pub use scene::EngineOptions;
 pub use scene::{ContactModel, Scene, SceneError};
 pub use schedule::{GrowthSchedule, Milestone};
 
@@ -40,7 +43,7 @@ pub trait Stepper: Send {
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
         None
     }
-    fn timestep_warnings(&self) -> Vec<regime::SimWarning>;
+    fn timestep_warnings(&self) -> Vec<diagnostics::SimWarning>;
     fn counters(&self) -> &StageCounters;
     fn schedule(&self) -> &GrowthSchedule;
     fn step_index(&self) -> u64;
@@ -69,7 +72,7 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     fn radii_by_id(&self) -> Vec<f64> {
         vec![self.law.radius_m(); self.len()]
     }
-    fn timestep_warnings(&self) -> Vec<regime::SimWarning> {
+    fn timestep_warnings(&self) -> Vec<diagnostics::SimWarning> {
         Simulation::timestep_warnings(self)
     }
     fn counters(&self) -> &StageCounters {
@@ -115,7 +118,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
         T::ACTIVE.then(|| GranularSimulation::state_by_id(self).3)
     }
-    fn timestep_warnings(&self) -> Vec<regime::SimWarning> {
+    fn timestep_warnings(&self) -> Vec<diagnostics::SimWarning> {
         GranularSimulation::timestep_warnings(self)
     }
     fn counters(&self) -> &StageCounters {
@@ -315,7 +318,7 @@ pub trait Observer {
 
 impl RunReport {
     /// Reports `w` unless a warning of its kind was reported already.
-    fn warn_once(&mut self, w: regime::SimWarning, observer: &mut dyn Observer) {
+    fn warn_once(&mut self, w: diagnostics::SimWarning, observer: &mut dyn Observer) {
         if !self.warnings.iter().any(|r| r.kind == w.kind) {
             observer.warning(&w.text);
             self.warnings.push(w);
@@ -333,7 +336,7 @@ pub struct RunReport {
     pub relaxed: Option<Diagnostics>,
     pub counters: StageCounters,
     pub wall_s: f64,
-    pub warnings: Vec<regime::SimWarning>,
+    pub warnings: Vec<diagnostics::SimWarning>,
     /// The reason the run stopped early, if it did.
     pub blow_up: Option<String>,
 }

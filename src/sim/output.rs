@@ -3,7 +3,7 @@
 //! exact volume fraction and the diagnostics. Both are written to temporary names and renamed,
 //! so an interrupted run leaves whole snapshots or none.
 
-use super::engine::Diagnostics;
+use super::diagnostics::Diagnostics;
 use super::scene::Scene;
 use super::schedule::Milestone;
 use super::sizes::SizeSummary;

@@ -46,51 +46,8 @@
 //! material) and slow collisions stick: neither check applies to them.
 
 
-/// What a simulator warning is about. A run reports each kind once: a run that leaves its
-/// regime usually stays out of it, and one line says so.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-pub enum WarningKind {
-    /// Mean δ/d beyond Hertz's small-strain range.
-    SmallStrain,
-    /// Mean δ/d beyond what collisions and the volume fraction need.
-    Overlap,
-    /// The radii grow faster than one collision relaxes.
-    Growth,
-    /// The mechanical energy rose after growth with nothing to supply it.
-    Energy,
-    /// The timestep over the Rayleigh time of the smallest sphere.
-    RayleighTime,
-    /// The timestep over the Hertz collision time.
-    HertzTime,
-}
 
-/// A simulator warning: its kind, and its text as printed (with the numbers it is about).
-/// It is written out as its text (snapshot JSON, run.json, the study table).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SimWarning {
-    pub kind: WarningKind,
-    pub text: String,
-}
-
-impl SimWarning {
-    pub fn new(kind: WarningKind, text: String) -> SimWarning {
-        SimWarning { kind, text }
-    }
-}
-
-impl std::fmt::Display for SimWarning {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.text)
-    }
-}
-
-impl serde::Serialize for SimWarning {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&self.text)
-    }
-}
-
-use super::engine::Diagnostics;
+use super::diagnostics::{Diagnostics, SimWarning, WarningKind};
 use super::schedule::GrowthSchedule;
 
 /// Random close packing of frictionless monodisperse spheres (volume fraction).

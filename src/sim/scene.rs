@@ -241,8 +241,8 @@ impl Default for EngineSettings {
 }
 
 impl EngineSettings {
-    pub fn options(&self) -> super::engine::EngineOptions {
-        super::engine::EngineOptions {
+    pub fn options(&self) -> EngineOptions {
+        EngineOptions {
             parallel_min_particles: self.parallel_min_particles,
             parallel_min_pairs: self.parallel_min_pairs,
         }
@@ -443,8 +443,7 @@ impl Scene {
     /// benchmark, a test) may want none; every front end that writes or returns snapshots
     /// asks this before the first step, so that the run's steps are not spent for nothing.
     pub fn takes_no_snapshot(&self) -> Option<String> {
-        let relaxation_frames =
-            self.output.relax_snapshot_every > 0 && self.growth.relax_steps > 0;
+        let relaxation_frames = self.output.relax_snapshot_every > 0 && self.growth.relax_steps > 0;
         (self.output.milestones.is_empty() && !relaxation_frames).then(|| {
             "output.milestones = []: the run would take no snapshot; give at least one volume fraction (or output.relax_snapshot_every > 0 with growth.relax_steps > 0)".to_string()
         })
@@ -612,8 +611,8 @@ impl Scene {
 fn friction_without_tangential(table: &toml::Table) -> Option<String> {
     let contact = table.get("contact")?.as_table()?;
     let mu = contact.get("friction_coefficient")?;
-    let frictionless = matches!(mu, toml::Value::Integer(0))
-        || matches!(mu, toml::Value::Float(x) if *x == 0.0);
+    let frictionless =
+        matches!(mu, toml::Value::Integer(0)) || matches!(mu, toml::Value::Float(x) if *x == 0.0);
     if contact.contains_key("tangential") || frictionless {
         return None;
     }
@@ -660,8 +659,16 @@ fn key_line(text: &str, path: &str) -> Option<usize> {
     for (k, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if let Some(header) = line.strip_prefix('[') {
-            let name = header.trim_start_matches('[').split(']').next().unwrap_or("");
-            section = name.split('.').map(|p| p.trim().trim_matches('"')).collect::<Vec<_>>().join(".");
+            let name = header
+                .trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("");
+            section = name
+                .split('.')
+                .map(|p| p.trim().trim_matches('"'))
+                .collect::<Vec<_>>()
+                .join(".");
             continue;
         }
         let Some((key, _)) = line.split_once('=') else {
@@ -716,7 +723,11 @@ fn conform(
             problems.push(format!(
                 "{}: unknown key; {} has the keys {}",
                 origin(&path),
-                if prefix.is_empty() { "a scene".to_string() } else { format!("[{prefix}]") },
+                if prefix.is_empty() {
+                    "a scene".to_string()
+                } else {
+                    format!("[{prefix}]")
+                },
                 known.join(", ")
             ));
             continue;
@@ -729,13 +740,19 @@ fn conform(
                 toml::Value::String(t) => format!("the text \"{t}\""),
                 other => other.to_string(),
             };
-            format!("{}: expected {}, not {shown}", origin(&path), kind_of(expected))
+            format!(
+                "{}: expected {}, not {shown}",
+                origin(&path),
+                kind_of(expected)
+            )
         };
         match (expected, &mut *value) {
             (toml::Value::Table(inner), toml::Value::Table(given)) => {
                 problems.extend(conform(given, inner, &path, origin));
             }
-            (toml::Value::Integer(_), toml::Value::Integer(i)) if *i < 0 => problems.push(bad(value)),
+            (toml::Value::Integer(_), toml::Value::Integer(i)) if *i < 0 => {
+                problems.push(bad(value))
+            }
             (toml::Value::Integer(_), toml::Value::Float(f)) => {
                 if f.fract() == 0.0 && *f >= 0.0 && *f <= 9.007_199_254_740_992e15 {
                     *value = toml::Value::Integer(*f as i64);
@@ -745,8 +762,14 @@ fn conform(
             }
             (toml::Value::Float(_), toml::Value::Integer(_)) => {}
             (toml::Value::Array(_), toml::Value::Array(items)) => {
-                if let Some(item) = items.iter().find(|i| !matches!(i, toml::Value::Float(_) | toml::Value::Integer(_))) {
-                    problems.push(format!("{}: expected a list of numbers, not {item} in it", origin(&path)));
+                if let Some(item) = items
+                    .iter()
+                    .find(|i| !matches!(i, toml::Value::Float(_) | toml::Value::Integer(_)))
+                {
+                    problems.push(format!(
+                        "{}: expected a list of numbers, not {item} in it",
+                        origin(&path)
+                    ));
                 }
             }
             (e, v) if std::mem::discriminant(e) == std::mem::discriminant(v) => {}
@@ -754,6 +777,26 @@ fn conform(
         }
     }
     problems
+}
+
+/// Tuning that does not change results.
+#[derive(Clone, Copy, Debug)]
+pub struct EngineOptions {
+    /// Below this many particles the step runs on one thread: a rayon fork/join costs a few
+    /// microseconds, more than a whole step of 1000 dilute spheres.
+    pub parallel_min_particles: usize,
+    /// Listed pairs below which the contact stage of a parallel run stays on one thread
+    /// (waking a worker costs more than such a stage).
+    pub parallel_min_pairs: usize,
+}
+
+impl Default for EngineOptions {
+    fn default() -> Self {
+        EngineOptions {
+            parallel_min_particles: 2000,
+            parallel_min_pairs: 4096,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -156,6 +156,13 @@ fn circle(uses: &std::collections::BTreeMap<String, BTreeSet<String>>) -> Option
 }
 
 #[test]
+fn the_modules_of_the_readers_use_each_other_without_a_circle() {
+    let uses = module_uses("io");
+    assert!(uses["vtk"].contains("error"), "the scan sees the readers' uses");
+    assert_eq!(circle(&uses), None);
+}
+
+#[test]
 fn the_modules_of_the_analysis_use_each_other_without_a_circle() {
     let uses = module_uses("analysis");
     assert!(uses["pipeline"].contains("gather"), "the scan sees the pipeline's uses");

@@ -600,7 +600,7 @@ fn energy_rising_after_growth_is_reported() {
         report
             .warnings
             .into_iter()
-            .filter(|w| w.kind == granpack::sim::regime::WarningKind::Energy)
+            .filter(|w| w.kind == granpack::sim::diagnostics::WarningKind::Energy)
             .map(|w| w.text)
             .collect::<Vec<_>>()
     };

@@ -12,45 +12,11 @@ mod xyz;
 
 use crate::frame::{Frame, SimBox};
 use rayon::prelude::*;
-use std::fmt;
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
 
-/// A problem with an input file, located by file and line (1-based; 0 when no line applies).
-#[derive(Debug, Clone)]
-pub struct DumpError {
-    pub file: String,
-    pub line: usize,
-    pub message: String,
-    /// The file ended inside a frame: earlier frames were complete and can be kept.
-    pub truncated: bool,
-}
-
-impl fmt::Display for DumpError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.line > 0 {
-            write!(f, "{}:{}: {}", self.file, self.line, self.message)
-        } else {
-            write!(f, "{}: {}", self.file, self.message)
-        }
-    }
-}
-
-impl std::error::Error for DumpError {}
-
-impl DumpError {
-    /// A problem with a whole file (no line applies; binary formats put the byte offset in
-    /// the message).
-    pub fn in_file(file: &str, message: String) -> Self {
-        DumpError {
-            file: file.to_string(),
-            line: 0,
-            message,
-            truncated: false,
-        }
-    }
-}
+pub use super::error::DumpError;
 
 /// How to read files whose dumps lack something.
 #[derive(Clone, Debug, Default)]
@@ -115,7 +81,13 @@ const FORMATS_TRIED: &str = "a LAMMPS/LIGGGHTS text dump ('ITEM: TIMESTEP' first
 fn printable(head: &[u8]) -> String {
     head.iter()
         .take(32)
-        .map(|&c| if (0x20..0x7f).contains(&c) { c as char } else { '.' })
+        .map(|&c| {
+            if (0x20..0x7f).contains(&c) {
+                c as char
+            } else {
+                '.'
+            }
+        })
         .collect()
 }
 
@@ -277,8 +249,8 @@ impl DumpReader {
             truncated: false,
         };
         let raw = BufReader::with_capacity(1 << 20, source);
-        let (mut input, _) = super::compressed::decompressed(raw)
-            .map_err(|e| err(format!("cannot read: {e}")))?;
+        let (mut input, _) =
+            super::compressed::decompressed(raw).map_err(|e| err(format!("cannot read: {e}")))?;
         let mut warnings_for_box = None;
         let head = input
             .fill_buf()
@@ -322,7 +294,11 @@ impl DumpReader {
             reader.is_single = true;
             return Ok(reader);
         }
-        let text = if binary { TextKind::Dump } else { text_kind(head) };
+        let text = if binary {
+            TextKind::Dump
+        } else {
+            text_kind(head)
+        };
         if options.simbox.is_some() && text == TextKind::Dump {
             warnings_for_box = Some(format!(
                 "{name}: --box is ignored: the file stores its own box"
@@ -1309,8 +1285,16 @@ pub fn in_timestep_order(files: &[PathBuf]) -> Result<(Vec<PathBuf>, Option<Stri
     }
     let sorted: Vec<PathBuf> = order.iter().map(|&k| files[k].clone()).collect();
     let shown = |list: &[PathBuf]| {
-        let names: Vec<String> = list.iter().take(4).map(|p| p.display().to_string()).collect();
-        format!("{}{}", names.join(", "), if list.len() > 4 { ", …" } else { "" })
+        let names: Vec<String> = list
+            .iter()
+            .take(4)
+            .map(|p| p.display().to_string())
+            .collect();
+        format!(
+            "{}{}",
+            names.join(", "),
+            if list.len() > 4 { ", …" } else { "" }
+        )
     };
     Ok((
         sorted.clone(),

@@ -15,7 +15,12 @@ pub(super) type Delimiter = Option<u8>;
 
 /// A header name as the column finder reads it.
 fn column_name(raw: &str) -> String {
-    let mut name = raw.trim().trim_matches('"').trim_matches('\'').trim().to_ascii_lowercase();
+    let mut name = raw
+        .trim()
+        .trim_matches('"')
+        .trim_matches('\'')
+        .trim()
+        .to_ascii_lowercase();
     for (open, close) in [('[', ']'), ('(', ')')] {
         if let (Some(a), true) = (name.find(open), name.ends_with(close)) {
             name.truncate(a);
@@ -50,7 +55,10 @@ pub(super) fn sniff(head: &[u8]) -> Option<Delimiter> {
         .map(trim_line)
         .find(|l| !l.is_empty() && !l.starts_with(b"#"))?;
     let delimiter = [b',', b';', b'\t'].into_iter().find(|d| header.contains(d));
-    let names: Vec<String> = split(header, delimiter).iter().map(|n| column_name(n)).collect();
+    let names: Vec<String> = split(header, delimiter)
+        .iter()
+        .map(|n| column_name(n))
+        .collect();
     let has = |n: &str| names.iter().any(|m| m == n);
     let positions = ["", "s", "u", "su"]
         .iter()
@@ -82,7 +90,10 @@ impl DumpReader {
                 show(&header)
             )));
         };
-        let names: Vec<String> = split(&header, delimiter).iter().map(|n| column_name(n)).collect();
+        let names: Vec<String> = split(&header, delimiter)
+            .iter()
+            .map(|n| column_name(n))
+            .collect();
         let columns = self.columns_named(&names.join(" "), header_line, "the table's header")?;
         let first_row_line = self.line_no + 1;
         let lines = self.read_block(None)?;
@@ -121,17 +132,18 @@ impl DumpReader {
                 self.block.extend_from_slice(r);
                 self.starts.push(self.block.len());
             }
-            let atoms = self.parse_block(rows.len(), &columns, first_row_line, "the table")
+            let atoms = self
+                .parse_block(rows.len(), &columns, first_row_line, "the table")
                 .map_err(|mut e| {
                     // parse_block counted data rows: give the file's line.
-                    if let Some((k, _)) = e.line.checked_sub(first_row_line).and_then(|i| rows.get(i)) {
+                    if let Some((k, _)) =
+                        e.line.checked_sub(first_row_line).and_then(|i| rows.get(i))
+                    {
                         e.line = first_row_line + k;
                     }
                     e
                 })?;
-            return self
-                .assemble(atoms, &columns, simbox, 0, 0, None)
-                .map(Some);
+            return self.assemble(atoms, &columns, simbox, 0, 0, None).map(Some);
         }
         let atoms = self.parse_block(lines, &columns, first_row_line, "the table")?;
         self.assemble(atoms, &columns, simbox, 0, 0, Some(first_row_line))

@@ -34,7 +34,11 @@ fn pairs(comment: &str) -> Vec<(String, String)> {
     let mut rest = comment.trim();
     while let Some(eq) = rest.find('=') {
         let key = rest[..eq].trim();
-        let key = key.rsplit(char::is_whitespace).next().unwrap_or(key).to_ascii_lowercase();
+        let key = key
+            .rsplit(char::is_whitespace)
+            .next()
+            .unwrap_or(key)
+            .to_ascii_lowercase();
         let after = rest[eq + 1..].trim_start();
         let (value, next) = if let Some(quoted) = after.strip_prefix('"') {
             let end = quoted.find('"').unwrap_or(quoted.len());
@@ -55,7 +59,10 @@ fn parse_comment(comment: &str) -> Result<Comment, String> {
         ..Default::default()
     };
     let numbers = |v: &str, what: &str, n: usize| -> Result<Vec<f64>, String> {
-        let x: Vec<f64> = v.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+        let x: Vec<f64> = v
+            .split_whitespace()
+            .filter_map(|t| t.parse().ok())
+            .collect();
         if x.len() != n || !x.iter().all(|v| v.is_finite()) {
             return Err(format!("{what}=\"{v}\": expected {n} finite numbers"));
         }
@@ -77,7 +84,9 @@ fn parse_comment(comment: &str) -> Result<Comment, String> {
                     .map(|t| matches!(t, "T" | "t" | "True" | "true" | "1"))
                     .collect();
                 if flags.len() != 3 {
-                    return Err(format!("pbc=\"{value}\": expected three flags such as \"T T F\""));
+                    return Err(format!(
+                        "pbc=\"{value}\": expected three flags such as \"T T F\""
+                    ));
                 }
                 c.pbc = Some([flags[0], flags[1], flags[2]]);
             }
@@ -85,7 +94,9 @@ fn parse_comment(comment: &str) -> Result<Comment, String> {
             "properties" => {
                 let parts: Vec<&str> = value.split(':').collect();
                 if parts.len() % 3 != 0 {
-                    return Err(format!("Properties={value}: expected name:type:count triples"));
+                    return Err(format!(
+                        "Properties={value}: expected name:type:count triples"
+                    ));
                 }
                 c.properties = parts
                     .chunks(3)
@@ -154,7 +165,10 @@ impl DumpReader {
         let frame_index = self.frames_read;
         let Some(count) = self.next_nonblank()? else {
             if frame_index == 0 {
-                return Err(self.error(0, "empty file: expected an XYZ frame (a line with the number of particles)"));
+                return Err(self.error(
+                    0,
+                    "empty file: expected an XYZ frame (a line with the number of particles)",
+                ));
             }
             return Ok(None);
         };
@@ -163,10 +177,13 @@ impl DumpReader {
             .ok()
             .and_then(|t| t.trim().parse().ok())
             .ok_or_else(|| {
-                self.error(count_line, format!(
-                    "expected the number of particles of XYZ frame {frame_index}, found '{}'",
-                    show(&count)
-                ))
+                self.error(
+                    count_line,
+                    format!(
+                        "expected the number of particles of XYZ frame {frame_index}, found '{}'",
+                        show(&count)
+                    ),
+                )
             })?;
         if !self.next_line()? {
             return Err(self.truncated(format!(
@@ -238,10 +255,19 @@ mod tests {
         let b = lattice_box(&c.lattice.unwrap(), c.origin, c.pbc.unwrap()).unwrap();
         assert_eq!((b.hi, b.tilt), ([10.0, 12.0, 14.0], [2.0, -1.0, 0.5]));
         // The default columns of a plain XYZ line.
-        assert_eq!(column_names(&parse_comment("just a title").unwrap().properties), "species x y z");
-        let e = lattice_box(&[1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], [0.0; 3], [true; 3])
-            .unwrap_err();
+        assert_eq!(
+            column_names(&parse_comment("just a title").unwrap().properties),
+            "species x y z"
+        );
+        let e = lattice_box(
+            &[1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            [0.0; 3],
+            [true; 3],
+        )
+        .unwrap_err();
         assert!(e.contains("LAMMPS' form"), "{e}");
-        assert!(parse_comment(r#"Lattice="1 2 3""#).unwrap_err().contains("9 finite numbers"));
+        assert!(parse_comment(r#"Lattice="1 2 3""#)
+            .unwrap_err()
+            .contains("9 finite numbers"));
     }
 }
