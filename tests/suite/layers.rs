@@ -37,22 +37,11 @@ fn uses(text: &str) -> BTreeSet<String> {
     out
 }
 
-fn files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
-    }
-}
 
 #[test]
 fn no_module_of_the_library_uses_a_layer_above_its_own() {
     let src = Path::new(crate::ROOT).join("src");
-    let mut all = Vec::new();
-    files(&src, &mut all);
+    let all = crate::rust_files(&src);
     let mut wrong = Vec::new();
     for f in &all {
         let rel = f.strip_prefix(&src).unwrap();
@@ -94,8 +83,7 @@ fn the_check_sees_a_use_from_above() {
 /// or `crate::FOLDER::`, comments and tests left out.
 fn module_uses(folder: &str) -> std::collections::BTreeMap<String, BTreeSet<String>> {
     let dir = Path::new(crate::ROOT).join("src").join(folder);
-    let mut all = Vec::new();
-    files(&dir, &mut all);
+    let all = crate::rust_files(&dir);
     let module_of = |p: &Path| {
         let rel = p.strip_prefix(&dir).unwrap();
         rel.iter().next().unwrap().to_str().unwrap().trim_end_matches(".rs").to_string()

@@ -56,26 +56,16 @@ fn literals(code: &str) -> Vec<(usize, String)> {
     out
 }
 
-fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            rust_files(&p, out);
-        } else if p.extension().is_some_and(|x| x == "rs") {
-            out.push(p);
-        }
-    }
-}
 
 #[test]
 fn no_metric_name_is_written_out_outside_the_schema() {
     let root = Path::new(crate::ROOT);
     let names = schema_names();
     assert!(names.iter().any(|n| n == "peak_g") && names.len() > 100, "{}", names.len());
-    let mut files = Vec::new();
-    for dir in ["src", "cli/src", "python/src"] {
-        rust_files(&root.join(dir), &mut files);
-    }
+    let files: Vec<_> = ["src", "cli/src", "python/src"]
+        .iter()
+        .flat_map(|dir| crate::rust_files(&root.join(dir)))
+        .collect();
     let mut found = Vec::new();
     for f in files {
         let rel = f.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
