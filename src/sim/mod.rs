@@ -10,6 +10,7 @@ pub mod diagnostics;
 pub mod engine;
 pub mod export;
 pub mod granular;
+mod load;
 pub mod output;
 pub mod placement;
 pub mod regime;

@@ -144,10 +144,13 @@ fn circle(uses: &std::collections::BTreeMap<String, BTreeSet<String>>) -> Option
 }
 
 #[test]
-fn the_modules_of_the_readers_use_each_other_without_a_circle() {
-    let uses = module_uses("io");
-    assert!(uses["vtk"].contains("error"), "the scan sees the readers' uses");
-    assert_eq!(circle(&uses), None);
+fn the_modules_of_the_readers_and_the_simulator_use_each_other_without_a_circle() {
+    let io = module_uses("io");
+    assert!(io["vtk"].contains("error"), "the scan sees the readers' uses");
+    assert_eq!(circle(&io), None);
+    let sim = module_uses("sim");
+    assert!(sim["load"].contains("schedule"), "the scan sees the simulator's uses");
+    assert_eq!(circle(&sim), None);
 }
 
 #[test]
