@@ -9,13 +9,13 @@ use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::xi::{SizeClasses, XiSettings};
 use granpack::analysis::Length;
 use granpack::io::{AtomicFile, FrameSelection, ReadOptions};
+use granpack::results::summary::{Summary, SummarySettings};
 use granpack::results::merge::{ShardState, SHARD_FILE};
 use granpack::results::{
     combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
     write_particle_rows, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER, XI_CSV_HEADER,
 };
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -419,48 +419,18 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         eprintln!("warning: {w}");
     }
     let combined = result.combined_rdf.as_ref();
-    let mut summary = json!({
-        "granpack": env!("CARGO_PKG_VERSION"),
-        "files": a.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "settings": {
-            "frames": a.frames.to_string(),
-            "rmax": a.analysis.rmax.to_string(),
-            "dr": a.analysis.bins.map(|b| format!("{b} bins")).unwrap_or(a.analysis.dr.to_string()),
-            "contact_tolerance": a.analysis.contact_tolerance,
-            "l": a.analysis.ls,
-            "w": a.analysis.w,
-            "neighbours": a.analysis.neighbours.to_string(),
-        },
-        "frames": records,
-        "combined_rdf": combined.map(rdf_json),
-        "complete": result.error.is_none(),
-        "error": result.error.as_ref().map(|e| e.to_string()),
-    });
-    // Only what was asked for beyond the default analysis, so default summaries stay as they were.
-    if let Some(r) = &a.analysis.region {
-        summary["settings"]["region"] = json!(r.to_string());
-    }
-    if a.analysis.voronoi {
-        summary["settings"]["voronoi"] = json!(true);
-    }
-    if let Some(z) = a.analysis.rattlers {
-        summary["settings"]["rattlers"] = json!(z);
-    }
-    if let Some(x) = &options.settings.xi {
-        summary["settings"]["xi_max"] = json!(x.xi_max);
-        summary["settings"]["dxi"] = json!(x.dxi);
-        if let Some(c) = &x.classes {
-            summary["settings"]["size_classes"] = json!(c.to_string());
-        }
-    }
     // Each metric's mean and standard error over the frames, from the table metrics.csv holds.
-    let table = metrics_csv(
-        summary["frames"].as_array().unwrap(),
-        &Layout::of(&options.settings),
-    );
-    if let Some(stats) = granpack::results::frame_stats::frame_statistics(&table) {
-        summary["frame_statistics"] = stats;
-    }
+    let table = metrics_csv(&records, &Layout::of(&options.settings));
+    let summary = Summary {
+        combined_rdf: combined.map(rdf_json),
+        complete: result.error.is_none(),
+        error: result.error.as_ref().map(|e| e.to_string()),
+        files: a.files.iter().map(|p| p.display().to_string()).collect(),
+        frame_statistics: granpack::results::frame_stats::frame_statistics(&table),
+        frames: records,
+        granpack: env!("CARGO_PKG_VERSION"),
+        settings: SummarySettings::of(&options.settings, a.frames.to_string()),
+    };
     if let Some(dir) = &a.out {
         let mut r = rdf_file.take().unwrap();
         if let Some(c) = combined.filter(|c| c.frames > 1) {

@@ -7,6 +7,7 @@ pub mod files;
 pub mod frame_stats;
 pub mod merge;
 pub mod schema;
+pub mod summary;
 
 pub use files::*;
 pub use schema::{
