@@ -8,9 +8,9 @@
 use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::{AnalysisSettings, SettingsError};
 use granpack::analysis::lone::{contacts_of, rdf_of};
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
+use granpack::analysis::settings::{AnalysisSettings, SettingsError};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;
 use granpack::buffer::Buffer;
@@ -235,35 +235,34 @@ impl XiArgs {
 }
 
 /// The keyword arguments of every analysis entry point (`analyse`, and `analyse_many` through
-/// `analyse_files`), with their defaults: one declaration and one parser ([`analysis_options`]),
+/// `analyse_files`): one declaration and one parser ([`analysis_options`], which holds the defaults),
 /// so that the entry points take the same options. Each is the command line's flag of that
 /// name (`rmax` is `--rmax`, `centres_seed` is `--centres-seed`).
-const ANALYSIS_KEYWORDS: &str = "rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None";
-
-/// The names of [`ANALYSIS_KEYWORDS`].
-fn analysis_keyword_names() -> Vec<&'static str> {
-    // Each name follows the start or a comma outside brackets (the default of `l` has one).
-    let mut names = Vec::new();
-    let (mut depth, mut start) = (0, 0);
-    for (i, c) in ANALYSIS_KEYWORDS.char_indices() {
-        match c {
-            '(' => depth += 1,
-            ')' => depth -= 1,
-            ',' if depth == 0 => start = i + 1,
-            '=' if depth == 0 && start <= i => {
-                names.push(ANALYSIS_KEYWORDS[start..i].trim());
-                start = usize::MAX;
-            }
-            _ => {}
-        }
-    }
-    names
-}
+const ANALYSIS_KEYWORDS: &[&str] = &[
+    "rmax",
+    "dr",
+    "bins",
+    "neighbours",
+    "l",
+    "w",
+    "contact_tolerance",
+    "region",
+    "voronoi",
+    "rattlers",
+    "rdf_variable",
+    "xi_max",
+    "dxi",
+    "size_classes",
+    "centres",
+    "centres_seed",
+    "fast",
+    "sweep_precision",
+];
 
 /// The analysis keyword arguments the Python functions take (for their signatures and tests).
 #[pyfunction]
 fn analysis_keywords() -> Vec<&'static str> {
-    analysis_keyword_names()
+    ANALYSIS_KEYWORDS.to_vec()
 }
 
 /// The analysis settings of `options` (the keyword arguments of an entry point, `function`
@@ -273,7 +272,7 @@ fn analysis_options<'py>(
     function: &str,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<AnalysisSettings> {
-    let known = analysis_keyword_names();
+    let known = ANALYSIS_KEYWORDS;
     let empty = PyDict::new(py);
     let options = options.unwrap_or(&empty);
     for key in options.keys() {
@@ -300,7 +299,9 @@ fn analysis_options<'py>(
     }
     let extras = Extras {
         region: opt(get("region"), "region")?,
-        centres: get("centres").map(|c| c.str().map(|s| s.to_string())).transpose()?,
+        centres: get("centres")
+            .map(|c| c.str().map(|s| s.to_string()))
+            .transpose()?,
         fast: opt(get("fast"), "fast")?,
         centres_seed: opt(get("centres_seed"), "centres_seed")?.unwrap_or(0),
         sweep_precision: opt(get("sweep_precision"), "sweep_precision")?,
@@ -313,7 +314,8 @@ fn analysis_options<'py>(
             size_classes: opt(get("size_classes"), "size_classes")?,
         },
     };
-    let neighbours: String = opt(get("neighbours"), "neighbours")?.unwrap_or_else(|| "cutoff:1.2d".into());
+    let neighbours: String =
+        opt(get("neighbours"), "neighbours")?.unwrap_or_else(|| "cutoff:1.2d".into());
     settings(
         get("rmax").as_ref(),
         get("dr").as_ref(),
@@ -609,11 +611,16 @@ impl PyFrame {
         }
         let n = pos.shape()[0];
         // One number of any numeric type (float, np.float32, np.int64, a 0-d array).
-        let scalar = numpy(py)?.call_method1("ndim", (radii,))?.extract::<usize>()? == 0;
+        let scalar = numpy(py)?
+            .call_method1("ndim", (radii,))?
+            .extract::<usize>()?
+            == 0;
         let rad = if scalar {
             let value = numpy(py)?
                 .call_method1("asarray", (radii, "float64"))
-                .map_err(|_| PyValueError::new_err("radii: expected an (N,) array or one number"))?;
+                .map_err(|_| {
+                    PyValueError::new_err("radii: expected an (N,) array or one number")
+                })?;
             numpy(py)?.call_method1("full", (n, value))?
         } else {
             as_f64_array(radii)?
@@ -1258,7 +1265,10 @@ impl PyRdf {
             serde_json::to_string(&self.settings).expect("serialise"),
         )?;
         d.set_item("threads", self.threads)?;
-        let rdf = self.rdf.as_ref().map(|r| serde_json::to_string(r).expect("serialise"));
+        let rdf = self
+            .rdf
+            .as_ref()
+            .map(|r| serde_json::to_string(r).expect("serialise"));
         d.set_item("rdf", rdf)?;
         Ok(d)
     }

@@ -68,8 +68,6 @@ pub(super) struct Cells {
 pub(super) struct Pairs {
     pub rdf: Rdf,
     pub metrics: RdfMetrics,
-    /// The pairs within a cutoff rule's range that the g(r) sweep collected.
-    pub swept: Option<Vec<[u32; 2]>>,
     /// With `--centres`: the weight of each point, and the particles taken and eligible.
     pub sample: Option<(Vec<u8>, u64, u64)>,
     /// Per rank, whether it counts (the sample or the region); `None` for all.

@@ -91,13 +91,13 @@ pub(super) fn run(
         || voronoi(frame, settings, &scope, &mut layer, cancel),
     )?;
     let nb = &layer.nb;
-    let mut pairs = clock.stage(
+    let (pairs, swept) = clock.stage(
         |t| &mut t.rdf,
         || rdf(frame, settings, &scope, nb, &mut warnings),
     )?;
     let mut candidates = clock.stage(
         |t| &mut t.bond_list,
-        || bonds(settings, &scope, nb, &mut pairs),
+        || bonds(settings, &scope, nb, &pairs, swept),
     )?;
     let mut touching = clock.stage(
         |t| &mut t.contacts,
@@ -330,7 +330,7 @@ fn rdf(
     scope: &Scope,
     nb: &Neighbours,
     warnings: &mut Vec<String>,
-) -> Result<Pairs, AnalysisError> {
+) -> Result<(Pairs, Vec<[u32; 2]>), AnalysisError> {
     let in_region = scope.in_region();
     let sample = settings.rdf.centres.map(|cs| {
         super::rdf::sample_members(nb, cs, frame.len(), |i| in_region.is_none_or(|k| k[i]))
@@ -366,22 +366,23 @@ fn rdf(
         _ => Window::WalledBox,
     };
     warnings.extend(rdf_tail_warning(&rdf, &metrics, window));
-    Ok(Pairs {
+    let pairs = Pairs {
         rdf,
         metrics,
-        swept: Some(swept),
         sample,
         mask,
-    })
+    };
+    Ok((pairs, swept))
 }
 
 /// The bond list of a distance rule, which also serves as the contacts' candidates: from the
-/// pairs the g(r) sweep collected, or by a query of its own.
+/// pairs the g(r) sweep collected (`swept`, dropped here), or by a query of its own.
 fn bonds(
     settings: &AnalysisSettings,
     scope: &Scope,
     nb: &Neighbours,
-    pairs: &mut Pairs,
+    pairs: &Pairs,
+    swept: Vec<[u32; 2]>,
 ) -> Result<Candidates, AnalysisError> {
     let range = match settings.steinhardt.rule {
         NeighbourRule::Cutoff(_) => Some(scope.rule_cutoff),
@@ -391,10 +392,6 @@ fn bonds(
     if range.is_some_and(|r| !r.is_finite()) {
         return Err(AnalysisError::Refused("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into()));
     }
-    let swept = pairs
-        .swept
-        .take()
-        .expect("the g(r) stage keeps its pairs for this one");
     let list = match (swept_cutoff(settings, scope), range) {
         (Some(_), _) => Some(NeighbourList::from_pairs(nb, &swept)),
         (None, Some(r)) => Some(NeighbourList::within(nb, r).map_err(|e| e.to_string())?),

@@ -189,15 +189,19 @@ impl XiRdf {
             .iter()
             .map(|&r| edges.iter().filter(|&&e| e <= r).count() as u16)
             .collect();
+        let bins = settings.bins();
         let sweep = Sweep {
-            frame,
             nb,
             settings,
             sel: &sel,
             inside,
-            tolerance,
             moments: class_moments(&frame.radii, &class_of, edges.len() + 1, inside),
             class_of: &class_of,
+            n,
+            max_r: frame.max_radius(),
+            bins,
+            dxi: settings.xi_max / bins as f64,
+            contact_factor: 1.0 + tolerance,
         };
         let acc = sweep.run();
         let total_centres: u64 = acc.centres.iter().sum();
@@ -282,35 +286,31 @@ impl XiCounts {
     }
 
     fn add(&mut self, b: &XiCounts) {
-        self.counts
-            .iter_mut()
-            .zip(&b.counts)
-            .for_each(|(x, y)| *x += y);
-        self.contacts
-            .iter_mut()
-            .zip(&b.contacts)
-            .for_each(|(x, y)| *x += y);
-        self.centres
-            .iter_mut()
-            .zip(&b.centres)
-            .for_each(|(x, y)| *x += y);
-        self.sigma3
-            .iter_mut()
-            .zip(&b.sigma3)
-            .for_each(|(x, y)| *x += y);
+        fn add_to<T: Copy + std::ops::AddAssign>(to: &mut [T], from: &[T]) {
+            to.iter_mut().zip(from).for_each(|(x, &y)| *x += y);
+        }
+        add_to(&mut self.counts, &b.counts);
+        add_to(&mut self.contacts, &b.contacts);
+        add_to(&mut self.centres, &b.centres);
+        add_to(&mut self.sigma3, &b.sigma3);
     }
 }
 
-/// One frame's g(ξ) sweep: what it reads.
+/// One frame's g(ξ) sweep: what it reads, with the constants of its inner loop worked out once.
 struct Sweep<'a> {
-    frame: &'a Frame,
     nb: &'a Neighbours,
     settings: &'a XiSettings,
     sel: &'a CentreSelection,
     inside: Option<&'a [bool]>,
-    tolerance: f64,
     moments: Vec<[f64; 4]>,
     class_of: &'a [u16],
+    /// The particles, the largest radius, the bins and their width in ξ.
+    n: usize,
+    max_r: f64,
+    bins: usize,
+    dxi: f64,
+    /// 1 + the contact tolerance.
+    contact_factor: f64,
 }
 
 impl Sweep<'_> {
@@ -319,8 +319,7 @@ impl Sweep<'_> {
     /// depend on the thread count.
     fn run(&self) -> XiCounts {
         const BLOCK: usize = 4096;
-        let n = self.frame.len();
-        let (k, bins) = (self.moments.len(), self.settings.bins());
+        let (n, k, bins) = (self.n, self.moments.len(), self.bins);
         let blocks: Vec<XiCounts> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|blk| {
@@ -341,9 +340,7 @@ impl Sweep<'_> {
     /// One rank's centre moments and pairs, added to `acc`.
     fn rank(&self, rank: usize, acc: &mut XiCounts) {
         let (nb, k, moments) = (self.nb, self.moments.len(), &self.moments);
-        let bins = self.settings.bins();
-        let dxi = self.settings.xi_max / bins as f64;
-        let f = 1.0 + self.tolerance;
+        let (bins, dxi, f) = (self.bins, self.dxi, self.contact_factor);
         let p = nb.point_of_rank(rank);
         let i = nb.origin(p);
         if !self.inside.is_none_or(|m| m[i]) {
@@ -364,7 +361,7 @@ impl Sweep<'_> {
                 }
             }
         }
-        let range = self.settings.xi_max * (ri + self.frame.max_radius());
+        let range = self.settings.xi_max * (ri + self.max_r);
         nb.for_each_within(p, range, |q, d2| {
             let j = nb.origin(q);
             let sigma = ri + nb.radius(q);
@@ -386,10 +383,9 @@ impl Sweep<'_> {
 
     /// A g(ξ) histogram of these counts and expectations over `centres` centres.
     fn histogram(&self, counts: Vec<u64>, ideal: Vec<f64>, centres: u64, what: String) -> Rdf {
-        let bins = self.settings.bins();
         Rdf {
             r_max: self.settings.xi_max,
-            dr: self.settings.xi_max / bins as f64,
+            dr: self.dxi,
             // ξ is already reduced: "r/d" of these histograms is ξ itself.
             mean_diameter: 1.0,
             counts,
@@ -416,8 +412,7 @@ impl Sweep<'_> {
         rho: f64,
     ) -> (Vec<(usize, usize, Rdf, f64)>, Vec<u64>, Vec<f64>) {
         let (k, moments) = (self.moments.len(), &self.moments);
-        let bins = self.settings.bins();
-        let dxi = self.settings.xi_max / bins as f64;
+        let (bins, dxi) = (self.bins, self.dxi);
         let population: f64 = moments.iter().map(|m| m[0]).sum();
         let shell = |bin: usize| {
             let (x0, x1) = (bin as f64 * dxi, (bin + 1) as f64 * dxi);

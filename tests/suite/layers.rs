@@ -21,13 +21,13 @@ fn layer_of(module: &str) -> Option<usize> {
     LAYERS.iter().position(|l| l.contains(&module))
 }
 
-/// The top-level modules a file uses through `crate::…`, comments and tests left out.
-fn uses(text: &str) -> BTreeSet<String> {
+/// The names that follow `prefix` in the code of `text` (comments and test modules left out).
+fn names_after(text: &str, prefix: &str) -> BTreeSet<String> {
     let code = text.split("#[cfg(test)]").next().unwrap_or(text);
     let mut out = BTreeSet::new();
     for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
-        for (at, _) in line.match_indices("crate::") {
-            let name: String = line[at + 7..]
+        for (at, _) in line.match_indices(prefix) {
+            let name: String = line[at + prefix.len()..]
                 .chars()
                 .take_while(|c| c.is_alphanumeric() || *c == '_')
                 .collect();
@@ -37,6 +37,10 @@ fn uses(text: &str) -> BTreeSet<String> {
     out
 }
 
+/// The top-level modules a file uses through `crate::…`.
+fn uses(text: &str) -> BTreeSet<String> {
+    names_after(text, "crate::")
+}
 
 #[test]
 fn no_module_of_the_library_uses_a_layer_above_its_own() {
@@ -45,7 +49,13 @@ fn no_module_of_the_library_uses_a_layer_above_its_own() {
     let mut wrong = Vec::new();
     for f in &all {
         let rel = f.strip_prefix(&src).unwrap();
-        let module = rel.iter().next().unwrap().to_str().unwrap().trim_end_matches(".rs");
+        let module = rel
+            .iter()
+            .next()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .trim_end_matches(".rs");
         if module == "lib" {
             continue;
         }
@@ -60,15 +70,27 @@ fn no_module_of_the_library_uses_a_layer_above_its_own() {
             }
         }
     }
-    assert!(wrong.is_empty(), "layer order broken:\n{}", wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "layer order broken:\n{}",
+        wrong.join("\n")
+    );
 }
 
 #[test]
 fn the_architecture_page_draws_these_layers() {
-    let page = std::fs::read_to_string(Path::new(crate::ROOT).join("docs/architecture.md")).unwrap();
+    let page =
+        std::fs::read_to_string(Path::new(crate::ROOT).join("docs/architecture.md")).unwrap();
     for layer in LAYERS {
-        let line = layer.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(" ");
-        assert!(page.contains(&line), "docs/architecture.md lacks the layer line {line}");
+        let line = layer
+            .iter()
+            .map(|m| format!("`{m}`"))
+            .collect::<Vec<_>>()
+            .join(" ");
+        assert!(
+            page.contains(&line),
+            "docs/architecture.md lacks the layer line {line}"
+        );
     }
 }
 
@@ -86,7 +108,13 @@ fn module_uses(folder: &str) -> std::collections::BTreeMap<String, BTreeSet<Stri
     let all = crate::rust_files(&dir);
     let module_of = |p: &Path| {
         let rel = p.strip_prefix(&dir).unwrap();
-        rel.iter().next().unwrap().to_str().unwrap().trim_end_matches(".rs").to_string()
+        rel.iter()
+            .next()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .trim_end_matches(".rs")
+            .to_string()
     };
     let names: BTreeSet<String> = all.iter().map(|p| module_of(p)).collect();
     let mut uses = std::collections::BTreeMap::new();
@@ -96,21 +124,13 @@ fn module_uses(folder: &str) -> std::collections::BTreeMap<String, BTreeSet<Stri
             continue;
         }
         let text = std::fs::read_to_string(f).unwrap();
-        let code = text.split("#[cfg(test)]").next().unwrap_or(&text).to_string();
-        let entry: &mut BTreeSet<String> = uses.entry(m.clone()).or_default();
-        for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
-            for prefix in ["super::".to_string(), format!("crate::{folder}::")] {
-                for (at, _) in line.match_indices(&prefix) {
-                    let name: String = line[at + prefix.len()..]
-                        .chars()
-                        .take_while(|c| c.is_alphanumeric() || *c == '_')
-                        .collect();
-                    if names.contains(&name) && name != m {
-                        entry.insert(name);
-                    }
-                }
-            }
-        }
+        let used = names_after(&text, "super::")
+            .into_iter()
+            .chain(names_after(&text, &format!("crate::{folder}::")))
+            .filter(|name| names.contains(name) && *name != m);
+        uses.entry(m.clone())
+            .or_insert_with(BTreeSet::new)
+            .extend(used);
     }
     uses
 }
@@ -140,23 +160,33 @@ fn circle(uses: &std::collections::BTreeMap<String, BTreeSet<String>>) -> Option
         None
     }
     let mut done = BTreeSet::new();
-    uses.keys().find_map(|m| visit(m, uses, &mut Vec::new(), &mut done))
+    uses.keys()
+        .find_map(|m| visit(m, uses, &mut Vec::new(), &mut done))
 }
 
 #[test]
 fn the_modules_of_the_readers_and_the_simulator_use_each_other_without_a_circle() {
     let io = module_uses("io");
-    assert!(io["vtk"].contains("error"), "the scan sees the readers' uses");
+    assert!(
+        io["vtk"].contains("error"),
+        "the scan sees the readers' uses"
+    );
     assert_eq!(circle(&io), None);
     let sim = module_uses("sim");
-    assert!(sim["load"].contains("schedule"), "the scan sees the simulator's uses");
+    assert!(
+        sim["load"].contains("schedule"),
+        "the scan sees the simulator's uses"
+    );
     assert_eq!(circle(&sim), None);
 }
 
 #[test]
 fn the_modules_of_the_analysis_use_each_other_without_a_circle() {
     let uses = module_uses("analysis");
-    assert!(uses["pipeline"].contains("gather"), "the scan sees the pipeline's uses");
+    assert!(
+        uses["pipeline"].contains("gather"),
+        "the scan sees the pipeline's uses"
+    );
     assert_eq!(circle(&uses), None);
     // The control: a circle is found when there is one.
     let mut with = uses.clone();
