@@ -2,15 +2,15 @@ use anyhow::Result;
 use clap::Args;
 use granpack::analysis::batch::{analyse_files, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
-use granpack::analysis::settings::{AnalysisSettings, SettingsError};
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
+use granpack::analysis::settings::{AnalysisSettings, SettingsError};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::xi::{SizeClasses, XiSettings};
 use granpack::analysis::Length;
 use granpack::io::{AtomicFile, FrameSelection, ReadOptions};
-use granpack::results::summary::{Summary, SummarySettings};
 use granpack::results::merge::{ShardState, SHARD_FILE};
+use granpack::results::summary::{Summary, SummarySettings};
 use granpack::results::{
     combined_text, frame_json, frame_text, metrics_csv, particles_header, rdf_json,
     write_particle_rows, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER, XI_CSV_HEADER,

@@ -2,8 +2,8 @@ use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use granpack::results::schema::{metric, Metric};
 use granpack::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
+use granpack::results::schema::{metric, Metric};
 use granpack::sim::ContactModel;
 use granpack::study::{StudyEngine, Sweep};
 use std::path::{Path, PathBuf};
@@ -75,9 +75,14 @@ pub fn parse_model(s: &str) -> Result<ContactModel> {
 
 /// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.
 pub fn default_y() -> Vec<String> {
-    [metric::PEAK_G, metric::CN_FIRST_MIN, metric::Q_MEAN.of_order(6), metric::Z_MEAN]
-        .map(Metric::name)
-        .to_vec()
+    [
+        metric::PEAK_G,
+        metric::CN_FIRST_MIN,
+        metric::Q_MEAN.of_order(6),
+        metric::Z_MEAN,
+    ]
+    .map(Metric::name)
+    .to_vec()
 }
 
 /// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`),

@@ -143,7 +143,11 @@ fn holder_alive(pid: u32, started: Option<u64>) -> bool {
 fn claim(dir: &Path) -> anyhow::Result<OutputLock> {
     let path = dir.join(LOCK_FILE);
     for _ in 0..2 {
-        match fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+        match fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
             Ok(mut f) => {
                 f.write_all(lock_text().as_bytes())?;
                 return Ok(OutputLock { path: Some(path) });
@@ -294,14 +298,24 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let lock = prepare_output_dir(dir.path()).unwrap();
         let text = fs::read_to_string(dir.path().join(LOCK_FILE)).unwrap();
-        assert!(text.starts_with(&format!("{} ", std::process::id())), "{text}");
+        assert!(
+            text.starts_with(&format!("{} ", std::process::id())),
+            "{text}"
+        );
         // The same process claims it again (a run folder inside a study's): nothing removed.
         drop(prepare_output_dir(dir.path()).unwrap());
         assert!(dir.path().join(LOCK_FILE).exists());
         drop(lock);
-        assert!(!dir.path().join(LOCK_FILE).exists(), "the claim ends with its lock");
+        assert!(
+            !dir.path().join(LOCK_FILE).exists(),
+            "the claim ends with its lock"
+        );
         // A lock whose process no longer runs (pid 0 never names a user process) is stale.
-        fs::write(dir.path().join(LOCK_FILE), "0 1\ngranpack analyse x --out y\n").unwrap();
+        fs::write(
+            dir.path().join(LOCK_FILE),
+            "0 1\ngranpack analyse x --out y\n",
+        )
+        .unwrap();
         let taken = prepare_output_dir(dir.path()).unwrap();
         drop(taken);
         // A live other holder (pid 1, init, always runs) is refused by name.

@@ -92,7 +92,10 @@ impl<D: Read> Read for Located<D> {
             };
             io::Error::new(
                 io::ErrorKind::InvalidData,
-                format!("the {} stream {what} at byte {at} of the file", self.kind.name()),
+                format!(
+                    "the {} stream {what} at byte {at} of the file",
+                    self.kind.name()
+                ),
             )
         })
     }
@@ -113,14 +116,14 @@ pub fn decompressed(
     };
     let decoder: Box<dyn Read + Send> = match kind {
         Compression::Gzip => Box::new(flate2::bufread::MultiGzDecoder::new(source)),
-        Compression::Zstd => Box::new(
-            ruzstd::decoding::StreamingDecoder::new(source).map_err(|e| {
+        Compression::Zstd => Box::new(ruzstd::decoding::StreamingDecoder::new(source).map_err(
+            |e| {
                 io::Error::new(
                     io::ErrorKind::InvalidData,
                     format!("not a readable zstd stream: {e}"),
                 )
-            })?,
-        ),
+            },
+        )?),
         Compression::Bzip2 => Box::new(bzip2::bufread::MultiBzDecoder::new(source)),
         Compression::Xz => Box::new(XzStreams::new(source)),
     };
@@ -129,7 +132,10 @@ pub fn decompressed(
         kind,
         consumed,
     };
-    Ok((Box::new(BufReader::with_capacity(1 << 20, located)), Some(kind)))
+    Ok((
+        Box::new(BufReader::with_capacity(1 << 20, located)),
+        Some(kind),
+    ))
 }
 
 /// Compressed bytes per call of the xz decoder.
@@ -238,10 +244,19 @@ mod tests {
     #[test]
     fn magic_bytes_name_the_compression_and_nothing_else() {
         assert_eq!(Compression::of(b"\x1f\x8b\x08"), Some(Compression::Gzip));
-        assert_eq!(Compression::of(b"\x28\xb5\x2f\xfd\x00"), Some(Compression::Zstd));
+        assert_eq!(
+            Compression::of(b"\x28\xb5\x2f\xfd\x00"),
+            Some(Compression::Zstd)
+        );
         assert_eq!(Compression::of(b"BZh91AY&SY"), Some(Compression::Bzip2));
         assert_eq!(Compression::of(b"\xfd7zXZ\x00\x00"), Some(Compression::Xz));
-        for plain in [&b"ITEM: TIMESTEP"[..], b"BZh", b"BZh0", b"\xfd7zXZ", b"id,x,y,z"] {
+        for plain in [
+            &b"ITEM: TIMESTEP"[..],
+            b"BZh",
+            b"BZh0",
+            b"\xfd7zXZ",
+            b"id,x,y,z",
+        ] {
             assert_eq!(Compression::of(plain), None, "{plain:?}");
         }
     }

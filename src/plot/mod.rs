@@ -197,8 +197,11 @@ pub fn metric_charts(
         let mut seeded: BTreeMap<String, bool> = BTreeMap::new();
         for t in tables {
             let (Some(xc), Some(yc)) = (
-                t.column(x)
-                    .or_else(|| (x == "phi").then(|| t.column(metric::PHI_NOMINAL.as_str())).flatten()),
+                t.column(x).or_else(|| {
+                    (x == "phi")
+                        .then(|| t.column(metric::PHI_NOMINAL.as_str()))
+                        .flatten()
+                }),
                 t.column(y),
             ) else {
                 continue;
@@ -432,7 +435,9 @@ fn coincident_note(series: &[Series]) -> Option<String> {
     let (lo, hi) = series
         .iter()
         .flat_map(|s| &s.points)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| (l.min(p.mean), h.max(p.mean)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+            (l.min(p.mean), h.max(p.mean))
+        });
     let tolerance = COINCIDENT_SHARE * (hi - lo);
     let together = |a: &Series, b: &Series| {
         let mut shared = 0;
@@ -448,7 +453,11 @@ fn coincident_note(series: &[Series]) -> Option<String> {
     };
     let mut hidden: Vec<&str> = Vec::new();
     for (k, a) in series.iter().enumerate() {
-        if series.iter().enumerate().any(|(j, b)| j != k && together(a, b)) {
+        if series
+            .iter()
+            .enumerate()
+            .any(|(j, b)| j != k && together(a, b))
+        {
             hidden.push(&a.label);
         }
     }
@@ -460,7 +469,11 @@ fn coincident_note(series: &[Series]) -> Option<String> {
     let list = match prefix {
         Some(p) if hidden.iter().all(|h| h.starts_with(&format!("{p} = "))) => format!(
             "{p} = {}",
-            hidden.iter().map(|h| &h[p.len() + 3..]).collect::<Vec<_>>().join(", ")
+            hidden
+                .iter()
+                .map(|h| &h[p.len() + 3..])
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         _ => hidden.join(", "),
     };
@@ -552,7 +565,11 @@ fn milestone_curves(path: &Path, what: &Curves) -> Result<Chart> {
     let t = Table::read(path)?;
     let (Some(mc), Some(xc), Some(gc)) = (t.column("milestone"), t.column(what.x), t.column("g"))
     else {
-        bail!("{}: expected columns milestone, {}, g", path.display(), what.x);
+        bail!(
+            "{}: expected columns milestone, {}, g",
+            path.display(),
+            what.x
+        );
     };
     let keep = what.only.map(|(c, v)| (t.column(c), v));
     let mut series: BTreeMap<String, Vec<Point>> = BTreeMap::new();
@@ -810,7 +827,10 @@ fn titled_svg(path: &Path, title: &str) -> Result<()> {
         bail!("{}: no <svg> element", path.display());
     };
     let end = open + text[open..].find('>').context("an unclosed <svg")? + 1;
-    let escaped = title.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    let escaped = title
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;");
     let titled = format!("{}\n<title>{escaped}</title>{}", &text[..end], &text[end..]);
     std::fs::write(path, titled)?;
     Ok(())
@@ -923,7 +943,11 @@ where
     let dodge_step = 0.006 * (x1 - x0);
     let n_series = chart.series.len() as f64;
     // Wrapped so that no line of the notes runs out of the legend column.
-    let about: Vec<String> = chart.about.iter().flat_map(|l| wrap(l, ABOUT_CHARS)).collect();
+    let about: Vec<String> = chart
+        .about
+        .iter()
+        .flat_map(|l| wrap(l, ABOUT_CHARS))
+        .collect();
     // Colours in series order; references (overlaid files) in black, which no sweep line uses.
     let mut colours = Vec::with_capacity(chart.series.len());
     let mut palette_index = 0;
@@ -1104,7 +1128,10 @@ mod tests {
         assert_eq!(hertz.stem, "peak_g_hertz");
         assert_eq!(hertz.y_label, "peak g(r), dr = 0.01 d");
         assert!(hertz.title.contains("model = hertz") && !hertz.title.contains("seeds"));
-        assert_eq!(hertz.about.iter().filter(|a| a.contains("2 seeds")).count(), 1);
+        assert_eq!(
+            hertz.about.iter().filter(|a| a.contains("2 seeds")).count(),
+            1
+        );
         let labels: Vec<&str> = hertz.series.iter().map(|s| s.label.as_str()).collect();
         assert_eq!(labels, ["restitution = 0.5", "restitution = 1"]);
         let p = &hertz.series[0].points;
@@ -1295,7 +1322,10 @@ mod tests {
             })
             .filter(|&(i, _)| i < first_blue)
             .count();
-        assert!(dashes >= 3, "a dashed reference line under the sweep: {dashes}");
+        assert!(
+            dashes >= 3,
+            "a dashed reference line under the sweep: {dashes}"
+        );
         let squares: Vec<usize> = text
             .match_indices("<rect")
             .map(|(i, _)| i)
@@ -1307,7 +1337,10 @@ mod tests {
         );
         let square = text[*squares.last().unwrap()..].split('>').next().unwrap();
         assert!(square.contains("fill=\"none\""), "hollow: {square}");
-        assert!(!PALETTE.contains(&BLACK), "no sweep line is drawn in the references' black");
+        assert!(
+            !PALETTE.contains(&BLACK),
+            "no sweep line is drawn in the references' black"
+        );
         // The legend lists the reference above the sweep's series.
         let y_of = |label: &str| -> f64 {
             let at = text.find(&format!(">\n{label}\n<")).unwrap();
@@ -1423,12 +1456,23 @@ mod tests {
                 "hertz,1,0.5,50,2,0.2,0.2,0.50",
             ],
         );
-        let c = &metric_charts(&[t.clone()], "phi", &["q6_mean".into()], "restitution", "model")
-            .unwrap()[0];
+        let c = &metric_charts(
+            &[t.clone()],
+            "phi",
+            &["q6_mean".into()],
+            "restitution",
+            "model",
+        )
+        .unwrap()[0];
         assert!(c.about.contains(&"μ = 0.5".to_string()), "{:?}", c.about);
-        assert!(c.about.contains(&"growth every 50 steps".to_string()), "{:?}", c.about);
         assert!(
-            c.about.contains(&"on top of each other: restitution = 0.1, 0.3".to_string()),
+            c.about.contains(&"growth every 50 steps".to_string()),
+            "{:?}",
+            c.about
+        );
+        assert!(
+            c.about
+                .contains(&"on top of each other: restitution = 0.1, 0.3".to_string()),
             "{:?}",
             c.about
         );
@@ -1439,11 +1483,15 @@ mod tests {
             row[1] = "0.5".into();
             row[2] = if k % 4 < 2 { "0" } else { "0.5" }.into();
         }
-        let c = &metric_charts(&[by_mu], "phi", &["q6_mean".into()], "friction", "model").unwrap()
-            [0];
+        let c =
+            &metric_charts(&[by_mu], "phi", &["q6_mean".into()], "friction", "model").unwrap()[0];
         let labels: Vec<&str> = c.series.iter().map(|s| s.label.as_str()).collect();
         assert_eq!(labels, ["μ = 0", "μ = 0.5"]);
-        assert!(c.about.contains(&"restitution = 0.5".to_string()), "{:?}", c.about);
+        assert!(
+            c.about.contains(&"restitution = 0.5".to_string()),
+            "{:?}",
+            c.about
+        );
         // Lines that differ by more than a line's width are not named.
         let apart = table(
             "metrics",
@@ -1452,7 +1500,11 @@ mod tests {
         );
         let c = &metric_charts(&[apart], "phi", &["q6_mean".into()], "restitution", "model")
             .unwrap()[0];
-        assert!(!c.about.iter().any(|a| a.contains("on top")), "{:?}", c.about);
+        assert!(
+            !c.about.iter().any(|a| a.contains("on top")),
+            "{:?}",
+            c.about
+        );
     }
 
     /// (y, font size, text) of each `<text>` of an SVG that plotters wrote.
@@ -1468,7 +1520,12 @@ mod tests {
                 let body = svg[body_start..body_start + svg[body_start..].find("</text>").unwrap()]
                     .trim()
                     .to_string();
-                (attr("y").parse().unwrap(), attr("font-size").parse().unwrap(), attr("text-anchor"), body)
+                (
+                    attr("y").parse().unwrap(),
+                    attr("font-size").parse().unwrap(),
+                    attr("text-anchor"),
+                    body,
+                )
             })
             .collect()
     }
@@ -1476,7 +1533,12 @@ mod tests {
     #[test]
     fn scatter_legends_show_dots_and_the_title_clears_the_top_tick() {
         let dir = tempfile::tempdir().unwrap();
-        let point = |x: f64, mean: f64| Point { x, mean, sd: 0.0, n: 1 };
+        let point = |x: f64, mean: f64| Point {
+            x,
+            mean,
+            sd: 0.0,
+            n: 1,
+        };
         let chart = Chart {
             stem: "scatter".into(),
             title: "Speed against accuracy: timestep (s)".into(),
@@ -1495,18 +1557,32 @@ mod tests {
         };
         let [_, svg] = render(&chart, dir.path()).unwrap();
         let text = std::fs::read_to_string(svg).unwrap();
-        assert_eq!(svg_title(&text).as_deref(), Some("Speed against accuracy: timestep (s)"));
+        assert_eq!(
+            svg_title(&text).as_deref(),
+            Some("Speed against accuracy: timestep (s)")
+        );
         // No line in the legend column (x beyond the plot, 1400 - 360 px): a dot.
         let legend_lines = text
             .match_indices("<polyline")
             .filter(|&(i, _)| {
                 let tag = text[i..].split('>').next().unwrap();
                 let points = tag.split("points=\"").nth(1).unwrap();
-                points.split(',').next().unwrap().trim().parse::<f64>().unwrap() >= 1040.0
+                points
+                    .split(',')
+                    .next()
+                    .unwrap()
+                    .trim()
+                    .parse::<f64>()
+                    .unwrap()
+                    >= 1040.0
             })
             .count();
         assert_eq!(legend_lines, 0);
-        assert_eq!(text.matches("<circle").count(), 4, "three points and the legend's dot");
+        assert_eq!(
+            text.matches("<circle").count(),
+            4,
+            "three points and the legend's dot"
+        );
         // The title's lower edge lies above the top tick label's upper edge.
         let texts = svg_texts(&text);
         let title = texts.iter().find(|t| t.3 == chart.title).unwrap();
@@ -1515,7 +1591,10 @@ mod tests {
             .filter(|t| t.2 == "end")
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .unwrap();
-        assert!(title.0 + title.1 < top_tick.0 - top_tick.1 / 2.0, "{title:?} {top_tick:?}");
+        assert!(
+            title.0 + title.1 < top_tick.0 - top_tick.1 / 2.0,
+            "{title:?} {top_tick:?}"
+        );
     }
 
     #[test]
@@ -1532,7 +1611,11 @@ mod tests {
         let c = xi_chart(&csv, "run").unwrap();
         assert_eq!(c.series.len(), 1);
         let means: Vec<f64> = c.series[0].points.iter().map(|p| p.mean).collect();
-        assert_eq!(means, vec![RDF_CLIP, 1.0], "the class pair's rows are left out");
+        assert_eq!(
+            means,
+            vec![RDF_CLIP, 1.0],
+            "the class pair's rows are left out"
+        );
         assert!(c.x_label.starts_with("ξ") && c.title.starts_with("g(ξ)"));
         assert!(c.notes.iter().any(|n| n.text == "peak 12.0"));
     }

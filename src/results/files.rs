@@ -280,12 +280,12 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
             };
             format!(
                 "q{l} mean {} avg {} global {}{} (undefined {})",
-            mean,
-            fo(o.averaged_mean),
-            fo(o.global),
-            o.w_mean
-                .map(|w| format!(" w{} {}", o.l, fixed(w, 6)))
-                .unwrap_or_default(),
+                mean,
+                fo(o.averaged_mean),
+                fo(o.global),
+                o.w_mean
+                    .map(|w| format!(" w{} {}", o.l, fixed(w, 6)))
+                    .unwrap_or_default(),
                 o.undefined,
                 l = o.l
             )

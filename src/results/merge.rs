@@ -287,8 +287,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, MergeError> {
     }
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| io_error(out, e))?;
     files.push(("summary.json", json));
-    let _lock = crate::io::atomic::prepare_output_dir(out)
-        .map_err(|e| io_error(out, format!("{e:#}")))?;
+    let _lock =
+        crate::io::atomic::prepare_output_dir(out).map_err(|e| io_error(out, format!("{e:#}")))?;
     for (name, bytes) in files {
         let path = out.join(name);
         let mut f = AtomicFile::create(&path).map_err(|e| io_error(&path, e))?;

@@ -874,22 +874,36 @@ pub struct Metric {
 
 impl Metric {
     const fn plain(column: &'static str) -> Metric {
-        Metric { column, order: None, per_order: false }
+        Metric {
+            column,
+            order: None,
+            per_order: false,
+        }
     }
 
     const fn per_order(column: &'static str) -> Metric {
-        Metric { column, order: None, per_order: true }
+        Metric {
+            column,
+            order: None,
+            per_order: true,
+        }
     }
 
     /// This per-order metric's column for order `l` (`Q_MEAN.of_order(6)` is `q6_mean`).
     pub const fn of_order(self, l: usize) -> Metric {
         assert!(self.per_order, "only per-order metrics have orders");
-        Metric { order: Some(l), ..self }
+        Metric {
+            order: Some(l),
+            ..self
+        }
     }
 
     /// The name of a column that has no order, where a `&'static str` is needed.
     pub const fn as_str(self) -> &'static str {
-        assert!(!self.per_order, "a per-order column's name depends on its order: use name()");
+        assert!(
+            !self.per_order,
+            "a per-order column's name depends on its order: use name()"
+        );
         self.column
     }
 
@@ -939,11 +953,31 @@ pub mod metric {
     pub const Q_GLOBAL: Metric = Metric::per_order("global");
     /// Every handle, for the test that each names a column.
     pub const ALL: &[Metric] = &[
-        PHI_NOMINAL, PEAK_G, PEAK_R_OVER_D, FIRST_MIN_R_OVER_D, CN_FIRST_MIN, RDF_R_MAX_OVER_D,
-        RDF_DR_OVER_D, RDF_REGION, Z_MEAN, MEAN_OVERLAP_OVER_D, MAX_OVERLAP_OVER_D,
-        CONTACT_TOLERANCE, Z_NON_RATTLER, RATTLER_FRACTION, Q_NEIGHBOURS, Q_CUTOFF_OVER_D,
-        REGION, PHI_VORONOI, LOCAL_PHI_MEAN, LOCAL_PHI_SD, K_GAMMA, XI_PEAK_G, XI_CN_FIRST_MIN,
-        Q_MEAN.of_order(6), Q_GLOBAL.of_order(6),
+        PHI_NOMINAL,
+        PEAK_G,
+        PEAK_R_OVER_D,
+        FIRST_MIN_R_OVER_D,
+        CN_FIRST_MIN,
+        RDF_R_MAX_OVER_D,
+        RDF_DR_OVER_D,
+        RDF_REGION,
+        Z_MEAN,
+        MEAN_OVERLAP_OVER_D,
+        MAX_OVERLAP_OVER_D,
+        CONTACT_TOLERANCE,
+        Z_NON_RATTLER,
+        RATTLER_FRACTION,
+        Q_NEIGHBOURS,
+        Q_CUTOFF_OVER_D,
+        REGION,
+        PHI_VORONOI,
+        LOCAL_PHI_MEAN,
+        LOCAL_PHI_SD,
+        K_GAMMA,
+        XI_PEAK_G,
+        XI_CN_FIRST_MIN,
+        Q_MEAN.of_order(6),
+        Q_GLOBAL.of_order(6),
     ];
 }
 

@@ -24,14 +24,22 @@ pub fn snapshot_stem(target: f64) -> String {
 /// Whether `name` is a snapshot file of a growth run: `phi_<target>` or `relaxed_<k>`, `.dump`
 /// or `.json`.
 fn is_snapshot_file(name: &str) -> bool {
-    let Some(stem) = name.strip_suffix(".dump").or_else(|| name.strip_suffix(".json")) else {
+    let Some(stem) = name
+        .strip_suffix(".dump")
+        .or_else(|| name.strip_suffix(".json"))
+    else {
         return false;
     };
     let numeric = |s: &str, float: bool| {
-        !s.is_empty() && s.bytes().all(|c| c.is_ascii_digit() || (float && matches!(c, b'.' | b'e' | b'E' | b'-' | b'+')))
+        !s.is_empty()
+            && s.bytes().all(|c| {
+                c.is_ascii_digit() || (float && matches!(c, b'.' | b'e' | b'E' | b'-' | b'+'))
+            })
     };
     stem.strip_prefix("phi_").is_some_and(|t| numeric(t, true))
-        || stem.strip_prefix("relaxed_").is_some_and(|k| numeric(k, false))
+        || stem
+            .strip_prefix("relaxed_")
+            .is_some_and(|k| numeric(k, false))
 }
 
 /// Removes the snapshots an earlier run left in `dir` (only the files of [`snapshot_stem`]'s

@@ -45,8 +45,6 @@
 //! Cohesive models hold an equilibrium overlap of their own (sJKR2: about 0.2 d for the study's
 //! material) and slow collisions stick: neither check applies to them.
 
-
-
 use super::diagnostics::{Diagnostics, SimWarning, WarningKind};
 use super::schedule::GrowthSchedule;
 

@@ -12,8 +12,8 @@ use crate::analysis::frame::FrameAnalysis;
 use crate::analysis::settings::AnalysisSettings;
 use crate::io::atomic::{prepare_output_dir, write_text};
 use crate::results::{
-    frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout,
-    RDF_CSV_HEADER, XI_CSV_HEADER,
+    frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER,
+    XI_CSV_HEADER,
 };
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::scene::TangentialModel;
@@ -352,7 +352,8 @@ pub fn program_found(program: &str) -> bool {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            p.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+            p.metadata()
+                .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
         }
         #[cfg(not(unix))]
         {
@@ -372,7 +373,10 @@ fn repeated<T: PartialEq + std::fmt::Display>(what: &str, values: &[T]) -> Resul
     for (k, v) in values.iter().enumerate() {
         if values[..k].contains(v) {
             let all: Vec<String> = values.iter().map(T::to_string).collect();
-            bail!("the sweep's {what} list {v} twice ({}): give each value once", all.join(","));
+            bail!(
+                "the sweep's {what} list {v} twice ({}): give each value once",
+                all.join(",")
+            );
         }
     }
     Ok(())
@@ -558,7 +562,11 @@ impl Observer for StudyObserver<'_> {
             d.max_overlap_over_diameter.to_string(),
             d.kinetic_energy_j.to_string(),
             d.elastic_energy_j.to_string(),
-            d.warnings.iter().map(|w| w.text.as_str()).collect::<Vec<_>>().join("; "),
+            d.warnings
+                .iter()
+                .map(|w| w.text.as_str())
+                .collect::<Vec<_>>()
+                .join("; "),
         ];
         let row = table_row(
             self.point,

@@ -218,9 +218,8 @@ fn lead(h: &mut String, table: &Table, record: Option<&StudyRecord>) {
         parts[0] = format!("{} ({})", count(runs, "run"), sweep.join(" × "));
         let reused = r.runs.iter().filter(|t| t.reused).count();
         if reused > 0 {
-            parts[0] += &format!(
-                ", {reused} of them reused from an earlier invocation (complete on disk)"
-            );
+            parts[0] +=
+                &format!(", {reused} of them reused from an earlier invocation (complete on disk)");
         }
         parts.push(format!("{} rows", table.rows.len()));
     }
@@ -285,7 +284,8 @@ fn charts_section(h: &mut String, charts: &[(String, String)]) {
         );
         for (stem, svg) in charts {
             // The chart's own title (an SVG from elsewhere has none: then its file name).
-            let caption = crate::plot::svg_title(svg).unwrap_or_else(|| format!("charts/{stem}.svg"));
+            let caption =
+                crate::plot::svg_title(svg).unwrap_or_else(|| format!("charts/{stem}.svg"));
             let _ = writeln!(
                 h,
                 "<figure id=\"chart-{0}\">\n{svg}\n<figcaption>{1} <span class=\"file\">(charts/{0}.svg)</span></figcaption>\n</figure>",

@@ -11,20 +11,20 @@
 
 use super::Sweep;
 use crate::analysis::frame::FrameAnalysis;
-use crate::analysis::settings::AnalysisSettings;
 use crate::analysis::rdf::Bins;
+use crate::analysis::settings::AnalysisSettings;
 use crate::analysis::steinhardt::NeighbourRule;
 use crate::analysis::Length;
 use crate::io::atomic::write_text;
 use crate::io::{DumpReader, ReadOptions};
 use crate::neighbours::Precision;
 use crate::plot::{render, Chart, Point, Series};
+use crate::results::schema::{metric, Metric};
 use crate::sim::output::snapshot_stem;
 use crate::sim::{GrowthSchedule, Scene};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use std::time::Instant;
-use crate::results::schema::{metric, Metric};
 
 /// The reported quantities.
 pub const METRICS: [Metric; 5] = [

@@ -2,8 +2,8 @@
 //! periodic image explicitly.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::Length;
 use granpack::neighbours::{NeighbourList, Neighbours};
 use granpack::synth::{dense_random_packing, ideal_gas, shuffle_frame};

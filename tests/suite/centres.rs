@@ -5,8 +5,8 @@
 //! matches the actual seed-to-seed spread.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, CentreSample, Rdf, RdfSettings, SampleSize};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::Length;
 use granpack::neighbours::Neighbours;
 use granpack::synth::{dense_random_packing, ideal_gas};

@@ -248,7 +248,10 @@ fn a_run_that_leaves_the_quasi_static_regime_says_so() {
     );
     assert!(err.contains("warning: growth: the radii grow by"), "{err}");
     // Beyond 0.1 d Hertz's law is out of range whatever φ (here 0.05, far below jamming).
-    assert!(err.contains("warning: small strain: mean delta/d = 0.16"), "{err}");
+    assert!(
+        err.contains("warning: small strain: mean delta/d = 0.16"),
+        "{err}"
+    );
     let meta = json(&dir.path().join("phi_0.05.json"));
     let w = meta["diagnostics"]["warnings"].as_array().unwrap();
     assert_eq!(w.len(), 3);
@@ -340,5 +343,8 @@ fn the_scene_examples_of_the_manual_run_without_a_warning() {
     // What `schedule` can know of the timestep checks, it says.
     let out = run_ok(granpack().arg("schedule"));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("dt/T_Rayleigh 0.397 for the smallest initial sphere"), "{text}");
+    assert!(
+        text.contains("dt/T_Rayleigh 0.397 for the smallest initial sphere"),
+        "{text}"
+    );
 }

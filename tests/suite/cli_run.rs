@@ -251,10 +251,7 @@ fn plot_overlays_an_analysed_study_from_its_summary_json() {
     let analysed = dir.path().join("liggghts");
     let o = crate::granpack_cli()
         .arg("analyse")
-        .arg(format!(
-            "{}/fixtures/liggghts_dense_1000.dump",
-            crate::ROOT
-        ))
+        .arg(format!("{}/fixtures/liggghts_dense_1000.dump", crate::ROOT))
         .args(["-q", "--out"])
         .arg(&analysed)
         .output()

@@ -1,6 +1,5 @@
 //! `granpack export`: the decks follow `granpack schedule` step for step.
 
-
 fn granpack(args: &[&str]) -> std::process::Output {
     crate::granpack_process()
         .args(args)

@@ -19,8 +19,8 @@
 //! replayed first.
 
 use granpack::analysis::batch::{analyse_files, BatchError, BatchOptions};
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::Bins;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::steinhardt::NeighbourRule;
 use granpack::analysis::Length;
 use granpack::io::{format_g, FrameSelection, ReadOptions};
@@ -774,7 +774,9 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
             };
             let thread = rayon::current_thread_index().unwrap_or(0);
             // Named before compression could hide what it is: the corpus entry decides.
-            let path = dir.path().join(format!("case-{thread}.{}", case_extension(&bytes)));
+            let path = dir
+                .path()
+                .join(format!("case-{thread}.{}", case_extension(&bytes)));
             std::fs::write(&path, &bytes).unwrap();
             let outcome = checked(&path, &opts);
             if outcome == Ok(true) {

@@ -70,10 +70,7 @@ fn cli_outputs_are_byte_identical_to_the_golden_files() {
 #[test]
 fn docs_metrics_page_is_the_schema() {
     let repo = Path::new(crate::ROOT);
-    let o = crate::granpack_process()
-        .arg("metrics")
-        .output()
-        .unwrap();
+    let o = crate::granpack_process().arg("metrics").output().unwrap();
     assert!(o.status.success());
     let table = String::from_utf8(o.stdout).unwrap();
     assert!(table.contains("| `rdf.peak_g` | `peak_g` | 1 |"), "{table}");
@@ -95,7 +92,11 @@ fn tradeoff_rows(md: &str) -> Vec<(String, String, Vec<(f64, f64)>)> {
                 .iter()
                 .map(|c| {
                     let (e, sd) = c.split_once(" (").expect("error (spread)");
-                    let e = if e == "reference" { 0.0 } else { e.parse().unwrap() };
+                    let e = if e == "reference" {
+                        0.0
+                    } else {
+                        e.parse().unwrap()
+                    };
                     (e, sd.trim_end_matches(')').parse().unwrap())
                 })
                 .collect();
@@ -121,8 +122,11 @@ fn the_committed_tradeoff_table_is_what_granpack_tradeoff_prints() {
         md.lines()
             .filter(|l| l.starts_with("| "))
             .map(|l| {
-                let mut c: Vec<String> =
-                    l.trim_matches('|').split('|').map(|x| x.trim().to_string()).collect();
+                let mut c: Vec<String> = l
+                    .trim_matches('|')
+                    .split('|')
+                    .map(|x| x.trim().to_string())
+                    .collect();
                 c.remove(2);
                 c
             })
@@ -142,23 +146,40 @@ fn the_committed_tradeoff_table_is_what_granpack_tradeoff_prints() {
         assert!(m.iter().all(|(e, sd)| e < sd), "timestep {setting}: {m:?}");
     }
     for (_, setting, m) in of("grow_every").filter(|r| r.1 == "50" || r.1 == "100") {
-        assert!(m[0].0 > 4.0 * m[0].1 && m[3].0 > 4.0 * m[3].1, "grow_every {setting}: {m:?}");
+        assert!(
+            m[0].0 > 4.0 * m[0].1 && m[3].0 > 4.0 * m[3].1,
+            "grow_every {setting}: {m:?}"
+        );
     }
     for (_, setting, m) in of("skin_diameters") {
         assert!(m.iter().all(|(e, _)| *e < 1e-8), "skin {setting}: {m:?}");
     }
     for (_, setting, m) in of("rdf_dr_over_d").skip(1) {
-        assert!(m[0].0 > 5.0 * m[0].1, "dr {setting}: the peak moves far above the noise");
+        assert!(
+            m[0].0 > 5.0 * m[0].1,
+            "dr {setting}: the peak moves far above the noise"
+        );
         if setting.parse::<f64>().unwrap() <= 0.02 {
-            assert!(m[1].0 < 0.8 && m[1].0 < 1.3 * m[1].1, "dr {setting}: CN {:?}", m[1]);
+            assert!(
+                m[1].0 < 0.8 && m[1].0 < 1.3 * m[1].1,
+                "dr {setting}: CN {:?}",
+                m[1]
+            );
         }
     }
     for (_, setting, m) in of("rdf_r_max_over_d") {
         assert!(m.iter().all(|(e, _)| *e < 1e-12), "r_max {setting}: {m:?}");
     }
     for (_, setting, m) in of("q_neighbours").filter(|r| r.1 == "knn:12" || r.1 == "contacts") {
-        assert!(m[2].0 > 40.0 * m[2].1, "neighbours {setting}: Q6 {:?}", m[2]);
+        assert!(
+            m[2].0 > 40.0 * m[2].1,
+            "neighbours {setting}: Q6 {:?}",
+            m[2]
+        );
     }
     let one_frame = &of("frames").find(|r| r.1 == "1").unwrap().2;
-    assert!(one_frame.iter().all(|(e, sd)| e > sd), "frames 1: {one_frame:?}");
+    assert!(
+        one_frame.iter().all(|(e, sd)| e > sd),
+        "frames 1: {one_frame:?}"
+    );
 }

@@ -10,9 +10,7 @@ fn granpack() -> Command {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(crate::ROOT)
-        .join("fixtures")
-        .join(name)
+    Path::new(crate::ROOT).join("fixtures").join(name)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

@@ -1,8 +1,8 @@
 //! Steinhardt order of ideal structures against the exact values of docs/reference.md §4.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;
 use granpack::synth::{cluster, icosahedron, lattice, random_rotation, Lattice};

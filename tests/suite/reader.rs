@@ -302,8 +302,16 @@ fn bad_inputs_name_file_line_and_expectation() {
     assert_err("", 0, "empty file");
     assert_err("\n\n", 0, "empty file");
     // A table's header (read as one, which stores no box) and text that is no format.
-    assert_err("x y z\n1 2 3\n", 1, "a delimited table (header 'x y z') stores no box");
-    assert_err("hello world\n1 2 3\n", 1, "not a format granpack reads: found 'hello world'");
+    assert_err(
+        "x y z\n1 2 3\n",
+        1,
+        "a delimited table (header 'x y z') stores no box",
+    );
+    assert_err(
+        "hello world\n1 2 3\n",
+        1,
+        "not a format granpack reads: found 'hello world'",
+    );
     // 12. wrong number of values on a line.
     assert_err(
         &GOOD.replace("0.0001 0.0002 0.0003 0 0 0", "0.0001 0.0002 0.0003 0 0"),

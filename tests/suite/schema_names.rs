@@ -7,15 +7,33 @@ use std::path::Path;
 
 /// Column names that are also ordinary words of other files or options, with why.
 const ALSO_OTHER_WORDS: &[(&str, &str)] = &[
-    ("frame", "the first column of particles.csv and of the frame statistics"),
-    ("file", "a frame's source, also an attribute of Python's DumpError"),
-    ("frame_in_file", "a frame's identity in the frame statistics"),
+    (
+        "frame",
+        "the first column of particles.csv and of the frame statistics",
+    ),
+    (
+        "file",
+        "a frame's source, also an attribute of Python's DumpError",
+    ),
+    (
+        "frame_in_file",
+        "a frame's identity in the frame statistics",
+    ),
     ("timestep", "a word of the dump and XYZ formats"),
-    ("n", "a frame's particle count in the study table and charts' notes"),
+    (
+        "n",
+        "a frame's particle count in the study table and charts' notes",
+    ),
     ("volume", "the box's"),
     ("boundary", "the box's"),
-    ("region", "also the option's name in summary.json's settings and in Python"),
-    ("contact_tolerance", "also the option's name in summary.json's settings and in Python"),
+    (
+        "region",
+        "also the option's name in summary.json's settings and in Python",
+    ),
+    (
+        "contact_tolerance",
+        "also the option's name in summary.json's settings and in Python",
+    ),
 ];
 
 /// Files that name metrics below the schema's layer, with why.
@@ -56,29 +74,42 @@ fn literals(code: &str) -> Vec<(usize, String)> {
     out
 }
 
-
 #[test]
 fn no_metric_name_is_written_out_outside_the_schema() {
     let root = Path::new(crate::ROOT);
     let names = schema_names();
-    assert!(names.iter().any(|n| n == "peak_g") && names.len() > 100, "{}", names.len());
+    assert!(
+        names.iter().any(|n| n == "peak_g") && names.len() > 100,
+        "{}",
+        names.len()
+    );
     let files: Vec<_> = ["src", "cli/src", "python/src"]
         .iter()
         .flat_map(|dir| crate::rust_files(&root.join(dir)))
         .collect();
     let mut found = Vec::new();
     for f in files {
-        let rel = f.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+        let rel = f
+            .strip_prefix(root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
         if rel == "src/results/schema.rs" || BELOW_THE_SCHEMA.iter().any(|(p, _)| *p == rel) {
             continue;
         }
         for (line, lit) in literals(&std::fs::read_to_string(&f).unwrap()) {
             if names.contains(&lit) {
-                found.push(format!("{rel}:{line}: \"{lit}\" (use its schema::metric handle)"));
+                found.push(format!(
+                    "{rel}:{line}: \"{lit}\" (use its schema::metric handle)"
+                ));
             }
         }
     }
-    assert!(found.is_empty(), "metric names outside the schema:\n{}", found.join("\n"));
+    assert!(
+        found.is_empty(),
+        "metric names outside the schema:\n{}",
+        found.join("\n")
+    );
 }
 
 #[test]

@@ -4,8 +4,8 @@
 //! an O(N²) sum over every image.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::Length;
 use granpack::io::{write_dump_frame, DumpReader, NumberStyle, ReadOptions};
 use granpack::neighbours::Neighbours;
@@ -251,7 +251,11 @@ fn a_cell_sheared_many_box_lengths_is_its_reduced_cell() {
     let reference = FrameAnalysis::compute(&frame_with(small), &settings(3.0, 300)).unwrap();
     for (k, m, j) in [(4.0, 0.0, 0.0), (-3.0, 2.0, 0.0), (2.0, -1.0, 1.0)] {
         // b + k·a, c + m·b + j·a: the cell's tilt factors after those edge changes.
-        let tilt = [small[0] + k * lx, small[1] + m * small[0] + j * lx, small[2] + m * ly];
+        let tilt = [
+            small[0] + k * lx,
+            small[1] + m * small[0] + j * lx,
+            small[2] + m * ly,
+        ];
         let f = frame_with(tilt);
         let reduced = f.simbox.reduced().expect("reducible");
         assert!(reduced.tilt[0].abs() <= lx / 2.0 && reduced.tilt[2].abs() <= ly / 2.0);
@@ -266,7 +270,10 @@ fn a_cell_sheared_many_box_lengths_is_its_reduced_cell() {
         // Positions wrapped through another cell differ in the last bits: a pair at a bin edge
         // may change bins, no more.
         assert!(moved <= 4, "tilt {tilt:?}: {moved} pair counts moved");
-        assert_eq!(a.contacts.z_mean, reference.contacts.z_mean, "tilt {tilt:?}");
+        assert_eq!(
+            a.contacts.z_mean, reference.contacts.z_mean,
+            "tilt {tilt:?}"
+        );
         let q = |x: &FrameAnalysis| x.steinhardt.orders[1].mean.unwrap();
         assert!((q(&a) - q(&reference)).abs() < 1e-9, "tilt {tilt:?}");
     }

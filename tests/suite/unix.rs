@@ -35,9 +35,15 @@ fn a_closed_standard_output_ends_the_command_quietly_with_its_outputs_written() 
         let o = into_closed_pipe(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(o.status.success(), "{args:?}: {:?}\n{err}", o.status);
-        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{args:?}: {err}"
+        );
     }
-    assert!(out.path().join("a/summary.json").is_file(), "the outputs are written");
+    assert!(
+        out.path().join("a/summary.json").is_file(),
+        "the outputs are written"
+    );
 }
 
 #[test]
@@ -55,8 +61,15 @@ fn version_is_printed_and_errors_go_to_standard_error_alone() {
     ] {
         let o = granpack(args).output().unwrap();
         assert!(!o.status.success(), "{args:?}");
-        assert!(o.stdout.is_empty(), "{args:?} wrote to stdout: {:?}", o.stdout);
-        assert!(String::from_utf8_lossy(&o.stderr).contains("error"), "{args:?}");
+        assert!(
+            o.stdout.is_empty(),
+            "{args:?} wrote to stdout: {:?}",
+            o.stdout
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("error"),
+            "{args:?}"
+        );
     }
 }
 
@@ -71,6 +84,14 @@ fn no_color_turns_colour_off_even_where_it_is_forced() {
         String::from_utf8_lossy(&c.output().unwrap().stderr).into_owned()
     };
     // The control: forced colour is coloured, so the check below can fail.
-    assert!(usage_error(false).contains('\u{1b}'), "{}", usage_error(false));
-    assert!(!usage_error(true).contains('\u{1b}'), "{}", usage_error(true));
+    assert!(
+        usage_error(false).contains('\u{1b}'),
+        "{}",
+        usage_error(false)
+    );
+    assert!(
+        !usage_error(true).contains('\u{1b}'),
+        "{}",
+        usage_error(true)
+    );
 }

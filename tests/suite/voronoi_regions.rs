@@ -4,9 +4,9 @@
 //! lattice with a known chain of rattlers.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::Length;
 use granpack::io::{write_dump_frame, NumberStyle};
 use granpack::synth::{dense_random_packing, ideal_gas, lattice, Lattice};
@@ -569,12 +569,19 @@ fn a_region_larger_than_a_periodic_box_is_the_box_once() {
         };
         let a = FrameAnalysis::compute(&f, &settings).unwrap();
         let reg = a.region.as_ref().unwrap();
-        assert!((reg.volume - f.simbox.volume()).abs() < 1e-9, "{spec}: {}", reg.volume);
+        assert!(
+            (reg.volume - f.simbox.volume()).abs() < 1e-9,
+            "{spec}: {}",
+            reg.volume
+        );
         let phi_box = std::f64::consts::PI / 6.0;
         assert!((reg.phi - phi_box).abs() < 1e-12, "{spec}: φ {}", reg.phi);
         let (g, g_whole) = (a.rdf.g(), whole.rdf.g());
         for (k, (x, y)) in g.iter().zip(&g_whole).enumerate() {
-            assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{spec}: bin {k}: {x} vs {y}");
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                "{spec}: bin {k}: {x} vs {y}"
+            );
         }
     }
 }
