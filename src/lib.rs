@@ -13,6 +13,7 @@ pub mod neighbours;
 pub mod numbers;
 pub mod plot;
 pub mod results;
+pub mod setting;
 pub mod sim;
 pub mod simd;
 pub mod study;

@@ -1,10 +1,11 @@
+use crate::spelling::{say, spelled};
 use anyhow::Result;
 use clap::Args;
 use granpack::analysis::batch::{analyse_files, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
-use granpack::analysis::settings::{AnalysisSettings, SettingsError};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::xi::{SizeClasses, XiSettings};
 use granpack::analysis::Length;
@@ -195,20 +196,9 @@ impl AnalysisOptions {
                 }
             }),
         };
-        settings.validate().map_err(|e| {
-            let flag = match e {
-                SettingsError::Orders => "--l",
-                SettingsError::ContactTolerance => "--contact-tolerance",
-                SettingsError::Bins => "--bins",
-                SettingsError::BinWiderThanRange => "--dr",
-                SettingsError::Rattlers => "--rattlers",
-                SettingsError::RattlersWithCentres => "--centres",
-                SettingsError::Fast => "--fast",
-                SettingsError::XiMax => "--xi-max",
-                SettingsError::XiBins => "--dxi",
-            };
-            anyhow::anyhow!("{flag}: {e}")
-        })?;
+        settings
+            .validate()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", e.setting()))?;
         Ok(settings)
     }
 }
@@ -376,7 +366,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                     .map(|(k, v)| format!("{k} {:.2} %", 100.0 * v))
                     .collect();
                 bar.suspend(|| {
-                    eprintln!(
+                    say!(
                         "--fast {}: {} frame {}: chose --centres {:.4} (limited by {}; predicted relative errors: {})",
                         c.threshold,
                         info.file,
@@ -391,13 +381,13 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 // Once per message: a long dump of one bed would repeat it every frame.
                 if warned.insert(w.clone()) {
                     bar.suspend(|| {
-                        eprintln!("warning: {} frame {}: {w}", info.file, info.frame_in_file)
+                        say!("warning: {} frame {}: {w}", info.file, info.frame_in_file)
                     });
                 }
             }
             if info.coincident_pairs > 0 {
                 bar.suspend(|| {
-                    eprintln!(
+                    say!(
                         "warning: {} frame {}: {} pairs of particles at distance 0 (their bonds are left out of the bond order)",
                         info.file, info.frame_in_file, info.coincident_pairs
                     )
@@ -405,7 +395,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             if a.timings {
                 let t = &f.analysis.times;
-                eprintln!(
+                say!(
                     "timings frame {}: read {:.3} s, neighbours {:.3} s, g(r) {:.3} s, contacts {:.3} s, bond list {:.3} s, steinhardt {:.3} s, voronoi {:.3} s, gather {:.3} s, write {:.3} s",
                     f.index, f.read_seconds, t.neighbours, t.rdf, t.contacts, t.bond_list, t.steinhardt, t.voronoi, t.gather,
                     t_write.elapsed().as_secs_f64()
@@ -416,7 +406,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     );
     bar.finish_and_clear();
     for w in &result.warnings {
-        eprintln!("warning: {w}");
+        say!("warning: {w}");
     }
     let combined = result.combined_rdf.as_ref();
     // Each metric's mean and standard error over the frames, from the table metrics.csv holds.
@@ -445,7 +435,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         m.write_all(table.as_bytes())?;
         m.commit()?;
         let mut s = AtomicFile::create(dir.join("summary.json"))?;
-        serde_json::to_writer_pretty(&mut s, &summary)?;
+        s.write_all(spelled(serde_json::to_string_pretty(&summary)?).as_bytes())?;
         s.commit()?;
         // Last, so that a folder with a state file holds a whole part.
         if let Some((shard, selected, block)) = &part {
@@ -473,26 +463,26 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     match result.error {
         None => {
             if let Some((shard, selected, _)) = part.as_ref().filter(|p| p.2.is_empty()) {
-                eprintln!(
+                say!(
                     "note: part {shard} of {selected} selected frames holds none; its folder is empty of frames and merges as such"
                 );
                 return Ok(ExitCode::SUCCESS);
             }
             if result.frames_analysed == 0 {
                 if result.empty_frames > 0 {
-                    eprintln!(
+                    say!(
                         "error: no frame with atoms: the {} frame(s) selected by --frames {} all have NUMBER OF ATOMS 0",
                         result.empty_frames, a.frames
                     );
                     return Ok(ExitCode::from(1));
                 }
-                eprintln!("error: no frame selected by --frames {}", a.frames);
+                say!("error: no frame selected by --frames {}", a.frames);
                 return Ok(ExitCode::from(1));
             }
             Ok(ExitCode::SUCCESS)
         }
         Some(granpack::analysis::batch::BatchError::Cancelled { .. }) => {
-            eprintln!(
+            say!(
                 "interrupted: {} frame(s) analysed{}",
                 result.frames_analysed,
                 if a.out.is_some() {
@@ -504,9 +494,9 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             Ok(ExitCode::from(INTERRUPTED))
         }
         Some(e) => {
-            eprintln!("error: {e}");
+            say!("error: {e}");
             if result.frames_analysed > 0 {
-                eprintln!(
+                say!(
                     "note: the {} frame(s) before it were analysed{}",
                     result.frames_analysed,
                     if a.out.is_some() {

@@ -1,6 +1,7 @@
 //! `granpack export lammps|liggghts`: a scene as another engine's input.
 
 use super::generate::SceneArgs;
+use crate::spelling::say;
 use anyhow::Result;
 use clap::Args;
 use granpack::sim::export::{export, Engine};
@@ -29,7 +30,7 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     let e = match export(&scene, a.engine) {
         Ok(e) => e,
         Err(err) => {
-            eprintln!("error: {err}");
+            say!("error: {err}");
             return Ok(ExitCode::from(1));
         }
     };
@@ -39,7 +40,7 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     write(&a.out.join("scene.toml"), &scene.to_toml())?;
     write(&a.out.join(e.deck_name), &e.deck)?;
     if !a.quiet {
-        eprintln!(
+        say!(
             "wrote {} and {} ({} spheres, {} milestone dumps) to {}; run: cd {} && lmp -in {}",
             e.deck_name,
             e.data_name,

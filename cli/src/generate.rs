@@ -1,3 +1,4 @@
+use crate::spelling::say;
 use anyhow::Result;
 use clap::Args;
 use granpack::numbers::human;
@@ -55,7 +56,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     let removed = granpack::sim::output::remove_snapshots(&a.out)?;
     if removed > 0 && !a.quiet {
-        eprintln!(
+        say!(
             "note: removed {removed} snapshot file(s) of an earlier run from {}",
             a.out.display()
         );
@@ -78,7 +79,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     write_run_report(&a.out, &scene, &report, rayon::current_num_threads())?;
     if !a.quiet {
         eprint!("{}", summary_table(&report));
-        eprintln!(
+        say!(
             "{} snapshot(s) in {} ({:.1} ns per particle-step)",
             writer.written.len(),
             a.out.display(),
@@ -87,7 +88,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
         );
     }
     if let Some(reason) = &report.blow_up {
-        eprintln!(
+        say!(
             "error: {reason}\n{} snapshot(s) written before it are kept in {}",
             writer.written.len(),
             a.out.display()
@@ -134,7 +135,7 @@ impl Observer for Terminal<'_> {
     }
 
     fn warning(&mut self, message: &str) {
-        self.bar.suspend(|| eprintln!("warning: {message}"));
+        self.bar.suspend(|| say!("warning: {message}"));
     }
 
     fn progress(&mut self, step: u64, _total: u64, volume_fraction: f64) {

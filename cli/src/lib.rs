@@ -6,9 +6,11 @@ mod export;
 mod generate;
 mod merge;
 mod run;
+mod spelling;
 mod synth;
 
 use clap::{Parser, Subcommand};
+use spelling::say;
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
@@ -55,6 +57,7 @@ enum Command {
 /// tools do (Rust ignores SIGPIPE, so `print!` would panic here instead).
 fn print_stdout(text: &str) -> std::io::Result<()> {
     use std::io::Write;
+    let text = spelling::spelled(text);
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
@@ -76,9 +79,7 @@ fn stop_on_ctrl_c() {
             std::process::exit(analyse::INTERRUPTED as i32);
         }
         granpack::cancel::request_stop();
-        eprintln!(
-            "\ninterrupt: finishing the output of the frames done (Ctrl-C again to quit now)"
-        );
+        say!("\ninterrupt: finishing the output of the frames done (Ctrl-C again to quit now)");
     });
 }
 
@@ -106,7 +107,7 @@ where
     };
     let threads = match cli.threads {
         Some(0) => {
-            eprintln!("error: --threads must be at least 1");
+            say!("error: --threads must be at least 1");
             return 2;
         }
         Some(n) => n,
@@ -116,7 +117,7 @@ where
     let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("error: cannot start {threads} threads: {e}");
+            say!("error: cannot start {threads} threads: {e}");
             return 2;
         }
     };
@@ -143,7 +144,7 @@ where
             .find(|&c| ExitCode::from(c) == code)
             .unwrap_or(1),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            say!("error: {e:#}");
             1
         }
     }

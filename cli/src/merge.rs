@@ -1,5 +1,6 @@
 //! `granpack merge`: the parts of a sharded analysis into one folder.
 
+use crate::spelling::say;
 use anyhow::Result;
 use clap::Args;
 use granpack::results::merge::merge;
@@ -23,7 +24,7 @@ pub fn run(a: MergeArgs) -> Result<ExitCode> {
     match merge(&a.parts, &a.out) {
         Ok(r) => {
             if !a.quiet {
-                eprintln!(
+                say!(
                     "merged {} parts ({} frames) into {}",
                     r.parts,
                     r.frames,
@@ -33,14 +34,14 @@ pub fn run(a: MergeArgs) -> Result<ExitCode> {
             if r.complete {
                 Ok(ExitCode::SUCCESS)
             } else {
-                eprintln!(
+                say!(
                     "error: a part stopped on an error (summary.json \"error\"); the frames analysed are merged"
                 );
                 Ok(ExitCode::from(1))
             }
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            say!("error: {e}");
             Ok(ExitCode::from(1))
         }
     }

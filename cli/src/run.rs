@@ -1,5 +1,6 @@
 use super::analyse::AnalysisOptions;
 use super::generate::SceneArgs;
+use crate::spelling::{say, spelled};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use granpack::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
@@ -159,7 +160,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let result = sweep.execute(&a.out, &|p, skipped| {
         let k = done.fetch_add(1, Ordering::SeqCst) + 1;
         if !quiet {
-            eprintln!(
+            say!(
                 "[{k}/{total}] {} {} ({:.1} s)",
                 p.name(),
                 if skipped {
@@ -180,7 +181,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name(), by)?;
     let report = granpack::study::report::write_report(&a.out, None)?;
     if !quiet {
-        eprintln!(
+        say!(
             "{} ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
             granpack::numbers::count(result.runs, "run"),
             result.skipped,
@@ -194,7 +195,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
     }
     if !result.errors.is_empty() {
         for e in &result.errors {
-            eprintln!("error: {e}");
+            say!("error: {e}");
         }
         return Ok(ExitCode::from(1));
     }
@@ -288,7 +289,7 @@ pub fn plot(a: PlotArgs) -> Result<ExitCode> {
     let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     for c in &charts {
         let [png, svg] = render(c, &a.out).with_context(|| format!("chart {}", c.stem))?;
-        eprintln!("{} {}", png.display(), svg.display());
+        say!("{} {}", png.display(), svg.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -305,7 +306,7 @@ pub struct ReportArgs {
 
 pub fn report(a: ReportArgs) -> Result<ExitCode> {
     let r = granpack::study::report::write_report(&a.dir, a.out.as_deref())?;
-    eprintln!(
+    say!(
         "{} ({} charts, {:.0} kB)",
         r.path.display(),
         r.charts,
@@ -346,11 +347,14 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
     let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     granpack::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
         if !quiet {
-            eprintln!("{m}");
+            say!("{m}");
         }
     })?;
     if !quiet {
-        eprint!("{}", std::fs::read_to_string(a.out.join("tradeoff.md"))?);
+        eprint!(
+            "{}",
+            spelled(std::fs::read_to_string(a.out.join("tradeoff.md"))?)
+        );
     }
     if !a.centres_sizes.is_empty() {
         if a.centres_sizes.iter().any(|&n| n < 1000) {
@@ -364,7 +368,7 @@ pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
             &a.out,
             &|m| {
                 if !quiet {
-                    eprintln!("{m}");
+                    say!("{m}");
                 }
             },
         )?;

@@ -1,3 +1,4 @@
+use crate::spelling::say;
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
 use granpack::io::{write_dump_frame, AtomicFile, NumberStyle};
@@ -98,7 +99,7 @@ pub fn run(a: SynthArgs) -> Result<ExitCode> {
     write_dump_frame(&mut f, &frame, None, None, style)?;
     f.commit()?;
     if !a.quiet {
-        eprintln!(
+        say!(
             "wrote {} particles ({}) to {}",
             frame.len(),
             frame.source,

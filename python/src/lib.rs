@@ -10,7 +10,7 @@ use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::frame::FrameAnalysis;
 use granpack::analysis::lone::{contacts_of, rdf_of};
 use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
-use granpack::analysis::settings::{AnalysisSettings, SettingsError};
+use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::Length;
 use granpack::buffer::Buffer;
@@ -26,6 +26,20 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+
+/// How Python names a setting in a library message: its keyword argument (`rmax`,
+/// `fast=0.05`), the spelling of every function here.
+fn keyword(setting: granpack::setting::Setting, value: Option<&str>) -> String {
+    match value {
+        Some(v) => format!("{}={v}", setting.key()),
+        None => format!("{}=", setting.key()),
+    }
+}
+
+/// `text` with the library's setting marks written as keyword arguments.
+fn spelled(text: impl std::fmt::Display) -> String {
+    granpack::setting::spell(&text.to_string(), keyword)
+}
 
 pyo3::create_exception!(
     _granpack,
@@ -54,7 +68,8 @@ fn warn_all<'a>(py: Python<'_>, messages: impl IntoIterator<Item = &'a str>) -> 
     let category = py.get_type::<GranpackWarning>();
     let mut seen = std::collections::BTreeSet::new();
     for m in messages {
-        if seen.insert(m) {
+        let m = spelled(m);
+        if seen.insert(m.clone()) {
             let text = std::ffi::CString::new(m.replace('\0', " ")).expect("no NUL left");
             PyErr::warn(py, &category, &text, 1)?;
         }
@@ -75,7 +90,7 @@ fn analysis_warnings(a: &FrameAnalysis) -> Vec<String> {
 }
 
 fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
-    let err = DumpError::new_err(e.to_string());
+    let err = DumpError::new_err(spelled(e));
     let v = err.value(py);
     let _ = v.setattr("file", &e.file);
     let _ = v.setattr("line", e.line);
@@ -85,7 +100,7 @@ fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
 /// A refused frame. (A cancelled analysis never gets here: `interruptible` raises the
 /// KeyboardInterrupt that cancelled it.)
 fn analysis_error(message: impl std::fmt::Display) -> PyErr {
-    AnalysisError::new_err(message.to_string())
+    AnalysisError::new_err(spelled(message))
 }
 
 /// Runs `work` on a pool of `threads` workers (all cores when None) with the GIL released,
@@ -104,7 +119,7 @@ fn interruptible<T: Send>(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot start threads: {e}")))?;
+        .map_err(|e| PyRuntimeError::new_err(spelled(format!("cannot start threads: {e}"))))?;
     let cancel = AtomicBool::new(false);
     std::thread::scope(|s| {
         let (tx, mut rx) = std::sync::mpsc::channel();
@@ -176,7 +191,7 @@ fn length(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Length> {
         })?,
     };
     text.parse::<Length>()
-        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
+        .map_err(|e| PyValueError::new_err(spelled(format!("{what}: {e}"))))
 }
 
 /// The optional analyses of the keyword arguments (`region`, `voronoi`, `rattlers`).
@@ -224,10 +239,11 @@ impl XiArgs {
             xi_max: self.xi_max.unwrap_or(d.xi_max),
             dxi: self.dxi.unwrap_or(d.dxi),
             classes: match self.size_classes {
-                Some(c) => Some(
-                    c.parse::<SizeClasses>()
-                        .map_err(|e| PyValueError::new_err(format!("size_classes: {e}")))?,
-                ),
+                Some(c) => {
+                    Some(c.parse::<SizeClasses>().map_err(|e| {
+                        PyValueError::new_err(spelled(format!("size_classes: {e}")))
+                    })?)
+                }
                 None => None,
             },
         }))
@@ -292,7 +308,7 @@ fn analysis_options<'py>(
         v.map(|v| {
             v.extract::<T>().map_err(|e| {
                 let e: PyErr = e.into();
-                PyValueError::new_err(format!("{k}: {e}"))
+                PyValueError::new_err(spelled(format!("{k}: {e}")))
             })
         })
         .transpose()
@@ -342,11 +358,11 @@ fn settings(
 ) -> PyResult<AnalysisSettings> {
     let rule: NeighbourRule = neighbours
         .parse()
-        .map_err(|e| PyValueError::new_err(format!("neighbours: {e}")))?;
+        .map_err(|e| PyValueError::new_err(spelled(format!("neighbours: {e}"))))?;
     let region = match extras.region {
         Some(r) => Some(
             r.parse::<granpack::analysis::region::Region>()
-                .map_err(|e| PyValueError::new_err(format!("region: {e}")))?,
+                .map_err(|e| PyValueError::new_err(spelled(format!("region: {e}"))))?,
         ),
         None => None,
     };
@@ -369,9 +385,9 @@ fn settings(
                     ))
                 }
                 (Some(c), None) => Some(granpack::analysis::rdf::CentreSample {
-                    size: c
-                        .parse()
-                        .map_err(|e: String| PyValueError::new_err(format!("centres: {e}")))?,
+                    size: c.parse().map_err(|e: String| {
+                        PyValueError::new_err(spelled(format!("centres: {e}")))
+                    })?,
                     seed: extras.centres_seed,
                 }),
                 (None, Some(t)) => Some(granpack::analysis::rdf::CentreSample {
@@ -381,9 +397,9 @@ fn settings(
                 (None, None) => None,
             },
             precision: match extras.sweep_precision {
-                Some(p) => p
-                    .parse()
-                    .map_err(|e: String| PyValueError::new_err(format!("sweep_precision: {e}")))?,
+                Some(p) => p.parse().map_err(|e: String| {
+                    PyValueError::new_err(spelled(format!("sweep_precision: {e}")))
+                })?,
                 None => RdfSettings::default().precision,
             },
         },
@@ -400,20 +416,8 @@ fn settings(
         rattlers: extras.rattlers,
         xi: extras.xi.settings()?,
     };
-    s.validate().map_err(|e| {
-        let arg = match e {
-            SettingsError::Orders => "l",
-            SettingsError::ContactTolerance => "contact_tolerance",
-            SettingsError::Bins => "bins",
-            SettingsError::BinWiderThanRange => "dr",
-            SettingsError::Rattlers => "rattlers",
-            SettingsError::RattlersWithCentres => "centres",
-            SettingsError::Fast => "fast",
-            SettingsError::XiMax => "xi_max",
-            SettingsError::XiBins => "dxi",
-        };
-        PyValueError::new_err(format!("{arg}: {e}"))
-    })?;
+    s.validate()
+        .map_err(|e| PyValueError::new_err(spelled(format!("{}: {e}", e.setting().key()))))?;
     Ok(s)
 }
 
@@ -421,10 +425,13 @@ fn not_computed() -> PyErr {
     PyValueError::new_err("no frame computed yet: call compute(frame)")
 }
 
+/// The value as a Python object, the settings its texts name spelled as keyword arguments.
 fn json_loads<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1(
         "loads",
-        (serde_json::to_string(v).expect("JSON values serialise"),),
+        (spelled(
+            serde_json::to_string(v).expect("JSON values serialise"),
+        ),),
     )
 }
 
@@ -931,7 +938,7 @@ fn selection_of(frames: Option<&Bound<'_, PyAny>>) -> PyResult<FrameSelection> {
         },
     };
     text.parse::<FrameSelection>()
-        .map_err(|e| PyValueError::new_err(format!("frames: {e}")))
+        .map_err(|e| PyValueError::new_err(spelled(format!("frames: {e}"))))
 }
 
 fn read_options(radius: Option<f64>, r#box: Option<&Bound<'_, PyBox>>) -> PyResult<ReadOptions> {
@@ -1282,7 +1289,7 @@ impl PyRdf {
         self.rdf = match get("rdf")?.extract::<Option<String>>()? {
             Some(json) => Some(
                 serde_json::from_str(&json)
-                    .map_err(|e| PyValueError::new_err(format!("Rdf state: {e}")))?,
+                    .map_err(|e| PyValueError::new_err(spelled(format!("Rdf state: {e}"))))?,
             ),
             None => None,
         };
@@ -1332,11 +1339,11 @@ impl PyContacts {
             ..Default::default()
         };
         s.validate()
-            .map_err(|e| PyValueError::new_err(format!("tolerance: {e}")))?;
+            .map_err(|e| PyValueError::new_err(spelled(format!("tolerance: {e}"))))?;
         let region = match region {
             Some(r) => Some(
                 r.parse::<granpack::analysis::region::Region>()
-                    .map_err(|e| PyValueError::new_err(format!("region: {e}")))?,
+                    .map_err(|e| PyValueError::new_err(spelled(format!("region: {e}"))))?,
             ),
             None => None,
         };
@@ -1526,7 +1533,7 @@ fn analyse_files(
             if cancel.load(Ordering::Relaxed) {
                 return Err(std::io::Error::other("cancelled"));
             }
-            records.push(schema::frame_json(f.index, f.analysis).to_string());
+            records.push(spelled(schema::frame_json(f.index, f.analysis)));
             rdfs.push(f.analysis.rdf.clone());
             for w in analysis_warnings(f.analysis) {
                 let info = &f.analysis.info;
@@ -1555,7 +1562,7 @@ fn analyse_files(
                     rdf: Some(r),
                 })
                 .collect(),
-            result.warnings,
+            result.warnings.iter().map(spelled).collect(),
         )),
     }
 }
@@ -1649,7 +1656,7 @@ fn generate<'py>(
         overrides.push(format!("seed={s}"));
     }
     let scene = granpack::sim::Scene::load(scene.as_deref(), &overrides)
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| PyValueError::new_err(spelled(e)))?;
     if let Some(why) = scene.takes_no_snapshot() {
         return Err(PyValueError::new_err(why));
     }
@@ -1748,7 +1755,7 @@ fn schema_fields() -> Vec<(String, String, Option<String>, String, String)> {
                 f.key.to_string(),
                 col,
                 f.unit.to_string(),
-                f.definition.to_string(),
+                spelled(f.definition),
             ));
         }
     }

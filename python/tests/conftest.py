@@ -32,6 +32,24 @@ def run_cli(*args, check=True):
     return p
 
 
+def as_flags(message):
+    """A Python message with its keyword arguments spelled as the command line's flags
+    (``rmax=`` as ``--rmax``, ``box=L`` as ``--box L``): the library words both the same."""
+    import re
+
+    from granpack import _granpack
+
+    keywords = set(_granpack.analysis_keywords()) | {"radius", "box", "frames", "set"}
+
+    def flag(m):
+        if m.group(1) not in keywords:
+            return m.group(0)
+        name = "--" + m.group(1).replace("_", "-")
+        return name + (" " + m.group(2) if m.group(2) else "")
+
+    return re.sub(r"(?<![\w.])([a-z][a-z_]*)=([^\s,;)]*)", flag, message)
+
+
 def read_csv(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))

@@ -41,3 +41,13 @@ def test_both_entry_points_take_the_xi_options():
     a = granpack.analyse(next(iter(granpack.read(str(FIXTURES / "three_frames.dump")))), rdf_variable="xi")
     many = granpack.analyse_many(str(FIXTURES / "three_frames.dump"), frames="0", rdf_variable="xi")
     assert many.frames[0]["xi"] == a.summary["xi"]
+
+
+def test_a_refusal_names_the_setting_as_a_keyword_argument():
+    # The library marks the setting; Python spells it as its keyword, the command line as a flag.
+    frame = next(iter(granpack.read(str(FIXTURES / "fcc_4.dump"))))
+    with pytest.raises(granpack.AnalysisError, match="neighbours=knn:400 asks for 400 neighbours") as e:
+        granpack.analyse(frame, neighbours="knn:400")
+    assert "‹" not in str(e.value) and "--neighbours" not in str(e.value)
+    with pytest.raises(ValueError, match=r"^fast: the relative error must be in \(0, 1\)"):
+        granpack.analyse(frame, fast=2.0)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import granpack
-from conftest import FIXTURES, run_cli
+from conftest import FIXTURES, as_flags, run_cli
 
 
 def rss_bytes():
@@ -72,7 +72,7 @@ def test_bad_files_raise_dump_error_with_the_cli_message(name):
     except granpack.DumpError as e:
         assert cli.returncode == 1
         assert e.file == str(path)
-        assert str(e) in cli.stderr
+        assert as_flags(str(e)) in cli.stderr
         if e.line:
             assert f"{path}:{e.line}:" in str(e)
         return

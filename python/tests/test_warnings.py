@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import granpack
-from conftest import FIXTURES, run_cli
+from conftest import FIXTURES, as_flags, run_cli
 
 
 def mostly_empty_bed():
@@ -38,7 +38,7 @@ def test_analyse_issues_the_warnings_the_cli_prints(tmp_path):
     write_dump(path, f)
     err = run_cli("analyse", path, "-q").stderr
     for m in messages:
-        assert m in err, (m, err)
+        assert as_flags(m) in err, (m, err)
     # A clean frame warns nothing.
     dense = next(iter(granpack.read(str(FIXTURES / "dense_2000.dump"))))
     with warnings.catch_warnings():

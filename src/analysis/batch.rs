@@ -5,6 +5,7 @@ use super::rdf::Rdf;
 use super::settings::{AnalysisError, AnalysisSettings};
 use crate::io::dump::count_frames;
 use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
+use crate::setting::Setting;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 
@@ -217,7 +218,11 @@ fn analyse_frame(
     match combined_rdf.as_mut() {
         None => *combined_rdf = Some(analysis.rdf.clone()),
         Some(c) => c.add(&analysis.rdf).map_err(|message| {
-            refused(format!("{message}: give --rmax and --dr in d (the default) or use the same box for every frame"))
+            refused(format!(
+                "{message}: give {} and {} in d (the default) or use the same box for every frame",
+                Setting::Rmax,
+                Setting::Dr
+            ))
         })?,
     }
     on_frame(AnalysedFrame {

@@ -5,6 +5,7 @@
 use super::rdf::{Rdf, RdfMetrics};
 use super::region::Region;
 use crate::frame::Frame;
+use crate::setting::Setting;
 
 /// How far the pair count in the outer half of the g(r) range may sit from its ideal-gas
 /// expectation before the density g(r) was normalised with is called wrong.
@@ -41,11 +42,11 @@ pub(super) fn rdf_tail_warning(rdf: &Rdf, metrics: &RdfMetrics, window: Window) 
     let (what, why) = match window {
         Window::PeriodicCell => (
             "over the periodic box".to_string(),
-            "the particles do not fill the box evenly (give the filled part with --region box:…, cylinder:…), or the packing is ordered over that range (a lattice's shells need not average to 1 there)".to_string(),
+            format!("the particles do not fill the box evenly (give the filled part with {} box:…, cylinder:…), or the packing is ordered over that range (a lattice's shells need not average to 1 there)", Setting::Region),
         ),
         Window::WalledBox => (
             "over the box".to_string(),
-            "the box is not the volume the particles fill, so the density g(r) is normalised with is not the packing's; give the filled part with --region (box:…, cylinder:…, inset:LEN)".to_string(),
+            format!("the box is not the volume the particles fill, so the density g(r) is normalised with is not the packing's; {}", super::region::filled_part_hint()),
         ),
         Window::Region(r) => (
             format!("in the region {r}"),

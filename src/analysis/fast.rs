@@ -16,6 +16,7 @@
 use super::frame::{FastChoice, FrameAnalysis};
 use super::rdf::{CentreSample, SampleSize};
 use super::settings::{AnalysisError, AnalysisSettings, Cancel};
+use crate::setting::Setting;
 
 /// Fewest centres of the pilot: enough for its 20 error groups to hold 100 centres each.
 pub const PILOT_CENTRES: u64 = 2000;
@@ -153,9 +154,11 @@ pub fn compute(
     for (name, v, se) in bounded(&a) {
         if se / v.abs() > threshold {
             a.warnings.push(format!(
-                "--fast {threshold}: the stated relative error of {name} is {:.3} %, above the {:.3} % asked for after {rounds} analyses: use --centres with a larger share",
+                "{}: the stated relative error of {name} is {:.3} %, above the {:.3} % asked for after {rounds} analyses: use {} with a larger share",
+                Setting::Fast.with(threshold),
                 100.0 * se / v.abs(),
-                100.0 * threshold
+                100.0 * threshold,
+                Setting::Centres
             ));
         }
     }

@@ -7,6 +7,7 @@ use super::rdf::{Rdf, RdfSettings, RegionCentres};
 use super::region::{Region, Resolved};
 use crate::frame::Frame;
 use crate::neighbours::Neighbours;
+use crate::setting::Setting;
 use rayon::prelude::*;
 
 /// The neighbour layer for range `reach`, after the crowding check: before anything allocates
@@ -25,8 +26,12 @@ fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
             "the analysis range {reach:e} is not finite: the particle sizes overflow"
         ));
     }
-    neighbour_layer(frame, reach)
-        .map_err(|e| format!("{e}; lower r_max (--rmax), or check the particle sizes"))
+    neighbour_layer(frame, reach).map_err(|e| {
+        format!(
+            "{e}; lower r_max ({}), or check the particle sizes",
+            Setting::Rmax
+        )
+    })
 }
 
 /// The region resolved on a frame's box, which particles (file order) lie in it and how many;

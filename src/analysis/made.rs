@@ -27,7 +27,7 @@ pub(super) struct Scope {
     /// The widest of the ranges: what the neighbour layer must reach.
     pub reach: f64,
     /// What sets `reach`, for the message of a layer that cannot be built.
-    pub cause: &'static str,
+    pub cause: String,
 }
 
 impl Scope {

@@ -26,6 +26,7 @@ use super::voronoi::{NeedsMargin, Tessellation};
 use super::xi::XiRdf;
 use crate::frame::Frame;
 use crate::neighbours::{NeighbourList, Neighbours};
+use crate::setting::Setting;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -171,7 +172,8 @@ fn scope(
     if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
         if k + 1 > frame.len() {
             return Err(format!(
-                "--neighbours knn:{k} asks for {k} neighbours per particle, but the frame has {} particles: k must be at most {}",
+                "{} asks for {k} neighbours per particle, but the frame has {} particles: k must be at most {}",
+                Setting::Neighbours.with(format_args!("knn:{k}")),
                 frame.len(),
                 frame.len().saturating_sub(1)
             )
@@ -211,15 +213,21 @@ fn fill_warning(
 }
 
 /// What sets the reach, for the message of a neighbour layer that cannot be built.
-fn reach_cause(reach: f64, r_max: f64, rule_cutoff: f64, xi_reach: f64) -> &'static str {
+fn reach_cause(reach: f64, r_max: f64, rule_cutoff: f64, xi_reach: f64) -> String {
     if reach == r_max {
-        "the range is r_max: lower --rmax"
+        format!("the range is r_max: lower {}", Setting::Rmax)
     } else if reach == rule_cutoff {
-        "the range is the bond cutoff: lower the cutoff of --neighbours"
+        format!(
+            "the range is the bond cutoff: lower the cutoff of {}",
+            Setting::Neighbours
+        )
     } else if reach == xi_reach {
-        "the range is the g(ξ) range, ξ_max sums of the largest radii: lower --xi-max"
+        format!(
+            "the range is the g(ξ) range, ξ_max sums of the largest radii: lower {}",
+            Setting::XiMax
+        )
     } else {
-        "the range is the contact range of the largest sphere: check the particle sizes"
+        "the range is the contact range of the largest sphere: check the particle sizes".to_string()
     }
 }
 
@@ -390,7 +398,10 @@ fn bonds(
         _ => None,
     };
     if range.is_some_and(|r| !r.is_finite()) {
-        return Err(AnalysisError::Refused("--neighbours first-min needs a first minimum of g(r), and this frame has too few particles for one".into()));
+        return Err(AnalysisError::Refused(format!(
+            "{} needs a first minimum of g(r), and this frame has too few particles for one",
+            Setting::Neighbours.with("first-min")
+        )));
     }
     let list = match (swept_cutoff(settings, scope), range) {
         (Some(_), _) => Some(NeighbourList::from_pairs(nb, &swept)),

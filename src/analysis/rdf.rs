@@ -21,6 +21,7 @@
 use super::Length;
 use crate::frame::Frame;
 use crate::neighbours::{Neighbours, Precision, RoundingTally, ShortPairs};
+use crate::setting::Setting;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -172,17 +173,20 @@ impl std::str::FromStr for SampleSize {
     type Err = String;
     /// `0.1` (a fraction, ≤ 1) or `20000` (a count, a whole number > 1).
     fn from_str(s: &str) -> Result<Self, String> {
-        let v: f64 = s
-            .trim()
-            .parse()
-            .map_err(|_| format!("--centres '{s}': expected a fraction in (0, 1] or a count"))?;
+        let v: f64 = s.trim().parse().map_err(|_| {
+            format!(
+                "{}: expected a fraction in (0, 1] or a count",
+                Setting::Centres.with(format_args!("'{s}'"))
+            )
+        })?;
         if v > 0.0 && v <= 1.0 {
             Ok(SampleSize::Fraction(v))
         } else if v > 1.0 && v.fract() == 0.0 && v < 1e15 {
             Ok(SampleSize::Count(v as u64))
         } else {
             Err(format!(
-                "--centres '{s}': expected a fraction in (0, 1] or a whole number of centres"
+                "{}: expected a fraction in (0, 1] or a whole number of centres",
+                Setting::Centres.with(format_args!("'{s}'"))
             ))
         }
     }
@@ -346,8 +350,10 @@ impl CentreSelection {
             let inner = reg.region.shrunk(reach);
             if inner.is_empty() {
                 return Err(format!(
-                    "no point of the region {} lies {reach:.6e} (the histogram's reach) inside it; lower --rmax or --xi-max",
-                    reg.name
+                    "no point of the region {} lies {reach:.6e} (the histogram's reach) inside it; lower {} or {}",
+                    reg.name,
+                    Setting::Rmax,
+                    Setting::XiMax
                 ));
             }
             let (lo, hi) = inner.bounds();
@@ -374,9 +380,10 @@ impl CentreSelection {
                 walls.push(["x", "y", "z"][a]);
                 if hi[a] <= lo[a] {
                     return Err(format!(
-                        "box is {:.6e} long along non-periodic {}: no particle lies r_max = {reach:.6e} inside both faces; lower --rmax",
+                        "box is {:.6e} long along non-periodic {}: no particle lies r_max = {reach:.6e} inside both faces; lower {}",
                         b.hi[a] - b.lo[a],
-                        ["x", "y", "z"][a]
+                        ["x", "y", "z"][a],
+                        Setting::Rmax
                     ));
                 }
             }
@@ -417,7 +424,7 @@ impl Rdf {
         let r_max = settings.r_max.resolve(d);
         let (dr, nbins) = match settings.bins {
             Bins::Count(n) if n > 0 => (r_max / n as f64, n),
-            Bins::Count(_) => return Err("--bins must be at least 1".into()),
+            Bins::Count(_) => return Err(format!("{} must be at least 1", Setting::Bins)),
             Bins::Width(w) => {
                 let width = w.resolve(d);
                 if width > r_max {

@@ -25,6 +25,7 @@
 
 use super::Length;
 use crate::frame::SimBox;
+use crate::setting::Setting;
 use serde::Serialize;
 use std::fmt;
 
@@ -171,6 +172,7 @@ impl Region {
     /// In file units for a frame of mean diameter `d` in box `b`. Errors when the region is
     /// empty, outside the box, or given for a tilted box with walls.
     pub fn resolve(&self, b: &SimBox, d: f64) -> Result<Resolved, String> {
+        let named = Setting::Region.with(self);
         if let Region::Intersection(parts) = self {
             let mut acc: Option<Resolved> = None;
             for p in parts {
@@ -178,14 +180,14 @@ impl Region {
                 acc = Some(match acc {
                     None => r,
                     Some(a) => a.intersect(&r).map_err(|why| {
-                        format!("--region {self}: the intersection is not a box or a cylinder ({why}); give one region, or parts whose intersection is one")
+                        format!("{named}: the intersection is not a box or a cylinder ({why}); give one region, or parts whose intersection is one")
                     })?,
                 });
             }
-            let r = acc.ok_or_else(|| "--region: an empty intersection".to_string())?;
+            let r = acc.ok_or_else(|| format!("{named}: an empty intersection"))?;
             if r.is_empty() {
                 return Err(format!(
-                    "--region {self} is empty in the box {:?} to {:?}",
+                    "{named} is empty in the box {:?} to {:?}",
                     b.lo, b.hi
                 ));
             }
@@ -193,12 +195,12 @@ impl Region {
         }
         if b.is_tilted() && !matches!(self, Region::Inset(_)) {
             return Err(format!(
-                "--region {self}: box and cylinder regions are not supported in a tilted box; use inset:LEN"
+                "{named}: box and cylinder regions are not supported in a tilted box; use inset:LEN"
             ));
         }
         if b.is_tilted() && b.periodic.iter().any(|&p| !p) {
             return Err(format!(
-                "--region {self}: regions in a tilted box with walls are not supported"
+                "{named}: regions in a tilted box with walls are not supported"
             ));
         }
         let r = match self {
@@ -218,7 +220,7 @@ impl Region {
                 for (k, &o) in other_axes(a).iter().enumerate() {
                     if !b.periodic[o] && (c[k] - rad < b.lo[o] || c[k] + rad > b.hi[o]) {
                         return Err(format!(
-                            "--region {self}: the cylinder (radius {rad:e}) reaches outside the box along {}; its volume would count space no particle can fill",
+                            "{named}: the cylinder (radius {rad:e}) reaches outside the box along {}; its volume would count space no particle can fill",
                             AXES[o]
                         ));
                     }
@@ -243,7 +245,7 @@ impl Region {
         };
         if !(r.volume() > 0.0) {
             return Err(format!(
-                "--region {self} is empty in the box {:?} to {:?}",
+                "{named} is empty in the box {:?} to {:?}",
                 b.lo, b.hi
             ));
         }
@@ -733,16 +735,21 @@ pub fn fill_warning(
     let (what, advice) = match named {
         Some(r) => (
             format!("the region {r}"),
-            "give a region that lies inside the filled part",
+            "give a region that lies inside the filled part".to_string(),
         ),
-        None => (
-            "the box".to_string(),
-            "give the filled part with --region (box:…, cylinder:…, inset:LEN)",
-        ),
+        None => ("the box".to_string(), filled_part_hint()),
     };
     Some(format!(
         "{what} is not evenly filled: its octants hold {lo} to {hi} particles (more than {FILL_FACTOR}x apart), so densities taken from its volume (g(r), φ) describe empty space too; {advice}"
     ))
+}
+
+/// Where a box that is not the filled volume sends its reader.
+pub fn filled_part_hint() -> String {
+    format!(
+        "give the filled part with {} (box:…, cylinder:…, inset:LEN)",
+        Setting::Region
+    )
 }
 
 #[cfg(test)]
@@ -857,7 +864,10 @@ mod tests {
             ),
         ] {
             let e = bad.parse::<Region>().unwrap().resolve(&b, 1.0).unwrap_err();
-            assert!(e.contains(why) && e.contains("--region"), "{bad}: {e}");
+            assert!(
+                e.contains(why) && e.contains(&Setting::Region.with(bad)),
+                "{bad}: {e}"
+            );
         }
         // An empty intersection is named.
         let e = "box:0,2,0,10,0,20&box:3,5,0,10,0,20"
@@ -882,7 +892,7 @@ mod tests {
             .collect();
         let all = vec![true; pts.len()];
         let w = fill_warning(&r, &pts, &all, None).expect("warned");
-        assert!(w.contains("--region"), "{w}");
+        assert!(w.contains(&Setting::Region.to_string()), "{w}");
         let full: Vec<[f64; 3]> = (0..2000)
             .map(|i| {
                 let f = i as f64;

@@ -7,6 +7,7 @@ use super::rdf::RdfSettings;
 use super::region::Region;
 use super::steinhardt::SteinhardtSettings;
 use super::xi::XiSettings;
+use crate::setting::Setting;
 use serde::Serialize;
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -29,8 +30,8 @@ pub struct AnalysisSettings {
     pub xi: Option<XiSettings>,
 }
 
-/// A setting out of its range; the command line and the Python package name the flag or
-/// argument it came from.
+/// A setting out of its range. Each front end names the setting ([`SettingsError::setting`]) in
+/// its own spelling.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum SettingsError {
     #[error("Steinhardt orders must be between 0 and 32 (at least one)")]
@@ -45,12 +46,29 @@ pub enum SettingsError {
     XiMax,
     #[error("the ξ bin width must be positive and give at most 10^6 bins")]
     XiBins,
-    #[error("the --fast relative error must be in (0, 1), e.g. 0.01 for 1 %")]
+    #[error("the relative error must be in (0, 1), e.g. 0.01 for 1 %")]
     Fast,
     #[error("the g(r) bin width is wider than r_max: expected a width of at most r_max (a fraction of a diameter, e.g. 0.01d)")]
     BinWiderThanRange,
-    #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of --centres: drop one of the two")]
+    #[error("rattler removal follows chains of contacts through every particle, so it cannot run on the sampled centres of {}: drop one of the two", Setting::Centres)]
     RattlersWithCentres,
+}
+
+impl SettingsError {
+    /// The setting that is out of range.
+    pub fn setting(&self) -> Setting {
+        match self {
+            SettingsError::Orders => Setting::L,
+            SettingsError::ContactTolerance => Setting::ContactTolerance,
+            SettingsError::Bins => Setting::Bins,
+            SettingsError::BinWiderThanRange => Setting::Dr,
+            SettingsError::Rattlers => Setting::Rattlers,
+            SettingsError::RattlersWithCentres => Setting::Centres,
+            SettingsError::Fast => Setting::Fast,
+            SettingsError::XiMax => Setting::XiMax,
+            SettingsError::XiBins => Setting::Dxi,
+        }
+    }
 }
 
 impl AnalysisSettings {

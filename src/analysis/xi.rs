@@ -17,6 +17,7 @@
 use super::rdf::{CentreRegion, CentreSelection, Rdf, RdfMetrics, RegionCentres};
 use crate::frame::Frame;
 use crate::neighbours::Neighbours;
+use crate::setting::Setting;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -207,7 +208,8 @@ impl XiRdf {
         let total_centres: u64 = acc.centres.iter().sum();
         if total_centres == 0 {
             return Err(format!(
-                "no particle lies {reach:.6e} (ξ_max · 2 r_max) inside the walls or region for g(ξ); lower --xi-max"
+                "no particle lies {reach:.6e} (ξ_max · 2 r_max) inside the walls or region for g(ξ); lower {}",
+                Setting::XiMax
             ));
         }
         let rho = sel.rho_nb(total_centres, n);

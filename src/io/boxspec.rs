@@ -13,7 +13,7 @@ impl std::str::FromStr for BoxSpec {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         let bad = |what: String| {
-            format!("--box '{s}': {what}; expected L (a periodic cube from 0), or XLO,XHI,YLO,YHI,ZLO,ZHI, optionally followed by boundary flags such as pp,pp,ff")
+            format!("{}: {what}; expected L (a periodic cube from 0), or XLO,XHI,YLO,YHI,ZLO,ZHI, optionally followed by boundary flags such as pp,pp,ff", crate::setting::Setting::Box.with(format_args!("'{s}'")))
         };
         let parts: Vec<&str> = s.split(',').map(str::trim).collect();
         let (nums, flags) = match parts.len() {
@@ -100,7 +100,10 @@ mod tests {
             "-3",
         ] {
             let e = bad.parse::<BoxSpec>().unwrap_err();
-            assert!(e.contains("--box"), "{bad}: {e}");
+            assert!(
+                e.contains(&crate::setting::Setting::Box.with(format_args!("'{bad}'"))),
+                "{bad}: {e}"
+            );
         }
     }
 }

@@ -1,5 +1,6 @@
 //! Frame selection in Python slice syntax: `start:stop:step` or a list `0,3,7`.
 
+use crate::setting::Setting;
 use std::fmt;
 
 /// Which frames of the concatenated input to analyse. Indices count from 0 over all files in
@@ -51,7 +52,7 @@ impl std::str::FromStr for FrameSelection {
     fn from_str(s: &str) -> Result<Self, String> {
         let s = s.trim();
         let bad = |what: &str| {
-            format!("--frames '{s}': {what}; expected 'start:stop:step' (Python slice, e.g. 0:-1:10) or a list such as 0,5,9")
+            format!("{}: {what}; expected 'start:stop:step' (Python slice, e.g. 0:-1:10) or a list such as 0,5,9", Setting::Frames.with(format_args!("'{s}'")))
         };
         if s.contains(':') {
             let parts: Vec<&str> = s.split(':').collect();
@@ -116,7 +117,12 @@ impl fmt::Display for Shard {
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("--shard '{s}': expected K/N with 0 <= K < N, e.g. 0/4");
+        let bad = || {
+            format!(
+                "{}: expected K/N with 0 <= K < N, e.g. 0/4",
+                Setting::Shard.with(format_args!("'{s}'"))
+            )
+        };
         let (k, n) = s.trim().split_once('/').ok_or_else(bad)?;
         let index: usize = k.trim().parse().map_err(|_| bad())?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;

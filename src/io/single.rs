@@ -100,7 +100,7 @@ pub fn read_xyzd(
         None => {
             let nfo = Path::new(file).with_file_name("packing.nfo");
             let text = std::fs::read_to_string(&nfo).map_err(|_| {
-                fail(file, format!("binary content read as a packing-generation .xyzd file, which stores no box: give --box L (or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags]), or put its packing.nfo beside it ({} not found). (LAMMPS binary dumps written before 2020, without a magic string, cannot be read: convert them with tools/binary2txt)", nfo.display()))
+                fail(file, format!("binary content read as a packing-generation .xyzd file, which stores no box: give {} (or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags]), or put its packing.nfo beside it ({} not found). (LAMMPS binary dumps written before 2020, without a magic string, cannot be read: convert them with tools/binary2txt)", crate::setting::Setting::Box.with("L"), nfo.display()))
             })?;
             let info = parse_packing_nfo(&nfo.display().to_string(), &text)?;
             let s = info.diameter_scale();

@@ -15,6 +15,7 @@
 
 use super::error::DumpError;
 use crate::frame::{Frame, SimBox};
+use crate::setting::Setting;
 use std::io::Read;
 
 fn fail(file: &str, message: String) -> DumpError {
@@ -40,7 +41,7 @@ pub fn read_vtk(
         xml(file, bytes)?
     };
     let Some(simbox) = simbox else {
-        return Err(fail(file, "a VTK particle file stores no periodic box: give it with --box L, or --box XLO,XHI,YLO,YHI,ZLO,ZHI[,pp,pp,ff] (LIGGGHTS writes the box to a separate *_boundingBox file)".into()));
+        return Err(fail(file, format!("a VTK particle file stores no periodic box: give it with {}, or {} (LIGGGHTS writes the box to a separate *_boundingBox file)", Setting::Box.with("L"), Setting::Box.with("XLO,XHI,YLO,YHI,ZLO,ZHI[,pp,pp,ff]"))));
     };
     let n = arrays.points.len() / 3;
     let find = |names: &[&str]| {

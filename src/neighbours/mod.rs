@@ -75,7 +75,8 @@ impl Neighbours {
     pub fn build(frame: &Frame, margin: f64) -> Result<Self, NeighbourError> {
         if !(margin > 0.0 && margin.is_finite()) {
             return Err(NeighbourError(format!(
-                "the query range {margin:e} is not a positive finite length (particle sizes or --rmax overflow)"
+                "the query range {margin:e} is not a positive finite length (particle sizes or {} overflow)",
+                crate::setting::Setting::Rmax
             )));
         }
         let b = &frame.simbox;
@@ -479,8 +480,8 @@ pub fn check_crowding(frame: &Frame, h: f64, d: f64) -> Result<(), NeighbourErro
         let cell = [0, 21, 42].map(|s| ((worst.1 >> s) & 0x1f_ffff) as f64);
         let at = [0, 1, 2].map(|a| lo[a] + cell[a] * h);
         return Err(NeighbourError(format!(
-            "{} of {n} particles have their centres in one cube of edge {h:.4e} with corner ({:.4e}, {:.4e}, {:.4e}) (coincident or crowded particles, or radii far larger than their spacing): the pair search would need about {pairs:.3e} pairs, more than the {budget:.3e} any packing of {n} spheres of mean diameter {d:.4e} needs; check the positions and sizes (or --radius)",
-            worst.0, at[0], at[1], at[2]
+            "{} of {n} particles have their centres in one cube of edge {h:.4e} with corner ({:.4e}, {:.4e}, {:.4e}) (coincident or crowded particles, or radii far larger than their spacing): the pair search would need about {pairs:.3e} pairs, more than the {budget:.3e} any packing of {n} spheres of mean diameter {d:.4e} needs; check the positions and sizes (or {})",
+            worst.0, at[0], at[1], at[2], crate::setting::Setting::Radius
         )));
     }
     Ok(())

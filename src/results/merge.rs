@@ -101,7 +101,7 @@ fn load_part(dir: &Path) -> Result<Part, MergeError> {
         return Err(MergeError::Format {
             path: dir.to_path_buf(),
             message: format!(
-                "no {SHARD_FILE}: not the --out folder of `granpack analyse --shard K/N`"
+                "no {SHARD_FILE}: not the output folder of a sharded analysis (`granpack analyse --shard K/N`)"
             ),
         });
     }

@@ -367,7 +367,7 @@ pub const FRAME: &[Field] = &[
             |s| json!(s.a().warnings),
         ),
     ),
-    only(When::Sampled, json_only("fast", "mixed", "with --fast: threshold (relative standard error asked for), pilot_centres, fraction (share of centres chosen; 1 = all), limiting (the metric that needed it), predicted (relative error of each bounded metric the pilot predicted at that share); null with --centres", |s| json!(s.a().fast))),
+    only(When::Sampled, json_only("fast", "mixed", "with ‹fast›: threshold (relative standard error asked for), pilot_centres, fraction (share of centres chosen; 1 = all), limiting (the metric that needed it), predicted (relative error of each bounded metric the pilot predicted at that share); null with ‹centres›", |s| json!(s.a().fast))),
 ];
 
 fn region<'a>(s: &Source<'a>) -> &'a RegionSummary {
@@ -445,8 +445,8 @@ pub const RDF: &[Field] = &[
     json_only("smoothing_bins", "count", "width of the running mean that locates peak and minimum: the odd bin count closest to 0.05 d", |s| json!(s.rdf.smoothing_bins())),
     json_only("smoothing_width_over_d", "d", "smoothing_bins * dr / d", |s| num(s.rdf.smoothing_bins() as f64 * s.rdf.dr / s.rdf.mean_diameter)),
     json_only("peak_definition", "text", "how the peak and the first minimum are located", |_| json!(PEAK_DEFINITION)),
-    only(When::Sampled, json_only("centres_eligible", "count", "centres g(r) would use without --centres (summed over frames); `centres` is the subset used", |s| json!(s.rdf.sample.as_ref().map(|x| x.eligible)))),
-    only(When::Sampled, column("centres_fraction", "rdf_centres_fraction", "1", "centres used over centres eligible (--centres)", |s| opt(s.rdf.errors().map(|e| e.fraction)))),
+    only(When::Sampled, json_only("centres_eligible", "count", "centres g(r) would use without ‹centres› (summed over frames); `centres` is the subset used", |s| json!(s.rdf.sample.as_ref().map(|x| x.eligible)))),
+    only(When::Sampled, column("centres_fraction", "rdf_centres_fraction", "1", "centres used over centres eligible (‹centres›)", |s| opt(s.rdf.errors().map(|e| e.fraction)))),
     only(When::Sampled, column("peak_g_se", "peak_g_se", "1", SE_DEFINITION, |s| opt(s.rdf.errors().map(|e| e.peak_g)))),
     only(When::Sampled, column("peak_r_over_d_se", "peak_r_over_d_se", "d", "standard error of peak_r_over_d (as peak_g_se; a bin position, so 0 when no replicate moves it)", |s| opt(s.rdf.errors().map(|e| e.peak_r_over_d)))),
     only(When::Sampled, column("first_min_g_se", "first_min_g_se", "1", "standard error of first_min_g (as peak_g_se)", |s| opt(s.rdf.errors().map(|e| e.first_min_g)))),
@@ -471,13 +471,13 @@ fn rounding(s: &Source<'_>) -> crate::analysis::rdf::SweepRounding {
 }
 
 /// How the standard errors of the particle means under `--centres` are defined.
-pub const PARTICLE_SE_DEFINITION: &str = "standard error of z_mean as an estimate of the mean over all analysed particles, from a simple random sample of m of them (--centres): s/sqrt(m) * sqrt(1 - m/M), s the sample standard deviation of the per-particle values, M the analysed particles (Cochran 1977, eq. 2.12)";
+pub const PARTICLE_SE_DEFINITION: &str = "standard error of z_mean as an estimate of the mean over all analysed particles, from a simple random sample of m of them (‹centres›): s/sqrt(m) * sqrt(1 - m/M), s the sample standard deviation of the per-particle values, M the analysed particles (Cochran 1977, eq. 2.12)";
 
 fn sample<'a>(s: &Source<'a>) -> &'a crate::analysis::frame::ParticleSample {
     s.a()
         .sample
         .as_ref()
-        .expect("sample fields are read with --centres")
+        .expect("sample fields are read with ‹centres›")
 }
 
 /// How the standard errors of a subsampled g(r) are defined.
@@ -500,7 +500,7 @@ pub const CONTACTS: &[Field] = &[
         None,
     ),
     column("max_overlap_over_d", "max_overlap_over_d", "1", "largest (r_i + r_j - |r_ij|)/(r_i + r_j) over contacting pairs", |s| opt(s.a().contacts.max_overlap_over_d)),
-    only(When::Sampled, json_only("sampled_particles", "count", "particles the contact and bond-order numbers are over with --centres: a random sample of the analysed particles, the same share as g(r)'s centres", |s| json!(sample(s).particles))),
+    only(When::Sampled, json_only("sampled_particles", "count", "particles the contact and bond-order numbers are over with ‹centres›: a random sample of the analysed particles, the same share as g(r)'s centres", |s| json!(sample(s).particles))),
     only(When::Sampled, json_only("sampled_from", "count", "analysed particles the sample was drawn from", |s| json!(sample(s).eligible))),
     only(When::Sampled, column("z_mean_se", "z_mean_se", "1", PARTICLE_SE_DEFINITION, |s| num(sample(s).z_mean_se))),
     only(When::Rattlers, column("rattler_z_min", "rattler_z_min", "count", "rattler threshold: particles with fewer contacts are removed, recursively, until every remaining one has at least this many among the remaining (default 4 = d + 1, frictionless spheres)", |s| json!(rattlers(s).z_min))),
@@ -549,7 +549,7 @@ pub const XI: &[Field] = &[
         Some("Coordination number from g(ξ)"),
     )),
     only(When::Xi, json_only("definition", "text", "definition of g(xi)", |_| json!(XI_DEFINITION))),
-    only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean (with --voronoi)", |s| json!(xi(s).classes))),
+    only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean (with ‹voronoi›)", |s| json!(xi(s).classes))),
     only(When::SizeClasses, json_only("pairs", "mixed", "per ordered class pair (a = centre class, b = neighbour class): z (contacts per particle of a with particles of b), and peak_g, peak_xi, first_min_xi, cn_first_min of the partial g_ab(xi)", |s| {
         Value::Array(xi(s).pairs.iter().map(|(a, b, r, z)| {
             let m: XiMetrics = r.metrics().into();
@@ -646,12 +646,12 @@ pub const ORDER: &[Field] = &[
         Some("Mean ŵ{l}"),
     ),
     column("undefined", "undefined", "count", "particles with no neighbour (no q_l)", |s| json!(s.o().undefined)),
-    only(When::Sampled, column("mean_se", "mean_se", "1", "standard error of mean (as z_mean_se, over the sampled particles with neighbours); with --centres averaged_mean and averaged_w_mean are not computed (they need every neighbour's complete bonds)", |s| {
+    only(When::Sampled, column("mean_se", "mean_se", "1", "standard error of mean (as z_mean_se, over the sampled particles with neighbours); with ‹centres› averaged_mean and averaged_w_mean are not computed (they need every neighbour's complete bonds)", |s| {
         let l = s.o().l;
         opt(sample(s).q_mean_se.iter().find(|(k, _)| *k == l).and_then(|x| x.1))
     })),
     only(When::Wigner, charted(
-        column("averaged_w_mean", "averaged_w_mean", "1", "mean of ŵ_l(i) computed from the Lechner–Dellago averaged q̄_lm(i) (with --w)", |s| opt(s.o().averaged_w_mean)),
+        column("averaged_w_mean", "averaged_w_mean", "1", "mean of ŵ_l(i) computed from the Lechner–Dellago averaged q̄_lm(i) (with ‹w›)", |s| opt(s.o().averaged_w_mean)),
         "mean averaged ŵ̄{l}, neighbours {q_neighbours}",
         None,
     )),
@@ -1222,15 +1222,15 @@ pub fn markdown() -> String {
             };
             let with = match f.when {
                 When::Always => "",
-                When::Region => " (with `--region`)",
-                When::Voronoi => " (with `--voronoi`)",
-                When::Rattlers => " (with `--rattlers`)",
-                When::Xi => " (with `--rdf-variable xi`)",
-                When::SizeClasses => " (with `--size-classes`)",
-                When::Wigner => " (with `--w`)",
+                When::Region => " (with `‹region›`)",
+                When::Voronoi => " (with `‹voronoi›`)",
+                When::Rattlers => " (with `‹rattlers›`)",
+                When::Xi => " (with `‹rdf_variable=xi›`)",
+                When::SizeClasses => " (with `‹size_classes›`)",
+                When::Wigner => " (with `‹w›`)",
                 When::Warnings => " (when there are any)",
-                When::Sampled => " (with `--centres`)",
-                When::Single => " (with `--sweep-precision f32` or `f32-exact`)",
+                When::Sampled => " (with `‹centres›`)",
+                When::Single => " (with `‹sweep_precision=f32›` or `f32-exact`)",
             };
             s += &format!(
                 "| `{key}` | {col} | {} | {}{with} |\n",
@@ -1249,11 +1249,11 @@ pub fn markdown() -> String {
         };
         let when = match c.when {
             ParticleOption::Always => "",
-            ParticleOption::Positions => " (with `--positions`)",
-            ParticleOption::Wigner => " (with `--w`)",
-            ParticleOption::Region => " (with `--region`)",
-            ParticleOption::Rattlers => " (with `--rattlers`)",
-            ParticleOption::Voronoi => " (with `--voronoi`)",
+            ParticleOption::Positions => " (with `‹positions›`)",
+            ParticleOption::Wigner => " (with `‹w›`)",
+            ParticleOption::Region => " (with `‹region›`)",
+            ParticleOption::Rattlers => " (with `‹rattlers›`)",
+            ParticleOption::Voronoi => " (with `‹voronoi›`)",
         };
         s += &format!(
             "| `{name}` | {} | {}{when} |\n",

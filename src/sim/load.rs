@@ -5,6 +5,7 @@
 //! a scene.
 
 use super::scene::{ContactModel, Scene, SceneError, MAX_ALPHA_START, MAX_ALPHA_TARGET};
+use crate::setting::Setting;
 use std::path::Path;
 
 impl Scene {
@@ -37,9 +38,9 @@ impl Scene {
             let key = apply_override(&mut table, o).map_err(|p| err(vec![p]))?;
             set_keys.push((key, o.clone()));
         }
-        // Where a key's value came from: the last --set of it, or its line in the file.
+        // Where a key's value came from: the last override of it, or its line in the file.
         let origin = |path: &str| match set_keys.iter().rev().find(|(k, _)| k == path) {
-            Some((_, assignment)) => format!("--set {assignment}"),
+            Some((_, assignment)) => crate::setting::Setting::Set.with(assignment),
             None => match key_line(text, path) {
                 Some(line) => format!("{source}:{line}: {path}"),
                 None => path.to_string(),
@@ -244,12 +245,15 @@ fn friction_without_tangential(table: &toml::Table) -> Option<String> {
 /// works without quotes.
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<String, String> {
     let (key, value) = assignment.split_once('=').ok_or_else(|| {
-        format!("--set {assignment}: expected key=value, e.g. material.restitution=1")
+        format!(
+            "{}: expected key=value, e.g. material.restitution=1",
+            Setting::Set.with(assignment)
+        )
     })?;
     let key = key.trim();
     let value = value.trim();
     if key.is_empty() {
-        return Err(format!("--set {assignment}: empty key"));
+        return Err(format!("{}: empty key", Setting::Set.with(assignment)));
     }
     let parsed = match format!("v = {value}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").expect("key v"),
@@ -261,9 +265,12 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<String, S
         let entry = cur
             .entry(part.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry
-            .as_table_mut()
-            .ok_or_else(|| format!("--set {assignment}: `{part}` is a value, not a section"))?;
+        cur = entry.as_table_mut().ok_or_else(|| {
+            format!(
+                "{}: `{part}` is a value, not a section",
+                Setting::Set.with(assignment)
+            )
+        })?;
     }
     cur.insert(parts[parts.len() - 1].to_string(), parsed);
     Ok(parts.join("."))

@@ -15,6 +15,7 @@ use crate::results::{
     frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER,
     XI_CSV_HEADER,
 };
+use crate::setting::Setting;
 use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
 use crate::sim::scene::TangentialModel;
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
@@ -179,7 +180,7 @@ impl Sweep {
             bail!("a sweep needs at least one model, one restitution and one grow_every");
         }
         if self.seeds == 0 {
-            bail!("--seeds must be at least 1");
+            bail!("{} must be at least 1", Setting::Seeds);
         }
         repeated("models", &self.models)?;
         repeated("restitutions", &self.restitutions)?;
@@ -744,8 +745,15 @@ fn run_one_lammps(
         .output()
         .map_err(|err| {
             anyhow::anyhow!(
-                "cannot start `{}`: {err} (give the LAMMPS binary with --lammps, and --launcher for MPI)",
-                launcher.iter().chain(lmp).cloned().collect::<Vec<_>>().join(" ")
+                "cannot start `{}`: {err} (give the LAMMPS binary with {}, and {} for MPI)",
+                launcher
+                    .iter()
+                    .chain(lmp)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                Setting::Lammps,
+                Setting::Launcher
             )
         })?;
     let simulate_s = lammps_started.elapsed().as_secs_f64();

@@ -8,6 +8,7 @@ mod cli_generate;
 mod cli_run;
 mod export;
 mod first_use;
+mod flag_names;
 mod friction;
 mod fuzz_inputs;
 mod golden;

@@ -58,7 +58,7 @@ fn schema_names() -> Vec<String> {
 }
 
 /// String literals of `code`, with their line numbers (comments and test modules left out).
-fn literals(code: &str) -> Vec<(usize, String)> {
+pub(crate) fn literals(code: &str) -> Vec<(usize, String)> {
     let code = code.split("#[cfg(test)]").next().unwrap_or(code);
     let mut out = Vec::new();
     for (k, line) in code.lines().enumerate() {

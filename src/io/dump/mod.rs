@@ -301,7 +301,8 @@ impl DumpReader {
         };
         if options.simbox.is_some() && text == TextKind::Dump {
             warnings_for_box = Some(format!(
-                "{name}: --box is ignored: the file stores its own box"
+                "{name}: {} is ignored: the file stores its own box",
+                crate::setting::Setting::Box
             ));
         }
         let mut reader = Self::from_reader(name, input, options);
@@ -940,7 +941,8 @@ impl DumpReader {
             (None, None, Some(r)) => SizeKind::Fixed(r),
             (None, None, None) => {
                 return Err(self.error(line, format!(
-                    "no size column: expected 'radius' or 'diameter' in {header} ('{spec}'), or give --radius for files without one"
+                    "no size column: expected 'radius' or 'diameter' in {header} ('{spec}'), or give {} for files without one",
+                    crate::setting::Setting::Radius
                 )))
             }
         };

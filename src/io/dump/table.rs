@@ -86,8 +86,9 @@ impl DumpReader {
         let header_line = self.line_no;
         let Some(simbox) = self.options.simbox.clone() else {
             return Err(self.error(header_line, format!(
-                "a delimited table (header '{}') stores no box: give it with --box L or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags] (file units; e.g. 0,1,0,1,0,2,pp,pp,ff)",
-                show(&header)
+                "a delimited table (header '{}') stores no box: give it with {} or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags] (file units; e.g. 0,1,0,1,0,2,pp,pp,ff)",
+                show(&header),
+                crate::setting::Setting::Box.with("L")
             )));
         };
         let names: Vec<String> = split(&header, delimiter)

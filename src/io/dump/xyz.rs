@@ -198,8 +198,9 @@ impl DumpReader {
             (Some(l), given) => {
                 if given.is_some() && frame_index == 0 {
                     self.warnings.push(format!(
-                        "{}: --box is ignored: the file's Lattice gives its box",
-                        self.path
+                        "{}: {} is ignored: the file's Lattice gives its box",
+                        self.path,
+                        crate::setting::Setting::Box
                     ));
                 }
                 lattice_box(l, header.origin, header.pbc.unwrap_or([true; 3]))
@@ -207,7 +208,7 @@ impl DumpReader {
             }
             (None, Some(b)) => b.clone(),
             (None, None) => {
-                return Err(self.error(comment_line, "a plain XYZ file (no Lattice=\"…\" in the comment line) stores no box: give it with --box L or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags]"))
+                return Err(self.error(comment_line, format!("a plain XYZ file (no Lattice=\"…\" in the comment line) stores no box: give it with {} or XLO,XHI,YLO,YHI,ZLO,ZHI[,flags]", crate::setting::Setting::Box.with("L"))))
             }
         };
         let names = column_names(&header.properties);
