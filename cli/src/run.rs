@@ -3,11 +3,14 @@ use super::generate::SceneArgs;
 use crate::spelling::{say, spelled};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use granpack::plot::{local_phi_chart, metric_charts, rdf_chart, render, Table};
-use granpack::results::schema::{metric, Metric};
+use granpack::plot::{metric_charts, render, Table};
+use granpack::results::schema::Metric;
 use granpack::sim::ContactModel;
+use granpack::study::conduct::{
+    StudyPlan, DEFAULT_GROW_EVERY, DEFAULT_MODELS, DEFAULT_RESTITUTIONS, DEFAULT_SEEDS, DEFAULT_Y,
+};
 use granpack::study::{StudyEngine, Sweep};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -16,13 +19,13 @@ pub struct RunArgs {
     #[command(flatten)]
     scene: SceneArgs,
     /// Contact models to sweep (comma separated): hertz, hertz+sjkr, hertz+sjkr2.
-    #[arg(long, value_delimiter = ',', default_value = "hertz,hertz+sjkr")]
+    #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_MODELS.map(|m| m.name().to_string()))]
     model: Vec<String>,
     /// Coefficients of restitution to sweep (comma separated, each in [0, 1]).
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "0.1,0.3,0.5,0.7,1",
+        default_values_t = DEFAULT_RESTITUTIONS,
         allow_hyphen_values = true
     )]
     restitution: Vec<f64>,
@@ -40,12 +43,12 @@ pub struct RunArgs {
     #[arg(
         long = "grow-every",
         value_delimiter = ',',
-        default_value = "50",
+        default_values_t = DEFAULT_GROW_EVERY,
         allow_hyphen_values = true
     )]
     grow_every: Vec<u64>,
     /// Seeds per point (seed, seed + 1, …); charts show mean ± standard deviation.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = DEFAULT_SEEDS)]
     seeds: u64,
     /// Output folder: metrics.csv, runs/<run>/ (snapshots, rdf.csv, metrics.csv), charts/.
     #[arg(long, short, value_name = "DIR", default_value = "granpack-run")]
@@ -74,90 +77,43 @@ pub fn parse_model(s: &str) -> Result<ContactModel> {
     s.parse().map_err(anyhow::Error::msg)
 }
 
-/// The default charts: peak g(r), CN, mean Q6 and Z against φ, one per model.
+/// `--y`'s default: the study's default charts.
 pub fn default_y() -> Vec<String> {
-    [
-        metric::PEAK_G,
-        metric::CN_FIRST_MIN,
-        metric::Q_MEAN.of_order(6),
-        metric::Z_MEAN,
-    ]
-    .map(Metric::name)
-    .to_vec()
+    DEFAULT_Y.map(Metric::name).to_vec()
 }
 
-/// Charted too when the run has them: φ_Voronoi (`--voronoi`), non-rattler Z (`--rattlers`),
-/// and the contact peak and CN of g(ξ) (`--rdf-variable xi`), the variable in which a
-/// polydisperse packing's contact peak is sharp.
-pub const OPTIONAL_Y: [Metric; 4] = [
-    metric::PHI_VORONOI,
-    metric::Z_NON_RATTLER,
-    metric::XI_PEAK_G,
-    metric::XI_CN_FIRST_MIN,
-];
+impl RunArgs {
+    /// The flags as the library's sweep and plan.
+    fn study(&self) -> Result<(Sweep, StudyPlan)> {
+        let sweep = Sweep {
+            base: self.scene.load()?,
+            models: self
+                .model
+                .iter()
+                .map(|m| parse_model(m))
+                .collect::<Result<_>>()?,
+            restitutions: self.restitution.clone(),
+            frictions: self.friction.clone(),
+            grow_every: self.grow_every.clone(),
+            seeds: self.seeds,
+            analysis: self.analysis.settings()?,
+            engine: StudyEngine::parse(&self.engine, &self.lammps, &self.launcher)?,
+        };
+        let plan = StudyPlan {
+            out: self.out.clone(),
+            rdf_run: self.rdf_run.clone(),
+        };
+        Ok((sweep, plan))
+    }
+}
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
-    let base = a.scene.load()?;
-    let analysis = a.analysis.settings()?;
-    if !analysis.steinhardt.ls.contains(&6) {
-        bail!("granpack run charts mean Q6: keep 6 in --l");
-    }
-    let sweep = Sweep {
-        base,
-        models: a
-            .model
-            .iter()
-            .map(|m| parse_model(m))
-            .collect::<Result<_>>()?,
-        restitutions: a.restitution.clone(),
-        frictions: a.friction.clone(),
-        grow_every: a.grow_every.clone(),
-        seeds: a.seeds,
-        analysis,
-        engine: match a.engine.trim() {
-            "granpack" => StudyEngine::Builtin,
-            "lammps" => StudyEngine::Lammps {
-                lmp: a.lammps.split_whitespace().map(String::from).collect(),
-                launcher: a.launcher.split_whitespace().map(String::from).collect(),
-            },
-            other => bail!("--engine {other}: expected granpack or lammps"),
-        },
-    };
-    if let StudyEngine::Lammps { lmp, .. } = &sweep.engine {
-        if lmp.is_empty() {
-            bail!("--lammps: give the LAMMPS command, e.g. lmp");
-        }
-        if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
-            bail!(
-                "--engine lammps: {}",
-                granpack::sim::export::ExportError::Cohesive(*m)
-            );
-        }
-    }
-    let points = sweep.points()?;
-    // Everything the charts need is checked here, before the first step.
-    if let Some(run) = &a.rdf_run {
-        if !points.iter().any(|p| &p.name() == run) {
-            let names: Vec<String> = points.iter().map(|p| p.name()).collect();
-            bail!(
-                "--rdf-run {run}: no run of this sweep has that name; its runs are {}",
-                names.join(", ")
-            );
-        }
-    }
-    if let StudyEngine::Lammps { lmp, launcher } = &sweep.engine {
-        let program = launcher.first().unwrap_or(&lmp[0]);
-        if !granpack::study::program_found(program) {
-            bail!("--engine lammps: the program `{program}` is not found (not a file and not on PATH); give it with --lammps or --launcher");
-        }
-    }
-    // The study folder is this run's from the first step to the report.
-    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
-    let total = points.len();
+    let (sweep, plan) = a.study()?;
+    let total = granpack::study::conduct::check(&sweep, &plan)?.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;
     let started = std::time::Instant::now();
-    let result = sweep.execute(&a.out, &|p, skipped| {
+    let outcome = granpack::study::conduct::conduct(&sweep, &plan, &|p, skipped| {
         let k = done.fetch_add(1, Ordering::SeqCst) + 1;
         if !quiet {
             say!(
@@ -172,14 +128,7 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             );
         }
     })?;
-    // The swept dimension with the most values draws the lines.
-    let by = if a.friction.len() > a.restitution.len() {
-        "friction"
-    } else {
-        "restitution"
-    };
-    let charts = write_default_charts(&a.out, a.rdf_run.as_deref(), &result.points[0].name(), by)?;
-    let report = granpack::study::report::write_report(&a.out, None)?;
+    let result = &outcome.sweep;
     if !quiet {
         say!(
             "{} ({} skipped as complete), {} rows in {}, {} charts in {}, report {} ({:.1} s)",
@@ -187,9 +136,9 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
             result.skipped,
             result.rows.len(),
             a.out.join("metrics.csv").display(),
-            charts.len(),
+            outcome.charts.len(),
             a.out.join("charts").display(),
-            report.path.display(),
+            outcome.report.path.display(),
             started.elapsed().as_secs_f64()
         );
     }
@@ -200,44 +149,6 @@ pub fn run(a: RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn write_default_charts(
-    out: &Path,
-    rdf_run: Option<&str>,
-    first: &str,
-    by: &str,
-) -> Result<Vec<PathBuf>> {
-    let table = Table::read(&out.join("metrics.csv"))?;
-    let mut ys = default_y();
-    // The optional analyses' headline numbers, when the run computed them.
-    for extra in OPTIONAL_Y.map(Metric::name) {
-        if table.column(&extra).is_some() {
-            ys.push(extra);
-        }
-    }
-    let dir = out.join("charts");
-    let _lock = granpack::io::atomic::prepare_output_dir(&dir)?;
-    let mut files = Vec::new();
-    for c in metric_charts(&[table], "phi", &ys, by, "model")? {
-        files.extend(render(&c, &dir)?);
-    }
-    let run = rdf_run.unwrap_or(first);
-    let rdf = out.join("runs").join(run).join("rdf.csv");
-    if rdf.is_file() {
-        files.extend(render(&rdf_chart(&rdf, run)?, &dir)?);
-    } else if rdf_run.is_some() {
-        bail!("--rdf-run {run}: no {}", rdf.display());
-    }
-    let rdf_xi = out.join("runs").join(run).join(granpack::study::RDF_XI_CSV);
-    if rdf_xi.is_file() {
-        files.extend(render(&granpack::plot::xi_chart(&rdf_xi, run)?, &dir)?);
-    }
-    let local_phi = out.join("runs").join(run).join("local_phi.csv");
-    if local_phi.is_file() {
-        files.extend(render(&local_phi_chart(&local_phi, run)?, &dir)?);
-    }
-    Ok(files)
 }
 
 #[derive(Args, Debug)]
@@ -320,7 +231,7 @@ pub struct TradeoffArgs {
     #[command(flatten)]
     scene: SceneArgs,
     /// Seeds per setting (the seed-to-seed spread is reported beside each error).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = DEFAULT_SEEDS)]
     seeds: u64,
     /// Output folder: tradeoff.csv, tradeoff.md, charts/, and the runs.
     #[arg(long, short, value_name = "DIR", default_value = "granpack-tradeoff")]
@@ -338,45 +249,23 @@ pub struct TradeoffArgs {
 
 pub fn tradeoff(a: TradeoffArgs) -> Result<ExitCode> {
     let base = a.scene.load()?;
-    let analysis = a.analysis.settings()?;
     let opts = granpack::study::tradeoff::TradeoffOptions {
         seeds: a.seeds,
-        analysis,
+        analysis: a.analysis.settings()?,
+        centres_sizes: a.centres_sizes.clone(),
     };
     let quiet = a.quiet;
-    let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
-    granpack::study::tradeoff::measure(&base, &opts, &a.out, &|m| {
+    granpack::study::tradeoff::conduct(&base, &opts, &a.out, &|m| {
         if !quiet {
             say!("{m}");
         }
     })?;
     if !quiet {
-        eprint!(
-            "{}",
-            spelled(std::fs::read_to_string(a.out.join("tradeoff.md"))?)
-        );
-    }
-    if !a.centres_sizes.is_empty() {
-        if a.centres_sizes.iter().any(|&n| n < 1000) {
-            anyhow::bail!("--centres-sizes: each size must be at least 1000 spheres");
-        }
-        let analysis = a.analysis.settings()?;
-        granpack::study::tradeoff::measure_centres(
-            &a.centres_sizes,
-            a.seeds,
-            &analysis,
-            &a.out,
-            &|m| {
-                if !quiet {
-                    say!("{m}");
-                }
-            },
-        )?;
-        if !quiet {
-            eprint!(
-                "{}",
-                std::fs::read_to_string(a.out.join("tradeoff_centres.md"))?
-            );
+        for table in ["tradeoff.md", "tradeoff_centres.md"] {
+            let path = a.out.join(table);
+            if path.is_file() {
+                eprint!("{}", spelled(std::fs::read_to_string(path)?));
+            }
         }
     }
     Ok(ExitCode::SUCCESS)

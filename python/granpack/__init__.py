@@ -37,6 +37,8 @@ from ._granpack import (  # noqa: F401  (re-exported)
     cli,
     generate,
     read,
+    run,
+    tradeoff,
 )
 from . import _granpack
 
@@ -55,46 +57,6 @@ def metrics() -> list[dict[str, Any]]:
         dict(group=g, key=k, column=c, unit=u, definition=d)
         for g, k, c, u, d in _granpack.schema_fields()
     ]
-
-
-def _flags(options: dict[str, Any]) -> list[str]:
-    args: list[str] = []
-    for key, value in options.items():
-        flag = "--" + key.replace("_", "-")
-        if value is None or value is False:
-            continue
-        if value is True:
-            args.append(flag)
-        elif isinstance(value, (list, tuple)):
-            if key == "set":
-                for v in value:
-                    args += [flag, str(v)]
-            else:
-                args += [flag, ",".join(str(v) for v in value)]
-        else:
-            args += [flag, str(value)]
-    return args
-
-
-def run(scene: str | None = None, **options: Any) -> int:
-    """``granpack run`` in this process: a sweep generated, analysed and charted.
-
-    Keyword arguments are the command line's flags (``seeds=2``, ``model=["hertz"]``,
-    ``set=["particles.count=150"]``, ``out="granpack-run"``). Returns the exit code; raises
-    ``RuntimeError`` when it is not 0."""
-    return _checked(["run"] + ([str(scene)] if scene else []) + _flags(options))
-
-
-def tradeoff(scene: str | None = None, **options: Any) -> int:
-    """``granpack tradeoff`` in this process (flags as keyword arguments, as in ``run``)."""
-    return _checked(["tradeoff"] + ([str(scene)] if scene else []) + _flags(options))
-
-
-def _checked(args: list[str]) -> int:
-    code = cli(args)
-    if code != 0:
-        raise RuntimeError(f"granpack {' '.join(args)} exited with {code} (see the messages above)")
-    return code
 
 
 class ManyFrames:

@@ -5,6 +5,8 @@
 //! Long work runs with the GIL released, on a pool of `threads` workers, and stops between
 //! stages when Ctrl-C is pressed.
 
+mod study;
+
 use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::frame::FrameAnalysis;
@@ -37,7 +39,7 @@ fn keyword(setting: granpack::setting::Setting, value: Option<&str>) -> String {
 }
 
 /// `text` with the library's setting marks written as keyword arguments.
-fn spelled(text: impl std::fmt::Display) -> String {
+pub(crate) fn spelled(text: impl std::fmt::Display) -> String {
     granpack::setting::spell(&text.to_string(), keyword)
 }
 
@@ -99,7 +101,7 @@ fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
 
 /// A refused frame. (A cancelled analysis never gets here: `interruptible` raises the
 /// KeyboardInterrupt that cancelled it.)
-fn analysis_error(message: impl std::fmt::Display) -> PyErr {
+pub(crate) fn analysis_error(message: impl std::fmt::Display) -> PyErr {
     AnalysisError::new_err(spelled(message))
 }
 
@@ -108,7 +110,7 @@ fn analysis_error(message: impl std::fmt::Display) -> PyErr {
 /// stop request ([`granpack::cancel`]) are raised, the work stops within a chunk of its
 /// current stage, and KeyboardInterrupt is raised (a Ctrl-C stops every analysis the process
 /// runs at that moment, as it is addressed to the process).
-fn interruptible<T: Send>(
+pub(crate) fn interruptible<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
     work: impl FnOnce(&AtomicBool) -> T + Send,
@@ -283,7 +285,7 @@ fn analysis_keywords() -> Vec<&'static str> {
 
 /// The analysis settings of `options` (the keyword arguments of an entry point, `function`
 /// named for the error of an unknown one), checked once.
-fn analysis_options<'py>(
+pub(crate) fn analysis_options<'py>(
     py: Python<'py>,
     function: &str,
     options: Option<&Bound<'py, PyDict>>,
@@ -1651,12 +1653,7 @@ fn generate<'py>(
     out: Option<PathBuf>,
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyList>> {
-    let mut overrides = set.unwrap_or_default();
-    if let Some(s) = seed {
-        overrides.push(format!("seed={s}"));
-    }
-    let scene = granpack::sim::Scene::load(scene.as_deref(), &overrides)
-        .map_err(|e| PyValueError::new_err(spelled(e)))?;
+    let scene = study::scene_of(scene, seed, set)?;
     if let Some(why) = scene.takes_no_snapshot() {
         return Err(PyValueError::new_err(why));
     }
@@ -1790,6 +1787,8 @@ fn _granpack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(select_frames, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(study::run, m)?)?;
+    m.add_function(wrap_pyfunction!(study::tradeoff, m)?)?;
     m.add_function(wrap_pyfunction!(analysis_keywords, m)?)?;
     m.add_function(wrap_pyfunction!(schema_fields, m)?)?;
     m.add_function(wrap_pyfunction!(metrics_columns, m)?)?;

@@ -1,8 +1,10 @@
 """granpack.generate grows the packing `granpack generate` grows (same scene and seed, same
 bits), and granpack.cli/run drive the command line in this process."""
 import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 import granpack
 from conftest import run_cli
@@ -40,10 +42,30 @@ def test_cli_in_process_returns_exit_codes(tmp_path, capfd):
 
 def test_run_sweeps_in_process(tmp_path):
     out = tmp_path / "run"
-    granpack.run(model=["hertz"], restitution=[0.5], seeds=1, grow_every=[20], out=str(out),
-                 set=SCENE, quiet=True)
+    done = granpack.run(model=["hertz"], restitution=[0.5], seeds=1, grow_every=[20], out=str(out),
+                        set=SCENE, quiet=True, rmax="2.5d")
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert "peak_g" in header and len((out / "metrics.csv").read_text().splitlines()) == 3
+    assert done["runs"] == 1 and done["skipped"] == 0 and done["rows"] == 2
+    assert Path(done["report"]).is_file() and all(Path(c).is_file() for c in done["charts"])
+    # The analysis keywords reached the library: the table's r_max is the one asked for.
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert rows[1].split(",")[header.index("rdf_r_max_over_d")] == "2.5"
+    # Again: the run is reused, as on the command line.
+    again = granpack.run(model=["hertz"], restitution=[0.5], seeds=1, grow_every=[20], out=str(out),
+                         set=SCENE, quiet=True, rmax="2.5d")
+    assert again["skipped"] == 1
+
+
+def test_run_and_tradeoff_refuse_bad_settings_before_any_step(tmp_path):
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match="rdf_run=nope: no run of this sweep"):
+        granpack.run(model=["hertz"], restitution=[0.5], seeds=1, out=str(out), set=SCENE, rdf_run="nope")
+    with pytest.raises(ValueError, match="keep 6 in l="):
+        granpack.run(seeds=1, out=str(out), set=SCENE, l=[4])
+    with pytest.raises(ValueError, match="centres_sizes=: each size must be at least 1000"):
+        granpack.tradeoff(seeds=1, out=str(tmp_path / "t"), set=SCENE, centres_sizes=[10])
+    assert not out.exists() and not (tmp_path / "t").exists()
 
 
 def test_generate_polydisperse_and_frictional_scenes(tmp_path):

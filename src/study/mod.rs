@@ -22,6 +22,7 @@ use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, St
 use anyhow::{bail, Result};
 use rayon::prelude::*;
 
+pub mod conduct;
 pub mod report;
 pub mod tradeoff;
 use std::path::{Path, PathBuf};
@@ -57,6 +58,23 @@ pub enum StudyEngine {
 }
 
 impl StudyEngine {
+    /// The engine named `engine` (`granpack` or `lammps`); for LAMMPS, the command `lmp` and
+    /// its `launcher`, each split at spaces.
+    pub fn parse(engine: &str, lmp: &str, launcher: &str) -> Result<StudyEngine> {
+        let words = |s: &str| s.split_whitespace().map(String::from).collect();
+        match engine.trim() {
+            "granpack" => Ok(StudyEngine::Builtin),
+            "lammps" => Ok(StudyEngine::Lammps {
+                lmp: words(lmp),
+                launcher: words(launcher),
+            }),
+            other => bail!(
+                "{}: expected granpack or lammps",
+                Setting::Engine.with(other)
+            ),
+        }
+    }
+
     /// The `engine` column's value.
     pub fn name(&self) -> &'static str {
         match self {

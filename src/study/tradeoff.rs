@@ -20,6 +20,7 @@ use crate::io::{DumpReader, ReadOptions};
 use crate::neighbours::Precision;
 use crate::plot::{render, Chart, Point, Series};
 use crate::results::schema::{metric, Metric};
+use crate::setting::Setting;
 use crate::sim::output::snapshot_stem;
 use crate::sim::{GrowthSchedule, Scene};
 use anyhow::{bail, Context, Result};
@@ -201,6 +202,31 @@ fn read_snapshots(
 pub struct TradeoffOptions {
     pub seeds: u64,
     pub analysis: AnalysisSettings,
+    /// Sizes of the dense random packings [`measure_centres`] runs on (none: it is not run).
+    pub centres_sizes: Vec<usize>,
+}
+
+/// The whole tradeoff, as `granpack tradeoff` and Python's `granpack.tradeoff` run it: the
+/// settings checked before the first run, then [`measure`] and, with sizes, [`measure_centres`].
+pub fn conduct(base: &Scene, opts: &TradeoffOptions, dir: &Path, log: &dyn Fn(&str)) -> Result<()> {
+    if let Some(why) = base.takes_no_snapshot() {
+        bail!("{why}: the tradeoff compares the metrics at the milestones");
+    }
+    if opts.centres_sizes.iter().any(|&n| n < 1000) {
+        bail!(
+            "{}: each size must be at least 1000 spheres",
+            Setting::CentresSizes
+        );
+    }
+    if opts.seeds == 0 {
+        bail!("{} must be at least 1", Setting::Seeds);
+    }
+    let _lock = crate::io::atomic::prepare_output_dir(dir)?;
+    measure(base, opts, dir, log)?;
+    if !opts.centres_sizes.is_empty() {
+        measure_centres(&opts.centres_sizes, opts.seeds, &opts.analysis, dir, log)?;
+    }
+    Ok(())
 }
 
 /// Measures every knob and writes tradeoff.csv, tradeoff.md and one chart per knob into `dir`.

@@ -110,6 +110,19 @@ fn options_of_the_charts_and_scene_are_checked_before_the_first_step() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("no snapshot"), "{err}");
     assert!(!dir.path().join("g").exists());
+    // The tradeoff's packing sizes are checked before its first run, not after the last.
+    let o = granpack()
+        .args(["tradeoff", "-q", "--seeds", "1", "--centres-sizes", "10", "--out"])
+        .arg(dir.path().join("t"))
+        .args(SMALL)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--centres-sizes: each size must be at least 1000"),
+        "{err}"
+    );
+    assert!(!dir.path().join("t").exists(), "{err}");
 }
 
 #[test]

@@ -1,0 +1,163 @@
+//! A whole study, as `granpack run` and Python's `granpack.run` do it: every setting checked
+//! before the first step, the sweep run (or resumed), its default charts drawn and its report
+//! written. Both front ends call [`conduct`]; they differ only in how they show progress.
+
+use super::report::{write_report, ReportWritten};
+use super::{RunPoint, StudyEngine, Sweep, SweepResult, RDF_XI_CSV};
+use crate::io::atomic::prepare_output_dir;
+use crate::plot::{local_phi_chart, metric_charts, rdf_chart, render, xi_chart, Table};
+use crate::results::schema::{metric, Metric};
+use crate::setting::Setting;
+use crate::sim::ContactModel;
+use anyhow::{bail, Result};
+use std::path::{Path, PathBuf};
+
+/// The default charts' metrics: peak g(r), CN, mean Q6 and Z against φ, one chart per model.
+pub const DEFAULT_Y: [Metric; 4] = [
+    metric::PEAK_G,
+    metric::CN_FIRST_MIN,
+    metric::Q_MEAN.of_order(6),
+    metric::Z_MEAN,
+];
+
+/// Charted too when the study has them: φ_Voronoi (Voronoi cells), non-rattler Z (rattler
+/// removal), and the contact peak and CN of g(ξ), the variable in which a polydisperse
+/// packing's contact peak is sharp.
+pub const OPTIONAL_Y: [Metric; 4] = [
+    metric::PHI_VORONOI,
+    metric::Z_NON_RATTLER,
+    metric::XI_PEAK_G,
+    metric::XI_CN_FIRST_MIN,
+];
+
+/// What a study sweeps when it is not told: two models, five restitutions, one growth interval,
+/// three seeds (the front ends' defaults).
+pub const DEFAULT_MODELS: [ContactModel; 2] = [ContactModel::Hertz, ContactModel::HertzSjkr];
+pub const DEFAULT_RESTITUTIONS: [f64; 5] = [0.1, 0.3, 0.5, 0.7, 1.0];
+pub const DEFAULT_GROW_EVERY: [u64; 1] = [50];
+pub const DEFAULT_SEEDS: u64 = 3;
+
+/// Where a study goes, beside what it sweeps.
+#[derive(Clone, Debug)]
+pub struct StudyPlan {
+    /// The study folder: metrics.csv, runs/<run>/, charts/, report.html, study.json.
+    pub out: PathBuf,
+    /// The run whose g(r) curves are charted (a folder name under runs/); None: the first.
+    pub rdf_run: Option<String>,
+}
+
+/// What a study wrote.
+#[derive(Debug)]
+pub struct StudyOutcome {
+    pub sweep: SweepResult,
+    pub charts: Vec<PathBuf>,
+    pub report: ReportWritten,
+}
+
+/// Checks everything the sweep, the charts and the engine need, and returns the runs: nothing
+/// is stepped before every setting is known to be usable.
+pub fn check(sweep: &Sweep, plan: &StudyPlan) -> Result<Vec<RunPoint>> {
+    if !sweep.analysis.steinhardt.ls.contains(&6) {
+        bail!("a study charts mean Q6: keep 6 in {}", Setting::L);
+    }
+    if let StudyEngine::Lammps { lmp, launcher } = &sweep.engine {
+        let Some(first) = lmp.first() else {
+            bail!("{}: give the LAMMPS command, e.g. lmp", Setting::Lammps);
+        };
+        if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
+            bail!(
+                "{}: {}",
+                Setting::Engine.with("lammps"),
+                crate::sim::export::ExportError::Cohesive(*m)
+            );
+        }
+        let program = launcher.first().unwrap_or(first);
+        if !super::program_found(program) {
+            bail!(
+                "{}: the program `{program}` is not found (not a file and not on PATH); give it with {} or {}",
+                Setting::Engine.with("lammps"),
+                Setting::Lammps,
+                Setting::Launcher
+            );
+        }
+    }
+    let points = sweep.points()?;
+    if let Some(run) = &plan.rdf_run {
+        if !points.iter().any(|p| &p.name() == run) {
+            let names: Vec<String> = points.iter().map(|p| p.name()).collect();
+            bail!(
+                "{}: no run of this sweep has that name; its runs are {}",
+                Setting::RdfRun.with(run),
+                names.join(", ")
+            );
+        }
+    }
+    Ok(points)
+}
+
+/// Runs the study into `plan.out`: [`check`], the sweep (`on_done` is told of each run as it
+/// finishes, and whether it was skipped as complete), the default charts and the report.
+pub fn conduct(
+    sweep: &Sweep,
+    plan: &StudyPlan,
+    on_done: &(dyn Fn(&RunPoint, bool) + Sync),
+) -> Result<StudyOutcome> {
+    let points = check(sweep, plan)?;
+    // The study folder is this study's from the first step to the report.
+    let _lock = prepare_output_dir(&plan.out)?;
+    let result = sweep.execute(&plan.out, on_done)?;
+    // The swept dimension with the most values draws the lines.
+    let by = if sweep.frictions.len() > sweep.restitutions.len() {
+        "friction"
+    } else {
+        "restitution"
+    };
+    let charts = write_default_charts(&plan.out, plan.rdf_run.as_deref(), &points[0].name(), by)?;
+    let report = write_report(&plan.out, None)?;
+    Ok(StudyOutcome {
+        sweep: result,
+        charts,
+        report,
+    })
+}
+
+/// The default charts of a study folder, into its charts/: [`DEFAULT_Y`] and those of
+/// [`OPTIONAL_Y`] the table has against φ, and the g(r), g(ξ) and local-φ curves of the run
+/// asked for (an error when it has none) or else of the first (none when it failed).
+fn write_default_charts(
+    out: &Path,
+    asked: Option<&str>,
+    first: &str,
+    by: &str,
+) -> Result<Vec<PathBuf>> {
+    let table = Table::read(&out.join("metrics.csv"))?;
+    let mut ys: Vec<String> = DEFAULT_Y.map(Metric::name).to_vec();
+    for extra in OPTIONAL_Y.map(Metric::name) {
+        if table.column(&extra).is_some() {
+            ys.push(extra);
+        }
+    }
+    let dir = out.join("charts");
+    let _lock = prepare_output_dir(&dir)?;
+    let mut files = Vec::new();
+    for c in metric_charts(&[table], "phi", &ys, by, "model")? {
+        files.extend(render(&c, &dir)?);
+    }
+    let run = asked.unwrap_or(first);
+    let run_dir = out.join("runs").join(run);
+    let rdf = run_dir.join("rdf.csv");
+    if rdf.is_file() {
+        files.extend(render(&rdf_chart(&rdf, run)?, &dir)?);
+    } else if asked.is_some() {
+        bail!("{}: no {}", Setting::RdfRun.with(run), rdf.display());
+    }
+    let rdf_xi = run_dir.join(RDF_XI_CSV);
+    if rdf_xi.is_file() {
+        files.extend(render(&xi_chart(&rdf_xi, run)?, &dir)?);
+    }
+    let local_phi = run_dir.join("local_phi.csv");
+    if local_phi.is_file() {
+        files.extend(render(&local_phi_chart(&local_phi, run)?, &dir)?);
+    }
+    Ok(files)
+}
