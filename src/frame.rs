@@ -5,6 +5,7 @@
 
 use crate::buffer::Buffer;
 use serde::Serialize;
+use std::fmt;
 
 /// A simulation box, per axis periodic or not: orthogonal `[lo, hi)`, or a LAMMPS triclinic
 /// (tilted) parallelepiped.
@@ -324,6 +325,72 @@ impl Frame {
     }
 }
 
+/// A length as a user gives it: in file units, or in mean diameters of the frame (`1.2d`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Length {
+    /// File length units (metres for LIGGGHTS `units si`).
+    Absolute(f64),
+    /// Multiples of the frame's mean diameter.
+    Diameters(f64),
+}
+
+impl Length {
+    /// The length in file units for a frame of mean diameter `d`.
+    pub fn resolve(self, d: f64) -> f64 {
+        match self {
+            Length::Absolute(v) => v,
+            Length::Diameters(v) => v * d,
+        }
+    }
+}
+
+impl fmt::Display for Length {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Length::Absolute(v) => write!(f, "{v}"),
+            Length::Diameters(v) => write!(f, "{v}d"),
+        }
+    }
+}
+
+impl Length {
+    /// A number in file units, or in mean diameters with a `d` suffix, of any sign (a
+    /// coordinate); `None` when it is not a number.
+    pub fn parse_any(s: &str) -> Option<Length> {
+        let t = s.trim();
+        let (num, diam) = match t.strip_suffix('d') {
+            Some(n) => (n, true),
+            None => (t, false),
+        };
+        let v: f64 = num.trim().parse().ok()?;
+        Some(if diam {
+            Length::Diameters(v)
+        } else {
+            Length::Absolute(v)
+        })
+    }
+
+    fn value(self) -> f64 {
+        match self {
+            Length::Absolute(v) | Length::Diameters(v) => v,
+        }
+    }
+}
+
+impl std::str::FromStr for Length {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let l = Length::parse_any(s).ok_or_else(|| {
+            format!("'{s}' is not a length: expected a number in file units (e.g. 4.8e-5) or in mean diameters (e.g. 1.2d)")
+        })?;
+        let v = l.value();
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(format!("length '{s}' must be positive and finite"));
+        }
+        Ok(l)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -377,5 +444,14 @@ mod tests {
         let expect = 4.0 / 3.0 * std::f64::consts::PI * 0.125 / 8.0;
         assert!((f.phi_nominal() - expect).abs() < 1e-15);
         assert_eq!(f.mean_diameter(), 1.0);
+    }
+
+    #[test]
+    fn lengths_parse_in_both_units() {
+        assert_eq!("1.2d".parse::<Length>().unwrap(), Length::Diameters(1.2));
+        assert_eq!("4e-5".parse::<Length>().unwrap(), Length::Absolute(4e-5));
+        assert_eq!(Length::Diameters(3.0).resolve(2.0), 6.0);
+        assert!("-1d".parse::<Length>().is_err());
+        assert!("x".parse::<Length>().is_err());
     }
 }

@@ -10,14 +10,6 @@ use crate::neighbours::Neighbours;
 use crate::setting::Setting;
 use rayon::prelude::*;
 
-/// The neighbour layer for range `reach`, after the crowding check: before anything allocates
-/// per pair, a crowd of coincident particles would need N² pairs.
-pub(super) fn neighbour_layer(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
-    crate::neighbours::check_crowding(frame, reach, frame.mean_diameter())
-        .map_err(|e| e.to_string())?;
-    Neighbours::build(frame, reach).map_err(|e| e.to_string())
-}
-
 /// The checks a lone g(r) or contact analysis starts with, and its neighbour layer.
 fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
     check_scales(frame)?;
@@ -26,7 +18,7 @@ fn prepare(frame: &Frame, reach: f64) -> Result<Neighbours, String> {
             "the analysis range {reach:e} is not finite: the particle sizes overflow"
         ));
     }
-    neighbour_layer(frame, reach).map_err(|e| {
+    crate::neighbours::plan::layer_at(frame, reach).map_err(|e| {
         format!(
             "{e}; lower r_max ({}), or check the particle sizes",
             Setting::Rmax

@@ -10,6 +10,7 @@ use super::settings::AnalysisSettings;
 use super::steinhardt::Steinhardt;
 use super::voronoi::Tessellation;
 use super::xi::XiRdf;
+use crate::neighbours::plan::NeighbourPlan;
 use crate::neighbours::{NeighbourList, Neighbours};
 
 /// What the settings ask of this frame, resolved on it before anything is built.
@@ -22,12 +23,8 @@ pub(super) struct Scope {
     pub region: Option<(Resolved, Vec<bool>, usize)>,
     /// The range within which two spheres can touch.
     pub contact_reach: f64,
-    /// The bond cutoff of a cutoff rule in file units (0 for other rules).
-    pub rule_cutoff: f64,
-    /// The widest of the ranges: what the neighbour layer must reach.
-    pub reach: f64,
-    /// What sets `reach`, for the message of a layer that cannot be built.
-    pub cause: String,
+    /// The bond rule on this frame, and how far the neighbour layer reaches.
+    pub plan: NeighbourPlan,
 }
 
 impl Scope {

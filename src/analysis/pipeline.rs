@@ -16,15 +16,16 @@
 use super::checks::{check_scales, rdf_tail_warning, Window};
 use super::contacts::Contacts;
 use super::frame::{FrameAnalysis, RattlerSummary, StageTimes};
-use super::lone::{neighbour_layer, region_members};
+use super::lone::region_members;
 use super::made::{Candidates, Cells, Layer, Made, Order, Pairs, Scope, Touching};
 use super::rdf::Rdf;
 use super::region::Resolved;
 use super::settings::{AnalysisError, AnalysisSettings, Cancel};
-use super::steinhardt::{NeighbourRule, Steinhardt};
+use super::steinhardt::Steinhardt;
 use super::voronoi::{NeedsMargin, Tessellation};
 use super::xi::XiRdf;
 use crate::frame::Frame;
+use crate::neighbours::plan::{layer_at, BondSources, Bonds, Need, NeighbourPlan};
 use crate::neighbours::{NeighbourList, Neighbours};
 use crate::setting::Setting;
 use rayon::prelude::*;
@@ -83,10 +84,7 @@ pub(super) fn run(
         started: Instant::now(),
         cancel,
     };
-    let mut layer = clock.stage(
-        |t| &mut t.neighbours,
-        || neighbours(frame, settings, &scope),
-    )?;
+    let mut layer = clock.stage(|t| &mut t.neighbours, || neighbours(frame, &scope))?;
     let cells = clock.stage(
         |t| &mut t.voronoi,
         || voronoi(frame, settings, &scope, &mut layer, cancel),
@@ -96,10 +94,7 @@ pub(super) fn run(
         |t| &mut t.rdf,
         || rdf(frame, settings, &scope, nb, &mut warnings),
     )?;
-    let mut candidates = clock.stage(
-        |t| &mut t.bond_list,
-        || bonds(settings, &scope, nb, &pairs, swept),
-    )?;
+    let mut candidates = clock.stage(|t| &mut t.bond_list, || bonds(&scope, nb, &pairs, swept))?;
     let mut touching = clock.stage(
         |t| &mut t.contacts,
         || contacts(settings, &scope, nb, &pairs, &candidates),
@@ -107,22 +102,15 @@ pub(super) fn run(
     let order = clock.stage(
         |t| &mut t.steinhardt,
         || {
-            let bonds = chosen_bonds(
-                settings,
-                &mut candidates,
-                &mut touching,
-                layer.knn.take(),
-                cells.list,
-            );
-            steinhardt(
-                frame,
-                settings,
-                &scope,
-                nb,
-                bonds,
-                cells.face_areas.as_deref(),
-                &pairs,
-            )
+            let sources = BondSources {
+                distance: candidates.list.take(),
+                contacts: touching.contacts.list.take(),
+                nearest: layer.knn.take(),
+                cells: cells.list,
+                face_areas: cells.face_areas.as_deref(),
+            };
+            let bonds = scope.plan.bonds(sources, candidates.range);
+            steinhardt(frame, settings, &scope, nb, bonds, &pairs)
         },
     )?;
     let made = Made {
@@ -155,41 +143,38 @@ fn scope(
     let region = region_members(frame, settings.region.as_ref(), d)?;
     warnings.extend(fill_warning(frame, settings, region.as_ref()));
     let contact_reach = 2.0 * max_r * (1.0 + settings.contacts.tolerance) * (1.0 + 1e-9);
-    let rule_cutoff = match settings.steinhardt.rule {
-        NeighbourRule::Cutoff(l) => l.resolve(d),
-        _ => 0.0,
-    };
     let xi_reach = settings
         .xi
         .as_ref()
         .map_or(0.0, |x| x.xi_max * 2.0 * max_r * (1.0 + 1e-9));
-    let reach = r_max.max(contact_reach).max(rule_cutoff).max(xi_reach);
-    if !reach.is_finite() {
-        return Err(format!(
-            "the analysis range (r_max {r_max:e}, contact reach {contact_reach:e}, bond cutoff {rule_cutoff:e}) is not finite: the particle sizes overflow"
-        ).into());
-    }
-    if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
-        if k + 1 > frame.len() {
-            return Err(format!(
-                "{} asks for {k} neighbours per particle, but the frame has {} particles: k must be at most {}",
-                Setting::Neighbours.with(format_args!("knn:{k}")),
-                frame.len(),
-                frame.len().saturating_sub(1)
-            )
-            .into());
-        }
-    }
-    let cause = reach_cause(reach, r_max, rule_cutoff, xi_reach);
+    // In this order the first of the widest names the cause of a layer too wide to build.
+    let needs = vec![
+        Need {
+            length: r_max,
+            cause: format!("the range is r_max: lower {}", Setting::Rmax),
+        },
+        Need {
+            length: xi_reach,
+            cause: format!(
+                "the range is the g(ξ) range, ξ_max sums of the largest radii: lower {}",
+                Setting::XiMax
+            ),
+        },
+        Need {
+            length: contact_reach,
+            cause: "the range is the contact range of the largest sphere: check the particle sizes"
+                .into(),
+        },
+    ];
+    let plan = NeighbourPlan::new(frame, settings.steinhardt.rule, d, needs)
+        .map_err(|e| AnalysisError::Refused(e.to_string()))?;
     Ok(Scope {
         d,
         r_max,
         max_r,
         region,
         contact_reach,
-        rule_cutoff,
-        reach,
-        cause,
+        plan,
     })
 }
 
@@ -212,48 +197,10 @@ fn fill_warning(
     super::region::fill_warning(reg, &frame.positions, inside, settings.region.as_ref())
 }
 
-/// What sets the reach, for the message of a neighbour layer that cannot be built.
-fn reach_cause(reach: f64, r_max: f64, rule_cutoff: f64, xi_reach: f64) -> String {
-    if reach == r_max {
-        format!("the range is r_max: lower {}", Setting::Rmax)
-    } else if reach == rule_cutoff {
-        format!(
-            "the range is the bond cutoff: lower the cutoff of {}",
-            Setting::Neighbours
-        )
-    } else if reach == xi_reach {
-        format!(
-            "the range is the g(ξ) range, ξ_max sums of the largest radii: lower {}",
-            Setting::XiMax
-        )
-    } else {
-        "the range is the contact range of the largest sphere: check the particle sizes".to_string()
-    }
-}
-
-/// The neighbour layer for the scope's reach (the crowding check timed with it). knn has no
-/// range of its own: the margin doubles until every k-th neighbour lies inside it.
-fn neighbours(
-    frame: &Frame,
-    settings: &AnalysisSettings,
-    scope: &Scope,
-) -> Result<Layer, AnalysisError> {
-    let mut margin = scope.reach;
-    let mut nb = neighbour_layer(frame, margin).map_err(|e| format!("{e}; {}", scope.cause))?;
-    let knn = match settings.steinhardt.rule {
-        NeighbourRule::Nearest(k) => Some(loop {
-            match NeighbourList::nearest(&nb, k) {
-                Ok(l) => break l,
-                Err(e) => {
-                    margin *= 2.0;
-                    nb = Neighbours::build(frame, margin).map_err(|m| {
-                        format!("{e}; {m}: the {k} nearest neighbours of some particle lie that far in this box; use a smaller k or a cutoff rule")
-                    })?;
-                }
-            }
-        }),
-        _ => None,
-    };
+/// The neighbour layer the plan asks for (the crowding check timed with it), with the
+/// k-nearest list of a `knn` rule.
+fn neighbours(frame: &Frame, scope: &Scope) -> Result<Layer, AnalysisError> {
+    let (nb, knn) = scope.plan.layer(frame).map_err(|e| e.to_string())?;
     Ok(Layer { nb, knn })
 }
 
@@ -266,10 +213,7 @@ fn voronoi(
     layer: &mut Layer,
     cancel: &dyn Cancel,
 ) -> Result<Cells, AnalysisError> {
-    let rule_min_area = match settings.steinhardt.rule {
-        NeighbourRule::Voronoi { min_area, .. } => Some(min_area),
-        _ => None,
-    };
+    let rule_min_area = scope.plan.voronoi_min_area();
     if !settings.voronoi && rule_min_area.is_none() {
         return Ok(Cells {
             tess: None,
@@ -297,13 +241,13 @@ fn voronoi(
                     ));
                 }
                 let margin = (m * 1.01).min(2.0 * layer.nb.margin());
-                layer.nb = neighbour_layer(frame, margin).map_err(|e| {
+                let nb = layer_at(frame, margin).map_err(|e| {
                     format!("{e}: the radical Voronoi cells of these {} particles reach that far from their centres (cells about the size of the box: too few particles for the periodic images the neighbour layer keeps); analyse a frame with more particles, or leave out the Voronoi analysis", frame.len())
                 })?;
-                if let NeighbourRule::Nearest(k) = settings.steinhardt.rule {
-                    layer.knn =
-                        Some(NeighbourList::nearest(&layer.nb, k).map_err(|e| e.to_string())?);
-                }
+                (layer.nb, layer.knn) = scope
+                    .plan
+                    .with_nearest(frame, nb)
+                    .map_err(|e| e.to_string())?;
             }
         }
     };
@@ -319,14 +263,6 @@ fn voronoi(
         list,
         face_areas,
     })
-}
-
-/// A cutoff rule within the g(r) range takes its bonds from the g(r) sweep itself.
-fn swept_cutoff(settings: &AnalysisSettings, scope: &Scope) -> Option<f64> {
-    match settings.steinhardt.rule {
-        NeighbourRule::Cutoff(_) if scope.rule_cutoff <= scope.r_max => Some(scope.rule_cutoff),
-        _ => None,
-    }
 }
 
 /// g(r) over the region's centres or a sample of them, and the ranks every per-particle
@@ -363,7 +299,7 @@ fn rdf(
         frame,
         nb,
         &settings.rdf,
-        swept_cutoff(settings, scope),
+        scope.plan.swept_cutoff(scope.r_max),
         sample.as_ref().map(|(flags, _, _)| flags.as_slice()),
         centres.as_ref(),
     )?;
@@ -386,24 +322,16 @@ fn rdf(
 /// The bond list of a distance rule, which also serves as the contacts' candidates: from the
 /// pairs the g(r) sweep collected (`swept`, dropped here), or by a query of its own.
 fn bonds(
-    settings: &AnalysisSettings,
     scope: &Scope,
     nb: &Neighbours,
     pairs: &Pairs,
     swept: Vec<[u32; 2]>,
 ) -> Result<Candidates, AnalysisError> {
-    let range = match settings.steinhardt.rule {
-        NeighbourRule::Cutoff(_) => Some(scope.rule_cutoff),
-        NeighbourRule::FirstMin => Some(pairs.metrics.cn_cutoff_r),
-        _ => None,
-    };
-    if range.is_some_and(|r| !r.is_finite()) {
-        return Err(AnalysisError::Refused(format!(
-            "{} needs a first minimum of g(r), and this frame has too few particles for one",
-            Setting::Neighbours.with("first-min")
-        )));
-    }
-    let list = match (swept_cutoff(settings, scope), range) {
+    let range = scope
+        .plan
+        .distance_range(pairs.metrics.cn_cutoff_r)
+        .map_err(|e| AnalysisError::Refused(e.to_string()))?;
+    let list = match (scope.plan.swept_cutoff(scope.r_max), range) {
         (Some(_), _) => Some(NeighbourList::from_pairs(nb, &swept)),
         (None, Some(r)) => Some(NeighbourList::within(nb, r).map_err(|e| e.to_string())?),
         (None, None) => None,
@@ -494,39 +422,6 @@ fn rattlers(
     (rattler, summary)
 }
 
-/// The bond list the rule asks for, taken from the stage that built it, and its cutoff for
-/// distance rules.
-fn chosen_bonds(
-    settings: &AnalysisSettings,
-    candidates: &mut Candidates,
-    touching: &mut Touching,
-    knn: Option<NeighbourList>,
-    voronoi: Option<NeighbourList>,
-) -> (NeighbourList, Option<f64>) {
-    match settings.steinhardt.rule {
-        NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => (
-            candidates
-                .list
-                .take()
-                .expect("a distance rule builds its list"),
-            candidates.range,
-        ),
-        NeighbourRule::Contacts => (
-            touching
-                .contacts
-                .list
-                .take()
-                .expect("the contacts rule builds its list"),
-            None,
-        ),
-        NeighbourRule::Nearest(_) => (knn.expect("knn list built with the layer"), None),
-        NeighbourRule::Voronoi { .. } => (
-            voronoi.expect("the Voronoi rule builds its list with the cells"),
-            None,
-        ),
-    }
-}
-
 /// The bond order over the chosen bonds (weighted by face area under `voronoi:…,weighted`),
 /// with g(ξ) in the same stage.
 fn steinhardt(
@@ -534,25 +429,24 @@ fn steinhardt(
     settings: &AnalysisSettings,
     scope: &Scope,
     nb: &Neighbours,
-    (list, cutoff): (NeighbourList, Option<f64>),
-    face_areas: Option<&[f64]>,
+    bonds: Bonds<'_>,
     pairs: &Pairs,
 ) -> Result<Order, AnalysisError> {
     let xi = xi(frame, settings, scope, nb)?;
-    let weights = match settings.steinhardt.rule {
-        NeighbourRule::Voronoi { weighted: true, .. } => face_areas,
-        _ => None,
-    };
     // The averaged q̄_l needs each neighbour's complete bonds, which a sample lacks.
     let stein = Steinhardt::compute_weighted(
         nb,
-        &list,
-        weights,
+        &bonds.list,
+        bonds.weights,
         &settings.steinhardt,
         pairs.mask.as_deref(),
         pairs.sample.is_none(),
     );
-    Ok(Order { stein, cutoff, xi })
+    Ok(Order {
+        stein,
+        cutoff: bonds.cutoff,
+        xi,
+    })
 }
 
 /// g(ξ) and the size classes, with `--rdf-variable xi` or `--size-classes`.

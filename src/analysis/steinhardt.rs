@@ -15,115 +15,14 @@
 
 use super::wigner::w_coefficients;
 use super::ylm::{index, Lanes, YlmTable, LANES};
-use super::Length;
 use crate::neighbours::{NeighbourList, Neighbours};
 use crate::simd::Kernel;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
-use std::fmt;
 
-/// Which particles count as neighbours for the bond order.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub enum NeighbourRule {
-    /// Every particle with centre within the distance (inclusive).
-    Cutoff(Length),
-    /// The k nearest.
-    Nearest(usize),
-    /// Particles in contact (see `contacts`).
-    Contacts,
-    /// Cutoff at this frame's first minimum of g(r) (upper edge of that bin).
-    FirstMin,
-    /// Particles whose radical Voronoi cell shares a face with the particle's, leaving out
-    /// faces smaller than `min_area` (a fraction) of the cell's surface; with `weighted`, each
-    /// bond counts by the area of its face (Mickel et al., J. Chem. Phys. 138, 044501 (2013)).
-    Voronoi { min_area: f64, weighted: bool },
-}
-
-impl Default for NeighbourRule {
-    fn default() -> Self {
-        NeighbourRule::Cutoff(Length::Diameters(1.2))
-    }
-}
-
-impl fmt::Display for NeighbourRule {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            NeighbourRule::Cutoff(l) => write!(f, "cutoff:{l}"),
-            NeighbourRule::Nearest(k) => write!(f, "knn:{k}"),
-            NeighbourRule::Contacts => write!(f, "contacts"),
-            NeighbourRule::FirstMin => write!(f, "first-min"),
-            NeighbourRule::Voronoi { min_area, weighted } => {
-                f.write_str("voronoi")?;
-                let mut sep = ':';
-                if *min_area != 0.0 {
-                    write!(f, "{sep}min_area={min_area}")?;
-                    sep = ',';
-                }
-                if *weighted {
-                    write!(f, "{sep}weighted")?;
-                }
-                Ok(())
-            }
-        }
-    }
-}
-
-impl std::str::FromStr for NeighbourRule {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let t = s.trim();
-        if t == "contacts" {
-            return Ok(NeighbourRule::Contacts);
-        }
-        if t == "first-min" {
-            return Ok(NeighbourRule::FirstMin);
-        }
-        if t == "voronoi" {
-            return Ok(NeighbourRule::Voronoi {
-                min_area: 0.0,
-                weighted: false,
-            });
-        }
-        if let Some(opts) = t.strip_prefix("voronoi:") {
-            let (mut min_area, mut weighted) = (0.0, false);
-            for opt in opts.split(',').map(str::trim) {
-                if opt == "weighted" {
-                    weighted = true;
-                } else if let Some(v) = opt.strip_prefix("min_area=") {
-                    min_area = v
-                        .parse()
-                        .ok()
-                        .filter(|f: &f64| (0.0..1.0).contains(f))
-                        .ok_or_else(|| {
-                            format!(
-                                "'{v}' in '{s}': min_area is a fraction of the cell's surface, in [0, 1)"
-                            )
-                        })?;
-                } else {
-                    return Err(format!(
-                        "'{opt}' in '{s}': the voronoi rule takes min_area=<F> and weighted, separated by commas"
-                    ));
-                }
-            }
-            return Ok(NeighbourRule::Voronoi { min_area, weighted });
-        }
-        if let Some(v) = t.strip_prefix("cutoff:") {
-            return Ok(NeighbourRule::Cutoff(v.parse()?));
-        }
-        if let Some(v) = t.strip_prefix("knn:") {
-            let k: usize = v
-                .parse()
-                .map_err(|_| format!("'{v}' in '{s}' is not a whole number"))?;
-            if k == 0 {
-                return Err("knn:K needs K >= 1".into());
-            }
-            return Ok(NeighbourRule::Nearest(k));
-        }
-        Err(format!("'{s}' is not a neighbour rule: expected cutoff:<LEN> (e.g. cutoff:1.2d), knn:<K>, contacts, first-min, voronoi or voronoi:[min_area=<F>][,weighted]"))
-    }
-}
+pub use crate::neighbours::plan::NeighbourRule;
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SteinhardtSettings {
@@ -720,13 +619,7 @@ impl Steinhardt {
             offs: &offs,
             stride,
             weights,
-            // Face-sharing is symmetric, but a face can fall below min_area on one side only, and
-            // a face within rounding of a vertex can exist in one cell only.
-            symmetric: ranks.is_none()
-                && !matches!(
-                    settings.rule,
-                    NeighbourRule::Nearest(_) | NeighbourRule::Voronoi { .. }
-                ),
+            symmetric: ranks.is_none() && settings.rule.symmetric(),
             ranks,
         };
         let (qlm, counts, weight_sums, partial_sums) = acc.block_sums(n, mask);
@@ -784,26 +677,5 @@ impl Steinhardt {
             bonds,
             zero_length_bonds,
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rules_parse_and_print() {
-        for s in [
-            "cutoff:1.2d",
-            "knn:12",
-            "contacts",
-            "first-min",
-            "cutoff:3e-05",
-        ] {
-            let r: NeighbourRule = s.parse().unwrap();
-            assert_eq!(r.to_string().parse::<NeighbourRule>().unwrap(), r);
-        }
-        assert!("knn:0".parse::<NeighbourRule>().is_err());
-        assert!("near:3".parse::<NeighbourRule>().is_err());
     }
 }

@@ -20,6 +20,7 @@
 
 mod grid;
 mod list;
+pub mod plan;
 
 pub use grid::{
     centre_sweep, morton_order, pair_sweep, pair_sweep_in, pair_sweep_with, PointGrid, Precision,

@@ -112,7 +112,15 @@ fn options_of_the_charts_and_scene_are_checked_before_the_first_step() {
     assert!(!dir.path().join("g").exists());
     // The tradeoff's packing sizes are checked before its first run, not after the last.
     let o = granpack()
-        .args(["tradeoff", "-q", "--seeds", "1", "--centres-sizes", "10", "--out"])
+        .args([
+            "tradeoff",
+            "-q",
+            "--seeds",
+            "1",
+            "--centres-sizes",
+            "10",
+            "--out",
+        ])
         .arg(dir.path().join("t"))
         .args(SMALL)
         .output()
