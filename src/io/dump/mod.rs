@@ -1113,6 +1113,32 @@ fn make_box(
     Ok(simbox)
 }
 
+impl Columns {
+    /// An atom's centre and radius, `num(column, name)` reading the value of a column (either
+    /// reader's), with the size checked.
+    fn centre_and_radius(
+        &self,
+        num: impl Fn(usize, &str) -> Result<f64, String>,
+    ) -> Result<([f64; 3], f64), String> {
+        let pos = [
+            num(self.pos[0], "x")?,
+            num(self.pos[1], "y")?,
+            num(self.pos[2], "z")?,
+        ];
+        let radius = match self.size {
+            SizeKind::Radius(i) => num(i, "radius")?,
+            SizeKind::Diameter(i) => 0.5 * num(i, "diameter")?,
+            SizeKind::Fixed(r) => r,
+        };
+        if !(radius > 0.0) {
+            return Err(format!(
+                "non-positive particle size: radius {radius}; expected > 0"
+            ));
+        }
+        Ok((pos, radius))
+    }
+}
+
 /// An atom from a binary dump's values (every column is a double, ids and types included).
 fn atom_from_values(
     raw: &super::binary::RawFrame,
@@ -1136,21 +1162,7 @@ fn atom_from_values(
             Err(format!("expected an integer {what}, found {x}"))
         }
     };
-    let pos = [
-        finite(c.pos[0], "x")?,
-        finite(c.pos[1], "y")?,
-        finite(c.pos[2], "z")?,
-    ];
-    let radius = match c.size {
-        SizeKind::Radius(i) => finite(i, "radius")?,
-        SizeKind::Diameter(i) => 0.5 * finite(i, "diameter")?,
-        SizeKind::Fixed(r) => r,
-    };
-    if !(radius > 0.0) {
-        return Err(format!(
-            "non-positive particle size: radius {radius}; expected > 0"
-        ));
-    }
+    let (pos, radius) = c.centre_and_radius(finite)?;
     let id = match c.id {
         Some(i) => integer(i, "non-negative atom id", 0.0)? as u64,
         None => 0,
@@ -1220,21 +1232,7 @@ fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
             )
         })
     };
-    let pos = [
-        num(c.pos[0], "x")?,
-        num(c.pos[1], "y")?,
-        num(c.pos[2], "z")?,
-    ];
-    let radius = match c.size {
-        SizeKind::Radius(i) => num(i, "radius")?,
-        SizeKind::Diameter(i) => 0.5 * num(i, "diameter")?,
-        SizeKind::Fixed(r) => r,
-    };
-    if !(radius > 0.0) {
-        return Err(format!(
-            "non-positive particle size: radius {radius}; expected > 0"
-        ));
-    }
+    let (pos, radius) = c.centre_and_radius(num)?;
     let id = match c.id {
         Some(i) => parse_u64(get(i)).ok_or_else(|| {
             format!(
