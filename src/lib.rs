@@ -9,6 +9,7 @@ pub mod buffer;
 pub mod cancel;
 pub mod frame;
 pub mod io;
+pub mod named;
 pub mod neighbours;
 pub mod numbers;
 pub mod plot;

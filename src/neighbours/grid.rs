@@ -956,29 +956,11 @@ pub enum Precision {
     F32Exact,
 }
 
-impl Precision {
-    pub fn name(self) -> &'static str {
-        match self {
-            Precision::F64 => "f64",
-            Precision::F32 => "f32",
-            Precision::F32Exact => "f32-exact",
-        }
-    }
-}
-
-impl std::str::FromStr for Precision {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim() {
-            "f64" => Ok(Precision::F64),
-            "f32" => Ok(Precision::F32),
-            "f32-exact" => Ok(Precision::F32Exact),
-            _ => Err(format!(
-                "sweep precision '{s}': expected f64, f32 or f32-exact"
-            )),
-        }
-    }
-}
+crate::named::named_choices!(Precision, "sweep precision", [
+    F64 => "f64",
+    F32 => "f32",
+    F32Exact => "f32-exact",
+]);
 
 /// What f32 rounding did to a sweep's pairs, in the histogram's units (a pair adds its weight).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

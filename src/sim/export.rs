@@ -22,6 +22,7 @@
 use super::scene::TangentialModel;
 use super::scene::{ContactModel, Scene};
 use super::schedule::GrowthSchedule;
+use crate::named::named_choices;
 use std::fmt::{self, Write};
 
 /// Longest run segment, steps: the radius grows by (R_T/R_0)^(SEGMENT_STEPS/grow_steps) within
@@ -35,39 +36,15 @@ pub enum Engine {
     Liggghts,
 }
 
-impl Engine {
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::Lammps => "lammps",
-            Engine::Liggghts => "liggghts",
-        }
-    }
+named_choices!(Engine, "engine", [Lammps => "lammps", Liggghts => "liggghts"]);
 
+impl Engine {
     /// The input deck's file name.
     pub fn deck_name(self) -> &'static str {
         match self {
             Engine::Lammps => "in.granpack",
             Engine::Liggghts => "in.liggghts",
         }
-    }
-}
-
-impl std::str::FromStr for Engine {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim() {
-            "lammps" => Ok(Engine::Lammps),
-            "liggghts" => Ok(Engine::Liggghts),
-            other => Err(format!(
-                "unknown engine `{other}`: expected lammps or liggghts"
-            )),
-        }
-    }
-}
-
-impl fmt::Display for Engine {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 

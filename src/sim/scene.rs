@@ -6,6 +6,7 @@
 //! reference study.
 
 pub use super::sizes::RadiusDistribution;
+use crate::named::named_choices;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -73,56 +74,11 @@ pub enum ContactModel {
     HertzSjkr2,
 }
 
-impl ContactModel {
-    pub const ALL: [ContactModel; 3] = [
-        ContactModel::Hertz,
-        ContactModel::HertzSjkr,
-        ContactModel::HertzSjkr2,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            ContactModel::Hertz => "hertz",
-            ContactModel::HertzSjkr => "hertz+sjkr",
-            ContactModel::HertzSjkr2 => "hertz+sjkr2",
-        }
-    }
-}
-
-impl std::str::FromStr for ContactModel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        ContactModel::ALL
-            .into_iter()
-            .find(|m| m.name() == s.trim())
-            .ok_or_else(|| {
-                format!(
-                    "unknown contact model `{}`: expected {}",
-                    s.trim(),
-                    ContactModel::ALL.map(|m| m.name()).join(", ")
-                )
-            })
-    }
-}
-
-impl TryFrom<String> for ContactModel {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        s.parse()
-    }
-}
-
-impl From<ContactModel> for String {
-    fn from(m: ContactModel) -> String {
-        m.name().to_string()
-    }
-}
-
-impl fmt::Display for ContactModel {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+named_choices!(ContactModel, "contact model", [
+    Hertz => "hertz",
+    HertzSjkr => "hertz+sjkr",
+    HertzSjkr2 => "hertz+sjkr2",
+]);
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -151,45 +107,7 @@ pub enum TangentialModel {
     History,
 }
 
-impl TangentialModel {
-    pub const ALL: [TangentialModel; 2] = [TangentialModel::None, TangentialModel::History];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            TangentialModel::None => "none",
-            TangentialModel::History => "history",
-        }
-    }
-}
-
-impl std::str::FromStr for TangentialModel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        TangentialModel::ALL
-            .into_iter()
-            .find(|m| m.name() == s.trim())
-            .ok_or_else(|| {
-                format!(
-                    "unknown tangential model `{}`: expected {}",
-                    s.trim(),
-                    TangentialModel::ALL.map(|m| m.name()).join(", ")
-                )
-            })
-    }
-}
-
-impl TryFrom<String> for TangentialModel {
-    type Error = String;
-    fn try_from(s: String) -> Result<Self, String> {
-        s.parse()
-    }
-}
-
-impl From<TangentialModel> for String {
-    fn from(m: TangentialModel) -> String {
-        m.name().to_string()
-    }
-}
+named_choices!(TangentialModel, "tangential model", [None => "none", History => "history"]);
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
