@@ -28,8 +28,22 @@ struct Arrays {
     named: Vec<(String, usize, Vec<f64>)>,
 }
 
+impl Arrays {
+    /// The arrays of `file`, refused when it had no points (`missing` names what was sought).
+    fn of(
+        file: &str,
+        points: Option<Vec<f64>>,
+        named: Vec<(String, usize, Vec<f64>)>,
+        missing: &str,
+    ) -> Result<Arrays, DumpError> {
+        let points = points
+            .ok_or_else(|| fail(file, format!("{missing}: expected the particles as points")))?;
+        Ok(Arrays { points, named })
+    }
+}
+
 /// Reads a VTK particle file whose bytes are `bytes` (already decompressed if the file was
-/// gzip or zstd). `simbox` is the box given with `--box`, which VTK files need.
+/// gzip or zstd). `simbox` is the box given by the user, which VTK files need.
 pub fn read_vtk(
     file: &str,
     bytes: &[u8],
@@ -342,13 +356,7 @@ fn legacy(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
             other => return Err(c.err(format!("unexpected keyword '{other}'"))),
         }
     }
-    let points = points.ok_or_else(|| {
-        fail(
-            file,
-            "no POINTS section: expected the particles as points".into(),
-        )
-    })?;
-    Ok(Arrays { points, named })
+    Arrays::of(file, points, named, "no POINTS section")
 }
 
 /// The value of attribute `name` in the tag text `tag`.
@@ -489,13 +497,7 @@ fn xml(file: &str, b: &[u8]) -> Result<Arrays, DumpError> {
             named.push((name.to_string(), comps, values));
         }
     }
-    let points = points.ok_or_else(|| {
-        fail(
-            file,
-            "no <Points> DataArray: expected the particles as points".into(),
-        )
-    })?;
-    Ok(Arrays { points, named })
+    Arrays::of(file, points, named, "no <Points> DataArray")
 }
 
 fn decode_binary(file: &str, body: &str, header64: bool, zlib: bool) -> Result<Vec<u8>, DumpError> {

@@ -431,21 +431,19 @@ mod tests {
     fn unknown_keys_and_bad_values_are_named() {
         let e = Scene::from_toml("t", "[particles]\ncuont = 3\n", &[]).unwrap_err();
         assert!(e.to_string().contains("cuont"), "{e}");
-        let e = Scene::from_toml("t", "", &["material.restitution=1.5".into()]).unwrap_err();
-        assert!(e.to_string().contains("material.restitution"), "{e}");
-        let e = Scene::from_toml("t", "", &["contact.model=jkr".into()]).unwrap_err();
-        assert!(e.to_string().contains("jkr"), "{e}");
-        let e = Scene::from_toml("t", "", &["growth.grow_every=30".into()]).unwrap_err();
-        assert!(e.to_string().contains("multiple"), "{e}");
-        let e = Scene::from_toml("t", "", &["growth.timestep_s=1e-5".into()]).unwrap_err();
-        assert!(e.to_string().contains("Rayleigh"), "{e}");
-        let e = Scene::from_toml("t", "", &["particles.count=2".into()]).unwrap_err();
-        assert!(e.to_string().contains("too few"), "{e}");
-        let e = Scene::from_toml("t", "", &["particles.radius_m=-1".into()]).unwrap_err();
-        assert!(e.to_string().contains("particles.radius_m"), "{e}");
-        let e = Scene::from_toml("t", "", &["output.relax_snapshot_every=100".into()]).unwrap_err();
-        assert!(e.to_string().contains("relax_steps"), "{e}");
-        let e = Scene::from_toml("t", "", &["growth.alpha_target=3".into()]).unwrap_err();
-        assert!(e.to_string().contains("quarter diameter"), "{e}");
+        // Each override refused, and the word its message must hold.
+        for (set, needle) in [
+            ("material.restitution=1.5", "material.restitution"),
+            ("contact.model=jkr", "jkr"),
+            ("growth.grow_every=30", "multiple"),
+            ("growth.timestep_s=1e-5", "Rayleigh"),
+            ("particles.count=2", "too few"),
+            ("particles.radius_m=-1", "particles.radius_m"),
+            ("output.relax_snapshot_every=100", "relax_steps"),
+            ("growth.alpha_target=3", "quarter diameter"),
+        ] {
+            let e = Scene::from_toml("t", "", &[set.into()]).unwrap_err();
+            assert!(e.to_string().contains(needle), "{set}: {e}");
+        }
     }
 }

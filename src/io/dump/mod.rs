@@ -353,6 +353,32 @@ impl DumpReader {
         }
     }
 
+    /// A frame's atom block of `lines` lines is read where `n` were announced: refused as
+    /// truncated when short (`what` says how), else [`Self::counted`].
+    fn block_done(
+        &mut self,
+        lines: usize,
+        n: usize,
+        parse: bool,
+        what: impl FnOnce() -> String,
+    ) -> Result<bool, DumpError> {
+        self.line_no += lines;
+        if lines < n {
+            return Err(self.truncated(what()));
+        }
+        Ok(self.counted(parse))
+    }
+
+    /// Counts a frame read; whether it is to be parsed (false: the selection skips it, and
+    /// the next read need not look back into it).
+    fn counted(&mut self, parse: bool) -> bool {
+        self.frames_read += 1;
+        if !parse {
+            self.skipped_last = true;
+        }
+        parse
+    }
+
     fn truncated(&self, message: impl Into<String>) -> DumpError {
         DumpError {
             file: self.path.clone(),
@@ -557,15 +583,10 @@ impl DumpReader {
                 )));
             }
         }
-        self.line_no += lines;
-        if lines < n {
-            return Err(self.truncated(format!(
-                "file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {lines} atom lines (truncated frame)"
-            )));
-        }
-        self.frames_read += 1;
-        if !parse {
-            self.skipped_last = true;
+        let what = || {
+            format!("file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {lines} atom lines (truncated frame)")
+        };
+        if !self.block_done(lines, n, parse, what)? {
             return Ok(None);
         }
         let atoms = self.parse_block(
@@ -714,10 +735,8 @@ impl DumpReader {
                 false,
             ));
         }
-        self.frames_read += 1;
         self.last_timestep = Some(raw.timestep as u64);
-        if !parse {
-            self.skipped_last = true;
+        if !self.counted(parse) {
             return Ok(None);
         }
         let n = raw.natoms as usize;

@@ -114,9 +114,7 @@ impl DumpReader {
                 }
             }
         }
-        self.frames_read += 1;
-        if !parse {
-            self.skipped_last = true;
+        if !self.counted(parse) {
             return Ok(None);
         }
         if keep.len() != lines {

@@ -215,15 +215,10 @@ impl DumpReader {
         let columns = self.columns_named(&names, comment_line, "the XYZ Properties")?;
         let first_row_line = self.line_no + 1;
         let lines = self.read_block(Some(n))?;
-        self.line_no += lines;
-        if lines < n {
-            return Err(self.truncated(format!(
-                "file ends inside XYZ frame {frame_index}: line {count_line} says {n} particles, found {lines} (truncated frame)"
-            )));
-        }
-        self.frames_read += 1;
-        if !parse {
-            self.skipped_last = true;
+        let what = || {
+            format!("file ends inside XYZ frame {frame_index}: line {count_line} says {n} particles, found {lines} (truncated frame)")
+        };
+        if !self.block_done(lines, n, parse, what)? {
             return Ok(None);
         }
         let what = format!("XYZ frame {frame_index}");
