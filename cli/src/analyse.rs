@@ -418,7 +418,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         files: a.files.iter().map(|p| p.display().to_string()).collect(),
         frame_statistics: granpack::results::frame_stats::frame_statistics(&table),
         frames: records,
-        granpack: env!("CARGO_PKG_VERSION"),
+        granpack: env!("CARGO_PKG_VERSION").into(),
         settings: SummarySettings::of(&options.settings, a.frames.to_string()),
     };
     if let Some(dir) = &a.out {

@@ -10,6 +10,7 @@
 
 use super::files::write_rdf_rows;
 use super::schema::rdf_json;
+use super::summary::Summary;
 use crate::analysis::rdf::Rdf;
 use crate::io::AtomicFile;
 use serde::{Deserialize, Serialize};
@@ -92,7 +93,7 @@ pub struct MergeReport {
 struct Part {
     dir: PathBuf,
     state: ShardState,
-    summary: Value,
+    summary: Summary,
 }
 
 fn load_part(dir: &Path) -> Result<Part, MergeError> {
@@ -111,17 +112,11 @@ fn load_part(dir: &Path) -> Result<Part, MergeError> {
             message: format!("not a shard state written by granpack: {e}"),
         })?;
     let summary_path = dir.join("summary.json");
-    let summary: Value =
+    let summary: Summary =
         serde_json::from_str(&read_text(&summary_path)?).map_err(|e| MergeError::Format {
             path: summary_path.clone(),
-            message: format!("not JSON: {e}"),
+            message: format!("not a summary written by granpack analyse: {e}"),
         })?;
-    if !summary["frames"].is_array() {
-        return Err(MergeError::Format {
-            path: summary_path,
-            message: "no \"frames\" array: not a summary written by granpack analyse".into(),
-        });
-    }
     Ok(Part {
         dir: dir.to_path_buf(),
         state,
@@ -135,8 +130,8 @@ fn check_parts(mut parts: Vec<Part>) -> Result<Vec<Part>, MergeError> {
     let first = &parts[0];
     let n = first.state.count;
     for p in &parts {
-        let same = |what: &str, a: &Value, b: &Value| {
-            if a == b {
+        let same = |what: &str, differ: bool| {
+            if !differ {
                 Ok(())
             } else {
                 Err(MergeError::Parts(format!(
@@ -168,12 +163,8 @@ fn check_parts(mut parts: Vec<Part>) -> Result<Vec<Part>, MergeError> {
                 first.state.granpack
             )));
         }
-        same("input files", &p.summary["files"], &first.summary["files"])?;
-        same(
-            "settings",
-            &p.summary["settings"],
-            &first.summary["settings"],
-        )?;
+        same("input files", p.summary.files != first.summary.files)?;
+        same("settings", p.summary.settings != first.summary.settings)?;
     }
     let have: Vec<usize> = parts.iter().map(|p| p.state.index).collect();
     if let Some(w) = have.windows(2).find(|w| w[0] == w[1]) {
@@ -255,36 +246,25 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, MergeError> {
         }
         files.push((name, text));
     }
-    let mut summary = parts[0].summary.clone();
     let records: Vec<Value> = parts
         .iter()
-        .flat_map(|p| p.summary["frames"].as_array().cloned().unwrap_or_default())
+        .flat_map(|p| p.summary.frames.iter().cloned())
         .collect();
     let frames = records.len();
-    summary["frames"] = Value::Array(records);
-    summary["combined_rdf"] = combined.as_ref().map(rdf_json).unwrap_or(Value::Null);
-    let complete = parts
-        .iter()
-        .all(|p| p.summary["complete"] == Value::Bool(true));
-    summary["complete"] = Value::Bool(complete);
-    summary["error"] = parts
-        .iter()
-        .map(|p| &p.summary["error"])
-        .find(|e| !e.is_null())
-        .cloned()
-        .unwrap_or(Value::Null);
+    let complete = parts.iter().all(|p| p.summary.complete);
     // Over every frame, from the merged table, as the single run computes them.
-    let stats = files
+    let frame_statistics = files
         .iter()
         .find(|(name, _)| *name == "metrics.csv")
         .and_then(|(_, t)| super::frame_stats::frame_statistics(&String::from_utf8_lossy(t)));
-    match (stats, summary.as_object_mut()) {
-        (Some(st), _) => summary["frame_statistics"] = st,
-        (None, Some(obj)) => {
-            obj.remove("frame_statistics");
-        }
-        (None, None) => {}
-    }
+    let summary = Summary {
+        combined_rdf: combined.as_ref().map(rdf_json),
+        complete,
+        error: parts.iter().find_map(|p| p.summary.error.clone()),
+        frame_statistics,
+        frames: records,
+        ..parts[0].summary.clone()
+    };
     let json = serde_json::to_vec_pretty(&summary).map_err(|e| io_error(out, e))?;
     files.push(("summary.json", json));
     let _lock =

@@ -7,11 +7,12 @@
 
 use crate::analysis::rdf::Bins;
 use crate::analysis::settings::AnalysisSettings;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 /// summary.json.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Summary {
     /// g(r) summed over the frames, or null before any frame.
     pub combined_rdf: Option<Value>,
@@ -21,39 +22,40 @@ pub struct Summary {
     pub error: Option<String>,
     pub files: Vec<String>,
     /// Each metric's mean and standard error over the frames (with two frames or more).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame_statistics: Option<Value>,
     /// Each frame's record, in frame order.
     pub frames: Vec<Value>,
     /// The version that wrote it.
-    pub granpack: &'static str,
+    pub granpack: String,
     pub settings: SummarySettings,
 }
 
 /// The settings of the run, as asked: the default analysis's always, the optional ones only
 /// when asked for (so that a default summary does not change when an option is added).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SummarySettings {
     pub contact_tolerance: f64,
     /// The g(r) bin width as asked (`0.01d`), or `N bins`.
     pub dr: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dxi: Option<f64>,
     /// The frame selection (`::10`).
     pub frames: String,
     pub l: Vec<usize>,
     pub neighbours: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rattlers: Option<u32>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub region: Option<String>,
     pub rmax: String,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub size_classes: Option<String>,
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub voronoi: bool,
     pub w: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub xi_max: Option<f64>,
 }
 
@@ -99,7 +101,7 @@ mod tests {
             files: vec!["a.dump".into()],
             frame_statistics: Some(Value::Null),
             frames: Vec::new(),
-            granpack: "0",
+            granpack: "0".into(),
             settings: SummarySettings::of(&AnalysisSettings::default(), "::".into()),
         };
         let text = serde_json::to_string(&s).unwrap();
