@@ -26,6 +26,7 @@ pub enum Setting {
     RdfVariable,
     SizeClasses,
     SweepPrecision,
+    Edge,
     Neighbours,
     Region,
     Voronoi,
@@ -51,7 +52,7 @@ const OPEN: char = '‹';
 const CLOSE: char = '›';
 
 impl Setting {
-    pub const ALL: [Setting; 29] = [
+    pub const ALL: [Setting; 30] = [
         Setting::Rmax,
         Setting::Dr,
         Setting::Bins,
@@ -65,6 +66,7 @@ impl Setting {
         Setting::RdfVariable,
         Setting::SizeClasses,
         Setting::SweepPrecision,
+        Setting::Edge,
         Setting::Neighbours,
         Setting::Region,
         Setting::Voronoi,
@@ -99,6 +101,7 @@ impl Setting {
             Setting::RdfVariable => "rdf_variable",
             Setting::SizeClasses => "size_classes",
             Setting::SweepPrecision => "sweep_precision",
+            Setting::Edge => "edge",
             Setting::Neighbours => "neighbours",
             Setting::Region => "region",
             Setting::Voronoi => "voronoi",

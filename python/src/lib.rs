@@ -207,6 +207,8 @@ struct Extras {
     centres_seed: u64,
     /// `sweep_precision` as `--sweep-precision` (f64, f32, f32-exact).
     sweep_precision: Option<String>,
+    /// `edge` as `--edge` (isotropic, guard).
+    edge: Option<String>,
     voronoi: bool,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
@@ -275,6 +277,7 @@ const ANALYSIS_KEYWORDS: &[&str] = &[
     "centres_seed",
     "fast",
     "sweep_precision",
+    "edge",
 ];
 
 /// The analysis keyword arguments the Python functions take (for their signatures and tests).
@@ -323,6 +326,7 @@ pub(crate) fn analysis_options<'py>(
         fast: opt(get("fast"), "fast")?,
         centres_seed: opt(get("centres_seed"), "centres_seed")?.unwrap_or(0),
         sweep_precision: opt(get("sweep_precision"), "sweep_precision")?,
+        edge: opt(get("edge"), "edge")?,
         voronoi: opt(get("voronoi"), "voronoi")?.unwrap_or(false),
         rattlers: opt(get("rattlers"), "rattlers")?,
         xi: XiArgs {
@@ -403,6 +407,12 @@ fn settings(
                     PyValueError::new_err(spelled(format!("sweep_precision: {e}")))
                 })?,
                 None => RdfSettings::default().precision,
+            },
+            edge: match extras.edge {
+                Some(e) => e
+                    .parse()
+                    .map_err(|e: String| PyValueError::new_err(format!("edge: {e}")))?,
+                None => RdfSettings::default().edge,
             },
         },
         contacts: ContactSettings {
@@ -1140,7 +1150,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None)")]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,
@@ -1175,7 +1185,7 @@ impl PyRdf {
 #[pymethods]
 impl PyRdf {
     #[new]
-    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, centres = None, centres_seed = 0, sweep_precision = None, threads = None))]
+    #[pyo3(signature = (rmax = None, dr = None, bins = None, region = None, centres = None, centres_seed = 0, sweep_precision = None, edge = None, threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         rmax: Option<&Bound<'_, PyAny>>,
@@ -1185,6 +1195,7 @@ impl PyRdf {
         centres: Option<&Bound<'_, PyAny>>,
         centres_seed: u64,
         sweep_precision: Option<String>,
+        edge: Option<String>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
         let s = settings(
@@ -1202,6 +1213,7 @@ impl PyRdf {
                     .transpose()?,
                 centres_seed,
                 sweep_precision,
+                edge,
                 ..Extras::default()
             },
         )?;

@@ -11,6 +11,7 @@ pub mod batch;
 mod checks;
 mod compute;
 pub mod contacts;
+mod edge;
 pub mod fast;
 pub mod frame;
 mod gather;

@@ -42,7 +42,12 @@ pub struct RdfSettings {
     pub centres: Option<CentreSample>,
     /// Arithmetic of the pair sweep's distances (`--sweep-precision`).
     pub precision: Precision,
+    /// How the faces of a box with walls or of a region are handled.
+    #[serde(skip_serializing_if = "EdgeCorrection::is_isotropic")]
+    pub edge: EdgeCorrection,
 }
+
+pub use super::edge::EdgeCorrection;
 
 /// How many of the eligible centres a subsampled g(r) uses.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -233,6 +238,7 @@ impl Default for RdfSettings {
             bins: Bins::Width(Length::Diameters(0.01)),
             centres: None,
             precision: Precision::F64,
+            edge: EdgeCorrection::Isotropic,
         }
     }
 }
@@ -266,8 +272,13 @@ pub struct Rdf {
     pub mean_diameter: f64,
     /// Ordered (centre, neighbour) pair counts per bin.
     pub counts: Vec<u64>,
-    /// Ideal-gas expectation of `counts` per bin: N_c · ρ_nb · V_k (summed over frames).
+    /// Ideal-gas expectation of `counts` per bin: N_c · ρ_nb · V_k (summed over frames); in a
+    /// window with the edge correction, N(N − 1)/|W|² · ∫_bin 4πr² γ̄_W(r) dr.
     pub ideal: Vec<f64>,
+    /// With the edge correction: the bulk expectation N(N − 1)/|W| · V_k, which turns g back
+    /// into neighbours per centre ([`Rdf::running_coordination`]); None where it is `ideal`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shells: Option<Vec<f64>>,
     /// Number of centres (summed over frames).
     pub centres: u64,
     pub frames: usize,
@@ -471,6 +482,18 @@ impl Rdf {
                 nb.margin()
             ));
         }
+        let window = region.map(|r| (r.region, r.name.as_str()));
+        let sampled = settings.centres.is_some();
+        if let Some(w) = super::edge::edge_window(frame, settings.edge, sampled, window) {
+            return Self::compute_in_window(
+                frame,
+                nb,
+                settings,
+                short_cutoff,
+                w,
+                (r_max, dr, nbins),
+            );
+        }
         let sel = CentreSelection::new(frame, r_max, region)?;
         let weight: Vec<u8> = (0..nb.point_count())
             .into_par_iter()
@@ -545,6 +568,84 @@ impl Rdf {
                     precision: settings.precision,
                     tally,
                 }),
+                shells: None,
+            },
+            pairs,
+        ))
+    }
+
+    /// The edge-corrected g(r) of the window `w`: every ordered pair of its particles counted,
+    /// each bin normalised by N(N − 1)/|W|² ∫ 4πr² γ̄_W(r) dr. The bond pairs within
+    /// `short_cutoff` come from the frame's own layer, as they do without a window.
+    fn compute_in_window(
+        frame: &Frame,
+        nb: &Neighbours,
+        settings: &RdfSettings,
+        short_cutoff: Option<f64>,
+        w: super::edge::EdgeWindow,
+        (r_max, dr, nbins): (f64, f64, usize),
+    ) -> Result<(Rdf, Vec<[u32; 2]>), String> {
+        let own = match &w.members {
+            Some(f) => Some(Neighbours::build(f, r_max).map_err(|e| e.to_string())?),
+            None => None,
+        };
+        let layer = own.as_ref().unwrap_or(nb);
+        let real = |l: &Neighbours| -> Vec<u8> {
+            (0..l.point_count())
+                .into_par_iter()
+                .map(|p| l.is_real(p) as u8)
+                .collect()
+        };
+        let short_here = if own.is_some() { None } else { short_cutoff };
+        let swept = layer.pair_sweep(
+            &real(layer),
+            short_here,
+            0.0,
+            r_max,
+            nbins,
+            settings.precision,
+        );
+        let pairs = match (&own, short_cutoff) {
+            (Some(_), Some(c)) => {
+                nb.pair_sweep(&real(nb), Some(c), 0.0, c, 1, Precision::F64)
+                    .pairs
+            }
+            _ => swept.pairs,
+        };
+        let (n, v) = (w.particles as f64, w.window.volume());
+        let pair_density = n * (n - 1.0).max(0.0) / v;
+        let (ideal, shells): (Vec<f64>, Vec<f64>) = (0..nbins)
+            .into_par_iter()
+            .map(|k| {
+                let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
+                let shell = 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3));
+                (
+                    pair_density / v * w.window.shell_covariance(r0, r1),
+                    pair_density * shell,
+                )
+            })
+            .unzip();
+        Ok((
+            Rdf {
+                r_max,
+                dr,
+                mean_diameter: frame.mean_diameter(),
+                counts: swept.hist,
+                ideal,
+                centres: w.particles as u64,
+                frames: 1,
+                region: CentreRegion {
+                    lo: w.lo,
+                    hi: w.hi,
+                    volume: v,
+                    description: w.description,
+                },
+                sample: None,
+                rounding: (settings.precision != Precision::F64).then_some(SweepRounding {
+                    precision: settings.precision,
+                    tally: swept.rounding,
+                }),
+                shells: Some(shells),
             },
             pairs,
         ))
@@ -639,6 +740,11 @@ impl Rdf {
         }
         let f = self.frames as f64;
         self.mean_diameter = (self.mean_diameter * f + other.mean_diameter) / (f + 1.0);
+        if self.shells.is_some() || other.shells.is_some() {
+            let mine = self.shells.take().unwrap_or_else(|| self.ideal.clone());
+            let theirs = other.shells.as_ref().unwrap_or(&other.ideal);
+            self.shells = Some(mine.iter().zip(theirs).map(|(a, b)| a + b).collect());
+        }
         for k in 0..self.bins() {
             self.counts[k] += other.counts[k];
             self.ideal[k] += other.ideal[k];
@@ -692,14 +798,29 @@ impl Rdf {
         (k as f64 + 0.5) * self.dr
     }
 
-    /// Running coordination n(r_hi of bin k) = (pairs closer than r_hi) / N_c.
+    /// Running coordination n(r_hi of bin k) = (pairs closer than r_hi) / N_c, or with the
+    /// edge correction the same from g.
     pub fn running_coordination(&self) -> Vec<f64> {
-        let mut acc = 0u64;
-        self.counts
-            .iter()
-            .map(|&c| {
-                acc += c;
-                acc as f64 / self.centres as f64
+        let Some(shells) = &self.shells else {
+            let mut acc = 0u64;
+            return self
+                .counts
+                .iter()
+                .map(|&c| {
+                    acc += c;
+                    acc as f64 / self.centres as f64
+                })
+                .collect();
+        };
+        // Edge-corrected: n(r) = Σ g_k · (bulk pairs of bin k) / N_c, the neighbours a centre
+        // would have with the window's density and this g all around it.
+        let mut acc = 0.0;
+        (0..self.bins())
+            .map(|k| {
+                if self.ideal[k] > 0.0 {
+                    acc += self.counts[k] as f64 / self.ideal[k] * shells[k];
+                }
+                acc / self.centres as f64
             })
             .collect()
     }

@@ -23,6 +23,7 @@
 //! one, a range as long as the cell is the whole axis, and a disc is measured by the minimum
 //! image distance to its axis, so a cylinder wider than the cell counts each point once.
 
+use super::window::{Side, Window};
 use super::Length;
 use crate::frame::SimBox;
 use crate::setting::Setting;
@@ -659,6 +660,72 @@ impl Resolved {
         (l, h)
     }
 
+    /// The region as an observation window of the edge-corrected g(r): its shape, the box of
+    /// the window's own frame, and where a member lies in that frame (from 0 along a walled or
+    /// partly covered axis, as it is along a wholly covered periodic one; a cylinder about its
+    /// axis). None for a cylinder that crosses a periodic face, folded into no simple shape.
+    pub fn as_window(&self) -> Option<(Window, SimBox, WindowPlace)> {
+        let side = |s: &Span| Side {
+            length: if s.is_whole() {
+                s.period().expect("whole spans are periodic")
+            } else {
+                s.length()
+            },
+            periodic: s.is_whole(),
+        };
+        let extent = |s: &Span| match s.cell {
+            Some(cell) if s.is_whole() => (cell[0], cell[1]),
+            _ => (0.0, s.length()),
+        };
+        let (mut lo, mut hi, mut periodic) = ([0.0; 3], [0.0; 3], [false; 3]);
+        match self {
+            Resolved::Box { axes } => {
+                for a in 0..3 {
+                    (lo[a], hi[a]) = extent(&axes[a]);
+                    periodic[a] = axes[a].is_whole();
+                }
+                let window = Window::Box(axes.each_ref().map(side));
+                Some((
+                    window,
+                    SimBox::new(lo, hi, periodic),
+                    WindowPlace::Box(*axes),
+                ))
+            }
+            Resolved::Cylinder {
+                axis,
+                centre,
+                radius,
+                along,
+                across,
+            } => {
+                // Folded across a periodic face, the disc is no disc: only a cylinder inside
+                // the cell is a window of this shape.
+                let folded = across
+                    .iter()
+                    .zip(centre)
+                    .any(|(cell, c)| cell.is_some_and(|[l, h]| c - radius < l || c + radius > h));
+                if folded {
+                    return None;
+                }
+                (lo[*axis], hi[*axis]) = extent(along);
+                periodic[*axis] = along.is_whole();
+                for o in other_axes(*axis) {
+                    (lo[o], hi[o]) = (-radius, *radius);
+                }
+                let window = Window::Cylinder {
+                    radius: *radius,
+                    along: side(along),
+                };
+                let place = WindowPlace::Cylinder {
+                    axis: *axis,
+                    centre: *centre,
+                    along: *along,
+                };
+                Some((window, SimBox::new(lo, hi, periodic), place))
+            }
+        }
+    }
+
     /// Whether it is the whole periodic cell (every axis periodic and spanned entirely).
     pub fn is_whole_cell(&self) -> bool {
         matches!(self, Resolved::Box { axes } if axes.iter().all(Span::is_whole))
@@ -742,6 +809,38 @@ pub fn fill_warning(
     Some(format!(
         "{what} is not evenly filled: its octants hold {lo} to {hi} particles (more than {FILL_FACTOR}x apart), so densities taken from its volume (g(r), φ) describe empty space too; {advice}"
     ))
+}
+
+/// Where a member of a region lies in the window's own frame ([`Resolved::as_window`]).
+#[derive(Clone, Copy, Debug)]
+pub enum WindowPlace {
+    Box([Span; 3]),
+    Cylinder {
+        axis: usize,
+        centre: [f64; 2],
+        along: Span,
+    },
+}
+
+impl WindowPlace {
+    pub fn of(&self, p: &[f64; 3]) -> [f64; 3] {
+        let along = |s: &Span, x: f64| if s.is_whole() { x } else { s.offset(x) };
+        match self {
+            WindowPlace::Box(axes) => [0, 1, 2].map(|a| along(&axes[a], p[a])),
+            WindowPlace::Cylinder {
+                axis,
+                centre,
+                along: span,
+            } => {
+                let mut q = [0.0; 3];
+                q[*axis] = along(span, p[*axis]);
+                for (k, o) in other_axes(*axis).into_iter().enumerate() {
+                    q[o] = p[o] - centre[k];
+                }
+                q
+            }
+        }
+    }
 }
 
 /// Where a box that is not the filled volume sends its reader.

@@ -392,6 +392,7 @@ impl Sweep<'_> {
             mean_diameter: 1.0,
             counts,
             ideal,
+            shells: None,
             centres,
             frames: 1,
             region: CentreRegion {

@@ -2,7 +2,7 @@
 //! periodic image explicitly.
 
 use granpack::analysis::frame::FrameAnalysis;
-use granpack::analysis::rdf::{Bins, Rdf, RdfSettings};
+use granpack::analysis::rdf::{Bins, EdgeCorrection, Rdf, RdfSettings};
 use granpack::analysis::settings::AnalysisSettings;
 use granpack::analysis::Length;
 use granpack::neighbours::{NeighbourList, Neighbours};
@@ -58,35 +58,46 @@ fn random_frame(n: usize, lengths: [f64; 3], periodic: [bool; 3], seed: u64) -> 
     Frame::new(SimBox::new([0.0; 3], lengths, periodic), pos, radii)
 }
 
+/// Both estimators against brute force: the guard one counts from the centres at least r_max
+/// inside the walls, the isotropic one from every particle (its pairs all lie in the box, as
+/// its window is the box); in a periodic box they are one.
 fn check_rdf(f: &Frame, r_max: f64, bins: usize) {
-    let settings = RdfSettings {
-        r_max: Length::Absolute(r_max),
-        bins: Bins::Count(bins),
-        centres: None,
-        precision: Default::default(),
-    };
-    let nb = Neighbours::build(f, r_max).unwrap();
-    let rdf = Rdf::compute(f, &nb, &settings).unwrap();
     let b = &f.simbox;
-    let centre = |i: usize| {
+    let guard = |i: usize| {
         (0..3).all(|a| {
             b.periodic[a]
                 || (f.positions[i][a] >= b.lo[a] + r_max && f.positions[i][a] <= b.hi[a] - r_max)
         })
     };
-    let mut hist = vec![0u64; bins];
-    let dr = r_max / bins as f64;
-    for (_, r) in brute_distances(f, r_max, &centre) {
-        hist[((r / dr) as usize).min(bins - 1)] += 1;
+    let every = |_: usize| true;
+    let estimators: [(EdgeCorrection, &dyn Fn(usize) -> bool); 2] = [
+        (EdgeCorrection::Guard, &guard),
+        (EdgeCorrection::Isotropic, &every),
+    ];
+    for (edge, centre) in estimators {
+        let settings = RdfSettings {
+            r_max: Length::Absolute(r_max),
+            bins: Bins::Count(bins),
+            centres: None,
+            precision: Default::default(),
+            edge,
+        };
+        let nb = Neighbours::build(f, r_max).unwrap();
+        let rdf = Rdf::compute(f, &nb, &settings).unwrap();
+        let mut hist = vec![0u64; bins];
+        let dr = r_max / bins as f64;
+        for (_, r) in brute_distances(f, r_max, centre) {
+            hist[((r / dr) as usize).min(bins - 1)] += 1;
+        }
+        assert_eq!(
+            rdf.counts,
+            hist,
+            "{edge}: pair histogram differs from brute force ({}, r_max {r_max})",
+            b.flags_string()
+        );
+        let nc = (0..f.len()).filter(|&i| centre(i)).count() as u64;
+        assert_eq!(rdf.centres, nc, "{edge}");
     }
-    assert_eq!(
-        rdf.counts,
-        hist,
-        "pair histogram differs from brute force ({}, r_max {r_max})",
-        b.flags_string()
-    );
-    let nc = (0..f.len()).filter(|&i| centre(i)).count() as u64;
-    assert_eq!(rdf.centres, nc);
 }
 
 #[test]
@@ -125,6 +136,7 @@ fn neighbour_queries_match_brute_force() {
             bins: Bins::Count(40),
             centres: None,
             precision: Default::default(),
+            edge: Default::default(),
         };
         let (swept_rdf, pairs) =
             Rdf::compute_with_pairs(&f, &nb, &rdf_settings, Some(cutoff), None, None).unwrap();
@@ -241,6 +253,7 @@ fn ideal_gas_gives_g_of_one_for_small_n() {
         bins: Bins::Count(9),
         centres: None,
         precision: Default::default(),
+        edge: Default::default(),
     };
     for seed in 0..3000 {
         let f = ideal_gas(n, SimBox::periodic_cube(1.0), 0.01, seed);

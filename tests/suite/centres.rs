@@ -18,6 +18,7 @@ fn settings(centres: Option<CentreSample>) -> RdfSettings {
         bins: Bins::Width(Length::Diameters(0.02)),
         centres,
         precision: Default::default(),
+        edge: Default::default(),
     }
 }
 

@@ -225,15 +225,26 @@ fn every_bad_fixture_fails_with_a_located_message() {
 }
 
 #[test]
-fn walled_box_uses_inner_region_and_says_so() {
+fn walled_box_takes_every_particle_as_a_centre_and_says_so() {
+    // The default: the box is the window, every particle a centre, the pairs weighted.
     let v = analyse_json([fixture("walled_1500.dump")]);
+    let r = &v["frames"][0]["rdf"];
+    let region = r["region"].as_str().unwrap();
+    assert!(
+        region.contains("every particle of the box with walls")
+            && region.contains("isotropic edge correction"),
+        "{region}"
+    );
+    assert_eq!(r["centres"].as_u64().unwrap(), 1500);
+    assert_eq!(v["frames"][0]["boundary"], "pp pp ff");
+    // The guard estimator, asked for: centres at least r_max inside the walls.
+    let v = analyse_json([fixture("walled_1500.dump"), "--edge".into(), "guard".into()]);
     let r = &v["frames"][0]["rdf"];
     assert!(r["region"]
         .as_str()
         .unwrap()
         .contains("non-periodic faces (z)"));
     assert!(r["centres"].as_u64().unwrap() < 1500);
-    assert_eq!(v["frames"][0]["boundary"], "pp pp ff");
 }
 
 #[test]

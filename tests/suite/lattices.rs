@@ -23,6 +23,7 @@ fn settings(cutoff: f64) -> AnalysisSettings {
             bins: Bins::Width(Length::Diameters(0.01)),
             centres: None,
             precision: Default::default(),
+            edge: Default::default(),
         },
         steinhardt: SteinhardtSettings {
             ls: vec![4, 6],

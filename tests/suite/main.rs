@@ -6,6 +6,7 @@ mod centres;
 mod cli;
 mod cli_generate;
 mod cli_run;
+mod edge;
 mod export;
 mod first_use;
 mod flag_names;

@@ -33,6 +33,7 @@ fn settings(r_max: f64, bins: usize) -> AnalysisSettings {
         bins: Bins::Count(bins),
         centres: None,
         precision: Default::default(),
+        edge: Default::default(),
     };
     s
 }
@@ -192,6 +193,7 @@ fn random_points_in_tilted_boxes_match_an_all_images_brute_force() {
                 bins: Bins::Count(bins),
                 centres: None,
                 precision: Default::default(),
+                edge: Default::default(),
             },
         )
         .unwrap();

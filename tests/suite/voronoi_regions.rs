@@ -24,6 +24,7 @@ fn with_voronoi() -> AnalysisSettings {
             bins: Bins::Count(50),
             centres: None,
             precision: Default::default(),
+            edge: Default::default(),
         },
         ..Default::default()
     }
@@ -176,6 +177,7 @@ fn a_cylinder_region_gives_the_packing_its_own_density() {
         bins: Bins::Width(Length::Diameters(0.02)),
         centres: None,
         precision: Default::default(),
+        edge: Default::default(),
     };
     let a = FrameAnalysis::compute(&f, &s).unwrap();
     assert!(a.warnings.is_empty(), "{:?}", a.warnings);

@@ -1,0 +1,98 @@
+//! The edge-corrected g(r) (every particle of the window a centre, each bin normalised by the
+//! window's set covariance) against what it must give: 1 for an ideal gas in any window, and
+//! for a packing cut to a thin window the g(r) of the whole periodic packing.
+
+use granpack::analysis::lone::rdf_of;
+use granpack::analysis::rdf::{Bins, EdgeCorrection, Rdf, RdfSettings};
+use granpack::analysis::region::Region;
+use granpack::analysis::Length;
+use granpack::synth::{dense_random_packing, ideal_gas};
+use granpack::SimBox;
+
+fn settings(edge: EdgeCorrection) -> RdfSettings {
+    RdfSettings {
+        r_max: Length::Diameters(3.0),
+        bins: Bins::Width(Length::Diameters(0.1)),
+        edge,
+        ..RdfSettings::default()
+    }
+}
+
+fn in_region(frame: &granpack::Frame, region: &str) -> Rdf {
+    let r: Region = region.parse().unwrap();
+    rdf_of(frame, &settings(EdgeCorrection::Isotropic), Some(&r)).unwrap()
+}
+
+/// Poisson points (d = 1: radii 0.5) in windows thinner than 2 r_max: a slab 2 d thick, a cube
+/// 4 d wide, a cylinder along a periodic axis, and that cylinder cut to 3 d. Summed over eight
+/// gases, every bin's g is 1 within 5 standard errors of its count (ordered pairs: variance
+/// 2 × count). One gas is not enough: a small window's pairs fluctuate together, as their
+/// total is fixed by the window's particle count.
+#[test]
+fn an_ideal_gas_has_g_1_in_every_window_and_at_every_r() {
+    let gases: Vec<_> = (0..8)
+        .map(|seed| ideal_gas(20_000, SimBox::periodic_cube(12.0), 0.5, seed))
+        .collect();
+    for region in [
+        "box:0,12,0,12,4,6",
+        "box:2,6,2,6,2,6",
+        "cylinder:z,6,6,2.5,0,12",
+        "cylinder:z,6,6,2.5,4,7",
+    ] {
+        let mut rdf = in_region(&gases[0], region);
+        assert!(rdf.region.description.contains("isotropic edge correction"));
+        for gas in &gases[1..] {
+            rdf.add(&in_region(gas, region)).unwrap();
+        }
+        let g = rdf.g();
+        for k in 1..rdf.bins() {
+            let se = (2.0 / rdf.counts[k] as f64).sqrt();
+            assert!(
+                (g[k] - 1.0).abs() < 5.0 * se,
+                "{region}: g = {} at r = {:.2} d ({} pairs)",
+                g[k],
+                rdf.r_mid(k),
+                rdf.counts[k]
+            );
+        }
+    }
+}
+
+/// A dense packing (φ 0.58) cut to a slab 4 d thick: its corrected g(r) is the periodic
+/// packing's bin by bin within counting error, and so is the coordination number read off it,
+/// where the guard estimator has no centre at all.
+#[test]
+fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
+    let frame = dense_random_packing(6000, 0.58, 3, 200);
+    let side = frame.simbox.lengths()[2];
+    let whole = rdf_of(&frame, &settings(EdgeCorrection::Isotropic), None).unwrap();
+    let slab = format!(
+        "box:0,{side},0,{side},{},{}",
+        side / 2.0 - 2.0,
+        side / 2.0 + 2.0
+    );
+    let cut = in_region(&frame, &slab);
+    let (gw, gc) = (whole.g(), cut.g());
+    for k in 0..whole.bins() {
+        let se = (2.0 / cut.counts[k].max(1) as f64).sqrt() * gc[k].max(1.0);
+        assert!(
+            (gw[k] - gc[k]).abs() < 5.0 * se + 1e-12,
+            "bin {k}: whole {} cut {}",
+            gw[k],
+            gc[k]
+        );
+    }
+    let (mw, mc) = (whole.metrics(), cut.metrics());
+    assert!(
+        (mc.cn_first_min / mw.cn_first_min - 1.0).abs() < 0.01,
+        "CN {} against {}",
+        mc.cn_first_min,
+        mw.cn_first_min
+    );
+    let r: Region = slab.parse().unwrap();
+    let guard = rdf_of(&frame, &settings(EdgeCorrection::Guard), Some(&r));
+    assert!(
+        guard.is_err(),
+        "a slab 4 d thick has no centre 3 d inside both faces"
+    );
+}
