@@ -35,6 +35,7 @@ pub enum Setting {
     W,
     Box,
     Radius,
+    Outside,
     Frames,
     Shard,
     /// A scene value given on top of the scene file (`key=value`).
@@ -52,7 +53,7 @@ const OPEN: char = '‹';
 const CLOSE: char = '›';
 
 impl Setting {
-    pub const ALL: [Setting; 30] = [
+    pub const ALL: [Setting; 31] = [
         Setting::Rmax,
         Setting::Dr,
         Setting::Bins,
@@ -74,6 +75,7 @@ impl Setting {
         Setting::W,
         Setting::Box,
         Setting::Radius,
+        Setting::Outside,
         Setting::Frames,
         Setting::Shard,
         Setting::Set,
@@ -109,6 +111,7 @@ impl Setting {
             Setting::W => "w",
             Setting::Box => "box",
             Setting::Radius => "radius",
+            Setting::Outside => "outside",
             Setting::Frames => "frames",
             Setting::Shard => "shard",
             Setting::Set => "set",

@@ -234,6 +234,10 @@ pub struct AnalyseArgs {
     /// Radius (file units) for dumps that have no radius/diameter column (e.g. `dump atom`).
     #[arg(long, value_name = "R", allow_negative_numbers = true)]
     radius: Option<f64>,
+    /// A particle whose centre lies beyond a wall (a non-periodic face): `refuse` the frame,
+    /// naming its line, or `drop` such particles with a count on stderr.
+    #[arg(long, value_name = "refuse|drop", default_value = "refuse")]
+    outside: granpack::io::dump::Outside,
     /// The box of formats that store none (VTK, .xyzd): `L` (periodic cube from 0) or
     /// `XLO,XHI,YLO,YHI,ZLO,ZHI`, optionally followed by boundary flags, e.g.
     /// `0,20,0,20,0,50,pp,pp,ff` (file units). Dumps keep their own box.
@@ -293,6 +297,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         read: ReadOptions {
             radius_override: a.radius,
             simbox: a.simbox.as_ref().map(|b| b.0.clone()),
+            outside: a.outside,
         },
     };
     let mut rdf_file = None;

@@ -101,6 +101,7 @@ def read(
     frames: str | int | Sequence[int] | None = None,
     radius: float | None = None,
     box: Box | None = None,
+    outside: str | None = None,  # "refuse" (default) or "drop" (like --outside)
 ) -> Reader: ...
 
 class Analysis:

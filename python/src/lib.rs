@@ -953,27 +953,39 @@ fn selection_of(frames: Option<&Bound<'_, PyAny>>) -> PyResult<FrameSelection> {
         .map_err(|e| PyValueError::new_err(spelled(format!("frames: {e}"))))
 }
 
-fn read_options(radius: Option<f64>, r#box: Option<&Bound<'_, PyBox>>) -> PyResult<ReadOptions> {
+fn read_options(
+    radius: Option<f64>,
+    r#box: Option<&Bound<'_, PyBox>>,
+    outside: Option<&str>,
+) -> PyResult<ReadOptions> {
     if radius.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
         return Err(PyValueError::new_err("radius must be positive and finite"));
     }
     Ok(ReadOptions {
         radius_override: radius,
         simbox: r#box.map(|b| b.get().inner.clone()),
+        outside: match outside {
+            Some(o) => o
+                .parse()
+                .map_err(|e: String| PyValueError::new_err(format!("outside: {e}")))?,
+            None => Default::default(),
+        },
     })
 }
 
 /// Streams the frames of one file or several (in order) as `Frame`s, with the reader of the
 /// command line. `frames` selects as `--frames` does (a slice string "start:stop:step", an
 /// index or a list of indices over all the files). `radius` is for dumps without a size column;
-/// `box` for formats that store none (VTK, .xyzd).
+/// `box` for formats that store none (VTK, .xyzd); `outside="drop"` leaves out the particles
+/// whose centres lie beyond a wall (by default they refuse the frame, as `--outside`).
 #[pyfunction]
-#[pyo3(signature = (path_or_paths, frames = None, radius = None, r#box = None))]
+#[pyo3(signature = (path_or_paths, frames = None, radius = None, r#box = None, outside = None))]
 fn read(
     path_or_paths: &Bound<'_, PyAny>,
     frames: Option<&Bound<'_, PyAny>>,
     radius: Option<f64>,
     r#box: Option<&Bound<'_, PyBox>>,
+    outside: Option<&str>,
 ) -> PyResult<PyReader> {
     let py = path_or_paths.py();
     let given = paths_of(path_or_paths)?;
@@ -996,7 +1008,7 @@ fn read(
         files,
         next_file: 0,
         reader: std::sync::Mutex::new(None),
-        options: read_options(radius, r#box)?,
+        options: read_options(radius, r#box, outside)?,
         last: selection.last_possible(total),
         selection,
         total,
@@ -1537,7 +1549,7 @@ fn analyse_files(
     let options = BatchOptions {
         settings: s.clone(),
         frames: selection_of(frames)?,
-        read: read_options(radius, None)?,
+        read: read_options(radius, None, None)?,
     };
     let (records, rdfs, result) = interruptible(py, threads, |cancel| {
         let mut records = Vec::new();

@@ -530,6 +530,11 @@ fn options(rng: &mut ChaCha8Rng) -> BatchOptions {
         simbox: rng
             .random_bool(0.3)
             .then(|| granpack::SimBox::periodic_cube(9.0)),
+        outside: if rng.random_bool(0.3) {
+            granpack::io::dump::Outside::Drop
+        } else {
+            granpack::io::dump::Outside::Refuse
+        },
     };
     o
 }

@@ -306,3 +306,36 @@ fn defect_11_an_output_path_that_is_a_file_is_named_as_such() {
     );
     assert_refused(&run, &["afile", "is a file, not a folder"]);
 }
+
+/// A centre beyond a wall cannot be: the frame is refused at the particle's line, naming the
+/// face, or with `--outside drop` the particle is left out and counted.
+#[test]
+fn a_particle_beyond_a_wall_is_refused_at_its_line_or_dropped_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n28\nITEM: BOX BOUNDS pp pp ff\n0 3\n0 3\n0 10\nITEM: ATOMS id x y z radius\n".to_string();
+    for i in 0..27 {
+        text += &format!("{} {} {} {} 0.5\n", i + 1, i % 3, i / 3 % 3, 1 + i / 9);
+    }
+    text += "28 1.5 1.5 1e6 0.5\n";
+    let p = write(dir.path(), "outsider.dump", &text);
+    let run = analyse(&["-q"], &[&p]);
+    assert_refused(
+        &run,
+        &[
+            "outsider.dump:37",
+            "particle 28",
+            "non-periodic z faces",
+            "--outside drop",
+        ],
+    );
+    let run = analyse(&["--outside", "drop", "--json"], &[&p]);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("left out 1 particles whose centres lie outside"),
+        "{}",
+        run.stderr
+    );
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(v["frames"][0]["n"], 27);
+}

@@ -27,7 +27,25 @@ pub struct ReadOptions {
     /// The box (`--box`) for formats that store none (VTK, `.xyzd`); formats with a box keep
     /// their own and say so.
     pub simbox: Option<SimBox>,
+    /// What becomes of a particle whose centre lies outside a non-periodic face.
+    pub outside: Outside,
 }
+
+/// A particle whose centre lies beyond a wall (a non-periodic face of the box) cannot be
+/// where the walls are, and its Voronoi cell and its share of the volume are undefined: the
+/// frame is refused, naming the particle and its line, or the particle is left out, counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Outside {
+    #[default]
+    Refuse,
+    Drop,
+}
+
+crate::named::named_choices!(Outside, "outside policy", [Refuse => "refuse", Drop => "drop"]);
+
+/// How far beyond a face a centre may lie before it is outside, relative to the box length:
+/// the rounding of positions and bounds printed to different precisions.
+const FACE_SLACK: f64 = 1e-9;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum PositionKind {
@@ -763,18 +781,21 @@ impl DumpReader {
     /// The frame from its parsed atoms: ids checked, positions in box coordinates and wrapped.
     /// `first_atom_line` locates text atoms; binary ones are located by their index.
     fn assemble(
-        &self,
-        atoms: Vec<Atom>,
+        &mut self,
+        mut atoms: Vec<Atom>,
         columns: &Columns,
         simbox: SimBox,
         timestep: u64,
         frame_index: usize,
         first_atom_line: Option<usize>,
     ) -> Result<Frame, DumpError> {
-        let n = atoms.len();
         // Without an `id` column particles are numbered in file order: nothing to duplicate.
         if columns.id.is_some() {
             self.check_ids(&atoms, first_atom_line)?;
+        } else {
+            for (k, a) in atoms.iter_mut().enumerate() {
+                a.id = k as u64 + 1;
+            }
         }
 
         let l = simbox.lengths();
@@ -812,12 +833,14 @@ impl DumpReader {
                 ),
             ));
         }
+        let (atoms, positions) =
+            self.inside_walls(atoms, positions, &simbox, frame_index, first_atom_line)?;
         let radii: Vec<f64> = atoms
             .par_iter()
             .with_min_len(MIN_LEN)
             .map(|a| a.radius)
             .collect();
-        let mut ids: Vec<u64> = atoms
+        let ids: Vec<u64> = atoms
             .par_iter()
             .with_min_len(MIN_LEN)
             .map(|a| a.id)
@@ -829,9 +852,6 @@ impl DumpReader {
                 .map(|a| a.kind)
                 .collect::<Vec<_>>()
         });
-        if columns.id.is_none() {
-            ids = (1..=n as u64).collect();
-        }
         Ok(Frame {
             source: self.path.clone(),
             index_in_file: frame_index,
@@ -843,6 +863,54 @@ impl DumpReader {
             radii: radii.into(),
             first_row_line: first_atom_line,
         })
+    }
+
+    /// The atoms whose centres lie between the walls: an atom beyond a non-periodic face
+    /// refuses the frame (at its line, or its index in a binary frame), or with
+    /// [`Outside::Drop`] is left out and counted in a warning.
+    fn inside_walls(
+        &mut self,
+        atoms: Vec<Atom>,
+        positions: Vec<[f64; 3]>,
+        simbox: &SimBox,
+        frame_index: usize,
+        first_atom_line: Option<usize>,
+    ) -> Result<(Vec<Atom>, Vec<[f64; 3]>), DumpError> {
+        let l = simbox.lengths();
+        let beyond = |p: &[f64; 3]| {
+            (0..3).find(|&a| {
+                let slack = FACE_SLACK * l[a];
+                !simbox.periodic[a] && (p[a] < simbox.lo[a] - slack || p[a] > simbox.hi[a] + slack)
+            })
+        };
+        let Some(k) = positions.par_iter().position_first(|p| beyond(p).is_some()) else {
+            return Ok((atoms, positions));
+        };
+        let all = atoms.len();
+        if self.options.outside == Outside::Refuse {
+            let a = beyond(&positions[k]).expect("found beyond");
+            let p = positions[k];
+            return Err(self.error(
+                first_atom_line.map(|l| l + k).unwrap_or(0),
+                format!(
+                    "{}particle {} at ({:e}, {:e}, {:e}) lies outside the box's non-periodic {} faces [{:e}, {:e}]: expected every centre between the walls (or {} to leave such particles out, counted)",
+                    if first_atom_line.is_none() { format!("frame {frame_index}, atom {k}: ") } else { String::new() },
+                    atoms[k].id, p[0], p[1], p[2], ["x", "y", "z"][a], simbox.lo[a], simbox.hi[a],
+                    crate::setting::Setting::Outside.with("drop")
+                ),
+            ));
+        }
+        let (kept, kept_positions): (Vec<Atom>, Vec<[f64; 3]>) = atoms
+            .into_iter()
+            .zip(positions)
+            .filter(|(_, p)| beyond(p).is_none())
+            .unzip();
+        self.warnings.push(format!(
+            "{} frame {frame_index}: left out {} particles whose centres lie outside the non-periodic faces",
+            self.path,
+            all - kept.len()
+        ));
+        Ok((kept, kept_positions))
     }
 
     fn read_box(&mut self, spec: &str, header_line: usize) -> Result<SimBox, DumpError> {
