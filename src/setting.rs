@@ -19,6 +19,7 @@ pub enum Setting {
     L,
     ContactTolerance,
     Rattlers,
+    Walls,
     Centres,
     Fast,
     XiMax,
@@ -53,13 +54,14 @@ const OPEN: char = '‹';
 const CLOSE: char = '›';
 
 impl Setting {
-    pub const ALL: [Setting; 31] = [
+    pub const ALL: [Setting; 32] = [
         Setting::Rmax,
         Setting::Dr,
         Setting::Bins,
         Setting::L,
         Setting::ContactTolerance,
         Setting::Rattlers,
+        Setting::Walls,
         Setting::Centres,
         Setting::Fast,
         Setting::XiMax,
@@ -96,6 +98,7 @@ impl Setting {
             Setting::L => "l",
             Setting::ContactTolerance => "contact_tolerance",
             Setting::Rattlers => "rattlers",
+            Setting::Walls => "walls",
             Setting::Centres => "centres",
             Setting::Fast => "fast",
             Setting::XiMax => "xi_max",

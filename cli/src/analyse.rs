@@ -120,6 +120,12 @@ pub struct AnalysisOptions {
         value_parser = contact_count
     )]
     rattlers: Option<u32>,
+    /// A wall the packing touches, repeatable: `z=0` (a plane across z at 0), `z=lo`/`z=hi`
+    /// (the box's faces), `cylinder:AXIS,C1,C2,R`. A particle within r(1 + TOL) of it touches
+    /// it: Z reports wall contacts apart (`wall_contacts`, `z_wall_mean`), and the rattler
+    /// removal counts them.
+    #[arg(long = "walls", visible_alias = "wall", value_name = "WALL")]
+    walls: Vec<granpack::analysis::walls::Wall>,
     /// `xi`: also g(ξ), ξ = |r_ij|/(r_i + r_j) (contact at ξ = 1 for any two sizes), with its
     /// own peak, minimum and CN: the distance variable of polydisperse packings.
     #[arg(long, value_name = "VAR", default_value = "r")]
@@ -194,6 +200,7 @@ impl AnalysisOptions {
             region: self.region.clone(),
             voronoi: self.voronoi,
             rattlers: self.rattlers,
+            walls: self.walls.clone(),
             xi: (self.rdf_variable == RdfVariable::Xi || self.size_classes.is_some()).then(|| {
                 XiSettings {
                     xi_max: self.xi_max,

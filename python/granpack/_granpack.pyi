@@ -136,6 +136,7 @@ def analyse(
     fast: float | None = None,  # the cheapest centres share with relative errors <= fast (like --fast)
     sweep_precision: str | None = None,  # "f64" (default), "f32" or "f32-exact" (like --sweep-precision)
     edge: str | None = None,  # "isotropic" (default) or "guard" (like --edge)
+    walls: Sequence[str] | None = None,  # e.g. ["z=lo"] (like --wall, repeated)
     threads: int | None = None,
 ) -> Analysis: ...
 

@@ -209,6 +209,8 @@ struct Extras {
     sweep_precision: Option<String>,
     /// `edge` as `--edge` (isotropic, guard).
     edge: Option<String>,
+    /// `walls` as `--wall`, one string each (`["z=lo", "cylinder:z,5,5,4.5"]`).
+    walls: Vec<String>,
     voronoi: bool,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
@@ -278,6 +280,7 @@ const ANALYSIS_KEYWORDS: &[&str] = &[
     "fast",
     "sweep_precision",
     "edge",
+    "walls",
 ];
 
 /// The analysis keyword arguments the Python functions take (for their signatures and tests).
@@ -327,6 +330,7 @@ pub(crate) fn analysis_options<'py>(
         centres_seed: opt(get("centres_seed"), "centres_seed")?.unwrap_or(0),
         sweep_precision: opt(get("sweep_precision"), "sweep_precision")?,
         edge: opt(get("edge"), "edge")?,
+        walls: opt(get("walls"), "walls")?.unwrap_or_default(),
         voronoi: opt(get("voronoi"), "voronoi")?.unwrap_or(false),
         rattlers: opt(get("rattlers"), "rattlers")?,
         xi: XiArgs {
@@ -426,6 +430,14 @@ fn settings(
         region,
         voronoi: extras.voronoi,
         rattlers: extras.rattlers,
+        walls: extras
+            .walls
+            .iter()
+            .map(|w| {
+                w.parse()
+                    .map_err(|e: String| PyValueError::new_err(format!("walls: {e}")))
+            })
+            .collect::<PyResult<_>>()?,
         xi: extras.xi.settings()?,
     };
     s.validate()
@@ -1070,6 +1082,7 @@ fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py
         region: p.in_region.is_some(),
         voronoi: p.voronoi.is_some(),
         rattlers: p.rattler.is_some(),
+        walls: false,
         xi: false,
         wigner,
         sampled: false,
@@ -1162,7 +1175,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None)")]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,

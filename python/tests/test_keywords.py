@@ -51,3 +51,18 @@ def test_a_refusal_names_the_setting_as_a_keyword_argument():
     assert "‹" not in str(e.value) and "--neighbours" not in str(e.value)
     with pytest.raises(ValueError, match=r"^fast: the relative error must be in \(0, 1\)"):
         granpack.analyse(frame, fast=2.0)
+
+
+def test_walls_edge_and_outside_match_the_command_line(tmp_path):
+    import json
+    from conftest import run_cli
+
+    path = FIXTURES / "walled_1500.dump"
+    frame = next(iter(granpack.read(str(path), outside="refuse")))
+    a = granpack.analyse(frame, walls=["z=lo", "z=hi"], rattlers=4, edge="guard")
+    cli = json.loads(run_cli("analyse", path, "--json", "--wall", "z=lo", "--wall", "z=hi",
+                             "--rattlers", "--edge", "guard").stdout)["frames"][0]
+    assert a.summary["contacts"] == cli["contacts"] and a.summary["contacts"]["wall_contacts"] > 0
+    assert a.summary["rdf"] == cli["rdf"] and "r_max inside" in a.summary["rdf"]["region"]
+    with pytest.raises(ValueError, match="unknown outside policy `keep`"):
+        granpack.read(str(path), outside="keep")

@@ -144,3 +144,29 @@ pub(super) fn check_scales(frame: &Frame) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// When the rattler removal takes more than half of the particles, the k-core says less about
+/// the packing than about the rule: a bed is held by walls that were not given, or a
+/// frictional packing is stable with fewer than d + 1 contacts.
+pub(super) fn rattler_warning(
+    removed: Option<&super::frame::RattlerSummary>,
+    settings: &super::settings::AnalysisSettings,
+) -> Option<String> {
+    let s = removed.filter(|s| s.rattler_fraction > 0.5)?;
+    let why = if settings.walls.is_empty() {
+        format!(
+            "no walls were given, so a bed's floor holds nothing up (give them with {}, e.g. z=lo)",
+            Setting::Walls
+        )
+    } else {
+        format!(
+            "with friction a sphere is stable on fewer than 4 contacts (try {})",
+            Setting::Rattlers.with(2)
+        )
+    };
+    Some(format!(
+        "the rattler removal (fewer than {} contacts) took {:.1} % of the particles: {why}",
+        s.z_min,
+        100.0 * s.rattler_fraction
+    ))
+}

@@ -31,6 +31,9 @@ pub struct ContactSummary {
     /// Mean and maximum δ/(r_i + r_j) over contacting pairs; negative values are gaps within the tolerance.
     pub mean_overlap_over_d: Option<f64>,
     pub max_overlap_over_d: Option<f64>,
+    /// With walls: the particle–wall contacts, and their mean per particle (not in `z_mean`).
+    pub wall_contacts: Option<usize>,
+    pub z_wall_mean: Option<f64>,
 }
 
 /// Sums in rank order, so the same bytes at any thread count; `mask` picks the particles.
@@ -59,6 +62,8 @@ fn summary_of(
         pairs: ordered / 2,
         mean_overlap_over_d: (ordered > 0).then(|| sum / ordered as f64),
         max_overlap_over_d: (ordered > 0).then_some(max),
+        wall_contacts: None,
+        z_wall_mean: None,
     }
 }
 

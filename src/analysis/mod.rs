@@ -24,6 +24,7 @@ pub mod region;
 pub mod settings;
 pub mod steinhardt;
 pub mod voronoi;
+pub mod walls;
 pub mod wigner;
 pub mod window;
 pub mod xi;

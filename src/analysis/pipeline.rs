@@ -97,8 +97,10 @@ pub(super) fn run(
     let mut candidates = clock.stage(|t| &mut t.bond_list, || bonds(&scope, nb, &pairs, swept))?;
     let mut touching = clock.stage(
         |t| &mut t.contacts,
-        || contacts(settings, &scope, nb, &pairs, &candidates),
+        || contacts(frame, settings, &scope, nb, &pairs, &candidates),
     )?;
+    let removed = touching.rattlers.as_ref().map(|(_, s)| s);
+    warnings.extend(super::checks::rattler_warning(removed, settings));
     let order = clock.stage(
         |t| &mut t.steinhardt,
         || {
@@ -340,8 +342,10 @@ fn bonds(
 }
 
 /// The contacts, read off the bond list when it reaches past the contact range, and their
-/// summary over the ranks that count; then the rattlers, with `--rattlers`.
+/// summary over the ranks that count, with the wall contacts; then the rattlers, with
+/// `--rattlers`, the walls holding the particles that touch them.
 fn contacts(
+    frame: &Frame,
     settings: &AnalysisSettings,
     scope: &Scope,
     nb: &Neighbours,
@@ -357,6 +361,13 @@ fn contacts(
     if let Some(m) = &pairs.mask {
         contacts.summary = contacts.summary_over(m, settings.contacts.tolerance);
     }
+    let walls = wall_contacts_by_rank(frame, settings, nb);
+    if let Some(w) = &walls {
+        let counted = (0..nb.len()).filter(|&r| pairs.mask.as_ref().is_none_or(|m| m[r]));
+        let (sum, n) = counted.fold((0usize, 0usize), |(s, n), r| (s + w[r] as usize, n + 1));
+        contacts.summary.wall_contacts = Some(sum);
+        contacts.summary.z_wall_mean = Some(sum as f64 / n as f64);
+    }
     let rattlers = settings.rattlers.map(|z_min| {
         rattlers(
             z_min,
@@ -364,10 +375,29 @@ fn contacts(
             nb,
             &contacts,
             candidates,
-            pairs.mask.as_deref(),
+            (pairs.mask.as_deref(), walls.as_deref()),
         )
     });
     Ok(Touching { contacts, rattlers })
+}
+
+/// Each rank's contacts with the walls, when walls are given.
+fn wall_contacts_by_rank(
+    frame: &Frame,
+    settings: &AnalysisSettings,
+    nb: &Neighbours,
+) -> Option<Vec<u32>> {
+    if settings.walls.is_empty() {
+        return None;
+    }
+    let by_particle =
+        super::walls::wall_contacts(frame, &settings.walls, settings.contacts.tolerance);
+    Some(
+        (0..nb.len())
+            .into_par_iter()
+            .map(|r| by_particle[nb.origin(nb.point_of_rank(r))])
+            .collect(),
+    )
 }
 
 /// The recursive rattler removal ([`super::rattlers`]) on the contact graph by rank, and Z
@@ -378,7 +408,7 @@ fn rattlers(
     nb: &Neighbours,
     contacts: &Contacts,
     candidates: &Candidates,
-    mask: Option<&[bool]>,
+    (mask, walls): (Option<&[bool]>, Option<&[u32]>),
 ) -> (Vec<bool>, RattlerSummary) {
     let tol = settings.contacts.tolerance;
     let exact = contacts.list.is_some();
@@ -399,7 +429,8 @@ fn rattlers(
                 .collect()
         })
         .collect();
-    let rattler = super::rattlers::rattlers(nb.len(), |r| &partners[r], z_min);
+    let anchored = |r: usize| walls.map_or(0, |w| w[r]);
+    let rattler = super::rattlers::rattlers(nb.len(), |r| &partners[r], anchored, z_min);
     let (mut members, mut rattlers, mut bonds) = (0usize, 0usize, 0usize);
     for r in (0..nb.len()).filter(|&r| mask.is_none_or(|m| m[r])) {
         members += 1;

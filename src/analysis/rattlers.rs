@@ -13,9 +13,17 @@
 
 /// Which particles are rattlers, given each particle's contact list (symmetric: j in i's list
 /// exactly when i is in j's, as contact lists are; repeated entries count as repeated
-/// contacts). `neighbours(i)` lists i's contacts.
-pub fn rattlers<'a>(n: usize, neighbours: impl Fn(usize) -> &'a [u32], z_min: u32) -> Vec<bool> {
-    let mut degree: Vec<u32> = (0..n).map(|i| neighbours(i).len() as u32).collect();
+/// contacts). `neighbours(i)` lists i's contacts, `anchored(i)` counts its contacts with
+/// walls, which hold whatever is removed: a wall is the k-core's permanent member.
+pub fn rattlers<'a>(
+    n: usize,
+    neighbours: impl Fn(usize) -> &'a [u32],
+    anchored: impl Fn(usize) -> u32,
+    z_min: u32,
+) -> Vec<bool> {
+    let mut degree: Vec<u32> = (0..n)
+        .map(|i| neighbours(i).len() as u32 + anchored(i))
+        .collect();
     let mut rattler = vec![false; n];
     // A stack of particles found below z_min, each removed once.
     let mut stack: Vec<usize> = (0..n).filter(|&i| degree[i] < z_min).collect();
@@ -82,7 +90,7 @@ mod tests {
         }
         edges.extend([(5, 0), (5, 1), (5, 2), (5, 6)]);
         let adj = graph(7, &edges);
-        let r = rattlers(7, |i| &adj[i], 4);
+        let r = rattlers(7, |i| &adj[i], |_| 0, 4);
         assert_eq!(r, vec![false, false, false, false, false, true, true]);
         assert_eq!(r, by_rounds(&adj, 4));
     }
@@ -101,12 +109,38 @@ mod tests {
             let adj = graph(n, &edges);
             for z in [1, 3, 4, 6] {
                 assert_eq!(
-                    rattlers(n, |i| &adj[i], z),
+                    rattlers(n, |i| &adj[i], |_| 0, z),
                     by_rounds(&adj, z),
                     "case {case}, z {z}"
                 );
             }
         }
+    }
+
+    /// A floor layer: a square of four particles, each touching its two neighbours in the
+    /// square and the floor, is a rattler set without the floor (2 contacts each) and stable
+    /// with it counted at z_min 3; a particle on top of them touching all four stays too.
+    #[test]
+    fn wall_contacts_hold_a_floor_layer() {
+        let adj = graph(
+            5,
+            &[
+                (0, 1),
+                (1, 2),
+                (2, 3),
+                (3, 0),
+                (4, 0),
+                (4, 1),
+                (4, 2),
+                (4, 3),
+            ],
+        );
+        assert!(rattlers(5, |i| &adj[i], |_| 0, 4).iter().all(|&r| r));
+        let floor = |i: usize| (i < 4) as u32;
+        assert!(rattlers(5, |i| &adj[i], floor, 4).iter().all(|&r| !r));
+        // Without the top particle each floor particle has 2 + 1 < 4: all rattlers.
+        let square = graph(4, &[(0, 1), (1, 2), (2, 3), (3, 0)]);
+        assert!(rattlers(4, |i| &square[i], floor, 4).iter().all(|&r| r));
     }
 
     #[test]
@@ -116,9 +150,9 @@ mod tests {
             .flat_map(|i| [(i, (i + 1) % 6), (i, (i + 2) % 6)])
             .collect();
         let adj = graph(6, &edges);
-        assert!(rattlers(6, |i| &adj[i], 4).iter().all(|&r| !r));
+        assert!(rattlers(6, |i| &adj[i], |_| 0, 4).iter().all(|&r| !r));
         let lone = graph(3, &[]);
-        assert!(rattlers(3, |i| &lone[i], 4).iter().all(|&r| r));
-        assert!(rattlers(3, |i| &lone[i], 0).iter().all(|&r| !r));
+        assert!(rattlers(3, |i| &lone[i], |_| 0, 4).iter().all(|&r| r));
+        assert!(rattlers(3, |i| &lone[i], |_| 0, 0).iter().all(|&r| !r));
     }
 }

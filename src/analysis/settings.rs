@@ -28,6 +28,9 @@ pub struct AnalysisSettings {
     /// g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r); per size-class pair when classes are given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xi: Option<XiSettings>,
+    /// Walls whose contacts count for the contact numbers and the rattler removal.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<super::walls::Wall>,
 }
 
 /// A setting out of its range. Each front end names the setting ([`SettingsError::setting`]) in

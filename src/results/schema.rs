@@ -80,6 +80,8 @@ pub enum When {
     Voronoi,
     /// `--rattlers`.
     Rattlers,
+    /// `--wall`.
+    Walls,
     /// `--rdf-variable xi` or `--size-classes`.
     Xi,
     /// `--size-classes`.
@@ -102,6 +104,7 @@ impl When {
             When::Region => a.region.is_some(),
             When::Voronoi => a.voronoi.is_some(),
             When::Rattlers => a.rattlers.is_some(),
+            When::Walls => a.contacts.wall_contacts.is_some(),
             When::Xi => a.xi.is_some(),
             When::SizeClasses => a.xi.as_ref().is_some_and(|x| !x.pairs.is_empty()),
             When::Wigner => !a.particles.averaged_w.is_empty(),
@@ -120,6 +123,7 @@ pub struct Layout {
     pub region: bool,
     pub voronoi: bool,
     pub rattlers: bool,
+    pub walls: bool,
     pub xi: bool,
     /// ŵ_l asked for (`--w`).
     pub wigner: bool,
@@ -142,6 +146,7 @@ impl Layout {
             region: settings.region.is_some(),
             voronoi: settings.voronoi,
             rattlers: settings.rattlers.is_some(),
+            walls: !settings.walls.is_empty(),
             xi: settings.xi.is_some(),
             wigner: settings.steinhardt.wigner,
             sampled: settings.rdf.centres.is_some(),
@@ -155,6 +160,7 @@ impl Layout {
             region: record.get("region").is_some_and(Value::is_object),
             voronoi: record.get("voronoi").is_some_and(Value::is_object),
             rattlers: record["contacts"].get("z_non_rattler").is_some(),
+            walls: record["contacts"].get("wall_contacts").is_some(),
             xi: record.get("xi").is_some_and(Value::is_object),
             wigner: record["steinhardt"]
                 .as_object()
@@ -170,6 +176,7 @@ impl Layout {
             region: true,
             voronoi: true,
             rattlers: true,
+            walls: true,
             xi: true,
             wigner: true,
             sampled: true,
@@ -182,6 +189,7 @@ impl Layout {
             When::Region => self.region,
             When::Voronoi => self.voronoi,
             When::Rattlers => self.rattlers,
+            When::Walls => self.walls,
             When::Xi | When::SizeClasses => self.xi,
             When::Wigner => self.wigner,
             When::Sampled => self.sampled,
@@ -503,6 +511,8 @@ pub const CONTACTS: &[Field] = &[
     only(When::Sampled, json_only("sampled_particles", "count", "particles the contact and bond-order numbers are over with ‹centres›: a random sample of the analysed particles, the same share as g(r)'s centres", |s| json!(sample(s).particles))),
     only(When::Sampled, json_only("sampled_from", "count", "analysed particles the sample was drawn from", |s| json!(sample(s).eligible))),
     only(When::Sampled, column("z_mean_se", "z_mean_se", "1", PARTICLE_SE_DEFINITION, |s| num(sample(s).z_mean_se))),
+    only(When::Walls, column("wall_contacts", "wall_contacts", "count", "contacts of the analysed particles with the walls given: a centre within r (1 + contact_tolerance) of a wall (not in z_mean)", |s| json!(s.a().contacts.wall_contacts))),
+    only(When::Walls, column("z_wall_mean", "z_wall_mean", "1", "wall contacts per analysed particle", |s| opt(s.a().contacts.z_wall_mean))),
     only(When::Rattlers, column("rattler_z_min", "rattler_z_min", "count", "rattler threshold: particles with fewer contacts are removed, recursively, until every remaining one has at least this many among the remaining (default 4 = d + 1, frictionless spheres)", |s| json!(rattlers(s).z_min))),
     only(When::Rattlers, column("rattler_fraction", "rattler_fraction", "1", "fraction of the analysed particles removed as rattlers", |s| num(rattlers(s).rattler_fraction))),
     only(When::Rattlers, charted(
@@ -1225,6 +1235,7 @@ pub fn markdown() -> String {
                 When::Region => " (with `‹region›`)",
                 When::Voronoi => " (with `‹voronoi›`)",
                 When::Rattlers => " (with `‹rattlers›`)",
+                When::Walls => " (with `‹walls›`)",
                 When::Xi => " (with `‹rdf_variable=xi›`)",
                 When::SizeClasses => " (with `‹size_classes›`)",
                 When::Wigner => " (with `‹w›`)",

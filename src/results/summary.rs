@@ -41,6 +41,9 @@ pub struct SummarySettings {
     pub dr: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dxi: Option<f64>,
+    /// The edge correction when not the default (`guard`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge: Option<String>,
     /// The frame selection (`::10`).
     pub frames: String,
     pub l: Vec<usize>,
@@ -55,6 +58,8 @@ pub struct SummarySettings {
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub voronoi: bool,
     pub w: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub xi_max: Option<f64>,
 }
@@ -69,6 +74,7 @@ impl SummarySettings {
                 Bins::Width(w) => w.to_string(),
             },
             dxi: s.xi.as_ref().map(|x| x.dxi),
+            edge: (!s.rdf.edge.is_isotropic()).then(|| s.rdf.edge.to_string()),
             frames,
             l: s.steinhardt.ls.clone(),
             neighbours: s.steinhardt.rule.to_string(),
@@ -82,6 +88,7 @@ impl SummarySettings {
                 .map(|c| c.to_string()),
             voronoi: s.voronoi,
             w: s.steinhardt.wigner,
+            walls: s.walls.iter().map(|w| w.to_string()).collect(),
             xi_max: s.xi.as_ref().map(|x| x.xi_max),
         }
     }
@@ -90,6 +97,19 @@ impl SummarySettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Settings with every optional field of the summary's settings written.
+    fn every_option() -> AnalysisSettings {
+        let mut s = AnalysisSettings {
+            voronoi: true,
+            rattlers: Some(4),
+            region: Some("box:0,1,0,1,0,1".parse().unwrap()),
+            walls: vec!["z=lo".parse().unwrap()],
+            ..AnalysisSettings::default()
+        };
+        s.rdf.edge = crate::analysis::rdf::EdgeCorrection::Guard;
+        s
+    }
 
     #[test]
     fn fields_are_written_in_the_order_of_a_json_map() {
@@ -102,7 +122,7 @@ mod tests {
             frame_statistics: Some(Value::Null),
             frames: Vec::new(),
             granpack: "0".into(),
-            settings: SummarySettings::of(&AnalysisSettings::default(), "::".into()),
+            settings: SummarySettings::of(&every_option(), "::".into()),
         };
         let text = serde_json::to_string(&s).unwrap();
         let as_map: serde_json::Map<String, Value> = serde_json::from_str(&text).unwrap();

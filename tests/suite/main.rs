@@ -25,6 +25,7 @@ mod sim;
 mod tilted;
 mod unix;
 mod voronoi_regions;
+mod walls;
 
 /// The repository's top folder, which the relative paths of the tests (fixtures/…, docs/…)
 /// start from: the tests belong to the command line's package, in cli/.
