@@ -117,6 +117,7 @@ pub fn analyse_files(
         last: options.frames.last_possible(total),
         index: 0,
         time_order: TimeOrder::default(),
+        sizes: SizeDrift::default(),
         on_frame,
         result,
     };
@@ -165,6 +166,39 @@ impl TimeOrder {
         }
         self.last = Some((frame.timestep, here));
         warning
+    }
+}
+
+/// How far apart two frames' mean diameters may be before their summed g(r) is warned about:
+/// the sum bins every frame alike, in the first frame's units of d.
+const DIAMETER_DRIFT: f64 = 0.01;
+
+/// The frames' mean diameters, compared with the first frame's.
+#[derive(Default)]
+struct SizeDrift {
+    first: Option<(f64, String)>,
+    said: bool,
+}
+
+impl SizeDrift {
+    /// The warning for `frame` when it is the first whose mean diameter differs from the
+    /// first frame's by more than [`DIAMETER_DRIFT`].
+    fn see(&mut self, frame: &crate::frame::Frame) -> Option<String> {
+        let d = frame.mean_diameter();
+        let Some((d0, at)) = &self.first else {
+            self.first = Some((d, format!("{} frame {}", frame.source, frame.index_in_file)));
+            return None;
+        };
+        if self.said || ((d - d0) / d0).abs() <= DIAMETER_DRIFT {
+            return None;
+        }
+        self.said = true;
+        Some(format!(
+            "the mean diameter changes from {d0:e} ({at}) to {d:e} ({} frame {}), by more than {} %: the g(r) summed over the frames (`all`, combined_rdf) bins every frame alike, so its peaks blur; read each frame's g(r), or sum frames of one size",
+            frame.source,
+            frame.index_in_file,
+            100.0 * DIAMETER_DRIFT
+        ))
     }
 }
 
@@ -242,6 +276,7 @@ struct Run<'a> {
     /// The next frame's index over all the files.
     index: usize,
     time_order: TimeOrder,
+    sizes: SizeDrift,
     on_frame: &'a mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
     result: BatchResult,
 }
@@ -301,6 +336,7 @@ impl Run<'_> {
                 self.index += 1;
                 continue;
             }
+            self.result.warnings.extend(self.sizes.see(&frame));
             let at = AnalysedAt {
                 index: self.index,
                 read_seconds,

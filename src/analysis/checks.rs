@@ -170,3 +170,33 @@ pub(super) fn rattler_warning(
         100.0 * s.rattler_fraction
     ))
 }
+
+/// Radii spread wider than this (largest over smallest) put the contact peaks of the size
+/// pairs at different r, so that g(r)'s first minimum can fall between two of them.
+pub const SIZE_SPREAD: f64 = 1.05;
+
+/// The note for a polydisperse frame analysed in r alone: the first minimum of g(r) and the
+/// CN read at it are then not the shell's (a three-size bed's "first minimum" is the gap
+/// between the two smallest pairs' contact peaks), while g(ξ) puts every pair's contact at
+/// ξ = 1.
+pub(super) fn size_spread_warning(
+    frame: &Frame,
+    settings: &super::settings::AnalysisSettings,
+) -> Option<String> {
+    if settings.xi.is_some() {
+        return None;
+    }
+    let (lo, hi) = frame
+        .radii
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
+    let spread = hi / lo;
+    (spread > SIZE_SPREAD).then(|| {
+        format!(
+            "the radii span {spread:.2}:1, so the contact peaks of the size pairs lie at different r and g(r)'s first minimum (and the CN read there) can fall between two of them: read the peak, minimum and CN of g(ξ), ξ = |r_ij|/(r_i + r_j) ({})",
+            Setting::RdfVariable.with("xi")
+        )
+    })
+}

@@ -79,6 +79,7 @@ pub(super) fn run(
 ) -> Result<FrameAnalysis, AnalysisError> {
     let mut warnings = Vec::new();
     let scope = scope(frame, settings, &mut warnings)?;
+    warnings.extend(super::checks::size_spread_warning(frame, settings));
     let mut clock = Clock {
         times: StageTimes::default(),
         started: Instant::now(),

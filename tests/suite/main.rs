@@ -22,6 +22,7 @@ mod reader;
 mod schema_names;
 mod shard_merge;
 mod sim;
+mod sizes;
 mod tilted;
 mod unix;
 mod voronoi_regions;
