@@ -20,6 +20,8 @@ pub enum Setting {
     ContactTolerance,
     Rattlers,
     Walls,
+    Profile,
+    ProfileRange,
     Centres,
     Fast,
     XiMax,
@@ -54,7 +56,7 @@ const OPEN: char = '‹';
 const CLOSE: char = '›';
 
 impl Setting {
-    pub const ALL: [Setting; 32] = [
+    pub const ALL: [Setting; 34] = [
         Setting::Rmax,
         Setting::Dr,
         Setting::Bins,
@@ -62,6 +64,8 @@ impl Setting {
         Setting::ContactTolerance,
         Setting::Rattlers,
         Setting::Walls,
+        Setting::Profile,
+        Setting::ProfileRange,
         Setting::Centres,
         Setting::Fast,
         Setting::XiMax,
@@ -99,6 +103,8 @@ impl Setting {
             Setting::ContactTolerance => "contact_tolerance",
             Setting::Rattlers => "rattlers",
             Setting::Walls => "walls",
+            Setting::Profile => "profile",
+            Setting::ProfileRange => "profile_range",
             Setting::Centres => "centres",
             Setting::Fast => "fast",
             Setting::XiMax => "xi_max",

@@ -126,6 +126,19 @@ pub struct AnalysisOptions {
     /// removal counts them.
     #[arg(long = "walls", visible_alias = "wall", value_name = "WALL")]
     walls: Vec<granpack::analysis::walls::Wall>,
+    /// The packing in slices along an axis, `AXIS:WIDTH` (e.g. `z:0.25d`): per slice the
+    /// exact solid fraction, number density, mean Z and q6 (and local φ with `--voronoi`), in
+    /// the summary's `profile` and profile.csv.
+    #[arg(long, value_name = "AXIS:WIDTH")]
+    profile: Option<String>,
+    /// The part of the axis `--profile` covers, `LO,HI` (file units or `…d`; default the box).
+    #[arg(
+        long,
+        value_name = "LO,HI",
+        requires = "profile",
+        allow_hyphen_values = true
+    )]
+    profile_range: Option<String>,
     /// `xi`: also g(ξ), ξ = |r_ij|/(r_i + r_j) (contact at ξ = 1 for any two sizes), with its
     /// own peak, minimum and CN: the distance variable of polydisperse packings.
     #[arg(long, value_name = "VAR", default_value = "r")]
@@ -201,6 +214,17 @@ impl AnalysisOptions {
             voronoi: self.voronoi,
             rattlers: self.rattlers,
             walls: self.walls.clone(),
+            profile: self
+                .profile
+                .as_deref()
+                .map(|p| {
+                    granpack::analysis::profile::ProfileSettings::parse(
+                        p,
+                        self.profile_range.as_deref(),
+                    )
+                })
+                .transpose()
+                .map_err(anyhow::Error::msg)?,
             xi: (self.rdf_variable == RdfVariable::Xi || self.size_classes.is_some()).then(|| {
                 XiSettings {
                     xi_max: self.xi_max,
@@ -310,6 +334,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let mut rdf_file = None;
     let mut particles_file = None;
     let mut xi_file: Option<AtomicFile> = None;
+    let mut profile_file: Option<AtomicFile> = None;
     // Held to the end: the folder is this run's while it writes.
     let mut _out_lock = None;
     if let Some(dir) = &a.out {
@@ -324,6 +349,11 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         )?;
         rdf_file = Some(r);
         particles_file = Some(p);
+        if options.settings.profile.is_some() {
+            let mut p = AtomicFile::create(dir.join("profile.csv"))?;
+            writeln!(p, "{}", granpack::results::PROFILE_CSV_HEADER)?;
+            profile_file = Some(p);
+        }
         if options.settings.xi.is_some() {
             let mut x = AtomicFile::create(dir.join("rdf_xi.csv"))?;
             writeln!(x, "{XI_CSV_HEADER}")?;
@@ -370,6 +400,9 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             if let (Some(w), Some(x)) = (xi_file.as_mut(), f.analysis.xi.as_ref()) {
                 write_xi_rows(w, &f.index.to_string(), x)?;
+            }
+            if let (Some(w), Some(p)) = (profile_file.as_mut(), f.analysis.profile.as_ref()) {
+                granpack::results::write_profile_rows(w, &f.index.to_string(), p)?;
             }
             records.push(frame_json(f.index, f.analysis));
             if part.is_some() {
@@ -448,6 +481,9 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         particles_file.take().unwrap().commit()?;
         if let Some(x) = xi_file.take() {
             x.commit()?;
+        }
+        if let Some(p) = profile_file.take() {
+            p.commit()?;
         }
         let mut m = AtomicFile::create(dir.join("metrics.csv"))?;
         m.write_all(table.as_bytes())?;

@@ -137,6 +137,8 @@ def analyse(
     sweep_precision: str | None = None,  # "f64" (default), "f32" or "f32-exact" (like --sweep-precision)
     edge: str | None = None,  # "isotropic" (default) or "guard" (like --edge)
     walls: Sequence[str] | None = None,  # e.g. ["z=lo"] (like --wall, repeated)
+    profile: str | None = None,  # e.g. "z:0.25d" (like --profile)
+    profile_range: str | None = None,  # e.g. "0,7d" (like --profile-range)
     threads: int | None = None,
 ) -> Analysis: ...
 

@@ -211,6 +211,9 @@ struct Extras {
     edge: Option<String>,
     /// `walls` as `--wall`, one string each (`["z=lo", "cylinder:z,5,5,4.5"]`).
     walls: Vec<String>,
+    /// `profile`, `profile_range` as `--profile`, `--profile-range` (`"z:0.25d"`, `"0,7d"`).
+    profile: Option<String>,
+    profile_range: Option<String>,
     voronoi: bool,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
@@ -281,6 +284,8 @@ const ANALYSIS_KEYWORDS: &[&str] = &[
     "sweep_precision",
     "edge",
     "walls",
+    "profile",
+    "profile_range",
 ];
 
 /// The analysis keyword arguments the Python functions take (for their signatures and tests).
@@ -331,6 +336,8 @@ pub(crate) fn analysis_options<'py>(
         sweep_precision: opt(get("sweep_precision"), "sweep_precision")?,
         edge: opt(get("edge"), "edge")?,
         walls: opt(get("walls"), "walls")?.unwrap_or_default(),
+        profile: opt(get("profile"), "profile")?,
+        profile_range: opt(get("profile_range"), "profile_range")?,
         voronoi: opt(get("voronoi"), "voronoi")?.unwrap_or(false),
         rattlers: opt(get("rattlers"), "rattlers")?,
         xi: XiArgs {
@@ -438,6 +445,17 @@ fn settings(
                     .map_err(|e: String| PyValueError::new_err(format!("walls: {e}")))
             })
             .collect::<PyResult<_>>()?,
+        profile: extras
+            .profile
+            .as_deref()
+            .map(|p| {
+                granpack::analysis::profile::ProfileSettings::parse(
+                    p,
+                    extras.profile_range.as_deref(),
+                )
+            })
+            .transpose()
+            .map_err(|e| PyValueError::new_err(format!("profile: {e}")))?,
         xi: extras.xi.settings()?,
     };
     s.validate()
@@ -1175,7 +1193,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None)")]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None, profile=None, profile_range=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,

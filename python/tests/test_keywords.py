@@ -66,3 +66,14 @@ def test_walls_edge_and_outside_match_the_command_line(tmp_path):
     assert a.summary["rdf"] == cli["rdf"] and "r_max inside" in a.summary["rdf"]["region"]
     with pytest.raises(ValueError, match="unknown outside policy `keep`"):
         granpack.read(str(path), outside="keep")
+
+
+def test_a_profile_matches_the_command_line():
+    import json
+    from conftest import run_cli
+
+    path = FIXTURES / "fcc_4.dump"
+    a = granpack.analyse(next(iter(granpack.read(str(path)))), profile="z:0.3d", profile_range="0,3d")
+    cli = json.loads(run_cli("analyse", path, "--json", "--profile", "z:0.3d",
+                             "--profile-range", "0,3d").stdout)["frames"][0]
+    assert a.summary["profile"] == cli["profile"] and len(a.summary["profile"]["slices"]) == 10

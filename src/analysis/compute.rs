@@ -29,13 +29,26 @@ impl FrameAnalysis {
             }) => super::fast::compute(frame, settings, t, seed, cancel),
             _ => super::pipeline::run(frame, settings, cancel),
         };
-        analysis.map_err(|e| match e {
+        let mut analysis = analysis.map_err(|e| match e {
             // A refusal in mean diameters names the particle that sets them, if one does.
             AnalysisError::Refused(m) => match size_outlier_note(frame) {
                 Some(note) => AnalysisError::Refused(format!("{m}; {note}")),
                 None => AnalysisError::Refused(m),
             },
             other => other,
-        })
+        })?;
+        if let Some(p) = &settings.profile {
+            let t = &analysis.particles;
+            let of = super::profile::Particles {
+                positions: &t.positions,
+                radii: &t.radii,
+                contacts: &t.contacts,
+                q6: t.orders.iter().find(|o| o.0 == 6).map(|o| o.1.as_slice()),
+                local_phi: t.voronoi.as_ref().map(|v| v.local_phi.as_slice()),
+            };
+            let d = frame.mean_diameter();
+            analysis.profile = Some(super::profile::profile(&of, &frame.simbox, d, p)?);
+        }
+        Ok(analysis)
     }
 }

@@ -231,6 +231,8 @@ pub struct FrameAnalysis {
     pub fast: Option<FastChoice>,
     /// g(ξ) and the size classes (with `--rdf-variable xi` or `--size-classes`).
     pub xi: Option<XiRdf>,
+    /// The packing in slices along an axis (with `--profile`).
+    pub profile: Option<super::profile::Profile>,
     /// Things the user should know about the numbers (e.g. an unevenly filled box).
     pub warnings: Vec<String>,
 }

@@ -75,6 +75,7 @@ pub(super) fn gather(
         voronoi: voronoi_summary,
         rattlers: touching.rattlers.map(|(_, s)| s),
         xi,
+        profile: None,
         sample: particle_sample,
         fast: None,
         warnings,

@@ -18,6 +18,7 @@ mod gather;
 pub mod lone;
 mod made;
 mod pipeline;
+pub mod profile;
 pub mod rattlers;
 pub mod rdf;
 pub mod region;

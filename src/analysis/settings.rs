@@ -31,6 +31,9 @@ pub struct AnalysisSettings {
     /// Walls whose contacts count for the contact numbers and the rattler removal.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<super::walls::Wall>,
+    /// The packing in slices along an axis.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<super::profile::ProfileSettings>,
 }
 
 /// A setting out of its range. Each front end names the setting ([`SettingsError::setting`]) in

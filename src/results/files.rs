@@ -66,6 +66,36 @@ fn write_histogram_rows<W: Write>(
     Ok(())
 }
 
+/// Header of profile.csv: one row per frame and slice (lengths in file units; empty where a
+/// slice has no particle).
+pub const PROFILE_CSV_HEADER: &str =
+    "frame,axis,lo,hi,phi,particles,number_density,z_mean,q6_mean,local_phi_mean";
+
+/// Rows of profile.csv for one frame's profile.
+pub fn write_profile_rows<W: Write>(
+    w: &mut W,
+    frame: &str,
+    p: &crate::analysis::profile::Profile,
+) -> io::Result<()> {
+    let o = |v: Option<f64>| v.map(f).unwrap_or_default();
+    for s in &p.slices {
+        writeln!(
+            w,
+            "{frame},{},{},{},{},{},{},{},{},{}",
+            p.axis,
+            f(s.lo),
+            f(s.hi),
+            f(s.phi),
+            s.particles,
+            f(s.number_density),
+            o(s.z_mean),
+            o(s.q6_mean),
+            o(s.local_phi_mean)
+        )?;
+    }
+    Ok(())
+}
+
 /// Header of rdf_xi.csv: g(ξ) overall (`pair` = all) and per class pair (`a-b`, centre class a).
 pub const XI_CSV_HEADER: &str = "frame,pair,xi_lo,xi_hi,xi_mid,pairs_ordered,ideal_pairs,g,n_xi";
 

@@ -82,6 +82,8 @@ pub enum When {
     Rattlers,
     /// `--wall`.
     Walls,
+    /// `--profile`.
+    Profile,
     /// `--rdf-variable xi` or `--size-classes`.
     Xi,
     /// `--size-classes`.
@@ -105,6 +107,7 @@ impl When {
             When::Voronoi => a.voronoi.is_some(),
             When::Rattlers => a.rattlers.is_some(),
             When::Walls => a.contacts.wall_contacts.is_some(),
+            When::Profile => a.profile.is_some(),
             When::Xi => a.xi.is_some(),
             When::SizeClasses => a.xi.as_ref().is_some_and(|x| !x.pairs.is_empty()),
             When::Wigner => !a.particles.averaged_w.is_empty(),
@@ -190,6 +193,7 @@ impl Layout {
             When::Voronoi => self.voronoi,
             When::Rattlers => self.rattlers,
             When::Walls => self.walls,
+            When::Profile => false,
             When::Xi | When::SizeClasses => self.xi,
             When::Wigner => self.wigner,
             When::Sampled => self.sampled,
@@ -366,6 +370,7 @@ pub const FRAME: &[Field] = &[
         "pairs at distance 0 (their bonds are left out of the bond order)",
         |s| json!(s.a().info.coincident_pairs),
     ),
+    only(When::Profile, json_only("profile", "mixed", "slices along an axis: axis, width (file length), and per slice lo, hi (file length), phi (sphere volume inside the slice over its volume, exact: a sphere cut by a face counts with its part inside), particles and number_density (centres in the slice; file length^-3), z_mean, q6_mean and local_phi_mean (‹voronoi›) over those particles", |s| json!(s.a().profile))),
     only(
         When::Warnings,
         json_only(
@@ -1236,6 +1241,7 @@ pub fn markdown() -> String {
                 When::Voronoi => " (with `‹voronoi›`)",
                 When::Rattlers => " (with `‹rattlers›`)",
                 When::Walls => " (with `‹walls›`)",
+                When::Profile => " (with `‹profile›`)",
                 When::Xi => " (with `‹rdf_variable=xi›`)",
                 When::SizeClasses => " (with `‹size_classes›`)",
                 When::Wigner => " (with `‹w›`)",

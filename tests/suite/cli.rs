@@ -353,3 +353,66 @@ fn coincident_particles_are_warned_about_on_stderr() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("1 pairs of particles at distance 0"));
 }
+
+/// `--profile`: the slices' exact solid fractions average to the crystal's φ, profile.csv holds
+/// the summary's slices, and `--profile-range` limits them.
+#[test]
+fn a_profile_of_a_crystal_averages_to_its_phi_and_is_written_as_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let o = granpack()
+        .args([
+            "analyse",
+            "-q",
+            &fixture("fcc_4.dump"),
+            "--profile",
+            "z:0.3d",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let f = &v["frames"][0];
+    let slices = f["profile"]["slices"].as_array().unwrap();
+    let (lo, hi) = (
+        f["box_lo"][2].as_f64().unwrap(),
+        f["box_hi"][2].as_f64().unwrap(),
+    );
+    let mean: f64 = slices
+        .iter()
+        .map(|s| {
+            s["phi"].as_f64().unwrap() * (s["hi"].as_f64().unwrap() - s["lo"].as_f64().unwrap())
+        })
+        .sum::<f64>()
+        / (hi - lo);
+    assert!(
+        (mean - f["phi_nominal"].as_f64().unwrap()).abs() < 1e-9,
+        "{mean}"
+    );
+    let csv = std::fs::read_to_string(out.join("profile.csv")).unwrap();
+    assert!(csv.starts_with("frame,axis,lo,hi,phi,"));
+    assert_eq!(csv.lines().count(), slices.len() + 1);
+    let o = granpack()
+        .args([
+            "analyse",
+            "--json",
+            &fixture("fcc_4.dump"),
+            "--profile",
+            "z:0.5d",
+            "--profile-range",
+            "1d,2d",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["frames"][0]["profile"]["slices"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+}
