@@ -126,12 +126,13 @@ pub struct AnalysisOptions {
     /// removal counts them.
     #[arg(long = "walls", visible_alias = "wall", value_name = "WALL")]
     walls: Vec<granpack::analysis::walls::Wall>,
-    /// The packing in slices along an axis, `AXIS:WIDTH` (e.g. `z:0.25d`): per slice the
-    /// exact solid fraction, number density, mean Z and q6 (and local φ with `--voronoi`), in
-    /// the summary's `profile` and profile.csv.
-    #[arg(long, value_name = "AXIS:WIDTH")]
+    /// The packing in slices across an axis, `AXIS:WIDTH` (e.g. `z:0.25d`), or in shells about
+    /// a line, `radial:AXIS,C1,C2,WIDTH`: per bin the exact solid fraction, number density,
+    /// mean Z and q6 (and local φ with `--voronoi`), in the summary's `profile` and profile.csv.
+    #[arg(long, value_name = "AXIS:WIDTH|radial:AXIS,C1,C2,WIDTH")]
     profile: Option<String>,
-    /// The part of the axis `--profile` covers, `LO,HI` (file units or `…d`; default the box).
+    /// The part `--profile` covers, `LO,HI` (file units or `…d`): along the axis (default the
+    /// box), or distances from the line (default out to the nearest face across).
     #[arg(
         long,
         value_name = "LO,HI",

@@ -370,7 +370,7 @@ pub const FRAME: &[Field] = &[
         "pairs at distance 0 (their bonds are left out of the bond order)",
         |s| json!(s.a().info.coincident_pairs),
     ),
-    only(When::Profile, json_only("profile", "mixed", "slices along an axis: axis, width (file length), and per slice lo, hi (file length), phi (sphere volume inside the slice over its volume, exact: a sphere cut by a face counts with its part inside), particles and number_density (centres in the slice; file length^-3), z_mean, q6_mean and local_phi_mean (‹voronoi›) over those particles", |s| json!(s.a().profile))),
+    only(When::Profile, json_only("profile", "mixed", "slices across an axis (axis `z`) or shells about a line (axis `radial z`): axis, width (file length), and per bin lo, hi (file length, along the axis or from the line), phi (sphere volume inside the slice over its volume, exact: a sphere cut by a face counts with its part inside), particles and number_density (centres in the slice; file length^-3), z_mean, q6_mean and local_phi_mean (‹voronoi›) over those particles", |s| json!(s.a().profile))),
     only(
         When::Warnings,
         json_only(

@@ -415,4 +415,34 @@ fn a_profile_of_a_crystal_averages_to_its_phi_and_is_written_as_csv() {
             .len(),
         2
     );
+    // Shells about the box's axis: out to the nearest face, their mean φ is the crystal's
+    // within what the cylinder's edge cuts.
+    let c = (hi - lo) / 2.0;
+    let radial = format!("radial:z,{c},{c},0.25d");
+    let o = granpack()
+        .args([
+            "analyse",
+            "--json",
+            &fixture("fcc_4.dump"),
+            "--profile",
+            &radial,
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let p = &v["frames"][0]["profile"];
+    assert_eq!(p["axis"], "radial z");
+    let (mut solid, mut volume) = (0.0, 0.0);
+    for s in p["slices"].as_array().unwrap() {
+        let (a, b) = (s["lo"].as_f64().unwrap(), s["hi"].as_f64().unwrap());
+        let v = std::f64::consts::PI * (b * b - a * a);
+        solid += s["phi"].as_f64().unwrap() * v;
+        volume += v;
+    }
+    let phi = f["phi_nominal"].as_f64().unwrap();
+    assert!(
+        (solid / volume - phi).abs() < 0.03,
+        "{} against {phi}",
+        solid / volume
+    );
 }
