@@ -9,46 +9,67 @@
 
 use std::fmt;
 
-/// A setting of an analysis, a scene or a study, by the name its keyword has in every front
-/// end (the command line's flag is this name with `-` for `_`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Setting {
-    Rmax,
-    Dr,
-    Bins,
-    L,
-    ContactTolerance,
-    Rattlers,
-    Walls,
-    Profile,
-    ProfileRange,
-    Centres,
-    Fast,
-    XiMax,
-    Dxi,
-    RdfVariable,
-    SizeClasses,
-    SweepPrecision,
-    Edge,
-    Neighbours,
-    Region,
-    Voronoi,
-    Positions,
+/// Declares the settings once: the enum, [`Setting::ALL`] and [`Setting::key`].
+macro_rules! settings {
+    ($($(#[$doc:meta])* $variant:ident => $key:literal,)+) => {
+        /// A setting of an analysis, a scene or a study, by the name its keyword has in every
+        /// front end (the command line's flag is this name with `-` for `_`).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Setting {
+            $($(#[$doc])* $variant,)+
+        }
+
+        impl Setting {
+            /// Every setting, in the order of its declaration.
+            pub const ALL: &'static [Setting] = &[$(Setting::$variant),+];
+
+            /// The keyword: Python's spelling, and the command line's with `-` for `_`.
+            pub const fn key(self) -> &'static str {
+                match self {
+                    $(Setting::$variant => $key,)+
+                }
+            }
+        }
+    };
+}
+
+settings! {
+    Rmax => "rmax",
+    Dr => "dr",
+    Bins => "bins",
+    L => "l",
+    ContactTolerance => "contact_tolerance",
+    Rattlers => "rattlers",
+    Walls => "walls",
+    Profile => "profile",
+    ProfileRange => "profile_range",
+    Centres => "centres",
+    Fast => "fast",
+    XiMax => "xi_max",
+    Dxi => "dxi",
+    RdfVariable => "rdf_variable",
+    SizeClasses => "size_classes",
+    SweepPrecision => "sweep_precision",
+    Edge => "edge",
+    Neighbours => "neighbours",
+    Region => "region",
+    Voronoi => "voronoi",
+    Positions => "positions",
     /// Wigner's ŵ_l beside q_l.
-    W,
-    Box,
-    Radius,
-    Outside,
-    Frames,
-    Shard,
+    W => "w",
+    Box => "box",
+    Radius => "radius",
+    Outside => "outside",
+    Frames => "frames",
+    Shard => "shard",
     /// A scene value given on top of the scene file (`key=value`).
-    Set,
-    Seeds,
-    Engine,
-    Lammps,
-    Launcher,
-    RdfRun,
-    CentresSizes,
+    Set => "set",
+    Seeds => "seeds",
+    Engine => "engine",
+    Lammps => "lammps",
+    Launcher => "launcher",
+    RdfRun => "rdf_run",
+    CentresSizes => "centres_sizes",
 }
 
 /// The marks around a setting's key; chosen because no number, unit or path prints them.
@@ -56,85 +77,8 @@ const OPEN: char = '‹';
 const CLOSE: char = '›';
 
 impl Setting {
-    pub const ALL: [Setting; 34] = [
-        Setting::Rmax,
-        Setting::Dr,
-        Setting::Bins,
-        Setting::L,
-        Setting::ContactTolerance,
-        Setting::Rattlers,
-        Setting::Walls,
-        Setting::Profile,
-        Setting::ProfileRange,
-        Setting::Centres,
-        Setting::Fast,
-        Setting::XiMax,
-        Setting::Dxi,
-        Setting::RdfVariable,
-        Setting::SizeClasses,
-        Setting::SweepPrecision,
-        Setting::Edge,
-        Setting::Neighbours,
-        Setting::Region,
-        Setting::Voronoi,
-        Setting::Positions,
-        Setting::W,
-        Setting::Box,
-        Setting::Radius,
-        Setting::Outside,
-        Setting::Frames,
-        Setting::Shard,
-        Setting::Set,
-        Setting::Seeds,
-        Setting::Engine,
-        Setting::Lammps,
-        Setting::Launcher,
-        Setting::RdfRun,
-        Setting::CentresSizes,
-    ];
-
-    /// The keyword: Python's spelling, and the command line's with `-` for `_`.
-    pub const fn key(self) -> &'static str {
-        match self {
-            Setting::Rmax => "rmax",
-            Setting::Dr => "dr",
-            Setting::Bins => "bins",
-            Setting::L => "l",
-            Setting::ContactTolerance => "contact_tolerance",
-            Setting::Rattlers => "rattlers",
-            Setting::Walls => "walls",
-            Setting::Profile => "profile",
-            Setting::ProfileRange => "profile_range",
-            Setting::Centres => "centres",
-            Setting::Fast => "fast",
-            Setting::XiMax => "xi_max",
-            Setting::Dxi => "dxi",
-            Setting::RdfVariable => "rdf_variable",
-            Setting::SizeClasses => "size_classes",
-            Setting::SweepPrecision => "sweep_precision",
-            Setting::Edge => "edge",
-            Setting::Neighbours => "neighbours",
-            Setting::Region => "region",
-            Setting::Voronoi => "voronoi",
-            Setting::Positions => "positions",
-            Setting::W => "w",
-            Setting::Box => "box",
-            Setting::Radius => "radius",
-            Setting::Outside => "outside",
-            Setting::Frames => "frames",
-            Setting::Shard => "shard",
-            Setting::Set => "set",
-            Setting::Seeds => "seeds",
-            Setting::Engine => "engine",
-            Setting::Lammps => "lammps",
-            Setting::Launcher => "launcher",
-            Setting::RdfRun => "rdf_run",
-            Setting::CentresSizes => "centres_sizes",
-        }
-    }
-
     fn of_key(key: &str) -> Option<Setting> {
-        Setting::ALL.into_iter().find(|s| s.key() == key)
+        Setting::ALL.iter().copied().find(|s| s.key() == key)
     }
 
     /// The setting given this value, as a message writes it (`‹fast=0.05›`).
@@ -214,7 +158,7 @@ mod tests {
     fn every_setting_has_its_own_key() {
         let keys: std::collections::BTreeSet<&str> = Setting::ALL.iter().map(|s| s.key()).collect();
         assert_eq!(keys.len(), Setting::ALL.len());
-        for s in Setting::ALL {
+        for &s in Setting::ALL {
             assert_eq!(Setting::of_key(s.key()), Some(s));
         }
     }

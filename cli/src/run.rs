@@ -109,11 +109,12 @@ impl RunArgs {
 
 pub fn run(a: RunArgs) -> Result<ExitCode> {
     let (sweep, plan) = a.study()?;
-    let total = granpack::study::conduct::check(&sweep, &plan)?.len();
+    let study = granpack::study::conduct::check(&sweep, &plan)?;
+    let total = study.runs.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;
     let started = std::time::Instant::now();
-    let outcome = granpack::study::conduct::conduct(&sweep, &plan, &|p, skipped| {
+    let outcome = study.conduct(&|p, skipped| {
         let k = done.fetch_add(1, Ordering::SeqCst) + 1;
         if !quiet {
             say!(

@@ -45,7 +45,7 @@ mod tests {
                 }
             }
         }
-        for s in Setting::ALL {
+        for &s in Setting::ALL {
             let f = flag(s, None);
             assert!(longs.contains(&f[2..]), "{f} is no flag of granpack");
         }

@@ -5,7 +5,7 @@
 use crate::{analysis_error, analysis_options, interruptible, spelled};
 use granpack::sim::{ContactModel, Scene};
 use granpack::study::conduct::{
-    conduct, StudyPlan, DEFAULT_GROW_EVERY, DEFAULT_MODELS, DEFAULT_RESTITUTIONS, DEFAULT_SEEDS,
+    StudyPlan, DEFAULT_GROW_EVERY, DEFAULT_MODELS, DEFAULT_RESTITUTIONS, DEFAULT_SEEDS,
 };
 use granpack::study::{StudyEngine, Sweep};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -85,10 +85,10 @@ pub(crate) fn run<'py>(
     };
     let plan = StudyPlan { out, rdf_run };
     // Refused settings are ValueErrors, raised before the first step.
-    granpack::study::conduct::check(&sweep, &plan)
+    let study = granpack::study::conduct::check(&sweep, &plan)
         .map_err(|e| PyValueError::new_err(spelled(format!("{e:#}"))))?;
     let outcome = interruptible(py, threads, |_| {
-        conduct(&sweep, &plan, &|p, skipped| {
+        study.conduct(&|p, skipped| {
             if !quiet {
                 let what = if skipped {
                     "already complete, skipped"

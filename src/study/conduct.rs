@@ -1,6 +1,7 @@
 //! A whole study, as `granpack run` and Python's `granpack.run` do it: every setting checked
 //! before the first step, the sweep run (or resumed), its default charts drawn and its report
-//! written. Both front ends call [`conduct`]; they differ only in how they show progress.
+//! written. Both front ends call [`check`] and [`Checked::conduct`]; they differ only in how
+//! they show progress.
 
 use super::report::{write_report, ReportWritten};
 use super::{RunPoint, StudyEngine, Sweep, SweepResult, RDF_XI_CSV};
@@ -54,9 +55,9 @@ pub struct StudyOutcome {
     pub report: ReportWritten,
 }
 
-/// Checks everything the sweep, the charts and the engine need, and returns the runs: nothing
-/// is stepped before every setting is known to be usable.
-pub fn check(sweep: &Sweep, plan: &StudyPlan) -> Result<Vec<RunPoint>> {
+/// Checks everything the sweep, the charts and the engine need, and returns the study ready
+/// to run ([`Checked::conduct`]): nothing is stepped before every setting is known to be usable.
+pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
     if !sweep.analysis.steinhardt.ls.contains(&6) {
         bail!("a study charts mean Q6: keep 6 in {}", Setting::L);
     }
@@ -92,33 +93,43 @@ pub fn check(sweep: &Sweep, plan: &StudyPlan) -> Result<Vec<RunPoint>> {
             );
         }
     }
-    Ok(points)
+    Ok(Checked {
+        sweep,
+        plan,
+        runs: points,
+    })
 }
 
-/// Runs the study into `plan.out`: [`check`], the sweep (`on_done` is told of each run as it
-/// finishes, and whether it was skipped as complete), the default charts and the report.
-pub fn conduct(
-    sweep: &Sweep,
-    plan: &StudyPlan,
-    on_done: &(dyn Fn(&RunPoint, bool) + Sync),
-) -> Result<StudyOutcome> {
-    let points = check(sweep, plan)?;
-    // The study folder is this study's from the first step to the report.
-    let _lock = prepare_output_dir(&plan.out)?;
-    let result = sweep.execute(&plan.out, on_done)?;
-    // The swept dimension with the most values draws the lines.
-    let by = if sweep.frictions.len() > sweep.restitutions.len() {
-        "friction"
-    } else {
-        "restitution"
-    };
-    let charts = write_default_charts(&plan.out, plan.rdf_run.as_deref(), &points[0].name(), by)?;
-    let report = write_report(&plan.out, None)?;
-    Ok(StudyOutcome {
-        sweep: result,
-        charts,
-        report,
-    })
+/// A study whose settings are all known to be usable, and its runs.
+pub struct Checked<'a> {
+    sweep: &'a Sweep,
+    plan: &'a StudyPlan,
+    pub runs: Vec<RunPoint>,
+}
+
+impl Checked<'_> {
+    /// Runs the study into `plan.out`: the sweep (`on_done` is told of each run as it
+    /// finishes, and whether it was skipped as complete), the default charts and the report.
+    pub fn conduct(self, on_done: &(dyn Fn(&RunPoint, bool) + Sync)) -> Result<StudyOutcome> {
+        let Checked { sweep, plan, runs } = self;
+        // The study folder is this study's from the first step to the report.
+        let _lock = prepare_output_dir(&plan.out)?;
+        let result = sweep.execute(&plan.out, on_done)?;
+        // The swept dimension with the most values draws the lines.
+        let by = if sweep.frictions.len() > sweep.restitutions.len() {
+            "friction"
+        } else {
+            "restitution"
+        };
+        let first = runs[0].name();
+        let charts = write_default_charts(&plan.out, plan.rdf_run.as_deref(), &first, by)?;
+        let report = write_report(&plan.out, None)?;
+        Ok(StudyOutcome {
+            sweep: result,
+            charts,
+            report,
+        })
+    }
 }
 
 /// The default charts of a study folder, into its charts/: [`DEFAULT_Y`] and those of
