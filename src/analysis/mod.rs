@@ -29,6 +29,7 @@ pub mod walls;
 pub mod wigner;
 pub mod window;
 pub mod xi;
+mod xi_window;
 pub mod ylm;
 
 pub use crate::frame::Length;

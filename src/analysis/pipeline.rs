@@ -496,8 +496,8 @@ fn xi(
         frame,
         nb,
         x,
-        centres.as_ref(),
-        scope.in_region(),
+        (centres.as_ref(), scope.in_region()),
         settings.contacts.tolerance,
+        settings.rdf.edge,
     )?))
 }

@@ -139,6 +139,64 @@ impl Window {
     pub fn shell_covariance(&self, r0: f64, r1: f64) -> f64 {
         integrate(r0, r1, &[], |r| 4.0 * PI * r * r * self.covariance(r))
     }
+
+    /// [`Window::shell_covariance`] tabulated over [0, `reach`], for the many intervals g(ξ)
+    /// asks for (every pair of sizes maps a ξ bin to its own r interval).
+    pub fn shell_table(&self, reach: f64) -> ShellTable {
+        let h = reach.max(f64::MIN_POSITIVE) / TABLE_STEPS as f64;
+        let mut cumulative = Vec::with_capacity(TABLE_STEPS + 1);
+        let mut acc = 0.0;
+        cumulative.push(0.0);
+        for k in 0..TABLE_STEPS {
+            acc += self.shell_covariance(k as f64 * h, (k + 1) as f64 * h);
+            cumulative.push(acc);
+        }
+        let slope = (0..=TABLE_STEPS)
+            .map(|k| {
+                let r = k as f64 * h;
+                4.0 * PI * r * r * self.covariance(r)
+            })
+            .collect();
+        ShellTable {
+            h,
+            cumulative,
+            slope,
+        }
+    }
+}
+
+/// Intervals of a [`ShellTable`]: 1024 give a relative error below 1e-6 on any bin of width
+/// 0.01 (the test below; the largest error is in the first bins, where no pair of touching
+/// spheres falls), at a few ms per frame.
+const TABLE_STEPS: usize = 1024;
+
+/// F(s) = ∫₀ˢ 4π r² γ̄_W(r) dr at equal steps, each step's integral by the quadrature of
+/// [`Window::shell_covariance`], with its slope F′(s) = 4π s² γ̄_W(s): between nodes F is the
+/// cubic Hermite interpolant of both, whose error falls as the step's fourth power.
+pub struct ShellTable {
+    h: f64,
+    cumulative: Vec<f64>,
+    slope: Vec<f64>,
+}
+
+impl ShellTable {
+    /// ∫ 4π r² γ̄_W(r) dr over [r0, r1] (r1 at most the table's reach).
+    pub fn shell(&self, r0: f64, r1: f64) -> f64 {
+        self.at(r1) - self.at(r0)
+    }
+
+    fn at(&self, s: f64) -> f64 {
+        let x = (s / self.h).clamp(0.0, TABLE_STEPS as f64);
+        let k = (x as usize).min(TABLE_STEPS - 1);
+        let t = x - k as f64;
+        let (f0, f1) = (self.cumulative[k], self.cumulative[k + 1]);
+        let (m0, m1) = (self.slope[k] * self.h, self.slope[k + 1] * self.h);
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * f0
+            + (t3 - 2.0 * t2 + t) * m0
+            + (-2.0 * t3 + 3.0 * t2) * f1
+            + (t3 - t2) * m1
+    }
 }
 
 /// ∫₀¹ dt along.overlap(r t) · across(r √(1 − t²)): γ̄ of a window that is a cross-section
@@ -292,6 +350,28 @@ mod tests {
             Window::Box(s) => (0..3).all(|a| within(s[a], q[a])),
             Window::Cylinder { radius, along } => {
                 q[0] * q[0] + q[1] * q[1] <= radius * radius && within(along, q[2])
+            }
+        }
+    }
+
+    /// The table gives the direct quadrature's shell integrals, across the kinks of γ̄ too.
+    #[test]
+    fn the_shell_table_matches_the_direct_integral() {
+        let w = Window::Box([walled(4.0), walled(4.0), walled(2.0)]);
+        let c = Window::Cylinder {
+            radius: 1.5,
+            along: walled(3.0),
+        };
+        for w in [w, c] {
+            let t = w.shell_table(3.6);
+            for k in 0..300 {
+                let (r0, r1) = (0.0117 * k as f64, 0.0117 * k as f64 + 0.01);
+                let direct = w.shell_covariance(r0, r1);
+                assert!(
+                    (t.shell(r0, r1) - direct).abs() <= 1e-6 * direct.abs(),
+                    "{w:?} [{r0}, {r1}]: table {} direct {direct}",
+                    t.shell(r0, r1)
+                );
             }
         }
     }

@@ -14,6 +14,7 @@
 //! The peak, first minimum and CN are read off each g(ξ) with the rules of g(r)
 //! ([`super::rdf::RdfMetrics`], smoothing over 0.05 in ξ).
 
+use super::edge::EdgeCorrection;
 use super::rdf::{CentreRegion, CentreSelection, Rdf, RdfMetrics, RegionCentres};
 use crate::frame::Frame;
 use crate::neighbours::Neighbours;
@@ -169,27 +170,33 @@ fn class_edges(classes: &SizeClasses, radii: &[f64]) -> Vec<f64> {
 
 impl XiRdf {
     /// Counts on the layer `nb` (margin at least ξ_max · 2 r_max); `inside` marks, in file
-    /// order, the analysed particles (a region's), `tolerance` the contact tolerance.
+    /// order, the analysed particles (a region's), `tolerance` the contact tolerance, `edge`
+    /// how the faces of a region or a walled box are handled (as for g(r)).
     pub fn compute(
         frame: &Frame,
         nb: &Neighbours,
         settings: &XiSettings,
-        region: Option<&RegionCentres>,
-        inside: Option<&[bool]>,
+        (region, inside): (Option<&RegionCentres>, Option<&[bool]>),
         tolerance: f64,
+        edge: EdgeCorrection,
     ) -> Result<XiRdf, String> {
-        let n = frame.len();
-        let reach = settings.xi_max * 2.0 * frame.max_radius();
-        let sel = CentreSelection::new(frame, reach, region)?;
         let edges = match &settings.classes {
             Some(c) => class_edges(c, &frame.radii),
             None => Vec::new(),
         };
-        let class_of: Vec<u16> = frame
-            .radii
-            .iter()
-            .map(|&r| edges.iter().filter(|&&e| e <= r).count() as u16)
-            .collect();
+        let class = |r: f64| edges.iter().filter(|&&e| e <= r).count() as u16;
+        let class_of: Vec<u16> = frame.radii.iter().map(|&r| class(r)).collect();
+        let window = region.map(|r| (r.region, r.name.as_str()));
+        if let Some(w) = super::edge::edge_window(frame, edge, false, window) {
+            let classes = Classes {
+                edges: &edges,
+                class_of,
+            };
+            return Self::compute_in_window(frame, nb, settings, inside, tolerance, classes, w);
+        }
+        let n = frame.len();
+        let reach = settings.xi_max * 2.0 * frame.max_radius();
+        let sel = CentreSelection::new(frame, reach, region)?;
         let bins = settings.bins();
         let sweep = Sweep {
             nb,
@@ -214,21 +221,9 @@ impl XiRdf {
         }
         let rho = sel.rho_nb(total_centres, n);
         let (pairs, all_counts, all_ideal) = sweep.pair_histograms(&acc, rho);
-        let k = sweep.moments.len();
-        let moments = &sweep.moments;
-        let classes = (0..k)
-            .map(|c| SizeClass {
-                r_lo: (c > 0).then(|| edges[c - 1]),
-                r_hi: (c < edges.len()).then(|| edges[c]),
-                particles: moments[c][0] as usize,
-                mean_radius: moments[c][1] / moments[c][0],
-                z_mean: (0..k).map(|b| acc.contacts[c * k + b]).sum::<u64>() as f64 / moments[c][0],
-                local_phi_mean: None,
-            })
-            .collect();
+        let classes = sweep.classes(&acc, &edges);
         let all = sweep.histogram(
-            all_counts,
-            all_ideal,
+            (all_counts, all_ideal, None),
             total_centres,
             sel.description.clone(),
         );
@@ -243,6 +238,108 @@ impl XiRdf {
             class_of,
         })
     }
+
+    /// The edge-corrected g(ξ) of the window `w`: every ordered pair of its particles counted,
+    /// each bin normalised by the window's expectation ([`super::xi_window`]). The contacts
+    /// per class pair are counted on the frame's layer, with neighbours outside the window.
+    fn compute_in_window(
+        frame: &Frame,
+        nb: &Neighbours,
+        settings: &XiSettings,
+        inside: Option<&[bool]>,
+        tolerance: f64,
+        classes: Classes,
+        w: super::edge::EdgeWindow,
+    ) -> Result<XiRdf, String> {
+        let Classes { edges, class_of } = classes;
+        let class = |r: f64| edges.iter().filter(|&&e| e <= r).count() as u16;
+        let k = edges.len() + 1;
+        let bins = settings.bins();
+        let selection = |all: bool| CentreSelection {
+            inside: Box::new(move |_: &[f64; 3]| all),
+            volume: w.window.volume(),
+            description: w.description.clone(),
+            lo: w.lo,
+            hi: w.hi,
+            density: None,
+        };
+        let sweep = |nb, sel, inside, class_of, members: &Frame| Sweep {
+            nb,
+            settings,
+            sel,
+            inside,
+            moments: class_moments(&members.radii, class_of, k, inside),
+            class_of,
+            n: members.len(),
+            max_r: members.max_radius(),
+            bins,
+            dxi: settings.xi_max / bins as f64,
+            contact_factor: 1.0 + tolerance,
+        };
+        let (no_centres, every_member) = (selection(false), selection(true));
+        let touching = sweep(nb, &no_centres, inside, &class_of, frame);
+        let contacts = touching.run();
+        let own;
+        let (layer, members) = match &w.members {
+            Some(f) => {
+                let reach = settings.xi_max * 2.0 * f.max_radius() * (1.0 + 1e-9);
+                own = Neighbours::build(f, reach).map_err(|e| e.to_string())?;
+                (&own, f)
+            }
+            None => (nb, frame),
+        };
+        let member_class: Vec<u16> = members.radii.iter().map(|&r| class(r)).collect();
+        let counting = sweep(layer, &every_member, None, &member_class, members);
+        let counted = counting.run();
+        let groups = super::xi_window::RadiusGroups::of(&members.radii, class);
+        let table = w
+            .window
+            .shell_table(settings.xi_max * 2.0 * members.max_radius());
+        let mut pairs = Vec::new();
+        let mut all = (vec![0u64; bins], vec![0.0; bins], vec![0.0; bins]);
+        for (a, b) in (0..k).flat_map(|a| (0..k).map(move |b| (a, b))) {
+            let counts = counted.counts[(a * k + b) * bins..(a * k + b + 1) * bins].to_vec();
+            let (ideal, bulk) = groups.expectations(
+                (a as u16, b as u16),
+                (bins, counting.dxi),
+                &table,
+                w.window.volume(),
+            );
+            for bin in 0..bins {
+                all.0[bin] += counts[bin];
+                all.1[bin] += ideal[bin];
+                all.2[bin] += bulk[bin];
+            }
+            let z = contacts.contacts[a * k + b] as f64 / touching.moments[a][0];
+            let what = format!("class {a} with class {b}");
+            let h = counting.histogram((counts, ideal, Some(bulk)), counted.centres[a], what);
+            pairs.push((a, b, h, z));
+        }
+        if w.particles == 0 {
+            return Err(format!(
+                "no particle lies in the window of g(ξ) ({})",
+                w.description
+            ));
+        }
+        let centres = w.particles as u64;
+        let all = counting.histogram((all.0, all.1, Some(all.2)), centres, w.description.clone());
+        Ok(XiRdf {
+            all,
+            classes: touching.classes(&contacts, edges),
+            pairs: if settings.classes.is_some() {
+                pairs
+            } else {
+                Vec::new()
+            },
+            class_of,
+        })
+    }
+}
+
+/// The class edges (radii, file units) and each particle's class, in file order.
+struct Classes<'a> {
+    edges: &'a [f64],
+    class_of: Vec<u16>,
 }
 
 /// Count, Σr, Σr², Σr³ of each size class over the analysed particles (`inside`, or all):
@@ -363,7 +460,12 @@ impl Sweep<'_> {
                 }
             }
         }
-        let range = self.settings.xi_max * (ri + self.max_r);
+        // A particle that is no centre is swept for its contacts alone.
+        let range = if centre {
+            self.settings.xi_max * (ri + self.max_r)
+        } else {
+            f * (ri + self.max_r)
+        };
         nb.for_each_within(p, range, |q, d2| {
             let j = nb.origin(q);
             let sigma = ri + nb.radius(q);
@@ -383,8 +485,29 @@ impl Sweep<'_> {
         .expect("layer built for the ξ range");
     }
 
-    /// A g(ξ) histogram of these counts and expectations over `centres` centres.
-    fn histogram(&self, counts: Vec<u64>, ideal: Vec<f64>, centres: u64, what: String) -> Rdf {
+    /// The size classes of the analysed particles, with their contacts in `acc`.
+    fn classes(&self, acc: &XiCounts, edges: &[f64]) -> Vec<SizeClass> {
+        let (k, moments) = (self.moments.len(), &self.moments);
+        (0..k)
+            .map(|c| SizeClass {
+                r_lo: (c > 0).then(|| edges[c - 1]),
+                r_hi: (c < edges.len()).then(|| edges[c]),
+                particles: moments[c][0] as usize,
+                mean_radius: moments[c][1] / moments[c][0],
+                z_mean: (0..k).map(|b| acc.contacts[c * k + b]).sum::<u64>() as f64 / moments[c][0],
+                local_phi_mean: None,
+            })
+            .collect()
+    }
+
+    /// A g(ξ) histogram of these counts, expectations (and bulk expectations, with the edge
+    /// correction) over `centres` centres.
+    fn histogram(
+        &self,
+        (counts, ideal, shells): (Vec<u64>, Vec<f64>, Option<Vec<f64>>),
+        centres: u64,
+        what: String,
+    ) -> Rdf {
         Rdf {
             r_max: self.settings.xi_max,
             dr: self.dxi,
@@ -392,7 +515,7 @@ impl Sweep<'_> {
             mean_diameter: 1.0,
             counts,
             ideal,
-            shells: None,
+            shells,
             centres,
             frames: 1,
             region: CentreRegion {
@@ -438,7 +561,8 @@ impl Sweep<'_> {
                 }
                 let z = acc.contacts[a * k + b] as f64 / moments[a][0];
                 let what = format!("class {a} with class {b}");
-                pairs.push((a, b, self.histogram(counts, ideal, acc.centres[a], what), z));
+                let h = self.histogram((counts, ideal, None), acc.centres[a], what);
+                pairs.push((a, b, h, z));
             }
         }
         (pairs, all_counts, all_ideal)

@@ -539,7 +539,7 @@ fn xi_metrics(s: &Source<'_>) -> XiMetrics {
     xi(s).all.metrics().into()
 }
 
-pub const XI_DEFINITION: &str = "xi = |r_ij|/(r_i + r_j) (contact at 1 for any sizes); g(xi) = H/E, E = rho_nb x_b 4/3 pi (xi_hi^3 - xi_lo^3) sum over centres i of <(r_i + r)^3> over neighbours of class b (exact from the radius moments); centres at least xi_max * 2 r_max inside the walls or region; peak, minimum and CN as for g(r), smoothing 0.05 in xi";
+pub const XI_DEFINITION: &str = "xi = |r_ij|/(r_i + r_j) (contact at 1 for any sizes); g(xi) = H/E, E = rho_nb x_b 4/3 pi (xi_hi^3 - xi_lo^3) sum over centres i of <(r_i + r)^3> over neighbours of class b (exact from the radius moments); in a region or a box with walls, with the isotropic edge correction, every particle of the window a centre and E = sum over its radius pairs of n_g (n_h - [g = h]) / |W|^2 times the integral of 4 pi r^2 gamma_W(r) over the bin's distances (xi_lo, xi_hi) (r_g + r_h); with the guard estimator centres at least xi_max * 2 r_max inside the walls or region; peak, minimum and CN as for g(r), smoothing 0.05 in xi";
 
 /// g(ξ) and the size classes.
 pub const XI: &[Field] = &[

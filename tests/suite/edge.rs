@@ -1,12 +1,15 @@
-//! The edge-corrected g(r) (every particle of the window a centre, each bin normalised by the
-//! window's set covariance) against what it must give: 1 for an ideal gas in any window, and
-//! for a packing cut to a thin window the g(r) of the whole periodic packing.
+//! The edge-corrected g(r) and g(ξ) (every particle of the window a centre, each bin
+//! normalised by the window's set covariance) against what they must give: 1 for an ideal gas
+//! in any window, and for a packing cut to a thin window the g of the whole periodic packing.
 
+use granpack::analysis::frame::FrameAnalysis;
 use granpack::analysis::lone::rdf_of;
 use granpack::analysis::rdf::{Bins, EdgeCorrection, Rdf, RdfSettings};
 use granpack::analysis::region::Region;
+use granpack::analysis::settings::AnalysisSettings;
+use granpack::analysis::xi::XiSettings;
 use granpack::analysis::Length;
-use granpack::synth::{dense_random_packing, ideal_gas};
+use granpack::synth::{dense_random_packing, dense_random_packing_of, ideal_gas};
 use granpack::SimBox;
 
 fn settings(edge: EdgeCorrection) -> RdfSettings {
@@ -94,5 +97,89 @@ fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
     assert!(
         guard.is_err(),
         "a slab 4 d thick has no centre 3 d inside both faces"
+    );
+}
+
+fn xi_of(frame: &granpack::Frame, region: Option<&str>) -> granpack::analysis::xi::XiRdf {
+    let settings = AnalysisSettings {
+        xi: Some(XiSettings {
+            xi_max: 2.5,
+            dxi: 0.1,
+            classes: None,
+        }),
+        region: region.map(|r| r.parse().unwrap()),
+        ..AnalysisSettings::default()
+    };
+    FrameAnalysis::compute(frame, &settings)
+        .unwrap()
+        .xi
+        .expect("g(ξ) asked for")
+}
+
+/// Half of each gas's points of radius 0.3, half 0.6: the edge-corrected g(ξ) is 1 in every
+/// window at every ξ from 0.2 (the first bins hold few pairs), within 5 standard errors.
+#[test]
+fn an_ideal_gas_of_two_sizes_has_g_of_xi_1_in_every_window() {
+    let gases: Vec<_> = (0..4)
+        .map(|seed| {
+            let g = ideal_gas(20_000, SimBox::periodic_cube(12.0), 0.5, seed);
+            let radii = (0..g.len()).map(|i| [0.3, 0.6][i % 2]).collect();
+            granpack::Frame::new(g.simbox.clone(), g.positions.to_vec(), radii)
+        })
+        .collect();
+    for region in [
+        "box:0,12,0,12,4,6",
+        "box:2,7,2,7,2,7",
+        "cylinder:z,6,6,2.5,4,8",
+    ] {
+        let mut rdf = xi_of(&gases[0], Some(region)).all;
+        assert!(rdf.region.description.contains("isotropic edge correction"));
+        for gas in &gases[1..] {
+            rdf.add(&xi_of(gas, Some(region)).all).unwrap();
+        }
+        let g = rdf.g();
+        for k in 2..rdf.bins() {
+            let se = (2.0 / rdf.counts[k] as f64).sqrt();
+            assert!(
+                (g[k] - 1.0).abs() < 5.0 * se,
+                "{region}: g = {} at xi = {:.2} ({} pairs)",
+                g[k],
+                rdf.r_mid(k),
+                rdf.counts[k]
+            );
+        }
+    }
+}
+
+/// A dense packing of two sizes (radii 0.4 and 0.6, φ 0.58) cut to a slab 4 d thick keeps the
+/// g(ξ) of the whole periodic packing bin by bin, and its CN(ξ) within 1 %.
+#[test]
+fn a_binary_packing_cut_to_a_thin_slab_keeps_its_g_of_xi() {
+    let radii = (0..6000).map(|i| [0.4, 0.6][i % 2]).collect();
+    let frame = dense_random_packing_of(radii, 0.58, 5, 200);
+    let side = frame.simbox.lengths()[2];
+    let whole = xi_of(&frame, None).all;
+    let slab = format!(
+        "box:0,{side},0,{side},{},{}",
+        side / 2.0 - 2.0,
+        side / 2.0 + 2.0
+    );
+    let cut = xi_of(&frame, Some(&slab)).all;
+    let (gw, gc) = (whole.g(), cut.g());
+    for k in 0..whole.bins() {
+        let se = (2.0 / cut.counts[k].max(1) as f64).sqrt() * gc[k].max(1.0);
+        assert!(
+            (gw[k] - gc[k]).abs() < 5.0 * se + 1e-12,
+            "bin {k}: whole {} cut {}",
+            gw[k],
+            gc[k]
+        );
+    }
+    let (mw, mc) = (whole.metrics(), cut.metrics());
+    assert!(
+        (mc.cn_first_min / mw.cn_first_min - 1.0).abs() < 0.01,
+        "CN(ξ) {} against {}",
+        mc.cn_first_min,
+        mw.cn_first_min
     );
 }
