@@ -305,6 +305,24 @@ impl Frame {
         2.0 * self.radii.iter().sum::<f64>() / self.radii.len() as f64
     }
 
+    /// The largest radius over the smallest.
+    pub fn radius_spread(&self) -> f64 {
+        let (lo, hi) = self
+            .radii
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
+                (lo.min(r), hi.max(r))
+            });
+        hi / lo
+    }
+
+    /// Whether the radii span more than [`SEVERAL_SIZES`]: the contact peaks of the size pairs
+    /// then lie at different r, so that g(r)'s first minimum can fall between two of them, and
+    /// a bond cutoff in mean diameters misses the largest spheres' shells.
+    pub fn has_several_sizes(&self) -> bool {
+        self.radius_spread() > SEVERAL_SIZES
+    }
+
     pub fn max_radius(&self) -> f64 {
         self.radii.iter().cloned().fold(0.0, f64::max)
     }
@@ -324,6 +342,10 @@ impl Frame {
         vs / self.simbox.volume()
     }
 }
+
+/// Radii spread wider than this (largest over smallest) make a frame one of several sizes
+/// ([`Frame::has_several_sizes`]).
+pub const SEVERAL_SIZES: f64 = 1.05;
 
 /// A length as a user gives it: in file units, or in mean diameters of the frame (`1.2d`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

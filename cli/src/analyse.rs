@@ -5,7 +5,7 @@ use granpack::analysis::batch::{analyse_files, BatchOptions};
 use granpack::analysis::contacts::ContactSettings;
 use granpack::analysis::rdf::{Bins, RdfSettings};
 use granpack::analysis::region::Region;
-use granpack::analysis::settings::AnalysisSettings;
+use granpack::analysis::settings::{AnalysisSettings, RdfVariable};
 use granpack::analysis::steinhardt::{NeighbourRule, SteinhardtSettings};
 use granpack::analysis::xi::{SizeClasses, XiSettings};
 use granpack::analysis::Length;
@@ -91,12 +91,13 @@ pub struct AnalysisOptions {
     /// Also compute the normalised third-order invariants ŵ_l (Wigner 3j).
     #[arg(long)]
     w: bool,
-    /// Neighbours for the bond order: `cutoff:<LEN>` (e.g. cutoff:1.2d), `knn:<K>`,
-    /// `contacts`, `first-min` (cutoff at the frame's first g(r) minimum), or `voronoi`
+    /// Neighbours for the bond order: `auto` (`cutoff:1.2d`, or `cutoff:1.2xi` on a frame
+    /// whose radii span more than 1.05:1), `cutoff:<LEN>` (e.g. cutoff:1.2d), `cutoff:<F>xi`
+    /// (|r_ij| <= F (r_i + r_j): scales with the pair), `knn:<K>`, `contacts`, `first-min` (cutoff at the frame's first g(r) minimum), or `voronoi`
     /// (face-sharing radical Voronoi neighbours; `voronoi:min_area=F` leaves out faces below
     /// the fraction F of the cell's surface, `voronoi:weighted` weighs each bond by its face's
     /// area (Mickel et al. 2013), both as `voronoi:min_area=F,weighted`).
-    #[arg(long, value_name = "RULE", default_value = "cutoff:1.2d")]
+    #[arg(long, value_name = "RULE", default_value = "auto")]
     neighbours: NeighbourRule,
     /// Restrict every metric to particles whose centres lie in a region (neighbours are taken
     /// from all particles): `box:XLO,XHI,YLO,YHI,ZLO,ZHI`, `cylinder:AXIS,C1,C2,R,LO,HI`
@@ -140,9 +141,10 @@ pub struct AnalysisOptions {
         allow_hyphen_values = true
     )]
     profile_range: Option<String>,
-    /// `xi`: also g(ξ), ξ = |r_ij|/(r_i + r_j) (contact at ξ = 1 for any two sizes), with its
-    /// own peak, minimum and CN: the distance variable of polydisperse packings.
-    #[arg(long, value_name = "VAR", default_value = "r")]
+    /// Also g(ξ), ξ = |r_ij|/(r_i + r_j) (contact at ξ = 1 for any two sizes), with its own
+    /// peak, minimum and CN: `auto` for frames whose radii span more than 1.05:1 (their
+    /// summary then leads with g(ξ)), `xi` for every frame, `r` never.
+    #[arg(long, value_name = "auto|r|xi", default_value = "auto")]
     rdf_variable: RdfVariable,
     /// Upper end of the g(ξ) range.
     #[arg(
@@ -175,18 +177,14 @@ fn contact_count(s: &str) -> Result<u32, String> {
     })
 }
 
-/// The distance variable of the pair distribution.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum RdfVariable {
-    /// g(r) only.
-    R,
-    /// g(r) and g(ξ).
-    Xi,
-}
-
 impl AnalysisOptions {
     /// The settings these flags ask for, or the reason they are invalid.
     pub fn settings(&self) -> Result<AnalysisSettings> {
+        let (xi, xi_only_for_several_sizes) = self.rdf_variable.xi_settings(XiSettings {
+            xi_max: self.xi_max,
+            dxi: self.dxi,
+            classes: self.size_classes.clone(),
+        });
         let settings = AnalysisSettings {
             rdf: RdfSettings {
                 r_max: self.rmax,
@@ -226,13 +224,8 @@ impl AnalysisOptions {
                 })
                 .transpose()
                 .map_err(anyhow::Error::msg)?,
-            xi: (self.rdf_variable == RdfVariable::Xi || self.size_classes.is_some()).then(|| {
-                XiSettings {
-                    xi_max: self.xi_max,
-                    dxi: self.dxi,
-                    classes: self.size_classes.clone(),
-                }
-            }),
+            xi,
+            xi_only_for_several_sizes,
         };
         settings
             .validate()
@@ -355,11 +348,6 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             writeln!(p, "{}", granpack::results::PROFILE_CSV_HEADER)?;
             profile_file = Some(p);
         }
-        if options.settings.xi.is_some() {
-            let mut x = AtomicFile::create(dir.join("rdf_xi.csv"))?;
-            writeln!(x, "{XI_CSV_HEADER}")?;
-            xi_file = Some(x);
-        }
     }
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
     let bar = ProgressBar::hidden();
@@ -399,8 +387,17 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             if let Some(w) = particles_file.as_mut() {
                 write_particle_rows(w, f.index, f.analysis, a.positions)?;
             }
-            if let (Some(w), Some(x)) = (xi_file.as_mut(), f.analysis.xi.as_ref()) {
-                write_xi_rows(w, &f.index.to_string(), x)?;
+            if let (Some(dir), Some(x)) = (&a.out, f.analysis.xi.as_ref()) {
+                // Opened at the first frame with g(ξ): by default only frames of several
+                // sizes have one.
+                if xi_file.is_none() {
+                    let mut w = AtomicFile::create(dir.join("rdf_xi.csv"))?;
+                    writeln!(w, "{XI_CSV_HEADER}")?;
+                    xi_file = Some(w);
+                }
+                if let Some(w) = xi_file.as_mut() {
+                    write_xi_rows(w, &f.index.to_string(), x)?;
+                }
             }
             if let (Some(w), Some(p)) = (profile_file.as_mut(), f.analysis.profile.as_ref()) {
                 granpack::results::write_profile_rows(w, &f.index.to_string(), p)?;
@@ -462,7 +459,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     }
     let combined = result.combined_rdf.as_ref();
     // Each metric's mean and standard error over the frames, from the table metrics.csv holds.
-    let table = metrics_csv(&records, &Layout::of(&options.settings));
+    let table = metrics_csv(&records, &Layout::of(&options.settings).covering(&records));
     let summary = Summary {
         combined_rdf: combined.map(rdf_json),
         complete: result.error.is_none(),

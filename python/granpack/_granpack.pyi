@@ -120,7 +120,7 @@ def analyse(
     rmax: str | float | None = "3d",
     dr: str | float | None = "0.01d",
     bins: int | None = None,
-    neighbours: str = "cutoff:1.2d",
+    neighbours: str = "auto",
     l: Sequence[int] = (4, 6),
     w: bool = False,
     contact_tolerance: float = 1e-6,
@@ -174,7 +174,7 @@ class Contacts:
     def max_overlap_over_d(self) -> float | None: ...
 
 class Steinhardt:
-    def __init__(self, l: Sequence[int] = (4, 6), neighbours: str = "cutoff:1.2d", average: bool = False, w: bool = False, threads: int | None = None) -> None: ...
+    def __init__(self, l: Sequence[int] = (4, 6), neighbours: str = "auto", average: bool = False, w: bool = False, threads: int | None = None) -> None: ...
     def compute(self, frame: Frame) -> Steinhardt: ...
     @property
     def particle_order(self) -> npt.NDArray[np.float64]: ...

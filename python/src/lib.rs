@@ -229,33 +229,29 @@ struct XiArgs {
 }
 
 impl XiArgs {
-    fn settings(self) -> PyResult<Option<granpack::analysis::xi::XiSettings>> {
+    /// The settings' `xi` and `xi_only_for_several_sizes`, as the CLI's flags give them.
+    fn settings(self) -> PyResult<(Option<granpack::analysis::xi::XiSettings>, bool)> {
+        use granpack::analysis::settings::RdfVariable;
         use granpack::analysis::xi::{SizeClasses, XiSettings};
-        let on = match self.rdf_variable.as_deref() {
-            None | Some("r") => self.size_classes.is_some(),
-            Some("xi") => true,
-            Some(other) => {
-                return Err(PyValueError::new_err(format!(
-                    "rdf_variable: '{other}' is not r or xi"
-                )))
-            }
+        let variable = match self.rdf_variable.as_deref() {
+            None => RdfVariable::Auto,
+            Some(v) => v
+                .parse::<RdfVariable>()
+                .map_err(|e| PyValueError::new_err(spelled(format!("rdf_variable: {e}"))))?,
         };
-        if !on {
-            return Ok(None);
-        }
         let d = XiSettings::default();
-        Ok(Some(XiSettings {
-            xi_max: self.xi_max.unwrap_or(d.xi_max),
-            dxi: self.dxi.unwrap_or(d.dxi),
-            classes: match self.size_classes {
-                Some(c) => {
-                    Some(c.parse::<SizeClasses>().map_err(|e| {
+        let xi =
+            XiSettings {
+                xi_max: self.xi_max.unwrap_or(d.xi_max),
+                dxi: self.dxi.unwrap_or(d.dxi),
+                classes: match self.size_classes {
+                    Some(c) => Some(c.parse::<SizeClasses>().map_err(|e| {
                         PyValueError::new_err(spelled(format!("size_classes: {e}")))
-                    })?)
-                }
-                None => None,
-            },
-        }))
+                    })?),
+                    None => None,
+                },
+            };
+        Ok(variable.xi_settings(xi))
     }
 }
 
@@ -347,8 +343,7 @@ pub(crate) fn analysis_options<'py>(
             size_classes: opt(get("size_classes"), "size_classes")?,
         },
     };
-    let neighbours: String =
-        opt(get("neighbours"), "neighbours")?.unwrap_or_else(|| "cutoff:1.2d".into());
+    let neighbours: String = opt(get("neighbours"), "neighbours")?.unwrap_or_else(|| "auto".into());
     settings(
         get("rmax").as_ref(),
         get("dr").as_ref(),
@@ -383,6 +378,7 @@ fn settings(
         ),
         None => None,
     };
+    let (xi, xi_only_for_several_sizes) = extras.xi.settings()?;
     let s = AnalysisSettings {
         // Missing lengths take the library's defaults (3 d, 0.01 d), the CLI's too.
         rdf: RdfSettings {
@@ -456,7 +452,8 @@ fn settings(
             })
             .transpose()
             .map_err(|e| PyValueError::new_err(format!("profile: {e}")))?,
-        xi: extras.xi.settings()?,
+        xi,
+        xi_only_for_several_sizes,
     };
     s.validate()
         .map_err(|e| PyValueError::new_err(spelled(format!("{}: {e}", e.setting().key()))))?;
@@ -1479,7 +1476,7 @@ struct PySteinhardt {
 #[pymethods]
 impl PySteinhardt {
     #[new]
-    #[pyo3(signature = (l = vec![4, 6], neighbours = "cutoff:1.2d", average = false, w = false, threads = None))]
+    #[pyo3(signature = (l = vec![4, 6], neighbours = "auto", average = false, w = false, threads = None))]
     fn new(
         l: Vec<usize>,
         neighbours: &str,

@@ -171,32 +171,41 @@ pub(super) fn rattler_warning(
     ))
 }
 
-/// Radii spread wider than this (largest over smallest) put the contact peaks of the size
-/// pairs at different r, so that g(r)'s first minimum can fall between two of them.
-pub const SIZE_SPREAD: f64 = 1.05;
-
-/// The note for a polydisperse frame analysed in r alone: the first minimum of g(r) and the
-/// CN read at it are then not the shell's (a three-size bed's "first minimum" is the gap
-/// between the two smallest pairs' contact peaks), while g(ξ) puts every pair's contact at
-/// ξ = 1.
-pub(super) fn size_spread_warning(
+/// The g(ξ) a frame gets, and the warning for a frame of several sizes without one.
+///
+/// In a polydisperse frame the first minimum of g(r) and the CN read at it are not the
+/// shell's (a three-size bed's "first minimum" is the gap between the two smallest pairs'
+/// contact peaks), while g(ξ) puts every pair's contact at ξ = 1. So g(ξ) is computed when
+/// asked always, or, when asked for frames of several sizes only, for a frame whose radii
+/// span more than [`crate::frame::SEVERAL_SIZES`]: its range then capped at the g(r) range r_max (whose
+/// neighbour layer it shares), and left out, with the warning, when that cap falls below
+/// ξ = 1.5.
+pub(super) fn xi_for(
     frame: &Frame,
     settings: &super::settings::AnalysisSettings,
-) -> Option<String> {
-    if settings.xi.is_some() {
-        return None;
-    }
-    let (lo, hi) = frame
-        .radii
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| {
-            (lo.min(r), hi.max(r))
-        });
-    let spread = hi / lo;
-    (spread > SIZE_SPREAD).then(|| {
+    r_max: f64,
+) -> (Option<super::xi::XiSettings>, Option<String>) {
+    let spread = frame.radius_spread();
+    let several_sizes = frame.has_several_sizes();
+    let warning = || {
         format!(
             "the radii span {spread:.2}:1, so the contact peaks of the size pairs lie at different r and g(r)'s first minimum (and the CN read there) can fall between two of them: read the peak, minimum and CN of g(ξ), ξ = |r_ij|/(r_i + r_j) ({})",
             Setting::RdfVariable.with("xi")
         )
-    })
+    };
+    match &settings.xi {
+        Some(x) if !settings.xi_only_for_several_sizes => (Some(x.clone()), None),
+        Some(x) if several_sizes => {
+            let reach = r_max / (2.0 * frame.max_radius());
+            if reach < 1.5 {
+                return (None, Some(warning()));
+            }
+            let capped = super::xi::XiSettings {
+                xi_max: x.xi_max.min(reach),
+                ..x.clone()
+            };
+            (Some(capped), None)
+        }
+        _ => (None, several_sizes.then(warning)),
+    }
 }

@@ -62,7 +62,7 @@ pub(super) fn gather(
         }
         v
     });
-    let steinhardt = steinhardt_report(settings, scope, &order, particle_sample.as_ref(), n);
+    let steinhardt = steinhardt_report(scope, &order, particle_sample.as_ref(), n);
     FrameAnalysis {
         times: Default::default(),
         info: frame_info(frame, scope.d, touching.contacts.coincident),
@@ -190,9 +190,8 @@ fn frame_info(frame: &Frame, d: f64, coincident_pairs: usize) -> FrameInfo {
     }
 }
 
-/// The bond rule as given and resolved, and the orders' frame numbers.
+/// The bond rule as resolved on the frame, and the orders' frame numbers.
 fn steinhardt_report(
-    settings: &AnalysisSettings,
     scope: &Scope,
     order: &Order,
     sample: Option<&ParticleSample>,
@@ -203,7 +202,7 @@ fn steinhardt_report(
         p.particles as usize
     });
     SteinhardtReport {
-        neighbours: settings.steinhardt.rule.to_string(),
+        neighbours: scope.plan.rule.to_string(),
         cutoff: order.cutoff,
         cutoff_over_d: order.cutoff.map(|c| c / scope.d),
         normalisation: "q_l = sqrt(4π/(2l+1) Σ_m |q_lm|²), q_lm averaged over the N_b neighbours; averaged = Lechner–Dellago over the particle and the same neighbours (divisor N_b+1); global = q_lm summed over all bonds of the frame",

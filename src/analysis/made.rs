@@ -9,7 +9,7 @@ use super::region::Resolved;
 use super::settings::AnalysisSettings;
 use super::steinhardt::Steinhardt;
 use super::voronoi::Tessellation;
-use super::xi::XiRdf;
+use super::xi::{XiRdf, XiSettings};
 use crate::neighbours::plan::NeighbourPlan;
 use crate::neighbours::{NeighbourList, Neighbours};
 
@@ -25,6 +25,8 @@ pub(super) struct Scope {
     pub contact_reach: f64,
     /// The bond rule on this frame, and how far the neighbour layer reaches.
     pub plan: NeighbourPlan,
+    /// The g(ξ) this frame gets ([`super::checks::xi_for`]).
+    pub xi: Option<XiSettings>,
 }
 
 impl Scope {

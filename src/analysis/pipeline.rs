@@ -79,7 +79,6 @@ pub(super) fn run(
 ) -> Result<FrameAnalysis, AnalysisError> {
     let mut warnings = Vec::new();
     let scope = scope(frame, settings, &mut warnings)?;
-    warnings.extend(super::checks::size_spread_warning(frame, settings));
     let mut clock = Clock {
         times: StageTimes::default(),
         started: Instant::now(),
@@ -112,7 +111,7 @@ pub(super) fn run(
                 cells: cells.list,
                 face_areas: cells.face_areas.as_deref(),
             };
-            let bonds = scope.plan.bonds(sources, candidates.range);
+            let bonds = scope.plan.bonds(nb, sources, candidates.range);
             steinhardt(frame, settings, &scope, nb, bonds, &pairs)
         },
     )?;
@@ -146,8 +145,9 @@ fn scope(
     let region = region_members(frame, settings.region.as_ref(), d)?;
     warnings.extend(fill_warning(frame, settings, region.as_ref()));
     let contact_reach = 2.0 * max_r * (1.0 + settings.contacts.tolerance) * (1.0 + 1e-9);
-    let xi_reach = settings
-        .xi
+    let (xi, spread_warning) = super::checks::xi_for(frame, settings, r_max);
+    warnings.extend(spread_warning);
+    let xi_reach = xi
         .as_ref()
         .map_or(0.0, |x| x.xi_max * 2.0 * max_r * (1.0 + 1e-9));
     // In this order the first of the widest names the cause of a layer too wide to build.
@@ -178,6 +178,7 @@ fn scope(
         region,
         contact_reach,
         plan,
+        xi,
     })
 }
 
@@ -488,16 +489,18 @@ fn xi(
     scope: &Scope,
     nb: &Neighbours,
 ) -> Result<Option<XiRdf>, AnalysisError> {
-    let Some(x) = &settings.xi else {
+    let Some(x) = &scope.xi else {
         return Ok(None);
     };
     let centres = scope.centres(settings);
-    Ok(Some(XiRdf::compute(
+    let mut xi = XiRdf::compute(
         frame,
         nb,
         x,
         (centres.as_ref(), scope.in_region()),
         settings.contacts.tolerance,
         settings.rdf.edge,
-    )?))
+    )?;
+    xi.leads = frame.has_several_sizes();
+    Ok(Some(xi))
 }

@@ -10,7 +10,7 @@ use super::xi::XiSettings;
 use crate::setting::Setting;
 use serde::Serialize;
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AnalysisSettings {
     pub rdf: RdfSettings,
     pub contacts: ContactSettings,
@@ -28,12 +28,62 @@ pub struct AnalysisSettings {
     /// g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r); per size-class pair when classes are given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xi: Option<XiSettings>,
+    /// g(ξ) only for frames whose radii span more than 1.05:1 (the default), whose summary
+    /// then leads with g(ξ)'s peak, minimum and CN; false: for every frame.
+    pub xi_only_for_several_sizes: bool,
     /// Walls whose contacts count for the contact numbers and the rattler removal.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<super::walls::Wall>,
     /// The packing in slices along an axis.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile: Option<super::profile::ProfileSettings>,
+}
+
+/// Which pair distributions the frames get: g(r) always; g(ξ) for frames of several sizes
+/// (`auto`), never (`r`) or for every frame (`xi`). Size classes ask for g(ξ) in every frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RdfVariable {
+    #[default]
+    Auto,
+    R,
+    Xi,
+}
+
+crate::named::named_choices!(RdfVariable, "distance variable", [
+    Auto => "auto",
+    R => "r",
+    Xi => "xi",
+]);
+
+impl RdfVariable {
+    /// The [`AnalysisSettings`] `xi` and `xi_only_for_several_sizes` of this choice, with the
+    /// g(ξ) parameters `xi`.
+    pub fn xi_settings(self, xi: XiSettings) -> (Option<XiSettings>, bool) {
+        match (self, xi.classes.is_some()) {
+            (_, true) | (RdfVariable::Xi, _) => (Some(xi), false),
+            (RdfVariable::Auto, false) => (Some(xi), true),
+            (RdfVariable::R, false) => (None, false),
+        }
+    }
+}
+
+/// The default analysis: g(r) to 3 d, contacts, q4 and q6 over 1.2 d, and g(ξ) for frames of
+/// several sizes.
+impl Default for AnalysisSettings {
+    fn default() -> Self {
+        AnalysisSettings {
+            rdf: RdfSettings::default(),
+            contacts: ContactSettings::default(),
+            steinhardt: SteinhardtSettings::default(),
+            region: None,
+            voronoi: false,
+            rattlers: None,
+            xi: Some(XiSettings::default()),
+            xi_only_for_several_sizes: true,
+            walls: Vec::new(),
+            profile: None,
+        }
+    }
 }
 
 /// A setting out of its range. Each front end names the setting ([`SettingsError::setting`]) in

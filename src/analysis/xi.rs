@@ -123,6 +123,9 @@ pub struct XiRdf {
     pub pairs: Vec<(usize, usize, Rdf, f64)>,
     /// Class of each particle, in file order.
     pub class_of: Vec<u16>,
+    /// The frame's radii span more than 1.05:1, so that its summary leads with g(ξ)'s peak,
+    /// minimum and CN (g(r)'s first minimum can fall between the size pairs' contact peaks).
+    pub leads: bool,
 }
 
 /// Numbers read off a g(ξ), in ξ.
@@ -236,6 +239,7 @@ impl XiRdf {
                 Vec::new()
             },
             class_of,
+            leads: false,
         })
     }
 
@@ -332,6 +336,7 @@ impl XiRdf {
                 Vec::new()
             },
             class_of,
+            leads: false,
         })
     }
 }

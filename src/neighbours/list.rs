@@ -121,6 +121,29 @@ impl NeighbourList {
         }))
     }
 
+    /// The bonds of this list (built on `nb`) with |r_ij| ≤ `factor` (r_i + r_j), in order.
+    pub fn within_pair_scale(self, nb: &Neighbours, factor: f64) -> Self {
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut points = Vec::with_capacity(self.points.len());
+        offsets.push(0);
+        for rank in 0..self.len() {
+            let p = nb.point_of_rank(rank);
+            let (x, ri) = (nb.points()[p], nb.radius(p));
+            points.extend(self.of(rank).iter().copied().filter(|&q| {
+                let y = nb.points()[q as usize];
+                let d2 = (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2);
+                let reach = factor * (ri + nb.radius(q as usize));
+                d2 <= reach * reach
+            }));
+            offsets.push(points.len());
+        }
+        NeighbourList {
+            offsets,
+            points,
+            coincident: self.coincident,
+        }
+    }
+
     /// Whether points p and q touch: `|x_p - x_q| <= (r_p + r_q)(1 + tolerance)`.
     #[inline]
     pub fn touching(nb: &Neighbours, p: usize, q: usize, tolerance: f64) -> bool {

@@ -13,8 +13,14 @@ use std::fmt;
 /// Which particles count as neighbours for the bond order.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum NeighbourRule {
+    /// `cutoff:1.2d` on a frame of one size, `cutoff:1.2xi` on a frame of several
+    /// ([`Frame::has_several_sizes`]): the default, resolved on each frame.
+    Auto,
     /// Every particle with centre within the distance (inclusive).
     Cutoff(Length),
+    /// Every particle j with |r_ij| ≤ F (r_i + r_j): a cutoff that scales with the pair, so
+    /// that the largest spheres of a wide size distribution keep their first shell (`cutoff:Fxi`).
+    PairCutoff(f64),
     /// The k nearest.
     Nearest(usize),
     /// Particles in contact (see `contacts`).
@@ -29,14 +35,19 @@ pub enum NeighbourRule {
 
 impl Default for NeighbourRule {
     fn default() -> Self {
-        NeighbourRule::Cutoff(Length::Diameters(1.2))
+        NeighbourRule::Auto
     }
 }
+
+/// The cutoff of the default rule, in mean diameters or in sums of the pair's radii.
+const DEFAULT_CUTOFF: f64 = 1.2;
 
 impl fmt::Display for NeighbourRule {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            NeighbourRule::Auto => f.write_str("auto"),
             NeighbourRule::Cutoff(l) => write!(f, "cutoff:{l}"),
+            NeighbourRule::PairCutoff(x) => write!(f, "cutoff:{x}xi"),
             NeighbourRule::Nearest(k) => write!(f, "knn:{k}"),
             NeighbourRule::Contacts => write!(f, "contacts"),
             NeighbourRule::FirstMin => write!(f, "first-min"),
@@ -62,6 +73,9 @@ impl std::str::FromStr for NeighbourRule {
         let t = s.trim();
         if t == "contacts" {
             return Ok(NeighbourRule::Contacts);
+        }
+        if t == "auto" {
+            return Ok(NeighbourRule::Auto);
         }
         if t == "first-min" {
             return Ok(NeighbourRule::FirstMin);
@@ -96,6 +110,17 @@ impl std::str::FromStr for NeighbourRule {
             return Ok(NeighbourRule::Voronoi { min_area, weighted });
         }
         if let Some(v) = t.strip_prefix("cutoff:") {
+            if let Some(x) = v.trim().strip_suffix("xi") {
+                return x
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .map(NeighbourRule::PairCutoff)
+                    .ok_or_else(|| {
+                        format!("'{v}' in '{s}': a pair-scaled cutoff is a positive number of radius sums, e.g. cutoff:1.2xi")
+                    });
+            }
             return Ok(NeighbourRule::Cutoff(v.parse()?));
         }
         if let Some(v) = t.strip_prefix("knn:") {
@@ -107,7 +132,7 @@ impl std::str::FromStr for NeighbourRule {
             }
             return Ok(NeighbourRule::Nearest(k));
         }
-        Err(format!("'{s}' is not a neighbour rule: expected cutoff:<LEN> (e.g. cutoff:1.2d), knn:<K>, contacts, first-min, voronoi or voronoi:[min_area=<F>][,weighted]"))
+        Err(format!("'{s}' is not a neighbour rule: expected auto, cutoff:<LEN> (e.g. cutoff:1.2d), cutoff:<F>xi (|r_ij| <= F (r_i + r_j)), knn:<K>, contacts, first-min, voronoi or voronoi:[min_area=<F>][,weighted]"))
     }
 }
 
@@ -165,17 +190,26 @@ pub struct Bonds<'a> {
 }
 
 impl NeighbourPlan {
-    /// The plan for `rule` on `frame` (mean diameter `d`), its layer reaching the widest of
-    /// `needs` and the rule's own cutoff. Refuses a range that is not finite and a k-nearest
-    /// rule with more neighbours than the frame has particles.
+    /// The plan for `rule` on `frame` (mean diameter `d`; `auto` resolved on it), its layer
+    /// reaching the widest of `needs` and the rule's own cutoff. Refuses a range that is not
+    /// finite and a k-nearest rule with more neighbours than the frame has particles.
     pub fn new(
         frame: &Frame,
         rule: NeighbourRule,
         d: f64,
         needs: Vec<Need>,
     ) -> Result<Self, NeighbourError> {
+        let rule = match rule {
+            NeighbourRule::Auto if frame.has_several_sizes() => {
+                NeighbourRule::PairCutoff(DEFAULT_CUTOFF)
+            }
+            NeighbourRule::Auto => NeighbourRule::Cutoff(Length::Diameters(DEFAULT_CUTOFF)),
+            given => given,
+        };
         let rule_cutoff = match rule {
             NeighbourRule::Cutoff(l) => l.resolve(d),
+            // The candidates of a pair-scaled cutoff: within F times the widest pair.
+            NeighbourRule::PairCutoff(x) => x * 2.0 * frame.max_radius(),
             _ => 0.0,
         };
         let own = Need {
@@ -265,7 +299,11 @@ impl NeighbourPlan {
     /// runs anyway, g(r)'s): its bonds are then that sweep's pairs, collected on the way.
     pub fn swept_cutoff(&self, swept: f64) -> Option<f64> {
         match self.rule {
-            NeighbourRule::Cutoff(_) if self.rule_cutoff <= swept => Some(self.rule_cutoff),
+            NeighbourRule::Cutoff(_) | NeighbourRule::PairCutoff(_)
+                if self.rule_cutoff <= swept =>
+            {
+                Some(self.rule_cutoff)
+            }
             _ => None,
         }
     }
@@ -274,7 +312,7 @@ impl NeighbourPlan {
     /// of g(r) (`first_min`, file units); None for the other rules.
     pub fn distance_range(&self, first_min: f64) -> Result<Option<f64>, NeighbourError> {
         match self.rule {
-            NeighbourRule::Cutoff(_) => Ok(Some(self.rule_cutoff)),
+            NeighbourRule::Cutoff(_) | NeighbourRule::PairCutoff(_) => Ok(Some(self.rule_cutoff)),
             NeighbourRule::FirstMin if first_min.is_finite() => Ok(Some(first_min)),
             NeighbourRule::FirstMin => Err(NeighbourError(format!(
                 "{} needs a first minimum of g(r), and this frame has too few particles for one",
@@ -284,10 +322,24 @@ impl NeighbourPlan {
         }
     }
 
-    /// The bonds of the rule, taken from the source it names (which the caller built),
-    /// weighted by face area under `voronoi:…,weighted`; `range` is the distance rule's.
-    pub fn bonds<'a>(&self, from: BondSources<'a>, range: Option<f64>) -> Bonds<'a> {
+    /// The bonds of the rule, taken from the source it names (which the caller built on the
+    /// layer `nb`), weighted by face area under `voronoi:…,weighted`; `range` is the distance
+    /// rule's.
+    pub fn bonds<'a>(
+        &self,
+        nb: &Neighbours,
+        from: BondSources<'a>,
+        range: Option<f64>,
+    ) -> Bonds<'a> {
         let (list, weights, cutoff) = match self.rule {
+            NeighbourRule::PairCutoff(x) => (
+                from.distance
+                    .expect("a distance rule builds its list")
+                    .within_pair_scale(nb, x),
+                None,
+                None,
+            ),
+            NeighbourRule::Auto => unreachable!("resolved when the plan is made"),
             NeighbourRule::Cutoff(_) | NeighbourRule::FirstMin => (
                 from.distance.expect("a distance rule builds its list"),
                 None,

@@ -279,8 +279,19 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
         Some(e) => format!("{} ± {}", p4(v), crate::numbers::sig(e, 2)),
         None => p4(v),
     };
+    let leading_xi = a.xi.as_ref().filter(|x| x.leads);
+    if let Some(x) = leading_xi {
+        let m = x.all.metrics();
+        s += &format!(
+            "  g(xi) [dxi = {}, xi_max = {}, {}]: peak {} at xi = {}; first min {} at xi = {}; CN(xi < {}) = {} (led with: the radii span more than 1.05:1)\n",
+            p4(x.all.dr), fixed(x.all.r_max, 3), x.all.region.description,
+            p4(m.peak_g), p4(m.peak_r), p4(m.first_min_g), p4(m.first_min_r),
+            p4(m.cn_cutoff_r_over_d), p4(m.cn_first_min)
+        );
+    }
     s += &format!(
-        "  g(r) [dr = {} d, r_max = {} d, {}]: peak {} at r/d = {}; first min {} at r/d = {}; CN(r < {} d) = {}\n",
+        "  g(r){} [dr = {} d, r_max = {} d, {}]: peak {} at r/d = {}; first min {} at r/d = {}; CN(r < {} d) = {}\n",
+        if leading_xi.is_some() { " by distance alone (its first minimum can fall between the size pairs' contact peaks)" } else { "" },
         p4(a.rdf.dr / d), fixed(a.rdf.r_max / d, 3), a.rdf.region.description,
         pm(m.peak_g, errors.as_ref().map(|e| e.peak_g)), p4(m.peak_r_over_d),
         pm(m.first_min_g, errors.as_ref().map(|e| e.first_min_g)),
@@ -349,14 +360,16 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     }
     if let Some(x) = &a.xi {
         let m = x.all.metrics();
-        s += &format!(
-            "\n  g(xi) [dxi = {}]: peak {} at xi = {}; first min at xi = {}; CN = {}",
-            x.all.dr,
-            p4(m.peak_g),
-            p4(m.peak_r),
-            p4(m.first_min_r),
-            p4(m.cn_first_min)
-        );
+        if !x.leads {
+            s += &format!(
+                "\n  g(xi) [dxi = {}]: peak {} at xi = {}; first min at xi = {}; CN = {}",
+                x.all.dr,
+                p4(m.peak_g),
+                p4(m.peak_r),
+                p4(m.first_min_r),
+                p4(m.cn_first_min)
+            );
+        }
         for (ca, cb, r, z) in &x.pairs {
             let m = r.metrics();
             s += &format!(

@@ -8,8 +8,9 @@
 //! recomputed from each frame's own g(r), kept exactly in `shard.json` and added in frame order,
 //! as the single run adds them ([`Rdf::add`]), so even its rounding is the same.
 
+use super::files::metrics_csv;
 use super::files::write_rdf_rows;
-use super::schema::rdf_json;
+use super::schema::{rdf_json, Layout};
 use super::summary::Summary;
 use crate::analysis::rdf::Rdf;
 use crate::io::AtomicFile;
@@ -24,7 +25,11 @@ pub const SHARD_FILE: &str = "shard.json";
 
 /// The files a part writes whose rows are per frame, merged by concatenation (rdf.csv also
 /// gains the rows of the combined g(r)). A file absent from every part is absent from the merge.
-const ROW_FILES: [&str; 4] = ["rdf.csv", "particles.csv", "rdf_xi.csv", "metrics.csv"];
+const ROW_FILES: [&str; 4] = ["rdf.csv", "particles.csv", "rdf_xi.csv", "profile.csv"];
+
+/// Row files written only once a frame has rows for them (g(ξ) by default for frames of
+/// several sizes only): a part without such frames has none.
+const FILES_OF_SOME_FRAMES: [&str; 2] = ["rdf_xi.csv", "profile.csv"];
 
 /// What a part of a sharded analysis keeps for the merge.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -186,6 +191,44 @@ fn check_parts(mut parts: Vec<Part>) -> Result<Vec<Part>, MergeError> {
     Ok(parts)
 }
 
+/// The rows of the row file `name` over the parts that have it (`present`), under the first
+/// header; rdf.csv ends with the g(r) combined over every part.
+fn merged_rows(
+    parts: &[Part],
+    present: &[bool],
+    name: &str,
+    combined: Option<&Rdf>,
+    out: &Path,
+) -> Result<Vec<u8>, MergeError> {
+    let mut text = Vec::new();
+    for p in parts
+        .iter()
+        .zip(present)
+        .filter(|(_, &there)| there)
+        .map(|(p, _)| p)
+    {
+        let body = read_text(&p.dir.join(name))?;
+        let mut lines = body.split_inclusive('\n');
+        let header = lines.next().unwrap_or_default();
+        if text.is_empty() {
+            text.extend_from_slice(header.as_bytes());
+        }
+        for line in lines {
+            // A part's own combined g(r) is replaced by the one over every part.
+            if name == "rdf.csv" && line.starts_with("all,") {
+                continue;
+            }
+            text.extend_from_slice(line.as_bytes());
+        }
+    }
+    if name == "rdf.csv" {
+        if let Some(c) = combined.filter(|c| c.frames > 1) {
+            write_rdf_rows(&mut text, "all", c).map_err(|e| io_error(out, e))?;
+        }
+    }
+    Ok(text)
+}
+
 /// Merges the part folders `dirs` (in any order) into `out`, which then holds what one
 /// unsharded analysis writes. Every file is written to a temporary name and renamed, so a
 /// failed merge leaves no half file.
@@ -216,40 +259,37 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport, MergeError> {
         if !present.iter().any(|&b| b) {
             continue;
         }
-        if let Some(k) = present.iter().position(|&b| !b) {
+        // A part may lack a file of some frames only when none of its frames has rows for it.
+        let has_rows = |p: &Part| {
+            let key = if name == "rdf_xi.csv" {
+                "xi"
+            } else {
+                "profile"
+            };
+            !FILES_OF_SOME_FRAMES.contains(&name)
+                || p.summary.frames.iter().any(|f| f[key].is_object())
+        };
+        if let Some((p, _)) = parts
+            .iter()
+            .zip(&present)
+            .find(|(p, &there)| !there && has_rows(p))
+        {
             return Err(MergeError::Format {
-                path: parts[k].dir.join(name),
+                path: p.dir.join(name),
                 message: "missing, while other parts have it".into(),
             });
         }
-        let mut text = Vec::new();
-        for (k, p) in parts.iter().enumerate() {
-            let path = p.dir.join(name);
-            let body = read_text(&path)?;
-            let mut lines = body.split_inclusive('\n');
-            let header = lines.next().unwrap_or_default();
-            if k == 0 {
-                text.extend_from_slice(header.as_bytes());
-            }
-            for line in lines {
-                // A part's own combined g(r) is replaced by the one over every part.
-                if name == "rdf.csv" && line.starts_with("all,") {
-                    continue;
-                }
-                text.extend_from_slice(line.as_bytes());
-            }
-        }
-        if name == "rdf.csv" {
-            if let Some(c) = combined.as_ref().filter(|c| c.frames > 1) {
-                write_rdf_rows(&mut text, "all", c).map_err(|e| io_error(out, e))?;
-            }
-        }
-        files.push((name, text));
+        files.push((
+            name,
+            merged_rows(&parts, &present, name, combined.as_ref(), out)?,
+        ));
     }
     let records: Vec<Value> = parts
         .iter()
         .flat_map(|p| p.summary.frames.iter().cloned())
         .collect();
+    let layout = Layout::of_records(&parts[0].summary.settings.l, &records);
+    files.push(("metrics.csv", metrics_csv(&records, &layout).into_bytes()));
     let frames = records.len();
     let complete = parts.iter().all(|p| p.summary.complete);
     // Over every frame, from the merged table, as the single run computes them.

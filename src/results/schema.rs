@@ -150,10 +150,38 @@ impl Layout {
             voronoi: settings.voronoi,
             rattlers: settings.rattlers.is_some(),
             walls: !settings.walls.is_empty(),
-            xi: settings.xi.is_some(),
+            // g(ξ) of frames of several sizes only: the columns come with such a frame
+            // ([`Layout::covering`]).
+            xi: settings.xi.is_some() && !settings.xi_only_for_several_sizes,
             wigner: settings.steinhardt.wigner,
             sampled: settings.rdf.centres.is_some(),
         }
+    }
+
+    /// This layout, with the g(ξ) columns when any of `records` has g(ξ) (computed by default
+    /// for frames of several sizes only).
+    pub fn covering(mut self, records: &[Value]) -> Layout {
+        self.xi |= records
+            .iter()
+            .any(|r| r.get("xi").is_some_and(Value::is_object));
+        self
+    }
+
+    /// The layout that covers every one of `records` (summary.json frames).
+    pub fn of_records(ls: &[usize], records: &[Value]) -> Layout {
+        records.iter().fold(Layout::orders(ls), |acc, r| {
+            let one = Layout::of_record(ls, r);
+            Layout {
+                ls: acc.ls,
+                region: acc.region | one.region,
+                voronoi: acc.voronoi | one.voronoi,
+                rattlers: acc.rattlers | one.rattlers,
+                walls: acc.walls | one.walls,
+                xi: acc.xi | one.xi,
+                wigner: acc.wigner | one.wigner,
+                sampled: acc.sampled | one.sampled,
+            }
+        })
     }
 
     /// The layout of a summary.json record (a frame of `granpack analyse`).
@@ -564,6 +592,7 @@ pub const XI: &[Field] = &[
         Some("Coordination number from g(ξ)"),
     )),
     only(When::Xi, json_only("definition", "text", "definition of g(xi)", |_| json!(XI_DEFINITION))),
+    only(When::Xi, json_only("leads", "bool", "the frame's radii span more than 1.05:1, so its summary leads with the peak, minimum and CN of g(xi) (those of g(r), under rdf, can fall between the size pairs' contact peaks); g(xi) is computed for such frames by default", |s| json!(xi(s).leads))),
     only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean (with ‹voronoi›)", |s| json!(xi(s).classes))),
     only(When::SizeClasses, json_only("pairs", "mixed", "per ordered class pair (a = centre class, b = neighbour class): z (contacts per particle of a with particles of b), and peak_g, peak_xi, first_min_xi, cn_first_min of the partial g_ab(xi)", |s| {
         Value::Array(xi(s).pairs.iter().map(|(a, b, r, z)| {

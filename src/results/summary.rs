@@ -67,13 +67,15 @@ pub struct SummarySettings {
 impl SummarySettings {
     /// The settings of `s` over the frames `frames` (the selection as written).
     pub fn of(s: &AnalysisSettings, frames: String) -> SummarySettings {
+        // The g(ξ) of frames of several sizes only states its range in each frame's record.
+        let every_frame_xi = s.xi.as_ref().filter(|_| !s.xi_only_for_several_sizes);
         SummarySettings {
             contact_tolerance: s.contacts.tolerance,
             dr: match s.rdf.bins {
                 Bins::Count(n) => format!("{n} bins"),
                 Bins::Width(w) => w.to_string(),
             },
-            dxi: s.xi.as_ref().map(|x| x.dxi),
+            dxi: every_frame_xi.map(|x| x.dxi),
             edge: (!s.rdf.edge.is_isotropic()).then(|| s.rdf.edge.to_string()),
             frames,
             l: s.steinhardt.ls.clone(),
@@ -89,7 +91,7 @@ impl SummarySettings {
             voronoi: s.voronoi,
             w: s.steinhardt.wigner,
             walls: s.walls.iter().map(|w| w.to_string()).collect(),
-            xi_max: s.xi.as_ref().map(|x| x.xi_max),
+            xi_max: every_frame_xi.map(|x| x.xi_max),
         }
     }
 }
