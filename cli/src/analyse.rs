@@ -67,10 +67,12 @@ pub struct AnalysisOptions {
     /// histogram, with `f32_changed_pairs`). Bonds are always decided in f64.
     #[arg(long, value_name = "f64|f32|f32-exact", default_value = "f64")]
     sweep_precision: granpack::neighbours::Precision,
-    /// g(r) in a box with walls or in a region: `isotropic` (every particle of the window a
-    /// centre, each bin normalised by the window's set covariance: a slab thinner than 2 r_max
-    /// still has g(r) to r_max) or `guard` (only centres at least r_max inside the faces).
-    #[arg(long, value_name = "isotropic|guard", default_value = "isotropic")]
+    /// g(r) and g(ξ) in a box with walls or in a region: `isotropic` (every particle of the
+    /// window a centre, each bin normalised by the window's set covariance: a slab thinner
+    /// than 2 r_max still has g(r) to r_max), `guard` (only centres at least r_max inside the
+    /// faces) or `none` (every particle a centre, normalised by the window's volume alone: g
+    /// falls below 1 toward r_max).
+    #[arg(long, value_name = "isotropic|guard|none", default_value = "isotropic")]
     edge: granpack::analysis::rdf::EdgeCorrection,
     /// Relative tolerance of a contact: |r_ij| <= (r_i + r_j)(1 + TOL).
     #[arg(

@@ -21,11 +21,16 @@ pub enum EdgeCorrection {
     /// Only centres at least r_max inside the faces (minus-sampling), their neighbours from
     /// everywhere: unbiased, but a window thinner than 2 r_max has no centre.
     Guard,
+    /// Every particle of the window a centre, each bin normalised by the window's volume
+    /// alone, as for a periodic box: the raw estimator, which falls below 1 toward r_max by
+    /// the share of each shell outside the window (for comparison with tools that do so).
+    None,
 }
 
 named_choices!(EdgeCorrection, "edge correction", [
     Isotropic => "isotropic",
     Guard => "guard",
+    None => "none",
 ]);
 
 impl EdgeCorrection {
@@ -41,6 +46,8 @@ pub(super) struct EdgeWindow {
     /// with walls and no region), whose own neighbour layer then serves.
     pub members: Option<Frame>,
     pub particles: usize,
+    /// Whether each bin is normalised by the window's set covariance (else by its volume).
+    pub corrected: bool,
     /// The window's corners in the frame's coordinates, and how it was chosen.
     pub lo: [f64; 3],
     pub hi: [f64; 3],
@@ -57,9 +64,10 @@ pub(super) fn edge_window(
     sampled: bool,
     region: Option<(&Resolved, &str)>,
 ) -> Option<EdgeWindow> {
-    if edge != EdgeCorrection::Isotropic || sampled || frame.simbox.is_tilted() {
+    if edge == EdgeCorrection::Guard || sampled || frame.simbox.is_tilted() {
         return None;
     }
+    let corrected = edge == EdgeCorrection::Isotropic;
     let whole = Resolved::whole_box(&frame.simbox);
     let resolved = region.map_or(&whole, |(r, _)| r);
     if resolved.is_whole_cell() {
@@ -67,10 +75,15 @@ pub(super) fn edge_window(
     }
     let (window, simbox, place) = resolved.as_window()?;
     let (lo, hi) = resolved.bounds();
-    let how = "each pair weighted by the window's set covariance (isotropic edge correction)";
+    let how = if corrected {
+        "each pair weighted by the window's set covariance (isotropic edge correction)"
+    } else {
+        "normalised by the window's volume alone (no edge correction)"
+    };
     let Some((_, name)) = region else {
         return Some(EdgeWindow {
             window,
+            corrected,
             members: None,
             particles: frame.len(),
             lo,
@@ -87,6 +100,7 @@ pub(super) fn edge_window(
         .unzip();
     Some(EdgeWindow {
         window,
+        corrected,
         particles: positions.len(),
         members: Some(Frame::new(simbox, positions, radii)),
         lo,

@@ -619,10 +619,12 @@ impl Rdf {
             .map(|k| {
                 let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
                 let shell = 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3));
-                (
-                    pair_density / v * w.window.shell_covariance(r0, r1),
-                    pair_density * shell,
-                )
+                let ideal = if w.corrected {
+                    pair_density / v * w.window.shell_covariance(r0, r1)
+                } else {
+                    pair_density * shell
+                };
+                (ideal, pair_density * shell)
             })
             .unzip();
         Ok((

@@ -309,6 +309,8 @@ impl XiRdf {
                 &table,
                 w.window.volume(),
             );
+            // Without the correction the window is normalised as if it had no faces.
+            let ideal = if w.corrected { ideal } else { bulk.clone() };
             for bin in 0..bins {
                 all.0[bin] += counts[bin];
                 all.1[bin] += ideal[bin];

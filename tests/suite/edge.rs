@@ -183,3 +183,48 @@ fn a_binary_packing_cut_to_a_thin_slab_keeps_its_g_of_xi() {
         mw.cn_first_min
     );
 }
+
+/// `--edge none` keeps every particle of the window a centre but normalises by its volume
+/// alone: an ideal gas then falls to γ̄_W(r)/|W| (the share of a shell that stays in W), here
+/// a slab 2 d thick, within counting error.
+#[test]
+fn without_the_correction_a_gas_falls_by_the_shell_share_outside_the_window() {
+    use granpack::analysis::window::{Side, Window};
+    let region: Region = "box:0,12,0,12,4,6".parse().unwrap();
+    let mut rdf: Option<Rdf> = None;
+    for seed in 0..4 {
+        let gas = ideal_gas(20_000, SimBox::periodic_cube(12.0), 0.5, seed);
+        let one = rdf_of(&gas, &settings(EdgeCorrection::None), Some(&region)).unwrap();
+        assert!(one.region.description.contains("no edge correction"));
+        match rdf.as_mut() {
+            Some(r) => r.add(&one).unwrap(),
+            None => rdf = Some(one),
+        }
+    }
+    let rdf = rdf.unwrap();
+    let periodic = Side {
+        length: 12.0,
+        periodic: true,
+    };
+    let slab = Window::Box([
+        periodic,
+        periodic,
+        Side {
+            length: 2.0,
+            periodic: false,
+        },
+    ]);
+    let g = rdf.g();
+    for k in [10, 20, 29] {
+        let (r0, r1) = (rdf.r_lo(k), rdf.r_hi(k));
+        let shell = 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3));
+        let share = slab.shell_covariance(r0, r1) / (slab.volume() * shell);
+        let se = (2.0 / rdf.counts[k] as f64).sqrt() * share;
+        assert!(
+            (g[k] - share).abs() < 5.0 * se,
+            "bin {k}: g {} against {share}",
+            g[k]
+        );
+    }
+    assert!(g[29] < 0.8);
+}
