@@ -164,8 +164,16 @@ pub(super) fn rattler_warning(
             Setting::Rattlers.with(2)
         )
     };
+    let empty = if s.rattler_fraction >= 1.0 {
+        format!(
+            "; the {}-core is empty: no group of particles has {} contacts each among its own members (and the walls), so Z non-rattler is undefined",
+            s.z_min, s.z_min
+        )
+    } else {
+        String::new()
+    };
     Some(format!(
-        "the rattler removal (fewer than {} contacts) took {:.1} % of the particles: {why}",
+        "the rattler removal (fewer than {} contacts) took {:.1} % of the particles: {why}{empty}",
         s.z_min,
         100.0 * s.rattler_fraction
     ))

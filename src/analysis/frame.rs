@@ -135,7 +135,10 @@ pub struct RattlerSummary {
     pub rattler_fraction: f64,
     /// Z over the non-rattlers, counting only contacts between non-rattlers.
     pub z_non_rattler: f64,
-    /// z_non_rattler − 6 (the isostatic Z of frictionless spheres).
+    /// The isostatic Z of the threshold ([`super::rattlers::isostatic_z`]): 6 for z_min ≥ 4,
+    /// 4 below.
+    pub z_isostatic: f64,
+    /// z_non_rattler − z_isostatic.
     pub delta_z: f64,
 }
 

@@ -446,11 +446,13 @@ fn rattlers(
         }
     }
     let z = bonds as f64 / (members - rattlers) as f64;
+    let z_isostatic = super::rattlers::isostatic_z(z_min);
     let summary = RattlerSummary {
         z_min,
         rattler_fraction: rattlers as f64 / members as f64,
         z_non_rattler: z,
-        delta_z: z - 6.0,
+        z_isostatic,
+        delta_z: z - z_isostatic,
     };
     (rattler, summary)
 }

@@ -46,6 +46,20 @@ pub fn rattlers<'a>(
     rattler
 }
 
+/// The isostatic contact number a rattler threshold stands for in three dimensions, against
+/// which `delta_z` is measured. A threshold of d + 1 = 4 or more is the frictionless criterion,
+/// and jammed frictionless spheres are isostatic at Z = 2d = 6; a lower threshold is a
+/// frictional one, and frictional packings approach Z = d + 1 = 4 as the friction grows (Song,
+/// Wang & Makse, Nature 453, 629 (2008): Z falls from 6 at μ = 0 to 4 at μ → ∞). A pure
+/// function of the threshold, so the same threshold always states the same reference.
+pub fn isostatic_z(z_min: u32) -> f64 {
+    if z_min >= 4 {
+        6.0
+    } else {
+        4.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,5 +168,13 @@ mod tests {
         let lone = graph(3, &[]);
         assert!(rattlers(3, |i| &lone[i], |_| 0, 4).iter().all(|&r| r));
         assert!(rattlers(3, |i| &lone[i], |_| 0, 0).iter().all(|&r| !r));
+    }
+
+    #[test]
+    fn the_isostatic_reference_follows_the_threshold() {
+        assert_eq!(isostatic_z(4), 6.0);
+        assert_eq!(isostatic_z(5), 6.0);
+        assert_eq!(isostatic_z(3), 4.0);
+        assert_eq!(isostatic_z(2), 4.0);
     }
 }

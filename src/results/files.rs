@@ -340,11 +340,12 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     );
     if let Some(r) = &a.rattlers {
         s += &format!(
-            "\n  rattlers [< {} contacts, recursive]: fraction {}, Z non-rattler {}, delta Z {}",
+            "\n  rattlers [< {} contacts, recursive]: fraction {}, Z non-rattler {}, delta Z {} (from the isostatic {})",
             r.z_min,
             fixed(r.rattler_fraction, 4),
             fixed(r.z_non_rattler, 4),
-            fixed(r.delta_z, 4)
+            fixed(r.delta_z, 4),
+            r.z_isostatic
         );
     }
     if let Some(v) = &a.voronoi {

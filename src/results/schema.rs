@@ -553,7 +553,8 @@ pub const CONTACTS: &[Field] = &[
         "non-rattler contacts per sphere Z (fewer than {rattler_z_min} removed recursively)",
         Some("Non-rattler contact number"),
     )),
-    only(When::Rattlers, column("delta_z", "delta_z", "1", "z_non_rattler - 6, the excess over isostatic", |s| num(rattlers(s).delta_z))),
+    only(When::Rattlers, json_only("z_isostatic", "1", "the isostatic Z of the rattler threshold: 6 (frictionless, 2d) for rattler_z_min >= 4, 4 (frictional at large friction, d + 1) below", |s| num(rattlers(s).z_isostatic))),
+    only(When::Rattlers, column("delta_z", "delta_z", "1", "z_non_rattler - z_isostatic, the excess over the isostatic Z of the threshold", |s| num(rattlers(s).delta_z))),
 ];
 
 fn xi<'a>(s: &Source<'a>) -> &'a XiRdf {

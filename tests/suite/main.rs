@@ -1,6 +1,7 @@
 //! Every integration test in one crate (one binary to link), a module per area; the crate is
 //! the command line's (cli/Cargo.toml), and every path in it starts from the top folder.
 
+mod beds;
 mod brute_force;
 mod centres;
 mod cli;
