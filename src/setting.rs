@@ -54,6 +54,7 @@ settings! {
     Neighbours => "neighbours",
     Region => "region",
     Voronoi => "voronoi",
+    SurfaceReach => "surface_reach",
     Positions => "positions",
     /// Wigner's ŵ_l beside q_l.
     W => "w",

@@ -109,10 +109,21 @@ pub struct AnalysisOptions {
     /// units or `…d`.
     #[arg(long, value_name = "REGION", allow_hyphen_values = true)]
     region: Option<Region>,
-    /// Radical (Laguerre) Voronoi cells: per-particle volume, local φ, faces, area, wall flag;
-    /// φ_Voronoi, local φ mean and spread and the k-Gamma shape per frame.
+    /// Radical (Laguerre) Voronoi cells: per-particle volume, local φ, faces, area, wall and
+    /// surface flags; φ_Voronoi, local φ mean and spread per frame, and the k-Gamma shape for
+    /// a frame of one size (per size class with --size-classes).
     #[arg(long)]
     voronoi: bool,
+    /// With --voronoi, in a box with a non-periodic axis or in a region: an unclipped cell
+    /// reaching farther than LEN from its particle is open at a free surface (`surface_cell`),
+    /// left out of φ_Voronoi and the local-φ statistics (dense packings' cells reach about 1.1 d).
+    #[arg(
+        long,
+        value_name = "LEN",
+        default_value = "1.2d",
+        allow_hyphen_values = true
+    )]
+    surface_reach: Length,
     /// Remove rattlers recursively (particles with fewer than ZMIN contacts, default 4 = d + 1
     /// for frictionless spheres) and report the non-rattler Z.
     #[arg(
@@ -213,6 +224,7 @@ impl AnalysisOptions {
             },
             region: self.region.clone(),
             voronoi: self.voronoi,
+            surface_reach: self.surface_reach,
             rattlers: self.rattlers,
             walls: self.walls.clone(),
             profile: self

@@ -126,8 +126,9 @@ def analyse(
     contact_tolerance: float = 1e-6,
     region: str | None = None,  # "box:…", "cylinder:AXIS,C1,C2,R,LO,HI", "inset:LEN" (as --region)
     voronoi: bool = False,  # radical Voronoi cells: particles voronoi_volume, local_phi, …
+    surface_reach: str | float | None = None,  # "1.2d": unclipped cells reaching farther are surface cells
     rattlers: int | None = None,  # recursive rattler removal below this many contacts (4)
-    rdf_variable: str | None = None,  # "xi": also g(ξ), ξ = r/(r_i + r_j), in summary["xi"]
+    rdf_variable: str | None = None,  # "auto" (g(ξ) for several sizes), "r" or "xi": summary["xi"]
     xi_max: float | None = None,  # 2.5
     dxi: float | None = None,  # 0.01
     size_classes: str | None = None,  # "auto" or radius edges "0.4,0.6": partial g(ξ), Z per class
@@ -135,7 +136,7 @@ def analyse(
     centres_seed: int = 0,
     fast: float | None = None,  # the cheapest centres share with relative errors <= fast (like --fast)
     sweep_precision: str | None = None,  # "f64" (default), "f32" or "f32-exact" (like --sweep-precision)
-    edge: str | None = None,  # "isotropic" (default) or "guard" (like --edge)
+    edge: str | None = None,  # "isotropic" (default), "guard" or "none" (like --edge)
     walls: Sequence[str] | None = None,  # e.g. ["z=lo"] (like --wall, repeated)
     profile: str | None = None,  # e.g. "z:0.25d" (like --profile)
     profile_range: str | None = None,  # e.g. "0,7d" (like --profile-range)

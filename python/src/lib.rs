@@ -215,6 +215,8 @@ struct Extras {
     profile: Option<String>,
     profile_range: Option<String>,
     voronoi: bool,
+    /// The reach of a surface cell, as `length` reads it.
+    surface_reach: Option<Length>,
     rattlers: Option<u32>,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
     xi: XiArgs,
@@ -269,6 +271,7 @@ const ANALYSIS_KEYWORDS: &[&str] = &[
     "contact_tolerance",
     "region",
     "voronoi",
+    "surface_reach",
     "rattlers",
     "rdf_variable",
     "xi_max",
@@ -335,6 +338,9 @@ pub(crate) fn analysis_options<'py>(
         profile: opt(get("profile"), "profile")?,
         profile_range: opt(get("profile_range"), "profile_range")?,
         voronoi: opt(get("voronoi"), "voronoi")?.unwrap_or(false),
+        surface_reach: get("surface_reach")
+            .map(|v| length(&v, "surface_reach"))
+            .transpose()?,
         rattlers: opt(get("rattlers"), "rattlers")?,
         xi: XiArgs {
             rdf_variable: opt(get("rdf_variable"), "rdf_variable")?,
@@ -432,6 +438,9 @@ fn settings(
         },
         region,
         voronoi: extras.voronoi,
+        surface_reach: extras
+            .surface_reach
+            .unwrap_or(AnalysisSettings::default().surface_reach),
         rattlers: extras.rattlers,
         walls: extras
             .walls
@@ -1117,6 +1126,7 @@ fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py
         arrays.insert("voronoi_faces".into(), v.faces.into_pyarray(py).into_any());
         arrays.insert("voronoi_area".into(), v.area.into_pyarray(py).into_any());
         arrays.insert("wall_cell".into(), v.wall.into_pyarray(py).into_any());
+        arrays.insert("surface_cell".into(), v.surface.into_pyarray(py).into_any());
     }
     let d = PyDict::new(py);
     for name in schema::particle_columns(&layout, wigner, false) {
@@ -1190,7 +1200,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None, profile=None, profile_range=None)")]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, surface_reach=None, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None, profile=None, profile_range=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,

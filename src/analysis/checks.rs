@@ -145,6 +145,20 @@ pub(super) fn check_scales(frame: &Frame) -> Result<(), String> {
     Ok(())
 }
 
+/// When more than a quarter of the analysed cells count as open at a surface, the frame is
+/// looser than the surface reach assumes (a dilute gas in a walled box), not mostly surface.
+pub(super) fn surface_warning(v: &super::frame::VoronoiSummary) -> Option<String> {
+    let analysed = v.cells + v.wall_cells + v.surface_cells;
+    (v.surface_cells * 4 > analysed).then(|| {
+        format!(
+            "{} of {analysed} Voronoi cells reach farther than {:.4e} from their particles and are left out as open at a free surface: a frame this loose needs a larger {}",
+            v.surface_cells,
+            v.surface_reach,
+            Setting::SurfaceReach
+        )
+    })
+}
+
 /// When the rattler removal takes more than half of the particles, the k-core says less about
 /// the packing than about the rule: a bed is held by walls that were not given, or a
 /// frictional packing is stable with fewer than d + 1 contacts.

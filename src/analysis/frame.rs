@@ -78,6 +78,13 @@ impl VoronoiColumns {
         retain(&mut self.faces, keep);
         retain(&mut self.area, keep);
         retain(&mut self.wall, keep);
+        retain(&mut self.surface, keep);
+    }
+
+    /// Whether cell `i` is left out of φ_Voronoi and the local-φ statistics: clipped by a wall,
+    /// or open at a free surface.
+    pub fn left_out(&self, i: usize) -> bool {
+        self.wall[i] || self.surface[i]
     }
 }
 
@@ -93,6 +100,10 @@ pub struct VoronoiColumns {
     pub area: Vec<f64>,
     /// Whether a non-periodic face of the box clipped the cell.
     pub wall: Vec<bool>,
+    /// Whether the cell is open at a free surface: no wall clipped it, and it reaches farther
+    /// from its particle than the surface reach (default 1.2 d, in a box with a non-periodic
+    /// axis or a region), as only a cell with empty space on one side does in a packing.
+    pub surface: Vec<bool>,
 }
 
 /// The region of interest a frame was analysed in.
@@ -121,11 +132,16 @@ pub struct VoronoiSummary {
     /// Mean and standard deviation of the local φ over those cells.
     pub local_phi_mean: f64,
     pub local_phi_sd: f64,
-    /// Shape of the k-Gamma distribution fitted to their reduced volumes.
+    /// Shape of the k-Gamma distribution fitted to their reduced volumes, for a frame of one
+    /// size (a mixture's reduced volumes mix distributions: see the size classes' own).
     pub k_gamma: Option<f64>,
-    /// Cells used for the numbers above, and the analysed cells left out as clipped by a wall.
+    /// Cells used for the numbers above, and the analysed cells left out as clipped by a wall
+    /// or as open at a free surface.
     pub cells: usize,
     pub wall_cells: usize,
+    pub surface_cells: usize,
+    /// The reach beyond which an unclipped cell is a surface cell (file length units).
+    pub surface_reach: f64,
 }
 
 /// Recursive rattler removal over the analysed particles.
@@ -282,7 +298,7 @@ pub(super) fn analysed_cells(
     inside: Option<&[bool]>,
 ) -> (Vec<f64>, Vec<f64>) {
     (0..radii.len())
-        .filter(|&i| !inside.is_some_and(|k| !k[i]) && !c.wall[i])
+        .filter(|&i| !inside.is_some_and(|k| !k[i]) && !c.left_out(i))
         .map(|i| (c.local_phi[i], c.volume[i] / (2.0 * radii[i]).powi(3)))
         .unzip()
 }

@@ -26,7 +26,7 @@ pub(super) fn gather(
         pairs,
         touching,
         mut order,
-        warnings,
+        mut warnings,
     } = made;
     let in_region = scope.in_region();
     let n = frame.len();
@@ -45,13 +45,23 @@ pub(super) fn gather(
     let voronoi = tess
         .as_ref()
         .filter(|_| settings.voronoi)
-        .map(|t| voronoi_columns(frame, nb, t));
-    let voronoi_summary = voronoi
-        .as_ref()
-        .map(|c| voronoi_summary(c, &frame.radii, in_region));
+        .map(|t| voronoi_columns(frame, nb, t, scope.surface_reach));
+    let voronoi_summary = voronoi.as_ref().map(|c| {
+        let mut s = voronoi_summary(c, &frame.radii, in_region);
+        s.surface_reach = scope.surface_reach;
+        if frame.has_several_sizes() {
+            s.k_gamma = None;
+        }
+        s
+    });
+    warnings.extend(
+        voronoi_summary
+            .as_ref()
+            .and_then(super::checks::surface_warning),
+    );
     let mut xi = order.xi.take();
     if let (Some(x), Some(v)) = (xi.as_mut(), voronoi.as_ref()) {
-        class_local_phi(x, v, in_region);
+        class_cells(x, v, &frame.radii, in_region);
     }
     let mut particles = particle_table(frame, nb, &rows, &touching, &order, in_region);
     particles.voronoi = voronoi.map(|mut v| {
@@ -82,8 +92,14 @@ pub(super) fn gather(
     }
 }
 
-/// Each particle's cell, in file order.
-fn voronoi_columns(frame: &Frame, nb: &Neighbours, tess: &Tessellation) -> VoronoiColumns {
+/// Each particle's cell, in file order; an unclipped cell reaching farther than
+/// `surface_reach` is a surface cell.
+fn voronoi_columns(
+    frame: &Frame,
+    nb: &Neighbours,
+    tess: &Tessellation,
+    surface_reach: f64,
+) -> VoronoiColumns {
     let n = frame.len();
     let by_file = |i: usize| nb.rank_of_particle(i);
     VoronoiColumns {
@@ -107,21 +123,27 @@ fn voronoi_columns(frame: &Frame, nb: &Neighbours, tess: &Tessellation) -> Voron
             .into_par_iter()
             .map(|i| tess.wall[by_file(i)])
             .collect(),
+        surface: (0..n)
+            .into_par_iter()
+            .map(|i| !tess.wall[by_file(i)] && tess.reach[by_file(i)] > surface_reach)
+            .collect(),
     }
 }
 
-/// The mean local φ of each size class over its analysed cells that no wall clipped.
-fn class_local_phi(x: &mut XiRdf, v: &VoronoiColumns, in_region: Option<&[bool]>) {
+/// The mean local φ and the k-Gamma shape of each size class over its analysed cells that
+/// are not left out (clipped by a wall, or open at a surface).
+fn class_cells(x: &mut XiRdf, v: &VoronoiColumns, radii: &[f64], in_region: Option<&[bool]>) {
     let n = v.local_phi.len();
     for (c, class) in x.classes.iter_mut().enumerate() {
-        let phis: Vec<f64> = (0..n)
+        let (phis, reduced): (Vec<f64>, Vec<f64>) = (0..n)
             .filter(|&i| {
-                x.class_of[i] as usize == c && !v.wall[i] && in_region.is_none_or(|k| k[i])
+                x.class_of[i] as usize == c && !v.left_out(i) && in_region.is_none_or(|k| k[i])
             })
-            .map(|i| v.local_phi[i])
-            .collect();
+            .map(|i| (v.local_phi[i], v.volume[i] / (2.0 * radii[i]).powi(3)))
+            .unzip();
         class.local_phi_mean =
             (!phis.is_empty()).then(|| phis.iter().sum::<f64>() / phis.len() as f64);
+        class.k_gamma = super::voronoi::k_gamma(&reduced);
     }
 }
 
@@ -259,14 +281,15 @@ fn sphere_volume(r: f64) -> f64 {
 /// them; φ_Voronoi, local φ and k over those whose cell no wall clipped.
 fn voronoi_summary(c: &VoronoiColumns, radii: &[f64], inside: Option<&[bool]>) -> VoronoiSummary {
     let (mut volume_sum, mut spheres, mut cells_volume) = (0.0, 0.0, 0.0);
-    let mut wall_cells = 0usize;
+    let (mut wall_cells, mut surface_cells) = (0usize, 0usize);
     for i in 0..radii.len() {
         if inside.is_some_and(|k| !k[i]) {
             continue;
         }
         volume_sum += c.volume[i];
-        if c.wall[i] {
-            wall_cells += 1;
+        wall_cells += c.wall[i] as usize;
+        surface_cells += c.surface[i] as usize;
+        if c.left_out(i) {
             continue;
         }
         spheres += sphere_volume(radii[i]);
@@ -285,5 +308,7 @@ fn voronoi_summary(c: &VoronoiColumns, radii: &[f64], inside: Option<&[bool]>) -
         k_gamma: super::voronoi::k_gamma(&reduced),
         cells,
         wall_cells,
+        surface_cells,
+        surface_reach: f64::NAN,
     }
 }

@@ -27,6 +27,8 @@ pub(super) struct Scope {
     pub plan: NeighbourPlan,
     /// The g(ξ) this frame gets ([`super::checks::xi_for`]).
     pub xi: Option<XiSettings>,
+    /// The reach of a surface cell (file length units).
+    pub surface_reach: f64,
 }
 
 impl Scope {

@@ -179,7 +179,20 @@ fn scope(
         contact_reach,
         plan,
         xi,
+        surface_reach: surface_reach(frame, settings, d),
     })
+}
+
+/// The reach of a surface cell: the setting where a free surface can face empty space (a box
+/// with a non-periodic axis, or a region), and none in a wholly periodic box, whose cells are
+/// all closed however dilute it is (a gas at φ 0.1 has cells reaching past 2 d).
+fn surface_reach(frame: &Frame, settings: &AnalysisSettings, d: f64) -> f64 {
+    let open = settings.region.is_some() || frame.simbox.periodic.iter().any(|&p| !p);
+    if open {
+        settings.surface_reach.resolve(d)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Whether the region (or the whole box) is filled unevenly, as [`super::region::fill_warning`]

@@ -21,6 +21,9 @@ pub struct AnalysisSettings {
     /// Compute the radical Voronoi tessellation and the local packing fractions.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub voronoi: bool,
+    /// An unclipped Voronoi cell reaching farther than this from its particle is open at a
+    /// free surface, and left out of φ_Voronoi and the local-φ statistics (default 2 d).
+    pub surface_reach: crate::frame::Length,
     /// Remove rattlers recursively: particles with fewer than this many contacts (4 = d + 1
     /// for frictionless spheres).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -77,6 +80,7 @@ impl Default for AnalysisSettings {
             steinhardt: SteinhardtSettings::default(),
             region: None,
             voronoi: false,
+            surface_reach: crate::frame::Length::Diameters(SURFACE_REACH_D),
             rattlers: None,
             xi: Some(XiSettings::default()),
             xi_only_for_several_sizes: true,
@@ -85,6 +89,13 @@ impl Default for AnalysisSettings {
         }
     }
 }
+
+/// The default reach of a surface cell, in mean diameters. The cells of dense random packings
+/// (φ 0.58 and the core of a poured bed, φ 0.62) reach at most about 1.1 d, and those under a
+/// free surface farther: at 2 d the half-open cells below a poured bed's surface pass (its
+/// φ_Voronoi over the whole height 0.606 against the core's 0.623), at 1.2 d they are left
+/// out (0.618; the test in tests/suite/beds.rs).
+pub const SURFACE_REACH_D: f64 = 1.2;
 
 /// A setting out of its range. Each front end names the setting ([`SettingsError::setting`]) in
 /// its own spelling.

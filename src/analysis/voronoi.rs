@@ -661,6 +661,8 @@ pub struct CellMeasure {
     pub faces: u32,
     /// Whether a non-periodic face of the box is one of the faces.
     pub wall: bool,
+    /// Distance of the farthest vertex from the particle's centre (file length units).
+    pub reach: f64,
 }
 
 /// The cell of every particle of a frame, by rank of the neighbour layer.
@@ -673,6 +675,8 @@ pub struct Tessellation {
     pub faces: Vec<u32>,
     /// Whether a non-periodic face of the box clipped the cell.
     pub wall: Vec<bool>,
+    /// Distance of the cell's farthest vertex from its particle (file length units).
+    pub reach: Vec<f64>,
     /// Per rank, `neighbour_offsets[r]..neighbour_offsets[r + 1]` indexes `neighbour_points`
     /// (point indices of the layer) and `neighbour_areas` (face areas): the face-sharing
     /// neighbours, kept when asked for.
@@ -740,7 +744,8 @@ impl CellJob<'_> {
     fn cell(&self, w: &mut CellWork, p: usize, guess: &mut f64) -> CellResult {
         self.cut_cell(w, p, guess)?;
         w.faces.clear();
-        let cell = w.cell.measure(self.keep_neighbours.then_some(&mut w.faces));
+        let mut cell = w.cell.measure(self.keep_neighbours.then_some(&mut w.faces));
+        cell.reach = w.cell.reach();
         let kept = w
             .faces
             .iter()
@@ -885,6 +890,7 @@ impl Tessellation {
             area: Vec::with_capacity(n),
             faces: Vec::with_capacity(n),
             wall: Vec::with_capacity(n),
+            reach: Vec::with_capacity(n),
             neighbour_offsets: vec![0],
             ..Default::default()
         };
@@ -896,6 +902,7 @@ impl Tessellation {
                     t.area.push(cell.area);
                     t.faces.push(cell.faces);
                     t.wall.push(cell.wall);
+                    t.reach.push(cell.reach);
                     if keep_neighbours {
                         for (q, area) in kept {
                             t.neighbour_points.push(q);

@@ -111,6 +111,8 @@ pub struct SizeClass {
     pub z_mean: f64,
     /// Mean local φ of its unclipped Voronoi cells (with `--voronoi`).
     pub local_phi_mean: Option<f64>,
+    /// The k-Gamma shape of those cells' reduced volumes (with `--voronoi`).
+    pub k_gamma: Option<f64>,
 }
 
 /// g(ξ) overall and per ordered class pair (a = centre class, b = neighbour class).
@@ -503,6 +505,7 @@ impl Sweep<'_> {
                 mean_radius: moments[c][1] / moments[c][0],
                 z_mean: (0..k).map(|b| acc.contacts[c * k + b]).sum::<u64>() as f64 / moments[c][0],
                 local_phi_mean: None,
+                k_gamma: None,
             })
             .collect()
     }

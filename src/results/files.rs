@@ -196,7 +196,7 @@ pub fn write_particle_rows<W: Write + Send>(
                         push_f64(&mut line, v.local_phi[i]);
                         let _ = write!(line, ",{},", v.faces[i]);
                         push_f64(&mut line, v.area[i]);
-                        let _ = write!(line, ",{}", v.wall[i] as u8);
+                        let _ = write!(line, ",{},{}", v.wall[i] as u8, v.surface[i] as u8);
                     }
                     line.push('\n');
                 }
@@ -350,9 +350,10 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     }
     if let Some(v) = &a.voronoi {
         s += &format!(
-            "\n  Voronoi (radical) [{} cells, {} clipped by walls left out]: phi_Voronoi {}, local phi {} ± {}, k-Gamma {}",
+            "\n  Voronoi (radical) [{} cells, {} clipped by walls and {} open at a surface left out]: phi_Voronoi {}, local phi {} ± {}, k-Gamma {}",
             v.cells,
             v.wall_cells,
+            v.surface_cells,
             fixed(v.phi_voronoi, 5),
             fixed(v.local_phi_mean, 4),
             fixed(v.local_phi_sd, 4),

@@ -594,7 +594,7 @@ pub const XI: &[Field] = &[
     )),
     only(When::Xi, json_only("definition", "text", "definition of g(xi)", |_| json!(XI_DEFINITION))),
     only(When::Xi, json_only("leads", "bool", "the frame's radii span more than 1.05:1, so its summary leads with the peak, minimum and CN of g(xi) (those of g(r), under rdf, can fall between the size pairs' contact peaks); g(xi) is computed for such frames by default", |s| json!(xi(s).leads))),
-    only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean (with ‹voronoi›)", |s| json!(xi(s).classes))),
+    only(When::SizeClasses, json_only("classes", "mixed", "size classes: r_lo, r_hi (file length; null = open), particles, mean_radius, z_mean (contacts with any class), local_phi_mean and k_gamma (with ‹voronoi›, over the class's cells not left out)", |s| json!(xi(s).classes))),
     only(When::SizeClasses, json_only("pairs", "mixed", "per ordered class pair (a = centre class, b = neighbour class): z (contacts per particle of a with particles of b), and peak_g, peak_xi, first_min_xi, cn_first_min of the partial g_ab(xi)", |s| {
         Value::Array(xi(s).pairs.iter().map(|(a, b, r, z)| {
             let m: XiMetrics = r.metrics().into();
@@ -603,7 +603,7 @@ pub const XI: &[Field] = &[
     })),
 ];
 
-pub const VORONOI_DEFINITION: &str = "radical (Laguerre) Voronoi cell: points p with |p - x_i|^2 - r_i^2 <= |p - x_j|^2 - r_j^2 for all j, bounded by the box faces along non-periodic axes (cells they cut are flagged wall_cell); local_phi = 4/3 pi r_i^3 / V_i";
+pub const VORONOI_DEFINITION: &str = "radical (Laguerre) Voronoi cell: points p with |p - x_i|^2 - r_i^2 <= |p - x_j|^2 - r_j^2 for all j, bounded by the box faces along non-periodic axes (cells they cut are flagged wall_cell); an unclipped cell reaching farther than surface_reach from its particle is open at a free surface (surface_cell); both are left out of phi_voronoi, the local phi statistics and k_gamma; local_phi = 4/3 pi r_i^3 / V_i";
 
 /// The radical Voronoi tessellation (`--voronoi`).
 pub const VORONOI: &[Field] = &[
@@ -619,9 +619,11 @@ pub const VORONOI: &[Field] = &[
         "spread (sd) of the local φ",
         None,
     )),
-    only(When::Voronoi, column("k_gamma", "k_gamma", "1", "shape k of the k-Gamma distribution of cell volumes (Aste & Di Matteo 2008), by moments: k = (<v> - v_min)^2 / var(v) over the unclipped cells' reduced volumes v = V_i/(2 r_i)^3, v_min = 0.694 (the regular dodecahedron around a sphere of diameter 1)", |s| opt(voronoi(s).k_gamma))),
+    only(When::Voronoi, column("k_gamma", "k_gamma", "1", "shape k of the k-Gamma distribution of cell volumes (Aste & Di Matteo 2008), by moments: k = (<v> - v_min)^2 / var(v) over the cells not left out, their reduced volumes v = V_i/(2 r_i)^3, v_min = 0.694 (the regular dodecahedron around a sphere of diameter 1); for a frame of one size only (radii within 1.05:1), as a mixture's reduced volumes mix distributions: with ‹size_classes› each class has its own", |s| opt(voronoi(s).k_gamma))),
     only(When::Voronoi, json_only("cells", "count", "unclipped cells the numbers above use", |s| json!(voronoi(s).cells))),
     only(When::Voronoi, json_only("wall_cells", "count", "analysed cells left out because a non-periodic box face clipped them", |s| json!(voronoi(s).wall_cells))),
+    only(When::Voronoi, json_only("surface_cells", "count", "analysed cells left out as open at a free surface: unclipped, reaching farther than surface_reach from their particle", |s| json!(voronoi(s).surface_cells))),
+    only(When::Voronoi, json_only("surface_reach", "file length", "the reach beyond which an unclipped cell is a surface cell (‹surface_reach›, default 1.2 d); null in a wholly periodic box without a region, which has no free surface", |s| num(voronoi(s).surface_reach))),
     only(When::Voronoi, json_only("definition", "text", "definition of the cells and of the local phi", |_| json!(VORONOI_DEFINITION))),
 ];
 
@@ -1214,6 +1216,13 @@ pub const PARTICLES: &[ParticleColumn] = &[
         per_order: false,
         unit: "0/1",
         definition: "1 when a non-periodic box face clipped the cell (left out of phi_voronoi)",
+        when: ParticleOption::Voronoi,
+    },
+    ParticleColumn {
+        name: "surface_cell",
+        per_order: false,
+        unit: "0/1",
+        definition: "1 when the cell, unclipped, reaches farther than surface_reach from its particle: open at a free surface (left out of phi_voronoi)",
         when: ParticleOption::Voronoi,
     },
 ];

@@ -87,3 +87,32 @@ fn a_bed_on_a_floor_shows_the_wall_effect() {
         assert!((0.7..1.05).contains(&spacing), "layer spacing {spacing}");
     }
 }
+
+/// Over the whole height, the cells open at the free surface left out, the bed's φ_Voronoi is
+/// the core's within 0.01 (the clipped floor cells are left out as wall cells); k-Gamma,
+/// meaningless for a mixture's reduced volumes, is given per size class instead.
+#[test]
+fn surface_cells_are_left_out_of_a_bed_s_voronoi_numbers() {
+    let (whole, _) = analyse(BED, &["--voronoi", "--size-classes", "auto"]);
+    let (core, _) = analyse(BED, &["--voronoi", "--region", CORE]);
+    let (w, c) = (
+        &whole["frames"][0]["voronoi"],
+        &core["frames"][0]["voronoi"],
+    );
+    assert!(w["surface_cells"].as_u64().unwrap() > 100);
+    let (pw, pc) = (
+        w["phi_voronoi"].as_f64().unwrap(),
+        c["phi_voronoi"].as_f64().unwrap(),
+    );
+    assert!((pw - pc).abs() < 0.01, "whole {pw} core {pc}");
+    assert!(w["k_gamma"].is_null());
+    let classes = whole["frames"][0]["xi"]["classes"].as_array().unwrap();
+    assert_eq!(classes.len(), 3);
+    for k in classes {
+        let shape = k["k_gamma"].as_f64().unwrap();
+        assert!(shape > 1.0, "{k}");
+    }
+    // A periodic gas has no free surface, however large its cells.
+    let (gas, _) = analyse("fixtures/gas_1000.dump", &["--voronoi"]);
+    assert_eq!(gas["frames"][0]["voronoi"]["surface_cells"], 0);
+}
