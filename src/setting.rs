@@ -54,6 +54,7 @@ settings! {
     Neighbours => "neighbours",
     Region => "region",
     Voronoi => "voronoi",
+    DiameterScale => "diameter_scale",
     SurfaceReach => "surface_reach",
     Positions => "positions",
     /// Wigner's ŵ_l beside q_l.

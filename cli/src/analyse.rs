@@ -182,6 +182,14 @@ pub struct AnalysisOptions {
     size_classes: Option<SizeClasses>,
 }
 
+/// A positive, finite factor.
+fn positive_factor(s: &str) -> Result<f64, String> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|f| *f > 0.0 && f.is_finite())
+        .ok_or_else(|| format!("'{s}' is not a positive factor, e.g. 1.0008"))
+}
+
 /// `--rattlers`' optional value: a count of contacts. Its value is optional, so a file named
 /// after the flag is taken for it; the message says how to write both.
 fn contact_count(s: &str) -> Result<u32, String> {
@@ -277,6 +285,10 @@ pub struct AnalyseArgs {
     /// naming its line, or `drop` such particles with a count on stderr.
     #[arg(long, value_name = "refuse|drop", default_value = "refuse")]
     outside: granpack::io::dump::Outside,
+    /// Multiply every radius by F as it is read (any format): for files whose stored sizes are
+    /// not the touching ones (granpack says so for a packing.nfo that disagrees).
+    #[arg(long, value_name = "F", value_parser = positive_factor)]
+    diameter_scale: Option<f64>,
     /// The box of formats that store none (VTK, .xyzd): `L` (periodic cube from 0) or
     /// `XLO,XHI,YLO,YHI,ZLO,ZHI`, optionally followed by boundary flags, e.g.
     /// `0,20,0,20,0,50,pp,pp,ff` (file units). Dumps keep their own box.
@@ -337,6 +349,7 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             radius_override: a.radius,
             simbox: a.simbox.as_ref().map(|b| b.0.clone()),
             outside: a.outside,
+            diameter_scale: a.diameter_scale,
         },
     };
     let mut rdf_file = None;

@@ -102,6 +102,7 @@ def read(
     radius: float | None = None,
     box: Box | None = None,
     outside: str | None = None,  # "refuse" (default) or "drop" (like --outside)
+    diameter_scale: float | None = None,  # every radius times this factor (like --diameter-scale)
 ) -> Reader: ...
 
 class Analysis:

@@ -993,13 +993,20 @@ fn read_options(
     radius: Option<f64>,
     r#box: Option<&Bound<'_, PyBox>>,
     outside: Option<&str>,
+    diameter_scale: Option<f64>,
 ) -> PyResult<ReadOptions> {
     if radius.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
         return Err(PyValueError::new_err("radius must be positive and finite"));
     }
+    if diameter_scale.is_some_and(|f| !(f > 0.0 && f.is_finite())) {
+        return Err(PyValueError::new_err(
+            "diameter_scale must be a positive, finite factor, e.g. 1.0008",
+        ));
+    }
     Ok(ReadOptions {
         radius_override: radius,
         simbox: r#box.map(|b| b.get().inner.clone()),
+        diameter_scale,
         outside: match outside {
             Some(o) => o
                 .parse()
@@ -1013,15 +1020,17 @@ fn read_options(
 /// command line. `frames` selects as `--frames` does (a slice string "start:stop:step", an
 /// index or a list of indices over all the files). `radius` is for dumps without a size column;
 /// `box` for formats that store none (VTK, .xyzd); `outside="drop"` leaves out the particles
-/// whose centres lie beyond a wall (by default they refuse the frame, as `--outside`).
+/// whose centres lie beyond a wall (by default they refuse the frame, as `--outside`);
+/// `diameter_scale` multiplies every radius as it is read (as `--diameter-scale`).
 #[pyfunction]
-#[pyo3(signature = (path_or_paths, frames = None, radius = None, r#box = None, outside = None))]
+#[pyo3(signature = (path_or_paths, frames = None, radius = None, r#box = None, outside = None, diameter_scale = None))]
 fn read(
     path_or_paths: &Bound<'_, PyAny>,
     frames: Option<&Bound<'_, PyAny>>,
     radius: Option<f64>,
     r#box: Option<&Bound<'_, PyBox>>,
     outside: Option<&str>,
+    diameter_scale: Option<f64>,
 ) -> PyResult<PyReader> {
     let py = path_or_paths.py();
     let given = paths_of(path_or_paths)?;
@@ -1044,7 +1053,7 @@ fn read(
         files,
         next_file: 0,
         reader: std::sync::Mutex::new(None),
-        options: read_options(radius, r#box, outside)?,
+        options: read_options(radius, r#box, outside, diameter_scale)?,
         last: selection.last_possible(total),
         selection,
         total,
@@ -1587,7 +1596,7 @@ fn analyse_files(
     let options = BatchOptions {
         settings: s.clone(),
         frames: selection_of(frames)?,
-        read: read_options(radius, None, None)?,
+        read: read_options(radius, None, None, None)?,
     };
     let (records, rdfs, result) = interruptible(py, threads, |cancel| {
         let mut records = Vec::new();

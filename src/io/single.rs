@@ -81,6 +81,36 @@ pub fn parse_packing_nfo(file: &str, text: &str) -> Result<PackingInfo, DumpErro
     })
 }
 
+/// The largest difference between the φ the scaled diameters give and 1 − Final Porosity that
+/// passes unremarked.
+const POROSITY_SLACK: f64 = 1e-4;
+
+/// When the diameters stored in `bytes` (x y z d records), times `s`, and the box of `info`
+/// give a φ more than [`POROSITY_SLACK`] from 1 − Final Porosity: the warning, with both
+/// numbers and the further factor f = ((1 − P_final)/φ)^(1/3) that would reconcile them. A
+/// file whose spheres touch at 1.0008 times its stored diameters misses every contact at
+/// the stored ones.
+fn porosity_mismatch(bytes: &[u8], s: f64, info: &PackingInfo, nfo: &str) -> Option<String> {
+    let volume: f64 = info.lengths.iter().product();
+    let spheres: f64 = bytes
+        .chunks_exact(32)
+        .map(|rec| {
+            let d = f64::from_le_bytes(rec[24..32].try_into().expect("8 bytes")) * s;
+            std::f64::consts::PI / 6.0 * d * d * d
+        })
+        .sum();
+    let phi = spheres / volume;
+    let expected = 1.0 - info.final_porosity;
+    ((phi - expected).abs() > POROSITY_SLACK).then(|| {
+        format!(
+            "warning: these diameters give φ = {phi:.6} in that box, but {nfo} says 1 - Final Porosity = {expected:.6}: the diameters that fill it are {:.6} times these ({} {:.6} applies it)",
+            (expected / phi).cbrt(),
+            crate::setting::Setting::DiameterScale,
+            (expected / phi).cbrt()
+        )
+    })
+}
+
 /// Reads a packing-generation `.xyzd`: raw little-endian doubles `x y z d`, one sphere after
 /// another. With no `--box`, the box (periodic, from 0) and the diameter scale come from the
 /// `packing.nfo` beside the file; a note of what was used is returned.
@@ -104,6 +134,7 @@ pub fn read_xyzd(
             })?;
             let info = parse_packing_nfo(&nfo.display().to_string(), &text)?;
             let s = info.diameter_scale();
+            let mismatch = porosity_mismatch(bytes, s, &info, &nfo.display().to_string());
             (
                 SimBox::new([0.0; 3], info.lengths, [true; 3]),
                 s,
@@ -113,7 +144,7 @@ pub fn read_xyzd(
                     nfo.display(),
                     info.final_porosity,
                     info.theoretical_porosity
-                )),
+                ) + &mismatch.map(|m| format!("; {m}")).unwrap_or_default()),
             )
         }
     };

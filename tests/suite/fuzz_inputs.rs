@@ -526,6 +526,7 @@ fn options(rng: &mut ChaCha8Rng) -> BatchOptions {
     };
     o.read = ReadOptions {
         radius_override: rng.random_bool(0.1).then_some(0.3),
+        diameter_scale: rng.random_bool(0.1).then_some(1.0008),
         // A box for the formats that store none; dumps ignore it with a warning.
         simbox: rng
             .random_bool(0.3)

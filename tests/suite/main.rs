@@ -23,6 +23,7 @@ mod reader;
 mod schema_names;
 mod shard_merge;
 mod sim;
+mod single_files;
 mod sizes;
 mod tilted;
 mod unix;

@@ -29,6 +29,10 @@ pub struct ReadOptions {
     pub simbox: Option<SimBox>,
     /// What becomes of a particle whose centre lies outside a non-periodic face.
     pub outside: Outside,
+    /// A factor every radius is multiplied by as it is read (any format): for files whose
+    /// stored sizes are not the touching ones (a packing-generation file can touch at 1.0008
+    /// times its stored diameters). None: the sizes as stored.
+    pub diameter_scale: Option<f64>,
 }
 
 /// A particle whose centre lies beyond a wall (a non-periodic face of the box) cannot be
@@ -46,6 +50,15 @@ crate::named::named_choices!(Outside, "outside policy", [Refuse => "refuse", Dro
 /// How far beyond a face a centre may lie before it is outside, relative to the box length:
 /// the rounding of positions and bounds printed to different precisions.
 const FACE_SLACK: f64 = 1e-9;
+
+/// The first non-periodic axis across whose faces `p` lies (beyond [`FACE_SLACK`]).
+fn beyond_walls(simbox: &SimBox, p: &[f64; 3]) -> Option<usize> {
+    let l = simbox.lengths();
+    (0..3).find(|&a| {
+        let slack = FACE_SLACK * l[a];
+        !simbox.periodic[a] && (p[a] < simbox.lo[a] - slack || p[a] > simbox.hi[a] + slack)
+    })
+}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum PositionKind {
@@ -301,13 +314,17 @@ impl DumpReader {
             input
                 .read_to_end(&mut bytes)
                 .map_err(|e| err(format!("read error: {e}")))?;
-            let (frame, note) = if vtk {
+            let (mut frame, note) = if vtk {
                 super::vtk::read_vtk(&name, &bytes, options.simbox.as_ref())?
             } else {
                 super::single::read_xyzd(&name, &bytes, options.simbox.as_ref())?
             };
+            if let Some(s) = options.diameter_scale {
+                frame.radii.iter_mut().for_each(|r| *r *= s);
+            }
             let mut reader = Self::from_reader(name, Box::new(std::io::empty()), options);
             reader.warnings.extend(note);
+            let frame = reader.single_inside_walls(frame)?;
             reader.single = Some(frame);
             reader.is_single = true;
             return Ok(reader);
@@ -835,10 +852,11 @@ impl DumpReader {
         }
         let (atoms, positions) =
             self.inside_walls(atoms, positions, &simbox, frame_index, first_atom_line)?;
+        let scale = self.options.diameter_scale.unwrap_or(1.0);
         let radii: Vec<f64> = atoms
             .par_iter()
             .with_min_len(MIN_LEN)
-            .map(|a| a.radius)
+            .map(|a| a.radius * scale)
             .collect();
         let ids: Vec<u64> = atoms
             .par_iter()
@@ -876,13 +894,7 @@ impl DumpReader {
         frame_index: usize,
         first_atom_line: Option<usize>,
     ) -> Result<(Vec<Atom>, Vec<[f64; 3]>), DumpError> {
-        let l = simbox.lengths();
-        let beyond = |p: &[f64; 3]| {
-            (0..3).find(|&a| {
-                let slack = FACE_SLACK * l[a];
-                !simbox.periodic[a] && (p[a] < simbox.lo[a] - slack || p[a] > simbox.hi[a] + slack)
-            })
-        };
+        let beyond = |p: &[f64; 3]| beyond_walls(simbox, p);
         let Some(k) = positions.par_iter().position_first(|p| beyond(p).is_some()) else {
             return Ok((atoms, positions));
         };
@@ -911,6 +923,48 @@ impl DumpReader {
             all - kept.len()
         ));
         Ok((kept, kept_positions))
+    }
+
+    /// [`DumpReader::inside_walls`] for a file of one frame without lines (VTK, `.xyzd`),
+    /// whose particles are named by their index in the file.
+    fn single_inside_walls(&mut self, frame: Frame) -> Result<Frame, DumpError> {
+        let b = frame.simbox.clone();
+        let Some(k) = frame
+            .positions
+            .iter()
+            .position(|p| beyond_walls(&b, p).is_some())
+        else {
+            return Ok(frame);
+        };
+        if self.options.outside == Outside::Refuse {
+            let a = beyond_walls(&b, &frame.positions[k]).expect("found beyond");
+            let p = frame.positions[k];
+            return Err(DumpError::in_file(&self.path, format!(
+                "particle {k} (counted from 0) at ({:e}, {:e}, {:e}) lies outside the box's non-periodic {} faces [{:e}, {:e}]: expected every centre between the walls (or {} to leave such particles out, counted)",
+                p[0], p[1], p[2], ["x", "y", "z"][a], b.lo[a], b.hi[a],
+                crate::setting::Setting::Outside.with("drop")
+            )));
+        }
+        let keep: Vec<usize> = (0..frame.len())
+            .filter(|&i| beyond_walls(&b, &frame.positions[i]).is_none())
+            .collect();
+        self.warnings.push(format!(
+            "{}: left out {} particles whose centres lie outside the non-periodic faces",
+            self.path,
+            frame.len() - keep.len()
+        ));
+        let mut kept = Frame::new(
+            b,
+            keep.iter().map(|&i| frame.positions[i]).collect(),
+            keep.iter().map(|&i| frame.radii[i]).collect(),
+        );
+        kept.ids = keep.iter().map(|&i| frame.ids[i]).collect();
+        kept.types = frame
+            .types
+            .as_ref()
+            .map(|t| keep.iter().map(|&i| t[i]).collect());
+        kept.source = frame.source;
+        Ok(kept)
     }
 
     fn read_box(&mut self, spec: &str, header_line: usize) -> Result<SimBox, DumpError> {
