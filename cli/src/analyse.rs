@@ -509,6 +509,13 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
         }
         if let Some(p) = profile_file.take() {
             p.commit()?;
+            // A part's chart would show its frames alone: the merge has the profile.csv.
+            if part.is_none() {
+                let source = a.files[0].file_name().unwrap_or_default().to_string_lossy();
+                let title = format!("solid fraction profile, {source}");
+                let chart = granpack::plot::profile_chart(&dir.join("profile.csv"), &title)?;
+                granpack::plot::render(&chart, dir)?;
+            }
         }
         let mut m = AtomicFile::create(dir.join("metrics.csv"))?;
         m.write_all(table.as_bytes())?;

@@ -545,6 +545,62 @@ pub fn xi_chart(rdf_xi_csv: &Path, run_name: &str) -> Result<Chart> {
     )
 }
 
+/// The solid fraction φ of each slice (or shell) against its middle, one line per frame, from
+/// an analysis' `profile.csv` (`granpack analyse --profile … --out DIR`): φ(z) above a floor,
+/// or φ against the distance from a cylinder's axis (the wall effect).
+pub fn profile_chart(profile_csv: &Path, title: &str) -> Result<Chart> {
+    let t = Table::read(profile_csv)?;
+    let (Some(fc), Some(ac), Some(lc), Some(hc), Some(pc)) = (
+        t.column("frame"),
+        t.column("axis"),
+        t.column("lo"),
+        t.column("hi"),
+        t.column("phi"),
+    ) else {
+        bail!(
+            "{}: expected columns frame, axis, lo, hi, phi",
+            profile_csv.display()
+        );
+    };
+    let mut series: BTreeMap<u64, Vec<Point>> = BTreeMap::new();
+    for row in &t.rows {
+        if let (Some(lo), Some(hi), Some(phi)) = (parse(&row[lc]), parse(&row[hc]), parse(&row[pc]))
+        {
+            let frame = row[fc].parse().unwrap_or(u64::MAX);
+            series.entry(frame).or_default().push(Point {
+                x: (lo + hi) / 2.0,
+                mean: phi,
+                sd: 0.0,
+                n: 1,
+            });
+        }
+    }
+    let axis = t.rows.first().map(|r| r[ac].clone()).unwrap_or_default();
+    let x_label = match axis.strip_prefix("radial ") {
+        Some(a) => format!("distance from the {a} axis (file length)"),
+        None => format!("{axis} (file length), slice middle"),
+    };
+    Ok(Chart {
+        stem: "profile".into(),
+        title: title.to_string(),
+        x_label,
+        y_label: "solid fraction φ (exact sphere volume in the slice)".into(),
+        series: series
+            .into_iter()
+            .map(|(frame, points)| Series {
+                label: format!("frame {frame}"),
+                points,
+                reference: false,
+                curve: Vec::new(),
+            })
+            .collect(),
+        connect: true,
+        point_labels: Vec::new(),
+        notes: Vec::new(),
+        about: Vec::new(),
+    })
+}
+
 /// What [`milestone_curves`] draws from a file of one run's histograms.
 struct Curves {
     /// The x column.
@@ -1595,6 +1651,26 @@ mod tests {
             title.0 + title.1 < top_tick.0 - top_tick.1 / 2.0,
             "{title:?} {top_tick:?}"
         );
+    }
+
+    #[test]
+    fn a_profile_is_charted_per_frame_against_the_slice_middles() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("profile.csv");
+        std::fs::write(
+            &csv,
+            format!(
+                "{}\n0,radial z,0,0.5,0.2,1,1,,,\n0,radial z,0.5,1,0.6,2,1,,,\n1,radial z,0,0.5,0.3,1,1,,,\n",
+                crate::results::PROFILE_CSV_HEADER
+            ),
+        )
+        .unwrap();
+        let c = profile_chart(&csv, "bed").unwrap();
+        assert_eq!(c.series.len(), 2);
+        let xs: Vec<f64> = c.series[0].points.iter().map(|p| p.x).collect();
+        assert_eq!(xs, vec![0.25, 0.75]);
+        assert_eq!(c.series[1].points[0].mean, 0.3);
+        assert!(c.x_label.starts_with("distance from the z axis"));
     }
 
     #[test]

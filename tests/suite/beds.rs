@@ -116,3 +116,26 @@ fn surface_cells_are_left_out_of_a_bed_s_voronoi_numbers() {
     let (gas, _) = analyse("fixtures/gas_1000.dump", &["--voronoi"]);
     assert_eq!(gas["frames"][0]["voronoi"]["surface_cells"], 0);
 }
+
+/// With `--out`, a profile comes with its chart (PNG and SVG) beside profile.csv.
+#[test]
+fn a_profile_is_charted_beside_its_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bed");
+    let o = crate::granpack_cli()
+        .args([
+            "analyse",
+            "fixtures/poured_mono_1500.dump",
+            "-q",
+            "--profile",
+            "z:0.1d",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = std::fs::read_to_string(out.join("profile.svg")).unwrap();
+    assert!(svg.contains("solid fraction profile, poured_mono_1500.dump"));
+    assert!(out.join("profile.png").is_file() && out.join("profile.csv").is_file());
+}
