@@ -232,7 +232,18 @@ impl XiRdf {
             total_centres,
             sel.description.clone(),
         );
-        Ok(XiRdf {
+        Ok(XiRdf::of(settings, all, classes, pairs, class_of))
+    }
+
+    /// The result, with the class pairs' partials when size classes were asked for.
+    fn of(
+        settings: &XiSettings,
+        all: Rdf,
+        classes: Vec<SizeClass>,
+        pairs: Vec<(usize, usize, Rdf, f64)>,
+        class_of: Vec<u16>,
+    ) -> XiRdf {
+        XiRdf {
             all,
             classes,
             pairs: if settings.classes.is_some() {
@@ -242,7 +253,7 @@ impl XiRdf {
             },
             class_of,
             leads: false,
-        })
+        }
     }
 
     /// The edge-corrected g(ξ) of the window `w`: every ordered pair of its particles counted,
@@ -331,17 +342,8 @@ impl XiRdf {
         }
         let centres = w.particles as u64;
         let all = counting.histogram((all.0, all.1, Some(all.2)), centres, w.description.clone());
-        Ok(XiRdf {
-            all,
-            classes: touching.classes(&contacts, edges),
-            pairs: if settings.classes.is_some() {
-                pairs
-            } else {
-                Vec::new()
-            },
-            class_of,
-            leads: false,
-        })
+        let classes = touching.classes(&contacts, edges);
+        Ok(XiRdf::of(settings, all, classes, pairs, class_of))
     }
 }
 

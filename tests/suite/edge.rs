@@ -61,20 +61,19 @@ fn an_ideal_gas_has_g_1_in_every_window_and_at_every_r() {
     }
 }
 
-/// A dense packing (φ 0.58) cut to a slab 4 d thick: its corrected g(r) is the periodic
-/// packing's bin by bin within counting error, and so is the coordination number read off it,
-/// where the guard estimator has no centre at all.
-#[test]
-fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
-    let frame = dense_random_packing(6000, 0.58, 3, 200);
+/// A slab 4 d thick across z through the middle of a cubic periodic frame of diameter 1.
+fn middle_slab(frame: &granpack::Frame) -> String {
     let side = frame.simbox.lengths()[2];
-    let whole = rdf_of(&frame, &settings(EdgeCorrection::Isotropic), None).unwrap();
-    let slab = format!(
+    format!(
         "box:0,{side},0,{side},{},{}",
         side / 2.0 - 2.0,
         side / 2.0 + 2.0
-    );
-    let cut = in_region(&frame, &slab);
+    )
+}
+
+/// The g of a cut window equals the whole packing's bin by bin within 5 counting errors, and
+/// its CN within 1 %.
+fn assert_same_g(whole: &Rdf, cut: &Rdf) {
     let (gw, gc) = (whole.g(), cut.g());
     for k in 0..whole.bins() {
         let se = (2.0 / cut.counts[k].max(1) as f64).sqrt() * gc[k].max(1.0);
@@ -92,6 +91,17 @@ fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
         mc.cn_first_min,
         mw.cn_first_min
     );
+}
+
+/// A dense packing (φ 0.58) cut to a slab 4 d thick: its corrected g(r) is the periodic
+/// packing's bin by bin within counting error, and so is the coordination number read off it,
+/// where the guard estimator has no centre at all.
+#[test]
+fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
+    let frame = dense_random_packing(6000, 0.58, 3, 200);
+    let whole = rdf_of(&frame, &settings(EdgeCorrection::Isotropic), None).unwrap();
+    let slab = middle_slab(&frame);
+    assert_same_g(&whole, &in_region(&frame, &slab));
     let r: Region = slab.parse().unwrap();
     let guard = rdf_of(&frame, &settings(EdgeCorrection::Guard), Some(&r));
     assert!(
@@ -157,31 +167,8 @@ fn an_ideal_gas_of_two_sizes_has_g_of_xi_1_in_every_window() {
 fn a_binary_packing_cut_to_a_thin_slab_keeps_its_g_of_xi() {
     let radii = (0..6000).map(|i| [0.4, 0.6][i % 2]).collect();
     let frame = dense_random_packing_of(radii, 0.58, 5, 200);
-    let side = frame.simbox.lengths()[2];
     let whole = xi_of(&frame, None).all;
-    let slab = format!(
-        "box:0,{side},0,{side},{},{}",
-        side / 2.0 - 2.0,
-        side / 2.0 + 2.0
-    );
-    let cut = xi_of(&frame, Some(&slab)).all;
-    let (gw, gc) = (whole.g(), cut.g());
-    for k in 0..whole.bins() {
-        let se = (2.0 / cut.counts[k].max(1) as f64).sqrt() * gc[k].max(1.0);
-        assert!(
-            (gw[k] - gc[k]).abs() < 5.0 * se + 1e-12,
-            "bin {k}: whole {} cut {}",
-            gw[k],
-            gc[k]
-        );
-    }
-    let (mw, mc) = (whole.metrics(), cut.metrics());
-    assert!(
-        (mc.cn_first_min / mw.cn_first_min - 1.0).abs() < 0.01,
-        "CN(ξ) {} against {}",
-        mc.cn_first_min,
-        mw.cn_first_min
-    );
+    assert_same_g(&whole, &xi_of(&frame, Some(&middle_slab(&frame))).all);
 }
 
 /// `--edge none` keeps every particle of the window a centre but normalises by its volume
