@@ -167,10 +167,10 @@ pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, 
 }
 
 /// Whether `scene` runs the reference study's kernel ([`Simulation`]): identical spheres
-/// without friction.
+/// without friction (μ = 0 included, [`scene::Contact::tangential_in_effect`]).
 pub fn uses_reference_kernel(scene: &Scene) -> bool {
     scene.particles.radius_distribution.is_monodisperse()
-        && scene.contact.tangential == TangentialModel::None
+        && scene.contact.tangential_in_effect() == TangentialModel::None
 }
 
 /// Builds the simulation of `scene` from given positions and velocities (ids 1…N), with the
@@ -251,7 +251,7 @@ fn build_granular(
         x: Vec<[f64; 3]>,
         v: Vec<[f64; 3]>,
     ) -> Box<dyn Stepper> {
-        match scene.contact.tangential {
+        match scene.contact.tangential_in_effect() {
             TangentialModel::None => Box::new(GranularSimulation::new(
                 scene,
                 (d, c, Frictionless),

@@ -95,6 +95,18 @@ pub struct Contact {
     pub friction_coefficient: f64,
 }
 
+impl Contact {
+    /// The tangential law the physics needs. `history` with μ = 0 caps every tangential force
+    /// at μ|F_n| = 0 and never turns a sphere: it is the frictionless law exactly, and runs as
+    /// `none`, so that the scene gives the same bytes whichever way it is spelled.
+    pub fn tangential_in_effect(&self) -> TangentialModel {
+        match self.tangential {
+            TangentialModel::History if self.friction_coefficient == 0.0 => TangentialModel::None,
+            t => t,
+        }
+    }
+}
+
 /// The tangential contact model; one parser ([`FromStr`](std::str::FromStr)), one spelling
 /// ([`TangentialModel::name`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -633,19 +633,22 @@ fn zero_friction_gives_the_frictionless_trajectory_bit_for_bit() {
         a.3.iter().all(|w| w.iter().all(|c| *c == 0.0)),
         "no spin without friction"
     );
-    // What docs/physics.md says of the *scene* spelled with μ = 0: it runs on the granular
-    // engine, not on the reference kernel of a frictionless scene of equal spheres, so the two
-    // agree to round-off in the summation order only.
-    let mut spelled = Scene::default();
+    // The *scene* spelled with μ = 0 runs as the frictionless one: the reference kernel for
+    // equal spheres, the same trajectory to the bit.
+    let mut spelled = growth_scene(300, 0.0, 0.1);
+    let mut plain = spelled.clone();
+    plain.contact.tangential = granpack::sim::scene::TangentialModel::None;
     spelled.contact.tangential = granpack::sim::scene::TangentialModel::History;
-    spelled.contact.friction_coefficient = 0.0;
-    let kernel = |s: &Scene| {
-        granpack::sim::build(s, granpack::sim::EngineOptions::default())
-            .unwrap()
-            .kernel()
-            .to_string()
+    let run = |s: &Scene| {
+        let mut sim = granpack::sim::build(s, granpack::sim::EngineOptions::default()).unwrap();
+        while sim.step_index() < sim.total_steps() {
+            sim.step().unwrap();
+        }
+        (sim.kernel(), sim.state_by_id())
     };
-    assert_ne!(kernel(&spelled), kernel(&Scene::default()));
+    let (a, b) = (run(&spelled), run(&plain));
+    assert_eq!(a.0, b.0, "the kernel");
+    assert_eq!(a.1, b.1, "ids, positions and velocities");
 }
 
 #[test]
