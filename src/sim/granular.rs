@@ -20,7 +20,9 @@
 //!    tangential policy with k_t = 8G*√(R*δ) and γ_t = −2√(5/6)β√(k_t m*) (LIGGGHTS
 //!    `normal_model_hertz.h`).
 //!
-//! Determinism: the force sum runs over the list's pairs in their fixed order on one thread.
+//! Determinism: the force sum runs over the list's segments in their fixed order (the two
+//! half-box segments on two threads when there are two), so each particle's sum, and the
+//! bits, do not depend on the thread count.
 
 use super::contact::{
     damping_beta, effective_shear_modulus_pa, hertz_time_s, rayleigh_time_s, Cohesion, Damping,
@@ -405,102 +407,59 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         }
     }
 
-    /// Forces and torques of all listed pairs, in list order.
+    /// Forces and torques of all listed pairs, segment by segment (within the first half of
+    /// the particles, within the second, across; see [`VerletList`]): the two halves run
+    /// concurrently when there are threads to spare and pairs enough, then the pairs across.
+    /// Each particle's force and torque is the same sum in the same order either way, so the
+    /// bits do not depend on the thread count (as the reference kernel's).
     pub fn compute_forces(&mut self) {
         self.forces.iter_mut().for_each(|f| *f = [0.0; 3]);
         if T::ACTIVE {
             self.torques.iter_mut().for_each(|t| *t = [0.0; 3]);
+        } else {
+            // The frictionless law keeps no history; a slot per pair keeps the loop one shape.
+            self.shear.resize(self.list.pairs(), [0.0; 3]);
         }
-        let dt = self.timestep_s;
         let list = &self.list;
-        let (y, g, dfac) = (self.y_eff_pa, self.g_eff_pa, self.damping_factor);
-        let (mut contacts, mut sliding, mut worst, mut work) = (0u64, 0u64, 0.0f64, 0.0);
-        for k in 0..list.pairs() {
-            let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
-            let s = &list.shift_table[list.shifts[k] as usize];
-            let (xi, xj) = (&self.positions[i], &self.positions[j]);
-            let dx = [
-                (xi[0] - xj[0]) - s[0],
-                (xi[1] - xj[1]) - s[1],
-                (xi[2] - xj[2]) - s[2],
-            ];
-            let (ri, rj) = (self.radii[i], self.radii[j]);
-            let radsum = ri + rj;
-            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-            if !(r2 < radsum * radsum) {
-                if T::ACTIVE {
-                    self.shear[k] = [0.0; 3];
-                }
-                continue;
-            }
-            contacts += 1;
-            let d = r2.sqrt().max(f64::MIN_POSITIVE);
-            let delta = radsum - d;
-            worst = worst.max(delta / ri.min(rj));
-            let inv_d = 1.0 / d;
-            let en = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
-            let rstar = ri * rj / radsum;
-            let (mi, mj) = (self.masses[i], self.masses[j]);
-            let mstar = mi * mj / (mi + mj);
-            let sqrtval = (rstar * delta).sqrt();
-            let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
-            let (vi, vj) = (&self.velocities[i], &self.velocities[j]);
-            let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-            let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
-            if D::ACTIVE {
-                fnormal -= dfac * (2.0 * y * sqrtval * mstar).sqrt() * vn;
-            }
-            let f = fnormal - self.cohesion.attraction_pair(ri, rj, d, delta, rstar);
-            let mut force = [f * en[0], f * en[1], f * en[2]];
-            if T::ACTIVE {
-                let (cri, crj) = (ri - 0.5 * delta, rj - 0.5 * delta);
-                let (wi, wj) = (&self.angular_velocities[i], &self.angular_velocities[j]);
-                let w = [
-                    cri * wi[0] + crj * wj[0],
-                    cri * wi[1] + crj * wj[1],
-                    cri * wi[2] + crj * wj[2],
-                ];
-                // v_tr = v_t − W × n: the contact points' relative velocity in the plane.
-                let vtr = [
-                    dv[0] - vn * en[0] - (w[1] * en[2] - w[2] * en[1]),
-                    dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
-                    dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
-                ];
-                let kt = 8.0 * g * sqrtval;
-                let gammat = if D::ACTIVE {
-                    dfac * (kt * mstar).sqrt()
-                } else {
-                    0.0
-                };
-                let (ft, slid) =
-                    self.tangential
-                        .force(en, vtr, kt, gammat, fnormal, dt, &mut self.shear[k]);
-                if slid {
-                    sliding += 1;
-                    work -= (ft[0] * vtr[0] + ft[1] * vtr[1] + ft[2] * vtr[2]) * dt;
-                }
-                let tor = [
-                    en[1] * ft[2] - en[2] * ft[1],
-                    en[2] * ft[0] - en[0] * ft[2],
-                    en[0] * ft[1] - en[1] * ft[0],
-                ];
-                for c in 0..3 {
-                    force[c] += ft[c];
-                    self.torques[i][c] -= cri * tor[c];
-                    self.torques[j][c] -= crj * tor[c];
-                }
-            }
-            for c in 0..3 {
-                self.forces[i][c] += force[c];
-                self.forces[j][c] -= force[c];
-            }
-        }
+        let law = Law {
+            constants: (
+                self.y_eff_pa,
+                self.g_eff_pa,
+                self.damping_factor,
+                self.timestep_s,
+            ),
+            policies: (self.damping, self.cohesion, self.tangential),
+        };
+        let bodies = Bodies {
+            positions: &self.positions,
+            velocities: &self.velocities,
+            angular_velocities: &self.angular_velocities,
+            radii: &self.radii,
+            masses: &self.masses,
+        };
+        let [first, second, across] = list.segments.clone();
+        let (f_lo, f_hi) = self.forces.split_at_mut(list.split);
+        let (t_lo, t_hi) = self.torques.split_at_mut(list.split);
+        let (s_first, rest) = self.shear.split_at_mut(second.start);
+        let (s_second, s_across) = rest.split_at_mut(second.len());
+        let (b, l) = (&bodies, &law);
+        let mut lo = move || segment(b, list, l, first.clone(), (f_lo, t_lo, 0), s_first);
+        let split = list.split;
+        let mut hi = move || segment(b, list, l, second.clone(), (f_hi, t_hi, split), s_second);
+        let (a, b) = if rayon::current_num_threads() > 1 && list.pairs() >= PARALLEL_MIN_PAIRS {
+            rayon::join(lo, hi)
+        } else {
+            (lo(), hi())
+        };
+        let whole = (&mut self.forces[..], &mut self.torques[..], 0);
+        let c = segment(&bodies, list, &law, across, whole, s_across);
+        let contacts = a.contacts + b.contacts + c.contacts;
         self.counters.pair_checks += list.pairs() as u64;
         self.counters.contact_evaluations += contacts;
         self.last_contacts = contacts;
-        self.last_sliding = sliding;
-        self.last_overlap_over_smaller_radius = worst;
-        self.friction_work_j += work;
+        self.last_sliding = a.sliding + b.sliding + c.sliding;
+        self.last_overlap_over_smaller_radius = a.worst.max(b.worst).max(c.worst);
+        self.friction_work_j += a.work_j + b.work_j + c.work_j;
     }
 
     /// v(t) and ω(t) from the stored half-step values (velocity Verlet's second half kicks).
@@ -703,6 +662,187 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     pub fn velocities_seen_by_forces(&self) -> (&[[f64; 3]], &[[f64; 3]]) {
         (&self.velocities, &self.angular_velocities)
     }
+}
+
+/// Listed pairs below which the two halves run one after the other: splitting costs a few
+/// microseconds, the pairs' forces tens of nanoseconds each.
+const PARALLEL_MIN_PAIRS: usize = 4096;
+
+/// What one pair's force evaluation reads: the particles' state, in storage order.
+struct Bodies<'a> {
+    positions: &'a [[f64; 3]],
+    velocities: &'a [[f64; 3]],
+    angular_velocities: &'a [[f64; 3]],
+    radii: &'a [f64],
+    masses: &'a [f64],
+}
+
+/// One listed pair's share of a force evaluation: the force on its owner (its partner gets
+/// the opposite), the torque term and the two lever arms, and what the diagnostics count.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairForce {
+    touching: bool,
+    slid: bool,
+    force: [f64; 3],
+    /// n × F_t; the owner's torque changes by −c_i·tor, the partner's by −c_j·tor.
+    tor: [f64; 3],
+    lever_i: f64,
+    lever_j: f64,
+    overlap_over_smaller_radius: f64,
+    /// −F_t·v_tr·dt of a sliding contact, J.
+    work_j: f64,
+}
+
+/// The force of listed pair `k` (LIGGGHTS `normal_model_hertz.h` and the policies of
+/// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`.
+#[inline]
+fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    list: &VerletList,
+    k: usize,
+    (y, g, dfac, dt): (f64, f64, f64, f64),
+    (_damping, cohesion, tangential): (D, C, T),
+    shear: &mut [f64; 3],
+) -> PairForce {
+    let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+    let s = &list.shift_table[list.shifts[k] as usize];
+    let (xi, xj) = (&b.positions[i], &b.positions[j]);
+    let dx = [
+        (xi[0] - xj[0]) - s[0],
+        (xi[1] - xj[1]) - s[1],
+        (xi[2] - xj[2]) - s[2],
+    ];
+    let (ri, rj) = (b.radii[i], b.radii[j]);
+    let radsum = ri + rj;
+    let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+    if !(r2 < radsum * radsum) {
+        if T::ACTIVE {
+            *shear = [0.0; 3];
+        }
+        return PairForce::default();
+    }
+    let d = r2.sqrt().max(f64::MIN_POSITIVE);
+    let delta = radsum - d;
+    let inv_d = 1.0 / d;
+    let en = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
+    let rstar = ri * rj / radsum;
+    let (mi, mj) = (b.masses[i], b.masses[j]);
+    let mstar = mi * mj / (mi + mj);
+    let sqrtval = (rstar * delta).sqrt();
+    let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
+    let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
+    let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+    let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
+    if D::ACTIVE {
+        fnormal -= dfac * (2.0 * y * sqrtval * mstar).sqrt() * vn;
+    }
+    let f = fnormal - cohesion.attraction_pair(ri, rj, d, delta, rstar);
+    let mut out = PairForce {
+        touching: true,
+        force: [f * en[0], f * en[1], f * en[2]],
+        overlap_over_smaller_radius: delta / ri.min(rj),
+        ..PairForce::default()
+    };
+    if T::ACTIVE {
+        let (cri, crj) = (ri - 0.5 * delta, rj - 0.5 * delta);
+        let (wi, wj) = (&b.angular_velocities[i], &b.angular_velocities[j]);
+        let w = [
+            cri * wi[0] + crj * wj[0],
+            cri * wi[1] + crj * wj[1],
+            cri * wi[2] + crj * wj[2],
+        ];
+        // v_tr = v_t − W × n: the contact points' relative velocity in the plane.
+        let vtr = [
+            dv[0] - vn * en[0] - (w[1] * en[2] - w[2] * en[1]),
+            dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
+            dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
+        ];
+        let kt = 8.0 * g * sqrtval;
+        let gammat = if D::ACTIVE {
+            dfac * (kt * mstar).sqrt()
+        } else {
+            0.0
+        };
+        let (ft, slid) = tangential.force(en, vtr, kt, gammat, fnormal, dt, shear);
+        if slid {
+            out.slid = true;
+            out.work_j = -(ft[0] * vtr[0] + ft[1] * vtr[1] + ft[2] * vtr[2]) * dt;
+        }
+        out.tor = [
+            en[1] * ft[2] - en[2] * ft[1],
+            en[2] * ft[0] - en[0] * ft[2],
+            en[0] * ft[1] - en[1] * ft[0],
+        ];
+        (out.lever_i, out.lever_j) = (cri, crj);
+        for c in 0..3 {
+            out.force[c] += ft[c];
+        }
+    }
+    out
+}
+
+/// The contact law of a force evaluation: Y*, G*, the damping factor and dt, and the policies.
+struct Law<D, C, T> {
+    constants: (f64, f64, f64, f64),
+    policies: (D, C, T),
+}
+
+/// What a segment's pairs add to the diagnostics.
+#[derive(Default)]
+struct Tally {
+    contacts: u64,
+    sliding: u64,
+    worst: f64,
+    work_j: f64,
+}
+
+/// The forces and torques of the listed pairs `range` added to `forces` and `torques`, whose
+/// first row is particle `offset` (every particle of the segment's pairs lies in it), in pair
+/// order; `shear` holds the range's tangential histories.
+fn segment<D: Damping, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    list: &VerletList,
+    law: &Law<D, C, T>,
+    range: std::ops::Range<usize>,
+    (forces, torques, offset): (&mut [[f64; 3]], &mut [[f64; 3]], usize),
+    shear: &mut [[f64; 3]],
+) -> Tally {
+    let mut tally = Tally::default();
+    let start = range.start;
+    for k in range {
+        let p = pair_force(
+            b,
+            list,
+            k,
+            law.constants,
+            law.policies,
+            &mut shear[k - start],
+        );
+        if !p.touching {
+            continue;
+        }
+        tally.contacts += 1;
+        tally.worst = tally.worst.max(p.overlap_over_smaller_radius);
+        if p.slid {
+            tally.sliding += 1;
+            tally.work_j += p.work_j;
+        }
+        let (i, j) = (
+            list.owners[k] as usize - offset,
+            list.partners[k] as usize - offset,
+        );
+        for c in 0..3 {
+            forces[i][c] += p.force[c];
+            forces[j][c] -= p.force[c];
+        }
+        if T::ACTIVE {
+            for c in 0..3 {
+                torques[i][c] -= p.lever_i * p.tor[c];
+                torques[j][c] -= p.lever_j * p.tor[c];
+            }
+        }
+    }
+    tally
 }
 
 fn secs(d: Duration) -> f64 {

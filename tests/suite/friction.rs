@@ -726,3 +726,45 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
         "spins differ by {spin:e} of {spin_scale:e}"
     );
 }
+
+/// The granular engine's two half-box segments run on two threads when there are two: a
+/// frictional, polydisperse growth gives the same trajectory, histories and spins to the bit on
+/// one thread and on two (enough pairs to split: 3000 spheres grown to φ 0.55).
+#[test]
+fn frictional_growth_gives_the_same_bits_on_one_thread_and_two() {
+    let mut scene = growth_scene(3000, 0.5, 0.1);
+    scene.particles.radius_distribution = granpack::sim::sizes::RadiusDistribution::Lognormal {
+        median_m: 2e-6,
+        sigma: 0.3,
+        min_m: Some(1.2e-6),
+        max_m: None,
+    };
+    scene.growth.grow_steps = 3000;
+    scene.growth.alpha_target = 0.55;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim =
+                granpack::sim::build(&scene, granpack::sim::EngineOptions::default()).unwrap();
+            while sim.step_index() < sim.total_steps() {
+                sim.step().unwrap();
+            }
+            let d = sim.diagnostics();
+            (
+                sim.state_by_id(),
+                sim.angular_velocities_by_id(),
+                d.contacts,
+                d.friction_work_j.unwrap(),
+            )
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    // More contacts than the split's threshold of listed pairs (4096): the halves ran apart.
+    assert!(one.2 > 4096, "dense enough to split: {} contacts", one.2);
+    assert_eq!(one.0, two.0, "ids, positions, velocities");
+    assert_eq!(one.1, two.1, "spins");
+    assert_eq!(one.3.to_bits(), two.3.to_bits(), "friction work");
+}
