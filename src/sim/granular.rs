@@ -34,7 +34,7 @@ use super::diagnostics::{
 use super::scene::Scene;
 use super::schedule::{sphere_volume, GrowthSchedule};
 use super::verlet::{minimum_image, permute, Builder, VerletList};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 use std::time::{Duration, Instant};
 
 /// Growing spheres of individual radii in a periodic cube, with the contact law compiled in.
@@ -341,7 +341,9 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     fn rebuild(&mut self) {
         let t = Instant::now();
         // Histories by particle ids, each oriented from the smaller id to the larger.
-        let saved: HashMap<(u32, u32), [f64; 3]> = if T::ACTIVE {
+        // Fx hashing: a fixed function of the ids (no random state), several times cheaper
+        // than the default for the tens of thousands of contacts a rebuild carries over.
+        let saved: FxHashMap<(u32, u32), [f64; 3]> = if T::ACTIVE {
             self.list
                 .owners
                 .iter()
@@ -358,7 +360,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
                 })
                 .collect()
         } else {
-            HashMap::new()
+            FxHashMap::default()
         };
         let r = self.largest_radius_m;
         let skin = self.skin_diameters * 2.0 * r;
