@@ -364,6 +364,9 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         };
         let r = self.largest_radius_m;
         let skin = self.skin_diameters * 2.0 * r;
+        // The rows in blocks on every core: the same list (verlet.rs tests both).
+        let parallel =
+            rayon::current_num_threads() > 1 && self.positions.len() >= PARALLEL_MIN_PARTICLES;
         self.builder.build_sized(
             &mut self.list,
             self.schedule.box_edge_m,
@@ -374,7 +377,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             &mut self.forces,
             &mut self.ids,
             &mut self.radii,
-            false,
+            parallel,
         );
         if let Some(order) = self.builder.last_order() {
             permute(order, &mut self.base_radii, &mut self.scratch_f64);
@@ -665,6 +668,10 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         (&self.velocities, &self.angular_velocities)
     }
 }
+
+/// Particles below which the list is built on one thread: waking rayon costs more than the
+/// rows of a small system.
+const PARALLEL_MIN_PARTICLES: usize = 2048;
 
 /// Listed pairs below which the two halves run one after the other: splitting costs a few
 /// microseconds, the pairs' forces tens of nanoseconds each.
