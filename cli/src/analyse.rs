@@ -201,7 +201,7 @@ fn contact_count(s: &str) -> Result<u32, String> {
 impl AnalysisOptions {
     /// The settings these flags ask for, or the reason they are invalid.
     pub fn settings(&self) -> Result<AnalysisSettings> {
-        let (xi, xi_only_for_several_sizes) = self.rdf_variable.xi_settings(XiSettings {
+        let xi = self.rdf_variable.xi_frames(XiSettings {
             xi_max: self.xi_max,
             dxi: self.dxi,
             classes: self.size_classes.clone(),
@@ -247,7 +247,6 @@ impl AnalysisOptions {
                 .transpose()
                 .map_err(anyhow::Error::msg)?,
             xi,
-            xi_only_for_several_sizes,
         };
         settings
             .validate()

@@ -231,8 +231,8 @@ struct XiArgs {
 }
 
 impl XiArgs {
-    /// The settings' `xi` and `xi_only_for_several_sizes`, as the CLI's flags give them.
-    fn settings(self) -> PyResult<(Option<granpack::analysis::xi::XiSettings>, bool)> {
+    /// The frames that get g(ξ), and its settings, as the CLI's flags give them.
+    fn settings(self) -> PyResult<granpack::analysis::settings::XiFrames> {
         use granpack::analysis::settings::RdfVariable;
         use granpack::analysis::xi::{SizeClasses, XiSettings};
         let variable = match self.rdf_variable.as_deref() {
@@ -253,7 +253,7 @@ impl XiArgs {
                     None => None,
                 },
             };
-        Ok(variable.xi_settings(xi))
+        Ok(variable.xi_frames(xi))
     }
 }
 
@@ -384,7 +384,7 @@ fn settings(
         ),
         None => None,
     };
-    let (xi, xi_only_for_several_sizes) = extras.xi.settings()?;
+    let xi = extras.xi.settings()?;
     let s = AnalysisSettings {
         // Missing lengths take the library's defaults (3 d, 0.01 d), the CLI's too.
         rdf: RdfSettings {
@@ -462,7 +462,6 @@ fn settings(
             .transpose()
             .map_err(|e| PyValueError::new_err(format!("profile: {e}")))?,
         xi,
-        xi_only_for_several_sizes,
     };
     s.validate()
         .map_err(|e| PyValueError::new_err(spelled(format!("{}: {e}", e.setting().key()))))?;

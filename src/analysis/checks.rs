@@ -4,6 +4,7 @@
 
 use super::rdf::{Rdf, RdfMetrics};
 use super::region::Region;
+use super::settings::XiFrames;
 use crate::frame::Frame;
 use crate::setting::Setting;
 
@@ -216,8 +217,8 @@ pub(super) fn xi_for(
         )
     };
     match &settings.xi {
-        Some(x) if !settings.xi_only_for_several_sizes => (Some(x.clone()), None),
-        Some(x) if several_sizes => {
+        XiFrames::Every(x) => (Some(x.clone()), None),
+        XiFrames::OfSeveralSizes(x) if several_sizes => {
             let reach = r_max / (2.0 * frame.max_radius());
             if reach < 1.5 {
                 return (None, Some(warning()));

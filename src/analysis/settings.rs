@@ -22,18 +22,15 @@ pub struct AnalysisSettings {
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub voronoi: bool,
     /// An unclipped Voronoi cell reaching farther than this from its particle is open at a
-    /// free surface, and left out of φ_Voronoi and the local-φ statistics (default 2 d).
+    /// free surface, and left out of φ_Voronoi and the local-φ statistics (default 1.2 d).
     pub surface_reach: crate::frame::Length,
     /// Remove rattlers recursively: particles with fewer than this many contacts (4 = d + 1
     /// for frictionless spheres).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rattlers: Option<u32>,
-    /// g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r); per size-class pair when classes are given.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub xi: Option<XiSettings>,
-    /// g(ξ) only for frames whose radii span more than 1.05:1 (the default), whose summary
-    /// then leads with g(ξ)'s peak, minimum and CN; false: for every frame.
-    pub xi_only_for_several_sizes: bool,
+    /// Which frames get g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r), and its settings (per
+    /// size-class pair when classes are given).
+    pub xi: XiFrames,
     /// Walls whose contacts count for the contact numbers and the rattler removal.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub walls: Vec<super::walls::Wall>,
@@ -59,13 +56,40 @@ crate::named::named_choices!(RdfVariable, "distance variable", [
 ]);
 
 impl RdfVariable {
-    /// The [`AnalysisSettings`] `xi` and `xi_only_for_several_sizes` of this choice, with the
-    /// g(ξ) parameters `xi`.
-    pub fn xi_settings(self, xi: XiSettings) -> (Option<XiSettings>, bool) {
+    /// The frames this choice gives g(ξ), with the g(ξ) parameters `xi`.
+    pub fn xi_frames(self, xi: XiSettings) -> XiFrames {
         match (self, xi.classes.is_some()) {
-            (_, true) | (RdfVariable::Xi, _) => (Some(xi), false),
-            (RdfVariable::Auto, false) => (Some(xi), true),
-            (RdfVariable::R, false) => (None, false),
+            (_, true) | (RdfVariable::Xi, _) => XiFrames::Every(xi),
+            (RdfVariable::Auto, false) => XiFrames::OfSeveralSizes(xi),
+            (RdfVariable::R, false) => XiFrames::Never,
+        }
+    }
+}
+
+/// Which frames get g(ξ), and with which settings.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum XiFrames {
+    Never,
+    /// Frames whose radii span more than 1.05:1 (the default), whose summary then leads with
+    /// g(ξ)'s peak, minimum and CN.
+    OfSeveralSizes(XiSettings),
+    Every(XiSettings),
+}
+
+impl XiFrames {
+    /// The g(ξ) settings, unless g(ξ) is never computed.
+    pub fn settings(&self) -> Option<&XiSettings> {
+        match self {
+            XiFrames::Never => None,
+            XiFrames::OfSeveralSizes(x) | XiFrames::Every(x) => Some(x),
+        }
+    }
+
+    /// The g(ξ) settings when every frame gets g(ξ).
+    pub fn every(&self) -> Option<&XiSettings> {
+        match self {
+            XiFrames::Every(x) => Some(x),
+            _ => None,
         }
     }
 }
@@ -82,8 +106,7 @@ impl Default for AnalysisSettings {
             voronoi: false,
             surface_reach: crate::frame::Length::Diameters(SURFACE_REACH_D),
             rattlers: None,
-            xi: Some(XiSettings::default()),
-            xi_only_for_several_sizes: true,
+            xi: XiFrames::OfSeveralSizes(XiSettings::default()),
             walls: Vec::new(),
             profile: None,
         }
@@ -178,7 +201,7 @@ impl AnalysisSettings {
         if self.rattlers.is_some() && self.rdf.centres.is_some() {
             return Err(SettingsError::RattlersWithCentres);
         }
-        if let Some(x) = &self.xi {
+        if let Some(x) = self.xi.settings() {
             if !(x.xi_max >= 1.5 && x.xi_max <= 20.0) {
                 return Err(SettingsError::XiMax);
             }

@@ -152,7 +152,7 @@ impl Layout {
             walls: !settings.walls.is_empty(),
             // g(ξ) of frames of several sizes only: the columns come with such a frame
             // ([`Layout::covering`]).
-            xi: settings.xi.is_some() && !settings.xi_only_for_several_sizes,
+            xi: settings.xi.every().is_some(),
             wigner: settings.steinhardt.wigner,
             sampled: settings.rdf.centres.is_some(),
         }

@@ -68,7 +68,7 @@ impl SummarySettings {
     /// The settings of `s` over the frames `frames` (the selection as written).
     pub fn of(s: &AnalysisSettings, frames: String) -> SummarySettings {
         // The g(ξ) of frames of several sizes only states its range in each frame's record.
-        let every_frame_xi = s.xi.as_ref().filter(|_| !s.xi_only_for_several_sizes);
+        let every_frame_xi = s.xi.every();
         SummarySettings {
             contact_tolerance: s.contacts.tolerance,
             dr: match s.rdf.bins {
@@ -85,7 +85,7 @@ impl SummarySettings {
             rmax: s.rdf.r_max.to_string(),
             size_classes: s
                 .xi
-                .as_ref()
+                .settings()
                 .and_then(|x| x.classes.as_ref())
                 .map(|c| c.to_string()),
             voronoi: s.voronoi,

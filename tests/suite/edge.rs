@@ -6,7 +6,7 @@ use granpack::analysis::frame::FrameAnalysis;
 use granpack::analysis::lone::rdf_of;
 use granpack::analysis::rdf::{Bins, EdgeCorrection, Rdf, RdfSettings};
 use granpack::analysis::region::Region;
-use granpack::analysis::settings::AnalysisSettings;
+use granpack::analysis::settings::{AnalysisSettings, XiFrames};
 use granpack::analysis::xi::XiSettings;
 use granpack::analysis::Length;
 use granpack::synth::{dense_random_packing, dense_random_packing_of, ideal_gas};
@@ -112,7 +112,7 @@ fn a_packing_cut_to_a_thin_slab_keeps_the_g_of_the_whole() {
 
 fn xi_of(frame: &granpack::Frame, region: Option<&str>) -> granpack::analysis::xi::XiRdf {
     let settings = AnalysisSettings {
-        xi: Some(XiSettings {
+        xi: XiFrames::Every(XiSettings {
             xi_max: 2.5,
             dxi: 0.1,
             classes: None,

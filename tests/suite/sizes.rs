@@ -31,10 +31,8 @@ fn a_polydisperse_frame_leads_with_g_of_xi() {
         text.find("g(r) by distance alone").unwrap(),
     );
     assert!(xi_line < r_line, "{text}");
-    let (variable_xi, only) = RdfVariable::R.xi_settings(XiSettings::default());
     let in_r = AnalysisSettings {
-        xi: variable_xi,
-        xi_only_for_several_sizes: only,
+        xi: RdfVariable::R.xi_frames(XiSettings::default()),
         ..AnalysisSettings::default()
     };
     let a = FrameAnalysis::compute(&frame, &in_r).unwrap();

@@ -358,7 +358,7 @@ fn xi_puts_the_contact_peak_at_one_for_every_size_pair() {
         .collect();
     let f = granpack::synth::dense_random_packing_of(radii, 0.62, 3, 400);
     let s = AnalysisSettings {
-        xi: Some(granpack::analysis::xi::XiSettings {
+        xi: granpack::analysis::settings::XiFrames::Every(granpack::analysis::xi::XiSettings {
             classes: Some(granpack::analysis::xi::SizeClasses::Auto),
             ..Default::default()
         }),
@@ -402,7 +402,7 @@ fn xi_of_an_ideal_gas_is_one() {
     let r: Vec<f64> = (0..f.len()).map(|_| rng.random_range(0.2..0.8)).collect();
     f.radii = r.into();
     let s = AnalysisSettings {
-        xi: Some(granpack::analysis::xi::XiSettings {
+        xi: granpack::analysis::settings::XiFrames::Every(granpack::analysis::xi::XiSettings {
             dxi: 0.1,
             classes: Some(granpack::analysis::xi::SizeClasses::Edges(vec![0.4, 0.6])),
             ..Default::default()
