@@ -2,6 +2,7 @@ use crate::spelling::say;
 use anyhow::Result;
 use clap::Args;
 use granpack::numbers::human;
+use granpack::sim::builtin::{builtin, BUILTIN_SCENES};
 use granpack::sim::output::{summary_table, write_run_report, SnapshotWriter};
 use granpack::sim::{self, GrowthSchedule, Scene};
 use granpack::sim::{Diagnostics, Milestone, Observer, Stepper};
@@ -13,9 +14,11 @@ use std::process::ExitCode;
 /// Scene selection shared by `generate`, `schedule` (and later `run`).
 #[derive(Args, Debug, Clone)]
 pub struct SceneArgs {
-    /// Scene file (TOML, every key optional; see docs/commands/generate.md). Without one: the reference study
-    /// (1000 spheres of 2e-6 m grown from φ 1e-4 to 0.8 in 50000 steps of 1e-7 s, Hertz, e 0.5).
-    #[arg(value_name = "SCENE.toml")]
+    /// Scene file (TOML, every key optional; see docs/commands/generate.md) or the name of a
+    /// built-in scene (`granpack scenes` lists them: reference, pour-box, pour-cylinder).
+    /// Without one: the reference study (1000 spheres of 2e-6 m grown from φ 1e-4 to 0.8 in
+    /// 50000 steps of 1e-7 s, Hertz, e 0.5).
+    #[arg(value_name = "SCENE")]
     pub scene: Option<PathBuf>,
     /// Override a scene key, e.g. --set contact.model=hertz+sjkr --set material.restitution=1
     /// (repeatable; applied after the file).
@@ -31,6 +34,18 @@ impl SceneArgs {
         let mut overrides = self.set.clone();
         if let Some(s) = self.seed {
             overrides.push(format!("seed={s}"));
+        }
+        // A file of the name wins over a built-in scene of the same name.
+        if let Some(name) = self.scene.as_deref().filter(|p| !p.exists()) {
+            if let Some(builtin) = name.to_str().and_then(builtin) {
+                return Ok(builtin.load(&overrides)?);
+            }
+            let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+            anyhow::bail!(
+                "{}: no such scene file, and no built-in scene of that name (built-in: {})",
+                name.display(),
+                names.join(", ")
+            );
         }
         Ok(Scene::load(self.scene.as_deref(), &overrides)?)
     }
@@ -240,4 +255,17 @@ pub fn schedule_text(scene: &Scene) -> String {
         ));
     }
     out
+}
+
+/// `granpack scenes`: the built-in scenes, one per line.
+pub fn list_scenes() -> String {
+    let width = BUILTIN_SCENES
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(0);
+    BUILTIN_SCENES
+        .iter()
+        .map(|s| format!("{:width$}  {}\n", s.name, s.summary))
+        .collect()
 }

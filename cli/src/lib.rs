@@ -27,7 +27,8 @@ pub struct Cli {
 enum Command {
     /// Analyse LAMMPS/LIGGGHTS dumps: g(r), coordination number, contacts, Steinhardt q_l.
     Analyse(analyse::AnalyseArgs),
-    /// Grow a packing: Hertz/sJKR spheres in a periodic box, snapshots at volume-fraction milestones.
+    /// Generate a packing: grow spheres in a periodic box (snapshots at volume-fraction
+    /// milestones), or pour them into a container until at rest (`granpack scenes`).
     Generate(generate::GenerateArgs),
     /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
     Schedule(generate::ScheduleArgs),
@@ -49,6 +50,8 @@ enum Command {
     Synth(synth::SynthArgs),
     /// List every result (JSON key, metrics.csv column, unit, definition) as a Markdown table.
     Metrics,
+    /// List the built-in scenes (`granpack generate NAME` runs one; `--set` overrides its keys).
+    Scenes,
 }
 
 /// Writes what a command prints on standard output. A reader that has gone away (`| head`,
@@ -132,6 +135,10 @@ where
         Command::Plot(p) => run::plot(p),
         Command::Report(r) => run::report(r),
         Command::Tradeoff(t) => run::tradeoff(t),
+        Command::Scenes => {
+            print_stdout(&generate::list_scenes())?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Metrics => {
             print_stdout(&granpack::results::schema::markdown())?;
             Ok(ExitCode::SUCCESS)

@@ -56,6 +56,9 @@ pub struct Diagnostics {
     /// Energy dissipated by sliding since the start, Σ −F_t·v_tr dt, J (frictional scenes only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub friction_work_j: Option<f64>,
+    /// Sphere–wall contacts now (pour scenes only; `contacts` counts sphere pairs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_contacts: Option<u64>,
 }
 
 /// Why a run stopped early.
@@ -70,7 +73,7 @@ impl std::fmt::Display for BlowUp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the run became unstable at step {} (volume fraction {:.4}): {}",
+            "the run stopped at step {} (volume fraction {:.4}): {}",
             self.step, self.volume_fraction, self.reason
         )
     }
@@ -101,6 +104,8 @@ pub enum WarningKind {
     RayleighTime,
     /// The timestep over the Hertz collision time.
     HertzTime,
+    /// A pour reached `settle.max_steps` before its bed came to rest.
+    NotSettled,
 }
 
 /// A simulator warning: its kind, and its text as printed (with the numbers it is about).

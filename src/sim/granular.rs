@@ -31,9 +31,14 @@ use super::contact::{
 use super::diagnostics::{
     BlowUp, Diagnostics, StageCounters, WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH,
 };
+use super::pour::{place_batch, Container, Insertion, Settle, Wall, SETTLE_CHECK_EVERY};
 use super::scene::Scene;
-use super::schedule::{sphere_volume, GrowthSchedule};
+use super::schedule::{sphere_volume, spheres_volume_m3, GrowthSchedule};
 use super::verlet::{minimum_image, permute, Builder, VerletList};
+use crate::frame::SimBox;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use rustc_hash::FxHashMap;
 use std::time::{Duration, Instant};
 
@@ -88,9 +93,225 @@ pub struct GranularSimulation<D: Damping, C: Cohesion, T: Tangential> {
     friction_work_j: f64,
     scratch_f64: Vec<f64>,
     scratch3: Vec<[f64; 3]>,
+    /// The container, gravity, walls, insertion and settling of a pour scene; `None` in growth
+    /// scenes, which then pay nothing for them.
+    pour: Option<Box<PourWorld>>,
+}
+
+/// What a pour adds to the engine ([`super::pour`]). Positions are internal coordinates.
+struct PourWorld {
+    container: Container,
+    gravity_m_s2: [f64; 3],
+    walls: Vec<Wall>,
+    /// Tangential history of each (sphere, wall) pair, sphere-major (storage order), m.
+    wall_shear: Vec<[f64; 3]>,
+    /// Every sphere's radius in id order, m; the first `inserted` are in the box.
+    radii_by_id: Vec<f64>,
+    inserted: usize,
+    insertion: Insertion,
+    region: ([f64; 3], [f64; 3]),
+    rng: ChaCha8Rng,
+    settle: Settle,
+    /// The settling threshold: kinetic_energy_over_mgd · m̄ g d̄, J per sphere.
+    quiet_energy_j: f64,
+    quiet_since: Option<u64>,
+    settled: bool,
+    last_wall_contacts: u64,
 }
 
 impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
+    /// A pour of `scene` (validated, [`Scene::is_pour`]) for spheres of `radii` (id order, m),
+    /// with its first batch inserted.
+    pub fn new_pour(scene: &Scene, laws: (D, C, T), radii: Vec<f64>) -> Result<Self, BlowUp> {
+        let mut sim = GranularSimulation::new(scene, laws, Vec::new(), Vec::new(), Vec::new());
+        let largest = radii.iter().copied().fold(0.0f64, f64::max);
+        let skin_m = scene.neighbours.skin_diameters * 2.0 * largest;
+        let b = scene
+            .container
+            .as_ref()
+            .expect("a validated pour has a box");
+        let container = Container::new(b, largest, skin_m).expect("a validated pour's box embeds");
+        let gravity = scene.gravity.clone().unwrap_or_default();
+        let insertion = scene.insertion.clone().expect("a pour has an insertion");
+        let settle = scene.settle_or_default();
+        let n = radii.len() as f64;
+        let mean_diameter = 2.0 * radii.iter().sum::<f64>() / n;
+        let mean_mass = scene.particles.density_kg_m3 * spheres_volume_m3(&radii) / n;
+        sim.schedule = GrowthSchedule::fixed(
+            radii.len(),
+            container.cube_edge_m,
+            largest,
+            spheres_volume_m3(&radii),
+        );
+        sim.total_steps = settle.max_steps;
+        sim.pour = Some(Box::new(PourWorld {
+            walls: scene
+                .walls
+                .iter()
+                .map(|w| Wall::new(w, &container))
+                .collect(),
+            region: (
+                container.to_internal(insertion.region_lo_m),
+                container.to_internal(insertion.region_hi_m),
+            ),
+            container,
+            gravity_m_s2: gravity.vector_m_s2(),
+            wall_shear: Vec::new(),
+            radii_by_id: radii,
+            inserted: 0,
+            insertion,
+            rng: ChaCha8Rng::seed_from_u64(scene.seed),
+            quiet_energy_j: settle.kinetic_energy_over_mgd
+                * mean_mass
+                * gravity.g_m_s2
+                * mean_diameter,
+            settle,
+            quiet_since: None,
+            settled: false,
+            last_wall_contacts: 0,
+        }));
+        sim.insert_batch()?;
+        Ok(sim)
+    }
+
+    /// Inserts the next batch of a pour: random non-overlapping positions in the region, the
+    /// insertion velocity, ids in order; then a list build.
+    fn insert_batch(&mut self) -> Result<(), BlowUp> {
+        let pour = self.pour.as_mut().expect("a pour");
+        let count = pour.radii_by_id.len();
+        let k = pour.insertion.batch_size(count).min(count - pour.inserted);
+        let radii = &pour.radii_by_id[pour.inserted..pour.inserted + k];
+        let placed = place_batch(
+            &mut pour.rng,
+            radii,
+            pour.region,
+            (&self.positions, &self.radii),
+            &pour.walls,
+            pour.container.cube_edge_m,
+        );
+        let placed = match placed {
+            Ok(p) => p,
+            Err(reason) => return Err(self.blow_up(reason)),
+        };
+        let pour = self.pour.as_mut().expect("a pour");
+        let first_id = pour.inserted as u32 + 1;
+        self.base_radii
+            .extend_from_slice(&pour.radii_by_id[pour.inserted..pour.inserted + k]);
+        pour.inserted += k;
+        pour.wall_shear
+            .resize(pour.inserted * pour.walls.len(), [0.0; 3]);
+        let v = pour.insertion.velocity_m_s;
+        self.ids.extend(first_id..first_id + k as u32);
+        self.positions.extend(placed);
+        self.velocities.extend(std::iter::repeat_n(v, k));
+        for a in [
+            &mut self.angular_velocities,
+            &mut self.forces,
+            &mut self.torques,
+        ] {
+            a.resize(self.ids.len(), [0.0; 3]);
+        }
+        for a in [
+            &mut self.radii,
+            &mut self.masses,
+            &mut self.inverse_masses,
+            &mut self.inverse_inertias,
+        ] {
+            a.resize(self.ids.len(), 0.0);
+        }
+        self.set_sizes();
+        self.rebuild();
+        self.compute_forces();
+        Ok(())
+    }
+
+    /// After a step of a pour: the next batch when it is due, and the settling condition.
+    fn pour_stage(&mut self) -> Result<(), BlowUp> {
+        let Some(pour) = self.pour.as_ref() else {
+            return Ok(());
+        };
+        let count = pour.radii_by_id.len();
+        if pour.inserted < count {
+            if self.step % pour.insertion.every_steps.max(1) == 0 {
+                self.insert_batch()?;
+            }
+            return Ok(());
+        }
+        if self.step % SETTLE_CHECK_EVERY != 0 {
+            return Ok(());
+        }
+        let kinetic = self.kinetic_energy_half_step_j() / self.len() as f64;
+        let step = self.step;
+        let pour = self.pour.as_mut().expect("a pour");
+        if kinetic < pour.quiet_energy_j {
+            let since = *pour.quiet_since.get_or_insert(step);
+            pour.settled = step - since >= pour.settle.quiet_steps;
+        } else {
+            pour.quiet_since = None;
+        }
+        Ok(())
+    }
+
+    /// Σ (1/2)m v² + (1/2)Iω² from the half-step velocities, J: a settling test's measure, one
+    /// pass without the second half kick.
+    fn kinetic_energy_half_step_j(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            let v = &self.velocities[i];
+            e += 0.5 * self.masses[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            if T::ACTIVE {
+                let w = &self.angular_velocities[i];
+                e += 0.5 * self.moment_of_inertia(i) * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+            }
+        }
+        e
+    }
+
+    /// Whether a pour's bed has come to rest ([`Settle`]); always false for growth.
+    pub fn settled(&self) -> bool {
+        self.pour.as_ref().is_some_and(|p| p.settled)
+    }
+
+    /// The box the snapshots are written in: a pour's own box, or the growth's periodic cube.
+    pub fn simbox(&self) -> SimBox {
+        match &self.pour {
+            None => SimBox::periodic_cube(self.schedule.box_edge_m),
+            Some(p) => {
+                let c = &p.container;
+                SimBox::new(
+                    c.lo_m,
+                    [0, 1, 2].map(|a| c.lo_m[a] + c.lengths_m[a]),
+                    c.periodic,
+                )
+            }
+        }
+    }
+
+    /// A pour's spheres are inside its box along the fixed axes (checked before each list
+    /// build: between builds no centre moves farther than half a skin, well inside the margin).
+    fn stay_in_the_box(&self) -> Result<(), BlowUp> {
+        let Some(p) = &self.pour else {
+            return Ok(());
+        };
+        let escaped = self
+            .positions
+            .iter()
+            .zip(&self.radii)
+            .find_map(|(x, &r)| p.container.escaped(x, r));
+        match escaped {
+            None => Ok(()),
+            Some((axis, side)) => Err(self.blow_up(format!(
+                "a sphere left the box through its fixed {side} face along {}: add a wall there (a floor, a lid) or enlarge the box",
+                ["x", "y", "z"][axis]
+            ))),
+        }
+    }
+
+    /// Whether this is a pour.
+    pub fn is_pour(&self) -> bool {
+        self.pour.is_some()
+    }
+
     /// A simulation of `scene` from the given initial radii, positions and velocities (ids 1…N
     /// in this order; angular velocities zero).
     pub fn new(
@@ -151,6 +372,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             friction_work_j: 0.0,
             scratch_f64: Vec::new(),
             scratch3: Vec::new(),
+            pour: None,
             schedule,
         };
         sim.set_sizes();
@@ -167,12 +389,21 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         self.positions.is_empty()
     }
 
+    /// Nominal Σ(4/3)πr³ over the box volume: the growth cube's, or a pour's box (spheres
+    /// inserted so far).
     pub fn volume_fraction(&self) -> f64 {
-        self.schedule.phi_at(self.event)
+        match &self.pour {
+            None => self.schedule.phi_at(self.event),
+            Some(p) => spheres_volume_m3(&p.radii_by_id[..p.inserted]) / p.container.volume_m3(),
+        }
     }
 
     pub fn largest_radius_m(&self) -> f64 {
         self.largest_radius_m
+    }
+
+    pub fn smallest_radius_m(&self) -> f64 {
+        self.smallest_radius_m
     }
 
     pub fn verlet_list(&self) -> &VerletList {
@@ -228,7 +459,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     pub fn step(&mut self) -> Result<bool, BlowUp> {
         let dt = self.timestep_s;
         let t0 = Instant::now();
-        let at_rest = self.last_max_speed == 0.0 && self.last_contacts == 0;
+        let at_rest = self.last_max_speed == 0.0 && self.last_contacts == 0 && self.pour.is_none();
         let max_speed = if at_rest {
             self.at_half_step = true;
             0.0
@@ -259,6 +490,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             .list
             .needs_rebuild(self.displacement_bound_m, self.largest_radius_m)
         {
+            self.stay_in_the_box()?;
             self.rebuild();
         }
         let t3 = Instant::now();
@@ -272,10 +504,11 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         c.contacts_s += secs(t4 - t3);
         if !(self.last_overlap_over_smaller_radius <= 1.0) {
             return Err(self.blow_up(format!(
-                "two spheres overlap by {:.3} times the smaller one's radius (coincident centres, or growth faster than the contacts can push apart: raise growth.grow_steps)",
+                "two spheres (or a sphere and a wall) overlap by {:.3} times the smaller one's radius (coincident centres, or growth faster than the contacts can push apart: raise growth.grow_steps)",
                 self.last_overlap_over_smaller_radius
             )));
         }
+        self.pour_stage()?;
         Ok(grew)
     }
 
@@ -386,6 +619,9 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             permute(order, &mut self.inverse_inertias, &mut self.scratch_f64);
             permute(order, &mut self.angular_velocities, &mut self.scratch3);
             permute(order, &mut self.torques, &mut self.scratch3);
+            if let Some(p) = self.pour.as_mut() {
+                permute_rows(order, p.walls.len(), &mut p.wall_shear, &mut self.scratch3);
+            }
         }
         self.shear.clear();
         if T::ACTIVE {
@@ -458,13 +694,21 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         };
         let whole = (&mut self.forces[..], &mut self.torques[..], 0);
         let c = segment(&bodies, list, &law, across, whole, s_across);
+        let w = match self.pour.as_mut() {
+            Some(p) => {
+                let t = walls_and_gravity(&bodies, &law, p, &mut self.forces, &mut self.torques);
+                p.last_wall_contacts = t.contacts;
+                t
+            }
+            None => Tally::default(),
+        };
         let contacts = a.contacts + b.contacts + c.contacts;
         self.counters.pair_checks += list.pairs() as u64;
         self.counters.contact_evaluations += contacts;
         self.last_contacts = contacts;
-        self.last_sliding = a.sliding + b.sliding + c.sliding;
-        self.last_overlap_over_smaller_radius = a.worst.max(b.worst).max(c.worst);
-        self.friction_work_j += a.work_j + b.work_j + c.work_j;
+        self.last_sliding = a.sliding + b.sliding + c.sliding + w.sliding;
+        self.last_overlap_over_smaller_radius = a.worst.max(b.worst).max(c.worst).max(w.worst);
+        self.friction_work_j += a.work_j + b.work_j + c.work_j + w.work_j;
     }
 
     /// v(t) and ω(t) from the stored half-step values (velocity Verlet's second half kicks).
@@ -601,6 +845,9 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             warnings: Vec::new(),
             ..Default::default()
         };
+        if let Some(p) = &self.pour {
+            diagnostics.wall_contacts = Some(p.last_wall_contacts);
+        }
         if T::ACTIVE {
             diagnostics.rotational_kinetic_energy_j = Some(rotational);
             diagnostics.sliding_contacts = Some(self.last_sliding);
@@ -643,10 +890,14 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
                 y
             }
         };
+        let place = |p: &[f64; 3]| match &self.pour {
+            None => p.map(wrap),
+            Some(pour) => pour.container.to_scene(*p),
+        };
         let (v, w) = self.velocities_full_step();
         (
             order.iter().map(|&i| self.ids[i]).collect(),
-            order.iter().map(|&i| self.positions[i].map(wrap)).collect(),
+            order.iter().map(|&i| place(&self.positions[i])).collect(),
             order.iter().map(|&i| v[i]).collect(),
             order.iter().map(|&i| w[i]).collect(),
             order.iter().map(|&i| self.radii[i]).collect(),
@@ -709,8 +960,8 @@ fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
     b: &Bodies,
     list: &VerletList,
     k: usize,
-    (y, g, dfac, dt): (f64, f64, f64, f64),
-    (_damping, cohesion, tangential): (D, C, T),
+    constants: (f64, f64, f64, f64),
+    (damping, cohesion, tangential): (D, C, T),
     shear: &mut [f64; 3],
 ) -> PairForce {
     let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
@@ -737,24 +988,70 @@ fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
     let rstar = ri * rj / radsum;
     let (mi, mj) = (b.masses[i], b.masses[j]);
     let mstar = mi * mj / (mi + mj);
-    let sqrtval = (rstar * delta).sqrt();
-    let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
     let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
     let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+    let touch = Touch {
+        en,
+        delta,
+        rstar,
+        mstar,
+        dv,
+        levers: (ri - 0.5 * delta, rj - 0.5 * delta),
+        spins: (&b.angular_velocities[i], &b.angular_velocities[j]),
+    };
+    let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);
+    let mut out = contact_force(
+        &touch,
+        constants,
+        (damping, cohesion, tangential),
+        attraction,
+        shear,
+    );
+    out.overlap_over_smaller_radius = delta / ri.min(rj);
+    out
+}
+
+/// One contact's geometry and motion: the unit normal `en` (towards the owner), the overlap δ
+/// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms from
+/// each centre to the contact point (m) and the two angular velocities (rad/s). A wall is a
+/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, lever 0.
+struct Touch<'a> {
+    en: [f64; 3],
+    delta: f64,
+    rstar: f64,
+    mstar: f64,
+    dv: [f64; 3],
+    levers: (f64, f64),
+    spins: (&'a [f64; 3], &'a [f64; 3]),
+}
+
+/// The force of one contact on its owner (LIGGGHTS `normal_model_hertz.h` and the policies of
+/// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`;
+/// `attraction(F_n)` is the cohesive force subtracted from the normal force.
+#[inline(always)]
+fn contact_force<D: Damping, C: Cohesion, T: Tangential>(
+    t: &Touch,
+    (y, g, dfac, dt): (f64, f64, f64, f64),
+    (_damping, _cohesion, tangential): (D, C, T),
+    attraction: impl Fn(f64) -> f64,
+    shear: &mut [f64; 3],
+) -> PairForce {
+    let (en, delta, dv, mstar) = (t.en, t.delta, t.dv, t.mstar);
+    let sqrtval = (t.rstar * delta).sqrt();
+    let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
     let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
     if D::ACTIVE {
         fnormal -= dfac * (2.0 * y * sqrtval * mstar).sqrt() * vn;
     }
-    let f = fnormal - cohesion.attraction_pair(ri, rj, d, delta, rstar);
+    let f = fnormal - attraction(fnormal);
     let mut out = PairForce {
         touching: true,
         force: [f * en[0], f * en[1], f * en[2]],
-        overlap_over_smaller_radius: delta / ri.min(rj),
         ..PairForce::default()
     };
     if T::ACTIVE {
-        let (cri, crj) = (ri - 0.5 * delta, rj - 0.5 * delta);
-        let (wi, wj) = (&b.angular_velocities[i], &b.angular_velocities[j]);
+        let (cri, crj) = t.levers;
+        let (wi, wj) = t.spins;
         let w = [
             cri * wi[0] + crj * wj[0],
             cri * wi[1] + crj * wj[1],
@@ -852,6 +1149,108 @@ fn segment<D: Damping, C: Cohesion, T: Tangential>(
         }
     }
     tally
+}
+
+/// Spheres per block of the wall stage: a fixed size, so that the blocks, and the order in
+/// which their tallies add up, do not depend on the thread count.
+const WALL_BLOCK: usize = 1024;
+
+/// The wall forces (each wall as a sphere of infinite radius and mass at rest: R* = r_i,
+/// m* = m_i, lever r_i − δ/2, no cohesion; LAMMPS `fix wall/gran`) and gravity m_i·g, added
+/// to each sphere after its pair forces. Every sphere's additions are its own, in wall order,
+/// so blocks of spheres run on any thread with the same bits.
+fn walls_and_gravity<D: Damping, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    law: &Law<D, C, T>,
+    pour: &mut PourWorld,
+    forces: &mut [[f64; 3]],
+    torques: &mut [[f64; 3]],
+) -> Tally {
+    let (walls, g) = (&pour.walls, pour.gravity_m_s2);
+    let nw = walls.len().max(1);
+    if pour.wall_shear.len() < forces.len() * nw {
+        pour.wall_shear.resize(forces.len() * nw, [0.0; 3]);
+    }
+    let spin_of_a_wall = [0.0; 3];
+    let block =
+        |(k, ((f, t), shear)): (usize, ((&mut [[f64; 3]], &mut [[f64; 3]]), &mut [[f64; 3]]))| {
+            let mut tally = Tally::default();
+            for (o, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                let i = k * WALL_BLOCK + o;
+                let (x, r) = (&b.positions[i], b.radii[i]);
+                for (w, wall) in walls.iter().enumerate() {
+                    let slot = &mut shear[o * nw + w];
+                    let (gap, en) = wall.gap(x);
+                    if !(gap < r) {
+                        if T::ACTIVE {
+                            *slot = [0.0; 3];
+                        }
+                        continue;
+                    }
+                    let delta = r - gap;
+                    let touch = Touch {
+                        en,
+                        delta,
+                        rstar: r,
+                        mstar: b.masses[i],
+                        dv: b.velocities[i],
+                        levers: (r - 0.5 * delta, 0.0),
+                        spins: (&b.angular_velocities[i], &spin_of_a_wall),
+                    };
+                    let p = contact_force(&touch, law.constants, law.policies, |_| 0.0, slot);
+                    tally.contacts += 1;
+                    tally.worst = tally.worst.max(delta / r);
+                    if p.slid {
+                        tally.sliding += 1;
+                        tally.work_j += p.work_j;
+                    }
+                    for c in 0..3 {
+                        f[c] += p.force[c];
+                    }
+                    if T::ACTIVE {
+                        for c in 0..3 {
+                            t[c] -= p.lever_i * p.tor[c];
+                        }
+                    }
+                }
+                let m = b.masses[i];
+                for c in 0..3 {
+                    f[c] += m * g[c];
+                }
+            }
+            tally
+        };
+    let parallel = rayon::current_num_threads() > 1 && forces.len() >= PARALLEL_MIN_PARTICLES;
+    let shear = &mut pour.wall_shear[..forces.len() * nw];
+    let blocks = forces
+        .par_chunks_mut(WALL_BLOCK)
+        .zip(torques.par_chunks_mut(WALL_BLOCK))
+        .zip(shear.par_chunks_mut(WALL_BLOCK * nw))
+        .enumerate();
+    let tallies: Vec<Tally> = if parallel {
+        blocks.map(block).collect()
+    } else {
+        blocks.collect::<Vec<_>>().into_iter().map(block).collect()
+    };
+    tallies.into_iter().fold(Tally::default(), |a, t| Tally {
+        contacts: a.contacts + t.contacts,
+        sliding: a.sliding + t.sliding,
+        worst: a.worst.max(t.worst),
+        work_j: a.work_j + t.work_j,
+    })
+}
+
+/// `permute` for `width` consecutive rows per particle.
+fn permute_rows(order: &[u32], width: usize, data: &mut [[f64; 3]], scratch: &mut Vec<[f64; 3]>) {
+    if width == 0 {
+        return;
+    }
+    scratch.clear();
+    for &o in order {
+        let o = o as usize * width;
+        scratch.extend_from_slice(&data[o..o + width]);
+    }
+    data[..scratch.len()].copy_from_slice(scratch);
 }
 
 fn secs(d: Duration) -> f64 {

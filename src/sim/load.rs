@@ -46,7 +46,7 @@ impl Scene {
                 None => path.to_string(),
             },
         };
-        let schema = match toml::Value::try_from(Scene::default()) {
+        let schema = match toml::Value::try_from(Scene::schema()) {
             Ok(toml::Value::Table(t)) => t,
             _ => unreachable!("a scene serialises to a table"),
         };
@@ -175,6 +175,9 @@ impl Scene {
         if self.output.relax_snapshot_every > 0 && g.relax_steps == 0 {
             p.push("output.relax_snapshot_every > 0 needs growth.relax_steps > 0".into());
         }
+        if !self.is_pour() {
+            p.extend(super::pour_checks::pour_sections_without_insertion(self));
+        }
         if !p.is_empty() {
             return p;
         }
@@ -184,6 +187,12 @@ impl Scene {
             Err(e) => return vec![e],
         };
         let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+        if self.is_pour() {
+            let largest = radii.iter().copied().fold(0.0f64, f64::max);
+            p.extend(super::pour_checks::problems(self, largest));
+            p.extend(self.timestep_problems(smallest));
+            return p;
+        }
         let sched = super::schedule::GrowthSchedule::with_radii(self, &radii);
         let d_final = 2.0 * sched.radius_target_m;
         let cutoff = d_final * (1.0 + self.neighbours.skin_diameters);
@@ -202,6 +211,15 @@ impl Scene {
                 g.alpha_target
             ));
         }
+        p.extend(self.timestep_problems(smallest));
+        p
+    }
+
+    /// The timestep against the Rayleigh time of the smallest spheres, and the initial speed
+    /// against their radius.
+    fn timestep_problems(&self, smallest: f64) -> Vec<String> {
+        let (pt, m, g) = (&self.particles, &self.material, &self.growth);
+        let mut p = Vec::new();
         let t_r = super::contact::rayleigh_time_s(
             smallest,
             pt.density_kg_m3,
@@ -357,7 +375,8 @@ fn conform(
             ));
             continue;
         };
-        if path == "particles.radius_distribution" {
+        // Their keys depend on `kind`: serde's own messages name them.
+        if path == "particles.radius_distribution" || path == "walls" {
             continue;
         }
         let bad = |v: &toml::Value| {
@@ -386,14 +405,17 @@ fn conform(
                 }
             }
             (toml::Value::Float(_), toml::Value::Integer(_)) => {}
-            (toml::Value::Array(_), toml::Value::Array(items)) => {
-                if let Some(item) = items
-                    .iter()
-                    .find(|i| !matches!(i, toml::Value::Float(_) | toml::Value::Integer(_)))
-                {
+            (toml::Value::Array(e), toml::Value::Array(items)) => {
+                let words = matches!(e.first(), Some(toml::Value::String(_)));
+                if let Some(item) = items.iter().find(|i| match i {
+                    toml::Value::String(_) => !words,
+                    toml::Value::Float(_) | toml::Value::Integer(_) => words,
+                    _ => true,
+                }) {
                     problems.push(format!(
-                        "{}: expected a list of numbers, not {item} in it",
-                        origin(&path)
+                        "{}: expected a list of {}, not {item} in it",
+                        origin(&path),
+                        if words { "words" } else { "numbers" }
                     ));
                 }
             }

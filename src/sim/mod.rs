@@ -5,6 +5,8 @@
 //! [`Scene`] → [`GrowthSchedule`] → [`Simulation`] (stages in [`engine`], contact law in
 //! [`contact`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).
 
+pub mod builtin;
+mod clearance;
 pub mod contact;
 pub mod diagnostics;
 pub mod engine;
@@ -13,6 +15,8 @@ pub mod granular;
 mod load;
 pub mod output;
 pub mod placement;
+pub mod pour;
+mod pour_checks;
 pub mod regime;
 pub mod scene;
 pub mod schedule;
@@ -25,6 +29,7 @@ pub use scene::EngineOptions;
 pub use scene::{ContactModel, Scene, SceneError};
 pub use schedule::{GrowthSchedule, Milestone};
 
+use crate::frame::SimBox;
 use contact::{
     effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, Frictionless, HistoryFriction,
     NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
@@ -54,6 +59,20 @@ pub trait Stepper: Send {
     fn radius_m(&self) -> f64;
     /// Name of the compiled kernel, e.g. "hertz/damped/sjkr".
     fn kernel(&self) -> String;
+    /// Whether a pour's bed has come to rest (never, for a growth run).
+    fn settled(&self) -> bool {
+        false
+    }
+    /// The box of the snapshots.
+    fn simbox(&self) -> SimBox {
+        SimBox::periodic_cube(self.schedule().box_edge_m)
+    }
+    /// The stems of the final snapshot and of the frames taken every
+    /// `output.relax_snapshot_every` steps: `relaxed`, `relaxed_<k>` after growth;
+    /// `settled`, `pour_<k>` for a pour.
+    fn snapshot_stems(&self) -> (&'static str, &'static str) {
+        ("relaxed", "relaxed_")
+    }
     /// Whether kinetic plus Hertz elastic energy is all the mechanical energy there is (no
     /// cohesive potential, no tangential springs), so that without growth it can only fall
     /// ([`regime::energy_warning`]).
@@ -141,15 +160,34 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
         self.largest_radius_m()
     }
     fn kernel(&self) -> String {
-        let sizes = if self.schedule.polydisperse_volume_m3.is_some() {
+        let several = if self.is_pour() {
+            self.smallest_radius_m() < self.largest_radius_m()
+        } else {
+            self.schedule.polydisperse_volume_m3.is_some()
+        };
+        let sizes = if several {
             "polydisperse"
         } else {
             "monodisperse"
         };
-        format!("hertz/{}/{}/{}/{sizes}", D::NAME, C::NAME, T::NAME)
+        let scene = if self.is_pour() { "/pour" } else { "" };
+        format!("hertz/{}/{}/{}/{sizes}{scene}", D::NAME, C::NAME, T::NAME)
     }
     fn closed_energy_budget(&self) -> bool {
-        !C::ACTIVE && !T::ACTIVE
+        !C::ACTIVE && !T::ACTIVE && !self.is_pour()
+    }
+    fn settled(&self) -> bool {
+        GranularSimulation::settled(self)
+    }
+    fn simbox(&self) -> SimBox {
+        GranularSimulation::simbox(self)
+    }
+    fn snapshot_stems(&self) -> (&'static str, &'static str) {
+        if self.is_pour() {
+            ("settled", "pour_")
+        } else {
+            ("relaxed", "relaxed_")
+        }
     }
 }
 
@@ -161,6 +199,10 @@ pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, 
         problems: vec![p],
     };
     let radii = scene.particles.initial_radii(scene.seed).map_err(err)?;
+    if scene.is_pour() {
+        // Only the first batch's placement can fail here: the scene's region cannot hold it.
+        return build_pour(scene, radii).map_err(|b| err(b.reason));
+    }
     let schedule = GrowthSchedule::with_radii(scene, &radii);
     let (x, v) = placement::random_state(scene, &schedule, &radii).map_err(err)?;
     Ok(build_with_radii(scene, radii, x, v, options))
@@ -236,6 +278,13 @@ pub fn build_with_radii(
     }
 }
 
+/// How a [`GranularSimulation`] starts: from given positions and velocities (ids 1…N, a
+/// growth scene), or empty, with a pour's first batch inserted.
+enum Start {
+    State(Vec<[f64; 3]>, Vec<[f64; 3]>),
+    Pour,
+}
+
 /// The [`GranularSimulation`] of `scene`, with its damping, cohesion and tangential policies.
 fn build_granular(
     scene: &Scene,
@@ -243,27 +292,45 @@ fn build_granular(
     x: Vec<[f64; 3]>,
     v: Vec<[f64; 3]>,
 ) -> Box<dyn Stepper> {
+    granular_with_policies(scene, radii, Start::State(x, v))
+        .expect("a simulation from a given state starts without inserting")
+}
+
+/// The pour of a validated pour scene, its first batch inserted.
+fn build_pour(scene: &Scene, radii: Vec<f64>) -> Result<Box<dyn Stepper>, BlowUp> {
+    granular_with_policies(scene, radii, Start::Pour)
+}
+
+fn granular_with_policies(
+    scene: &Scene,
+    radii: Vec<f64>,
+    start: Start,
+) -> Result<Box<dyn Stepper>, BlowUp> {
+    fn launch<D: Damping, C: Cohesion, T: Tangential>(
+        scene: &Scene,
+        laws: (D, C, T),
+        r: Vec<f64>,
+        start: Start,
+    ) -> Result<Box<dyn Stepper>, BlowUp> {
+        Ok(match start {
+            Start::State(x, v) => Box::new(GranularSimulation::new(scene, laws, r, x, v)),
+            Start::Pour => Box::new(GranularSimulation::new_pour(scene, laws, r)?),
+        })
+    }
     fn with_tangential<D: Damping, C: Cohesion>(
         scene: &Scene,
         d: D,
         c: C,
         r: Vec<f64>,
-        x: Vec<[f64; 3]>,
-        v: Vec<[f64; 3]>,
-    ) -> Box<dyn Stepper> {
+        start: Start,
+    ) -> Result<Box<dyn Stepper>, BlowUp> {
         match scene.contact.tangential_in_effect() {
-            TangentialModel::None => Box::new(GranularSimulation::new(
-                scene,
-                (d, c, Frictionless),
-                r,
-                x,
-                v,
-            )),
+            TangentialModel::None => launch(scene, (d, c, Frictionless), r, start),
             TangentialModel::History => {
                 let t = HistoryFriction {
                     mu: scene.contact.friction_coefficient,
                 };
-                Box::new(GranularSimulation::new(scene, (d, c, t), r, x, v))
+                launch(scene, (d, c, t), r, start)
             }
         }
     }
@@ -271,21 +338,20 @@ fn build_granular(
         scene: &Scene,
         d: D,
         r: Vec<f64>,
-        x: Vec<[f64; 3]>,
-        v: Vec<[f64; 3]>,
-    ) -> Box<dyn Stepper> {
+        start: Start,
+    ) -> Result<Box<dyn Stepper>, BlowUp> {
         let k = scene.contact.cohesion_energy_density_j_m3;
         match scene.contact.model {
-            ContactModel::Hertz => with_tangential(scene, d, NoCohesion, r, x, v),
-            ContactModel::HertzSjkr => with_tangential(scene, d, Sjkr { k_j_m3: k }, r, x, v),
-            ContactModel::HertzSjkr2 => with_tangential(scene, d, Sjkr2 { k_j_m3: k }, r, x, v),
+            ContactModel::Hertz => with_tangential(scene, d, NoCohesion, r, start),
+            ContactModel::HertzSjkr => with_tangential(scene, d, Sjkr { k_j_m3: k }, r, start),
+            ContactModel::HertzSjkr2 => with_tangential(scene, d, Sjkr2 { k_j_m3: k }, r, start),
         }
     }
     let e = scene.material.restitution;
     if e >= 1.0 {
-        with_cohesion(scene, Elastic, radii, x, v)
+        with_cohesion(scene, Elastic, radii, start)
     } else {
-        with_cohesion(scene, Viscoelastic::new(e), radii, x, v)
+        with_cohesion(scene, Viscoelastic::new(e), radii, start)
     }
 }
 
@@ -331,6 +397,8 @@ impl RunReport {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RunReport {
     pub kernel: String,
+    /// The stem of the final snapshot: `relaxed` after growth, `settled` for a pour.
+    pub final_stem: &'static str,
     pub milestones: Vec<(f64, Diagnostics)>,
     /// Wall time from the start of the run to each milestone, s.
     pub milestone_wall_s: Vec<f64>,
@@ -359,6 +427,7 @@ pub fn run_with_frames(
     let milestones = sim.schedule().milestones.clone();
     let mut report = RunReport {
         kernel: sim.kernel(),
+        final_stem: sim.snapshot_stems().0,
         milestones: Vec::new(),
         milestone_wall_s: Vec::new(),
         relaxed: None,
@@ -399,7 +468,7 @@ pub fn run_with_frames(
         };
         report.warn_once(w, observer);
     };
-    while sim.step_index() < total {
+    while sim.step_index() < total && !sim.settled() {
         match sim.step() {
             Ok(grew) => {
                 if grew {
@@ -434,6 +503,15 @@ pub fn run_with_frames(
         if sim.step_index() % 500 == 0 {
             observer.progress(sim.step_index(), total, sim.schedule().phi_at(sim.event()));
         }
+    }
+    if report.blow_up.is_none() && sim.snapshot_stems().0 == "settled" && !sim.settled() {
+        let w = diagnostics::SimWarning::new(
+            diagnostics::WarningKind::NotSettled,
+            format!(
+                "the bed did not come to rest in settle.max_steps = {total} steps: the last state is written as settled.dump all the same; raise settle.max_steps or settle.kinetic_energy_over_mgd"
+            ),
+        );
+        report.warn_once(w, observer);
     }
     if report.blow_up.is_none()
         && sim.step_index() > sim.schedule().events * sim.schedule().grow_every

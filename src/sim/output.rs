@@ -8,7 +8,7 @@ use super::scene::Scene;
 use super::schedule::Milestone;
 use super::sizes::SizeSummary;
 use super::{Observer, RunReport, Stepper};
-use crate::frame::{Frame, SimBox};
+use crate::frame::Frame;
 use crate::io::atomic::AtomicFile;
 use crate::io::write::{write_dump_frame, NumberStyle};
 use anyhow::Context;
@@ -37,9 +37,11 @@ fn is_snapshot_file(name: &str) -> bool {
             })
     };
     stem.strip_prefix("phi_").is_some_and(|t| numeric(t, true))
-        || stem
-            .strip_prefix("relaxed_")
-            .is_some_and(|k| numeric(k, false))
+        || stem == "relaxed"
+        || stem == "settled"
+        || ["relaxed_", "pour_"]
+            .iter()
+            .any(|p| stem.strip_prefix(p).is_some_and(|k| numeric(k, false)))
 }
 
 /// Removes the snapshots an earlier run left in `dir` (only the files of [`snapshot_stem`]'s
@@ -64,7 +66,7 @@ pub fn remove_snapshots(dir: &Path) -> anyhow::Result<usize> {
 /// The frame of the simulation now, particles in id order.
 pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
     let (ids, x, v) = sim.state_by_id();
-    let simbox = SimBox::periodic_cube(sim.schedule().box_edge_m);
+    let simbox = sim.simbox();
     let frame = Frame {
         source: "granpack generate".into(),
         index_in_file: 0,
@@ -174,7 +176,8 @@ impl Observer for SnapshotWriter<'_> {
     }
 
     fn relaxed(&mut self, sim: &dyn Stepper, diagnostics: &Diagnostics) -> anyhow::Result<()> {
-        let path = write_snapshot(&self.dir, "relaxed", self.scene, sim, None, diagnostics)?;
+        let stem = sim.snapshot_stems().0;
+        let path = write_snapshot(&self.dir, stem, self.scene, sim, None, diagnostics)?;
         self.written.push(path);
         Ok(())
     }
@@ -185,7 +188,7 @@ impl Observer for SnapshotWriter<'_> {
         sim: &dyn Stepper,
         diagnostics: &Diagnostics,
     ) -> anyhow::Result<()> {
-        let stem = format!("relaxed_{index}");
+        let stem = format!("{}{index}", sim.snapshot_stems().1);
         let path = write_snapshot(&self.dir, &stem, self.scene, sim, None, diagnostics)?;
         self.written.push(path);
         Ok(())
@@ -226,12 +229,13 @@ pub fn summary_table(report: &RunReport) -> String {
         .iter()
         .zip(&report.milestone_wall_s)
         .map(|((t, d), w)| (format!("{t}"), d, format!("{w:.3}")))
-        .chain(
-            report
-                .relaxed
-                .iter()
-                .map(|d| ("relaxed".to_string(), d, format!("{:.3}", report.wall_s))),
-        );
+        .chain(report.relaxed.iter().map(|d| {
+            (
+                report.final_stem.to_string(),
+                d,
+                format!("{:.3}", report.wall_s),
+            )
+        }));
     for (name, d, wall) in rows {
         s.push_str(&format!(
             " {:<9} {:>9} {:>8.5} {:>18.3} {:>9.5} {:>9.5} {:>15.4e} {:>11.4e} {:>11.4e} {:>7.3} {:>7.3} {:>7}\n",

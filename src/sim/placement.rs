@@ -1,6 +1,7 @@
 //! The initial state: random, non-overlapping centres (random sequential addition, minimum
 //! image across the periodic faces) and speeds in random directions, all from the seed.
 
+use super::clearance::ClearanceGrid;
 use super::scene::Scene;
 use super::schedule::GrowthSchedule;
 use rand::{Rng, SeedableRng};
@@ -20,35 +21,15 @@ pub fn random_state(
     let n = scene.particles.count;
     assert_eq!(radii.len(), n);
     let edge = schedule.box_edge_m;
-    let d = 2.0 * schedule.radius_start_m;
-    // Grid of cells at least one diameter wide, at most ~2 per sphere.
-    let nc = ((edge / d).floor() as usize)
-        .min((2.0 * n as f64).cbrt().ceil() as usize)
-        .max(1);
-    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); nc * nc * nc];
-    let cell_of =
-        |p: &[f64; 3]| -> [usize; 3] { p.map(|x| ((x / edge * nc as f64) as usize).min(nc - 1)) };
-    let mut positions: Vec<[f64; 3]> = Vec::with_capacity(n);
-    // r_i + r_j = 2r exactly for equal radii: identical spheres get the test they always had.
-    let overlaps = |p: &[f64; 3], q: &[f64; 3], contact: f64| {
-        let mut s = 0.0;
-        for a in 0..3 {
-            let mut dx = (p[a] - q[a]).abs();
-            if dx > 0.5 * edge {
-                dx = edge - dx;
-            }
-            s += dx * dx;
-        }
-        s <= contact * contact
-    };
+    let mut grid = ClearanceGrid::new(edge, 2.0 * schedule.radius_start_m, n);
     let mut attempts = 0usize;
-    while positions.len() < n {
+    while grid.placed() < n {
         attempts += 1;
         if attempts > ATTEMPTS_PER_SPHERE * n {
             return Err(format!(
                 "could not place {n} non-overlapping spheres at alpha_start = {} ({} placed): lower growth.alpha_start",
                 scene.growth.alpha_start,
-                positions.len()
+                grid.placed()
             ));
         }
         let p = [
@@ -56,37 +37,12 @@ pub fn random_state(
             rng.random::<f64>() * edge,
             rng.random::<f64>() * edge,
         ];
-        let c = cell_of(&p);
-        let ri = radii[positions.len()];
-        let clash = if nc < 3 {
-            positions
-                .iter()
-                .zip(radii)
-                .any(|(q, &rj)| overlaps(&p, q, ri + rj))
-        } else {
-            let mut clash = false;
-            'outer: for ox in [nc - 1, 0, 1] {
-                for oy in [nc - 1, 0, 1] {
-                    for oz in [nc - 1, 0, 1] {
-                        let cell =
-                            (((c[0] + ox) % nc) * nc + (c[1] + oy) % nc) * nc + (c[2] + oz) % nc;
-                        if cells[cell]
-                            .iter()
-                            .any(|&j| overlaps(&p, &positions[j as usize], ri + radii[j as usize]))
-                        {
-                            clash = true;
-                            break 'outer;
-                        }
-                    }
-                }
-            }
-            clash
-        };
-        if !clash {
-            cells[(c[0] * nc + c[1]) * nc + c[2]].push(positions.len() as u32);
-            positions.push(p);
+        let ri = radii[grid.placed()];
+        if !grid.clashes(&p, ri) {
+            grid.add(p, ri);
         }
     }
+    let positions = grid.into_points();
     let speed = scene.particles.initial_speed_m_s;
     let velocities = (0..n)
         .map(|_| {

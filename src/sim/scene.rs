@@ -5,6 +5,7 @@
 //! (the original study; docs/reference.md §2), so an empty scene *is* the
 //! reference study.
 
+pub use super::pour::{BoxSettings, Gravity, Insertion, Settle, WallSpec};
 pub use super::sizes::RadiusDistribution;
 use crate::named::named_choices;
 use serde::{Deserialize, Serialize};
@@ -22,6 +23,20 @@ pub struct Scene {
     pub neighbours: NeighbourSettings,
     pub output: Output,
     pub engine: EngineSettings,
+    /// The box of a pour scene (absent in growth scenes, whose box is the periodic cube their
+    /// `growth.alpha_start` fixes).
+    #[serde(rename = "box", skip_serializing_if = "Option::is_none")]
+    pub container: Option<BoxSettings>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<Gravity>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub walls: Vec<WallSpec>,
+    /// Present in pour scenes only: it makes a scene a pour ([`Scene::is_pour`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub insertion: Option<Insertion>,
+    /// When a pour ends (the defaults of [`Settle`] when absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settle: Option<Settle>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -200,6 +215,11 @@ impl Default for Scene {
             neighbours: NeighbourSettings::default(),
             output: Output::default(),
             engine: EngineSettings::default(),
+            container: None,
+            gravity: None,
+            walls: Vec::new(),
+            insertion: None,
+            settle: None,
         }
     }
 }
@@ -309,10 +329,40 @@ impl Scene {
         toml::to_string(self).expect("a scene always serialises")
     }
 
+    /// Whether the scene pours spheres into a container ([`super::pour`]) rather than growing
+    /// them in a periodic cube.
+    pub fn is_pour(&self) -> bool {
+        self.insertion.is_some()
+    }
+
+    /// The settling condition of a pour (its defaults when the scene gives none).
+    pub fn settle_or_default(&self) -> Settle {
+        self.settle.clone().unwrap_or_default()
+    }
+
+    /// A scene with every optional section present, each key at its default: the schema that
+    /// scene files are checked against.
+    pub fn schema() -> Scene {
+        Scene {
+            container: Some(BoxSettings::default()),
+            gravity: Some(Gravity::default()),
+            walls: vec![WallSpec::Plane {
+                point_m: [0.0; 3],
+                normal: [0.0, 0.0, 1.0],
+            }],
+            insertion: Some(Insertion::default()),
+            settle: Some(Settle::default()),
+            ..Scene::default()
+        }
+    }
+
     /// Why a run of this scene would take no snapshot at all, or `None`. An in-memory run (a
     /// benchmark, a test) may want none; every front end that writes or returns snapshots
     /// asks this before the first step, so that the run's steps are not spent for nothing.
     pub fn takes_no_snapshot(&self) -> Option<String> {
+        if self.is_pour() {
+            return None;
+        }
         let relaxation_frames = self.output.relax_snapshot_every > 0 && self.growth.relax_steps > 0;
         (self.output.milestones.is_empty() && !relaxation_frames).then(|| {
             "output.milestones = []: the run would take no snapshot; give at least one volume fraction (or output.relax_snapshot_every > 0 with growth.relax_steps > 0)".to_string()

@@ -69,6 +69,23 @@ impl GrowthSchedule {
         GrowthSchedule::build(scene, Some((largest, volume)))
     }
 
+    /// The schedule of a run that does not grow (a pour): no growth event, no milestone, the
+    /// spheres of total volume `volume_m3` (largest radius `largest_m`) in a broad-phase cube of
+    /// edge `cube_edge_m`.
+    pub fn fixed(count: usize, cube_edge_m: f64, largest_m: f64, volume_m3: f64) -> Self {
+        GrowthSchedule {
+            count,
+            box_edge_m: cube_edge_m,
+            radius_start_m: largest_m,
+            radius_target_m: largest_m,
+            events: 0,
+            grow_every: 1,
+            rate: 1.0,
+            milestones: Vec::new(),
+            polydisperse_volume_m3: Some(volume_m3),
+        }
+    }
+
     fn build(scene: &Scene, poly: Option<(f64, f64)>) -> Self {
         let n = scene.particles.count;
         let g = &scene.growth;
@@ -168,6 +185,11 @@ impl GrowthSchedule {
 /// (4/3)πr³, m³.
 pub fn sphere_volume(radius_m: f64) -> f64 {
     4.0 / 3.0 * PI * radius_m.powi(3)
+}
+
+/// Σ(4/3)πr³ of spheres of `radii`, m³ (0 for none).
+pub fn spheres_volume_m3(radii: &[f64]) -> f64 {
+    radii.iter().fold(0.0, |v, &r| v + sphere_volume(r))
 }
 
 #[cfg(test)]

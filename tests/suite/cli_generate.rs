@@ -214,7 +214,7 @@ fn a_run_that_blows_up_stops_clearly_and_keeps_earlier_snapshots() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("unstable"), "{err}");
+    assert!(err.contains("stopped at step"), "{err}");
     assert!(dir.path().join("phi_0.0002.dump").exists());
     assert!(dir.path().join("run.json").exists());
     assert!(!dir.path().join("phi_0.8.dump").exists());

@@ -19,6 +19,7 @@ mod jamming;
 mod lattices;
 mod layers;
 mod polydisperse;
+mod pour;
 mod reader;
 mod schema_names;
 mod shard_merge;

@@ -1,0 +1,67 @@
+//! Built-in scenes, by name: `granpack generate pour-box` runs one without a file, and
+//! `granpack scenes` lists them. Each is a scene file shipped inside the binary, read by the
+//! one scene reader ([`Scene::from_toml`]) like any other.
+
+use super::scene::{Scene, SceneError};
+
+/// A scene shipped with granpack.
+pub struct BuiltinScene {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// The scene file's text (empty: every key at its default, the reference study).
+    pub toml: &'static str,
+}
+
+pub const BUILTIN_SCENES: &[BuiltinScene] = &[
+    BuiltinScene {
+        name: "reference",
+        summary: "the original study: 1000 Hertz spheres of 2 µm grown in a periodic cube from φ 1e-4 to 0.8 (the default scene)",
+        toml: "",
+    },
+    BuiltinScene {
+        name: "pour-box",
+        summary: "3000 frictional spheres of 2 mm (μ 0.5) poured in four batches onto a floor, box periodic in x and y (LAMMPS examples/pour's geometry), run until at rest",
+        toml: include_str!("scenes/pour-box.toml"),
+    },
+    BuiltinScene {
+        name: "pour-cylinder",
+        summary: "2000 frictional spheres of 2 mm (μ 0.5) poured into a cylinder of 12 d diameter with a floor, run until at rest",
+        toml: include_str!("scenes/pour-cylinder.toml"),
+    },
+];
+
+/// The built-in scene called `name`, if there is one.
+pub fn builtin(name: &str) -> Option<&'static BuiltinScene> {
+    BUILTIN_SCENES.iter().find(|s| s.name == name)
+}
+
+impl BuiltinScene {
+    /// The scene with `overrides` applied (`--set`), validated.
+    pub fn load(&self, overrides: &[String]) -> Result<Scene, SceneError> {
+        Scene::from_toml(
+            &format!("built-in scene {}", self.name),
+            self.toml,
+            overrides,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_scene_is_valid_and_the_reference_is_the_default() {
+        for s in BUILTIN_SCENES {
+            let scene = s.load(&[]).unwrap_or_else(|e| panic!("{}: {e}", s.name));
+            assert_eq!(scene.is_pour(), s.name.starts_with("pour"), "{}", s.name);
+            // A scene written out reads back as the same scene.
+            assert_eq!(Scene::from_toml("t", &scene.to_toml(), &[]).unwrap(), scene);
+        }
+        assert_eq!(
+            builtin("reference").unwrap().load(&[]).unwrap(),
+            Scene::default()
+        );
+        assert!(builtin("pour").is_none());
+    }
+}

@@ -1,0 +1,348 @@
+//! Pour scenes against closed forms and an independent integrator: a sphere dropped on a floor
+//! (rebound height), the same sphere at rest (it carries m·g), and a sphere on an incline
+//! (rolling at (5/7)g sin θ, sliding at g(sin θ − μ cos θ)); then the built-in pours: the
+//! same bytes on one thread and two, and every sphere in its container.
+
+use granpack::sim::contact::{damping_beta, effective_modulus_pa};
+use granpack::sim::{self, EngineOptions, Scene, Stepper};
+
+const RADIUS_M: f64 = 1e-3;
+const DENSITY: f64 = 2500.0;
+const YOUNGS_PA: f64 = 5e6;
+const POISSON: f64 = 0.45;
+const G: f64 = 9.81;
+
+/// One sphere released at rest with its centre at `z0_m` above a floor at z = 0, gravity `g`
+/// (m/s²) at `tilt_deg` from the floor's normal toward +x.
+fn one_sphere(
+    z0_m: f64,
+    restitution: f64,
+    friction: Option<f64>,
+    tilt_deg: f64,
+    dt_s: f64,
+) -> Scene {
+    let (s, c) = tilt_deg.to_radians().sin_cos();
+    let contact = match friction {
+        Some(mu) => format!("tangential = \"history\"\nfriction_coefficient = {mu}"),
+        None => String::new(),
+    };
+    let text = format!(
+        r#"
+[particles]
+count = 1
+radius_m = {RADIUS_M}
+density_kg_m3 = {DENSITY}
+[material]
+youngs_modulus_pa = {YOUNGS_PA}
+poisson_ratio = {POISSON}
+restitution = {restitution}
+[contact]
+{contact}
+[growth]
+timestep_s = {dt_s}
+[box]
+lo_m = [-0.01, -0.01, 0.0]
+hi_m = [0.01, 0.01, 0.012]
+boundary = ["p", "p", "f"]
+[gravity]
+g_m_s2 = {G}
+direction = [{s}, 0.0, {mc}]
+[[walls]]
+kind = "plane"
+point_m = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[insertion]
+region_lo_m = [0.0, 0.0, {z0_m}]
+region_hi_m = [1e-12, 1e-12, {z1}]
+[settle]
+max_steps = 100000000
+"#,
+        mc = -c,
+        z1 = z0_m + 1e-15,
+    );
+    Scene::from_toml("one sphere", &text, &[]).unwrap()
+}
+
+fn start(scene: &Scene) -> Box<dyn Stepper> {
+    sim::build(scene, EngineOptions::default()).unwrap()
+}
+
+fn state(sim: &dyn Stepper) -> ([f64; 3], [f64; 3]) {
+    let (_, x, v) = sim.state_by_id();
+    (x[0], v[0])
+}
+
+fn mass_kg() -> f64 {
+    DENSITY * 4.0 / 3.0 * std::f64::consts::PI * RADIUS_M.powi(3)
+}
+
+/// The wall's normal force on the sphere at overlap δ and normal velocity v (m/s, + away from
+/// the wall): the Hertz force and LIGGGHTS' damping with R* = r, m* = m.
+fn wall_force_n(delta: f64, v: f64, restitution: f64) -> f64 {
+    let y = effective_modulus_pa(YOUNGS_PA, POISSON);
+    let sqrtval = (RADIUS_M * delta).sqrt();
+    let dfac = if restitution < 1.0 {
+        -2.0 * (5.0f64 / 6.0).sqrt() * damping_beta(restitution)
+    } else {
+        0.0
+    };
+    4.0 / 3.0 * y * sqrtval * delta - dfac * (2.0 * y * sqrtval * mass_kg()).sqrt() * v
+}
+
+/// The rebound of a sphere reaching the floor at `v_in` (m/s, > 0), by fourth-order
+/// Runge–Kutta on the contact's ODE m z̈ = F_n(δ, ż) − m g at a step 1000 times finer than the
+/// engine's: the speed at which it leaves the floor.
+fn rebound_speed_by_rk4(v_in: f64, restitution: f64, h: f64) -> f64 {
+    let m = mass_kg();
+    let accel = |z: f64, v: f64| {
+        let delta = RADIUS_M - z;
+        if delta > 0.0 {
+            wall_force_n(delta, v, restitution) / m - G
+        } else {
+            -G
+        }
+    };
+    let (mut z, mut v) = (RADIUS_M, -v_in);
+    loop {
+        let k1 = (v, accel(z, v));
+        let k2 = (
+            v + 0.5 * h * k1.1,
+            accel(z + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
+        );
+        let k3 = (
+            v + 0.5 * h * k2.1,
+            accel(z + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
+        );
+        let k4 = (v + h * k3.1, accel(z + h * k3.0, v + h * k3.1));
+        let (z1, v1) = (
+            z + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
+            v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
+        );
+        if z1 >= RADIUS_M && v1 > 0.0 {
+            // Back at the contact height: the exit speed, interpolated within the step.
+            let f = (RADIUS_M - z) / (z1 - z);
+            return v + f * (v1 - v);
+        }
+        (z, v) = (z1, v1);
+    }
+}
+
+/// Steps until the sphere, having bounced, turns at its apex; returns the apex height, m.
+fn apex_after_the_bounce(sim: &mut dyn Stepper) -> f64 {
+    let mut bounced = false;
+    let mut top = f64::NEG_INFINITY;
+    loop {
+        sim.step().unwrap();
+        let (x, v) = state(sim);
+        if !bounced {
+            bounced = v[2] > 0.0;
+            continue;
+        }
+        if v[2] <= 0.0 {
+            return top.max(x[2]);
+        }
+        top = top.max(x[2]);
+    }
+}
+
+/// The rebound height over the drop height at timestep `dt_s`, and the contact ODE's.
+fn rebound(restitution: f64, dt_s: f64) -> (f64, f64) {
+    let h = 0.004;
+    let scene = one_sphere(RADIUS_M + h, restitution, None, 0.0, dt_s);
+    let mut sim = start(&scene);
+    let apex = apex_after_the_bounce(sim.as_mut()) - RADIUS_M;
+    let v_out = rebound_speed_by_rk4((2.0 * G * h).sqrt(), restitution, dt_s / 1000.0);
+    (apex / h, v_out * v_out / (2.0 * G) / h)
+}
+
+#[test]
+fn a_sphere_dropped_on_the_floor_rebounds_as_its_contact_law_says() {
+    // Elastic: energy is conserved (velocity Verlet is symplectic), back to the drop height.
+    let (ratio, ode) = rebound(1.0, 2e-7);
+    assert!(
+        (ratio - 1.0).abs() < 1e-6 && (ode - 1.0).abs() < 1e-9,
+        "{ratio} {ode}"
+    );
+    // Damped: the damping force sees the half-step velocity (as in LIGGGHTS, whose pair
+    // forces run between the two half kicks), an error of first order in dt: the rebound
+    // converges to the ODE's, the gap halving with the step.
+    let (coarse, ode) = rebound(0.5, 2e-7);
+    let (fine, _) = rebound(0.5, 1e-7);
+    let (gap_coarse, gap_fine) = ((coarse / ode - 1.0).abs(), (fine / ode - 1.0).abs());
+    assert!(
+        gap_coarse < 5e-4,
+        "rebound {coarse} h, the ODE says {ode} h"
+    );
+    assert!(
+        (0.4..0.6).contains(&(gap_fine / gap_coarse)),
+        "gaps {gap_coarse:e} at dt, {gap_fine:e} at dt/2: not first order"
+    );
+}
+
+#[test]
+fn a_sphere_at_rest_on_the_floor_carries_its_weight() {
+    let scene = one_sphere(RADIUS_M + 2e-4, 0.5, None, 0.0, 1e-6);
+    let mut sim = start(&scene);
+    for _ in 0..200_000 {
+        sim.step().unwrap();
+    }
+    let (x, v) = state(sim.as_ref());
+    assert!(v[2].abs() < 1e-9, "still moving at {} m/s", v[2]);
+    let delta = RADIUS_M - x[2];
+    // Hertz at rest: (4/3)Y*√r δ^(3/2) = m g.
+    let y = effective_modulus_pa(YOUNGS_PA, POISSON);
+    let exact = (3.0 * mass_kg() * G / (4.0 * y * RADIUS_M.sqrt())).powf(2.0 / 3.0);
+    assert!(
+        (delta / exact - 1.0).abs() < 1e-6,
+        "overlap at rest {delta:e} m, Hertz under m g {exact:e} m"
+    );
+    assert!((wall_force_n(delta, 0.0, 0.5) / (mass_kg() * G) - 1.0).abs() < 2e-6);
+}
+
+/// The acceleration along the incline between 20 and 40 ms after release, m/s², and the
+/// rolling residual |v_x − ω_y r|/v_x at the end.
+fn incline(tilt_deg: f64, mu: f64) -> (f64, f64) {
+    let dt = 1e-6;
+    let scene = one_sphere(RADIUS_M, 0.5, Some(mu), tilt_deg, dt);
+    let mut sim = start(&scene);
+    let run_to = |sim: &mut dyn Stepper, step: u64| {
+        while sim.step_index() < step {
+            sim.step().unwrap();
+        }
+        state(sim).1[0]
+    };
+    let v1 = run_to(sim.as_mut(), 20_000);
+    let v2 = run_to(sim.as_mut(), 40_000);
+    let omega = sim.angular_velocities_by_id().unwrap()[0];
+    ((v2 - v1) / 0.02, (v2 - omega[1] * RADIUS_M).abs() / v2)
+}
+
+#[test]
+fn a_sphere_on_an_incline_rolls_or_slides_as_rigid_body_mechanics_says() {
+    // tan θ < (7/2)μ: it rolls without slipping.
+    let theta = 10f64.to_radians();
+    let (a, slip) = incline(10.0, 0.5);
+    let rolling = 5.0 / 7.0 * G * theta.sin();
+    assert!(
+        (a / rolling - 1.0).abs() < 2e-3,
+        "rolling at {a} m/s², expected {rolling}"
+    );
+    assert!(slip < 2e-3, "a rolling sphere slips by {slip}");
+    // tan θ > (7/2)μ: it slides, Coulomb friction μ m g cos θ against it.
+    let theta = 40f64.to_radians();
+    let (a, slip) = incline(40.0, 0.1);
+    let sliding = G * (theta.sin() - 0.1 * theta.cos());
+    assert!(
+        (a / sliding - 1.0).abs() < 2e-3,
+        "sliding at {a} m/s², expected {sliding}"
+    );
+    assert!(slip > 0.1, "a sliding sphere should slip, residual {slip}");
+}
+
+/// The state after `steps` steps of built-in scene `name`, its text edited by `(from, to)`
+/// replacements and `overrides`, on `threads`.
+fn run_builtin(
+    name: &str,
+    edits: &[(&str, &str)],
+    overrides: &[&str],
+    steps: u64,
+    threads: usize,
+) -> Vec<u8> {
+    let mut text = granpack::sim::builtin::builtin(name)
+        .unwrap()
+        .toml
+        .to_string();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{from}");
+        text = text.replace(from, to);
+    }
+    let sets: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scene = Scene::from_toml(name, &text, &sets).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = start(&scene);
+        while sim.step_index() < steps {
+            sim.step().unwrap();
+        }
+        let (ids, x, v) = sim.state_by_id();
+        let w = sim.angular_velocities_by_id().unwrap();
+        let mut bytes = Vec::new();
+        for i in 0..ids.len() {
+            bytes.extend(ids[i].to_le_bytes());
+            for c in x[i].iter().chain(&v[i]).chain(&w[i]) {
+                bytes.extend(c.to_le_bytes());
+            }
+        }
+        bytes
+    })
+}
+
+#[test]
+fn pours_give_the_same_bits_on_one_thread_and_two() {
+    // All at once and enough spheres (2400) for the parallel list build, pair and wall stages.
+    let box_pour = [
+        "particles.count=2400",
+        "insertion.batch=0",
+        "insertion.region_lo_m=[-0.02, -0.02, 0.004]",
+    ];
+    let one = run_builtin("pour-box", &[], &box_pour, 1500, 1);
+    assert_eq!(one.len(), 2400 * (4 + 9 * 8));
+    assert!(
+        one == run_builtin("pour-box", &[], &box_pour, 1500, 2),
+        "pour-box differs"
+    );
+    // A cylinder twice as tall, to hold 2100 spheres at once.
+    let taller = [("0.06]", "0.12]"), ("0.058]", "0.118]")];
+    let cylinder = [
+        "particles.count=2100",
+        "insertion.batch=0",
+        "insertion.region_lo_m=[-0.012, -0.012, 0.002]",
+        "insertion.region_hi_m=[0.012, 0.012, 0.118]",
+    ];
+    let one = run_builtin("pour-cylinder", &taller, &cylinder, 1500, 1);
+    let two = run_builtin("pour-cylinder", &taller, &cylinder, 1500, 2);
+    assert!(one == two, "pour-cylinder differs");
+}
+
+#[test]
+fn a_poured_cylinder_holds_every_sphere_and_its_bed_is_analysed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bed");
+    crate::granpack_cli()
+        .args([
+            "generate",
+            "pour-cylinder",
+            "-q",
+            "--set",
+            "particles.count=300",
+        ])
+        .args(["--set", "insertion.batch=150", "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    let opts = granpack::io::ReadOptions::default();
+    let mut reader = granpack::io::DumpReader::open(&out.join("settled.dump"), opts).unwrap();
+    let frame = reader.next_frame().unwrap().unwrap();
+    assert_eq!(frame.simbox.periodic, [false; 3]);
+    assert_eq!(frame.len(), 300);
+    for (p, &r) in frame.positions.iter().zip(frame.radii.iter()) {
+        let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
+        // Inside the tube and above the floor, by no more than a small overlap.
+        assert!(rho + r < 0.012 + 0.01 * r && p[2] - r > -0.01 * r, "{p:?}");
+        assert!(p[2] < 0.02, "a sphere still in the air at {p:?}");
+    }
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("settled.json")).unwrap()).unwrap();
+    assert!(
+        run["diagnostics"]["wall_contacts"].as_u64().unwrap() > 50,
+        "{run}"
+    );
+    crate::granpack_cli()
+        .arg("analyse")
+        .arg(out.join("settled.dump"))
+        .assert()
+        .success();
+}
