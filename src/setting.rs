@@ -67,6 +67,7 @@ settings! {
     /// A scene value given on top of the scene file (`key=value`).
     Set => "set",
     Seeds => "seeds",
+    GrowEvery => "grow_every",
     Engine => "engine",
     Lammps => "lammps",
     Launcher => "launcher",

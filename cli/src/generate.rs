@@ -2,7 +2,7 @@ use crate::spelling::say;
 use anyhow::Result;
 use clap::Args;
 use granpack::numbers::human;
-use granpack::sim::builtin::{builtin, BUILTIN_SCENES};
+use granpack::sim::builtin::{load_scene, BUILTIN_SCENES};
 use granpack::sim::output::{summary_table, write_run_report, SnapshotWriter};
 use granpack::sim::{self, GrowthSchedule, Scene};
 use granpack::sim::{Diagnostics, Milestone, Observer, Stepper};
@@ -35,19 +35,7 @@ impl SceneArgs {
         if let Some(s) = self.seed {
             overrides.push(format!("seed={s}"));
         }
-        // A file of the name wins over a built-in scene of the same name.
-        if let Some(name) = self.scene.as_deref().filter(|p| !p.exists()) {
-            if let Some(builtin) = name.to_str().and_then(builtin) {
-                return Ok(builtin.load(&overrides)?);
-            }
-            let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
-            anyhow::bail!(
-                "{}: no such scene file, and no built-in scene of that name (built-in: {})",
-                name.display(),
-                names.join(", ")
-            );
-        }
-        Ok(Scene::load(self.scene.as_deref(), &overrides)?)
+        Ok(load_scene(self.scene.as_deref(), &overrides)?)
     }
 }
 
@@ -100,6 +88,16 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
             a.out.display(),
             1e9 * report.wall_s
                 / (report.counters.steps.max(1) as f64 * scene.particles.count as f64)
+        );
+    }
+    if let (true, None, Some(bed)) = (
+        scene.is_pour() && !a.quiet,
+        &report.blow_up,
+        sim::pour::bed_region(&scene),
+    ) {
+        say!(
+            "the bed: granpack analyse {} --region '{bed}' (the filled part: from the floor to the free surface less 2 d)",
+            a.out.join("settled.dump").display()
         );
     }
     if let Some(reason) = &report.blow_up {

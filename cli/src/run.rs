@@ -6,9 +6,7 @@ use clap::Args;
 use granpack::plot::{metric_charts, render, Table};
 use granpack::results::schema::Metric;
 use granpack::sim::ContactModel;
-use granpack::study::conduct::{
-    StudyPlan, DEFAULT_GROW_EVERY, DEFAULT_MODELS, DEFAULT_RESTITUTIONS, DEFAULT_SEEDS, DEFAULT_Y,
-};
+use granpack::study::conduct::{StudyPlan, DEFAULT_SEEDS, DEFAULT_Y};
 use granpack::study::{StudyEngine, Sweep};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,16 +16,13 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 pub struct RunArgs {
     #[command(flatten)]
     scene: SceneArgs,
-    /// Contact models to sweep (comma separated): hertz, hertz+sjkr, hertz+sjkr2.
-    #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_MODELS.map(|m| m.name().to_string()))]
+    /// Contact models to sweep (comma separated): hertz, hertz+sjkr, hertz+sjkr2 [default:
+    /// hertz,hertz+sjkr for a growth scene; a pour scene's own model].
+    #[arg(long, value_delimiter = ',')]
     model: Vec<String>,
-    /// Coefficients of restitution to sweep (comma separated, each in [0, 1]).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_values_t = DEFAULT_RESTITUTIONS,
-        allow_hyphen_values = true
-    )]
+    /// Coefficients of restitution to sweep (comma separated, each in [0, 1]) [default:
+    /// 0.1,0.3,0.5,0.7,1 for a growth scene; a pour scene's own restitution].
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     restitution: Vec<f64>,
     /// Friction coefficients μ to sweep (comma separated, each ≥ 0; 0 = frictionless,
     /// > 0 = `tangential history`). Without it every run keeps the scene's friction (none by
@@ -39,13 +34,9 @@ pub struct RunArgs {
         allow_hyphen_values = true
     )]
     friction: Vec<f64>,
-    /// Growth intervals (steps between growth events) to sweep, comma separated.
-    #[arg(
-        long = "grow-every",
-        value_delimiter = ',',
-        default_values_t = DEFAULT_GROW_EVERY,
-        allow_hyphen_values = true
-    )]
+    /// Growth intervals (steps between growth events) to sweep, comma separated [default: 50;
+    /// not for a pour scene, which does not grow].
+    #[arg(long = "grow-every", value_delimiter = ',', allow_hyphen_values = true)]
     grow_every: Vec<u64>,
     /// Seeds per point (seed, seed + 1, …); charts show mean ± standard deviation.
     #[arg(long, default_value_t = DEFAULT_SEEDS)]
@@ -110,6 +101,13 @@ impl RunArgs {
 pub fn run(a: RunArgs) -> Result<ExitCode> {
     let (sweep, plan) = a.study()?;
     let study = granpack::study::conduct::check(&sweep, &plan)?;
+    if let (true, None, Some(region)) = (
+        sweep.base.is_pour() && !a.quiet,
+        &sweep.analysis.region,
+        &sweep.effective_analysis().region,
+    ) {
+        say!("pour scene: each settled bed is analysed in the region {region} (the filled part from the floor to the free surface less 2 d; give --region to choose another)");
+    }
     let total = study.runs.len();
     let done = AtomicUsize::new(0);
     let quiet = a.quiet;

@@ -4,16 +4,14 @@
 
 use crate::{analysis_error, analysis_options, interruptible, spelled};
 use granpack::sim::{ContactModel, Scene};
-use granpack::study::conduct::{
-    StudyPlan, DEFAULT_GROW_EVERY, DEFAULT_MODELS, DEFAULT_RESTITUTIONS, DEFAULT_SEEDS,
-};
+use granpack::study::conduct::{StudyPlan, DEFAULT_SEEDS};
 use granpack::study::{StudyEngine, Sweep};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 
-/// The scene file `scene` (None: the built-in reference scene) with the `set` overrides and
+/// The scene file or built-in scene name `scene` (None: the reference scene) with the `set` overrides and
 /// `seed` applied after it, as the command line's `SCENE --set K=V --seed N`.
 pub(crate) fn scene_of(
     scene: Option<PathBuf>,
@@ -24,12 +22,14 @@ pub(crate) fn scene_of(
     if let Some(s) = seed {
         overrides.push(format!("seed={s}"));
     }
-    Scene::load(scene.as_deref(), &overrides).map_err(|e| PyValueError::new_err(spelled(e)))
+    granpack::sim::builtin::load_scene(scene.as_deref(), &overrides)
+        .map_err(|e| PyValueError::new_err(spelled(e)))
 }
 
 fn models(names: Option<Vec<String>>) -> PyResult<Vec<ContactModel>> {
     match names {
-        None => Ok(DEFAULT_MODELS.to_vec()),
+        // Empty: the defaults of the scene's kind (the library's `Sweep::dimensions`).
+        None => Ok(Vec::new()),
         Some(v) => v
             .iter()
             .map(|m| {
@@ -75,9 +75,9 @@ pub(crate) fn run<'py>(
     let sweep = Sweep {
         base: scene_of(scene, seed, set)?,
         models: models(model)?,
-        restitutions: restitution.unwrap_or_else(|| DEFAULT_RESTITUTIONS.to_vec()),
+        restitutions: restitution.unwrap_or_default(),
         frictions: friction.unwrap_or_default(),
-        grow_every: grow_every.unwrap_or_else(|| DEFAULT_GROW_EVERY.to_vec()),
+        grow_every: grow_every.unwrap_or_default(),
         seeds,
         analysis: analysis_options(py, "run", options)?,
         engine: StudyEngine::parse(engine, lammps, launcher)

@@ -111,6 +111,9 @@ pub struct VoronoiColumns {
 pub struct RegionSummary {
     /// As given, e.g. `cylinder:z,0.3,0.3,0.25,0.1,1.5`.
     pub region: String,
+    /// As resolved on this frame: equal to `region` except for a `bed` region, which becomes the
+    /// box from the floor to the free surface less the margin.
+    pub resolved: String,
     /// Particles whose centres lie in it.
     pub particles: usize,
     /// Its volume (file length units³): the points of the box inside it, clipped to walled

@@ -251,8 +251,12 @@ fn region_summary(
         .filter(|&(_, &k)| k)
         .map(|(&r, _)| sphere_volume(r))
         .sum();
+    let resolved = given
+        .concrete(frame, frame.mean_diameter())
+        .map_or_else(|_| given.to_string(), |r| r.to_string());
     Some(RegionSummary {
         region: given.to_string(),
+        resolved,
         particles: *particles,
         volume,
         number_density: *particles as f64 / volume,

@@ -36,7 +36,7 @@ pub(super) fn region_members(
     let Some(r) = region else {
         return Ok(None);
     };
-    let reg = r.resolve(&frame.simbox, d)?;
+    let reg = r.concrete(frame, d)?.resolve(&frame.simbox, d)?;
     let inside: Vec<bool> = frame
         .positions
         .par_iter()

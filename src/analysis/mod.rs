@@ -8,6 +8,7 @@
 //!   neighbour layer, from the [`settings`].
 
 pub mod batch;
+pub mod bed;
 mod checks;
 mod compute;
 pub mod contacts;

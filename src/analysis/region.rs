@@ -45,6 +45,13 @@ pub enum Region {
         hi: Length,
     },
     Inset(Length),
+    /// `bed:AXIS,MARGIN`: a poured bed's filled part, from the box's lower face along AXIS to
+    /// the free surface less MARGIN ([`super::bed`]); made a box for each frame by
+    /// [`Region::concrete`].
+    Bed {
+        axis: usize,
+        margin: Length,
+    },
     /// `A&B&…`: the points in every part.
     Intersection(Vec<Region>),
 }
@@ -72,7 +79,13 @@ impl std::str::FromStr for Region {
                 .collect::<Result<Vec<_>, _>>()?;
             return Ok(Region::Intersection(parts));
         }
-        let usage = "expected box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI (AXIS x|y|z), inset:LEN, or an intersection of them joined by &";
+        let usage = "expected box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI (AXIS x|y|z), inset:LEN, bed[:AXIS[,MARGIN]], or an intersection of them joined by &";
+        if s.trim() == "bed" {
+            return Ok(Region::Bed {
+                axis: 2,
+                margin: Length::Diameters(BED_MARGIN_D),
+            });
+        }
         let (kind, args) = s
             .split_once(':')
             .ok_or_else(|| format!("region '{s}': {usage}"))?;
@@ -126,6 +139,24 @@ impl std::str::FromStr for Region {
                     hi: c(5)?,
                 })
             }
+            "bed" => {
+                if parts.len() > 2 {
+                    want(2)?;
+                }
+                let axis = AXES.iter().position(|&a| a == parts[0]).ok_or_else(|| {
+                    format!(
+                        "region '{s}': the bed's axis '{}' is not x, y or z",
+                        parts[0]
+                    )
+                })?;
+                let margin = match parts.get(1) {
+                    Some(m) => m
+                        .parse()
+                        .map_err(|e| format!("region '{s}': margin: {e}"))?,
+                    None => Length::Diameters(BED_MARGIN_D),
+                };
+                Ok(Region::Bed { axis, margin })
+            }
             "inset" => {
                 want(1)?;
                 let l: Length = parts[0].parse().map_err(|e| format!("region '{s}': {e}"))?;
@@ -156,6 +187,7 @@ impl fmt::Display for Region {
                 AXES[*axis], centre[0], centre[1]
             ),
             Region::Inset(l) => write!(f, "inset:{l}"),
+            Region::Bed { axis, margin } => write!(f, "bed:{},{margin}", AXES[*axis]),
             Region::Intersection(parts) => {
                 for (k, p) in parts.iter().enumerate() {
                     if k > 0 {
@@ -169,7 +201,63 @@ impl fmt::Display for Region {
     }
 }
 
+/// The default margin below a bed's free surface, in mean diameters.
+pub const BED_MARGIN_D: f64 = 2.0;
+
+/// The thinnest bed region accepted, in mean diameters: over a thinner slab the spheres whose
+/// centres lie in it, counted whole, overstate its φ by their parts outside (a layer of
+/// spheres of diameter d in a slab of 0.2 d reads φ near 1).
+pub const BED_MIN_THICKNESS_D: f64 = 2.0;
+
 impl Region {
+    /// The region with its `bed` parts made boxes for `frame` (mean diameter `d`): the whole
+    /// box across the axis, and along it from the floor (the lowest sphere bottom, not below
+    /// the box) to the free surface less the margin. Other regions are returned as they are.
+    pub fn concrete(&self, frame: &crate::frame::Frame, d: f64) -> Result<Region, String> {
+        match self {
+            Region::Bed { axis, margin } => {
+                let a = *axis;
+                let b = &frame.simbox;
+                if b.periodic[a] {
+                    return Err(format!(
+                        "{}: the bed's axis {} is periodic; a bed lies on a floor (a walled axis)",
+                        Setting::Region.with(self),
+                        AXES[a]
+                    ));
+                }
+                let top = super::bed::free_surface(frame, a, d)? - margin.resolve(d);
+                let floor = super::bed::floor(frame, a).max(b.lo[a]);
+                if !(top > floor) {
+                    return Err(format!(
+                        "{}: the bed's free surface ({}) is within the margin of its floor ({floor}): the bed is too thin for the margin",
+                        Setting::Region.with(self),
+                        top + margin.resolve(d),
+                    ));
+                }
+                if top - floor < BED_MIN_THICKNESS_D * d {
+                    return Err(format!(
+                        "{}: the bed from its floor ({floor}) to its free surface less the margin ({top}) is {:.2} d thick; a density over fewer than {BED_MIN_THICKNESS_D} diameters counts the spheres cut by its faces whole: give a smaller margin (bed:{},1d) or a deeper bed",
+                        Setting::Region.with(self),
+                        (top - floor) / d,
+                        AXES[a]
+                    ));
+                }
+                let mut lo = b.lo.map(Length::Absolute);
+                let mut hi = b.hi.map(Length::Absolute);
+                lo[a] = Length::Absolute(floor);
+                hi[a] = Length::Absolute(top);
+                Ok(Region::Box { lo, hi })
+            }
+            Region::Intersection(parts) => Ok(Region::Intersection(
+                parts
+                    .iter()
+                    .map(|p| p.concrete(frame, d))
+                    .collect::<Result<_, _>>()?,
+            )),
+            other => Ok(other.clone()),
+        }
+    }
+
     /// In file units for a frame of mean diameter `d` in box `b`. Errors when the region is
     /// empty, outside the box, or given for a tilted box with walls.
     pub fn resolve(&self, b: &SimBox, d: f64) -> Result<Resolved, String> {
@@ -230,6 +318,11 @@ impl Region {
             }
             Region::Intersection(_) => {
                 unreachable!("intersections are resolved part by part above")
+            }
+            Region::Bed { .. } => {
+                return Err(format!(
+                    "{named}: a bed region depends on the particles; resolve Region::concrete(frame) first"
+                ))
             }
             Region::Inset(len) => {
                 let len = len.resolve(d);

@@ -410,6 +410,7 @@ fn constant_sweep_notes(tables: &[Table], by: &str, facet: &str) -> Vec<String> 
             .iter()
             .filter_map(|t| t.column(column).map(|c| (t, c)))
             .flat_map(|(t, c)| t.rows.iter().map(move |r| r[c].as_str()))
+            .filter(|v| !v.is_empty())
             .collect();
         values.sort_unstable();
         values.dedup();

@@ -265,8 +265,13 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
     // Undefined values (a frame without pairs has no peak) print as `-`, never as NaN.
     let p4 = |v: f64| fixed(v, 4);
     if let Some(r) = &a.region {
+        let here = if r.resolved == r.region {
+            String::new()
+        } else {
+            format!(" (here {})", r.resolved)
+        };
         s += &format!(
-            "  region {}: {} particles, volume {:.6e}, phi {}\n",
+            "  region {}{here}: {} particles, volume {:.6e}, phi {}\n",
             r.region,
             r.particles,
             r.volume,

@@ -434,7 +434,8 @@ fn rattlers<'a>(s: &Source<'a>) -> &'a RattlerSummary {
 
 /// The region of interest (`--region`).
 pub const REGION: &[Field] = &[
-    only(When::Region, column("region", "region", "text", "the region of interest as given: box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI or inset:LEN; every metric is over the particles whose centres lie in it, neighbours from all", |s| json!(region(s).region))),
+    only(When::Region, column("region", "region", "text", "the region of interest as given: box:XLO,XHI,YLO,YHI,ZLO,ZHI, cylinder:AXIS,C1,C2,R,LO,HI, inset:LEN or bed:AXIS,MARGIN; every metric is over the particles whose centres lie in it, neighbours from all", |s| json!(region(s).region))),
+    only(When::Region, column("resolved", "region_resolved", "text", "the region as resolved on this frame: a bed region (bed:AXIS,MARGIN) becomes the box from the floor to the free surface (the median over 2 d columns of the highest sphere top) less the margin; other regions as given", |s| json!(region(s).resolved))),
     only(When::Region, column("particles", "region_particles", "count", "particles whose centres lie in the region, N_R", |s| json!(region(s).particles))),
     only(When::Region, column("volume", "region_volume", "file length^3", "volume V_R of the region: the points of the box in it, clipped to walled axes and folded onto periodic ones (each point counted once)", |s| num(region(s).volume))),
     only(When::Region, column("number_density", "region_number_density", "file length^-3", "N_R / V_R", |s| num(region(s).number_density))),

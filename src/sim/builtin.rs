@@ -35,6 +35,29 @@ pub fn builtin(name: &str) -> Option<&'static BuiltinScene> {
     BUILTIN_SCENES.iter().find(|s| s.name == name)
 }
 
+/// The scene a front end was given: a scene file, or the name of a built-in scene when no
+/// file of that name exists (a file wins), or the reference scene for `None`; `overrides`
+/// (`--set`) applied, validated.
+pub fn load_scene(
+    path_or_name: Option<&std::path::Path>,
+    overrides: &[String],
+) -> Result<Scene, SceneError> {
+    if let Some(name) = path_or_name.filter(|p| !p.exists()) {
+        if let Some(b) = name.to_str().and_then(builtin) {
+            return b.load(overrides);
+        }
+        let names: Vec<&str> = BUILTIN_SCENES.iter().map(|s| s.name).collect();
+        return Err(SceneError {
+            source: name.display().to_string(),
+            problems: vec![format!(
+                "no such scene file, and no built-in scene of that name (built-in: {})",
+                names.join(", ")
+            )],
+        });
+    }
+    Scene::load(path_or_name, overrides)
+}
+
 impl BuiltinScene {
     /// The scene with `overrides` applied (`--set`), validated.
     pub fn load(&self, overrides: &[String]) -> Result<Scene, SceneError> {

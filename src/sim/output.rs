@@ -118,6 +118,12 @@ pub fn write_snapshot(
         "diagnostics": diagnostics,
         "scene": scene,
     });
+    if milestone.is_none() {
+        if let Some(bed) = super::pour::bed_region(scene).filter(|_| scene.is_pour()) {
+            meta["bed_region"] = json!(bed);
+            meta["bed_region_note"] = json!("analyse the bed with granpack analyse --region '<bed_region>': the filled part from the floor to the free surface less 2 d");
+        }
+    }
     if polydisperse {
         meta["radius_m_note"] =
             json!("the largest radius; `radii` has the distribution's moments now");

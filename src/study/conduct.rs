@@ -58,6 +58,22 @@ pub struct StudyOutcome {
 /// Checks everything the sweep, the charts and the engine need, and returns the study ready
 /// to run ([`Checked::conduct`]): nothing is stepped before every setting is known to be usable.
 pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
+    if sweep.base.is_pour()
+        && sweep.analysis.region.is_none()
+        && sweep.effective_analysis().region.is_none()
+    {
+        bail!(
+            "the pour's gravity does not point toward the lower face of a fixed axis, so its bed has no floor to measure from: give {}",
+            Setting::Region
+        );
+    }
+    if let (true, None, Some(bed)) = (
+        sweep.base.is_pour(),
+        &sweep.analysis.region,
+        &sweep.effective_analysis().region,
+    ) {
+        thick_enough(&sweep.base, bed)?;
+    }
     if !sweep.analysis.steinhardt.ls.contains(&6) {
         bail!("a study charts mean Q6: keep 6 in {}", Setting::L);
     }
@@ -65,7 +81,18 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
         let Some(first) = lmp.first() else {
             bail!("{}: give the LAMMPS command, e.g. lmp", Setting::Lammps);
         };
-        if let Some(m) = sweep.models.iter().find(|m| **m != ContactModel::Hertz) {
+        if sweep.base.is_pour() {
+            bail!(
+                "{}: pour scenes run on granpack's engine only (their LAMMPS export is not written yet)",
+                Setting::Engine.with("lammps")
+            );
+        }
+        if let Some(m) = sweep
+            .dimensions()
+            .0
+            .iter()
+            .find(|m| **m != ContactModel::Hertz)
+        {
             bail!(
                 "{}: {}",
                 Setting::Engine.with("lammps"),
@@ -100,6 +127,34 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
     })
 }
 
+/// Whether a pour's spheres can make a bed deep enough for its bed region (the margin plus
+/// the thinnest slab), refused before the first step when they cannot.
+fn thick_enough(scene: &crate::sim::Scene, bed: &crate::analysis::region::Region) -> Result<()> {
+    use crate::analysis::region::{Region, BED_MIN_THICKNESS_D};
+    let parts = match bed {
+        Region::Intersection(p) => p.as_slice(),
+        one => std::slice::from_ref(one),
+    };
+    let Some((axis, margin)) = parts.iter().find_map(|p| match p {
+        Region::Bed { axis, margin } => Some((*axis, *margin)),
+        _ => None,
+    }) else {
+        return Ok(());
+    };
+    let d = 2.0 * scene.particles.radius_m;
+    let need = margin.resolve(d) + BED_MIN_THICKNESS_D * d;
+    match crate::sim::pour::deepest_bed_m(scene, axis) {
+        Some(deepest) if deepest < need => bail!(
+            "the pour's {} spheres make a bed at most {:.2} d deep (at φ 0.64), and its region {bed} needs {:.2} d: pour more spheres, or give {}",
+            scene.particles.count,
+            deepest / d,
+            need / d,
+            Setting::Region
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// A study whose settings are all known to be usable, and its runs.
 pub struct Checked<'a> {
     sweep: &'a Sweep,
@@ -115,14 +170,17 @@ impl Checked<'_> {
         // The study folder is this study's from the first step to the report.
         let _lock = prepare_output_dir(&plan.out)?;
         let result = sweep.execute(&plan.out, on_done)?;
-        // The swept dimension with the most values draws the lines.
-        let by = if sweep.frictions.len() > sweep.restitutions.len() {
-            "friction"
+        // A pour's beds are charted against μ, the lines by restitution; growth runs against
+        // φ, the lines by whichever swept dimension has the most values.
+        let (x, by) = if sweep.base.is_pour() {
+            ("friction", "restitution")
+        } else if sweep.frictions.len() > sweep.dimensions().1.len() {
+            ("phi", "friction")
         } else {
-            "restitution"
+            ("phi", "restitution")
         };
         let first = runs[0].name();
-        let charts = write_default_charts(&plan.out, plan.rdf_run.as_deref(), &first, by)?;
+        let charts = write_default_charts(&plan.out, plan.rdf_run.as_deref(), &first, (x, by))?;
         let report = write_report(&plan.out, None)?;
         Ok(StudyOutcome {
             sweep: result,
@@ -139,11 +197,15 @@ fn write_default_charts(
     out: &Path,
     asked: Option<&str>,
     first: &str,
-    by: &str,
+    (x, by): (&str, &str),
 ) -> Result<Vec<PathBuf>> {
     let table = Table::read(&out.join("metrics.csv"))?;
     let mut ys: Vec<String> = DEFAULT_Y.map(Metric::name).to_vec();
-    for extra in OPTIONAL_Y.map(Metric::name) {
+    for extra in OPTIONAL_Y
+        .map(Metric::name)
+        .into_iter()
+        .chain(["region_phi".to_string()])
+    {
         if table.column(&extra).is_some() {
             ys.push(extra);
         }
@@ -151,7 +213,7 @@ fn write_default_charts(
     let dir = out.join("charts");
     let _lock = prepare_output_dir(&dir)?;
     let mut files = Vec::new();
-    for c in metric_charts(&[table], "phi", &ys, by, "model")? {
+    for c in metric_charts(&[table], x, &ys, by, "model")? {
         files.extend(render(&c, &dir)?);
     }
     let run = asked.unwrap_or(first);

@@ -31,11 +31,17 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug)]
 pub struct Sweep {
     pub base: Scene,
+    /// Contact models (empty: [`conduct::DEFAULT_MODELS`] for growth, the scene's own model for
+    /// a pour).
     pub models: Vec<ContactModel>,
+    /// Restitutions (empty: [`conduct::DEFAULT_RESTITUTIONS`] for growth, the scene's own for a
+    /// pour).
     pub restitutions: Vec<f64>,
     /// Friction coefficients μ to sweep (empty: the base scene's own friction). μ = 0 runs the
     /// frictionless kernel (`contact.tangential = "none"`), μ > 0 the `history` model.
     pub frictions: Vec<f64>,
+    /// Growth intervals (empty: [`conduct::DEFAULT_GROW_EVERY`]; a pour does not grow and
+    /// takes none).
     pub grow_every: Vec<u64>,
     /// Seeds base.seed, base.seed + 1, …
     pub seeds: u64,
@@ -122,11 +128,15 @@ impl RunPoint {
         } else {
             String::new()
         };
+        let growth = if self.scene.is_pour() {
+            String::new()
+        } else {
+            format!("_every{}", self.grow_every)
+        };
         format!(
-            "{}_e{}{friction}_every{}_seed{}",
+            "{}_e{}{friction}{growth}_seed{}",
             self.model.name(),
             self.restitution,
-            self.grow_every,
             self.seed
         )
     }
@@ -155,9 +165,9 @@ pub const RUN_COLUMNS: [RunColumn; 16] = [
     rc("model", "text", "normal contact model: hertz, hertz+sjkr (simplified JKR cohesion), hertz+sjkr2"),
     rc("restitution", "1", "coefficient of restitution e of the normal damping"),
     rc("friction", "1", "Coulomb friction coefficient μ of the tangential history model (0: frictionless)"),
-    rc("grow_every", "steps", "timesteps between two growth events"),
+    rc("grow_every", "steps", "timesteps between two growth events (empty for a pour)"),
     rc("seed", "count", "random seed of the initial positions (and sizes)"),
-    rc("milestone", "1", "the target volume fraction at which the snapshot was taken"),
+    rc("milestone", "1", "the target volume fraction at which the snapshot was taken (`settled`: a pour's bed at rest)"),
     rc("step", "steps", "timestep of the snapshot"),
     rc("phi", "1", "volume fraction Σ (4/3)π r_i³ / V of the simulation box at the snapshot (overlaps counted twice)"),
     rc("sim_contacts_per_particle", "1", "the simulator's contacts (overlapping pairs) × 2 / N"),
@@ -194,26 +204,31 @@ impl SweepResult {
 impl Sweep {
     /// Every run of the sweep, each scene validated.
     pub fn points(&self) -> Result<Vec<RunPoint>> {
-        if self.models.is_empty() || self.restitutions.is_empty() || self.grow_every.is_empty() {
-            bail!("a sweep needs at least one model, one restitution and one grow_every");
-        }
         if self.seeds == 0 {
             bail!("{} must be at least 1", Setting::Seeds);
         }
-        repeated("models", &self.models)?;
-        repeated("restitutions", &self.restitutions)?;
+        let pour = self.base.is_pour();
+        if pour && !self.grow_every.is_empty() {
+            bail!(
+                "{}: a pour scene does not grow; sweep its friction, restitution, model or seeds",
+                Setting::GrowEvery
+            );
+        }
+        let (models, restitutions, grow_every) = self.dimensions();
+        repeated("models", &models)?;
+        repeated("restitutions", &restitutions)?;
         repeated("friction coefficients", &self.frictions)?;
-        repeated("growth intervals", &self.grow_every)?;
+        repeated("growth intervals", &grow_every)?;
         let frictions: Vec<Option<f64>> = if self.frictions.is_empty() {
             vec![None]
         } else {
             self.frictions.iter().map(|&m| Some(m)).collect()
         };
         let mut points = Vec::new();
-        for &model in &self.models {
-            for &restitution in &self.restitutions {
+        for &model in &models {
+            for &restitution in &restitutions {
                 for &mu in &frictions {
-                    for &grow_every in &self.grow_every {
+                    for &grow_every in &grow_every {
                         for k in 0..self.seeds {
                             let mut scene = self.base.clone();
                             scene.contact.model = model;
@@ -226,7 +241,9 @@ impl Sweep {
                                 };
                                 scene.contact.friction_coefficient = mu;
                             }
-                            scene.growth.grow_every = grow_every;
+                            if !pour {
+                                scene.growth.grow_every = grow_every;
+                            }
                             scene.seed = self.base.seed + k;
                             let mut problems = scene.problems();
                             problems.extend(scene.takes_no_snapshot());
@@ -257,6 +274,44 @@ impl Sweep {
         Ok(points)
     }
 
+    /// The models, restitutions and growth intervals swept, the defaults filled in (an empty
+    /// list means the defaults of the scene's kind; see the fields).
+    pub fn dimensions(&self) -> (Vec<ContactModel>, Vec<f64>, Vec<u64>) {
+        let pour = self.base.is_pour();
+        let or = |given: &[ContactModel], growth: &[ContactModel], own| match (given, pour) {
+            ([], true) => vec![own],
+            ([], false) => growth.to_vec(),
+            (g, _) => g.to_vec(),
+        };
+        let models = or(
+            &self.models,
+            &conduct::DEFAULT_MODELS,
+            self.base.contact.model,
+        );
+        let restitutions = match (&self.restitutions[..], pour) {
+            ([], true) => vec![self.base.material.restitution],
+            ([], false) => conduct::DEFAULT_RESTITUTIONS.to_vec(),
+            (g, _) => g.to_vec(),
+        };
+        let grow_every = match (&self.grow_every[..], pour) {
+            (_, true) => vec![self.base.growth.grow_every],
+            ([], false) => conduct::DEFAULT_GROW_EVERY.to_vec(),
+            (g, false) => g.to_vec(),
+        };
+        (models, restitutions, grow_every)
+    }
+
+    /// The analysis every run gets: the given settings, and for a pour without `--region`
+    /// the bed's region ([`crate::sim::pour::bed_region`]), so that the bed, not the mostly
+    /// empty box, is measured.
+    pub fn effective_analysis(&self) -> AnalysisSettings {
+        let mut a = self.analysis.clone();
+        if self.base.is_pour() && a.region.is_none() {
+            a.region = crate::sim::pour::bed_region(&self.base).and_then(|r| r.parse().ok());
+        }
+        a
+    }
+
     /// Runs (or resumes) the sweep into `dir`: `runs/<name>/…` and `metrics.csv`. Returns the
     /// table rows (header first) and how many runs were skipped as already complete.
     pub fn execute(
@@ -266,7 +321,8 @@ impl Sweep {
     ) -> Result<SweepResult> {
         let started = std::time::Instant::now();
         let points = self.points()?;
-        let layout = Layout::of(&self.analysis);
+        let analysis = &self.effective_analysis();
+        let layout = Layout::of(analysis);
         let _lock = prepare_output_dir(dir)?;
         let outcomes: Vec<Result<(Vec<Vec<String>>, bool, RunTimings)>> = points
             .par_iter()
@@ -277,7 +333,7 @@ impl Sweep {
                 } else {
                     None
                 };
-                let out = match complete_rows(&run_dir, p, &self.engine, &self.analysis, &layout) {
+                let out = match complete_rows(&run_dir, p, &self.engine, analysis, &layout) {
                     Some(rows) => {
                         let timings = read_timings(&run_dir).unwrap_or_else(|| RunTimings {
                             run: p.name(),
@@ -294,9 +350,9 @@ impl Sweep {
                     }
                     None => {
                         let (rows, timings) = match &self.engine {
-                            StudyEngine::Builtin => run_one(p, &run_dir, &self.analysis)?,
+                            StudyEngine::Builtin => run_one(p, &run_dir, analysis)?,
                             StudyEngine::Lammps { .. } => {
-                                run_one_lammps(p, &run_dir, &self.analysis, &self.engine)?
+                                run_one_lammps(p, &run_dir, analysis, &self.engine)?
                             }
                         };
                         (rows, false, timings)
@@ -339,13 +395,18 @@ impl Sweep {
                 }
             },
             threads: rayon::current_num_threads(),
-            models: self.models.iter().map(|m| m.name().to_string()).collect(),
-            restitutions: self.restitutions.clone(),
+            models: self
+                .dimensions()
+                .0
+                .iter()
+                .map(|m| m.name().to_string())
+                .collect(),
+            restitutions: self.dimensions().1,
             frictions: self.frictions.clone(),
-            grow_every: self.grow_every.clone(),
+            grow_every: self.dimensions().2,
             seeds: (0..self.seeds).map(|k| self.base.seed + k).collect(),
             base_scene: self.base.clone(),
-            analysis: serde_json::to_value(&self.analysis)?,
+            analysis: serde_json::to_value(analysis)?,
             runs: timings,
             errors: errors.clone(),
             wall_s: started.elapsed().as_secs_f64(),
@@ -509,16 +570,15 @@ fn complete_rows(
         .map(|rec| rec.map(|x| x.iter().map(String::from).collect()))
         .collect::<Result<_, _>>()
         .ok()?;
-    let expected = sim::GrowthSchedule::new(scene).milestones.len();
+    let stems = snapshot_stems(scene);
+    let expected = if scene.is_pour() {
+        1
+    } else {
+        sim::GrowthSchedule::new(scene).milestones.len()
+    };
     if rows.len() != expected || rows.iter().any(|row| row.len() != header.len()) {
         return None;
     }
-    let mut stems: Vec<String> = sim::GrowthSchedule::new(scene)
-        .milestones
-        .iter()
-        .map(|m| snapshot_stem(m.target))
-        .collect();
-    stems.extend((1..=relaxation_frames(scene)).map(|i| format!("relaxed_{i}")));
     for stem in stems {
         for ext in ["dump", "json"] {
             if !run_dir.join(format!("{stem}.{ext}")).is_file() {
@@ -543,6 +603,21 @@ fn write_timings(run_dir: &Path, t: &RunTimings) -> Result<()> {
 }
 
 /// Number of relaxation frames a scene writes.
+/// The snapshot stems a complete run of `scene` has: its milestones and relaxation frames, or a
+/// pour's settled bed. (A pour's time frames depend on when it settles; they are not required.)
+fn snapshot_stems(scene: &Scene) -> Vec<String> {
+    if scene.is_pour() {
+        return vec!["settled".to_string()];
+    }
+    let mut stems: Vec<String> = sim::GrowthSchedule::new(scene)
+        .milestones
+        .iter()
+        .map(|m| snapshot_stem(m.target))
+        .collect();
+    stems.extend((1..=relaxation_frames(scene)).map(|i| format!("relaxed_{i}")));
+    stems
+}
+
 pub fn relaxation_frames(scene: &Scene) -> u64 {
     match scene.output.relax_snapshot_every {
         0 => 0,
@@ -563,11 +638,18 @@ struct StudyObserver<'a> {
     write_s: f64,
 }
 
-impl Observer for StudyObserver<'_> {
-    fn milestone(&mut self, m: &Milestone, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
-        let stem = snapshot_stem(m.target);
+impl StudyObserver<'_> {
+    /// Writes the snapshot `stem`, analyses it and adds its row, labelled `label` (the
+    /// milestone's φ, or `settled`).
+    fn record(
+        &mut self,
+        stem: &str,
+        m: Option<&Milestone>,
+        sim: &dyn Stepper,
+        d: &Diagnostics,
+    ) -> Result<()> {
         let t = std::time::Instant::now();
-        write_snapshot(&self.dir, &stem, &self.point.scene, sim, Some(m), d)?;
+        write_snapshot(&self.dir, stem, &self.point.scene, sim, m, d)?;
         self.write_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let (mut frame, _) = snapshot_frame(sim);
@@ -587,34 +669,43 @@ impl Observer for StudyObserver<'_> {
                 .collect::<Vec<_>>()
                 .join("; "),
         ];
+        let label = m.map_or(stem.to_string(), |m| m.target.to_string());
         let row = table_row(
             self.point,
             &StudyEngine::Builtin,
-            m,
+            (&label, d.step),
             d.volume_fraction,
             simulator,
             &frame_json(self.rows.len(), &a),
             self.analysis,
         );
         self.rows.push(row);
-        write_rdf_rows(&mut self.rdf, &m.target.to_string(), &a.rdf)?;
+        write_rdf_rows(&mut self.rdf, &label, &a.rdf)?;
         if let Some(x) = &a.xi {
-            write_xi_rows(&mut self.rdf_xi, &m.target.to_string(), x)?;
+            write_xi_rows(&mut self.rdf_xi, &label, x)?;
         }
-        push_local_phi_rows(&mut self.local_phi, m.target, &a, &frame.radii);
+        push_local_phi_rows(&mut self.local_phi, &label, &a, &frame.radii);
+        Ok(())
+    }
+}
+
+impl Observer for StudyObserver<'_> {
+    fn milestone(&mut self, m: &Milestone, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        self.record(&snapshot_stem(m.target), Some(m), sim, d)
+    }
+
+    /// A pour's settled bed is its one analysed snapshot.
+    fn relaxed(&mut self, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
+        if self.point.scene.is_pour() {
+            return self.record(sim.snapshot_stems().0, None, sim, d);
+        }
         Ok(())
     }
 
     fn relaxation_frame(&mut self, index: u64, sim: &dyn Stepper, d: &Diagnostics) -> Result<()> {
         let t = std::time::Instant::now();
-        write_snapshot(
-            &self.dir,
-            &format!("relaxed_{index}"),
-            &self.point.scene,
-            sim,
-            None,
-            d,
-        )?;
+        let stem = format!("{}{index}", sim.snapshot_stems().1);
+        write_snapshot(&self.dir, &stem, &self.point.scene, sim, None, d)?;
         self.write_s += t.elapsed().as_secs_f64();
         Ok(())
     }
@@ -680,7 +771,7 @@ pub const LOCAL_PHI_BIN: f64 = 0.01;
 pub const LOCAL_PHI_CSV_HEADER: &str =
     "milestone,local_phi,density,k_gamma_density,k_gamma,below_v_min_fraction";
 
-fn push_local_phi_rows(out: &mut Vec<u8>, milestone: f64, a: &FrameAnalysis, radii: &[f64]) {
+fn push_local_phi_rows(out: &mut Vec<u8>, milestone: &str, a: &FrameAnalysis, radii: &[f64]) {
     use std::io::Write as _;
     let Some(d) = a.local_phi_distribution(radii, LOCAL_PHI_BIN) else {
         return;
@@ -826,7 +917,7 @@ fn run_one_lammps(
         rows.push(table_row(
             p,
             engine,
-            m,
+            (&m.target.to_string(), m.step),
             m.phi,
             Default::default(),
             &record,
@@ -836,7 +927,7 @@ fn run_one_lammps(
         if let Some(x) = &a.xi {
             write_xi_rows(&mut rdf_xi, &m.target.to_string(), x)?;
         }
-        push_local_phi_rows(&mut local_phi, m.target, &a, &frame.radii);
+        push_local_phi_rows(&mut local_phi, &m.target.to_string(), &a, &frame.radii);
     }
     write_text(
         &dir.join("run.json"),
@@ -869,7 +960,7 @@ fn run_one_lammps(
 fn table_row(
     p: &RunPoint,
     engine: &StudyEngine,
-    m: &Milestone,
+    (milestone, step): (&str, u64),
     phi: f64,
     simulator: [String; 6],
     record: &serde_json::Value,
@@ -881,10 +972,15 @@ fn table_row(
         p.model.name().to_string(),
         p.restitution.to_string(),
         p.friction.to_string(),
-        p.grow_every.to_string(),
+        // A pour does not grow: no growth interval.
+        if p.scene.is_pour() {
+            String::new()
+        } else {
+            p.grow_every.to_string()
+        },
         p.seed.to_string(),
-        m.target.to_string(),
-        m.step.to_string(),
+        milestone.to_string(),
+        step.to_string(),
         phi.to_string(),
     ];
     row.extend(simulator);
