@@ -75,7 +75,7 @@ mod tests {
         x.push([5.2, 5.2, 9.0]);
         let b = SimBox::new([0.0; 3], [10.0, 10.0, 12.0], [true, true, false]);
         let n = x.len();
-        let f = Frame::new(b, x.clone(), vec![0.5; n]);
+        let f = Frame::new(b.clone(), x.clone(), vec![0.5; n]);
         assert_eq!(free_surface(&f, 2, 1.0).unwrap(), 3.0);
         assert_eq!(floor(&f, 2), 0.5);
         x.reverse();

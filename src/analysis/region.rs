@@ -949,6 +949,47 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_bed_region_parses_prints_and_becomes_the_box_under_the_surface() {
+        let r: Region = "bed".parse().unwrap();
+        assert_eq!(r.to_string(), "bed:z,2d");
+        assert_eq!(
+            "bed:y,1.5d".parse::<Region>().unwrap().to_string(),
+            "bed:y,1.5d"
+        );
+        assert!("bed:w".parse::<Region>().unwrap_err().contains("'w'"));
+        // Ten layers of spheres (d 1) on a floor at 0 in a 10 × 10 box 20 high.
+        let mut x = Vec::new();
+        for k in 0..10 {
+            for i in 0..10 {
+                for j in 0..10 {
+                    x.push([i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5]);
+                }
+            }
+        }
+        let n = x.len();
+        let b = SimBox::new([0.0, 0.0, -1.0], [10.0, 10.0, 20.0], [true, true, false]);
+        let f = crate::frame::Frame::new(b, x, vec![0.5; n]);
+        let c = "cylinder:z,5,5,4,-1,20&bed"
+            .parse::<Region>()
+            .unwrap()
+            .concrete(&f, 1.0)
+            .unwrap();
+        assert_eq!(c.to_string(), "cylinder:z,5,5,4,-1,20&box:0,10,0,10,0,8");
+        let thin = "bed:z,8.5d"
+            .parse::<Region>()
+            .unwrap()
+            .concrete(&f, 1.0)
+            .unwrap_err();
+        assert!(thin.contains("1.50 d thick"), "{thin}");
+        let periodic = "bed:x"
+            .parse::<Region>()
+            .unwrap()
+            .concrete(&f, 1.0)
+            .unwrap_err();
+        assert!(periodic.contains("periodic"), "{periodic}");
+    }
+
+    #[test]
     fn regions_parse_print_and_measure() {
         let b = SimBox::new([0.0; 3], [10.0, 10.0, 20.0], [false; 3]);
         let c: Region = "cylinder:z,5,5,2,1,30".parse().unwrap();

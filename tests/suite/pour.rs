@@ -346,3 +346,119 @@ fn a_poured_cylinder_holds_every_sphere_and_its_bed_is_analysed() {
         .assert()
         .success();
 }
+
+#[test]
+fn a_study_over_friction_measures_each_settled_bed_in_its_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let run = crate::granpack_cli()
+        .args(["run", "pour-cylinder", "--set", "particles.count=600"])
+        .args([
+            "--set",
+            "insertion.batch=300",
+            "--friction",
+            "0.2,0.8",
+            "--seeds",
+            "1",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("analysed in the region cylinder:z,0,0,0.012,0,0.06&bed:z,2d"),
+        "{err}"
+    );
+    let mut table = csv::Reader::from_path(out.join("metrics.csv")).unwrap();
+    let header = table.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = table.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 2);
+    let mut phi = Vec::new();
+    for r in &rows {
+        assert_eq!(&r[col("milestone")], "settled");
+        assert_eq!(&r[col("grow_every")], "");
+        assert!(r[col("region_resolved")].contains("&box:"), "{:?}", r);
+        phi.push((
+            r[col("friction")].parse::<f64>().unwrap(),
+            r[col("region_phi")].parse::<f64>().unwrap(),
+        ));
+    }
+    phi.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // A random bed's φ lies between random loose and close packing, and friction loosens it.
+    assert!(
+        phi.iter().all(|&(_, p)| (0.5..0.66).contains(&p)),
+        "{phi:?}"
+    );
+    assert!(
+        phi[1].1 < phi[0].1,
+        "φ at μ 0.8 should be below φ at μ 0.2: {phi:?}"
+    );
+    assert!(out.join("charts/region_phi_hertz.svg").is_file());
+    assert!(out
+        .join("runs/hertz_e0.5_mu0.2_seed1/settled.dump")
+        .is_file());
+}
+
+#[test]
+fn a_pour_too_shallow_for_its_bed_region_is_refused_before_it_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let run = crate::granpack_cli()
+        .args([
+            "run",
+            "pour-box",
+            "--set",
+            "particles.count=1000",
+            "--set",
+            "insertion.batch=500",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("at most 2.05 d deep") && err.contains("needs 4.00 d"),
+        "{err}"
+    );
+    assert!(!out.join("runs").exists());
+}
+
+#[test]
+fn pour_sections_and_growth_keys_do_not_mix() {
+    let pour = granpack::sim::builtin::builtin("pour-box").unwrap();
+    for (set, needle) in [
+        (
+            "growth.grow_every=100",
+            "growth.grow_every does not apply to a pour scene",
+        ),
+        (
+            "output.milestones=[0.5]",
+            "output.milestones does not apply",
+        ),
+        ("box.hi_m=[0.02, 0.03, 0.03]", "equally long"),
+        (
+            "box.hi_m=[0.02, 0.02, 0.038]",
+            "shorter than the periodic axes",
+        ),
+        ("insertion.region_hi_m=[0.02, 0.02, 0.05]", "inside the box"),
+        ("gravity.g_m_s2=0", "gravity"),
+        ("settle.max_steps=5000", "before the last batch"),
+        ("box.boundary=[\"p\", \"q\", \"f\"]", "box boundary"),
+    ] {
+        let e = pour.load(&[set.to_string()]).unwrap_err().to_string();
+        assert!(e.contains(needle), "{set}: {e}");
+    }
+    let e = Scene::from_toml("t", "[gravity]\ng_m_s2 = 9.81\n", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("[gravity] apply to pour scenes only"), "{e}");
+    let e = Scene::from_toml("t", "[[walls]]\nkind = \"sphere\"\n", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sphere"), "{e}");
+}
