@@ -103,10 +103,11 @@ pub struct AnalysisOptions {
     neighbours: NeighbourRule,
     /// Restrict every metric to particles whose centres lie in a region (neighbours are taken
     /// from all particles): `box:XLO,XHI,YLO,YHI,ZLO,ZHI`, `cylinder:AXIS,C1,C2,R,LO,HI`
-    /// (AXIS x|y|z; C1, C2 in the other two axes in order) or `inset:LEN` (farther than LEN
-    /// from every non-periodic face), or their intersection joined by `&` (quote it) when that
-    /// is a box or a cylinder, e.g. `'cylinder:z,0.5,0.5,0.4,0,1&inset:2d'`. Lengths in file
-    /// units or `…d`.
+    /// (AXIS x|y|z; C1, C2 in the other two axes in order), `inset:LEN` (farther than LEN
+    /// from every non-periodic face) or `bed[:AXIS[,MARGIN]]` (a poured bed: from the lowest
+    /// sphere bottom along AXIS, default z, to the free surface less MARGIN, default 2d), or
+    /// their intersection joined by `&` (quote it) when that is a box or a cylinder, e.g.
+    /// `'cylinder:z,0.5,0.5,0.4,0,1&inset:2d'`. Lengths in file units or `…d`.
     #[arg(long, value_name = "REGION", allow_hyphen_values = true)]
     region: Option<Region>,
     /// Radical (Laguerre) Voronoi cells: per-particle volume, local φ, faces, area, wall and

@@ -1659,7 +1659,12 @@ fn select_frames(frames: Option<&Bound<'_, PyAny>>, total: usize) -> PyResult<Ve
 }
 
 struct Collect<'a> {
-    frames: Vec<(granpack::sim::Milestone, Frame, granpack::sim::Diagnostics)>,
+    /// Each milestone's frame, or (`None`) a pour's settled bed.
+    frames: Vec<(
+        Option<granpack::sim::Milestone>,
+        Frame,
+        granpack::sim::Diagnostics,
+    )>,
     cancel: &'a AtomicBool,
     /// Writes the snapshots as `granpack generate` does, when `out` is given.
     writer: Option<granpack::sim::output::SnapshotWriter<'a>>,
@@ -1680,7 +1685,7 @@ impl granpack::sim::Observer for Collect<'_> {
         }
         let (mut f, _) = granpack::sim::output::snapshot_frame(sim);
         f.source = format!("{}.dump", granpack::sim::output::snapshot_stem(m.target));
-        self.frames.push((m.clone(), f, d.clone()));
+        self.frames.push((Some(m.clone()), f, d.clone()));
         Ok(())
     }
 
@@ -1689,10 +1694,16 @@ impl granpack::sim::Observer for Collect<'_> {
         sim: &dyn granpack::sim::Stepper,
         d: &granpack::sim::Diagnostics,
     ) -> anyhow::Result<()> {
-        match self.writer.as_mut() {
-            Some(w) => w.relaxed(sim, d),
-            None => Ok(()),
+        if let Some(w) = self.writer.as_mut() {
+            w.relaxed(sim, d)?;
         }
+        let stem = sim.snapshot_stems().0;
+        if stem == "settled" {
+            let (mut f, _) = granpack::sim::output::snapshot_frame(sim);
+            f.source = format!("{stem}.dump");
+            self.frames.push((None, f, d.clone()));
+        }
+        Ok(())
     }
 
     fn relaxation_frame(
@@ -1709,8 +1720,10 @@ impl granpack::sim::Observer for Collect<'_> {
 }
 
 /// Grows a packing (the simulator of `granpack generate`) and returns, per milestone, a dict
-/// with `milestone` (the target φ), `step`, `phi` (exact nominal φ), `frame` and `diagnostics`.
-/// `scene` is a scene file (TOML) or None for the reference scene; `set` a list of
+/// with `milestone` (the target φ), `step`, `phi` (exact nominal φ), `frame` and `diagnostics`;
+/// a pour returns one, its settled bed (`milestone` = "settled", `phi` over its box).
+/// `scene` is a scene file (TOML), a built-in scene's name ("pour-box") or None for the
+/// reference scene; `set` a list of
 /// "key=value" overrides; with `out` the snapshots, scene.toml and run.json are also written
 /// there, as `granpack generate --out` writes them.
 #[pyfunction]
@@ -1773,9 +1786,18 @@ fn generate<'py>(
     let list = PyList::empty(py);
     for (m, f, d) in frames {
         let item = PyDict::new(py);
-        item.set_item("milestone", m.target)?;
-        item.set_item("step", m.step)?;
-        item.set_item("phi", m.phi)?;
+        match m {
+            Some(m) => {
+                item.set_item("milestone", m.target)?;
+                item.set_item("step", m.step)?;
+                item.set_item("phi", m.phi)?;
+            }
+            None => {
+                item.set_item("milestone", "settled")?;
+                item.set_item("step", d.step)?;
+                item.set_item("phi", d.volume_fraction)?;
+            }
+        }
         item.set_item("frame", PyFrame::from_rust(py, f, 0)?)?;
         item.set_item(
             "diagnostics",

@@ -85,3 +85,22 @@ def test_generate_polydisperse_and_frictional_scenes(tmp_path):
     assert header.endswith("radius omegax omegay omegaz")
     run = json.loads((tmp_path / "mu" / "run.json").read_text())
     assert run["report"]["kernel"] == "hertz/damped/none/history/monodisperse"
+
+
+POUR = ["particles.count=300", "insertion.batch=150"]
+
+
+def test_a_builtin_pour_by_name_gives_its_settled_bed_as_the_cli_does(tmp_path):
+    out = tmp_path / "cli"
+    run_cli("generate", "pour-cylinder", "-q", "--out", out, *sum((["--set", s] for s in POUR), []))
+    ours = granpack.generate("pour-cylinder", set=POUR, out=tmp_path / "py")
+    assert [m["milestone"] for m in ours] == ["settled"]
+    assert (out / "settled.dump").read_bytes() == (tmp_path / "py" / "settled.dump").read_bytes()
+    bed = ours[0]["frame"]
+    assert len(bed) == 300 and not any(bed.box.periodic)
+    # The bed lies on the floor, inside the tube.
+    assert bed.positions[:, 2].min() > 0.0 and np.hypot(*bed.positions[:, :2].T).max() < 0.012
+    region = json.loads((out / "settled.json").read_text())["bed_region"]
+    assert region == "cylinder:z,0,0,0.012,0,0.06&bed:z"
+    with pytest.raises(ValueError, match="no built-in scene of that name"):
+        granpack.generate("pour-bucket")
