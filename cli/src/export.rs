@@ -36,16 +36,24 @@ pub fn run(a: ExportArgs) -> Result<ExitCode> {
     };
     let _lock = granpack::io::atomic::prepare_output_dir(&a.out)?;
     let write = granpack::io::atomic::write_text;
-    write(&a.out.join(e.data_name), &e.data)?;
+    if let Some((name, text)) = &e.data {
+        write(&a.out.join(name), text)?;
+    }
     write(&a.out.join("scene.toml"), &scene.to_toml())?;
     write(&a.out.join(e.deck_name), &e.deck)?;
     if !a.quiet {
+        let files = match &e.data {
+            Some((name, _)) => format!("{} and {name}", e.deck_name),
+            None => e.deck_name.to_string(),
+        };
+        let dumps: Vec<&str> = e.dumps.iter().map(|d| d.0.as_str()).collect();
         say!(
-            "wrote {} and {} ({} spheres, {} milestone dumps) to {}; run: cd {} && lmp -in {}",
-            e.deck_name,
-            e.data_name,
+            "wrote {files} ({} spheres; it writes {}) to {}; run: cd {} && lmp -in {}",
             scene.particles.count,
-            e.dumps.len(),
+            match dumps.len() {
+                1 => dumps[0].to_string(),
+                n => format!("{n} milestone dumps"),
+            },
             a.out.display(),
             a.out.display(),
             e.deck_name

@@ -194,3 +194,59 @@ def test_polydisperse_scene_on_lammps_is_granpacks_within_the_seed_spread(tmp_pa
     # The sizes really differ in the dumps LAMMPS wrote.
     radii = np.loadtxt(next((tmp_path / "lammps_1").glob("phi_0.8.dump")), skiprows=9)[:, 8]
     assert radii.max() / radii.min() > 2.0
+
+
+# A 12 d × 12 d box, periodic in x and y, floor and lid, 1000 spheres of 2 mm in 4 batches:
+# the built-in pour-box made small enough for three seeds on each engine in CI.
+SMALL_POUR = [
+    "--set", "particles.count=1000",
+    "--set", "box.lo_m=[-0.012,-0.012,0.0]", "--set", "box.hi_m=[0.012,0.012,0.019]",
+    "--set", 'walls=[{kind="plane", point_m=[0.0,0.0,0.0], normal=[0.0,0.0,1.0]}, '
+             '{kind="plane", point_m=[0.0,0.0,0.019], normal=[0.0,0.0,-1.0]}]',
+    "--set", "insertion.region_lo_m=[-0.012,-0.012,0.008]",
+    "--set", "insertion.region_hi_m=[0.012,0.012,0.0175]",
+    "--set", "insertion.batch=250",
+]
+
+
+def bed(dump):
+    """The settled bed's φ, Z with the floor's contacts, mean q6, and φ in 1 d slices of its
+    lowest 4 d, in the bed region (the floor to the free surface less 2 d)."""
+    out = json.loads(run_cli("analyse", dump, "--region", "bed", "--wall", "z=0", "--profile", "z:2d",
+                             "--profile-range", "0,0.008", "--json", "-q").stdout)["frames"][0]
+    profile = [s["phi"] for s in out["profile"]["slices"]]
+    c = out["contacts"]
+    return [out["region"]["phi"], c["z_mean"] + c["z_wall_mean"], out["steinhardt"]["q6"]["mean"], *profile]
+
+
+def test_a_pour_on_lammps_settles_into_granpacks_bed_within_the_seed_spread(tmp_path):
+    """The same pour on both engines, seeds 1–3: LAMMPS' fix pour (its own positions and
+    insertion times), fix wall/gran and pair granular against granpack's engine. The bed's φ,
+    mean q6 and the φ profile agree within four standard errors of the difference; Z with the
+    floor's contacts within four standard errors or 6 % (the two tangential models differ, as
+    for the growth scene with friction)."""
+    assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
+    mine, theirs = [], []
+    for s in SCENE_SEEDS:
+        out = tmp_path / f"granpack_{s}"
+        run_cli("generate", "pour-box", "-q", "--seed", s, "--out", out, *SMALL_POUR)
+        mine.append(bed(out / "settled.dump"))
+        deck = tmp_path / f"lammps_{s}"
+        run_cli("export", "lammps", "pour-box", "--seed", s, "--out", deck, "-q", *SMALL_POUR)
+        text = (deck / "in.granpack").read_text()
+        assert "fix pour all pour 1000" in text and "wall/gran granular hertz/material" in text
+        p = subprocess.run([str(LMP), "-in", "in.granpack", "-log", "log.lammps", "-screen", "none"],
+                           cwd=deck, env=lammps_env(), capture_output=True, text=True)
+        assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+        assert "did not come to rest" not in (deck / "log.lammps").read_text()
+        theirs.append(bed(deck / "settled.dump"))
+    g, l = np.array(mine), np.array(theirs)
+    n = len(SCENE_SEEDS)
+    se = np.sqrt((g.var(axis=0, ddof=1) + l.var(axis=0, ddof=1)) / n)
+    names = ["phi", "Z with the floor", "q6", *[f"phi of slice {k}" for k in range(g.shape[1] - 3)]]
+    for k, name in enumerate(names):
+        diff = abs(l[:, k].mean() - g[:, k].mean())
+        print(f"pour, {name}: granpack {g[:, k].mean():.4f} ± {g[:, k].std(ddof=1):.4f}, "
+              f"LAMMPS {l[:, k].mean():.4f} ± {l[:, k].std(ddof=1):.4f}, {diff / se[k]:.2f} standard errors")
+        allowed = max(4 * se[k], 0.06 * g[:, k].mean()) if k == 1 else 4 * se[k]
+        assert diff <= allowed, (name, g[:, k], l[:, k])

@@ -82,15 +82,16 @@ impl std::error::Error for ExportError {}
 pub struct Export {
     pub deck_name: &'static str,
     pub deck: String,
-    pub data_name: &'static str,
-    pub data: String,
+    /// The data file (name, text): the initial state; `None` when the deck makes its own (a
+    /// pour's `create_box` and `fix pour`).
+    pub data: Option<(&'static str, String)>,
     /// (dump file name, step, exact nominal volume fraction) per milestone.
     pub dumps: Vec<(String, u64, f64)>,
 }
 
 /// Shortest text that reads back as the same f64 (Rust's `{:?}` of f64 is that, but writes
 /// `1e-7` as `1e-7` and `5000000.0` as `5000000.0`, both of which LAMMPS reads).
-fn num(v: f64) -> String {
+pub(super) fn num(v: f64) -> String {
     format!("{v:?}")
 }
 
@@ -124,7 +125,7 @@ fn scale_formula(s: &GrowthSchedule) -> String {
 
 /// The tangential damping of LAMMPS' `mindlin` is `xt` times the normal damping prefactor;
 /// LIGGGHTS' γ_t/γ_n = √(k_t/S_n) = √(8G*/(2Y*)) = √(2(1 − ν)/(2 − ν)) for identical materials.
-fn mindlin_xt(poisson: f64) -> f64 {
+pub(super) fn mindlin_xt(poisson: f64) -> f64 {
     (2.0 * (1.0 - poisson) / (2.0 - poisson)).sqrt()
 }
 
@@ -243,6 +244,14 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
     if engine == Engine::Lammps && scene.contact.model != ContactModel::Hertz {
         return Err(ExportError::Cohesive(scene.contact.model));
     }
+    if scene.is_pour() {
+        return match engine {
+            Engine::Lammps => super::export_pour::lammps_pour(scene),
+            Engine::Liggghts => Err(ExportError::Unsupported(
+                "pour scenes for LIGGGHTS (export them to LAMMPS)",
+            )),
+        };
+    }
     let polydisperse = !scene.particles.radius_distribution.is_monodisperse();
     if polydisperse && engine == Engine::Liggghts {
         return Err(ExportError::Unsupported(
@@ -274,8 +283,7 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
     Ok(Export {
         deck_name: engine.deck_name(),
         deck,
-        data_name: "data.granpack",
-        data: data_file(scene, &s, &radii, &x, &v, style),
+        data: Some(("data.granpack", data_file(scene, &s, &radii, &x, &v, style))),
         dumps,
     })
 }

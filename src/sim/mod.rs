@@ -11,6 +11,7 @@ pub mod contact;
 pub mod diagnostics;
 pub mod engine;
 pub mod export;
+mod export_pour;
 pub mod granular;
 mod load;
 pub mod output;

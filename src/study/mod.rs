@@ -835,7 +835,9 @@ fn run_one_lammps(
     crate::sim::output::remove_snapshots(dir)?;
     let e = crate::sim::export::export(&p.scene, crate::sim::export::Engine::Lammps)?;
     write_text(&dir.join("scene.toml"), &p.scene.to_toml())?;
-    write_text(&dir.join(e.data_name), &e.data)?;
+    if let Some((name, text)) = &e.data {
+        write_text(&dir.join(name), text)?;
+    }
     write_text(&dir.join(e.deck_name), &e.deck)?;
     write_text(
         &dir.join("provenance.txt"),

@@ -1,0 +1,283 @@
+//! A pour scene as a LAMMPS deck: the box with its boundary flags (`create_box`, no data file),
+//! the spheres' law as `pair_style granular` (as the growth export writes it), each wall as a
+//! `fix wall/gran granular` with the same law, `fix gravity`, `fix pour` in the insertion
+//! region, and a settling loop that writes `settled.dump`.
+//!
+//! What LAMMPS does its own way (the deck's header says so too):
+//! - `fix pour` picks its own random positions and insertion times (a new batch each time the
+//!   previous one has fallen through the region), so the two engines' beds agree in their
+//!   statistics, not sphere by sphere;
+//! - its settling test uses the translational kinetic energy (`ke`), granpack's includes
+//!   rotation;
+//! - its wall lever arm is r − δ/2 as granpack's, and `zcylinder` is centred on the z axis, so
+//!   a cylinder elsewhere, a cylinder about another axis, or a plane not normal to an axis has
+//!   no deck.
+
+use super::export::{mindlin_xt, num, Export, ExportError};
+use super::pour::{AxisBoundary, WallSpec};
+use super::scene::{Scene, TangentialModel};
+use super::sizes::RadiusDistribution;
+use std::fmt::Write;
+
+/// The LAMMPS deck of a validated pour scene.
+pub fn lammps_pour(scene: &Scene) -> Result<Export, ExportError> {
+    let b = scene.container.as_ref().expect("a pour has a box");
+    let g = scene.gravity.clone().unwrap_or_default();
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let settle = scene.settle_or_default();
+    let law = granular_law(scene);
+    let mut d = header(scene);
+    let flags: Vec<&str> = b
+        .boundary
+        .iter()
+        .map(|a| match a {
+            AxisBoundary::Periodic => "p",
+            AxisBoundary::Fixed => "f",
+        })
+        .collect();
+    let box_args = (0..3)
+        .map(|a| format!("{} {}", num(b.lo_m[a]), num(b.hi_m[a])))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let _ = write!(
+        d,
+        "units si
+atom_style sphere 1
+atom_modify map array
+boundary {}
+newton off
+comm_modify vel yes
+region box block {box_args} units box
+create_box 1 box
+pair_style granular
+pair_coeff * * {law}
+timestep {}
+fix integrate all nve/sphere
+fix gravity all gravity {} vector {} {} {}
+",
+        flags.join(" "),
+        num(scene.growth.timestep_s),
+        num(g.g_m_s2),
+        num(g.direction[0]),
+        num(g.direction[1]),
+        num(g.direction[2]),
+    );
+    for (k, w) in scene.walls.iter().enumerate() {
+        let _ = writeln!(
+            d,
+            "fix wall_{} all wall/gran granular {law} {}",
+            k + 1,
+            wall_style(w)?
+        );
+    }
+    inside_the_walls(scene)?;
+    let region = (0..3)
+        .map(|a| format!("{} {}", num(ins.region_lo_m[a]), num(ins.region_hi_m[a])))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let v = ins.velocity_m_s;
+    let rho = num(scene.particles.density_kg_m3);
+    let _ = write!(
+        d,
+        "region insertion block {region} units box
+fix pour all pour {} 1 {} region insertion diam {} dens {rho} {rho} vel {} {} {} {} {}
+compute_modify thermo_temp dynamic/dof yes
+neighbor {} bin
+neigh_modify delay 0
+thermo_style custom step atoms ke
+thermo 0
+",
+        scene.particles.count,
+        lammps_seed(scene.seed),
+        diameters(scene)?,
+        num(v[0]),
+        num(v[0]),
+        num(v[1]),
+        num(v[1]),
+        num(v[2]),
+        num(0.1 * 2.0 * largest_radius(scene)),
+    );
+    let quiet = settle.quiet_steps.max(1);
+    let threshold =
+        settle.kinetic_energy_over_mgd * mean_mass_kg(scene) * g.g_m_s2 * mean_diameter_m(scene);
+    let _ = write!(
+        d,
+        "variable k loop {}
+label settle
+run {quiet}
+if \"$(atoms) == {} && $(ke/atoms) < {}\" then \"jump SELF settled\"
+next k
+jump SELF settle
+print \"granpack: the bed did not come to rest in settle.max_steps\"
+label settled
+write_dump all custom settled.dump id type x y z vx vy vz radius omegax omegay omegaz modify sort id format float %.17g
+",
+        settle.max_steps.div_ceil(quiet),
+        scene.particles.count,
+        num(threshold),
+    );
+    Ok(Export {
+        deck_name: "in.granpack",
+        deck: d,
+        data: None,
+        dumps: vec![("settled.dump".to_string(), settle.max_steps, f64::NAN)],
+    })
+}
+
+/// The spheres' contact law in `pair_style granular` words (also each wall's).
+fn granular_law(scene: &Scene) -> String {
+    let m = &scene.material;
+    let tangential = match scene.contact.tangential_in_effect() {
+        TangentialModel::History => format!(
+            "mindlin NULL {} {}",
+            num(mindlin_xt(m.poisson_ratio)),
+            num(scene.contact.friction_coefficient)
+        ),
+        TangentialModel::None => "linear_nohistory 0.0 0.0".to_string(),
+    };
+    format!(
+        "hertz/material {} {} {} damping coeff_restitution tangential {tangential}",
+        num(m.youngs_modulus_pa),
+        num(m.restitution),
+        num(m.poisson_ratio)
+    )
+}
+
+/// A wall as `fix wall/gran`'s wall style and arguments.
+fn wall_style(w: &WallSpec) -> Result<String, ExportError> {
+    match w {
+        WallSpec::Plane { point_m, normal } => {
+            let axis =
+                (0..3).find(|&a| normal[a] != 0.0 && (0..3).all(|b| b == a || normal[b] == 0.0));
+            let Some(a) = axis else {
+                return Err(ExportError::Unsupported(
+                    "pour walls that are planes not normal to an axis (fix wall/gran has xplane, yplane and zplane only)",
+                ));
+            };
+            let at = num(point_m[a]);
+            let (lo, hi) = if normal[a] > 0.0 {
+                (at.as_str(), "NULL")
+            } else {
+                ("NULL", at.as_str())
+            };
+            Ok(format!("{}plane {lo} {hi}", ["x", "y", "z"][a]))
+        }
+        WallSpec::Cylinder {
+            axis,
+            centre_m,
+            radius_m,
+        } => {
+            if axis.index() != 2 || *centre_m != [0.0, 0.0] {
+                return Err(ExportError::Unsupported(
+                    "pour cylinders other than about the z axis through x = y = 0 (fix wall/gran's zcylinder)",
+                ));
+            }
+            Ok(format!("zcylinder {}", num(*radius_m)))
+        }
+    }
+}
+
+/// granpack draws insertion positions in the region and keeps those a radius inside every
+/// wall; `fix pour` takes the whole region (a block or a cylinder) and tests overlaps with
+/// spheres only. The deck is the same pour only when every point of the region that a centre
+/// can take is at least the largest radius inside every wall.
+fn inside_the_walls(scene: &Scene) -> Result<(), ExportError> {
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let (lo, hi) = (ins.region_lo_m, ins.region_hi_m);
+    let r = largest_radius(scene);
+    let corners = (0..8).map(|k| [0, 1, 2].map(|a| if k >> a & 1 == 0 { lo[a] } else { hi[a] }));
+    let clear = |p: [f64; 3]| {
+        scene.walls.iter().all(|w| match w {
+            WallSpec::Plane { point_m, normal } => {
+                let n =
+                    (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+                (0..3)
+                    .map(|a| (p[a] - point_m[a]) * normal[a] / n)
+                    .sum::<f64>()
+                    >= r
+            }
+            WallSpec::Cylinder {
+                centre_m, radius_m, ..
+            } => (p[0] - centre_m[0]).hypot(p[1] - centre_m[1]) <= radius_m - r,
+        })
+    };
+    // Planes and a disc are convex: the region is clear when its corners are.
+    if corners.into_iter().all(clear) {
+        Ok(())
+    } else {
+        Err(ExportError::Unsupported(
+            "pours whose insertion region reaches closer to a wall than the largest radius (fix pour would place spheres into the wall; granpack keeps them out): shrink insertion.region_lo_m/hi_m to lie inside the walls",
+        ))
+    }
+}
+
+/// `fix pour`'s `diam` keyword for the scene's sizes.
+fn diameters(scene: &Scene) -> Result<String, ExportError> {
+    let p = &scene.particles;
+    match &p.radius_distribution {
+        RadiusDistribution::Monodisperse => Ok(format!("one {}", num(2.0 * p.radius_m))),
+        RadiusDistribution::Uniform { min_m, max_m } => {
+            Ok(format!("range {} {}", num(2.0 * min_m), num(2.0 * max_m)))
+        }
+        RadiusDistribution::Discrete { radii_m, fractions } => {
+            let pairs: Vec<String> = radii_m
+                .iter()
+                .zip(fractions)
+                .map(|(r, f)| format!("{} {}", num(2.0 * r), num(*f)))
+                .collect();
+            Ok(format!("poly {} {}", radii_m.len(), pairs.join(" ")))
+        }
+        _ => Err(ExportError::Unsupported(
+            "pours of lognormal sizes (fix pour draws one, a range or a list of diameters)",
+        )),
+    }
+}
+
+/// LAMMPS seeds are positive 31-bit integers.
+fn lammps_seed(seed: u64) -> u64 {
+    1 + seed % 2_147_483_646
+}
+
+fn drawn_radii(scene: &Scene) -> Vec<f64> {
+    scene
+        .particles
+        .initial_radii(scene.seed)
+        .expect("a validated scene's sizes can be drawn")
+}
+
+fn largest_radius(scene: &Scene) -> f64 {
+    drawn_radii(scene).into_iter().fold(0.0, f64::max)
+}
+
+fn mean_diameter_m(scene: &Scene) -> f64 {
+    let r = drawn_radii(scene);
+    2.0 * r.iter().sum::<f64>() / r.len() as f64
+}
+
+fn mean_mass_kg(scene: &Scene) -> f64 {
+    let r = drawn_radii(scene);
+    scene.particles.density_kg_m3 * super::schedule::spheres_volume_m3(&r) / r.len() as f64
+}
+
+/// The deck's opening comments: what it is, how to run it, the scene, and what differs.
+fn header(scene: &Scene) -> String {
+    let mut h = format!(
+        "# LAMMPS input written by granpack {} (`granpack export lammps`): {} spheres poured (seed {}) and run until at rest.\n# Run it in this folder: lmp -in in.granpack; it writes settled.dump.\n#\n# The scene as resolved (granpack scene TOML):\n",
+        env!("CARGO_PKG_VERSION"),
+        scene.particles.count,
+        scene.seed
+    );
+    for line in scene.to_toml().lines() {
+        let _ = writeln!(h, "#   {line}");
+    }
+    h.push_str("#\n# Not reproduced here:\n");
+    for c in [
+        "fix pour chooses its own random positions and insertion times (a batch each time the last has fallen through the region): the beds agree in their statistics, not sphere by sphere",
+        "the settling test uses the translational kinetic energy (ke); granpack's includes rotation",
+        "friction: LAMMPS' tangential mindlin rotates and rescales the stored displacement and tests the damped force against the Coulomb limit; granpack follows LIGGGHTS' tangential history",
+    ] {
+        let _ = writeln!(h, "# - {c}");
+    }
+    h.push_str("#\n");
+    h
+}
