@@ -83,7 +83,7 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
         };
         if sweep.base.is_pour() {
             bail!(
-                "{}: pour scenes run on granpack's engine only (their LAMMPS export is not written yet)",
+                "{}: a study of pour scenes runs on granpack's engine only (`granpack export lammps` writes a pour's deck, to run and analyse by hand)",
                 Setting::Engine.with("lammps")
             );
         }

@@ -233,18 +233,7 @@ fn restitution_by_ode(m: Material, r: f64, e: f64, v_rel: f64) -> f64 {
     let h = t_c / 20_000.0;
     let (mut d, mut dd) = (0.0, v_rel);
     loop {
-        let k1 = (dd, accel(d, dd));
-        let k2 = (
-            dd + 0.5 * h * k1.1,
-            accel(d + 0.5 * h * k1.0, dd + 0.5 * h * k1.1),
-        );
-        let k3 = (
-            dd + 0.5 * h * k2.1,
-            accel(d + 0.5 * h * k2.0, dd + 0.5 * h * k2.1),
-        );
-        let k4 = (dd + h * k3.1, accel(d + h * k3.0, dd + h * k3.1));
-        d += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-        dd += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        (d, dd) = crate::rk4_step(d, dd, h, &accel);
         if d < 0.0 {
             return -dd / v_rel;
         }

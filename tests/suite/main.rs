@@ -62,3 +62,22 @@ pub fn rust_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     }
     out
 }
+
+/// One fourth-order Runge–Kutta step of x'' = accel(x, x') from (x, x'), step h: the
+/// independent integrator the contact tests compare the engine with.
+pub fn rk4_step(x: f64, v: f64, h: f64, accel: impl Fn(f64, f64) -> f64) -> (f64, f64) {
+    let k1 = (v, accel(x, v));
+    let k2 = (
+        v + 0.5 * h * k1.1,
+        accel(x + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
+    );
+    let k3 = (
+        v + 0.5 * h * k2.1,
+        accel(x + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
+    );
+    let k4 = (v + h * k3.1, accel(x + h * k3.0, v + h * k3.1));
+    (
+        x + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
+        v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
+    )
+}

@@ -104,20 +104,7 @@ fn rebound_speed_by_rk4(v_in: f64, restitution: f64, h: f64) -> f64 {
     };
     let (mut z, mut v) = (RADIUS_M, -v_in);
     loop {
-        let k1 = (v, accel(z, v));
-        let k2 = (
-            v + 0.5 * h * k1.1,
-            accel(z + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
-        );
-        let k3 = (
-            v + 0.5 * h * k2.1,
-            accel(z + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
-        );
-        let k4 = (v + h * k3.1, accel(z + h * k3.0, v + h * k3.1));
-        let (z1, v1) = (
-            z + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
-            v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
-        );
+        let (z1, v1) = crate::rk4_step(z, v, h, &accel);
         if z1 >= RADIUS_M && v1 > 0.0 {
             // Back at the contact height: the exit speed, interpolated within the step.
             let f = (RADIUS_M - z) / (z1 - z);
