@@ -1698,7 +1698,7 @@ impl granpack::sim::Observer for Collect<'_> {
             w.relaxed(sim, d)?;
         }
         let stem = sim.snapshot_stems().0;
-        if stem == "settled" {
+        if sim.is_pour() {
             let (mut f, _) = granpack::sim::output::snapshot_frame(sim);
             f.source = format!("{stem}.dump");
             self.frames.push((None, f, d.clone()));
@@ -1793,7 +1793,7 @@ fn generate<'py>(
                 item.set_item("phi", m.phi)?;
             }
             None => {
-                item.set_item("milestone", "settled")?;
+                item.set_item("milestone", granpack::sim::SETTLED_STEM)?;
                 item.set_item("step", d.step)?;
                 item.set_item("phi", d.volume_fraction)?;
             }

@@ -990,6 +990,7 @@ pub mod metric {
     pub const Q_NEIGHBOURS: Metric = Metric::plain("q_neighbours");
     pub const Q_CUTOFF_OVER_D: Metric = Metric::plain("q_cutoff_over_d");
     pub const REGION: Metric = Metric::plain("region");
+    pub const REGION_PHI: Metric = Metric::plain("region_phi");
     pub const PHI_VORONOI: Metric = Metric::plain("phi_voronoi");
     pub const LOCAL_PHI_MEAN: Metric = Metric::plain("local_phi_mean");
     pub const LOCAL_PHI_SD: Metric = Metric::plain("local_phi_sd");
@@ -1018,6 +1019,7 @@ pub mod metric {
         Q_NEIGHBOURS,
         Q_CUTOFF_OVER_D,
         REGION,
+        REGION_PHI,
         PHI_VORONOI,
         LOCAL_PHI_MEAN,
         LOCAL_PHI_SD,

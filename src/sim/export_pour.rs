@@ -13,7 +13,7 @@
 //!   a cylinder elsewhere, a cylinder about another axis, or a plane not normal to an axis has
 //!   no deck.
 
-use super::export::{mindlin_xt, num, Export, ExportError};
+use super::deck::{mindlin_xt, num, Export, ExportError};
 use super::pour::{AxisBoundary, WallSpec};
 use super::scene::{Scene, TangentialModel};
 use super::sizes::RadiusDistribution;

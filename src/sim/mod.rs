@@ -8,6 +8,7 @@
 pub mod builtin;
 mod clearance;
 pub mod contact;
+mod deck;
 pub mod diagnostics;
 pub mod engine;
 pub mod export;
@@ -39,6 +40,9 @@ use granular::GranularSimulation;
 use scene::TangentialModel;
 use std::time::Instant;
 
+/// The stem of a pour's final snapshot, its bed at rest (`settled.dump`, `settled.json`).
+pub const SETTLED_STEM: &str = "settled";
+
 /// What a driver needs from a simulation, whatever contact law it was compiled with.
 pub trait Stepper: Send {
     fn step(&mut self) -> Result<bool, BlowUp>;
@@ -68,11 +72,19 @@ pub trait Stepper: Send {
     fn simbox(&self) -> SimBox {
         SimBox::periodic_cube(self.schedule().box_edge_m)
     }
+    /// Whether the run pours into a container ([`pour`]) rather than growing.
+    fn is_pour(&self) -> bool {
+        false
+    }
     /// The stems of the final snapshot and of the frames taken every
     /// `output.relax_snapshot_every` steps: `relaxed`, `relaxed_<k>` after growth;
     /// `settled`, `pour_<k>` for a pour.
     fn snapshot_stems(&self) -> (&'static str, &'static str) {
-        ("relaxed", "relaxed_")
+        if self.is_pour() {
+            (SETTLED_STEM, "pour_")
+        } else {
+            ("relaxed", "relaxed_")
+        }
     }
     /// Whether kinetic plus Hertz elastic energy is all the mechanical energy there is (no
     /// cohesive potential, no tangential springs), so that without growth it can only fall
@@ -183,12 +195,8 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
     fn simbox(&self) -> SimBox {
         GranularSimulation::simbox(self)
     }
-    fn snapshot_stems(&self) -> (&'static str, &'static str) {
-        if self.is_pour() {
-            ("settled", "pour_")
-        } else {
-            ("relaxed", "relaxed_")
-        }
+    fn is_pour(&self) -> bool {
+        GranularSimulation::is_pour(self)
     }
 }
 
@@ -505,7 +513,7 @@ pub fn run_with_frames(
             observer.progress(sim.step_index(), total, sim.schedule().phi_at(sim.event()));
         }
     }
-    if report.blow_up.is_none() && sim.snapshot_stems().0 == "settled" && !sim.settled() {
+    if report.blow_up.is_none() && sim.is_pour() && !sim.settled() {
         let w = diagnostics::SimWarning::new(
             diagnostics::WarningKind::NotSettled,
             format!(

@@ -38,7 +38,7 @@ fn is_snapshot_file(name: &str) -> bool {
     };
     stem.strip_prefix("phi_").is_some_and(|t| numeric(t, true))
         || stem == "relaxed"
-        || stem == "settled"
+        || stem == super::SETTLED_STEM
         || ["relaxed_", "pour_"]
             .iter()
             .any(|p| stem.strip_prefix(p).is_some_and(|k| numeric(k, false)))

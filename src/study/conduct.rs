@@ -22,13 +22,14 @@ pub const DEFAULT_Y: [Metric; 4] = [
 ];
 
 /// Charted too when the study has them: φ_Voronoi (Voronoi cells), non-rattler Z (rattler
-/// removal), and the contact peak and CN of g(ξ), the variable in which a polydisperse
-/// packing's contact peak is sharp.
-pub const OPTIONAL_Y: [Metric; 4] = [
+/// removal), the contact peak and CN of g(ξ), the variable in which a polydisperse
+/// packing's contact peak is sharp, and the region's φ (a pour's bed).
+pub const OPTIONAL_Y: [Metric; 5] = [
     metric::PHI_VORONOI,
     metric::Z_NON_RATTLER,
     metric::XI_PEAK_G,
     metric::XI_CN_FIRST_MIN,
+    metric::REGION_PHI,
 ];
 
 /// What a study sweeps when it is not told: two models, five restitutions, one growth interval,
@@ -201,11 +202,7 @@ fn write_default_charts(
 ) -> Result<Vec<PathBuf>> {
     let table = Table::read(&out.join("metrics.csv"))?;
     let mut ys: Vec<String> = DEFAULT_Y.map(Metric::name).to_vec();
-    for extra in OPTIONAL_Y
-        .map(Metric::name)
-        .into_iter()
-        .chain(["region_phi".to_string()])
-    {
+    for extra in OPTIONAL_Y.map(Metric::name) {
         if table.column(&extra).is_some() {
             ys.push(extra);
         }

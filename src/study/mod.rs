@@ -607,7 +607,7 @@ fn write_timings(run_dir: &Path, t: &RunTimings) -> Result<()> {
 /// pour's settled bed. (A pour's time frames depend on when it settles; they are not required.)
 fn snapshot_stems(scene: &Scene) -> Vec<String> {
     if scene.is_pour() {
-        return vec!["settled".to_string()];
+        return vec![sim::SETTLED_STEM.to_string()];
     }
     let mut stems: Vec<String> = sim::GrowthSchedule::new(scene)
         .milestones
