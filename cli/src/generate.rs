@@ -204,8 +204,50 @@ fn radius_distribution_name(scene: &Scene) -> String {
         .unwrap_or_default()
 }
 
-/// The growth schedule as text: events, Rgrowrate, % per event, each milestone's step and φ.
+/// A pour's plan as text: the box and the broad phase's cube, the batches, the timestep and
+/// when the run ends (a pour has no growth schedule).
+fn pour_plan_text(scene: &Scene) -> String {
+    let b = scene.container.as_ref().expect("a pour has a box");
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let settle = scene.settle_or_default();
+    let n = scene.particles.count;
+    let batch = ins.batch_size(n);
+    let flags: Vec<&str> = b.boundary.iter().map(|a| a.name()).collect();
+    let mut out = format!(
+        "pour: {n} spheres of radius {} m into the box {:?} to {:?} m ({}), {} wall(s)\n",
+        human(scene.particles.radius_m),
+        b.lo_m,
+        b.hi_m,
+        flags.join(" "),
+        scene.walls.len()
+    );
+    out.push_str(&format!(
+        "insertion: {} batch(es) of up to {batch}, every {} steps (the last at step {}), in {:?} to {:?} m\n",
+        n.div_ceil(batch.max(1)),
+        ins.every_steps,
+        ins.last_batch_step(n),
+        ins.region_lo_m,
+        ins.region_hi_m
+    ));
+    out.push_str(&timestep_line(scene));
+    out.push_str(&format!(
+        "end: kinetic energy per sphere below {} m g d for {} steps (checked every 100), or at step {}\n",
+        human(settle.kinetic_energy_over_mgd),
+        settle.quiet_steps,
+        settle.max_steps
+    ));
+    if let Some(bed) = granpack::sim::pour::bed_region(scene) {
+        out.push_str(&format!("the bed is analysed in the region {bed}\n"));
+    }
+    out
+}
+
+/// The growth schedule as text: events, Rgrowrate, % per event, each milestone's step and φ;
+/// a pour's plan for a pour scene.
 pub fn schedule_text(scene: &Scene) -> String {
+    if scene.is_pour() {
+        return pour_plan_text(scene);
+    }
     let s = GrowthSchedule::new(scene);
     let g = &scene.growth;
     let mut out = String::new();

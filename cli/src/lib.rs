@@ -30,7 +30,8 @@ enum Command {
     /// Generate a packing: grow spheres in a periodic box (snapshots at volume-fraction
     /// milestones), or pour them into a container until at rest (`granpack scenes`).
     Generate(generate::GenerateArgs),
-    /// Print a scene's growth schedule: events, Rgrowrate, the step and φ of each milestone.
+    /// Print a scene's growth schedule (events, Rgrowrate, the step and φ of each milestone) or a
+    /// pour's plan (batches, timestep, end condition, the bed's region).
     Schedule(generate::ScheduleArgs),
     /// Write a scene as a LAMMPS or LIGGGHTS input deck and data file (the same initial state,
     /// growth schedule and milestone dumps as `generate`).

@@ -449,3 +449,23 @@ fn pour_sections_and_growth_keys_do_not_mix() {
         .to_string();
     assert!(e.contains("sphere"), "{e}");
 }
+
+#[test]
+fn the_schedule_of_a_pour_is_its_plan() {
+    let out = crate::granpack_cli()
+        .args(["schedule", "pour-box"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    for needle in [
+        "pour: 3000 spheres",
+        "(p p f), 2 wall(s)",
+        "4 batch(es) of up to 750, every 2500 steps (the last at step 7500)",
+        "or at step 200000",
+        "the region bed:z",
+    ] {
+        assert!(text.contains(needle), "{needle}: {text}");
+    }
+    assert!(!text.contains("Rgrowrate"), "{text}");
+}
