@@ -221,24 +221,29 @@ def bed(dump):
 
 def test_a_pour_on_lammps_settles_into_granpacks_bed_within_the_seed_spread(tmp_path):
     """The same pour on both engines, seeds 1–3: LAMMPS' fix pour (its own positions and
-    insertion times), fix wall/gran and pair granular against granpack's engine. The bed's φ,
-    mean q6 and the φ profile agree within four standard errors of the difference; Z with the
-    floor's contacts within four standard errors or 6 % (the two tangential models differ, as
-    for the growth scene with friction)."""
+    insertion times), fix wall/gran and pair granular, run by `granpack run --engine lammps`,
+    against granpack's engine. The bed's φ, mean q6 and the φ profile agree within four
+    standard errors of the difference; Z with the floor's contacts within four standard errors
+    or 6 % (the two tangential models differ, as for the growth scene with friction)."""
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
-    mine, theirs = [], []
+    mine = []
     for s in SCENE_SEEDS:
         out = tmp_path / f"granpack_{s}"
         run_cli("generate", "pour-box", "-q", "--seed", s, "--out", out, *SMALL_POUR)
         mine.append(bed(out / "settled.dump"))
-        deck = tmp_path / f"lammps_{s}"
-        run_cli("export", "lammps", "pour-box", "--seed", s, "--out", deck, "-q", *SMALL_POUR)
+    study = tmp_path / "lammps"
+    p = granpack_with_lammps("run", "pour-box", "--engine", "lammps", "--lammps", LMP, "--seeds", "3",
+                             "-q", "--out", study, *SMALL_POUR)
+    assert p.returncode == 0, p.stderr
+    import csv
+    with open(study / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["engine"], r["milestone"], r["warnings"]) for r in rows] == [("lammps", "settled", "")] * 3
+    theirs = []
+    for s in SCENE_SEEDS:
+        deck = study / "runs" / f"hertz_e0.5_mu0.5_seed{s}"
         text = (deck / "in.granpack").read_text()
         assert "fix pour all pour 1000" in text and "wall/gran granular hertz/material" in text
-        p = subprocess.run([str(LMP), "-in", "in.granpack", "-log", "log.lammps", "-screen", "none"],
-                           cwd=deck, env=lammps_env(), capture_output=True, text=True)
-        assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-        assert "did not come to rest" not in (deck / "log.lammps").read_text()
         theirs.append(bed(deck / "settled.dump"))
     g, l = np.array(mine), np.array(theirs)
     n = len(SCENE_SEEDS)

@@ -83,10 +83,9 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
             bail!("{}: give the LAMMPS command, e.g. lmp", Setting::Lammps);
         };
         if sweep.base.is_pour() {
-            bail!(
-                "{}: a study of pour scenes runs on granpack's engine only (`granpack export lammps` writes a pour's deck, to run and analyse by hand)",
-                Setting::Engine.with("lammps")
-            );
+            // Every reason the scene has no deck, before the first run.
+            crate::sim::export::export(&sweep.base, crate::sim::export::Engine::Lammps)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", Setting::Engine.with("lammps")))?;
         }
         if let Some(m) = sweep
             .dimensions()

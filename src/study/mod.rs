@@ -890,8 +890,16 @@ fn run_one_lammps(
     let mut rdf = format!("milestone{}\n", &RDF_CSV_HEADER[5..]).into_bytes();
     let mut local_phi = Vec::new();
     let mut rdf_xi = Vec::new();
-    for m in &schedule.milestones {
-        let stem = snapshot_stem(m.target);
+    // A growth run's milestone dumps, or a pour's settled bed (the deck prints a line when
+    // the bed did not come to rest; the row's warnings column says so).
+    let snapshots: Vec<(String, Option<&Milestone>)> = if p.scene.is_pour() {
+        vec![(sim::SETTLED_STEM.to_string(), None)]
+    } else {
+        let stems = schedule.milestones.iter();
+        stems.map(|m| (snapshot_stem(m.target), Some(m))).collect()
+    };
+    let unsettled = log.contains("did not come to rest");
+    for (stem, m) in &snapshots {
         let path = dir.join(format!("{stem}.dump"));
         let t = std::time::Instant::now();
         let mut reader = DumpReader::open(&path, ReadOptions::default())?;
@@ -903,33 +911,43 @@ fn run_one_lammps(
         let a = FrameAnalysis::compute(&frame, analysis)
             .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
         analyse_s += t.elapsed().as_secs_f64();
+        let (label, step, phi) = match m {
+            Some(m) => (m.target.to_string(), m.step, m.phi),
+            None => (stem.clone(), frame.timestep, frame.phi_nominal()),
+        };
         let meta = serde_json::json!({
             "dump": format!("{stem}.dump"),
             "engine": version,
-            "milestone": m.target,
-            "step": m.step,
-            "growth_event": m.event,
-            "volume_fraction": m.phi,
-            "volume_fraction_note": "nominal Σ (4/3)π r_i³ / V over every sphere, of the schedule; overlapping lens volumes are counted twice",
+            "milestone": m.map(|m| m.target),
+            "step": step,
+            "growth_event": m.map(|m| m.event),
+            "volume_fraction": phi,
+            "volume_fraction_note": "nominal Σ (4/3)π r_i³ / V over every sphere, of the schedule (a pour: of its box); overlapping lens volumes are counted twice",
             "scene": p.scene,
         });
         crate::sim::output::write_json(&dir.join(format!("{stem}.json")), &meta)?;
-        // sim_* diagnostics, energies and the regime warnings come from granpack's simulator.
+        // sim_* diagnostics and energies come from granpack's simulator; of the warnings,
+        // LAMMPS' own settling test is known.
+        let mut simulator: [String; 6] = Default::default();
+        if unsettled {
+            simulator[5] =
+                "the bed did not come to rest in settle.max_steps (LAMMPS' settling test)".into();
+        }
         let record = frame_json(rows.len(), &a);
         rows.push(table_row(
             p,
             engine,
-            (&m.target.to_string(), m.step),
-            m.phi,
-            Default::default(),
+            (&label, step),
+            phi,
+            simulator,
             &record,
             analysis,
         ));
-        write_rdf_rows(&mut rdf, &m.target.to_string(), &a.rdf)?;
+        write_rdf_rows(&mut rdf, &label, &a.rdf)?;
         if let Some(x) = &a.xi {
-            write_xi_rows(&mut rdf_xi, &m.target.to_string(), x)?;
+            write_xi_rows(&mut rdf_xi, &label, x)?;
         }
-        push_local_phi_rows(&mut local_phi, &m.target.to_string(), &a, &frame.radii);
+        push_local_phi_rows(&mut local_phi, &label, &a, &frame.radii);
     }
     write_text(
         &dir.join("run.json"),
