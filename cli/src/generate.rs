@@ -229,7 +229,12 @@ fn pour_plan_text(scene: &Scene) -> String {
         ins.region_lo_m,
         ins.region_hi_m
     ));
-    out.push_str(&timestep_line(scene));
+    // The growth run's in-run checks of dt against the collision times are not made in a pour.
+    let line = timestep_line(scene);
+    out.push_str(line.split(" (warned above").next().unwrap_or(&line));
+    out.push_str(
+        " (the run checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour)\n",
+    );
     out.push_str(&format!(
         "end: kinetic energy per sphere below {} m g d for {} steps (checked every 100), or at step {}\n",
         human(settle.kinetic_energy_over_mgd),

@@ -464,6 +464,7 @@ fn the_schedule_of_a_pour_is_its_plan() {
         "4 batch(es) of up to 750, every 2500 steps (the last at step 7500)",
         "or at step 200000",
         "the region bed:z",
+        "checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour",
     ] {
         assert!(text.contains(needle), "{needle}: {text}");
     }
