@@ -93,7 +93,7 @@ pub fn run(a: GenerateArgs) -> Result<ExitCode> {
     if let (true, None, Some(bed)) = (
         scene.is_pour() && !a.quiet,
         &report.blow_up,
-        sim::pour::bed_region(&scene),
+        sim::pour_scene::bed_region(&scene),
     ) {
         say!(
             "the bed: granpack analyse {} --region '{bed}' (the filled part: from the floor to the free surface less 2 d)",
@@ -241,7 +241,7 @@ fn pour_plan_text(scene: &Scene) -> String {
         settle.quiet_steps,
         settle.max_steps
     ));
-    if let Some(bed) = granpack::sim::pour::bed_region(scene) {
+    if let Some(bed) = granpack::sim::pour_scene::bed_region(scene) {
         out.push_str(&format!("the bed is analysed in the region {bed}\n"));
     }
     out

@@ -14,7 +14,7 @@
 //!   no deck.
 
 use super::deck::{mindlin_xt, num, Export, ExportError};
-use super::pour::{AxisBoundary, WallSpec};
+use super::pour::{AxisBoundary, Container, Wall, WallSpec};
 use super::scene::{Scene, TangentialModel};
 use super::sizes::RadiusDistribution;
 use std::fmt::Write;
@@ -25,6 +25,11 @@ pub fn lammps_pour(scene: &Scene) -> Result<Export, ExportError> {
     let g = scene.gravity.clone().unwrap_or_default();
     let ins = scene.insertion.as_ref().expect("a pour has an insertion");
     let settle = scene.settle_or_default();
+    let radii = scene
+        .particles
+        .initial_radii(scene.seed)
+        .expect("a validated scene's sizes can be drawn");
+    let largest = radii.iter().copied().fold(0.0, f64::max);
     let law = granular_law(scene);
     let mut d = header(scene);
     let flags: Vec<&str> = b
@@ -70,7 +75,7 @@ fix gravity all gravity {} vector {} {} {}
             wall_style(w)?
         );
     }
-    inside_the_walls(scene)?;
+    inside_the_walls(scene, largest)?;
     let region = (0..3)
         .map(|a| format!("{} {}", num(ins.region_lo_m[a]), num(ins.region_hi_m[a])))
         .collect::<Vec<_>>()
@@ -95,11 +100,10 @@ thermo 0
         num(v[1]),
         num(v[1]),
         num(v[2]),
-        num(0.1 * 2.0 * largest_radius(scene)),
+        num(0.1 * 2.0 * largest),
     );
     let quiet = settle.quiet_steps.max(1);
-    let threshold =
-        settle.kinetic_energy_over_mgd * mean_mass_kg(scene) * g.g_m_s2 * mean_diameter_m(scene);
+    let threshold = super::pour_scene::quiet_energy_j(scene, &radii);
     let _ = write!(
         d,
         "variable k loop {}
@@ -181,27 +185,24 @@ fn wall_style(w: &WallSpec) -> Result<String, ExportError> {
 /// wall; `fix pour` takes the whole region (a block or a cylinder) and tests overlaps with
 /// spheres only. The deck is the same pour only when every point of the region that a centre
 /// can take is at least the largest radius inside every wall.
-fn inside_the_walls(scene: &Scene) -> Result<(), ExportError> {
+fn inside_the_walls(scene: &Scene, largest_m: f64) -> Result<(), ExportError> {
     let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let b = scene.container.as_ref().expect("a pour has a box");
+    let skin_m = scene.neighbours.skin_diameters * 2.0 * largest_m;
+    let container = Container::new(b, largest_m, skin_m).expect("a validated pour's box embeds");
+    let walls: Vec<Wall> = scene
+        .walls
+        .iter()
+        .map(|w| Wall::new(w, &container))
+        .collect();
     let (lo, hi) = (ins.region_lo_m, ins.region_hi_m);
-    let r = largest_radius(scene);
     let corners = (0..8).map(|k| [0, 1, 2].map(|a| if k >> a & 1 == 0 { lo[a] } else { hi[a] }));
-    let clear = |p: [f64; 3]| {
-        scene.walls.iter().all(|w| match w {
-            WallSpec::Plane { point_m, normal } => {
-                let n =
-                    (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
-                (0..3)
-                    .map(|a| (p[a] - point_m[a]) * normal[a] / n)
-                    .sum::<f64>()
-                    >= r
-            }
-            WallSpec::Cylinder {
-                centre_m, radius_m, ..
-            } => (p[0] - centre_m[0]).hypot(p[1] - centre_m[1]) <= radius_m - r,
-        })
-    };
     // Planes and a disc are convex: the region is clear when its corners are.
+    let clear = |p: [f64; 3]| {
+        walls
+            .iter()
+            .all(|w| w.gap(&container.to_internal(p)).0 >= largest_m)
+    };
     if corners.into_iter().all(clear) {
         Ok(())
     } else {
@@ -236,27 +237,6 @@ fn diameters(scene: &Scene) -> Result<String, ExportError> {
 /// LAMMPS seeds are positive 31-bit integers.
 fn lammps_seed(seed: u64) -> u64 {
     1 + seed % 2_147_483_646
-}
-
-fn drawn_radii(scene: &Scene) -> Vec<f64> {
-    scene
-        .particles
-        .initial_radii(scene.seed)
-        .expect("a validated scene's sizes can be drawn")
-}
-
-fn largest_radius(scene: &Scene) -> f64 {
-    drawn_radii(scene).into_iter().fold(0.0, f64::max)
-}
-
-fn mean_diameter_m(scene: &Scene) -> f64 {
-    let r = drawn_radii(scene);
-    2.0 * r.iter().sum::<f64>() / r.len() as f64
-}
-
-fn mean_mass_kg(scene: &Scene) -> f64 {
-    let r = drawn_radii(scene);
-    scene.particles.density_kg_m3 * super::schedule::spheres_volume_m3(&r) / r.len() as f64
 }
 
 /// The deck's opening comments: what it is, how to run it, the scene, and what differs.

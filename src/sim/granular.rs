@@ -134,9 +134,6 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         let gravity = scene.gravity.clone().unwrap_or_default();
         let insertion = scene.insertion.clone().expect("a pour has an insertion");
         let settle = scene.settle_or_default();
-        let n = radii.len() as f64;
-        let mean_diameter = 2.0 * radii.iter().sum::<f64>() / n;
-        let mean_mass = scene.particles.density_kg_m3 * spheres_volume_m3(&radii) / n;
         sim.schedule = GrowthSchedule::fixed(
             radii.len(),
             container.cube_edge_m,
@@ -144,6 +141,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             spheres_volume_m3(&radii),
         );
         sim.total_steps = settle.max_steps;
+        let quiet_energy_j = super::pour_scene::quiet_energy_j(scene, &radii);
         sim.pour = Some(Box::new(PourWorld {
             walls: scene
                 .walls
@@ -161,10 +159,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             inserted: 0,
             insertion,
             rng: ChaCha8Rng::seed_from_u64(scene.seed),
-            quiet_energy_j: settle.kinetic_energy_over_mgd
-                * mean_mass
-                * gravity.g_m_s2
-                * mean_diameter,
+            quiet_energy_j,
             settle,
             quiet_since: None,
             settled: false,

@@ -19,6 +19,7 @@ pub mod output;
 pub mod placement;
 pub mod pour;
 mod pour_checks;
+pub mod pour_scene;
 pub mod regime;
 pub mod scene;
 pub mod schedule;

@@ -119,7 +119,7 @@ pub fn write_snapshot(
         "scene": scene,
     });
     if milestone.is_none() {
-        if let Some(bed) = super::pour::bed_region(scene).filter(|_| scene.is_pour()) {
+        if let Some(bed) = super::pour_scene::bed_region(scene).filter(|_| scene.is_pour()) {
             meta["bed_region"] = json!(bed);
             meta["bed_region_note"] = json!("the region that holds the settled bed, in the analyser's region syntax: the filled part from the floor to the free surface less 2 d");
         }

@@ -143,7 +143,7 @@ fn thick_enough(scene: &crate::sim::Scene, bed: &crate::analysis::region::Region
     };
     let d = 2.0 * scene.particles.radius_m;
     let need = margin.resolve(d) + BED_MIN_THICKNESS_D * d;
-    match crate::sim::pour::deepest_bed_m(scene, axis) {
+    match crate::sim::pour_scene::deepest_bed_m(scene, axis) {
         Some(deepest) if deepest < need => bail!(
             "the pour's {} spheres make a bed at most {:.2} d deep (at φ 0.64), and its region {bed} needs {:.2} d: pour more spheres, or give {}",
             scene.particles.count,

@@ -302,12 +302,12 @@ impl Sweep {
     }
 
     /// The analysis every run gets: the given settings, and for a pour without `--region`
-    /// the bed's region ([`crate::sim::pour::bed_region`]), so that the bed, not the mostly
+    /// the bed's region ([`crate::sim::pour_scene::bed_region`]), so that the bed, not the mostly
     /// empty box, is measured.
     pub fn effective_analysis(&self) -> AnalysisSettings {
         let mut a = self.analysis.clone();
         if self.base.is_pour() && a.region.is_none() {
-            a.region = crate::sim::pour::bed_region(&self.base).and_then(|r| r.parse().ok());
+            a.region = crate::sim::pour_scene::bed_region(&self.base).and_then(|r| r.parse().ok());
         }
         a
     }
@@ -385,6 +385,7 @@ impl Sweep {
             &dir.join("metrics.csv"),
             &String::from_utf8(w.into_inner()?)?,
         )?;
+        let (models, restitutions, grow_every) = self.dimensions();
         let record = StudyRecord {
             granpack_version: env!("CARGO_PKG_VERSION").to_string(),
             engine: self.engine.name().to_string(),
@@ -395,15 +396,10 @@ impl Sweep {
                 }
             },
             threads: rayon::current_num_threads(),
-            models: self
-                .dimensions()
-                .0
-                .iter()
-                .map(|m| m.name().to_string())
-                .collect(),
-            restitutions: self.dimensions().1,
+            models: models.iter().map(|m| m.name().to_string()).collect(),
+            restitutions,
             frictions: self.frictions.clone(),
-            grow_every: self.dimensions().2,
+            grow_every,
             seeds: (0..self.seeds).map(|k| self.base.seed + k).collect(),
             base_scene: self.base.clone(),
             analysis: serde_json::to_value(analysis)?,
