@@ -28,6 +28,11 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         summary: "2000 frictional spheres of 2 mm (μ 0.5) poured into a cylinder of 12 d diameter with a floor, run until at rest",
         toml: include_str!("scenes/pour-cylinder.toml"),
     },
+    BuiltinScene {
+        name: "pour-lammps",
+        summary: "LAMMPS examples/pour: 3000 spheres of diameter 1 (lj units read as SI) poured onto a floor with gran/hooke/history 2000 NULL 50 NULL 0.5 0, run until at rest",
+        toml: include_str!("scenes/pour-lammps.toml"),
+    },
 ];
 
 /// The built-in scene called `name`, if there is one.

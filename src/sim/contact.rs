@@ -293,6 +293,83 @@ impl Tangential for HistoryFriction {
     }
 }
 
+/// LAMMPS' `tangential mindlin` (`pair_style granular`, `gran_sub_mod_tangential.cpp`,
+/// `GranSubModTangentialMindlin::calculate_forces`, after Luding, Granular Matter 10 (2008)
+/// 235, eq. 17, and Thornton et al., Powder Technology 223 (2013) 30, eq. 18), friction
+/// coefficient μ:
+///
+/// 1. when ξ has a part along n (|ξ·n|·k_t > 1e-10·μ|F_n|), ξ is projected onto the contact
+///    plane *and rescaled to its former length* — before the step's displacement is added;
+/// 2. ξ += v_tr·dt;
+/// 3. F_t = −k_t ξ − γ_t v_tr, damping included;
+/// 4. if |F_t| > μ|F_n| the contact slides: F_t ← F_t·μ|F_n|/|F_t| and ξ keeps only the
+///    elastic part of the capped force, ξ = −(F_t + γ_t v_tr)/k_t.
+///
+/// k_t = 8G*√(R*δ) and γ_t are those of [`HistoryFriction`] (the deck's `xt` makes LAMMPS'
+/// damping the same), so the two policies differ only in the order of rotation and
+/// increment, the rescaling, and what the Coulomb test sees; |F_n| is the normal force with
+/// its damping, as in both engines. This is the law `granpack export lammps` writes for
+/// friction, so a scene with it runs the same physics on both engines.
+#[derive(Clone, Copy, Debug)]
+pub struct MindlinFriction {
+    /// Friction coefficient μ (dimensionless).
+    pub mu: f64,
+}
+
+/// LAMMPS' threshold for rotating the history into the new contact plane (`EPSILON` in
+/// `gran_sub_mod_tangential.cpp`).
+const MINDLIN_FRAME_EPSILON: f64 = 1e-10;
+
+impl Tangential for MindlinFriction {
+    const ACTIVE: bool = true;
+    const NAME: &'static str = "mindlin";
+    #[inline(always)]
+    fn force(
+        &self,
+        en: [f64; 3],
+        vtr: [f64; 3],
+        kt: f64,
+        gammat: f64,
+        normal_force_n: f64,
+        dt: f64,
+        shear: &mut [f64; 3],
+    ) -> ([f64; 3], bool) {
+        let len = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let limit = self.mu * normal_force_n.abs();
+        let along = shear[0] * en[0] + shear[1] * en[1] + shear[2] * en[2];
+        if along.abs() * kt > MINDLIN_FRAME_EPSILON * limit {
+            let before = len(shear);
+            for c in 0..3 {
+                shear[c] -= along * en[c];
+            }
+            let after = len(shear);
+            let scale = if after > 0.0 { before / after } else { 0.0 };
+            for c in 0..3 {
+                shear[c] *= scale;
+            }
+        }
+        for c in 0..3 {
+            shear[c] += vtr[c] * dt;
+        }
+        let damping = [-gammat * vtr[0], -gammat * vtr[1], -gammat * vtr[2]];
+        let mut ft = [0, 1, 2].map(|c| -kt * shear[c] + damping[c]);
+        let magnitude = len(&ft);
+        if magnitude <= limit {
+            return (ft, false);
+        }
+        if len(shear) != 0.0 {
+            let ratio = limit / magnitude;
+            for c in 0..3 {
+                ft[c] *= ratio;
+                shear[c] = -(ft[c] - damping[c]) / kt;
+            }
+        } else {
+            ft = [0.0; 3];
+        }
+        (ft, true)
+    }
+}
+
 /// The contact law between identical spheres of the current radius, with the
 /// radius-dependent factors precomputed once per growth event.
 #[derive(Clone, Copy, Debug)]
@@ -531,6 +608,44 @@ mod tests {
         }
         // Coincident centres: the full cross-section, finite.
         assert!((Sjkr { k_j_m3: 1.0 }.attraction(r, 0.0, 2.0 * r) - PI * r * r).abs() < 1e-20);
+    }
+
+    #[test]
+    fn mindlin_rotates_with_rescaling_then_adds_and_caps_the_damped_force() {
+        let law = MindlinFriction { mu: 0.5 };
+        let en = [0.0, 0.0, 1.0];
+        // A stored displacement tilted out of the plane: projected and rescaled to its length
+        // 5e-6 before the step adds v_tr·dt = 1e-6 along x.
+        let mut shear = [3e-6, 0.0, 4e-6];
+        let (kt, gammat, dt) = (1e3, 0.0, 1e-6);
+        let (ft, slid) = law.force(en, [1.0, 0.0, 0.0], kt, gammat, 1.0, dt, &mut shear);
+        assert!(!slid);
+        assert!(
+            (shear[0] - 6e-6).abs() < 1e-18 && shear[2] == 0.0,
+            "{shear:?}"
+        );
+        assert!((ft[0] + kt * 6e-6).abs() < 1e-15);
+        // LIGGGHTS' history adds first and projects without rescaling: 4e-6.
+        let mut liggghts = [3e-6, 0.0, 4e-6];
+        HistoryFriction { mu: 0.5 }.force(en, [1.0, 0.0, 0.0], kt, gammat, 1.0, dt, &mut liggghts);
+        assert!((liggghts[0] - 4e-6).abs() < 1e-18);
+        // Sliding: the damped force is capped at μ|F_n|, the history keeps its elastic part.
+        let mut shear = [2e-3, 0.0, 0.0];
+        let (vtr, gammat) = ([0.5, 0.0, 0.0], 0.2);
+        let (ft, slid) = law.force(en, vtr, kt, gammat, 1.0, dt, &mut shear);
+        assert!(slid);
+        let elastic = kt * (2e-3 + 0.5e-6);
+        let total = elastic + gammat * 0.5;
+        assert!((ft[0] + 0.5).abs() < 1e-12, "{ft:?}");
+        assert!(
+            (shear[0] - (0.5 - gammat * 0.5) / kt).abs() < 1e-15,
+            "{shear:?}"
+        );
+        assert!(total > 0.5);
+        // μ = 0: no tangential force at all.
+        let mut shear = [1e-6, 0.0, 0.0];
+        let (ft, _) = MindlinFriction { mu: 0.0 }.force(en, vtr, kt, gammat, 1.0, dt, &mut shear);
+        assert_eq!(ft, [0.0; 3]);
     }
 
     #[test]

@@ -188,11 +188,23 @@ fn data_file(
     d
 }
 
+/// Whether `engine` has a deck for the contact model `model` in a pour (`pour`) or growth
+/// scene: LAMMPS has no simplified JKR, and the Hooke law is written for LAMMPS pours only.
+pub fn model_has_deck(model: ContactModel, pour: bool, engine: Engine) -> Result<(), ExportError> {
+    match model {
+        ContactModel::Hooke if !(pour && engine == Engine::Lammps) => Err(ExportError::Unsupported(
+            "scenes with contact.model = \"hooke\" other than pours to LAMMPS (gran/hooke/history)",
+        )),
+        ContactModel::HertzSjkr | ContactModel::HertzSjkr2 if engine == Engine::Lammps => {
+            Err(ExportError::Cohesive(model))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// The scene's files for `engine`.
 pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
-    if engine == Engine::Lammps && scene.contact.model != ContactModel::Hertz {
-        return Err(ExportError::Cohesive(scene.contact.model));
-    }
+    model_has_deck(scene.contact.model, scene.is_pour(), engine)?;
     if scene.is_pour() {
         return match engine {
             Engine::Lammps => super::export_pour::lammps_pour(scene),
@@ -272,12 +284,14 @@ fn segments(
 }
 
 fn lammps_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
-    let frictional = scene.contact.tangential == TangentialModel::History;
+    let frictional = scene.contact.tangential.frictional();
     let polydisperse = s.polydisperse_volume_m3.is_some();
     let mut caveats = vec![
         "granpack skips integrating while every sphere is at rest and none touches (exact: the kick and drift would add zeros); LAMMPS integrates every step",
     ];
-    if frictional {
+    if scene.contact.tangential == TangentialModel::Mindlin {
+        caveats.push("friction: the scene's tangential mindlin is LAMMPS' (k_t = 8G*a, damping xt = sqrt(2(1-nu)/(2-nu)) times the normal one): the same law on both engines");
+    } else if frictional {
         caveats.push("friction: LAMMPS' tangential mindlin (k_t = 8G*a as LIGGGHTS' history, damping xt = sqrt(2(1-nu)/(2-nu)) times the normal one, which is LIGGGHTS' gamma_t) rotates the stored displacement and rescales it to keep its length, tests the whole tangential force including damping against mu|F_n| and keeps only its elastic part when sliding; granpack follows LIGGGHTS (projection without rescaling, Coulomb test on the elastic part, damping only while sticking)");
     } else {
         caveats.push("LAMMPS' tangential model is mandatory: linear_nohistory with zero stiffness and damping adds exactly no force");
@@ -419,21 +433,21 @@ fn event_runs(
 }
 
 fn liggghts_deck(scene: &Scene, s: &GrowthSchedule, dumps: &[(String, u64, f64)]) -> String {
-    let mut d = header(
-        Engine::Liggghts,
-        scene,
-        s,
-        &[
-            "granpack skips integrating while every sphere is at rest and none touches (exact); LIGGGHTS integrates every step",
-            "on growth steps LIGGGHTS lets pairs across the periodic boundary see the partner's old radius for one step (an artefact granpack does not have)",
-            "the diameter comes from the step (closed form), so the growth LIGGGHTS applies at the start of every run changes nothing and the final volume fraction is the target, not the study's overshoot (0.8072 for grow_every 50)",
-        ],
-    );
+    let mut caveats = vec![
+        "granpack skips integrating while every sphere is at rest and none touches (exact); LIGGGHTS integrates every step",
+        "on growth steps LIGGGHTS lets pairs across the periodic boundary see the partner's old radius for one step (an artefact granpack does not have)",
+        "the diameter comes from the step (closed form), so the growth LIGGGHTS applies at the start of every run changes nothing and the final volume fraction is the target, not the study's overshoot (0.8072 for grow_every 50)",
+    ];
+    if scene.contact.tangential_in_effect() == TangentialModel::Mindlin {
+        caveats.push("friction: LIGGGHTS has no tangential mindlin (LAMMPS' rotation and rescaling of the history, Coulomb test on the damped force); the deck uses its tangential history, granpack's history policy");
+    }
+    let mut d = header(Engine::Liggghts, scene, s, &caveats);
     let m = &scene.material;
     let cohesion = match scene.contact.model {
         ContactModel::Hertz => "",
         ContactModel::HertzSjkr => " cohesion sjkr",
         ContactModel::HertzSjkr2 => " cohesion sjkr2",
+        ContactModel::Hooke => unreachable!("hooke scenes have no LIGGGHTS deck"),
     };
     let _ = write!(
         d,
@@ -459,7 +473,7 @@ fix m3 all property/global coefficientRestitution peratomtypepair 1 {}
             num(scene.contact.cohesion_energy_density_j_m3)
         );
     }
-    let frictional = scene.contact.tangential == TangentialModel::History;
+    let frictional = scene.contact.tangential.frictional();
     if frictional {
         let _ = writeln!(
             d,

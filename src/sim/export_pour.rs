@@ -1,12 +1,14 @@
 //! A pour scene as a LAMMPS deck: the box with its boundary flags (`create_box`, no data file),
-//! the spheres' law as `pair_style granular` (as the growth export writes it), each wall as a
-//! `fix wall/gran granular` with the same law, `fix gravity`, `fix pour` in the insertion
+//! the spheres' law as `pair_style granular` (as the growth export writes it) or, for the Hooke
+//! law, `gran/hooke/history`, each wall as a `fix wall/gran` with the same law, `fix gravity`, `fix pour` in the insertion
 //! region, and a settling loop that writes `settled.dump`.
 //!
 //! What LAMMPS does its own way (the deck's header says so too):
 //! - `fix pour` picks its own random positions and insertion times (a new batch each time the
 //!   previous one has fallen through the region), so the two engines' beds agree in their
 //!   statistics, not sphere by sphere;
+//! - it adds to the insertion velocity the speed of a fall from the region's top, which a
+//!   scene does only with `insertion.fallen_from_top`;
 //! - its settling test uses the translational kinetic energy (`ke`), granpack's includes
 //!   rotation;
 //! - its wall lever arm is r − δ/2 as granpack's, and `zcylinder` is centred on the z axis, so
@@ -30,7 +32,15 @@ pub fn lammps_pour(scene: &Scene) -> Result<Export, ExportError> {
         .initial_radii(scene.seed)
         .expect("a validated scene's sizes can be drawn");
     let largest = radii.iter().copied().fold(0.0, f64::max);
-    let law = granular_law(scene);
+    gravity_down(scene)?;
+    if scene.contact.hooke().is_some()
+        && scene.contact.tangential_in_effect() == TangentialModel::Mindlin
+    {
+        return Err(ExportError::Unsupported(
+            "Hooke pours with tangential mindlin (gran/hooke/history's friction is the history law; use contact.tangential = \"history\")",
+        ));
+    }
+    let law = PairLaw::of(scene);
     let mut d = header(scene);
     let flags: Vec<&str> = b
         .boundary
@@ -54,13 +64,13 @@ newton off
 comm_modify vel yes
 region box block {box_args} units box
 create_box 1 box
-pair_style granular
-pair_coeff * * {law}
+{}
 timestep {}
 fix integrate all nve/sphere
 fix gravity all gravity {} vector {} {} {}
 ",
         flags.join(" "),
+        law.pair_lines(),
         num(scene.growth.timestep_s),
         num(g.g_m_s2),
         num(g.direction[0]),
@@ -70,8 +80,9 @@ fix gravity all gravity {} vector {} {} {}
     for (k, w) in scene.walls.iter().enumerate() {
         let _ = writeln!(
             d,
-            "fix wall_{} all wall/gran granular {law} {}",
+            "fix wall_{} all wall/gran {} {}",
             k + 1,
+            law.wall_law(),
             wall_style(w)?
         );
     }
@@ -85,7 +96,7 @@ fix gravity all gravity {} vector {} {} {}
     let _ = write!(
         d,
         "region insertion block {region} units box
-fix pour all pour {} 1 {} region insertion diam {} dens {rho} {rho} vel {} {} {} {} {}
+fix pour all pour {} 1 {} region insertion diam {} dens {rho} {rho} vol {} 50 vel {} {} {} {} {}
 compute_modify thermo_temp dynamic/dof yes
 neighbor {} bin
 neigh_modify delay 0
@@ -95,6 +106,7 @@ thermo 0
         scene.particles.count,
         lammps_seed(scene.seed),
         diameters(scene)?,
+        num(volume_fraction_per_batch(scene)),
         num(v[0]),
         num(v[0]),
         num(v[1]),
@@ -128,23 +140,65 @@ write_dump all custom settled.dump id type x y z vx vy vz radius omegax omegay o
     })
 }
 
-/// The spheres' contact law in `pair_style granular` words (also each wall's).
-fn granular_law(scene: &Scene) -> String {
-    let m = &scene.material;
-    let tangential = match scene.contact.tangential_in_effect() {
-        TangentialModel::History => format!(
-            "mindlin NULL {} {}",
-            num(mindlin_xt(m.poisson_ratio)),
-            num(scene.contact.friction_coefficient)
-        ),
-        TangentialModel::None => "linear_nohistory 0.0 0.0".to_string(),
-    };
-    format!(
-        "hertz/material {} {} {} damping coeff_restitution tangential {tangential}",
-        num(m.youngs_modulus_pa),
-        num(m.restitution),
-        num(m.poisson_ratio)
-    )
+/// The spheres' contact law in LAMMPS words, for the pair style and each wall.
+enum PairLaw {
+    /// `pair_style granular` with these `pair_coeff` words (Hertz on the material).
+    Granular(String),
+    /// `gran/hooke/history` with these arguments: k_n k_t γ_n γ_t μ dampflag.
+    HookeHistory(String),
+}
+
+impl PairLaw {
+    fn of(scene: &Scene) -> PairLaw {
+        let c = &scene.contact;
+        let mu = match c.tangential_in_effect() {
+            TangentialModel::None => 0.0,
+            _ => c.friction_coefficient,
+        };
+        if let Some(h) = c.hooke() {
+            // dampflag 0 switches LAMMPS' tangential damping off whatever γ_t says.
+            let dampflag = u8::from(h.gamma_t_per_s > 0.0);
+            return PairLaw::HookeHistory(format!(
+                "{} {} {} {} {} {dampflag}",
+                num(h.kn_n_m),
+                num(h.kt_n_m),
+                num(h.gamma_n_per_s),
+                num(h.gamma_t_per_s),
+                num(mu)
+            ));
+        }
+        let m = &scene.material;
+        let tangential = match c.tangential_in_effect() {
+            TangentialModel::History | TangentialModel::Mindlin => format!(
+                "mindlin NULL {} {}",
+                num(mindlin_xt(m.poisson_ratio)),
+                num(mu)
+            ),
+            TangentialModel::None => "linear_nohistory 0.0 0.0".to_string(),
+        };
+        PairLaw::Granular(format!(
+            "hertz/material {} {} {} damping coeff_restitution tangential {tangential}",
+            num(m.youngs_modulus_pa),
+            num(m.restitution),
+            num(m.poisson_ratio)
+        ))
+    }
+
+    fn pair_lines(&self) -> String {
+        match self {
+            PairLaw::Granular(w) => format!("pair_style granular\npair_coeff * * {w}"),
+            PairLaw::HookeHistory(a) => {
+                format!("pair_style gran/hooke/history {a}\npair_coeff * *")
+            }
+        }
+    }
+
+    fn wall_law(&self) -> String {
+        match self {
+            PairLaw::Granular(w) => format!("granular {w}"),
+            PairLaw::HookeHistory(a) => format!("hooke/history {a}"),
+        }
+    }
 }
 
 /// A wall as `fix wall/gran`'s wall style and arguments.
@@ -234,6 +288,55 @@ fn diameters(scene: &Scene) -> Result<String, ExportError> {
     }
 }
 
+/// `fix pour` inserts along −z only (in 3-d it stops with "Gravity must point in -z").
+fn gravity_down(scene: &Scene) -> Result<(), ExportError> {
+    let g = scene.gravity.clone().unwrap_or_default().direction;
+    let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    if (g[0] / norm).abs() < 1e-9 && (g[1] / norm).abs() < 1e-9 && g[2] < 0.0 {
+        Ok(())
+    } else {
+        Err(ExportError::Unsupported(
+            "pours whose gravity does not point along −z (fix pour inserts along −z only)",
+        ))
+    }
+}
+
+/// `fix pour`'s `vol` that makes each of its insertions the scene's batch. fix pour inserts
+/// int(vol·V/v₁) spheres each time, with V the region's volume and v₁ the largest sphere's
+/// volume (`one`, `range`) or the mean over the `poly` fractions (`fix_pour.cpp`; LAMMPS 22
+/// Jul 2025 prints "Particle insertion: N every M steps", which the LAMMPS tests check); half
+/// a sphere more keeps the truncation from dropping one.
+fn volume_fraction_per_batch(scene: &Scene) -> f64 {
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let p = &scene.particles;
+    let batch = if ins.batch == 0 { p.count } else { ins.batch };
+    let side = |a: usize| ins.region_hi_m[a] - ins.region_lo_m[a];
+    let volume = side(0) * side(1) * side(2);
+    let cube = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let one = match &p.radius_distribution {
+        RadiusDistribution::Uniform { max_m, .. } => cube(*max_m),
+        RadiusDistribution::Discrete { radii_m, fractions } => radii_m
+            .iter()
+            .zip(fractions)
+            .map(|(r, f)| f * cube(*r))
+            .sum(),
+        _ => cube(p.radius_m),
+    };
+    (batch as f64 + 0.5) * one / volume
+}
+
+/// The steps between `fix pour`'s insertions: the time a sphere takes to fall through the
+/// region from its top at the insertion speed, t = (−v_z − √(v_z² + 2gΔz))/(−g), rounded
+/// (`fix_pour.cpp`).
+fn lammps_insertion_interval(scene: &Scene) -> u64 {
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let g = -scene.gravity.clone().unwrap_or_default().g_m_s2;
+    let vz = ins.velocity_m_s[2];
+    let dz = ins.region_hi_m[2] - ins.region_lo_m[2];
+    let t = (-vz - (vz * vz - 2.0 * g * dz).sqrt()) / g;
+    (t / scene.growth.timestep_s + 0.5) as u64
+}
+
 /// LAMMPS seeds are positive 31-bit integers.
 fn lammps_seed(seed: u64) -> u64 {
     1 + seed % 2_147_483_646
@@ -251,11 +354,26 @@ fn header(scene: &Scene) -> String {
         let _ = writeln!(h, "#   {line}");
     }
     h.push_str("#\n# Not reproduced here:\n");
+    let friction = match scene.contact.hooke() {
+        None if scene.contact.tangential_in_effect() != TangentialModel::History => None,
+        None => Some("friction: LAMMPS' tangential mindlin rotates and rescales the stored displacement and tests the damped force against the Coulomb limit; granpack follows LIGGGHTS' tangential history"),
+        Some(h) if h.gamma_t_per_s > 0.0 => Some("friction with tangential damping: gran/hooke/history tests the damped tangential force against the Coulomb limit, granpack's history the elastic part (the same law when the tangential damping is 0)"),
+        Some(_) => None,
+    };
+    let ins = scene.insertion.as_ref().expect("a pour has an insertion");
+    let (theirs, ours) = (lammps_insertion_interval(scene), ins.every_steps);
+    let interval = (ins.batch != 0 && ins.batch < scene.particles.count && theirs != ours)
+        .then(|| format!("fix pour inserts a batch every {theirs} steps (the time a sphere takes to fall through the region), the scene every {ours} (insertion.every_steps)"));
     for c in [
-        "fix pour chooses its own random positions and insertion times (a batch each time the last has fallen through the region): the beds agree in their statistics, not sphere by sphere",
-        "the settling test uses the translational kinetic energy (ke); granpack's includes rotation",
-        "friction: LAMMPS' tangential mindlin rotates and rescales the stored displacement and tests the damped force against the Coulomb limit; granpack follows LIGGGHTS' tangential history",
-    ] {
+        Some("fix pour chooses its own random positions (the same batches): the beds agree in their statistics, not sphere by sphere"),
+        interval.as_deref(),
+        (!ins.fallen_from_top).then_some("fix pour adds to the insertion velocity the speed of a fall from the top of the region, √(2g(z_top − z)); this scene inserts every sphere at insertion.velocity_m_s (insertion.fallen_from_top = true gives fix pour's rule)"),
+        Some("the settling test uses the translational kinetic energy (ke); granpack's includes rotation"),
+        friction,
+    ]
+    .into_iter()
+    .flatten()
+    {
         let _ = writeln!(h, "# - {c}");
     }
     h.push_str("#\n");

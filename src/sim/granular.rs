@@ -24,13 +24,11 @@
 //! half-box segments on two threads when there are two), so each particle's sum, and the
 //! bits, do not depend on the thread count.
 
-use super::contact::{
-    damping_beta, effective_shear_modulus_pa, hertz_time_s, rayleigh_time_s, Cohesion, Damping,
-    Tangential,
-};
+use super::contact::{rayleigh_time_s, Cohesion, Tangential};
 use super::diagnostics::{
     BlowUp, Diagnostics, StageCounters, WARN_DT_OVER_HERTZ, WARN_DT_OVER_RAYLEIGH,
 };
+use super::normal::NormalLaw;
 use super::pour::{place_batch, Container, Insertion, Settle, Wall, SETTLE_CHECK_EVERY};
 use super::scene::Scene;
 use super::schedule::{sphere_volume, spheres_volume_m3, GrowthSchedule};
@@ -43,19 +41,15 @@ use rustc_hash::FxHashMap;
 use std::time::{Duration, Instant};
 
 /// Growing spheres of individual radii in a periodic cube, with the contact law compiled in.
-pub struct GranularSimulation<D: Damping, C: Cohesion, T: Tangential> {
+pub struct GranularSimulation<N: NormalLaw, C: Cohesion, T: Tangential> {
     pub schedule: GrowthSchedule,
     pub timestep_s: f64,
     pub density_kg_m3: f64,
-    /// Y* of two identical spheres, Pa.
-    pub y_eff_pa: f64,
-    /// G* of two identical spheres, Pa.
-    pub g_eff_pa: f64,
+    /// Young's modulus and Poisson ratio of the material (the Rayleigh check; unused by a law
+    /// of given stiffnesses).
     youngs_pa: f64,
     poisson: f64,
-    /// −2√(5/6)β (0 when elastic).
-    damping_factor: f64,
-    pub damping: D,
+    pub normal: N,
     pub cohesion: C,
     pub tangential: T,
     skin_diameters: f64,
@@ -119,10 +113,10 @@ struct PourWorld {
     last_wall_contacts: u64,
 }
 
-impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
+impl<N: NormalLaw, C: Cohesion, T: Tangential> GranularSimulation<N, C, T> {
     /// A pour of `scene` (validated, [`Scene::is_pour`]) for spheres of `radii` (id order, m),
     /// with its first batch inserted.
-    pub fn new_pour(scene: &Scene, laws: (D, C, T), radii: Vec<f64>) -> Result<Self, BlowUp> {
+    pub fn new_pour(scene: &Scene, laws: (N, C, T), radii: Vec<f64>) -> Result<Self, BlowUp> {
         let mut sim = GranularSimulation::new(scene, laws, Vec::new(), Vec::new(), Vec::new());
         let largest = radii.iter().copied().fold(0.0f64, f64::max);
         let skin_m = scene.neighbours.skin_diameters * 2.0 * largest;
@@ -195,10 +189,11 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         pour.inserted += k;
         pour.wall_shear
             .resize(pour.inserted * pour.walls.len(), [0.0; 3]);
-        let v = pour.insertion.velocity_m_s;
+        let (ins, region, g) = (&pour.insertion, pour.region, pour.gravity_m_s2);
         self.ids.extend(first_id..first_id + k as u32);
+        self.velocities
+            .extend(placed.iter().map(|&x| ins.velocity_at(x, region, g)));
         self.positions.extend(placed);
-        self.velocities.extend(std::iter::repeat_n(v, k));
         for a in [
             &mut self.angular_velocities,
             &mut self.forces,
@@ -311,7 +306,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
     /// in this order; angular velocities zero).
     pub fn new(
         scene: &Scene,
-        laws: (D, C, T),
+        laws: (N, C, T),
         radii: Vec<f64>,
         positions: Vec<[f64; 3]>,
         velocities: Vec<[f64; 3]>,
@@ -321,20 +316,13 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         assert_eq!(velocities.len(), n);
         assert_eq!(radii.len(), n);
         let m = &scene.material;
-        let (damping, cohesion, tangential) = laws;
+        let (normal, cohesion, tangential) = laws;
         let mut sim = GranularSimulation {
             timestep_s: scene.growth.timestep_s,
             density_kg_m3: scene.particles.density_kg_m3,
-            y_eff_pa: super::contact::effective_modulus_pa(m.youngs_modulus_pa, m.poisson_ratio),
-            g_eff_pa: effective_shear_modulus_pa(m.youngs_modulus_pa, m.poisson_ratio),
             youngs_pa: m.youngs_modulus_pa,
             poisson: m.poisson_ratio,
-            damping_factor: if D::ACTIVE {
-                -2.0 * (5.0f64 / 6.0).sqrt() * damping_beta(m.restitution)
-            } else {
-                0.0
-            },
-            damping,
+            normal,
             cohesion,
             tangential,
             skin_diameters: scene.neighbours.skin_diameters,
@@ -658,13 +646,8 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         }
         let list = &self.list;
         let law = Law {
-            constants: (
-                self.y_eff_pa,
-                self.g_eff_pa,
-                self.damping_factor,
-                self.timestep_s,
-            ),
-            policies: (self.damping, self.cohesion, self.tangential),
+            timestep_s: self.timestep_s,
+            policies: (self.normal, self.cohesion, self.tangential),
         };
         let bodies = Bodies {
             positions: &self.positions,
@@ -732,18 +715,25 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         (v, w)
     }
 
+    /// dt over the Rayleigh time (NaN for a law without a material) and over the collision
+    /// time of the normal law at relative speed twice `max_speed`.
     fn timestep_ratios(&self, max_speed: f64) -> (f64, f64) {
-        // The smallest spheres have the shortest Rayleigh and Hertz times.
+        // The smallest spheres have the shortest Rayleigh and collision times.
         let r = self.smallest_radius_m;
         let dt = self.timestep_s;
-        let rayleigh = dt / rayleigh_time_s(r, self.density_kg_m3, self.youngs_pa, self.poisson);
-        let hertz = if max_speed > 0.0 {
+        let rayleigh = match self.normal.material_modulus_pa() {
+            Some(_) => dt / rayleigh_time_s(r, self.density_kg_m3, self.youngs_pa, self.poisson),
+            None => f64::NAN,
+        };
+        let collision = if max_speed > 0.0 {
             let m = self.density_kg_m3 * sphere_volume(r);
-            dt / hertz_time_s(m / 2.0, r / 2.0, self.y_eff_pa, 2.0 * max_speed)
+            dt / self
+                .normal
+                .collision_time_s(m / 2.0, r / 2.0, 2.0 * max_speed)
         } else {
             0.0
         };
-        (rayleigh, hertz)
+        (rayleigh, collision)
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.
@@ -762,7 +752,8 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
         }
         if hertz > WARN_DT_OVER_HERTZ {
             w.push(super::diagnostics::SimWarning::new(super::diagnostics::WarningKind::HertzTime, format!(
-                "dt/T_Hertz = {hertz:.3} > {WARN_DT_OVER_HERTZ} for the smallest spheres with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
+                "dt/T_{} = {hertz:.3} > {WARN_DT_OVER_HERTZ} for the smallest spheres with contacts (step {}, volume fraction {:.4}): fewer than 10 steps per collision",
+                N::COLLISION,
                 self.step,
                 self.volume_fraction()
             )));
@@ -792,9 +783,7 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             contacts += 1;
             sum_overlap += delta / radsum;
             max_overlap = max_overlap.max(delta / radsum);
-            // ∫k_n δ dδ = (2/5)(4/3)Y*√R* δ^(5/2).
-            elastic +=
-                0.4 * 4.0 / 3.0 * self.y_eff_pa * rstar.sqrt() * delta * delta * delta.sqrt();
+            elastic += self.normal.elastic_energy_j(delta, rstar);
         }
         let (v, w) = self.velocities_full_step();
         let (mut kinetic, mut rotational, mut max_speed_sq) = (0.0, 0.0, 0.0f64);
@@ -849,9 +838,11 @@ impl<D: Damping, C: Cohesion, T: Tangential> GranularSimulation<D, C, T> {
             diagnostics.friction_work_j = Some(self.friction_work_j);
         }
         // The regime bounds are calibrated on identical spheres (docs/physics.md).
-        if self.schedule.polydisperse_volume_m3.is_none() {
+        // They are Hertz's: a law of given stiffnesses has no regime bounds.
+        let material = self.normal.material_modulus_pa();
+        if let (None, Some(y_eff_pa)) = (self.schedule.polydisperse_volume_m3, material) {
             let regime = super::regime::Regime {
-                y_eff_pa: self.y_eff_pa,
+                y_eff_pa,
                 density_kg_m3: self.density_kg_m3,
                 timestep_s: self.timestep_s,
                 cohesive: C::ACTIVE,
@@ -948,15 +939,15 @@ struct PairForce {
     work_j: f64,
 }
 
-/// The force of listed pair `k` (LIGGGHTS `normal_model_hertz.h` and the policies of
-/// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`.
+/// The force of listed pair `k` (the policies of [`super::normal`] and [`super::contact`]; see
+/// the module's stage 4), updating its tangential history `shear`.
 #[inline]
-fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
+fn pair_force<N: NormalLaw, C: Cohesion, T: Tangential>(
     b: &Bodies,
     list: &VerletList,
     k: usize,
-    constants: (f64, f64, f64, f64),
-    (damping, cohesion, tangential): (D, C, T),
+    dt: f64,
+    (normal, cohesion, tangential): (N, C, T),
     shear: &mut [f64; 3],
 ) -> PairForce {
     let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
@@ -991,14 +982,14 @@ fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
         rstar,
         mstar,
         dv,
-        levers: (ri - 0.5 * delta, rj - 0.5 * delta),
+        levers: (normal.lever_m(ri, delta), normal.lever_m(rj, delta)),
         spins: (&b.angular_velocities[i], &b.angular_velocities[j]),
     };
     let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);
     let mut out = contact_force(
         &touch,
-        constants,
-        (damping, cohesion, tangential),
+        dt,
+        (normal, cohesion, tangential),
         attraction,
         shear,
     );
@@ -1009,7 +1000,7 @@ fn pair_force<D: Damping, C: Cohesion, T: Tangential>(
 /// One contact's geometry and motion: the unit normal `en` (towards the owner), the overlap δ
 /// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms from
 /// each centre to the contact point (m) and the two angular velocities (rad/s). A wall is a
-/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, lever 0.
+/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, its lever 0.
 struct Touch<'a> {
     en: [f64; 3],
     delta: f64,
@@ -1020,24 +1011,21 @@ struct Touch<'a> {
     spins: (&'a [f64; 3], &'a [f64; 3]),
 }
 
-/// The force of one contact on its owner (LIGGGHTS `normal_model_hertz.h` and the policies of
+/// The force of one contact on its owner (the policies of [`super::normal`] and
 /// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`;
 /// `attraction(F_n)` is the cohesive force subtracted from the normal force.
 #[inline(always)]
-fn contact_force<D: Damping, C: Cohesion, T: Tangential>(
+fn contact_force<N: NormalLaw, C: Cohesion, T: Tangential>(
     t: &Touch,
-    (y, g, dfac, dt): (f64, f64, f64, f64),
-    (_damping, _cohesion, tangential): (D, C, T),
+    dt: f64,
+    (normal, _cohesion, tangential): (N, C, T),
     attraction: impl Fn(f64) -> f64,
     shear: &mut [f64; 3],
 ) -> PairForce {
-    let (en, delta, dv, mstar) = (t.en, t.delta, t.dv, t.mstar);
-    let sqrtval = (t.rstar * delta).sqrt();
-    let mut fnormal = 4.0 / 3.0 * y * sqrtval * delta;
+    let (en, delta, dv) = (t.en, t.delta, t.dv);
     let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
-    if D::ACTIVE {
-        fnormal -= dfac * (2.0 * y * sqrtval * mstar).sqrt() * vn;
-    }
+    let law = normal.contact(delta, t.rstar, t.mstar, vn);
+    let fnormal = law.force_n;
     let f = fnormal - attraction(fnormal);
     let mut out = PairForce {
         touching: true,
@@ -1058,12 +1046,7 @@ fn contact_force<D: Damping, C: Cohesion, T: Tangential>(
             dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
             dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
         ];
-        let kt = 8.0 * g * sqrtval;
-        let gammat = if D::ACTIVE {
-            dfac * (kt * mstar).sqrt()
-        } else {
-            0.0
-        };
+        let (kt, gammat) = (law.kt_n_m, law.gammat_kg_s);
         let (ft, slid) = tangential.force(en, vtr, kt, gammat, fnormal, dt, shear);
         if slid {
             out.slid = true;
@@ -1082,10 +1065,10 @@ fn contact_force<D: Damping, C: Cohesion, T: Tangential>(
     out
 }
 
-/// The contact law of a force evaluation: Y*, G*, the damping factor and dt, and the policies.
-struct Law<D, C, T> {
-    constants: (f64, f64, f64, f64),
-    policies: (D, C, T),
+/// The contact law of a force evaluation: its policies and the timestep.
+struct Law<N, C, T> {
+    timestep_s: f64,
+    policies: (N, C, T),
 }
 
 /// What a segment's pairs add to the diagnostics.
@@ -1100,10 +1083,10 @@ struct Tally {
 /// The forces and torques of the listed pairs `range` added to `forces` and `torques`, whose
 /// first row is particle `offset` (every particle of the segment's pairs lies in it), in pair
 /// order; `shear` holds the range's tangential histories.
-fn segment<D: Damping, C: Cohesion, T: Tangential>(
+fn segment<N: NormalLaw, C: Cohesion, T: Tangential>(
     b: &Bodies,
     list: &VerletList,
-    law: &Law<D, C, T>,
+    law: &Law<N, C, T>,
     range: std::ops::Range<usize>,
     (forces, torques, offset): (&mut [[f64; 3]], &mut [[f64; 3]], usize),
     shear: &mut [[f64; 3]],
@@ -1115,7 +1098,7 @@ fn segment<D: Damping, C: Cohesion, T: Tangential>(
             b,
             list,
             k,
-            law.constants,
+            law.timestep_s,
             law.policies,
             &mut shear[k - start],
         );
@@ -1151,12 +1134,12 @@ fn segment<D: Damping, C: Cohesion, T: Tangential>(
 const WALL_BLOCK: usize = 1024;
 
 /// The wall forces (each wall as a sphere of infinite radius and mass at rest: R* = r_i,
-/// m* = m_i, lever r_i − δ/2, no cohesion; LAMMPS `fix wall/gran`) and gravity m_i·g, added
+/// m* = m_i, the normal law's lever, no cohesion; LAMMPS `fix wall/gran`) and gravity m_i·g, added
 /// to each sphere after its pair forces. Every sphere's additions are its own, in wall order,
 /// so blocks of spheres run on any thread with the same bits.
-fn walls_and_gravity<D: Damping, C: Cohesion, T: Tangential>(
+fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
     b: &Bodies,
-    law: &Law<D, C, T>,
+    law: &Law<N, C, T>,
     pour: &mut PourWorld,
     forces: &mut [[f64; 3]],
     torques: &mut [[f64; 3]],
@@ -1189,10 +1172,10 @@ fn walls_and_gravity<D: Damping, C: Cohesion, T: Tangential>(
                         rstar: r,
                         mstar: b.masses[i],
                         dv: b.velocities[i],
-                        levers: (r - 0.5 * delta, 0.0),
+                        levers: (law.policies.0.lever_m(r, delta), 0.0),
                         spins: (&b.angular_velocities[i], &spin_of_a_wall),
                     };
-                    let p = contact_force(&touch, law.constants, law.policies, |_| 0.0, slot);
+                    let p = contact_force(&touch, law.timestep_s, law.policies, |_| 0.0, slot);
                     tally.contacts += 1;
                     tally.worst = tally.worst.max(delta / r);
                     if p.slid {

@@ -4,7 +4,9 @@
 //! scene's data (`scene.rs`) because those last checks need the schedule, which is built from
 //! a scene.
 
-use super::scene::{ContactModel, Scene, SceneError, MAX_ALPHA_START, MAX_ALPHA_TARGET};
+use super::scene::{
+    Contact, ContactModel, Scene, SceneError, HOOKE_KEYS, MAX_ALPHA_START, MAX_ALPHA_TARGET,
+};
 use crate::setting::Setting;
 use std::path::Path;
 
@@ -95,6 +97,7 @@ impl Scene {
                 pt.initial_speed_m_s
             ));
         }
+        p.extend(self.contact_law_problems());
         let m = &self.material;
         positive(&mut p, "material.youngs_modulus_pa", m.youngs_modulus_pa);
         if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
@@ -110,7 +113,7 @@ impl Scene {
             ));
         }
         let c = &self.contact;
-        if c.model != ContactModel::Hertz
+        if matches!(c.model, ContactModel::HertzSjkr | ContactModel::HertzSjkr2)
             && !(c.cohesion_energy_density_j_m3.is_finite()
                 && c.cohesion_energy_density_j_m3 >= 0.0)
         {
@@ -215,22 +218,83 @@ impl Scene {
         p
     }
 
-    /// The timestep against the Rayleigh time of the smallest spheres, and the initial speed
-    /// against their radius.
+    /// The Hooke law's keys: all of them with `model = "hooke"` (which needs k_n and γ_n,
+    /// and takes nothing from the material), none without it.
+    fn contact_law_problems(&self) -> Vec<String> {
+        let c = &self.contact;
+        let mut p = Vec::new();
+        let values = c.hooke_values();
+        if c.model != ContactModel::Hooke {
+            for (key, v) in HOOKE_KEYS.iter().zip(values) {
+                if v.is_some() {
+                    p.push(format!("{key} is a parameter of contact.model = \"hooke\" and has no effect with \"{}\": leave it out, or set the model", c.model.name()));
+                }
+            }
+            return p;
+        }
+        for (k, (key, v)) in HOOKE_KEYS.iter().zip(values).enumerate() {
+            match v {
+                None if k < 2 => p.push(format!(
+                    "{key} is missing: contact.model = \"hooke\" takes its stiffness (N/m) and damping rate (1/s) from contact.normal_stiffness_n_m and contact.normal_damping_per_s"
+                )),
+                Some(x) if !(x.is_finite() && x >= 0.0 && (k != 0 || x > 0.0)) => p.push(format!(
+                    "{key} = {x}: expected a finite value {}",
+                    if k == 0 { "> 0" } else { "≥ 0" }
+                )),
+                _ => {}
+            }
+        }
+        let (m, reference) = (&self.material, super::scene::Material::default());
+        for (key, given, default) in [
+            (
+                "youngs_modulus_pa",
+                m.youngs_modulus_pa,
+                reference.youngs_modulus_pa,
+            ),
+            ("poisson_ratio", m.poisson_ratio, reference.poisson_ratio),
+            ("restitution", m.restitution, reference.restitution),
+        ] {
+            if given != default {
+                p.push(format!(
+                    "material.{key} = {given} has no effect with contact.model = \"hooke\", whose stiffness and damping are contact.normal_stiffness_n_m and contact.normal_damping_per_s: leave it out"
+                ));
+            }
+        }
+        if c.cohesion_energy_density_j_m3 != Contact::default().cohesion_energy_density_j_m3 {
+            p.push("contact.cohesion_energy_density_j_m3 has no effect with contact.model = \"hooke\" (no cohesion): leave it out".into());
+        }
+        p
+    }
+
+    /// The timestep against the contact time of the smallest spheres (the Rayleigh time of a
+    /// Hertz material, the half period of a Hooke spring), and the initial speed against
+    /// their radius.
     fn timestep_problems(&self, smallest: f64) -> Vec<String> {
         let (pt, m, g) = (&self.particles, &self.material, &self.growth);
         let mut p = Vec::new();
-        let t_r = super::contact::rayleigh_time_s(
-            smallest,
-            pt.density_kg_m3,
-            m.youngs_modulus_pa,
-            m.poisson_ratio,
-        );
-        if g.timestep_s > t_r {
-            p.push(format!(
+        if let Some(hooke) = self.contact.hooke() {
+            use super::normal::NormalLaw;
+            let mass = pt.density_kg_m3 * super::schedule::sphere_volume(smallest);
+            let t_c = hooke.collision_time_s(mass / 2.0, smallest / 2.0, 0.0);
+            if g.timestep_s > t_c / 10.0 {
+                p.push(format!(
+                    "growth.timestep_s = {:e} is more than a tenth of the Hooke contact time of the smallest spheres ({:e} s, π/√(k_n/m* − γ_n²/4)): a collision would take fewer than 10 steps (LAMMPS advises about 50)",
+                    g.timestep_s, t_c
+                ));
+            }
+        } else {
+            let t_r = super::contact::rayleigh_time_s(
+                smallest,
+                pt.density_kg_m3,
+                m.youngs_modulus_pa,
+                m.poisson_ratio,
+            );
+            if g.timestep_s > t_r {
+                p.push(format!(
                 "growth.timestep_s = {:e} exceeds the Rayleigh time of the smallest initial spheres ({:e} s): the contact stiffness cannot be integrated (the reference uses dt/T_Rayleigh = 0.4)",
                 g.timestep_s, t_r
             ));
+            }
         }
         if pt.initial_speed_m_s * g.timestep_s > smallest {
             p.push(format!(

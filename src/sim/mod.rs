@@ -15,6 +15,7 @@ pub mod export;
 mod export_pour;
 pub mod granular;
 mod load;
+pub mod normal;
 pub mod output;
 pub mod placement;
 pub mod pour;
@@ -35,9 +36,10 @@ pub use schedule::{GrowthSchedule, Milestone};
 use crate::frame::SimBox;
 use contact::{
     effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, Frictionless, HistoryFriction,
-    NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
+    MindlinFriction, NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
 };
 use granular::GranularSimulation;
+use normal::{Hertz, NormalLaw};
 use scene::TangentialModel;
 use std::time::Instant;
 
@@ -135,7 +137,7 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
     }
 }
 
-impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C, T> {
+impl<N: NormalLaw, C: Cohesion, T: Tangential> Stepper for GranularSimulation<N, C, T> {
     fn step(&mut self) -> Result<bool, BlowUp> {
         GranularSimulation::step(self)
     }
@@ -185,7 +187,13 @@ impl<D: Damping, C: Cohesion, T: Tangential> Stepper for GranularSimulation<D, C
             "monodisperse"
         };
         let scene = if self.is_pour() { "/pour" } else { "" };
-        format!("hertz/{}/{}/{}/{sizes}{scene}", D::NAME, C::NAME, T::NAME)
+        format!(
+            "{}/{}/{}/{}/{sizes}{scene}",
+            N::NAME,
+            N::DAMPING,
+            C::NAME,
+            T::NAME
+        )
     }
     fn closed_energy_budget(&self) -> bool {
         !C::ACTIVE && !T::ACTIVE && !self.is_pour()
@@ -221,7 +229,8 @@ pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, 
 /// Whether `scene` runs the reference study's kernel ([`Simulation`]): identical spheres
 /// without friction (μ = 0 included, [`scene::Contact::tangential_in_effect`]).
 pub fn uses_reference_kernel(scene: &Scene) -> bool {
-    scene.particles.radius_distribution.is_monodisperse()
+    scene.contact.model != ContactModel::Hooke
+        && scene.particles.radius_distribution.is_monodisperse()
         && scene.contact.tangential_in_effect() == TangentialModel::None
 }
 
@@ -285,6 +294,7 @@ pub fn build_with_radii(
         (ContactModel::HertzSjkr2, false) => {
             make(scene, y, Viscoelastic::new(e), Sjkr2 { k_j_m3: k }, x, v, o)
         }
+        (ContactModel::Hooke, _) => unreachable!("hooke scenes run the granular engine"),
     }
 }
 
@@ -316,9 +326,9 @@ fn granular_with_policies(
     radii: Vec<f64>,
     start: Start,
 ) -> Result<Box<dyn Stepper>, BlowUp> {
-    fn launch<D: Damping, C: Cohesion, T: Tangential>(
+    fn launch<N: NormalLaw, C: Cohesion, T: Tangential>(
         scene: &Scene,
-        laws: (D, C, T),
+        laws: (N, C, T),
         r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
@@ -327,20 +337,26 @@ fn granular_with_policies(
             Start::Pour => Box::new(GranularSimulation::new_pour(scene, laws, r)?),
         })
     }
-    fn with_tangential<D: Damping, C: Cohesion>(
+    fn with_tangential<N: NormalLaw, C: Cohesion>(
         scene: &Scene,
-        d: D,
+        n: N,
         c: C,
         r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
         match scene.contact.tangential_in_effect() {
-            TangentialModel::None => launch(scene, (d, c, Frictionless), r, start),
+            TangentialModel::None => launch(scene, (n, c, Frictionless), r, start),
             TangentialModel::History => {
                 let t = HistoryFriction {
                     mu: scene.contact.friction_coefficient,
                 };
-                launch(scene, (d, c, t), r, start)
+                launch(scene, (n, c, t), r, start)
+            }
+            TangentialModel::Mindlin => {
+                let t = MindlinFriction {
+                    mu: scene.contact.friction_coefficient,
+                };
+                launch(scene, (n, c, t), r, start)
             }
         }
     }
@@ -350,12 +366,18 @@ fn granular_with_policies(
         r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
+        let m = &scene.material;
+        let n = Hertz::on_material(m.youngs_modulus_pa, m.poisson_ratio, d);
         let k = scene.contact.cohesion_energy_density_j_m3;
         match scene.contact.model {
-            ContactModel::Hertz => with_tangential(scene, d, NoCohesion, r, start),
-            ContactModel::HertzSjkr => with_tangential(scene, d, Sjkr { k_j_m3: k }, r, start),
-            ContactModel::HertzSjkr2 => with_tangential(scene, d, Sjkr2 { k_j_m3: k }, r, start),
+            ContactModel::Hertz => with_tangential(scene, n, NoCohesion, r, start),
+            ContactModel::HertzSjkr => with_tangential(scene, n, Sjkr { k_j_m3: k }, r, start),
+            ContactModel::HertzSjkr2 => with_tangential(scene, n, Sjkr2 { k_j_m3: k }, r, start),
+            ContactModel::Hooke => unreachable!("a hooke scene has its own law"),
         }
+    }
+    if let Some(hooke) = scene.contact.hooke() {
+        return with_tangential(scene, hooke, NoCohesion, radii, start);
     }
     let e = scene.material.restitution;
     if e >= 1.0 {

@@ -129,6 +129,10 @@ pub struct Insertion {
     pub every_steps: u64,
     /// Initial velocity of every inserted sphere, m/s.
     pub velocity_m_s: [f64; 3],
+    /// Whether each sphere also gets the speed of a fall from the region's top (its face
+    /// against gravity) to where it is placed, as LAMMPS `fix pour` gives it: the batch
+    /// arrives as a stream that left the top together ([`Insertion::velocity_at`]).
+    pub fallen_from_top: bool,
 }
 
 impl Default for Insertion {
@@ -139,11 +143,36 @@ impl Default for Insertion {
             batch: 0,
             every_steps: 10_000,
             velocity_m_s: [0.0; 3],
+            fallen_from_top: false,
         }
     }
 }
 
 impl Insertion {
+    /// The velocity of a sphere inserted at `x` in `region` (corners, the same frame), m/s:
+    /// `velocity_m_s`, and with `fallen_from_top` its component u along gravity ĝ replaced by
+    /// √(u² + 2 g s), s = ĝ·x − min over the corners c of ĝ·c, the depth below the region's
+    /// top (LAMMPS `fix_pour.cpp`: v_z = −√(v_z² + 2g(z_top − z)) for gravity along −z).
+    pub fn velocity_at(
+        &self,
+        x: [f64; 3],
+        region: ([f64; 3], [f64; 3]),
+        gravity_m_s2: [f64; 3],
+    ) -> [f64; 3] {
+        let v = self.velocity_m_s;
+        let g = (0..3).map(|a| gravity_m_s2[a].powi(2)).sum::<f64>().sqrt();
+        if !self.fallen_from_top || g == 0.0 {
+            return v;
+        }
+        let unit = gravity_m_s2.map(|c| c / g);
+        let depth: f64 = (0..3)
+            .map(|a| unit[a] * x[a] - (unit[a] * region.0[a]).min(unit[a] * region.1[a]))
+            .sum();
+        let u = (0..3).map(|a| v[a] * unit[a]).sum::<f64>();
+        let faster = (u * u + 2.0 * g * depth.max(0.0)).sqrt();
+        [0, 1, 2].map(|a| v[a] + unit[a] * (faster - u))
+    }
+
     /// Spheres per batch for `count` spheres in all.
     pub fn batch_size(&self, count: usize) -> usize {
         if self.batch == 0 {
@@ -411,6 +440,33 @@ pub fn place_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fallen_from_top_is_fix_pours_velocity() {
+        let region = ([-9.0, -9.0, 10.0], [9.0, 9.0, 15.0]);
+        let mut ins = Insertion {
+            velocity_m_s: [0.1, 0.0, -0.5],
+            ..Insertion::default()
+        };
+        let x = [1.0, 2.0, 12.0];
+        assert_eq!(
+            ins.velocity_at(x, region, [0.0, 0.0, -9.81]),
+            ins.velocity_m_s
+        );
+        ins.fallen_from_top = true;
+        // fix_pour.cpp: v_z = −√(v_z² + 2g(z_top − z)); the sideways components stay.
+        let v = ins.velocity_at(x, region, [0.0, 0.0, -9.81]);
+        let expect = -(0.25f64 + 2.0 * 9.81 * 3.0).sqrt();
+        assert_eq!(v[..2], [0.1, 0.0]);
+        assert!((v[2] - expect).abs() < 1e-14, "{v:?}");
+        // Gravity along +x: the top is the face at x = −9, the depth x + 9.
+        let v = ins.velocity_at(x, region, [2.0, 0.0, 0.0]);
+        assert!(
+            (v[0] - (0.01f64 + 2.0 * 2.0 * 10.0).sqrt()).abs() < 1e-14,
+            "{v:?}"
+        );
+        assert_eq!(v[1..], [0.0, -0.5]);
+    }
 
     fn pp_f(lz: f64) -> BoxSettings {
         BoxSettings {

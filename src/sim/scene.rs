@@ -5,6 +5,7 @@
 //! (the original study; docs/reference.md §2), so an empty scene *is* the
 //! reference study.
 
+pub use super::normal::Hooke;
 pub use super::pour::{BoxSettings, Gravity, Insertion, Settle, WallSpec};
 pub use super::sizes::RadiusDistribution;
 use crate::named::named_choices;
@@ -87,36 +88,87 @@ pub enum ContactModel {
     HertzSjkr,
     /// `… cohesion sjkr2`: F_coh = −k·2π(2R*)δ.
     HertzSjkr2,
+    /// LAMMPS `pair_style gran/hooke/history`: the linear spring–dashpot with given
+    /// stiffnesses and damping rates ([`Contact::hooke`]), no cohesion.
+    Hooke,
 }
 
 named_choices!(ContactModel, "contact model", [
     Hertz => "hertz",
     HertzSjkr => "hertz+sjkr",
     HertzSjkr2 => "hertz+sjkr2",
+    Hooke => "hooke",
 ]);
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Contact {
-    /// "hertz" | "hertz+sjkr" | "hertz+sjkr2"
+    /// "hertz" | "hertz+sjkr" | "hertz+sjkr2" | "hooke"
     pub model: ContactModel,
     /// Cohesion energy density k, J/m³ (used by the sJKR models only).
     pub cohesion_energy_density_j_m3: f64,
-    /// `"none"` (frictionless, the study) or `"history"` (LIGGGHTS `tangential history`:
-    /// a Mindlin spring on the accumulated tangential displacement, Coulomb-limited, with
-    /// particle rotation).
+    /// `"none"` (frictionless, the study), `"history"` (LIGGGHTS `tangential history`: a
+    /// Mindlin spring on the accumulated tangential displacement, Coulomb-limited, with
+    /// particle rotation) or `"mindlin"` (LAMMPS `tangential mindlin`, the same spring with
+    /// LAMMPS' rotation of the history and Coulomb test).
     pub tangential: TangentialModel,
-    /// Coulomb friction coefficient μ (dimensionless, ≥ 0), used by `tangential = "history"`.
+    /// Coulomb friction coefficient μ (dimensionless, ≥ 0), used by `history` and `mindlin`.
     pub friction_coefficient: f64,
+    /// `model = "hooke"` only: normal stiffness k_n, N/m (LAMMPS `Kn`). Required by it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal_stiffness_n_m: Option<f64>,
+    /// `model = "hooke"` only: normal damping rate γ_n, 1/s; the damping force is m*γ_n v_n
+    /// (LAMMPS `gamma_n`). Required by it (0 = elastic).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal_damping_per_s: Option<f64>,
+    /// `model = "hooke"` only: tangential stiffness k_t, N/m; (2/7)k_n when absent (LAMMPS
+    /// `Kt` NULL).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangential_stiffness_n_m: Option<f64>,
+    /// `model = "hooke"` only: tangential damping rate γ_t, 1/s; γ_n/2 when absent (LAMMPS
+    /// `gamma_t` NULL). 0 is LAMMPS' `dampflag` 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangential_damping_per_s: Option<f64>,
 }
 
+/// The keys of the linear spring–dashpot, as the scene spells them.
+pub const HOOKE_KEYS: [&str; 4] = [
+    "contact.normal_stiffness_n_m",
+    "contact.normal_damping_per_s",
+    "contact.tangential_stiffness_n_m",
+    "contact.tangential_damping_per_s",
+];
+
 impl Contact {
-    /// The tangential law the physics needs. `history` with μ = 0 caps every tangential force
+    /// The four Hooke values as given, in [`HOOKE_KEYS`] order.
+    pub fn hooke_values(&self) -> [Option<f64>; 4] {
+        [
+            self.normal_stiffness_n_m,
+            self.normal_damping_per_s,
+            self.tangential_stiffness_n_m,
+            self.tangential_damping_per_s,
+        ]
+    }
+
+    /// The linear spring–dashpot of `model = "hooke"`, with LAMMPS' defaults for the
+    /// tangential values; `None` without a stiffness and a damping rate (a validated hooke
+    /// scene has both).
+    pub fn hooke(&self) -> Option<Hooke> {
+        let (kn, gamma_n) = (self.normal_stiffness_n_m?, self.normal_damping_per_s?);
+        Some(Hooke {
+            kn_n_m: kn,
+            kt_n_m: self.tangential_stiffness_n_m.unwrap_or(kn * 2.0 / 7.0),
+            gamma_n_per_s: gamma_n,
+            gamma_t_per_s: self.tangential_damping_per_s.unwrap_or(0.5 * gamma_n),
+        })
+    }
+
+    /// The tangential law the physics needs. Friction with μ = 0 caps every tangential force
     /// at μ|F_n| = 0 and never turns a sphere: it is the frictionless law exactly, and runs as
     /// `none`, so that the scene gives the same bytes whichever way it is spelled.
     pub fn tangential_in_effect(&self) -> TangentialModel {
         match self.tangential {
-            TangentialModel::History if self.friction_coefficient == 0.0 => TangentialModel::None,
+            t if t.frictional() && self.friction_coefficient == 0.0 => TangentialModel::None,
             t => t,
         }
     }
@@ -132,9 +184,23 @@ pub enum TangentialModel {
     None,
     /// `tangential history` with Coulomb friction.
     History,
+    /// LAMMPS' `tangential mindlin`: the history rotated and rescaled, the damped force
+    /// against the Coulomb limit ([`super::contact::MindlinFriction`]).
+    Mindlin,
 }
 
-named_choices!(TangentialModel, "tangential model", [None => "none", History => "history"]);
+impl TangentialModel {
+    /// Whether the law has Coulomb friction (every model but `none`).
+    pub fn frictional(self) -> bool {
+        self != TangentialModel::None
+    }
+}
+
+named_choices!(TangentialModel, "tangential model", [
+    None => "none",
+    History => "history",
+    Mindlin => "mindlin",
+]);
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -253,6 +319,10 @@ impl Default for Contact {
             cohesion_energy_density_j_m3: 3e5,
             tangential: TangentialModel::None,
             friction_coefficient: 0.5,
+            normal_stiffness_n_m: None,
+            normal_damping_per_s: None,
+            tangential_stiffness_n_m: None,
+            tangential_damping_per_s: None,
         }
     }
 }
@@ -352,6 +422,13 @@ impl Scene {
             }],
             insertion: Some(Insertion::default()),
             settle: Some(Settle::default()),
+            contact: Contact {
+                normal_stiffness_n_m: Some(0.0),
+                normal_damping_per_s: Some(0.0),
+                tangential_stiffness_n_m: Some(0.0),
+                tangential_damping_per_s: Some(0.0),
+                ..Contact::default()
+            },
             ..Scene::default()
         }
     }
@@ -466,9 +543,9 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("max_m"), "{e}");
-        let e = Scene::from_toml("t", "", &["contact.tangential=mindlin".into()]).unwrap_err();
+        let e = Scene::from_toml("t", "", &["contact.tangential=coulomb".into()]).unwrap_err();
         assert!(
-            e.to_string().contains("mindlin") && e.to_string().contains("history"),
+            e.to_string().contains("coulomb") && e.to_string().contains("mindlin"),
             "{e}"
         );
         let e = Scene::from_toml("t", "", &["contact.friction_coefficient=-1".into()]).unwrap_err();

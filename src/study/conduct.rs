@@ -87,17 +87,10 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
             crate::sim::export::export(&sweep.base, crate::sim::export::Engine::Lammps)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", Setting::Engine.with("lammps")))?;
         }
-        if let Some(m) = sweep
-            .dimensions()
-            .0
-            .iter()
-            .find(|m| **m != ContactModel::Hertz)
-        {
-            bail!(
-                "{}: {}",
-                Setting::Engine.with("lammps"),
-                crate::sim::export::ExportError::Cohesive(*m)
-            );
+        for &m in &sweep.dimensions().0 {
+            let pour = sweep.base.is_pour();
+            crate::sim::export::model_has_deck(m, pour, crate::sim::export::Engine::Lammps)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", Setting::Engine.with("lammps")))?;
         }
         let program = launcher.first().unwrap_or(first);
         if !super::program_found(program) {

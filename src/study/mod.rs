@@ -121,7 +121,8 @@ pub struct RunPoint {
 
 impl RunPoint {
     /// Folder name, e.g. `hertz+sjkr_e0.5_every50_seed2`, with `_mu0.5` after the restitution
-    /// when the run has friction.
+    /// when the run has friction. A Hooke law's restitution follows from its stiffness and
+    /// damping, which the sweep does not vary: its name has none (`hooke_mu0.5_seed1`).
     pub fn name(&self) -> String {
         let friction = if self.friction > 0.0 {
             format!("_mu{}", self.friction)
@@ -133,10 +134,14 @@ impl RunPoint {
         } else {
             format!("_every{}", self.grow_every)
         };
+        let restitution = if self.model == ContactModel::Hooke {
+            String::new()
+        } else {
+            format!("_e{}", self.restitution)
+        };
         format!(
-            "{}_e{}{friction}{growth}_seed{}",
+            "{}{restitution}{friction}{growth}_seed{}",
             self.model.name(),
-            self.restitution,
             self.seed
         )
     }
@@ -232,12 +237,16 @@ impl Sweep {
                         for k in 0..self.seeds {
                             let mut scene = self.base.clone();
                             scene.contact.model = model;
-                            scene.material.restitution = restitution;
+                            if model != ContactModel::Hooke {
+                                scene.material.restitution = restitution;
+                            }
                             if let Some(mu) = mu {
-                                scene.contact.tangential = if mu > 0.0 {
-                                    TangentialModel::History
-                                } else {
-                                    TangentialModel::None
+                                // A frictional scene keeps its own law; μ > 0 turns on history.
+                                let own = self.base.contact.tangential;
+                                scene.contact.tangential = match (mu > 0.0, own.frictional()) {
+                                    (false, _) => TangentialModel::None,
+                                    (true, true) => own,
+                                    (true, false) => TangentialModel::History,
                                 };
                                 scene.contact.friction_coefficient = mu;
                             }
@@ -256,11 +265,13 @@ impl Sweep {
                             }
                             let friction = match scene.contact.tangential {
                                 TangentialModel::None => 0.0,
-                                TangentialModel::History => scene.contact.friction_coefficient,
+                                TangentialModel::History | TangentialModel::Mindlin => {
+                                    scene.contact.friction_coefficient
+                                }
                             };
                             points.push(RunPoint {
                                 model,
-                                restitution,
+                                restitution: recorded_restitution(&scene),
                                 friction,
                                 grow_every,
                                 seed: scene.seed,
@@ -277,8 +288,10 @@ impl Sweep {
     /// The models, restitutions and growth intervals swept, the defaults filled in (an empty
     /// list means the defaults of the scene's kind; see the fields).
     pub fn dimensions(&self) -> (Vec<ContactModel>, Vec<f64>, Vec<u64>) {
+        // A Hooke scene's law is its own stiffnesses: the growth defaults would replace it.
+        let own_law = self.base.is_pour() || self.base.contact.model == ContactModel::Hooke;
         let pour = self.base.is_pour();
-        let or = |given: &[ContactModel], growth: &[ContactModel], own| match (given, pour) {
+        let or = |given: &[ContactModel], growth: &[ContactModel], own| match (given, own_law) {
             ([], true) => vec![own],
             ([], false) => growth.to_vec(),
             (g, _) => g.to_vec(),
@@ -288,7 +301,7 @@ impl Sweep {
             &conduct::DEFAULT_MODELS,
             self.base.contact.model,
         );
-        let restitutions = match (&self.restitutions[..], pour) {
+        let restitutions = match (&self.restitutions[..], own_law) {
             ([], true) => vec![self.base.material.restitution],
             ([], false) => conduct::DEFAULT_RESTITUTIONS.to_vec(),
             (g, _) => g.to_vec(),
@@ -1015,4 +1028,18 @@ fn write_run_table(dir: &Path, analysis: &AnalysisSettings, rows: &[Vec<String>]
         &dir.join("metrics.csv"),
         &String::from_utf8(w.into_inner()?)?,
     )
+}
+
+/// The restitution a run's record gives: the scene's `material.restitution`, or for a Hooke
+/// law (which has none of its own) that of a head-on collision of two spheres of the nominal
+/// radius, exp(−γ_n t_c/2) ([`crate::sim::normal::Hooke::restitution`]).
+fn recorded_restitution(scene: &Scene) -> f64 {
+    match scene.contact.hooke() {
+        Some(hooke) => {
+            let p = &scene.particles;
+            let mass = p.density_kg_m3 * crate::sim::schedule::sphere_volume(p.radius_m);
+            hooke.restitution(mass / 2.0)
+        }
+        None => scene.material.restitution,
+    }
 }

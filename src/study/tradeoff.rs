@@ -175,7 +175,8 @@ fn read_snapshots(
                 restitution: scene.material.restitution,
                 friction: match scene.contact.tangential {
                     crate::sim::scene::TangentialModel::None => 0.0,
-                    crate::sim::scene::TangentialModel::History => {
+                    crate::sim::scene::TangentialModel::History
+                    | crate::sim::scene::TangentialModel::Mindlin => {
                         scene.contact.friction_coefficient
                     }
                 },

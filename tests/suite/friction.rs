@@ -8,6 +8,7 @@ use granpack::sim::contact::{
     Frictionless, HistoryFriction, NoCohesion, Tangential, Viscoelastic,
 };
 use granpack::sim::granular::GranularSimulation;
+use granpack::sim::normal::{Hertz, NormalLaw};
 use granpack::sim::schedule::sphere_volume;
 use granpack::sim::Scene;
 use rand::{Rng, SeedableRng};
@@ -101,8 +102,13 @@ fn impact<D: Damping, T: Tangential>(
     let c = 0.5 * edge;
     let x = vec![[c - r - gap, c, c], [c + r + gap, c, c]];
     let v = vec![[v_n, v_t, 0.0], [-v_n, -v_t, 0.0]];
-    let mut sim =
-        GranularSimulation::new(scene, (damping, NoCohesion, tangential), vec![r; 2], x, v);
+    let mut sim = GranularSimulation::new(
+        scene,
+        (crate::hertz_of(scene, damping), NoCohesion, tangential),
+        vec![r; 2],
+        x,
+        v,
+    );
     sim.set_angular_velocities(vec![[0.0, 0.0, spins[0]], [0.0, 0.0, spins[1]]]);
     let m = scene.particles.density_kg_m3 * sphere_volume(r);
     let inertia = 0.4 * m * r * r;
@@ -505,7 +511,7 @@ fn angular_momentum_about_the_centre_of_mass_is_conserved() {
     let mut sim = GranularSimulation::new(
         &scene,
         (
-            Viscoelastic::new(0.7),
+            crate::hertz_of(&scene, Viscoelastic::new(0.7)),
             NoCohesion,
             HistoryFriction { mu: 0.5 },
         ),
@@ -519,32 +525,33 @@ fn angular_momentum_about_the_centre_of_mass_is_conserved() {
             .map(|_| [0, 1, 2].map(|_| (rng.random::<f64>() - 0.5) * 500.0))
             .collect(),
     );
-    let angular_momentum = |sim: &GranularSimulation<Viscoelastic, NoCohesion, HistoryFriction>| {
-        let (_, x, v, w, r) = sim.state_by_id();
-        let m: Vec<f64> = r
-            .iter()
-            .map(|&r| GLASS.density * sphere_volume(r))
-            .collect();
-        let total: f64 = m.iter().sum();
-        let com = [0, 1, 2].map(|c| (0..x.len()).map(|i| m[i] * x[i][c]).sum::<f64>() / total);
-        let mut l = [0.0; 3];
-        let mut scale = 0.0;
-        for i in 0..x.len() {
-            let d = [x[i][0] - com[0], x[i][1] - com[1], x[i][2] - com[2]];
-            let p = [m[i] * v[i][0], m[i] * v[i][1], m[i] * v[i][2]];
-            let spin = 0.4 * m[i] * r[i] * r[i];
-            let orbital = [
-                d[1] * p[2] - d[2] * p[1],
-                d[2] * p[0] - d[0] * p[2],
-                d[0] * p[1] - d[1] * p[0],
-            ];
-            for c in 0..3 {
-                l[c] += orbital[c] + spin * w[i][c];
-                scale += orbital[c].abs() + (spin * w[i][c]).abs();
+    let angular_momentum =
+        |sim: &GranularSimulation<Hertz<Viscoelastic>, NoCohesion, HistoryFriction>| {
+            let (_, x, v, w, r) = sim.state_by_id();
+            let m: Vec<f64> = r
+                .iter()
+                .map(|&r| GLASS.density * sphere_volume(r))
+                .collect();
+            let total: f64 = m.iter().sum();
+            let com = [0, 1, 2].map(|c| (0..x.len()).map(|i| m[i] * x[i][c]).sum::<f64>() / total);
+            let mut l = [0.0; 3];
+            let mut scale = 0.0;
+            for i in 0..x.len() {
+                let d = [x[i][0] - com[0], x[i][1] - com[1], x[i][2] - com[2]];
+                let p = [m[i] * v[i][0], m[i] * v[i][1], m[i] * v[i][2]];
+                let spin = 0.4 * m[i] * r[i] * r[i];
+                let orbital = [
+                    d[1] * p[2] - d[2] * p[1],
+                    d[2] * p[0] - d[0] * p[2],
+                    d[0] * p[1] - d[1] * p[0],
+                ];
+                for c in 0..3 {
+                    l[c] += orbital[c] + spin * w[i][c];
+                    scale += orbital[c].abs() + (spin * w[i][c]).abs();
+                }
             }
-        }
-        (l, scale)
-    };
+            (l, scale)
+        };
     let (l0, scale) = angular_momentum(&sim);
     let mut slid = 0;
     for _ in 0..20_000 {
@@ -583,7 +590,7 @@ fn growth_scene(n: usize, mu: f64, skin: f64) -> Scene {
     s
 }
 
-fn run_to_end<D: Damping, C: Cohesion, T: Tangential>(sim: &mut GranularSimulation<D, C, T>) {
+fn run_to_end<N: NormalLaw, C: Cohesion, T: Tangential>(sim: &mut GranularSimulation<N, C, T>) {
     while !sim.finished() {
         sim.step().unwrap();
     }
@@ -603,12 +610,22 @@ fn zero_friction_gives_the_frictionless_trajectory_bit_for_bit() {
     let e = Viscoelastic::new(scene.material.restitution);
     let mut with = GranularSimulation::new(
         &scene,
-        (e, NoCohesion, HistoryFriction { mu: 0.0 }),
+        (
+            crate::hertz_of(&scene, e),
+            NoCohesion,
+            HistoryFriction { mu: 0.0 },
+        ),
         r.clone(),
         x.clone(),
         v.clone(),
     );
-    let mut without = GranularSimulation::new(&scene, (e, NoCohesion, Frictionless), r, x, v);
+    let mut without = GranularSimulation::new(
+        &scene,
+        (crate::hertz_of(&scene, e), NoCohesion, Frictionless),
+        r,
+        x,
+        v,
+    );
     run_to_end(&mut with);
     run_to_end(&mut without);
     let (a, b) = (with.state_by_id(), without.state_by_id());
@@ -653,7 +670,13 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
         let scene = growth_scene(300, 0.0, 0.1);
         let (r, x, v) = initial(&scene);
         let e = Viscoelastic::new(scene.material.restitution);
-        let mut sim = GranularSimulation::new(&scene, (e, NoCohesion, Frictionless), r, x, v);
+        let mut sim = GranularSimulation::new(
+            &scene,
+            (crate::hertz_of(&scene, e), NoCohesion, Frictionless),
+            r,
+            x,
+            v,
+        );
         run_to_end(&mut sim);
         (
             sim.state_by_id(),
@@ -672,7 +695,11 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
         let e = Viscoelastic::new(scene.material.restitution);
         let mut sim = GranularSimulation::new(
             &scene,
-            (e, NoCohesion, HistoryFriction { mu }),
+            (
+                crate::hertz_of(&scene, e),
+                NoCohesion,
+                HistoryFriction { mu },
+            ),
             vec![radius; 300],
             x.clone(),
             v.clone(),

@@ -81,3 +81,12 @@ pub fn rk4_step(x: f64, v: f64, h: f64, accel: impl Fn(f64, f64) -> f64) -> (f64
         v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
     )
 }
+
+/// The Hertz law of `scene`'s material with damping `d`.
+pub fn hertz_of<D: granpack::sim::contact::Damping>(
+    scene: &granpack::sim::Scene,
+    d: D,
+) -> granpack::sim::normal::Hertz<D> {
+    let m = &scene.material;
+    granpack::sim::normal::Hertz::on_material(m.youngs_modulus_pa, m.poisson_ratio, d)
+}

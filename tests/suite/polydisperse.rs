@@ -111,7 +111,13 @@ fn check_forces_against_brute_force<C: Cohesion>(
     }
     let (r, x, v) = initial(&scene);
     let e = Viscoelastic::new(scene.material.restitution);
-    let mut sim = GranularSimulation::new(&scene, (e, cohesion, Frictionless), r, x, v);
+    let mut sim = GranularSimulation::new(
+        &scene,
+        (crate::hertz_of(&scene, e), cohesion, Frictionless),
+        r,
+        x,
+        v,
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
     let mut checks: Vec<u64> = (0..6).map(|_| rng.random_range(1..20_000)).collect();
     checks.extend([19_000, 20_000]);

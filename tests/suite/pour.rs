@@ -12,32 +12,43 @@ const YOUNGS_PA: f64 = 5e6;
 const POISSON: f64 = 0.45;
 const G: f64 = 9.81;
 
-/// One sphere released at rest with its centre at `z0_m` above a floor at z = 0, gravity `g`
-/// (m/s²) at `tilt_deg` from the floor's normal toward +x.
-fn one_sphere(
-    z0_m: f64,
-    restitution: f64,
-    friction: Option<f64>,
-    tilt_deg: f64,
-    dt_s: f64,
-) -> Scene {
-    let (s, c) = tilt_deg.to_radians().sin_cos();
-    let contact = match friction {
+/// A Hertz law on the module's material with restitution e and, with `friction`, LIGGGHTS'
+/// tangential history (the scene's `[material]` and `[contact]`).
+fn hertz(restitution: f64, friction: Option<f64>) -> String {
+    format!(
+        "[material]\nyoungs_modulus_pa = {YOUNGS_PA}\npoisson_ratio = {POISSON}\nrestitution = {restitution}\n[contact]\n{}",
+        tangential(friction)
+    )
+}
+
+/// LAMMPS' linear spring–dashpot with stiffness k_n (N/m) and damping rate γ_n (1/s), the
+/// tangential values LAMMPS' defaults.
+fn hooke(kn_n_m: f64, gamma_n_per_s: f64, friction: Option<f64>) -> String {
+    format!(
+        "[contact]\nmodel = \"hooke\"\nnormal_stiffness_n_m = {kn_n_m}\nnormal_damping_per_s = {gamma_n_per_s}\n{}",
+        tangential(friction)
+    )
+}
+
+fn tangential(friction: Option<f64>) -> String {
+    match friction {
         Some(mu) => format!("tangential = \"history\"\nfriction_coefficient = {mu}"),
         None => String::new(),
-    };
+    }
+}
+
+/// One sphere released at rest with its centre at `z0_m` above a floor at z = 0, with the
+/// contact `law` ([`hertz`], [`hooke`]), gravity `g` (m/s²) at `tilt_deg` from the floor's
+/// normal toward +x.
+fn one_sphere(z0_m: f64, law: &str, tilt_deg: f64, dt_s: f64) -> Scene {
+    let (s, c) = tilt_deg.to_radians().sin_cos();
     let text = format!(
         r#"
 [particles]
 count = 1
 radius_m = {RADIUS_M}
 density_kg_m3 = {DENSITY}
-[material]
-youngs_modulus_pa = {YOUNGS_PA}
-poisson_ratio = {POISSON}
-restitution = {restitution}
-[contact]
-{contact}
+{law}
 [growth]
 timestep_s = {dt_s}
 [box]
@@ -135,11 +146,71 @@ fn apex_after_the_bounce(sim: &mut dyn Stepper) -> f64 {
 /// The rebound height over the drop height at timestep `dt_s`, and the contact ODE's.
 fn rebound(restitution: f64, dt_s: f64) -> (f64, f64) {
     let h = 0.004;
-    let scene = one_sphere(RADIUS_M + h, restitution, None, 0.0, dt_s);
+    let scene = one_sphere(RADIUS_M + h, &hertz(restitution, None), 0.0, dt_s);
     let mut sim = start(&scene);
     let apex = apex_after_the_bounce(sim.as_mut()) - RADIUS_M;
     let v_out = rebound_speed_by_rk4((2.0 * G * h).sqrt(), restitution, dt_s / 1000.0);
     (apex / h, v_out * v_out / (2.0 * G) / h)
+}
+
+/// The Hooke floor's stiffness (N/m): a contact of about a third of a millisecond.
+const HOOKE_KN: f64 = 1000.0;
+
+/// The exit speed of a sphere reaching a Hooke floor at `v_in` (m/s, > 0), in closed form.
+/// With the overlap x, m ẍ = −k x − m γ ẋ + m g is linear: x = x_g + e^(−γt/2)(A cos ωt +
+/// B sin ωt) with x_g = m g/k, ω = √(k/m − γ²/4), A = −x_g, B = (v_in − γx_g/2)/ω. The
+/// contact ends at the first t > 0 where x = 0 again, found by bisection to the last bit.
+fn rebound_speed_hooke(v_in: f64, gamma: f64) -> f64 {
+    let m = mass_kg();
+    let xg = m * G / HOOKE_KN;
+    let omega = (HOOKE_KN / m - 0.25 * gamma * gamma).sqrt();
+    let (a, b) = (-xg, (v_in - 0.5 * gamma * xg) / omega);
+    let x =
+        |t: f64| xg + (-0.5 * gamma * t).exp() * (a * (omega * t).cos() + b * (omega * t).sin());
+    let (mut lo, mut hi) = (
+        0.5 * std::f64::consts::PI / omega,
+        1.5 * std::f64::consts::PI / omega,
+    );
+    assert!(x(lo) > 0.0 && x(hi) < 0.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if x(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    let (c, s) = ((omega * t).cos(), (omega * t).sin());
+    let xdot =
+        (-0.5 * gamma * t).exp() * (-0.5 * gamma * (a * c + b * s) + omega * (b * c - a * s));
+    -xdot
+}
+
+/// As [`rebound`], on a Hooke floor of damping rate γ_n (1/s): the rebound height over the
+/// drop height, and the closed form's.
+fn rebound_hooke(gamma: f64, dt_s: f64) -> (f64, f64) {
+    let h = 0.004;
+    let scene = one_sphere(RADIUS_M + h, &hooke(HOOKE_KN, gamma, None), 0.0, dt_s);
+    let mut sim = start(&scene);
+    let apex = apex_after_the_bounce(sim.as_mut()) - RADIUS_M;
+    let v_out = rebound_speed_hooke((2.0 * G * h).sqrt(), gamma);
+    (apex / h, v_out * v_out / (2.0 * G) / h)
+}
+
+/// Damped rebounds converge to the exact one at first order: the damping force sees the
+/// half-step velocity (as in LIGGGHTS and LAMMPS, whose forces run between the two half
+/// kicks). Checks the gap at `dt`, and that it halves at dt/2.
+fn assert_first_order(law: &str, coarse: f64, fine: f64, exact: f64, worst: f64) {
+    let (gap_coarse, gap_fine) = ((coarse / exact - 1.0).abs(), (fine / exact - 1.0).abs());
+    assert!(
+        gap_coarse < worst,
+        "{law}: rebound {coarse} h, the exact contact says {exact} h"
+    );
+    assert!(
+        (0.4..0.6).contains(&(gap_fine / gap_coarse)),
+        "{law}: gaps {gap_coarse:e} at dt, {gap_fine:e} at dt/2: not first order"
+    );
 }
 
 #[test]
@@ -150,32 +221,45 @@ fn a_sphere_dropped_on_the_floor_rebounds_as_its_contact_law_says() {
         (ratio - 1.0).abs() < 1e-6 && (ode - 1.0).abs() < 1e-9,
         "{ratio} {ode}"
     );
-    // Damped: the damping force sees the half-step velocity (as in LIGGGHTS, whose pair
-    // forces run between the two half kicks), an error of first order in dt: the rebound
-    // converges to the ODE's, the gap halving with the step.
+    let (ratio, exact) = rebound_hooke(0.0, 2e-7);
+    assert!(
+        (ratio - 1.0).abs() < 1e-6 && (exact - 1.0).abs() < 1e-9,
+        "hooke: {ratio} {exact}"
+    );
+    // Damped, against fourth-order Runge–Kutta (Hertz) and the closed form (Hooke, whose γ_n
+    // gives e ≈ 0.5 in the head-on formula, e² ≈ 0.25 h without gravity in the contact).
     let (coarse, ode) = rebound(0.5, 2e-7);
     let (fine, _) = rebound(0.5, 1e-7);
-    let (gap_coarse, gap_fine) = ((coarse / ode - 1.0).abs(), (fine / ode - 1.0).abs());
-    assert!(
-        gap_coarse < 5e-4,
-        "rebound {coarse} h, the ODE says {ode} h"
-    );
-    assert!(
-        (0.4..0.6).contains(&(gap_fine / gap_coarse)),
-        "gaps {gap_coarse:e} at dt, {gap_fine:e} at dt/2: not first order"
-    );
+    assert_first_order("hertz", coarse, fine, ode, 5e-4);
+    let gamma = 2.0 * (HOOKE_KN / mass_kg()).sqrt() * 0.5f64.ln().abs() / std::f64::consts::PI;
+    // Hooke's damping force m γ_n v_n does not vanish at δ = 0: it switches on and off within
+    // a step, an impulse error up to about m γ_n v dt at each end that depends on where in
+    // its step the contact begins. The rebound converges at first order in that sense.
+    for dt in [2e-7, 2e-8] {
+        let (ratio, exact) = rebound_hooke(gamma, dt);
+        assert!((0.2..0.3).contains(&exact), "{exact}");
+        let gap = (ratio / exact - 1.0).abs();
+        eprintln!("hooke dt {dt:e}: rebound {ratio} h, exact {exact} h, gap {gap:e}");
+        assert!(
+            gap < 2.0 * gamma * dt,
+            "hooke at dt {dt:e}: rebound {ratio} h, exact {exact} h"
+        );
+    }
 }
 
 #[test]
 fn a_sphere_at_rest_on_the_floor_carries_its_weight() {
-    let scene = one_sphere(RADIUS_M + 2e-4, 0.5, None, 0.0, 1e-6);
-    let mut sim = start(&scene);
-    for _ in 0..200_000 {
-        sim.step().unwrap();
-    }
-    let (x, v) = state(sim.as_ref());
-    assert!(v[2].abs() < 1e-9, "still moving at {} m/s", v[2]);
-    let delta = RADIUS_M - x[2];
+    let at_rest = |law: &str| {
+        let scene = one_sphere(RADIUS_M + 2e-4, law, 0.0, 1e-6);
+        let mut sim = start(&scene);
+        for _ in 0..200_000 {
+            sim.step().unwrap();
+        }
+        let (x, v) = state(sim.as_ref());
+        assert!(v[2].abs() < 1e-9, "{law}: still moving at {} m/s", v[2]);
+        RADIUS_M - x[2]
+    };
+    let delta = at_rest(&hertz(0.5, None));
     // Hertz at rest: (4/3)Y*√r δ^(3/2) = m g.
     let y = effective_modulus_pa(YOUNGS_PA, POISSON);
     let exact = (3.0 * mass_kg() * G / (4.0 * y * RADIUS_M.sqrt())).powf(2.0 / 3.0);
@@ -184,13 +268,20 @@ fn a_sphere_at_rest_on_the_floor_carries_its_weight() {
         "overlap at rest {delta:e} m, Hertz under m g {exact:e} m"
     );
     assert!((wall_force_n(delta, 0.0, 0.5) / (mass_kg() * G) - 1.0).abs() < 2e-6);
+    // Hooke at rest: k_n δ = m g.
+    let delta = at_rest(&hooke(HOOKE_KN, 3000.0, None));
+    let exact = mass_kg() * G / HOOKE_KN;
+    assert!(
+        (delta / exact - 1.0).abs() < 1e-6,
+        "overlap at rest {delta:e} m, Hooke under m g {exact:e} m"
+    );
 }
 
 /// The acceleration along the incline between 20 and 40 ms after release, m/s², and the
 /// rolling residual |v_x − ω_y r|/v_x at the end.
-fn incline(tilt_deg: f64, mu: f64) -> (f64, f64) {
+fn incline(tilt_deg: f64, law: &str) -> (f64, f64) {
     let dt = 1e-6;
-    let scene = one_sphere(RADIUS_M, 0.5, Some(mu), tilt_deg, dt);
+    let scene = one_sphere(RADIUS_M, law, tilt_deg, dt);
     let mut sim = start(&scene);
     let run_to = |sim: &mut dyn Stepper, step: u64| {
         while sim.step_index() < step {
@@ -206,24 +297,38 @@ fn incline(tilt_deg: f64, mu: f64) -> (f64, f64) {
 
 #[test]
 fn a_sphere_on_an_incline_rolls_or_slides_as_rigid_body_mechanics_says() {
+    let laws = |mu| {
+        [
+            hertz(0.5, Some(mu)),
+            hertz(0.5, Some(mu)).replace("\"history\"", "\"mindlin\""),
+            hooke(HOOKE_KN, 3000.0, Some(mu)),
+        ]
+    };
     // tan θ < (7/2)μ: it rolls without slipping.
     let theta = 10f64.to_radians();
-    let (a, slip) = incline(10.0, 0.5);
     let rolling = 5.0 / 7.0 * G * theta.sin();
-    assert!(
-        (a / rolling - 1.0).abs() < 2e-3,
-        "rolling at {a} m/s², expected {rolling}"
-    );
-    assert!(slip < 2e-3, "a rolling sphere slips by {slip}");
+    for law in laws(0.5) {
+        let (a, slip) = incline(10.0, &law);
+        assert!(
+            (a / rolling - 1.0).abs() < 2e-3,
+            "{law}: rolling at {a} m/s², expected {rolling}"
+        );
+        assert!(slip < 2e-3, "{law}: a rolling sphere slips by {slip}");
+    }
     // tan θ > (7/2)μ: it slides, Coulomb friction μ m g cos θ against it.
     let theta = 40f64.to_radians();
-    let (a, slip) = incline(40.0, 0.1);
     let sliding = G * (theta.sin() - 0.1 * theta.cos());
-    assert!(
-        (a / sliding - 1.0).abs() < 2e-3,
-        "sliding at {a} m/s², expected {sliding}"
-    );
-    assert!(slip > 0.1, "a sliding sphere should slip, residual {slip}");
+    for law in laws(0.1) {
+        let (a, slip) = incline(40.0, &law);
+        assert!(
+            (a / sliding - 1.0).abs() < 2e-3,
+            "{law}: sliding at {a} m/s², expected {sliding}"
+        );
+        assert!(
+            slip > 0.1,
+            "{law}: a sliding sphere should slip, residual {slip}"
+        );
+    }
 }
 
 /// The state after `steps` steps of built-in scene `name`, its text edited by `(from, to)`
