@@ -183,6 +183,14 @@ fn timestep_line(scene: &Scene) -> String {
     let p = &scene.particles;
     let m = &scene.material;
     let smallest = radii.iter().copied().fold(f64::INFINITY, f64::min);
+    if let Some(t_c) = scene.hooke_contact_time_s(smallest) {
+        return format!(
+            "timestep {} s: dt/t_c {} for the smallest initial spheres, t_c = {} s the Hooke contact time π/√(k_n/m* − γ_n²/4) (refused above 0.1)\n",
+            human(scene.growth.timestep_s),
+            granpack::numbers::sig(scene.growth.timestep_s / t_c, 3),
+            granpack::numbers::sig(t_c, 3)
+        );
+    }
     let t_r = granpack::sim::contact::rayleigh_time_s(
         smallest,
         p.density_kg_m3,
@@ -231,10 +239,19 @@ fn pour_plan_text(scene: &Scene) -> String {
     ));
     // The growth run's in-run checks of dt against the collision times are not made in a pour.
     let line = timestep_line(scene);
-    out.push_str(line.split(" (warned above").next().unwrap_or(&line));
     out.push_str(
-        " (the run checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour)\n",
+        line.split(" (warned above")
+            .next()
+            .unwrap_or(&line)
+            .trim_end(),
     );
+    // A Hooke contact time does not depend on the speed: the check at load is the whole check.
+    if scene.contact.hooke().is_none() {
+        out.push_str(
+            " (the run checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour)",
+        );
+    }
+    out.push('\n');
     out.push_str(&format!(
         "end: kinetic energy per sphere below {} m g d for {} steps (checked every 100), or at step {}\n",
         human(settle.kinetic_energy_over_mgd),

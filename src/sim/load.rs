@@ -266,16 +266,22 @@ impl Scene {
         p
     }
 
+    /// The contact time of two spheres of radius `radius_m` under a Hooke law, the damped half
+    /// period π/√(k_n/m* − γ_n²/4), s; `None` for a Hertz scene.
+    pub fn hooke_contact_time_s(&self, radius_m: f64) -> Option<f64> {
+        use super::normal::NormalLaw;
+        let mass = self.particles.density_kg_m3 * super::schedule::sphere_volume(radius_m);
+        let hooke = self.contact.hooke()?;
+        Some(hooke.collision_time_s(mass / 2.0, radius_m / 2.0, 0.0))
+    }
+
     /// The timestep against the contact time of the smallest spheres (the Rayleigh time of a
     /// Hertz material, the half period of a Hooke spring), and the initial speed against
     /// their radius.
     fn timestep_problems(&self, smallest: f64) -> Vec<String> {
         let (pt, m, g) = (&self.particles, &self.material, &self.growth);
         let mut p = Vec::new();
-        if let Some(hooke) = self.contact.hooke() {
-            use super::normal::NormalLaw;
-            let mass = pt.density_kg_m3 * super::schedule::sphere_volume(smallest);
-            let t_c = hooke.collision_time_s(mass / 2.0, smallest / 2.0, 0.0);
+        if let Some(t_c) = self.hooke_contact_time_s(smallest) {
             if g.timestep_s > t_c / 10.0 {
                 p.push(format!(
                     "growth.timestep_s = {:e} is more than a tenth of the Hooke contact time of the smallest spheres ({:e} s, π/√(k_n/m* − γ_n²/4)): a collision would take fewer than 10 steps (LAMMPS advises about 50)",

@@ -574,4 +574,49 @@ fn the_schedule_of_a_pour_is_its_plan() {
         assert!(text.contains(needle), "{needle}: {text}");
     }
     assert!(!text.contains("Rgrowrate"), "{text}");
+    // A Hooke pour's timestep against its contact time π/√(k_n/m* − γ_n²/4), no material.
+    let out = crate::granpack_cli()
+        .args(["schedule", "pour-lammps"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let m = std::f64::consts::PI / 6.0;
+    let t_c = std::f64::consts::PI / (2000.0 / (m / 2.0) - 625.0f64).sqrt();
+    let ratio = granpack::numbers::sig(0.001 / t_c, 3);
+    assert!(
+        text.contains(&format!("dt/t_c {ratio} ")),
+        "{ratio}: {text}"
+    );
+    assert!(!text.contains("Rayleigh"), "{text}");
+    assert!(
+        text.contains("8 batch(es) of up to 402, every 3162 steps"),
+        "{text}"
+    );
+}
+
+#[test]
+fn hooke_keys_and_material_keys_do_not_mix() {
+    let hooke = "[contact]\nmodel = \"hooke\"\nnormal_stiffness_n_m = 100.0\n";
+    let e = Scene::from_toml("t", hooke, &[]).unwrap_err().to_string();
+    assert!(e.contains("contact.normal_damping_per_s is missing"), "{e}");
+    let with_damping = format!("{hooke}normal_damping_per_s = 1.0\n");
+    let e = Scene::from_toml("t", &with_damping, &["material.restitution=0.3".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("material.restitution = 0.3 has no effect"),
+        "{e}"
+    );
+    let e = Scene::from_toml("t", "", &["contact.normal_stiffness_n_m=100".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("is a parameter of contact.model = \"hooke\""),
+        "{e}"
+    );
+    // A timestep above a tenth of the contact time is refused, naming it.
+    let e = Scene::from_toml("t", &with_damping, &["growth.timestep_s=1e-3".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("Hooke contact time"), "{e}");
 }
