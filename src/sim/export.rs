@@ -208,9 +208,7 @@ pub fn export(scene: &Scene, engine: Engine) -> Result<Export, ExportError> {
     if scene.is_pour() {
         return match engine {
             Engine::Lammps => super::export_pour::lammps_pour(scene),
-            Engine::Liggghts => Err(ExportError::Unsupported(
-                "pour scenes for LIGGGHTS (export them to LAMMPS)",
-            )),
+            Engine::Liggghts => super::export_pour_liggghts::liggghts_pour(scene),
         };
     }
     let polydisperse = !scene.particles.radius_distribution.is_monodisperse();

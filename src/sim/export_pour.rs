@@ -239,7 +239,7 @@ fn wall_style(w: &WallSpec) -> Result<String, ExportError> {
 /// wall; `fix pour` takes the whole region (a block or a cylinder) and tests overlaps with
 /// spheres only. The deck is the same pour only when every point of the region that a centre
 /// can take is at least the largest radius inside every wall.
-fn inside_the_walls(scene: &Scene, largest_m: f64) -> Result<(), ExportError> {
+pub(super) fn inside_the_walls(scene: &Scene, largest_m: f64) -> Result<(), ExportError> {
     let ins = scene.insertion.as_ref().expect("a pour has an insertion");
     let b = scene.container.as_ref().expect("a pour has a box");
     let skin_m = scene.neighbours.skin_diameters * 2.0 * largest_m;
@@ -342,10 +342,10 @@ fn lammps_seed(seed: u64) -> u64 {
     1 + seed % 2_147_483_646
 }
 
-/// The deck's opening comments: what it is, how to run it, the scene, and what differs.
-fn header(scene: &Scene) -> String {
+/// A pour deck's first comments: what wrote it, how to run it, and the scene as resolved.
+pub(super) fn deck_opening(scene: &Scene, engine: &str, command: &str, run: &str) -> String {
     let mut h = format!(
-        "# LAMMPS input written by granpack {} (`granpack export lammps`): {} spheres poured (seed {}) and run until at rest.\n# Run it in this folder: lmp -in in.granpack; it writes settled.dump.\n#\n# The scene as resolved (granpack scene TOML):\n",
+        "# {engine} input written by granpack {} (`granpack export {command}`): {} spheres poured (seed {}) and run until at rest.\n# Run it in this folder: {run}; it writes settled.dump.\n#\n# The scene as resolved (granpack scene TOML):\n",
         env!("CARGO_PKG_VERSION"),
         scene.particles.count,
         scene.seed
@@ -353,7 +353,14 @@ fn header(scene: &Scene) -> String {
     for line in scene.to_toml().lines() {
         let _ = writeln!(h, "#   {line}");
     }
-    h.push_str("#\n# Not reproduced here:\n");
+    h.push_str("#\n");
+    h
+}
+
+/// The deck's opening comments: what it is, how to run it, the scene, and what differs.
+fn header(scene: &Scene) -> String {
+    let mut h = deck_opening(scene, "LAMMPS", "lammps", "lmp -in in.granpack");
+    h.push_str("# Not reproduced here:\n");
     let friction = match scene.contact.hooke() {
         None if scene.contact.tangential_in_effect() != TangentialModel::History => None,
         None => Some("friction: LAMMPS' tangential mindlin rotates and rescales the stored displacement and tests the damped force against the Coulomb limit; granpack follows LIGGGHTS' tangential history"),

@@ -13,6 +13,7 @@ pub mod diagnostics;
 pub mod engine;
 pub mod export;
 mod export_pour;
+mod export_pour_liggghts;
 pub mod granular;
 mod load;
 pub mod normal;
