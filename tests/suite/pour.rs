@@ -397,6 +397,14 @@ fn pours_give_the_same_bits_on_one_thread_and_two() {
     let one = run_builtin("pour-cylinder", &taller, &cylinder, 1500, 1);
     let two = run_builtin("pour-cylinder", &taller, &cylinder, 1500, 2);
     assert!(one == two, "pour-cylinder differs");
+    // The Hooke law with fall speeds: all 3000 at once from a deeper region.
+    let hooke = [
+        "insertion.batch=0",
+        "insertion.region_lo_m=[-9.0, -9.0, 0.5]",
+    ];
+    let one = run_builtin("pour-lammps", &[], &hooke, 1500, 1);
+    let two = run_builtin("pour-lammps", &[], &hooke, 1500, 2);
+    assert!(one == two, "pour-lammps differs");
 }
 
 #[test]
