@@ -1,5 +1,6 @@
-//! The growth simulator for scenes beyond identical frictionless spheres: every sphere its own
-//! radius and mass, and (with [`HistoryFriction`]) tangential forces, torques and rotation.
+//! The simulator for scenes beyond identical frictionless Hertz spheres, and for pours: every
+//! sphere its own radius and mass, a normal law ([`NormalLaw`]), and (with a frictional
+//! [`Tangential`] policy) tangential forces, torques and rotation.
 //!
 //! Scenes of identical frictionless spheres never come here: they run
 //! [`super::engine::Simulation`], the kernel of the reference study, unchanged. This engine
@@ -16,9 +17,10 @@
 //!    sphere; tangential histories are carried across a
 //!    rebuild by particle ids, so the list's skin and order never change a trajectory;
 //! 4. **contacts** — per pair: R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j),
-//!    δ = r_i + r_j − d, k_n = (4/3)Y*√(R*δ), F_n = k_n δ − γ_n v_n (+ cohesion), then the
-//!    tangential policy with k_t = 8G*√(R*δ) and γ_t = −2√(5/6)β√(k_t m*) (LIGGGHTS
-//!    `normal_model_hertz.h`).
+//!    δ = r_i + r_j − d, the normal law's F_n, k_t, γ_t and lever arm ([`super::normal`]:
+//!    Hertz, k_n = (4/3)Y*√(R*δ), F_n = k_n δ − γ_n v_n, k_t = 8G*√(R*δ), γ_t =
+//!    −2√(5/6)β√(k_t m*), LIGGGHTS `normal_model_hertz.h`; or LAMMPS' Hooke spring–dashpot),
+//!    cohesion subtracted, then the tangential policy.
 //!
 //! Determinism: the force sum runs over the list's segments in their fixed order (the two
 //! half-box segments on two threads when there are two), so each particle's sum, and the
