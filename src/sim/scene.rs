@@ -223,7 +223,9 @@ pub struct Growth {
 #[serde(deny_unknown_fields, default)]
 pub struct NeighbourSettings {
     /// Verlet skin, in diameters at the time the list is built. Larger skins rebuild less
-    /// often and check more pairs per step; results do not depend on it.
+    /// often and check more pairs per step. It sets when the spheres are re-sorted and so the
+    /// order in which each sphere's forces are summed: runs with two skins differ by round-off,
+    /// which a long (chaotic) run amplifies, but not in their statistics.
     pub skin_diameters: f64,
 }
 
