@@ -16,7 +16,7 @@
 //!   no deck.
 
 use super::deck::{mindlin_xt, num, Export, ExportError};
-use super::pour::{AxisBoundary, Container, Wall, WallSpec};
+use super::pour::{BoxSettings, Container, Wall, WallSpec};
 use super::scene::{Scene, TangentialModel};
 use super::sizes::RadiusDistribution;
 use std::fmt::Write;
@@ -42,18 +42,7 @@ pub fn lammps_pour(scene: &Scene) -> Result<Export, ExportError> {
     }
     let law = PairLaw::of(scene);
     let mut d = header(scene);
-    let flags: Vec<&str> = b
-        .boundary
-        .iter()
-        .map(|a| match a {
-            AxisBoundary::Periodic => "p",
-            AxisBoundary::Fixed => "f",
-        })
-        .collect();
-    let box_args = (0..3)
-        .map(|a| format!("{} {}", num(b.lo_m[a]), num(b.hi_m[a])))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let box_args = block(b.lo_m, b.hi_m);
     let _ = write!(
         d,
         "units si
@@ -69,7 +58,7 @@ timestep {}
 fix integrate all nve/sphere
 fix gravity all gravity {} vector {} {} {}
 ",
-        flags.join(" "),
+        boundary_flags(b),
         law.pair_lines(),
         num(scene.growth.timestep_s),
         num(g.g_m_s2),
@@ -87,10 +76,7 @@ fix gravity all gravity {} vector {} {} {}
         );
     }
     inside_the_walls(scene, largest)?;
-    let region = (0..3)
-        .map(|a| format!("{} {}", num(ins.region_lo_m[a]), num(ins.region_hi_m[a])))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let region = block(ins.region_lo_m, ins.region_hi_m);
     let v = ins.velocity_m_s;
     let rho = num(scene.particles.density_kg_m3);
     let _ = write!(
@@ -205,9 +191,7 @@ impl PairLaw {
 fn wall_style(w: &WallSpec) -> Result<String, ExportError> {
     match w {
         WallSpec::Plane { point_m, normal } => {
-            let axis =
-                (0..3).find(|&a| normal[a] != 0.0 && (0..3).all(|b| b == a || normal[b] == 0.0));
-            let Some(a) = axis else {
+            let Some(a) = axis_of_normal(normal) else {
                 return Err(ExportError::Unsupported(
                     "pour walls that are planes not normal to an axis (fix wall/gran has xplane, yplane and zplane only)",
                 ));
@@ -340,6 +324,25 @@ fn lammps_insertion_interval(scene: &Scene) -> u64 {
 /// LAMMPS seeds are positive 31-bit integers.
 fn lammps_seed(seed: u64) -> u64 {
     1 + seed % 2_147_483_646
+}
+
+/// The box's boundary flags in LAMMPS and LIGGGHTS words (`p p f`).
+pub(super) fn boundary_flags(b: &BoxSettings) -> String {
+    let flags: Vec<&str> = b.boundary.iter().map(|a| a.name()).collect();
+    flags.join(" ")
+}
+
+/// A block region's corners as `xlo xhi ylo yhi zlo zhi`.
+pub(super) fn block(lo: [f64; 3], hi: [f64; 3]) -> String {
+    (0..3)
+        .map(|a| format!("{} {}", num(lo[a]), num(hi[a])))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The axis a plane's normal lies along, if it lies along one (the decks' planes must).
+pub(super) fn axis_of_normal(normal: &[f64; 3]) -> Option<usize> {
+    (0..3).find(|&a| normal[a] != 0.0 && (0..3).all(|b| b == a || normal[b] == 0.0))
 }
 
 /// A pour deck's first comments: what wrote it, how to run it, and the scene as resolved.

@@ -13,8 +13,8 @@
 //! `tangential history`, granpack's `history` policy).
 
 use super::deck::{num, Export, ExportError};
-use super::export_pour::{deck_opening, inside_the_walls};
-use super::pour::{AxisBoundary, WallSpec};
+use super::export_pour::{axis_of_normal, block, boundary_flags, deck_opening, inside_the_walls};
+use super::pour::WallSpec;
 use super::scene::{ContactModel, Scene, TangentialModel};
 use super::sizes::RadiusDistribution;
 use std::fmt::Write;
@@ -35,20 +35,6 @@ pub fn liggghts_pour(scene: &Scene) -> Result<Export, ExportError> {
         .map(wall_primitive)
         .collect::<Result<Vec<_>, _>>()?;
     let mut d = header(scene);
-    let flags: Vec<&str> = b
-        .boundary
-        .iter()
-        .map(|a| match a {
-            AxisBoundary::Periodic => "p",
-            AxisBoundary::Fixed => "f",
-        })
-        .collect();
-    let corners = |lo: [f64; 3], hi: [f64; 3]| {
-        (0..3)
-            .map(|a| format!("{} {}", num(lo[a]), num(hi[a])))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
     let m = &scene.material;
     let c = &scene.contact;
     let frictional = c.tangential_in_effect().frictional();
@@ -67,8 +53,8 @@ neigh_modify delay 0
 fix m1 all property/global youngsModulus peratomtype {}
 fix m2 all property/global poissonsRatio peratomtype {}
 fix m3 all property/global coefficientRestitution peratomtypepair 1 {}",
-        flags.join(" "),
-        corners(b.lo_m, b.hi_m),
+        boundary_flags(b),
+        block(b.lo_m, b.hi_m),
         num(0.1 * 2.0 * largest),
         num(m.youngs_modulus_pa),
         num(m.poisson_ratio),
@@ -130,7 +116,7 @@ fix gravity all gravity {} vector {} {} {}",
         d,
         "region insertion block {} units box
 fix insert all insert/rate/region seed {} distributiontemplate distribution nparticles {count} particlerate {} insert_every {every} overlapcheck yes all_in yes vel constant {} {} {} region insertion",
-        corners(ins.region_lo_m, ins.region_hi_m),
+        block(ins.region_lo_m, ins.region_hi_m),
         liggghts_prime(scene.seed, 3),
         num(batch as f64 / (every as f64 * scene.growth.timestep_s)),
         num(v[0]),
@@ -154,9 +140,7 @@ fix insert all insert/rate/region seed {} distributiontemplate distribution npar
 fn wall_primitive(w: &WallSpec) -> Result<String, ExportError> {
     match w {
         WallSpec::Plane { point_m, normal } => {
-            let axis =
-                (0..3).find(|&a| normal[a] != 0.0 && (0..3).all(|b| b == a || normal[b] == 0.0));
-            let Some(a) = axis else {
+            let Some(a) = axis_of_normal(normal) else {
                 return Err(ExportError::Unsupported(
                     "pour walls that are planes not normal to an axis (LIGGGHTS' primitive walls are xplane, yplane and zplane)",
                 ));
