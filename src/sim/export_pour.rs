@@ -100,24 +100,10 @@ thermo 0
         num(v[2]),
         num(0.1 * 2.0 * largest),
     );
-    let quiet = settle.quiet_steps.max(1);
-    let threshold = super::pour_scene::quiet_energy_j(scene, &radii);
-    let _ = write!(
-        d,
-        "variable k loop {}
-label settle
-run {quiet}
-if \"$(atoms) == {} && $(ke/atoms) < {}\" then \"jump SELF settled\"
-next k
-jump SELF settle
-print \"granpack: the bed did not come to rest in settle.max_steps\"
-label settled
-write_dump all custom settled.dump id type x y z vx vy vz radius omegax omegay omegaz modify sort id format float %.17g
-",
-        settle.max_steps.div_ceil(quiet),
-        scene.particles.count,
-        num(threshold),
-    );
+    d += &settling_loop(scene, &radii, |count, threshold| {
+        format!("$(atoms) == {count} && $(ke/atoms) < {threshold}")
+    });
+    d += "write_dump all custom settled.dump id type x y z vx vy vz radius omegax omegay omegaz modify sort id format float %.17g\n";
     Ok(Export {
         deck_name: "in.granpack",
         deck: d,
@@ -274,9 +260,9 @@ fn diameters(scene: &Scene) -> Result<String, ExportError> {
 
 /// `fix pour` inserts along −z only (in 3-d it stops with "Gravity must point in -z").
 fn gravity_down(scene: &Scene) -> Result<(), ExportError> {
-    let g = scene.gravity.clone().unwrap_or_default().direction;
-    let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
-    if (g[0] / norm).abs() < 1e-9 && (g[1] / norm).abs() < 1e-9 && g[2] < 0.0 {
+    let gravity = scene.gravity.clone().unwrap_or_default();
+    let g = gravity.vector_m_s2().map(|c| c / gravity.g_m_s2);
+    if g[0].abs() < 1e-9 && g[1].abs() < 1e-9 && g[2] < 0.0 {
         Ok(())
     } else {
         Err(ExportError::Unsupported(
@@ -296,7 +282,7 @@ fn volume_fraction_per_batch(scene: &Scene) -> f64 {
     let batch = if ins.batch == 0 { p.count } else { ins.batch };
     let side = |a: usize| ins.region_hi_m[a] - ins.region_lo_m[a];
     let volume = side(0) * side(1) * side(2);
-    let cube = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    let cube = super::schedule::sphere_volume;
     let one = match &p.radius_distribution {
         RadiusDistribution::Uniform { max_m, .. } => cube(*max_m),
         RadiusDistribution::Discrete { radii_m, fractions } => radii_m
@@ -324,6 +310,32 @@ fn lammps_insertion_interval(scene: &Scene) -> u64 {
 /// LAMMPS seeds are positive 31-bit integers.
 fn lammps_seed(seed: u64) -> u64 {
     1 + seed % 2_147_483_646
+}
+
+/// Runs of `settle.quiet_steps` until `rest(count, threshold)` holds (every sphere in and the
+/// translational kinetic energy per sphere below the scene's threshold, in the deck's words),
+/// at most `settle.max_steps` in all; the deck's dump follows `label settled`.
+pub(super) fn settling_loop(
+    scene: &Scene,
+    radii: &[f64],
+    rest: impl Fn(usize, String) -> String,
+) -> String {
+    let settle = scene.settle_or_default();
+    let quiet = settle.quiet_steps.max(1);
+    let threshold = num(super::pour_scene::quiet_energy_j(scene, radii));
+    format!(
+        "variable k loop {}
+label settle
+run {quiet}
+if \"{}\" then \"jump SELF settled\"
+next k
+jump SELF settle
+print \"granpack: the bed did not come to rest in settle.max_steps\"
+label settled
+",
+        settle.max_steps.div_ceil(quiet),
+        rest(scene.particles.count, threshold),
+    )
 }
 
 /// The box's boundary flags in LAMMPS and LIGGGHTS words (`p p f`).

@@ -13,7 +13,9 @@
 //! `tangential history`, granpack's `history` policy).
 
 use super::deck::{num, Export, ExportError};
-use super::export_pour::{axis_of_normal, block, boundary_flags, deck_opening, inside_the_walls};
+use super::export_pour::{
+    axis_of_normal, block, boundary_flags, deck_opening, inside_the_walls, settling_loop,
+};
 use super::pour::WallSpec;
 use super::scene::{ContactModel, Scene, TangentialModel};
 use super::sizes::RadiusDistribution;
@@ -123,7 +125,7 @@ fix insert all insert/rate/region seed {} distributiontemplate distribution npar
         num(v[1]),
         num(v[2]),
     );
-    d += &settling_loop(scene, &radii);
+    d += &settle_and_dump(scene, &radii);
     Ok(Export {
         deck_name: "in.liggghts",
         deck: d,
@@ -210,35 +212,24 @@ fn templates(scene: &Scene) -> Result<String, ExportError> {
     Ok(out)
 }
 
-/// Runs of `quiet_steps` until every sphere is in and the translational kinetic energy per
-/// sphere is below the scene's threshold, then the dump (full precision, sorted by id).
-fn settling_loop(scene: &Scene, radii: &[f64]) -> String {
-    let settle = scene.settle_or_default();
-    let quiet = settle.quiet_steps.max(1);
-    let threshold = super::pour_scene::quiet_energy_j(scene, radii);
+/// The settling loop ([`settling_loop`]) on LIGGGHTS' variables, then the dump (full
+/// precision, sorted by id).
+fn settle_and_dump(scene: &Scene, radii: &[f64]) -> String {
     let columns = "id type x y z vx vy vz radius omegax omegay omegaz";
     let formats = "%d %d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g";
+    let settle = settling_loop(scene, radii, |count, threshold| {
+        format!("${{present}} == {count} && ${{ke_per_sphere}} < {threshold}")
+    });
     format!(
         "thermo_style custom step atoms ke
 thermo 0
 variable present equal atoms
 variable ke_per_sphere equal ke/atoms
-variable k loop {}
-label settle
-run {quiet}
-if \"${{present}} == {} && ${{ke_per_sphere}} < {}\" then \"jump SELF settled\"
-next k
-jump SELF settle
-print \"granpack: the bed did not come to rest in settle.max_steps\"
-label settled
-dump settled all custom 1 settled.dump {columns}
+{settle}dump settled all custom 1 settled.dump {columns}
 dump_modify settled format \"{formats}\" sort id
 run 0
 undump settled
-",
-        settle.max_steps.div_ceil(quiet),
-        scene.particles.count,
-        num(threshold),
+"
     )
 }
 

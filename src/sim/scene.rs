@@ -163,6 +163,16 @@ impl Contact {
         })
     }
 
+    /// The friction coefficient the tangential law applies: μ with `history` or `mindlin`, 0
+    /// without friction.
+    pub fn friction_in_effect(&self) -> f64 {
+        if self.tangential.frictional() {
+            self.friction_coefficient
+        } else {
+            0.0
+        }
+    }
+
     /// The tangential law the physics needs. Friction with μ = 0 caps every tangential force
     /// at μ|F_n| = 0 and never turns a sphere: it is the frictionless law exactly, and runs as
     /// `none`, so that the scene gives the same bytes whichever way it is spelled.

@@ -263,12 +263,7 @@ impl Sweep {
                                     problems.join("; ")
                                 );
                             }
-                            let friction = match scene.contact.tangential {
-                                TangentialModel::None => 0.0,
-                                TangentialModel::History | TangentialModel::Mindlin => {
-                                    scene.contact.friction_coefficient
-                                }
-                            };
+                            let friction = scene.contact.friction_in_effect();
                             points.push(RunPoint {
                                 model,
                                 restitution: recorded_restitution(&scene),

@@ -173,13 +173,7 @@ fn read_snapshots(
             let run = super::RunPoint {
                 model: scene.contact.model,
                 restitution: scene.material.restitution,
-                friction: match scene.contact.tangential {
-                    crate::sim::scene::TangentialModel::None => 0.0,
-                    crate::sim::scene::TangentialModel::History
-                    | crate::sim::scene::TangentialModel::Mindlin => {
-                        scene.contact.friction_coefficient
-                    }
-                },
+                friction: scene.contact.friction_in_effect(),
                 grow_every: scene.growth.grow_every,
                 seed: s.seed,
                 scene: s,
