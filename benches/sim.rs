@@ -61,7 +61,7 @@ fn bench_law<D: Damping, C: Cohesion>(c: &mut Criterion, name: &str, d: D, co: C
         parallel_min_particles: usize::MAX,
         parallel_min_pairs: 0,
     };
-    let mut sim = Simulation::new(&scene, law, x, v, options);
+    let mut sim = Simulation::identical(&scene, law, x, v, options);
     if parallel {
         sim.set_parallel(true);
     }

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Strong scaling of the granular engine (docs/performance.md): a frictional (μ 0.5, tangential
+# Strong scaling of the Individual kernel (docs/performance.md): a frictional (μ 0.5, tangential
 # history), lognormal (σ 0.3) growth of N spheres (default 10^4) from φ 0.2 to 0.6 in 20000
 # steps, on 1 and 2 threads; prints wall time, ns per particle-step and the stage times of
 # run.json. Usage: bash scripts/bench_friction.sh [N]

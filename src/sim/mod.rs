@@ -1,9 +1,10 @@
-//! The growth simulator: identical Hertz (± damping, ± sJKR/sJKR2 cohesion) spheres in a
-//! periodic cube, growing from `alpha_start` to `alpha_target` (LIGGGHTS `pair_style gran model
-//! hertz tangential off [cohesion sjkr]` with `fix adapt`, docs/reference.md §2).
+//! The simulator: spheres grown in a periodic cube from `alpha_start` to `alpha_target` (the
+//! study's scene, LIGGGHTS `pair_style gran model hertz` with `fix adapt`, docs/reference.md
+//! §2), or poured into a container under gravity until at rest (LAMMPS `fix pour`).
 //!
-//! [`Scene`] → [`GrowthSchedule`] → [`Simulation`] (stages in [`engine`], contact law in
-//! [`contact`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).
+//! [`Scene`] → [`GrowthSchedule`] → [`Simulation`] (one engine: the stages in [`engine`], the
+//! state in [`state`], the compiled kernel in [`kernel`], contact laws in [`contact`] and
+//! [`normal`], broad phase in [`verlet`]) → snapshots via an [`Observer`] ([`output`]).
 
 pub mod builtin;
 mod clearance;
@@ -14,7 +15,7 @@ pub mod engine;
 pub mod export;
 mod export_pour;
 mod export_pour_liggghts;
-pub mod granular;
+pub mod kernel;
 mod load;
 pub mod normal;
 pub mod output;
@@ -26,10 +27,11 @@ pub mod regime;
 pub mod scene;
 pub mod schedule;
 pub mod sizes;
+pub mod state;
 pub mod verlet;
 
 pub use diagnostics::{BlowUp, Diagnostics, StageCounters};
-pub use engine::Simulation;
+pub use engine::{IdenticalSimulation, IndividualSimulation, Simulation};
 pub use scene::EngineOptions;
 pub use scene::{ContactModel, Scene, SceneError};
 pub use schedule::{GrowthSchedule, Milestone};
@@ -39,7 +41,7 @@ use contact::{
     effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, Frictionless, HistoryFriction,
     MindlinFriction, NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
 };
-use granular::GranularSimulation;
+use kernel::{Identical, Individual, Kernel};
 use normal::{Hertz, NormalLaw};
 use scene::TangentialModel;
 use std::time::Instant;
@@ -96,7 +98,7 @@ pub trait Stepper: Send {
     fn closed_energy_budget(&self) -> bool;
 }
 
-impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
+impl<K: Kernel> Stepper for Simulation<K> {
     fn step(&mut self) -> Result<bool, BlowUp> {
         Simulation::step(self)
     }
@@ -104,59 +106,17 @@ impl<D: Damping, C: Cohesion> Stepper for Simulation<D, C> {
         Simulation::diagnostics(self)
     }
     fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        Simulation::state_by_id(self)
-    }
-    fn radii_by_id(&self) -> Vec<f64> {
-        vec![self.law.radius_m(); self.len()]
-    }
-    fn timestep_warnings(&self) -> Vec<diagnostics::SimWarning> {
-        Simulation::timestep_warnings(self)
-    }
-    fn counters(&self) -> &StageCounters {
-        &self.counters
-    }
-    fn schedule(&self) -> &GrowthSchedule {
-        &self.schedule
-    }
-    fn step_index(&self) -> u64 {
-        self.step
-    }
-    fn event(&self) -> u64 {
-        self.event
-    }
-    fn total_steps(&self) -> u64 {
-        self.total_steps
-    }
-    fn radius_m(&self) -> f64 {
-        self.law.radius_m()
-    }
-    fn kernel(&self) -> String {
-        format!("hertz/{}/{}", D::NAME, C::NAME)
-    }
-    fn closed_energy_budget(&self) -> bool {
-        !C::ACTIVE
-    }
-}
-
-impl<N: NormalLaw, C: Cohesion, T: Tangential> Stepper for GranularSimulation<N, C, T> {
-    fn step(&mut self) -> Result<bool, BlowUp> {
-        GranularSimulation::step(self)
-    }
-    fn diagnostics(&mut self) -> Diagnostics {
-        GranularSimulation::diagnostics(self)
-    }
-    fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
-        let (ids, x, v, _, _) = GranularSimulation::state_by_id(self);
+        let (ids, x, v, _, _) = Simulation::state_by_id(self);
         (ids, x, v)
     }
     fn radii_by_id(&self) -> Vec<f64> {
-        GranularSimulation::state_by_id(self).4
+        Simulation::state_by_id(self).4
     }
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
-        T::ACTIVE.then(|| GranularSimulation::state_by_id(self).3)
+        K::ROTATES.then(|| Simulation::state_by_id(self).3)
     }
     fn timestep_warnings(&self) -> Vec<diagnostics::SimWarning> {
-        GranularSimulation::timestep_warnings(self)
+        Simulation::timestep_warnings(self)
     }
     fn counters(&self) -> &StageCounters {
         &self.counters
@@ -182,31 +142,19 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Stepper for GranularSimulation<N,
         } else {
             self.schedule.polydisperse_volume_m3.is_some()
         };
-        let sizes = if several {
-            "polydisperse"
-        } else {
-            "monodisperse"
-        };
-        let scene = if self.is_pour() { "/pour" } else { "" };
-        format!(
-            "{}/{}/{}/{}/{sizes}{scene}",
-            N::NAME,
-            N::DAMPING,
-            C::NAME,
-            T::NAME
-        )
+        self.kernel.name(several, self.is_pour())
     }
     fn closed_energy_budget(&self) -> bool {
-        !C::ACTIVE && !T::ACTIVE && !self.is_pour()
+        !K::COHESIVE && !K::ROTATES && !self.is_pour()
     }
     fn settled(&self) -> bool {
-        GranularSimulation::settled(self)
+        Simulation::settled(self)
     }
     fn simbox(&self) -> SimBox {
-        GranularSimulation::simbox(self)
+        Simulation::simbox(self)
     }
     fn is_pour(&self) -> bool {
-        GranularSimulation::is_pour(self)
+        Simulation::is_pour(self)
     }
 }
 
@@ -220,7 +168,7 @@ pub fn build(scene: &Scene, options: EngineOptions) -> Result<Box<dyn Stepper>, 
     let radii = scene.particles.initial_radii(scene.seed).map_err(err)?;
     if scene.is_pour() {
         // Only the first batch's placement can fail here: the scene's region cannot hold it.
-        return build_pour(scene, radii).map_err(|b| err(b.reason));
+        return build_pour(scene, radii, options).map_err(|b| err(b.reason));
     }
     let schedule = GrowthSchedule::with_radii(scene, &radii);
     let (x, v) = placement::random_state(scene, &schedule, &radii).map_err(err)?;
@@ -251,8 +199,8 @@ pub fn build_from_state(
 }
 
 /// Builds the simulation of `scene` from given radii, positions and velocities (ids 1…N).
-/// Identical frictionless spheres get the reference kernel ([`Simulation`], which ignores
-/// `radii`), every other scene a [`GranularSimulation`].
+/// Identical frictionless spheres get the reference study's kernel ([`Identical`], which takes
+/// its one radius from the schedule), every other scene [`Individual`].
 pub fn build_with_radii(
     scene: &Scene,
     radii: Vec<f64>,
@@ -260,8 +208,10 @@ pub fn build_with_radii(
     velocities: Vec<[f64; 3]>,
     options: EngineOptions,
 ) -> Box<dyn Stepper> {
+    let start = Start::State(radii, positions, velocities, options);
     if !uses_reference_kernel(scene) {
-        return build_granular(scene, radii, positions, velocities);
+        return individual_with_policies(scene, start)
+            .expect("a simulation from a given state starts without inserting");
     }
     let y = effective_modulus_pa(
         scene.material.youngs_modulus_pa,
@@ -274,117 +224,97 @@ pub fn build_with_radii(
         y: f64,
         d: D,
         c: C,
-        x: Vec<[f64; 3]>,
-        v: Vec<[f64; 3]>,
-        o: EngineOptions,
+        s: Start,
     ) -> Box<dyn Stepper> {
-        // Sized properly by Simulation::new from the schedule.
+        let Start::State(radii, x, v, o) = s else {
+            unreachable!("identical spheres never pour")
+        };
+        // Sized by Simulation::new from the schedule.
         let law = ContactLaw::new(y, d, c, scene.particles.radius_m, 1.0);
-        Box::new(Simulation::new(scene, law, x, v, o))
+        Box::new(Simulation::new(scene, Identical::new(law), radii, x, v, o))
     }
     let e = scene.material.restitution;
-    let (x, v, o) = (positions, velocities, options);
+    let s = start;
     match (scene.contact.model, elastic) {
-        (ContactModel::Hertz, true) => make(scene, y, Elastic, NoCohesion, x, v, o),
-        (ContactModel::Hertz, false) => make(scene, y, Viscoelastic::new(e), NoCohesion, x, v, o),
-        (ContactModel::HertzSjkr, true) => make(scene, y, Elastic, Sjkr { k_j_m3: k }, x, v, o),
+        (ContactModel::Hertz, true) => make(scene, y, Elastic, NoCohesion, s),
+        (ContactModel::Hertz, false) => make(scene, y, Viscoelastic::new(e), NoCohesion, s),
+        (ContactModel::HertzSjkr, true) => make(scene, y, Elastic, Sjkr { k_j_m3: k }, s),
         (ContactModel::HertzSjkr, false) => {
-            make(scene, y, Viscoelastic::new(e), Sjkr { k_j_m3: k }, x, v, o)
+            make(scene, y, Viscoelastic::new(e), Sjkr { k_j_m3: k }, s)
         }
-        (ContactModel::HertzSjkr2, true) => make(scene, y, Elastic, Sjkr2 { k_j_m3: k }, x, v, o),
+        (ContactModel::HertzSjkr2, true) => make(scene, y, Elastic, Sjkr2 { k_j_m3: k }, s),
         (ContactModel::HertzSjkr2, false) => {
-            make(scene, y, Viscoelastic::new(e), Sjkr2 { k_j_m3: k }, x, v, o)
+            make(scene, y, Viscoelastic::new(e), Sjkr2 { k_j_m3: k }, s)
         }
-        (ContactModel::Hooke, _) => unreachable!("hooke scenes run the granular engine"),
+        (ContactModel::Hooke, _) => unreachable!("hooke scenes run the Individual kernel"),
     }
 }
 
-/// How a [`GranularSimulation`] starts: from given positions and velocities (ids 1…N, a
-/// growth scene), or empty, with a pour's first batch inserted.
+/// How a simulation starts: from given radii, positions and velocities (ids 1…N, a growth
+/// scene), or empty, with a pour's first batch of `radii` (id order) inserted.
 enum Start {
-    State(Vec<[f64; 3]>, Vec<[f64; 3]>),
-    Pour,
-}
-
-/// The [`GranularSimulation`] of `scene`, with its damping, cohesion and tangential policies.
-fn build_granular(
-    scene: &Scene,
-    radii: Vec<f64>,
-    x: Vec<[f64; 3]>,
-    v: Vec<[f64; 3]>,
-) -> Box<dyn Stepper> {
-    granular_with_policies(scene, radii, Start::State(x, v))
-        .expect("a simulation from a given state starts without inserting")
+    State(Vec<f64>, Vec<[f64; 3]>, Vec<[f64; 3]>, EngineOptions),
+    Pour(Vec<f64>, EngineOptions),
 }
 
 /// The pour of a validated pour scene, its first batch inserted.
-fn build_pour(scene: &Scene, radii: Vec<f64>) -> Result<Box<dyn Stepper>, BlowUp> {
-    granular_with_policies(scene, radii, Start::Pour)
-}
-
-fn granular_with_policies(
+fn build_pour(
     scene: &Scene,
     radii: Vec<f64>,
-    start: Start,
+    options: EngineOptions,
 ) -> Result<Box<dyn Stepper>, BlowUp> {
+    individual_with_policies(scene, Start::Pour(radii, options))
+}
+
+/// The [`Individual`] kernel of `scene`: its normal law, damping, cohesion and tangential law.
+fn individual_with_policies(scene: &Scene, start: Start) -> Result<Box<dyn Stepper>, BlowUp> {
     fn launch<N: NormalLaw, C: Cohesion, T: Tangential>(
         scene: &Scene,
         laws: (N, C, T),
-        r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
+        let kernel = Individual::new(laws);
         Ok(match start {
-            Start::State(x, v) => Box::new(GranularSimulation::new(scene, laws, r, x, v)),
-            Start::Pour => Box::new(GranularSimulation::new_pour(scene, laws, r)?),
+            Start::State(r, x, v, o) => Box::new(Simulation::new(scene, kernel, r, x, v, o)),
+            Start::Pour(r, o) => Box::new(Simulation::new_pour(scene, kernel, r, o)?),
         })
     }
     fn with_tangential<N: NormalLaw, C: Cohesion>(
         scene: &Scene,
         n: N,
         c: C,
-        r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
+        let mu = scene.contact.friction_coefficient;
         match scene.contact.tangential_in_effect() {
-            TangentialModel::None => launch(scene, (n, c, Frictionless), r, start),
-            TangentialModel::History => {
-                let t = HistoryFriction {
-                    mu: scene.contact.friction_coefficient,
-                };
-                launch(scene, (n, c, t), r, start)
-            }
-            TangentialModel::Mindlin => {
-                let t = MindlinFriction {
-                    mu: scene.contact.friction_coefficient,
-                };
-                launch(scene, (n, c, t), r, start)
-            }
+            TangentialModel::None => launch(scene, (n, c, Frictionless), start),
+            TangentialModel::History => launch(scene, (n, c, HistoryFriction { mu }), start),
+            TangentialModel::Mindlin => launch(scene, (n, c, MindlinFriction { mu }), start),
         }
     }
     fn with_cohesion<D: Damping>(
         scene: &Scene,
         d: D,
-        r: Vec<f64>,
         start: Start,
     ) -> Result<Box<dyn Stepper>, BlowUp> {
         let m = &scene.material;
         let n = Hertz::on_material(m.youngs_modulus_pa, m.poisson_ratio, d);
         let k = scene.contact.cohesion_energy_density_j_m3;
         match scene.contact.model {
-            ContactModel::Hertz => with_tangential(scene, n, NoCohesion, r, start),
-            ContactModel::HertzSjkr => with_tangential(scene, n, Sjkr { k_j_m3: k }, r, start),
-            ContactModel::HertzSjkr2 => with_tangential(scene, n, Sjkr2 { k_j_m3: k }, r, start),
+            ContactModel::Hertz => with_tangential(scene, n, NoCohesion, start),
+            ContactModel::HertzSjkr => with_tangential(scene, n, Sjkr { k_j_m3: k }, start),
+            ContactModel::HertzSjkr2 => with_tangential(scene, n, Sjkr2 { k_j_m3: k }, start),
             ContactModel::Hooke => unreachable!("a hooke scene has its own law"),
         }
     }
     if let Some(hooke) = scene.contact.hooke() {
-        return with_tangential(scene, hooke, NoCohesion, radii, start);
+        return with_tangential(scene, hooke, NoCohesion, start);
     }
     let e = scene.material.restitution;
     if e >= 1.0 {
-        with_cohesion(scene, Elastic, radii, start)
+        with_cohesion(scene, Elastic, start)
     } else {
-        with_cohesion(scene, Viscoelastic::new(e), radii, start)
+        with_cohesion(scene, Viscoelastic::new(e), start)
     }
 }
 

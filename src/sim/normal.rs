@@ -1,4 +1,4 @@
-//! The normal contact law of the granular engine, as a compile-time policy ([`NormalLaw`]):
+//! The normal contact law of the `Individual` kernel, as a compile-time policy ([`NormalLaw`]):
 //! Hertz on material constants (LIGGGHTS `model hertz`, the study's law) or the linear
 //! spring–dashpot of LAMMPS `pair_style gran/hooke/history` ([`Hooke`]).
 //!

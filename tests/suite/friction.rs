@@ -7,10 +7,10 @@ use granpack::sim::contact::{
     damping_beta, effective_modulus_pa, effective_shear_modulus_pa, Cohesion, Damping, Elastic,
     Frictionless, HistoryFriction, NoCohesion, Tangential, Viscoelastic,
 };
-use granpack::sim::granular::GranularSimulation;
 use granpack::sim::normal::{Hertz, NormalLaw};
 use granpack::sim::schedule::sphere_volume;
 use granpack::sim::Scene;
+use granpack::sim::{EngineOptions, IndividualSimulation, Simulation};
 use rand::{Rng, SeedableRng};
 
 /// A material of the benchmarks: Young's modulus (Pa), Poisson ratio, density (kg/m³).
@@ -102,12 +102,13 @@ fn impact<D: Damping, T: Tangential>(
     let c = 0.5 * edge;
     let x = vec![[c - r - gap, c, c], [c + r + gap, c, c]];
     let v = vec![[v_n, v_t, 0.0], [-v_n, -v_t, 0.0]];
-    let mut sim = GranularSimulation::new(
+    let mut sim = Simulation::individual(
         scene,
         (crate::hertz_of(scene, damping), NoCohesion, tangential),
         vec![r; 2],
         x,
         v,
+        EngineOptions::default(),
     );
     sim.set_angular_velocities(vec![[0.0, 0.0, spins[0]], [0.0, 0.0, spins[1]]]);
     let m = scene.particles.density_kg_m3 * sphere_volume(r);
@@ -135,7 +136,7 @@ fn impact<D: Damping, T: Tangential>(
             steps_in_contact += 1;
             max_overlap = max_overlap.max(overlap);
             // Storage order is id order for two spheres (listed by all pairs, never sorted).
-            let f = sim.forces[0];
+            let f = sim.state.forces[0];
             let n = [(x[0][0] - x[1][0]) / d, (x[0][1] - x[1][1]) / d];
             peak = peak.max(f[0] * n[0] + f[1] * n[1]);
         } else if touched {
@@ -508,7 +509,7 @@ fn cluster_scene(n: usize, mu: f64, e: f64) -> (Scene, Vec<f64>, Vec<[f64; 3]>, 
 #[test]
 fn angular_momentum_about_the_centre_of_mass_is_conserved() {
     let (scene, radii, x, v) = cluster_scene(27, 0.5, 0.7);
-    let mut sim = GranularSimulation::new(
+    let mut sim = Simulation::individual(
         &scene,
         (
             crate::hertz_of(&scene, Viscoelastic::new(0.7)),
@@ -518,6 +519,7 @@ fn angular_momentum_about_the_centre_of_mass_is_conserved() {
         radii,
         x,
         v,
+        EngineOptions::default(),
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
     sim.set_angular_velocities(
@@ -526,7 +528,7 @@ fn angular_momentum_about_the_centre_of_mass_is_conserved() {
             .collect(),
     );
     let angular_momentum =
-        |sim: &GranularSimulation<Hertz<Viscoelastic>, NoCohesion, HistoryFriction>| {
+        |sim: &IndividualSimulation<Hertz<Viscoelastic>, NoCohesion, HistoryFriction>| {
             let (_, x, v, w, r) = sim.state_by_id();
             let m: Vec<f64> = r
                 .iter()
@@ -590,7 +592,7 @@ fn growth_scene(n: usize, mu: f64, skin: f64) -> Scene {
     s
 }
 
-fn run_to_end<N: NormalLaw, C: Cohesion, T: Tangential>(sim: &mut GranularSimulation<N, C, T>) {
+fn run_to_end<N: NormalLaw, C: Cohesion, T: Tangential>(sim: &mut IndividualSimulation<N, C, T>) {
     while !sim.finished() {
         sim.step().unwrap();
     }
@@ -608,7 +610,7 @@ fn zero_friction_gives_the_frictionless_trajectory_bit_for_bit() {
     let scene = growth_scene(300, 0.0, 0.1);
     let (r, x, v) = initial(&scene);
     let e = Viscoelastic::new(scene.material.restitution);
-    let mut with = GranularSimulation::new(
+    let mut with = Simulation::individual(
         &scene,
         (
             crate::hertz_of(&scene, e),
@@ -618,13 +620,15 @@ fn zero_friction_gives_the_frictionless_trajectory_bit_for_bit() {
         r.clone(),
         x.clone(),
         v.clone(),
+        EngineOptions::default(),
     );
-    let mut without = GranularSimulation::new(
+    let mut without = Simulation::individual(
         &scene,
         (crate::hertz_of(&scene, e), NoCohesion, Frictionless),
         r,
         x,
         v,
+        EngineOptions::default(),
     );
     run_to_end(&mut with);
     run_to_end(&mut without);
@@ -670,12 +674,13 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
         let scene = growth_scene(300, 0.0, 0.1);
         let (r, x, v) = initial(&scene);
         let e = Viscoelastic::new(scene.material.restitution);
-        let mut sim = GranularSimulation::new(
+        let mut sim = Simulation::individual(
             &scene,
             (crate::hertz_of(&scene, e), NoCohesion, Frictionless),
             r,
             x,
             v,
+            EngineOptions::default(),
         );
         run_to_end(&mut sim);
         (
@@ -693,7 +698,7 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
         scene.growth.grow_every = 1_000_000_000;
         scene.growth.relax_steps = 0;
         let e = Viscoelastic::new(scene.material.restitution);
-        let mut sim = GranularSimulation::new(
+        let mut sim = Simulation::individual(
             &scene,
             (
                 crate::hertz_of(&scene, e),
@@ -703,6 +708,7 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
             vec![radius; 300],
             x.clone(),
             v.clone(),
+            EngineOptions::default(),
         );
         assert!((sim.schedule.box_edge_m / edge - 1.0).abs() < 1e-12);
         let mut sliding = 0;
@@ -743,7 +749,7 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
     );
 }
 
-/// The granular engine's two half-box segments run on two threads when there are two: a
+/// The `Individual` kernel's two half-box segments run on two threads when there are two: a
 /// frictional, polydisperse growth gives the same trajectory, histories and spins to the bit on
 /// one thread and on two (enough pairs to split: 3000 spheres grown to φ 0.55).
 #[test]

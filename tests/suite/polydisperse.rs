@@ -7,10 +7,10 @@ use granpack::sim::contact::{
     damping_beta, effective_modulus_pa, sjkr_area_m2, Cohesion, Frictionless, NoCohesion, Sjkr,
     Viscoelastic,
 };
-use granpack::sim::granular::GranularSimulation;
 use granpack::sim::schedule::sphere_volume;
 use granpack::sim::sizes::RadiusDistribution;
 use granpack::sim::{self, GrowthSchedule, Milestone, Observer, Scene, Stepper};
+use granpack::sim::{EngineOptions, Simulation};
 use rand::{Rng, SeedableRng};
 
 fn lognormal() -> RadiusDistribution {
@@ -111,12 +111,13 @@ fn check_forces_against_brute_force<C: Cohesion>(
     }
     let (r, x, v) = initial(&scene);
     let e = Viscoelastic::new(scene.material.restitution);
-    let mut sim = GranularSimulation::new(
+    let mut sim = Simulation::individual(
         &scene,
         (crate::hertz_of(&scene, e), cohesion, Frictionless),
         r,
         x,
         v,
+        EngineOptions::default(),
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
     let mut checks: Vec<u64> = (0..6).map(|_| rng.random_range(1..20_000)).collect();
@@ -132,7 +133,7 @@ fn check_forces_against_brute_force<C: Cohesion>(
         let expect = brute_force::<C>(
             &scene,
             edge,
-            &sim.positions,
+            &sim.state.positions,
             vel,
             sim.radii(),
             sim.masses(),
@@ -142,7 +143,7 @@ fn check_forces_against_brute_force<C: Cohesion>(
         if scale > 0.0 {
             touching_checks += 1;
         }
-        for (i, (got, want)) in sim.forces.iter().zip(&expect).enumerate() {
+        for (i, (got, want)) in sim.state.forces.iter().zip(&expect).enumerate() {
             for c in 0..3 {
                 assert!(
                     (got[c] - want[c]).abs() <= 1e-9 * scale,

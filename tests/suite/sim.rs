@@ -7,7 +7,9 @@ use granpack::sim::contact::{
 };
 use granpack::sim::placement::random_state;
 use granpack::sim::schedule::sphere_volume;
-use granpack::sim::{build, build_from_state, EngineOptions, GrowthSchedule, Scene, Simulation};
+use granpack::sim::{
+    build, build_from_state, EngineOptions, GrowthSchedule, IdenticalSimulation, Scene, Simulation,
+};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::PI;
 
@@ -75,7 +77,13 @@ fn contact_time(radius: f64, v0: f64) -> f64 {
 /// Head-on collision at closing speed 2·v0 (each sphere at v0), starting just apart. Returns
 /// the simulation after the spheres separated again, or after 20 Hertz times (for e → 0 the
 /// spheres come to rest in contact and the overlap only tends to zero).
-fn collide<D: Damping, C: Cohesion>(d: D, c: C, radius: f64, v0: f64, dt: f64) -> Simulation<D, C> {
+fn collide<D: Damping, C: Cohesion>(
+    d: D,
+    c: C,
+    radius: f64,
+    v0: f64,
+    dt: f64,
+) -> IdenticalSimulation<D, C> {
     let scene = pair_scene(radius, dt, 10_000_000, 0.5);
     let law = ContactLaw::new(effective_modulus_pa(Y, NU), d, c, radius, mass(radius));
     let centre = 0.5 * GrowthSchedule::new(&scene).box_edge_m;
@@ -85,7 +93,7 @@ fn collide<D: Damping, C: Cohesion>(d: D, c: C, radius: f64, v0: f64, dt: f64) -
         [centre + radius + gap, centre, centre],
     ];
     let v = vec![[v0, 0.0, 0.0], [-v0, 0.0, 0.0]];
-    let mut sim = Simulation::new(&scene, law, x, v, serial());
+    let mut sim = Simulation::identical(&scene, law, x, v, serial());
     let mut touched = false;
     let t_c = contact_time(radius, v0);
     let max_steps = (20.0 * t_c / dt) as usize;
@@ -102,17 +110,18 @@ fn collide<D: Damping, C: Cohesion>(d: D, c: C, radius: f64, v0: f64, dt: f64) -
     sim
 }
 
-fn kinetic(sim: &Simulation<impl Damping, impl Cohesion>) -> f64 {
-    let m = sim.law.mass_kg();
+fn kinetic(sim: &IdenticalSimulation<impl Damping, impl Cohesion>) -> f64 {
+    let m = sim.kernel.law.mass_kg();
     sim.velocities_full_step()
+        .0
         .iter()
         .map(|v| 0.5 * m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]))
         .sum()
 }
 
 /// −(relative normal velocity after)/(before) for a head-on collision.
-fn measured_restitution(sim: &Simulation<impl Damping, impl Cohesion>, v0: f64) -> f64 {
-    let (ids, _, v) = sim.state_by_id();
+fn measured_restitution(sim: &IdenticalSimulation<impl Damping, impl Cohesion>, v0: f64) -> f64 {
+    let (ids, _, v, _, _) = sim.state_by_id();
     assert_eq!(ids, vec![1, 2]);
     -(v[0][0] - v[1][0]) / (2.0 * v0)
 }
@@ -172,7 +181,7 @@ fn elastic_collision_conserves_energy_to_second_order_in_dt() {
         errors.push(err);
         assert!(err < 1e-3, "{steps_per_collision}: {err}");
         // Momentum: exactly zero before, zero to round-off after.
-        let (_, _, v) = sim.state_by_id();
+        let (_, _, v, _, _) = sim.state_by_id();
         assert!((v[0][0] + v[1][0]).abs() < 1e-14 * v0);
     }
     // Halving dt divides the energy error by about 4.
@@ -279,14 +288,15 @@ fn settle<C: Cohesion>(c: C, r: f64) -> f64 {
         [centre - r * (1.0 - 1e-4), centre, centre],
         [centre + r * (1.0 - 1e-4), centre, centre],
     ];
-    let mut sim = Simulation::new(&scene, law, x, vec![[0.0; 3]; 2], serial());
+    let mut sim = Simulation::identical(&scene, law, x, vec![[0.0; 3]; 2], serial());
     for _ in 0..100_000 {
         sim.step().unwrap();
     }
-    let (_, overlap) = sim.last_contacts();
-    let v = sim.velocities_full_step();
+    // The worst overlap over the radius, of the one contact.
+    let (_, overlap_over_r) = sim.last_contacts();
+    let v = sim.velocities_full_step().0;
     assert!(v[0][0].abs() < 1e-6, "settled: {v:?}");
-    overlap / (2.0 * r)
+    overlap_over_r / 2.0
 }
 
 #[test]
@@ -306,16 +316,20 @@ fn cohesive_pairs_settle_at_the_static_overlap() {
 
 /// Forces by an independent all-pairs loop over minimum images, with the general-radius
 /// formulas of docs/reference.md §2.
-fn brute_force(sim: &Simulation<Viscoelastic, Sjkr>, e: f64, k: f64) -> (Vec<[f64; 3]>, u64) {
+fn brute_force(
+    sim: &IdenticalSimulation<Viscoelastic, Sjkr>,
+    e: f64,
+    k: f64,
+) -> (Vec<[f64; 3]>, u64) {
     let edge = sim.box_edge_m();
-    let r = sim.law.radius_m();
+    let r = sim.kernel.law.radius_m();
     let (ri, rj) = (r, r);
-    let m = sim.law.mass_kg();
+    let m = sim.kernel.law.mass_kg();
     let ys = effective_modulus_pa(Y, NU);
     let (rs, ms) = (ri * rj / (ri + rj), m * m / (m + m));
     let beta = damping_beta(e);
-    let x = &sim.positions;
-    let v = sim.velocities_seen_by_forces();
+    let x = &sim.state.positions;
+    let v = sim.velocities_seen_by_forces().0;
     let mut f = vec![[0.0; 3]; x.len()];
     let mut contacts = 0;
     for i in 0..x.len() {
@@ -364,7 +378,7 @@ fn no_contact_is_ever_missed_while_radii_grow_20_fold() {
         1.0,
         1.0,
     );
-    let mut sim = Simulation::new(&scene, law, x, v, serial());
+    let mut sim = Simulation::identical(&scene, law, x, v, serial());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let mut checked = 0;
     let mut max_contacts = 0;
@@ -379,7 +393,7 @@ fn no_contact_is_ever_missed_while_radii_grow_20_fold() {
                 .iter()
                 .flat_map(|f| f.iter())
                 .fold(1e-300f64, |m, &c| m.max(c.abs()));
-            for (a, b) in sim.forces.iter().zip(&f_ref) {
+            for (a, b) in sim.state.forces.iter().zip(&f_ref) {
                 for c in 0..3 {
                     assert!(
                         (a[c] - b[c]).abs() <= 1e-9 * scale,
@@ -399,7 +413,7 @@ fn no_contact_is_ever_missed_while_radii_grow_20_fold() {
     assert!((sim.volume_fraction() - 0.75).abs() < 1e-14);
 }
 
-fn run_to_end(sim: &mut Simulation<Viscoelastic, NoCohesion>) {
+fn run_to_end(sim: &mut IdenticalSimulation<Viscoelastic, NoCohesion>) {
     while !sim.finished() {
         sim.step().unwrap();
     }
@@ -418,15 +432,15 @@ fn serial_and_parallel_kernels_give_identical_bits() {
             1.0,
         )
     };
-    let mut a = Simulation::new(&scene, law(), x.clone(), v.clone(), serial());
-    let mut b = Simulation::new(&scene, law(), x, v, serial());
+    let mut a = Simulation::identical(&scene, law(), x.clone(), v.clone(), serial());
+    let mut b = Simulation::identical(&scene, law(), x, v, serial());
     b.set_parallel(true);
     assert!(b.is_parallel() && !a.is_parallel());
     run_to_end(&mut a);
     run_to_end(&mut b);
     let (sa, sb) = (a.state_by_id(), b.state_by_id());
     assert!(a.last_contacts().0 > 1000);
-    let bits = |s: &(Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>)| -> Vec<u64> {
+    let bits = |s: &granpack::sim::engine::StateById| -> Vec<u64> {
         s.1.iter()
             .chain(&s.2)
             .flat_map(|p| p.map(f64::to_bits))
@@ -449,7 +463,7 @@ fn momentum_is_conserved_and_mass_follows_the_radius_over_thousands_of_events() 
         1.0,
         1.0,
     );
-    let mut sim = Simulation::new(&scene, law, x, v.clone(), serial());
+    let mut sim = Simulation::identical(&scene, law, x, v.clone(), serial());
     let total = |v: &[[f64; 3]]| -> [f64; 3] {
         let mut s = [0.0; 3];
         for p in v {
@@ -470,13 +484,13 @@ fn momentum_is_conserved_and_mass_follows_the_radius_over_thousands_of_events() 
     assert_eq!(sim.event, 8000);
     assert!(sim.last_contacts().0 > 100);
     // Equal masses: Σv is the momentum over m, kept by the forces and by growth (v kept).
-    let p1 = total(&sim.velocities_full_step());
+    let p1 = total(&sim.velocities_full_step().0);
     for c in 0..3 {
         assert!((p1[c] - p0[c]).abs() < 1e-12 * scale, "{p0:?} -> {p1:?}");
     }
-    assert_eq!(sim.law.radius_m(), schedule.radius_target_m);
+    assert_eq!(sim.kernel.law.radius_m(), schedule.radius_target_m);
     assert_eq!(
-        sim.law.mass_kg(),
+        sim.kernel.law.mass_kg(),
         RHO * sphere_volume(schedule.radius_target_m)
     );
     assert!((sim.volume_fraction() - 0.6).abs() < 1e-15);

@@ -1,0 +1,579 @@
+//! The kernel for every scene beyond identical frictionless Hertz spheres, and for pours:
+//! every sphere its own radius and mass, a normal law ([`NormalLaw`]), cohesion, and (with a
+//! frictional [`Tangential`] policy) tangential forces, torques and rotation; walls and gravity.
+//!
+//! Per pair: R* = r_i r_j/(r_i + r_j), m* = m_i m_j/(m_i + m_j), δ = r_i + r_j − d; the normal
+//! law's F_n, k_t, γ_t and lever arm ([`crate::sim::normal`]: Hertz, k_n = (4/3)Y*√(R*δ),
+//! F_n = k_n δ − γ_n v_n, k_t = 8G*√(R*δ), γ_t = −2√(5/6)β√(k_t m*), LIGGGHTS
+//! `normal_model_hertz.h`; or LAMMPS' Hooke spring–dashpot), cohesion subtracted, then the
+//! tangential policy. The list has each pair's own cutoff r_i + r_j + skin (cells sized for the
+//! largest pair). Each normal × cohesion × tangential combination is its own compiled kernel,
+//! so a frictionless polydisperse scene carries no tangential instruction.
+
+use super::{Kernel, PairSums, Tally};
+use crate::sim::contact::{rayleigh_time_s, Cohesion, Tangential};
+use crate::sim::normal::NormalLaw;
+use crate::sim::pour::Wall;
+use crate::sim::scene::Scene;
+use crate::sim::schedule::{sphere_volume, GrowthSchedule};
+use crate::sim::state::State;
+use crate::sim::verlet::{minimum_image, Builder, VerletList};
+use rayon::prelude::*;
+
+/// Spheres of individual sizes under the normal law `N`, cohesion `C` and tangential law `T`.
+#[derive(Clone, Copy, Debug)]
+pub struct Individual<N: NormalLaw, C: Cohesion, T: Tangential> {
+    pub normal: N,
+    pub cohesion: C,
+    pub tangential: T,
+}
+
+impl<N: NormalLaw, C: Cohesion, T: Tangential> Individual<N, C, T> {
+    pub fn new((normal, cohesion, tangential): (N, C, T)) -> Self {
+        Individual {
+            normal,
+            cohesion,
+            tangential,
+        }
+    }
+
+    fn law(&self, dt_s: f64) -> Law<N, C, T> {
+        Law {
+            timestep_s: dt_s,
+            policies: (self.normal, self.cohesion, self.tangential),
+        }
+    }
+}
+
+impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
+    const ROTATES: bool = T::ACTIVE;
+    const COHESIVE: bool = C::ACTIVE;
+    const COLLISION: &'static str = N::COLLISION;
+
+    fn schedule(scene: &Scene, radii: &[f64]) -> GrowthSchedule {
+        GrowthSchedule::with_radii(scene, radii)
+    }
+
+    /// r_i = b_i·s_k (b_i initial, s_k the schedule's common factor), m_i = ρ(4/3)πr_i³.
+    fn set_sizes(
+        &mut self,
+        schedule: &GrowthSchedule,
+        event: u64,
+        density_kg_m3: f64,
+        state: &mut State,
+    ) -> (f64, f64) {
+        let scale = schedule.scale_at(event);
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for ((r, m), &b) in state
+            .radii
+            .iter_mut()
+            .zip(state.masses.iter_mut())
+            .zip(&state.base_radii)
+        {
+            *r = b * scale;
+            *m = density_kg_m3 * sphere_volume(*r);
+            lo = lo.min(*r);
+            hi = hi.max(*r);
+        }
+        state.set_inverses();
+        (lo, hi)
+    }
+
+    fn kick_and_drift(&self, state: &mut State, half_dt_s: f64, dt_s: f64, _parallel: bool) -> f64 {
+        // Plain slices in separate passes, so that each loop vectorises (no FMA, so the bits
+        // do not depend on the processor).
+        let v = &mut state.velocities[..];
+        let f = &state.forces[..v.len()];
+        let inv = &state.inverse_masses[..v.len()];
+        for i in 0..v.len() {
+            let kick = half_dt_s * inv[i];
+            for c in 0..3 {
+                v[i][c] += f[i][c] * kick;
+            }
+        }
+        let x = state.positions.as_flattened_mut();
+        let v = &state.velocities.as_flattened()[..x.len()];
+        for k in 0..x.len() {
+            x[k] += v[k] * dt_s;
+        }
+        // Non-negative doubles order like their bit patterns, and a NaN's bits win.
+        f64::from_bits(
+            state
+                .velocities
+                .iter()
+                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).to_bits())
+                .max()
+                .unwrap_or(0),
+        )
+    }
+
+    fn build(
+        &self,
+        builder: &mut Builder,
+        list: &mut VerletList,
+        edge_m: f64,
+        largest_radius_m: f64,
+        skin_m: f64,
+        state: &mut State,
+        parallel: bool,
+    ) {
+        builder.build_sized(
+            list,
+            edge_m,
+            largest_radius_m,
+            skin_m,
+            &mut state.positions,
+            &mut state.velocities,
+            &mut state.forces,
+            &mut state.ids,
+            &mut state.radii,
+            parallel,
+        );
+    }
+
+    /// Segment by segment (within the first half of the particles, within the second, across;
+    /// see [`VerletList`]): the two halves concurrently when `two_threads`, then the pairs
+    /// across. Each particle's force and torque is the same sum in the same order either way.
+    fn pair_forces(
+        &mut self,
+        state: &mut State,
+        list: &VerletList,
+        dt_s: f64,
+        two_threads: bool,
+    ) -> Tally {
+        if !T::ACTIVE {
+            // The frictionless law keeps no history; a slot per pair keeps the loop one shape.
+            state.shear.resize(list.pairs(), [0.0; 3]);
+        }
+        let law = self.law(dt_s);
+        let State {
+            positions,
+            velocities,
+            angular_velocities,
+            radii,
+            masses,
+            forces,
+            torques,
+            shear,
+            ..
+        } = state;
+        let bodies = Bodies {
+            positions,
+            velocities,
+            angular_velocities,
+            radii,
+            masses,
+        };
+        let [first, second, across] = list.segments.clone();
+        let (f_lo, f_hi) = forces.split_at_mut(list.split);
+        let (t_lo, t_hi) = torques.split_at_mut(list.split);
+        let (s_first, rest) = shear.split_at_mut(second.start);
+        let (s_second, s_across) = rest.split_at_mut(second.len());
+        let (b, l) = (&bodies, &law);
+        let mut lo = move || segment(b, list, l, first.clone(), (f_lo, t_lo, 0), s_first);
+        let split = list.split;
+        let mut hi = move || segment(b, list, l, second.clone(), (f_hi, t_hi, split), s_second);
+        let (a, b) = if two_threads {
+            rayon::join(lo, hi)
+        } else {
+            (lo(), hi())
+        };
+        let whole = (&mut forces[..], &mut torques[..], 0);
+        let c = segment(&bodies, list, &law, across, whole, s_across);
+        a.and(b).and(c)
+    }
+
+    fn walls_and_gravity(
+        &self,
+        state: &mut State,
+        dt_s: f64,
+        walls: &[Wall],
+        gravity_m_s2: [f64; 3],
+        wall_shear: &mut Vec<[f64; 3]>,
+        parallel: bool,
+    ) -> Tally {
+        let law = self.law(dt_s);
+        let State {
+            positions,
+            velocities,
+            angular_velocities,
+            radii,
+            masses,
+            forces,
+            torques,
+            ..
+        } = state;
+        let bodies = Bodies {
+            positions,
+            velocities,
+            angular_velocities,
+            radii,
+            masses,
+        };
+        let world = (walls, gravity_m_s2, wall_shear);
+        walls_and_gravity(&bodies, &law, world, forces, torques, parallel)
+    }
+
+    fn pair_sums(&self, state: &State, list: &VerletList, edge_m: f64) -> PairSums {
+        let half = 0.5 * edge_m;
+        let (mut contacts, mut sum_overlap, mut max_overlap, mut elastic) =
+            (0u64, 0.0, 0.0f64, 0.0);
+        for (&i, &j) in list.owners.iter().zip(&list.partners) {
+            let (i, j) = (i as usize, j as usize);
+            let (xi, xj) = (state.positions[i], state.positions[j]);
+            let dx = [0, 1, 2].map(|c| minimum_image(xi[c] - xj[c], edge_m, half));
+            let radsum = state.radii[i] + state.radii[j];
+            let d = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
+            if !(d < radsum) {
+                continue;
+            }
+            let delta = radsum - d;
+            let rstar = state.radii[i] * state.radii[j] / radsum;
+            contacts += 1;
+            sum_overlap += delta / radsum;
+            max_overlap = max_overlap.max(delta / radsum);
+            elastic += self.normal.elastic_energy_j(delta, rstar);
+        }
+        PairSums {
+            contacts,
+            mean_overlap_over_d: if contacts > 0 {
+                sum_overlap / contacts as f64
+            } else {
+                0.0
+            },
+            max_overlap_over_d: max_overlap,
+            elastic_j: elastic,
+        }
+    }
+
+    fn timestep_ratios(
+        &self,
+        (density_kg_m3, youngs_pa, poisson): (f64, f64, f64),
+        dt_s: f64,
+        radius_m: f64,
+        max_speed_m_s: f64,
+    ) -> (f64, f64) {
+        let rayleigh = match self.normal.material_modulus_pa() {
+            Some(_) => dt_s / rayleigh_time_s(radius_m, density_kg_m3, youngs_pa, poisson),
+            None => f64::NAN,
+        };
+        let collision = if max_speed_m_s > 0.0 {
+            let m = density_kg_m3 * sphere_volume(radius_m);
+            dt_s / self
+                .normal
+                .collision_time_s(m / 2.0, radius_m / 2.0, 2.0 * max_speed_m_s)
+        } else {
+            0.0
+        };
+        (rayleigh, collision)
+    }
+
+    fn material_modulus_pa(&self) -> Option<f64> {
+        self.normal.material_modulus_pa()
+    }
+
+    fn name(&self, several_sizes: bool, pour: bool) -> String {
+        let sizes = if several_sizes {
+            "polydisperse"
+        } else {
+            "monodisperse"
+        };
+        let scene = if pour { "/pour" } else { "" };
+        format!(
+            "{}/{}/{}/{}/{sizes}{scene}",
+            N::NAME,
+            N::DAMPING,
+            C::NAME,
+            T::NAME
+        )
+    }
+}
+
+/// What one pair's force evaluation reads: the particles' state, in storage order.
+struct Bodies<'a> {
+    positions: &'a [[f64; 3]],
+    velocities: &'a [[f64; 3]],
+    angular_velocities: &'a [[f64; 3]],
+    radii: &'a [f64],
+    masses: &'a [f64],
+}
+
+/// One listed pair's share of a force evaluation: the force on its owner (its partner gets
+/// the opposite), the torque term and the two lever arms, and what the diagnostics count.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairForce {
+    touching: bool,
+    slid: bool,
+    force: [f64; 3],
+    /// n × F_t; the owner's torque changes by −c_i·tor, the partner's by −c_j·tor.
+    tor: [f64; 3],
+    lever_i: f64,
+    lever_j: f64,
+    overlap_over_smaller_radius: f64,
+    /// −F_t·v_tr·dt of a sliding contact, J.
+    work_j: f64,
+}
+
+/// The force of listed pair `k` (the policies of [`super::normal`] and [`super::contact`]; see
+/// the module's stage 4), updating its tangential history `shear`.
+#[inline]
+fn pair_force<N: NormalLaw, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    list: &VerletList,
+    k: usize,
+    dt: f64,
+    (normal, cohesion, tangential): (N, C, T),
+    shear: &mut [f64; 3],
+) -> PairForce {
+    let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+    let s = &list.shift_table[list.shifts[k] as usize];
+    let (xi, xj) = (&b.positions[i], &b.positions[j]);
+    let dx = [
+        (xi[0] - xj[0]) - s[0],
+        (xi[1] - xj[1]) - s[1],
+        (xi[2] - xj[2]) - s[2],
+    ];
+    let (ri, rj) = (b.radii[i], b.radii[j]);
+    let radsum = ri + rj;
+    let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+    if !(r2 < radsum * radsum) {
+        if T::ACTIVE {
+            *shear = [0.0; 3];
+        }
+        return PairForce::default();
+    }
+    let d = r2.sqrt().max(f64::MIN_POSITIVE);
+    let delta = radsum - d;
+    let inv_d = 1.0 / d;
+    let en = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
+    let rstar = ri * rj / radsum;
+    let (mi, mj) = (b.masses[i], b.masses[j]);
+    let mstar = mi * mj / (mi + mj);
+    let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
+    let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+    let touch = Touch {
+        en,
+        delta,
+        rstar,
+        mstar,
+        dv,
+        levers: (normal.lever_m(ri, delta), normal.lever_m(rj, delta)),
+        spins: (&b.angular_velocities[i], &b.angular_velocities[j]),
+    };
+    let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);
+    let mut out = contact_force(
+        &touch,
+        dt,
+        (normal, cohesion, tangential),
+        attraction,
+        shear,
+    );
+    out.overlap_over_smaller_radius = delta / ri.min(rj);
+    out
+}
+
+/// One contact's geometry and motion: the unit normal `en` (towards the owner), the overlap δ
+/// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms from
+/// each centre to the contact point (m) and the two angular velocities (rad/s). A wall is a
+/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, its lever 0.
+struct Touch<'a> {
+    en: [f64; 3],
+    delta: f64,
+    rstar: f64,
+    mstar: f64,
+    dv: [f64; 3],
+    levers: (f64, f64),
+    spins: (&'a [f64; 3], &'a [f64; 3]),
+}
+
+/// The force of one contact on its owner (the policies of [`super::normal`] and
+/// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`;
+/// `attraction(F_n)` is the cohesive force subtracted from the normal force.
+#[inline(always)]
+fn contact_force<N: NormalLaw, C: Cohesion, T: Tangential>(
+    t: &Touch,
+    dt: f64,
+    (normal, _cohesion, tangential): (N, C, T),
+    attraction: impl Fn(f64) -> f64,
+    shear: &mut [f64; 3],
+) -> PairForce {
+    let (en, delta, dv) = (t.en, t.delta, t.dv);
+    let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
+    let law = normal.contact(delta, t.rstar, t.mstar, vn);
+    let fnormal = law.force_n;
+    let f = fnormal - attraction(fnormal);
+    let mut out = PairForce {
+        touching: true,
+        force: [f * en[0], f * en[1], f * en[2]],
+        ..PairForce::default()
+    };
+    if T::ACTIVE {
+        let (cri, crj) = t.levers;
+        let (wi, wj) = t.spins;
+        let w = [
+            cri * wi[0] + crj * wj[0],
+            cri * wi[1] + crj * wj[1],
+            cri * wi[2] + crj * wj[2],
+        ];
+        // v_tr = v_t − W × n: the contact points' relative velocity in the plane.
+        let vtr = [
+            dv[0] - vn * en[0] - (w[1] * en[2] - w[2] * en[1]),
+            dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
+            dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
+        ];
+        let (kt, gammat) = (law.kt_n_m, law.gammat_kg_s);
+        let (ft, slid) = tangential.force(en, vtr, kt, gammat, fnormal, dt, shear);
+        if slid {
+            out.slid = true;
+            out.work_j = -(ft[0] * vtr[0] + ft[1] * vtr[1] + ft[2] * vtr[2]) * dt;
+        }
+        out.tor = [
+            en[1] * ft[2] - en[2] * ft[1],
+            en[2] * ft[0] - en[0] * ft[2],
+            en[0] * ft[1] - en[1] * ft[0],
+        ];
+        (out.lever_i, out.lever_j) = (cri, crj);
+        for c in 0..3 {
+            out.force[c] += ft[c];
+        }
+    }
+    out
+}
+
+/// The contact law of a force evaluation: its policies and the timestep.
+struct Law<N, C, T> {
+    timestep_s: f64,
+    policies: (N, C, T),
+}
+
+/// The forces and torques of the listed pairs `range` added to `forces` and `torques`, whose
+/// first row is particle `offset` (every particle of the segment's pairs lies in it), in pair
+/// order; `shear` holds the range's tangential histories.
+fn segment<N: NormalLaw, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    list: &VerletList,
+    law: &Law<N, C, T>,
+    range: std::ops::Range<usize>,
+    (forces, torques, offset): (&mut [[f64; 3]], &mut [[f64; 3]], usize),
+    shear: &mut [[f64; 3]],
+) -> Tally {
+    let mut tally = Tally::default();
+    let start = range.start;
+    for k in range {
+        let p = pair_force(
+            b,
+            list,
+            k,
+            law.timestep_s,
+            law.policies,
+            &mut shear[k - start],
+        );
+        if !p.touching {
+            continue;
+        }
+        tally.contacts += 1;
+        tally.worst = tally.worst.max(p.overlap_over_smaller_radius);
+        if p.slid {
+            tally.sliding += 1;
+            tally.work_j += p.work_j;
+        }
+        let (i, j) = (
+            list.owners[k] as usize - offset,
+            list.partners[k] as usize - offset,
+        );
+        for c in 0..3 {
+            forces[i][c] += p.force[c];
+            forces[j][c] -= p.force[c];
+        }
+        if T::ACTIVE {
+            for c in 0..3 {
+                torques[i][c] -= p.lever_i * p.tor[c];
+                torques[j][c] -= p.lever_j * p.tor[c];
+            }
+        }
+    }
+    tally
+}
+
+/// Spheres per block of the wall stage: a fixed size, so that the blocks, and the order in
+/// which their tallies add up, do not depend on the thread count.
+const WALL_BLOCK: usize = 1024;
+
+/// The wall forces (each wall as a sphere of infinite radius and mass at rest: R* = r_i,
+/// m* = m_i, the normal law's lever, no cohesion; LAMMPS `fix wall/gran`) and gravity m_i·g, added
+/// to each sphere after its pair forces. Every sphere's additions are its own, in wall order,
+/// so blocks of spheres run on any thread with the same bits.
+fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
+    b: &Bodies,
+    law: &Law<N, C, T>,
+    (walls, g, wall_shear): (&[Wall], [f64; 3], &mut Vec<[f64; 3]>),
+    forces: &mut [[f64; 3]],
+    torques: &mut [[f64; 3]],
+    parallel: bool,
+) -> Tally {
+    let nw = walls.len().max(1);
+    if wall_shear.len() < forces.len() * nw {
+        wall_shear.resize(forces.len() * nw, [0.0; 3]);
+    }
+    let spin_of_a_wall = [0.0; 3];
+    let block =
+        |(k, ((f, t), shear)): (usize, ((&mut [[f64; 3]], &mut [[f64; 3]]), &mut [[f64; 3]]))| {
+            let mut tally = Tally::default();
+            for (o, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                let i = k * WALL_BLOCK + o;
+                let (x, r) = (&b.positions[i], b.radii[i]);
+                for (w, wall) in walls.iter().enumerate() {
+                    let slot = &mut shear[o * nw + w];
+                    let (gap, en) = wall.gap(x);
+                    if !(gap < r) {
+                        if T::ACTIVE {
+                            *slot = [0.0; 3];
+                        }
+                        continue;
+                    }
+                    let delta = r - gap;
+                    let touch = Touch {
+                        en,
+                        delta,
+                        rstar: r,
+                        mstar: b.masses[i],
+                        dv: b.velocities[i],
+                        levers: (law.policies.0.lever_m(r, delta), 0.0),
+                        spins: (&b.angular_velocities[i], &spin_of_a_wall),
+                    };
+                    let p = contact_force(&touch, law.timestep_s, law.policies, |_| 0.0, slot);
+                    tally.contacts += 1;
+                    tally.worst = tally.worst.max(delta / r);
+                    if p.slid {
+                        tally.sliding += 1;
+                        tally.work_j += p.work_j;
+                    }
+                    for c in 0..3 {
+                        f[c] += p.force[c];
+                    }
+                    if T::ACTIVE {
+                        for c in 0..3 {
+                            t[c] -= p.lever_i * p.tor[c];
+                        }
+                    }
+                }
+                let m = b.masses[i];
+                for c in 0..3 {
+                    f[c] += m * g[c];
+                }
+            }
+            tally
+        };
+    let shear = &mut wall_shear[..forces.len() * nw];
+    let blocks = forces
+        .par_chunks_mut(WALL_BLOCK)
+        .zip(torques.par_chunks_mut(WALL_BLOCK))
+        .zip(shear.par_chunks_mut(WALL_BLOCK * nw))
+        .enumerate();
+    let tallies: Vec<Tally> = if parallel {
+        blocks.map(block).collect()
+    } else {
+        blocks.collect::<Vec<_>>().into_iter().map(block).collect()
+    };
+    tallies.into_iter().fold(Tally::default(), Tally::and)
+}
