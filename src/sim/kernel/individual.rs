@@ -146,24 +146,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             state.shear.resize(list.pairs(), [0.0; 3]);
         }
         let law = self.law(dt_s);
-        let State {
-            positions,
-            velocities,
-            angular_velocities,
-            radii,
-            masses,
-            forces,
-            torques,
-            shear,
-            ..
-        } = state;
-        let bodies = Bodies {
-            positions,
-            velocities,
-            angular_velocities,
-            radii,
-            masses,
-        };
+        let (bodies, forces, torques, shear) = split(state);
         let [first, second, across] = list.segments.clone();
         let (f_lo, f_hi) = forces.split_at_mut(list.split);
         let (t_lo, t_hi) = torques.split_at_mut(list.split);
@@ -193,23 +176,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         parallel: bool,
     ) -> Tally {
         let law = self.law(dt_s);
-        let State {
-            positions,
-            velocities,
-            angular_velocities,
-            radii,
-            masses,
-            forces,
-            torques,
-            ..
-        } = state;
-        let bodies = Bodies {
-            positions,
-            velocities,
-            angular_velocities,
-            radii,
-            masses,
-        };
+        let (bodies, forces, torques, _) = split(state);
         let world = (walls, gravity_m_s2, wall_shear);
         walls_and_gravity(&bodies, &law, world, forces, torques, parallel)
     }
@@ -296,6 +263,38 @@ struct Bodies<'a> {
     angular_velocities: &'a [[f64; 3]],
     radii: &'a [f64],
     masses: &'a [f64],
+}
+
+/// The state split into what a force evaluation reads and what it writes (forces, torques,
+/// the pairs' tangential histories).
+#[allow(clippy::type_complexity)]
+fn split(
+    state: &mut State,
+) -> (
+    Bodies<'_>,
+    &mut [[f64; 3]],
+    &mut [[f64; 3]],
+    &mut [[f64; 3]],
+) {
+    let State {
+        positions,
+        velocities,
+        angular_velocities,
+        radii,
+        masses,
+        forces,
+        torques,
+        shear,
+        ..
+    } = state;
+    let bodies = Bodies {
+        positions,
+        velocities,
+        angular_velocities,
+        radii,
+        masses,
+    };
+    (bodies, forces, torques, shear)
 }
 
 /// One listed pair's share of a force evaluation: the force on its owner (its partner gets
