@@ -58,7 +58,7 @@ fn bench_law<D: Damping, C: Cohesion>(c: &mut Criterion, name: &str, d: D, co: C
     let y = effective_modulus_pa(5e6, 0.45);
     let law = ContactLaw::new(y, d, co, scene.particles.radius_m, 1.0);
     let options = EngineOptions {
-        parallel_min_particles: usize::MAX,
+        parallel_min_particles: Some(usize::MAX),
         parallel_min_pairs: 0,
     };
     let mut sim = Simulation::identical(&scene, law, x, v, options);

@@ -244,11 +244,12 @@ pub struct NeighbourSettings {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EngineSettings {
-    /// Spheres from which a run uses several threads. On this 2-core machine one run of 10⁴
-    /// spheres is slower on two threads than on one (waking the second worker every step costs
-    /// more than it saves) and 10⁵ is 1.3× faster; sweeps use the cores by running scenes side
-    /// by side instead.
-    pub parallel_min_particles: usize,
+    /// Spheres from which a run uses several threads. Unset: the kernel's own threshold
+    /// (`sim::kernel::Kernel::PARALLEL_MIN_PARTICLES`: 50 000 for identical frictionless
+    /// spheres, whose step is too cheap to share below that; 2 000 for every other scene).
+    /// Sweeps use the cores by running scenes side by side instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parallel_min_particles: Option<usize>,
     /// Listed pairs from which the contact stage of a parallel run splits over two threads.
     pub parallel_min_pairs: usize,
 }
@@ -256,7 +257,7 @@ pub struct EngineSettings {
 impl Default for EngineSettings {
     fn default() -> Self {
         EngineSettings {
-            parallel_min_particles: 50_000,
+            parallel_min_particles: None,
             parallel_min_pairs: 4096,
         }
     }
@@ -463,8 +464,9 @@ impl Scene {
 #[derive(Clone, Copy, Debug)]
 pub struct EngineOptions {
     /// Below this many particles the step runs on one thread: a rayon fork/join costs a few
-    /// microseconds, more than a whole step of 1000 dilute spheres.
-    pub parallel_min_particles: usize,
+    /// microseconds, more than a whole step of 1000 dilute spheres. `None`: the kernel's own
+    /// threshold (`sim::kernel::Kernel::PARALLEL_MIN_PARTICLES`).
+    pub parallel_min_particles: Option<usize>,
     /// Listed pairs below which the contact stage of a parallel run stays on one thread
     /// (waking a worker costs more than such a stage).
     pub parallel_min_pairs: usize,
@@ -473,7 +475,7 @@ pub struct EngineOptions {
 impl Default for EngineOptions {
     fn default() -> Self {
         EngineOptions {
-            parallel_min_particles: 2000,
+            parallel_min_particles: None,
             parallel_min_pairs: 4096,
         }
     }

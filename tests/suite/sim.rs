@@ -19,7 +19,7 @@ const RHO: f64 = 2500.0;
 
 fn serial() -> EngineOptions {
     EngineOptions {
-        parallel_min_particles: usize::MAX,
+        parallel_min_particles: Some(usize::MAX),
         parallel_min_pairs: 0,
     }
 }

@@ -218,7 +218,9 @@ impl<K: Kernel> Simulation<K> {
     /// Whether the stages run their parallel paths.
     pub fn is_parallel(&self) -> bool {
         self.parallel_override.unwrap_or(
-            rayon::current_num_threads() > 1 && self.len() >= self.options.parallel_min_particles,
+            rayon::current_num_threads() > 1
+                && self.len()
+                    >= (self.options.parallel_min_particles).unwrap_or(K::PARALLEL_MIN_PARTICLES),
         )
     }
 
@@ -329,8 +331,8 @@ impl<K: Kernel> Simulation<K> {
         }
     }
 
-    /// The fused half kicks (translation by the kernel; rotation, when spheres turn, here)
-    /// and the drift. Returns the fastest drift speed.
+    /// The fused half kicks (translation and, when spheres turn, rotation; the kernel's) and
+    /// the drift. Returns the fastest drift speed.
     fn kick_and_drift(&mut self) -> f64 {
         let dt = self.timestep_s;
         let half = if self.state.at_half_step { 1.0 } else { 0.5 } * dt;
@@ -339,18 +341,6 @@ impl<K: Kernel> Simulation<K> {
         let max_sq = self
             .kernel
             .kick_and_drift(&mut self.state, half, dt, parallel);
-        if K::ROTATES {
-            let s = &mut self.state;
-            let w = &mut s.angular_velocities[..];
-            let t = &s.torques[..w.len()];
-            let inv = &s.inverse_inertias[..w.len()];
-            for i in 0..w.len() {
-                let kick = half * inv[i];
-                for c in 0..3 {
-                    w[i][c] += t[i][c] * kick;
-                }
-            }
-        }
         max_sq.sqrt()
     }
 

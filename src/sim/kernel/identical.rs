@@ -43,6 +43,10 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
     const ROTATES: bool = false;
     const COHESIVE: bool = C::ACTIVE;
     const COLLISION: &'static str = "Hertz";
+    /// A step of 10⁴ identical spheres is a few tens of microseconds: on two cores it is slower
+    /// on two threads than on one (waking the second worker every step costs more than it
+    /// saves), and 10⁵ is 1.3× faster (docs/performance.md).
+    const PARALLEL_MIN_PARTICLES: usize = 50_000;
 
     fn schedule(scene: &Scene, _radii: &[f64]) -> GrowthSchedule {
         GrowthSchedule::new(scene)

@@ -49,6 +49,10 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
     const ROTATES: bool = T::ACTIVE;
     const COHESIVE: bool = C::ACTIVE;
     const COLLISION: &'static str = N::COLLISION;
+    /// A pair costs several times the batched kernel's (each its own sizes, a tangential
+    /// history, torques): a pour of 3000 spheres runs 1.5× faster on two threads
+    /// (docs/performance.md).
+    const PARALLEL_MIN_PARTICLES: usize = 2_000;
 
     fn schedule(scene: &Scene, radii: &[f64]) -> GrowthSchedule {
         GrowthSchedule::with_radii(scene, radii)
@@ -79,32 +83,29 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         (lo, hi)
     }
 
-    fn kick_and_drift(&self, state: &mut State, half_dt_s: f64, dt_s: f64, _parallel: bool) -> f64 {
-        // Plain slices in separate passes, so that each loop vectorises (no FMA, so the bits
-        // do not depend on the processor).
-        let v = &mut state.velocities[..];
-        let f = &state.forces[..v.len()];
-        let inv = &state.inverse_masses[..v.len()];
-        for i in 0..v.len() {
-            let kick = half_dt_s * inv[i];
-            for c in 0..3 {
-                v[i][c] += f[i][c] * kick;
-            }
-        }
-        let x = state.positions.as_flattened_mut();
-        let v = &state.velocities.as_flattened()[..x.len()];
-        for k in 0..x.len() {
-            x[k] += v[k] * dt_s;
-        }
-        // Non-negative doubles order like their bit patterns, and a NaN's bits win.
-        f64::from_bits(
-            state
-                .velocities
-                .iter()
-                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).to_bits())
-                .max()
-                .unwrap_or(0),
-        )
+    /// Translation and, when spheres turn, rotation, in one pass per sphere; on two threads
+    /// when `parallel` (each sphere's update is its own, and the largest v² is a maximum, so
+    /// the bits are the same).
+    fn kick_and_drift(&self, state: &mut State, half_dt_s: f64, dt_s: f64, parallel: bool) -> f64 {
+        let n = state.len();
+        let rows = Rows {
+            x: &mut state.positions[..n],
+            v: &mut state.velocities[..n],
+            f: &state.forces[..n],
+            inverse_mass: &state.inverse_masses[..n],
+            w: &mut state.angular_velocities[..n],
+            t: &state.torques[..n],
+            inverse_inertia: &state.inverse_inertias[..n],
+        };
+        let step = |r: Rows| r.advance::<T>(half_dt_s, dt_s);
+        let max_bits = if parallel && n >= PARALLEL_MIN_ROWS {
+            let (a, b) = rows.split_at(n / 2);
+            let (a, b) = rayon::join(|| step(a), || step(b));
+            a.max(b)
+        } else {
+            step(rows)
+        };
+        f64::from_bits(max_bits)
     }
 
     fn build(
@@ -263,6 +264,78 @@ struct Bodies<'a> {
     angular_velocities: &'a [[f64; 3]],
     radii: &'a [f64],
     masses: &'a [f64],
+}
+
+/// Spheres below which the kick stays on one thread even in a parallel run: a fork costs
+/// about 15 µs on this 2-core machine, and splitting the kick of a 10⁴-sphere frictional
+/// growth (35 µs a step) made the stage slower (0.73 → 1.04 s over 20 000 steps).
+const PARALLEL_MIN_ROWS: usize = 32_768;
+
+/// The rows one kick-and-drift pass updates.
+struct Rows<'a> {
+    x: &'a mut [[f64; 3]],
+    v: &'a mut [[f64; 3]],
+    f: &'a [[f64; 3]],
+    inverse_mass: &'a [f64],
+    w: &'a mut [[f64; 3]],
+    t: &'a [[f64; 3]],
+    inverse_inertia: &'a [f64],
+}
+
+impl<'a> Rows<'a> {
+    fn split_at(self, mid: usize) -> (Rows<'a>, Rows<'a>) {
+        let (x0, x1) = self.x.split_at_mut(mid);
+        let (v0, v1) = self.v.split_at_mut(mid);
+        let (f0, f1) = self.f.split_at(mid);
+        let (m0, m1) = self.inverse_mass.split_at(mid);
+        let (w0, w1) = self.w.split_at_mut(mid);
+        let (t0, t1) = self.t.split_at(mid);
+        let (i0, i1) = self.inverse_inertia.split_at(mid);
+        (
+            Rows {
+                x: x0,
+                v: v0,
+                f: f0,
+                inverse_mass: m0,
+                w: w0,
+                t: t0,
+                inverse_inertia: i0,
+            },
+            Rows {
+                x: x1,
+                v: v1,
+                f: f1,
+                inverse_mass: m1,
+                w: w1,
+                t: t1,
+                inverse_inertia: i1,
+            },
+        )
+    }
+
+    /// v += F·half/m, x += v·dt and (when spheres turn) ω += τ·half/I, one sphere at a time
+    /// (no FMA, so the bits do not depend on the processor). Returns the bits of the largest
+    /// v²: non-negative doubles order like their bit patterns, and a NaN's bits win.
+    fn advance<T: Tangential>(self, half_dt_s: f64, dt_s: f64) -> u64 {
+        let mut max_bits = 0u64;
+        for i in 0..self.x.len() {
+            let kick = half_dt_s * self.inverse_mass[i];
+            let (v, x, f) = (&mut self.v[i], &mut self.x[i], &self.f[i]);
+            for c in 0..3 {
+                v[c] += f[c] * kick;
+                x[c] += v[c] * dt_s;
+            }
+            max_bits = max_bits.max((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).to_bits());
+            if T::ACTIVE {
+                let kick = half_dt_s * self.inverse_inertia[i];
+                let (w, t) = (&mut self.w[i], &self.t[i]);
+                for c in 0..3 {
+                    w[c] += t[c] * kick;
+                }
+            }
+        }
+        max_bits
+    }
 }
 
 /// The state split into what a force evaluation reads and what it writes (forces, torques,
@@ -575,4 +648,57 @@ fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
         blocks.collect::<Vec<_>>().into_iter().map(block).collect()
     };
     tallies.into_iter().fold(Tally::default(), Tally::and)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::contact::HistoryFriction;
+
+    /// The parallel kick (two halves, then the larger maximum) gives the bits of one pass.
+    #[test]
+    fn a_kick_in_two_halves_is_the_kick_in_one() {
+        let n = 1001;
+        let row = |i: usize, k: f64| [0, 1, 2].map(|c| ((i * 7 + c) as f64 * k).sin());
+        let rows = |i: usize| (row(i, 0.3), row(i, 1.1), row(i, 0.7), row(i, 2.3), row(i, 0.9));
+        let make = || {
+            let (mut x, mut v, mut f, mut w, mut t) = (vec![], vec![], vec![], vec![], vec![]);
+            for i in 0..n {
+                let (a, b, c, d, e) = rows(i);
+                x.push(a);
+                v.push(b);
+                f.push(c);
+                w.push(d);
+                t.push(e);
+            }
+            let inv: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 * 1e-3).collect();
+            (x, v, f, w, t, inv)
+        };
+        let advance = |halves: bool| {
+            let (mut x, mut v, f, mut w, t, inv) = make();
+            let rows = Rows {
+                x: &mut x,
+                v: &mut v,
+                f: &f,
+                inverse_mass: &inv,
+                w: &mut w,
+                t: &t,
+                inverse_inertia: &inv,
+            };
+            let max = if halves {
+                let (a, b) = rows.split_at(n / 2);
+                let (a, b) = rayon::join(
+                    || a.advance::<HistoryFriction>(0.25, 0.5),
+                    || b.advance::<HistoryFriction>(0.25, 0.5),
+                );
+                a.max(b)
+            } else {
+                rows.advance::<HistoryFriction>(0.25, 0.5)
+            };
+            (x, v, w, max)
+        };
+        let (one, two) = (advance(false), advance(true));
+        assert_eq!(one, two);
+        assert!(f64::from_bits(one.3) > 0.0);
+    }
 }

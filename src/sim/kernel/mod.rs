@@ -34,6 +34,9 @@ pub trait Kernel: Send {
     const COHESIVE: bool;
     /// The normal law's collision time in warnings: "Hertz", "Hooke".
     const COLLISION: &'static str;
+    /// Spheres from which a step runs its parallel paths unless the scene's `[engine]` says
+    /// otherwise: where sharing a step over two workers starts to pay for waking them.
+    const PARALLEL_MIN_PARTICLES: usize;
 
     /// The growth schedule of `scene` for spheres of initial radii `radii`, m.
     fn schedule(scene: &Scene, radii: &[f64]) -> GrowthSchedule;
@@ -48,9 +51,10 @@ pub trait Kernel: Send {
         state: &mut State,
     ) -> (f64, f64);
 
-    /// The translation half kicks v += F·`half_dt_s`/m (velocity Verlet's second half kick of
-    /// the last step fused with the first of this one) and the drift x += v·`dt_s`. Returns
-    /// the largest v² (NaN wins, so that it reaches the stability checks).
+    /// The half kicks v += F·`half_dt_s`/m and, when spheres turn, ω += τ·`half_dt_s`/I
+    /// (velocity Verlet's second half kick of the last step fused with the first of this one)
+    /// and the drift x += v·`dt_s`. Returns the largest v² (NaN wins, so that it reaches the
+    /// stability checks).
     fn kick_and_drift(&self, state: &mut State, half_dt_s: f64, dt_s: f64, parallel: bool) -> f64;
 
     /// Lists the pairs within the cutoff (cells sized for `largest_radius_m`, skin `skin_m`)
