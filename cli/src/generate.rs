@@ -15,7 +15,7 @@ use std::process::ExitCode;
 #[derive(Args, Debug, Clone)]
 pub struct SceneArgs {
     /// Scene file (TOML, every key optional; see docs/commands/generate.md) or the name of a
-    /// built-in scene (`granpack scenes` lists them: reference, pour-box, pour-cylinder).
+    /// built-in scene (`granpack scenes` lists them).
     /// Without one: the reference study (1000 spheres of 2e-6 m grown from φ 1e-4 to 0.8 in
     /// 50000 steps of 1e-7 s, Hertz, e 0.5).
     #[arg(value_name = "SCENE")]

@@ -135,10 +135,10 @@ LOGNORMAL = ["--set", 'particles.radius_distribution={kind="lognormal", median_m
 SCENE_SEEDS = [1, 2, 3]
 
 
-def both_engines(tmp, scene, deck_has):
+def both_engines(tmp, scene, deck_has, seeds=SCENE_SEEDS):
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
     builtin, schedule, lammps = {}, {}, {}
-    for s in SCENE_SEEDS:
+    for s in seeds:
         out = tmp / f"granpack_{s}"
         run_cli("generate", "-q", "--seed", s, "--out", out, *scene)
         builtin[s] = {m: metrics(out / f"phi_{m}.dump") for m in MILESTONES}
@@ -150,26 +150,26 @@ def both_engines(tmp, scene, deck_has):
     return builtin, schedule, lammps
 
 
-def compare(runs, label, overlap_tolerance):
-    """Exact φ at every milestone; at φ ≥ 0.6, Z within four standard errors of the difference
-    and the mean overlap within four standard errors or `overlap_tolerance` (relative) of a
-    modelled systematic difference, whichever is larger."""
+def compare(runs, label, overlap_tolerance, seeds=SCENE_SEEDS, checked=CHECKED, sigmas=4):
+    """Exact φ at every milestone; at the `checked` milestones, Z within `sigmas` standard
+    errors of the difference and the mean overlap within `sigmas` standard errors or
+    `overlap_tolerance` (relative) of a modelled systematic difference, whichever is larger."""
     builtin, schedule, lammps = runs
-    for s in SCENE_SEEDS:
+    for s in seeds:
         for m in MILESTONES:
             assert abs(lammps[s][m][0] - schedule[s][m]) <= 1e-12 * schedule[s][m], (s, m)
-    n = len(SCENE_SEEDS)
-    for m in CHECKED:
+    n = len(seeds)
+    for m in checked:
         for k, name in [(1, "Z"), (2, "mean delta/d")]:
-            g = np.array([builtin[s][m][k] for s in SCENE_SEEDS])
-            l = np.array([lammps[s][m][k] for s in SCENE_SEEDS])
+            g = np.array([builtin[s][m][k] for s in seeds])
+            l = np.array([lammps[s][m][k] for s in seeds])
             se = np.sqrt((g.var(ddof=1) + l.var(ddof=1)) / n)
             diff = abs(l.mean() - g.mean())
             print(f"{label}, phi {m} {name}: granpack {g.mean():.5f} ± {g.std(ddof=1):.5f}, LAMMPS {l.mean():.5f} ± {l.std(ddof=1):.5f}, difference {diff / se:.2f} standard errors")
             if k == 1:
-                assert diff <= 4 * se, (m, name, g, l)
+                assert diff <= sigmas * se, (m, name, g, l)
             else:
-                assert diff <= max(4 * se, overlap_tolerance * g.mean()), (m, name, g, l)
+                assert diff <= max(sigmas * se, overlap_tolerance * g.mean()), (m, name, g, l)
     return lammps
 
 
@@ -187,11 +187,12 @@ def test_frictional_scene_on_lammps_is_granpacks_within_the_seed_spread(tmp_path
 
 def test_mindlin_on_granpack_is_lammps_mindlin_within_the_seed_spread(tmp_path):
     """μ = 0.5 with `tangential = "mindlin"`: granpack's policy is the law the deck runs, so Z
-    and the mean overlap agree within four standard errors at φ ≥ 0.6, with no allowance for
-    a model difference, seeds 1–3."""
+    and the mean overlap agree within three standard errors at every milestone φ 0.1–0.8, with
+    no allowance for a model difference, seeds 1–5."""
     mindlin = [*FRICTION, "--set", "contact.tangential=mindlin"]
-    runs = both_engines(tmp_path, mindlin, ["tangential mindlin NULL", "the same law on both engines"])
-    compare(runs, "mindlin mu 0.5", 0.0)
+    seeds = [1, 2, 3, 4, 5]
+    runs = both_engines(tmp_path, mindlin, ["tangential mindlin NULL", "the same law on both engines"], seeds)
+    compare(runs, "mindlin mu 0.5", 0.0, seeds, MILESTONES, 3)
 
 
 def test_polydisperse_scene_on_lammps_is_granpacks_within_the_seed_spread(tmp_path):
