@@ -237,7 +237,7 @@ fn pour_plan_text(scene: &Scene) -> String {
         ins.region_lo_m,
         ins.region_hi_m
     ));
-    // The growth run's in-run checks of dt against the collision times are not made in a pour.
+    // A growth checks dt against the collision times at its events; a pour every few steps.
     let line = timestep_line(scene);
     out.push_str(
         line.split(" (warned above")
@@ -247,9 +247,10 @@ fn pour_plan_text(scene: &Scene) -> String {
     );
     // A Hooke contact time does not depend on the speed: the check at load is the whole check.
     if scene.contact.hooke().is_none() {
-        out.push_str(
-            " (the run checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour)",
-        );
+        out.push_str(&format!(
+            " (the run checks dt/T_Hertz every {} steps with contacts, the fastest sphere falling onto spheres at rest)",
+            granpack::sim::POUR_TIMESTEP_CHECK_EVERY
+        ));
     }
     out.push('\n');
     out.push_str(&format!(

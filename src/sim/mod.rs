@@ -380,6 +380,11 @@ pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result
     run_with_frames(sim, observer, 0)
 }
 
+/// Steps between a pour's timestep checks (dt against the Rayleigh time and the collision time
+/// at the fastest speed, with contacts): often enough to catch the first landings of each
+/// batch, which take hundreds of steps, at the cost of one pass over nothing.
+pub const POUR_TIMESTEP_CHECK_EVERY: u64 = 100;
+
 /// [`run`], with a relaxation frame every `relax_snapshot_every` steps after the growth.
 pub fn run_with_frames(
     sim: &mut dyn Stepper,
@@ -434,10 +439,14 @@ pub fn run_with_frames(
     while sim.step_index() < total && !sim.settled() {
         match sim.step() {
             Ok(grew) => {
-                if grew {
+                // A growth's contacts change at its events; a pour's as its spheres land.
+                let pouring = sim.is_pour() && sim.step_index() % POUR_TIMESTEP_CHECK_EVERY == 0;
+                if grew || pouring {
                     for w in sim.timestep_warnings() {
                         report.warn_once(w, observer);
                     }
+                }
+                if grew {
                     emit(sim, &mut next, &mut report, observer)?;
                 }
             }

@@ -445,6 +445,40 @@ fn a_poured_cylinder_holds_every_sphere_and_its_bed_is_analysed() {
         .arg(out.join("settled.dump"))
         .assert()
         .success();
+    // The built-in timestep passes the pour's in-run check of its landings.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(
+        report["report"]["warnings"],
+        serde_json::json!([]),
+        "{report}"
+    );
+}
+
+/// A pour checks dt against the Hertz time of its landings as it runs: twice pour-box's
+/// timestep gives fewer than 10 steps per collision for a sphere landing at its fall speed.
+#[test]
+fn a_pour_whose_landings_are_under_resolved_is_warned_as_it_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bed");
+    let run = crate::granpack_cli()
+        .args(["generate", "pour-box", "-q", "--set", "particles.count=200"])
+        .args([
+            "--set",
+            "growth.timestep_s=5e-5",
+            "--set",
+            "settle.max_steps=2000",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let warnings = report["report"]["warnings"].to_string();
+    assert!(warnings.contains("dt/T_Hertz = "), "{warnings}");
+    assert!(String::from_utf8_lossy(&run.stderr).contains("dt/T_Hertz"));
 }
 
 #[test]
@@ -577,7 +611,7 @@ fn the_schedule_of_a_pour_is_its_plan() {
         "4 batch(es) of up to 750, every 2500 steps (the last at step 7500)",
         "or at step 200000",
         "the region bed:z",
-        "checks neither dt/T_Rayleigh nor dt/T_Hertz against the collisions of a pour",
+        "the run checks dt/T_Hertz every 100 steps with contacts, the fastest sphere falling onto spheres at rest",
     ] {
         assert!(text.contains(needle), "{needle}: {text}");
     }

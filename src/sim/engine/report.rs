@@ -49,11 +49,19 @@ impl<K: Kernel> Simulation<K> {
     }
 
     /// dt over the Rayleigh time and over the collision time, for the smallest spheres (the
-    /// shortest times) at relative speed twice `max_speed`.
+    /// shortest times) at the fastest relative speed `max_speed` allows: twice it in a growth
+    /// (two spheres head-on, their directions random), `max_speed` itself in a pour, whose
+    /// fastest collisions are spheres falling onto a bed or a floor at rest.
     fn timestep_ratios(&self, max_speed: f64) -> (f64, f64) {
         let material = (self.density_kg_m3, self.youngs_pa, self.poisson);
+        let relative = if self.is_pour() {
+            max_speed
+        } else {
+            2.0 * max_speed
+        };
+        let r = self.smallest_radius_m;
         self.kernel
-            .timestep_ratios(material, self.timestep_s, self.smallest_radius_m, max_speed)
+            .timestep_ratios(material, self.timestep_s, r, relative)
     }
 
     /// The timestep warnings that apply now (empty when none), for growth events with contacts.

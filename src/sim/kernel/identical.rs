@@ -195,15 +195,15 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
         (density_kg_m3, youngs_pa, poisson): (f64, f64, f64),
         dt_s: f64,
         radius_m: f64,
-        max_speed_m_s: f64,
+        relative_speed_m_s: f64,
     ) -> (f64, f64) {
         let rayleigh = dt_s / rayleigh_time_s(radius_m, density_kg_m3, youngs_pa, poisson);
-        let hertz = if max_speed_m_s > 0.0 {
+        let hertz = if relative_speed_m_s > 0.0 {
             dt_s / hertz_time_s(
                 self.law.mass_kg() / 2.0,
                 radius_m / 2.0,
                 self.law.y_eff_pa,
-                2.0 * max_speed_m_s,
+                relative_speed_m_s,
             )
         } else {
             0.0

@@ -219,17 +219,17 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         (density_kg_m3, youngs_pa, poisson): (f64, f64, f64),
         dt_s: f64,
         radius_m: f64,
-        max_speed_m_s: f64,
+        relative_speed_m_s: f64,
     ) -> (f64, f64) {
         let rayleigh = match self.normal.material_modulus_pa() {
             Some(_) => dt_s / rayleigh_time_s(radius_m, density_kg_m3, youngs_pa, poisson),
             None => f64::NAN,
         };
-        let collision = if max_speed_m_s > 0.0 {
+        let collision = if relative_speed_m_s > 0.0 {
             let m = density_kg_m3 * sphere_volume(radius_m);
             dt_s / self
                 .normal
-                .collision_time_s(m / 2.0, radius_m / 2.0, 2.0 * max_speed_m_s)
+                .collision_time_s(m / 2.0, radius_m / 2.0, relative_speed_m_s)
         } else {
             0.0
         };
@@ -660,7 +660,15 @@ mod tests {
     fn a_kick_in_two_halves_is_the_kick_in_one() {
         let n = 1001;
         let row = |i: usize, k: f64| [0, 1, 2].map(|c| ((i * 7 + c) as f64 * k).sin());
-        let rows = |i: usize| (row(i, 0.3), row(i, 1.1), row(i, 0.7), row(i, 2.3), row(i, 0.9));
+        let rows = |i: usize| {
+            (
+                row(i, 0.3),
+                row(i, 1.1),
+                row(i, 0.7),
+                row(i, 2.3),
+                row(i, 0.9),
+            )
+        };
         let make = || {
             let (mut x, mut v, mut f, mut w, mut t) = (vec![], vec![], vec![], vec![], vec![]);
             for i in 0..n {

@@ -98,13 +98,13 @@ pub trait Kernel: Send {
     fn pair_sums(&self, state: &State, list: &VerletList, edge_m: f64) -> PairSums;
 
     /// dt over the Rayleigh time (NaN for a law without a material) and over the collision
-    /// time at relative speed 2·`max_speed_m_s`, for spheres of `radius_m`.
+    /// time of two spheres of `radius_m` meeting at `relative_speed_m_s` (0: no collision).
     fn timestep_ratios(
         &self,
         material: (f64, f64, f64),
         dt_s: f64,
         radius_m: f64,
-        max_speed_m_s: f64,
+        relative_speed_m_s: f64,
     ) -> (f64, f64);
 
     /// Y* of a law on a material (Hertz), `None` for one of given stiffnesses (Hooke).
