@@ -192,8 +192,8 @@ fn data_file(
 /// scene: LAMMPS has no simplified JKR, and the Hooke law is written for LAMMPS pours only.
 pub fn model_has_deck(model: ContactModel, pour: bool, engine: Engine) -> Result<(), ExportError> {
     match model {
-        ContactModel::Hooke if !(pour && engine == Engine::Lammps) => Err(ExportError::Unsupported(
-            "scenes with contact.model = \"hooke\" other than pours to LAMMPS (gran/hooke/history)",
+        ContactModel::Hooke if !pour => Err(ExportError::Unsupported(
+            "growth scenes with contact.model = \"hooke\" (pours export: gran/hooke/history to LAMMPS, hooke/stiffness to LIGGGHTS)",
         )),
         ContactModel::HertzSjkr | ContactModel::HertzSjkr2 if engine == Engine::Lammps => {
             Err(ExportError::Cohesive(model))

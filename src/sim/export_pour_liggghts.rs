@@ -1,6 +1,6 @@
 //! A pour scene as a LIGGGHTS deck (`granpack export liggghts`): the box with its boundary
-//! flags, the material as `fix property/global`, `pair_style gran model hertz` with the
-//! scene's tangential and cohesion models, each wall as a `fix wall/gran` primitive with the
+//! flags, the material (or a Hooke law's constants) as `fix property/global`, `pair_style gran
+//! model hertz` (or `hooke/stiffness`) with the scene's tangential and cohesion models, each wall as a `fix wall/gran` primitive with the
 //! same law (no cohesion, as granpack's walls), `fix gravity`, `fix insert/rate/region` with
 //! the scene's batches, and a settling loop that writes `settled.dump`. Syntax after the
 //! LIGGGHTS manual (`fix insert/rate/region`, `fix wall/gran`, `fix particletemplate/sphere`,
@@ -21,7 +21,7 @@ use super::scene::{ContactModel, Scene, TangentialModel};
 use super::sizes::RadiusDistribution;
 use std::fmt::Write;
 
-/// The LIGGGHTS deck of a validated pour scene with a Hertz law.
+/// The LIGGGHTS deck of a validated pour scene.
 pub fn liggghts_pour(scene: &Scene) -> Result<Export, ExportError> {
     let b = scene.container.as_ref().expect("a pour has a box");
     let ins = scene.insertion.as_ref().expect("a pour has an insertion");
@@ -37,7 +37,6 @@ pub fn liggghts_pour(scene: &Scene) -> Result<Export, ExportError> {
         .map(wall_primitive)
         .collect::<Result<Vec<_>, _>>()?;
     let mut d = header(scene);
-    let m = &scene.material;
     let c = &scene.contact;
     let frictional = c.tangential_in_effect().frictional();
     let _ = writeln!(
@@ -51,17 +50,12 @@ communicate single vel yes
 region box block {} units box
 create_box 1 box
 neighbor {} bin
-neigh_modify delay 0
-fix m1 all property/global youngsModulus peratomtype {}
-fix m2 all property/global poissonsRatio peratomtype {}
-fix m3 all property/global coefficientRestitution peratomtypepair 1 {}",
+neigh_modify delay 0",
         boundary_flags(b),
         block(b.lo_m, b.hi_m),
         num(0.1 * 2.0 * largest),
-        num(m.youngs_modulus_pa),
-        num(m.poisson_ratio),
-        num(m.restitution),
     );
+    let normal = normal_law(scene, &mut d);
     if frictional {
         let _ = writeln!(
             d,
@@ -85,7 +79,7 @@ fix m3 all property/global coefficientRestitution peratomtypepair 1 {}",
         _ => "",
     };
     let law = format!(
-        "model hertz tangential {}",
+        "model {normal} tangential {}",
         if frictional { "history" } else { "off" }
     );
     let g = scene.gravity.clone().unwrap_or_default();
@@ -136,6 +130,40 @@ fix insert all insert/rate/region seed {} distributiontemplate distribution npar
             f64::NAN,
         )],
     })
+}
+
+/// The normal law's material properties, written into the deck, and its LIGGGHTS model name:
+/// Hertz on Young's modulus, Poisson's ratio and the restitution (`model hertz`), or the
+/// Hooke law's four constants (`model hooke/stiffness`, whose damping coefficients are
+/// multiplied by the effective mass as LAMMPS' gran/hooke/history's are: the LIGGGHTS manual's
+/// `gran model hooke/stiffness`, absolute_damping off, its default).
+fn normal_law(scene: &Scene, d: &mut String) -> &'static str {
+    if let Some(h) = scene.contact.hooke() {
+        for (name, value) in [
+            ("kn", h.kn_n_m),
+            ("kt", h.kt_n_m),
+            ("gamman", h.gamma_n_per_s),
+            ("gammat", h.gamma_t_per_s),
+        ] {
+            let _ = writeln!(
+                d,
+                "fix hooke_{name} all property/global {name} peratomtypepair 1 {}",
+                num(value)
+            );
+        }
+        return "hooke/stiffness";
+    }
+    let m = &scene.material;
+    let _ = writeln!(
+        d,
+        "fix m1 all property/global youngsModulus peratomtype {}
+fix m2 all property/global poissonsRatio peratomtype {}
+fix m3 all property/global coefficientRestitution peratomtypepair 1 {}",
+        num(m.youngs_modulus_pa),
+        num(m.poisson_ratio),
+        num(m.restitution),
+    );
+    "hertz"
 }
 
 /// A wall as a `fix wall/gran` primitive: planes normal to an axis, cylinders about one.
@@ -253,6 +281,7 @@ fn header(scene: &Scene) -> String {
         ins.fallen_from_top.then_some("insertion.fallen_from_top: LIGGGHTS inserts every sphere at the constant velocity, without the speed of a fall from the region's top"),
         Some("the settling test uses the translational kinetic energy (ke); granpack's includes rotation"),
         (scene.contact.tangential_in_effect() == TangentialModel::Mindlin).then_some("friction: LIGGGHTS has no tangential mindlin; the deck uses its tangential history, granpack's history policy"),
+        (scene.contact.hooke().is_some() && scene.contact.tangential_in_effect().frictional()).then_some("the Hooke law's tangential forces: LIGGGHTS levers them at its contact radius r - delta/2, granpack's Hooke (LAMMPS gran/hooke/history) at r"),
     ]
     .into_iter()
     .flatten()
@@ -311,10 +340,31 @@ mod tests {
     }
 
     #[test]
-    fn hooke_and_tilted_walls_have_no_liggghts_pour() {
+    fn the_lammps_pour_example_is_a_liggghts_deck_of_hooke_stiffness() {
         let scene = builtin("pour-lammps").unwrap().load(&[]).unwrap();
         let e = crate::sim::export::export(&scene, crate::sim::export::Engine::Liggghts);
-        assert!(e.unwrap_err().to_string().contains("hooke"));
+        let deck = e.unwrap().deck;
+        // in.pour's gran/hooke/history 2000 NULL 50 NULL 0.5 0: k_t = 2/7 k_n, γ_t = 0.
+        for line in [
+            "fix hooke_kn all property/global kn peratomtypepair 1 2000.0\n",
+            &format!(
+                "fix hooke_kt all property/global kt peratomtypepair 1 {}\n",
+                num(2000.0 * 2.0 / 7.0)
+            ),
+            "fix hooke_gamman all property/global gamman peratomtypepair 1 50.0\n",
+            "fix hooke_gammat all property/global gammat peratomtypepair 1 0.0\n",
+            "fix m4 all property/global coefficientFriction peratomtypepair 1 0.5",
+            "pair_style gran model hooke/stiffness tangential history\n",
+            "wall/gran model hooke/stiffness tangential history primitive type 1 zplane 0.0",
+            "levers them at its contact radius",
+        ] {
+            assert!(deck.contains(line), "{line}\n{deck}");
+        }
+        assert!(!deck.contains("youngsModulus"), "{deck}");
+    }
+
+    #[test]
+    fn tilted_walls_have_no_liggghts_pour() {
         let mut scene = builtin("pour-box").unwrap().load(&[]).unwrap();
         scene.walls[0] = WallSpec::Plane {
             point_m: [0.0; 3],
