@@ -442,6 +442,10 @@ impl Scene {
                 tangential_damping_per_s: Some(0.0),
                 ..Contact::default()
             },
+            engine: EngineSettings {
+                parallel_min_particles: Some(0),
+                ..EngineSettings::default()
+            },
             ..Scene::default()
         }
     }
