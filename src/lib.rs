@@ -19,5 +19,6 @@ pub mod sim;
 pub mod simd;
 pub mod study;
 pub mod synth;
+pub mod team;
 
 pub use frame::{Frame, SimBox};

@@ -92,6 +92,9 @@ pub trait Stepper: Send {
             ("relaxed", "relaxed_")
         }
     }
+    /// Whether the step runs its parallel paths at some point of the run (several threads and
+    /// enough spheres, counting a pour's still to come).
+    fn runs_parallel(&self) -> bool;
     /// Whether kinetic plus Hertz elastic energy is all the mechanical energy there is (no
     /// cohesive potential, no tangential springs), so that without growth it can only fall
     /// ([`regime::energy_warning`]).
@@ -146,6 +149,9 @@ impl<K: Kernel> Stepper for Simulation<K> {
     }
     fn closed_energy_budget(&self) -> bool {
         !K::COHESIVE && !K::ROTATES && !self.is_pour()
+    }
+    fn runs_parallel(&self) -> bool {
+        Simulation::runs_parallel(self)
     }
     fn settled(&self) -> bool {
         Simulation::settled(self)
@@ -385,8 +391,19 @@ pub fn run(sim: &mut dyn Stepper, observer: &mut dyn Observer) -> anyhow::Result
 /// batch, which take hundreds of steps, at the cost of one pass over nothing.
 pub const POUR_TIMESTEP_CHECK_EVERY: u64 = 100;
 
-/// [`run`], with a relaxation frame every `relax_snapshot_every` steps after the growth.
+/// [`run`], with a relaxation frame every `relax_snapshot_every` steps after the growth. A
+/// parallel run keeps a helper thread awake beside it ([`crate::team`]), so that its stages
+/// split at the cost of a microsecond; the bits are the same.
 pub fn run_with_frames(
+    sim: &mut dyn Stepper,
+    observer: &mut dyn Observer,
+    relax_snapshot_every: u64,
+) -> anyhow::Result<RunReport> {
+    let helped = sim.runs_parallel() && rayon::current_num_threads() > 1;
+    crate::team::with_helper(helped, || steps(sim, observer, relax_snapshot_every))
+}
+
+fn steps(
     sim: &mut dyn Stepper,
     observer: &mut dyn Observer,
     relax_snapshot_every: u64,

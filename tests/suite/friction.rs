@@ -749,9 +749,10 @@ fn tangential_history_survives_list_rebuilds_whatever_the_skin() {
     );
 }
 
-/// The `Individual` kernel's two half-box segments run on two threads when there are two: a
-/// frictional, polydisperse growth gives the same trajectory, histories and spins to the bit on
-/// one thread and on two (enough pairs to split: 3000 spheres grown to φ 0.55).
+/// The `Individual` kernel's two half-box segments run on two threads when there are two
+/// (through rayon, or the run's helper thread, which splits the kick too): a frictional,
+/// polydisperse growth gives the same trajectory, histories and spins to the bit on one thread
+/// and on two (enough pairs to split: 3000 spheres grown to φ 0.55).
 #[test]
 fn frictional_growth_gives_the_same_bits_on_one_thread_and_two() {
     let mut scene = growth_scene(3000, 0.5, 0.1);
@@ -763,7 +764,7 @@ fn frictional_growth_gives_the_same_bits_on_one_thread_and_two() {
     };
     scene.growth.grow_steps = 3000;
     scene.growth.alpha_target = 0.55;
-    let run = |threads: usize| {
+    let run = |threads: usize, helper: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -771,9 +772,12 @@ fn frictional_growth_gives_the_same_bits_on_one_thread_and_two() {
         pool.install(|| {
             let mut sim =
                 granpack::sim::build(&scene, granpack::sim::EngineOptions::default()).unwrap();
-            while sim.step_index() < sim.total_steps() {
-                sim.step().unwrap();
-            }
+            // With the helper awake the kick splits too (3000 spheres ≥ its 2048).
+            granpack::team::with_helper(helper, || {
+                while sim.step_index() < sim.total_steps() {
+                    sim.step().unwrap();
+                }
+            });
             let d = sim.diagnostics();
             (
                 sim.state_by_id(),
@@ -783,10 +787,12 @@ fn frictional_growth_gives_the_same_bits_on_one_thread_and_two() {
             )
         })
     };
-    let (one, two) = (run(1), run(2));
+    let (one, two, helped) = (run(1, false), run(2, false), run(2, true));
     // More contacts than the split's threshold of listed pairs (4096): the halves ran apart.
     assert!(one.2 > 4096, "dense enough to split: {} contacts", one.2);
-    assert_eq!(one.0, two.0, "ids, positions, velocities");
-    assert_eq!(one.1, two.1, "spins");
-    assert_eq!(one.3.to_bits(), two.3.to_bits(), "friction work");
+    for (other, how) in [(&two, "rayon"), (&helped, "the run's helper")] {
+        assert_eq!(one.0, other.0, "ids, positions, velocities ({how})");
+        assert_eq!(one.1, other.1, "spins ({how})");
+        assert_eq!(one.3.to_bits(), other.3.to_bits(), "friction work ({how})");
+    }
 }

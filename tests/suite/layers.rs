@@ -7,7 +7,9 @@ use std::path::Path;
 
 /// Bottom to top; modules on one line share a layer and do not use each other.
 const LAYERS: &[&[&str]] = &[
-    &["numbers", "simd", "cancel", "buffer", "setting", "named"],
+    &[
+        "numbers", "simd", "team", "cancel", "buffer", "setting", "named",
+    ],
     &["frame"],
     &["io", "synth"],
     &["neighbours", "sim"],

@@ -215,13 +215,24 @@ impl<K: Kernel> Simulation<K> {
         self.step >= self.total_steps
     }
 
-    /// Whether the stages run their parallel paths.
+    /// Whether the stages run their parallel paths now.
     pub fn is_parallel(&self) -> bool {
-        self.parallel_override.unwrap_or(
-            rayon::current_num_threads() > 1
-                && self.len()
-                    >= (self.options.parallel_min_particles).unwrap_or(K::PARALLEL_MIN_PARTICLES),
-        )
+        self.parallel_with(self.len())
+    }
+
+    /// Whether the stages run their parallel paths at some point of the run: now, or once a
+    /// pour's spheres are all in.
+    pub fn runs_parallel(&self) -> bool {
+        self.parallel_with(self.pour.as_ref().map_or(self.len(), |p| p.count()))
+    }
+
+    fn parallel_with(&self, spheres: usize) -> bool {
+        let threshold = self
+            .options
+            .parallel_min_particles
+            .unwrap_or(K::PARALLEL_MIN_PARTICLES);
+        self.parallel_override
+            .unwrap_or(rayon::current_num_threads() > 1 && spheres >= threshold)
     }
 
     /// Forces the serial or the parallel paths (both give identical bits).

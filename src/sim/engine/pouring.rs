@@ -36,6 +36,11 @@ pub(super) struct PourWorld {
 }
 
 impl PourWorld {
+    /// The spheres of the whole pour, inserted or not.
+    pub(super) fn count(&self) -> usize {
+        self.radii_by_id.len()
+    }
+
     /// The wall histories in a list build's new particle `order` (a row of walls per sphere).
     pub(super) fn permute_wall_histories(&mut self, order: &[u32], scratch: &mut Vec<[f64; 3]>) {
         let width = self.walls.len();

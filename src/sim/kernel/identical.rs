@@ -131,7 +131,7 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
         let (lo, hi) = state.forces.split_at_mut(list.split);
         let [b0, b1] = &mut self.batches;
         let (a, b) = if two_threads {
-            rayon::join(
+            crate::team::join(
                 || contact_segment(law, list, first, x, v, lo, 0, b0),
                 || contact_segment(law, list, second, x, v, hi, list.split, b1),
             )

@@ -98,9 +98,14 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             inverse_inertia: &state.inverse_inertias[..n],
         };
         let step = |r: Rows| r.advance::<T>(half_dt_s, dt_s);
-        let max_bits = if parallel && n >= PARALLEL_MIN_ROWS {
+        let min_rows = if crate::team::helper_is_awake() {
+            PARALLEL_MIN_ROWS_AWAKE
+        } else {
+            PARALLEL_MIN_ROWS
+        };
+        let max_bits = if parallel && n >= min_rows {
             let (a, b) = rows.split_at(n / 2);
-            let (a, b) = rayon::join(|| step(a), || step(b));
+            let (a, b) = crate::team::join(|| step(a), || step(b));
             a.max(b)
         } else {
             step(rows)
@@ -158,7 +163,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         let split = list.split;
         let mut hi = move || segment(b, list, l, second.clone(), (f_hi, t_hi, split), s_second);
         let (a, b) = if two_threads {
-            rayon::join(lo, hi)
+            crate::team::join(lo, hi)
         } else {
             (lo(), hi())
         };
@@ -266,10 +271,14 @@ struct Bodies<'a> {
     masses: &'a [f64],
 }
 
-/// Spheres below which the kick stays on one thread even in a parallel run: a fork costs
-/// about 15 µs on this 2-core machine, and splitting the kick of a 10⁴-sphere frictional
-/// growth (35 µs a step) made the stage slower (0.73 → 1.04 s over 20 000 steps).
+/// Spheres below which the kick stays on one thread even in a parallel run: a rayon fork
+/// costs about 15 µs on this 2-core machine, and splitting the kick of a 10⁴-sphere
+/// frictional growth (35 µs a step) that way made the stage slower (0.73 → 1.04 s over
+/// 20 000 steps).
 const PARALLEL_MIN_ROWS: usize = 32_768;
+
+/// The same with the run's helper awake ([`crate::team`]), whose join costs about 1 µs.
+const PARALLEL_MIN_ROWS_AWAKE: usize = 2048;
 
 /// The rows one kick-and-drift pass updates.
 struct Rows<'a> {
