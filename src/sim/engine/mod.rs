@@ -436,10 +436,6 @@ impl<K: Kernel> Simulation<K> {
     /// Forces (and torques) of all listed pairs by the kernel, then a pour's walls and
     /// gravity; records the contacts, sliding contacts, worst overlap and friction work.
     pub fn compute_forces(&mut self) {
-        self.state.forces.iter_mut().for_each(|f| *f = [0.0; 3]);
-        if K::ROTATES {
-            self.state.torques.iter_mut().for_each(|t| *t = [0.0; 3]);
-        }
         let parallel = self.is_parallel();
         let two_threads = parallel && self.list.pairs() >= self.options.parallel_min_pairs;
         let dt = self.timestep_s;

@@ -130,16 +130,14 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
         let [first, second, across] = list.segments.clone();
         let (lo, hi) = state.forces.split_at_mut(list.split);
         let [b0, b1] = &mut self.batches;
+        let split = list.split;
+        let b = &mut *b0;
+        let lo = move || contact_segment(law, list, first, x, v, zeroed(lo), 0, b);
+        let hi = move || contact_segment(law, list, second, x, v, zeroed(hi), split, b1);
         let (a, b) = if two_threads {
-            crate::team::join(
-                || contact_segment(law, list, first, x, v, lo, 0, b0),
-                || contact_segment(law, list, second, x, v, hi, list.split, b1),
-            )
+            crate::team::join(lo, hi)
         } else {
-            (
-                contact_segment(law, list, first, x, v, lo, 0, b0),
-                contact_segment(law, list, second, x, v, hi, list.split, b1),
-            )
+            (lo(), hi())
         };
         let c = contact_segment(law, list, across, x, v, &mut state.forces, 0, b0);
         let max_overlap = a.1.max(b.1).max(c.1);
@@ -218,6 +216,13 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
     fn name(&self, _several_sizes: bool, _pour: bool) -> String {
         format!("hertz/{}/{}", D::NAME, C::NAME)
     }
+}
+
+/// `rows` set to zero, on the thread that then sums into them (so that their cache lines are
+/// that core's when the sums come).
+fn zeroed(rows: &mut [[f64; 3]]) -> &mut [[f64; 3]] {
+    rows.iter_mut().for_each(|r| *r = [0.0; 3]);
+    rows
 }
 
 /// The forces of the touching pairs in `range`, added to `f` (which holds particles from

@@ -159,9 +159,23 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         let (s_first, rest) = shear.split_at_mut(second.start);
         let (s_second, s_across) = rest.split_at_mut(second.len());
         let (b, l) = (&bodies, &law);
-        let mut lo = move || segment(b, list, l, first.clone(), (f_lo, t_lo, 0), s_first);
+        // Each half zeroes its rows on the thread that sums into them.
+        let mut lo = move || {
+            let rows = zeroed::<T>(f_lo, t_lo);
+            segment(b, list, l, first.clone(), (rows.0, rows.1, 0), s_first)
+        };
         let split = list.split;
-        let mut hi = move || segment(b, list, l, second.clone(), (f_hi, t_hi, split), s_second);
+        let mut hi = move || {
+            let rows = zeroed::<T>(f_hi, t_hi);
+            segment(
+                b,
+                list,
+                l,
+                second.clone(),
+                (rows.0, rows.1, split),
+                s_second,
+            )
+        };
         let (a, b) = if two_threads {
             crate::team::join(lo, hi)
         } else {
@@ -269,6 +283,18 @@ struct Bodies<'a> {
     angular_velocities: &'a [[f64; 3]],
     radii: &'a [f64],
     masses: &'a [f64],
+}
+
+/// Forces (and, when spheres turn, torques) of `rows` set to zero.
+fn zeroed<'a, T: Tangential>(
+    forces: &'a mut [[f64; 3]],
+    torques: &'a mut [[f64; 3]],
+) -> (&'a mut [[f64; 3]], &'a mut [[f64; 3]]) {
+    forces.iter_mut().for_each(|f| *f = [0.0; 3]);
+    if T::ACTIVE {
+        torques.iter_mut().for_each(|t| *t = [0.0; 3]);
+    }
+    (forces, torques)
 }
 
 /// Spheres below which the kick stays on one thread even in a parallel run: a rayon fork

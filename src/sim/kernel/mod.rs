@@ -71,9 +71,9 @@ pub trait Kernel: Send {
         parallel: bool,
     );
 
-    /// Adds the forces (and torques) of all listed pairs to the zeroed `state.forces`,
-    /// updating the tangential histories; the list's two half-box segments run on two
-    /// threads when `two_threads`.
+    /// Sets `state.forces` (and torques) to the sums over all listed pairs, updating the
+    /// tangential histories; the list's two half-box segments run on two threads when
+    /// `two_threads`, each zeroing its own rows first (on the core that sums into them).
     fn pair_forces(
         &mut self,
         state: &mut State,
