@@ -43,9 +43,11 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
     const ROTATES: bool = false;
     const COHESIVE: bool = C::ACTIVE;
     const COLLISION: &'static str = "Hertz";
-    /// A step of 10⁴ identical spheres is a few tens of microseconds: on two cores it is slower
-    /// on two threads than on one (waking the second worker every step costs more than it
-    /// saves), and 10⁵ is 1.3× faster (docs/performance.md).
+    /// A step of 10⁴ identical spheres is a few tens of microseconds: on two cores with
+    /// rayon's joins it was slower on two threads than on one (waking the second worker every
+    /// step cost more than it saved), and 10⁵ 1.3× faster (docs/performance.md). With the
+    /// run's helper awake ([`crate::team`]) 10⁴ ran 1.0–1.3× faster on two threads when set to
+    /// (`[engine] parallel_min_particles = 2000`, two runs): a threshold to measure again.
     const PARALLEL_MIN_PARTICLES: usize = 50_000;
 
     fn schedule(scene: &Scene, _radii: &[f64]) -> GrowthSchedule {
