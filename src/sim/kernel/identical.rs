@@ -178,16 +178,7 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
             elastic += self.law.elastic_energy_j(pf.overlap);
         }
         let d = 2.0 * self.law.radius_m();
-        PairSums {
-            contacts,
-            mean_overlap_over_d: if contacts > 0 {
-                sum_overlap / contacts as f64 / d
-            } else {
-                0.0
-            },
-            max_overlap_over_d: max_overlap / d,
-            elastic_j: elastic,
-        }
+        PairSums::new(contacts, sum_overlap, max_overlap, elastic, d)
     }
 
     fn timestep_ratios(

@@ -221,16 +221,8 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             max_overlap = max_overlap.max(delta / radsum);
             elastic += self.normal.elastic_energy_j(delta, rstar);
         }
-        PairSums {
-            contacts,
-            mean_overlap_over_d: if contacts > 0 {
-                sum_overlap / contacts as f64
-            } else {
-                0.0
-            },
-            max_overlap_over_d: max_overlap,
-            elastic_j: elastic,
-        }
+        // Already over each pair's r_i + r_j: dividing by 1 leaves the bits.
+        PairSums::new(contacts, sum_overlap, max_overlap, elastic, 1.0)
     }
 
     fn timestep_ratios(

@@ -146,3 +146,20 @@ pub struct PairSums {
     /// Σ of the normal law's elastic energy, J.
     pub elastic_j: f64,
 }
+
+impl PairSums {
+    /// From `contacts` touching pairs whose overlaps sum to `sum` and peak at `max`, both in
+    /// units of `diameter` (m, or 1 when already over each pair's r_i + r_j).
+    pub fn new(contacts: u64, sum: f64, max: f64, elastic_j: f64, diameter: f64) -> PairSums {
+        PairSums {
+            contacts,
+            mean_overlap_over_d: if contacts > 0 {
+                sum / contacts as f64 / diameter
+            } else {
+                0.0
+            },
+            max_overlap_over_d: max / diameter,
+            elastic_j,
+        }
+    }
+}
