@@ -41,7 +41,7 @@ use contact::{
     effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, Frictionless, HistoryFriction,
     MindlinFriction, NoCohesion, Sjkr, Sjkr2, Tangential, Viscoelastic,
 };
-use kernel::{Identical, Individual, Kernel};
+use kernel::{Individual, Kernel};
 use normal::{Hertz, NormalLaw};
 use scene::TangentialModel;
 use std::time::Instant;
@@ -205,7 +205,7 @@ pub fn build_from_state(
 }
 
 /// Builds the simulation of `scene` from given radii, positions and velocities (ids 1…N).
-/// Identical frictionless spheres get the reference study's kernel ([`Identical`], which takes
+/// Identical frictionless spheres get the reference study's kernel ([`kernel::Identical`], which takes
 /// its one radius from the schedule), every other scene [`Individual`].
 pub fn build_with_radii(
     scene: &Scene,
@@ -214,8 +214,8 @@ pub fn build_with_radii(
     velocities: Vec<[f64; 3]>,
     options: EngineOptions,
 ) -> Box<dyn Stepper> {
-    let start = Start::State(radii, positions, velocities, options);
     if !uses_reference_kernel(scene) {
+        let start = Start::State(radii, positions, velocities, options);
         return individual_with_policies(scene, start)
             .expect("a simulation from a given state starts without inserting");
     }
@@ -225,22 +225,20 @@ pub fn build_with_radii(
     );
     let k = scene.contact.cohesion_energy_density_j_m3;
     let elastic = scene.material.restitution >= 1.0;
+    type State = (Vec<[f64; 3]>, Vec<[f64; 3]>, EngineOptions);
     fn make<D: Damping, C: Cohesion>(
         scene: &Scene,
         y: f64,
         d: D,
         c: C,
-        s: Start,
+        s: State,
     ) -> Box<dyn Stepper> {
-        let Start::State(radii, x, v, o) = s else {
-            unreachable!("identical spheres never pour")
-        };
         // Sized by Simulation::new from the schedule.
         let law = ContactLaw::new(y, d, c, scene.particles.radius_m, 1.0);
-        Box::new(Simulation::new(scene, Identical::new(law), radii, x, v, o))
+        Box::new(Simulation::identical(scene, law, s.0, s.1, s.2))
     }
     let e = scene.material.restitution;
-    let s = start;
+    let s = (positions, velocities, options);
     match (scene.contact.model, elastic) {
         (ContactModel::Hertz, true) => make(scene, y, Elastic, NoCohesion, s),
         (ContactModel::Hertz, false) => make(scene, y, Viscoelastic::new(e), NoCohesion, s),

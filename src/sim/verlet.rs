@@ -67,9 +67,9 @@ pub fn minimum_image(mut dx: f64, edge: f64, half_edge: f64) -> f64 {
     dx
 }
 
-/// Wraps `x` into [0, L). Done only at builds, so that a pair's separation changes smoothly
-/// between them.
-fn wrap(x: f64, edge: f64) -> f64 {
+/// Wraps `x` into [0, L). Done only at builds (and for snapshots), so that a pair's separation
+/// changes smoothly between them.
+pub fn wrap(x: f64, edge: f64) -> f64 {
     let mut y = x - edge * (x / edge).floor();
     if y >= edge {
         y = 0.0;

@@ -230,17 +230,7 @@ impl<K: Kernel> Simulation<K> {
     /// coordinates.
     pub(super) fn place(&self, p: &[f64; 3]) -> [f64; 3] {
         match &self.pour {
-            None => {
-                let edge = self.schedule.box_edge_m;
-                p.map(|x| {
-                    let y = x - edge * (x / edge).floor();
-                    if y >= edge {
-                        0.0
-                    } else {
-                        y
-                    }
-                })
-            }
+            None => p.map(|x| crate::sim::verlet::wrap(x, self.schedule.box_edge_m)),
             Some(pour) => pour.container.to_scene(*p),
         }
     }
