@@ -13,6 +13,10 @@
 //! - `kernel/parallel hertz/damped/none`: the two half-box pair segments on two threads (the
 //!   pairs across the halves after), on however many threads rayon has.
 //!
+//! - `individual/<law>`: the same stage through the `Individual` kernel (each sphere its own
+//!   radius and mass, tangential histories and torques): the pour's Hooke law and frictional
+//!   Hertz, both with LIGGGHTS' `tangential history` at μ 0.5.
+//!
 //! Whole runs (the reference scene, 10³–10⁵ spheres, 1 and 2 threads) are timed by
 //! `scripts/bench_sim.sh`, too long for criterion's repetitions.
 //! Run: `cargo bench --bench sim`.
@@ -22,6 +26,8 @@ use granpack::sim::contact::{
     effective_modulus_pa, Cohesion, ContactLaw, Damping, Elastic, NoCohesion, Sjkr, Sjkr2,
     Viscoelastic,
 };
+use granpack::sim::contact::{HistoryFriction, Tangential};
+use granpack::sim::normal::{Hertz, Hooke, NormalLaw};
 use granpack::sim::{EngineOptions, Scene, Simulation};
 use granpack::synth::dense_random_packing;
 use rand::{Rng, SeedableRng};
@@ -76,7 +82,37 @@ fn bench_law<D: Damping, C: Cohesion>(c: &mut Criterion, name: &str, d: D, co: C
     });
 }
 
+fn bench_individual<N: NormalLaw, T: Tangential>(c: &mut Criterion, name: &str, laws: (N, T)) {
+    let (scene, x, v) = state();
+    let options = EngineOptions {
+        parallel_min_particles: Some(usize::MAX),
+        parallel_min_pairs: 0,
+    };
+    let radii = vec![scene.particles.radius_m; N];
+    let laws = (laws.0, NoCohesion, laws.1);
+    let mut sim = Simulation::individual(&scene, laws, radii, x, v, options);
+    sim.compute_forces();
+    let (contacts, _) = sim.last_contacts();
+    eprintln!(
+        "{name}: {contacts} contacts, {} listed pairs",
+        sim.verlet_list().pairs()
+    );
+    c.bench_function(&format!("individual/{name}"), |b| {
+        b.iter(|| sim.compute_forces())
+    });
+}
+
 fn kernels(c: &mut Criterion) {
+    let friction = HistoryFriction { mu: 0.5 };
+    let hooke = Hooke {
+        kn_n_m: 2000.0,
+        kt_n_m: 2000.0 * 2.0 / 7.0,
+        gamma_n_per_s: 50.0,
+        gamma_t_per_s: 25.0,
+    };
+    bench_individual(c, "hooke/damped/none/history", (hooke, friction));
+    let hertz = Hertz::on_material(5e6, 0.45, Viscoelastic::new(0.5));
+    bench_individual(c, "hertz/damped/none/history", (hertz, friction));
     let e = 0.5;
     let k = 3e5;
     bench_law(c, "hertz/elastic/none", Elastic, NoCohesion, false);

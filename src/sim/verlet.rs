@@ -388,12 +388,15 @@ fn build_from_cells<P: PairCut>(
         let c = cell_of[i] as usize;
         let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
         let p = &positions[i];
+        // (c + o) mod nc for c < nc, o < nc: one compare, where `%` would be a division,
+        // 39 of them a row (they took most of a pour's list builds).
+        let wrap = |c: usize| if c >= nc { c - nc } else { c };
         for ox in [nc - 1, 0, 1] {
-            let x = (cx + ox) % nc;
+            let x = wrap(cx + ox);
             for oy in [nc - 1, 0, 1] {
-                let y = (cy + oy) % nc;
+                let y = wrap(cy + oy);
                 for oz in [nc - 1, 0, 1] {
-                    let z = (cz + oz) % nc;
+                    let z = wrap(cz + oz);
                     let cell = (x * nc + y) * nc + z;
                     let (lo, hi) = (cell_starts[cell] as usize, cell_starts[cell + 1] as usize);
                     for j in lo.max(i + 1)..hi.max(i + 1) {

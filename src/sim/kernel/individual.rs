@@ -10,6 +10,7 @@
 //! largest pair). Each normal × cohesion × tangential combination is its own compiled kernel,
 //! so a frictionless polydisperse scene carries no tangential instruction.
 
+use super::contacts::{contact_force, segment, Bodies, Law, PairBatch, Touch};
 use super::{Kernel, PairSums, Tally};
 use crate::sim::contact::{rayleigh_time_s, Cohesion, Tangential};
 use crate::sim::normal::NormalLaw;
@@ -20,12 +21,13 @@ use crate::sim::state::State;
 use crate::sim::verlet::{minimum_image, Builder, VerletList};
 use rayon::prelude::*;
 
-/// Spheres of individual sizes under the normal law `N`, cohesion `C` and tangential law `T`.
-#[derive(Clone, Copy, Debug)]
+/// Spheres of individual sizes under the normal law `N`, cohesion `C` and tangential law `T`,
+/// and one batch of pairs per half-box segment (workspace).
 pub struct Individual<N: NormalLaw, C: Cohesion, T: Tangential> {
     pub normal: N,
     pub cohesion: C,
     pub tangential: T,
+    batches: [Box<PairBatch>; 2],
 }
 
 impl<N: NormalLaw, C: Cohesion, T: Tangential> Individual<N, C, T> {
@@ -34,6 +36,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Individual<N, C, T> {
             normal,
             cohesion,
             tangential,
+            batches: [PairBatch::new(), PairBatch::new()],
         }
     }
 
@@ -159,22 +162,18 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         let (s_first, rest) = shear.split_at_mut(second.start);
         let (s_second, s_across) = rest.split_at_mut(second.len());
         let (b, l) = (&bodies, &law);
+        let [batch_lo, batch_hi] = &mut self.batches;
         // Each half zeroes its rows on the thread that sums into them.
-        let mut lo = move || {
+        let mut lo = || {
             let rows = zeroed::<T>(f_lo, t_lo);
-            segment(b, list, l, first.clone(), (rows.0, rows.1, 0), s_first)
+            let rows = (rows.0, rows.1, 0);
+            segment(b, list, l, first.clone(), rows, s_first, batch_lo)
         };
         let split = list.split;
-        let mut hi = move || {
+        let mut hi = || {
             let rows = zeroed::<T>(f_hi, t_hi);
-            segment(
-                b,
-                list,
-                l,
-                second.clone(),
-                (rows.0, rows.1, split),
-                s_second,
-            )
+            let rows = (rows.0, rows.1, split);
+            segment(b, list, l, second.clone(), rows, s_second, batch_hi)
         };
         let (a, b) = if two_threads {
             crate::team::join(lo, hi)
@@ -182,7 +181,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             (lo(), hi())
         };
         let whole = (&mut forces[..], &mut torques[..], 0);
-        let c = segment(&bodies, list, &law, across, whole, s_across);
+        let c = segment(&bodies, list, &law, across, whole, s_across, batch_lo);
         a.and(b).and(c)
     }
 
@@ -266,15 +265,6 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             T::NAME
         )
     }
-}
-
-/// What one pair's force evaluation reads: the particles' state, in storage order.
-struct Bodies<'a> {
-    positions: &'a [[f64; 3]],
-    velocities: &'a [[f64; 3]],
-    angular_velocities: &'a [[f64; 3]],
-    radii: &'a [f64],
-    masses: &'a [f64],
 }
 
 /// Forces (and, when spheres turn, torques) of `rows` set to zero.
@@ -395,203 +385,6 @@ fn split(
         masses,
     };
     (bodies, forces, torques, shear)
-}
-
-/// One listed pair's share of a force evaluation: the force on its owner (its partner gets
-/// the opposite), the torque term and the two lever arms, and what the diagnostics count.
-#[derive(Clone, Copy, Debug, Default)]
-struct PairForce {
-    touching: bool,
-    slid: bool,
-    force: [f64; 3],
-    /// n × F_t; the owner's torque changes by −c_i·tor, the partner's by −c_j·tor.
-    tor: [f64; 3],
-    lever_i: f64,
-    lever_j: f64,
-    overlap_over_smaller_radius: f64,
-    /// −F_t·v_tr·dt of a sliding contact, J.
-    work_j: f64,
-}
-
-/// The force of listed pair `k` (the policies of [`super::normal`] and [`super::contact`]; see
-/// the module's stage 4), updating its tangential history `shear`.
-#[inline]
-fn pair_force<N: NormalLaw, C: Cohesion, T: Tangential>(
-    b: &Bodies,
-    list: &VerletList,
-    k: usize,
-    dt: f64,
-    (normal, cohesion, tangential): (N, C, T),
-    shear: &mut [f64; 3],
-) -> PairForce {
-    let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
-    let s = &list.shift_table[list.shifts[k] as usize];
-    let (xi, xj) = (&b.positions[i], &b.positions[j]);
-    let dx = [
-        (xi[0] - xj[0]) - s[0],
-        (xi[1] - xj[1]) - s[1],
-        (xi[2] - xj[2]) - s[2],
-    ];
-    let (ri, rj) = (b.radii[i], b.radii[j]);
-    let radsum = ri + rj;
-    let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-    if !(r2 < radsum * radsum) {
-        if T::ACTIVE {
-            *shear = [0.0; 3];
-        }
-        return PairForce::default();
-    }
-    let d = r2.sqrt().max(f64::MIN_POSITIVE);
-    let delta = radsum - d;
-    let inv_d = 1.0 / d;
-    let en = [dx[0] * inv_d, dx[1] * inv_d, dx[2] * inv_d];
-    let rstar = ri * rj / radsum;
-    let (mi, mj) = (b.masses[i], b.masses[j]);
-    let mstar = mi * mj / (mi + mj);
-    let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
-    let dv = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-    let touch = Touch {
-        en,
-        delta,
-        rstar,
-        mstar,
-        dv,
-        levers: (normal.lever_m(ri, delta), normal.lever_m(rj, delta)),
-        spins: (&b.angular_velocities[i], &b.angular_velocities[j]),
-    };
-    let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);
-    let mut out = contact_force(
-        &touch,
-        dt,
-        (normal, cohesion, tangential),
-        attraction,
-        shear,
-    );
-    out.overlap_over_smaller_radius = delta / ri.min(rj);
-    out
-}
-
-/// One contact's geometry and motion: the unit normal `en` (towards the owner), the overlap δ
-/// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms from
-/// each centre to the contact point (m) and the two angular velocities (rad/s). A wall is a
-/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, its lever 0.
-struct Touch<'a> {
-    en: [f64; 3],
-    delta: f64,
-    rstar: f64,
-    mstar: f64,
-    dv: [f64; 3],
-    levers: (f64, f64),
-    spins: (&'a [f64; 3], &'a [f64; 3]),
-}
-
-/// The force of one contact on its owner (the policies of [`super::normal`] and
-/// [`super::contact`]; see the module's stage 4), updating its tangential history `shear`;
-/// `attraction(F_n)` is the cohesive force subtracted from the normal force.
-#[inline(always)]
-fn contact_force<N: NormalLaw, C: Cohesion, T: Tangential>(
-    t: &Touch,
-    dt: f64,
-    (normal, _cohesion, tangential): (N, C, T),
-    attraction: impl Fn(f64) -> f64,
-    shear: &mut [f64; 3],
-) -> PairForce {
-    let (en, delta, dv) = (t.en, t.delta, t.dv);
-    let vn = dv[0] * en[0] + dv[1] * en[1] + dv[2] * en[2];
-    let law = normal.contact(delta, t.rstar, t.mstar, vn);
-    let fnormal = law.force_n;
-    let f = fnormal - attraction(fnormal);
-    let mut out = PairForce {
-        touching: true,
-        force: [f * en[0], f * en[1], f * en[2]],
-        ..PairForce::default()
-    };
-    if T::ACTIVE {
-        let (cri, crj) = t.levers;
-        let (wi, wj) = t.spins;
-        let w = [
-            cri * wi[0] + crj * wj[0],
-            cri * wi[1] + crj * wj[1],
-            cri * wi[2] + crj * wj[2],
-        ];
-        // v_tr = v_t − W × n: the contact points' relative velocity in the plane.
-        let vtr = [
-            dv[0] - vn * en[0] - (w[1] * en[2] - w[2] * en[1]),
-            dv[1] - vn * en[1] - (w[2] * en[0] - w[0] * en[2]),
-            dv[2] - vn * en[2] - (w[0] * en[1] - w[1] * en[0]),
-        ];
-        let (kt, gammat) = (law.kt_n_m, law.gammat_kg_s);
-        let (ft, slid) = tangential.force(en, vtr, kt, gammat, fnormal, dt, shear);
-        if slid {
-            out.slid = true;
-            out.work_j = -(ft[0] * vtr[0] + ft[1] * vtr[1] + ft[2] * vtr[2]) * dt;
-        }
-        out.tor = [
-            en[1] * ft[2] - en[2] * ft[1],
-            en[2] * ft[0] - en[0] * ft[2],
-            en[0] * ft[1] - en[1] * ft[0],
-        ];
-        (out.lever_i, out.lever_j) = (cri, crj);
-        for c in 0..3 {
-            out.force[c] += ft[c];
-        }
-    }
-    out
-}
-
-/// The contact law of a force evaluation: its policies and the timestep.
-struct Law<N, C, T> {
-    timestep_s: f64,
-    policies: (N, C, T),
-}
-
-/// The forces and torques of the listed pairs `range` added to `forces` and `torques`, whose
-/// first row is particle `offset` (every particle of the segment's pairs lies in it), in pair
-/// order; `shear` holds the range's tangential histories.
-fn segment<N: NormalLaw, C: Cohesion, T: Tangential>(
-    b: &Bodies,
-    list: &VerletList,
-    law: &Law<N, C, T>,
-    range: std::ops::Range<usize>,
-    (forces, torques, offset): (&mut [[f64; 3]], &mut [[f64; 3]], usize),
-    shear: &mut [[f64; 3]],
-) -> Tally {
-    let mut tally = Tally::default();
-    let start = range.start;
-    for k in range {
-        let p = pair_force(
-            b,
-            list,
-            k,
-            law.timestep_s,
-            law.policies,
-            &mut shear[k - start],
-        );
-        if !p.touching {
-            continue;
-        }
-        tally.contacts += 1;
-        tally.worst = tally.worst.max(p.overlap_over_smaller_radius);
-        if p.slid {
-            tally.sliding += 1;
-            tally.work_j += p.work_j;
-        }
-        let (i, j) = (
-            list.owners[k] as usize - offset,
-            list.partners[k] as usize - offset,
-        );
-        for c in 0..3 {
-            forces[i][c] += p.force[c];
-            forces[j][c] -= p.force[c];
-        }
-        if T::ACTIVE {
-            for c in 0..3 {
-                torques[i][c] -= p.lever_i * p.tor[c];
-                torques[j][c] -= p.lever_j * p.tor[c];
-            }
-        }
-    }
-    tally
 }
 
 /// Spheres per block of the wall stage: a fixed size, so that the blocks, and the order in

@@ -14,6 +14,7 @@
 //! Both sum each particle's force in the list's fixed segment order, so a kernel's bits do not
 //! depend on the thread count.
 
+mod contacts;
 mod identical;
 mod individual;
 
