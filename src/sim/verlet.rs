@@ -388,17 +388,25 @@ fn build_from_cells<P: PairCut>(
         let c = cell_of[i] as usize;
         let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
         let p = &positions[i];
-        // (c + o) mod nc for c < nc, o < nc: one compare, where `%` would be a division,
-        // 39 of them a row (they took most of a pour's list builds).
+        // (c + o) mod nc for c, o < nc, with a compare rather than a division.
         let wrap = |c: usize| if c >= nc { c - nc } else { c };
+        // A column's cells z−1, z, z+1 are consecutive cells, whose particles are consecutive
+        // rows: one run of rows, or two where the column wraps, in the same order as cell by
+        // cell. Three tiny loops of unpredictable length cost more than one of their sum.
+        let runs = if cz == 0 {
+            [(nc - 1, nc), (0, 2)]
+        } else if cz == nc - 1 {
+            [(nc - 2, nc), (0, 1)]
+        } else {
+            [(cz - 1, cz + 2), (0, 0)]
+        };
         for ox in [nc - 1, 0, 1] {
             let x = wrap(cx + ox);
             for oy in [nc - 1, 0, 1] {
-                let y = wrap(cy + oy);
-                for oz in [nc - 1, 0, 1] {
-                    let z = wrap(cz + oz);
-                    let cell = (x * nc + y) * nc + z;
-                    let (lo, hi) = (cell_starts[cell] as usize, cell_starts[cell + 1] as usize);
+                let column = (x * nc + wrap(cy + oy)) * nc;
+                for (first, end) in runs {
+                    let lo = cell_starts[column + first] as usize;
+                    let hi = cell_starts[column + end] as usize;
                     for j in lo.max(i + 1)..hi.max(i + 1) {
                         if cut.lists(i, j, distance_sq(p, &positions[j], edge)) {
                             out.push(j as u32);
