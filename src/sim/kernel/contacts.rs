@@ -2,22 +2,23 @@
 //! the walls share) and the listed pairs' forces in batches ([`segment`]).
 //!
 //! A frictional contact is a long chain of dependent operations (a square root for the normal,
-//! the history's projection, a square root for its length, the Coulomb test), about a hundred
-//! cycles, and one pair at a time the processor overlaps little of one pair with the next: the
-//! pour of LAMMPS' example spent 69 % of its time in that loop. So the pairs run in chunks of
-//! [`CHUNK`] listed pairs, in three passes over plain arrays:
+//! the history's projection, a square root for its length, the Coulomb test), and one pair at
+//! a time the processor overlaps little of one pair with the next: the pour of LAMMPS' example
+//! spent 69 % of its time in that loop (perf). So the pairs run in chunks of
+//! [`CHUNK`] listed pairs, in four passes over plain arrays:
 //!
-//! 1. **compact**: each pair's separation, sizes, masses, velocities, spins and history copied
-//!    to the next free entry, which only a touching pair keeps (no branch on the outcome: in a
-//!    bed, whether a listed pair touches is a coin flip); then the chunk's histories zeroed, so
-//!    that a pair that no longer touches forgets its history;
-//! 2. **evaluate**: [`contact_force`] for every entry, in a loop the compiler vectorises (AVX2
+//! 1. **compact**: the indices of the chunk's touching pairs, kept without a branch on the
+//!    outcome (in a bed, whether a listed pair touches is a coin flip);
+//! 2. **gather**: their separations, sizes, masses, velocities, spins and histories copied to
+//!    columns; then the chunk's histories zeroed, so that a pair that no longer touches forgets
+//!    its history;
+//! 3. **evaluate**: [`contact_force`] for every entry, in a loop the compiler vectorises (AVX2
 //!    when the processor has it, chosen by [`crate::simd`]; no fused multiply-add);
-//! 3. **scatter**: forces, torques and histories back, and the diagnostics' tally, in pair order.
+//! 4. **scatter**: forces, torques and histories back, and the diagnostics' tally, in pair order.
 //!
-//! Copying every input in pass 1 costs stores for pairs that do not touch, but a variant that
-//! kept only the pair's index there and loaded the particles' rows in pass 2 ran the stage about
-//! 2× slower in the same benchmark (`cargo bench --bench sim -- individual`).
+//! Copying every listed pair's inputs in pass 1, touching or not, ran as fast on a dense state
+//! but made a dilute frictional growth (most listed pairs apart) 1.3–2× slower than one pair at
+//! a time, so pass 1 keeps only indices.
 //!
 //! Every pair's arithmetic is the expression of the one-pair loop this replaced, and every
 //! particle's force is the same sum in the same order, so the bits are the same, and the same
@@ -210,7 +211,8 @@ fn segment_with<N: NormalLaw, C: Cohesion, T: Tangential>(
     let mut start = range.start;
     for chunk in shear.chunks_mut(CHUNK) {
         let pairs = start..start + chunk.len();
-        compact::<T>(b, list, pairs.clone(), chunk, batch);
+        compact(b, list, pairs.clone(), batch);
+        gather::<T>(b, list, (chunk, start), batch);
         evaluate(build, law, batch);
         let rows = (&mut *forces, &mut *torques, offset);
         scatter::<T>(list, batch, rows, (chunk, start), &mut tally);
@@ -219,62 +221,69 @@ fn segment_with<N: NormalLaw, C: Cohesion, T: Tangential>(
     tally
 }
 
-/// Pass 1: each pair's separation, sizes, masses, velocities, spins and history
-/// written to the next free entry, which only a touching pair (d < r_i + r_j; `!(<)` rejects a
-/// NaN) keeps; then the chunk's histories (`chunk`, whose first slot is pair `pairs.start`)
-/// zeroed, which is what a pair that does not touch keeps.
+/// Pass 1: the chunk's pairs that touch (d < r_i + r_j; `!(<)` rejects a NaN), their indices
+/// compacted to the front of the batch.
 #[inline(always)]
-fn compact<T: Tangential>(
-    b: &Bodies,
-    list: &VerletList,
-    pairs: std::ops::Range<usize>,
-    chunk: &mut [[f64; 3]],
-    batch: &mut PairBatch,
-) {
+fn compact(b: &Bodies, list: &VerletList, pairs: std::ops::Range<usize>, batch: &mut PairBatch) {
     let table = &list.shift_table;
     let owners = &list.owners[pairs.clone()];
     let partners = &list.partners[pairs.clone()];
     let shifts = &list.shifts[pairs.clone()];
     let mut n = 0;
-    for (t, (((&i, &j), &code), s)) in owners
-        .iter()
-        .zip(partners)
-        .zip(shifts)
-        .zip(&*chunk)
-        .enumerate()
-    {
+    for (t, ((&i, &j), &code)) in owners.iter().zip(partners).zip(shifts).enumerate() {
         let (i, j) = (i as usize, j as usize);
         let (xi, xj, shift) = (&b.positions[i], &b.positions[j], &table[code as usize]);
         let d = [0, 1, 2].map(|c| (xi[c] - xj[c]) - shift[c]);
-        let (ri, rj) = (b.radii[i], b.radii[j]);
-        let radsum = ri + rj;
+        let radsum = b.radii[i] + b.radii[j];
         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        // n ≤ t < CHUNK: the slots exist.
-        let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
-        for c in 0..3 {
-            batch.dx[c][n] = d[c];
-            batch.dv[c][n] = vi[c] - vj[c];
-        }
-        (batch.radius[0][n], batch.radius[1][n]) = (ri, rj);
-        (batch.mass[0][n], batch.mass[1][n]) = (b.masses[i], b.masses[j]);
-        if T::ACTIVE {
-            let (wi, wj) = (&b.angular_velocities[i], &b.angular_velocities[j]);
-            for c in 0..3 {
-                batch.spin[0][c][n] = wi[c];
-                batch.spin[1][c][n] = wj[c];
-                batch.shear[c][n] = s[c];
-            }
-        }
+        // n ≤ t < CHUNK: the slot exists.
         batch.pair[n] = (pairs.start + t) as u32;
         n += usize::from(r2 < radsum * radsum);
     }
     batch.len = n;
+}
+
+/// Pass 2: the touching pairs' separations, sizes, masses, velocities, spins and histories
+/// (`chunk`'s, whose first slot is pair `start`) copied to the batch's columns; then the chunk's
+/// histories zeroed, which is what a pair that does not touch keeps.
+#[inline(always)]
+fn gather<T: Tangential>(
+    b: &Bodies,
+    list: &VerletList,
+    (chunk, start): (&mut [[f64; 3]], usize),
+    batch: &mut PairBatch,
+) {
+    for t in 0..batch.len {
+        let k = batch.pair[t] as usize;
+        let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+        let (xi, xj) = (&b.positions[i], &b.positions[j]);
+        let shift = &list.shift_table[list.shifts[k] as usize];
+        let (vi, vj) = (&b.velocities[i], &b.velocities[j]);
+        for c in 0..3 {
+            batch.dx[c][t] = (xi[c] - xj[c]) - shift[c];
+            batch.dv[c][t] = vi[c] - vj[c];
+        }
+        (batch.radius[0][t], batch.radius[1][t]) = (b.radii[i], b.radii[j]);
+        (batch.mass[0][t], batch.mass[1][t]) = (b.masses[i], b.masses[j]);
+        if T::ACTIVE {
+            let (wi, wj, s) = (
+                &b.angular_velocities[i],
+                &b.angular_velocities[j],
+                &chunk[k - start],
+            );
+            for c in 0..3 {
+                batch.spin[0][c][t] = wi[c];
+                batch.spin[1][c][t] = wj[c];
+                batch.shear[c][t] = s[c];
+            }
+        }
+    }
     if T::ACTIVE {
         chunk.fill([0.0; 3]);
     }
 }
 
-/// Pass 2: [`contact_force`] of every entry.
+/// Pass 3: [`contact_force`] of every entry.
 fn evaluate<N: NormalLaw, C: Cohesion, T: Tangential>(
     build: crate::simd::Kernel,
     law: &Law<N, C, T>,
@@ -348,7 +357,7 @@ fn evaluate_portable<N: NormalLaw, C: Cohesion, T: Tangential>(
     }
 }
 
-/// Pass 3: the entries' forces and torques added to their particles' rows (the first is
+/// Pass 4: the entries' forces and torques added to their particles' rows (the first is
 /// particle `offset`), their histories stored in `chunk` (whose first slot is pair `start`),
 /// and each counted in `tally`, in pair order.
 #[inline(always)]
