@@ -27,6 +27,7 @@ use granpack::sim::contact::{
     Viscoelastic,
 };
 use granpack::sim::contact::{HistoryFriction, Tangential};
+use granpack::sim::kernel::Kernel;
 use granpack::sim::normal::{Hertz, Hooke, NormalLaw};
 use granpack::sim::{EngineOptions, Scene, Simulation};
 use granpack::synth::dense_random_packing;
@@ -59,47 +60,39 @@ fn state() -> (Scene, Vec<[f64; 3]>, Vec<[f64; 3]>) {
     (scene, x, v)
 }
 
+/// Every stage on one thread unless a benchmark asks for two.
+const SERIAL: EngineOptions = EngineOptions {
+    parallel_min_particles: Some(usize::MAX),
+    parallel_min_pairs: 0,
+};
+
+/// One contact stage of `sim` as the benchmark `label` (its contacts and listed pairs printed
+/// once, to turn the time into a cost per contact).
+fn bench_stage<K: Kernel>(c: &mut Criterion, label: &str, mut sim: Simulation<K>) {
+    sim.compute_forces();
+    let (contacts, _) = sim.last_contacts();
+    let pairs = sim.verlet_list().pairs();
+    eprintln!("{label}: {contacts} contacts, {pairs} listed pairs");
+    c.bench_function(label, |b| b.iter(|| sim.compute_forces()));
+}
+
 fn bench_law<D: Damping, C: Cohesion>(c: &mut Criterion, name: &str, d: D, co: C, parallel: bool) {
     let (scene, x, v) = state();
     let y = effective_modulus_pa(5e6, 0.45);
     let law = ContactLaw::new(y, d, co, scene.particles.radius_m, 1.0);
-    let options = EngineOptions {
-        parallel_min_particles: Some(usize::MAX),
-        parallel_min_pairs: 0,
-    };
-    let mut sim = Simulation::identical(&scene, law, x, v, options);
+    let mut sim = Simulation::identical(&scene, law, x, v, SERIAL);
     if parallel {
         sim.set_parallel(true);
     }
-    sim.compute_forces();
-    let (contacts, _) = sim.last_contacts();
-    eprintln!(
-        "{name}: {contacts} contacts, {} listed pairs",
-        sim.verlet_list().pairs()
-    );
-    c.bench_function(&format!("kernel/{name}"), |b| {
-        b.iter(|| sim.compute_forces())
-    });
+    bench_stage(c, &format!("kernel/{name}"), sim);
 }
 
 fn bench_individual<N: NormalLaw, T: Tangential>(c: &mut Criterion, name: &str, laws: (N, T)) {
     let (scene, x, v) = state();
-    let options = EngineOptions {
-        parallel_min_particles: Some(usize::MAX),
-        parallel_min_pairs: 0,
-    };
     let radii = vec![scene.particles.radius_m; N];
     let laws = (laws.0, NoCohesion, laws.1);
-    let mut sim = Simulation::individual(&scene, laws, radii, x, v, options);
-    sim.compute_forces();
-    let (contacts, _) = sim.last_contacts();
-    eprintln!(
-        "{name}: {contacts} contacts, {} listed pairs",
-        sim.verlet_list().pairs()
-    );
-    c.bench_function(&format!("individual/{name}"), |b| {
-        b.iter(|| sim.compute_forces())
-    });
+    let sim = Simulation::individual(&scene, laws, radii, x, v, SERIAL);
+    bench_stage(c, &format!("individual/{name}"), sim);
 }
 
 fn kernels(c: &mut Criterion) {
