@@ -389,7 +389,7 @@ fn build_from_cells<P: PairCut>(
         let (cx, cy, cz) = (c / (nc * nc), (c / nc) % nc, c % nc);
         let p = &positions[i];
         // (c + o) mod nc for c, o < nc, with a compare rather than a division.
-        let wrap = |c: usize| if c >= nc { c - nc } else { c };
+        let cell_mod = |c: usize| if c >= nc { c - nc } else { c };
         // A column's cells z−1, z, z+1 are consecutive cells, whose particles are consecutive
         // rows: one run of rows, or two where the column wraps, in the same order as cell by
         // cell. Three tiny loops of unpredictable length cost more than one of their sum.
@@ -401,9 +401,9 @@ fn build_from_cells<P: PairCut>(
             [(cz - 1, cz + 2), (0, 0)]
         };
         for ox in [nc - 1, 0, 1] {
-            let x = wrap(cx + ox);
+            let x = cell_mod(cx + ox);
             for oy in [nc - 1, 0, 1] {
-                let column = (x * nc + wrap(cy + oy)) * nc;
+                let column = (x * nc + cell_mod(cy + oy)) * nc;
                 for (first, end) in runs {
                     let lo = cell_starts[column + first] as usize;
                     let hi = cell_starts[column + end] as usize;

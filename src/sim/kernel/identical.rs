@@ -6,7 +6,7 @@
 //! that touch are compacted without a branch, then [`ContactLaw::batch_forces`] evaluates them
 //! as plain arrays. This is the kernel whose bytes the golden files hold.
 
-use super::{Kernel, PairSums, Tally};
+use super::{zeroed, Kernel, PairSums, Tally};
 use crate::sim::contact::{
     hertz_time_s, rayleigh_time_s, Cohesion, ContactBatch, ContactLaw, Damping,
 };
@@ -209,13 +209,6 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
     fn name(&self, _several_sizes: bool, _pour: bool) -> String {
         format!("hertz/{}/{}", D::NAME, C::NAME)
     }
-}
-
-/// `rows` set to zero, on the thread that then sums into them (so that their cache lines are
-/// that core's when the sums come).
-fn zeroed(rows: &mut [[f64; 3]]) -> &mut [[f64; 3]] {
-    rows.iter_mut().for_each(|r| *r = [0.0; 3]);
-    rows
 }
 
 /// The forces of the touching pairs in `range`, added to `f` (which holds particles from

@@ -11,7 +11,7 @@
 //! so a frictionless polydisperse scene carries no tangential instruction.
 
 use super::contacts::{contact_force, segment, Bodies, Law, PairBatch, Touch};
-use super::{Kernel, PairSums, Tally};
+use super::{zeroed, Kernel, PairSums, Tally};
 use crate::sim::contact::{rayleigh_time_s, Cohesion, Tangential};
 use crate::sim::normal::NormalLaw;
 use crate::sim::pour::Wall;
@@ -165,13 +165,13 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         let [batch_lo, batch_hi] = &mut self.batches;
         // Each half zeroes its rows on the thread that sums into them.
         let mut lo = || {
-            let rows = zeroed::<T>(f_lo, t_lo);
+            let rows = zeroed_rows::<T>(f_lo, t_lo);
             let rows = (rows.0, rows.1, 0);
             segment(b, list, l, first.clone(), rows, s_first, batch_lo)
         };
         let split = list.split;
         let mut hi = || {
-            let rows = zeroed::<T>(f_hi, t_hi);
+            let rows = zeroed_rows::<T>(f_hi, t_hi);
             let rows = (rows.0, rows.1, split);
             segment(b, list, l, second.clone(), rows, s_second, batch_hi)
         };
@@ -267,16 +267,13 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
     }
 }
 
-/// Forces (and, when spheres turn, torques) of `rows` set to zero.
-fn zeroed<'a, T: Tangential>(
+/// Forces (and, when spheres turn, torques) set to zero ([`zeroed`]).
+fn zeroed_rows<'a, T: Tangential>(
     forces: &'a mut [[f64; 3]],
     torques: &'a mut [[f64; 3]],
 ) -> (&'a mut [[f64; 3]], &'a mut [[f64; 3]]) {
-    forces.iter_mut().for_each(|f| *f = [0.0; 3]);
-    if T::ACTIVE {
-        torques.iter_mut().for_each(|t| *t = [0.0; 3]);
-    }
-    (forces, torques)
+    let torques = if T::ACTIVE { zeroed(torques) } else { torques };
+    (zeroed(forces), torques)
 }
 
 /// Spheres below which the kick stays on one thread even in a parallel run: a rayon fork

@@ -164,3 +164,10 @@ impl PairSums {
         }
     }
 }
+
+/// `rows` set to zero, on the thread that then sums into them (so that their cache lines are
+/// that core's when the sums come).
+fn zeroed(rows: &mut [[f64; 3]]) -> &mut [[f64; 3]] {
+    rows.iter_mut().for_each(|r| *r = [0.0; 3]);
+    rows
+}
