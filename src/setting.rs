@@ -40,6 +40,7 @@ settings! {
     L => "l",
     ContactTolerance => "contact_tolerance",
     Rattlers => "rattlers",
+    Fabric => "fabric",
     Walls => "walls",
     Profile => "profile",
     ProfileRange => "profile_range",

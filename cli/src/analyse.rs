@@ -135,6 +135,10 @@ pub struct AnalysisOptions {
         value_parser = contact_count
     )]
     rattlers: Option<u32>,
+    /// The contact fabric: the tensors of LAMMPS `compute fabric` (`contact`, `branch`) over
+    /// the contacts between particles, φ's principal values and axes, and scalar anisotropies.
+    #[arg(long)]
+    fabric: bool,
     /// A wall the packing touches, repeatable: `z=0` (a plane across z at 0), `z=lo`/`z=hi`
     /// (the box's faces), `cylinder:AXIS,C1,C2,R`. A particle within r(1 + TOL) of it touches
     /// it: Z reports wall contacts apart (`wall_contacts`, `z_wall_mean`), and the rattler
@@ -235,6 +239,7 @@ impl AnalysisOptions {
             voronoi: self.voronoi,
             surface_reach: self.surface_reach,
             rattlers: self.rattlers,
+            fabric: self.fabric,
             walls: self.walls.clone(),
             profile: self
                 .profile

@@ -129,6 +129,7 @@ def analyse(
     voronoi: bool = False,  # radical Voronoi cells: particles voronoi_volume, local_phi, …
     surface_reach: str | float | None = None,  # "1.2d": unclipped cells reaching farther are surface cells
     rattlers: int | None = None,  # recursive rattler removal below this many contacts (4)
+    fabric: bool = False,  # contact fabric tensors (LAMMPS compute fabric): summary["fabric"]
     rdf_variable: str | None = None,  # "auto" (g(ξ) for several sizes), "r" or "xi": summary["xi"]
     xi_max: float | None = None,  # 2.5
     dxi: float | None = None,  # 0.01

@@ -218,6 +218,7 @@ struct Extras {
     /// The reach of a surface cell, as `length` reads it.
     surface_reach: Option<Length>,
     rattlers: Option<u32>,
+    fabric: bool,
     /// `rdf_variable`, `xi_max`, `dxi`, `size_classes` as the CLI's flags of those names.
     xi: XiArgs,
 }
@@ -273,6 +274,7 @@ const ANALYSIS_KEYWORDS: &[&str] = &[
     "voronoi",
     "surface_reach",
     "rattlers",
+    "fabric",
     "rdf_variable",
     "xi_max",
     "dxi",
@@ -342,6 +344,7 @@ pub(crate) fn analysis_options<'py>(
             .map(|v| length(&v, "surface_reach"))
             .transpose()?,
         rattlers: opt(get("rattlers"), "rattlers")?,
+        fabric: opt(get("fabric"), "fabric")?.unwrap_or(false),
         xi: XiArgs {
             rdf_variable: opt(get("rdf_variable"), "rdf_variable")?,
             xi_max: opt(get("xi_max"), "xi_max")?,
@@ -442,6 +445,7 @@ fn settings(
             .surface_reach
             .unwrap_or(AnalysisSettings::default().surface_reach),
         rattlers: extras.rattlers,
+        fabric: extras.fabric,
         walls: extras
             .walls
             .iter()
@@ -1208,7 +1212,7 @@ fn analysis_object(py: Python<'_>, index: usize, a: FrameAnalysis) -> PyResult<P
 
 /// g(r), contacts and Steinhardt order of one frame, as `granpack analyse` computes them.
 #[pyfunction]
-#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, surface_reach=None, rattlers=None, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None, profile=None, profile_range=None)")]
+#[pyo3(signature = (frame, *, threads = None, **options), text_signature = "(frame, *, threads=None, rmax=None, dr=None, bins=None, neighbours=\"cutoff:1.2d\", l=(4, 6), w=False, contact_tolerance=1e-06, region=None, voronoi=False, surface_reach=None, rattlers=None, fabric=False, rdf_variable=None, xi_max=None, dxi=None, size_classes=None, centres=None, centres_seed=0, fast=None, sweep_precision=None, edge=None, walls=None, profile=None, profile_range=None)")]
 fn analyse(
     py: Python<'_>,
     frame: &PyFrame,

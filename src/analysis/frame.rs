@@ -247,6 +247,8 @@ pub struct FrameAnalysis {
     pub region: Option<RegionSummary>,
     pub voronoi: Option<VoronoiSummary>,
     pub rattlers: Option<RattlerSummary>,
+    /// The contact fabric (with `--fabric`).
+    pub fabric: Option<super::fabric::Fabric>,
     /// With `--centres`: the sample the particle metrics are over, and their standard errors.
     pub sample: Option<ParticleSample>,
     /// With `--fast`: the share of centres it chose, and why.

@@ -84,6 +84,7 @@ pub(super) fn gather(
         region: region_summary(frame, settings, scope),
         voronoi: voronoi_summary,
         rattlers: touching.rattlers.map(|(_, s)| s),
+        fabric: touching.fabric,
         xi,
         profile: None,
         sample: particle_sample,

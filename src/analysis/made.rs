@@ -85,6 +85,7 @@ pub(super) struct Candidates {
 pub(super) struct Touching {
     pub contacts: Contacts,
     pub rattlers: Option<(Vec<bool>, RattlerSummary)>,
+    pub fabric: Option<super::fabric::Fabric>,
 }
 
 /// The bond-order results, with the g(ξ) computed in the same stage.

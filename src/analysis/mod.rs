@@ -13,6 +13,7 @@ mod checks;
 mod compute;
 pub mod contacts;
 mod edge;
+pub mod fabric;
 pub mod fast;
 pub mod frame;
 mod gather;

@@ -393,7 +393,47 @@ fn contacts(
             (pairs.mask.as_deref(), walls.as_deref()),
         )
     });
-    Ok(Touching { contacts, rattlers })
+    let fabric = settings.fabric.then(|| {
+        let (source, exact) = contact_source(&contacts, candidates);
+        let tol = settings.contacts.tolerance;
+        let points = nb.points();
+        super::fabric::fabric(nb.len(), |r, visit| {
+            if pairs.mask.as_ref().is_some_and(|m| !m[r]) {
+                return;
+            }
+            let p = nb.point_of_rank(r);
+            for &q in source.of(r) {
+                let q = q as usize;
+                if exact || NeighbourList::touching(nb, p, q, tol) {
+                    let (a, b) = (points[p], points[q]);
+                    visit([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+                }
+            }
+        })
+    });
+    Ok(Touching {
+        contacts,
+        rattlers,
+        fabric,
+    })
+}
+
+/// The list the contacts were found in, and whether every entry is a contact: their own, or a
+/// wider one whose entries must be tested.
+fn contact_source<'a>(
+    contacts: &'a Contacts,
+    candidates: &'a Candidates,
+) -> (&'a NeighbourList, bool) {
+    match &contacts.list {
+        Some(own) => (own, true),
+        None => (
+            candidates
+                .list
+                .as_ref()
+                .expect("contacts come from their own list or a wider one"),
+            false,
+        ),
+    }
 }
 
 /// Each rank's contacts with the walls, when walls are given.
@@ -426,12 +466,7 @@ fn rattlers(
     (mask, walls): (Option<&[bool]>, Option<&[u32]>),
 ) -> (Vec<bool>, RattlerSummary) {
     let tol = settings.contacts.tolerance;
-    let exact = contacts.list.is_some();
-    let source = contacts
-        .list
-        .as_ref()
-        .or(candidates.list.as_ref())
-        .expect("contacts come from their own list or a wider one");
+    let (source, exact) = contact_source(contacts, candidates);
     let partners: Vec<Vec<u32>> = (0..nb.len())
         .into_par_iter()
         .map(|r| {

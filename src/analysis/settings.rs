@@ -28,6 +28,9 @@ pub struct AnalysisSettings {
     /// for frictionless spheres).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rattlers: Option<u32>,
+    /// The contact fabric and branch tensors ([`super::fabric`]).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub fabric: bool,
     /// Which frames get g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r), and its settings (per
     /// size-class pair when classes are given).
     pub xi: XiFrames,
@@ -106,6 +109,7 @@ impl Default for AnalysisSettings {
             voronoi: false,
             surface_reach: crate::frame::Length::Diameters(SURFACE_REACH_D),
             rattlers: None,
+            fabric: false,
             xi: XiFrames::OfSeveralSizes(XiSettings::default()),
             walls: Vec::new(),
             profile: None,

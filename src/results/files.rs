@@ -353,6 +353,16 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
             r.z_isostatic
         );
     }
+    if let Some(f) = &a.fabric {
+        let axis = f.principal.axes[0].map(|x| fixed(x, 3)).join(", ");
+        s += &format!(
+            "\n  fabric [{} contacts]: principal values {}, major axis ({axis}), anisotropy {} (branch {})",
+            fixed(f.contacts, 1),
+            f.principal.values.map(|x| fixed(x, 4)).join(" "),
+            fixed(f.anisotropy, 4),
+            fixed(f.branch_anisotropy, 4)
+        );
+    }
     if let Some(v) = &a.voronoi {
         s += &format!(
             "\n  Voronoi (radical) [{} cells, {} clipped by walls and {} open at a surface left out]: phi_Voronoi {}, local phi {} ± {}, k-Gamma {}",

@@ -6,6 +6,7 @@
 //! `granpack metrics` and the Python results are all built from the tables below: adding a
 //! metric means adding one [`Field`] here.
 
+use crate::analysis::fabric::Fabric;
 use crate::analysis::frame::{FrameAnalysis, RattlerSummary, RegionSummary, VoronoiSummary};
 use crate::analysis::rdf::{Rdf, RdfMetrics};
 use crate::analysis::steinhardt::OrderSummary;
@@ -80,6 +81,8 @@ pub enum When {
     Voronoi,
     /// `--rattlers`.
     Rattlers,
+    /// `--fabric`.
+    Fabric,
     /// `--wall`.
     Walls,
     /// `--profile`.
@@ -106,6 +109,7 @@ impl When {
             When::Region => a.region.is_some(),
             When::Voronoi => a.voronoi.is_some(),
             When::Rattlers => a.rattlers.is_some(),
+            When::Fabric => a.fabric.is_some(),
             When::Walls => a.contacts.wall_contacts.is_some(),
             When::Profile => a.profile.is_some(),
             When::Xi => a.xi.is_some(),
@@ -126,6 +130,7 @@ pub struct Layout {
     pub region: bool,
     pub voronoi: bool,
     pub rattlers: bool,
+    pub fabric: bool,
     pub walls: bool,
     pub xi: bool,
     /// ŵ_l asked for (`--w`).
@@ -149,6 +154,7 @@ impl Layout {
             region: settings.region.is_some(),
             voronoi: settings.voronoi,
             rattlers: settings.rattlers.is_some(),
+            fabric: settings.fabric,
             walls: !settings.walls.is_empty(),
             // g(ξ) of frames of several sizes only: the columns come with such a frame
             // ([`Layout::covering`]).
@@ -176,6 +182,7 @@ impl Layout {
                 region: acc.region | one.region,
                 voronoi: acc.voronoi | one.voronoi,
                 rattlers: acc.rattlers | one.rattlers,
+                fabric: acc.fabric | one.fabric,
                 walls: acc.walls | one.walls,
                 xi: acc.xi | one.xi,
                 wigner: acc.wigner | one.wigner,
@@ -191,6 +198,7 @@ impl Layout {
             region: record.get("region").is_some_and(Value::is_object),
             voronoi: record.get("voronoi").is_some_and(Value::is_object),
             rattlers: record["contacts"].get("z_non_rattler").is_some(),
+            fabric: record.get("fabric").is_some_and(Value::is_object),
             walls: record["contacts"].get("wall_contacts").is_some(),
             xi: record.get("xi").is_some_and(Value::is_object),
             wigner: record["steinhardt"]
@@ -207,6 +215,7 @@ impl Layout {
             region: true,
             voronoi: true,
             rattlers: true,
+            fabric: true,
             walls: true,
             xi: true,
             wigner: true,
@@ -220,6 +229,7 @@ impl Layout {
             When::Region => self.region,
             When::Voronoi => self.voronoi,
             When::Rattlers => self.rattlers,
+            When::Fabric => self.fabric,
             When::Walls => self.walls,
             When::Profile => false,
             When::Xi | When::SizeClasses => self.xi,
@@ -425,6 +435,13 @@ fn voronoi<'a>(s: &Source<'a>) -> &'a VoronoiSummary {
         .expect("Voronoi fields are read when the cells were computed")
 }
 
+fn fabric<'a>(s: &Source<'a>) -> &'a Fabric {
+    s.a()
+        .fabric
+        .as_ref()
+        .expect("fabric fields are read when the fabric was computed")
+}
+
 fn rattlers<'a>(s: &Source<'a>) -> &'a RattlerSummary {
     s.a()
         .rattlers
@@ -556,6 +573,25 @@ pub const CONTACTS: &[Field] = &[
     )),
     only(When::Rattlers, json_only("z_isostatic", "1", "the isostatic Z of the rattler threshold: 6 (frictionless, 2d) for rattler_z_min >= 4, 4 (frictional at large friction, d + 1) below", |s| num(rattlers(s).z_isostatic))),
     only(When::Rattlers, column("delta_z", "delta_z", "1", "z_non_rattler - z_isostatic, the excess over the isostatic Z of the threshold", |s| num(rattlers(s).delta_z))),
+];
+
+pub const FABRIC_DEFINITION: &str = "LAMMPS compute fabric's tensors (Ouadfel & Rothenburg 2001), in the order xx, yy, zz, xy, xz, yz, over the contacts between particles (walls not counted), n the unit branch vector and l its length: fabric phi = <n n>; contact_tensor a_c = 15/2 (phi - I/3), the anisotropy of the normal density E(n) = (1 + a_c:nn)/4 pi; branch_tensor = 15/(2 tr D) (D - tr D/3 I), D = <n n l/(1 + a_c:nn)>; a scalar anisotropy is sqrt(2/3 a:a) (a for the axisymmetric a diag(1, -1/2, -1/2)); averages over the contact ends of the analysed particles, so that in a region a contact with a particle outside counts 1/2";
+
+/// The contact fabric (`--fabric`).
+pub const FABRIC: &[Field] = &[
+    only(When::Fabric, column("contacts", "fabric_contacts", "count", "contacts N_c the tensors are over: half the contact ends of the analysed particles (a contact with a particle outside the region counts 1/2)", |s| num(fabric(s).contacts))),
+    only(When::Fabric, json_only("fabric", "1", "fabric tensor phi = <n n> (xx, yy, zz, xy, xz, yz; trace 1)", |s| json!(fabric(s).fabric.map(num)))),
+    only(When::Fabric, json_only("contact_tensor", "1", "contact anisotropy tensor a_c = 15/2 (phi - I/3), as LAMMPS compute fabric `contact`", |s| json!(fabric(s).contact_tensor.map(num)))),
+    only(When::Fabric, json_only("branch_tensor", "1", "branch anisotropy tensor, as LAMMPS compute fabric `branch` (see definition)", |s| json!(fabric(s).branch_tensor.map(num)))),
+    only(When::Fabric, json_only("principal_values", "1", "eigenvalues of phi, largest first", |s| json!(fabric(s).principal.values.map(num)))),
+    only(When::Fabric, json_only("principal_axes", "1", "unit eigenvectors of phi, one per principal value (largest component positive)", |s| json!(fabric(s).principal.axes.map(|a| a.map(num))))),
+    only(When::Fabric, charted(
+        column("anisotropy", "fabric_anisotropy", "1", "scalar contact anisotropy sqrt(2/3 a_c:a_c)", |s| num(fabric(s).anisotropy)),
+        "contact-normal anisotropy a_c",
+        Some("Fabric anisotropy"),
+    )),
+    only(When::Fabric, column("branch_anisotropy", "branch_anisotropy", "1", "scalar branch anisotropy sqrt(2/3 a_l:a_l) of branch_tensor", |s| num(fabric(s).branch_anisotropy))),
+    only(When::Fabric, json_only("definition", "text", "definition of the fabric tensors", |_| json!(FABRIC_DEFINITION))),
 ];
 
 fn xi<'a>(s: &Source<'a>) -> &'a XiRdf {
@@ -745,6 +781,11 @@ pub const GROUPS: &[Group] = &[
     Group {
         key: Some("xi"),
         fields: XI,
+        per_order: false,
+    },
+    Group {
+        key: Some("fabric"),
+        fields: FABRIC,
         per_order: false,
     },
 ];
@@ -987,6 +1028,7 @@ pub mod metric {
     pub const CONTACT_TOLERANCE: Metric = Metric::plain("contact_tolerance");
     pub const Z_NON_RATTLER: Metric = Metric::plain("z_non_rattler");
     pub const RATTLER_FRACTION: Metric = Metric::plain("rattler_fraction");
+    pub const FABRIC_ANISOTROPY: Metric = Metric::plain("fabric_anisotropy");
     pub const Q_NEIGHBOURS: Metric = Metric::plain("q_neighbours");
     pub const Q_CUTOFF_OVER_D: Metric = Metric::plain("q_cutoff_over_d");
     pub const REGION: Metric = Metric::plain("region");
@@ -1016,6 +1058,7 @@ pub mod metric {
         CONTACT_TOLERANCE,
         Z_NON_RATTLER,
         RATTLER_FRACTION,
+        FABRIC_ANISOTROPY,
         Q_NEIGHBOURS,
         Q_CUTOFF_OVER_D,
         REGION,
@@ -1282,6 +1325,7 @@ pub fn markdown() -> String {
                 When::Region => " (with `‹region›`)",
                 When::Voronoi => " (with `‹voronoi›`)",
                 When::Rattlers => " (with `‹rattlers›`)",
+                When::Fabric => " (with `‹fabric›`)",
                 When::Walls => " (with `‹walls›`)",
                 When::Profile => " (with `‹profile›`)",
                 When::Xi => " (with `‹rdf_variable=xi›`)",

@@ -23,10 +23,11 @@ pub const DEFAULT_Y: [Metric; 4] = [
 
 /// Charted too when the study has them: φ_Voronoi (Voronoi cells), non-rattler Z (rattler
 /// removal), the contact peak and CN of g(ξ), the variable in which a polydisperse
-/// packing's contact peak is sharp, and the region's φ (a pour's bed).
-pub const OPTIONAL_Y: [Metric; 5] = [
+/// packing's contact peak is sharp, the region's φ (a pour's bed) and the fabric anisotropy.
+pub const OPTIONAL_Y: [Metric; 6] = [
     metric::PHI_VORONOI,
     metric::Z_NON_RATTLER,
+    metric::FABRIC_ANISOTROPY,
     metric::XI_PEAK_G,
     metric::XI_CN_FIRST_MIN,
     metric::REGION_PHI,

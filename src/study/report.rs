@@ -19,7 +19,7 @@ pub const REPORT_HTML: &str = "report.html";
 
 /// Metrics shown in the report's table, in this order, when metrics.csv has them (between
 /// the study's φ and its warnings); the full table is metrics.csv beside the report.
-const TABLE_METRICS: [Metric; 14] = [
+const TABLE_METRICS: [Metric; 15] = [
     metric::PEAK_G,
     metric::PEAK_R_OVER_D,
     metric::FIRST_MIN_R_OVER_D,
@@ -34,6 +34,7 @@ const TABLE_METRICS: [Metric; 14] = [
     metric::LOCAL_PHI_SD,
     metric::Z_NON_RATTLER,
     metric::RATTLER_FRACTION,
+    metric::FABRIC_ANISOTROPY,
 ];
 
 /// Columns of the first row that are settings of the analysis (the same in every row).

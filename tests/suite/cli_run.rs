@@ -282,7 +282,7 @@ fn plot_overlays_an_analysed_study_from_its_summary_json() {
 }
 
 #[test]
-fn a_run_with_voronoi_and_rattlers_tables_and_charts_them() {
+fn a_run_with_voronoi_rattlers_and_fabric_tables_and_charts_them() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path();
     let o = crate::granpack_cli()
@@ -290,6 +290,7 @@ fn a_run_with_voronoi_and_rattlers_tables_and_charts_them() {
             "run",
             "--voronoi",
             "--rattlers",
+            "--fabric",
             "--set",
             "particles.count=150",
             "--set",
@@ -322,6 +323,10 @@ fn a_run_with_voronoi_and_rattlers_tables_and_charts_them() {
         // Below jamming every particle is a rattler: no non-rattler Z, and no chart of it.
         assert_eq!(&row[col("rattler_fraction")], "1.0");
         assert_eq!(&row[zr], "");
+        // The fabric is defined wherever there are contacts.
+        let contacts: f64 = row[col("fabric_contacts")].parse().unwrap();
+        let anisotropy = row[col("fabric_anisotropy")].parse::<f64>();
+        assert_eq!(contacts > 0.0, anisotropy.is_ok(), "{row:?}");
     }
     let charted = |name: &str| {
         std::fs::read_dir(out.join("charts"))
@@ -329,6 +334,7 @@ fn a_run_with_voronoi_and_rattlers_tables_and_charts_them() {
             .any(|e| e.unwrap().file_name().to_string_lossy().starts_with(name))
     };
     assert!(charted("phi_voronoi"), "no φ_Voronoi chart");
+    assert!(charted("fabric_anisotropy"), "no fabric chart");
     assert!(
         !charted("z_non_rattler"),
         "a chart of a column without values"

@@ -8,6 +8,7 @@ mod cli;
 mod cli_generate;
 mod cli_run;
 mod edge;
+mod fabric;
 mod export;
 mod first_use;
 mod flag_names;

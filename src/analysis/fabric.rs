@@ -1,0 +1,334 @@
+//! Contact fabric: how the contacts of a packing are oriented.
+//!
+//! The definitions are those of LAMMPS `compute fabric` (its manual page, after Ouadfel &
+//! Rothenburg, Mech. Mater. 33, 201 (2001)), so that a granpack number and a LAMMPS number of
+//! the same packing compare one to one. Over the N_c contacts, with n the unit vector along the
+//! branch x_i − x_j and ℓ = |x_i − x_j|:
+//! - the fabric φ = (1/N_c) Σ n⊗n (trace 1; I/3 when the normals are isotropic);
+//! - its anisotropy a^c = (15/2)(φ − I/3), LAMMPS' `contact` tensor: the second-order term of the
+//!   density of contact normals E(n) = (1 + a^c:nn)/4π;
+//! - the branch anisotropy a^ℓ = 15/(2 tr D) (D − (tr D/3) I), D = (1/N_c) Σ n⊗n ℓ/(1 + a^c:nn),
+//!   LAMMPS' `branch` tensor: how the mean branch length varies with direction.
+//!
+//! A scalar anisotropy a = √((2/3) a:a) condenses each: for the axisymmetric a = a diag(1, −½, −½)
+//! of Ouadfel & Rothenburg's E(n) = (1 + a P₂(cos θ))/4π it gives back a.
+//!
+//! Sums run over contact ends: each analysed particle's branches to the particles it touches,
+//! so that a contact between two analysed particles counts once per end and N_c is half the
+//! ends. Over a whole frame that is LAMMPS' sum over contacts; in a region, a contact with a
+//! particle outside counts ½. The ends are summed in fixed blocks of particles, in order, so
+//! the result has the same bits at any thread count.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// A symmetric 3×3 tensor in LAMMPS' order: xx, yy, zz, xy, xz, yz.
+pub type Sym = [f64; 6];
+
+/// What the contacts' orientation is.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fabric {
+    /// N_c: half the contact ends summed (whole contacts over a frame; see the module).
+    pub contacts: f64,
+    /// φ = ⟨n⊗n⟩.
+    pub fabric: Sym,
+    /// a^c = (15/2)(φ − I/3), LAMMPS `compute fabric … contact`.
+    pub contact_tensor: Sym,
+    /// a^ℓ, LAMMPS `compute fabric … branch`.
+    pub branch_tensor: Sym,
+    /// φ's principal values (descending) and axes.
+    pub principal: Principal,
+    /// √((2/3) a^c:a^c).
+    pub anisotropy: f64,
+    /// √((2/3) a^ℓ:a^ℓ).
+    pub branch_anisotropy: f64,
+}
+
+/// The eigenvalues of a symmetric tensor, largest first, each with its unit axis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Principal {
+    pub values: [f64; 3],
+    /// `axes[k]` belongs to `values[k]`; its largest component is positive, so that the same
+    /// tensor always gives the same axes.
+    pub axes: [[f64; 3]; 3],
+}
+
+/// Particles per block of the sums; fixed, so that the sums do not depend on the threads.
+const BLOCK: usize = 4096;
+
+/// The fabric of the contact ends `ends(r, visit)` gives: it calls `visit(x_i − x_j)` for each
+/// contact of particle `r` (0 ≤ r < n), and nothing for a particle that is not analysed. It is
+/// called twice per particle, as a^c weighs the branch sums. With no contact every value is NaN.
+pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut([f64; 3])) + Sync) -> Fabric {
+    let (count, sum_nn) = blocked_sum(n, |r, acc: &mut (u64, Sym)| {
+        ends(r, &mut |b| {
+            acc.0 += 1;
+            add_to(&mut acc.1, &outer(unit(b)), 1.0);
+        })
+    });
+    let ends_counted = count as f64;
+    let phi = scaled(&sum_nn, 1.0 / ends_counted);
+    let a_c = scaled(&deviator(&phi), 15.0 / 2.0);
+    let (_, sum_d) = blocked_sum(n, |r, acc: &mut (u64, Sym)| {
+        ends(r, &mut |b| {
+            let length = norm(b);
+            let nn = outer(unit(b));
+            add_to(&mut acc.1, &nn, length / (1.0 + contract(&a_c, &nn)));
+        })
+    });
+    let d = scaled(&sum_d, 1.0 / ends_counted);
+    let a_l = scaled(&deviator(&d), 15.0 / (2.0 * trace(&d)));
+    Fabric {
+        contacts: ends_counted / 2.0,
+        fabric: phi,
+        contact_tensor: a_c,
+        branch_tensor: a_l,
+        principal: principal(&phi),
+        anisotropy: scalar_anisotropy(&a_c),
+        branch_anisotropy: scalar_anisotropy(&a_l),
+    }
+}
+
+/// `visit` over particles 0..n in blocks of [`BLOCK`], in parallel, and the blocks' sums added
+/// in block order.
+fn blocked_sum(n: usize, visit: impl Fn(usize, &mut (u64, Sym)) + Sync) -> (u64, Sym) {
+    let blocks: Vec<(u64, Sym)> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut acc = (0u64, [0.0; 6]);
+            (b * BLOCK..((b + 1) * BLOCK).min(n)).for_each(|r| visit(r, &mut acc));
+            acc
+        })
+        .collect();
+    blocks.iter().fold((0, [0.0; 6]), |(c, mut s), (bc, bs)| {
+        add_to(&mut s, bs, 1.0);
+        (c + bc, s)
+    })
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let inv = 1.0 / norm(v);
+    [v[0] * inv, v[1] * inv, v[2] * inv]
+}
+
+/// n⊗n.
+pub fn outer(n: [f64; 3]) -> Sym {
+    [
+        n[0] * n[0],
+        n[1] * n[1],
+        n[2] * n[2],
+        n[0] * n[1],
+        n[0] * n[2],
+        n[1] * n[2],
+    ]
+}
+
+fn add_to(acc: &mut Sym, t: &Sym, weight: f64) {
+    acc.iter_mut().zip(t).for_each(|(a, x)| *a += weight * x);
+}
+
+fn scaled(t: &Sym, factor: f64) -> Sym {
+    t.map(|x| x * factor)
+}
+
+pub fn trace(t: &Sym) -> f64 {
+    t[0] + t[1] + t[2]
+}
+
+/// t − (tr t/3) I.
+pub fn deviator(t: &Sym) -> Sym {
+    let m = trace(t) / 3.0;
+    [t[0] - m, t[1] - m, t[2] - m, t[3], t[4], t[5]]
+}
+
+/// The double contraction t:s of two symmetric tensors (off-diagonal terms twice).
+pub fn contract(t: &Sym, s: &Sym) -> f64 {
+    t[0] * s[0] + t[1] * s[1] + t[2] * s[2] + 2.0 * (t[3] * s[3] + t[4] * s[4] + t[5] * s[5])
+}
+
+/// √((2/3) a:a): a for the axisymmetric a diag(1, −½, −½).
+pub fn scalar_anisotropy(a: &Sym) -> f64 {
+    (2.0 / 3.0 * contract(a, a)).sqrt()
+}
+
+/// The eigenvalues and axes of a symmetric tensor, by cyclic Jacobi rotations (Golub & Van
+/// Loan, *Matrix Computations*, §8.5): each rotation zeroes one off-diagonal entry, and the sweeps
+/// converge quadratically. Deterministic: a fixed order of rotations and a fixed sign rule.
+pub fn principal(t: &Sym) -> Principal {
+    let mut a = [[t[0], t[3], t[4]], [t[3], t[1], t[5]], [t[4], t[5], t[2]]];
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let scale: f64 = t.iter().map(|x| x * x).sum();
+    for _sweep in 0..32 {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        if !(off > 1e-32 * scale) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            rotate(&mut a, &mut v, p, q);
+        }
+    }
+    let mut order = [0, 1, 2];
+    order.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let axis = |k: usize| {
+        let mut e = [v[0][k], v[1][k], v[2][k]];
+        let big = (0..3)
+            .max_by(|&i, &j| e[i].abs().total_cmp(&e[j].abs()))
+            .expect("three components");
+        if e[big] < 0.0 {
+            e = e.map(|x| -x);
+        }
+        e
+    };
+    Principal {
+        values: order.map(|k| a[k][k]),
+        axes: order.map(axis),
+    }
+}
+
+/// One Jacobi rotation in the (p, q) plane that zeroes a[p][q]: a ← JᵀaJ, v ← vJ.
+fn rotate(a: &mut [[f64; 3]; 3], v: &mut [[f64; 3]; 3], p: usize, q: usize) {
+    if a[p][q] == 0.0 {
+        return;
+    }
+    let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+    let c = 1.0 / (t * t + 1.0).sqrt();
+    let s = t * c;
+    let mut j = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    j[p][p] = c;
+    j[q][q] = c;
+    j[p][q] = s;
+    j[q][p] = -s;
+    let mul = |x: &[[f64; 3]; 3], y: &[[f64; 3]; 3]| {
+        let mut out = [[0.0; 3]; 3];
+        for (i, row) in out.iter_mut().enumerate() {
+            for (k, cell) in row.iter_mut().enumerate() {
+                *cell = (0..3).map(|m| x[i][m] * y[m][k]).sum();
+            }
+        }
+        out
+    };
+    let jt = [
+        [j[0][0], j[1][0], j[2][0]],
+        [j[0][1], j[1][1], j[2][1]],
+        [j[0][2], j[1][2], j[2][2]],
+    ];
+    *a = mul(&mul(&jt, a), &j);
+    a[p][q] = 0.0;
+    a[q][p] = 0.0;
+    *v = mul(v, &j);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Contact ends from a list of branch vectors, all of particle 0.
+    fn of(branches: &[[f64; 3]]) -> Fabric {
+        fabric(1, |_, visit| branches.iter().for_each(|&b| visit(b)))
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * (1.0 + b.abs())
+    }
+
+    #[test]
+    fn a_column_of_contacts_has_the_uniaxial_tensors() {
+        // Contacts along z only: φ = diag(0, 0, 1), a^c = (15/2) diag(−1/3, −1/3, 2/3); then
+        // 1 + a^c:nn = 6, D = diag(0, 0, ℓ/6), tr D/3 = ℓ/18 and a^ℓ = (5/2) diag(−1, −1, 2).
+        let f = of(&[[0.0, 0.0, 1.1], [0.0, 0.0, -1.1]]);
+        assert_eq!(f.contacts, 1.0);
+        assert_eq!(f.fabric, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        let expect_c = [-2.5, -2.5, 5.0, 0.0, 0.0, 0.0];
+        let expect_l = [-2.5, -2.5, 5.0, 0.0, 0.0, 0.0];
+        for k in 0..6 {
+            assert!(close(f.contact_tensor[k], expect_c[k]), "{f:?}");
+            assert!(close(f.branch_tensor[k], expect_l[k]), "{f:?}");
+        }
+        assert!(close(f.anisotropy, 5.0));
+        assert_eq!(f.principal.values[0], 1.0);
+        assert_eq!(f.principal.axes[0], [0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn a_simple_cubic_lattice_is_isotropic_and_longer_bonds_show_in_the_branch_tensor() {
+        // Six neighbours along ±x, ±y, ±z: φ = I/3, no anisotropy. With the z bonds 1.2 and the
+        // others 1: D = diag(1, 1, 1.2)/3, so a^ℓ = 15/(2 · 3.2/3) (D − (3.2/9) I).
+        let cube = |lz: f64| {
+            of(&[
+                [1.0, 0.0, 0.0],
+                [-1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, -1.0, 0.0],
+                [0.0, 0.0, lz],
+                [0.0, 0.0, -lz],
+            ])
+        };
+        let iso = cube(1.0);
+        assert_eq!(iso.contacts, 3.0);
+        for k in 0..6 {
+            assert!(close(iso.fabric[k], [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, 0.0][k]));
+            assert!(close(iso.contact_tensor[k], 0.0));
+            assert!(close(iso.branch_tensor[k], 0.0));
+        }
+        let long = cube(1.2);
+        let (t, m) = (3.2 / 3.0, 3.2 / 9.0);
+        let k = 15.0 / (2.0 * t);
+        let expect = [k * (1.0 / 3.0 - m), k * (1.0 / 3.0 - m), k * (1.2 / 3.0 - m)];
+        for i in 0..3 {
+            assert!(close(long.branch_tensor[i], expect[i]), "{long:?}");
+        }
+    }
+
+    #[test]
+    fn the_fabric_does_not_depend_on_the_branch_sign_or_length_and_sums_are_blocked() {
+        // Many particles, beyond one block, each with one branch along a tilted direction.
+        let dir = unit([1.0, 2.0, 3.0]);
+        let n = 3 * BLOCK + 17;
+        let f = fabric(n, |r, visit| {
+            let s = if r % 2 == 0 { 1.0 } else { -2.5 };
+            visit(dir.map(|x| x * s));
+        });
+        assert_eq!(f.contacts, n as f64 / 2.0);
+        let nn = outer(dir);
+        for k in 0..6 {
+            assert!(close(f.fabric[k], nn[k]));
+        }
+        assert!(close(f.principal.values[0], 1.0));
+        for i in 0..3 {
+            assert!(close(f.principal.axes[0][i], dir[i]));
+        }
+    }
+
+    #[test]
+    fn without_contacts_every_value_is_undefined() {
+        let f = fabric(10, |_, _| {});
+        assert_eq!(f.contacts, 0.0);
+        assert!(f.fabric.iter().all(|x| x.is_nan()) && f.anisotropy.is_nan());
+    }
+
+    #[test]
+    fn jacobi_recovers_a_rotated_diagonal_tensor() {
+        // R diag(3, 1, −2) Rᵀ for a rotation about (1, 1, 1) by 0.7 rad.
+        let (c, s) = (0.7f64.cos(), 0.7f64.sin());
+        let u = unit([1.0, 1.0, 1.0]);
+        let r = |i: usize, j: usize| {
+            let cross = [[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]];
+            (if i == j { c } else { 0.0 }) + s * cross[i][j] + (1.0 - c) * u[i] * u[j]
+        };
+        let lambda = [3.0, 1.0, -2.0];
+        let m = |i: usize, j: usize| (0..3).map(|k| r(i, k) * lambda[k] * r(j, k)).sum::<f64>();
+        let t = [m(0, 0), m(1, 1), m(2, 2), m(0, 1), m(0, 2), m(1, 2)];
+        let p = principal(&t);
+        for k in 0..3 {
+            assert!(close(p.values[k], lambda[k]), "{p:?}");
+            let column = [r(0, k), r(1, k), r(2, k)];
+            let dot: f64 = (0..3).map(|i| column[i] * p.axes[k][i]).sum();
+            assert!(close(dot.abs(), 1.0), "{p:?}");
+        }
+    }
+}
