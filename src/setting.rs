@@ -41,6 +41,9 @@ settings! {
     ContactTolerance => "contact_tolerance",
     Rattlers => "rattlers",
     Fabric => "fabric",
+    /// Contact files (LAMMPS `dump local`) beside the atom files.
+    Contacts => "contacts",
+    ContactColumns => "contact_columns",
     Walls => "walls",
     Profile => "profile",
     ProfileRange => "profile_range",

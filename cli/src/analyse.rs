@@ -240,6 +240,7 @@ impl AnalysisOptions {
             surface_reach: self.surface_reach,
             rattlers: self.rattlers,
             fabric: self.fabric,
+            contact_forces: false,
             walls: self.walls.clone(),
             profile: self
                 .profile
@@ -308,6 +309,19 @@ pub struct AnalyseArgs {
     /// No progress bar and no per-frame text.
     #[arg(long, short)]
     quiet: bool,
+    /// Contact files (LAMMPS `dump local`, plain or compressed) whose frames pair with the atom
+    /// frames by timestep: the load the contacts carry (Love–Weber stress, p, q/p, P(f/⟨f⟩),
+    /// the strong network) and their fabric with LAMMPS `compute fabric`'s force tensors. Give
+    /// the atom files first.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
+    contacts: Vec<PathBuf>,
+    /// Which columns of the contact files hold what, where they are not named after it:
+    /// `KEY=COLUMN,…`, keys id1, id2 (required), fx fy fz (the force on id1) or fnx fny fnz with
+    /// ftx fty ftz (its normal and tangential parts), dist. For LAMMPS' gran styles, whose
+    /// pair/local `fx fy fz` are the normal part and p1–p3 the tangential:
+    /// `id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],fny=c_pf[3],fnz=c_pf[4],ftx=c_pf[5],fty=c_pf[6],ftz=c_pf[7]`.
+    #[arg(long, value_name = "KEY=COLUMN,…", requires = "contacts")]
+    contact_columns: Option<granpack::io::contacts::ContactColumnMap>,
     /// Analyse only part K of N (K from 0) of the selected frames, a contiguous block, for
     /// spreading one analysis over machines; needs --out, and `granpack merge` joins the parts
     /// into what one run writes.
@@ -319,7 +333,8 @@ pub struct AnalyseArgs {
 pub const INTERRUPTED: u8 = 130;
 
 pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
-    let settings = a.analysis.settings()?;
+    let mut settings = a.analysis.settings()?;
+    settings.contact_forces = !a.contacts.is_empty();
     super::STOPPABLE.store(true, std::sync::atomic::Ordering::Relaxed);
     if let Some(r) = a.radius {
         if !(r > 0.0 && r.is_finite()) {
@@ -356,6 +371,8 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             outside: a.outside,
             diameter_scale: a.diameter_scale,
         },
+        contacts: a.contacts.clone(),
+        contact_columns: a.contact_columns.clone().unwrap_or_default(),
     };
     let mut rdf_file = None;
     let mut particles_file = None;

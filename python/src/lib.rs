@@ -446,6 +446,7 @@ fn settings(
             .unwrap_or(AnalysisSettings::default().surface_reach),
         rattlers: extras.rattlers,
         fabric: extras.fabric,
+        contact_forces: false,
         walls: extras
             .walls
             .iter()

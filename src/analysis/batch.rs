@@ -14,6 +14,10 @@ pub struct BatchOptions {
     pub settings: AnalysisSettings,
     pub frames: FrameSelection,
     pub read: ReadOptions,
+    /// Contact files (LAMMPS `dump local`) whose frames pair with the atom frames by timestep,
+    /// and where their columns are.
+    pub contacts: Vec<PathBuf>,
+    pub contact_columns: crate::io::contacts::ContactColumnMap,
 }
 
 /// What went wrong part-way; frames analysed before it are kept.
@@ -113,6 +117,12 @@ pub fn analyse_files(
     }));
     let mut run = Run {
         options,
+        contacts: (!options.contacts.is_empty()).then(|| {
+            crate::io::contacts::ContactStream::new(
+                options.contacts.clone(),
+                options.contact_columns.clone(),
+            )
+        }),
         total,
         last: options.frames.last_possible(total),
         index: 0,
@@ -124,6 +134,17 @@ pub fn analyse_files(
     for path in files {
         if run.file(path).is_break() {
             break;
+        }
+    }
+    if let Some(unused) = run.contacts.as_ref().map(|c| &c.unused) {
+        if !unused.is_empty() && run.options.frames == FrameSelection::default() {
+            let shown: Vec<String> = unused.iter().take(5).map(u64::to_string).collect();
+            run.result.warnings.push(format!(
+                "{} contact frames matched no atom frame (timesteps {}{}): only the atom frames' timesteps are analysed",
+                unused.len(),
+                shown.join(", "),
+                if unused.len() > 5 { ", …" } else { "" }
+            ));
         }
     }
     run.result
@@ -225,6 +246,7 @@ struct AnalysedAt {
 fn analyse_frame(
     frame: &crate::frame::Frame,
     options: &BatchOptions,
+    contacts: Option<&mut crate::io::contacts::ContactStream>,
     at: AnalysedAt,
     combined_rdf: &mut Option<Rdf>,
     on_frame: &mut dyn FnMut(AnalysedFrame<'_>) -> std::io::Result<()>,
@@ -235,8 +257,16 @@ fn analyse_frame(
         frame_in_file,
         message,
     };
-    let analysis = match FrameAnalysis::compute_cancellable(
+    let contact_frame = contacts
+        .map(|c| {
+            let atoms = format!("{file} frame {frame_in_file}");
+            c.frame_at(frame.timestep, &atoms)
+        })
+        .transpose()
+        .map_err(BatchError::Input)?;
+    let analysis = match FrameAnalysis::compute_with_contacts(
         frame,
+        contact_frame.as_ref(),
         &options.settings,
         &crate::cancel::NoCancel,
     ) {
@@ -270,6 +300,7 @@ fn analyse_frame(
 /// One analysis over many files: the position in the frames, and what it has found.
 struct Run<'a> {
     options: &'a BatchOptions,
+    contacts: Option<crate::io::contacts::ContactStream>,
     total: Option<usize>,
     /// The last frame index the selection can take.
     last: Option<usize>,
@@ -344,6 +375,7 @@ impl Run<'_> {
             if let Err(e) = analyse_frame(
                 &frame,
                 self.options,
+                self.contacts.as_mut(),
                 at,
                 &mut self.result.combined_rdf,
                 &mut *self.on_frame,

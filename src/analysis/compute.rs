@@ -12,6 +12,46 @@ impl FrameAnalysis {
         Self::compute_cancellable(frame, settings, &NoCancel).map_err(|e| e.to_string())
     }
 
+    /// [`FrameAnalysis::compute_cancellable`], and with a contact file's frame of the same
+    /// timestep the load its contacts carry ([`super::load`]) and the fabric of those contacts
+    /// (in place of the geometric one).
+    pub fn compute_with_contacts(
+        frame: &Frame,
+        contacts: Option<&crate::io::contacts::ContactFrame>,
+        settings: &AnalysisSettings,
+        cancel: &dyn Cancel,
+    ) -> Result<FrameAnalysis, AnalysisError> {
+        let mut analysis = Self::compute_cancellable(frame, settings, cancel)?;
+        let Some(contacts) = contacts else {
+            return Ok(analysis);
+        };
+        let forces = super::load::ContactForces::resolve(frame, contacts)?;
+        let inside = analysis
+            .particles
+            .in_region
+            .as_ref()
+            .filter(|k| k.len() == frame.len());
+        let volume = match &analysis.region {
+            Some(r) => (r.volume, format!("the region {}", r.resolved)),
+            None if frame.simbox.fully_periodic() => {
+                (frame.simbox.volume(), "the periodic box".to_string())
+            }
+            None => {
+                analysis.warnings.push(format!("the stress is over the volume of the box, which walls bound and a bed need not fill: give {} (e.g. bed) for the stress of the packing itself", crate::setting::Setting::Region));
+                (frame.simbox.volume(), "the box".to_string())
+            }
+        };
+        let (fabric, load) = super::load::summarise(
+            &forces,
+            frame.len(),
+            |r| inside.is_none_or(|k| k[r]),
+            volume,
+        );
+        analysis.fabric = Some(fabric);
+        analysis.load = Some(load);
+        Ok(analysis)
+    }
+
     /// [`FrameAnalysis::compute`], asking `cancel` between stages (and within the long ones).
     pub fn compute_cancellable(
         frame: &Frame,

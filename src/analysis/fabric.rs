@@ -8,7 +8,12 @@
 //! - its anisotropy a^c = (15/2)(φ − I/3), LAMMPS' `contact` tensor: the second-order term of the
 //!   density of contact normals E(n) = (1 + a^c:nn)/4π;
 //! - the branch anisotropy a^ℓ = 15/(2 tr D) (D − (tr D/3) I), D = (1/N_c) Σ n⊗n ℓ/(1 + a^c:nn),
-//!   LAMMPS' `branch` tensor: how the mean branch length varies with direction.
+//!   LAMMPS' `branch` tensor: how the mean branch length varies with direction;
+//! - with forces, f_n the normal force (positive when it pushes the two apart) and f_t the
+//!   tangential force's magnitude: the normal-force anisotropy 15/(2 tr X_n) (X_n − (tr X_n/3) I)
+//!   and the tangential one 5/tr X_n (X_t − (tr X_t/3) I), X_n = (1/N_c) Σ n⊗n f_n/(1 + a^c:nn) and
+//!   X_t likewise with f_t: LAMMPS' `force/normal` and `force/tangential`, in which the
+//!   tangential force enters by its magnitude along n⊗n, as LAMMPS sums it.
 //!
 //! A scalar anisotropy a = √((2/3) a:a) condenses each: for the axisymmetric a = a diag(1, −½, −½)
 //! of Ouadfel & Rothenburg's E(n) = (1 + a P₂(cos θ))/4π it gives back a.
@@ -42,6 +47,28 @@ pub struct Fabric {
     pub anisotropy: f64,
     /// √((2/3) a^ℓ:a^ℓ).
     pub branch_anisotropy: f64,
+    /// With forces: LAMMPS `compute fabric … force/normal` and `force/tangential`.
+    pub normal_force_tensor: Option<Sym>,
+    pub tangential_force_tensor: Option<Sym>,
+}
+
+/// One end of a contact, seen from the particle it belongs to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct End {
+    /// x_i − x_j, from the partner's centre to this particle's (file length units).
+    pub branch: [f64; 3],
+    /// The normal force f_n (positive pushing apart) and the tangential force's magnitude f_t,
+    /// when the contact's forces are known (file force units).
+    pub forces: Option<(f64, f64)>,
+}
+
+impl End {
+    pub fn geometric(branch: [f64; 3]) -> End {
+        End {
+            branch,
+            forces: None,
+        }
+    }
 }
 
 /// The eigenvalues of a symmetric tensor, largest first, each with its unit axis.
@@ -56,29 +83,38 @@ pub struct Principal {
 /// Particles per block of the sums; fixed, so that the sums do not depend on the threads.
 const BLOCK: usize = 4096;
 
-/// The fabric of the contact ends `ends(r, visit)` gives: it calls `visit(x_i − x_j)` for each
-/// contact of particle `r` (0 ≤ r < n), and nothing for a particle that is not analysed. It is
-/// called twice per particle, as a^c weighs the branch sums. With no contact every value is NaN.
-pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut([f64; 3])) + Sync) -> Fabric {
-    let (count, sum_nn) = blocked_sum(n, |r, acc: &mut (u64, Sym)| {
-        ends(r, &mut |b| {
-            acc.0 += 1;
-            add_to(&mut acc.1, &outer(unit(b)), 1.0);
+/// The fabric of the contact ends `ends(r, visit)` gives: it calls `visit` for each contact of
+/// particle `r` (0 ≤ r < n), and nothing for a particle that is not analysed. It is called
+/// twice per particle, as a^c weighs the second sums. With no contact every value is NaN; the
+/// force tensors are there when every end has its forces.
+pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End)) + Sync) -> Fabric {
+    let first = blocked_sum(n, |r, acc: &mut Sums| {
+        ends(r, &mut |e| {
+            acc.count += 1;
+            acc.forced += e.forces.is_some() as u64;
+            add_to(&mut acc.tensors[0], &outer(unit(e.branch)), 1.0);
         })
     });
-    let ends_counted = count as f64;
-    let phi = scaled(&sum_nn, 1.0 / ends_counted);
+    let ends_counted = first.count as f64;
+    let phi = scaled(&first.tensors[0], 1.0 / ends_counted);
     let a_c = scaled(&deviator(&phi), 15.0 / 2.0);
-    let (_, sum_d) = blocked_sum(n, |r, acc: &mut (u64, Sym)| {
-        ends(r, &mut |b| {
-            let length = norm(b);
-            let nn = outer(unit(b));
-            add_to(&mut acc.1, &nn, length / (1.0 + contract(&a_c, &nn)));
+    let second = blocked_sum(n, |r, acc: &mut Sums| {
+        ends(r, &mut |e| {
+            let nn = outer(unit(e.branch));
+            let weight = 1.0 / (1.0 + contract(&a_c, &nn));
+            add_to(&mut acc.tensors[0], &nn, norm(e.branch) * weight);
+            if let Some((f_n, f_t)) = e.forces {
+                add_to(&mut acc.tensors[1], &nn, f_n * weight);
+                add_to(&mut acc.tensors[2], &nn, f_t * weight);
+            }
         })
     });
-    let d = scaled(&sum_d, 1.0 / ends_counted);
+    let [d, x_n, x_t] = second.tensors.map(|t| scaled(&t, 1.0 / ends_counted));
     let a_l = scaled(&deviator(&d), 15.0 / (2.0 * trace(&d)));
+    let forced = first.count > 0 && first.forced == first.count;
     Fabric {
+        normal_force_tensor: forced.then(|| scaled(&deviator(&x_n), 15.0 / (2.0 * trace(&x_n)))),
+        tangential_force_tensor: forced.then(|| scaled(&deviator(&x_t), 5.0 / trace(&x_n))),
         contacts: ends_counted / 2.0,
         fabric: phi,
         contact_tensor: a_c,
@@ -89,20 +125,32 @@ pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut([f64; 3])) + Sync) -
     }
 }
 
+/// What a pass over the ends sums: how many, how many with forces, and up to three tensors.
+#[derive(Default)]
+struct Sums {
+    count: u64,
+    forced: u64,
+    tensors: [Sym; 3],
+}
+
 /// `visit` over particles 0..n in blocks of [`BLOCK`], in parallel, and the blocks' sums added
 /// in block order.
-fn blocked_sum(n: usize, visit: impl Fn(usize, &mut (u64, Sym)) + Sync) -> (u64, Sym) {
-    let blocks: Vec<(u64, Sym)> = (0..n.div_ceil(BLOCK))
+fn blocked_sum(n: usize, visit: impl Fn(usize, &mut Sums) + Sync) -> Sums {
+    let blocks: Vec<Sums> = (0..n.div_ceil(BLOCK))
         .into_par_iter()
         .map(|b| {
-            let mut acc = (0u64, [0.0; 6]);
+            let mut acc = Sums::default();
             (b * BLOCK..((b + 1) * BLOCK).min(n)).for_each(|r| visit(r, &mut acc));
             acc
         })
         .collect();
-    blocks.iter().fold((0, [0.0; 6]), |(c, mut s), (bc, bs)| {
-        add_to(&mut s, bs, 1.0);
-        (c + bc, s)
+    blocks.iter().fold(Sums::default(), |mut all, b| {
+        all.count += b.count;
+        all.forced += b.forced;
+        for k in 0..3 {
+            add_to(&mut all.tensors[k], &b.tensors[k], 1.0);
+        }
+        all
     })
 }
 
@@ -229,7 +277,9 @@ mod tests {
 
     /// Contact ends from a list of branch vectors, all of particle 0.
     fn of(branches: &[[f64; 3]]) -> Fabric {
-        fabric(1, |_, visit| branches.iter().for_each(|&b| visit(b)))
+        fabric(1, |_, visit| {
+            branches.iter().for_each(|&b| visit(End::geometric(b)))
+        })
     }
 
     fn close(a: f64, b: f64) -> bool {
@@ -291,7 +341,7 @@ mod tests {
         let n = 3 * BLOCK + 17;
         let f = fabric(n, |r, visit| {
             let s = if r % 2 == 0 { 1.0 } else { -2.5 };
-            visit(dir.map(|x| x * s));
+            visit(End::geometric(dir.map(|x| x * s)));
         });
         assert_eq!(f.contacts, n as f64 / 2.0);
         let nn = outer(dir);

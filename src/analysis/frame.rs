@@ -247,8 +247,10 @@ pub struct FrameAnalysis {
     pub region: Option<RegionSummary>,
     pub voronoi: Option<VoronoiSummary>,
     pub rattlers: Option<RattlerSummary>,
-    /// The contact fabric (with `--fabric`).
+    /// The contact fabric (with `--fabric`, or from a contact file's contacts).
     pub fabric: Option<super::fabric::Fabric>,
+    /// What a contact file's forces add up to (with a contact file).
+    pub load: Option<super::load::LoadSummary>,
     /// With `--centres`: the sample the particle metrics are over, and their standard errors.
     pub sample: Option<ParticleSample>,
     /// With `--fast`: the share of centres it chose, and why.

@@ -85,6 +85,7 @@ pub(super) fn gather(
         voronoi: voronoi_summary,
         rattlers: touching.rattlers.map(|(_, s)| s),
         fabric: touching.fabric,
+        load: None,
         xi,
         profile: None,
         sample: particle_sample,

@@ -17,6 +17,7 @@ pub mod fabric;
 pub mod fast;
 pub mod frame;
 mod gather;
+pub mod load;
 pub mod lone;
 mod made;
 mod pipeline;

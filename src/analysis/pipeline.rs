@@ -15,6 +15,7 @@
 
 use super::checks::{check_scales, rdf_tail_warning, Window};
 use super::contacts::Contacts;
+use super::fabric::End;
 use super::frame::{FrameAnalysis, RattlerSummary, StageTimes};
 use super::lone::region_members;
 use super::made::{Candidates, Cells, Layer, Made, Order, Pairs, Scope, Touching};
@@ -406,7 +407,7 @@ fn contacts(
                 let q = q as usize;
                 if exact || NeighbourList::touching(nb, p, q, tol) {
                     let (a, b) = (points[p], points[q]);
-                    visit([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+                    visit(End::geometric([a[0] - b[0], a[1] - b[1], a[2] - b[2]]));
                 }
             }
         })

@@ -31,6 +31,10 @@ pub struct AnalysisSettings {
     /// The contact fabric and branch tensors ([`super::fabric`]).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub fabric: bool,
+    /// Every frame comes with the forces of its contacts (a contact file): the load they carry
+    /// ([`super::load`]), and the fabric of those contacts.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub contact_forces: bool,
     /// Which frames get g(ξ), ξ = |r_ij|/(r_i + r_j), beside g(r), and its settings (per
     /// size-class pair when classes are given).
     pub xi: XiFrames,
@@ -110,6 +114,7 @@ impl Default for AnalysisSettings {
             surface_reach: crate::frame::Length::Diameters(SURFACE_REACH_D),
             rattlers: None,
             fabric: false,
+            contact_forces: false,
             xi: XiFrames::OfSeveralSizes(XiSettings::default()),
             walls: Vec::new(),
             profile: None,

@@ -6,6 +6,7 @@ pub mod atomic;
 pub mod binary;
 pub mod boxspec;
 pub mod compressed;
+pub mod contacts;
 pub mod dump;
 pub mod error;
 pub mod frames;

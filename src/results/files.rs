@@ -363,6 +363,21 @@ pub fn frame_text(index: usize, a: &FrameAnalysis) -> String {
             fixed(f.branch_anisotropy, 4)
         );
     }
+    if let Some(l) = &a.load {
+        s += &format!(
+            "\n  load [{} contacts with a force, {} neighbour pairs without; V = {}]: p {}, q/p {}, <f_n> {}, tail beta {}, strong network {} of the contacts carrying {} of the force (anisotropy {})",
+            fixed(l.contacts, 1),
+            l.neighbour_pairs,
+            l.volume_of,
+            crate::numbers::sig(l.pressure, 6),
+            fixed(l.q_over_p, 4),
+            crate::numbers::sig(l.mean_normal_force, 6),
+            fixed(l.force_distribution.tail_beta, 3),
+            fixed(l.strong.contact_share, 3),
+            fixed(l.strong.force_share, 3),
+            fixed(l.strong.fabric.anisotropy, 4)
+        );
+    }
     if let Some(v) = &a.voronoi {
         s += &format!(
             "\n  Voronoi (radical) [{} cells, {} clipped by walls and {} open at a surface left out]: phi_Voronoi {}, local phi {} ± {}, k-Gamma {}",

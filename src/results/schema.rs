@@ -7,6 +7,7 @@
 //! metric means adding one [`Field`] here.
 
 use crate::analysis::fabric::Fabric;
+use crate::analysis::load::LoadSummary;
 use crate::analysis::frame::{FrameAnalysis, RattlerSummary, RegionSummary, VoronoiSummary};
 use crate::analysis::rdf::{Rdf, RdfMetrics};
 use crate::analysis::steinhardt::OrderSummary;
@@ -81,8 +82,10 @@ pub enum When {
     Voronoi,
     /// `--rattlers`.
     Rattlers,
-    /// `--fabric`.
+    /// `--fabric`, or a contact file.
     Fabric,
+    /// A contact file (`--contacts`).
+    Load,
     /// `--wall`.
     Walls,
     /// `--profile`.
@@ -110,6 +113,7 @@ impl When {
             When::Voronoi => a.voronoi.is_some(),
             When::Rattlers => a.rattlers.is_some(),
             When::Fabric => a.fabric.is_some(),
+            When::Load => a.load.is_some(),
             When::Walls => a.contacts.wall_contacts.is_some(),
             When::Profile => a.profile.is_some(),
             When::Xi => a.xi.is_some(),
@@ -131,6 +135,7 @@ pub struct Layout {
     pub voronoi: bool,
     pub rattlers: bool,
     pub fabric: bool,
+    pub load: bool,
     pub walls: bool,
     pub xi: bool,
     /// ŵ_l asked for (`--w`).
@@ -154,7 +159,8 @@ impl Layout {
             region: settings.region.is_some(),
             voronoi: settings.voronoi,
             rattlers: settings.rattlers.is_some(),
-            fabric: settings.fabric,
+            fabric: settings.fabric || settings.contact_forces,
+            load: settings.contact_forces,
             walls: !settings.walls.is_empty(),
             // g(ξ) of frames of several sizes only: the columns come with such a frame
             // ([`Layout::covering`]).
@@ -183,6 +189,7 @@ impl Layout {
                 voronoi: acc.voronoi | one.voronoi,
                 rattlers: acc.rattlers | one.rattlers,
                 fabric: acc.fabric | one.fabric,
+                load: acc.load | one.load,
                 walls: acc.walls | one.walls,
                 xi: acc.xi | one.xi,
                 wigner: acc.wigner | one.wigner,
@@ -199,6 +206,7 @@ impl Layout {
             voronoi: record.get("voronoi").is_some_and(Value::is_object),
             rattlers: record["contacts"].get("z_non_rattler").is_some(),
             fabric: record.get("fabric").is_some_and(Value::is_object),
+            load: record.get("load").is_some_and(Value::is_object),
             walls: record["contacts"].get("wall_contacts").is_some(),
             xi: record.get("xi").is_some_and(Value::is_object),
             wigner: record["steinhardt"]
@@ -216,6 +224,7 @@ impl Layout {
             voronoi: true,
             rattlers: true,
             fabric: true,
+            load: true,
             walls: true,
             xi: true,
             wigner: true,
@@ -230,6 +239,7 @@ impl Layout {
             When::Voronoi => self.voronoi,
             When::Rattlers => self.rattlers,
             When::Fabric => self.fabric,
+            When::Load => self.load,
             When::Walls => self.walls,
             When::Profile => false,
             When::Xi | When::SizeClasses => self.xi,
@@ -591,7 +601,46 @@ pub const FABRIC: &[Field] = &[
         Some("Fabric anisotropy"),
     )),
     only(When::Fabric, column("branch_anisotropy", "branch_anisotropy", "1", "scalar branch anisotropy sqrt(2/3 a_l:a_l) of branch_tensor", |s| num(fabric(s).branch_anisotropy))),
+    only(When::Load, json_only("normal_force_tensor", "1", "normal-force anisotropy tensor, as LAMMPS compute fabric `force/normal`: 15/(2 tr X_n) (X_n - tr X_n/3 I), X_n = <n n f_n/(1 + a_c:nn)>, f_n the normal force (positive pushing apart)", |s| json!(fabric(s).normal_force_tensor.map(|t| t.map(num))))),
+    only(When::Load, json_only("tangential_force_tensor", "1", "tangential-force anisotropy tensor, as LAMMPS compute fabric `force/tangential`: 5/tr X_n (X_t - tr X_t/3 I), X_t = <n n |f_t|/(1 + a_c:nn)>", |s| json!(fabric(s).tangential_force_tensor.map(|t| t.map(num))))),
     only(When::Fabric, json_only("definition", "text", "definition of the fabric tensors", |_| json!(FABRIC_DEFINITION))),
+];
+
+fn load<'a>(s: &Source<'a>) -> &'a LoadSummary {
+    s.a()
+        .load
+        .as_ref()
+        .expect("load fields are read with a contact file")
+}
+
+pub const LOAD_DEFINITION: &str = "from the contact file's entries with a force (zero-force entries are neighbour pairs, left out), each contact weighted by its ends among the analysed particles (1 both, 1/2 one): Love-Weber stress sigma_ab = (1/V) sum_c l_a f_b, l = x_i - x_j (minimum image), f the force on i by j, compression positive (LAMMPS' pair virial over V; xy = sum l_x f_y); p = tr sigma/3, q = sqrt(3/2 s:s), s the deviator; P(f/<f>) of the normal forces in bins of 0.1, its tail above the mean fitted as exp(-beta f/<f>) by maximum likelihood (1/beta = mean of f/<f> - 1 over f > <f>); the strong network is the contacts with f_n > <f_n>";
+
+/// The load the contacts carry (`--contacts`).
+pub const LOAD: &[Field] = &[
+    only(When::Load, column("contacts", "load_contacts", "count", "contacts with a force (weighted by their analysed ends)", |s| num(load(s).contacts))),
+    only(When::Load, json_only("neighbour_pairs", "count", "entries of the contact file with zero force: neighbour pairs that do not touch, left out", |s| json!(load(s).neighbour_pairs))),
+    only(When::Load, json_only("volume", "file length^3", "the volume V of the stress", |s| num(load(s).volume))),
+    only(When::Load, json_only("volume_of", "text", "what V is: the region, the periodic box, or the box (walls: give ‹region›)", |s| json!(load(s).volume_of))),
+    only(When::Load, json_only("stress", "file force / file length^2", "Love-Weber stress tensor (xx, yy, zz, xy, xz, yz), compression positive", |s| json!(load(s).stress.map(num)))),
+    only(When::Load, charted(
+        column("pressure", "pressure", "file force / file length^2", "mean stress p = tr sigma / 3", |s| num(load(s).pressure)),
+        "mean stress p (Love–Weber)",
+        Some("Mean stress"),
+    )),
+    only(When::Load, column("deviatoric_stress", "deviatoric_stress", "file force / file length^2", "q = sqrt(3/2 s:s), s the stress deviator", |s| num(load(s).deviatoric_stress))),
+    only(When::Load, charted(
+        column("q_over_p", "q_over_p", "1", "deviatoric stress ratio q/p", |s| num(load(s).q_over_p)),
+        "stress ratio q/p",
+        None,
+    )),
+    only(When::Load, column("mean_normal_force", "mean_normal_force", "file force", "mean normal force <f_n> over the contacts", |s| num(load(s).mean_normal_force))),
+    only(When::Load, json_only("force_distribution", "mixed", "P(f/<f>) of the normal forces: bin_width (0.1), density per bin from 0 (sum times width = 1), tail_beta and tail_contacts (the contacts above the mean it is fitted to)", |s| json!(load(s).force_distribution))),
+    only(When::Load, column("tail_beta", "force_tail_beta", "1", "beta of the exponential tail P ~ exp(-beta f/<f>) above the mean (Radjai et al. 1996)", |s| num(load(s).force_distribution.tail_beta))),
+    only(When::Load, column("strong_contact_share", "strong_contact_share", "1", "share of the contacts in the strong network (f_n > <f_n>; Radjai et al. 1998)", |s| num(load(s).strong.contact_share))),
+    only(When::Load, column("strong_force_share", "strong_force_share", "1", "share of the summed normal force the strong network carries", |s| num(load(s).strong.force_share))),
+    only(When::Load, column("strong_anisotropy", "strong_anisotropy", "1", "scalar contact anisotropy sqrt(2/3 a_c:a_c) of the strong network alone", |s| num(load(s).strong.fabric.anisotropy))),
+    only(When::Load, json_only("strong_fabric", "1", "the strong network's fabric tensor phi (xx, yy, zz, xy, xz, yz)", |s| json!(load(s).strong.fabric.fabric.map(num)))),
+    only(When::Load, json_only("definition", "text", "definition of the load numbers", |_| json!(LOAD_DEFINITION))),
 ];
 
 fn xi<'a>(s: &Source<'a>) -> &'a XiRdf {
@@ -786,6 +835,11 @@ pub const GROUPS: &[Group] = &[
     Group {
         key: Some("fabric"),
         fields: FABRIC,
+        per_order: false,
+    },
+    Group {
+        key: Some("load"),
+        fields: LOAD,
         per_order: false,
     },
 ];
@@ -1326,6 +1380,7 @@ pub fn markdown() -> String {
                 When::Voronoi => " (with `‹voronoi›`)",
                 When::Rattlers => " (with `‹rattlers›`)",
                 When::Fabric => " (with `‹fabric›`)",
+                When::Load => " (with `‹contacts›`)",
                 When::Walls => " (with `‹walls›`)",
                 When::Profile => " (with `‹profile›`)",
                 When::Xi => " (with `‹rdf_variable=xi›`)",

@@ -1,0 +1,377 @@
+//! How the load is carried: a frame's contact forces (read from a contact file) and what they
+//! add up to.
+//!
+//! - **Love–Weber stress** σ_ab = (1/V) Σ_c l_a f_b (Love 1927; Weber 1966; Christoffersen, Mehrabadi
+//!   & Nemat-Nasser, J. Appl. Mech. 48, 339 (1981)), l = x_i − x_j the branch and f the force on i
+//!   by j, so that compression is positive. It is LAMMPS' pair virial divided by V: `compute
+//!   pressure NULL virial` sums the same products (xy is Σ l_x f_y, as LAMMPS tallies it).
+//!   p = tr σ/3, and q = √((3/2) s:s) of the deviator s of σ's symmetric part.
+//! - **Force distribution** P(f/⟨f⟩) of the normal forces, and its exponential tail above the
+//!   mean, P ∝ exp(−β f/⟨f⟩) (Radjai, Jean, Moreau & Roux, Phys. Rev. Lett. 77, 274 (1996);
+//!   Mueth, Jaeger & Nagel, Phys. Rev. E 57, 3164 (1998)), β fitted by maximum likelihood:
+//!   1/β is the mean of f/⟨f⟩ − 1 over the contacts above the mean.
+//! - **Strong network**: the contacts whose normal force exceeds the mean, which carry most of
+//!   the load and are oriented along it (Radjai, Wolf, Jean & Moreau, Phys. Rev. Lett. 80, 61
+//!   (1998)); their share, the share of Σ f_n they carry, and their own fabric.
+//!
+//! A contact counts by its ends (as in [`super::fabric`]): whole when both particles are
+//! analysed, half when one is, so that the stress of a region is its contacts' share.
+
+use super::fabric::{self, End, Fabric, Sym};
+use crate::frame::Frame;
+use crate::io::contacts::ContactFrame;
+use serde::Serialize;
+
+/// One frame's contact forces, by particle (file order of the atom frame).
+#[derive(Clone, Debug, Default)]
+pub struct ContactForces {
+    pub pairs: Vec<[u32; 2]>,
+    /// x_i − x_j, the minimum image (file length units).
+    pub branch: Vec<[f64; 3]>,
+    /// The force on i by j (file force units).
+    pub force: Vec<[f64; 3]>,
+    /// Its normal component f·n, n = l/|l| (positive pushing apart).
+    pub normal: Vec<f64>,
+    /// The magnitude of its tangential part.
+    pub tangential: Vec<f64>,
+    /// Entries of the file with zero force (neighbour pairs), left out.
+    pub neighbour_pairs: usize,
+}
+
+impl ContactForces {
+    /// The file's contacts on the atom frame of the same timestep: ids to rows, branches by
+    /// the minimum image. An id the frame lacks is named with its line.
+    pub fn resolve(frame: &Frame, contacts: &ContactFrame) -> Result<ContactForces, String> {
+        let rows: std::collections::HashMap<u64, u32> = frame
+            .ids
+            .iter()
+            .enumerate()
+            .map(|(k, &id)| (id, k as u32))
+            .collect();
+        let row = |id: u64, k: usize| {
+            rows.get(&id).copied().ok_or_else(|| {
+                format!(
+                    "{}:{}: particle id {id} is not in {} frame {} (timestep {})",
+                    contacts.source,
+                    contacts.lines[k],
+                    frame.source,
+                    frame.index_in_file,
+                    frame.timestep
+                )
+            })
+        };
+        let mut out = ContactForces {
+            neighbour_pairs: contacts.neighbour_pairs,
+            ..Default::default()
+        };
+        for k in 0..contacts.id1.len() {
+            let (i, j) = (row(contacts.id1[k], k)?, row(contacts.id2[k], k)?);
+            let (xi, xj) = (frame.positions[i as usize], frame.positions[j as usize]);
+            let l = frame.simbox.minimum_image(xj, xi);
+            let length = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+            if !(length > 0.0) {
+                return Err(format!(
+                    "{}:{}: particles {} and {} are at the same place: a contact needs a direction",
+                    contacts.source, contacts.lines[k], contacts.id1[k], contacts.id2[k]
+                ));
+            }
+            let n = l.map(|x| x / length);
+            let f = contacts.force[k];
+            let normal_part = match &contacts.normal {
+                Some(given) => given[k],
+                None => n.map(|x| x * dot(f, n)),
+            };
+            let t = [0, 1, 2].map(|a| f[a] - normal_part[a]);
+            out.pairs.push([i, j]);
+            out.branch.push(l);
+            out.force.push(f);
+            out.normal.push(dot(normal_part, n));
+            out.tangential.push(dot(t, t).sqrt());
+        }
+        Ok(out)
+    }
+
+    /// Contact ends by particle: for particle r, the indices of its contacts.
+    fn ends_by_particle(&self, n: usize) -> Vec<Vec<u32>> {
+        let mut by = vec![Vec::new(); n];
+        for (c, &[i, j]) in self.pairs.iter().enumerate() {
+            by[i as usize].push(c as u32);
+            by[j as usize].push(c as u32);
+        }
+        by
+    }
+
+    /// Contact c's end at particle r.
+    fn end(&self, c: usize, r: usize) -> End {
+        let l = self.branch[c];
+        let branch = if self.pairs[c][0] as usize == r {
+            l
+        } else {
+            l.map(|x| -x)
+        };
+        End {
+            branch,
+            forces: Some((self.normal[c], self.tangential[c])),
+        }
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// What the contact forces of a frame add up to.
+#[derive(Clone, Debug, Serialize)]
+pub struct LoadSummary {
+    /// Contacts with a force (ends over two: see the module).
+    pub contacts: f64,
+    /// Entries of the file with zero force, left out.
+    pub neighbour_pairs: usize,
+    /// The volume V the stress is over (file length units³), and what it is.
+    pub volume: f64,
+    pub volume_of: String,
+    /// σ (file force over file length²), xx yy zz xy xz yz.
+    pub stress: Sym,
+    pub pressure: f64,
+    pub deviatoric_stress: f64,
+    pub q_over_p: f64,
+    /// ⟨f_n⟩ over the contacts.
+    pub mean_normal_force: f64,
+    pub force_distribution: ForceDistribution,
+    pub strong: StrongNetwork,
+}
+
+/// P(f/⟨f⟩) in bins of 0.1 from 0, and its exponential tail.
+#[derive(Clone, Debug, Serialize)]
+pub struct ForceDistribution {
+    pub bin_width: f64,
+    /// The probability density in each bin (Σ p · width = 1).
+    pub density: Vec<f64>,
+    /// β of P ∝ exp(−β f/⟨f⟩) above the mean, and the contacts it is fitted to.
+    pub tail_beta: f64,
+    pub tail_contacts: usize,
+}
+
+/// The contacts whose normal force exceeds the mean.
+#[derive(Clone, Debug, Serialize)]
+pub struct StrongNetwork {
+    pub contact_share: f64,
+    pub force_share: f64,
+    pub fabric: Fabric,
+}
+
+/// The width of P(f/⟨f⟩)'s bins.
+pub const FORCE_BIN: f64 = 0.1;
+
+/// The summary of `forces` over the particles `analysed` counts (file order), the stress over
+/// `volume` (what it is: `volume_of`).
+pub fn summarise(
+    forces: &ContactForces,
+    n: usize,
+    analysed: impl Fn(usize) -> bool + Sync,
+    (volume, volume_of): (f64, String),
+) -> (Fabric, LoadSummary) {
+    let by = forces.ends_by_particle(n);
+    // Each contact's weight: ½ per analysed end.
+    let weight: Vec<f64> = forces
+        .pairs
+        .iter()
+        .map(|&[i, j]| 0.5 * (analysed(i as usize) as u8 + analysed(j as usize) as u8) as f64)
+        .collect();
+    let counted = weight.iter().sum::<f64>();
+    let mean = weighted_mean(&forces.normal, &weight);
+    let over = |keep: &(dyn Fn(usize) -> bool + Sync)| {
+        fabric::fabric(n, |r, visit| {
+            if analysed(r) {
+                by[r]
+                    .iter()
+                    .filter(|&&c| keep(c as usize))
+                    .for_each(|&c| visit(forces.end(c as usize, r)));
+            }
+        })
+    };
+    let all = over(&|_| true);
+    let strong_fabric = over(&|c| forces.normal[c] > mean);
+    let stress = love_weber(forces, &weight, volume);
+    let (pressure, q) = invariants(&stress);
+    let strong = StrongNetwork {
+        contact_share: share(&weight, |c| forces.normal[c] > mean, |_| 1.0),
+        force_share: share(&weight, |c| forces.normal[c] > mean, |c| forces.normal[c]),
+        fabric: strong_fabric,
+    };
+    let summary = LoadSummary {
+        contacts: counted,
+        neighbour_pairs: forces.neighbour_pairs,
+        volume,
+        volume_of,
+        stress,
+        pressure,
+        deviatoric_stress: q,
+        q_over_p: q / pressure,
+        mean_normal_force: mean,
+        force_distribution: distribution(&forces.normal, &weight, mean),
+        strong,
+    };
+    (all, summary)
+}
+
+fn weighted_mean(values: &[f64], weight: &[f64]) -> f64 {
+    let w: f64 = weight.iter().sum();
+    values.iter().zip(weight).map(|(v, w)| v * w).sum::<f64>() / w
+}
+
+/// The weighted share of `amount` carried by the contacts `keep` picks.
+fn share(weight: &[f64], keep: impl Fn(usize) -> bool, amount: impl Fn(usize) -> f64) -> f64 {
+    let (mut part, mut all) = (0.0, 0.0);
+    for (c, w) in weight.iter().enumerate() {
+        all += w * amount(c);
+        if keep(c) {
+            part += w * amount(c);
+        }
+    }
+    part / all
+}
+
+/// σ_ab = (1/V) Σ_c w_c l_a f_b, as xx yy zz xy xz yz.
+pub fn love_weber(forces: &ContactForces, weight: &[f64], volume: f64) -> Sym {
+    let mut s = [0.0; 6];
+    for (c, w) in weight.iter().enumerate() {
+        let (l, f) = (forces.branch[c], forces.force[c]);
+        let terms = [
+            l[0] * f[0],
+            l[1] * f[1],
+            l[2] * f[2],
+            l[0] * f[1],
+            l[0] * f[2],
+            l[1] * f[2],
+        ];
+        s.iter_mut().zip(terms).for_each(|(a, t)| *a += w * t);
+    }
+    s.map(|x| x / volume)
+}
+
+/// p = tr σ/3 and q = √((3/2) s:s), s the deviator of σ (its off-diagonal entries taken as the
+/// symmetric part's).
+pub fn invariants(stress: &Sym) -> (f64, f64) {
+    let s = fabric::deviator(stress);
+    (
+        fabric::trace(stress) / 3.0,
+        (1.5 * fabric::contract(&s, &s)).sqrt(),
+    )
+}
+
+/// P(f/⟨f⟩) of the positive normal forces in bins of [`FORCE_BIN`], with the tail's β.
+pub fn distribution(normal: &[f64], weight: &[f64], mean: f64) -> ForceDistribution {
+    let x: Vec<(f64, f64)> = normal
+        .iter()
+        .zip(weight)
+        .filter(|(_, &w)| w > 0.0)
+        .map(|(f, &w)| (f / mean, w))
+        .collect();
+    let top = x.iter().map(|p| p.0).fold(0.0, f64::max);
+    let bins = ((top / FORCE_BIN).floor() as usize + 1).min(10_000);
+    let total: f64 = x.iter().map(|p| p.1).sum();
+    let mut density = vec![0.0; bins];
+    for &(v, w) in &x {
+        let b = ((v.max(0.0) / FORCE_BIN) as usize).min(bins - 1);
+        density[b] += w / (total * FORCE_BIN);
+    }
+    let tail: Vec<&(f64, f64)> = x.iter().filter(|p| p.0 > 1.0).collect();
+    let tail_weight: f64 = tail.iter().map(|p| p.1).sum();
+    let excess: f64 = tail.iter().map(|p| (p.0 - 1.0) * p.1).sum::<f64>() / tail_weight;
+    ForceDistribution {
+        bin_width: FORCE_BIN,
+        density,
+        tail_beta: 1.0 / excess,
+        tail_contacts: tail.len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `k` spheres along z, each pair pressed with force `f` along the line and
+    /// sheared with `t` along x.
+    fn column(k: usize, f: f64, t: f64) -> (Frame, ContactForces) {
+        let pos: Vec<[f64; 3]> = (0..k).map(|z| [0.5, 0.5, 0.5 + z as f64]).collect();
+        let simbox = crate::frame::SimBox::new([0.0; 3], [1.0, 1.0, k as f64], [false; 3]);
+        let frame = Frame::new(simbox, pos, vec![0.5; k]);
+        let mut c = ContactFrame::default();
+        for z in 1..k {
+            // The force on the upper sphere (id z + 1) by the lower one pushes it up.
+            c.id1.push(z as u64 + 1);
+            c.id2.push(z as u64);
+            c.force.push([t, 0.0, f]);
+            c.lines.push(z);
+        }
+        let forces = ContactForces::resolve(&frame, &c).unwrap();
+        (frame, forces)
+    }
+
+    #[test]
+    fn a_loaded_column_has_its_exact_stress_and_force_tensors() {
+        let (frame, forces) = column(5, 2.0, 0.5);
+        assert_eq!(forces.normal, vec![2.0; 4]);
+        assert_eq!(forces.tangential, vec![0.5; 4]);
+        let (fab, load) = summarise(&forces, frame.len(), |_| true, (5.0, "box".into()));
+        // σ_zz = Σ l_z f_z / V = 4 · 1 · 2 / 5, σ_zx = Σ l_z f_x... stored as xz = Σ l_x f_z = 0.
+        assert_eq!(load.stress, [0.0, 0.0, 1.6, 0.0, 0.0, 0.0]);
+        assert!((load.pressure - 1.6 / 3.0).abs() < 1e-15);
+        assert!((load.q_over_p - 3.0).abs() < 1e-12, "{load:?}");
+        // Normals along z: X_n = diag(0, 0, 2/6) and X_t = diag(0, 0, 0.5/6), so the normal
+        // tensor is (5/2) diag(−1, −1, 2) and the tangential one 15 (X_t − I/36).
+        let (n, t) = (fab.normal_force_tensor.unwrap(), fab.tangential_force_tensor.unwrap());
+        let expect_t = [-15.0 / 36.0, -15.0 / 36.0, 30.0 / 36.0];
+        for k in 0..3 {
+            assert!((n[k] - [-2.5, -2.5, 5.0][k]).abs() < 1e-12, "{n:?}");
+            assert!((t[k] - expect_t[k]).abs() < 1e-12, "{t:?}");
+        }
+        // Equal forces: none above the mean.
+        assert_eq!(load.strong.contact_share, 0.0);
+        assert_eq!(load.force_distribution.tail_contacts, 0);
+    }
+
+    #[test]
+    fn the_force_distribution_of_a_given_list_and_its_tail() {
+        // Forces 1, 1, 2, 4 (mean 2): f/<f> = 0.5, 0.5, 1, 2; the tail above the mean is {2},
+        // so β = 1/(2 − 1) = 1; bins of 0.1 up to 2.0.
+        let normal = [1.0, 1.0, 2.0, 4.0];
+        let d = distribution(&normal, &[1.0; 4], 2.0);
+        assert_eq!((d.density.len(), d.tail_contacts, d.tail_beta), (21, 1, 1.0));
+        let expect = |b: usize| match b {
+            5 => 2.0 / 4.0 / 0.1,
+            10 | 20 => 1.0 / 4.0 / 0.1,
+            _ => 0.0,
+        };
+        for (b, p) in d.density.iter().enumerate() {
+            assert!((p - expect(b)).abs() < 1e-12, "bin {b}: {p}");
+        }
+        let total: f64 = d.density.iter().sum::<f64>() * 0.1;
+        assert!((total - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_region_counts_contacts_with_particles_outside_half() {
+        // The column's top sphere left out: the top contact counts ½.
+        let (frame, forces) = column(4, 1.0, 0.0);
+        let (_, load) = summarise(&forces, frame.len(), |r| r < 3, (1.0, "region".into()));
+        assert_eq!(load.contacts, 2.5);
+        assert_eq!(load.stress[2], 2.5);
+    }
+
+    #[test]
+    fn an_id_the_atom_frame_lacks_is_named_with_its_line() {
+        let (frame, _) = column(3, 1.0, 0.0);
+        let c = ContactFrame {
+            source: "pairs.dump".into(),
+            id1: vec![1],
+            id2: vec![9],
+            force: vec![[1.0; 3]],
+            lines: vec![12],
+            ..Default::default()
+        };
+        let e = ContactForces::resolve(&frame, &c).unwrap_err();
+        assert!(e.starts_with("pairs.dump:12: particle id 9 is not in synthetic frame 0"), "{e}");
+    }
+}

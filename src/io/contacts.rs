@@ -1,0 +1,489 @@
+//! Contact files: LAMMPS `dump local` (text, plain or gzip/zstd/bzip2/xz, detected by content),
+//! one frame per dumped timestep and one entry per pair of the neighbour list.
+//!
+//! LAMMPS writes (`DumpLocal::write_header`):
+//!
+//! ```text
+//! ITEM: TIMESTEP
+//! 1000
+//! ITEM: NUMBER OF ENTRIES
+//! 7494
+//! ITEM: BOX BOUNDS pp pp pp          (or "xy xz yz pp pp pp" and three values per line)
+//! 0 12.17
+//! 0 12.17
+//! 0 12.17
+//! ITEM: ENTRIES index c_pi[1] c_pi[2] c_pf[1] …
+//! ```
+//!
+//! `ENTRIES` is the default label (`dump_modify label` changes it). LAMMPS refuses binary
+//! files for `dump local`, so there is no binary layout to read. The columns are found by
+//! name: each [`ContactKey`]'s own name (`id1`, `fx`, …, as granpack writes them), or the
+//! column a [`ContactColumnMap`] gives it (`id1=c_pi[1],…`), since LAMMPS names a column after
+//! the compute that made it. An entry whose force is zero is a neighbour pair that does not
+//! touch: it is counted and dropped.
+
+use super::compressed::decompressed;
+use super::error::DumpError;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+
+/// What a column of a contact file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactKey {
+    Id1,
+    Id2,
+    /// The force on id1 by id2 (normal plus tangential), file force units.
+    Fx,
+    Fy,
+    Fz,
+    /// Its normal part.
+    Fnx,
+    Fny,
+    Fnz,
+    /// Its tangential part.
+    Ftx,
+    Fty,
+    Ftz,
+    /// The centres' distance (file length units).
+    Dist,
+}
+
+crate::named::named_choices!(ContactKey, "contact column key", [
+    Id1 => "id1",
+    Id2 => "id2",
+    Fx => "fx",
+    Fy => "fy",
+    Fz => "fz",
+    Fnx => "fnx",
+    Fny => "fny",
+    Fnz => "fnz",
+    Ftx => "ftx",
+    Fty => "fty",
+    Ftz => "ftz",
+    Dist => "dist",
+]);
+
+/// Which file column holds which key, where a column is not named after its key:
+/// `KEY=COLUMN,…` (`id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],…`).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ContactColumnMap(pub Vec<(ContactKey, String)>);
+
+impl std::str::FromStr for ContactColumnMap {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let mut map = Vec::new();
+        for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let (key, column) = item.split_once('=').ok_or_else(|| {
+                format!("'{item}' is not KEY=COLUMN (e.g. id1=c_pi[1],id2=c_pi[2],fx=c_pf[2],fy=c_pf[3],fz=c_pf[4])")
+            })?;
+            let key: ContactKey = key.parse()?;
+            if map.iter().any(|(k, _)| *k == key) {
+                return Err(format!("{key} is given twice"));
+            }
+            map.push((key, column.trim().to_string()));
+        }
+        Ok(ContactColumnMap(map))
+    }
+}
+
+impl std::fmt::Display for ContactColumnMap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let items: Vec<String> = self.0.iter().map(|(k, c)| format!("{k}={c}")).collect();
+        f.write_str(&items.join(","))
+    }
+}
+
+impl ContactColumnMap {
+    /// The column name `key` is read from.
+    fn name_of(&self, key: ContactKey) -> String {
+        self.0
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or_else(|| key.name().to_string(), |(_, c)| c.clone())
+    }
+}
+
+/// One timestep's contacts: the entries with a force, in file order.
+#[derive(Clone, Debug, Default)]
+pub struct ContactFrame {
+    pub source: String,
+    pub index_in_file: usize,
+    pub timestep: u64,
+    pub id1: Vec<u64>,
+    pub id2: Vec<u64>,
+    /// The force on id1 by id2, normal plus tangential (file force units).
+    pub force: Vec<[f64; 3]>,
+    /// Its normal part, when the file splits it; else granpack projects `force` on the branch.
+    pub normal: Option<Vec<[f64; 3]>>,
+    /// The line of each kept entry, for messages about it.
+    pub lines: Vec<usize>,
+    /// Entries with zero force (neighbour pairs that do not touch), dropped.
+    pub neighbour_pairs: usize,
+}
+
+/// Where each key's values sit in an entry.
+struct Layout {
+    id: [usize; 2],
+    force: Forces,
+    width: usize,
+}
+
+enum Forces {
+    Total([usize; 3]),
+    /// The normal part, and the tangential part unless the file has none (frictionless).
+    Split([usize; 3], Option<[usize; 3]>),
+}
+
+/// Reads a contact file frame by frame.
+pub struct ContactReader {
+    path: String,
+    input: Box<dyn BufRead + Send>,
+    map: ContactColumnMap,
+    line_no: usize,
+    frames_read: usize,
+    line: String,
+}
+
+impl ContactReader {
+    pub fn open(path: impl AsRef<Path>, map: ContactColumnMap) -> Result<Self, DumpError> {
+        let name = path.as_ref().display().to_string();
+        let file = std::fs::File::open(path.as_ref())
+            .map_err(|e| DumpError::in_file(&name, format!("cannot open: {e}")))?;
+        let raw = BufReader::with_capacity(1 << 20, Box::new(file) as Box<dyn Read + Send>);
+        let (input, _) = decompressed(raw)
+            .map_err(|e| DumpError::in_file(&name, format!("cannot read: {e}")))?;
+        Ok(ContactReader {
+            path: name,
+            input,
+            map,
+            line_no: 0,
+            frames_read: 0,
+            line: String::new(),
+        })
+    }
+
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    fn error(&self, message: impl Into<String>) -> DumpError {
+        DumpError {
+            file: self.path.clone(),
+            line: self.line_no,
+            message: message.into(),
+            truncated: false,
+        }
+    }
+
+    /// The next non-blank line, trimmed; `None` at the end of the file.
+    fn next_line(&mut self) -> Result<Option<&str>, DumpError> {
+        loop {
+            self.line.clear();
+            let n = self
+                .input
+                .read_line(&mut self.line)
+                .map_err(|e| self.error(format!("cannot read: {e}")))?;
+            if n == 0 {
+                return Ok(None);
+            }
+            self.line_no += 1;
+            if !self.line.trim().is_empty() {
+                return Ok(Some(self.line.trim()));
+            }
+        }
+    }
+
+    /// The line after an `ITEM:` header, which the file must have.
+    fn required(&mut self, after: &str) -> Result<String, DumpError> {
+        let frame = self.frames_read;
+        match self.next_line()? {
+            Some(l) => Ok(l.to_string()),
+            None => Err(DumpError {
+                truncated: true,
+                ..self.error(format!(
+                    "the file ends after '{after}' in frame {frame} (truncated frame)"
+                ))
+            }),
+        }
+    }
+
+    /// The next frame, `None` at a clean end of the file.
+    pub fn next_frame(&mut self) -> Result<Option<ContactFrame>, DumpError> {
+        let Some(first) = self.next_line()?.map(str::to_string) else {
+            return Ok(None);
+        };
+        if first != "ITEM: TIMESTEP" {
+            return Err(self.error(format!("expected 'ITEM: TIMESTEP' (a LAMMPS dump local frame), found '{}'", clip(&first))));
+        }
+        let timestep = self.required("ITEM: TIMESTEP")?;
+        let timestep: u64 = timestep
+            .parse()
+            .map_err(|_| self.error(format!("expected a timestep, found '{}'", clip(&timestep))))?;
+        let label_line = self.required("the timestep")?;
+        let Some(label) = label_line.strip_prefix("ITEM: NUMBER OF ") else {
+            return Err(self.error(format!(
+                "expected 'ITEM: NUMBER OF ENTRIES', found '{}'",
+                clip(&label_line)
+            )));
+        };
+        let label = label.trim().to_string();
+        let count = self.required(&label_line)?;
+        let count: usize = count
+            .parse()
+            .map_err(|_| self.error(format!("expected the number of entries, found '{}'", clip(&count))))?;
+        let mut header = self.required("the number of entries")?;
+        if header.starts_with("ITEM: BOX BOUNDS") {
+            for _ in 0..3 {
+                self.required("ITEM: BOX BOUNDS")?;
+            }
+            header = self.required("the box bounds")?;
+        }
+        let prefix = format!("ITEM: {label}");
+        let Some(columns) = header.strip_prefix(&prefix) else {
+            return Err(self.error(format!("expected '{prefix}' and the column names, found '{}'", clip(&header))));
+        };
+        let names: Vec<String> = columns.split_whitespace().map(String::from).collect();
+        let layout = self.layout(&names)?;
+        let mut frame = ContactFrame {
+            source: self.path.clone(),
+            index_in_file: self.frames_read,
+            timestep,
+            normal: matches!(layout.force, Forces::Split(..)).then(Vec::new),
+            ..Default::default()
+        };
+        let mut values = Vec::with_capacity(layout.width);
+        for k in 0..count {
+            let Some(line) = self.next_line()? else {
+                return Err(DumpError {
+                    truncated: true,
+                    ..self.error(format!(
+                        "the file ends after {k} of the {count} entries of timestep {timestep} (truncated frame)"
+                    ))
+                });
+            };
+            values.clear();
+            for field in line.split_whitespace() {
+                values.push(field.parse::<f64>().ok().filter(|v| v.is_finite()));
+            }
+            self.entry(&layout, &values, &mut frame)?;
+        }
+        self.frames_read += 1;
+        Ok(Some(frame))
+    }
+
+    /// Each key's column, from the header's names.
+    fn layout(&self, names: &[String]) -> Result<Layout, DumpError> {
+        let find = |key: ContactKey| {
+            let name = self.map.name_of(key);
+            names.iter().position(|n| *n == name)
+        };
+        let three = |keys: [ContactKey; 3]| -> Option<[usize; 3]> {
+            Some([find(keys[0])?, find(keys[1])?, find(keys[2])?])
+        };
+        use ContactKey::*;
+        let missing = |what: &str| {
+            self.error(format!(
+                "{what}: the columns are {}; name them with a column map, e.g. id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],fny=c_pf[3],fnz=c_pf[4],ftx=c_pf[5],fty=c_pf[6],ftz=c_pf[7] (LAMMPS gran styles: pair/local fx fy fz are the normal part, p1 p2 p3 the tangential)",
+                names.join(" ")
+            ))
+        };
+        let (Some(i1), Some(i2)) = (find(Id1), find(Id2)) else {
+            return Err(missing(&format!(
+                "no '{}' and '{}' columns (the two particles' ids)",
+                self.map.name_of(Id1),
+                self.map.name_of(Id2)
+            )));
+        };
+        let force = match (three([Fx, Fy, Fz]), three([Fnx, Fny, Fnz])) {
+            (_, Some(n)) => Forces::Split(n, three([Ftx, Fty, Ftz])),
+            (Some(t), None) => Forces::Total(t),
+            (None, None) => {
+                return Err(missing("no force columns (fx fy fz, or fnx fny fnz with ftx fty ftz)"))
+            }
+        };
+        Ok(Layout {
+            id: [i1, i2],
+            force,
+            width: names.len(),
+        })
+    }
+
+    /// One entry's values kept, or counted as a neighbour pair when its force is zero.
+    fn entry(
+        &self,
+        layout: &Layout,
+        values: &[Option<f64>],
+        frame: &mut ContactFrame,
+    ) -> Result<(), DumpError> {
+        if values.len() != layout.width {
+            return Err(self.error(format!(
+                "expected {} values (one per column), found {}",
+                layout.width,
+                values.len()
+            )));
+        }
+        let value = |k: usize| {
+            values[k].ok_or_else(|| self.error(format!("column {}: expected a finite number", k + 1)))
+        };
+        let vector = |c: [usize; 3]| -> Result<[f64; 3], DumpError> {
+            Ok([value(c[0])?, value(c[1])?, value(c[2])?])
+        };
+        let id = |k: usize| -> Result<u64, DumpError> {
+            let v = value(k)?;
+            if v >= 1.0 && v.fract() == 0.0 && v < 9.0e15 {
+                Ok(v as u64)
+            } else {
+                Err(self.error(format!("column {}: expected a particle id (a whole number ≥ 1), found {v}", k + 1)))
+            }
+        };
+        let (force, normal) = match layout.force {
+            Forces::Total(c) => (vector(c)?, None),
+            Forces::Split(n, t) => {
+                let fn_ = vector(n)?;
+                let ft = t.map(vector).transpose()?.unwrap_or([0.0; 3]);
+                ([fn_[0] + ft[0], fn_[1] + ft[1], fn_[2] + ft[2]], Some(fn_))
+            }
+        };
+        if force == [0.0; 3] {
+            frame.neighbour_pairs += 1;
+            return Ok(());
+        }
+        frame.id1.push(id(layout.id[0])?);
+        frame.id2.push(id(layout.id[1])?);
+        frame.force.push(force);
+        if let (Some(all), Some(n)) = (frame.normal.as_mut(), normal) {
+            all.push(n);
+        }
+        frame.lines.push(self.line_no);
+        Ok(())
+    }
+}
+
+/// The frames of several contact files in order, handed out by timestep to the atom frames
+/// that match them.
+pub struct ContactStream {
+    files: std::vec::IntoIter<std::path::PathBuf>,
+    map: ContactColumnMap,
+    reader: Option<ContactReader>,
+    /// A frame read ahead: the next atom frame may want it.
+    ahead: Option<ContactFrame>,
+    /// Timesteps of contact frames no atom frame asked for.
+    pub unused: Vec<u64>,
+}
+
+impl ContactStream {
+    pub fn new(files: Vec<std::path::PathBuf>, map: ContactColumnMap) -> ContactStream {
+        ContactStream {
+            files: files.into_iter(),
+            map,
+            reader: None,
+            ahead: None,
+            unused: Vec::new(),
+        }
+    }
+
+    fn next(&mut self) -> Result<Option<ContactFrame>, DumpError> {
+        if let Some(f) = self.ahead.take() {
+            return Ok(Some(f));
+        }
+        loop {
+            if let Some(r) = self.reader.as_mut() {
+                if let Some(f) = r.next_frame()? {
+                    return Ok(Some(f));
+                }
+            }
+            match self.files.next() {
+                Some(p) => self.reader = Some(ContactReader::open(p, self.map.clone())?),
+                None => return Ok(None),
+            }
+        }
+    }
+
+    /// The contact frame of `timestep`, passing over earlier ones (timesteps rise through the
+    /// files); an error naming the atom frame when the files have none.
+    pub fn frame_at(&mut self, timestep: u64, atoms: &str) -> Result<ContactFrame, DumpError> {
+        let mut last = None;
+        while let Some(f) = self.next()? {
+            if f.timestep == timestep {
+                return Ok(f);
+            }
+            if f.timestep > timestep {
+                let file = f.source.clone();
+                self.ahead = Some(f);
+                return Err(DumpError::in_file(&file, format!("has no frame at timestep {timestep} of {atoms}: the next is {} (each analysed atom frame needs the contact frame of its timestep)", self.ahead.as_ref().map_or(0, |a| a.timestep))));
+            }
+            self.unused.push(f.timestep);
+            last = Some(f.source);
+        }
+        Err(DumpError::in_file(
+            &last.unwrap_or_else(|| "the contact files".into()),
+            format!("end before timestep {timestep} of {atoms} (each analysed atom frame needs the contact frame of its timestep)"),
+        ))
+    }
+}
+
+fn clip(s: &str) -> String {
+    if s.chars().count() > 60 {
+        format!("{}…", s.chars().take(60).collect::<String>())
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LAMMPS: &str = "ITEM: TIMESTEP\n10\nITEM: NUMBER OF ENTRIES\n3\nITEM: BOX BOUNDS pp pp pp\n0 5\n0 5\n0 5\nITEM: ENTRIES index c_pi[1] c_pi[2] c_pf[1] c_pf[2] c_pf[3] c_pf[4] c_pf[5] c_pf[6] c_pf[7]\n1 3 7 0.99 1.5 -2 0.5 0.1 0 0\n2 3 9 1.2 -0 0 0 0 0 0\n3 4 7 0.98 0 0 3 0 0.2 0\n";
+    const MAP: &str = "id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],fny=c_pf[3],fnz=c_pf[4],ftx=c_pf[5],fty=c_pf[6],ftz=c_pf[7]";
+
+    fn read(text: &str, map: &str) -> Result<Vec<ContactFrame>, DumpError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pairs.dump");
+        std::fs::write(&path, text).unwrap();
+        let mut r = ContactReader::open(&path, map.parse().unwrap())?;
+        let mut frames = Vec::new();
+        while let Some(f) = r.next_frame()? {
+            frames.push(f);
+        }
+        Ok(frames)
+    }
+
+    #[test]
+    fn a_lammps_dump_local_gives_its_touching_entries_with_the_split_forces() {
+        let frames = read(&(LAMMPS.to_string() + LAMMPS), MAP).unwrap();
+        assert_eq!(frames.len(), 2);
+        let f = &frames[1];
+        assert_eq!((f.timestep, f.index_in_file, f.neighbour_pairs), (10, 1, 1));
+        assert_eq!((f.id1.clone(), f.id2.clone()), (vec![3, 4], vec![7, 7]));
+        assert_eq!(f.force, vec![[1.6, -2.0, 0.5], [0.0, 0.2, 3.0]]);
+        assert_eq!(f.normal, Some(vec![[1.5, -2.0, 0.5], [0.0, 0.0, 3.0]]));
+        assert_eq!(f.lines, vec![22, 24]);
+    }
+
+    #[test]
+    fn columns_named_after_their_keys_need_no_map() {
+        let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n1\nITEM: ENTRIES id1 id2 fx fy fz\n1 2 0 0 -1\n";
+        let f = &read(text, "").unwrap()[0];
+        assert_eq!((f.id1[0], f.id2[0], f.force[0], f.normal.is_none()), (1, 2, [0.0, 0.0, -1.0], true));
+    }
+
+    #[test]
+    fn bad_files_are_refused_with_their_line_and_what_was_expected() {
+        let e = read(LAMMPS, "").unwrap_err();
+        assert_eq!(e.line, 9);
+        assert!(e.message.contains("no 'id1' and 'id2' columns") && e.message.contains("c_pi[1]"), "{e}");
+        let cut = &LAMMPS[..LAMMPS.len() - 25];
+        let e = read(cut, MAP).unwrap_err();
+        assert!(e.truncated && e.message.contains("2 of the 3 entries"), "{e}");
+        let e = read(&LAMMPS.replace("3 4 7", "3 4.5 7"), MAP).unwrap_err();
+        assert_eq!(e.line, 12);
+        assert!(e.message.contains("column 2: expected a particle id"), "{e}");
+        let e = read(&LAMMPS.replace("0.98 0 0 3", "0.98 0 nan 3"), MAP).unwrap_err();
+        assert!(e.message.contains("column 6: expected a finite number"), "{e}");
+        let e = read("ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n", MAP).unwrap_err();
+        assert!(e.message.contains("ITEM: NUMBER OF ATOMS") || e.truncated, "{e}");
+        assert!("id3=x".parse::<ContactColumnMap>().unwrap_err().contains("expected id1, id2"));
+        assert!("id1=a,id1=b".parse::<ContactColumnMap>().unwrap_err().contains("twice"));
+    }
+}
