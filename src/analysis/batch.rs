@@ -115,14 +115,22 @@ pub fn analyse_files(
             .filter(|&i| options.frames.contains(i, total))
             .count()
     }));
+    let contacts = match options.contacts.is_empty() {
+        true => None,
+        false => match crate::io::contacts::ContactStream::open(
+            &options.contacts,
+            options.contact_columns.clone(),
+        ) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                result.error = Some(BatchError::Input(e));
+                return result;
+            }
+        },
+    };
     let mut run = Run {
         options,
-        contacts: (!options.contacts.is_empty()).then(|| {
-            crate::io::contacts::ContactStream::new(
-                options.contacts.clone(),
-                options.contact_columns.clone(),
-            )
-        }),
+        contacts,
         total,
         last: options.frames.last_possible(total),
         index: 0,

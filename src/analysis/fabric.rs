@@ -321,14 +321,21 @@ mod tests {
         let iso = cube(1.0);
         assert_eq!(iso.contacts, 3.0);
         for k in 0..6 {
-            assert!(close(iso.fabric[k], [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, 0.0][k]));
+            assert!(close(
+                iso.fabric[k],
+                [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0, 0.0, 0.0, 0.0][k]
+            ));
             assert!(close(iso.contact_tensor[k], 0.0));
             assert!(close(iso.branch_tensor[k], 0.0));
         }
         let long = cube(1.2);
         let (t, m) = (3.2 / 3.0, 3.2 / 9.0);
         let k = 15.0 / (2.0 * t);
-        let expect = [k * (1.0 / 3.0 - m), k * (1.0 / 3.0 - m), k * (1.2 / 3.0 - m)];
+        let expect = [
+            k * (1.0 / 3.0 - m),
+            k * (1.0 / 3.0 - m),
+            k * (1.2 / 3.0 - m),
+        ];
         for i in 0..3 {
             assert!(close(long.branch_tensor[i], expect[i]), "{long:?}");
         }

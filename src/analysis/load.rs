@@ -321,7 +321,10 @@ mod tests {
         assert!((load.q_over_p - 3.0).abs() < 1e-12, "{load:?}");
         // Normals along z: X_n = diag(0, 0, 2/6) and X_t = diag(0, 0, 0.5/6), so the normal
         // tensor is (5/2) diag(−1, −1, 2) and the tangential one 15 (X_t − I/36).
-        let (n, t) = (fab.normal_force_tensor.unwrap(), fab.tangential_force_tensor.unwrap());
+        let (n, t) = (
+            fab.normal_force_tensor.unwrap(),
+            fab.tangential_force_tensor.unwrap(),
+        );
         let expect_t = [-15.0 / 36.0, -15.0 / 36.0, 30.0 / 36.0];
         for k in 0..3 {
             assert!((n[k] - [-2.5, -2.5, 5.0][k]).abs() < 1e-12, "{n:?}");
@@ -338,7 +341,10 @@ mod tests {
         // so β = 1/(2 − 1) = 1; bins of 0.1 up to 2.0.
         let normal = [1.0, 1.0, 2.0, 4.0];
         let d = distribution(&normal, &[1.0; 4], 2.0);
-        assert_eq!((d.density.len(), d.tail_contacts, d.tail_beta), (21, 1, 1.0));
+        assert_eq!(
+            (d.density.len(), d.tail_contacts, d.tail_beta),
+            (21, 1, 1.0)
+        );
         let expect = |b: usize| match b {
             5 => 2.0 / 4.0 / 0.1,
             10 | 20 => 1.0 / 4.0 / 0.1,
@@ -372,6 +378,9 @@ mod tests {
             ..Default::default()
         };
         let e = ContactForces::resolve(&frame, &c).unwrap_err();
-        assert!(e.starts_with("pairs.dump:12: particle id 9 is not in synthetic frame 0"), "{e}");
+        assert!(
+            e.starts_with("pairs.dump:12: particle id 9 is not in synthetic frame 0"),
+            "{e}"
+        );
     }
 }

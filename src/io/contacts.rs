@@ -207,13 +207,34 @@ impl ContactReader {
         }
     }
 
+    /// The timestep of the file's first frame (0 for an empty file), without reading the rest.
+    fn first_timestep(&mut self) -> Result<u64, DumpError> {
+        match self.next_line()? {
+            Some("ITEM: TIMESTEP") => {
+                let t = self.required("ITEM: TIMESTEP")?;
+                t.parse()
+                    .map_err(|_| self.error(format!("expected a timestep, found '{}'", clip(&t))))
+            }
+            Some(other) => {
+                let other = clip(other);
+                Err(self.error(format!(
+                    "expected 'ITEM: TIMESTEP' (a LAMMPS dump local frame), found '{other}'"
+                )))
+            }
+            None => Ok(0),
+        }
+    }
+
     /// The next frame, `None` at a clean end of the file.
     pub fn next_frame(&mut self) -> Result<Option<ContactFrame>, DumpError> {
         let Some(first) = self.next_line()?.map(str::to_string) else {
             return Ok(None);
         };
         if first != "ITEM: TIMESTEP" {
-            return Err(self.error(format!("expected 'ITEM: TIMESTEP' (a LAMMPS dump local frame), found '{}'", clip(&first))));
+            return Err(self.error(format!(
+                "expected 'ITEM: TIMESTEP' (a LAMMPS dump local frame), found '{}'",
+                clip(&first)
+            )));
         }
         let timestep = self.required("ITEM: TIMESTEP")?;
         let timestep: u64 = timestep
@@ -228,9 +249,12 @@ impl ContactReader {
         };
         let label = label.trim().to_string();
         let count = self.required(&label_line)?;
-        let count: usize = count
-            .parse()
-            .map_err(|_| self.error(format!("expected the number of entries, found '{}'", clip(&count))))?;
+        let count: usize = count.parse().map_err(|_| {
+            self.error(format!(
+                "expected the number of entries, found '{}'",
+                clip(&count)
+            ))
+        })?;
         let mut header = self.required("the number of entries")?;
         if header.starts_with("ITEM: BOX BOUNDS") {
             for _ in 0..3 {
@@ -240,7 +264,10 @@ impl ContactReader {
         }
         let prefix = format!("ITEM: {label}");
         let Some(columns) = header.strip_prefix(&prefix) else {
-            return Err(self.error(format!("expected '{prefix}' and the column names, found '{}'", clip(&header))));
+            return Err(self.error(format!(
+                "expected '{prefix}' and the column names, found '{}'",
+                clip(&header)
+            )));
         };
         let names: Vec<String> = columns.split_whitespace().map(String::from).collect();
         let layout = self.layout(&names)?;
@@ -298,7 +325,9 @@ impl ContactReader {
             (_, Some(n)) => Forces::Split(n, three([Ftx, Fty, Ftz])),
             (Some(t), None) => Forces::Total(t),
             (None, None) => {
-                return Err(missing("no force columns (fx fy fz, or fnx fny fnz with ftx fty ftz)"))
+                return Err(missing(
+                    "no force columns (fx fy fz, or fnx fny fnz with ftx fty ftz)",
+                ))
             }
         };
         Ok(Layout {
@@ -323,7 +352,8 @@ impl ContactReader {
             )));
         }
         let value = |k: usize| {
-            values[k].ok_or_else(|| self.error(format!("column {}: expected a finite number", k + 1)))
+            values[k]
+                .ok_or_else(|| self.error(format!("column {}: expected a finite number", k + 1)))
         };
         let vector = |c: [usize; 3]| -> Result<[f64; 3], DumpError> {
             Ok([value(c[0])?, value(c[1])?, value(c[2])?])
@@ -333,7 +363,10 @@ impl ContactReader {
             if v >= 1.0 && v.fract() == 0.0 && v < 9.0e15 {
                 Ok(v as u64)
             } else {
-                Err(self.error(format!("column {}: expected a particle id (a whole number ≥ 1), found {v}", k + 1)))
+                Err(self.error(format!(
+                    "column {}: expected a particle id (a whole number ≥ 1), found {v}",
+                    k + 1
+                )))
             }
         };
         let (force, normal) = match layout.force {
@@ -372,14 +405,26 @@ pub struct ContactStream {
 }
 
 impl ContactStream {
-    pub fn new(files: Vec<std::path::PathBuf>, map: ContactColumnMap) -> ContactStream {
-        ContactStream {
-            files: files.into_iter(),
+    /// The files in the order of their first timesteps (a shell's glob sorts `pairs.1000`
+    /// before `pairs.200`), each opened once to read it.
+    pub fn open(files: &[std::path::PathBuf], map: ContactColumnMap) -> Result<Self, DumpError> {
+        let mut keyed = Vec::with_capacity(files.len());
+        for f in files {
+            let first = ContactReader::open(f, map.clone())?.first_timestep()?;
+            keyed.push((first, f.clone()));
+        }
+        keyed.sort_by_key(|(t, _)| *t);
+        Ok(ContactStream {
+            files: keyed
+                .into_iter()
+                .map(|(_, f)| f)
+                .collect::<Vec<_>>()
+                .into_iter(),
             map,
             reader: None,
             ahead: None,
             unused: Vec::new(),
-        }
+        })
     }
 
     fn next(&mut self) -> Result<Option<ContactFrame>, DumpError> {
@@ -465,25 +510,49 @@ mod tests {
     fn columns_named_after_their_keys_need_no_map() {
         let text = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n1\nITEM: ENTRIES id1 id2 fx fy fz\n1 2 0 0 -1\n";
         let f = &read(text, "").unwrap()[0];
-        assert_eq!((f.id1[0], f.id2[0], f.force[0], f.normal.is_none()), (1, 2, [0.0, 0.0, -1.0], true));
+        assert_eq!(
+            (f.id1[0], f.id2[0], f.force[0], f.normal.is_none()),
+            (1, 2, [0.0, 0.0, -1.0], true)
+        );
     }
 
     #[test]
     fn bad_files_are_refused_with_their_line_and_what_was_expected() {
         let e = read(LAMMPS, "").unwrap_err();
         assert_eq!(e.line, 9);
-        assert!(e.message.contains("no 'id1' and 'id2' columns") && e.message.contains("c_pi[1]"), "{e}");
+        assert!(
+            e.message.contains("no 'id1' and 'id2' columns") && e.message.contains("c_pi[1]"),
+            "{e}"
+        );
         let cut = &LAMMPS[..LAMMPS.len() - 25];
         let e = read(cut, MAP).unwrap_err();
-        assert!(e.truncated && e.message.contains("2 of the 3 entries"), "{e}");
+        assert!(
+            e.truncated && e.message.contains("2 of the 3 entries"),
+            "{e}"
+        );
         let e = read(&LAMMPS.replace("3 4 7", "3 4.5 7"), MAP).unwrap_err();
         assert_eq!(e.line, 12);
-        assert!(e.message.contains("column 2: expected a particle id"), "{e}");
+        assert!(
+            e.message.contains("column 2: expected a particle id"),
+            "{e}"
+        );
         let e = read(&LAMMPS.replace("0.98 0 0 3", "0.98 0 nan 3"), MAP).unwrap_err();
-        assert!(e.message.contains("column 6: expected a finite number"), "{e}");
+        assert!(
+            e.message.contains("column 6: expected a finite number"),
+            "{e}"
+        );
         let e = read("ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n", MAP).unwrap_err();
-        assert!(e.message.contains("ITEM: NUMBER OF ATOMS") || e.truncated, "{e}");
-        assert!("id3=x".parse::<ContactColumnMap>().unwrap_err().contains("expected id1, id2"));
-        assert!("id1=a,id1=b".parse::<ContactColumnMap>().unwrap_err().contains("twice"));
+        assert!(
+            e.message.contains("ITEM: NUMBER OF ATOMS") || e.truncated,
+            "{e}"
+        );
+        assert!("id3=x"
+            .parse::<ContactColumnMap>()
+            .unwrap_err()
+            .contains("expected id1, id2"));
+        assert!("id1=a,id1=b"
+            .parse::<ContactColumnMap>()
+            .unwrap_err()
+            .contains("twice"));
     }
 }

@@ -7,8 +7,8 @@
 //! metric means adding one [`Field`] here.
 
 use crate::analysis::fabric::Fabric;
-use crate::analysis::load::LoadSummary;
 use crate::analysis::frame::{FrameAnalysis, RattlerSummary, RegionSummary, VoronoiSummary};
+use crate::analysis::load::LoadSummary;
 use crate::analysis::rdf::{Rdf, RdfMetrics};
 use crate::analysis::steinhardt::OrderSummary;
 use crate::analysis::xi::{XiMetrics, XiRdf};

@@ -1,6 +1,7 @@
-//! The contact fabric through the whole analysis: exact lattices, a region's half-counted
-//! boundary contacts, thread counts, and the command line's record and columns. (The
-//! agreement with LAMMPS `compute fabric` is python/tests/test_fabric.py.)
+//! The contact fabric and the load through the whole analysis: exact lattices, a region's
+//! half-counted boundary contacts, thread counts, contact files paired with atom dumps and the
+//! command line's record, columns and errors. (The agreement with LAMMPS `compute fabric` and
+//! its virial is python/tests/test_fabric.py.)
 
 use granpack::analysis::frame::FrameAnalysis;
 use granpack::analysis::region::Region;
@@ -94,4 +95,153 @@ fn fabric_record_and_columns_are_the_same_on_one_thread_and_two() {
     // A random packing of 2000: anisotropic only by its finite number of contacts.
     let a = f["anisotropy"].as_f64().unwrap();
     assert!(a > 0.0 && a < 0.2, "{a}");
+}
+
+/// A simple cubic lattice of 4³ spheres at spacing 1 as an atom dump at `timestep`, and its
+/// contact file in LAMMPS' layout (entry index, the two ids, distance, normal and tangential
+/// force columns of computes `pi` and `pf`): the contacts along x and y pressed with force 1,
+/// along z with 2, and one neighbour pair of zero force.
+pub(crate) fn loaded_lattice(dir: &std::path::Path, timestep: u64) -> (std::path::PathBuf, String) {
+    let frame = Frame {
+        timestep,
+        ..cubic(4, 1.0)
+    };
+    let atoms = dir.join(format!("atoms.{timestep}.dump"));
+    let mut w = std::fs::File::create(&atoms).unwrap();
+    granpack::io::write_dump_frame(&mut w, &frame, None, None, granpack::io::NumberStyle::Full)
+        .unwrap();
+    let id = |x: usize, y: usize, z: usize| 1 + (x % 4) + 4 * (y % 4) + 16 * (z % 4);
+    let mut entries = Vec::new();
+    for z in 0..4 {
+        for y in 0..4 {
+            for x in 0..4 {
+                // The force on the first sphere by its +axis neighbour pushes it along -axis.
+                let push = [
+                    (id(x + 1, y, z), [-1.0, 0.0, 0.0]),
+                    (id(x, y + 1, z), [0.0, -1.0, 0.0]),
+                    (id(x, y, z + 1), [0.0, 0.0, -2.0]),
+                ];
+                for (other, f) in push {
+                    entries.push(format!(
+                        "{} {other} 1 {} {} {} 0 0 0",
+                        id(x, y, z),
+                        f[0],
+                        f[1],
+                        f[2]
+                    ));
+                }
+            }
+        }
+    }
+    entries.push(format!("{} {} 1.41 0 0 0 0 0 0", id(0, 0, 0), id(1, 1, 0)));
+    let mut text = format!(
+        "ITEM: TIMESTEP\n{timestep}\nITEM: NUMBER OF ENTRIES\n{}\nITEM: BOX BOUNDS pp pp pp\n0 4\n0 4\n0 4\nITEM: ENTRIES index c_pi[1] c_pi[2] c_pf[1] c_pf[2] c_pf[3] c_pf[4] c_pf[5] c_pf[6] c_pf[7]\n",
+        entries.len()
+    );
+    for (k, e) in entries.iter().enumerate() {
+        text += &format!("{} {e}\n", k + 1);
+    }
+    (atoms, text)
+}
+
+pub(crate) const COLUMNS: &str = "id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],fny=c_pf[3],fnz=c_pf[4],ftx=c_pf[5],fty=c_pf[6],ftz=c_pf[7]";
+
+fn analyse_with(atoms: &[&std::path::Path], contacts: &[&std::path::Path]) -> std::process::Output {
+    crate::granpack_cli()
+        .arg("analyse")
+        .args(atoms)
+        .arg("--contacts")
+        .args(contacts)
+        .args(["--contact-columns", COLUMNS, "--json", "-q"])
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_lattice_under_uniaxial_load_has_the_exact_stress_tensors_and_distribution() {
+    let dir = tempfile::tempdir().unwrap();
+    let (atoms, text) = loaded_lattice(dir.path(), 100);
+    // Compressed, as a user's files often are.
+    let pairs = dir.path().join("pairs.dump.gz");
+    let mut gz =
+        flate2::write::GzEncoder::new(std::fs::File::create(&pairs).unwrap(), Default::default());
+    std::io::Write::write_all(&mut gz, text.as_bytes()).unwrap();
+    gz.finish().unwrap();
+    let o = analyse_with(&[&atoms], &[&pairs]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (load, fabric) = (&v["frames"][0]["load"], &v["frames"][0]["fabric"]);
+    let get = |x: &serde_json::Value| x.as_f64().unwrap();
+    assert_eq!(
+        (get(&load["contacts"]), load["neighbour_pairs"].as_u64()),
+        (192.0, Some(1))
+    );
+    // σ = (1/V) Σ l ⊗ f over 64 contacts per axis, V = 64: diag(1, 1, 2); p = 4/3, q = 1.
+    let stress: Vec<f64> = load["stress"].as_array().unwrap().iter().map(get).collect();
+    assert_eq!(stress, vec![1.0, 1.0, 2.0, 0.0, 0.0, 0.0]);
+    assert!((get(&load["pressure"]) - 4.0 / 3.0).abs() < 1e-15);
+    assert!((get(&load["q_over_p"]) - 0.75).abs() < 1e-15);
+    // Isotropic normals: X_n = diag(1, 1, 2)/3, so the normal-force tensor is
+    // 15/(2 · 4/3) (X_n − (4/9) I) = diag(−5/8, −5/8, 5/4); no tangential force.
+    let normal: Vec<f64> = fabric["normal_force_tensor"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(get)
+        .collect();
+    for (k, e) in [-0.625, -0.625, 1.25, 0.0, 0.0, 0.0].iter().enumerate() {
+        assert!((normal[k] - e).abs() < 1e-14, "{normal:?}");
+    }
+    // ⟨f⟩ = 4/3: the z contacts are the strong third, carrying half the force, all along z
+    // (anisotropy 5); f/⟨f⟩ is 3/4 or 3/2, so the tail's β = 1/(3/2 − 1) = 2.
+    assert!((get(&load["strong_contact_share"]) - 1.0 / 3.0).abs() < 1e-15);
+    assert!((get(&load["strong_force_share"]) - 0.5).abs() < 1e-15);
+    assert!((get(&load["strong_anisotropy"]) - 5.0).abs() < 1e-12);
+    let p = &load["force_distribution"];
+    assert!((get(&p["tail_beta"]) - 2.0).abs() < 1e-12, "{p}");
+    let density: Vec<f64> = p["density"].as_array().unwrap().iter().map(get).collect();
+    assert!(
+        (density[7] - 2.0 / 3.0 / 0.1).abs() < 1e-9 && (density[15] - 1.0 / 3.0 / 0.1).abs() < 1e-9,
+        "{density:?}"
+    );
+}
+
+#[test]
+fn contact_files_pair_with_atom_frames_by_timestep_and_name_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a100, t100) = loaded_lattice(dir.path(), 100);
+    let (a200, t200) = loaded_lattice(dir.path(), 200);
+    // Two contact files given out of order: sorted by timestep like the atom files.
+    let (p100, p200) = (dir.path().join("pairs.100"), dir.path().join("pairs.200"));
+    std::fs::write(&p100, &t100).unwrap();
+    std::fs::write(&p200, &t200).unwrap();
+    let o = analyse_with(&[&a100, &a200], &[&p200, &p100]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"][1]["load"]["contacts"], 192.0);
+    // An atom frame whose timestep no contact file has is named.
+    let o = analyse_with(&[&a100, &a200], &[&p100]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("timestep 200") && err.contains("atoms.200.dump frame 0"),
+        "{err}"
+    );
+    // An id the atom dump lacks is named with its line.
+    let bad = dir.path().join("pairs.bad");
+    std::fs::write(&bad, t100.replacen("\n1 1 2 ", "\n1 1 999 ", 1)).unwrap();
+    let o = analyse_with(&[&a100], &[&bad]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("pairs.bad:10: particle id 999 is not in"),
+        "{err}"
+    );
+    // A bad number is refused with its file and line.
+    std::fs::write(&bad, t100.replacen("\n2 1 ", "\n2 x ", 1)).unwrap();
+    let o = analyse_with(&[&a100], &[&bad]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("pairs.bad:11: column 2: expected a finite number"),
+        "{err}"
+    );
 }

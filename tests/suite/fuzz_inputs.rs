@@ -817,3 +817,75 @@ fn mutated_dumps_never_panic_leak_non_finite_numbers_or_go_unlocated() {
         );
     }
 }
+
+/// Contact files (`dump local`) mutated like the dumps, beside a valid atom dump of the same
+/// timestep: never a panic, every rejection names its file (and line as `file:line:`), and the
+/// load's text and record hold no non-finite number.
+#[test]
+fn mutated_contact_files_never_panic_and_name_their_file_and_line() {
+    let cases: usize = env_or("GRANPACK_FUZZ_CASES", DEFAULT_CASES) / 50;
+    let seed: u64 = env_or("GRANPACK_FUZZ_SEED", DEFAULT_SEED);
+    let dir = tempfile::tempdir().unwrap();
+    let (atoms, text) = crate::fabric::loaded_lattice(dir.path(), 100);
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let failures: Vec<String> = (0..cases)
+        .into_par_iter()
+        .filter_map(|case| {
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(seed ^ (case as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+            let mut bytes = text.clone().into_bytes();
+            for _ in 0..rng.random_range(0..=3) {
+                mutate_once(&mut rng, &mut bytes);
+            }
+            let bytes = compress(&mut rng, bytes);
+            let path = dir.path().join(format!("pairs-{case}.dump"));
+            std::fs::write(&path, &bytes).unwrap();
+            let mut options = BatchOptions {
+                contacts: vec![path.clone()],
+                contact_columns: crate::fabric::COLUMNS.parse().unwrap(),
+                ..BatchOptions::default()
+            };
+            options.settings.contact_forces = true;
+            options.settings.rdf.bins = Bins::Count(20);
+            options.settings.rdf.r_max = Length::Diameters(1.5);
+            let outcome = catch_unwind(AssertUnwindSafe(|| {
+                let mut problems = Vec::new();
+                let result = analyse_files(&[atoms.clone()], &options, &mut |_| {}, &mut |f| {
+                    let record = frame_json(f.index, f.analysis);
+                    problems
+                        .extend(check_text("summary text", &frame_text(f.index, f.analysis)).err());
+                    problems.extend(check_record(&record).err());
+                    Ok(())
+                });
+                if let Some(e) = &result.error {
+                    let msg = e.to_string();
+                    let name = path.display().to_string();
+                    if !msg.contains(&name) {
+                        problems.push(format!(
+                            "the rejection does not name the contact file: {msg}"
+                        ));
+                    }
+                    if let BatchError::Input(d) = e {
+                        if d.line > 0 && !msg.contains(&format!("{name}:{}:", d.line)) {
+                            problems.push(format!("line {} not as file:line: {msg}", d.line));
+                        }
+                    }
+                }
+                problems
+            }));
+            let _ = std::fs::remove_file(&path);
+            match outcome {
+                Ok(p) => p.into_iter().next().map(|p| format!("case {case}: {p}")),
+                Err(_) => Some(format!("case {case}: panic")),
+            }
+        })
+        .collect();
+    std::panic::set_hook(hook);
+    assert!(
+        failures.is_empty(),
+        "{} failures, first: {}",
+        failures.len(),
+        failures[0]
+    );
+}
