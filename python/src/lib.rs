@@ -1119,6 +1119,8 @@ fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py
         region: p.in_region.is_some(),
         voronoi: p.voronoi.is_some(),
         rattlers: p.rattler.is_some(),
+        fabric: false,
+        load: p.load.is_some(),
         walls: false,
         xi: false,
         wigner,
@@ -1129,6 +1131,10 @@ fn particle_arrays<'py>(py: Python<'py>, a: FrameAnalysis) -> PyResult<Bound<'py
     }
     if let Some(k) = p.rattler {
         arrays.insert("rattler".into(), k.into_pyarray(py).into_any());
+    }
+    if let Some(l) = p.load {
+        arrays.insert("sigma1".into(), l.sigma1.into_pyarray(py).into_any());
+        arrays.insert("chain".into(), l.chain.into_pyarray(py).into_any());
     }
     if let Some(v) = p.voronoi {
         arrays.insert(

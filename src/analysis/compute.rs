@@ -43,10 +43,16 @@ impl FrameAnalysis {
         };
         let (fabric, load) = super::load::summarise(
             &forces,
-            frame.len(),
+            &frame.radii,
             |r| inside.is_none_or(|k| k[r]),
             volume,
         );
+        if analysis.particles.ids.len() == frame.len() {
+            analysis.particles.load = Some(super::frame::ParticleLoad {
+                sigma1: load.sigma1.clone(),
+                chain: load.chains.chain_of.clone(),
+            });
+        }
         analysis.fabric = Some(fabric);
         analysis.load = Some(load);
         Ok(analysis)

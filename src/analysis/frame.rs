@@ -63,6 +63,17 @@ pub struct ParticleTable {
     /// Rattlers (with `--rattlers`).
     pub rattler: Option<Vec<bool>>,
     pub voronoi: Option<VoronoiColumns>,
+    /// With a contact file: each particle's most compressive principal stress and its chain.
+    pub load: Option<ParticleLoad>,
+}
+
+/// Each particle's share of a contact file's load, in file order.
+#[derive(Clone, Debug, Default)]
+pub struct ParticleLoad {
+    /// σ₁ of the particle's stress over its sphere's volume (file force over file length²).
+    pub sigma1: Vec<f64>,
+    /// Its force chain, from 1 (0: none).
+    pub chain: Vec<u32>,
 }
 
 impl VoronoiColumns {

@@ -177,6 +177,7 @@ fn particle_table(
             .as_ref()
             .map(|(r, _)| by_rows(rows, n, &|i| r[rank(i)])),
         voronoi: None,
+        load: None,
     };
     for o in &stein.per_l {
         // Rank order to file order: random reads, so both cores share them.

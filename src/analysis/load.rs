@@ -14,6 +14,8 @@
 //!   the load and are oriented along it (Radjai, Wolf, Jean & Moreau, Phys. Rev. Lett. 80, 61
 //!   (1998)); their share, the share of Σ f_n they carry, and their own fabric.
 //!
+//! - **Force chains** ([`super::chains`], Peters et al. 2005) from each particle's stress.
+//!
 //! A contact counts by its ends (as in [`super::fabric`]): whole when both particles are
 //! analysed, half when one is, so that the stress of a region is its contacts' share.
 
@@ -139,6 +141,10 @@ pub struct LoadSummary {
     pub mean_normal_force: f64,
     pub force_distribution: ForceDistribution,
     pub strong: StrongNetwork,
+    pub chains: super::chains::Chains,
+    /// Each particle's σ₁ (file order).
+    #[serde(skip)]
+    pub sigma1: Vec<f64>,
 }
 
 /// P(f/⟨f⟩) in bins of 0.1 from 0, and its exponential tail.
@@ -163,14 +169,15 @@ pub struct StrongNetwork {
 /// The width of P(f/⟨f⟩)'s bins.
 pub const FORCE_BIN: f64 = 0.1;
 
-/// The summary of `forces` over the particles `analysed` counts (file order), the stress over
-/// `volume` (what it is: `volume_of`).
+/// The summary of `forces` over the particles `analysed` counts (file order; `radii` theirs),
+/// the stress over `volume` (what it is: `volume_of`).
 pub fn summarise(
     forces: &ContactForces,
-    n: usize,
+    radii: &[f64],
     analysed: impl Fn(usize) -> bool + Sync,
     (volume, volume_of): (f64, String),
 ) -> (Fabric, LoadSummary) {
+    let n = radii.len();
     let by = forces.ends_by_particle(n);
     // Each contact's weight: ½ per analysed end.
     let weight: Vec<f64> = forces
@@ -194,6 +201,7 @@ pub fn summarise(
     let strong_fabric = over(&|c| forces.normal[c] > mean);
     let stress = love_weber(forces, &weight, volume);
     let (pressure, q) = invariants(&stress);
+    let majors = particle_majors(forces, radii);
     let strong = StrongNetwork {
         contact_share: share(&weight, |c| forces.normal[c] > mean, |_| 1.0),
         force_share: share(&weight, |c| forces.normal[c] > mean, |c| forces.normal[c]),
@@ -211,8 +219,60 @@ pub fn summarise(
         mean_normal_force: mean,
         force_distribution: distribution(&forces.normal, &weight, mean),
         strong,
+        sigma1: majors.iter().map(|m| m.stress).collect(),
+        chains: super::chains::chains(
+            &majors,
+            &forces.pairs,
+            &forces.branch.iter().map(|&l| unit(l)).collect::<Vec<_>>(),
+            &analysed,
+            CHAIN_ANGLE_DEG,
+        ),
     };
     (all, summary)
+}
+
+/// The largest angle between a chain link's branch and its ends' major axes (Peters et al.).
+pub const CHAIN_ANGLE_DEG: f64 = 45.0;
+
+fn unit(l: [f64; 3]) -> [f64; 3] {
+    let inv = 1.0 / dot(l, l).sqrt();
+    l.map(|x| x * inv)
+}
+
+/// Each particle's most compressive principal stress and axis: σ_p = (1/V_p) Σ_c r_p n⊗f, n
+/// from the partner's centre to p's and f the force on p. Both ends of a contact see the same
+/// n⊗f (n and f both turn), symmetrised; V_p the sphere's volume.
+fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::Major> {
+    let mut stress = vec![[0.0; 6]; radii.len()];
+    for (c, &[i, j]) in forces.pairs.iter().enumerate() {
+        let (n, f) = (unit(forces.branch[c]), forces.force[c]);
+        let nf = [
+            n[0] * f[0],
+            n[1] * f[1],
+            n[2] * f[2],
+            0.5 * (n[0] * f[1] + n[1] * f[0]),
+            0.5 * (n[0] * f[2] + n[2] * f[0]),
+            0.5 * (n[1] * f[2] + n[2] * f[1]),
+        ];
+        for p in [i as usize, j as usize] {
+            let r = radii[p];
+            let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            stress[p]
+                .iter_mut()
+                .zip(nf)
+                .for_each(|(s, x)| *s += r * x / v);
+        }
+    }
+    stress
+        .iter()
+        .map(|s| {
+            let p = fabric::principal(s);
+            super::chains::Major {
+                stress: p.values[0],
+                axis: p.axes[0],
+            }
+        })
+        .collect()
 }
 
 fn weighted_mean(values: &[f64], weight: &[f64]) -> f64 {
@@ -314,7 +374,7 @@ mod tests {
         let (frame, forces) = column(5, 2.0, 0.5);
         assert_eq!(forces.normal, vec![2.0; 4]);
         assert_eq!(forces.tangential, vec![0.5; 4]);
-        let (fab, load) = summarise(&forces, frame.len(), |_| true, (5.0, "box".into()));
+        let (fab, load) = summarise(&forces, &frame.radii, |_| true, (5.0, "box".into()));
         // σ_zz = Σ l_z f_z / V = 4 · 1 · 2 / 5, σ_zx = Σ l_z f_x... stored as xz = Σ l_x f_z = 0.
         assert_eq!(load.stress, [0.0, 0.0, 1.6, 0.0, 0.0, 0.0]);
         assert!((load.pressure - 1.6 / 3.0).abs() < 1e-15);
@@ -330,7 +390,9 @@ mod tests {
             assert!((n[k] - [-2.5, -2.5, 5.0][k]).abs() < 1e-12, "{n:?}");
             assert!((t[k] - expect_t[k]).abs() < 1e-12, "{t:?}");
         }
-        // Equal forces: none above the mean.
+        // Equal forces: none above the mean. The three inner spheres are stressed twice as
+        // much as the two ends: one chain of those three.
+        assert_eq!((load.chains.chains, load.chains.longest), (1, 3));
         assert_eq!(load.strong.contact_share, 0.0);
         assert_eq!(load.force_distribution.tail_contacts, 0);
     }
@@ -361,7 +423,7 @@ mod tests {
     fn a_region_counts_contacts_with_particles_outside_half() {
         // The column's top sphere left out: the top contact counts ½.
         let (frame, forces) = column(4, 1.0, 0.0);
-        let (_, load) = summarise(&forces, frame.len(), |r| r < 3, (1.0, "region".into()));
+        let (_, load) = summarise(&forces, &frame.radii, |r| r < 3, (1.0, "region".into()));
         assert_eq!(load.contacts, 2.5);
         assert_eq!(load.stress[2], 2.5);
     }

@@ -9,6 +9,7 @@
 
 pub mod batch;
 pub mod bed;
+pub mod chains;
 mod checks;
 mod compute;
 pub mod contacts;

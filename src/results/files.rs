@@ -198,6 +198,11 @@ pub fn write_particle_rows<W: Write + Send>(
                         push_f64(&mut line, v.area[i]);
                         let _ = write!(line, ",{},{}", v.wall[i] as u8, v.surface[i] as u8);
                     }
+                    if let Some(l) = &p.load {
+                        line.push(',');
+                        push_f64(&mut line, l.sigma1[i]);
+                        let _ = write!(line, ",{}", l.chain[i]);
+                    }
                     line.push('\n');
                 }
                 line

@@ -640,6 +640,9 @@ pub const LOAD: &[Field] = &[
     only(When::Load, column("strong_force_share", "strong_force_share", "1", "share of the summed normal force the strong network carries", |s| num(load(s).strong.force_share))),
     only(When::Load, column("strong_anisotropy", "strong_anisotropy", "1", "scalar contact anisotropy sqrt(2/3 a_c:a_c) of the strong network alone", |s| num(load(s).strong.fabric.anisotropy))),
     only(When::Load, json_only("strong_fabric", "1", "the strong network's fabric tensor phi (xx, yy, zz, xy, xz, yz)", |s| json!(load(s).strong.fabric.fabric.map(num)))),
+    only(When::Load, json_only("chains", "mixed", "force chains (Peters et al. 2005): particles whose most compressive principal stress sigma1 (particles.csv) exceeds the mean (threshold) are linked along contacts whose branch lies within angle_deg (45) of both particles' major axes, each keeping the best-aligned link on each side of its axis; strings of at least 3: chains, mean_length, longest, lengths ([length, count]), stressed_fraction and in_chains_fraction of the analysed particles", |s| json!(load(s).chains))),
+    only(When::Load, column("chains_fraction", "chain_particle_fraction", "1", "share of the analysed particles in force chains", |s| num(load(s).chains.in_chains_fraction))),
+    only(When::Load, column("chain_mean_length", "chain_mean_length", "count", "mean number of particles per force chain", |s| num(load(s).chains.mean_length))),
     only(When::Load, json_only("definition", "text", "definition of the load numbers", |_| json!(LOAD_DEFINITION))),
 ];
 
@@ -1181,6 +1184,7 @@ pub enum ParticleOption {
     Region,
     Rattlers,
     Voronoi,
+    Load,
 }
 
 /// The per-particle columns, in particles.csv order (after its leading `frame`).
@@ -1325,6 +1329,20 @@ pub const PARTICLES: &[ParticleColumn] = &[
         definition: "1 when the cell, unclipped, reaches farther than surface_reach from its particle: open at a free surface (left out of phi_voronoi)",
         when: ParticleOption::Voronoi,
     },
+    ParticleColumn {
+        name: "sigma1",
+        per_order: false,
+        unit: "file force / file length^2",
+        definition: "most compressive principal stress of the particle, (1/V_p) sum over its contacts of r_p n (x) f (symmetrised), V_p its sphere's volume, n from the partner's centre to its own, f the force on it (a contact file's forces)",
+        when: ParticleOption::Load,
+    },
+    ParticleColumn {
+        name: "chain",
+        per_order: false,
+        unit: "count",
+        definition: "the particle's force chain (Peters et al. 2005), numbered from 1 in particle order; 0 for none",
+        when: ParticleOption::Load,
+    },
 ];
 
 /// The per-particle column names of a run's layout, with the optional ones asked for.
@@ -1339,6 +1357,7 @@ pub fn particle_columns(layout: &Layout, wigner: bool, positions: bool) -> Vec<S
             ParticleOption::Region => layout.region,
             ParticleOption::Rattlers => layout.rattlers,
             ParticleOption::Voronoi => layout.voronoi,
+            ParticleOption::Load => layout.load,
         };
         if !wanted {
             continue;
@@ -1411,6 +1430,7 @@ pub fn markdown() -> String {
             ParticleOption::Wigner => " (with `‹w›`)",
             ParticleOption::Region => " (with `‹region›`)",
             ParticleOption::Rattlers => " (with `‹rattlers›`)",
+            ParticleOption::Load => " (with `‹contacts›`)",
             ParticleOption::Voronoi => " (with `‹voronoi›`)",
         };
         s += &format!(
