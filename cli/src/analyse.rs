@@ -494,9 +494,9 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             if a.timings {
                 let t = &f.analysis.times;
                 say!(
-                    "timings frame {}: read {:.3} s, neighbours {:.3} s, g(r) {:.3} s, contacts {:.3} s, bond list {:.3} s, steinhardt {:.3} s, voronoi {:.3} s, gather {:.3} s, write {:.3} s",
+                    "timings frame {}: read {:.3} s, neighbours {:.3} s, g(r) {:.3} s, contacts {:.3} s, bond list {:.3} s, steinhardt {:.3} s, voronoi {:.3} s, gather {:.3} s, contact file {:.3} s, load {:.3} s, write {:.3} s",
                     f.index, f.read_seconds, t.neighbours, t.rdf, t.contacts, t.bond_list, t.steinhardt, t.voronoi, t.gather,
-                    t_write.elapsed().as_secs_f64()
+                    t.contact_read, t.load, t_write.elapsed().as_secs_f64()
                 );
             }
             Ok(())

@@ -265,6 +265,7 @@ fn analyse_frame(
         frame_in_file,
         message,
     };
+    let started = std::time::Instant::now();
     let contact_frame = contacts
         .map(|c| {
             let atoms = format!("{file} frame {frame_in_file}");
@@ -272,7 +273,8 @@ fn analyse_frame(
         })
         .transpose()
         .map_err(BatchError::Input)?;
-    let analysis = match FrameAnalysis::compute_with_contacts(
+    let contact_read = started.elapsed().as_secs_f64();
+    let mut analysis = match FrameAnalysis::compute_with_contacts(
         frame,
         contact_frame.as_ref(),
         &options.settings,
@@ -287,6 +289,7 @@ fn analyse_frame(
         }
         Err(AnalysisError::Refused(message)) => return Err(refused(message)),
     };
+    analysis.times.contact_read = contact_read;
     match combined_rdf.as_mut() {
         None => *combined_rdf = Some(analysis.rdf.clone()),
         Some(c) => c.add(&analysis.rdf).map_err(|message| {

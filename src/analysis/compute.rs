@@ -25,6 +25,7 @@ impl FrameAnalysis {
         let Some(contacts) = contacts else {
             return Ok(analysis);
         };
+        let started = std::time::Instant::now();
         let forces = super::load::ContactForces::resolve(frame, contacts)?;
         let inside = analysis
             .particles
@@ -55,6 +56,7 @@ impl FrameAnalysis {
         }
         analysis.fabric = Some(fabric);
         analysis.load = Some(load);
+        analysis.times.load = started.elapsed().as_secs_f64();
         Ok(analysis)
     }
 

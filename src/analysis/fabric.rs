@@ -83,25 +83,26 @@ pub struct Principal {
 /// Particles per block of the sums; fixed, so that the sums do not depend on the threads.
 const BLOCK: usize = 4096;
 
-/// The fabric of the contact ends `ends(r, visit)` gives: it calls `visit` for each contact of
-/// particle `r` (0 ≤ r < n), and nothing for a particle that is not analysed. It is called
-/// twice per particle, as a^c weighs the second sums. With no contact every value is NaN; the
-/// force tensors are there when every end has its forces.
-pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End)) + Sync) -> Fabric {
+/// The fabric of the contact ends `ends(k, visit)` gives for items 0 ≤ k < n (particles, or
+/// contacts): it calls `visit(end, count)` for `count` ends alike (1 for one particle's end,
+/// 2 for a contact seen from both its particles), and nothing for what is not analysed. It is
+/// called twice per item, as a^c weighs the second sums. With no contact every value is NaN;
+/// the force tensors are there when every end has its forces.
+pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End, f64)) + Sync) -> Fabric {
     let first = blocked_sum(n, |r, acc: &mut Sums| {
-        ends(r, &mut |e| {
-            acc.count += 1;
-            acc.forced += e.forces.is_some() as u64;
-            add_to(&mut acc.tensors[0], &outer(unit(e.branch)), 1.0);
+        ends(r, &mut |e, count| {
+            acc.count += count;
+            acc.forced += if e.forces.is_some() { count } else { 0.0 };
+            add_to(&mut acc.tensors[0], &outer(unit(e.branch)), count);
         })
     });
-    let ends_counted = first.count as f64;
+    let ends_counted = first.count;
     let phi = scaled(&first.tensors[0], 1.0 / ends_counted);
     let a_c = scaled(&deviator(&phi), 15.0 / 2.0);
     let second = blocked_sum(n, |r, acc: &mut Sums| {
-        ends(r, &mut |e| {
+        ends(r, &mut |e, count| {
             let nn = outer(unit(e.branch));
-            let weight = 1.0 / (1.0 + contract(&a_c, &nn));
+            let weight = count / (1.0 + contract(&a_c, &nn));
             add_to(&mut acc.tensors[0], &nn, norm(e.branch) * weight);
             if let Some((f_n, f_t)) = e.forces {
                 add_to(&mut acc.tensors[1], &nn, f_n * weight);
@@ -111,7 +112,7 @@ pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End)) + Sync) -> Fab
     });
     let [d, x_n, x_t] = second.tensors.map(|t| scaled(&t, 1.0 / ends_counted));
     let a_l = scaled(&deviator(&d), 15.0 / (2.0 * trace(&d)));
-    let forced = first.count > 0 && first.forced == first.count;
+    let forced = first.count > 0.0 && first.forced == first.count;
     Fabric {
         normal_force_tensor: forced.then(|| scaled(&deviator(&x_n), 15.0 / (2.0 * trace(&x_n)))),
         tangential_force_tensor: forced.then(|| scaled(&deviator(&x_t), 5.0 / trace(&x_n))),
@@ -128,8 +129,9 @@ pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End)) + Sync) -> Fab
 /// What a pass over the ends sums: how many, how many with forces, and up to three tensors.
 #[derive(Default)]
 struct Sums {
-    count: u64,
-    forced: u64,
+    /// Ends, as counts in f64 (exact below 2^53).
+    count: f64,
+    forced: f64,
     tensors: [Sym; 3],
 }
 
@@ -237,38 +239,33 @@ pub fn principal(t: &Sym) -> Principal {
     }
 }
 
-/// One Jacobi rotation in the (p, q) plane that zeroes a[p][q]: a ← JᵀaJ, v ← vJ.
+/// One Jacobi rotation in the (p, q) plane that zeroes a[p][q]: a ← JᵀaJ, v ← vJ, updating
+/// only the rows and columns it changes (Press et al., *Numerical Recipes*, §11.1).
 fn rotate(a: &mut [[f64; 3]; 3], v: &mut [[f64; 3]; 3], p: usize, q: usize) {
-    if a[p][q] == 0.0 {
+    let apq = a[p][q];
+    if apq == 0.0 {
         return;
     }
-    let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+    let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
     let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
     let c = 1.0 / (t * t + 1.0).sqrt();
     let s = t * c;
-    let mut j = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    j[p][p] = c;
-    j[q][q] = c;
-    j[p][q] = s;
-    j[q][p] = -s;
-    let mul = |x: &[[f64; 3]; 3], y: &[[f64; 3]; 3]| {
-        let mut out = [[0.0; 3]; 3];
-        for (i, row) in out.iter_mut().enumerate() {
-            for (k, cell) in row.iter_mut().enumerate() {
-                *cell = (0..3).map(|m| x[i][m] * y[m][k]).sum();
-            }
-        }
-        out
-    };
-    let jt = [
-        [j[0][0], j[1][0], j[2][0]],
-        [j[0][1], j[1][1], j[2][1]],
-        [j[0][2], j[1][2], j[2][2]],
-    ];
-    *a = mul(&mul(&jt, a), &j);
+    let tau = s / (1.0 + c);
+    a[p][p] -= t * apq;
+    a[q][q] += t * apq;
     a[p][q] = 0.0;
     a[q][p] = 0.0;
-    *v = mul(v, &j);
+    let r = 3 - p - q;
+    let (g, h) = (a[r][p], a[r][q]);
+    a[r][p] = g - s * (h + g * tau);
+    a[r][q] = h + s * (g - h * tau);
+    a[p][r] = a[r][p];
+    a[q][r] = a[r][q];
+    for row in v.iter_mut() {
+        let (g, h) = (row[p], row[q]);
+        row[p] = g - s * (h + g * tau);
+        row[q] = h + s * (g - h * tau);
+    }
 }
 
 #[cfg(test)]
@@ -278,7 +275,7 @@ mod tests {
     /// Contact ends from a list of branch vectors, all of particle 0.
     fn of(branches: &[[f64; 3]]) -> Fabric {
         fabric(1, |_, visit| {
-            branches.iter().for_each(|&b| visit(End::geometric(b)))
+            branches.iter().for_each(|&b| visit(End::geometric(b), 1.0))
         })
     }
 
@@ -348,7 +345,7 @@ mod tests {
         let n = 3 * BLOCK + 17;
         let f = fabric(n, |r, visit| {
             let s = if r % 2 == 0 { 1.0 } else { -2.5 };
-            visit(End::geometric(dir.map(|x| x * s)));
+            visit(End::geometric(dir.map(|x| x * s)), 1.0);
         });
         assert_eq!(f.contacts, n as f64 / 2.0);
         let nn = outer(dir);

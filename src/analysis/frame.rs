@@ -245,6 +245,9 @@ pub struct StageTimes {
     /// The radical Voronoi tessellation (with `--voronoi`).
     pub voronoi: f64,
     pub gather: f64,
+    /// With a contact file: reading its frame, and the load and fabric of its contacts.
+    pub contact_read: f64,
+    pub load: f64,
 }
 
 pub struct FrameAnalysis {

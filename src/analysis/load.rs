@@ -22,6 +22,7 @@
 use super::fabric::{self, End, Fabric, Sym};
 use crate::frame::Frame;
 use crate::io::contacts::ContactFrame;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// One frame's contact forces, by particle (file order of the atom frame).
@@ -44,37 +45,30 @@ impl ContactForces {
     /// The file's contacts on the atom frame of the same timestep: ids to rows, branches by
     /// the minimum image. An id the frame lacks is named with its line.
     pub fn resolve(frame: &Frame, contacts: &ContactFrame) -> Result<ContactForces, String> {
-        let rows: std::collections::HashMap<u64, u32> = frame
-            .ids
-            .iter()
-            .enumerate()
-            .map(|(k, &id)| (id, k as u32))
-            .collect();
-        let row = |id: u64, k: usize| {
-            rows.get(&id).copied().ok_or_else(|| {
-                format!(
-                    "{}:{}: particle id {id} is not in {} frame {} (timestep {})",
-                    contacts.source,
-                    contacts.lines[k],
-                    frame.source,
-                    frame.index_in_file,
-                    frame.timestep
-                )
-            })
-        };
-        let mut out = ContactForces {
-            neighbour_pairs: contacts.neighbour_pairs,
-            ..Default::default()
-        };
-        for k in 0..contacts.id1.len() {
-            let (i, j) = (row(contacts.id1[k], k)?, row(contacts.id2[k], k)?);
+        let rows = Rows::of(&frame.ids);
+        let located =
+            |k: usize, what: String| format!("{}:{}: {what}", contacts.source, contacts.lines[k]);
+        let one = |k: usize| -> Result<([u32; 2], [f64; 3], f64, f64), String> {
+            let row = |id: u64| {
+                rows.get(id).ok_or_else(|| {
+                    let at = format!(
+                        "{} frame {} (timestep {})",
+                        frame.source, frame.index_in_file, frame.timestep
+                    );
+                    located(k, format!("particle id {id} is not in {at}"))
+                })
+            };
+            let (i, j) = (row(contacts.id1[k])?, row(contacts.id2[k])?);
             let (xi, xj) = (frame.positions[i as usize], frame.positions[j as usize]);
             let l = frame.simbox.minimum_image(xj, xi);
-            let length = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+            let length = dot(l, l).sqrt();
             if !(length > 0.0) {
-                return Err(format!(
-                    "{}:{}: particles {} and {} are at the same place: a contact needs a direction",
-                    contacts.source, contacts.lines[k], contacts.id1[k], contacts.id2[k]
+                let (a, b) = (contacts.id1[k], contacts.id2[k]);
+                return Err(located(
+                    k,
+                    format!(
+                        "particles {a} and {b} are at the same place: a contact needs a direction"
+                    ),
                 ));
             }
             let n = l.map(|x| x / length);
@@ -84,36 +78,76 @@ impl ContactForces {
                 None => n.map(|x| x * dot(f, n)),
             };
             let t = [0, 1, 2].map(|a| f[a] - normal_part[a]);
-            out.pairs.push([i, j]);
-            out.branch.push(l);
-            out.force.push(f);
-            out.normal.push(dot(normal_part, n));
-            out.tangential.push(dot(t, t).sqrt());
+            Ok(([i, j], l, dot(normal_part, n), dot(t, t).sqrt()))
+        };
+        // In parallel blocks, joined in order: the first bad entry is the one named.
+        let m = contacts.id1.len();
+        let blocks: Vec<Result<Vec<_>, String>> = (0..m.div_ceil(RESOLVE_BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                (b * RESOLVE_BLOCK..((b + 1) * RESOLVE_BLOCK).min(m))
+                    .map(one)
+                    .collect()
+            })
+            .collect();
+        let mut out = ContactForces {
+            neighbour_pairs: contacts.neighbour_pairs,
+            force: contacts.force.clone(),
+            ..Default::default()
+        };
+        for block in blocks {
+            for (pair, l, normal, tangential) in block? {
+                out.pairs.push(pair);
+                out.branch.push(l);
+                out.normal.push(normal);
+                out.tangential.push(tangential);
+            }
         }
         Ok(out)
     }
 
-    /// Contact ends by particle: for particle r, the indices of its contacts.
-    fn ends_by_particle(&self, n: usize) -> Vec<Vec<u32>> {
-        let mut by = vec![Vec::new(); n];
-        for (c, &[i, j]) in self.pairs.iter().enumerate() {
-            by[i as usize].push(c as u32);
-            by[j as usize].push(c as u32);
+    /// Contact c's end at its first particle (the other end's n⊗n and forces are the same).
+    fn end(&self, c: usize) -> End {
+        End {
+            branch: self.branch[c],
+            forces: Some((self.normal[c], self.tangential[c])),
         }
-        by
+    }
+}
+
+/// Contacts each thread resolves at a time.
+const RESOLVE_BLOCK: usize = 1 << 14;
+
+/// A particle's row from its id: a table when the ids are dense (LAMMPS numbers them 1..N),
+/// else a hash map.
+enum Rows {
+    Table(Vec<u32>),
+    Map(std::collections::HashMap<u64, u32>),
+}
+
+impl Rows {
+    fn of(ids: &[u64]) -> Rows {
+        let top = ids.iter().copied().max().unwrap_or(0);
+        if top as usize <= 4 * ids.len() + 16 {
+            let mut table = vec![u32::MAX; top as usize + 1];
+            ids.iter()
+                .enumerate()
+                .for_each(|(k, &id)| table[id as usize] = k as u32);
+            Rows::Table(table)
+        } else {
+            Rows::Map(
+                ids.iter()
+                    .enumerate()
+                    .map(|(k, &id)| (id, k as u32))
+                    .collect(),
+            )
+        }
     }
 
-    /// Contact c's end at particle r.
-    fn end(&self, c: usize, r: usize) -> End {
-        let l = self.branch[c];
-        let branch = if self.pairs[c][0] as usize == r {
-            l
-        } else {
-            l.map(|x| -x)
-        };
-        End {
-            branch,
-            forces: Some((self.normal[c], self.tangential[c])),
+    fn get(&self, id: u64) -> Option<u32> {
+        match self {
+            Rows::Table(t) => t.get(id as usize).copied().filter(|&r| r != u32::MAX),
+            Rows::Map(m) => m.get(&id).copied(),
         }
     }
 }
@@ -177,8 +211,6 @@ pub fn summarise(
     analysed: impl Fn(usize) -> bool + Sync,
     (volume, volume_of): (f64, String),
 ) -> (Fabric, LoadSummary) {
-    let n = radii.len();
-    let by = forces.ends_by_particle(n);
     // Each contact's weight: ½ per analysed end.
     let weight: Vec<f64> = forces
         .pairs
@@ -187,13 +219,11 @@ pub fn summarise(
         .collect();
     let counted = weight.iter().sum::<f64>();
     let mean = weighted_mean(&forces.normal, &weight);
+    // Contact by contact: its analysed ends (2w) alike, read in order.
     let over = |keep: &(dyn Fn(usize) -> bool + Sync)| {
-        fabric::fabric(n, |r, visit| {
-            if analysed(r) {
-                by[r]
-                    .iter()
-                    .filter(|&&c| keep(c as usize))
-                    .for_each(|&c| visit(forces.end(c as usize, r)));
+        fabric::fabric(forces.pairs.len(), |c, visit| {
+            if weight[c] > 0.0 && keep(c) {
+                visit(forces.end(c), 2.0 * weight[c]);
             }
         })
     };
@@ -264,7 +294,7 @@ fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::
         }
     }
     stress
-        .iter()
+        .par_iter()
         .map(|s| {
             let p = fabric::principal(s);
             super::chains::Major {

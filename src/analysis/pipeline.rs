@@ -407,7 +407,7 @@ fn contacts(
                 let q = q as usize;
                 if exact || NeighbourList::touching(nb, p, q, tol) {
                     let (a, b) = (points[p], points[q]);
-                    visit(End::geometric([a[0] - b[0], a[1] - b[1], a[2] - b[2]]));
+                    visit(End::geometric([a[0] - b[0], a[1] - b[1], a[2] - b[2]]), 1.0);
                 }
             }
         })

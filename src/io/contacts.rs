@@ -24,6 +24,7 @@
 
 use super::compressed::decompressed;
 use super::error::DumpError;
+use rayon::prelude::*;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
@@ -278,24 +279,82 @@ impl ContactReader {
             normal: matches!(layout.force, Forces::Split(..)).then(Vec::new),
             ..Default::default()
         };
-        let mut values = Vec::with_capacity(layout.width);
-        for k in 0..count {
-            let Some(line) = self.next_line()? else {
+        let (block, starts) = self.entry_lines(count, timestep)?;
+        let first_line = self.line_no + 1 - count;
+        let path = self.path.as_str();
+        // Parsed in parallel blocks of lines, kept in file order; the first bad line is named.
+        let parts: Vec<Result<ContactFrame, DumpError>> = (0..count.div_ceil(PARSE_BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let mut part = ContactFrame {
+                    normal: frame.normal.clone(),
+                    ..Default::default()
+                };
+                let mut values = Vec::with_capacity(layout.width);
+                for k in b * PARSE_BLOCK..((b + 1) * PARSE_BLOCK).min(count) {
+                    let line = &block[starts[k]..starts[k + 1]];
+                    values.clear();
+                    values.extend(
+                        line.split(|c| c.is_ascii_whitespace())
+                            .filter(|f| !f.is_empty())
+                            .map(|f| {
+                                fast_float2::parse::<f64, _>(f)
+                                    .ok()
+                                    .filter(|v: &f64| v.is_finite())
+                            }),
+                    );
+                    entry(&layout, &values, first_line + k, &mut part).map_err(|message| {
+                        DumpError {
+                            file: path.to_string(),
+                            line: first_line + k,
+                            message,
+                            truncated: false,
+                        }
+                    })?;
+                }
+                Ok(part)
+            })
+            .collect();
+        for part in parts {
+            frame.append(part?);
+        }
+        self.frames_read += 1;
+        Ok(Some(frame))
+    }
+
+    /// The next `count` lines, the entries of a frame, as one block and each line's start
+    /// (and the block's end); blank lines are not entries.
+    fn entry_lines(
+        &mut self,
+        count: usize,
+        timestep: u64,
+    ) -> Result<(Vec<u8>, Vec<usize>), DumpError> {
+        let mut block = Vec::new();
+        let mut starts = Vec::with_capacity(count + 1);
+        while starts.len() < count {
+            let at = block.len();
+            let n = self
+                .input
+                .read_until(b'\n', &mut block)
+                .map_err(|e| self.error(format!("cannot read: {e}")))?;
+            if n == 0 {
+                let k = starts.len();
                 return Err(DumpError {
                     truncated: true,
                     ..self.error(format!(
                         "the file ends after {k} of the {count} entries of timestep {timestep} (truncated frame)"
                     ))
                 });
-            };
-            values.clear();
-            for field in line.split_whitespace() {
-                values.push(field.parse::<f64>().ok().filter(|v| v.is_finite()));
             }
-            self.entry(&layout, &values, &mut frame)?;
+            self.line_no += 1;
+            if block[at..].iter().all(|c| c.is_ascii_whitespace()) {
+                block.truncate(at);
+                return Err(self.error("expected an entry, found a blank line"));
+            }
+            starts.push(at);
         }
-        self.frames_read += 1;
-        Ok(Some(frame))
+        starts.push(block.len());
+        Ok((block, starts))
     }
 
     /// Each key's column, from the header's names.
@@ -336,60 +395,76 @@ impl ContactReader {
             width: names.len(),
         })
     }
+}
 
-    /// One entry's values kept, or counted as a neighbour pair when its force is zero.
-    fn entry(
-        &self,
-        layout: &Layout,
-        values: &[Option<f64>],
-        frame: &mut ContactFrame,
-    ) -> Result<(), DumpError> {
-        if values.len() != layout.width {
-            return Err(self.error(format!(
-                "expected {} values (one per column), found {}",
-                layout.width,
-                values.len()
-            )));
+/// Lines of entries each thread parses at a time.
+const PARSE_BLOCK: usize = 1 << 14;
+
+impl ContactFrame {
+    /// `part`'s entries after these.
+    fn append(&mut self, mut part: ContactFrame) {
+        self.id1.append(&mut part.id1);
+        self.id2.append(&mut part.id2);
+        self.force.append(&mut part.force);
+        if let (Some(all), Some(more)) = (self.normal.as_mut(), part.normal.as_mut()) {
+            all.append(more);
         }
-        let value = |k: usize| {
-            values[k]
-                .ok_or_else(|| self.error(format!("column {}: expected a finite number", k + 1)))
-        };
-        let vector = |c: [usize; 3]| -> Result<[f64; 3], DumpError> {
-            Ok([value(c[0])?, value(c[1])?, value(c[2])?])
-        };
-        let id = |k: usize| -> Result<u64, DumpError> {
-            let v = value(k)?;
-            if v >= 1.0 && v.fract() == 0.0 && v < 9.0e15 {
-                Ok(v as u64)
-            } else {
-                Err(self.error(format!(
-                    "column {}: expected a particle id (a whole number ≥ 1), found {v}",
-                    k + 1
-                )))
-            }
-        };
-        let (force, normal) = match layout.force {
-            Forces::Total(c) => (vector(c)?, None),
-            Forces::Split(n, t) => {
-                let fn_ = vector(n)?;
-                let ft = t.map(vector).transpose()?.unwrap_or([0.0; 3]);
-                ([fn_[0] + ft[0], fn_[1] + ft[1], fn_[2] + ft[2]], Some(fn_))
-            }
-        };
-        if force == [0.0; 3] {
-            frame.neighbour_pairs += 1;
-            return Ok(());
-        }
-        frame.id1.push(id(layout.id[0])?);
-        frame.id2.push(id(layout.id[1])?);
-        frame.force.push(force);
-        if let (Some(all), Some(n)) = (frame.normal.as_mut(), normal) {
-            all.push(n);
-        }
-        frame.lines.push(self.line_no);
-        Ok(())
+        self.lines.append(&mut part.lines);
+        self.neighbour_pairs += part.neighbour_pairs;
     }
+}
+
+/// One entry's values (on line `line`) kept, or counted as a neighbour pair when its force is
+/// zero; the message of a bad value.
+fn entry(
+    layout: &Layout,
+    values: &[Option<f64>],
+    line: usize,
+    frame: &mut ContactFrame,
+) -> Result<(), String> {
+    if values.len() != layout.width {
+        return Err(format!(
+            "expected {} values (one per column), found {}",
+            layout.width,
+            values.len()
+        ));
+    }
+    let value =
+        |k: usize| values[k].ok_or_else(|| format!("column {}: expected a finite number", k + 1));
+    let vector = |c: [usize; 3]| -> Result<[f64; 3], String> {
+        Ok([value(c[0])?, value(c[1])?, value(c[2])?])
+    };
+    let id = |k: usize| -> Result<u64, String> {
+        let v = value(k)?;
+        if v >= 1.0 && v.fract() == 0.0 && v < 9.0e15 {
+            Ok(v as u64)
+        } else {
+            Err(format!(
+                "column {}: expected a particle id (a whole number ≥ 1), found {v}",
+                k + 1
+            ))
+        }
+    };
+    let (force, normal) = match layout.force {
+        Forces::Total(c) => (vector(c)?, None),
+        Forces::Split(n, t) => {
+            let fn_ = vector(n)?;
+            let ft = t.map(vector).transpose()?.unwrap_or([0.0; 3]);
+            ([fn_[0] + ft[0], fn_[1] + ft[1], fn_[2] + ft[2]], Some(fn_))
+        }
+    };
+    if force == [0.0; 3] {
+        frame.neighbour_pairs += 1;
+        return Ok(());
+    }
+    frame.id1.push(id(layout.id[0])?);
+    frame.id2.push(id(layout.id[1])?);
+    frame.force.push(force);
+    if let (Some(all), Some(n)) = (frame.normal.as_mut(), normal) {
+        all.push(n);
+    }
+    frame.lines.push(line);
+    Ok(())
 }
 
 /// The frames of several contact files in order, handed out by timestep to the atom frames
