@@ -323,7 +323,8 @@ impl ContactReader {
     }
 
     /// The next `count` lines, the entries of a frame, as one block and each line's start
-    /// (and the block's end); blank lines are not entries.
+    /// (and the block's end). Taken from the reader's buffer a buffer at a time, the lines
+    /// found with `memchr`; a blank line is not an entry.
     fn entry_lines(
         &mut self,
         count: usize,
@@ -331,28 +332,58 @@ impl ContactReader {
     ) -> Result<(Vec<u8>, Vec<usize>), DumpError> {
         let mut block = Vec::new();
         let mut starts = Vec::with_capacity(count + 1);
+        let mut line_start = 0;
+        let fail = |line: usize, message: String, truncated: bool| DumpError {
+            file: self.path.clone(),
+            line,
+            message,
+            truncated,
+        };
+        let mut line_no = self.line_no;
         while starts.len() < count {
-            let at = block.len();
-            let n = self
-                .input
-                .read_until(b'\n', &mut block)
-                .map_err(|e| self.error(format!("cannot read: {e}")))?;
-            if n == 0 {
+            let buf = match self.input.fill_buf() {
+                Ok(b) => b,
+                Err(e) => return Err(fail(line_no + 1, format!("cannot read: {e}"), false)),
+            };
+            if buf.is_empty() {
+                if line_start < block.len() {
+                    // A last line without its newline.
+                    starts.push(line_start);
+                    line_no += 1;
+                }
+                if starts.len() == count {
+                    break;
+                }
                 let k = starts.len();
-                return Err(DumpError {
-                    truncated: true,
-                    ..self.error(format!(
-                        "the file ends after {k} of the {count} entries of timestep {timestep} (truncated frame)"
-                    ))
-                });
+                let message = format!("the file ends after {k} of the {count} entries of timestep {timestep} (truncated frame)");
+                return Err(fail(line_no, message, true));
             }
-            self.line_no += 1;
-            if block[at..].iter().all(|c| c.is_ascii_whitespace()) {
-                block.truncate(at);
-                return Err(self.error("expected an entry, found a blank line"));
+            let (base, mut used) = (block.len(), buf.len());
+            for nl in memchr::memchr_iter(b'\n', buf) {
+                line_no += 1;
+                // A line that began in an earlier buffer holds more than white space.
+                if line_start >= base
+                    && buf[line_start - base..nl]
+                        .iter()
+                        .all(u8::is_ascii_whitespace)
+                {
+                    return Err(fail(
+                        line_no,
+                        "expected an entry, found a blank line".into(),
+                        false,
+                    ));
+                }
+                starts.push(line_start);
+                line_start = base + nl + 1;
+                if starts.len() == count {
+                    used = nl + 1;
+                    break;
+                }
             }
-            starts.push(at);
+            block.extend_from_slice(&buf[..used]);
+            self.input.consume(used);
         }
+        self.line_no = line_no;
         starts.push(block.len());
         Ok((block, starts))
     }
