@@ -1607,6 +1607,7 @@ fn analyse_files(
         settings: s.clone(),
         frames: selection_of(frames)?,
         read: read_options(radius, None, None, None)?,
+        ..BatchOptions::default()
     };
     let (records, rdfs, result) = interruptible(py, threads, |cancel| {
         let mut records = Vec::new();

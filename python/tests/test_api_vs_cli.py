@@ -13,6 +13,7 @@ SETTINGS = [
     (dict(centres=0.25, centres_seed=7), ["--centres", "0.25", "--centres-seed", "7"]),
     (dict(fast=0.2, centres_seed=3), ["--fast", "0.2", "--centres-seed", "3"]),
     (dict(sweep_precision="f32"), ["--sweep-precision", "f32"]),
+    (dict(fabric=True), ["--fabric"]),
 ]
 
 
@@ -36,7 +37,7 @@ def check_frame(analysis, record, rdf_rows, particle_rows):
 
 
 @pytest.mark.parametrize("dump", DUMPS)
-@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres", "fast", "f32"])
+@pytest.mark.parametrize("settings,flags", SETTINGS, ids=["defaults", "knn-w-bins", "centres", "fast", "f32", "fabric"])
 def test_api_equals_cli(tmp_path, dump, settings, flags):
     path = FIXTURES / dump
     out, summary = cli_outputs(tmp_path, [path], *flags)

@@ -167,13 +167,19 @@ fn unit(v: [f64; 3]) -> [f64; 3] {
 
 /// n⊗n.
 pub fn outer(n: [f64; 3]) -> Sym {
+    dyad(n, n)
+}
+
+/// a⊗b in the order xx, yy, zz, xy, xz, yz, with xy = a_x b_y (as LAMMPS tallies its virial;
+/// the lower triangle of an asymmetric product is left out).
+pub fn dyad(a: [f64; 3], b: [f64; 3]) -> Sym {
     [
-        n[0] * n[0],
-        n[1] * n[1],
-        n[2] * n[2],
-        n[0] * n[1],
-        n[0] * n[2],
-        n[1] * n[2],
+        a[0] * b[0],
+        a[1] * b[1],
+        a[2] * b[2],
+        a[0] * b[1],
+        a[0] * b[2],
+        a[1] * b[2],
     ]
 }
 

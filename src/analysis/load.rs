@@ -276,14 +276,8 @@ fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::
     let mut stress = vec![[0.0; 6]; radii.len()];
     for (c, &[i, j]) in forces.pairs.iter().enumerate() {
         let (n, f) = (unit(forces.branch[c]), forces.force[c]);
-        let nf = [
-            n[0] * f[0],
-            n[1] * f[1],
-            n[2] * f[2],
-            0.5 * (n[0] * f[1] + n[1] * f[0]),
-            0.5 * (n[0] * f[2] + n[2] * f[0]),
-            0.5 * (n[1] * f[2] + n[2] * f[1]),
-        ];
+        let (nf, fn_) = (fabric::dyad(n, f), fabric::dyad(f, n));
+        let nf: Sym = std::array::from_fn(|k| 0.5 * (nf[k] + fn_[k]));
         for p in [i as usize, j as usize] {
             let r = radii[p];
             let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
@@ -326,15 +320,7 @@ fn share(weight: &[f64], keep: impl Fn(usize) -> bool, amount: impl Fn(usize) ->
 pub fn love_weber(forces: &ContactForces, weight: &[f64], volume: f64) -> Sym {
     let mut s = [0.0; 6];
     for (c, w) in weight.iter().enumerate() {
-        let (l, f) = (forces.branch[c], forces.force[c]);
-        let terms = [
-            l[0] * f[0],
-            l[1] * f[1],
-            l[2] * f[2],
-            l[0] * f[1],
-            l[0] * f[2],
-            l[1] * f[2],
-        ];
+        let terms = fabric::dyad(forces.branch[c], forces.force[c]);
         s.iter_mut().zip(terms).for_each(|(a, t)| *a += w * t);
     }
     s.map(|x| x / volume)
