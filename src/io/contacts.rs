@@ -331,7 +331,8 @@ impl ContactReader {
         timestep: u64,
     ) -> Result<(Vec<u8>, Vec<usize>), DumpError> {
         let mut block = Vec::new();
-        let mut starts = Vec::with_capacity(count + 1);
+        // The count is the file's word: reserve for what a buffer holds, grow with what comes.
+        let mut starts = Vec::with_capacity(count.min(1 << 20) + 1);
         let mut line_start = 0;
         let fail = |line: usize, message: String, truncated: bool| DumpError {
             file: self.path.clone(),
@@ -645,6 +646,16 @@ mod tests {
         let e = read(&LAMMPS.replace("0.98 0 0 3", "0.98 0 nan 3"), MAP).unwrap_err();
         assert!(
             e.message.contains("column 6: expected a finite number"),
+            "{e}"
+        );
+        // A count far beyond the file is a truncated frame, not an allocation of its size.
+        let e = read(
+            &LAMMPS.replace("\n3\nITEM: BOX", "\n99999999999999\nITEM: BOX"),
+            MAP,
+        )
+        .unwrap_err();
+        assert!(
+            e.truncated && e.message.contains("3 of the 99999999999999 entries"),
             "{e}"
         );
         let e = read("ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n", MAP).unwrap_err();
