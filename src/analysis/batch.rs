@@ -144,8 +144,16 @@ pub fn analyse_files(
             break;
         }
     }
+    let every_frame = run.options.frames == FrameSelection::default();
+    if let (Some(c), true, None) = (run.contacts.as_mut(), every_frame, &run.result.error) {
+        if let Err(e) = c.drain() {
+            run.result.warnings.push(format!(
+                "the contact frames after the last atom frame were not all read: {e}"
+            ));
+        }
+    }
     if let Some(unused) = run.contacts.as_ref().map(|c| &c.unused) {
-        if !unused.is_empty() && run.options.frames == FrameSelection::default() {
+        if !unused.is_empty() && every_frame {
             let shown: Vec<String> = unused.iter().take(5).map(u64::to_string).collect();
             run.result.warnings.push(format!(
                 "{} contact frames matched no atom frame (timesteps {}{}): only the atom frames' timesteps are analysed",

@@ -551,6 +551,15 @@ impl ContactStream {
         }
     }
 
+    /// Reads the frames no atom frame has asked for yet into [`Self::unused`] (after the last
+    /// atom frame, when every frame was analysed).
+    pub fn drain(&mut self) -> Result<(), DumpError> {
+        while let Some(f) = self.next()? {
+            self.unused.push(f.timestep);
+        }
+        Ok(())
+    }
+
     /// The contact frame of `timestep`, passing over earlier ones (timesteps rise through the
     /// files); an error naming the atom frame when the files have none.
     pub fn frame_at(&mut self, timestep: u64, atoms: &str) -> Result<ContactFrame, DumpError> {

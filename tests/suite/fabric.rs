@@ -219,6 +219,14 @@ fn contact_files_pair_with_atom_frames_by_timestep_and_name_what_is_missing() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["frames"][1]["load"]["contacts"], 192.0);
+    // A contact frame no atom frame takes is said.
+    let o = analyse_with(&[&a100], &[&p100, &p200]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success()
+            && err.contains("1 contact frames matched no atom frame (timesteps 200)"),
+        "{err}"
+    );
     // An atom frame whose timestep no contact file has is named.
     let o = analyse_with(&[&a100, &a200], &[&p100]);
     assert!(!o.status.success());
