@@ -160,7 +160,8 @@ fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
 }
 
-fn unit(v: [f64; 3]) -> [f64; 3] {
+/// v/|v|.
+pub fn unit(v: [f64; 3]) -> [f64; 3] {
     let inv = 1.0 / norm(v);
     [v[0] * inv, v[1] * inv, v[2] * inv]
 }

@@ -253,7 +253,11 @@ pub fn summarise(
         chains: super::chains::chains(
             &majors,
             &forces.pairs,
-            &forces.branch.iter().map(|&l| unit(l)).collect::<Vec<_>>(),
+            &forces
+                .branch
+                .iter()
+                .map(|&l| fabric::unit(l))
+                .collect::<Vec<_>>(),
             &analysed,
             CHAIN_ANGLE_DEG,
         ),
@@ -264,18 +268,13 @@ pub fn summarise(
 /// The largest angle between a chain link's branch and its ends' major axes (Peters et al.).
 pub const CHAIN_ANGLE_DEG: f64 = 45.0;
 
-fn unit(l: [f64; 3]) -> [f64; 3] {
-    let inv = 1.0 / dot(l, l).sqrt();
-    l.map(|x| x * inv)
-}
-
 /// Each particle's most compressive principal stress and axis: σ_p = (1/V_p) Σ_c r_p n⊗f, n
 /// from the partner's centre to p's and f the force on p. Both ends of a contact see the same
 /// n⊗f (n and f both turn), symmetrised; V_p the sphere's volume.
 fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::Major> {
     let mut stress = vec![[0.0; 6]; radii.len()];
     for (c, &[i, j]) in forces.pairs.iter().enumerate() {
-        let (n, f) = (unit(forces.branch[c]), forces.force[c]);
+        let (n, f) = (fabric::unit(forces.branch[c]), forces.force[c]);
         let (nf, fn_) = (fabric::dyad(n, f), fabric::dyad(f, n));
         let nf: Sym = std::array::from_fn(|k| 0.5 * (nf[k] + fn_[k]));
         for p in [i as usize, j as usize] {
