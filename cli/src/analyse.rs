@@ -378,6 +378,8 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
     let mut particles_file = None;
     let mut xi_file: Option<AtomicFile> = None;
     let mut profile_file: Option<AtomicFile> = None;
+    let mut forces_file: Option<AtomicFile> = None;
+    let mut orientation_file: Option<AtomicFile> = None;
     // Held to the end: the folder is this run's while it writes.
     let mut _out_lock = None;
     if let Some(dir) = &a.out {
@@ -396,6 +398,16 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             let mut p = AtomicFile::create(dir.join("profile.csv"))?;
             writeln!(p, "{}", granpack::results::PROFILE_CSV_HEADER)?;
             profile_file = Some(p);
+        }
+        if options.settings.fabric || options.settings.contact_forces {
+            let mut w = AtomicFile::create(dir.join("contact_orientation.csv"))?;
+            writeln!(w, "{}", granpack::results::ORIENTATION_CSV_HEADER)?;
+            orientation_file = Some(w);
+        }
+        if options.settings.contact_forces {
+            let mut w = AtomicFile::create(dir.join("force_distribution.csv"))?;
+            writeln!(w, "{}", granpack::results::FORCES_CSV_HEADER)?;
+            forces_file = Some(w);
         }
     }
     let show_progress = !a.quiet && std::io::stderr().is_terminal();
@@ -450,6 +462,14 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
             }
             if let (Some(w), Some(p)) = (profile_file.as_mut(), f.analysis.profile.as_ref()) {
                 granpack::results::write_profile_rows(w, &f.index.to_string(), p)?;
+            }
+            if let (Some(w), Some(fabric)) = (orientation_file.as_mut(), f.analysis.fabric.as_ref())
+            {
+                granpack::results::write_orientation_rows(w, &f.index.to_string(), fabric)?;
+            }
+            if let (Some(w), Some(l)) = (forces_file.as_mut(), f.analysis.load.as_ref()) {
+                let d = &l.force_distribution;
+                granpack::results::write_force_rows(w, &f.index.to_string(), d)?;
             }
             records.push(frame_json(f.index, f.analysis));
             if part.is_some() {
@@ -536,6 +556,28 @@ pub fn run(a: AnalyseArgs) -> Result<ExitCode> {
                 let source = a.files[0].file_name().unwrap_or_default().to_string_lossy();
                 let title = format!("solid fraction profile, {source}");
                 let chart = granpack::plot::profile_chart(&dir.join("profile.csv"), &title)?;
+                granpack::plot::render(&chart, dir)?;
+            }
+        }
+        if let Some(w) = orientation_file.take() {
+            w.commit()?;
+            let csv = dir.join("contact_orientation.csv");
+            // A part's rose would show its frames alone; one without contacts has no rose.
+            if part.is_none() {
+                let source = a.files[0].file_name().unwrap_or_default().to_string_lossy();
+                let title = format!("contact normals, {source}");
+                if let Some(rose) = granpack::plot::rose_chart(&csv, &title)? {
+                    granpack::plot::render_rose(&rose, dir)?;
+                }
+            }
+        }
+        if let Some(w) = forces_file.take() {
+            w.commit()?;
+            if part.is_none() {
+                let source = a.files[0].file_name().unwrap_or_default().to_string_lossy();
+                let title = format!("contact force distribution, {source}");
+                let csv = dir.join("force_distribution.csv");
+                let chart = granpack::plot::force_distribution_chart(&csv, &title)?;
                 granpack::plot::render(&chart, dir)?;
             }
         }

@@ -25,18 +25,22 @@ from ._granpack import (  # noqa: F401  (re-exported)
     AnalysisError,
     Analysis,
     Box,
+    ContactFrame,
     Contacts,
     DumpError,
+    Fabric,
     Frame,
     GranpackWarning,
     Rdf,
     Reader,
     Steinhardt,
+    Stress,
     __version__,
     analyse,
     cli,
     generate,
     read,
+    read_contacts,
     run,
     tradeoff,
 )
@@ -44,8 +48,8 @@ from . import _granpack
 
 __all__ = [
     "Box", "Frame", "Analysis", "Rdf", "Contacts", "Steinhardt", "DumpError", "AnalysisError",
-    "GranpackWarning",
-    "read", "analyse", "analyse_many", "generate", "run", "tradeoff", "cli", "metrics",
+    "GranpackWarning", "ContactFrame", "Fabric", "Stress",
+    "read", "read_contacts", "analyse", "analyse_many", "generate", "run", "tradeoff", "cli", "metrics",
     "from_mdanalysis", "from_ovito", "from_freud", "from_ase",
 ]
 

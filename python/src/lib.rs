@@ -5,6 +5,7 @@
 //! Long work runs with the GIL released, on a pool of `threads` workers, and stops between
 //! stages when Ctrl-C is pressed.
 
+mod load;
 mod study;
 
 use granpack::analysis::batch::{analyse_files as batch_analyse, BatchError, BatchOptions};
@@ -66,7 +67,10 @@ pyo3::create_exception!(
 
 /// Issues each message once as a [`GranpackWarning`] (the command line prints it once per
 /// run, not once per frame); an error only when a warnings filter turns it into one.
-fn warn_all<'a>(py: Python<'_>, messages: impl IntoIterator<Item = &'a str>) -> PyResult<()> {
+pub(crate) fn warn_all<'a>(
+    py: Python<'_>,
+    messages: impl IntoIterator<Item = &'a str>,
+) -> PyResult<()> {
     let category = py.get_type::<GranpackWarning>();
     let mut seen = std::collections::BTreeSet::new();
     for m in messages {
@@ -80,7 +84,7 @@ fn warn_all<'a>(py: Python<'_>, messages: impl IntoIterator<Item = &'a str>) -> 
 }
 
 /// The warnings of a frame's analysis, as the command line words them.
-fn analysis_warnings(a: &FrameAnalysis) -> Vec<String> {
+pub(crate) fn analysis_warnings(a: &FrameAnalysis) -> Vec<String> {
     let mut out = a.warnings.clone();
     if a.info.coincident_pairs > 0 {
         out.push(format!(
@@ -91,7 +95,7 @@ fn analysis_warnings(a: &FrameAnalysis) -> Vec<String> {
     out
 }
 
-fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
+pub(crate) fn dump_error(py: Python<'_>, e: &granpack::io::DumpError) -> PyErr {
     let err = DumpError::new_err(spelled(e));
     let v = err.value(py);
     let _ = v.setattr("file", &e.file);
@@ -162,7 +166,10 @@ pub(crate) fn interruptible<T: Send>(
 struct Keep(#[allow(dead_code)] Py<PyAny>);
 
 /// Moves a Vec of points into a (N, 3) NumPy array without copying.
-fn points_array<'py>(py: Python<'py>, v: Vec<[f64; 3]>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub(crate) fn points_array<'py>(
+    py: Python<'py>,
+    v: Vec<[f64; 3]>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let n = v.len();
     let mut v = std::mem::ManuallyDrop::new(v);
     // SAFETY: [f64; 3] and f64 have the same alignment and [f64; 3] is three f64s, so the
@@ -473,7 +480,7 @@ fn settings(
     Ok(s)
 }
 
-fn not_computed() -> PyErr {
+pub(crate) fn not_computed() -> PyErr {
     PyValueError::new_err("no frame computed yet: call compute(frame)")
 }
 
@@ -567,8 +574,8 @@ impl PyBox {
 
 /// One snapshot: positions (N, 3) and radii (N,) in file length units, a box, ids and types.
 #[pyclass(name = "Frame", module = "granpack", frozen)]
-struct PyFrame {
-    frame: Arc<Frame>,
+pub(crate) struct PyFrame {
+    pub(crate) frame: Arc<Frame>,
     /// Index over all the files read (0 for a frame made from arrays).
     index: usize,
     positions: Py<PyArray2<f64>>,
@@ -959,7 +966,7 @@ impl PyReader {
     }
 }
 
-fn paths_of(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
+pub(crate) fn paths_of(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
     if let Ok(p) = obj.extract::<PathBuf>() {
         return Ok(vec![p]);
     }
@@ -1884,6 +1891,10 @@ fn _granpack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRdf>()?;
     m.add_class::<PyContacts>()?;
     m.add_class::<PySteinhardt>()?;
+    m.add_class::<load::PyContactFrame>()?;
+    m.add_class::<load::PyFabric>()?;
+    m.add_class::<load::PyStress>()?;
+    m.add_function(wrap_pyfunction!(load::read_contacts, m)?)?;
     m.add_function(wrap_pyfunction!(read, m)?)?;
     m.add_function(wrap_pyfunction!(analyse, m)?)?;
     m.add_function(wrap_pyfunction!(analyse_files, m)?)?;

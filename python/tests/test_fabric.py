@@ -11,7 +11,8 @@ every neighbour pair's forces (`dump local`) at full precision.
   count and its `contact` and `branch` tensors;
 - with `--contacts` the dump local's forces give all four tensors, and the Love–Weber stress
   equals the virial over the volume, component by component;
-each to 1e-10 of the largest entry.
+each to 1e-10 of the largest entry. Python's `read_contacts`, `Fabric` and `Stress` give the
+same numbers, as do granpack's own contact files (`output.contacts`).
 """
 import json
 import subprocess
@@ -19,6 +20,7 @@ import subprocess
 import numpy as np
 import pytest
 
+import granpack
 from conftest import FIXTURES, run_cli
 from test_lammps import LMP, lammps_env
 
@@ -120,3 +122,68 @@ def test_contact_forces_give_lammps_force_tensors_and_virial(lammps_run):
         assert_close(name, fabric[name], moved[1 + 6 * k : 7 + 6 * k])
     assert_close("stress", load["stress"], moved[25:31])
     assert abs(load["pressure"] - moved[25:28].mean()) <= 1e-10 * load["pressure"]
+
+
+def sym(m):
+    """xx yy zz xy xz yz of a symmetric 3 × 3 array (LAMMPS' order)."""
+    return [m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]]
+
+
+def test_python_reads_lammps_contacts_and_gives_its_tensors_and_virial(lammps_run):
+    out, (start, moved) = lammps_run
+    frames = list(granpack.read(str(out / "atoms.dump")))
+    contacts = granpack.read_contacts(str(out / "pairs.dump"), columns=COLUMNS)
+    assert [c.timestep for c in contacts] == [0, 20]
+    c = contacts[1]
+    assert c.force.shape == c.normal_force.shape == (len(c), 3) and c.neighbour_pairs > 0
+    fabric = granpack.Fabric().compute(frames[1], c)
+    stress = granpack.Stress().compute(frames[1], c)
+    assert fabric.contacts == moved[0] == stress.contacts
+    tensors = [fabric.contact_tensor, fabric.branch_tensor, fabric.normal_force_tensor, fabric.tangential_force_tensor]
+    for k, t in enumerate(tensors):
+        assert_close(f"tensor {k}", sym(t), moved[1 + 6 * k : 7 + 6 * k])
+    assert_close("stress", sym(stress.tensor), moved[25:31])
+    assert stress.volume[1] == "the periodic box"
+    # The command line's numbers, bit for bit.
+    args = ["analyse", out / "atoms.dump", "--contacts", out / "pairs.dump", "--contact-columns", COLUMNS, "--json", "-q"]
+    load = json.loads(run_cli(*args).stdout)["frames"][1]["load"]
+    assert sym(stress.tensor) == load["stress"] and stress.q_over_p == load["q_over_p"]
+    assert stress.force_distribution["tail_beta"] == load["force_distribution"]["tail_beta"]
+    assert stress.sigma1.shape == stress.chain.shape == (len(frames[1]),)
+    # Over the radical Voronoi cells, as `--voronoi` does it: the command line's σ₁ again.
+    cells = granpack.Stress(voronoi=True).compute(frames[1], c)
+    assert stress.particle_volume == "sphere" and cells.particle_volume == "radical Voronoi cell"
+    args_v = args + ["--voronoi", "--out", out / "voronoi"]
+    run_cli(*args_v)
+    table = np.genfromtxt(out / "voronoi" / "particles.csv", delimiter=",", names=True)
+    assert np.array_equal(cells.sigma1, table["sigma1"][table["frame"] == 1])
+    assert sum(n * k for n, k in stress.chain_lengths) == np.count_nonzero(stress.chain)
+    # A dict maps the columns as the string does.
+    by_dict = dict(item.split("=") for item in COLUMNS.split(","))
+    again = granpack.read_contacts(str(out / "pairs.dump"), columns=by_dict)[1]
+    assert np.array_equal(again.force, c.force)
+    with pytest.raises(ValueError, match="timestep 0"):
+        granpack.Stress().compute(frames[1], contacts[0])
+    # Without a contact file: the geometric fabric of step 0.
+    geometric = granpack.Fabric(tolerance=0).compute(frames[0])
+    assert geometric.contacts == start[0] and geometric.normal_force_tensor is None
+    assert_close("contact_tensor", sym(geometric.contact_tensor), start[1:7])
+    axes = geometric.principal_axes
+    assert np.allclose(axes @ axes.T, np.eye(3), atol=1e-12)
+    # 18 equal solid angles: the densities average to the isotropic 1.
+    assert geometric.orientation.shape == (18,) and abs(geometric.orientation.mean() - 1) < 1e-12
+
+
+def test_own_contact_files_read_in_python_as_on_the_command_line(tmp_path):
+    sets = ["particles.count=150", "growth.grow_steps=4000", "growth.alpha_target=0.7", "output.milestones=[0.7]", "contact.tangential=history", "contact.friction_coefficient=0.5", "output.contacts=true"]
+    granpack.generate(set=sets, out=str(tmp_path))
+    atoms, pairs = tmp_path / "phi_0.7.dump", tmp_path / "phi_0.7.contacts.dump"
+    (c,) = granpack.read_contacts(str(pairs))
+    frame = next(iter(granpack.read(str(atoms))))
+    assert c.timestep == frame.timestep and len(c) > 150
+    # The tangential part is the rest of the force, square to the normal.
+    tangential = c.force - c.normal_force
+    assert np.abs(np.einsum("ij,ij->i", tangential, c.normal_force)).max() <= 1e-12 * np.abs(c.force).max() ** 2
+    stress = granpack.Stress().compute(frame, c)
+    load = json.loads(run_cli("analyse", atoms, "--contacts", pairs, "--json", "-q").stdout)["frames"][0]["load"]
+    assert sym(stress.tensor) == load["stress"] and stress.contacts == load["contacts"] == len(c)

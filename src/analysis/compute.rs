@@ -42,9 +42,20 @@ impl FrameAnalysis {
                 (frame.simbox.volume(), "the box".to_string())
             }
         };
+        // Each particle's stress over its cell when every particle has one (`--voronoi`).
+        let cells = analysis
+            .particles
+            .voronoi
+            .as_ref()
+            .map(|v| &v.volume[..])
+            .filter(|v| v.len() == frame.len() && v.iter().all(|x| x.is_finite() && *x > 0.0));
+        let cells = match cells {
+            Some(v) => super::load::ParticleVolumes::Cells(v),
+            None => super::load::ParticleVolumes::Spheres,
+        };
         let (fabric, load) = super::load::summarise(
             &forces,
-            &frame.radii,
+            (&frame.radii, cells),
             |r| inside.is_none_or(|k| k[r]),
             volume,
         );

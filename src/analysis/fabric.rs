@@ -50,6 +50,31 @@ pub struct Fabric {
     /// With forces: LAMMPS `compute fabric … force/normal` and `force/tangential`.
     pub normal_force_tensor: Option<Sym>,
     pub tangential_force_tensor: Option<Sym>,
+    /// The normals' density per solid angle over the isotropic one, E(θ)·4π, in
+    /// [`ORIENTATION_BINS`] bins of |n_z| = |cos θ| from 0 (horizontal normals) to 1 (vertical):
+    /// bins of equal solid angle, so that an isotropic fabric has 1 in each.
+    pub orientation: [f64; ORIENTATION_BINS],
+}
+
+/// Bins of the normals' orientation: 18 of |cos θ| (θ from the z axis), 1/18 each.
+pub const ORIENTATION_BINS: usize = 18;
+
+/// The bin of a unit normal's |n_z|.
+fn orientation_bin(n: [f64; 3]) -> usize {
+    ((n[2].abs() * ORIENTATION_BINS as f64) as usize).min(ORIENTATION_BINS - 1)
+}
+
+/// What the second-order fabric predicts for [`Fabric::orientation`]'s bin `k`: the mean over
+/// the bin (and the azimuth) of 1 + a_c : n⊗n, Ouadfel & Rothenburg's (2001) E(n) =
+/// (1 + a_c : n⊗n)/4π. With c = cos θ the azimuthal mean of n⊗n : a is
+/// a_zz c² + (a_xx + a_yy)(1 − c²)/2, whose mean of c² over [c₀, c₁] is (c₀² + c₀c₁ + c₁²)/3.
+pub fn orientation_of_tensor(a_c: &Sym, k: usize) -> f64 {
+    let (c0, c1) = (
+        k as f64 / ORIENTATION_BINS as f64,
+        (k + 1) as f64 / ORIENTATION_BINS as f64,
+    );
+    let c2 = (c0 * c0 + c0 * c1 + c1 * c1) / 3.0;
+    1.0 + a_c[2] * c2 + 0.5 * (a_c[0] + a_c[1]) * (1.0 - c2)
 }
 
 /// One end of a contact, seen from the particle it belongs to.
@@ -93,7 +118,9 @@ pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End, f64)) + Sync) -
         ends(r, &mut |e, count| {
             acc.count += count;
             acc.forced += if e.forces.is_some() { count } else { 0.0 };
-            add_to(&mut acc.tensors[0], &outer(unit(e.branch)), count);
+            let n = unit(e.branch);
+            add_to(&mut acc.tensors[0], &outer(n), count);
+            acc.orientation[orientation_bin(n)] += count;
         })
     });
     let ends_counted = first.count;
@@ -123,6 +150,9 @@ pub fn fabric(n: usize, ends: impl Fn(usize, &mut dyn FnMut(End, f64)) + Sync) -
         principal: principal(&phi),
         anisotropy: scalar_anisotropy(&a_c),
         branch_anisotropy: scalar_anisotropy(&a_l),
+        orientation: first
+            .orientation
+            .map(|c| c * ORIENTATION_BINS as f64 / ends_counted),
     }
 }
 
@@ -133,6 +163,7 @@ struct Sums {
     count: f64,
     forced: f64,
     tensors: [Sym; 3],
+    orientation: [f64; ORIENTATION_BINS],
 }
 
 /// `visit` over particles 0..n in blocks of [`BLOCK`], in parallel, and the blocks' sums added
@@ -149,6 +180,9 @@ fn blocked_sum(n: usize, visit: impl Fn(usize, &mut Sums) + Sync) -> Sums {
     blocks.iter().fold(Sums::default(), |mut all, b| {
         all.count += b.count;
         all.forced += b.forced;
+        for (a, x) in all.orientation.iter_mut().zip(&b.orientation) {
+            *a += x;
+        }
         for k in 0..3 {
             add_to(&mut all.tensors[k], &b.tensors[k], 1.0);
         }
@@ -291,6 +325,42 @@ mod tests {
     }
 
     #[test]
+    fn an_isotropic_packings_anisotropy_shrinks_as_one_over_the_root_of_its_contacts() {
+        // N_c contacts of independent uniform normals, each seen from both ends (n and −n):
+        // the deviator D = φ − I/3 has E[D:D] = (nn − I/3):(nn − I/3)/N_c = (2/3)/N_c, so
+        // E[a²] = (2/3)(15/2)² E[D:D] = 25/N_c exactly. a²·N_c/25 is a mean of five squared
+        // Gaussians (D's five free components) as N_c grows: over 200 seeds its mean has a
+        // relative standard error of √(2/5)/√200 = 4.5 %, so ±15 % is 3.3 of them.
+        use rand::{Rng, SeedableRng};
+        for contacts in [100, 10_000] {
+            let mut sum = 0.0;
+            for seed in 0..200 {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                let mut ends = Vec::with_capacity(2 * contacts);
+                for _ in 0..contacts {
+                    // Uniform on the sphere (Archimedes): z uniform, azimuth uniform.
+                    let z: f64 = rng.random_range(-1.0..1.0);
+                    let t: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                    let s = (1.0 - z * z).sqrt();
+                    let n = [s * t.cos(), s * t.sin(), z];
+                    ends.push(n);
+                    ends.push(n.map(|c| -c));
+                }
+                let f = of(&ends);
+                assert_eq!(f.contacts, contacts as f64);
+                sum += f.anisotropy * f.anisotropy;
+                let mean = f.orientation.iter().sum::<f64>() / ORIENTATION_BINS as f64;
+                assert!(close(mean, 1.0), "{mean}");
+            }
+            let scaled = sum / 200.0 * contacts as f64 / 25.0;
+            assert!(
+                (scaled - 1.0).abs() < 0.15,
+                "N_c = {contacts}: ⟨a²⟩ N_c / 25 = {scaled}"
+            );
+        }
+    }
+
+    #[test]
     fn a_column_of_contacts_has_the_uniaxial_tensors() {
         // Contacts along z only: φ = diag(0, 0, 1), a^c = (15/2) diag(−1/3, −1/3, 2/3); then
         // 1 + a^c:nn = 6, D = diag(0, 0, ℓ/6), tr D/3 = ℓ/18 and a^ℓ = (5/2) diag(−1, −1, 2).
@@ -306,6 +376,35 @@ mod tests {
         assert!(close(f.anisotropy, 5.0));
         assert_eq!(f.principal.values[0], 1.0);
         assert_eq!(f.principal.axes[0], [0.0, 0.0, 1.0]);
+        // Every normal vertical: all of them in the last of 18 equal solid angles.
+        let mut all_up = [0.0; ORIENTATION_BINS];
+        all_up[ORIENTATION_BINS - 1] = 18.0;
+        assert_eq!(f.orientation, all_up);
+    }
+
+    #[test]
+    fn the_orientation_density_is_per_solid_angle_and_the_fabric_predicts_it() {
+        // A cubic lattice: 4 of 6 ends horizontal (first bin), 2 vertical (last bin).
+        let f = of(&[
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ]);
+        assert_eq!((f.orientation[0], f.orientation[17]), (12.0, 6.0));
+        assert_eq!(f.orientation[1..17].iter().sum::<f64>(), 0.0);
+        // No anisotropy predicts the isotropic 1 in every bin; a vertical column's a_c, bin by
+        // bin, 1 + a_zz⟨c²⟩ + (a_xx + a_yy)(1 − ⟨c²⟩)/2.
+        assert!((0..ORIENTATION_BINS).all(|k| close(orientation_of_tensor(&[0.0; 6], k), 1.0)));
+        let a = [-2.5, -2.5, 5.0, 0.0, 0.0, 0.0];
+        let mean: f64 = (0..ORIENTATION_BINS)
+            .map(|k| orientation_of_tensor(&a, k))
+            .sum::<f64>()
+            / ORIENTATION_BINS as f64;
+        // Over the sphere the prediction integrates to the isotropic 1, as a density must.
+        assert!(close(mean, 1.0), "{mean}");
     }
 
     #[test]

@@ -176,9 +176,10 @@ pub struct LoadSummary {
     pub force_distribution: ForceDistribution,
     pub strong: StrongNetwork,
     pub chains: super::chains::Chains,
-    /// Each particle's σ₁ (file order).
+    /// Each particle's σ₁ (file order), over its `particle_volume`.
     #[serde(skip)]
     pub sigma1: Vec<f64>,
+    pub particle_volume: &'static str,
 }
 
 /// P(f/⟨f⟩) in bins of 0.1 from 0, and its exponential tail.
@@ -187,9 +188,24 @@ pub struct ForceDistribution {
     pub bin_width: f64,
     /// The probability density in each bin (Σ p · width = 1).
     pub density: Vec<f64>,
-    /// β of P ∝ exp(−β f/⟨f⟩) above the mean, and the contacts it is fitted to.
+    /// β of P ∝ exp(−β f/⟨f⟩) above the mean, the contacts it is fitted to, and their share
+    /// of the weight (so that the fit above the mean is tail_share · β e^(−β(x − 1))).
     pub tail_beta: f64,
     pub tail_contacts: usize,
+    pub tail_share: f64,
+}
+
+impl ForceDistribution {
+    /// The fitted tail's mean density over bin `k` (NaN below the mean or without a tail):
+    /// tail_share (e^(−β(lo − 1)) − e^(−β(hi − 1)))/width, what the fit puts in the bin.
+    pub fn tail_fit(&self, k: usize) -> f64 {
+        let (lo, hi) = (k as f64 * self.bin_width, (k + 1) as f64 * self.bin_width);
+        if lo < 1.0 - 1e-12 || self.tail_contacts == 0 {
+            return f64::NAN;
+        }
+        let e = |x: f64| (-self.tail_beta * (x - 1.0)).exp();
+        self.tail_share * (e(lo) - e(hi)) / self.bin_width
+    }
 }
 
 /// The contacts whose normal force exceeds the mean.
@@ -203,11 +219,36 @@ pub struct StrongNetwork {
 /// The width of P(f/⟨f⟩)'s bins.
 pub const FORCE_BIN: f64 = 0.1;
 
+/// What a particle's stress is taken over: its radical Voronoi cell (the and Bagi's
+/// choice, so that the cells tile the packing and their volume-weighted stresses add up to the
+/// Love–Weber stress), or, without cells, its sphere.
+pub enum ParticleVolumes<'a> {
+    Cells(&'a [f64]),
+    Spheres,
+}
+
+impl ParticleVolumes<'_> {
+    /// V_p of particle `p` of radius `r`.
+    fn of(&self, p: usize, r: f64) -> f64 {
+        match self {
+            ParticleVolumes::Cells(v) => v[p],
+            ParticleVolumes::Spheres => 4.0 / 3.0 * std::f64::consts::PI * r * r * r,
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        match self {
+            ParticleVolumes::Cells(_) => "radical Voronoi cell",
+            ParticleVolumes::Spheres => "sphere",
+        }
+    }
+}
+
 /// The summary of `forces` over the particles `analysed` counts (file order; `radii` theirs),
-/// the stress over `volume` (what it is: `volume_of`).
+/// the stress over `volume` (what it is: `volume_of`), each particle's over `cells`.
 pub fn summarise(
     forces: &ContactForces,
-    radii: &[f64],
+    (radii, cells): (&[f64], ParticleVolumes),
     analysed: impl Fn(usize) -> bool + Sync,
     (volume, volume_of): (f64, String),
 ) -> (Fabric, LoadSummary) {
@@ -231,7 +272,7 @@ pub fn summarise(
     let strong_fabric = over(&|c| forces.normal[c] > mean);
     let stress = love_weber(forces, &weight, volume);
     let (pressure, q) = invariants(&stress);
-    let majors = particle_majors(forces, radii);
+    let majors = particle_majors(forces, radii, &cells);
     let strong = StrongNetwork {
         contact_share: share(&weight, |c| forces.normal[c] > mean, |_| 1.0),
         force_share: share(&weight, |c| forces.normal[c] > mean, |c| forces.normal[c]),
@@ -250,6 +291,7 @@ pub fn summarise(
         force_distribution: distribution(&forces.normal, &weight, mean),
         strong,
         sigma1: majors.iter().map(|m| m.stress).collect(),
+        particle_volume: cells.name(),
         chains: super::chains::chains(
             &majors,
             &forces.pairs,
@@ -270,8 +312,12 @@ pub const CHAIN_ANGLE_DEG: f64 = 45.0;
 
 /// Each particle's most compressive principal stress and axis: σ_p = (1/V_p) Σ_c r_p n⊗f, n
 /// from the partner's centre to p's and f the force on p. Both ends of a contact see the same
-/// n⊗f (n and f both turn), symmetrised; V_p the sphere's volume.
-fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::Major> {
+/// n⊗f (n and f both turn), symmetrised; V_p the particle's `cells` volume.
+fn particle_majors(
+    forces: &ContactForces,
+    radii: &[f64],
+    cells: &ParticleVolumes,
+) -> Vec<super::chains::Major> {
     let mut stress = vec![[0.0; 6]; radii.len()];
     for (c, &[i, j]) in forces.pairs.iter().enumerate() {
         let (n, f) = (fabric::unit(forces.branch[c]), forces.force[c]);
@@ -279,7 +325,7 @@ fn particle_majors(forces: &ContactForces, radii: &[f64]) -> Vec<super::chains::
         let nf: Sym = std::array::from_fn(|k| 0.5 * (nf[k] + fn_[k]));
         for p in [i as usize, j as usize] {
             let r = radii[p];
-            let v = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            let v = cells.of(p, r);
             stress[p]
                 .iter_mut()
                 .zip(nf)
@@ -359,6 +405,7 @@ pub fn distribution(normal: &[f64], weight: &[f64], mean: f64) -> ForceDistribut
         density,
         tail_beta: 1.0 / excess,
         tail_contacts: tail.len(),
+        tail_share: tail_weight / total,
     }
 }
 
@@ -389,7 +436,8 @@ mod tests {
         let (frame, forces) = column(5, 2.0, 0.5);
         assert_eq!(forces.normal, vec![2.0; 4]);
         assert_eq!(forces.tangential, vec![0.5; 4]);
-        let (fab, load) = summarise(&forces, &frame.radii, |_| true, (5.0, "box".into()));
+        let sizes = (&frame.radii[..], ParticleVolumes::Spheres);
+        let (fab, load) = summarise(&forces, sizes, |_| true, (5.0, "box".into()));
         // σ_zz = Σ l_z f_z / V = 4 · 1 · 2 / 5, σ_zx = Σ l_z f_x... stored as xz = Σ l_x f_z = 0.
         assert_eq!(load.stress, [0.0, 0.0, 1.6, 0.0, 0.0, 0.0]);
         assert!((load.pressure - 1.6 / 3.0).abs() < 1e-15);
@@ -438,7 +486,8 @@ mod tests {
     fn a_region_counts_contacts_with_particles_outside_half() {
         // The column's top sphere left out: the top contact counts ½.
         let (frame, forces) = column(4, 1.0, 0.0);
-        let (_, load) = summarise(&forces, &frame.radii, |r| r < 3, (1.0, "region".into()));
+        let sizes = (&frame.radii[..], ParticleVolumes::Spheres);
+        let (_, load) = summarise(&forces, sizes, |r| r < 3, (1.0, "region".into()));
         assert_eq!(load.contacts, 2.5);
         assert_eq!(load.stress[2], 2.5);
     }

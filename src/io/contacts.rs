@@ -24,6 +24,7 @@
 
 use super::compressed::decompressed;
 use super::error::DumpError;
+use super::liggghts_local;
 use rayon::prelude::*;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
@@ -65,31 +66,57 @@ crate::named::named_choices!(ContactKey, "contact column key", [
 ]);
 
 /// Which file column holds which key, where a column is not named after its key:
-/// `KEY=COLUMN,…` (`id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],…`).
+/// `KEY=COLUMN,…` (`id1=c_pi[1],id2=c_pi[2],fnx=c_pf[2],…`); or `liggghts=KEYWORD+KEYWORD…`,
+/// the keywords of the LIGGGHTS `compute pair/gran/local` whose columns the file holds
+/// ([`super::liggghts_local`]).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct ContactColumnMap(pub Vec<(ContactKey, String)>);
+pub struct ContactColumnMap {
+    pub columns: Vec<(ContactKey, String)>,
+    pub liggghts: Option<Vec<String>>,
+}
+
+/// The key of [`ContactColumnMap`]'s LIGGGHTS keywords.
+const LIGGGHTS_KEY: &str = "liggghts";
 
 impl std::str::FromStr for ContactColumnMap {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let mut map = Vec::new();
+        let mut map = ContactColumnMap::default();
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
             let (key, column) = item.split_once('=').ok_or_else(|| {
-                format!("'{item}' is not KEY=COLUMN (e.g. id1=c_pi[1],id2=c_pi[2],fx=c_pf[2],fy=c_pf[3],fz=c_pf[4])")
+                format!("'{item}' is not KEY=COLUMN (e.g. id1=c_pi[1],id2=c_pi[2],fx=c_pf[2],fy=c_pf[3],fz=c_pf[4], or liggghts=id+pos+force)")
             })?;
+            if key.trim() == LIGGGHTS_KEY {
+                let keywords: Vec<&str> = column.split('+').map(str::trim).collect();
+                liggghts_local::known(&keywords)?;
+                map.liggghts = Some(keywords.into_iter().map(String::from).collect());
+                continue;
+            }
             let key: ContactKey = key.parse()?;
-            if map.iter().any(|(k, _)| *k == key) {
+            if map.columns.iter().any(|(k, _)| *k == key) {
                 return Err(format!("{key} is given twice"));
             }
-            map.push((key, column.trim().to_string()));
+            map.columns.push((key, column.trim().to_string()));
         }
-        Ok(ContactColumnMap(map))
+        if map.liggghts.is_some() && !map.columns.is_empty() {
+            return Err(format!(
+                "{LIGGGHTS_KEY}= says what every column holds: give it without other keys"
+            ));
+        }
+        Ok(map)
     }
 }
 
 impl std::fmt::Display for ContactColumnMap {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let items: Vec<String> = self.0.iter().map(|(k, c)| format!("{k}={c}")).collect();
+        let mut items: Vec<String> = self
+            .columns
+            .iter()
+            .map(|(k, c)| format!("{k}={c}"))
+            .collect();
+        if let Some(k) = &self.liggghts {
+            items.push(format!("{LIGGGHTS_KEY}={}", k.join("+")));
+        }
         f.write_str(&items.join(","))
     }
 }
@@ -97,7 +124,7 @@ impl std::fmt::Display for ContactColumnMap {
 impl ContactColumnMap {
     /// The column name `key` is read from.
     fn name_of(&self, key: ContactKey) -> String {
-        self.0
+        self.columns
             .iter()
             .find(|(k, _)| *k == key)
             .map_or_else(|| key.name().to_string(), |(_, c)| c.clone())
@@ -121,6 +148,46 @@ pub struct ContactFrame {
     /// Entries with zero force (neighbour pairs that do not touch), dropped.
     pub neighbour_pairs: usize,
 }
+
+/// Writes `frame` as one LAMMPS `dump local` frame in `simbox`, numbers in their shortest
+/// round-trip form: `ITEM: ENTRIES id1 id2 fnx fny fnz ftx fty ftz` (the normal part of the
+/// force on id1 and the rest of it), or `id1 id2 fx fy fz` when the frame has no normal part.
+/// The reader finds every column by its name, and so does OVITO's column mapping.
+pub fn write_contact_frame<W: std::io::Write>(
+    w: &mut W,
+    frame: &ContactFrame,
+    simbox: &crate::frame::SimBox,
+) -> std::io::Result<()> {
+    let num = |w: &mut W, x: f64| write!(w, "{x:?}");
+    let entries = ("ENTRIES", frame.id1.len());
+    super::write::write_header(w, frame.timestep, entries, simbox, num)?;
+    let columns = match frame.normal {
+        Some(_) => "fnx fny fnz ftx fty ftz",
+        None => "fx fy fz",
+    };
+    writeln!(w, "ITEM: ENTRIES id1 id2 {columns}")?;
+    for k in 0..frame.id1.len() {
+        write!(w, "{} {}", frame.id1[k], frame.id2[k])?;
+        let f = frame.force[k];
+        let parts = match &frame.normal {
+            Some(normal) => {
+                let n = normal[k];
+                [n, [0, 1, 2].map(|c| f[c] - n[c])].concat()
+            }
+            None => f.to_vec(),
+        };
+        for x in parts {
+            w.write_all(b" ")?;
+            num(w, x)?;
+        }
+        w.write_all(b"\n")?;
+    }
+    Ok(())
+}
+
+/// The line of a written frame's first entry (after the timestep, the count, the box and the
+/// `ENTRIES` line).
+pub const FIRST_ENTRY_LINE: usize = 10;
 
 /// Where each key's values sit in an entry.
 struct Layout {
@@ -395,6 +462,19 @@ impl ContactReader {
             let name = self.map.name_of(key);
             names.iter().position(|n| *n == name)
         };
+        // Unnamed columns of one compute, as many as LIGGGHTS' default pair/gran/local writes
+        // (22 and the history's): read as that layout.
+        let default = self.map.columns.is_empty()
+            && find(ContactKey::Id1).is_none()
+            && liggghts_local::single_compute(names).is_some_and(|c| c.2 >= 22);
+        match &self.map.liggghts {
+            Some(k) => {
+                let keywords: Vec<&str> = k.iter().map(String::as_str).collect();
+                return self.liggghts_layout(names, &keywords);
+            }
+            None if default => return self.liggghts_layout(names, &liggghts_local::DEFAULT),
+            None => {}
+        }
         let three = |keys: [ContactKey; 3]| -> Option<[usize; 3]> {
             Some([find(keys[0])?, find(keys[1])?, find(keys[2])?])
         };
@@ -423,6 +503,33 @@ impl ContactReader {
         };
         Ok(Layout {
             id: [i1, i2],
+            force,
+            width: names.len(),
+        })
+    }
+
+    /// The layout of LIGGGHTS `compute pair/gran/local` with `keywords`, in a header of that
+    /// compute's columns.
+    fn liggghts_layout(&self, names: &[String], keywords: &[&str]) -> Result<Layout, DumpError> {
+        let Some((_, first, width)) = liggghts_local::single_compute(names) else {
+            return Err(self.error(format!(
+                "LIGGGHTS pair/gran/local columns are read from a header of one compute's columns c_ID[1] … c_ID[K] in order (dump … local … c_ID[*]); the columns are {}",
+                names.join(" ")
+            )));
+        };
+        let o = liggghts_local::offsets(keywords, width).map_err(|e| {
+            self.error(format!(
+                "LIGGGHTS pair/gran/local with keywords {}: {e}; say the compute's keywords with a column map liggghts=KEYWORD+… (e.g. liggghts=pos+id+force)",
+                keywords.join(" ")
+            ))
+        })?;
+        let three = |at: usize| [first + at, first + at + 1, first + at + 2];
+        let force = match o.force {
+            liggghts_local::Force::Total(f) => Forces::Total(three(f)),
+            liggghts_local::Force::Split(n, t) => Forces::Split(three(n), Some(three(t))),
+        };
+        Ok(Layout {
+            id: [first + o.ids[0], first + o.ids[1]],
             force,
             width: names.len(),
         })
@@ -620,6 +727,58 @@ mod tests {
         assert_eq!(f.force, vec![[1.6, -2.0, 0.5], [0.0, 0.2, 3.0]]);
         assert_eq!(f.normal, Some(vec![[1.5, -2.0, 0.5], [0.0, 0.0, 3.0]]));
         assert_eq!(f.lines, vec![22, 24]);
+    }
+
+    /// One LIGGGHTS pair/gran/local entry of ids 3 and 7, force (1.5, −2, 0.5) on 3, in the
+    /// columns of `keywords` (every other column 0.25, the periodicity flag 0).
+    fn liggghts_file(keywords: &[&str], history: usize) -> String {
+        let widths = |k: &str| match k {
+            "pos" | "vel" => 6,
+            "id" | "force" | "torque" => 3,
+            "history" => history,
+            _ => 1,
+        };
+        let mut values = Vec::new();
+        for k in liggghts_local::DEFAULT {
+            if !keywords.contains(&k) {
+                continue;
+            }
+            match k {
+                "id" => values.extend(["3", "7", "0"].map(String::from)),
+                "force" => values.extend(["1.5", "-2", "0.5"].map(String::from)),
+                _ => values.extend((0..widths(k)).map(|_| "0.25".to_string())),
+            }
+        }
+        let names: Vec<String> = (1..=values.len()).map(|k| format!("c_fc[{k}]")).collect();
+        format!(
+            "ITEM: TIMESTEP\n5\nITEM: NUMBER OF ENTRIES\n1\nITEM: BOX BOUNDS pp pp pp\n0 5\n0 5\n0 5\nITEM: ENTRIES {}\n{}\n",
+            names.join(" "),
+            values.join(" ")
+        )
+    }
+
+    #[test]
+    fn liggghts_pair_gran_local_is_read_from_its_keywords_or_its_default_width() {
+        let want = |f: &ContactFrame| {
+            assert_eq!((f.id1[0], f.id2[0]), (3, 7));
+            assert_eq!((f.force[0], f.normal.is_none()), ([1.5, -2.0, 0.5], true));
+        };
+        // `compute fc all pair/gran/local` (every default keyword, 3 history values): no map.
+        want(&read(&liggghts_file(&liggghts_local::DEFAULT, 3), "").unwrap()[0]);
+        // `compute fc all pair/gran/local id pos force`: the keywords say it.
+        let text = liggghts_file(&["pos", "id", "force"], 0);
+        want(&read(&text, "liggghts=id+pos+force").unwrap()[0]);
+        // Twelve unnamed columns are not guessed at; wrong keywords are refused with the widths.
+        let e = read(&text, "").unwrap_err().to_string();
+        assert!(e.contains("no 'id1' and 'id2' columns"), "{e}");
+        let e = read(&text, "liggghts=id+force").unwrap_err().to_string();
+        assert!(e.contains("give 6 columns, and the compute has 12"), "{e}");
+        assert!(e.contains("liggghts=KEYWORD"), "{e}");
+        let e = "liggghts=id+forc".parse::<ContactColumnMap>().unwrap_err();
+        assert!(e.contains("'forc' is not a keyword"), "{e}");
+        assert!("liggghts=id+force,id1=x"
+            .parse::<ContactColumnMap>()
+            .is_err());
     }
 
     #[test]

@@ -10,6 +10,7 @@ pub mod contacts;
 pub mod dump;
 pub mod error;
 pub mod frames;
+pub mod liggghts_local;
 pub mod single;
 pub mod vtk;
 pub mod write;

@@ -69,45 +69,13 @@ pub fn write_dump_frame<W: Write>(
             NumberStyle::LiggghtsG => w.write_all(format_g(x).as_bytes()),
         }
     };
-    let b = &frame.simbox;
-    let flags = b.flags_string();
-    writeln!(
+    write_header(
         w,
-        "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{}",
         frame.timestep,
-        frame.len()
+        ("ATOMS", frame.len()),
+        &frame.simbox,
+        num,
     )?;
-    if b.is_tilted() {
-        // LAMMPS "Howto triclinic": a tilted box is written as its bounding box and the tilts.
-        let [xy, xz, yz] = b.tilt;
-        let lo = [
-            b.lo[0] + 0f64.min(xy).min(xz).min(xy + xz),
-            b.lo[1] + 0f64.min(yz),
-            b.lo[2],
-        ];
-        let hi = [
-            b.hi[0] + 0f64.max(xy).max(xz).max(xy + xz),
-            b.hi[1] + 0f64.max(yz),
-            b.hi[2],
-        ];
-        writeln!(w, "ITEM: BOX BOUNDS xy xz yz {flags}")?;
-        for a in 0..3 {
-            num(w, lo[a])?;
-            w.write_all(b" ")?;
-            num(w, hi[a])?;
-            w.write_all(b" ")?;
-            num(w, b.tilt[a])?;
-            w.write_all(b"\n")?;
-        }
-    } else {
-        writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
-        for a in 0..3 {
-            num(w, b.lo[a])?;
-            w.write_all(b" ")?;
-            num(w, b.hi[a])?;
-            w.write_all(b"\n")?;
-        }
-    }
     let spin_columns = if angular_velocities.is_some() {
         " omegax omegay omegaz"
     } else {
@@ -133,6 +101,52 @@ pub fn write_dump_frame<W: Write>(
             }
         }
         writeln!(w, "{tail}")?;
+    }
+    Ok(())
+}
+
+/// `ITEM: TIMESTEP`, `ITEM: NUMBER OF <what>` with its count, and the box as LAMMPS writes it
+/// for `dump custom` and `dump local` alike (a tilted box as its bounding box and the tilts,
+/// "Howto triclinic"), each number by `num`.
+pub(crate) fn write_header<W: Write>(
+    w: &mut W,
+    timestep: u64,
+    (what, count): (&str, usize),
+    b: &crate::frame::SimBox,
+    num: impl Fn(&mut W, f64) -> io::Result<()>,
+) -> io::Result<()> {
+    let flags = b.flags_string();
+    writeln!(
+        w,
+        "ITEM: TIMESTEP\n{timestep}\nITEM: NUMBER OF {what}\n{count}"
+    )?;
+    let (lo, hi, tilted) = if b.is_tilted() {
+        let [xy, xz, yz] = b.tilt;
+        let lo = [
+            b.lo[0] + 0f64.min(xy).min(xz).min(xy + xz),
+            b.lo[1] + 0f64.min(yz),
+            b.lo[2],
+        ];
+        let hi = [
+            b.hi[0] + 0f64.max(xy).max(xz).max(xy + xz),
+            b.hi[1] + 0f64.max(yz),
+            b.hi[2],
+        ];
+        writeln!(w, "ITEM: BOX BOUNDS xy xz yz {flags}")?;
+        (lo, hi, true)
+    } else {
+        writeln!(w, "ITEM: BOX BOUNDS {flags}")?;
+        (b.lo, b.hi, false)
+    };
+    for a in 0..3 {
+        num(w, lo[a])?;
+        w.write_all(b" ")?;
+        num(w, hi[a])?;
+        if tilted {
+            w.write_all(b" ")?;
+            num(w, b.tilt[a])?;
+        }
+        w.write_all(b"\n")?;
     }
     Ok(())
 }

@@ -4,6 +4,10 @@
 //! The data a chart shows is built first ([`metric_charts`], [`rdf_chart`]) and rendered
 //! afterwards ([`render`]), so tests check the points and error bars, not pixels.
 
+mod rose;
+
+pub use rose::{render_rose, rose_chart, Rose, RoseBin};
+
 use crate::results::schema::metric;
 use anyhow::{bail, Context, Result};
 use plotters::prelude::*;
@@ -602,6 +606,70 @@ pub fn profile_chart(profile_csv: &Path, title: &str) -> Result<Chart> {
     })
 }
 
+/// P(f/⟨f⟩) on log-linear axes, one colour per frame, from an analysis'
+/// `force_distribution.csv` (`granpack analyse --contacts … --out DIR`): log₁₀ of each bin's
+/// density as dots, and the exponential tail's fit over the same bins as a line, straight on
+/// these axes (slope −β/ln 10). Empty bins have no logarithm and are left out.
+pub fn force_distribution_chart(csv: &Path, title: &str) -> Result<Chart> {
+    let t = Table::read(csv)?;
+    let col = |name: &str| {
+        t.column(name)
+            .with_context(|| format!("{}: no column {name}", csv.display()))
+    };
+    let (fc, lc, hc, dc, tc, bc) = (
+        col("frame")?,
+        col("f_over_mean_lo")?,
+        col("f_over_mean_hi")?,
+        col("density")?,
+        col("tail_fit")?,
+        col("tail_beta")?,
+    );
+    type Curves = (Vec<Point>, Vec<(f64, f64)>, String);
+    let mut by: BTreeMap<u64, Curves> = BTreeMap::new();
+    for row in &t.rows {
+        let e = by.entry(row[fc].parse().unwrap_or(u64::MAX)).or_default();
+        let (Some(lo), Some(hi)) = (parse(&row[lc]), parse(&row[hc])) else {
+            continue;
+        };
+        let x = (lo + hi) / 2.0;
+        if let Some(d) = parse(&row[dc]).filter(|d| *d > 0.0) {
+            e.0.push(Point {
+                x,
+                mean: d.log10(),
+                sd: 0.0,
+                n: 1,
+            });
+        }
+        if let Some(fit) = parse(&row[tc]).filter(|v| *v > 0.0) {
+            e.1.push((x, fit.log10()));
+        }
+        e.2 = row[bc].clone();
+    }
+    let series = by
+        .into_iter()
+        .map(|(frame, (points, curve, beta))| Series {
+            label: match parse(&beta) {
+                Some(b) => format!("frame {frame}, β = {b:.2}"),
+                None => format!("frame {frame}, no tail"),
+            },
+            points,
+            reference: false,
+            curve,
+        })
+        .collect();
+    Ok(Chart {
+        stem: "force_distribution".into(),
+        title: title.to_string(),
+        x_label: "f / ⟨f⟩ (normal force over its mean), bin middle".into(),
+        y_label: "log₁₀ P(f/⟨f⟩) (dots); exponential tail fit (lines)".into(),
+        series,
+        connect: false,
+        point_labels: Vec::new(),
+        notes: Vec::new(),
+        about: vec!["bins of 0.1 ⟨f⟩".to_string()],
+    })
+}
+
 /// What [`milestone_curves`] draws from a file of one run's histograms.
 struct Curves {
     /// The x column.
@@ -855,22 +923,38 @@ fn register_font() {
 
 /// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns both paths.
 pub fn render(chart: &Chart, dir: &Path) -> Result<[PathBuf; 2]> {
+    render_files(
+        (&chart.stem, &chart.title, (1400, 900)),
+        dir,
+        |a| draw(chart, a),
+        |a| draw(chart, a),
+    )
+}
+
+/// `<dir>/<stem>.png` and `.svg` of `size` px drawn by `png` and `svg` (one drawing for two
+/// backends), each to a temporary name renamed when whole, the SVG with `title` as its title.
+fn render_files(
+    (stem, title, size): (&str, &str, (u32, u32)),
+    dir: &Path,
+    png_draw: impl FnOnce(DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<()>,
+    svg_draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> Result<()>,
+) -> Result<[PathBuf; 2]> {
     register_font();
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let png = dir.join(format!("{}.png", chart.stem));
-    let svg = dir.join(format!("{}.svg", chart.stem));
+    let png = dir.join(format!("{stem}.png"));
+    let svg = dir.join(format!("{stem}.svg"));
     // Drawn to temporary names and renamed, as every output.
-    let tmp_png = dir.join(format!(".{}.tmp.png", chart.stem));
-    let tmp_svg = dir.join(format!(".{}.tmp.svg", chart.stem));
+    let tmp_png = dir.join(format!(".{stem}.tmp.png"));
+    let tmp_svg = dir.join(format!(".{stem}.tmp.svg"));
     {
-        let root = BitMapBackend::new(&tmp_png, (1400, 900)).into_drawing_area();
-        draw(chart, root).with_context(|| format!("drawing {}", png.display()))?;
+        let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
+        png_draw(root).with_context(|| format!("drawing {}", png.display()))?;
     }
     {
-        let root = SVGBackend::new(&tmp_svg, (1400, 900)).into_drawing_area();
-        draw(chart, root).with_context(|| format!("drawing {}", svg.display()))?;
+        let root = SVGBackend::new(&tmp_svg, size).into_drawing_area();
+        svg_draw(root).with_context(|| format!("drawing {}", svg.display()))?;
     }
-    titled_svg(&tmp_svg, &chart.title)?;
+    titled_svg(&tmp_svg, title)?;
     std::fs::rename(&tmp_png, &png)?;
     std::fs::rename(&tmp_svg, &svg)?;
     Ok([png, svg])

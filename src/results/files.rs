@@ -96,6 +96,64 @@ pub fn write_profile_rows<W: Write>(
     Ok(())
 }
 
+/// Header of force_distribution.csv: each frame's P(f/⟨f⟩) bin by bin (f the normal force
+/// of a contact), and the exponential tail's fit over the bin (empty below the mean).
+pub const FORCES_CSV_HEADER: &str =
+    "frame,f_over_mean_lo,f_over_mean_hi,density,tail_fit,tail_beta";
+
+/// Rows of force_distribution.csv for one frame's distribution.
+pub fn write_force_rows<W: Write>(
+    w: &mut W,
+    frame: &str,
+    d: &crate::analysis::load::ForceDistribution,
+) -> io::Result<()> {
+    let o = |v: f64| if v.is_finite() { f(v) } else { String::new() };
+    // Edges as k/10 rather than k·0.1, which prints 0.30000000000000004.
+    let per_unit = (1.0 / d.bin_width).round();
+    for (k, &p) in d.density.iter().enumerate() {
+        writeln!(
+            w,
+            "{frame},{},{},{},{},{}",
+            f(k as f64 / per_unit),
+            f((k + 1) as f64 / per_unit),
+            f(p),
+            o(d.tail_fit(k)),
+            o(d.tail_beta)
+        )?;
+    }
+    Ok(())
+}
+
+/// Header of contact_orientation.csv: each frame's contact normals per solid angle over the
+/// isotropic density, in bins of |n_z| (θ = arccos |n_z| from the z axis), and what the contact
+/// anisotropy tensor predicts over each bin.
+pub const ORIENTATION_CSV_HEADER: &str =
+    "frame,nz_lo,nz_hi,theta_lo_deg,theta_hi_deg,density,fabric_prediction";
+
+/// Rows of contact_orientation.csv for one frame's fabric.
+pub fn write_orientation_rows<W: Write>(
+    w: &mut W,
+    frame: &str,
+    fabric: &crate::analysis::fabric::Fabric,
+) -> io::Result<()> {
+    use crate::analysis::fabric::{orientation_of_tensor, ORIENTATION_BINS};
+    let bins = ORIENTATION_BINS as f64;
+    for (k, &d) in fabric.orientation.iter().enumerate() {
+        let (lo, hi) = (k as f64 / bins, (k + 1) as f64 / bins);
+        writeln!(
+            w,
+            "{frame},{},{},{},{},{},{}",
+            f(lo),
+            f(hi),
+            f(hi.acos().to_degrees()),
+            f(lo.acos().to_degrees()),
+            f(d),
+            f(orientation_of_tensor(&fabric.contact_tensor, k))
+        )?;
+    }
+    Ok(())
+}
+
 /// Header of rdf_xi.csv: g(ξ) overall (`pair` = all) and per class pair (`a-b`, centre class a).
 pub const XI_CSV_HEADER: &str = "frame,pair,xi_lo,xi_hi,xi_mid,pairs_ordered,ideal_pairs,g,n_xi";
 

@@ -593,6 +593,7 @@ pub const FABRIC: &[Field] = &[
     only(When::Fabric, json_only("fabric", "1", "fabric tensor phi = <n n> (xx, yy, zz, xy, xz, yz; trace 1)", |s| json!(fabric(s).fabric.map(num)))),
     only(When::Fabric, json_only("contact_tensor", "1", "contact anisotropy tensor a_c = 15/2 (phi - I/3), as LAMMPS compute fabric `contact`", |s| json!(fabric(s).contact_tensor.map(num)))),
     only(When::Fabric, json_only("branch_tensor", "1", "branch anisotropy tensor, as LAMMPS compute fabric `branch` (see definition)", |s| json!(fabric(s).branch_tensor.map(num)))),
+    only(When::Fabric, json_only("orientation", "1", "contact normals per solid angle over the isotropic density, in 18 bins of |n_z| = |cos theta| (theta from z) from 0 to 1: equal solid angles, 1 each when isotropic", |s| json!(fabric(s).orientation.map(num)))),
     only(When::Fabric, json_only("principal_values", "1", "eigenvalues of phi, largest first", |s| json!(fabric(s).principal.values.map(num)))),
     only(When::Fabric, json_only("principal_axes", "1", "unit eigenvectors of phi, one per principal value (largest component positive)", |s| json!(fabric(s).principal.axes.map(|a| a.map(num))))),
     only(When::Fabric, charted(
@@ -634,12 +635,13 @@ pub const LOAD: &[Field] = &[
         None,
     )),
     only(When::Load, column("mean_normal_force", "mean_normal_force", "file force", "mean normal force <f_n> over the contacts", |s| num(load(s).mean_normal_force))),
-    only(When::Load, json_only("force_distribution", "mixed", "P(f/<f>) of the normal forces: bin_width (0.1), density per bin from 0 (sum times width = 1), tail_beta and tail_contacts (the contacts above the mean it is fitted to)", |s| json!(load(s).force_distribution))),
+    only(When::Load, json_only("force_distribution", "mixed", "P(f/<f>) of the normal forces: bin_width (0.1), density per bin from 0 (sum times width = 1), tail_beta, tail_contacts (the contacts above the mean it is fitted to) and tail_share (their share of the weight)", |s| json!(load(s).force_distribution))),
     only(When::Load, column("tail_beta", "force_tail_beta", "1", "beta of the exponential tail P ~ exp(-beta f/<f>) above the mean (Radjai et al. 1996)", |s| num(load(s).force_distribution.tail_beta))),
     only(When::Load, column("strong_contact_share", "strong_contact_share", "1", "share of the contacts in the strong network (f_n > <f_n>; Radjai et al. 1998)", |s| num(load(s).strong.contact_share))),
     only(When::Load, column("strong_force_share", "strong_force_share", "1", "share of the summed normal force the strong network carries", |s| num(load(s).strong.force_share))),
     only(When::Load, column("strong_anisotropy", "strong_anisotropy", "1", "scalar contact anisotropy sqrt(2/3 a_c:a_c) of the strong network alone", |s| num(load(s).strong.fabric.anisotropy))),
     only(When::Load, json_only("strong_fabric", "1", "the strong network's fabric tensor phi (xx, yy, zz, xy, xz, yz)", |s| json!(load(s).strong.fabric.fabric.map(num)))),
+    only(When::Load, json_only("particle_volume", "text", "what each particle's stress (sigma1, the chains) is over: its radical Voronoi cell with ‹voronoi›, else its sphere", |s| json!(load(s).particle_volume))),
     only(When::Load, json_only("chains", "mixed", "force chains (Peters et al. 2005): particles whose most compressive principal stress sigma1 (particles.csv) exceeds the mean (threshold) are linked along contacts whose branch lies within angle_deg (45) of both particles' major axes, each keeping the best-aligned link on each side of its axis; strings of at least 3: chains, mean_length, longest, lengths ([length, count]), stressed_fraction and in_chains_fraction of the analysed particles", |s| json!(load(s).chains))),
     only(When::Load, column("chains_fraction", "chain_particle_fraction", "1", "share of the analysed particles in force chains", |s| num(load(s).chains.in_chains_fraction))),
     only(When::Load, column("chain_mean_length", "chain_mean_length", "count", "mean number of particles per force chain", |s| num(load(s).chains.mean_length))),
@@ -1086,6 +1088,8 @@ pub mod metric {
     pub const Z_NON_RATTLER: Metric = Metric::plain("z_non_rattler");
     pub const RATTLER_FRACTION: Metric = Metric::plain("rattler_fraction");
     pub const FABRIC_ANISOTROPY: Metric = Metric::plain("fabric_anisotropy");
+    pub const PRESSURE: Metric = Metric::plain("pressure");
+    pub const Q_OVER_P: Metric = Metric::plain("q_over_p");
     pub const Q_NEIGHBOURS: Metric = Metric::plain("q_neighbours");
     pub const Q_CUTOFF_OVER_D: Metric = Metric::plain("q_cutoff_over_d");
     pub const REGION: Metric = Metric::plain("region");
@@ -1116,6 +1120,8 @@ pub mod metric {
         Z_NON_RATTLER,
         RATTLER_FRACTION,
         FABRIC_ANISOTROPY,
+        PRESSURE,
+        Q_OVER_P,
         Q_NEIGHBOURS,
         Q_CUTOFF_OVER_D,
         REGION,
@@ -1333,7 +1339,7 @@ pub const PARTICLES: &[ParticleColumn] = &[
         name: "sigma1",
         per_order: false,
         unit: "file force / file length^2",
-        definition: "most compressive principal stress of the particle, (1/V_p) sum over its contacts of r_p n (x) f (symmetrised), V_p its sphere's volume, n from the partner's centre to its own, f the force on it (a contact file's forces)",
+        definition: "most compressive principal stress of the particle, (1/V_p) sum over its contacts of r_p n (x) f (symmetrised), V_p its radical Voronoi cell's volume with ‹voronoi› (every particle's cell), else its sphere's (the summary's load.particle_volume says which), n from the partner's centre to its own, f the force on it (a contact file's forces)",
         when: ParticleOption::Load,
     },
     ParticleColumn {

@@ -54,6 +54,12 @@ pub trait Stepper: Send {
     fn step(&mut self) -> Result<bool, BlowUp>;
     fn diagnostics(&mut self) -> Diagnostics;
     fn state_by_id(&self) -> (Vec<u32>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+    /// The touching pairs of the last force evaluation, when the scene records them
+    /// (`output.contacts`).
+    fn contacts_by_id(&self) -> Option<Vec<engine::PairContact>>;
+    /// The net force on each sphere at the last evaluation (pairs, walls and gravity), N, in
+    /// id order.
+    fn forces_by_id(&self) -> Vec<[f64; 3]>;
     /// Radii in id order, m.
     fn radii_by_id(&self) -> Vec<f64>;
     /// Angular velocities in id order, rad/s (`None` when the scene has no rotation).
@@ -114,6 +120,12 @@ impl<K: Kernel> Stepper for Simulation<K> {
     }
     fn radii_by_id(&self) -> Vec<f64> {
         Simulation::state_by_id(self).4
+    }
+    fn contacts_by_id(&self) -> Option<Vec<engine::PairContact>> {
+        Simulation::contacts_by_id(self)
+    }
+    fn forces_by_id(&self) -> Vec<[f64; 3]> {
+        Simulation::forces_by_id(self)
     }
     fn angular_velocities_by_id(&self) -> Option<Vec<[f64; 3]>> {
         K::ROTATES.then(|| Simulation::state_by_id(self).3)

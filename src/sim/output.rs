@@ -10,6 +10,7 @@ use super::sizes::SizeSummary;
 use super::{Observer, RunReport, Stepper};
 use crate::frame::Frame;
 use crate::io::atomic::AtomicFile;
+use crate::io::contacts::{write_contact_frame, ContactFrame, FIRST_ENTRY_LINE};
 use crate::io::write::{write_dump_frame, NumberStyle};
 use anyhow::Context;
 use serde_json::json;
@@ -25,7 +26,8 @@ pub fn snapshot_stem(target: f64) -> String {
 /// or `.json`.
 fn is_snapshot_file(name: &str) -> bool {
     let Some(stem) = name
-        .strip_suffix(".dump")
+        .strip_suffix(CONTACTS_SUFFIX)
+        .or_else(|| name.strip_suffix(".dump"))
         .or_else(|| name.strip_suffix(".json"))
     else {
         return false;
@@ -81,7 +83,37 @@ pub fn snapshot_frame(sim: &dyn Stepper) -> (Frame, Vec<[f64; 3]>) {
     (frame, v)
 }
 
-/// Writes `<dir>/<stem>.dump` and `<dir>/<stem>.json`.
+/// The contacts of the simulation now as a contact file's frame (`<stem>.contacts.dump`),
+/// `None` unless the scene records them.
+pub fn contact_frame(sim: &dyn Stepper, stem: &str) -> Option<ContactFrame> {
+    let contacts = sim.contacts_by_id()?;
+    let ids = |k: usize| contacts.iter().map(|c| u64::from(c.ids[k])).collect();
+    Some(ContactFrame {
+        source: format!("{stem}{CONTACTS_SUFFIX}"),
+        index_in_file: 0,
+        timestep: sim.step_index(),
+        id1: ids(0),
+        id2: ids(1),
+        force: contacts.iter().map(|c| c.force_n).collect(),
+        normal: Some(contacts.iter().map(|c| c.normal_force_n).collect()),
+        lines: (FIRST_ENTRY_LINE..FIRST_ENTRY_LINE + contacts.len()).collect(),
+        neighbour_pairs: 0,
+    })
+}
+
+/// What a snapshot's contact file adds to its stem.
+pub const CONTACTS_SUFFIX: &str = ".contacts.dump";
+
+/// What [`write_snapshot`] wrote: the dump's path, its frame (`source` the dump's file name)
+/// and its contacts, for a caller that analyses them next.
+pub struct Snapshot {
+    pub dump: PathBuf,
+    pub frame: Frame,
+    pub contacts: Option<ContactFrame>,
+}
+
+/// Writes `<dir>/<stem>.dump` and `<dir>/<stem>.json`, and `<dir>/<stem>.contacts.dump` when
+/// the scene records its contacts.
 pub fn write_snapshot(
     dir: &Path,
     stem: &str,
@@ -89,8 +121,8 @@ pub fn write_snapshot(
     sim: &dyn Stepper,
     milestone: Option<&Milestone>,
     diagnostics: &Diagnostics,
-) -> anyhow::Result<PathBuf> {
-    let (frame, v) = snapshot_frame(sim);
+) -> anyhow::Result<Snapshot> {
+    let (mut frame, v) = snapshot_frame(sim);
     let polydisperse = sim.schedule().polydisperse_volume_m3.is_some();
     let dump = dir.join(format!("{stem}.dump"));
     let mut f =
@@ -105,6 +137,15 @@ pub fn write_snapshot(
     )
     .and_then(|_| f.commit())
     .with_context(|| format!("writing {}", dump.display()))?;
+    let contacts = contact_frame(sim, stem);
+    if let Some(contacts) = &contacts {
+        let path = dir.join(&contacts.source);
+        let mut f =
+            AtomicFile::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        write_contact_frame(&mut f, contacts, &frame.simbox)
+            .and_then(|_| f.commit())
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     let mut meta = json!({
         "dump": format!("{stem}.dump"),
         "kernel": sim.kernel(),
@@ -130,7 +171,12 @@ pub fn write_snapshot(
         meta["radii"] = json!(SizeSummary::of(&frame.radii));
     }
     write_json(&dir.join(format!("{stem}.json")), &meta)?;
-    Ok(dump)
+    frame.source = format!("{stem}.dump");
+    Ok(Snapshot {
+        dump,
+        frame,
+        contacts,
+    })
 }
 
 pub fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
@@ -177,14 +223,14 @@ impl Observer for SnapshotWriter<'_> {
             Some(milestone),
             diagnostics,
         )?;
-        self.written.push(path);
+        self.written.push(path.dump);
         Ok(())
     }
 
     fn relaxed(&mut self, sim: &dyn Stepper, diagnostics: &Diagnostics) -> anyhow::Result<()> {
         let stem = sim.snapshot_stems().0;
         let path = write_snapshot(&self.dir, stem, self.scene, sim, None, diagnostics)?;
-        self.written.push(path);
+        self.written.push(path.dump);
         Ok(())
     }
 
@@ -196,7 +242,7 @@ impl Observer for SnapshotWriter<'_> {
     ) -> anyhow::Result<()> {
         let stem = format!("{}{index}", sim.snapshot_stems().1);
         let path = write_snapshot(&self.dir, &stem, self.scene, sim, None, diagnostics)?;
-        self.written.push(path);
+        self.written.push(path.dump);
         Ok(())
     }
 }

@@ -281,6 +281,12 @@ pub struct Output {
     /// During the relaxation steps, also write a snapshot every this many steps
     /// (`relaxed_1`, `relaxed_2`, …: frames of one packing, e.g. to average g(r) over); 0 = none.
     pub relax_snapshot_every: u64,
+    /// Also write each snapshot's contacts (`<stem>.contacts.dump`, LAMMPS `dump local`: the
+    /// two ids and the normal and tangential force on the first, N, of every touching pair of
+    /// spheres); a study then analyses their load. Off, the force kernels skip the copy (and
+    /// the key is left out of written scenes, which read the same).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub contacts: bool,
 }
 
 impl Default for Scene {
@@ -366,6 +372,7 @@ impl Default for Output {
         Output {
             milestones: (1..=8).map(|i| i as f64 / 10.0).collect(),
             relax_snapshot_every: 0,
+            contacts: false,
         }
     }
 }
@@ -445,6 +452,10 @@ impl Scene {
             engine: EngineSettings {
                 parallel_min_particles: Some(0),
                 ..EngineSettings::default()
+            },
+            output: Output {
+                contacts: true,
+                ..Output::default()
             },
             ..Scene::default()
         }

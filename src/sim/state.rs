@@ -36,6 +36,12 @@ pub struct State {
     pub shear: Vec<[f64; 3]>,
     /// Whether `velocities` are half-step values (stepping has started).
     pub at_half_step: bool,
+    /// Whether each evaluation keeps its pair forces in `pair_forces` (a run that writes
+    /// contact files); off, the kernels skip the copy and the vector stays empty.
+    pub records_pair_forces: bool,
+    /// The force on each listed pair's owner by its partner at the last evaluation, N (list
+    /// order; NaN where the pair does not touch).
+    pub pair_forces: Vec<[f64; 3]>,
 }
 
 impl State {
@@ -59,6 +65,8 @@ impl State {
             inverse_inertias: vec![0.0; n],
             shear: Vec::new(),
             at_half_step: false,
+            records_pair_forces: false,
+            pair_forces: Vec::new(),
         }
     }
 

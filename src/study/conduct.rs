@@ -23,11 +23,14 @@ pub const DEFAULT_Y: [Metric; 4] = [
 
 /// Charted too when the study has them: φ_Voronoi (Voronoi cells), non-rattler Z (rattler
 /// removal), the contact peak and CN of g(ξ), the variable in which a polydisperse
-/// packing's contact peak is sharp, the region's φ (a pour's bed) and the fabric anisotropy.
-pub const OPTIONAL_Y: [Metric; 6] = [
+/// packing's contact peak is sharp, the region's φ (a pour's bed), the fabric anisotropy, and
+/// the mean stress and q/p of the contact forces (a scene that writes its contacts).
+pub const OPTIONAL_Y: [Metric; 8] = [
     metric::PHI_VORONOI,
     metric::Z_NON_RATTLER,
     metric::FABRIC_ANISOTROPY,
+    metric::PRESSURE,
+    metric::Q_OVER_P,
     metric::XI_PEAK_G,
     metric::XI_CN_FIRST_MIN,
     metric::REGION_PHI,
@@ -80,6 +83,12 @@ pub fn check<'a>(sweep: &'a Sweep, plan: &'a StudyPlan) -> Result<Checked<'a>> {
         bail!("a study charts mean Q6: keep 6 in {}", Setting::L);
     }
     if let StudyEngine::Lammps { lmp, launcher } = &sweep.engine {
+        if sweep.base.output.contacts {
+            bail!(
+                "{}: output.contacts is written by the built-in engine only; for LAMMPS' contacts add its `dump local` to the exported deck and analyse them with `granpack analyse --contacts`",
+                Setting::Engine.with("lammps")
+            );
+        }
         let Some(first) = lmp.first() else {
             bail!("{}: give the LAMMPS command, e.g. lmp", Setting::Lammps);
         };

@@ -10,13 +10,14 @@
 
 use crate::analysis::frame::FrameAnalysis;
 use crate::analysis::settings::AnalysisSettings;
+use crate::cancel::NoCancel;
 use crate::io::atomic::{prepare_output_dir, write_text};
 use crate::results::{
     frame_json, metrics_header, metrics_row, write_rdf_rows, write_xi_rows, Layout, RDF_CSV_HEADER,
     XI_CSV_HEADER,
 };
 use crate::setting::Setting;
-use crate::sim::output::{snapshot_frame, snapshot_stem, write_snapshot};
+use crate::sim::output::{snapshot_stem, write_snapshot};
 use crate::sim::scene::TangentialModel;
 use crate::sim::{self, ContactModel, Diagnostics, Milestone, Observer, Scene, Stepper};
 use anyhow::{bail, Result};
@@ -309,11 +310,13 @@ impl Sweep {
         (models, restitutions, grow_every)
     }
 
-    /// The analysis every run gets: the given settings, and for a pour without `--region`
-    /// the bed's region ([`crate::sim::pour_scene::bed_region`]), so that the bed, not the mostly
+    /// The analysis every run gets: the given settings, the load of the contacts when the scene
+    /// writes them (`output.contacts`), and for a pour without `--region` the bed's region ([`crate::sim::pour_scene::bed_region`]), so that the bed, not the mostly
     /// empty box, is measured.
     pub fn effective_analysis(&self) -> AnalysisSettings {
         let mut a = self.analysis.clone();
+        // A scene that records its contacts has its load analysed from them.
+        a.contact_forces |= self.base.output.contacts;
         if self.base.is_pour() && a.region.is_none() {
             a.region = crate::sim::pour_scene::bed_region(&self.base).and_then(|r| r.parse().ok());
         }
@@ -653,13 +656,17 @@ impl StudyObserver<'_> {
         d: &Diagnostics,
     ) -> Result<()> {
         let t = std::time::Instant::now();
-        write_snapshot(&self.dir, stem, &self.point.scene, sim, m, d)?;
+        let snapshot = write_snapshot(&self.dir, stem, &self.point.scene, sim, m, d)?;
         self.write_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let (mut frame, _) = snapshot_frame(sim);
-        frame.source = format!("{stem}.dump");
-        let a = FrameAnalysis::compute(&frame, self.analysis)
-            .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
+        let (frame, contacts) = (snapshot.frame, snapshot.contacts);
+        let a = FrameAnalysis::compute_with_contacts(
+            &frame,
+            contacts.as_ref(),
+            self.analysis,
+            &NoCancel,
+        )
+        .map_err(|e| anyhow::anyhow!("analysing {stem}: {e}"))?;
         self.analyse_s += t.elapsed().as_secs_f64();
         let simulator = [
             d.contacts_per_particle.to_string(),

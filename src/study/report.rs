@@ -19,7 +19,7 @@ pub const REPORT_HTML: &str = "report.html";
 
 /// Metrics shown in the report's table, in this order, when metrics.csv has them (between
 /// the study's φ and its warnings); the full table is metrics.csv beside the report.
-const TABLE_METRICS: [Metric; 15] = [
+const TABLE_METRICS: [Metric; 17] = [
     metric::PEAK_G,
     metric::PEAK_R_OVER_D,
     metric::FIRST_MIN_R_OVER_D,
@@ -35,6 +35,8 @@ const TABLE_METRICS: [Metric; 15] = [
     metric::Z_NON_RATTLER,
     metric::RATTLER_FRACTION,
     metric::FABRIC_ANISOTROPY,
+    metric::PRESSURE,
+    metric::Q_OVER_P,
 ];
 
 /// Columns of the first row that are settings of the analysis (the same in every row).

@@ -340,3 +340,70 @@ fn a_run_with_voronoi_rattlers_and_fabric_tables_and_charts_them() {
         "a chart of a column without values"
     );
 }
+
+#[test]
+fn a_run_that_writes_its_contacts_charts_the_load_the_analyser_finds_in_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let sets = [
+        "particles.count=150",
+        "growth.grow_steps=4000",
+        "growth.alpha_target=0.7",
+        "output.milestones=[0.6, 0.7]",
+        "output.contacts=true",
+    ];
+    let mut cmd = crate::granpack_cli();
+    cmd.args([
+        "run",
+        "--model",
+        "hertz",
+        "--restitution",
+        "0.5",
+        "--seeds",
+        "1",
+    ]);
+    for s in sets {
+        cmd.args(["--set", s]);
+    }
+    let o = cmd.arg("-q").arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = csv::Reader::from_path(out.join("metrics.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    let last = rows.last().unwrap();
+    let pressure: f64 = last[col("pressure")].parse().unwrap();
+    assert!(pressure > 0.0, "{last:?}");
+    // The same number from the files the run wrote, read back by the analyser.
+    let run = out.join("runs").join(&last[col("run")]);
+    let a = crate::granpack_cli()
+        .arg("analyse")
+        .arg(run.join("phi_0.7.dump"))
+        .arg("--contacts")
+        .arg(run.join("phi_0.7.contacts.dump"))
+        .args(["--json", "-q"])
+        .output()
+        .unwrap();
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    assert_eq!(v["frames"][0]["load"]["pressure"].as_f64(), Some(pressure));
+    for chart in ["pressure", "q_over_p"] {
+        let file = out.join("charts").join(format!("{chart}_hertz.svg"));
+        assert!(file.is_file(), "no {}", file.display());
+    }
+    // LAMMPS' deck writes no contact file: refused before the first run.
+    let mut cmd = crate::granpack_cli();
+    cmd.args([
+        "run",
+        "--engine",
+        "lammps",
+        "--set",
+        "output.contacts=true",
+        "--out",
+    ]);
+    let o = cmd.arg(dir.path().join("lammps")).output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("output.contacts"), "{err}");
+    assert!(!dir.path().join("lammps").join("runs").exists());
+}

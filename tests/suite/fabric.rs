@@ -204,6 +204,49 @@ fn a_lattice_under_uniaxial_load_has_the_exact_stress_tensors_and_distribution()
         (density[7] - 2.0 / 3.0 / 0.1).abs() < 1e-9 && (density[15] - 1.0 / 3.0 / 0.1).abs() < 1e-9,
         "{density:?}"
     );
+    assert!((get(&p["tail_share"]) - 1.0 / 3.0).abs() < 1e-15, "{p}");
+    // With --out: the same bins in force_distribution.csv, the tail's fit over each bin above
+    // the mean (1/3)(e^(−2(lo − 1)) − e^(−2(hi − 1)))/0.1, and its log-linear chart.
+    let out = dir.path().join("out");
+    let o = crate::granpack_cli()
+        .arg("analyse")
+        .arg(&atoms)
+        .arg("--contacts")
+        .arg(&pairs)
+        .args(["--contact-columns", COLUMNS, "-q", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("force_distribution.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 16, "{csv}");
+    assert_eq!(&rows[7][..3], ["0", "0.7", "0.8"]);
+    assert!((rows[7][3].parse::<f64>().unwrap() - 2.0 / 3.0 / 0.1).abs() < 1e-9);
+    assert_eq!(rows[7][4], "", "no fit below the mean");
+    let fit = |lo: f64| (1.0 / 3.0) * ((-2.0 * (lo - 1.0)).exp() - (-2.0 * (lo - 0.9)).exp()) / 0.1;
+    for (k, row) in rows.iter().enumerate().skip(10) {
+        let got: f64 = row[4].parse().unwrap();
+        assert!((got - fit(k as f64 / 10.0)).abs() < 1e-12, "{row:?}");
+    }
+    let svg = std::fs::read_to_string(out.join("force_distribution.svg")).unwrap();
+    assert!(svg.contains("log₁₀ P(f/⟨f⟩)"), "no log-linear axis");
+    // The lattice's normals: 2/3 horizontal (the first of 18 equal solid angles, 12 times the
+    // isotropic density), 1/3 vertical (the last, 6 times); the rose draws them.
+    let csv = std::fs::read_to_string(out.join("contact_orientation.csv")).unwrap();
+    let density: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap().parse().unwrap())
+        .collect();
+    let mut want = vec![0.0; 18];
+    (want[0], want[17]) = (12.0, 6.0);
+    assert_eq!(density, want);
+    assert!(out.join("contact_rose.svg").is_file() && out.join("contact_rose.png").is_file());
 }
 
 #[test]
@@ -251,5 +294,57 @@ fn contact_files_pair_with_atom_frames_by_timestep_and_name_what_is_missing() {
     assert!(
         !o.status.success() && err.contains("pairs.bad:11: column 2: expected a finite number"),
         "{err}"
+    );
+}
+
+#[test]
+fn with_voronoi_cells_a_particles_stress_is_over_its_cell_and_adds_up_to_the_packings() {
+    // The loaded lattice's every sphere carries r Σ n⊗f = diag(1, 1, 2) (two contacts per axis,
+    // r = ½, forces 1, 1, 2): over its unit cube cell σ_p = diag(1, 1, 2), the packing's own
+    // stress, so σ₁ = 2; over its sphere (π/6) σ₁ = 12/π.
+    let dir = tempfile::tempdir().unwrap();
+    let (atoms, text) = loaded_lattice(dir.path(), 100);
+    let pairs = dir.path().join("pairs.dump");
+    std::fs::write(&pairs, text).unwrap();
+    let sigma1 = |voronoi: bool| {
+        let out = dir.path().join(format!("out_{voronoi}"));
+        let mut cmd = crate::granpack_cli();
+        cmd.arg("analyse").arg(&atoms).arg("--contacts").arg(&pairs);
+        cmd.args(["--contact-columns", COLUMNS, "-q", "--out"])
+            .arg(&out);
+        if voronoi {
+            cmd.arg("--voronoi");
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut r = csv::Reader::from_path(out.join("particles.csv")).unwrap();
+        let k = r
+            .headers()
+            .unwrap()
+            .iter()
+            .position(|h| h == "sigma1")
+            .unwrap();
+        let values: Vec<f64> = r
+            .records()
+            .map(|row| row.unwrap()[k].parse().unwrap())
+            .collect();
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let over = summary["frames"][0]["load"]["particle_volume"].clone();
+        (values, over)
+    };
+    let (cells, over) = sigma1(true);
+    assert_eq!(over, "radical Voronoi cell");
+    assert!(
+        cells.len() == 64 && cells.iter().all(|s| (s - 2.0).abs() < 1e-12),
+        "{cells:?}"
+    );
+    let (spheres, over) = sigma1(false);
+    assert_eq!(over, "sphere");
+    let want = 12.0 / std::f64::consts::PI;
+    assert!(
+        spheres.iter().all(|s| (s - want).abs() < 1e-12),
+        "{spheres:?}"
     );
 }

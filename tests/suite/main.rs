@@ -19,6 +19,7 @@ mod input_defects;
 mod jamming;
 mod lattices;
 mod layers;
+mod own_contacts;
 mod polydisperse;
 mod pour;
 mod reader;

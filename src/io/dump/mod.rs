@@ -568,6 +568,8 @@ impl DumpReader {
                     )
                 })? as usize;
                 natoms = Some((n, self.line_no));
+            } else if item == "NUMBER OF ENTRIES" {
+                return Err(self.error(lno, format!("a contact file (LAMMPS dump local: 'ITEM: NUMBER OF ENTRIES'), not an atom dump: give it with {} beside the atom dump of its timestep", crate::setting::Setting::Contacts)));
             } else if let Some(rest) = item.strip_prefix("BOX BOUNDS") {
                 simbox = Some(self.read_box(rest.trim(), lno)?);
             } else if let Some(rest) = item.strip_prefix("ATOMS") {

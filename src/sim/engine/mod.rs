@@ -43,7 +43,7 @@ use std::time::{Duration, Instant};
 
 pub use crate::sim::kernel::Identical;
 use pouring::PourWorld;
-pub use report::StateById;
+pub use report::{PairContact, StateById};
 
 /// A simulation of spheres under the compiled kernel `K` (see the module doc).
 pub struct Simulation<K: Kernel> {
@@ -171,6 +171,7 @@ impl<K: Kernel> Simulation<K> {
             scratch3: Vec::new(),
             pour: None,
         };
+        sim.state.records_pair_forces = scene.output.contacts;
         sim.set_sizes();
         sim.rebuild();
         sim.compute_forces();

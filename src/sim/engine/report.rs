@@ -19,7 +19,57 @@ pub type StateById = (
     Vec<f64>,
 );
 
+/// One touching pair of the last force evaluation: its ids (the smaller first), the force on
+/// the first by the second and that force's normal part, N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairContact {
+    pub ids: [u32; 2],
+    pub force_n: [f64; 3],
+    pub normal_force_n: [f64; 3],
+}
+
 impl<K: Kernel> Simulation<K> {
+    /// The touching pairs of the last force evaluation in id order, `None` unless the run
+    /// records its pair forces (`output.contacts`). With a tangential law the normal part is
+    /// the force projected on the unit vector between the centres, as the evaluation saw them.
+    pub fn contacts_by_id(&self) -> Option<Vec<PairContact>> {
+        let s = &self.state;
+        if !s.records_pair_forces {
+            return None;
+        }
+        let list = &self.list;
+        let touching = s
+            .pair_forces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| !f[0].is_nan());
+        let mut contacts: Vec<PairContact> = touching
+            .map(|(k, &force)| {
+                let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
+                let shift = &list.shift_table[list.shifts[k] as usize];
+                let d = [0, 1, 2].map(|c| (s.positions[i][c] - s.positions[j][c]) - shift[c]);
+                let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let n = d.map(|x| if length > 0.0 { x / length } else { 0.0 });
+                let along = force[0] * n[0] + force[1] * n[1] + force[2] * n[2];
+                // Without a tangential law the force is normal by construction: exactly so.
+                let normal = if K::ROTATES {
+                    n.map(|x| along * x)
+                } else {
+                    force
+                };
+                let (a, b) = (s.ids[i], s.ids[j]);
+                let (ids, sign) = if a < b { ([a, b], 1.0) } else { ([b, a], -1.0) };
+                PairContact {
+                    ids,
+                    force_n: force.map(|x| sign * x),
+                    normal_force_n: normal.map(|x| sign * x),
+                }
+            })
+            .collect();
+        contacts.sort_unstable_by_key(|c| c.ids);
+        Some(contacts)
+    }
+
     /// v(t) and ω(t) from the stored half-step values (velocity Verlet's second half kicks,
     /// v(t) = v(t − dt/2) + F(t)·dt/(2m)).
     pub fn velocities_full_step(&self) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
@@ -162,11 +212,25 @@ impl<K: Kernel> Simulation<K> {
         diagnostics
     }
 
+    /// The storage rows in id order.
+    fn rows_by_id(&self) -> Vec<usize> {
+        let ids = &self.state.ids;
+        let mut order: Vec<usize> = (0..ids.len()).collect();
+        order.sort_unstable_by_key(|&i| ids[i]);
+        order
+    }
+
+    /// The net force of the last evaluation on each sphere (pairs, walls and gravity), N, in
+    /// id order.
+    pub fn forces_by_id(&self) -> Vec<[f64; 3]> {
+        let f = &self.state.forces;
+        self.rows_by_id().into_iter().map(|i| f[i]).collect()
+    }
+
     /// Ids, snapshot positions, velocities, angular velocities and radii, sorted by id.
     pub fn state_by_id(&self) -> StateById {
         let s = &self.state;
-        let mut order: Vec<usize> = (0..s.len()).collect();
-        order.sort_unstable_by_key(|&i| s.ids[i]);
+        let order = self.rows_by_id();
         let (v, w) = self.velocities_full_step();
         (
             order.iter().map(|&i| s.ids[i]).collect(),

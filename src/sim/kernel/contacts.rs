@@ -179,18 +179,19 @@ impl PairBatch {
 
 /// The forces and torques of the listed pairs `range` added to `forces` and `torques`, whose
 /// first row is particle `offset` (every particle of the segment's pairs lies in it), in pair
-/// order; `shear` holds the range's tangential histories.
+/// order; `shear` holds the range's tangential histories, and `record` its pair-force slots
+/// (empty when the run does not record them).
 pub(super) fn segment<N: NormalLaw, C: Cohesion, T: Tangential>(
     b: &Bodies,
     list: &VerletList,
     law: &Law<N, C, T>,
     range: std::ops::Range<usize>,
     rows: (&mut [[f64; 3]], &mut [[f64; 3]], usize),
-    shear: &mut [[f64; 3]],
+    slots: (&mut [[f64; 3]], &mut [[f64; 3]]),
     batch: &mut PairBatch,
 ) -> Tally {
     let build = crate::simd::Kernel::best();
-    segment_with(build, b, list, law, range, rows, shear, batch)
+    segment_with(build, b, list, law, range, rows, slots, batch)
 }
 
 /// [`segment`] with the pair arithmetic of `build`.
@@ -202,7 +203,7 @@ fn segment_with<N: NormalLaw, C: Cohesion, T: Tangential>(
     law: &Law<N, C, T>,
     range: std::ops::Range<usize>,
     (forces, torques, offset): (&mut [[f64; 3]], &mut [[f64; 3]], usize),
-    shear: &mut [[f64; 3]],
+    (shear, mut record): (&mut [[f64; 3]], &mut [[f64; 3]]),
     batch: &mut PairBatch,
 ) -> Tally {
     debug_assert_eq!(shear.len(), range.len());
@@ -216,6 +217,13 @@ fn segment_with<N: NormalLaw, C: Cohesion, T: Tangential>(
         evaluate(build, law, batch);
         let rows = (&mut *forces, &mut *torques, offset);
         scatter::<T>(list, batch, rows, (chunk, start), &mut tally);
+        let (slots, rest) = super::record_split(record, chunk.len());
+        if !slots.is_empty() {
+            for t in 0..batch.len {
+                slots[batch.pair[t] as usize - start] = [0, 1, 2].map(|c| batch.force[c][t]);
+            }
+        }
+        record = rest;
         start = pairs.end;
     }
     tally
@@ -430,16 +438,19 @@ mod tests {
         (rows, radii, masses, list)
     }
 
-    /// The forces, torques, histories and tally of every listed pair one at a time: the loop
-    /// the batches replaced, written out as the specification.
+    /// The forces, torques, histories, tally and pair forces (NaN where a pair does not touch)
+    /// of every listed pair one at a time: the loop the batches replaced, written out as the
+    /// specification.
+    #[allow(clippy::type_complexity)]
     fn one_at_a_time<N: NormalLaw, C: Cohesion, T: Tangential>(
         b: &Bodies,
         list: &VerletList,
         law: &Law<N, C, T>,
         shear: &mut [[f64; 3]],
-    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Tally) {
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Tally, Vec<[f64; 3]>) {
         let n = b.positions.len();
         let (mut f, mut tq, mut tally) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], Tally::default());
+        let mut pair_forces = vec![[f64::NAN; 3]; list.pairs()];
         let (normal, cohesion, _) = law.policies;
         for k in 0..list.pairs() {
             let (i, j) = (list.owners[k] as usize, list.partners[k] as usize);
@@ -471,6 +482,7 @@ mod tests {
                 attraction,
                 &mut shear[k],
             );
+            pair_forces[k] = p.force;
             tally.contacts += 1;
             tally.worst = tally.worst.max(delta / ri.min(rj));
             if p.slid {
@@ -484,7 +496,7 @@ mod tests {
                 tq[j][c] -= p.lever_j * p.tor[c];
             }
         }
-        (f, tq, tally)
+        (f, tq, tally, pair_forces)
     }
 
     /// Every build of the batched stage gives the bits of one pair at a time, over several
@@ -508,7 +520,7 @@ mod tests {
         let scale = |k: usize| 10f64.powi(-((k % 7) as i32));
         let history = |k: usize| [0, 1, 2].map(|c| scale(k) * ((k * 3 + c) as f64).sin());
         let mut want_shear: Vec<_> = (0..list.pairs()).map(history).collect();
-        let (want_f, want_t, want) = one_at_a_time(&b, &list, &law, &mut want_shear);
+        let (want_f, want_t, want, want_pairs) = one_at_a_time(&b, &list, &law, &mut want_shear);
         assert!(
             list.pairs() > 3 * CHUNK && want.contacts > 100,
             "{}",
@@ -528,8 +540,12 @@ mod tests {
             let mut batch = PairBatch::new();
             let rows = (&mut f[..], &mut t[..], 0);
             let range = 0..list.pairs();
-            let got = segment_with(build, &b, &list, &law, range, rows, &mut shear, &mut batch);
+            let mut pairs = vec![[f64::NAN; 3]; list.pairs()];
+            let slots = (&mut shear[..], &mut pairs[..]);
+            let got = segment_with(build, &b, &list, &law, range, rows, slots, &mut batch);
             assert_eq!(f, want_f, "{build:?}");
+            let bits = |p: &[[f64; 3]]| p.iter().map(|f| f.map(f64::to_bits)).collect::<Vec<_>>();
+            assert_eq!(bits(&pairs), bits(&want_pairs), "{build:?}");
             assert_eq!(t, want_t, "{build:?}");
             assert_eq!((got.contacts, got.sliding), (want.contacts, want.sliding));
             assert_eq!(got.worst.to_bits(), want.worst.to_bits());

@@ -6,7 +6,7 @@
 //! that touch are compacted without a branch, then [`ContactLaw::batch_forces`] evaluates them
 //! as plain arrays. This is the kernel whose bytes the golden files hold.
 
-use super::{zeroed, Kernel, PairSums, Tally};
+use super::{record_split, zeroed, Kernel, PairSums, Tally};
 use crate::sim::contact::{
     hertz_time_s, rayleigh_time_s, Cohesion, ContactBatch, ContactLaw, Damping,
 };
@@ -127,21 +127,31 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
         _dt_s: f64,
         two_threads: bool,
     ) -> Tally {
+        super::pair_force_slots(state, list.pairs());
         let law = &self.law;
         let (x, v) = (&state.positions, &state.velocities);
         let [first, second, across] = list.segments.clone();
         let (lo, hi) = state.forces.split_at_mut(list.split);
+        let (r_first, r_rest) = record_split(&mut state.pair_forces, second.start);
+        let (r_second, r_across) = record_split(r_rest, second.len());
         let [b0, b1] = &mut self.batches;
         let split = list.split;
         let b = &mut *b0;
-        let lo = move || contact_segment(law, list, first, x, v, zeroed(lo), 0, b);
-        let hi = move || contact_segment(law, list, second, x, v, zeroed(hi), split, b1);
+        let lo = move || {
+            let rows = (zeroed(lo), 0);
+            contact_segment(law, list, first, (x, v), rows, r_first, b)
+        };
+        let hi = move || {
+            let rows = (zeroed(hi), split);
+            contact_segment(law, list, second, (x, v), rows, r_second, b1)
+        };
         let (a, b) = if two_threads {
             crate::team::join(lo, hi)
         } else {
             (lo(), hi())
         };
-        let c = contact_segment(law, list, across, x, v, &mut state.forces, 0, b0);
+        let rows = (&mut state.forces[..], 0);
+        let c = contact_segment(law, list, across, (x, v), rows, r_across, b0);
         let max_overlap = a.1.max(b.1).max(c.1);
         Tally {
             contacts: a.0 + b.0 + c.0,
@@ -213,17 +223,19 @@ impl<D: Damping, C: Cohesion> Kernel for Identical<D, C> {
 
 /// The forces of the touching pairs in `range`, added to `f` (which holds particles from
 /// `offset` on), in pair order. Returns the touching pairs and the largest overlap, m.
-#[allow(clippy::too_many_arguments)]
+/// The forces of the listed pairs `range` added to `f` (whose first row is particle
+/// `offset`), and copied to `record` (the range's slots) when the run records them. Returns
+/// the touching pairs and the largest overlap, m.
 fn contact_segment<D: Damping, C: Cohesion>(
     law: &ContactLaw<D, C>,
     list: &VerletList,
     range: std::ops::Range<usize>,
-    x: &[[f64; 3]],
-    v: &[[f64; 3]],
-    f: &mut [[f64; 3]],
-    offset: usize,
+    (x, v): (&[[f64; 3]], &[[f64; 3]]),
+    (f, offset): (&mut [[f64; 3]], usize),
+    record: &mut [[f64; 3]],
     batch: &mut ContactBatch,
 ) -> (u64, f64) {
+    let start = range.start;
     collect_touching::<D>(list, range, x, v, law.contact_distance_m(), batch);
     law.batch_forces(batch);
     let n = batch.len;
@@ -237,6 +249,11 @@ fn contact_segment<D: Damping, C: Cohesion>(
         for c in 0..3 {
             f[i][c] += force[c];
             f[j][c] -= force[c];
+        }
+    }
+    if !record.is_empty() {
+        for (t, &k) in batch.pair[..n].iter().enumerate() {
+            record[k as usize - start] = [f0[t], f1[t], f2[t]];
         }
     }
     (n as u64, max_overlap)

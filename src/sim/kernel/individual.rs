@@ -11,7 +11,7 @@
 //! so a frictionless polydisperse scene carries no tangential instruction.
 
 use super::contacts::{contact_force, segment, Bodies, Law, PairBatch, Touch};
-use super::{zeroed, Kernel, PairSums, Tally};
+use super::{record_split, zeroed, Kernel, PairSums, Tally};
 use crate::sim::contact::{rayleigh_time_s, Cohesion, Tangential};
 use crate::sim::normal::NormalLaw;
 use crate::sim::pour::Wall;
@@ -154,26 +154,45 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             // The frictionless law keeps no history; a slot per pair keeps the loop one shape.
             state.shear.resize(list.pairs(), [0.0; 3]);
         }
+        super::pair_force_slots(state, list.pairs());
         let law = self.law(dt_s);
-        let (bodies, forces, torques, shear) = split(state);
+        let (bodies, forces, torques, shear, record) = split(state);
         let [first, second, across] = list.segments.clone();
         let (f_lo, f_hi) = forces.split_at_mut(list.split);
         let (t_lo, t_hi) = torques.split_at_mut(list.split);
         let (s_first, rest) = shear.split_at_mut(second.start);
         let (s_second, s_across) = rest.split_at_mut(second.len());
+        let (r_first, rest) = record_split(record, second.start);
+        let (r_second, r_across) = record_split(rest, second.len());
         let (b, l) = (&bodies, &law);
         let [batch_lo, batch_hi] = &mut self.batches;
         // Each half zeroes its rows on the thread that sums into them.
         let mut lo = || {
             let rows = zeroed_rows::<T>(f_lo, t_lo);
             let rows = (rows.0, rows.1, 0);
-            segment(b, list, l, first.clone(), rows, s_first, batch_lo)
+            segment(
+                b,
+                list,
+                l,
+                first.clone(),
+                rows,
+                (s_first, r_first),
+                batch_lo,
+            )
         };
         let split = list.split;
         let mut hi = || {
             let rows = zeroed_rows::<T>(f_hi, t_hi);
             let rows = (rows.0, rows.1, split);
-            segment(b, list, l, second.clone(), rows, s_second, batch_hi)
+            segment(
+                b,
+                list,
+                l,
+                second.clone(),
+                rows,
+                (s_second, r_second),
+                batch_hi,
+            )
         };
         let (a, b) = if two_threads {
             crate::team::join(lo, hi)
@@ -181,7 +200,8 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
             (lo(), hi())
         };
         let whole = (&mut forces[..], &mut torques[..], 0);
-        let c = segment(&bodies, list, &law, across, whole, s_across, batch_lo);
+        let slots = (s_across, r_across);
+        let c = segment(&bodies, list, &law, across, whole, slots, batch_lo);
         a.and(b).and(c)
     }
 
@@ -195,7 +215,7 @@ impl<N: NormalLaw, C: Cohesion, T: Tangential> Kernel for Individual<N, C, T> {
         parallel: bool,
     ) -> Tally {
         let law = self.law(dt_s);
-        let (bodies, forces, torques, _) = split(state);
+        let (bodies, forces, torques, _, _) = split(state);
         let world = (walls, gravity_m_s2, wall_shear);
         walls_and_gravity(&bodies, &law, world, forces, torques, parallel)
     }
@@ -355,10 +375,14 @@ impl<'a> Rows<'a> {
 /// The state split into what a force evaluation reads and what it writes (forces, torques,
 /// the pairs' tangential histories).
 #[allow(clippy::type_complexity)]
+/// The state as a force evaluation sees it: the bodies it reads, and the forces, torques,
+/// tangential histories and pair-force records it writes.
+#[allow(clippy::type_complexity)]
 fn split(
     state: &mut State,
 ) -> (
     Bodies<'_>,
+    &mut [[f64; 3]],
     &mut [[f64; 3]],
     &mut [[f64; 3]],
     &mut [[f64; 3]],
@@ -372,6 +396,7 @@ fn split(
         forces,
         torques,
         shear,
+        pair_forces,
         ..
     } = state;
     let bodies = Bodies {
@@ -381,7 +406,7 @@ fn split(
         radii,
         masses,
     };
-    (bodies, forces, torques, shear)
+    (bodies, forces, torques, shear, pair_forces)
 }
 
 /// Spheres per block of the wall stage: a fixed size, so that the blocks, and the order in

@@ -165,6 +165,25 @@ impl PairSums {
     }
 }
 
+/// `state.pair_forces` made ready for an evaluation of `pairs` listed pairs: NaN (no touch)
+/// in every slot when the run records them, else empty, so that the kernels' copy loops run
+/// over nothing.
+fn pair_force_slots(state: &mut State, pairs: usize) {
+    state.pair_forces.clear();
+    if state.records_pair_forces {
+        state.pair_forces.resize(pairs, [f64::NAN; 3]);
+    }
+}
+
+/// `slots` cut at `mid`, or two empty halves when the run does not record its pair forces.
+fn record_split(slots: &mut [[f64; 3]], mid: usize) -> (&mut [[f64; 3]], &mut [[f64; 3]]) {
+    if slots.is_empty() {
+        (&mut [], &mut [])
+    } else {
+        slots.split_at_mut(mid)
+    }
+}
+
 /// `rows` set to zero, on the thread that then sums into them (so that their cache lines are
 /// that core's when the sums come).
 fn zeroed(rows: &mut [[f64; 3]]) -> &mut [[f64; 3]] {
