@@ -14,7 +14,7 @@
 //! out and counted.
 
 use super::wigner::w_coefficients;
-use super::ylm::{index, Lanes, YlmTable, LANES};
+use super::ylm::{index, Lanes, YlmTable, ALL_DEGREES, LANES};
 use crate::neighbours::{NeighbourList, Neighbours};
 use crate::simd::Kernel;
 use num_complex::Complex64;
@@ -137,6 +137,8 @@ struct Accumulate<'a> {
     ranks: Option<&'a [usize]>,
     /// Per bond of `list`, its weight (all 1 without).
     weights: Option<&'a [f64]>,
+    /// The degrees `ls` as a bit mask, for [`YlmTable::eval_lanes`].
+    degrees: u64,
 }
 
 impl Accumulate<'_> {
@@ -357,7 +359,7 @@ fn frame_totals(
     (bonds, total_weight, global)
 }
 
-/// Up to four bonds waiting for their Y_lm: unit vector, row of the particle, row of the
+/// Up to four bonds waiting for their Y_lm: offset (made a unit vector at the flush), row of the particle, row of the
 /// partner when it is in the same block (`usize::MAX` when not), and the evaluation scratch.
 struct BondQueue {
     ux: Lanes,
@@ -387,7 +389,7 @@ impl BondQueue {
         }
     }
 
-    /// Queues a bond; true when the queue is full.
+    /// Queues a bond by its non-zero offset `u`; true when the queue is full.
     #[inline(always)]
     fn push(&mut self, u: [f64; 3], weight: f64, row_i: usize, row_k: Option<usize>) -> bool {
         let k = self.len;
@@ -422,14 +424,15 @@ impl Accumulate<'_> {
                 }
                 let xq = nb.points()[q as usize];
                 let d = [xq[0] - xp[0], xq[1] - xp[1], xq[2] - xp[2]];
-                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                if r == 0.0 {
+                // |d| = 0 exactly when |d|² = 0 (the square root of a non-negative number is
+                // 0 only at 0); the length and the unit vector are computed four bonds at a
+                // time when the queue is flushed.
+                if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] == 0.0 {
                     continue;
                 }
                 let row_k = both.then(|| (k - b0) * stride);
                 let w = self.weights.map_or(1.0, |w| w[first_bond + b]);
-                let u = [d[0] / r, d[1] / r, d[2] / r];
-                if queue.push(u, w, (i - b0) * stride, row_k) {
+                if queue.push(d, w, (i - b0) * stride, row_k) {
                     self.flush(&mut queue, rows);
                 }
                 cnt[i - b0] += 1;
@@ -454,19 +457,30 @@ impl Accumulate<'_> {
         for k in q.len..LANES {
             (q.ux[k], q.uy[k], q.uz[k]) = (0.0, 0.0, 1.0);
         }
+        // The queued offsets made unit vectors, lane by lane as one bond at a time would
+        // (square root and division are correctly rounded, in a vector as in a scalar).
+        for k in 0..LANES {
+            let r = (q.ux[k] * q.ux[k] + q.uy[k] * q.uy[k] + q.uz[k] * q.uz[k]).sqrt();
+            (q.ux[k], q.uy[k], q.uz[k]) = (q.ux[k] / r, q.uy[k] / r, q.uz[k] / r);
+        }
         self.table
-            .eval_lanes(&q.ux, &q.uy, &q.uz, &mut q.re, &mut q.im);
+            .eval_lanes(self.degrees, &q.ux, &q.uy, &q.uz, &mut q.re, &mut q.im);
+        // Multiplying by a weight of 1 and by a sign of ±1 is exact, so unweighted bonds skip
+        // the one and the sign is a negation: the same bits as the general form.
+        let weighted = self.weights.is_some();
         for lane in 0..q.len {
             let w = q.weight[lane];
+            let row_k = q.row_k[lane];
             for (li, &l) in self.ls.iter().enumerate() {
-                let sign = if l % 2 == 0 { 1.0 } else { -1.0 };
+                let odd = l % 2 == 1;
                 let oi = q.row_i[lane] + self.offs[li];
                 for m in 0..=l {
                     let t = index(l, m);
-                    let v = Complex64::new(q.re[t][lane], q.im[t][lane]) * w;
+                    let y = Complex64::new(q.re[t][lane], q.im[t][lane]);
+                    let v = if weighted { y * w } else { y };
                     rows[oi + m] += v;
-                    if q.row_k[lane] != usize::MAX {
-                        rows[q.row_k[lane] + self.offs[li] + m] += v * sign;
+                    if row_k != usize::MAX {
+                        rows[row_k + self.offs[li] + m] += if odd { -v } else { v };
                     }
                 }
             }
@@ -621,6 +635,9 @@ impl Steinhardt {
             weights,
             symmetric: ranks.is_none() && settings.rule.symmetric(),
             ranks,
+            degrees: settings.ls.iter().fold(0, |mask, &l| {
+                mask | 1u64.checked_shl(l as u32).unwrap_or(ALL_DEGREES)
+            }),
         };
         let (qlm, counts, weight_sums, partial_sums) = acc.block_sums(n, mask);
         let all_bonds: usize = counts.iter().map(|&c| c as usize).sum();

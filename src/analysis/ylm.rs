@@ -98,6 +98,9 @@ impl YlmTable {
     }
 }
 
+/// Every degree, for [`YlmTable::eval_lanes`].
+pub const ALL_DEGREES: u64 = u64::MAX;
+
 /// Bonds evaluated together by [`YlmTable::eval_lanes`].
 pub const LANES: usize = 4;
 pub type Lanes = [f64; LANES];
@@ -109,8 +112,21 @@ impl YlmTable {
     /// Each lane performs exactly the operations of `eval_unit` in the same order, so the
     /// values are bit-identical to it; the lanes are plain arrays so that the compiler maps
     /// them onto one SIMD register (AVX2 when the caller enables it).
+    ///
+    /// Only the degrees l whose bit is set in `degrees` are written (the recurrence runs
+    /// through every l up to l_max; q4 and q6 need 12 of its 28 terms): the others keep what
+    /// they held. [`ALL_DEGREES`] writes every term.
     #[inline(always)]
-    pub fn eval_lanes(&self, x: &Lanes, y: &Lanes, z: &Lanes, re: &mut [Lanes], im: &mut [Lanes]) {
+    pub fn eval_lanes(
+        &self,
+        degrees: u64,
+        x: &Lanes,
+        y: &Lanes,
+        z: &Lanes,
+        re: &mut [Lanes],
+        im: &mut [Lanes],
+    ) {
+        let wanted = |l: usize| l >= 64 || degrees >> l & 1 == 1;
         let mut pmm = [(0.25 / PI).sqrt(); LANES];
         let mut em_re = [1.0; LANES];
         let mut em_im = [0.0; LANES];
@@ -126,9 +142,11 @@ impl YlmTable {
                 }
             }
             let d = index(m, m);
-            for k in 0..LANES {
-                re[d][k] = em_re[k] * pmm[k];
-                im[d][k] = em_im[k] * pmm[k];
+            if wanted(m) {
+                for k in 0..LANES {
+                    re[d][k] = em_re[k] * pmm[k];
+                    im[d][k] = em_im[k] * pmm[k];
+                }
             }
             if m == self.l_max {
                 break;
@@ -139,8 +157,12 @@ impl YlmTable {
             let o = index(m + 1, m);
             for k in 0..LANES {
                 p[k] = z[k] * first * pmm[k];
-                re[o][k] = em_re[k] * p[k];
-                im[o][k] = em_im[k] * p[k];
+            }
+            if wanted(m + 1) {
+                for k in 0..LANES {
+                    re[o][k] = em_re[k] * p[k];
+                    im[o][k] = em_im[k] * p[k];
+                }
             }
             for l in m + 2..=self.l_max {
                 let i = index(l, m);
@@ -149,8 +171,12 @@ impl YlmTable {
                     let next = a * (z[k] * p[k] - p_prev[k] * inv);
                     p_prev[k] = p[k];
                     p[k] = next;
-                    re[i][k] = em_re[k] * p[k];
-                    im[i][k] = em_im[k] * p[k];
+                }
+                if wanted(l) {
+                    for k in 0..LANES {
+                        re[i][k] = em_re[k] * p[k];
+                        im[i][k] = em_im[k] * p[k];
+                    }
                 }
             }
         }
@@ -247,7 +273,7 @@ mod tests {
         let mut im = vec![[0.0; LANES]; out.len()];
         for w in dirs.windows(LANES) {
             let lane = |a: usize| [0, 1, 2, 3].map(|k| w[k][a]);
-            table.eval_lanes(&lane(0), &lane(1), &lane(2), &mut re, &mut im);
+            table.eval_lanes(ALL_DEGREES, &lane(0), &lane(1), &lane(2), &mut re, &mut im);
             for (k, u) in w.iter().enumerate() {
                 table.eval_unit(*u, &mut out);
                 for (i, v) in out.iter().enumerate() {

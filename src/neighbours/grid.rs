@@ -480,7 +480,7 @@ pub fn pair_sweep_in(
         .into_par_iter()
         .fold(
             || State {
-                hist: vec![0u64; bins + DUMP_SLOTS],
+                hist: histogram(bins),
                 pairs: Vec::new(),
                 scratch: Candidates::default(),
                 tally: RoundingTally::default(),
@@ -542,13 +542,7 @@ pub fn pair_sweep_in(
         )
         .map(|st| (st.hist, st.pairs, st.tally))
         .reduce(
-            || {
-                (
-                    vec![0u64; bins + DUMP_SLOTS],
-                    Vec::new(),
-                    RoundingTally::default(),
-                )
-            },
+            || (histogram(bins), Vec::new(), RoundingTally::default()),
             |(mut h, mut p, t), (h2, p2, t2)| {
                 for (a, b) in h.iter_mut().zip(h2) {
                     *a += b;
@@ -557,11 +551,8 @@ pub fn pair_sweep_in(
                 (h, p, t.plus(t2))
             },
         );
-    let mut hist = hist;
-    // The dump slots of an f32 sweep go.
-    hist.truncate(bins);
     Swept {
-        hist,
+        hist: folded(hist, bins),
         pairs: in_point_order(pairs, &grid.order),
         rounding: tally,
     }
@@ -708,7 +699,7 @@ pub fn centre_sweep(
         .into_par_iter()
         .fold(
             || State {
-                hists: vec![vec![0u64; bins + DUMP_SLOTS]; groups],
+                hists: vec![histogram(bins); groups],
                 pairs: Vec::new(),
                 cand: Candidates::default(),
                 tally: RoundingTally::default(),
@@ -791,7 +782,7 @@ pub fn centre_sweep(
         .reduce(
             || {
                 (
-                    vec![vec![0u64; bins + DUMP_SLOTS]; groups],
+                    vec![histogram(bins); groups],
                     Vec::new(),
                     RoundingTally::default(),
                 )
@@ -806,8 +797,7 @@ pub fn centre_sweep(
                 (a, p, t.plus(t2))
             },
         );
-    let mut hists = hists;
-    hists.iter_mut().for_each(|h| h.truncate(bins));
+    let hists = hists.into_iter().map(|h| folded(h, bins)).collect();
     (hists, in_point_order(pairs, &grid.order), tally)
 }
 
@@ -1013,6 +1003,25 @@ const fn left_pack_table() -> [[u32; 8]; 256] {
 
 /// Throw-away histogram slots past the bins of an f32 sweep (a power of two).
 const DUMP_SLOTS: usize = 8;
+
+/// Copies of a sweep's histogram, each `bins + DUMP_SLOTS` long. The AVX2 f64 kernel adds
+/// pair `t` of a block to copy `t % HIST_COPIES`: two pairs in a row that fall in one bin then
+/// do not wait on each other's store (that wait was the kernel's largest cost); the other
+/// kernels use copy 0. Counts are integers, so folding the copies is exact.
+const HIST_COPIES: usize = 4;
+
+/// A zeroed sweep histogram: [`HIST_COPIES`] copies of `bins` bins and the dump slots.
+fn histogram(bins: usize) -> Vec<u64> {
+    vec![0; HIST_COPIES * (bins + DUMP_SLOTS)]
+}
+
+/// The `bins` counts of a [`histogram`]: its copies summed, the dump slots dropped.
+fn folded(hist: Vec<u64>, bins: usize) -> Vec<u64> {
+    let stride = bins + DUMP_SLOTS;
+    (0..bins)
+        .map(|k| (0..HIST_COPIES).map(|c| hist[c * stride + k]).sum())
+        .collect()
+}
 
 /// The constants of an f32 sweep (see [`Precision`]).
 #[derive(Clone, Copy)]
@@ -1487,10 +1496,143 @@ impl Sweep {
         }
     }
 
+    /// [`Sweep::run_body`] with AVX2 intrinsics: four distances per vector, the in-range ones
+    /// left-packed by [`LEFT_PACK`] (the scalar body's compaction is a serial count, one
+    /// candidate per step, and took about 40 % of the sweep), their square roots and bins
+    /// computed four at a time. The operations per distance are those of `run_body` (no fused
+    /// multiply-add; clamping by max then min, equal to `clamp` for the non-NaN values a finite
+    /// frame gives; truncation to an integer), so the bins are the same; short pairs are taken
+    /// in candidate order, as there.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn run_avx2(&self, job: Job) {
-        self.run_body(job)
+        use std::arch::x86_64::*;
+        use std::mem::MaybeUninit;
+        let Job {
+            hist,
+            pairs,
+            a,
+            cand,
+            from,
+            ..
+        } = job;
+        const BLOCK: usize = 128;
+        let collect = self.collects();
+        let to = cand.xs.len();
+        let (xa, ya, za) = (
+            _mm256_set1_pd(a.x[0]),
+            _mm256_set1_pd(a.x[1]),
+            _mm256_set1_pd(a.x[2]),
+        );
+        let (lo2, hi2, cut2) = (
+            _mm256_set1_pd(self.lo2),
+            _mm256_set1_pd(self.hi2),
+            _mm256_set1_pd(self.cut2),
+        );
+        let (r_lo, inv_dr) = (_mm256_set1_pd(self.r_lo), _mm256_set1_pd(self.inv_dr));
+        let (zero, top) = (_mm256_setzero_pd(), _mm256_set1_pd((self.bins - 1) as f64));
+        let iota = _mm256_set_epi64x(3, 2, 1, 0);
+        // Packed squared distances, candidate offsets and bins; 4 spare slots for the last
+        // store. Left uninitialised (zeroing them per point costs more than the pairs of a
+        // sparse cell): only slots below `kept`, all written, are read.
+        let mut kd2 = [const { MaybeUninit::<f64>::uninit() }; BLOCK + 4];
+        let mut kj = [const { MaybeUninit::<i64>::uninit() }; BLOCK + 4];
+        let mut bins = [const { MaybeUninit::<i32>::uninit() }; BLOCK + 4];
+        let mut start = from;
+        while start < to {
+            let len = (to - start).min(BLOCK);
+            let mut kept = 0usize;
+            let mut j = 0usize;
+            while j < len {
+                let at = start + j;
+                let lanes = (len - j).min(4);
+                let valid = _mm256_cmpgt_epi64(_mm256_set1_epi64x(lanes as i64), iota);
+                // SAFETY: only the `lanes` lanes inside the candidates are loaded.
+                let (xb, yb, zb) = unsafe {
+                    (
+                        _mm256_maskload_pd(cand.xs.as_ptr().add(at), valid),
+                        _mm256_maskload_pd(cand.ys.as_ptr().add(at), valid),
+                        _mm256_maskload_pd(cand.zs.as_ptr().add(at), valid),
+                    )
+                };
+                let (dx, dy, dz) = (
+                    _mm256_sub_pd(xb, xa),
+                    _mm256_sub_pd(yb, ya),
+                    _mm256_sub_pd(zb, za),
+                );
+                let d2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                let in_range = _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(d2, hi2),
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(d2, lo2),
+                );
+                let lane_mask = (1usize << lanes) - 1;
+                let m = _mm256_movemask_pd(in_range) as usize & lane_mask;
+                let offsets = _mm256_add_epi64(_mm256_set1_epi64x(j as i64), iota);
+                // SAFETY: LEFT_PACK rows hold eight 32-bit lane indices; each store writes four
+                // slots at `kept` <= BLOCK.
+                unsafe {
+                    let perm = _mm256_loadu_si256(
+                        LEFT_PACK[SPREAD[m] as usize].as_ptr() as *const __m256i
+                    );
+                    _mm256_storeu_pd(
+                        kd2.as_mut_ptr().add(kept) as *mut f64,
+                        _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(
+                            _mm256_castpd_si256(d2),
+                            perm,
+                        )),
+                    );
+                    _mm256_storeu_si256(
+                        kj.as_mut_ptr().add(kept) as *mut __m256i,
+                        _mm256_permutevar8x32_epi32(offsets, perm),
+                    );
+                }
+                kept += m.count_ones() as usize;
+                if collect {
+                    let mut short = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(d2, cut2))
+                        as usize
+                        & lane_mask;
+                    while short != 0 {
+                        let b = at + short.trailing_zeros() as usize;
+                        if a.f | cand.fs[b] != 0 {
+                            pairs.push([a.sorted, cand.sorted[b]]);
+                        }
+                        short &= short - 1;
+                    }
+                }
+                j += 4;
+            }
+            // SAFETY (assume_init and the loads below): slots 0..kept of kd2 and kj were
+            // written by the packing stores, and bins 0..kept are written before they are read.
+            let mut t = 0usize;
+            while t + 4 <= kept {
+                let d2 = unsafe { _mm256_loadu_pd(kd2.as_ptr().add(t) as *const f64) };
+                let x = _mm256_mul_pd(_mm256_sub_pd(_mm256_sqrt_pd(d2), r_lo), inv_dr);
+                let x = _mm256_min_pd(_mm256_max_pd(x, zero), top);
+                unsafe {
+                    _mm_storeu_si128(
+                        bins.as_mut_ptr().add(t) as *mut __m128i,
+                        _mm256_cvttpd_epi32(x),
+                    )
+                };
+                t += 4;
+            }
+            let top_bin = (self.bins - 1) as f64;
+            for slot in t..kept {
+                let d2 = unsafe { kd2[slot].assume_init() };
+                let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, top_bin);
+                bins[slot].write(x as i32);
+            }
+            let stride = self.bins + DUMP_SLOTS;
+            for t in 0..kept {
+                let (bin, j) = unsafe { (bins[t].assume_init(), kj[t].assume_init()) };
+                let w = a.w + cand.ws[start + j as usize];
+                hist[(t % HIST_COPIES) * stride + bin as usize] += w as u64;
+            }
+            start += len;
+        }
     }
 
     /// [`Sweep::run_body`] with AVX-512: eight distances per vector, the in-range ones
