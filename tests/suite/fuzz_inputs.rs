@@ -36,7 +36,11 @@ use std::io::Write;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
-const DEFAULT_CASES: usize = 100_000;
+/// Cases per CI run. An analysed case costs 10–50 ms, most of it the edge correction's
+/// window covariance tables, so 10⁵ cases had grown to about 400 s, the whole suite's critical
+/// path; 2·10⁴ keep every corpus entry mutated about 50 times, and `scripts/fuzz.sh` runs
+/// millions with fresh seeds.
+const DEFAULT_CASES: usize = 20_000;
 const DEFAULT_SEED: u64 = 0x6772_616e_7061_636b; // "granpack"
 
 fn env_or<T: std::str::FromStr>(key: &str, default: T) -> T {
