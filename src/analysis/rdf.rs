@@ -614,15 +614,15 @@ impl Rdf {
         };
         let (n, v) = (w.particles as f64, w.window.volume());
         let pair_density = n * (n - 1.0).max(0.0) / v;
+        let covariances = w.corrected.then(|| w.window.shell_covariances(dr, nbins));
         let (ideal, shells): (Vec<f64>, Vec<f64>) = (0..nbins)
             .into_par_iter()
             .map(|k| {
                 let (r0, r1) = (k as f64 * dr, (k + 1) as f64 * dr);
                 let shell = 4.0 / 3.0 * std::f64::consts::PI * (r1.powi(3) - r0.powi(3));
-                let ideal = if w.corrected {
-                    pair_density / v * w.window.shell_covariance(r0, r1)
-                } else {
-                    pair_density * shell
+                let ideal = match &covariances {
+                    Some(c) => pair_density / v * c[k],
+                    None => pair_density * shell,
                 };
                 (ideal, pair_density * shell)
             })

@@ -20,7 +20,9 @@
 //! area of two discs times the overlap along the axis, and only t is integrated. The t-integral
 //! is split where a factor reaches zero and taken by Gauss–Legendre on each piece.
 
+use rayon::prelude::*;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 
 /// One axis of a window: its length, and whether it is periodic (no faces).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,6 +142,27 @@ impl Window {
         integrate(r0, r1, &[], |r| 4.0 * PI * r * r * self.covariance(r))
     }
 
+    /// [`Window::shell_covariance`] of the bins [k dr, (k + 1) dr), k < `bins`: computed once
+    /// for the last few windows of the process and then shared, since the frames of a
+    /// trajectory mostly share their window and a small frame's g(r) otherwise spends most of
+    /// its time here (about 10 ms a frame). A pure function of its arguments, so a shared
+    /// result is the same bits as a new one.
+    pub fn shell_covariances(&self, dr: f64, bins: usize) -> Arc<Vec<f64>> {
+        static CACHE: Remembered<(Window, u64, usize), Vec<f64>> = Mutex::new(Vec::new());
+        remembered(&CACHE, (*self, dr.to_bits(), bins), || {
+            (0..bins)
+                .into_par_iter()
+                .map(|k| self.shell_covariance(k as f64 * dr, (k + 1) as f64 * dr))
+                .collect()
+        })
+    }
+
+    /// [`Window::shell_table`], shared as [`Window::shell_covariances`] is.
+    pub fn shared_shell_table(&self, reach: f64) -> Arc<ShellTable> {
+        static CACHE: Remembered<(Window, u64), ShellTable> = Mutex::new(Vec::new());
+        remembered(&CACHE, (*self, reach.to_bits()), || self.shell_table(reach))
+    }
+
     /// [`Window::shell_covariance`] tabulated over [0, `reach`], for the many intervals g(ξ)
     /// asks for (every pair of sizes maps a ξ bin to its own r interval).
     pub fn shell_table(&self, reach: f64) -> ShellTable {
@@ -163,6 +186,37 @@ impl Window {
             slope,
         }
     }
+}
+
+/// Results kept for this many windows (a study's or a trajectory's few distinct windows).
+const REMEMBERED_WINDOWS: usize = 4;
+
+/// The last [`REMEMBERED_WINDOWS`] results of a pure function, by argument.
+type Remembered<K, V> = Mutex<Vec<(K, Arc<V>)>>;
+
+/// The result for `key` from `cache`, or `make()` remembered in place of the oldest. `make`
+/// runs outside the lock, so two threads may both compute a new key: the same value either way.
+fn remembered<K: PartialEq, V>(
+    cache: &Remembered<K, V>,
+    key: K,
+    make: impl FnOnce() -> V,
+) -> Arc<V> {
+    // A panic elsewhere while the lock was held leaves a list that is still whole.
+    let lock = || {
+        cache
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    };
+    if let Some((_, v)) = lock().iter().find(|(k, _)| *k == key) {
+        return v.clone();
+    }
+    let value = Arc::new(make());
+    let mut list = lock();
+    if list.len() == REMEMBERED_WINDOWS {
+        list.remove(0);
+    }
+    list.push((key, value.clone()));
+    value
 }
 
 /// Intervals of a [`ShellTable`]: 1024 give a relative error below 1e-6 on any bin of width
@@ -269,6 +323,46 @@ mod tests {
             periodic: true,
         };
         assert!((Window::Box([p; 3]).covariance(5.0) - 8.0).abs() < 1e-12);
+    }
+
+    /// A remembered result is made once per key, and the oldest key goes first.
+    #[test]
+    fn a_remembered_result_is_made_once_per_key() {
+        let cache: Remembered<u32, u32> = Mutex::new(Vec::new());
+        let made = std::cell::Cell::new(0);
+        let get = |k: u32| {
+            *remembered(&cache, k, || {
+                made.set(made.get() + 1);
+                k * 10
+            })
+        };
+        assert_eq!((get(1), get(1)), (10, 10));
+        assert_eq!(made.get(), 1);
+        for k in 2..=REMEMBERED_WINDOWS as u32 + 1 {
+            get(k);
+        }
+        assert_eq!(made.get(), REMEMBERED_WINDOWS + 1);
+        get(REMEMBERED_WINDOWS as u32 + 1);
+        assert_eq!(made.get(), REMEMBERED_WINDOWS + 1, "the newest is kept");
+        get(1);
+        assert_eq!(made.get(), REMEMBERED_WINDOWS + 2, "the oldest went first");
+    }
+
+    /// The shared bins and table are the bits a fresh computation gives.
+    #[test]
+    fn shared_covariances_equal_a_fresh_computation() {
+        let w = Window::Box([walled(7.25), walled(6.5), walled(3.0)]);
+        for _ in 0..2 {
+            let shared = w.shell_covariances(0.01, 300);
+            for (k, v) in shared.iter().enumerate() {
+                let fresh = w.shell_covariance(k as f64 * 0.01, (k + 1) as f64 * 0.01);
+                assert_eq!(v.to_bits(), fresh.to_bits(), "bin {k}");
+            }
+            assert_eq!(
+                w.shared_shell_table(3.0).shell(0.5, 1.5).to_bits(),
+                w.shell_table(3.0).shell(0.5, 1.5).to_bits()
+            );
+        }
     }
 
     /// Every shape's γ̄, beyond its thinnest side too, against Monte Carlo: |W| times the

@@ -311,7 +311,7 @@ impl XiRdf {
         let groups = super::xi_window::RadiusGroups::of(&members.radii, class);
         let table = w
             .window
-            .shell_table(settings.xi_max * 2.0 * members.max_radius());
+            .shared_shell_table(settings.xi_max * 2.0 * members.max_radius());
         let mut pairs = Vec::new();
         let mut all = (vec![0u64; bins], vec![0.0; bins], vec![0.0; bins]);
         for (a, b) in (0..k).flat_map(|a| (0..k).map(move |b| (a, b))) {
