@@ -1100,6 +1100,18 @@ impl Sweep {
         }
     }
 
+    /// The bin of a squared distance in range (`lo2 <= d2 < hi2`), in f64: the one formula
+    /// every kernel's bins must equal bit for bit.
+    #[inline(always)]
+    fn bin_of(&self, d2: f64) -> usize {
+        debug_assert!(d2 >= self.lo2 && d2 < self.hi2);
+        // Clamped in floating point, so the unchecked conversion is in range (and a distance a
+        // rounding below r_lo lands in bin 0).
+        let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, (self.bins - 1) as f64);
+        // SAFETY: 0 <= x <= bins - 1 < 2^32, and x is not NaN since d2 >= lo2 >= 0.
+        (unsafe { x.to_int_unchecked::<u32>() }) as usize
+    }
+
     #[inline(always)]
     fn collects(&self) -> bool {
         self.cut2 >= 0.0
@@ -1129,7 +1141,6 @@ impl Sweep {
         let mut d2s = [const { MaybeUninit::<f64>::uninit() }; BLOCK];
         let mut keep = [const { MaybeUninit::<u16>::uninit() }; BLOCK];
         let mut short = [const { MaybeUninit::<u16>::uninit() }; BLOCK];
-        let top = (self.bins - 1) as f64;
         let mut start = from;
         while start < to {
             let len = (to - start).min(BLOCK);
@@ -1169,12 +1180,7 @@ impl Sweep {
                 let j = unsafe { slot.assume_init() } as usize;
                 let w = a.w + cand.ws[start + j];
                 let d2 = unsafe { d2s[j].assume_init() };
-                // Clamped in floating point, so the unchecked conversion is in range (and a
-                // distance a rounding below r_lo lands in bin 0).
-                let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, top);
-                // SAFETY: 0 <= x <= bins - 1 < 2^32, and x is not NaN since d2 >= lo2 >= 0.
-                let bin = unsafe { x.to_int_unchecked::<u32>() } as usize;
-                hist[bin] += w as u64;
+                hist[self.bin_of(d2)] += w as u64;
             }
             start += len;
         }
@@ -1319,9 +1325,7 @@ impl Sweep {
             return;
         }
         if d2 < self.hi2 && d2 >= self.lo2 {
-            let top = (self.bins - 1) as f64;
-            let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, top);
-            let b = x as usize;
+            let b = self.bin_of(d2);
             hist[b] += w;
             tally.changed += w * (!in_f32 || bin as usize != b) as u64;
         } else {
@@ -1619,11 +1623,9 @@ impl Sweep {
                 };
                 t += 4;
             }
-            let top_bin = (self.bins - 1) as f64;
             for slot in t..kept {
                 let d2 = unsafe { kd2[slot].assume_init() };
-                let x = ((d2.sqrt() - self.r_lo) * self.inv_dr).clamp(0.0, top_bin);
-                bins[slot].write(x as i32);
+                bins[slot].write(self.bin_of(d2) as i32);
             }
             let stride = self.bins + DUMP_SLOTS;
             for t in 0..kept {
