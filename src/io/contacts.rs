@@ -362,13 +362,7 @@ impl ContactReader {
                     let line = &block[starts[k]..starts[k + 1]];
                     values.clear();
                     values.extend(
-                        line.split(|c| c.is_ascii_whitespace())
-                            .filter(|f| !f.is_empty())
-                            .map(|f| {
-                                fast_float2::parse::<f64, _>(f)
-                                    .ok()
-                                    .filter(|v: &f64| v.is_finite())
-                            }),
+                        crate::io::decimal::fields(line).map(crate::io::decimal::parse_f64),
                     );
                     entry(&layout, &values, first_line + k, &mut part).map_err(|message| {
                         DumpError {

@@ -7,6 +7,7 @@ pub mod binary;
 pub mod boxspec;
 pub mod compressed;
 pub mod contacts;
+pub(crate) mod decimal;
 pub mod dump;
 pub mod error;
 pub mod frames;

@@ -7,11 +7,14 @@
 //!
 //! One frame is held in memory at a time; atom lines of a frame are parsed in parallel.
 
+mod rows;
 mod table;
 mod xyz;
 
 use crate::frame::{Frame, SimBox};
+use crate::io::decimal::{fields, parse_f64, parse_u64};
 use rayon::prelude::*;
+use rows::{atom_from_values, parse_atom, parse_atom_followed, Rows};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -141,27 +144,6 @@ fn text_kind(head: &[u8]) -> TextKind {
     }
 }
 
-struct Atom {
-    id: u64,
-    kind: i64,
-    pos: [f64; 3],
-    radius: f64,
-}
-
-impl Atom {
-    /// Marks a line or record that did not parse (a valid atom's radius is positive).
-    const INVALID: Atom = Atom {
-        id: 0,
-        kind: 0,
-        pos: [0.0; 3],
-        radius: f64::NAN,
-    };
-
-    fn is_invalid(&self) -> bool {
-        self.radius.is_nan()
-    }
-}
-
 /// Reads frames one at a time from one dump file.
 pub struct DumpReader {
     path: String,
@@ -196,6 +178,10 @@ pub struct DumpReader {
     pub last_timestep: Option<u64>,
 }
 
+/// Frames smaller than this stay on one thread in the passes over their columns: waking the
+/// pool costs more than they do.
+const MIN_LEN: usize = 16384;
+
 fn trim_line(b: &[u8]) -> &[u8] {
     let mut end = b.len();
     while end > 0 && b[end - 1].is_ascii_whitespace() {
@@ -208,46 +194,12 @@ fn trim_line(b: &[u8]) -> &[u8] {
     &b[start..end]
 }
 
-fn fields(b: &[u8]) -> impl Iterator<Item = &[u8]> {
-    b.split(|c| c.is_ascii_whitespace())
-        .filter(|f| !f.is_empty())
-}
-
 fn show(b: &[u8]) -> String {
     let s = String::from_utf8_lossy(trim_line(b));
     if s.chars().count() > 60 {
         format!("{}…", s.chars().take(60).collect::<String>())
     } else {
         s.into_owned()
-    }
-}
-
-fn parse_f64(f: &[u8]) -> Option<f64> {
-    fast_float2::parse::<f64, _>(f)
-        .ok()
-        .filter(|v: &f64| v.is_finite())
-}
-
-fn parse_u64(f: &[u8]) -> Option<u64> {
-    if f.is_empty() || f.len() > 19 {
-        return std::str::from_utf8(f).ok()?.parse().ok();
-    }
-    let mut v: u64 = 0;
-    for &c in f {
-        if !c.is_ascii_digit() {
-            return None;
-        }
-        v = v * 10 + (c - b'0') as u64;
-    }
-    Some(v)
-}
-
-fn parse_i64(f: &[u8]) -> Option<i64> {
-    match f.first() {
-        Some(b'-') => parse_u64(&f[1..])
-            .and_then(|v| i64::try_from(v).ok())
-            .map(|v| -v),
-        _ => parse_u64(f).and_then(|v| i64::try_from(v).ok()),
     }
 }
 
@@ -626,14 +578,14 @@ impl DumpReader {
         if !self.block_done(lines, n, parse, what)? {
             return Ok(None);
         }
-        let atoms = self.parse_block(
+        let rows = self.parse_block(
             n,
             &columns,
             first_atom_line,
             &format!("frame {frame_index} (timestep {timestep})"),
         )?;
         self.assemble(
-            atoms,
+            rows,
             &columns,
             simbox,
             timestep,
@@ -702,18 +654,14 @@ impl DumpReader {
         columns: &Columns,
         first_line: usize,
         frame: &str,
-    ) -> Result<Vec<Atom>, DumpError> {
-        // Collected as plain atoms (an indexed collect writes in place; collecting a Result
-        // goes through per-thread lists and a copy), a bad line marked by the sentinel.
+    ) -> Result<Rows, DumpError> {
         let (block, starts) = (&self.block, &self.starts);
         let line = |k: usize| &block[starts[k]..starts[k + 1]];
-        let atoms: Vec<Atom> = (0..n)
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|k| parse_atom(line(k), columns).unwrap_or(Atom::INVALID))
-            .collect();
-        if !atoms.par_iter().any(Atom::is_invalid) {
-            return Ok(atoms);
+        // Each line is read with the block's later bytes behind it, so its masks need no copy.
+        let followed =
+            |k: usize| parse_atom_followed(&block[starts[k]..], starts[k + 1] - starts[k], columns);
+        if let Some(rows) = Rows::fill(n, columns.kind.is_some(), |k| followed(k).ok()) {
+            return Ok(rows);
         }
         // Report the first bad line, whichever thread found one.
         let (k, m) = (0..n)
@@ -777,12 +725,10 @@ impl DumpReader {
             return Ok(None);
         }
         let n = raw.natoms as usize;
-        let atoms: Vec<Atom> = (0..n)
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|k| atom_from_values(&raw, k, &columns).unwrap_or(Atom::INVALID))
-            .collect();
-        if atoms.par_iter().any(Atom::is_invalid) {
+        let rows = Rows::fill(n, columns.kind.is_some(), |k| {
+            atom_from_values(&raw, k, &columns).ok()
+        });
+        let Some(rows) = rows else {
             let (k, m) = (0..n)
                 .find_map(|k| atom_from_values(&raw, k, &columns).err().map(|m| (k, m)))
                 .expect("a value error must reappear");
@@ -791,17 +737,17 @@ impl DumpReader {
                 format!("atom {k}: {m}"),
                 false,
             ));
-        }
+        };
         let timestep = raw.timestep as u64;
-        self.assemble(atoms, &columns, simbox, timestep, frame_index, None)
+        self.assemble(rows, &columns, simbox, timestep, frame_index, None)
             .map(Some)
     }
 
-    /// The frame from its parsed atoms: ids checked, positions in box coordinates and wrapped.
+    /// The frame from its parsed rows: ids checked, positions in box coordinates and wrapped.
     /// `first_atom_line` locates text atoms; binary ones are located by their index.
     fn assemble(
         &mut self,
-        mut atoms: Vec<Atom>,
+        mut rows: Rows,
         columns: &Columns,
         simbox: SimBox,
         timestep: u64,
@@ -810,121 +756,115 @@ impl DumpReader {
     ) -> Result<Frame, DumpError> {
         // Without an `id` column particles are numbered in file order: nothing to duplicate.
         if columns.id.is_some() {
-            self.check_ids(&atoms, first_atom_line)?;
+            self.check_ids(&rows.ids, first_atom_line)?;
         } else {
-            for (k, a) in atoms.iter_mut().enumerate() {
-                a.id = k as u64 + 1;
+            for (k, id) in rows.ids.iter_mut().enumerate() {
+                *id = k as u64 + 1;
             }
         }
-
         let l = simbox.lengths();
         let pos_kind = columns.pos_kind;
-        // Small frames stay on one thread: waking the pool costs more than they do.
-        const MIN_LEN: usize = 16384;
-        let positions: Vec<[f64; 3]> = atoms
-            .par_iter()
-            .with_min_len(MIN_LEN)
-            .map(|a| {
-                let p = match pos_kind {
-                    PositionKind::Plain | PositionKind::Unwrapped => a.pos,
-                    PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
-                        if simbox.is_tilted() {
-                            simbox.from_fractional(a.pos)
-                        } else {
-                            [0, 1, 2].map(|k| simbox.lo[k] + a.pos[k] * l[k])
-                        }
+        let in_box = |p: [f64; 3]| {
+            let p = match pos_kind {
+                PositionKind::Plain | PositionKind::Unwrapped => p,
+                PositionKind::Scaled | PositionKind::ScaledUnwrapped => {
+                    if simbox.is_tilted() {
+                        simbox.from_fractional(p)
+                    } else {
+                        [0, 1, 2].map(|k| simbox.lo[k] + p[k] * l[k])
                     }
-                };
-                simbox.wrap(p)
+                }
+            };
+            simbox.wrap(p)
+        };
+        // In place; a centre whose box coordinates are not finite (scaled coordinates of
+        // 1e308 overflow when multiplied by the box edge) keeps the file's, for the message.
+        let not_finite = rows
+            .positions
+            .par_iter_mut()
+            .with_min_len(MIN_LEN)
+            .enumerate()
+            .filter_map(|(k, p)| {
+                let q = in_box(*p);
+                if q.iter().all(|v| v.is_finite()) {
+                    *p = q;
+                    None
+                } else {
+                    Some(k)
+                }
             })
-            .collect();
-        // Scaled coordinates of 1e308 overflow when multiplied by the box edge.
-        if let Some(k) = positions
-            .iter()
-            .position(|p| !(p[0].is_finite() && p[1].is_finite() && p[2].is_finite()))
-        {
+            .min();
+        if let Some(k) = not_finite {
+            let p = rows.positions[k];
             return Err(self.error(
                 first_atom_line.map(|l| l + k).unwrap_or(0),
                 format!(
                     "{}the position ({:e}, {:e}, {:e}) in box coordinates is not finite: expected coordinates within the range of a double",
                     if first_atom_line.is_none() { format!("frame {frame_index}, atom {k}: ") } else { String::new() },
-                    atoms[k].pos[0], atoms[k].pos[1], atoms[k].pos[2]
+                    p[0], p[1], p[2]
                 ),
             ));
         }
-        let (atoms, positions) =
-            self.inside_walls(atoms, positions, &simbox, frame_index, first_atom_line)?;
-        let scale = self.options.diameter_scale.unwrap_or(1.0);
-        let radii: Vec<f64> = atoms
-            .par_iter()
-            .with_min_len(MIN_LEN)
-            .map(|a| a.radius * scale)
-            .collect();
-        let ids: Vec<u64> = atoms
-            .par_iter()
-            .with_min_len(MIN_LEN)
-            .map(|a| a.id)
-            .collect();
-        let types = columns.kind.map(|_| {
-            atoms
-                .par_iter()
+        self.inside_walls(&mut rows, &simbox, frame_index, first_atom_line)?;
+        if let Some(scale) = self.options.diameter_scale {
+            rows.radii
+                .par_iter_mut()
                 .with_min_len(MIN_LEN)
-                .map(|a| a.kind)
-                .collect::<Vec<_>>()
-        });
+                .for_each(|r| *r *= scale);
+        }
         Ok(Frame {
             source: self.path.clone(),
             index_in_file: frame_index,
             timestep,
             simbox,
-            ids,
-            types,
-            positions: positions.into(),
-            radii: radii.into(),
+            ids: rows.ids,
+            types: rows.kinds,
+            positions: rows.positions.into(),
+            radii: rows.radii.into(),
             first_row_line: first_atom_line,
         })
     }
 
-    /// The atoms whose centres lie between the walls: an atom beyond a non-periodic face
-    /// refuses the frame (at its line, or its index in a binary frame), or with
-    /// [`Outside::Drop`] is left out and counted in a warning.
+    /// Leaves only the rows whose centres lie between the walls: a centre beyond a
+    /// non-periodic face refuses the frame (at its line, or its index in a binary frame), or
+    /// with [`Outside::Drop`] its row is left out and counted in a warning.
     fn inside_walls(
         &mut self,
-        atoms: Vec<Atom>,
-        positions: Vec<[f64; 3]>,
+        rows: &mut Rows,
         simbox: &SimBox,
         frame_index: usize,
         first_atom_line: Option<usize>,
-    ) -> Result<(Vec<Atom>, Vec<[f64; 3]>), DumpError> {
+    ) -> Result<(), DumpError> {
         let beyond = |p: &[f64; 3]| beyond_walls(simbox, p);
-        let Some(k) = positions.par_iter().position_first(|p| beyond(p).is_some()) else {
-            return Ok((atoms, positions));
+        let Some(k) = rows
+            .positions
+            .par_iter()
+            .position_first(|p| beyond(p).is_some())
+        else {
+            return Ok(());
         };
-        let all = atoms.len();
+        let all = rows.len();
         if self.options.outside == Outside::Refuse {
-            let a = beyond(&positions[k]).expect("found beyond");
-            let p = positions[k];
+            let p = rows.positions[k];
+            let a = beyond(&p).expect("found beyond");
             return Err(self.error(
                 first_atom_line.map(|l| l + k).unwrap_or(0),
                 format!(
                     "{}particle {} at ({:e}, {:e}, {:e}) lies outside the box's non-periodic {} faces [{:e}, {:e}]: expected every centre between the walls (or {} to leave such particles out, counted)",
                     if first_atom_line.is_none() { format!("frame {frame_index}, atom {k}: ") } else { String::new() },
-                    atoms[k].id, p[0], p[1], p[2], ["x", "y", "z"][a], simbox.lo[a], simbox.hi[a],
+                    rows.ids[k], p[0], p[1], p[2], ["x", "y", "z"][a], simbox.lo[a], simbox.hi[a],
                     crate::setting::Setting::Outside.with("drop")
                 ),
             ));
         }
-        let (kept, kept_positions): (Vec<Atom>, Vec<[f64; 3]>) = atoms
-            .into_iter()
-            .zip(positions)
-            .filter(|(_, p)| beyond(p).is_none())
-            .unzip();
+        let keep: Vec<bool> = rows.positions.iter().map(|p| beyond(p).is_none()).collect();
+        rows.retain(&keep);
         self.warnings.push(format!(
             "{} frame {frame_index}: left out {} particles whose centres lie outside the non-periodic faces",
             self.path,
-            all - kept.len()
+            all - rows.len()
         ));
-        Ok((kept, kept_positions))
+        Ok(())
     }
 
     /// [`DumpReader::inside_walls`] for a file of one frame without lines (VTK, `.xyzd`),
@@ -1114,14 +1054,14 @@ impl DumpReader {
         })
     }
 
-    fn check_ids(&self, atoms: &[Atom], first_line: Option<usize>) -> Result<(), DumpError> {
-        let n = atoms.len();
-        let max = atoms.iter().map(|a| a.id).max().unwrap_or(0);
+    fn check_ids(&self, ids: &[u64], first_line: Option<usize>) -> Result<(), DumpError> {
+        let n = ids.len();
+        let max = ids.iter().copied().max().unwrap_or(0);
         let dup = if max < 8 * n as u64 + 64 {
             let mut seen = vec![u32::MAX; max as usize + 1];
             let mut dup = None;
-            for (k, a) in atoms.iter().enumerate() {
-                let s = &mut seen[a.id as usize];
+            for (k, &id) in ids.iter().enumerate() {
+                let s = &mut seen[id as usize];
                 if *s != u32::MAX {
                     dup = Some((*s as usize, k));
                     break;
@@ -1131,10 +1071,10 @@ impl DumpReader {
             dup
         } else {
             let mut order: Vec<usize> = (0..n).collect();
-            order.sort_unstable_by_key(|&k| (atoms[k].id, k));
+            order.sort_unstable_by_key(|&k| (ids[k], k));
             order
                 .windows(2)
-                .find(|w| atoms[w[0]].id == atoms[w[1]].id)
+                .find(|w| ids[w[0]] == ids[w[1]])
                 .map(|w| (w[0], w[1]))
         };
         if let Some((a, b)) = dup {
@@ -1142,18 +1082,14 @@ impl DumpReader {
             return Err(match first_line {
                 Some(l) => self.error(
                     l + second,
-                    format!(
-                        "duplicate atom id {} (also on line {})",
-                        atoms[b].id,
-                        l + first
-                    ),
+                    format!("duplicate atom id {} (also on line {})", ids[b], l + first),
                 ),
                 None => self.error(
                     0,
                     format!(
                         "frame {}: duplicate atom id {} (atoms {first} and {second} of the frame)",
                         self.frames_read.saturating_sub(1),
-                        atoms[b].id
+                        ids[b]
                     ),
                 ),
             });
@@ -1280,126 +1216,6 @@ impl Columns {
         }
         Ok((pos, radius))
     }
-}
-
-/// An atom from a binary dump's values (every column is a double, ids and types included).
-fn atom_from_values(
-    raw: &super::binary::RawFrame,
-    atom: usize,
-    c: &Columns,
-) -> Result<Atom, String> {
-    let v = |i: usize| raw.value(atom, i);
-    let finite = |i: usize, what: &str| -> Result<f64, String> {
-        let x = v(i);
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err(format!("expected a finite number for '{what}', found {x}"))
-        }
-    };
-    let integer = |i: usize, what: &str, min: f64| -> Result<f64, String> {
-        let x = v(i);
-        if x.is_finite() && x.fract() == 0.0 && x >= min && x.abs() < 9.007_199_254_740_992e15 {
-            Ok(x)
-        } else {
-            Err(format!("expected an integer {what}, found {x}"))
-        }
-    };
-    let (pos, radius) = c.centre_and_radius(finite)?;
-    let id = match c.id {
-        Some(i) => integer(i, "non-negative atom id", 0.0)? as u64,
-        None => 0,
-    };
-    let kind = match c.kind {
-        Some(i) => integer(i, "atom type", f64::MIN)? as i64,
-        None => 0,
-    };
-    Ok(Atom {
-        id,
-        kind,
-        pos,
-        radius,
-    })
-}
-
-fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
-    // Keep only the fields that matter (most dumps carry velocities, forces, … as well).
-    let wanted: [Option<usize>; 6] = [
-        Some(c.pos[0]),
-        Some(c.pos[1]),
-        Some(c.pos[2]),
-        match c.size {
-            SizeKind::Radius(i) | SizeKind::Diameter(i) => Some(i),
-            SizeKind::Fixed(_) => None,
-        },
-        c.id,
-        c.kind,
-    ];
-    let mut vals: [&[u8]; 6] = [&[]; 6];
-    let mut count = 0usize;
-    for f in fields(line) {
-        if let Some(&slot) = c.roles.get(count) {
-            if slot != u8::MAX {
-                vals[slot as usize] = f;
-            }
-        }
-        count += 1;
-    }
-    if count != c.count {
-        if count == 0 {
-            return Err(format!(
-                "expected an atom line with {} values, found a blank line",
-                c.count
-            ));
-        }
-        return Err(format!(
-            "expected {} values as named by {}, found {count}: '{}'",
-            c.count,
-            c.header,
-            show(line)
-        ));
-    }
-    let get = |i: usize| -> &[u8] {
-        wanted
-            .iter()
-            .position(|w| *w == Some(i))
-            .map(|k| vals[k])
-            .unwrap_or(&[])
-    };
-    let num = |i: usize, what: &str| -> Result<f64, String> {
-        let f = get(i);
-        parse_f64(f).ok_or_else(|| {
-            format!(
-                "expected a finite number for '{what}', found '{}'",
-                String::from_utf8_lossy(f)
-            )
-        })
-    };
-    let (pos, radius) = c.centre_and_radius(num)?;
-    let id = match c.id {
-        Some(i) => parse_u64(get(i)).ok_or_else(|| {
-            format!(
-                "expected a non-negative integer atom id, found '{}'",
-                String::from_utf8_lossy(get(i))
-            )
-        })?,
-        None => 0,
-    };
-    let kind = match c.kind {
-        Some(i) => parse_i64(get(i)).ok_or_else(|| {
-            format!(
-                "expected an integer atom type, found '{}'",
-                String::from_utf8_lossy(get(i))
-            )
-        })?,
-        None => 0,
-    };
-    Ok(Atom {
-        id,
-        kind,
-        pos,
-        radius,
-    })
 }
 
 /// The files in the order of their first frames' timesteps (stable: files of equal first
