@@ -2,6 +2,7 @@
 
 use super::frame::FrameAnalysis;
 use super::rdf::Rdf;
+use super::read_ahead::{Ahead, Plan, ReadAhead};
 use super::settings::{AnalysisError, AnalysisSettings};
 use crate::io::dump::count_frames;
 use crate::io::{DumpError, DumpReader, FrameSelection, ReadOptions};
@@ -239,19 +240,6 @@ impl SizeDrift {
     }
 }
 
-/// The next frame when it is `wanted`, else skipped unparsed: `None` at the end of the file,
-/// `Some(None)` for a frame skipped.
-fn read_or_skip(
-    reader: &mut DumpReader,
-    wanted: bool,
-) -> Result<Option<Option<crate::frame::Frame>>, DumpError> {
-    if wanted {
-        reader.next_frame().map(|f| f.map(Some))
-    } else {
-        reader.skip_frame().map(|more| more.then_some(None))
-    }
-}
-
 /// Where a frame sits in the run, and how long it took to read.
 struct AnalysedAt {
     index: usize,
@@ -332,49 +320,60 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    /// The selected frames of one file; `Break` when the run ends here (an error, a stop, or
-    /// the last selected frame passed).
+    /// The selected frames of one file, read one ahead of their analysis; `Break` when the
+    /// run ends here (an error, a stop, or the last selected frame passed).
     fn file(&mut self, path: &std::path::Path) -> ControlFlow<()> {
         // Single-frame formats are read whole at open: that time is the first frame's.
         let t_open = std::time::Instant::now();
-        let mut reader = match DumpReader::open(path, self.options.read.clone()) {
+        let reader = match DumpReader::open(path, self.options.read.clone()) {
             Ok(r) => r,
             Err(e) => {
                 self.result.error = Some(BatchError::Input(e));
                 return ControlFlow::Break(());
             }
         };
-        let mut open_seconds = t_open.elapsed().as_secs_f64();
+        let plan = Plan {
+            frames: self.options.frames.clone(),
+            total: self.total,
+            last: self.last,
+            first_index: self.index,
+        };
+        let open_seconds = t_open.elapsed().as_secs_f64();
+        self.frames_of(path, ReadAhead::start(reader, plan, open_seconds))
+    }
+
+    /// Analyses the frames the reader hands over until the file or the run ends. The
+    /// reader's warnings join the run's when the file ends or fails to read.
+    fn frames_of(&mut self, path: &std::path::Path, mut frames: ReadAhead) -> ControlFlow<()> {
+        let mut reader_warnings = Vec::new();
         loop {
-            if self.last.is_some_and(|l| self.index > l) {
-                return ControlFlow::Break(());
-            }
-            if crate::cancel::stop_requested() {
-                self.result.error = Some(BatchError::Cancelled {
-                    file: path.display().to_string(),
-                    frame_in_file: reader.frames_read(),
-                });
-                return ControlFlow::Break(());
-            }
-            let t_read = std::time::Instant::now();
-            let frame = match read_or_skip(
-                &mut reader,
-                self.options.frames.contains(self.index, self.total),
-            ) {
-                Ok(None) => break,
-                Ok(Some(None)) => {
-                    self.index += 1;
-                    continue;
+            let (ahead, mut warnings) = frames.next();
+            reader_warnings.append(&mut warnings);
+            let (frame, index, read_seconds) = match ahead {
+                Ahead::Frame {
+                    frame,
+                    index,
+                    read_seconds,
+                } => (frame, index, read_seconds),
+                Ahead::FileEnd { next_index } => {
+                    self.index = next_index;
+                    self.result.warnings.append(&mut reader_warnings);
+                    return ControlFlow::Continue(());
                 }
-                Ok(Some(Some(f))) => f,
-                Err(e) => {
-                    self.result.warnings.append(&mut reader.warnings);
+                Ahead::SelectionEnd => return ControlFlow::Break(()),
+                Ahead::Cancelled { frame_in_file } => {
+                    self.result.error = Some(BatchError::Cancelled {
+                        file: path.display().to_string(),
+                        frame_in_file,
+                    });
+                    return ControlFlow::Break(());
+                }
+                Ahead::Failed(e) => {
+                    self.result.warnings.append(&mut reader_warnings);
                     self.result.error = Some(BatchError::Input(e));
                     return ControlFlow::Break(());
                 }
             };
-            let read_seconds = t_read.elapsed().as_secs_f64() + open_seconds;
-            open_seconds = 0.0;
             self.result.warnings.extend(self.time_order.see(&frame));
             if frame.is_empty() {
                 // LIGGGHTS writes a frame before the first insertion: nothing to analyse.
@@ -383,12 +382,11 @@ impl Run<'_> {
                     "{}: frame {} (timestep {}) has no atoms; skipped",
                     frame.source, frame.index_in_file, frame.timestep
                 ));
-                self.index += 1;
                 continue;
             }
             self.result.warnings.extend(self.sizes.see(&frame));
             let at = AnalysedAt {
-                index: self.index,
+                index,
                 read_seconds,
             };
             if let Err(e) = analyse_frame(
@@ -403,9 +401,6 @@ impl Run<'_> {
                 return ControlFlow::Break(());
             }
             self.result.frames_analysed += 1;
-            self.index += 1;
         }
-        self.result.warnings.append(&mut reader.warnings);
-        ControlFlow::Continue(())
     }
 }

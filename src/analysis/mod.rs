@@ -25,6 +25,7 @@ mod pipeline;
 pub mod profile;
 pub mod rattlers;
 pub mod rdf;
+mod read_ahead;
 pub mod region;
 pub mod settings;
 pub mod steinhardt;

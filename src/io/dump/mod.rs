@@ -5,7 +5,8 @@
 //! followed by one line per atom. Other `ITEM:` sections (`UNITS`, `TIME`, `LABEL`, …) are skipped.
 //! Columns are found by name, numbers may be `%g`, lines may end in spaces.
 //!
-//! One frame is held in memory at a time; atom lines of a frame are parsed in parallel.
+//! One frame is held in memory at a time; atom lines of a frame are parsed in parallel, straight
+//! into the frame's columns (`rows`).
 
 mod rows;
 mod table;
