@@ -359,11 +359,13 @@ impl ContactReader {
                 };
                 let mut values = Vec::with_capacity(layout.width);
                 for k in b * PARSE_BLOCK..((b + 1) * PARSE_BLOCK).min(count) {
-                    let line = &block[starts[k]..starts[k + 1]];
-                    values.clear();
-                    values.extend(
-                        crate::io::decimal::fields(line).map(crate::io::decimal::parse_f64),
+                    // Cut in place, with the block's later bytes behind the line.
+                    let fields = crate::io::decimal::fields_followed(
+                        &block[starts[k]..],
+                        starts[k + 1] - starts[k],
                     );
+                    values.clear();
+                    values.extend(fields.map(crate::io::decimal::parse_f64));
                     entry(&layout, &values, first_line + k, &mut part).map_err(|message| {
                         DumpError {
                             file: path.to_string(),

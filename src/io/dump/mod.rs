@@ -15,7 +15,7 @@ mod xyz;
 use crate::frame::{Frame, SimBox};
 use crate::io::decimal::{fields, parse_f64, parse_u64};
 use rayon::prelude::*;
-use rows::{atom_from_values, parse_atom, parse_atom_followed, Rows};
+use rows::{atom_from_values, parse_atom, Rows};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -657,16 +657,14 @@ impl DumpReader {
         frame: &str,
     ) -> Result<Rows, DumpError> {
         let (block, starts) = (&self.block, &self.starts);
-        let line = |k: usize| &block[starts[k]..starts[k + 1]];
         // Each line is read with the block's later bytes behind it, so its masks need no copy.
-        let followed =
-            |k: usize| parse_atom_followed(&block[starts[k]..], starts[k + 1] - starts[k], columns);
-        if let Some(rows) = Rows::fill(n, columns.kind.is_some(), |k| followed(k).ok()) {
+        let atom = |k: usize| parse_atom(&block[starts[k]..], starts[k + 1] - starts[k], columns);
+        if let Some(rows) = Rows::fill(n, columns.kind.is_some(), |k| atom(k).ok()) {
             return Ok(rows);
         }
         // Report the first bad line, whichever thread found one.
         let (k, m) = (0..n)
-            .find_map(|k| parse_atom(line(k), columns).err().map(|m| (k, m)))
+            .find_map(|k| atom(k).err().map(|m| (k, m)))
             .expect("a parse error must reappear");
         if k + 1 == n && self.block.last() != Some(&b'\n') {
             return Err(self.truncated(format!(

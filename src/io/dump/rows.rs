@@ -141,14 +141,10 @@ pub(super) fn atom_from_values(
     })
 }
 
-/// An atom from a text line of `c`'s columns.
-pub(super) fn parse_atom(line: &[u8], c: &Columns) -> Result<Atom, String> {
-    parse_atom_followed(line, line.len(), c)
-}
-
-/// [`parse_atom`] of `text[..len]`, `text` going on past the line (see
+/// An atom from the text line `text[..len]` of `c`'s columns; `text` may go on past the line
+/// (the rest of a block), so that its fields are cut in place (see
 /// [`crate::io::decimal::fields_followed`]).
-pub(super) fn parse_atom_followed(text: &[u8], len: usize, c: &Columns) -> Result<Atom, String> {
+pub(super) fn parse_atom(text: &[u8], len: usize, c: &Columns) -> Result<Atom, String> {
     let line = &text[..len];
     // Only the fields that matter are kept (most dumps carry velocities, forces, … as well),
     // each in the slot of its role.
@@ -188,24 +184,24 @@ pub(super) fn parse_atom_followed(text: &[u8], len: usize, c: &Columns) -> Resul
         })
     };
     let (pos, radius) = c.centre_and_radius(num)?;
-    let id = match c.id {
-        Some(i) => parse_u64(get(i)).ok_or_else(|| {
+    /// The integer of an optional column (0 without one), or what was expected.
+    fn integer<T: Default>(
+        field: Option<&[u8]>,
+        parse: impl Fn(&[u8]) -> Option<T>,
+        expected: &str,
+    ) -> Result<T, String> {
+        let Some(f) = field else {
+            return Ok(T::default());
+        };
+        parse(f).ok_or_else(|| {
             format!(
-                "expected a non-negative integer atom id, found '{}'",
-                String::from_utf8_lossy(get(i))
+                "expected {expected}, found '{}'",
+                String::from_utf8_lossy(f)
             )
-        })?,
-        None => 0,
-    };
-    let kind = match c.kind {
-        Some(i) => parse_i64(get(i)).ok_or_else(|| {
-            format!(
-                "expected an integer atom type, found '{}'",
-                String::from_utf8_lossy(get(i))
-            )
-        })?,
-        None => 0,
-    };
+        })
+    }
+    let id = integer(c.id.map(get), parse_u64, "a non-negative integer atom id")?;
+    let kind = integer(c.kind.map(get), parse_i64, "an integer atom type")?;
     Ok(Atom {
         id,
         kind,
