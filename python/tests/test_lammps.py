@@ -255,10 +255,9 @@ def pour_on_both_engines(tmp_path, scene, profile_to, *overrides):
     return beds["granpack"], beds["lammps"], decks
 
 
-def assert_beds_agree(label, g, l, z_share=0.0, profile_share=0.0):
+def assert_beds_agree(label, g, l):
     """Each measure's means over the seeds within four standard errors of the difference
-    (from the two engines' seed-to-seed spread); Z with the floor within `z_share` of its
-    value, and the profile's slices within `profile_share`, when those are wider."""
+    (from the two engines' seed-to-seed spread)."""
     n = g.shape[0]
     se = np.sqrt((g.var(axis=0, ddof=1) + l.var(axis=0, ddof=1)) / n)
     names = ["phi", "Z with the floor", "q6", *[f"phi of slice {k}" for k in range(g.shape[1] - 3)]]
@@ -266,39 +265,127 @@ def assert_beds_agree(label, g, l, z_share=0.0, profile_share=0.0):
         diff = abs(l[:, k].mean() - g[:, k].mean())
         print(f"{label}, {name}: granpack {g[:, k].mean():.4f} ± {g[:, k].std(ddof=1):.4f}, "
               f"LAMMPS {l[:, k].mean():.4f} ± {l[:, k].std(ddof=1):.4f}, {diff / se[k]:.2f} standard errors")
-        share = z_share if k == 1 else profile_share if k >= 3 else 0.0
-        allowed = max(4 * se[k], share * g[:, k].mean())
-        assert diff <= allowed, (name, g[:, k], l[:, k])
+        assert diff <= 4 * se[k], (name, g[:, k], l[:, k])
 
 
 def test_a_pour_on_lammps_settles_into_granpacks_bed_within_the_seed_spread(tmp_path):
     """The same Hertz pour on both engines, seeds 1–3: LAMMPS' fix pour (its own positions;
-    the same batches, interval and insertion speeds), fix wall/gran and pair granular with
-    tangential mindlin, run by `granpack run --engine lammps`, against granpack's engine with
-    its mindlin policy. The bed's φ and mean q6 agree within four standard errors of the
-    difference. Z with the floor and the upper slice's φ do not yet: LAMMPS' beds have about
-    6 % more contacts (with 3 % smaller overlaps) and 2–3 % more φ in the upper slice, a gap
-    whose cause is open (docs/limits.md); they are held to 7 % and 3.5 % so that it cannot
-    grow unnoticed."""
+    the same batches, interval, heights and insertion speeds, and batches that go in short
+    once the bed reaches the region), fix wall/gran and pair granular with tangential mindlin,
+    run by `granpack run --engine lammps`, against granpack's engine with its mindlin policy
+    and `insertion.fallen_from_top`. The bed's φ, Z with the floor, mean q6 and its 2 d slices
+    agree within four standard errors of the difference."""
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
     g, l, decks = pour_on_both_engines(tmp_path, "pour-box", 0.008, *SMALL_POUR)
     for text in decks:
         assert "fix pour all pour 1000" in text and "wall/gran granular hertz/material" in text
         assert "Particle insertion: 250 every 920 steps" in text
-    assert_beds_agree("pour", g, l, z_share=0.07, profile_share=0.035)
+    assert_beds_agree("pour", g, l)
 
 
 def test_the_lammps_pour_example_gives_one_bed_on_both_engines(tmp_path):
     """LAMMPS examples/pour as the built-in scene pour-lammps (gran/hooke/history 2000 NULL 50
     NULL 0.5 0, 3000 spheres in batches of 402 every 3162 steps at fix pour's speeds), on
-    granpack's engine and as the exported deck on LAMMPS, seeds 1–3. The laws are the same
-    (no tangential damping), so φ, Z with the floor and q6 are held to four standard errors;
-    the profile's 2 d slices to four standard errors or 1 % (three seeds of LAMMPS give its
-    upper slice a spread of 0.0006, which a 0.7 % gap exceeds)."""
+    granpack's engine and as the exported deck on LAMMPS, seeds 1–3: φ, Z with the floor, q6
+    and the profile's 2 d slices within four standard errors of the difference. The deck's
+    floor is `wall/gran granular` (LAMMPS' classic `hooke/history` wall scales k_t by the
+    contact radius), and its settling runs skip their setup, which would restart fix pour's
+    clock every 2000 steps."""
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
     g, l, decks = pour_on_both_engines(tmp_path, "pour-lammps", 4.0)
     for text in decks:
         assert "pair_style gran/hooke/history 2000.0 571.4285714285714 50.0 0.0 0.5 0" in text
-        assert "wall/gran hooke/history 2000.0 571.4285714285714 50.0 0.0 0.5 0 zplane 0.0 NULL" in text
+        assert ("wall/gran granular hooke 2000.0 50.0 damping mass_velocity tangential linear_history "
+                "571.4285714285714 0.0 0.5 zplane 0.0 NULL") in text
         assert "Particle insertion: 402 every 3162 steps" in text
-    assert_beds_agree("pour-lammps", g, l, profile_share=0.01)
+    assert_beds_agree("pour-lammps", g, l)
+
+
+# Forty spheres dropped onto a floor, small enough to follow step by step on both engines: the
+# Hertz pour with LAMMPS' tangential law (mindlin), and LAMMPS' own pour example's Hooke law.
+STEP_BY_STEP = {
+    "pour-box": (700, [
+        "--set", "box.lo_m=[-0.006,-0.006,0.0]", "--set", "box.hi_m=[0.006,0.006,0.007]",
+        "--set", "insertion.region_lo_m=[-0.006,-0.006,0.0015]",
+        "--set", "insertion.region_hi_m=[0.006,0.006,0.0065]",
+        "--set", "contact.tangential=mindlin",
+    ]),
+    "pour-lammps": (2000, [
+        "--set", "box.lo_m=[-3.0,-3.0,0.0]", "--set", "box.hi_m=[3.0,3.0,3.5]",
+        "--set", "insertion.region_lo_m=[-3.0,-3.0,1.2]", "--set", "insertion.region_hi_m=[3.0,3.0,3.3]",
+    ]),
+}
+
+# The deck's lines that make the physics; the rest insert and settle, which this test replaces.
+PHYSICS = ("units", "atom_style", "atom_modify", "boundary", "newton", "comm_modify", "pair_style",
+           "pair_coeff", "timestep", "fix integrate", "fix gravity", "fix wall_", "neighbor", "neigh_modify")
+
+
+def dump_rows(path):
+    """A dump's rows (id type x y z vx vy vz radius ωx ωy ωz) in id order."""
+    rows = np.loadtxt(path, skiprows=9, ndmin=2)
+    return rows[np.argsort(rows[:, 0])]
+
+
+@pytest.mark.parametrize("scene", sorted(STEP_BY_STEP))
+def test_a_pour_step_by_step_is_lammps_to_rounding(tmp_path, scene):
+    """Forty spheres of a built-in pour's law, inserted in one batch and followed for 700
+    (Hertz, mindlin) or 2000 (Hooke, history) steps on both engines from the same state: the
+    state after granpack's first step, before any contact, read into LAMMPS with the physics
+    lines of the exported deck (pair style, walls, gravity, integrator). By then the spheres
+    have landed, collided, slid and spun, on the floor and on one another. Positions,
+    velocities and spins agree to 1e-6 of their largest values: the laws, their lever arms and
+    the walls are LAMMPS' to rounding (chaos doubles a rounding difference every few dozen
+    steps, which sets how long a run can be followed). A granpack law with r − δ/2 lever arms
+    in the contact velocity, or LAMMPS' classic `wall/gran hooke/history` floor, differs by
+    1e-3 to 1e-1."""
+    assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
+    steps, overrides = STEP_BY_STEP[scene]
+    overrides = [*overrides, "--set", "particles.count=40", "--set", "insertion.batch=40",
+                 "--set", 'walls=[{kind="plane", point_m=[0.0,0.0,0.0], normal=[0.0,0.0,1.0]}]']
+
+    def granpack(max_steps):
+        out = tmp_path / f"granpack_{max_steps}"
+        run_cli("generate", scene, "-q", "--out", out, *overrides, "--set", f"settle.max_steps={max_steps}",
+                check=False)
+        return dump_rows(out / "settled.dump"), json.loads((out / "run.json").read_text())["report"]
+    start, first = granpack(1)
+    assert (first["relaxed"]["contacts"], first["relaxed"]["wall_contacts"]) == (0, 0)
+    end, last = granpack(1 + steps)
+    # Pair contacts (summed over the steps), the floor's, contacts that slid, spins.
+    assert last["counters"]["contact_evaluations"] > 1000 and last["relaxed"]["wall_contacts"] > 0
+    assert last["relaxed"]["friction_work_j"] > 0 and np.abs(end[:, 9:12]).max() > 0.5
+
+    deck_dir = tmp_path / "deck"
+    run_cli("export", "lammps", scene, "-q", "--out", deck_dir, *overrides)
+    deck = (deck_dir / "in.granpack").read_text().splitlines()
+    physics = [line for line in deck if line.startswith(PHYSICS)]
+    assert any("wall/gran granular" in line for line in physics), physics
+    scene_used = json.loads((tmp_path / "granpack_1" / "settled.json").read_text())["scene"]
+    lo, hi = scene_used["box"]["lo_m"], scene_used["box"]["hi_m"]
+    density = scene_used["particles"]["density_kg_m3"]
+    def words(*values):  # every digit of each double, as the dumps carry them
+        return " ".join("%.17g" % v for v in values)
+    data = [f"granpack state after step 1\n\n{len(start)} atoms\n1 atom types\n"]
+    data += [f"{words(lo[a], hi[a])} {c}lo {c}hi\n" for a, c in enumerate("xyz")]
+    data.append("\nAtoms # sphere\n\n")
+    data += [f"{int(r[0])} 1 {words(2 * r[8], density, *r[2:5])}\n" for r in start]
+    data.append("\nVelocities\n\n")
+    data += [f"{int(r[0])} {words(*r[5:8], *r[9:12])}\n" for r in start]
+    (tmp_path / "start.data").write_text("".join(data))
+    at = next(k for k, line in enumerate(physics) if line.startswith("comm_modify")) + 1
+    physics[at:at] = ["read_data start.data"]
+    physics += ["thermo 0", f"run {steps}",
+                "write_dump all custom end.dump id type x y z vx vy vz radius omegax omegay omegaz "
+                "modify sort id format float %.17g"]
+    (tmp_path / "in.step").write_text("\n".join(physics) + "\n")
+    p = subprocess.run([str(LMP), "-in", "in.step", "-log", "none", "-screen", "none"], cwd=tmp_path,
+                       env=lammps_env(), capture_output=True, text=True)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    theirs = dump_rows(tmp_path / "end.dump")
+    assert (theirs[:, 0] == end[:, 0]).all()
+    for name, cols in [("positions", slice(2, 5)), ("velocities", slice(5, 8)), ("spins", slice(9, 12))]:
+        gap = np.abs(end[:, cols] - theirs[:, cols]).max()
+        scale = np.abs(end[:, cols]).max()
+        print(f"{scene}, {name}: largest difference {gap:.3e} of {scale:.3e}")
+        assert gap <= 1e-6 * scale, (name, gap, scale)

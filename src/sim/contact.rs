@@ -181,6 +181,13 @@ pub trait Tangential: Copy + Send + Sync + 'static {
     /// Whether tangential forces, torques and rotation exist at all.
     const ACTIVE: bool;
     const NAME: &'static str;
+    /// Whether the contact points' relative velocity takes the spheres' full radii,
+    /// W = r_i ω_i + r_j ω_j, and a wall's torque the full radius, as LAMMPS' `GranularModel`
+    /// does (`granular_model.cpp`, for `pair granular` and `fix wall/gran granular`; a pair's
+    /// torque there still takes r − δ/2). Otherwise every one of them takes the normal law's
+    /// lever arm ([`crate::sim::normal::NormalLaw::lever_m`]: r − δ/2 for Hertz, as LIGGGHTS'
+    /// `surface_model_default.h`, and r for Hooke, as LAMMPS' `gran/hooke/history`).
+    const FULL_RADIUS_KINEMATICS: bool = false;
     /// The tangential force on i of one contact, updating its elastic displacement `shear`
     /// (m), and whether the contact slid. `en` is the unit normal (from j to i), `vtr` the
     /// tangential relative velocity of the contact points (m/s), `kt` the tangential stiffness
@@ -323,6 +330,7 @@ const MINDLIN_FRAME_EPSILON: f64 = 1e-10;
 impl Tangential for MindlinFriction {
     const ACTIVE: bool = true;
     const NAME: &'static str = "mindlin";
+    const FULL_RADIUS_KINEMATICS: bool = true;
     #[inline(always)]
     fn force(
         &self,

@@ -1,19 +1,23 @@
 //! A pour scene as a LAMMPS deck: the box with its boundary flags (`create_box`, no data file),
 //! the spheres' law as `pair_style granular` (as the growth export writes it) or, for the Hooke
-//! law, `gran/hooke/history`, each wall as a `fix wall/gran` with the same law, `fix gravity`, `fix pour` in the insertion
+//! law, `gran/hooke/history`, each wall as a `fix wall/gran granular` with the same law (for
+//! Hooke too: [`PairLaw::wall_law`] says why), `fix gravity`, `fix pour` in the insertion
 //! region, and a settling loop that writes `settled.dump`.
 //!
 //! What LAMMPS does its own way (the deck's header says so too):
 //! - `fix pour` picks its own random positions and insertion times (a new batch each time the
 //!   previous one has fallen through the region), so the two engines' beds agree in their
 //!   statistics, not sphere by sphere;
-//! - it adds to the insertion velocity the speed of a fall from the region's top, which a
-//!   scene does only with `insertion.fallen_from_top`;
+//! - its heights and its fall speeds from the region's top are fix pour's, which a scene
+//!   follows only with `insertion.fallen_from_top`;
 //! - its settling test uses the translational kinetic energy (`ke`), granpack's includes
 //!   rotation;
-//! - its wall lever arm is r − δ/2 as granpack's, and `zcylinder` is centred on the z axis, so
-//!   a cylinder elsewhere, a cylinder about another axis, or a plane not normal to an axis has
-//!   no deck.
+//! - `zcylinder` is centred on the z axis, so a cylinder elsewhere, a cylinder about another
+//!   axis, or a plane not normal to an axis has no deck.
+//!
+//! From the same state the laws give the same trajectories to rounding, Hertz with
+//! `tangential = "mindlin"` and Hooke with `history`
+//! (`python/tests/test_lammps.py::test_a_pour_step_by_step_is_lammps_to_rounding`).
 
 use super::deck::{mindlin_xt, num, Export, ExportError};
 use super::pour::{BoxSettings, Container, Wall, WallSpec};
@@ -38,6 +42,15 @@ pub fn lammps_pour(scene: &Scene) -> Result<Export, ExportError> {
     {
         return Err(ExportError::Unsupported(
             "Hooke pours with tangential mindlin (gran/hooke/history's friction is the history law; use contact.tangential = \"history\")",
+        ));
+    }
+    if scene
+        .contact
+        .hooke()
+        .is_some_and(|h| h.gamma_t_per_s > 0.0 && h.gamma_n_per_s == 0.0)
+    {
+        return Err(ExportError::Unsupported(
+            "Hooke pours with tangential damping and no normal damping (fix wall/gran granular gives the tangential damping as a multiple of the normal one)",
         ));
     }
     let law = PairLaw::of(scene);
@@ -116,8 +129,9 @@ thermo 0
 enum PairLaw {
     /// `pair_style granular` with these `pair_coeff` words (Hertz on the material).
     Granular(String),
-    /// `gran/hooke/history` with these arguments: k_n k_t γ_n γ_t μ dampflag.
-    HookeHistory(String),
+    /// `gran/hooke/history` with these arguments (k_n k_t γ_n γ_t μ dampflag), and the same
+    /// law in `fix wall/gran granular` words for the walls.
+    HookeHistory { pair: String, wall: String },
 }
 
 impl PairLaw {
@@ -130,14 +144,29 @@ impl PairLaw {
         if let Some(h) = c.hooke() {
             // dampflag 0 switches LAMMPS' tangential damping off whatever γ_t says.
             let dampflag = u8::from(h.gamma_t_per_s > 0.0);
-            return PairLaw::HookeHistory(format!(
+            let pair = format!(
                 "{} {} {} {} {} {dampflag}",
                 num(h.kn_n_m),
                 num(h.kt_n_m),
                 num(h.gamma_n_per_s),
                 num(h.gamma_t_per_s),
                 num(mu)
-            ));
+            );
+            // The granular words' tangential damping is x_t times the normal one, m γ_n.
+            let xt = if h.gamma_t_per_s > 0.0 {
+                h.gamma_t_per_s / h.gamma_n_per_s
+            } else {
+                0.0
+            };
+            let wall = format!(
+                "hooke {} {} damping mass_velocity tangential linear_history {} {} {}",
+                num(h.kn_n_m),
+                num(h.gamma_n_per_s),
+                num(h.kt_n_m),
+                num(xt),
+                num(mu)
+            );
+            return PairLaw::HookeHistory { pair, wall };
         }
         let m = &scene.material;
         let tangential = match c.tangential_in_effect() {
@@ -159,16 +188,21 @@ impl PairLaw {
     fn pair_lines(&self) -> String {
         match self {
             PairLaw::Granular(w) => format!("pair_style granular\npair_coeff * * {w}"),
-            PairLaw::HookeHistory(a) => {
-                format!("pair_style gran/hooke/history {a}\npair_coeff * *")
+            PairLaw::HookeHistory { pair, .. } => {
+                format!("pair_style gran/hooke/history {pair}\npair_coeff * *")
             }
         }
     }
 
+    /// A wall's law: always in `granular` words. LAMMPS 22 Jul 2025's `fix wall/gran
+    /// hooke/history` multiplies k_t by the contact radius √(rδ) (its classic linear history
+    /// keeps the Hertz flag; `pair gran/hooke/history` does not), which left the floor of
+    /// LAMMPS' own pour example with about a thirtieth of its friction; the granular words
+    /// give the pair style's law.
     fn wall_law(&self) -> String {
         match self {
             PairLaw::Granular(w) => format!("granular {w}"),
-            PairLaw::HookeHistory(a) => format!("hooke/history {a}"),
+            PairLaw::HookeHistory { wall, .. } => format!("granular {wall}"),
         }
     }
 }
@@ -314,7 +348,10 @@ fn lammps_seed(seed: u64) -> u64 {
 
 /// Runs of `settle.quiet_steps` until `rest(count, threshold)` holds (every sphere in and the
 /// translational kinetic energy per sphere below the scene's threshold, in the deck's words),
-/// at most `settle.max_steps` in all; the deck's dump follows `label settled`.
+/// at most `settle.max_steps` in all; the deck's dump follows `label settled`. The runs skip
+/// their setup (`pre no`, after one `run 0` that does it): a run's setup restarts fix pour's
+/// clock (its `setup_pre_exchange` inserts a batch on the run's first step), so that runs of
+/// 2000 steps made pour-lammps' batches come every 2000 steps instead of every 3162.
 pub(super) fn settling_loop(
     scene: &Scene,
     radii: &[f64],
@@ -324,9 +361,10 @@ pub(super) fn settling_loop(
     let quiet = settle.quiet_steps.max(1);
     let threshold = num(super::pour_scene::quiet_energy_j(scene, radii));
     format!(
-        "variable k loop {}
+        "run 0 post no
+variable k loop {}
 label settle
-run {quiet}
+run {quiet} pre no post no
 if \"{}\" then \"jump SELF settled\"
 next k
 jump SELF settle
@@ -389,7 +427,7 @@ fn header(scene: &Scene) -> String {
     for c in [
         Some("fix pour chooses its own random positions (the same batches): the beds agree in their statistics, not sphere by sphere"),
         interval.as_deref(),
-        (!ins.fallen_from_top).then_some("fix pour adds to the insertion velocity the speed of a fall from the top of the region, √(2g(z_top − z)); this scene inserts every sphere at insertion.velocity_m_s (insertion.fallen_from_top = true gives fix pour's rule)"),
+        (!ins.fallen_from_top).then_some("fix pour places its spheres at heights that crowd towards the region's top and adds to the insertion velocity the speed of a fall from the top, √(2g(z_top − z)); this scene places them uniformly, every sphere at insertion.velocity_m_s (insertion.fallen_from_top = true gives fix pour's rule)"),
         Some("the settling test uses the translational kinetic energy (ke); granpack's includes rotation"),
         friction,
     ]

@@ -88,6 +88,10 @@ pub trait Stepper: Send {
     fn is_pour(&self) -> bool {
         false
     }
+    /// The spheres of a pour not yet inserted (0 for a growth run).
+    fn spheres_to_insert(&self) -> usize {
+        0
+    }
     /// The stems of the final snapshot and of the frames taken every
     /// `output.relax_snapshot_every` steps: `relaxed`, `relaxed_<k>` after growth;
     /// `settled`, `pour_<k>` for a pour.
@@ -173,6 +177,9 @@ impl<K: Kernel> Stepper for Simulation<K> {
     }
     fn is_pour(&self) -> bool {
         Simulation::is_pour(self)
+    }
+    fn spheres_to_insert(&self) -> usize {
+        Simulation::spheres_to_insert(self)
     }
 }
 
@@ -504,10 +511,14 @@ fn steps(
         }
     }
     if report.blow_up.is_none() && sim.is_pour() && !sim.settled() {
+        let waiting = match sim.spheres_to_insert() {
+            0 => String::new(),
+            k => format!(" ({k} spheres were still to be inserted: with insertion.fallen_from_top a batch goes in short, as fix pour's does, once the bed reaches into the insertion region; give the region more room above the bed)"),
+        };
         let w = diagnostics::SimWarning::new(
             diagnostics::WarningKind::NotSettled,
             format!(
-                "the bed did not come to rest in settle.max_steps = {total} steps: the last state is written as settled.dump all the same; raise settle.max_steps or settle.kinetic_energy_over_mgd"
+                "the bed did not come to rest in settle.max_steps = {total} steps{waiting}: the last state is written as settled.dump all the same; raise settle.max_steps or settle.kinetic_energy_over_mgd"
             ),
         );
         report.warn_once(w, observer);

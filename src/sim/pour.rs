@@ -129,9 +129,11 @@ pub struct Insertion {
     pub every_steps: u64,
     /// Initial velocity of every inserted sphere, m/s.
     pub velocity_m_s: [f64; 3],
-    /// Whether each sphere also gets the speed of a fall from the region's top (its face
-    /// against gravity) to where it is placed, as LAMMPS `fix pour` gives it: the batch
-    /// arrives as a stream that left the top together ([`Insertion::velocity_at`]).
+    /// Whether the batch is placed and launched as LAMMPS `fix pour` does it: each sphere at a
+    /// height drawn so that the batch reaches the region's bottom as an even stream in time
+    /// ([`FallAxis::height`]), with the speed of a fall from the region's top (its face against
+    /// gravity) to that height ([`Insertion::velocity_at`]). Needs gravity along a coordinate
+    /// axis, as fix pour does.
     pub fallen_from_top: bool,
 }
 
@@ -171,6 +173,20 @@ impl Insertion {
         let u = (0..3).map(|a| v[a] * unit[a]).sum::<f64>();
         let faster = (u * u + 2.0 * g * depth.max(0.0)).sqrt();
         [0, 1, 2].map(|a| v[a] + unit[a] * (faster - u))
+    }
+
+    /// The axis a `fallen_from_top` batch falls along under `gravity_m_s2`; `None` for a
+    /// batch placed uniformly (`fallen_from_top` off). The scene checks refuse gravity off
+    /// the axes with `fallen_from_top`, so the axis is the one gravity has.
+    pub fn fall_axis(&self, gravity_m_s2: [f64; 3]) -> Option<FallAxis> {
+        if !self.fallen_from_top {
+            return None;
+        }
+        let axis = (0..3).find(|&a| gravity_m_s2[a] != 0.0)?;
+        Some(FallAxis {
+            axis,
+            top_is_hi: gravity_m_s2[axis] < 0.0,
+        })
     }
 
     /// Spheres per batch for `count` spheres in all.
@@ -388,20 +404,55 @@ fn other_axes(a: usize) -> (usize, usize) {
     }
 }
 
+/// The coordinate axis a `fix pour` batch falls along, and whether its region's top (the
+/// face against gravity) is the high end of that axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FallAxis {
+    pub axis: usize,
+    pub top_is_hi: bool,
+}
+
+impl FallAxis {
+    /// LAMMPS `fix_pour.cpp`'s height for a uniform deviate `u` in [0, 1): h = top − u²·(top −
+    /// bottom), measured from the top into the region `[lo, hi)`. A sphere at depth s starts
+    /// falling, in effect, √(2s/g) after the batch left the top, and that time is uniform in
+    /// u, so the batch arrives below as an even stream rather than as one slab.
+    pub fn height(&self, u: f64, (lo, hi): ([f64; 3], [f64; 3])) -> f64 {
+        let (bottom, top) = if self.top_is_hi {
+            (lo[self.axis], hi[self.axis])
+        } else {
+            (hi[self.axis], lo[self.axis])
+        };
+        top - u * u * (top - bottom)
+    }
+}
+
 /// Attempts per sphere of a batch before the batch is refused (a region that cannot hold its
 /// batch at random needs a larger region or smaller batches, not patience).
 const ATTEMPTS_PER_SPHERE: usize = 1000;
+
+/// fix pour's attempts per sphere of a batch (its `maxattempt` default, a budget the batch
+/// shares); a batch that runs out is inserted short, and the rest come in later batches.
+const FIX_POUR_ATTEMPTS_PER_SPHERE: usize = 50;
 
 /// Random non-overlapping positions (internal coordinates) for spheres of `radii` in the
 /// region `[lo, hi)`, clear of `existing` spheres (positions and radii) and at least one
 /// radius inside every wall. Overlaps are tested by minimum image in the cube of edge
 /// `cube_edge` (module doc), by brute force over a coarse grid.
+///
+/// Without a `fall` axis the positions are uniform in the region, and a batch that does not
+/// fit in [`ATTEMPTS_PER_SPHERE`] tries a sphere is an error. With one, the batch is placed as
+/// LAMMPS `fix pour` places it (`fix_pour.cpp`): each sphere at its [`FallAxis::height`],
+/// retried after a clash at that height with new coordinates across, the batch sharing
+/// [`FIX_POUR_ATTEMPTS_PER_SPHERE`] tries a sphere; once they are spent the batch ends short
+/// (the positions returned are fewer than `radii`), as fix pour's does when the bed has grown
+/// into the region.
 pub fn place_batch(
     rng: &mut impl Rng,
     radii: &[f64],
     (lo, hi): ([f64; 3], [f64; 3]),
     existing: (&[[f64; 3]], &[f64]),
-    walls: &[Wall],
+    (walls, fall): (&[Wall], Option<FallAxis>),
     cube_edge: f64,
 ) -> Result<Vec<[f64; 3]>, String> {
     let largest = radii
@@ -413,19 +464,31 @@ pub fn place_batch(
     for (p, &r) in existing.0.iter().zip(existing.1) {
         grid.add(*p, r);
     }
+    let per_sphere = match fall {
+        Some(_) => FIX_POUR_ATTEMPTS_PER_SPHERE,
+        None => ATTEMPTS_PER_SPHERE,
+    };
+    let budget = per_sphere * radii.len();
     let mut placed = Vec::with_capacity(radii.len());
     let mut attempts = 0;
-    for &r in radii {
+    'spheres: for &r in radii {
+        let height = fall.map(|f| (f.axis, f.height(rng.random::<f64>(), (lo, hi))));
         loop {
             attempts += 1;
-            if attempts > ATTEMPTS_PER_SPHERE * radii.len() {
+            if attempts > budget {
+                if fall.is_some() {
+                    break 'spheres;
+                }
                 return Err(format!(
                     "insertion: could place only {} of a batch of {} spheres without overlaps in the region; make insertion.region larger or insertion.batch smaller",
                     placed.len(),
                     radii.len()
                 ));
             }
-            let p = [0, 1, 2].map(|a| lo[a] + rng.random::<f64>() * (hi[a] - lo[a]));
+            let p = [0, 1, 2].map(|a| match height {
+                Some((axis, h)) if axis == a => h,
+                _ => lo[a] + rng.random::<f64>() * (hi[a] - lo[a]),
+            });
             if walls.iter().any(|w| w.gap(&p).0 < r) || grid.clashes(&p, r) {
                 continue;
             }
@@ -529,6 +592,57 @@ mod tests {
     }
 
     #[test]
+    fn fix_pours_heights_crowd_to_the_top_and_follow_gravity() {
+        let region = ([0.0, 0.0, 1.0], [2.0, 2.0, 5.0]);
+        let ins = Insertion {
+            fallen_from_top: true,
+            ..Insertion::default()
+        };
+        let down = ins.fall_axis([0.0, 0.0, -9.81]).unwrap();
+        assert_eq!((down.axis, down.top_is_hi), (2, true));
+        // h = top − u²(top − bottom): the top, a quarter of the way down at u = 1/2, the bottom.
+        assert_eq!(
+            [0.0, 0.5, 1.0].map(|u| down.height(u, region)),
+            [5.0, 4.0, 1.0]
+        );
+        // Gravity along +x: the top is the face at x = 0.
+        let across = ins.fall_axis([3.0, 0.0, 0.0]).unwrap();
+        assert_eq!((across.axis, across.top_is_hi), (0, false));
+        assert_eq!(across.height(0.5, region), 0.5);
+        let uniform = Insertion::default();
+        assert_eq!(uniform.fall_axis([0.0, 0.0, -9.81]), None);
+    }
+
+    #[test]
+    fn a_fix_pour_batch_keeps_its_heights_and_goes_in_short_when_the_region_is_full() {
+        use rand::SeedableRng;
+        let fall = Some(FallAxis {
+            axis: 2,
+            top_is_hi: true,
+        });
+        let region = ([0.0, 0.0, 0.1], [2.0, 2.0, 0.5]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let radii = vec![0.05; 100];
+        let p = place_batch(&mut rng, &radii, region, (&[], &[]), (&[], fall), 2.0).unwrap();
+        assert_eq!(p.len(), 100);
+        // The same draws give each sphere its height first: h = 0.5 − 0.4u² from the stream.
+        let mut again = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let first = FallAxis {
+            axis: 2,
+            top_is_hi: true,
+        }
+        .height(again.random::<f64>(), region);
+        assert_eq!(p[0][2], first);
+        // Heights crowd towards the top: P(h > 0.4) = P(u² < 1/4) = 1/2.
+        let high = p.iter().filter(|x| x[2] > 0.4).count();
+        assert!((35..=65).contains(&high), "{high}");
+        // A region that cannot hold the batch: it goes in short, without an error.
+        let crowded = vec![0.05; 2000];
+        let p = place_batch(&mut rng, &crowded, region, (&[], &[]), (&[], fall), 2.0).unwrap();
+        assert!(p.len() > 100 && p.len() < 2000, "{}", p.len());
+    }
+
+    #[test]
     fn a_batch_is_clear_of_itself_the_bed_and_the_walls() {
         use rand::SeedableRng;
         let c = Container::new(&pp_f(1.5), 0.05, 0.01).unwrap();
@@ -543,7 +657,15 @@ mod tests {
         let radii = vec![0.05; 300];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let region = ([0.0, 0.0, 0.0], [2.0, 2.0, 0.5]);
-        let p = place_batch(&mut rng, &radii, region, (&bed.0, &bed.1), &[floor], 2.0).unwrap();
+        let p = place_batch(
+            &mut rng,
+            &radii,
+            region,
+            (&bed.0, &bed.1),
+            (&[floor], None),
+            2.0,
+        )
+        .unwrap();
         let all: Vec<[f64; 3]> = p.iter().chain(&bed.0).copied().collect();
         for (i, a) in all.iter().enumerate() {
             assert!(a[2] >= 0.05);
@@ -558,7 +680,15 @@ mod tests {
             }
         }
         let too_many = vec![0.05; 5000];
-        let e = place_batch(&mut rng, &too_many, region, (&[], &[]), &[floor], 2.0).unwrap_err();
+        let e = place_batch(
+            &mut rng,
+            &too_many,
+            region,
+            (&[], &[]),
+            (&[floor], None),
+            2.0,
+        )
+        .unwrap_err();
         assert!(e.contains("insertion.batch"), "{e}");
     }
 }

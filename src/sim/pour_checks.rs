@@ -65,7 +65,7 @@ pub fn problems(scene: &Scene, largest_m: f64) -> Vec<String> {
     }
     p.extend(wall_problems(&scene.walls));
     if let Some(ins) = &scene.insertion {
-        p.extend(insertion_problems(scene, ins, b, &container));
+        p.extend(insertion_problems(scene, ins, b, (&container, largest_m)));
     }
     let s = scene.settle_or_default();
     if !(s.kinetic_energy_over_mgd.is_finite() && s.kinetic_energy_over_mgd > 0.0) {
@@ -145,7 +145,7 @@ fn insertion_problems(
     scene: &Scene,
     ins: &Insertion,
     b: &BoxSettings,
-    container: &Container,
+    (container, largest_m): (&Container, f64),
 ) -> Vec<String> {
     let mut p = Vec::new();
     let (lo, hi) = (ins.region_lo_m, ins.region_hi_m);
@@ -163,6 +163,15 @@ fn insertion_problems(
     if batches > 1 && ins.every_steps == 0 {
         p.push("insertion.every_steps = 0 with several batches: expected at least 1".into());
     }
+    if let Some(g) = scene.gravity.as_ref().filter(|_| ins.fallen_from_top) {
+        let along = g.direction.iter().filter(|&&c| c != 0.0).count();
+        if along > 1 {
+            p.push(format!(
+                "insertion.fallen_from_top places and launches a batch as fix pour does, along a coordinate axis; gravity.direction = {:?} is not along one",
+                g.direction
+            ));
+        }
+    }
     let v = ins.velocity_m_s;
     let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     if !speed.is_finite() {
@@ -176,12 +185,43 @@ fn insertion_problems(
             .iter()
             .map(|w| Wall::new(w, container))
             .collect();
-        let middle = container.to_internal([0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a])));
+        let centre = [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]));
+        let middle = container.to_internal(centre);
         if walls.iter().any(|w| w.gap(&middle).0 <= 0.0) {
             p.push(format!(
                 "insertion: the middle of the region {lo:?}–{hi:?} m lies beyond a wall"
             ));
         }
+        p.extend(fall_faces_problem(
+            scene,
+            ins,
+            (centre, &walls),
+            (container, largest_m),
+        ));
     }
     p
+}
+
+/// A fix pour batch retries a clash at the same height, so a height within a radius of a wall
+/// (the region's top or bottom face too close to a lid or a floor) would spend the batch's
+/// tries and send it in short every time: the two faces the batch falls between must lie at
+/// least the largest radius inside every wall.
+fn fall_faces_problem(
+    scene: &Scene,
+    ins: &Insertion,
+    (centre, walls): ([f64; 3], &[Wall]),
+    (container, largest_m): (&Container, f64),
+) -> Option<String> {
+    let g = scene.gravity.as_ref()?.direction;
+    let fall = ins.fall_axis(g)?;
+    let (lo, hi) = (ins.region_lo_m, ins.region_hi_m);
+    let too_close = [lo, hi].iter().any(|face| {
+        let mut p = centre;
+        p[fall.axis] = face[fall.axis];
+        let p = container.to_internal(p);
+        walls.iter().any(|w| w.gap(&p).0 < largest_m)
+    });
+    too_close.then(|| format!(
+        "insertion.fallen_from_top places spheres on the region's faces across gravity too, and the region {lo:?}–{hi:?} m has one closer to a wall than the largest radius ({largest_m} m), where no sphere fits: move that face at least a radius inside the walls"
+    ))
 }

@@ -536,6 +536,49 @@ fn a_study_over_friction_measures_each_settled_bed_in_its_region() {
         .is_file());
 }
 
+/// fix pour's batches go in short once the bed reaches into the region; a run that ends
+/// before the rest are in says how many are missing.
+#[test]
+fn a_pour_that_ends_with_spheres_still_to_insert_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = crate::granpack_cli()
+        .args(["generate", "pour-box", "-q", "-o"])
+        .arg(dir.path())
+        .args([
+            "--set",
+            "particles.count=1000",
+            "--set",
+            "box.lo_m=[-0.012, -0.012, 0.0]",
+            "--set",
+            "box.hi_m=[0.012, 0.012, 0.019]",
+            "--set",
+            "walls=[{kind=\"plane\", point_m=[0.0, 0.0, 0.0], normal=[0.0, 0.0, 1.0]}]",
+            "--set",
+            "insertion.region_lo_m=[-0.012, -0.012, 0.008]",
+            "--set",
+            "insertion.region_hi_m=[0.012, 0.012, 0.0175]",
+            "--set",
+            "insertion.batch=250",
+            "--set",
+            "insertion.every_steps=920",
+            "--set",
+            "insertion.fallen_from_top=true",
+            "--set",
+            "settle.max_steps=3000",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("spheres were still to be inserted") && err.contains("goes in short"),
+        "{err}"
+    );
+    let dump = std::fs::read_to_string(dir.path().join("settled.dump")).unwrap();
+    let atoms: usize = dump.lines().nth(3).unwrap().trim().parse().unwrap();
+    assert!(atoms > 500 && atoms < 1000, "{atoms}");
+}
+
 #[test]
 fn a_pour_too_shallow_for_its_bed_region_is_refused_before_it_runs() {
     let dir = tempfile::tempdir().unwrap();
@@ -587,6 +630,31 @@ fn pour_sections_and_growth_keys_do_not_mix() {
         let e = pour.load(&[set.to_string()]).unwrap_err().to_string();
         assert!(e.contains(needle), "{set}: {e}");
     }
+    // fix pour's batch falls along an axis.
+    let e = granpack::sim::builtin::builtin("pour-lammps")
+        .unwrap()
+        .load(&["gravity.direction=[0.1, 0.0, -1.0]".to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("insertion.fallen_from_top") && e.contains("not along one"),
+        "{e}"
+    );
+    // ... and its heights reach the region's top face, here within a radius of the lid.
+    let e = pour
+        .load(&[
+            "insertion.fallen_from_top=true".to_string(),
+            "insertion.region_hi_m=[0.02, 0.02, 0.0295]".to_string(),
+        ])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("closer to a wall than the largest radius"),
+        "{e}"
+    );
+    assert!(pour
+        .load(&["insertion.fallen_from_top=true".to_string()])
+        .is_ok());
     let e = Scene::from_toml("t", "[gravity]\ng_m_s2 = 9.81\n", &[])
         .unwrap_err()
         .to_string();

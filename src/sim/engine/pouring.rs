@@ -139,13 +139,15 @@ impl<K: Kernel> Simulation<K> {
             radii,
             pour.region,
             (&self.state.positions, &self.state.radii),
-            &pour.walls,
+            (&pour.walls, pour.insertion.fall_axis(pour.gravity_m_s2)),
             pour.container.cube_edge_m,
         );
         let placed = match placed {
             Ok(p) => p,
             Err(reason) => return Err(self.blow_up(reason)),
         };
+        // A fix pour batch may end short (`place_batch`); its rest waits for the next batch.
+        let k = placed.len();
         let pour = self.pour.as_mut().expect("a pour");
         let radii = &pour.radii_by_id[pour.inserted..pour.inserted + k];
         let (ins, region, g) = (&pour.insertion, pour.region, pour.gravity_m_s2);
@@ -204,6 +206,11 @@ impl<K: Kernel> Simulation<K> {
             }
         }
         e
+    }
+
+    /// The spheres of a pour still to be inserted; 0 for growth.
+    pub fn spheres_to_insert(&self) -> usize {
+        self.pour.as_ref().map_or(0, |p| p.count() - p.inserted)
     }
 
     /// Whether a pour's bed has come to rest ([`Settle`]); always false for growth.

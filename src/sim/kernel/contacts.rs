@@ -63,9 +63,11 @@ pub(super) struct PairForce {
 }
 
 /// One contact's geometry and motion: the unit normal `en` (towards the owner), the overlap δ
-/// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms from
-/// each centre to the contact point (m) and the two angular velocities (rad/s). A wall is a
-/// partner of infinite radius and mass that does not move: R* = r_i, m* = m_i, its lever 0.
+/// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms of
+/// the torques (m), the distances with which the two angular velocities (rad/s) move the
+/// contact points (m; [`Tangential::FULL_RADIUS_KINEMATICS`]) and those angular velocities.
+/// A wall is a partner of infinite radius and mass that does not move: R* = r_i, m* = m_i,
+/// its lever 0.
 pub(super) struct Touch<'a> {
     pub en: [f64; 3],
     pub delta: f64,
@@ -73,6 +75,7 @@ pub(super) struct Touch<'a> {
     pub mstar: f64,
     pub dv: [f64; 3],
     pub levers: (f64, f64),
+    pub spin_radii: (f64, f64),
     pub spins: (&'a [f64; 3], &'a [f64; 3]),
 }
 
@@ -97,7 +100,7 @@ pub(super) fn contact_force<N: NormalLaw, C: Cohesion, T: Tangential>(
         ..PairForce::default()
     };
     if T::ACTIVE {
-        let (cri, crj) = t.levers;
+        let (cri, crj) = t.spin_radii;
         let (wi, wj) = t.spins;
         let w = [
             cri * wi[0] + crj * wj[0],
@@ -121,12 +124,23 @@ pub(super) fn contact_force<N: NormalLaw, C: Cohesion, T: Tangential>(
             en[2] * ft[0] - en[0] * ft[2],
             en[0] * ft[1] - en[1] * ft[0],
         ];
-        (out.lever_i, out.lever_j) = (cri, crj);
+        (out.lever_i, out.lever_j) = t.levers;
         for c in 0..3 {
             out.force[c] += ft[c];
         }
     }
     out
+}
+
+/// The distances with which a pair's spins move its contact points: its radii under
+/// [`Tangential::FULL_RADIUS_KINEMATICS`], else its `levers`.
+#[inline(always)]
+pub(super) fn pair_spin_radii<T: Tangential>(levers: (f64, f64), radii: (f64, f64)) -> (f64, f64) {
+    if T::FULL_RADIUS_KINEMATICS {
+        radii
+    } else {
+        levers
+    }
 }
 
 type Column = [f64; CHUNK];
@@ -341,13 +355,15 @@ fn evaluate_portable<N: NormalLaw, C: Cohesion, T: Tangential>(
         let mstar = mi * mj / (mi + mj);
         let wi = [0, 1, 2].map(|c| batch.spin[0][c][t]);
         let wj = [0, 1, 2].map(|c| batch.spin[1][c][t]);
+        let levers = (normal.lever_m(ri, delta), normal.lever_m(rj, delta));
         let touch = Touch {
             en,
             delta,
             rstar,
             mstar,
             dv: [0, 1, 2].map(|c| batch.dv[c][t]),
-            levers: (normal.lever_m(ri, delta), normal.lever_m(rj, delta)),
+            levers,
+            spin_radii: pair_spin_radii::<T>(levers, (ri, rj)),
             spins: (&wi, &wj),
         };
         let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);
@@ -465,13 +481,15 @@ mod tests {
             let delta = ri + rj - d;
             let rstar = ri * rj / (ri + rj);
             let (mi, mj) = (b.masses[i], b.masses[j]);
+            let levers = (normal.lever_m(ri, delta), normal.lever_m(rj, delta));
             let touch = Touch {
                 en: dx.map(|x| x * (1.0 / d)),
                 delta,
                 rstar,
                 mstar: mi * mj / (mi + mj),
                 dv: [0, 1, 2].map(|c| b.velocities[i][c] - b.velocities[j][c]),
-                levers: (normal.lever_m(ri, delta), normal.lever_m(rj, delta)),
+                levers,
+                spin_radii: pair_spin_radii::<T>(levers, (ri, rj)),
                 spins: (&b.angular_velocities[i], &b.angular_velocities[j]),
             };
             let attraction = |_: f64| cohesion.attraction_pair(ri, rj, d, delta, rstar);

@@ -446,13 +446,15 @@ fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
                         continue;
                     }
                     let delta = r - gap;
+                    let lever = wall_lever::<N, T>(law.policies.0, r, delta);
                     let touch = Touch {
                         en,
                         delta,
                         rstar: r,
                         mstar: b.masses[i],
                         dv: b.velocities[i],
-                        levers: (law.policies.0.lever_m(r, delta), 0.0),
+                        levers: (lever, 0.0),
+                        spin_radii: (lever, 0.0),
                         spins: (&b.angular_velocities[i], &spin_of_a_wall),
                     };
                     let p = contact_force(&touch, law.timestep_s, law.policies, |_| 0.0, slot);
@@ -490,6 +492,18 @@ fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
         blocks.collect::<Vec<_>>().into_iter().map(block).collect()
     };
     tallies.into_iter().fold(Tally::default(), Tally::and)
+}
+
+/// A wall contact's lever arm, for its torque and for its contact point's velocity: the full
+/// radius under [`Tangential::FULL_RADIUS_KINEMATICS`] (LAMMPS' `GranularModel` scales a
+/// wall's torque by r_i), else the normal law's.
+#[inline(always)]
+fn wall_lever<N: NormalLaw, T: Tangential>(normal: N, radius_m: f64, delta_m: f64) -> f64 {
+    if T::FULL_RADIUS_KINEMATICS {
+        radius_m
+    } else {
+        normal.lever_m(radius_m, delta_m)
+    }
 }
 
 #[cfg(test)]
