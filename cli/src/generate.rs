@@ -229,8 +229,13 @@ fn pour_plan_text(scene: &Scene) -> String {
         flags.join(" "),
         scene.walls.len()
     );
+    let placement = if ins.fallen_from_top {
+        "; placed as fix pour places them (heights crowding to the top, fall speeds), a batch going in short once the bed reaches the region, the rest with the next batches"
+    } else {
+        "; placed uniformly"
+    };
     out.push_str(&format!(
-        "insertion: {} batch(es) of up to {batch}, every {} steps (the last at step {}), in {:?} to {:?} m\n",
+        "insertion: {} batch(es) of up to {batch}, every {} steps (the last at step {}), in {:?} to {:?} m{placement}\n",
         n.div_ceil(batch.max(1)),
         ins.every_steps,
         ins.last_batch_step(n),

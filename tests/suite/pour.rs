@@ -677,6 +677,7 @@ fn the_schedule_of_a_pour_is_its_plan() {
         "pour: 3000 spheres",
         "(p p f), 2 wall(s)",
         "4 batch(es) of up to 750, every 2500 steps (the last at step 7500)",
+        "placed uniformly",
         "or at step 200000",
         "the region bed:z",
         "the run checks dt/T_Hertz every 100 steps with contacts, the fastest sphere falling onto spheres at rest",
@@ -699,7 +700,8 @@ fn the_schedule_of_a_pour_is_its_plan() {
     );
     assert!(!text.contains("Rayleigh"), "{text}");
     assert!(
-        text.contains("8 batch(es) of up to 402, every 3162 steps"),
+        text.contains("8 batch(es) of up to 402, every 3162 steps")
+            && text.contains("going in short"),
         "{text}"
     );
 }
