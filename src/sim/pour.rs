@@ -105,8 +105,9 @@ pub enum WallSpec {
     /// An infinite plane through `point_m`; the spheres stay on the side `normal` points to.
     Plane { point_m: [f64; 3], normal: [f64; 3] },
     /// The inside of a cylinder of `radius_m` about a line parallel to `axis` through
-    /// `centre_m` (the two other coordinates, in x, y, z order), m; as LAMMPS'
-    /// `wall/gran … zcylinder`, the surface counts as flat at each contact.
+    /// `centre_m` (the two other coordinates, in x, y, z order), m; the surface counts as
+    /// flat at each contact (LAMMPS' granular `zcylinder` takes a partner radius of −2R_c
+    /// instead; docs/physics.md).
     Cylinder {
         axis: CoordinateAxis,
         centre_m: [f64; 2],
