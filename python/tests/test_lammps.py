@@ -301,18 +301,28 @@ def test_the_lammps_pour_example_gives_one_bed_on_both_engines(tmp_path):
     assert_beds_agree("pour-lammps", g, l)
 
 
-# Forty spheres dropped onto a floor, small enough to follow step by step on both engines: the
-# Hertz pour with LAMMPS' tangential law (mindlin), and LAMMPS' own pour example's Hooke law.
+# Forty spheres thrown into a container, small enough to follow step by step on both engines:
+# the Hertz pours with LAMMPS' tangential law (mindlin), onto a floor and into pour-cylinder's
+# cylinder (thrown sideways, so that they strike its curved wall), and LAMMPS' own pour example's
+# Hooke law. Each scene's steps, overrides, and whether it must reach a curved wall.
+FLOOR_ONLY = ["--set", 'walls=[{kind="plane", point_m=[0.0,0.0,0.0], normal=[0.0,0.0,1.0]}]']
 STEP_BY_STEP = {
-    "pour-box": (700, [
+    "pour-box": (700, False, [
         "--set", "box.lo_m=[-0.006,-0.006,0.0]", "--set", "box.hi_m=[0.006,0.006,0.007]",
         "--set", "insertion.region_lo_m=[-0.006,-0.006,0.0015]",
         "--set", "insertion.region_hi_m=[0.006,0.006,0.0065]",
+        "--set", "contact.tangential=mindlin", *FLOOR_ONLY,
+    ]),
+    "pour-cylinder": (1000, True, [
+        "--set", "insertion.region_lo_m=[-0.0077,-0.0077,0.002]",
+        "--set", "insertion.region_hi_m=[0.0077,0.0077,0.012]",
+        "--set", "insertion.velocity_m_s=[0.3,0.2,-0.3]",
         "--set", "contact.tangential=mindlin",
     ]),
-    "pour-lammps": (2000, [
+    "pour-lammps": (2000, False, [
         "--set", "box.lo_m=[-3.0,-3.0,0.0]", "--set", "box.hi_m=[3.0,3.0,3.5]",
         "--set", "insertion.region_lo_m=[-3.0,-3.0,1.2]", "--set", "insertion.region_hi_m=[3.0,3.0,3.3]",
+        *FLOOR_ONLY,
     ]),
 }
 
@@ -329,20 +339,19 @@ def dump_rows(path):
 
 @pytest.mark.parametrize("scene", sorted(STEP_BY_STEP))
 def test_a_pour_step_by_step_is_lammps_to_rounding(tmp_path, scene):
-    """Forty spheres of a built-in pour's law, inserted in one batch and followed for 700
-    (Hertz, mindlin) or 2000 (Hooke, history) steps on both engines from the same state: the
+    """Forty spheres of a built-in pour's law, inserted in one batch and followed for 700 or
+    1000 (Hertz, mindlin) or 2000 (Hooke, history) steps on both engines from the same state: the
     state after granpack's first step, before any contact, read into LAMMPS with the physics
     lines of the exported deck (pair style, walls, gravity, integrator). By then the spheres
     have landed, collided, slid and spun, on the floor and on one another. Positions,
     velocities and spins agree to 1e-6 of their largest values: the laws, their lever arms and
     the walls are LAMMPS' to rounding (chaos doubles a rounding difference every few dozen
     steps, which sets how long a run can be followed). A granpack law with r − δ/2 lever arms
-    in the contact velocity, or LAMMPS' classic `wall/gran hooke/history` floor, differs by
-    1e-3 to 1e-1."""
+    in the contact velocity, LAMMPS' classic `wall/gran hooke/history` floor, or a cylinder
+    flat at each contact (R* = r), differs by 1e-4 to 1e-1."""
     assert LMP.is_file(), "lammps[mpi] missing from the test venv (scripts/test.sh installs it)"
-    steps, overrides = STEP_BY_STEP[scene]
-    overrides = [*overrides, "--set", "particles.count=40", "--set", "insertion.batch=40",
-                 "--set", 'walls=[{kind="plane", point_m=[0.0,0.0,0.0], normal=[0.0,0.0,1.0]}]']
+    steps, curved, overrides = STEP_BY_STEP[scene]
+    overrides = [*overrides, "--set", "particles.count=40", "--set", "insertion.batch=40"]
 
     def granpack(max_steps):
         out = tmp_path / f"granpack_{max_steps}"
@@ -363,6 +372,9 @@ def test_a_pour_step_by_step_is_lammps_to_rounding(tmp_path, scene):
     assert any("wall/gran granular" in line for line in physics), physics
     scene_used = json.loads((tmp_path / "granpack_1" / "settled.json").read_text())["scene"]
     lo, hi = scene_used["box"]["lo_m"], scene_used["box"]["hi_m"]
+    cylinders = [w["radius_m"] for w in scene_used["walls"] if w["kind"] == "cylinder"]
+    if curved:  # a sphere presses on the cylinder at the end: R* there is the curved wall's
+        assert len(cylinders) == 1 and (np.hypot(end[:, 2], end[:, 3]) + end[:, 8]).max() > cylinders[0]
     density = scene_used["particles"]["density_kg_m3"]
     def words(*values):  # every digit of each double, as the dumps carry them
         return " ".join("%.17g" % v for v in values)

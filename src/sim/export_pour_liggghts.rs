@@ -10,7 +10,8 @@
 //! What LIGGGHTS does its own way (the deck's header says so too): its own random positions;
 //! constant insertion velocities (no fall speed from the region's top); its settling test
 //! leaves out rotation; it has no `mindlin` tangential model (a `mindlin` scene gets
-//! `tangential history`, granpack's `history` policy).
+//! `tangential history`, granpack's `history` policy); its Hertz law takes a cylinder wall as
+//! flat at each contact, where granpack's R* is LAMMPS' ([`super::pour::Wall::effective_radius_m`]).
 
 use super::deck::{num, Export, ExportError};
 use super::export_pour::{
@@ -282,6 +283,7 @@ fn header(scene: &Scene) -> String {
         Some("the settling test uses the translational kinetic energy (ke); granpack's includes rotation"),
         (scene.contact.tangential_in_effect() == TangentialModel::Mindlin).then_some("friction: LIGGGHTS has no tangential mindlin; the deck uses its tangential history, granpack's history policy"),
         (scene.contact.hooke().is_some() && scene.contact.tangential_in_effect().frictional()).then_some("the Hooke law's tangential forces: LIGGGHTS levers them at its contact radius r - delta/2, granpack's Hooke (LAMMPS gran/hooke/history) at r"),
+        (scene.contact.hooke().is_none() && scene.walls.iter().any(|w| matches!(w, WallSpec::Cylinder { .. }))).then_some("a cylinder wall: LIGGGHTS' Hertz law takes it as flat at each contact (R* = r); granpack takes it, as LAMMPS does, as a partner of radius -2 R_c (R* = 2 r R_c / (2 R_c - r))"),
     ]
     .into_iter()
     .flatten()
@@ -307,6 +309,7 @@ mod tests {
             "fix m4 all property/global coefficientFriction peratomtypepair 1 0.5",
             "primitive type 1 zplane 0.0\n",
             "primitive type 1 zcylinder 0.012 0.0 0.0\n",
+            "# - a cylinder wall: LIGGGHTS' Hertz law takes it as flat",
             "fix gravity all gravity 9.81 vector 0.0 0.0 -1.0",
             "particletemplate/sphere",
             "radius constant 0.001",

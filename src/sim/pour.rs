@@ -98,16 +98,16 @@ impl CoordinateAxis {
 }
 
 /// `[[walls]]`: a wall of the container, with LAMMPS `fix wall/gran` physics (the spheres'
-/// own contact law, the wall taken as a sphere of infinite radius and mass).
+/// own contact law, the wall taken as a partner of infinite mass, of infinite radius for a
+/// plane and of radius −2R_c for a cylinder: [`Wall::effective_radius_m`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum WallSpec {
     /// An infinite plane through `point_m`; the spheres stay on the side `normal` points to.
     Plane { point_m: [f64; 3], normal: [f64; 3] },
     /// The inside of a cylinder of `radius_m` about a line parallel to `axis` through
-    /// `centre_m` (the two other coordinates, in x, y, z order), m; the surface counts as
-    /// flat at each contact (LAMMPS' granular `zcylinder` takes a partner radius of −2R_c
-    /// instead; docs/physics.md).
+    /// `centre_m` (the two other coordinates, in x, y, z order), m; a contact with it has
+    /// LAMMPS' effective radius for a sphere inside a cylinder ([`Wall::effective_radius_m`]).
     Cylinder {
         axis: CoordinateAxis,
         centre_m: [f64; 2],
@@ -394,6 +394,22 @@ impl Wall {
             }
         }
     }
+
+    /// The contact's effective radius R* for a sphere of radius `r_m` touching this wall, m.
+    /// A plane is a partner of infinite radius, R* = r. The inside of a cylinder of radius R_c
+    /// is taken, as LAMMPS' `fix wall/gran` does for `zcylinder` (`fix_wall_gran.cpp`: a
+    /// partner radius of −2R_c inside), as a concave partner of radius −2R_c, so that
+    /// R* = r(−2R_c)/(r − 2R_c) = 2rR_c/(2R_c − r): above r, since a sphere nests in the curve.
+    /// LIGGGHTS' primitive walls take R* = r for every shape (`normal_model_hertz.h`).
+    pub fn effective_radius_m(&self, r_m: f64) -> f64 {
+        match *self {
+            Wall::Plane { .. } => r_m,
+            Wall::Cylinder { radius, .. } => {
+                let partner = -2.0 * radius;
+                r_m * partner / (r_m + partner)
+            }
+        }
+    }
 }
 
 /// The two axes other than `a`, in increasing order.
@@ -590,6 +606,24 @@ mod tests {
         let (s, n) = tube.gap(&c.to_internal([0.3, 0.4, 1.0]));
         assert!(s.abs() < 1e-12, "{s}");
         assert!((n[0] + 0.6).abs() < 1e-12 && (n[1] + 0.8).abs() < 1e-12 && n[2] == 0.0);
+    }
+
+    #[test]
+    fn a_sphere_nests_in_a_cylinder_with_lammps_effective_radius() {
+        let c = Container::new(&pp_f(1.5), 0.05, 0.01).unwrap();
+        let floor = WallSpec::Plane {
+            point_m: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        };
+        assert_eq!(Wall::new(&floor, &c).effective_radius_m(0.001), 0.001);
+        let tube = WallSpec::Cylinder {
+            axis: CoordinateAxis::Z,
+            centre_m: [0.0, 0.0],
+            radius_m: 0.012,
+        };
+        // 1/R* = 1/r + 1/(−2R_c): 1/0.001 − 1/0.024 = 23/0.024.
+        let rstar = Wall::new(&tube, &c).effective_radius_m(0.001);
+        assert!((rstar - 0.024 / 23.0).abs() < 1e-18, "{rstar}");
     }
 
     #[test]

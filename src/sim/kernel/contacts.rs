@@ -66,8 +66,8 @@ pub(super) struct PairForce {
 /// (m), R* (m), m* (kg), the relative velocity (owner minus partner, m/s), the lever arms of
 /// the torques (m), the distances with which the two angular velocities (rad/s) move the
 /// contact points (m; [`Tangential::FULL_RADIUS_KINEMATICS`]) and those angular velocities.
-/// A wall is a partner of infinite radius and mass that does not move: R* = r_i, m* = m_i,
-/// its lever 0.
+/// A wall is a partner of infinite mass that does not move: m* = m_i, R* its
+/// [`Wall::effective_radius_m`](crate::sim::pour::Wall::effective_radius_m), its lever 0.
 pub(super) struct Touch<'a> {
     pub en: [f64; 3],
     pub delta: f64,

@@ -413,10 +413,10 @@ fn split(
 /// which their tallies add up, do not depend on the thread count.
 const WALL_BLOCK: usize = 1024;
 
-/// The wall forces (each wall as a sphere of infinite radius and mass at rest: R* = r_i,
-/// m* = m_i, the normal law's lever, no cohesion; LAMMPS `fix wall/gran`) and gravity m_i·g, added
-/// to each sphere after its pair forces. Every sphere's additions are its own, in wall order,
-/// so blocks of spheres run on any thread with the same bits.
+/// The wall forces (each wall as a partner of infinite mass at rest: m* = m_i, R* the wall's
+/// [`Wall::effective_radius_m`], the normal law's lever, no cohesion; LAMMPS `fix wall/gran`)
+/// and gravity m_i·g, added to each sphere after its pair forces. Every sphere's additions are
+/// its own, in wall order, so blocks of spheres run on any thread with the same bits.
 fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
     b: &Bodies,
     law: &Law<N, C, T>,
@@ -450,7 +450,7 @@ fn walls_and_gravity<N: NormalLaw, C: Cohesion, T: Tangential>(
                     let touch = Touch {
                         en,
                         delta,
-                        rstar: r,
+                        rstar: wall.effective_radius_m(r),
                         mstar: b.masses[i],
                         dv: b.velocities[i],
                         levers: (lever, 0.0),
