@@ -8,14 +8,16 @@
 //! One frame is held in memory at a time; atom lines of a frame are parsed in parallel, straight
 //! into the frame's columns (`rows`).
 
+mod overlap;
 mod rows;
 mod table;
 mod xyz;
 
 use crate::frame::{Frame, SimBox};
 use crate::io::decimal::{fields, parse_f64, parse_u64};
+use overlap::AtomBlock;
 use rayon::prelude::*;
-use rows::{atom_from_values, parse_atom, Rows};
+use rows::{atom_from_values, parse_lines, Rows};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -158,6 +160,8 @@ pub struct DumpReader {
     pending: Option<Vec<u8>>,
     block: Vec<u8>,
     starts: Vec<usize>,
+    /// Bytes per segment of a parsed atom block ([`overlap`]).
+    segment_bytes: usize,
     skipped_last: bool,
     /// A LAMMPS binary dump (detected by its magic string): frames are read by
     /// [`super::binary`], and `binary_offset` counts the bytes read.
@@ -316,6 +320,7 @@ impl DumpReader {
             pending: None,
             block: Vec::new(),
             starts: Vec::new(),
+            segment_bytes: overlap::SEGMENT_BYTES,
             skipped_last: false,
             binary: false,
             binary_offset: 0,
@@ -563,28 +568,45 @@ impl DumpReader {
         let columns = self.columns(&columns_line, first_line)?;
 
         let first_atom_line = self.line_no + 1;
-        let lines = self.read_block(Some(n))?;
-        for k in 0..lines {
-            let start = self.starts[k];
-            if self.block[start..].starts_with(b"ITEM:") {
-                return Err(self.error(first_atom_line + k, format!(
-                    "NUMBER OF ATOMS (line {n_line}) says {n}, but frame {frame_index} has only {k} atom lines before '{}'",
-                    show(&self.block[start..(start + 60).min(self.block.len())])
-                )));
+        let preallocated = parse
+            .then(|| Rows::zeroed(n, columns.kind.is_some()))
+            .flatten();
+        let block = if let Some(rows) = preallocated {
+            self.read_atoms_overlapped(rows, &columns)?
+        } else {
+            let lines = self.read_block(Some(n))?;
+            let header_line = (0..lines).find_map(|k| {
+                let line = &self.block[self.starts[k]..self.starts[k + 1]];
+                line.starts_with(b"ITEM:").then(|| (k, show(line)))
+            });
+            AtomBlock {
+                lines,
+                header_line,
+                rows: None,
+                ends_with_newline: self.block.last() == Some(&b'\n'),
             }
+        };
+        if let Some((k, line)) = block.header_line {
+            return Err(self.error(first_atom_line + k, format!(
+                "NUMBER OF ATOMS (line {n_line}) says {n}, but frame {frame_index} has only {k} atom lines before '{line}'"
+            )));
         }
+        let lines = block.lines;
         let what = || {
             format!("file ends inside frame {frame_index} (timestep {timestep}): NUMBER OF ATOMS (line {n_line}) says {n}, found {lines} atom lines (truncated frame)")
         };
         if !self.block_done(lines, n, parse, what)? {
             return Ok(None);
         }
-        let rows = self.parse_block(
-            n,
-            &columns,
-            first_atom_line,
-            &format!("frame {frame_index} (timestep {timestep})"),
-        )?;
+        let frame = format!("frame {frame_index} (timestep {timestep})");
+        let rows = match block.rows {
+            Some(Ok(rows)) => rows,
+            Some(Err((k, m))) => {
+                return Err(self.bad_row(k, n, m, block.ends_with_newline, first_atom_line, &frame))
+            }
+            // Too many rows announced to hold before they are counted: read whole, then parsed.
+            None => self.parse_block(n, &columns, first_atom_line, &frame)?,
+        };
         self.assemble(
             rows,
             &columns,
@@ -601,12 +623,31 @@ impl DumpReader {
     /// `self.starts` (which ends with the block's length); returns how many it read. A last
     /// line without its newline counts as a line. `self.line_no` is left to the caller.
     fn read_block(&mut self, n: Option<usize>) -> Result<usize, DumpError> {
+        let (mut block, mut starts) = (
+            std::mem::take(&mut self.block),
+            std::mem::take(&mut self.starts),
+        );
+        let lines = self.read_lines_into(n, usize::MAX, &mut block, &mut starts);
+        (self.block, self.starts) = (block, starts);
+        lines
+    }
+
+    /// [`Self::read_block`] into `block` and `starts` (emptied first), ending early after the
+    /// line that brings `block` to `max_bytes` or more.
+    fn read_lines_into(
+        &mut self,
+        n: Option<usize>,
+        max_bytes: usize,
+        block: &mut Vec<u8>,
+        starts: &mut Vec<usize>,
+    ) -> Result<usize, DumpError> {
         let want = n.unwrap_or(usize::MAX);
-        self.block.clear();
-        self.starts.clear();
-        self.starts.push(0);
+        block.clear();
+        starts.clear();
+        starts.push(0);
         let mut newlines = 0usize;
-        while newlines < want {
+        let mut full = false;
+        while newlines < want && !full {
             let (file, line) = (&self.path, self.line_no + 1);
             let buf = self.input.fill_buf().map_err(|e| DumpError {
                 file: file.clone(),
@@ -618,32 +659,35 @@ impl DumpReader {
                 break;
             }
             let mut take = buf.len();
-            let (before, offset) = (newlines, self.block.len());
+            let (before, offset) = (newlines, block.len());
             for pos in memchr::memchr_iter(b'\n', buf) {
                 newlines += 1;
-                self.starts.push(offset + pos + 1);
-                if newlines == want {
+                starts.push(offset + pos + 1);
+                full = offset + pos + 1 >= max_bytes;
+                if newlines == want || full {
                     take = pos + 1;
                     break;
                 }
             }
-            if let (true, true, Some(n)) = (self.block.is_empty(), newlines > before, n) {
+            if let (true, true, Some(n)) = (block.is_empty(), newlines > before, n) {
                 // Room for the whole block at the first buffer's bytes per line (+10 %), so a
                 // block of hundreds of MB is not copied over and over as it grows. The count
                 // is not checked yet (a corrupt header may claim anything): the room is capped
                 // and only asked for, never required.
                 let per_line = take as f64 / (newlines - before) as f64;
-                let room = (per_line * 1.1 * n as f64).min(8e9) as usize;
-                let _ = self.block.try_reserve(room);
-                let _ = self.starts.try_reserve(n.min(room / 2 + 1));
+                let room = (per_line * 1.1 * n as f64)
+                    .min(8e9)
+                    .min(max_bytes as f64 + buf.len() as f64) as usize;
+                let _ = block.try_reserve(room);
+                let _ = starts.try_reserve(n.min(room / 2 + 1));
             }
-            self.block.extend_from_slice(&buf[..take]);
+            block.extend_from_slice(&buf[..take]);
             self.input.consume(take);
         }
-        if self.starts.last() != Some(&self.block.len()) {
-            self.starts.push(self.block.len());
+        if starts.last() != Some(&block.len()) {
+            starts.push(block.len());
         }
-        Ok(self.starts.len() - 1)
+        Ok(starts.len() - 1)
     }
 
     /// The first `n` lines of the block as atoms of `columns`, parsed in parallel; the first
@@ -656,22 +700,33 @@ impl DumpReader {
         first_line: usize,
         frame: &str,
     ) -> Result<Rows, DumpError> {
-        let (block, starts) = (&self.block, &self.starts);
-        // Each line is read with the block's later bytes behind it, so its masks need no copy.
-        let atom = |k: usize| parse_atom(&block[starts[k]..], starts[k + 1] - starts[k], columns);
-        if let Some(rows) = Rows::fill(n, columns.kind.is_some(), |k| atom(k).ok()) {
-            return Ok(rows);
+        let mut rows = Rows::with_len(n, columns.kind.is_some());
+        match parse_lines(&self.block, &self.starts[..=n], columns, rows.columns()) {
+            Ok(()) => Ok(rows),
+            Err((k, m)) => {
+                let ends_with_newline = self.block.last() == Some(&b'\n');
+                Err(self.bad_row(k, n, m, ends_with_newline, first_line, frame))
+            }
         }
-        // Report the first bad line, whichever thread found one.
-        let (k, m) = (0..n)
-            .find_map(|k| atom(k).err().map(|m| (k, m)))
-            .expect("a parse error must reappear");
-        if k + 1 == n && self.block.last() != Some(&b'\n') {
-            return Err(self.truncated(format!(
+    }
+
+    /// The error of bad row `k` of `n` (`m` says what is wrong), the block's first line being
+    /// `first_line`: a last line cut short by the end of the file is a truncated `frame`.
+    fn bad_row(
+        &self,
+        k: usize,
+        n: usize,
+        m: String,
+        ends_with_newline: bool,
+        first_line: usize,
+        frame: &str,
+    ) -> DumpError {
+        if k + 1 == n && !ends_with_newline {
+            return self.truncated(format!(
                 "file ends in the middle of the last atom line of {frame} (truncated frame): {m}"
-            )));
+            ));
         }
-        Err(self.error(first_line + k, m))
+        self.error(first_line + k, m)
     }
 
     /// Reads the next frame of a binary dump (see [`super::binary`]).

@@ -32,7 +32,7 @@ pub(super) struct Rows {
 const BLOCK: usize = 4096;
 
 /// A block's share of the columns.
-type BlockColumns<'a> = (
+pub(super) type BlockColumns<'a> = (
     &'a mut [u64],
     Option<&'a mut [i64]>,
     &'a mut [[f64; 3]],
@@ -47,39 +47,40 @@ impl Rows {
         with_kinds: bool,
         row: impl Fn(usize) -> Option<Atom> + Sync,
     ) -> Option<Rows> {
-        // Zeroed allocations are fresh pages, faulted in by the thread that fills them.
-        let mut rows = Rows {
+        let mut rows = Rows::with_len(n, with_kinds);
+        fill_slices(rows.columns(), row).then_some(rows)
+    }
+
+    /// `n` zeroed rows. Zeroed allocations are fresh pages, faulted in by the thread that
+    /// fills them.
+    pub fn with_len(n: usize, with_kinds: bool) -> Rows {
+        Rows {
             ids: vec![0; n],
             kinds: with_kinds.then(|| vec![0; n]),
             positions: vec![[0.0; 3]; n],
             radii: vec![0.0; n],
-        };
-        let mut kinds = rows.kinds.as_deref_mut().map(|k| k.chunks_mut(BLOCK));
-        let blocks: Vec<BlockColumns> = rows
-            .ids
-            .chunks_mut(BLOCK)
-            .zip(rows.positions.chunks_mut(BLOCK))
-            .zip(rows.radii.chunks_mut(BLOCK))
-            .map(|((ids, pos), radii)| (ids, kinds.as_mut().and_then(Iterator::next), pos, radii))
-            .collect();
-        let filled = blocks
-            .into_par_iter()
-            .enumerate()
-            .all(|(b, (ids, mut kinds, pos, radii))| {
-                for j in 0..ids.len() {
-                    let Some(a) = row(b * BLOCK + j) else {
-                        return false;
-                    };
-                    ids[j] = a.id;
-                    pos[j] = a.pos;
-                    radii[j] = a.radius;
-                    if let Some(k) = kinds.as_deref_mut() {
-                        k[j] = a.kind;
-                    }
-                }
-                true
-            });
-        filled.then_some(rows)
+        }
+    }
+
+    /// `n` zeroed rows, or None when the memory cannot be had: a header's count is not yet
+    /// checked against the lines, and a corrupt one must give an error, not an abort.
+    pub fn zeroed(n: usize, with_kinds: bool) -> Option<Rows> {
+        Some(Rows {
+            ids: zeroed(n)?,
+            kinds: if with_kinds { Some(zeroed(n)?) } else { None },
+            positions: zeroed(n)?,
+            radii: zeroed(n)?,
+        })
+    }
+
+    /// Every column, whole.
+    pub fn columns(&mut self) -> BlockColumns<'_> {
+        (
+            &mut self.ids,
+            self.kinds.as_deref_mut(),
+            &mut self.positions,
+            &mut self.radii,
+        )
     }
 
     pub fn len(&self) -> usize {
@@ -98,6 +99,82 @@ impl Rows {
         }
         by(&mut self.positions, keep);
         by(&mut self.radii, keep);
+    }
+}
+
+/// Rows `cols` (the first being row 0 of `row`), filled in parallel, a block of rows per
+/// task; false when some row is None.
+pub(super) fn fill_slices(
+    (ids, kinds, pos, radii): BlockColumns,
+    row: impl Fn(usize) -> Option<Atom> + Sync,
+) -> bool {
+    let mut kinds = kinds.map(|k| k.chunks_mut(BLOCK));
+    let blocks: Vec<BlockColumns> = ids
+        .chunks_mut(BLOCK)
+        .zip(pos.chunks_mut(BLOCK))
+        .zip(radii.chunks_mut(BLOCK))
+        .map(|((ids, pos), radii)| (ids, kinds.as_mut().and_then(Iterator::next), pos, radii))
+        .collect();
+    blocks
+        .into_par_iter()
+        .enumerate()
+        .all(|(b, (ids, mut kinds, pos, radii))| {
+            for j in 0..ids.len() {
+                let Some(a) = row(b * BLOCK + j) else {
+                    return false;
+                };
+                ids[j] = a.id;
+                pos[j] = a.pos;
+                radii[j] = a.radius;
+                if let Some(k) = kinds.as_deref_mut() {
+                    k[j] = a.kind;
+                }
+            }
+            true
+        })
+}
+
+/// The text lines `starts` marks in `bytes` (`starts` ends with the last line's end) as atoms
+/// of `c` in `cols`, or the first bad line (counted from 0) and what is wrong with it. Each
+/// line is read with the later bytes behind it, so its masks need no copy.
+pub(super) fn parse_lines(
+    bytes: &[u8],
+    starts: &[usize],
+    c: &Columns,
+    cols: BlockColumns,
+) -> Result<(), (usize, String)> {
+    let atom = |k: usize| parse_atom(&bytes[starts[k]..], starts[k + 1] - starts[k], c);
+    if fill_slices(cols, |k| atom(k).ok()) {
+        return Ok(());
+    }
+    // The first bad line, whichever thread found one.
+    Err((0..starts.len() - 1)
+        .find_map(|k| atom(k).err().map(|m| (k, m)))
+        .expect("a parse error must reappear"))
+}
+
+/// Types whose all-zero bytes are a value (0, 0.0).
+///
+/// # Safety
+/// Only for types of which every all-zero bit pattern is a valid value.
+unsafe trait ZeroIsValid: Copy {}
+unsafe impl ZeroIsValid for u64 {}
+unsafe impl ZeroIsValid for i64 {}
+unsafe impl ZeroIsValid for f64 {}
+unsafe impl ZeroIsValid for [f64; 3] {}
+
+/// `n` zeros from the allocator's zeroed memory (fresh pages for large `n`, faulted in where
+/// they are first written), or None when it has none to give.
+fn zeroed<T: ZeroIsValid>(n: usize) -> Option<Vec<T>> {
+    let layout = std::alloc::Layout::array::<T>(n).ok()?;
+    if layout.size() == 0 {
+        return Some(Vec::new());
+    }
+    // SAFETY: the layout has a non-zero size; a non-null pointer is `n` zeroed, aligned T
+    // from the global allocator with exactly this layout, and zero bytes are a valid T.
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout) as *mut T;
+        (!p.is_null()).then(|| Vec::from_raw_parts(p, n, n))
     }
 }
 
