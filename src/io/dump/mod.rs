@@ -15,7 +15,6 @@ mod xyz;
 
 use crate::frame::{Frame, SimBox};
 use crate::io::decimal::{fields, parse_f64, parse_u64};
-use overlap::AtomBlock;
 use rayon::prelude::*;
 use rows::{atom_from_values, parse_lines, Rows};
 use std::fs::File;
@@ -571,20 +570,9 @@ impl DumpReader {
         let preallocated = parse
             .then(|| Rows::zeroed(n, columns.kind.is_some()))
             .flatten();
-        let block = if let Some(rows) = preallocated {
-            self.read_atoms_overlapped(rows, &columns)?
-        } else {
-            let lines = self.read_block(Some(n))?;
-            let header_line = (0..lines).find_map(|k| {
-                let line = &self.block[self.starts[k]..self.starts[k + 1]];
-                line.starts_with(b"ITEM:").then(|| (k, show(line)))
-            });
-            AtomBlock {
-                lines,
-                header_line,
-                rows: None,
-                ends_with_newline: self.block.last() == Some(&b'\n'),
-            }
+        let block = match preallocated {
+            Some(rows) => self.read_atoms_overlapped(rows, &columns)?,
+            None => self.read_atoms_whole(n)?,
         };
         if let Some((k, line)) = block.header_line {
             return Err(self.error(first_atom_line + k, format!(

@@ -48,10 +48,7 @@ impl DumpReader {
                 if got == 0 {
                     break;
                 }
-                header_line = (0..got).find_map(|j| {
-                    let line = &bytes[starts[j]..starts[j + 1]];
-                    line.starts_with(b"ITEM:").then(|| (lines + j, show(line)))
-                });
+                header_line = first_header_line(&bytes, &starts).map(|(j, l)| (lines + j, l));
                 last_byte = bytes.last().copied();
                 let (cols, after) = split_columns(rest, got);
                 rest = after;
@@ -79,6 +76,30 @@ impl DumpReader {
             ends_with_newline: last_byte == Some(b'\n'),
         })
     }
+}
+
+impl DumpReader {
+    /// The next `n` lines read whole into the reader's block, not parsed: a frame the
+    /// selection skips, or one whose count is too large to allocate before its lines are
+    /// counted (then [`DumpReader::parse_block`] parses them).
+    pub(super) fn read_atoms_whole(&mut self, n: usize) -> Result<AtomBlock, DumpError> {
+        let lines = self.read_block(Some(n))?;
+        Ok(AtomBlock {
+            lines,
+            header_line: first_header_line(&self.block, &self.starts),
+            rows: None,
+            ends_with_newline: self.block.last() == Some(&b'\n'),
+        })
+    }
+}
+
+/// The first of the lines `starts` marks in `bytes` that starts with `ITEM:` (counted from 0),
+/// as text: a frame's next header, where its count promised another atom line.
+fn first_header_line(bytes: &[u8], starts: &[usize]) -> Option<(usize, String)> {
+    starts.windows(2).enumerate().find_map(|(k, w)| {
+        let line = &bytes[w[0]..w[1]];
+        line.starts_with(b"ITEM:").then(|| (k, show(line)))
+    })
 }
 
 /// The first `len` rows of `cols`, and the rest.
