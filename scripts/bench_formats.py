@@ -19,17 +19,9 @@ import meshio
 import numpy as np
 import zstandard
 
+from dumps import read_text, write_lammps_binary
+
 binary, text = sys.argv[1], sys.argv[2]
-
-
-def read_text(path):
-    with open(path) as f:
-        lines = f.read().splitlines()
-    n = int(lines[3])
-    bounds = np.array([[float(v) for v in lines[5 + k].split()[:2]] for k in range(3)])
-    cols = lines[8].split()[2:]
-    data = np.loadtxt(lines[9:9 + n])
-    return bounds, cols, data
 
 
 def read_seconds(path, *extra):
@@ -79,17 +71,7 @@ with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR")) as tmp:
             f.write(f"{i},{float(p[0])!r},{float(p[1])!r},{float(p[2])!r},{float(r)!r}\n")
     rows.append(("CSV table (--box)", os.path.getsize(table), read_seconds(table, "--box", box)))
     b = os.path.join(tmp, "d.bin")
-    with open(b, "wb") as f:
-        magic = b"DUMPCUSTOM"
-        f.write(np.int64(-len(magic)).tobytes() + magic + np.int32(1).tobytes() + np.int32(2).tobytes())
-        f.write(np.int64(0).tobytes() + np.int64(n).tobytes() + np.int32(0).tobytes() + np.zeros(6, np.int32).tobytes())
-        f.write(bounds.ravel().tobytes() + np.int32(len(cols)).tobytes())
-        c = " ".join(cols).encode()
-        f.write(np.int32(0).tobytes() + np.uint8(0).tobytes() + np.int32(len(c)).tobytes() + c)
-        parts = np.array_split(data, 2)
-        f.write(np.int32(len(parts)).tobytes())
-        for part in parts:
-            f.write(np.int32(part.size).tobytes() + np.ascontiguousarray(part).tobytes())
+    write_lammps_binary(b, bounds, cols, data)
     rows.append(("LAMMPS binary", os.path.getsize(b), read_seconds(b)))
     x = os.path.join(tmp, "d.xyzd")
     np.column_stack([pos, 2 * radius]).astype("<f8").tofile(x)

@@ -31,8 +31,8 @@ pub fn looks_binary(head: &[u8]) -> bool {
     }
 }
 
-/// One frame's header and values, as stored.
-pub struct RawFrame {
+/// One frame's header, as stored; its values follow it in the stream.
+pub struct RawHeader {
     pub timestep: i64,
     pub natoms: u64,
     pub triclinic: bool,
@@ -47,18 +47,14 @@ pub struct RawFrame {
     pub columns: Option<String>,
     /// Byte offset of the first atom value in the (decompressed) stream.
     pub values_offset: u64,
-    /// The atom values as stored: little-endian doubles, `size_one` per atom (empty when the
-    /// frame was only read past). Kept as bytes so that they are converted in parallel.
-    pub values: Vec<u8>,
+    /// Per-processor chunks of values that follow.
+    pub chunks: i32,
 }
 
-impl RawFrame {
-    /// Value `k` of atom `atom`.
-    #[inline]
-    pub fn value(&self, atom: usize, k: usize) -> f64 {
-        let at = 8 * (atom * self.size_one + k);
-        f64::from_le_bytes(self.values[at..at + 8].try_into().unwrap())
-    }
+/// Value `k` of one atom's row of little-endian doubles.
+#[inline]
+pub fn row_value(row: &[u8], k: usize) -> f64 {
+    f64::from_le_bytes(row[8 * k..8 * k + 8].try_into().unwrap())
 }
 
 /// A layout problem at a byte offset of the (decompressed) stream.
@@ -124,6 +120,35 @@ impl<R: Read + ?Sized> Counted<'_, R> {
         }
     }
 
+    /// Appends the next `len` bytes to `values`. They are read into its spare room without
+    /// being zeroed first: for the atoms of a 10^6-sphere frame, a pass over 72 MB saved.
+    fn append(&mut self, values: &mut Vec<u8>, len: usize, what: &str) -> Result<(), LayoutError> {
+        let start = values.len();
+        let mut limited = (&mut *self.input).take(len as u64);
+        loop {
+            match limited.read_to_end(values) {
+                Ok(_) => break,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    self.offset += (values.len() - start) as u64;
+                    return Err(self.fail(format!("read error in {what}: {e}")));
+                }
+            }
+        }
+        let got = values.len() - start;
+        self.offset += got as u64;
+        if got < len {
+            let place = if got == 0 { "before" } else { "inside" };
+            let message = format!("the file ends {place} {what} (truncated frame)");
+            return Err(LayoutError {
+                offset: self.offset,
+                message,
+                truncated: true,
+            });
+        }
+        Ok(())
+    }
+
     fn i32(&mut self, what: &str) -> Result<i32, LayoutError> {
         let mut b = [0u8; 4];
         self.need(&mut b, what)?;
@@ -152,13 +177,11 @@ impl<R: Read + ?Sized> Counted<'_, R> {
     }
 }
 
-/// Reads the next frame; `Ok(None)` at a clean end of the stream. `columns` carries the
-/// column names of the previous frame (LAMMPS writes them in every frame since revision 2).
-/// With `keep_values` false the values are read past, not kept.
-pub fn read_frame<R: Read + ?Sized>(
+/// Reads the next frame's header, up to its first chunk of values; `Ok(None)` at a clean end
+/// of the stream. [`read_values`] reads the values.
+pub fn read_header<R: Read + ?Sized>(
     c: &mut Counted<'_, R>,
-    keep_values: bool,
-) -> Result<Option<RawFrame>, LayoutError> {
+) -> Result<Option<RawHeader>, LayoutError> {
     let mut first = [0u8; 8];
     if !c.exact(&mut first, "the timestep")? {
         return Ok(None);
@@ -262,52 +285,7 @@ pub fn read_frame<R: Read + ?Sized>(
     if nchunk < 0 {
         return Err(c.fail(format!("{nchunk} chunks: expected a non-negative count")));
     }
-    let want = natoms as u128 * size_one as u128;
-    let values_offset = c.offset + 4;
-    let mut values: Vec<u8> = Vec::new();
-    if keep_values {
-        // Room for the announced values, so 10^8 bytes are not copied as the buffer grows; only
-        // asked for (a corrupt count may claim anything) and capped.
-        let _ = values.try_reserve((want * 8).min(1 << 31) as usize);
-    }
-    let mut total: u128 = 0;
-    let mut buf = Vec::new();
-    for k in 0..nchunk {
-        let n = c.i32("a chunk's value count")?;
-        if n < 0 || n % size_one != 0 {
-            return Err(c.fail(format!(
-                "chunk {k} holds {n} values: expected a non-negative multiple of {size_one} (values per atom)"
-            )));
-        }
-        total += n as u128;
-        if total > want {
-            return Err(c.fail(format!(
-                "the chunks hold more than the {natoms} atoms × {size_one} values the header announces"
-            )));
-        }
-        // In pieces of at most 8 MB: a corrupt count must not allocate gigabytes before the
-        // data runs out, and the bytes go straight into the frame's buffer.
-        let mut left = n as usize * 8;
-        while left > 0 {
-            let take = left.min(1 << 23);
-            if keep_values {
-                let start = values.len();
-                values.resize(start + take, 0);
-                c.need(&mut values[start..], &format!("chunk {k} of {nchunk}"))?;
-            } else {
-                buf.resize(take, 0);
-                c.need(&mut buf, &format!("chunk {k} of {nchunk}"))?;
-            }
-            left -= take;
-        }
-    }
-    if total != want {
-        return Err(c.fail(format!(
-            "the chunks hold {} atoms, the header announces {natoms}",
-            total / size_one as u128
-        )));
-    }
-    Ok(Some(RawFrame {
+    Ok(Some(RawHeader {
         timestep,
         natoms: natoms as u64,
         triclinic,
@@ -317,7 +295,66 @@ pub fn read_frame<R: Read + ?Sized>(
         size_one: size_one as usize,
         units,
         columns,
-        values_offset,
-        values,
+        values_offset: c.offset + 4,
+        chunks: nchunk,
     }))
+}
+
+/// Reads the values of the frame `h` heads, chunk by chunk, in pieces of at most
+/// `piece_atoms` atoms; with `keep`, each piece goes to `piece(first_atom, bytes)`
+/// (little-endian doubles, `size_one` per atom), else it is read past. A piece is allocated
+/// only when its bytes are due, so a corrupt count cannot claim gigabytes before the data
+/// runs out.
+pub fn read_values<R: Read + ?Sized>(
+    c: &mut Counted<'_, R>,
+    h: &RawHeader,
+    piece_atoms: usize,
+    keep: bool,
+    mut piece: impl FnMut(usize, Vec<u8>),
+) -> Result<(), LayoutError> {
+    let (size_one, nchunk) = (h.size_one, h.chunks);
+    let want = h.natoms as u128 * size_one as u128;
+    let (mut total, mut atom): (u128, usize) = (0, 0);
+    let mut skipped = Vec::new();
+    for k in 0..nchunk {
+        let n = c.i32("a chunk's value count")?;
+        if n < 0 || n as usize % size_one != 0 {
+            return Err(c.fail(format!(
+                "chunk {k} holds {n} values: expected a non-negative multiple of {size_one} (values per atom)"
+            )));
+        }
+        total += n as u128;
+        if total > want {
+            return Err(c.fail(format!(
+                "the chunks hold more than the {} atoms × {size_one} values the header announces",
+                h.natoms
+            )));
+        }
+        let what = format!("chunk {k} of {nchunk}");
+        let mut left = n as usize / size_one;
+        while left > 0 {
+            let take = left.min(piece_atoms.max(1));
+            let bytes = take * size_one * 8;
+            if keep {
+                let mut values = Vec::new();
+                if values.try_reserve_exact(bytes).is_err() {
+                    return Err(c.fail(format!("no memory for {bytes} bytes of {what}")));
+                }
+                c.append(&mut values, bytes, &what)?;
+                piece(atom, values);
+            } else {
+                skipped.clear();
+                c.append(&mut skipped, bytes, &what)?;
+            }
+            (atom, left) = (atom + take, left - take);
+        }
+    }
+    if total != want {
+        return Err(c.fail(format!(
+            "the chunks hold {} atoms, the header announces {}",
+            total / size_one as u128,
+            h.natoms
+        )));
+    }
+    Ok(())
 }

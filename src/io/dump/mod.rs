@@ -16,7 +16,7 @@ mod xyz;
 use crate::frame::{Frame, SimBox};
 use crate::io::decimal::{fields, parse_f64, parse_u64};
 use rayon::prelude::*;
-use rows::{atom_from_values, parse_lines, Rows};
+use rows::{parse_lines, Rows};
 use std::fs::File;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -724,65 +724,58 @@ impl DumpReader {
             input: &mut *self.input,
             offset: self.binary_offset,
         };
-        let raw = super::binary::read_frame(&mut counted, parse);
+        let header = super::binary::read_header(&mut counted);
         self.binary_offset = counted.offset;
-        let path = self.path.clone();
-        let at = |offset: u64, m: String, truncated: bool| DumpError {
-            file: path.clone(),
-            line: 0,
-            message: format!("byte {offset}: {m} (binary dump, frame {frame_index})"),
-            truncated,
-        };
-        let raw = match raw {
-            Ok(Some(r)) => r,
+        let at = self.binary_error(frame_index);
+        let header = match header {
+            Ok(Some(h)) => h,
             Ok(None) => return Ok(None),
             Err(e) => return Err(at(e.offset, e.message, e.truncated)),
         };
-        if let Some(c) = &raw.columns {
+        if let Some(c) = &header.columns {
             self.binary_columns = Some(c.clone());
         }
-        let header_at = raw.values_offset;
+        let header_at = header.values_offset;
         let Some(spec) = self.binary_columns.clone() else {
             return Err(at(header_at, "this binary dump names no columns (written by LAMMPS before 2020, or by dump atom): convert it to text with LAMMPS' tools/binary2txt".into(), false));
         };
-        let flags: Vec<&str> = raw.flags.iter().map(String::as_str).collect();
+        let flags: Vec<&str> = header.flags.iter().map(String::as_str).collect();
         let boundary = parse_flags(&flags).map_err(|m| at(header_at, m, false))?;
-        let lo = raw.bounds.map(|b| b[0]);
-        let hi = raw.bounds.map(|b| b[1]);
-        let simbox = make_box(lo, hi, raw.tilt, raw.triclinic, boundary)
+        let lo = header.bounds.map(|b| b[0]);
+        let hi = header.bounds.map(|b| b[1]);
+        let simbox = make_box(lo, hi, header.tilt, header.triclinic, boundary)
             .map_err(|(_, m)| at(header_at, m, false))?;
         let columns = self.columns(&spec, 0)?;
-        if columns.count != raw.size_one {
+        if columns.count != header.size_one {
             return Err(at(
                 header_at,
                 format!(
                     "the column names '{spec}' name {} values, the header says {} per atom",
-                    columns.count, raw.size_one
+                    columns.count, header.size_one
                 ),
                 false,
             ));
         }
-        self.last_timestep = Some(raw.timestep as u64);
+        let rows = self.read_binary_atoms(&header, &columns, parse)?;
+        self.last_timestep = Some(header.timestep as u64);
         if !self.counted(parse) {
             return Ok(None);
         }
-        let n = raw.natoms as usize;
-        let rows = Rows::fill(n, columns.kind.is_some(), |k| {
-            atom_from_values(&raw, k, &columns).ok()
-        });
-        let Some(rows) = rows else {
-            let (k, m) = (0..n)
-                .find_map(|k| atom_from_values(&raw, k, &columns).err().map(|m| (k, m)))
-                .expect("a value error must reappear");
-            return Err(at(
-                raw.values_offset + (k * raw.size_one * 8) as u64,
-                format!("atom {k}: {m}"),
-                false,
-            ));
-        };
-        let timestep = raw.timestep as u64;
+        let rows = rows.expect("a parsed frame has its rows");
+        let timestep = header.timestep as u64;
         self.assemble(rows, &columns, simbox, timestep, frame_index, None)
             .map(Some)
+    }
+
+    /// The error at byte `offset` of frame `frame_index` of this binary dump.
+    fn binary_error(&self, frame_index: usize) -> impl Fn(u64, String, bool) -> DumpError {
+        let path = self.path.clone();
+        move |offset, m, truncated| DumpError {
+            file: path.clone(),
+            line: 0,
+            message: format!("byte {offset}: {m} (binary dump, frame {frame_index})"),
+            truncated,
+        }
     }
 
     /// The frame from its parsed rows: ids checked, positions in box coordinates and wrapped.

@@ -6,9 +6,15 @@
 //! place whichever thread parsed it, so the frame is the same at any thread count. A bad block
 //! gives the errors of the whole-block read ([`super::DumpReader::read_block`]), with the same
 //! precedence: a header line among the atoms, then a short block, then the first bad line.
+//!
+//! A binary frame's values are read the same way ([`DumpReader::read_binary_atoms`]): pieces
+//! of about [`SEGMENT_BYTES`], each converted on the pool while the next is read. A layout
+//! error (a short or miscounted chunk) comes before any bad value, as when the values were
+//! read whole first.
 
-use super::rows::{parse_lines, BlockColumns, Rows};
+use super::rows::{atom_from_values, fill_slices, parse_lines, BlockColumns, Rows};
 use super::{show, Columns, DumpError, DumpReader};
+use crate::io::binary::{read_values, Counted, RawHeader};
 use std::sync::Mutex;
 
 /// Bytes per segment: about 36 000 lines of a typical dump, enough work to hand to a thread
@@ -93,6 +99,79 @@ impl DumpReader {
     }
 }
 
+impl DumpReader {
+    /// The atoms of the binary frame `header` heads, read and converted piece by piece, or
+    /// read past (None) when the frame is not parsed.
+    pub(super) fn read_binary_atoms(
+        &mut self,
+        header: &RawHeader,
+        columns: &Columns,
+        parse: bool,
+    ) -> Result<Option<Rows>, DumpError> {
+        let at = self.binary_error(self.frames_read);
+        let row_bytes = 8 * header.size_one;
+        let piece_atoms = (self.segment_bytes / row_bytes).max(1);
+        let n = header.natoms as usize;
+        let mut rows = parse
+            .then(|| Rows::zeroed(n, columns.kind.is_some()))
+            .flatten();
+        let bad: Mutex<Option<(usize, String)>> = Mutex::new(None);
+        let mut counted = Counted {
+            input: &mut *self.input,
+            offset: self.binary_offset,
+        };
+        let layout = rayon::scope(|scope| {
+            let Some(rows) = rows.as_mut() else {
+                // Not parsed, or too many atoms to hold: read past them, which finds a corrupt
+                // count's short data.
+                return read_values(&mut counted, header, piece_atoms, false, |_, _| {});
+            };
+            let mut rest = rows.columns();
+            read_values(&mut counted, header, piece_atoms, true, |first, bytes| {
+                let (cols, after) = split_columns(
+                    std::mem::replace(&mut rest, empty()),
+                    bytes.len() / row_bytes,
+                );
+                rest = after;
+                let bad = &bad;
+                scope.spawn(move |_| {
+                    let atom = |k: usize| &bytes[k * row_bytes..(k + 1) * row_bytes];
+                    if fill_slices(cols, |k| atom_from_values(atom(k), columns).ok()) {
+                        return;
+                    }
+                    let (k, m) = (0..bytes.len() / row_bytes)
+                        .find_map(|k| atom_from_values(atom(k), columns).err().map(|m| (k, m)))
+                        .expect("a value error must reappear");
+                    let mut bad = bad.lock().expect("a conversion task panicked");
+                    if bad.as_ref().is_none_or(|(j, _)| first + k < *j) {
+                        *bad = Some((first + k, m));
+                    }
+                });
+            })
+        });
+        self.binary_offset = counted.offset;
+        layout.map_err(|e| at(e.offset, e.message, e.truncated))?;
+        if let Some((k, m)) = bad.into_inner().expect("a conversion task panicked") {
+            let offset = header.values_offset + (k * row_bytes) as u64;
+            return Err(at(offset, format!("atom {k}: {m}"), false));
+        }
+        match (parse, rows) {
+            (false, _) => Ok(None),
+            (true, Some(rows)) => Ok(Some(rows)),
+            (true, None) => Err(at(
+                header.values_offset,
+                format!("{n} atoms: more than this machine's memory holds"),
+                false,
+            )),
+        }
+    }
+}
+
+/// Columns of no rows.
+fn empty<'a>() -> BlockColumns<'a> {
+    (&mut [], None, &mut [], &mut [])
+}
+
 /// The first of the lines `starts` marks in `bytes` that starts with `ITEM:` (counted from 0),
 /// as text: a frame's next header, where its count promised another atom line.
 fn first_header_line(bytes: &[u8], starts: &[usize]) -> Option<(usize, String)> {
@@ -145,8 +224,13 @@ mod tests {
     /// Every frame of `text`, then the error that ended the reading, with segments of
     /// `segment_bytes`.
     fn read(text: &str, segment_bytes: usize) -> (Vec<Vec<u64>>, Option<String>) {
-        let input = Box::new(std::io::Cursor::new(text.as_bytes().to_vec()));
-        let mut r = DumpReader::from_reader("t.dump", input, ReadOptions::default());
+        read_bytes(text.as_bytes(), segment_bytes)
+    }
+
+    fn read_bytes(bytes: &[u8], segment_bytes: usize) -> (Vec<Vec<u64>>, Option<String>) {
+        let input = Box::new(std::io::Cursor::new(bytes.to_vec()));
+        let mut r = DumpReader::detect("t.dump", input, ReadOptions::default())
+            .expect("a dump's first bytes");
         r.segment_bytes = segment_bytes;
         let mut frames = Vec::new();
         loop {
@@ -205,6 +289,102 @@ mod tests {
             match &whole.1 {
                 None => assert!(says.is_empty() && whole.0.len() == 2, "{what}"),
                 Some(e) => assert!(!says.is_empty() && e.contains(says), "{what}: {e}"),
+            }
+        }
+    }
+
+    /// Two frames of `n` atoms as a LAMMPS binary dump (id type x y z radius, two chunks a
+    /// frame), with value `k` of frame 1 replaced by `bad` for each `(k, bad)`.
+    fn binary(n: usize, bad: &[(usize, f64)]) -> Vec<u8> {
+        let mut out = Vec::new();
+        for (f, shift) in [(0usize, 0.0), (1, 0.25)] {
+            out.extend((-10i64).to_le_bytes());
+            out.extend(b"DUMPCUSTOM");
+            out.extend(1i32.to_le_bytes());
+            out.extend(2i32.to_le_bytes());
+            out.extend((f as i64 * 100).to_le_bytes());
+            out.extend((n as i64).to_le_bytes());
+            out.extend(0i32.to_le_bytes());
+            out.extend([0u8; 24]);
+            for v in [0.0f64, 10.0, 0.0, 10.0, 0.0, 10.0] {
+                out.extend(v.to_le_bytes());
+            }
+            out.extend(6i32.to_le_bytes());
+            out.extend(0i32.to_le_bytes());
+            out.push(0);
+            let cols = b"id type x y z radius";
+            out.extend((cols.len() as i32).to_le_bytes());
+            out.extend(cols);
+            out.extend(2i32.to_le_bytes());
+            let mut values: Vec<f64> = (0..n)
+                .flat_map(|k| {
+                    let x = (k as f64 * 0.7317 + shift) % 10.0;
+                    [
+                        (n - k) as f64,
+                        1.0,
+                        x,
+                        (k % 10) as f64,
+                        (k / 10 % 10) as f64,
+                        0.05,
+                    ]
+                })
+                .collect();
+            if f == 1 {
+                for &(k, v) in bad {
+                    values[k] = v;
+                }
+            }
+            for chunk in [&values[..6 * (n / 3)], &values[6 * (n / 3)..]] {
+                out.extend((chunk.len() as i32).to_le_bytes());
+                out.extend(chunk.iter().flat_map(|v| v.to_le_bytes()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn binary_pieces_give_the_whole_chunks_frames_and_errors() {
+        let n = 400;
+        let (x, radius) = (2, 5);
+        let clean = binary(n, &[]);
+        let two_bad = binary(
+            n,
+            &[(6 * 300 + radius, f64::INFINITY), (6 * 37 + x, f64::NAN)],
+        );
+        let mut cut_after_bad = binary(n, &[(6 * 5 + x, f64::NAN)]);
+        cut_after_bad.truncate(cut_after_bad.len() - 100);
+        let mut overcounted = binary(n, &[]);
+        let last_chunk = overcounted.len() - 8 * 6 * (n - n / 3) - 4;
+        overcounted[last_chunk..last_chunk + 4].copy_from_slice(&(6 * n as i32).to_le_bytes());
+        let cases: [(&str, &[u8], &str); 4] = [
+            ("clean", &clean, ""),
+            (
+                "two bad values in the second frame",
+                &two_bad,
+                "atom 37: expected a finite number for 'x'",
+            ),
+            (
+                "a cut file after a bad value",
+                &cut_after_bad,
+                "(truncated frame)",
+            ),
+            (
+                "a chunk that claims every atom",
+                &overcounted,
+                "values the header announces",
+            ),
+        ];
+        for (what, bytes, says) in cases {
+            let whole = read_bytes(bytes, usize::MAX);
+            // An atom a piece, and three atoms a piece.
+            assert_eq!(whole, read_bytes(bytes, 48), "{what}");
+            assert_eq!(whole, read_bytes(bytes, 3 * 48), "{what}");
+            match &whole.1 {
+                None => assert!(says.is_empty() && whole.0.len() == 2, "{what}"),
+                Some(e) => assert!(
+                    !says.is_empty() && e.contains(says) && whole.0.len() == 1,
+                    "{what}: {e}"
+                ),
             }
         }
     }

@@ -1,7 +1,7 @@
 //! One frame's particle rows, parsed in parallel straight into the frame's columns.
 //!
 //! Every reader (text dumps, XYZ, tables, binary dumps) turns row k into an [`Atom`] by its
-//! own rule and hands that rule to [`Rows::fill`]. The columns are written in place, block by
+//! own rule and hands that rule to [`fill_slices`]. The columns are written in place, block by
 //! block, so a frame of 10⁶ rows costs no list of atoms and no second pass to split one into
 //! columns, and each block's fresh pages are touched by the thread that fills them. Which
 //! block a thread takes does not change what lands in row k, so the bytes are the same at any
@@ -40,17 +40,6 @@ pub(super) type BlockColumns<'a> = (
 );
 
 impl Rows {
-    /// `n` rows, row k being `row(k)`, or None when some row is None (the caller finds the
-    /// first bad row again, on one thread, to report it).
-    pub fn fill(
-        n: usize,
-        with_kinds: bool,
-        row: impl Fn(usize) -> Option<Atom> + Sync,
-    ) -> Option<Rows> {
-        let mut rows = Rows::with_len(n, with_kinds);
-        fill_slices(rows.columns(), row).then_some(rows)
-    }
-
     /// `n` zeroed rows. Zeroed allocations are fresh pages, faulted in by the thread that
     /// fills them.
     pub fn with_len(n: usize, with_kinds: bool) -> Rows {
@@ -178,13 +167,10 @@ fn zeroed<T: ZeroIsValid>(n: usize) -> Option<Vec<T>> {
     }
 }
 
-/// An atom from a binary dump's values (every column is a double, ids and types included).
-pub(super) fn atom_from_values(
-    raw: &crate::io::binary::RawFrame,
-    atom: usize,
-    c: &Columns,
-) -> Result<Atom, String> {
-    let v = |i: usize| raw.value(atom, i);
+/// An atom from its row of a binary dump's values (every column is a double, ids and types
+/// included).
+pub(super) fn atom_from_values(row: &[u8], c: &Columns) -> Result<Atom, String> {
+    let v = |i: usize| crate::io::binary::row_value(row, i);
     let finite = |i: usize, what: &str| -> Result<f64, String> {
         let x = v(i);
         if x.is_finite() {
@@ -300,7 +286,11 @@ mod tests {
             pos: [k as f64, 0.5, -1.0],
             radius: 1.0 + k as f64,
         };
-        let rows = Rows::fill(n, true, |k| Some(atom(k))).expect("every row is good");
+        let fill = |with_kinds: bool, row: &(dyn Fn(usize) -> Option<Atom> + Sync)| {
+            let mut rows = Rows::with_len(n, with_kinds);
+            fill_slices(rows.columns(), |k| row(k)).then_some(rows)
+        };
+        let rows = fill(true, &|k| Some(atom(k))).expect("every row is good");
         assert_eq!(rows.len(), n);
         for k in [0, BLOCK - 1, BLOCK, n - 1] {
             assert_eq!(rows.ids[k], k as u64 + 1);
@@ -308,11 +298,8 @@ mod tests {
             assert_eq!(rows.positions[k], [k as f64, 0.5, -1.0]);
             assert_eq!(rows.radii[k], 1.0 + k as f64);
         }
-        assert!(Rows::fill(n, false, |k| Some(atom(k)))
-            .unwrap()
-            .kinds
-            .is_none());
-        assert!(Rows::fill(n, false, |k| (k != n - 2).then(|| atom(k))).is_none());
+        assert!(fill(false, &|k| Some(atom(k))).unwrap().kinds.is_none());
+        assert!(fill(false, &|k| (k != n - 2).then(|| atom(k))).is_none());
         let mut rows = rows;
         let keep: Vec<bool> = (0..n).map(|k| k % 3 == 0).collect();
         rows.retain(&keep);
