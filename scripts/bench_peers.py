@@ -1,5 +1,5 @@
 """granpack against OVITO on one packing, side by side, and the analysis' speed targets
-(the "10^6 spheres against their peers" table of docs/performance.md).
+(the "Against OVITO, side by side" table of docs/performance.md).
 
 Usage: python scripts/bench_peers.py GRANPACK_BINARY TEXT_DUMP [RUNS]   (default 3 runs)
 
@@ -10,6 +10,8 @@ run measures, one after the other so that the host's load falls on all of them a
                                                     and averaged), every output file written
   OVITO, the same analysis on a copy sorted into    scripts/peer_ovito.py analyse; its best
   cells of 1.5 d (row-major)                        case, as a cell-list code reads it
+  freud: g(r) and q4/q6 (it has no radii, so no     scripts/peer_freud.py, on the file as it is
+  contacts), positions read with numpy
   granpack analyse BINARY_COPY --timings            the frame as a LAMMPS binary dump
   granpack analyse FILE --centres 0.1 --out DIR     one particle in ten as a centre
   granpack analyse FILE --voronoi                   radical Voronoi cells
@@ -113,17 +115,22 @@ def main():
         w = json.loads(child.stdout)
         diameter, pairs, bonds = w["diameter"], w["pairs"], w["bonds"]
         sorted_copy, binary = os.path.join(tmp, "sorted.dump"), os.path.join(tmp, "frame.bin")
-        m = {k: [] for k in ("gp", "gp_mb", "ov", "ov_mb", "read", "grt", "st", "bin", "cen", "cen_fixed", "vgp", "vstage",
+        m = {k: [] for k in ("gp", "gp_mb", "ov", "ov_mb", "fr", "fr_compute", "read", "grt", "st", "bin", "cen", "cen_fixed", "vgp", "vstage",
                               "vov")}
+        gp_stages = []
         for k in range(runs):
             print(f"run {k + 1} of {runs}", file=sys.stderr, flush=True)
             wall, mb, err = run([granpack, "analyse", text, "--out", os.path.join(tmp, "g"), "-q", "--timings"])
             s = stages(err)
+            gp_stages.append(s)
             m["gp"].append(wall), m["gp_mb"].append(mb), m["read"].append(s["read"])
             m["grt"].append(s["g(r)"]), m["st"].append(s["steinhardt"])
             wall, mb, _ = run([sys.executable, os.path.join(HERE, "peer_ovito.py"), "analyse", sorted_copy,
                                repr(diameter), os.path.join(tmp, "o")])
             m["ov"].append(wall), m["ov_mb"].append(mb)
+            wall, _, err = run([sys.executable, os.path.join(HERE, "peer_freud.py"), text, repr(diameter),
+                                os.path.join(tmp, "f")])
+            m["fr"].append(wall), m["fr_compute"].append(float(err.split("freud compute ")[1].split(" s")[0]))
             m["bin"].append(stages(run([granpack, "analyse", binary, "-q", "--timings"])[2])["read"])
             wall, _, err = run([granpack, "analyse", text, "--centres", "0.1", "--out", os.path.join(tmp, "c"),
                                 "-q", "--timings"])
@@ -138,6 +145,10 @@ def main():
     rows = [
         ("granpack, whole process with `--out`", span(m["gp"], "{:.2f}") + " s", "", None),
         ("OVITO, cell-sorted copy, whole process", span(m["ov"], "{:.2f}") + " s", "", None),
+        ("freud (no contacts), whole process, numpy's read included", span(m["fr"], "{:.2f}") + " s", "", None),
+        ("freud's compute alone (RDF, Steinhardt plain and averaged)", span(m["fr_compute"], "{:.2f}") + " s", "",
+         None),
+        ("freud / granpack", span(ratio("fr", "gp"), "{:.1f}") + "×", "", None),
         ("whole analysis / OVITO", span(ratio("gp", "ov"), "{:.2f}") + "×", "≤ 0.15×",
          statistics.median(ratio("gp", "ov")) <= 0.15),
         ("granpack peak memory", span([x / 1024 for x in m["gp_mb"]], "{:.2f}") + " GB", "≤ 0.6 GB",
@@ -155,6 +166,7 @@ def main():
          statistics.median(ratio("read", "bin")) >= 4),
         ("granpack `--voronoi` stage", span(m["vstage"], "{:.2f}") + " s", "", None),
         ("OVITO Voronoi with radii, whole process", span(m["vov"], "{:.2f}") + " s", "", None),
+        ("`--voronoi` stage / OVITO's whole process", span(ratio("vstage", "vov"), "{:.2f}") + "×", "", None),
         ("`--voronoi`, whole process / OVITO's", span(ratio("vgp", "vov"), "{:.2f}") + "×", "≤ 0.08×",
          statistics.median(ratio("vgp", "vov")) <= 0.08),
         ("`--centres 0.1` against exact, whole process", span(ratio("gp", "cen"), "{:.1f}") + "× faster",
@@ -168,6 +180,8 @@ def main():
     print("|---|---|---|---|")
     for name, value, target, met in rows:
         print(f"| {name} | {value} | {target} | {'' if met is None else ('yes' if met else 'no')} |")
+    medians = {k: statistics.median(s[k] for s in gp_stages) for k in gp_stages[0] if gp_stages[0][k] > 0}
+    print("\ngranpack's stages, medians: " + ", ".join(f"{k} {v:.3f} s" for k, v in medians.items()))
 
 
 if __name__ == "__main__":
