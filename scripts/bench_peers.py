@@ -101,11 +101,69 @@ def prepare(granpack, text, tmp):
                       "differences": differences}))
 
 
+def measure_once(granpack, text, tmp, w):
+    """One run of every row's processes, one after the other."""
+    sorted_copy, binary = os.path.join(tmp, "sorted.dump"), os.path.join(tmp, "frame.bin")
+    d, ovito, freud = repr(w["diameter"]), os.path.join(HERE, "peer_ovito.py"), os.path.join(HERE, "peer_freud.py")
+    r = {}
+    r["gp"], r["gp_mb"], err = run([granpack, "analyse", text, "--out", os.path.join(tmp, "g"), "-q", "--timings"])
+    r["stages"] = stages(err)
+    r["ov"], r["ov_mb"], _ = run([sys.executable, ovito, "analyse", sorted_copy, d, os.path.join(tmp, "o")])
+    r["fr"], _, err = run([sys.executable, freud, text, d, os.path.join(tmp, "f")])
+    r["fr_compute"] = float(err.split("freud compute ")[1].split(" s")[0])
+    r["bin"] = stages(run([granpack, "analyse", binary, "-q", "--timings"])[2])["read"]
+    r["cen"], _, err = run([granpack, "analyse", text, "--centres", "0.1", "--out", os.path.join(tmp, "c"), "-q",
+                            "--timings"])
+    r["cen_fixed"] = sum(stages(err)[k] for k in FIXED)
+    r["vgp"], _, err = run([granpack, "analyse", text, "--voronoi", "-q", "--timings"])
+    r["vstage"] = stages(err)["voronoi"]
+    r["vov"] = run([sys.executable, ovito, "voronoi", sorted_copy, d])[0]
+    return r
+
+
+def table(runs, w, cores, size_mb):
+    """The Markdown rows: (measure, measured range, target, met) where met judges the median."""
+    rows = []
+
+    def row(name, values, fmt, unit, target="", ok=None):
+        met = None if ok is None else ok(statistics.median(values))
+        rows.append((name, span(values, fmt) + unit, target, met))
+
+    col = lambda key: [r[key] for r in runs]
+    stage = lambda key: [r["stages"][key] for r in runs]
+    ratio = lambda a, b: [x / y for x, y in zip(a, b)]
+    row("granpack, whole process with `--out`", col("gp"), "{:.2f}", " s")
+    row("OVITO, cell-sorted copy, whole process", col("ov"), "{:.2f}", " s")
+    row("freud (no contacts), whole process, numpy's read included", col("fr"), "{:.2f}", " s")
+    row("freud's compute alone (RDF, Steinhardt plain and averaged)", col("fr_compute"), "{:.2f}", " s")
+    row("freud / granpack", ratio(col("fr"), col("gp")), "{:.1f}", "×")
+    row("whole analysis / OVITO", ratio(col("gp"), col("ov")), "{:.2f}", "×", "≤ 0.15×", lambda v: v <= 0.15)
+    row("granpack peak memory", [x / 1024 for x in col("gp_mb")], "{:.2f}", " GB", "≤ 0.6 GB", lambda v: v <= 0.6)
+    row("OVITO peak memory", [x / 1024 for x in col("ov_mb")], "{:.2f}", " GB")
+    row(f"g(r) sweep with the bond list, core time per pair ({w['pairs'] / 1e6:.1f} M pairs)",
+        [t * cores / w["pairs"] * 1e9 for t in stage("g(r)")], "{:.0f}", " ns", "≤ 5 ns", lambda v: v <= 5)
+    row(f"Steinhardt, core time per bond ({w['bonds'] / 1e6:.1f} M neighbour entries)",
+        [t * cores / w["bonds"] * 1e9 for t in stage("steinhardt")], "{:.0f}", " ns", "≤ 20 ns", lambda v: v <= 20)
+    row(f"text read ({size_mb:.0f} MB)", [size_mb / t for t in stage("read")], "{:.0f}", " MB/s", "≥ 500 MB/s",
+        lambda v: v >= 500)
+    row("binary read / text read", ratio(stage("read"), col("bin")), "{:.1f}", "×", "≥ 4×", lambda v: v >= 4)
+    row("granpack `--voronoi` stage", col("vstage"), "{:.2f}", " s")
+    row("OVITO Voronoi with radii, whole process", col("vov"), "{:.2f}", " s")
+    row("`--voronoi` stage / OVITO's whole process", ratio(col("vstage"), col("vov")), "{:.2f}", "×")
+    row("`--voronoi`, whole process / OVITO's", ratio(col("vgp"), col("vov")), "{:.2f}", "×", "≤ 0.08×",
+        lambda v: v <= 0.08)
+    row("`--centres 0.1` against exact, whole process", ratio(col("gp"), col("cen")), "{:.1f}", "× faster", "≥ 4×",
+        lambda v: v >= 4)
+    row("`--centres 0.1`: its stages that do not shrink with the share (" + ", ".join(FIXED) + ")",
+        col("cen_fixed"), "{:.2f}", " s")
+    return rows
+
+
 def main():
     if sys.argv[1] == "--prepare":
         return prepare(*sys.argv[2:5])
     granpack, text = sys.argv[1], sys.argv[2]
-    runs = int(sys.argv[3]) if len(sys.argv) > 3 else 3
+    count = int(sys.argv[3]) if len(sys.argv) > 3 else 3
     cores = len(os.sched_getaffinity(0))
     with tempfile.TemporaryDirectory(dir=os.environ.get("TMPDIR")) as tmp:
         child = subprocess.run([sys.executable, os.path.abspath(__file__), "--prepare", granpack, text, tmp],
@@ -113,74 +171,18 @@ def main():
         if child.returncode != 0:
             sys.exit(f"preparing the copies failed:\n{child.stderr}")
         w = json.loads(child.stdout)
-        diameter, pairs, bonds = w["diameter"], w["pairs"], w["bonds"]
-        sorted_copy, binary = os.path.join(tmp, "sorted.dump"), os.path.join(tmp, "frame.bin")
-        m = {k: [] for k in ("gp", "gp_mb", "ov", "ov_mb", "fr", "fr_compute", "read", "grt", "st", "bin", "cen", "cen_fixed", "vgp", "vstage",
-                              "vov")}
-        gp_stages = []
-        for k in range(runs):
-            print(f"run {k + 1} of {runs}", file=sys.stderr, flush=True)
-            wall, mb, err = run([granpack, "analyse", text, "--out", os.path.join(tmp, "g"), "-q", "--timings"])
-            s = stages(err)
-            gp_stages.append(s)
-            m["gp"].append(wall), m["gp_mb"].append(mb), m["read"].append(s["read"])
-            m["grt"].append(s["g(r)"]), m["st"].append(s["steinhardt"])
-            wall, mb, _ = run([sys.executable, os.path.join(HERE, "peer_ovito.py"), "analyse", sorted_copy,
-                               repr(diameter), os.path.join(tmp, "o")])
-            m["ov"].append(wall), m["ov_mb"].append(mb)
-            wall, _, err = run([sys.executable, os.path.join(HERE, "peer_freud.py"), text, repr(diameter),
-                                os.path.join(tmp, "f")])
-            m["fr"].append(wall), m["fr_compute"].append(float(err.split("freud compute ")[1].split(" s")[0]))
-            m["bin"].append(stages(run([granpack, "analyse", binary, "-q", "--timings"])[2])["read"])
-            wall, _, err = run([granpack, "analyse", text, "--centres", "0.1", "--out", os.path.join(tmp, "c"),
-                                "-q", "--timings"])
-            s = stages(err)
-            m["cen"].append(wall), m["cen_fixed"].append(sum(s[k] for k in FIXED))
-            wall, _, err = run([granpack, "analyse", text, "--voronoi", "-q", "--timings"])
-            m["vgp"].append(wall), m["vstage"].append(stages(err)["voronoi"])
-            m["vov"].append(run([sys.executable, os.path.join(HERE, "peer_ovito.py"), "voronoi", sorted_copy,
-                                 repr(diameter)])[0])
-    size_mb = os.path.getsize(text) / 1e6
-    ratio = lambda a, b: [x / y for x, y in zip(m[a], m[b])]
-    rows = [
-        ("granpack, whole process with `--out`", span(m["gp"], "{:.2f}") + " s", "", None),
-        ("OVITO, cell-sorted copy, whole process", span(m["ov"], "{:.2f}") + " s", "", None),
-        ("freud (no contacts), whole process, numpy's read included", span(m["fr"], "{:.2f}") + " s", "", None),
-        ("freud's compute alone (RDF, Steinhardt plain and averaged)", span(m["fr_compute"], "{:.2f}") + " s", "",
-         None),
-        ("freud / granpack", span(ratio("fr", "gp"), "{:.1f}") + "×", "", None),
-        ("whole analysis / OVITO", span(ratio("gp", "ov"), "{:.2f}") + "×", "≤ 0.15×",
-         statistics.median(ratio("gp", "ov")) <= 0.15),
-        ("granpack peak memory", span([x / 1024 for x in m["gp_mb"]], "{:.2f}") + " GB", "≤ 0.6 GB",
-         statistics.median(m["gp_mb"]) <= 0.6 * 1024),
-        ("OVITO peak memory", span([x / 1024 for x in m["ov_mb"]], "{:.2f}") + " GB", "", None),
-        (f"g(r) sweep with the bond list, core time per pair ({pairs / 1e6:.1f} M pairs)",
-         span([t * cores / pairs * 1e9 for t in m["grt"]], "{:.0f}") + " ns", "≤ 5 ns",
-         statistics.median(m["grt"]) * cores / pairs * 1e9 <= 5),
-        (f"Steinhardt, core time per bond ({bonds / 1e6:.1f} M neighbour entries)",
-         span([t * cores / bonds * 1e9 for t in m["st"]], "{:.0f}") + " ns", "≤ 20 ns",
-         statistics.median(m["st"]) * cores / bonds * 1e9 <= 20),
-        (f"text read ({size_mb:.0f} MB)", span([size_mb / t for t in m["read"]], "{:.0f}") + " MB/s",
-         "≥ 500 MB/s", size_mb / statistics.median(m["read"]) >= 500),
-        ("binary read / text read", span(ratio("read", "bin"), "{:.1f}") + "×", "≥ 4×",
-         statistics.median(ratio("read", "bin")) >= 4),
-        ("granpack `--voronoi` stage", span(m["vstage"], "{:.2f}") + " s", "", None),
-        ("OVITO Voronoi with radii, whole process", span(m["vov"], "{:.2f}") + " s", "", None),
-        ("`--voronoi` stage / OVITO's whole process", span(ratio("vstage", "vov"), "{:.2f}") + "×", "", None),
-        ("`--voronoi`, whole process / OVITO's", span(ratio("vgp", "vov"), "{:.2f}") + "×", "≤ 0.08×",
-         statistics.median(ratio("vgp", "vov")) <= 0.08),
-        ("`--centres 0.1` against exact, whole process", span(ratio("gp", "cen"), "{:.1f}") + "× faster",
-         "≥ 4×", statistics.median(ratio("gp", "cen")) >= 4),
-        ("`--centres 0.1`: its stages that do not shrink with the share (" + ", ".join(FIXED) + ")",
-         span(m["cen_fixed"], "{:.2f}") + " s", "", None),
-    ]
-    print(f"{w['n']} spheres, {runs} runs, {cores} cores; OVITO's largest differences from granpack, "
+        runs = []
+        for k in range(count):
+            print(f"run {k + 1} of {count}", file=sys.stderr, flush=True)
+            runs.append(measure_once(granpack, text, tmp, w))
+    print(f"{w['n']} spheres, {count} runs, {cores} cores; OVITO's largest differences from granpack, "
           + ", ".join(f"{k} {v:.1e}" for k, v in w["differences"].items()))
     print("| measure | measured | target | met |")
     print("|---|---|---|---|")
-    for name, value, target, met in rows:
+    for name, value, target, met in table(runs, w, cores, os.path.getsize(text) / 1e6):
         print(f"| {name} | {value} | {target} | {'' if met is None else ('yes' if met else 'no')} |")
-    medians = {k: statistics.median(s[k] for s in gp_stages) for k in gp_stages[0] if gp_stages[0][k] > 0}
+    first = runs[0]["stages"]
+    medians = {k: statistics.median(r["stages"][k] for r in runs) for k in first if first[k] > 0}
     print("\ngranpack's stages, medians: " + ", ".join(f"{k} {v:.3f} s" for k, v in medians.items()))
 
 

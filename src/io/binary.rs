@@ -99,11 +99,7 @@ impl<R: Read + ?Sized> Counted<'_, R> {
         }
         self.offset += got as u64;
         if got < buf.len() {
-            return Err(LayoutError {
-                offset: self.offset,
-                message: format!("the file ends inside {what} (truncated frame)"),
-                truncated: true,
-            });
+            return Err(self.cut("inside", what));
         }
         Ok(true)
     }
@@ -112,11 +108,16 @@ impl<R: Read + ?Sized> Counted<'_, R> {
         if self.exact(buf, what)? {
             Ok(())
         } else {
-            Err(LayoutError {
-                offset: self.offset,
-                message: format!("the file ends before {what} (truncated frame)"),
-                truncated: true,
-            })
+            Err(self.cut("before", what))
+        }
+    }
+
+    /// The stream ended `place` (before, inside) `what`.
+    fn cut(&self, place: &str, what: &str) -> LayoutError {
+        LayoutError {
+            offset: self.offset,
+            message: format!("the file ends {place} {what} (truncated frame)"),
+            truncated: true,
         }
     }
 
@@ -138,13 +139,7 @@ impl<R: Read + ?Sized> Counted<'_, R> {
         let got = values.len() - start;
         self.offset += got as u64;
         if got < len {
-            let place = if got == 0 { "before" } else { "inside" };
-            let message = format!("the file ends {place} {what} (truncated frame)");
-            return Err(LayoutError {
-                offset: self.offset,
-                message,
-                truncated: true,
-            });
+            return Err(self.cut(if got == 0 { "before" } else { "inside" }, what));
         }
         Ok(())
     }

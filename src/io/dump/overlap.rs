@@ -12,7 +12,7 @@
 //! error (a short or miscounted chunk) comes before any bad value, as when the values were
 //! read whole first.
 
-use super::rows::{atom_from_values, fill_slices, parse_lines, BlockColumns, Rows};
+use super::rows::{atom_from_values, fill_or_first_error, parse_lines, BlockColumns, Rows};
 use super::{show, Columns, DumpError, DumpReader};
 use crate::io::binary::{read_values, Counted, RawHeader};
 use std::sync::Mutex;
@@ -42,7 +42,7 @@ impl DumpReader {
         columns: &Columns,
     ) -> Result<AtomBlock, DumpError> {
         let n = rows.len();
-        let bad: Mutex<Option<(usize, String)>> = Mutex::new(None);
+        let bad = FirstBad::default();
         let (mut lines, mut header_line, mut last_byte) = (0, None, None);
         let mut rest = rows.columns();
         rayon::scope(|scope| -> Result<(), DumpError> {
@@ -62,16 +62,13 @@ impl DumpReader {
                 lines += got;
                 scope.spawn(move |_| {
                     if let Err((j, m)) = parse_lines(&bytes, &starts, columns, cols) {
-                        let mut bad = bad.lock().expect("a parse task panicked");
-                        if bad.as_ref().is_none_or(|(k, _)| first + j < *k) {
-                            *bad = Some((first + j, m));
-                        }
+                        bad.record(first + j, m);
                     }
                 });
             }
             Ok(())
         })?;
-        let rows = match bad.into_inner().expect("a parse task panicked") {
+        let rows = match bad.into_inner() {
             Some(bad) => Err(bad),
             None => Ok(rows),
         };
@@ -115,7 +112,7 @@ impl DumpReader {
         let mut rows = parse
             .then(|| Rows::zeroed(n, columns.kind.is_some()))
             .flatten();
-        let bad: Mutex<Option<(usize, String)>> = Mutex::new(None);
+        let bad = FirstBad::default();
         let mut counted = Counted {
             input: &mut *self.input,
             offset: self.binary_offset,
@@ -135,23 +132,18 @@ impl DumpReader {
                 rest = after;
                 let bad = &bad;
                 scope.spawn(move |_| {
-                    let atom = |k: usize| &bytes[k * row_bytes..(k + 1) * row_bytes];
-                    if fill_slices(cols, |k| atom_from_values(atom(k), columns).ok()) {
-                        return;
-                    }
-                    let (k, m) = (0..bytes.len() / row_bytes)
-                        .find_map(|k| atom_from_values(atom(k), columns).err().map(|m| (k, m)))
-                        .expect("a value error must reappear");
-                    let mut bad = bad.lock().expect("a conversion task panicked");
-                    if bad.as_ref().is_none_or(|(j, _)| first + k < *j) {
-                        *bad = Some((first + k, m));
+                    let atom = |k: usize| {
+                        atom_from_values(&bytes[k * row_bytes..(k + 1) * row_bytes], columns)
+                    };
+                    if let Err((k, m)) = fill_or_first_error(cols, atom) {
+                        bad.record(first + k, m);
                     }
                 });
             })
         });
         self.binary_offset = counted.offset;
         layout.map_err(|e| at(e.offset, e.message, e.truncated))?;
-        if let Some((k, m)) = bad.into_inner().expect("a conversion task panicked") {
+        if let Some((k, m)) = bad.into_inner() {
             let offset = header.values_offset + (k * row_bytes) as u64;
             return Err(at(offset, format!("atom {k}: {m}"), false));
         }
@@ -164,6 +156,24 @@ impl DumpReader {
                 false,
             )),
         }
+    }
+}
+
+/// The first bad row of a block (the lowest, whichever of the tasks that parse its pieces
+/// reports it, and in whatever order) and what is wrong with it.
+#[derive(Default)]
+struct FirstBad(Mutex<Option<(usize, String)>>);
+
+impl FirstBad {
+    fn record(&self, row: usize, message: String) {
+        let mut bad = self.0.lock().expect("a parse task panicked");
+        if bad.as_ref().is_none_or(|(k, _)| row < *k) {
+            *bad = Some((row, message));
+        }
+    }
+
+    fn into_inner(self) -> Option<(usize, String)> {
+        self.0.into_inner().expect("a parse task panicked")
     }
 }
 

@@ -133,13 +133,22 @@ pub(super) fn parse_lines(
     cols: BlockColumns,
 ) -> Result<(), (usize, String)> {
     let atom = |k: usize| parse_atom(&bytes[starts[k]..], starts[k + 1] - starts[k], c);
-    if fill_slices(cols, |k| atom(k).ok()) {
+    fill_or_first_error(cols, atom)
+}
+
+/// Rows `cols` filled from `row` ([`fill_slices`]), or the first bad row (counted from 0) and
+/// what is wrong with it, whichever thread found one: it is looked for again on one thread.
+pub(super) fn fill_or_first_error(
+    cols: BlockColumns,
+    row: impl Fn(usize) -> Result<Atom, String> + Sync,
+) -> Result<(), (usize, String)> {
+    let n = cols.0.len();
+    if fill_slices(cols, |k| row(k).ok()) {
         return Ok(());
     }
-    // The first bad line, whichever thread found one.
-    Err((0..starts.len() - 1)
-        .find_map(|k| atom(k).err().map(|m| (k, m)))
-        .expect("a parse error must reappear"))
+    Err((0..n)
+        .find_map(|k| row(k).err().map(|m| (k, m)))
+        .expect("a row's error must reappear"))
 }
 
 /// Types whose all-zero bytes are a value (0, 0.0).
